@@ -1,0 +1,152 @@
+"""One set of input checks, used everywhere in flexjoint.
+
+Each check takes the argument's name so that its message can say which argument
+is wrong, what was expected and what came (see :mod:`flexjoint.errors`).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import (
+    NotPositiveDefiniteError,
+    NotSymmetricError,
+    ShapeError,
+    SingularMatrixError,
+    ValidationError,
+)
+
+FloatArray = NDArray[np.float64]
+
+#: Relative tolerance of the symmetry check: ``|A - A^T| <= SYM_RTOL * |A|``.
+SYM_RTOL = 1e-9
+#: Largest accepted condition number of a matrix that must be invertible.
+MAX_CONDITION = 1e12
+
+
+def _shape_str(shape: tuple[int | None, ...]) -> str:
+    return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+
+
+def as_array(x: Any, name: str, shape: tuple[int | None, ...] | None = None) -> FloatArray:
+    """Return ``x`` as a finite float64 array, optionally of a given shape.
+
+    Parameters
+    ----------
+    x
+        Anything numpy reads as an array of real numbers.
+    name
+        The argument's name, for the message.
+    shape
+        Expected shape; ``None`` entries match any length.
+
+    Returns
+    -------
+    numpy.ndarray
+        A float64 copy (or view) of ``x``.
+
+    Raises
+    ------
+    ShapeError
+        If ``x`` is not numeric or has the wrong shape.
+    ValidationError
+        If ``x`` contains NaN or infinity.
+    """
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(name, "an array of real numbers", f"{type(x).__name__} ({exc})") from None
+    if shape is not None:
+        ok = a.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, a.shape))
+        if not ok:
+            raise ShapeError(name, f"shape {_shape_str(shape)}", f"shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        bad = np.argwhere(~np.isfinite(a))[0]
+        where = tuple(int(i) for i in bad)
+        raise ValidationError(name, "finite values", f"{a[tuple(bad)]} at index {where}")
+    return a
+
+
+def as_vector(x: Any, name: str, n: int | None = None) -> FloatArray:
+    """Return ``x`` as a finite vector of shape ``(n,)``; a scalar counts as ``(1,)``."""
+    a = as_array(x, name)
+    if a.ndim == 0:
+        a = a.reshape(1)
+    return as_array(a, name, (n,))
+
+
+def as_matrix(x: Any, name: str, n: int | None = None) -> FloatArray:
+    """Return ``x`` as a finite square matrix of shape ``(n, n)``; a scalar counts as ``(1, 1)``."""
+    a = as_array(x, name)
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    a = as_array(a, name, (n, n))
+    if a.shape[0] != a.shape[1]:
+        raise ShapeError(name, "a square matrix", f"shape {a.shape}")
+    return a
+
+
+def check_symmetric(A: FloatArray, name: str, rtol: float = SYM_RTOL) -> FloatArray:
+    """Check that ``A`` is symmetric within ``rtol`` and return its symmetric part.
+
+    Raises
+    ------
+    NotSymmetricError
+        If ``max|A - A^T| > rtol * max(max|A|, tiny)``.
+    """
+    asym = float(np.max(np.abs(A - A.T))) if A.size else 0.0
+    scale = max(float(np.max(np.abs(A))) if A.size else 0.0, np.finfo(float).tiny)
+    if asym > rtol * scale:
+        raise NotSymmetricError(
+            name, "a symmetric matrix", f"max|A - A^T| = {asym:.3g} (relative {asym / scale:.3g})"
+        )
+    return 0.5 * (A + A.T)
+
+
+def check_positive_definite(A: FloatArray, name: str) -> FloatArray:
+    """Check that ``A`` is symmetric positive definite; return its symmetric part.
+
+    Raises
+    ------
+    NotSymmetricError
+        If ``A`` is not symmetric.
+    NotPositiveDefiniteError
+        If its smallest eigenvalue is not positive.
+    """
+    S = check_symmetric(A, name)
+    eig = np.linalg.eigvalsh(S)
+    if eig[0] <= 0.0 or eig[0] <= 1e-14 * max(abs(eig[-1]), np.finfo(float).tiny):
+        raise NotPositiveDefiniteError(
+            name, "a positive definite matrix", f"smallest eigenvalue {eig[0]:.6g}"
+        )
+    return S
+
+
+def check_invertible(A: FloatArray, name: str, max_condition: float = MAX_CONDITION) -> FloatArray:
+    """Check that the square matrix ``A`` is invertible (condition number below the limit).
+
+    Raises
+    ------
+    SingularMatrixError
+        If ``cond(A) > max_condition`` or ``A`` is singular.
+    """
+    cond = float(np.linalg.cond(A)) if A.size else 1.0
+    if not np.isfinite(cond) or cond > max_condition:
+        raise SingularMatrixError(
+            name, f"an invertible matrix (condition number <= {max_condition:.0e})",
+            f"condition number {cond:.3g}",
+        )
+    return A
+
+
+def check_positive(x: FloatArray, name: str, *, allow_zero: bool = False) -> FloatArray:
+    """Check that every entry of ``x`` is positive (or non-negative with ``allow_zero``)."""
+    bad = x < 0.0 if allow_zero else x <= 0.0
+    if np.any(bad):
+        i = int(np.flatnonzero(bad.ravel())[0])
+        word = "non-negative" if allow_zero else "positive"
+        raise ValidationError(name, f"{word} values", f"{x.ravel()[i]:.6g} at index {i}")
+    return x

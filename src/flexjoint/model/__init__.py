@@ -1,0 +1,29 @@
+"""The robot model: coupling, elastic joints, motors, friction and rigid-body dynamics."""
+
+from .coupling import DIFFERENTIAL_GEAR, Transmission, differential_gear
+from .friction import Friction
+from .io import available_models, load_model, model_from_dict, model_to_dict, save_model
+from .modal import GroupModes, double_diagonalize, free_frequencies_hz
+from .rigid import ConstantInertia, RigidBody
+from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
+
+__all__ = [
+    "DIFFERENTIAL_GEAR",
+    "ConstantInertia",
+    "FlexibleJointRobot",
+    "Friction",
+    "GroupModes",
+    "JointGroup",
+    "Motors",
+    "RigidBody",
+    "Transmission",
+    "available_models",
+    "differential_gear",
+    "double_diagonalize",
+    "free_frequencies_hz",
+    "load_model",
+    "make_group",
+    "model_from_dict",
+    "model_to_dict",
+    "save_model",
+]

@@ -1,0 +1,292 @@
+"""Model files: YAML, read with ``yaml.safe_load``, structure checked with pydantic.
+
+The keys (see ``docs/model-files.md``)::
+
+    name: testbed-45
+    description: ...                 # optional
+    joints: [j4, j5]                 # link order
+    groups:                          # a partition of the joints
+      - joints: [j4, j5]
+        coupling: differential       # 'identity' (default), 'differential' or a square matrix
+        stiffness: [[...], [...]]    # K_i [N m/rad], link coordinates
+        damping: [[...], [...]]      # D_i [N m s/rad], link coordinates
+    motors:                          # motor coordinates, one entry per motor
+      inertia: [...]                 # J_m [kg m^2]
+      torque_constant: [...]         # optional [N m/A]
+      torque_limit: [...]            # optional [N m]
+      friction: {coulomb: [...], viscous: [...], load: [...], stick_velocity: 1.0e-3}  # optional
+    rigid_body:
+      kind: constant
+      mass_matrix: [[...], [...]]    # M [kg m^2]
+      gravity_amplitude: [...]       # g_i(q) = a_i sin(q_i) [N m]
+
+Pydantic checks the structure (unknown or missing keys, types); the numerical
+checks (shapes, finiteness, symmetry, positive definiteness, invertibility, the
+partition) are the package's own, so that every message names the file and the
+key path. A 1x1 block may be written as a number.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+from typing import Any, Literal
+
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict
+
+from .._checks import FloatArray, as_matrix, as_vector
+from ..errors import ModelFileError, ValidationError
+from .friction import Friction
+from .rigid import ConstantInertia
+from .robot import FlexibleJointRobot, Motors, make_group
+
+__all__ = ["available_models", "load_model", "model_from_dict", "model_to_dict", "save_model"]
+
+_LIBRARY = "flexjoint.model.library"
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class _FrictionSpec(_Spec):
+    coulomb: Any
+    viscous: Any
+    load: Any = None
+    stick_velocity: float = 1e-3
+
+
+class _MotorsSpec(_Spec):
+    inertia: Any
+    torque_constant: Any = None
+    torque_limit: Any = None
+    friction: _FrictionSpec | None = None
+
+
+class _GroupSpec(_Spec):
+    joints: list[str]
+    coupling: Any = None
+    stiffness: Any
+    damping: Any
+
+
+class _ConstantRigidSpec(_Spec):
+    kind: Literal["constant"]
+    mass_matrix: Any
+    gravity_amplitude: Any = None
+
+
+class _ModelSpec(_Spec):
+    name: str
+    description: str = ""
+    joints: list[str]
+    groups: list[_GroupSpec]
+    motors: _MotorsSpec
+    rigid_body: _ConstantRigidSpec
+
+
+def _loc(loc: tuple[int | str, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _pydantic_message(err: Any) -> str:
+    kind = err["type"]
+    if kind == "missing":
+        return "required key is missing"
+    if kind == "extra_forbidden":
+        return "unknown key"
+    return str(err["msg"])
+
+
+def model_from_dict(data: Any, source: str = "<dict>", base_dir: Path | None = None) -> FlexibleJointRobot:
+    """Build a robot from the parsed content of a model file.
+
+    Parameters
+    ----------
+    data
+        The mapping that ``yaml.safe_load`` returned.
+    source
+        The file's name, for messages.
+    base_dir
+        Folder that relative paths inside the file refer to.
+
+    Raises
+    ------
+    ModelFileError
+        Naming ``source`` and the key path of the first problem found.
+    """
+    if not isinstance(data, dict):
+        raise ModelFileError(source, "", f"expected a mapping of keys at the top level, got {type(data).__name__}")
+    try:
+        spec = _ModelSpec.model_validate(data)
+    except pydantic.ValidationError as exc:
+        err = exc.errors()[0]
+        raise ModelFileError(source, _loc(tuple(err["loc"])), _pydantic_message(err)) from None
+    try:
+        return _build(spec)
+    except ValidationError as exc:
+        raise ModelFileError(source, exc.name, f"expected {exc.expected}, got {exc.got}") from None
+
+
+def _build(spec: _ModelSpec) -> FlexibleJointRobot:
+    joints = tuple(spec.joints)
+    if len(set(joints)) != len(joints):
+        dup = sorted({j for j in joints if joints.count(j) > 1})
+        raise ValidationError("joints", "unique joint names", f"duplicates {dup}")
+    groups = []
+    for gi, g in enumerate(spec.groups):
+        groups.append(make_group(g.joints, joints, g.stiffness, g.damping, g.coupling, where=f"groups[{gi}]"))
+    listed = [j for g in spec.groups for j in g.joints]
+    missing = [j for j in joints if j not in listed]
+    twice = sorted({j for j in listed if listed.count(j) > 1})
+    if missing or twice:
+        got = []
+        if missing:
+            got.append(f"joints in no group: {missing}")
+        if twice:
+            got.append(f"joints in several groups: {twice}")
+        raise ValidationError("groups", "a partition of the joints (each joint in exactly one group)", "; ".join(got))
+    n = len(joints)
+    m = spec.motors
+    friction = None
+    if m.friction is not None:
+        f = m.friction
+        try:
+            friction = Friction.create(f.coulomb, f.viscous, f.load, f.stick_velocity, n=n)
+        except ValidationError as exc:
+            raise ValidationError("motors." + exc.name, exc.expected, exc.got) from None
+    as_vector(m.inertia, "motors.inertia", n)
+    motors = Motors.create(m.inertia, m.torque_constant, m.torque_limit, friction)
+    rb = spec.rigid_body
+    try:
+        as_matrix(rb.mass_matrix, "mass_matrix", n)
+        rigid = ConstantInertia(rb.mass_matrix, rb.gravity_amplitude)
+    except ValidationError as exc:
+        raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
+    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description)
+
+
+def _number(x: float) -> float:
+    # plain floats; integral values stay floats so that a file round-trips exactly
+    return float(x)
+
+
+def _mat(A: FloatArray) -> Any:
+    if A.shape == (1, 1):
+        return _number(A[0, 0])
+    return [[_number(v) for v in row] for row in A]
+
+
+def _vec(a: FloatArray) -> list[float]:
+    return [_number(v) for v in a]
+
+
+def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
+    """The model-file content of a robot (inverse of :func:`model_from_dict`)."""
+    if not isinstance(robot.rigid_body, ConstantInertia):
+        raise ValidationError(
+            "robot.rigid_body", "a rigid body that a model file can describe (ConstantInertia)",
+            type(robot.rigid_body).__name__,
+        )
+    groups = []
+    for g in robot.groups:
+        entry: dict[str, Any] = {"joints": list(g.joints)}
+        if g.coupling_kind == "differential":
+            entry["coupling"] = "differential"
+        elif g.coupling_kind == "matrix":
+            entry["coupling"] = _mat(g.coupling)
+        entry["stiffness"] = _mat(g.stiffness)
+        entry["damping"] = _mat(g.damping)
+        groups.append(entry)
+    mo = robot.motors
+    motors: dict[str, Any] = {"inertia": _vec(mo.inertia)}
+    if mo.torque_constant is not None:
+        motors["torque_constant"] = _vec(mo.torque_constant)
+    if mo.torque_limit is not None:
+        motors["torque_limit"] = _vec(mo.torque_limit)
+    if mo.friction is not None:
+        f = mo.friction
+        motors["friction"] = {
+            "coulomb": _vec(f.coulomb),
+            "viscous": _vec(f.viscous),
+            "load": _vec(f.load),
+            "stick_velocity": float(f.stick_velocity),
+        }
+    rb = robot.rigid_body
+    out: dict[str, Any] = {"name": robot.name}
+    if robot.description:
+        out["description"] = robot.description
+    out.update(
+        {
+            "joints": list(robot.joints),
+            "groups": groups,
+            "motors": motors,
+            "rigid_body": {
+                "kind": "constant",
+                "mass_matrix": _mat(rb.M),
+                "gravity_amplitude": _vec(rb.a),
+            },
+        }
+    )
+    return out
+
+
+def save_model(robot: FlexibleJointRobot, path: str | Path) -> Path:
+    """Write a robot to a YAML model file that :func:`load_model` reads back to an equal robot."""
+    path = Path(path)
+    text = yaml.safe_dump(model_to_dict(robot), sort_keys=False, default_flow_style=None, width=100)
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def available_models() -> list[str]:
+    """Names of the built-in models, sorted."""
+    root = importlib.resources.files(_LIBRARY)
+    return sorted(p.name[: -len(".yaml")] for p in root.iterdir() if p.name.endswith(".yaml"))
+
+
+def _read_yaml(text: str, source: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else ""
+        raise ModelFileError(source, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+
+
+def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
+    """Load a built-in model by name or a model file by path.
+
+    Parameters
+    ----------
+    name_or_path
+        A built-in name (see :func:`available_models`) or the path of a YAML model file.
+
+    Raises
+    ------
+    ModelFileError
+        If the name is neither a file nor a built-in, or the file is invalid.
+    """
+    p = Path(name_or_path)
+    if p.is_file():
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelFileError(str(p), "", f"cannot be read ({exc})") from None
+        return model_from_dict(_read_yaml(text, str(p)), str(p), p.parent)
+    name = str(name_or_path)
+    if name in available_models():
+        res = importlib.resources.files(_LIBRARY).joinpath(name + ".yaml")
+        return model_from_dict(_read_yaml(res.read_text(encoding="utf-8"), name), name)
+    raise ModelFileError(
+        name, "", f"expected a model file or a built-in model ({', '.join(available_models())}); no such file or model"
+    )
+

@@ -1,0 +1,395 @@
+"""The flexible-joint robot: joint groups, motors and link-side dynamics (eq. 4-8, 17-20 in [LeTien2007]).
+
+In motor coordinates (eq. 4-6)::
+
+    u_m = J_m thdd_m + T^T (tau + D K^-1 dtau) + tau_fric_m
+    tau + D K^-1 dtau = M(q) qdd + C(q, dq) dq + g(q)
+    tau = K (T theta_m - q)
+
+and in link coordinates (eq. 17-20), with ``theta = T theta_m``::
+
+    u = J thdd + tau + D K^-1 dtau,   u = T^-T (u_m - tau_fric_m),   J = T^-T J_m T^-1.
+
+``K`` and ``D`` are block diagonal over the joint groups (eq. 8), each block
+symmetric positive definite, in link coordinates.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import (
+    FloatArray,
+    as_matrix,
+    as_vector,
+    check_invertible,
+    check_positive,
+    check_positive_definite,
+)
+from ..errors import ValidationError
+from .coupling import DIFFERENTIAL_GEAR, Transmission
+from .friction import Friction
+from .modal import GroupModes, double_diagonalize, free_frequencies_hz
+from .rigid import RigidBody
+
+__all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
+
+
+@dataclass(frozen=True, eq=False)
+class JointGroup:
+    """A single joint or a set of joints coupled by their transmission.
+
+    Attributes
+    ----------
+    joints : tuple of str
+        The group's joint names, in the robot's link order.
+    indices : tuple of int
+        Their positions in the robot's joint list.
+    coupling : numpy.ndarray, shape (k, k)
+        ``T_i`` of eq. 1: ``theta_i = T_i theta_m,i``.
+    stiffness : numpy.ndarray, shape (k, k)
+        ``K_i`` [N m/rad], link coordinates, symmetric positive definite.
+    damping : numpy.ndarray, shape (k, k)
+        ``D_i`` [N m s/rad], link coordinates, symmetric positive definite.
+    coupling_kind : str
+        ``"identity"``, ``"differential"`` (eq. 3) or ``"matrix"``: how the model
+        file wrote the coupling.
+    """
+
+    joints: tuple[str, ...]
+    indices: tuple[int, ...]
+    coupling: FloatArray
+    stiffness: FloatArray
+    damping: FloatArray
+    coupling_kind: str = "matrix"
+
+    @property
+    def size(self) -> int:
+        """Number of joints in the group."""
+        return len(self.joints)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, JointGroup):
+            return NotImplemented
+        return (
+            self.joints == other.joints
+            and self.indices == other.indices
+            and self.coupling_kind == other.coupling_kind
+            and all(
+                np.array_equal(a, b)
+                for a, b in (
+                    (self.coupling, other.coupling),
+                    (self.stiffness, other.stiffness),
+                    (self.damping, other.damping),
+                )
+            )
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def _equal_or_none(a: FloatArray | None, b: FloatArray | None) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
+
+
+@dataclass(frozen=True, eq=False)
+class Motors:
+    """The motors, in motor coordinates, one entry per motor.
+
+    Attributes
+    ----------
+    inertia : numpy.ndarray, shape (n,)
+        ``J_m`` [kg m^2]: rotor inertia reflected through the gear (diagonal of ``J_m``).
+    torque_constant : numpy.ndarray or None, shape (n,)
+        [N m/A], torque per ampere after the gear; ``None`` when unknown.
+    torque_limit : numpy.ndarray or None, shape (n,)
+        [N m], largest motor torque after the gear; ``None`` for unlimited.
+    friction : Friction or None
+        Eq. 14; ``None`` for no friction.
+    """
+
+    inertia: FloatArray
+    torque_constant: FloatArray | None = None
+    torque_limit: FloatArray | None = None
+    friction: Friction | None = None
+
+    @classmethod
+    def create(
+        cls,
+        inertia: object,
+        torque_constant: object | None = None,
+        torque_limit: object | None = None,
+        friction: Friction | None = None,
+    ) -> Motors:
+        """Validate and build; every array must have one entry per motor."""
+        J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
+        n = J_m.shape[0]
+        kt = None
+        if torque_constant is not None:
+            kt = check_positive(as_vector(torque_constant, "motors.torque_constant", n), "motors.torque_constant")
+        lim = None
+        if torque_limit is not None:
+            lim = check_positive(as_vector(torque_limit, "motors.torque_limit", n), "motors.torque_limit")
+        if friction is not None and friction.n != n:
+            raise ValidationError("motors.friction", f"{n} motors", f"{friction.n}")
+        return cls(J_m, kt, lim, friction)
+
+    @property
+    def n(self) -> int:
+        """Number of motors."""
+        return int(self.inertia.shape[0])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Motors):
+            return NotImplemented
+        fa, fb = self.friction, other.friction
+        same_friction = (fa is None and fb is None) or (
+            fa is not None
+            and fb is not None
+            and fa.stick_velocity == fb.stick_velocity
+            and all(
+                np.array_equal(x, y)
+                for x, y in ((fa.coulomb, fb.coulomb), (fa.viscous, fb.viscous), (fa.load, fb.load))
+            )
+        )
+        return (
+            bool(np.array_equal(self.inertia, other.inertia))
+            and _equal_or_none(self.torque_constant, other.torque_constant)
+            and _equal_or_none(self.torque_limit, other.torque_limit)
+            and same_friction
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(eq=False)
+class FlexibleJointRobot:
+    """A robot with elastic joints and coupled transmissions.
+
+    Parameters
+    ----------
+    name
+        A short name (``testbed-45``).
+    joints
+        Joint names in link order, length ``n``.
+    groups
+        A partition of the joints into groups (:class:`JointGroup`).
+    motors
+        The ``n`` motors; motor ``k`` belongs to the group of joint ``k``.
+    rigid_body
+        Link-side dynamics (:class:`~flexjoint.model.rigid.RigidBody`).
+
+    Attributes
+    ----------
+    transmission : Transmission
+        ``T`` (eq. 7) and the coordinate conversions.
+    K, D : numpy.ndarray, shape (n, n)
+        Stiffness [N m/rad] and damping [N m s/rad], link coordinates, block diagonal.
+    J_m : numpy.ndarray, shape (n, n)
+        Motor inertia [kg m^2], motor coordinates, diagonal.
+    J : numpy.ndarray, shape (n, n)
+        Motor inertia in link coordinates, ``T^-T J_m T^-1`` (eq. 20).
+    """
+
+    name: str
+    joints: tuple[str, ...]
+    groups: tuple[JointGroup, ...]
+    motors: Motors
+    rigid_body: RigidBody
+    description: str = ""
+    transmission: Transmission = field(init=False)
+    K: FloatArray = field(init=False)
+    D: FloatArray = field(init=False)
+    J_m: FloatArray = field(init=False)
+    J: FloatArray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.joints = tuple(self.joints)
+        self.groups = tuple(self.groups)
+        n = len(self.joints)
+        if len(set(self.joints)) != n:
+            dup = sorted({j for j in self.joints if self.joints.count(j) > 1})
+            raise ValidationError("joints", "unique joint names", f"duplicates {dup}")
+        seen: list[int] = []
+        for g in self.groups:
+            seen.extend(g.indices)
+        if sorted(seen) != list(range(n)):
+            raise ValidationError(
+                "groups", f"a partition of the {n} joints", f"group indices {sorted(seen)}"
+            )
+        if self.motors.n != n:
+            raise ValidationError("motors", f"{n} motors (one per joint)", f"{self.motors.n}")
+        if self.rigid_body.n != n:
+            raise ValidationError("rigid_body", f"dynamics of {n} joints", f"{self.rigid_body.n}")
+        self.transmission = Transmission([g.coupling for g in self.groups], [g.indices for g in self.groups])
+        self.K = np.zeros((n, n))
+        self.D = np.zeros((n, n))
+        for g in self.groups:
+            sel = np.ix_(g.indices, g.indices)
+            self.K[sel] = g.stiffness
+            self.D[sel] = g.damping
+        self.J_m = np.diag(self.motors.inertia)
+        self.J = self.transmission.inertia_to_link(self.J_m)
+        self.J = 0.5 * (self.J + self.J.T)
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def n(self) -> int:
+        """Number of joints (and of motors)."""
+        return len(self.joints)
+
+    @property
+    def T(self) -> FloatArray:
+        """The coupling matrix ``T`` (eq. 7), shape ``(n, n)``."""
+        return self.transmission.T
+
+    @property
+    def friction(self) -> Friction:
+        """Motor friction (eq. 14); zero friction when the model has none."""
+        return self.motors.friction if self.motors.friction is not None else Friction.none(self.n)
+
+    def index(self, joint: str) -> int:
+        """Position of a joint in link order."""
+        try:
+            return self.joints.index(joint)
+        except ValueError:
+            raise ValidationError("joint", f"one of {list(self.joints)}", repr(joint)) from None
+
+    def group_of(self, joint: str | int) -> int:
+        """Index of the group that holds a joint (by name or link index)."""
+        i = self.index(joint) if isinstance(joint, str) else int(joint)
+        for gi, g in enumerate(self.groups):
+            if i in g.indices:
+                return gi
+        raise ValidationError("joint", f"an index in 0..{self.n - 1}", str(joint))
+
+    def is_coupled(self) -> bool:
+        """True when any group has more than one joint with off-diagonal coupling."""
+        off = self.K - np.diag(np.diag(self.K))
+        Moff = self.mass_matrix(np.zeros(self.n))
+        Moff = Moff - np.diag(np.diag(Moff))
+        return bool(np.any(off) or np.any(self.J - np.diag(np.diag(self.J))) or np.any(Moff))
+
+    def mass_matrix(self, q: object) -> FloatArray:
+        """``M(q)`` [kg m^2], shape ``(n, n)``."""
+        return self.rigid_body.mass_matrix(as_vector(q, "q", self.n))
+
+    def block(self, A: FloatArray, group: int) -> FloatArray:
+        """The ``(k, k)`` block of an ``(n, n)`` matrix that belongs to a group."""
+        ix = self.groups[group].indices
+        return A[np.ix_(ix, ix)]
+
+    # ---------------------------------------------------- coordinate conversion
+    def motor_command_to_link(self, u_m: object, tau_fric_m: object | None = None) -> FloatArray:
+        """Motor torques to the link-coordinate input, ``u = T^-T (u_m - tau_fric_m)`` (eq. 19)."""
+        u_m = as_vector(u_m, "u_m", self.n)
+        if tau_fric_m is not None:
+            u_m = u_m - as_vector(tau_fric_m, "tau_fric_m", self.n)
+        return self.transmission.T_inv.T @ u_m
+
+    def link_command_to_motor(self, u: object, tau_fric_m: object | None = None) -> FloatArray:
+        """Inverse of eq. 19: ``u_m = T^T u + tau_fric_m``."""
+        u_m = self.transmission.T.T @ as_vector(u, "u", self.n)
+        if tau_fric_m is not None:
+            u_m = u_m + as_vector(tau_fric_m, "tau_fric_m", self.n)
+        return u_m
+
+    # ----------------------------------------------------------- modal analysis
+    def modal_analysis(self, q: object | None = None) -> list[GroupModes]:
+        """Open-loop modes of every group at configuration ``q`` (default: zeros).
+
+        For group ``i`` the eigenproblem of ``K_i`` and the group's block ``M_i`` of
+        ``M(q)`` (eq. 24): mode shapes ``Q_i``, modal inertias ``M_Q,i`` and the
+        locked-motor natural frequencies; also the free-motor resonances.
+
+        Returns
+        -------
+        list of GroupModes
+            One entry per group, in group order; modes ascending in ``M_Q``.
+        """
+        qv = np.zeros(self.n) if q is None else as_vector(q, "q", self.n)
+        M = self.rigid_body.mass_matrix(qv)
+        out = []
+        for gi, g in enumerate(self.groups):
+            K_i = g.stiffness
+            M_i = self.block(M, gi)
+            Q, M_Q = double_diagonalize(K_i, M_i)
+            locked = 1.0 / (2.0 * np.pi * np.sqrt(M_Q))
+            free = free_frequencies_hz(K_i, self.block(self.J, gi), M_i)
+            out.append(GroupModes(gi, g.joints, Q, M_Q, locked, free))
+        return out
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, FlexibleJointRobot):
+            return NotImplemented
+        return (
+            self.name == other.name
+            and self.joints == other.joints
+            and self.groups == other.groups
+            and self.motors == other.motors
+            and self.rigid_body == other.rigid_body
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+def make_group(
+    joints: Sequence[str],
+    all_joints: Sequence[str],
+    stiffness: object,
+    damping: object,
+    coupling: object | str | None = None,
+    where: str = "group",
+) -> JointGroup:
+    """Validate one group's data and build its :class:`JointGroup`.
+
+    Parameters
+    ----------
+    joints
+        The group's joint names.
+    all_joints
+        The robot's joints in link order (the group is re-sorted to that order).
+    stiffness, damping
+        ``K_i`` [N m/rad] and ``D_i`` [N m s/rad] in the order of ``joints`` as given;
+        a number for a group of one.
+    coupling
+        ``None`` or ``"identity"``, ``"differential"`` (eq. 3, pairs only), or a square matrix.
+    where
+        Prefix for error messages (``groups[1]``).
+    """
+    k = len(joints)
+    missing = [j for j in joints if j not in all_joints]
+    if missing:
+        raise ValidationError(f"{where}.joints", f"names among {list(all_joints)}", f"unknown {missing}")
+    K = check_positive_definite(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness")
+    D = check_positive_definite(as_matrix(damping, f"{where}.damping", k), f"{where}.damping")
+    kind: str
+    if coupling is None or (isinstance(coupling, str) and coupling == "identity"):
+        T = np.eye(k)
+        kind = "identity"
+    elif isinstance(coupling, str):
+        if coupling != "differential":
+            raise ValidationError(
+                f"{where}.coupling", "'identity', 'differential' or a square matrix", repr(coupling)
+            )
+        if k != 2:
+            raise ValidationError(f"{where}.coupling", "a group of 2 joints for 'differential'", f"{k} joints")
+        T = DIFFERENTIAL_GEAR.copy()
+        kind = "differential"
+    else:
+        T = check_invertible(as_matrix(coupling, f"{where}.coupling", k), f"{where}.coupling")
+        kind = "matrix"
+    # re-sort to link order
+    order = sorted(range(k), key=lambda a: list(all_joints).index(joints[a]))
+    idx = tuple(list(all_joints).index(joints[a]) for a in order)
+    P = np.ix_(order, order)
+    # motors follow their joints: rows (joints) and columns (motors) are permuted alike
+    T = T[P]
+    if kind == "differential" and not np.array_equal(T, DIFFERENTIAL_GEAR):
+        kind = "matrix"  # the pair was written against link order: keep the permuted block
+    return JointGroup(tuple(joints[a] for a in order), idx, T, K[P], D[P], kind)

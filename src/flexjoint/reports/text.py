@@ -1,0 +1,151 @@
+"""Plain-text and JSON rendering of models and results (what the CLI prints)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..model.robot import FlexibleJointRobot
+
+__all__ = ["format_matrix", "jsonable", "model_summary", "model_text"]
+
+
+def jsonable(x: Any) -> Any:
+    """Convert numpy arrays and scalars (also nested in dicts and lists) to plain JSON types."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, complex):
+        return {"re": x.real, "im": x.imag}
+    return x
+
+
+def format_matrix(A: FloatArray, indent: str = "    ", fmt: str = "{:>11.5g}") -> str:
+    """A matrix or vector as aligned rows of numbers."""
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    return "\n".join(indent + " ".join(fmt.format(v) for v in row) for row in A)
+
+
+def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dict[str, Any]:
+    """The model in link and motor coordinates, and its open-loop modes, as a dict.
+
+    Units: stiffness [N m/rad], damping [N m s/rad], inertia [kg m^2], torque [N m],
+    frequency [Hz], modal inertia [s^2].
+    """
+    qv = np.zeros(robot.n) if q is None else q
+    tr = robot.transmission
+    mo = robot.motors
+    fr = mo.friction
+    modes = []
+    for gm in robot.modal_analysis(qv):
+        modes.append(
+            {
+                "group": gm.group,
+                "joints": list(gm.joints),
+                "Q": gm.Q,
+                "M_Q_s2": gm.M_Q,
+                "locked_hz": gm.locked_hz,
+                "free_hz": gm.free_hz,
+            }
+        )
+    rb = robot.rigid_body
+    return jsonable(
+        {
+            "name": robot.name,
+            "description": robot.description,
+            "joints": list(robot.joints),
+            "groups": [
+                {"joints": list(g.joints), "coupling": g.coupling_kind, "T": g.coupling} for g in robot.groups
+            ],
+            "configuration_rad": qv,
+            "link": {
+                "K_Nm_per_rad": robot.K,
+                "D_Nms_per_rad": robot.D,
+                "J_kgm2": robot.J,
+                "M_kgm2": robot.mass_matrix(qv),
+                "gravity_Nm": rb.gravity(qv),
+                "gravity_amplitude_Nm": getattr(rb, "a", None),
+            },
+            "motor": {
+                "T": robot.T,
+                "J_m_kgm2": np.diag(robot.J_m),
+                "K_m_Nm_per_rad": tr.T.T @ robot.K @ tr.T,
+                "D_m_Nms_per_rad": tr.T.T @ robot.D @ tr.T,
+                "torque_constant_Nm_per_A": mo.torque_constant,
+                "torque_limit_Nm": mo.torque_limit,
+                "friction": None
+                if fr is None
+                else {
+                    "coulomb_Nm": fr.coulomb,
+                    "viscous_Nms_per_rad": fr.viscous,
+                    "load": fr.load,
+                    "stick_velocity_rad_per_s": fr.stick_velocity,
+                },
+            },
+            "modes": modes,
+        }
+    )
+
+
+def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
+    """A readable page about a model: link and motor coordinates and the open-loop modes."""
+    s = model_summary(robot, q)
+    L, Mo = s["link"], s["motor"]
+    out = [f"{robot.name}: {robot.description}" if robot.description else robot.name]
+    out.append(f"joints (link order): {', '.join(robot.joints)}")
+    for g in s["groups"]:
+        out.append(f"group [{', '.join(g['joints'])}]: coupling {g['coupling']}")
+    out.append(f"\nLink coordinates, at q = {np.round(s['configuration_rad'], 4).tolist()} rad")
+    for key, label in (
+        ("K_Nm_per_rad", "K  stiffness [N m/rad]"),
+        ("D_Nms_per_rad", "D  damping [N m s/rad]"),
+        ("J_kgm2", "J = T^-T J_m T^-1  motor inertia [kg m^2] (eq. 20)"),
+        ("M_kgm2", "M(q)  link inertia [kg m^2]"),
+    ):
+        out.append(f"  {label}")
+        out.append(format_matrix(np.array(L[key])))
+    out.append("  g(q)  gravity torque [N m]")
+    out.append(format_matrix(np.array(L["gravity_Nm"])))
+    if L["gravity_amplitude_Nm"] is not None:
+        out.append("  a  gravity amplitude, g_i = a_i sin(q_i) [N m]")
+        out.append(format_matrix(np.array(L["gravity_amplitude_Nm"])))
+    out.append("\nMotor coordinates")
+    out.append("  T  coupling, theta = T theta_m (eq. 1)")
+    out.append(format_matrix(np.array(Mo["T"])))
+    out.append("  J_m  motor inertia [kg m^2]")
+    out.append(format_matrix(np.array(Mo["J_m_kgm2"])))
+    out.append("  T^T K T  stiffness seen by the motors [N m/rad]")
+    out.append(format_matrix(np.array(Mo["K_m_Nm_per_rad"])))
+    if Mo["torque_constant_Nm_per_A"] is not None:
+        out.append("  torque constant [N m/A]")
+        out.append(format_matrix(np.array(Mo["torque_constant_Nm_per_A"])))
+    if Mo["torque_limit_Nm"] is not None:
+        out.append("  torque limit [N m]")
+        out.append(format_matrix(np.array(Mo["torque_limit_Nm"])))
+    fr = Mo["friction"]
+    if fr is not None:
+        out.append(
+            "  friction (eq. 14): f_c [N m], f_v [N m s/rad], mu [-]; stick band "
+            f"{fr['stick_velocity_rad_per_s']:.3g} rad/s"
+        )
+        out.append(format_matrix(np.array([fr["coulomb_Nm"], fr["viscous_Nms_per_rad"], fr["load"]])))
+    out.append("\nOpen-loop modes (K_i = Q Q^T, M_i = Q M_Q Q^T; ascending M_Q)")
+    out.append(f"  {'group':<14} {'mode':>4} {'M_Q [s^2]':>12} {'locked [Hz]':>12} {'free [Hz]':>10}")
+    for m in s["modes"]:
+        name = "[" + ", ".join(m["joints"]) + "]"
+        for j, (mq, lk) in enumerate(zip(m["M_Q_s2"], m["locked_hz"])):
+            fr_hz = sorted(m["free_hz"], reverse=True)[j]
+            out.append(f"  {name:<14} {j + 1:>4} {mq:>12.4g} {lk:>12.4g} {fr_hz:>10.4g}")
+    out.append("  locked: motors held; free: motors free (rotor inertia J included)")
+    return "\n".join(out)
