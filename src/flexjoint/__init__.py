@@ -5,6 +5,7 @@ Controller for a Flexible Joint Robot with Strong Joint Coupling", ICRA 2007
 (cited as [LeTien2007] throughout).
 """
 
+from .design import Gains, design_mimo, design_siso, load_gains
 from .errors import (
     ControllabilityError,
     DesignError,
@@ -30,6 +31,8 @@ from .model import (
     load_model,
     save_model,
 )
+from .runtime import StateFeedbackController
+from .stability import closed_loop_eigenvalues, closed_loop_matrix
 
 __version__ = "0.1.0"
 
@@ -40,6 +43,7 @@ __all__ = [
     "FlexJointError",
     "FlexibleJointRobot",
     "Friction",
+    "Gains",
     "JointGroup",
     "ModelFileError",
     "Motors",
@@ -48,12 +52,18 @@ __all__ = [
     "RigidBody",
     "ShapeError",
     "SingularMatrixError",
+    "StateFeedbackController",
     "Transmission",
     "ValidationError",
     "__version__",
     "available_models",
+    "closed_loop_eigenvalues",
+    "closed_loop_matrix",
+    "design_mimo",
+    "design_siso",
     "differential_gear",
     "double_diagonalize",
+    "load_gains",
     "load_model",
     "save_model",
 ]

@@ -55,12 +55,14 @@ def as_array(x: Any, name: str, shape: tuple[int | None, ...] | None = None) -> 
     ValidationError
         If ``x`` contains NaN or infinity.
     """
+    if x is None:  # numpy would read it as NaN, and the message would blame a NaN never written
+        raise ShapeError(name, "an array of real numbers", "NoneType (no value)")
     try:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ShapeError(name, "an array of real numbers", f"{type(x).__name__} ({exc})") from None
     if shape is not None:
-        ok = a.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, a.shape))
+        ok = a.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, a.shape, strict=False))
         if not ok:
             raise ShapeError(name, f"shape {_shape_str(shape)}", f"shape {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -100,9 +102,7 @@ def check_symmetric(A: FloatArray, name: str, rtol: float = SYM_RTOL) -> FloatAr
     asym = float(np.max(np.abs(A - A.T))) if A.size else 0.0
     scale = max(float(np.max(np.abs(A))) if A.size else 0.0, np.finfo(float).tiny)
     if asym > rtol * scale:
-        raise NotSymmetricError(
-            name, "a symmetric matrix", f"max|A - A^T| = {asym:.3g} (relative {asym / scale:.3g})"
-        )
+        raise NotSymmetricError(name, "a symmetric matrix", f"max|A - A^T| = {asym:.3g} (relative {asym / scale:.3g})")
     return 0.5 * (A + A.T)
 
 
@@ -119,9 +119,7 @@ def check_positive_definite(A: FloatArray, name: str) -> FloatArray:
     S = check_symmetric(A, name)
     eig = np.linalg.eigvalsh(S)
     if eig[0] <= 0.0 or eig[0] <= 1e-14 * max(abs(eig[-1]), np.finfo(float).tiny):
-        raise NotPositiveDefiniteError(
-            name, "a positive definite matrix", f"smallest eigenvalue {eig[0]:.6g}"
-        )
+        raise NotPositiveDefiniteError(name, "a positive definite matrix", f"smallest eigenvalue {eig[0]:.6g}")
     return S
 
 
@@ -136,7 +134,8 @@ def check_invertible(A: FloatArray, name: str, max_condition: float = MAX_CONDIT
     cond = float(np.linalg.cond(A)) if A.size else 1.0
     if not np.isfinite(cond) or cond > max_condition:
         raise SingularMatrixError(
-            name, f"an invertible matrix (condition number <= {max_condition:.0e})",
+            name,
+            f"an invertible matrix (condition number <= {max_condition:.0e})",
             f"condition number {cond:.3g}",
         )
     return A

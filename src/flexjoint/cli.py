@@ -13,9 +13,11 @@ from typing import Annotated, Any
 import typer
 
 from . import __version__
-from .errors import FlexJointError
+from .design.gains import Gains
+from .design.state_feedback import design_mimo, design_siso
+from .errors import DesignError, FlexJointError
 from .model.io import available_models, load_model
-from .reports.text import model_summary, model_text
+from .reports.text import design_text, model_summary, model_text
 
 app = typer.Typer(
     add_completion=False,
@@ -76,6 +78,93 @@ def show_cmd(
         _print_json(model_summary(robot))
     else:
         typer.echo(model_text(robot))
+
+
+def _parse_poles(text: str) -> list[list[complex]]:
+    """``"-10,-10,-20+5j,-20-5j; -50,-50,-60,-60"``: modes separated by ';', poles by ','."""
+    out = []
+    for chunk in text.split(";"):
+        try:
+            out.append([complex(p.strip().replace(" ", "")) for p in chunk.split(",") if p.strip()])
+        except ValueError:
+            raise DesignError(
+                "--poles", "complex numbers such as -20+5j, separated by ',' and ';'", repr(chunk)
+            ) from None
+    return out
+
+
+def _parse_floats(text: str, name: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise DesignError(name, "numbers separated by ','", repr(text)) from None
+
+
+def _design_from_options(
+    model: str,
+    method: str,
+    poles: str | None,
+    bandwidth_hz: str | None,
+    damping: str | None,
+    lqr_q: str | None,
+    lqr_r: float | None,
+    lambda_j: float | None,
+) -> tuple[Any, Gains]:
+    robot = load_model(model)
+    if method not in ("mimo", "siso"):
+        raise DesignError("--method", "'mimo' or 'siso'", repr(method))
+    kwargs: dict[str, Any] = {"lambda_J": lambda_j}
+    if poles is not None:
+        kwargs["poles"] = _parse_poles(poles)
+    if bandwidth_hz is not None:
+        bw = _parse_floats(bandwidth_hz, "--bandwidth-hz")
+        kwargs["bandwidth_hz"] = bw[0] if len(bw) == 1 else bw
+    if damping is not None:
+        z = _parse_floats(damping, "--damping")
+        kwargs["damping"] = z[0] if len(z) == 1 else z
+    if lqr_q is not None or lqr_r is not None:
+        if lqr_q is None or lqr_r is None:
+            raise DesignError("--lqr-q/--lqr-r", "both LQR weights", "only one of them")
+        kwargs["lqr"] = {"Q": _parse_floats(lqr_q, "--lqr-q"), "R": lqr_r}
+    fn = design_mimo if method == "mimo" else design_siso
+    return robot, fn(robot, **kwargs)
+
+
+@app.command("design")
+def design_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    method: Annotated[str, typer.Option("--method", help="mimo (modal decoupling) or siso (per joint).")] = "mimo",
+    poles: Annotated[
+        str | None,
+        typer.Option("--poles", help="Four poles [rad/s] per mode: ',' between poles, ';' between modes."),
+    ] = None,
+    bandwidth_hz: Annotated[
+        str | None, typer.Option("--bandwidth-hz", help="Bandwidth rule [Hz]: one value, or one per mode (',').")
+    ] = None,
+    damping: Annotated[
+        str | None, typer.Option("--damping", help="Damping ratio of the bandwidth rule (default 1).")
+    ] = None,
+    lqr_q: Annotated[str | None, typer.Option("--lqr-q", help="LQR state weights, 4 numbers (',').")] = None,
+    lqr_r: Annotated[float | None, typer.Option("--lqr-r", help="LQR input weight.")] = None,
+    lambda_j: Annotated[
+        float | None, typer.Option("--lambda-j", help="Shaped inertia factor lambda_J [s^2] (eq. 22).")
+    ] = None,
+    output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
+) -> None:
+    """Design the MIMO controller (or the SISO baseline) and print the modes and gains.
+
+    Example: flexjoint design testbed-45 --method siso -o siso.json
+    """
+    robot, gains = _design_from_options(model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j)
+    if output is not None:
+        gains.save(output)
+    if as_json:
+        _print_json(gains.to_dict())
+    else:
+        typer.echo(design_text(robot, gains))
+        if output is not None:
+            typer.echo(f"\ngains written to {output}")
 
 
 def main(argv: list[str] | None = None) -> int:

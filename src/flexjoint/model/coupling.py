@@ -55,7 +55,7 @@ class Transmission:
         self.n = n
         self.T = np.zeros((n, n))
         self.T_inv = np.zeros((n, n))
-        for b, (Ti, ix) in enumerate(zip(blocks, indices)):
+        for b, (Ti, ix) in enumerate(zip(blocks, indices, strict=False)):
             Ti = as_matrix(Ti, f"coupling block {b}", len(ix))
             check_invertible(Ti, f"coupling block {b}")
             sel = np.ix_(list(ix), list(ix))

@@ -193,7 +193,8 @@ def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
     """The model-file content of a robot (inverse of :func:`model_from_dict`)."""
     if not isinstance(robot.rigid_body, ConstantInertia):
         raise ValidationError(
-            "robot.rigid_body", "a rigid body that a model file can describe (ConstantInertia)",
+            "robot.rigid_body",
+            "a rigid body that a model file can describe (ConstantInertia)",
             type(robot.rigid_body).__name__,
         )
     groups = []
@@ -289,4 +290,3 @@ def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
     raise ModelFileError(
         name, "", f"expected a model file or a built-in model ({', '.join(available_models())}); no such file or model"
     )
-

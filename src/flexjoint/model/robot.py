@@ -219,9 +219,7 @@ class FlexibleJointRobot:
         for g in self.groups:
             seen.extend(g.indices)
         if sorted(seen) != list(range(n)):
-            raise ValidationError(
-                "groups", f"a partition of the {n} joints", f"group indices {sorted(seen)}"
-            )
+            raise ValidationError("groups", f"a partition of the {n} joints", f"group indices {sorted(seen)}")
         if self.motors.n != n:
             raise ValidationError("motors", f"{n} motors (one per joint)", f"{self.motors.n}")
         if self.rigid_body.n != n:
@@ -374,9 +372,7 @@ def make_group(
         kind = "identity"
     elif isinstance(coupling, str):
         if coupling != "differential":
-            raise ValidationError(
-                f"{where}.coupling", "'identity', 'differential' or a square matrix", repr(coupling)
-            )
+            raise ValidationError(f"{where}.coupling", "'identity', 'differential' or a square matrix", repr(coupling))
         if k != 2:
             raise ValidationError(f"{where}.coupling", "a group of 2 joints for 'differential'", f"{k} joints")
         T = DIFFERENTIAL_GEAR.copy()

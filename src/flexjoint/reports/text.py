@@ -65,9 +65,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
             "name": robot.name,
             "description": robot.description,
             "joints": list(robot.joints),
-            "groups": [
-                {"joints": list(g.joints), "coupling": g.coupling_kind, "T": g.coupling} for g in robot.groups
-            ],
+            "groups": [{"joints": list(g.joints), "coupling": g.coupling_kind, "T": g.coupling} for g in robot.groups],
             "configuration_rad": qv,
             "link": {
                 "K_Nm_per_rad": robot.K,
@@ -144,8 +142,37 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
     out.append(f"  {'group':<14} {'mode':>4} {'M_Q [s^2]':>12} {'locked [Hz]':>12} {'free [Hz]':>10}")
     for m in s["modes"]:
         name = "[" + ", ".join(m["joints"]) + "]"
-        for j, (mq, lk) in enumerate(zip(m["M_Q_s2"], m["locked_hz"])):
+        for j, (mq, lk) in enumerate(zip(m["M_Q_s2"], m["locked_hz"], strict=False)):
             fr_hz = sorted(m["free_hz"], reverse=True)[j]
             out.append(f"  {name:<14} {j + 1:>4} {mq:>12.4g} {lk:>12.4g} {fr_hz:>10.4g}")
     out.append("  locked: motors held; free: motors free (rotor inertia J included)")
+    return "\n".join(out)
+
+
+def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
+    """A readable page about a design: per mode the modal data and poles, then the gains."""
+    out = [f"{gains.method.upper()} design for {robot.name} ({gains.spec.get('rule', '?')} rule)"]
+    out.append(f"lambda_J = {gains.lambda_J:.6g} s^2 (shaped motor inertia lambda_J K, eq. 22)")
+    for g in gains.groups:
+        out.append(
+            f"group [{', '.join(g.joints)}]: lambda_D = {g.lambda_D:.4g} s, "
+            f"D deviates from lambda_D K by {100 * g.damping_deviation:.1f} % "
+            f"({100 * g.modal_damping_coupling:.1f} % not modal)"
+        )
+    out.append("\nModes (by group, then ascending M_Q)")
+    out.append(
+        f"  {'mode':>4} {'joints':<12} {'M_Q [s^2]':>10} {'open [Hz]':>9} {'poles [Hz]':>22} {'zeta':>11}"
+        f" {'k_P':>9} {'k_D [s]':>9} {'k_T':>9} {'k_S [s]':>10}"
+    )
+    for i, m in enumerate(gains.modes):
+        hz = np.sort(m.designed_hz)
+        z = np.sort(m.damping_ratios)
+        out.append(
+            f"  {i + 1:>4} {'[' + ','.join(m.joints) + ']':<12} {m.M_Q:>10.4g} {m.open_loop_hz:>9.4g} "
+            f"{hz[0]:>10.4g}..{hz[-1]:<10.4g} {z[0]:>5.2f}..{z[-1]:<4.2f} "
+            f"{m.k_P:>9.4g} {m.k_D:>9.4g} {m.k_T:>9.4g} {m.k_S:>10.4g}"
+        )
+    for name, unit in (("K_P", "N m/rad"), ("K_D", "N m s/rad"), ("K_T", "N m/rad"), ("K_S", "N m s/rad")):
+        out.append(f"\n{name} [{unit}] (link coordinates, eq. 29/33)")
+        out.append(format_matrix(getattr(gains, name)))
     return "\n".join(out)

@@ -1,0 +1,335 @@
+"""The result of a controller design: the gains of eq. 33 and everything that explains them.
+
+Saved as JSON. The keys ``K_P``, ``K_D``, ``K_T``, ``K_S`` (``n x n`` lists, link
+coordinates, the paper's gains of eq. 33) and ``lambda_J`` are at the top level, so a
+hand-written file with only those five keys is a valid gains file; everything else
+(the controller's model, the groups, the modes) is optional on loading.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray, as_matrix
+from ..errors import ModelFileError, ValidationError
+from ..reports.text import jsonable
+
+__all__ = ["Gains", "GroupDesign", "ModeDesign", "load_gains"]
+
+
+@dataclass(frozen=True, eq=False)
+class ModeDesign:
+    """The design of one decoupled mode (eq. 25, 27).
+
+    Attributes
+    ----------
+    group, index : int
+        The group, and the mode's place in it (ascending ``M_Q``).
+    joints : tuple of str
+        The group's joints.
+    M_Q : float
+        Modal inertia [s^2].
+    lambda_D : float
+        Modal damping ``(Q^-1 D Q^-T)_jj`` [s]; equal to the group's ``lambda_D`` when
+        ``D = lambda_D K``.
+    k_P, k_D, k_T, k_S : float
+        The modal gains of eq. 27 ([-], [s], [-], [s]).
+    poles : numpy.ndarray of complex, shape (4,)
+        The closed-loop poles of the mode model under these gains [rad/s].
+    requested : numpy.ndarray of complex or None, shape (4,)
+        The poles that were asked for (pole placement), else ``None``.
+    open_loop_hz : float
+        Natural frequency of the mode with the motor held, ``1 / (2 pi sqrt(M_Q))`` [Hz].
+    """
+
+    group: int
+    index: int
+    joints: tuple[str, ...]
+    M_Q: float
+    lambda_D: float
+    k_P: float
+    k_D: float
+    k_T: float
+    k_S: float
+    poles: np.ndarray
+    requested: np.ndarray | None
+    open_loop_hz: float
+
+    @property
+    def designed_hz(self) -> FloatArray:
+        """Natural frequencies of the closed-loop poles [Hz], shape ``(4,)``."""
+        return np.abs(self.poles) / (2.0 * np.pi)
+
+    @property
+    def damping_ratios(self) -> FloatArray:
+        """Damping ratios ``-Re(p)/|p|`` of the closed-loop poles, shape ``(4,)``."""
+        return -self.poles.real / np.abs(self.poles)
+
+
+@dataclass(frozen=True, eq=False)
+class GroupDesign:
+    """Per group: the double diagonalisation (eq. 24) and the damping fit.
+
+    Attributes
+    ----------
+    joints : tuple of str
+    indices : tuple of int
+    Q : numpy.ndarray, shape (k, k)
+        ``K_i = Q Q^T``, ``M_i = Q diag(M_Q) Q^T``.
+    M_Q : numpy.ndarray, shape (k,)
+        [s^2], ascending.
+    lambda_D : float
+        Least-squares scalar with ``D_i ~ lambda_D K_i``: ``trace(K_i^-1 D_i) / k`` [s].
+    damping_deviation : float
+        How far ``D_i`` is from ``lambda_D K_i``: ``||D_Q - lambda_D I||_F / ||D_Q||_F`` with
+        ``D_Q = Q^-1 D_i Q^-T``; zero when ``D_i`` is exactly proportional to ``K_i``.
+    modal_damping_coupling : float
+        The part of that the per-mode design cannot see: ``||offdiag(D_Q)||_F / ||D_Q||_F``.
+    """
+
+    joints: tuple[str, ...]
+    indices: tuple[int, ...]
+    Q: FloatArray
+    M_Q: FloatArray
+    lambda_D: float
+    damping_deviation: float
+    modal_damping_coupling: float
+
+
+@dataclass(eq=False)
+class Gains:
+    """Link-coordinate gains of eq. 33 with the data of their design.
+
+    Attributes
+    ----------
+    joints : tuple of str
+        Link order of the matrices.
+    K_P, K_D, K_T, K_S : numpy.ndarray, shape (n, n)
+        [N m/rad], [N m s/rad], [N m/rad], [N m s/rad]; block diagonal, symmetric for
+        a modal design (eq. 29).
+    lambda_J : float
+        Shaped motor inertia factor [s^2] (eq. 22).
+    method : str
+        ``"mimo"``, ``"siso"`` or ``"file"`` (loaded without design data).
+    spec : dict
+        How the modal gains were chosen (``{"rule": "poles" | "bandwidth" | "lqr" |
+        "modal_gains", ...}``).
+    K_c, D_c, J_c : numpy.ndarray or None, shape (n, n)
+        The model the control law uses for ``K^-1 tau``, ``theta_d`` (eq. 39) and the
+        torque feedback (eq. 22): the robot's ``K, D, J`` for MIMO, their diagonals for
+        SISO; ``None`` means "the robot's".
+    groups : list of GroupDesign
+    modes : list of ModeDesign
+        In design order: by group, then ascending ``M_Q``.
+    configuration : numpy.ndarray or None, shape (n,)
+        Where ``M`` was taken for the design [rad].
+    """
+
+    joints: tuple[str, ...]
+    K_P: FloatArray
+    K_D: FloatArray
+    K_T: FloatArray
+    K_S: FloatArray
+    lambda_J: float
+    method: str = "file"
+    spec: dict[str, Any] = field(default_factory=dict)
+    K_c: FloatArray | None = None
+    D_c: FloatArray | None = None
+    J_c: FloatArray | None = None
+    groups: list[GroupDesign] = field(default_factory=list)
+    modes: list[ModeDesign] = field(default_factory=list)
+    configuration: FloatArray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+    def controller_model(
+        self, K: FloatArray, D: FloatArray, J: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(K_c, D_c, J_c)``: the gains' own controller model, or the given robot matrices."""
+        return (
+            K if self.K_c is None else self.K_c,
+            D if self.D_c is None else self.D_c,
+            J if self.J_c is None else self.J_c,
+        )
+
+    def is_symmetric(self, rtol: float = 1e-9) -> bool:
+        """True when all four gain matrices are symmetric (eq. 29 guarantees it for modal designs)."""
+        return all(
+            np.max(np.abs(G - G.T)) <= rtol * max(1.0, float(np.max(np.abs(G))))
+            for G in (self.K_P, self.K_D, self.K_T, self.K_S)
+        )
+
+    # ------------------------------------------------------------------ JSON
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON content (see module doc)."""
+
+        def c(z: np.ndarray | None) -> Any:
+            return None if z is None else [[float(v.real), float(v.imag)] for v in z]
+
+        out: dict[str, Any] = {
+            "K_P": self.K_P,
+            "K_D": self.K_D,
+            "K_T": self.K_T,
+            "K_S": self.K_S,
+            "lambda_J": self.lambda_J,
+            "joints": list(self.joints),
+            "method": self.method,
+            "spec": self.spec,
+            "units": {
+                "K_P": "N m/rad",
+                "K_D": "N m s/rad",
+                "K_T": "N m/rad",
+                "K_S": "N m s/rad",
+                "lambda_J": "s^2",
+                "poles": "rad/s as [re, im]",
+                "M_Q": "s^2",
+            },
+        }
+        if self.K_c is not None and self.D_c is not None and self.J_c is not None:
+            out["controller_model"] = {"K": self.K_c, "D": self.D_c, "J": self.J_c}
+        if self.configuration is not None:
+            out["configuration"] = self.configuration
+        out["groups"] = [
+            {
+                "joints": list(g.joints),
+                "indices": list(g.indices),
+                "Q": g.Q,
+                "M_Q": g.M_Q,
+                "lambda_D": g.lambda_D,
+                "damping_deviation": g.damping_deviation,
+                "modal_damping_coupling": g.modal_damping_coupling,
+            }
+            for g in self.groups
+        ]
+        out["modes"] = [
+            {
+                "group": m.group,
+                "index": m.index,
+                "joints": list(m.joints),
+                "M_Q": m.M_Q,
+                "lambda_D": m.lambda_D,
+                "k_P": m.k_P,
+                "k_D": m.k_D,
+                "k_T": m.k_T,
+                "k_S": m.k_S,
+                "poles": c(m.poles),
+                "requested": c(m.requested),
+                "open_loop_hz": m.open_loop_hz,
+            }
+            for m in self.modes
+        ]
+        return jsonable(out)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the gains as JSON."""
+        path = Path(path)
+        path.write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
+        return path
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "<dict>", n: int | None = None) -> Gains:
+        """Read gains from their JSON content; ``n`` checks the matrix size against a model.
+
+        Raises
+        ------
+        ModelFileError
+            Naming ``source`` and the key for a missing key, a matrix that is not
+            ``n x n`` or not finite, or a bad ``lambda_J``.
+        """
+        if not isinstance(data, dict):
+            raise ModelFileError(source, "", f"expected a JSON object, got {type(data).__name__}")
+        for key in ("K_P", "K_D", "K_T", "K_S", "lambda_J"):
+            if key not in data:
+                raise ModelFileError(source, key, "required key is missing")
+        try:
+            mats = {k: as_matrix(data[k], k, n) for k in ("K_P", "K_D", "K_T", "K_S")}
+            sizes = {k: v.shape[0] for k, v in mats.items()}
+            if len(set(sizes.values())) != 1:
+                raise ValidationError("K_D", f"the size of K_P ({sizes['K_P']}x{sizes['K_P']})", str(sizes))
+            size = sizes["K_P"]
+            lj = data["lambda_J"]
+            if isinstance(lj, bool) or not isinstance(lj, (int, float)) or not np.isfinite(lj) or lj <= 0:
+                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj))
+            joints = tuple(data.get("joints", [f"j{i + 1}" for i in range(size)]))
+            if len(joints) != size:
+                raise ValidationError("joints", f"{size} names", f"{len(joints)}")
+            cm = data.get("controller_model")
+            K_c = D_c = J_c = None
+            if cm is not None:
+                K_c = as_matrix(cm["K"], "controller_model.K", size)
+                D_c = as_matrix(cm["D"], "controller_model.D", size)
+                J_c = as_matrix(cm["J"], "controller_model.J", size)
+            cfg = data.get("configuration")
+        except ValidationError as exc:
+            raise ModelFileError(source, exc.name, f"expected {exc.expected}, got {exc.got}") from None
+        except (KeyError, TypeError) as exc:
+            raise ModelFileError(source, "controller_model", f"expected keys K, D, J ({exc})") from None
+
+        def cz(v: Any) -> np.ndarray | None:
+            return None if v is None else np.array([complex(a, b) for a, b in v])
+
+        groups = [
+            GroupDesign(
+                tuple(g["joints"]),
+                tuple(g["indices"]),
+                np.array(g["Q"], dtype=float),
+                np.array(g["M_Q"], dtype=float),
+                float(g["lambda_D"]),
+                float(g["damping_deviation"]),
+                float(g["modal_damping_coupling"]),
+            )
+            for g in data.get("groups", [])
+        ]
+        modes = [
+            ModeDesign(
+                int(m["group"]),
+                int(m["index"]),
+                tuple(m["joints"]),
+                float(m["M_Q"]),
+                float(m["lambda_D"]),
+                float(m["k_P"]),
+                float(m["k_D"]),
+                float(m["k_T"]),
+                float(m["k_S"]),
+                np.array([complex(a, b) for a, b in m["poles"]]),
+                cz(m["requested"]),
+                float(m["open_loop_hz"]),
+            )
+            for m in data.get("modes", [])
+        ]
+        return cls(
+            joints,
+            mats["K_P"],
+            mats["K_D"],
+            mats["K_T"],
+            mats["K_S"],
+            float(lj),
+            str(data.get("method", "file")),
+            dict(data.get("spec", {})),
+            K_c,
+            D_c,
+            J_c,
+            groups,
+            modes,
+            None if cfg is None else np.asarray(cfg, dtype=float),
+        )
+
+
+def load_gains(path: str | Path, n: int | None = None) -> Gains:
+    """Load a gains JSON file; ``n`` is the model's number of joints, to check shapes."""
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelFileError(str(p), "", "no such gains file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelFileError(str(p), "", f"not a readable JSON file ({exc})") from None
+    return Gains.from_dict(data, str(p), n)

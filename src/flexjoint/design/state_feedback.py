@@ -1,0 +1,333 @@
+"""MIMO design by modal decoupling, and the SISO baseline (Sec. III, eq. 22-29 in [LeTien2007]).
+
+MIMO, per joint group ``i`` (a single joint is a group of one):
+
+1. torque feedback shapes the motor inertia to ``lambda_J K_i`` (eq. 22,
+   :mod:`~flexjoint.design.torque_shaping`);
+2. ``M_i`` is taken at the design configuration (for a constant-inertia model, ``M``
+   itself; see :func:`design_configuration`);
+3. double diagonalisation ``K_i = Q_i Q_i^T``, ``M_i = Q_i M_Q,i Q_i^T`` (eq. 24);
+4. each mode gets ``k_P, k_D, k_T, k_S`` (eq. 27) for the normalised two-mass system
+   (eq. 25), with its modal damping ``lambda_D,j = (Q_i^-1 D_i Q_i^-T)_jj``: exactly the
+   paper's ``lambda_D`` when ``D_i = lambda_D K_i``, the classical modal-damping
+   approximation otherwise (the design reports the neglected part);
+5. back to link coordinates, ``K_X,i = Q_i diag(k_X) Q_i^T`` (eq. 29).
+
+Modes are numbered by group, then by ascending ``M_Q`` (stiffest, fastest mode first).
+
+SISO (the paper's experiment): every joint is designed alone from the diagonal
+entries ``K_jj, D_jj, J_jj, M_jj`` with the same per-mode methods, giving diagonal
+gains; its control law also uses only those diagonals.
+
+Per-mode methods, exactly one of:
+
+* ``poles``: one list of four poles [rad/s] per mode, placed in closed form;
+* ``bandwidth_hz`` and ``damping``: a double pole pair at ``2 pi f`` with damping
+  ratio ``zeta`` per mode (scalars apply to every mode). Defaults, and the default
+  design: ``zeta = 1`` and ``f`` the mode's own natural frequency with the motor held,
+  ``1 / (2 pi sqrt(M_Q))``, i.e. a fourfold real pole at ``-1/sqrt(M_Q)``. The closed
+  loop is then as fast as the joint's own elasticity allows without positive joint
+  stiffness being fed back away: much faster poles of a soft mode need
+  ``1 + k_T < 0`` (the shaped joint stiffness ``K + K_T`` loses positive definiteness,
+  which the Lyapunov proof of Sec. IV needs), and critically damped poles keep the
+  torque-derivative gain ``k_S`` near ``-lambda_D (2 + k_T)``, where the proof's
+  damping condition wants it (see :mod:`flexjoint.stability`);
+* ``lqr``: ``{"Q": 4 weights or 4x4, "R": r}`` for every mode, or a list of those;
+* ``modal_gains``: explicit ``[k_P, k_D, k_T, k_S]`` per mode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray, as_vector
+from ..errors import ControllabilityError, DesignError
+from ..model.modal import double_diagonalize
+from ..model.rigid import ConstantInertia
+from ..model.robot import FlexibleJointRobot
+from .gains import Gains, GroupDesign, ModeDesign
+from .mode_gains import ComplexArray, ModeGains, bandwidth_poles, check_poles, lqr_mode, mode_poles, place_mode
+from .torque_shaping import check_lambda_J, default_lambda_J
+
+__all__ = ["DEFAULT_DAMPING", "design_configuration", "design_mimo", "design_siso", "locked_mode_hz"]
+
+#: Default damping ratio of the bandwidth rule.
+DEFAULT_DAMPING = 1.0
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """The linear design data of one group (eq. 21)."""
+
+    joints: tuple[str, ...]
+    indices: tuple[int, ...]
+    K: FloatArray
+    D: FloatArray
+    J: FloatArray
+    M: FloatArray
+
+
+def design_configuration(robot: FlexibleJointRobot, q: object | None = None) -> FloatArray:
+    """The configuration [rad], shape ``(n,)``, at which ``M`` is taken for the design.
+
+    A given ``q`` is used as it is. Otherwise, for :class:`ConstantInertia` ``M`` does not
+    depend on ``q`` and the zero configuration is returned; configuration-dependent
+    models must be given ``q`` (the worst case per group is the 7-DOF robot's job).
+    """
+    if q is not None:
+        return as_vector(q, "q", robot.n)
+    if isinstance(robot.rigid_body, ConstantInertia):
+        return np.zeros(robot.n)
+    raise DesignError("q", "a design configuration for a configuration-dependent mass matrix", "none given")
+
+
+def locked_mode_hz(M_Q: float) -> float:
+    """Natural frequency [Hz] of a mode with the motor held, ``1 / (2 pi sqrt(M_Q))`` (eq. 16)."""
+    return float(1.0 / (2.0 * np.pi * np.sqrt(M_Q)))
+
+
+def _per_mode(value: Any, n_modes: int, name: str) -> list[Any]:
+    """Broadcast a scalar (or a mapping) to every mode, or check a per-mode list."""
+    if value is None or isinstance(value, (int, float, Mapping)):
+        return [value] * n_modes
+    seq = list(value)
+    if len(seq) != n_modes:
+        raise DesignError(name, f"one value per mode ({n_modes} modes)", f"{len(seq)} values")
+    return seq
+
+
+_ModeDesigner = Callable[[int, float, float, float], tuple[ModeGains, "ComplexArray | None"]]
+
+
+def _mode_rule(
+    n_modes: int,
+    poles: Sequence[Sequence[complex]] | None,
+    bandwidth_hz: float | Sequence[float] | None,
+    damping: float | Sequence[float] | None,
+    lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
+    modal_gains: Sequence[Sequence[float]] | None,
+) -> tuple[dict[str, Any], _ModeDesigner]:
+    """Validate the per-mode method; return its record and ``f(mode, M_Q, lambda_J, lambda_D)``."""
+    chosen = [k for k, v in (("poles", poles), ("lqr", lqr), ("modal_gains", modal_gains)) if v is not None]
+    if bandwidth_hz is not None or damping is not None:
+        chosen.append("bandwidth_hz/damping")
+    if len(chosen) > 1:
+        raise DesignError("design options", "one per-mode method", f"{' and '.join(chosen)} together")
+
+    if poles is not None:
+        pole_list = list(poles)
+        if len(pole_list) != n_modes:
+            raise DesignError(
+                "poles", f"one list of four poles per mode ({n_modes} modes)", f"{len(pole_list)} list(s)"
+            )
+        checked = [check_poles(pm, where=f"poles[{i}]") for i, pm in enumerate(pole_list)]
+        spec: dict[str, Any] = {"rule": "poles", "poles": [[[z.real, z.imag] for z in pm] for pm in checked]}
+        return spec, lambda i, m, lj, d: (place_mode(m, lj, d, checked[i]), checked[i])
+
+    if lqr is not None:
+        weights = _per_mode(lqr, n_modes, "lqr")
+        try:
+            parsed = [(np.asarray(w["Q"], dtype=float), float(w["R"])) for w in weights]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DesignError("lqr", "a mapping {'Q': 4 weights or 4x4, 'R': number} per mode", repr(exc)) from None
+        spec = {"rule": "lqr", "lqr": [{"Q": Qw.tolist(), "R": R} for Qw, R in parsed]}
+        return spec, lambda i, m, lj, d: (lqr_mode(m, lj, d, *parsed[i]), None)
+
+    if modal_gains is not None:
+        mg = list(modal_gains)
+        if len(mg) != n_modes:
+            raise DesignError("modal_gains", f"[k_P, k_D, k_T, k_S] per mode ({n_modes} modes)", f"{len(mg)} entries")
+        rows = [as_vector(g, f"modal_gains[{i}]", 4) for i, g in enumerate(mg)]
+        spec = {"rule": "modal_gains", "modal_gains": [r.tolist() for r in rows]}
+        return spec, lambda i, m, lj, d: (ModeGains(*(float(v) for v in rows[i])), None)
+
+    zeta = DEFAULT_DAMPING if damping is None else damping
+    bws = _per_mode(bandwidth_hz, n_modes, "bandwidth_hz")
+    zetas = _per_mode(zeta, n_modes, "damping")
+    spec = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping": zeta}
+
+    def by_bandwidth(i: int, m: float, lj: float, d: float) -> tuple[ModeGains, ComplexArray]:
+        f = locked_mode_hz(m) if bws[i] is None else float(bws[i])
+        p = bandwidth_poles(f, float(zetas[i]))
+        return place_mode(m, lj, d, p), p
+
+    return spec, by_bandwidth
+
+
+def _design(
+    robot: FlexibleJointRobot,
+    problems: list[_Problem],
+    method: str,
+    q: FloatArray,
+    poles: Sequence[Sequence[complex]] | None,
+    bandwidth_hz: float | Sequence[float] | None,
+    damping: float | Sequence[float] | None,
+    lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
+    modal_gains: Sequence[Sequence[float]] | None,
+    lambda_J: float | None,
+) -> Gains:
+    lj = default_lambda_J([(p.J, p.K) for p in problems]) if lambda_J is None else check_lambda_J(lambda_J)
+
+    # eq. 24 per group, and the modal damping
+    modal: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+    groups: list[GroupDesign] = []
+    for p in problems:
+        Q, M_Q = double_diagonalize(p.K, p.M)
+        if np.any(M_Q <= 1e-12 * np.max(M_Q)):
+            j = int(np.argmin(M_Q))
+            raise ControllabilityError(
+                f"group {list(p.joints)} mode {j + 1}",
+                "a controllable mode (modal inertia M_Q > 0 relative to the group's largest)",
+                f"M_Q = {M_Q[j]:.3g} s^2",
+            )
+        Qi = np.linalg.inv(Q)
+        D_Q = Qi @ p.D @ Qi.T
+        lam_fit = float(np.trace(D_Q)) / len(M_Q)
+        nrm = float(np.linalg.norm(D_Q))
+        dev = float(np.linalg.norm(D_Q - lam_fit * np.eye(len(M_Q)))) / nrm
+        off = float(np.linalg.norm(D_Q - np.diag(np.diag(D_Q)))) / nrm
+        modal.append((Q, M_Q, np.diag(D_Q).copy()))
+        groups.append(GroupDesign(p.joints, p.indices, Q, M_Q, lam_fit, dev, off))
+
+    n_modes = sum(len(m[1]) for m in modal)
+    spec, mode_design = _mode_rule(n_modes, poles, bandwidth_hz, damping, lqr, modal_gains)
+
+    n = robot.n
+    K_X = {name: np.zeros((n, n)) for name in ("K_P", "K_D", "K_T", "K_S")}
+    modes: list[ModeDesign] = []
+    for gi, (p, (Q, M_Q, lam_modes)) in enumerate(zip(problems, modal, strict=True)):
+        k = np.zeros((4, len(M_Q)))
+        for j in range(len(M_Q)):
+            m, d = float(M_Q[j]), float(lam_modes[j])
+            g, requested = mode_design(len(modes), m, lj, d)
+            k[:, j] = g.as_array()
+            modes.append(
+                ModeDesign(
+                    gi,
+                    j,
+                    p.joints,
+                    m,
+                    d,
+                    g.k_P,
+                    g.k_D,
+                    g.k_T,
+                    g.k_S,
+                    mode_poles(m, lj, d, g),
+                    None if requested is None else np.sort_complex(requested),
+                    locked_mode_hz(m),
+                )
+            )
+        sel = np.ix_(p.indices, p.indices)
+        for row, name in enumerate(("K_P", "K_D", "K_T", "K_S")):
+            G = Q @ np.diag(k[row]) @ Q.T  # eq. 29
+            K_X[name][sel] = 0.5 * (G + G.T)
+
+    if method == "siso":
+        K_c, D_c, J_c = (np.diag(np.diag(A)) for A in (robot.K, robot.D, robot.J))
+    else:
+        K_c, D_c, J_c = robot.K.copy(), robot.D.copy(), robot.J.copy()
+    return Gains(
+        robot.joints,
+        K_X["K_P"],
+        K_X["K_D"],
+        K_X["K_T"],
+        K_X["K_S"],
+        lj,
+        method,
+        spec,
+        K_c,
+        D_c,
+        J_c,
+        groups,
+        modes,
+        q.copy(),
+    )
+
+
+def design_mimo(
+    robot: FlexibleJointRobot,
+    *,
+    poles: Sequence[Sequence[complex]] | None = None,
+    bandwidth_hz: float | Sequence[float] | None = None,
+    damping: float | Sequence[float] | None = None,
+    lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+    modal_gains: Sequence[Sequence[float]] | None = None,
+    lambda_J: float | None = None,
+    q: object | None = None,
+) -> Gains:
+    """Design the MIMO controller of [LeTien2007] by modal decoupling (see module doc).
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    poles
+        One list of four closed-loop poles [rad/s] per mode, in mode order.
+    bandwidth_hz, damping
+        The bandwidth rule [Hz], [-]: scalars or one value per mode.
+    lqr
+        LQR weights, ``{"Q": ..., "R": ...}`` for all modes or a list per mode.
+    modal_gains
+        Explicit ``[k_P, k_D, k_T, k_S]`` per mode.
+    lambda_J
+        Shaped inertia factor [s^2]; default half the smallest eigenvalue of ``K^-1 J``.
+    q
+        Configuration [rad] where ``M`` is taken (see :func:`design_configuration`).
+
+    Returns
+    -------
+    Gains
+        Symmetric, block-diagonal ``K_P, K_D, K_T, K_S`` with all design data.
+
+    Raises
+    ------
+    DesignError
+        For poles that are not four per mode, not stable or not conjugate-closed, a
+        ``lambda_J`` that makes the shaped inertia not positive definite, or
+        conflicting options.
+    ControllabilityError
+        For a mode with vanishing modal inertia.
+    """
+    qv = design_configuration(robot, q)
+    M = robot.mass_matrix(qv)
+    problems = [
+        _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), robot.block(M, gi))
+        for gi, g in enumerate(robot.groups)
+    ]
+    return _design(robot, problems, "mimo", qv, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
+
+
+def design_siso(
+    robot: FlexibleJointRobot,
+    *,
+    poles: Sequence[Sequence[complex]] | None = None,
+    bandwidth_hz: float | Sequence[float] | None = None,
+    damping: float | Sequence[float] | None = None,
+    lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
+    modal_gains: Sequence[Sequence[float]] | None = None,
+    lambda_J: float | None = None,
+    q: object | None = None,
+) -> Gains:
+    """Design the SISO baseline: each joint alone from the diagonals of ``K, D, J, M``.
+
+    Same options as :func:`design_mimo`; here every joint is one mode, in link order.
+    The gains are diagonal, and the control law uses the diagonal model as well.
+    """
+    qv = design_configuration(robot, q)
+    M = robot.mass_matrix(qv)
+    problems = [
+        _Problem(
+            (name,),
+            (i,),
+            robot.K[i : i + 1, i : i + 1].copy(),
+            robot.D[i : i + 1, i : i + 1].copy(),
+            robot.J[i : i + 1, i : i + 1].copy(),
+            M[i : i + 1, i : i + 1].copy(),
+        )
+        for i, name in enumerate(robot.joints)
+    ]
+    return _design(robot, problems, "siso", qv, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)

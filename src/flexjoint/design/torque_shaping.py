@@ -1,0 +1,72 @@
+"""Torque feedback that shapes the motor inertia (eq. 22 in [LeTien2007]).
+
+In link coordinates the motor side is ``u = J thdd + tau + D K^-1 dtau`` (eq. 17).
+The inner torque loop::
+
+    u = J (lambda_J K)^-1 w + (I - J (lambda_J K)^-1) (tau + D K^-1 dtau)
+
+turns it into ``w = lambda_J K thdd + tau + D K^-1 dtau`` (eq. 23, 30): the motor
+inertia looks like ``lambda_J K``, which ``K`` diagonalises together with ``M``.
+
+Default rule for ``lambda_J`` [s^2]: half the smallest generalised eigenvalue of
+``(J, K)`` over all groups, ``lambda_J = 0.5 min eig(K^-1 J)``. Then ``lambda_J K <= J``
+in the Loewner order for every group (the torque feedback lightens the motors,
+positive feedback of the joint torque) and the apparent motor inertia is at most
+half of the real one in every direction, which lifts the reachable bandwidth
+without the large feedback gains that a still smaller value would need.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from .._checks import FloatArray
+from ..errors import DesignError
+
+__all__ = [
+    "DEFAULT_LAMBDA_J_FRACTION",
+    "check_lambda_J",
+    "default_lambda_J",
+    "inertia_ratio_bounds",
+    "torque_feedback_gain",
+]
+
+#: Fraction of ``min eig(K^-1 J)`` that the default ``lambda_J`` takes.
+DEFAULT_LAMBDA_J_FRACTION = 0.5
+
+
+def inertia_ratio_bounds(J: FloatArray, K: FloatArray) -> tuple[float, float]:
+    """Smallest and largest generalised eigenvalue of ``(J, K)`` [s^2].
+
+    ``lambda_J K <= J`` holds exactly when ``lambda_J`` is at most the smallest one.
+    """
+    ev = scipy.linalg.eigh(J, K, eigvals_only=True)
+    return float(ev[0]), float(ev[-1])
+
+
+def default_lambda_J(blocks: list[tuple[FloatArray, FloatArray]], fraction: float = DEFAULT_LAMBDA_J_FRACTION) -> float:
+    """The default ``lambda_J`` [s^2] for a list of ``(J_i, K_i)`` group blocks (see module doc)."""
+    lo = min(inertia_ratio_bounds(J_i, K_i)[0] for J_i, K_i in blocks)
+    return fraction * lo
+
+
+def check_lambda_J(lambda_J: float) -> float:
+    """Validate a user's ``lambda_J``: the shaped inertia ``lambda_J K`` must be positive definite.
+
+    ``K`` is positive definite, so that is ``lambda_J > 0`` (and finite).
+    """
+    try:
+        lj = float(lambda_J)
+    except (TypeError, ValueError):
+        raise DesignError("lambda_J", "a number [s^2]", repr(lambda_J)) from None
+    if not np.isfinite(lj) or lj <= 0.0:
+        raise DesignError(
+            "lambda_J", "a positive value [s^2] (the shaped inertia lambda_J K must be positive definite)", f"{lj!r}"
+        )
+    return lj
+
+
+def torque_feedback_gain(J: FloatArray, K: FloatArray, lambda_J: float) -> FloatArray:
+    """``A = J (lambda_J K)^-1``, shape ``(n, n)``, the gain on ``w`` in eq. 22."""
+    return np.asarray(J @ np.linalg.inv(lambda_J * K))

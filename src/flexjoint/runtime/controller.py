@@ -1,0 +1,145 @@
+"""The control law as it runs on the robot: eq. 33 and 39, torque feedback eq. 22, and eq. 19.
+
+From the measured motor positions and velocities ``theta_m, dtheta_m`` (motor
+coordinates) and the joint torques and their derivatives ``tau, dtau`` (link
+coordinates, from the torque sensors)::
+
+    theta = T theta_m                                         (eq. 18)
+    theta_d = q_d + K^-1 g(q_d)                               (eq. 39)
+    w = K_P (theta_d - theta) - K_D dtheta - K_T K^-1 tau - K_S K^-1 dtau
+        + (K + K_T) K^-1 g(q_d)                               (eq. 33)
+    u = A w + (I - A)(tau + D K^-1 dtau),  A = J (lambda_J K)^-1   (eq. 22)
+    u_m = T^T u (+ friction compensation)                     (eq. 19)
+
+with ``K, D, J`` the gains' controller model (the robot's for MIMO, the diagonals
+for SISO). Everything is linear in the measurements, so the law is precomputed
+into one ``(n, 4n)`` matrix and an offset that depends on ``q_d`` only::
+
+    u_m = G [theta_m; dtheta_m; tau; dtau] + u_0(q_d)
+
+A step is one matrix-vector product into a preallocated buffer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import FloatArray, as_vector
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+
+__all__ = ["StateFeedbackController"]
+
+
+class StateFeedbackController:
+    """The full motor command of [LeTien2007] for given gains, precomputed.
+
+    Parameters
+    ----------
+    robot
+        The robot the controller runs on (for ``T`` and gravity ``g(q_d)``).
+    gains
+        The gains; their controller model is used when present.
+    q_d
+        Initial desired link position [rad], shape ``(n,)``; default zeros.
+    gravity_compensation
+        Include ``g(q_d)`` in ``theta_d`` (eq. 39) and the feedforward of eq. 33.
+
+    Attributes
+    ----------
+    G : numpy.ndarray, shape (n, 4n)
+        The gain on ``[theta_m, dtheta_m, tau, dtau]``.
+    u0 : numpy.ndarray, shape (n,)
+        The offset for the current ``q_d`` [N m].
+    theta_d : numpy.ndarray, shape (n,)
+        Desired motor position in link coordinates [rad] (eq. 39).
+    """
+
+    def __init__(
+        self,
+        robot: FlexibleJointRobot,
+        gains: Gains,
+        q_d: object | None = None,
+        *,
+        gravity_compensation: bool = True,
+    ) -> None:
+        n = robot.n
+        if gains.n != n:
+            raise ValidationError("gains", f"gains for {n} joints", f"gains for {gains.n} joints")
+        self.robot = robot
+        self.gains = gains
+        self.n = n
+        self.gravity_compensation = gravity_compensation
+        K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
+        T = robot.T
+        Kc_inv = np.linalg.inv(K_c)
+        A = J_c @ np.linalg.inv(gains.lambda_J * K_c)
+        eye = np.eye(n)
+        G = np.empty((n, 4 * n))
+        G[:, 0:n] = -T.T @ A @ gains.K_P @ T
+        G[:, n : 2 * n] = -T.T @ A @ gains.K_D @ T
+        G[:, 2 * n : 3 * n] = T.T @ (-A @ gains.K_T @ Kc_inv + (eye - A))
+        G[:, 3 * n :] = T.T @ (-A @ gains.K_S @ Kc_inv + (eye - A) @ D_c @ Kc_inv)
+        self.G = G
+        self._TtA = T.T @ A
+        self._Kc_inv = Kc_inv
+        self._KcKT_Kc_inv = (K_c + gains.K_T) @ Kc_inv
+        self._y = np.empty(4 * n)
+        self._u = np.empty(n)
+        self.u0 = np.zeros(n)
+        self.theta_d = np.zeros(n)
+        self.q_d = np.zeros(n)
+        self.set_reference(np.zeros(n) if q_d is None else q_d)
+
+    def set_reference(self, q_d: object) -> None:
+        """Set the desired link position ``q_d`` [rad], shape ``(n,)``: updates ``theta_d`` and ``u0``."""
+        qd = as_vector(q_d, "q_d", self.n)
+        self.q_d = qd.copy()
+        if self.gravity_compensation:
+            g_d = self.robot.rigid_body.gravity(qd)
+            self.theta_d = qd + self._Kc_inv @ g_d  # eq. 39
+            ff = self._KcKT_Kc_inv @ g_d  # (K + K_T) K^-1 g(q_d), eq. 33
+        else:
+            self.theta_d = qd.copy()
+            ff = np.zeros(self.n)
+        self.u0 = self._TtA @ (self.gains.K_P @ self.theta_d + ff)
+
+    def motor_command(self, theta_m: FloatArray, dtheta_m: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
+        """The motor torques ``u_m`` [N m], motor coordinates, shape ``(n,)``.
+
+        Parameters
+        ----------
+        theta_m, dtheta_m
+            Motor positions [rad] and velocities [rad/s], motor coordinates, shape ``(n,)``.
+        tau, dtau
+            Joint torques [N m] and their rates [N m/s], link coordinates, shape ``(n,)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            A buffer owned by the controller, overwritten by the next call: copy it to keep it.
+        """
+        n = self.n
+        y = self._y
+        y[:n] = theta_m
+        y[n : 2 * n] = dtheta_m
+        y[2 * n : 3 * n] = tau
+        y[3 * n :] = dtau
+        np.dot(self.G, y, out=self._u)
+        self._u += self.u0
+        return self._u
+
+    def modal_command(self, theta: FloatArray, dtheta: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
+        """``w`` of eq. 33 [N m], link coordinates, computed term by term (for checks, not speed)."""
+        K_c, _, _ = self.gains.controller_model(self.robot.K, self.robot.D, self.robot.J)
+        g = self.gains
+        g_d = self.robot.rigid_body.gravity(self.q_d) if self.gravity_compensation else np.zeros(self.n)
+        Ki = np.linalg.inv(K_c)
+        return np.asarray(
+            g.K_P @ (self.theta_d - theta)
+            - g.K_D @ dtheta
+            - g.K_T @ Ki @ tau
+            - g.K_S @ Ki @ dtau
+            + (K_c + g.K_T) @ Ki @ g_d
+        )
