@@ -248,6 +248,15 @@ def _design(
     )
 
 
+def _certified(robot: FlexibleJointRobot, method: str, q: object | None, margin: float, *others: Any) -> Gains:
+    if any(o is not None for o in others):
+        raise DesignError("certified", "no other per-mode options (the search chooses them)", "options given")
+    # the certified search lives with the certificate (stability depends on design, not back)
+    from ..stability.certified import certified_design
+
+    return certified_design(robot, method=method, margin=margin, q=q).gains
+
+
 def design_mimo(
     robot: FlexibleJointRobot,
     *,
@@ -258,6 +267,8 @@ def design_mimo(
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
+    certified: bool = False,
+    margin: float = 0.05,
 ) -> Gains:
     """Design the MIMO controller of [LeTien2007] by modal decoupling (see module doc).
 
@@ -277,6 +288,12 @@ def design_mimo(
         Shaped inertia factor [s^2]; default half the smallest eigenvalue of ``K^-1 J``.
     q
         Configuration [rad] where ``M`` is taken (see :func:`design_configuration`).
+    certified
+        Search the fastest design whose stability certificate holds with ``margin``
+        (:func:`flexjoint.stability.certified.certified_design`); the other per-mode
+        options must then be left out.
+    margin
+        Smallest accepted margin of every certificate condition, with ``certified``.
 
     Returns
     -------
@@ -292,6 +309,8 @@ def design_mimo(
     ControllabilityError
         For a mode with vanishing modal inertia.
     """
+    if certified:
+        return _certified(robot, "mimo", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
     qv = design_configuration(robot, q)
     M = robot.mass_matrix(qv)
     problems = [
@@ -311,12 +330,16 @@ def design_siso(
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
+    certified: bool = False,
+    margin: float = 0.05,
 ) -> Gains:
     """Design the SISO baseline: each joint alone from the diagonals of ``K, D, J, M``.
 
     Same options as :func:`design_mimo`; here every joint is one mode, in link order.
     The gains are diagonal, and the control law uses the diagonal model as well.
     """
+    if certified:
+        return _certified(robot, "siso", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
     qv = design_configuration(robot, q)
     M = robot.mass_matrix(qv)
     problems = [

@@ -50,8 +50,8 @@ def double_diagonalize(K: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatA
     K = check_positive_definite(as_matrix(K, "K"), "K")
     M = check_positive_definite(as_matrix(M, "M", K.shape[0]), "M")
     L = np.linalg.cholesky(K)
-    Li_M = scipy.linalg.solve_triangular(L, M, lower=True)
-    S = scipy.linalg.solve_triangular(L, Li_M.T, lower=True)  # L^-1 M L^-T
+    L_inv = np.linalg.inv(L)  # small blocks: one inverse beats two triangular solves in overhead
+    S = L_inv @ M @ L_inv.T  # L^-1 M L^-T
     m, V = np.linalg.eigh(0.5 * (S + S.T))
     Q = L @ V
     # a deterministic sign per mode: largest-magnitude entry positive

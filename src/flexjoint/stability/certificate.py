@@ -1,0 +1,234 @@
+"""The stability certificate: does the Lyapunov proof of [LeTien2007] apply, by how much, and if not, why.
+
+:func:`certify` evaluates every condition of :mod:`.conditions` per joint group, the
+Lipschitz constant ``alpha`` of gravity (:mod:`.lipschitz`), and the linearised
+closed loop at ``q_d`` (:mod:`.linear`). The verdict:
+
+* ``certified``: the paper's proof applies and every condition holds, so
+  ``[theta_d, 0, q_d, 0]`` is globally asymptotically stable for the nonlinear robot
+  (with exact friction compensation, as the paper assumes). The proof applies when the
+  controller runs with the plant's own model, so that torque feedback shapes the motor
+  inertia to exactly ``lambda_J K`` (eq. 22, 36), and ``W B``, ``W K_P`` are symmetric (eq. 48);
+* ``locally stable only``: some condition fails, but the linearisation at ``q_d`` is
+  stable (the conditions are sufficient, not necessary);
+* ``unstable``: the linearisation has an eigenvalue with non-negative real part.
+
+Beyond the paper, the same Lyapunov function is evaluated on the *effective* loop of
+a controller with another model (:mod:`.effective`): when every other condition holds
+there, ``extended_certified`` is true. A SISO controller that uses its joints' own
+diagonal stiffness can be covered that way although the paper's proof, written for
+diagonal plants, does not apply to it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .._checks import FloatArray, as_vector
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..reports.text import jsonable
+from .conditions import Condition, exactness_margin, matrix_conditions
+from .effective import effective_loop
+from .linear import closed_loop_eigenvalues
+from .lipschitz import LipschitzResult, gravity_lipschitz
+
+__all__ = ["Certificate", "certify"]
+
+_MODEL_EQ = "22, 36"
+_MODEL_TOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """The result of :func:`certify`.
+
+    Attributes
+    ----------
+    conditions : list of Condition
+        One row per condition and group.
+    alpha : LipschitzResult
+        ``alpha`` [N m/rad] and how it was found.
+    eigenvalues : numpy.ndarray of complex, shape (4n,)
+        Of the closed loop linearised at ``q_d`` with gravity [rad/s].
+    q_d : numpy.ndarray, shape (n,)
+        The desired position analysed [rad].
+    paper_proof_applies : bool
+        The controller uses the plant's model (eq. 22, 36) and the symmetry conditions
+        (eq. 48) hold in every group.
+    """
+
+    conditions: list[Condition]
+    alpha: LipschitzResult
+    eigenvalues: NDArray[np.complex128]
+    q_d: FloatArray
+    paper_proof_applies: bool
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def certified(self) -> bool:
+        """All conditions hold: the paper's proof applies and gives global asymptotic stability."""
+        return self.paper_proof_applies and all(c.holds for c in self.conditions)
+
+    @property
+    def extended_certified(self) -> bool:
+        """The Lyapunov conditions hold on the effective loop, whatever the controller's model."""
+        return all(c.holds for c in self.conditions if c.equation != _MODEL_EQ)
+
+    @property
+    def locally_stable(self) -> bool:
+        """Every eigenvalue of the linearisation at ``q_d`` has a negative real part."""
+        return bool(np.all(self.eigenvalues.real < 0.0))
+
+    @property
+    def verdict(self) -> str:
+        """``"certified"``, ``"locally stable only"`` or ``"unstable"``."""
+        if self.certified:
+            return "certified"
+        return "locally stable only" if self.locally_stable else "unstable"
+
+    @property
+    def decay_rate(self) -> float:
+        """``min(-Re(eig))`` [1/s]: the slowest exponential rate of the linearisation."""
+        return float(np.min(-self.eigenvalues.real))
+
+    def limiting(self) -> Condition:
+        """The condition with the smallest margin."""
+        return min(self.conditions, key=lambda c: c.margin)
+
+    def failed(self) -> list[Condition]:
+        """The conditions that do not hold."""
+        return [c for c in self.conditions if not c.holds]
+
+    def natural_frequencies_hz(self) -> FloatArray:
+        """``|eig| / 2 pi`` [Hz], shape ``(4n,)``."""
+        return np.abs(self.eigenvalues) / (2.0 * np.pi)
+
+    def damping_ratios(self) -> FloatArray:
+        """``-Re(eig) / |eig|``, shape ``(4n,)``."""
+        return -self.eigenvalues.real / np.maximum(np.abs(self.eigenvalues), np.finfo(float).tiny)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON content: ``certified``, ``locally_stable``, ``alpha``, ``conditions`` and more."""
+        return jsonable(
+            {
+                "certified": self.certified,
+                "locally_stable": self.locally_stable,
+                "verdict": self.verdict,
+                "paper_proof_applies": self.paper_proof_applies,
+                "extended_certified": self.extended_certified,
+                "alpha": self.alpha.alpha,
+                "alpha_method": self.alpha.method,
+                "alpha_configuration": self.alpha.q,
+                "alpha_samples": self.alpha.samples,
+                "q_d": self.q_d,
+                "conditions": [
+                    {
+                        "name": c.name,
+                        "equation": c.equation,
+                        "group": list(c.group),
+                        "margin": c.margin,
+                        "holds": c.holds,
+                        "meaning": c.meaning,
+                    }
+                    for c in self.conditions
+                ],
+                "eigenvalues": [[float(z.real), float(z.imag)] for z in self.eigenvalues],
+                "natural_frequencies_hz": self.natural_frequencies_hz(),
+                "damping_ratios": self.damping_ratios(),
+                "decay_rate_per_s": self.decay_rate,
+                "notes": self.notes,
+            }
+        )
+
+
+def certify(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    *,
+    alpha: float | LipschitzResult | None = None,
+    q_d: object | None = None,
+) -> Certificate:
+    """Check the Lyapunov conditions of [LeTien2007] for a robot under given gains.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller (the gains' own controller model is taken into account).
+    alpha
+        Lipschitz constant of gravity [N m/rad]; default: computed (exact for constant
+        inertia, sampled and refined otherwise).
+    q_d
+        Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation; default zeros.
+
+    Returns
+    -------
+    Certificate
+    """
+    n = robot.n
+    if gains.n != n:
+        raise ValidationError("gains", f"gains for {n} joints", f"gains for {gains.n} joints")
+    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    if alpha is None:
+        lip = gravity_lipschitz(robot.rigid_body)
+    elif isinstance(alpha, LipschitzResult):
+        lip = alpha
+    else:
+        a = float(alpha)
+        if not np.isfinite(a) or a < 0.0:
+            raise ValidationError("alpha", "a non-negative Lipschitz constant [N m/rad]", repr(alpha))
+        lip = LipschitzResult(a, None, "user", 0)
+    loop = effective_loop(robot, gains)
+    K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
+    mismatch = max(
+        float(np.linalg.norm(C - P)) / float(np.linalg.norm(P))
+        for C, P in ((K_c, robot.K), (D_c, robot.D), (J_c, robot.J))
+    )
+    conditions: list[Condition] = [
+        Condition(
+            "the controller uses the plant's K, D, J: torque feedback shapes the motor inertia to lambda_J K",
+            _MODEL_EQ,
+            mismatch <= _MODEL_TOL,
+            exactness_margin(mismatch, _MODEL_TOL),
+            "1 when the models match (relative 1e-9), else minus the relative mismatch",
+            robot.joints,
+        )
+    ]
+    for g in robot.groups:
+        conditions.extend(matrix_conditions(loop, lip.alpha, g.indices, g.joints))
+    symmetric = all(c.holds for c in conditions if c.equation == "48" and "symmetric" in c.name)
+    notes: list[str] = []
+    if not conditions[0].holds:
+        notes.append(
+            "the controller's model of K, D, J differs from the plant's (as a SISO controller's diagonal "
+            "model does): the paper's proof does not apply; 'extended_certified' evaluates the same "
+            "Lyapunov function on the effective closed loop"
+        )
+    if not symmetric:
+        notes.append(
+            "W B or W K_P is not symmetric: V of eq. 41 is no energy function and the paper's proof does not apply"
+        )
+    g_d = robot.rigid_body.gravity(qd)
+    off = np.linalg.solve(loop.K_c, g_d) - np.linalg.solve(loop.K, g_d)
+    scale = 1.0 + float(np.linalg.norm(np.linalg.solve(loop.K, g_d)))
+    rel = float(np.linalg.norm(off)) / scale
+    conditions.append(
+        Condition(
+            "controller's theta_d = q_d + K^-1 g(q_d) with the plant's K",
+            "39",
+            rel <= _MODEL_TOL,
+            exactness_margin(rel, _MODEL_TOL),
+            "1 when theta_d matches (relative 1e-9), else minus the relative offset (the rest position moves)",
+            robot.joints,
+        )
+    )
+    if not conditions[-1].holds:
+        notes.append("the controller's model of K misplaces theta_d under gravity: the robot rests away from q_d")
+    notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
+    eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
+    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes)

@@ -1,0 +1,168 @@
+"""The sufficient conditions of the Lyapunov proof (Sec. IV of [LeTien2007]), re-derived.
+
+All are evaluated on the closed loop in the paper's form (:mod:`.effective`), with the
+robot's actual ``K`` and ``D`` (the paper notes that stability holds for any positive
+definite ``D``), per joint group. ``P = W K_P`` and ``W = K (K + K_T)^-1``.
+
+* eq. 48, symmetry: ``W B`` and ``W K_P`` must be symmetric, or ``V`` (eq. 41) is no
+  energy function and the proof does not apply. Modal gains (eq. 29) with a matched
+  controller model make them symmetric; diagonal SISO gains on a coupled joint do not.
+* eq. 48 / 42, 43: ``W B > 0`` and ``P > 0``. With symmetric gains and the plant's model,
+  ``W B = lambda_J K (K + K_T)^-1 K`` is congruent to ``(K + K_T)^-1``, so ``W B > 0`` is
+  eq. 43 (``K + K_T > 0``); in general it is ``W B`` that the energy needs.
+* eq. 44: ``K - alpha I > 0``.
+* eq. 52: ``V_1`` positive definite. Its Hessian in ``(theta~, q~)`` is
+  ``[[K + P, -K], [-K, K - alpha I]]`` (the printed off-diagonal sign is wrong); by the
+  Schur complement this is eq. 54, ``alpha I < K (K + K_T + K_P)^-1 K_P`` (= ``K - K (K + P)^-1 K``),
+  whose scalar form is eq. 45.
+* eq. 60-64: ``-dV/dt`` positive definite in ``(dtheta, dq)``: with
+  ``X = W (K_D + K_S + D)`` and ``Y = W (K_S + D) + D`` its matrix is
+  ``[[sym(X), -Y/2], [-Y^T/2, D]]`` (eq. 61 writes ``K`` for ``K_i``). The Schur form is
+  ``D > Y^T sym(X)^-1 Y / 4`` (eq. 63). For one joint this is eq. 46 *corrected*:
+  ``k_D > (k k_S + 2 k d + d k_T)^2 / (4 d k (k + k_T)) - k_S - d``; eq. 46 as printed,
+  ``(K_S K - K_T)^2 / (4 K D (K_T + K))``, adds a stiffness to a stiffness times a damping.
+
+Margins. A positive definite condition reports the smallest eigenvalue of its
+matrix after scaling the diagonal to one (``S~ = diag(S)^-1/2 S diag(S)^-1/2``): 1 for
+a diagonal matrix, 0 on the boundary, negative when violated (or, with a
+non-positive diagonal entry, that entry over the largest one). It does not depend on
+units or on the scale of the gains. The gravity conditions (44, 54) report
+``1 - alpha / alpha_max``: the fraction of the gravity headroom left (-1 when the
+matrix has no positive headroom at all). Symmetry reports
+1 when it holds within its tolerance, else minus the relative asymmetry, so that
+-0.3 reads "30 % asymmetric".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import FloatArray
+from .effective import EffectiveLoop
+
+__all__ = ["SYMMETRY_TOL", "Condition", "exactness_margin", "matrix_conditions", "pd_margin", "siso_conditions"]
+
+#: Relative asymmetry ``||S - S^T||_F / ||S||_F`` accepted as symmetric.
+SYMMETRY_TOL = 1e-8
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One condition of the proof.
+
+    Attributes
+    ----------
+    name : str
+        What it says, in words.
+    equation : str
+        The paper's equation number(s).
+    holds : bool
+    margin : float
+        Meaning given by ``meaning``; positive when it holds.
+    meaning : str
+    group : tuple of str
+        The joints of the group it is about.
+    """
+
+    name: str
+    equation: str
+    holds: bool
+    margin: float
+    meaning: str
+    group: tuple[str, ...]
+
+
+def _sym(S: FloatArray) -> FloatArray:
+    return 0.5 * (S + S.T)
+
+
+def pd_margin(S: FloatArray) -> float:
+    """Smallest eigenvalue of the symmetric part of ``S`` after unit-diagonal scaling (see module doc)."""
+    S = _sym(S)
+    d = np.diag(S)
+    if np.any(d <= 0.0):
+        return float(np.min(d) / max(float(np.max(np.abs(d))), np.finfo(float).tiny))
+    s = 1.0 / np.sqrt(d)
+    return float(np.linalg.eigvalsh(S * s[:, None] * s[None, :])[0])
+
+
+def exactness_margin(deviation: float, tol: float) -> float:
+    """Margin of an equality condition: 1 within ``tol``, else ``-deviation`` (relative)."""
+    return 1.0 if deviation <= tol else -float(deviation)
+
+
+def _asymmetry(S: FloatArray) -> float:
+    nrm = float(np.linalg.norm(S))
+    return float(np.linalg.norm(S - S.T)) / nrm if nrm > 0 else 0.0
+
+
+def _headroom(alpha: float, S: FloatArray) -> tuple[float, float]:
+    """``(alpha_max, 1 - alpha/alpha_max)`` with ``alpha_max = lambda_min(sym(S))``."""
+    amax = float(np.linalg.eigvalsh(_sym(S))[0])
+    if amax <= 0.0:
+        return amax, -1.0  # no headroom at all: violated for any alpha >= 0
+    return amax, 1.0 - alpha / amax
+
+
+_PD = "smallest eigenvalue after unit-diagonal scaling (1 decoupled, 0 boundary)"
+_HEAD = "1 - alpha / alpha_max: fraction of the gravity headroom left"
+_SYM = "1 when symmetric (relative asymmetry <= 1e-8), else minus the relative asymmetry"
+
+
+def matrix_conditions(
+    loop: EffectiveLoop, alpha: float, indices: tuple[int, ...], joints: tuple[str, ...]
+) -> list[Condition]:
+    """Every condition for one group (the block ``indices`` of the effective loop)."""
+    ix = np.ix_(indices, indices)
+    K, D, B = loop.K[ix], loop.D[ix], loop.B[ix]
+    K_P, K_D, K_T, K_S = loop.K_P[ix], loop.K_D[ix], loop.K_T[ix], loop.K_S[ix]
+    k = len(indices)
+    eye = np.eye(k)
+    W = K @ np.linalg.inv(K + K_T)
+    WB, P = W @ B, W @ K_P
+    single = k == 1
+    out: list[Condition] = []
+
+    def add(name: str, eq_single: str, eq_group: str, margin: float, meaning: str, holds: bool | None = None) -> None:
+        ok = margin > 0.0 if holds is None else holds
+        out.append(Condition(name, eq_single if single else eq_group, bool(ok), float(margin), meaning, joints))
+
+    for name, S in (("W B symmetric (motor kinetic energy)", WB), ("W K_P symmetric (controller potential)", P)):
+        asym = _asymmetry(S)
+        add(name, "48", "48", exactness_margin(asym, SYMMETRY_TOL), _SYM, asym <= SYMMETRY_TOL)
+    add("W B positive definite (motor kinetic energy)", "43", "43, 48", pd_margin(WB), _PD)
+    add("W K_P positive definite (controller potential)", "42", "48", pd_margin(P), _PD)
+    _, m44 = _headroom(alpha, K)
+    add("joint stiffness holds the robot against gravity, K > alpha I", "44", "44", m44, _HEAD)
+    Ps = _sym(P)
+    H_V = np.block([[K + Ps, -K], [-K, K - alpha * eye]])
+    add("V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), _PD)
+    S54 = K - K @ np.linalg.solve(K + Ps, K)  # = K (K + K_T + K_P)^-1 K_P for symmetric P
+    _, m54 = _headroom(alpha, S54)
+    add("controlled stiffness holds the robot, alpha I < K (K + K_T + K_P)^-1 K_P", "45", "53, 54", m54, _HEAD)
+    X = W @ (K_D + K_S + D)
+    Y = W @ (K_S + D) + D
+    H_dV = np.block([[_sym(X), -0.5 * Y], [-0.5 * Y.T, _sym(D)]])
+    add("-dV/dt positive definite (enough damping)", "46", "60-64", pd_margin(H_dV), _PD)
+    return out
+
+
+def siso_conditions(
+    k: float, d: float, k_P: float, k_D: float, k_T: float, k_S: float, alpha: float
+) -> dict[str, bool]:
+    """The scalar conditions of one joint (eq. 42-46, 46 corrected), in physical units.
+
+    Parameters are the joint's ``k`` [N m/rad], ``d`` [N m s/rad] and the gains
+    ``k_P, k_T`` [N m/rad], ``k_D, k_S`` [N m s/rad] acting on the plant (``B = lambda_J k``
+    positive is assumed), and ``alpha`` [N m/rad].
+    """
+    out = {"42": k_P > 0.0, "43": k + k_T > 0.0, "44": alpha < k}
+    out["45"] = out["42"] and out["43"] and alpha < k * k_P / (k_P + k_T + k)
+    if out["43"] and d > 0.0:
+        bound = (k * k_S + 2.0 * k * d + d * k_T) ** 2 / (4.0 * d * k * (k + k_T)) - k_S - d
+        out["46"] = k_D > bound
+    else:
+        out["46"] = False
+    return out

@@ -1,0 +1,68 @@
+"""The closed loop written in the paper's form (eq. 36-38 of [LeTien2007]), for any gains.
+
+The stability analysis of Sec. IV assumes that torque feedback has made the motor
+side ``lambda_J K thdd + K Delta + D dDelta = w`` (eq. 36) and that eq. 38 acts on it
+with the plant's own ``K``. A controller whose model ``(K_c, D_c, J_c)`` differs from
+the plant (the SISO baseline uses the diagonals) still gives a closed loop of the
+same shape, derived here from eq. 17, 22 and 33 with ``A = J_c (lambda_J K_c)^-1``::
+
+    B thdd = K_P (theta_d - theta) - K_D dtheta - (K + K_T') Delta - (K_S' + D) dDelta + ...
+
+    B    = A^-1 J                                 (shaped motor inertia; lambda_J K when matched)
+    K_T' = K_T K_c^-1 K                           (effective torque gain)
+    K_S' = K_S K_c^-1 K + A^-1 D - (A^-1 - I) D_c K_c^-1 K - D
+
+and the gravity feed-forward ``(K_c + K_T) K_c^-1 g(q_d)`` equals ``(K + K_T') K^-1 g(q_d)``
+exactly. With the plant's model all three reduce to the paper's ``lambda_J K``,
+``K_T``, ``K_S``. The Lyapunov function and every condition are then evaluated on
+``(B, K_P, K_D, K_T', K_S')`` with the robot's actual ``K`` and ``D``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..design.gains import Gains
+from ..model.robot import FlexibleJointRobot
+
+__all__ = ["EffectiveLoop", "effective_loop"]
+
+
+@dataclass(frozen=True)
+class EffectiveLoop:
+    """The closed loop in the form of eq. 36-38, link coordinates, all ``(n, n)``.
+
+    Attributes
+    ----------
+    K, D : plant stiffness [N m/rad] and damping [N m s/rad].
+    B : shaped motor inertia [kg m^2] (``lambda_J K`` when the controller model matches).
+    K_P, K_D, K_T, K_S : effective gains [N m/rad], [N m s/rad], [N m/rad], [N m s/rad].
+    W : ``K (K + K_T)^-1`` [-].
+    K_c : the controller's stiffness model, used in ``theta_d`` (eq. 39).
+    """
+
+    K: FloatArray
+    D: FloatArray
+    B: FloatArray
+    K_P: FloatArray
+    K_D: FloatArray
+    K_T: FloatArray
+    K_S: FloatArray
+    W: FloatArray
+    K_c: FloatArray
+
+
+def effective_loop(robot: FlexibleJointRobot, gains: Gains) -> EffectiveLoop:
+    """Rewrite plant plus controller in the paper's form (see module doc)."""
+    K, D, J = robot.K, robot.D, robot.J
+    K_c, D_c, J_c = gains.controller_model(K, D, J)
+    Kc_inv = np.linalg.inv(K_c)
+    A_inv = np.linalg.inv(J_c @ np.linalg.inv(gains.lambda_J * K_c))  # = lambda_J K_c J_c^-1
+    B = A_inv @ J
+    K_T = gains.K_T @ Kc_inv @ K
+    K_S = gains.K_S @ Kc_inv @ K + A_inv @ D - (A_inv - np.eye(robot.n)) @ D_c @ Kc_inv @ K - D
+    W = K @ np.linalg.inv(K + K_T)
+    return EffectiveLoop(K, D, B, gains.K_P, gains.K_D, K_T, K_S, W, K_c)
