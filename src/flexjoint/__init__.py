@@ -32,11 +32,12 @@ from .model import (
     save_model,
 )
 from .runtime import StateFeedbackController
-from .stability import closed_loop_eigenvalues, closed_loop_matrix
+from .stability import Certificate, LyapunovFunction, certify, closed_loop_eigenvalues, closed_loop_matrix
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "Certificate",
     "ConstantInertia",
     "ControllabilityError",
     "DesignError",
@@ -45,6 +46,7 @@ __all__ = [
     "Friction",
     "Gains",
     "JointGroup",
+    "LyapunovFunction",
     "ModelFileError",
     "Motors",
     "NotPositiveDefiniteError",
@@ -57,6 +59,7 @@ __all__ = [
     "ValidationError",
     "__version__",
     "available_models",
+    "certify",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
     "design_mimo",

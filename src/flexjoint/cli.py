@@ -13,11 +13,13 @@ from typing import Annotated, Any
 import typer
 
 from . import __version__
-from .design.gains import Gains
+from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
 from .errors import DesignError, FlexJointError
 from .model.io import available_models, load_model
-from .reports.text import design_text, model_summary, model_text
+from .reports.text import certificate_text, design_text, model_summary, model_text
+from .stability.certificate import certify
+from .stability.certified import certified_design
 
 app = typer.Typer(
     add_completion=False,
@@ -116,10 +118,16 @@ def _design_from_options(
     lqr_q: str | None,
     lqr_r: float | None,
     lambda_j: float | None,
+    certified: bool = False,
+    margin: float = 0.05,
 ) -> tuple[Any, Gains]:
     robot = load_model(model)
     if method not in ("mimo", "siso"):
         raise DesignError("--method", "'mimo' or 'siso'", repr(method))
+    if certified:
+        if any(o is not None for o in (poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j)):
+            raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
+        return robot, certified_design(robot, method=method, margin=margin).gains
     kwargs: dict[str, Any] = {"lambda_J": lambda_j}
     if poles is not None:
         kwargs["poles"] = _parse_poles(poles)
@@ -156,6 +164,10 @@ def design_cmd(
     lambda_j: Annotated[
         float | None, typer.Option("--lambda-j", help="Shaped inertia factor lambda_J [s^2] (eq. 22).")
     ] = None,
+    certified: Annotated[
+        bool, typer.Option("--certified", help="Search the fastest design whose stability certificate holds.")
+    ] = False,
+    margin: Annotated[float, typer.Option("--margin", help="Smallest certificate margin for --certified.")] = 0.05,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
 ) -> None:
@@ -163,7 +175,9 @@ def design_cmd(
 
     Example: flexjoint design testbed-45 --method siso -o siso.json
     """
-    robot, gains = _design_from_options(model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j)
+    robot, gains = _design_from_options(
+        model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin
+    )
     if output is not None:
         gains.save(output)
     if as_json:
@@ -172,6 +186,31 @@ def design_cmd(
         typer.echo(design_text(robot, gains))
         if output is not None:
             typer.echo(f"\ngains written to {output}")
+
+
+@app.command("certify")
+def certify_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    alpha: Annotated[
+        float | None, typer.Option("--alpha", help="Lipschitz constant of gravity [N m/rad] (default: computed).")
+    ] = None,
+    strict: Annotated[bool, typer.Option("--strict", help="Exit with code 3 when not certified.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Check the Lyapunov conditions of the paper for a model and gains, with margins.
+
+    Example: flexjoint design testbed-45 -o g.json && flexjoint certify testbed-45 --gains g.json
+    """
+    robot = load_model(model)
+    gains = load_gains(gains_file, robot.n)
+    cert = certify(robot, gains, alpha=alpha)
+    if as_json:
+        _print_json(cert.to_dict())
+    else:
+        typer.echo(certificate_text(robot, cert))
+    if strict and not cert.certified:
+        raise typer.Exit(3)
 
 
 def main(argv: list[str] | None = None) -> int:

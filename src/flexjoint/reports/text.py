@@ -176,3 +176,35 @@ def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
         out.append(f"\n{name} [{unit}] (link coordinates, eq. 29/33)")
         out.append(format_matrix(getattr(gains, name)))
     return "\n".join(out)
+
+
+def certificate_text(robot: FlexibleJointRobot, cert: Any) -> str:
+    """A readable page about a stability certificate."""
+    lip = cert.alpha
+    head = {
+        "certified": "CERTIFIED: the paper's Lyapunov proof applies and every condition holds",
+        "locally stable only": "NOT CERTIFIED, locally stable: the linearisation at q_d is stable",
+        "unstable": "UNSTABLE: the linearisation at q_d has an eigenvalue with Re >= 0",
+    }[cert.verdict]
+    out = [f"{robot.name}: {head}"]
+    where = "" if lip.q is None else f" at q = {np.round(lip.q, 4).tolist()} rad"
+    out.append(f"alpha = {lip.alpha:.6g} N m/rad ({lip.method}{where})")
+    if not cert.certified and cert.extended_certified:
+        out.append("extended analysis (effective gains): the Lyapunov conditions hold on the effective loop")
+    out.append(f"\n  {'eq.':<7} {'holds':<6} {'margin':>9}  condition [group]")
+    for c in cert.conditions:
+        out.append(
+            f"  {c.equation:<7} {'yes' if c.holds else 'NO':<6} {c.margin:>9.4g}  {c.name} [{', '.join(c.group)}]"
+        )
+    out.append("\nmargins:")
+    out.extend(f"  {m}" for m in sorted({c.meaning for c in cert.conditions}))
+    lim = cert.limiting()
+    out.append(f"smallest margin: eq. {lim.equation}, {lim.name} ({lim.margin:.4g})")
+    out.append(f"\nLinearised closed loop at q_d = {np.round(cert.q_d, 4).tolist()} rad (gravity included)")
+    out.append(f"  {'Re [1/s]':>12} {'Im [rad/s]':>12} {'f [Hz]':>9} {'zeta':>6}")
+    for z, f, d in zip(cert.eigenvalues, cert.natural_frequencies_hz(), cert.damping_ratios(), strict=True):
+        out.append(f"  {z.real:>12.5g} {z.imag:>12.5g} {f:>9.4g} {d:>6.3f}")
+    out.append(f"  decay rate min(-Re) = {cert.decay_rate:.4g} 1/s")
+    for note in cert.notes:
+        out.append(f"note: {note}")
+    return "\n".join(out)

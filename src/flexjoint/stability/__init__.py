@@ -1,5 +1,26 @@
 """Stability analysis: the linearised closed loop and the Lyapunov certificate (Sec. IV)."""
 
+from .certificate import Certificate, certify
+from .certified import CertifiedDesign, certified_design
+from .conditions import Condition, matrix_conditions, siso_conditions
+from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues, closed_loop_matrix
+from .lipschitz import LipschitzResult, gravity_lipschitz
+from .lyapunov import LyapunovFunction
 
-__all__ = ["closed_loop_eigenvalues", "closed_loop_matrix"]
+__all__ = [
+    "Certificate",
+    "CertifiedDesign",
+    "Condition",
+    "EffectiveLoop",
+    "LipschitzResult",
+    "LyapunovFunction",
+    "certified_design",
+    "certify",
+    "closed_loop_eigenvalues",
+    "closed_loop_matrix",
+    "effective_loop",
+    "gravity_lipschitz",
+    "matrix_conditions",
+    "siso_conditions",
+]

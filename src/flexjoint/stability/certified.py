@@ -52,7 +52,7 @@ def _locked_hz(robot: FlexibleJointRobot, q: Any, method: str) -> list[float]:
     M = robot.mass_matrix(q)
     if method == "siso":
         return [float(np.sqrt(robot.K[i, i] / M[i, i]) / (2 * np.pi)) for i in range(robot.n)]
-    out = []
+    out: list[float] = []
     for gm in robot.modal_analysis(q):
         out.extend(float(f) for f in gm.locked_hz)
     return out
@@ -157,7 +157,8 @@ def certified_design(
         limited = "the design of the next faster candidate failed"
     else:
         worst = min(beyond[1].conditions, key=lambda c: c.margin)
-        limited = f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g} at 5 % faster)"
+        where = ", ".join(worst.group)
+        limited = f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
     spec = dict(g_best.spec)
     spec.update({"certified": True, "speed_factor": s_best, "margin": margin, "limited_by": limited})
     g_best = replace(g_best, spec=spec)
