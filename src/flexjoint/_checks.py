@@ -31,6 +31,41 @@ def _shape_str(shape: tuple[int | None, ...]) -> str:
     return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
 
 
+def _first_non_number(x: Any) -> tuple[bool, Any]:
+    """``(found, value)``: the first entry of nested lists that is not an int or float (bools count as not)."""
+    if isinstance(x, (list, tuple)):
+        for v in x:
+            found, bad = _first_non_number(v)
+            if found:
+                return True, bad
+        return False, None
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+        return True, x
+    return False, None
+
+
+def _describe(x: Any, raw: np.ndarray) -> str:
+    """``"<type> (<what is not a number>)"`` for the message of :func:`as_array`."""
+    kind = raw.dtype.kind
+    if kind == "b":
+        detail = "booleans"
+    elif kind in "US":
+        detail = "text"
+    elif kind == "c":
+        detail = "complex values"
+    else:
+        found, bad = _first_non_number(x)
+        if not found:
+            detail = "ragged rows"
+        elif isinstance(bad, bool):
+            detail = "booleans"
+        elif isinstance(bad, str):
+            detail = "text"
+        else:
+            detail = f"{type(bad).__name__} {bad!r} among the entries"
+    return f"{type(x).__name__} ({detail})"
+
+
 def as_array(x: Any, name: str, shape: tuple[int | None, ...] | None = None) -> FloatArray:
     """Return ``x`` as a finite float64 array, optionally of a given shape.
 
@@ -57,10 +92,17 @@ def as_array(x: Any, name: str, shape: tuple[int | None, ...] | None = None) -> 
     """
     if x is None:  # numpy would read it as NaN, and the message would blame a NaN never written
         raise ShapeError(name, "an array of real numbers", "NoneType (no value)")
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ShapeError(name, "an array of real numbers", f"{type(x).__name__} ({exc})") from None
+    if isinstance(x, np.ndarray) and x.dtype.kind in "iuf":
+        a = x.astype(float, copy=False)
+    else:
+        try:
+            raw = np.asarray(x)
+        except (TypeError, ValueError) as exc:  # ragged nested lists
+            raise ShapeError(name, "an array of real numbers", f"{type(x).__name__} ({exc})") from None
+        if raw.dtype.kind not in "iuf" or (isinstance(x, (list, tuple)) and _first_non_number(x)[0]):
+            # strings ("2976"), booleans (YAML 'true'), None inside a list, ragged rows: not numbers
+            raise ShapeError(name, "an array of real numbers", _describe(x, raw))
+        a = raw.astype(float)
     if shape is not None:
         ok = a.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, a.shape, strict=False))
         if not ok:

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from .._checks import FloatArray, as_matrix, as_vector, check_invertible
+from ..errors import ValidationError
 
 __all__ = ["DIFFERENTIAL_GEAR", "Transmission", "differential_gear"]
 
@@ -51,11 +52,15 @@ class Transmission:
     """
 
     def __init__(self, blocks: Sequence[FloatArray], indices: Sequence[Sequence[int]]) -> None:
+        if len(blocks) != len(indices):
+            raise ValidationError("blocks", f"one block per group ({len(indices)})", f"{len(blocks)} blocks")
         n = sum(len(ix) for ix in indices)
+        if sorted(i for ix in indices for i in ix) != list(range(n)):
+            raise ValidationError("indices", f"a partition of 0..{n - 1}", str([list(ix) for ix in indices]))
         self.n = n
         self.T = np.zeros((n, n))
         self.T_inv = np.zeros((n, n))
-        for b, (Ti, ix) in enumerate(zip(blocks, indices, strict=False)):
+        for b, (Ti, ix) in enumerate(zip(blocks, indices, strict=True)):
             Ti = as_matrix(Ti, f"coupling block {b}", len(ix))
             check_invertible(Ti, f"coupling block {b}")
             sel = np.ix_(list(ix), list(ix))

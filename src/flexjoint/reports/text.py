@@ -139,13 +139,16 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
         )
         out.append(format_matrix(np.array([fr["coulomb_Nm"], fr["viscous_Nms_per_rad"], fr["load"]])))
     out.append("\nOpen-loop modes (K_i = Q Q^T, M_i = Q M_Q Q^T; ascending M_Q)")
-    out.append(f"  {'group':<14} {'mode':>4} {'M_Q [s^2]':>12} {'locked [Hz]':>12} {'free [Hz]':>10}")
+    out.append(f"  {'group':<14} {'mode':>4} {'M_Q [s^2]':>12} {'locked [Hz]':>12}")
     for m in s["modes"]:
         name = "[" + ", ".join(m["joints"]) + "]"
-        for j, (mq, lk) in enumerate(zip(m["M_Q_s2"], m["locked_hz"], strict=False)):
-            fr_hz = sorted(m["free_hz"], reverse=True)[j]
-            out.append(f"  {name:<14} {j + 1:>4} {mq:>12.4g} {lk:>12.4g} {fr_hz:>10.4g}")
-    out.append("  locked: motors held; free: motors free (rotor inertia J included)")
+        for j, (mq, lk) in enumerate(zip(m["M_Q_s2"], m["locked_hz"], strict=True)):
+            out.append(f"  {name:<14} {j + 1:>4} {mq:>12.4g} {lk:>12.4g}")
+    out.append("  locked: natural frequency with the motors held")
+    out.append("Resonances with the motors free (rotor inertia J included) [Hz]")
+    for m in s["modes"]:
+        name = "[" + ", ".join(m["joints"]) + "]"
+        out.append(f"  {name:<14} " + ", ".join(f"{f:.4g}" for f in m["free_hz"]))
     return "\n".join(out)
 
 

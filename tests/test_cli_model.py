@@ -1,0 +1,174 @@
+"""The command line for models: ``flexjoint models`` and ``flexjoint show``."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from flexjoint import ModelFileError, __version__
+from flexjoint.cli import main
+from flexjoint.model import FlexibleJointRobot, available_models, model_to_dict
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_error_line(out: str, err: str) -> str:
+    """stderr is exactly one ``flexjoint: error:`` line and nothing else speaks of a traceback."""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("flexjoint: error: ")
+    assert "Traceback" not in out + err
+    return lines[0]
+
+
+def test_models(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "models")
+    assert code == 0
+    assert err == ""
+    assert out.splitlines()[0].startswith("testbed-45 ")
+    assert "2 joints" in out
+    code, out, _ = run(capsys, "models", "--json")
+    assert code == 0
+    rows = json.loads(out)
+    assert [r["name"] for r in rows] == available_models()
+    assert rows[0]["joints"] == ["j4", "j5"]
+
+
+def test_show_text(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot) -> None:
+    code, out, err = run(capsys, "show", "testbed-45")
+    assert code == 0
+    assert err == ""
+    assert out.startswith("testbed-45: ")
+    for text in (
+        "Link coordinates",
+        "Motor coordinates",
+        "K  stiffness [N m/rad]",
+        "D  damping [N m s/rad]",
+        "[kg m^2]",
+        "Open-loop modes",
+        "M_Q [s^2]",
+        "locked [Hz]",
+        "motors free",
+        "coupling differential",
+    ):
+        assert text in out
+    modes = out[out.index("Open-loop modes") :]
+    for gm in testbed.modal_analysis():
+        for hz in [*gm.locked_hz, *gm.free_hz]:
+            assert f"{hz:.4g}" in modes
+
+
+def test_show_json(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot) -> None:
+    code, out, err = run(capsys, "show", "testbed-45", "--json")
+    assert code == 0
+    assert err == ""
+    data = json.loads(out)
+    assert {"name", "link", "motor", "modes"} <= set(data)
+    assert data["name"] == "testbed-45"
+    np.testing.assert_allclose(data["link"]["K_Nm_per_rad"], testbed.K)
+    np.testing.assert_allclose(data["link"]["J_kgm2"], testbed.J)
+    T = np.array(data["motor"]["T"])
+    # motor-side stiffness is the congruence T^T K T of the link-side one
+    np.testing.assert_allclose(data["motor"]["K_m_Nm_per_rad"], T.T @ testbed.K @ T)
+    (mode,) = data["modes"]
+    (gm,) = testbed.modal_analysis()
+    np.testing.assert_allclose(mode["locked_hz"], gm.locked_hz)
+    np.testing.assert_allclose(mode["free_hz"], gm.free_hz)
+    np.testing.assert_allclose(mode["M_Q_s2"], gm.M_Q)
+
+
+def test_show_a_model_file(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot, tmp_path: Path) -> None:
+    data = model_to_dict(testbed)
+    data["name"] = "copy"
+    data["motors"].pop("friction")
+    data["motors"].pop("torque_limit")
+    path = tmp_path / "copy.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    code, out, err = run(capsys, "show", str(path))
+    assert code == 0, err
+    assert out.startswith("copy: ")
+    assert "friction" not in out
+    assert "torque limit" not in out
+
+
+def test_unknown_model_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "show", "no-such-robot")
+    assert code == 2
+    line = assert_one_error_line(out, err)
+    assert line.startswith("flexjoint: error: no-such-robot: expected a model file or a built-in model")
+
+
+def test_bad_model_file_names_file_and_key(
+    capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot, tmp_path: Path
+) -> None:
+    data = model_to_dict(testbed)
+    data["groups"][0]["stiffness"] = [[2976.0, 3000.0], [3000.0, 2815.0]]
+    path = tmp_path / "bad-robot.yaml"
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    code, out, err = run(capsys, "show", str(path), "--json")
+    assert code == 2
+    assert out == ""
+    line = assert_one_error_line(out, err)
+    assert line.startswith(f"flexjoint: error: {path}: groups[0].stiffness: expected a positive definite matrix")
+
+
+def test_invalid_yaml_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: [x\n", encoding="utf-8")
+    code, out, err = run(capsys, "show", str(path))
+    assert code == 2
+    assert f"{path}: line " in assert_one_error_line(out, err)
+
+
+def test_debug_shows_the_exception(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(ModelFileError, match=r"^no-such-robot: "):
+        main(["--debug", "show", "no-such-robot"])
+
+
+@pytest.mark.parametrize(
+    ("argv", "text"),
+    [
+        (["show"], "Missing argument"),
+        (["bogus"], "No such command 'bogus'"),
+        (["show", "x", "--colour"], "No such option"),
+    ],
+)
+def test_usage_errors_are_one_line(capsys: pytest.CaptureFixture[str], argv: list[str], text: str) -> None:
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert text in assert_one_error_line(out, err)
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["models", "--help"], ["show", "--help"]])
+def test_help_has_an_example(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    code, out, _ = run(capsys, *argv)
+    assert code == 0
+    assert "Example" in out
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "--version")
+    assert (code, out, err) == (0, f"flexjoint {__version__}\n", "")
+
+
+def test_console_script() -> None:
+    exe = shutil.which("flexjoint", path=str(Path(sys.executable).parent)) or shutil.which("flexjoint")
+    assert exe is not None, "the flexjoint console script is not installed"
+    done = subprocess.run([exe, "show", "testbed-45"], capture_output=True, text=True, timeout=60, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "Open-loop modes" in done.stdout
+    bad = subprocess.run([exe, "show", "no-such-robot"], capture_output=True, text=True, timeout=60, check=False)
+    assert bad.returncode == 2
+    assert bad.stderr.startswith("flexjoint: error: no-such-robot: ")
+    assert len(bad.stderr.splitlines()) == 1
