@@ -145,6 +145,19 @@ class Gains:
     modes: list[ModeDesign] = field(default_factory=list)
     configuration: FloatArray | None = None
 
+    def __post_init__(self) -> None:
+        self.joints = tuple(self.joints)
+        n = len(self.joints)
+        for name in ("K_P", "K_D", "K_T", "K_S"):
+            setattr(self, name, as_matrix(getattr(self, name), name, n))
+        for name in ("K_c", "D_c", "J_c"):
+            if getattr(self, name) is not None:
+                setattr(self, name, as_matrix(getattr(self, name), name, n))
+        lj = float(self.lambda_J)
+        if not (np.isfinite(lj) and lj > 0.0):
+            raise ValidationError("lambda_J", "a positive number [s^2]", repr(self.lambda_J))
+        self.lambda_J = lj
+
     @property
     def n(self) -> int:
         """Number of joints."""

@@ -179,10 +179,11 @@ def certify(
     elif isinstance(alpha, LipschitzResult):
         lip = alpha
     else:
-        a = float(alpha)
-        if not np.isfinite(a) or a < 0.0:
-            raise ValidationError("alpha", "a non-negative Lipschitz constant [N m/rad]", repr(alpha))
-        lip = LipschitzResult(a, None, "user", 0)
+        lip = LipschitzResult(float(alpha), None, "user", 0)
+    # checked on both paths: certified_design passes a LipschitzResult built from the user's number
+    if not np.isfinite(lip.alpha) or lip.alpha < 0.0:
+        got = repr(lip.alpha) if isinstance(alpha, LipschitzResult) else repr(alpha)
+        raise ValidationError("alpha", "a non-negative Lipschitz constant [N m/rad]", got)
     loop = effective_loop(robot, gains)
     K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
     mismatch = max(

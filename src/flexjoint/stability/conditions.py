@@ -6,7 +6,10 @@ definite ``D``), per joint group. ``P = W K_P`` and ``W = K (K + K_T)^-1``.
 
 * eq. 48, symmetry: ``W B`` and ``W K_P`` must be symmetric, or ``V`` (eq. 41) is no
   energy function and the proof does not apply. Modal gains (eq. 29) with a matched
-  controller model make them symmetric; diagonal SISO gains on a coupled joint do not.
+  controller model make them symmetric; diagonal gains running with the plant's full
+  ``K`` on a coupled joint do not. (Diagonal gains running with their own diagonal
+  model, as the SISO baseline does, give a diagonal ``W`` and can pass both; the
+  certificate then reports the model mismatch, eq. 22/36, instead.)
 * eq. 48 / 42, 43: ``W B > 0`` and ``P > 0``. With symmetric gains and the plant's model,
   ``W B = lambda_J K (K + K_T)^-1 K`` is congruent to ``(K + K_T)^-1``, so ``W B > 0`` is
   eq. 43 (``K + K_T > 0``); in general it is ``W B`` that the energy needs.
