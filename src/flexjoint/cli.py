@@ -25,6 +25,8 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    # plain help: rich markup would read the units "[rad/s]", "[s^2]" of the option help as style tags and drop them
+    rich_markup_mode=None,
     help="Model, design, certify and simulate controllers for flexible-joint robots.\n\n"
     "Example: flexjoint show testbed-45",
 )
@@ -211,6 +213,123 @@ def certify_cmd(
         typer.echo(certificate_text(robot, cert))
     if strict and not cert.certified:
         raise typer.Exit(3)
+
+
+def _progress(msg: str) -> None:
+    typer.echo(f"flexjoint: {msg} ...", err=True)
+
+
+def _metrics_table(rows: list[dict[str, Any]]) -> str:
+    from .reports.metrics import METRICS
+
+    heads = ["joint"] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in METRICS.items()]
+    body = [[str(r["joint"])] + ["-" if r[k] is None else f"{r[k]:.4g}" for k in METRICS] for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(heads)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(b, widths, strict=True)) for b in body]
+    return "\n".join(lines)
+
+
+@app.command("simulate")
+def simulate_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "step",
+    duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
+    compensation: Annotated[
+        str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
+    ] = "observer",
+    no_friction: Annotated[bool, typer.Option("--no-friction", help="Simulate without motor friction.")] = False,
+    ideal_sensors: Annotated[
+        bool, typer.Option("--ideal-sensors", help="No quantisation or noise; exact derivatives.")
+    ] = False,
+    rate_hz: Annotated[float, typer.Option("--rate-hz", help="Controller rate [Hz].")] = 3000.0,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    output: Annotated[
+        str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
+) -> None:
+    """Simulate the closed loop as it runs on the robot and print per-joint metrics.
+
+    Example: flexjoint design testbed-45 -o g.json && flexjoint simulate testbed-45 --gains g.json -o run
+    """
+    from pathlib import Path
+
+    from .reports.metrics import metrics
+    from .simulation.scenario import make_scenario
+    from .simulation.simulate import Sensors, simulate
+
+    robot = load_model(model)
+    gains = load_gains(gains_file, robot.n)
+    sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
+    if not as_json:
+        _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
+    res = simulate(
+        robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
+        sensors=Sensors.ideal() if ideal_sensors else None, seed=seed,
+    )  # fmt: skip
+    rows = metrics(res)
+    if output is not None:
+        from .reports.plots import plot_errors, plot_torques
+
+        out = Path(output)
+        out.mkdir(parents=True, exist_ok=True)
+        res.save_npz(out / "result.npz")
+        res.save_csv(out / "result.csv")
+        (out / "metrics.json").write_text(json.dumps(rows, indent=2), encoding="utf-8")
+        plot_torques({gains.method.upper(): res}, out / "torques.png")
+        plot_errors({gains.method.upper(): res}, out / "errors.png")
+    if as_json:
+        _print_json({"metrics": rows, "output": output})
+        return
+    typer.echo(_metrics_table(rows))
+    if output is not None:
+        typer.echo(f"\nresult, metrics and figures written to {output}/")
+
+
+@app.command("compare")
+def compare_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the report.")] = "compare-report",
+    scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "trajectory",
+    bandwidth_hz: Annotated[
+        float | None, typer.Option("--bandwidth-hz", help="Common bandwidth [Hz] (default 1.5 x slowest mode).")
+    ] = None,
+    damping: Annotated[float, typer.Option("--damping", help="Common damping ratio.")] = 1.0,
+    duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
+    compensation: Annotated[
+        str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
+    ] = "observer",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
+) -> None:
+    """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
+
+    Example: flexjoint compare testbed-45 -o report
+    """
+    from .reports.compare import compare
+
+    robot = load_model(model)
+    cmp = compare(
+        robot, scenario=scenario, bandwidth_hz=bandwidth_hz, damping=damping, duration=duration,
+        compensation=compensation, seed=seed, progress=None if as_json else _progress,
+    )  # fmt: skip
+    if not as_json:
+        _progress("writing the report")
+    report = cmp.write_report(output)
+    if as_json:
+        _print_json({**cmp.to_dict(), "report": str(report)})
+        return
+    spec = cmp.spec
+    typer.echo(
+        f"{robot.name}: SISO vs MIMO, every mode/joint at {spec['bandwidth_hz']:.4g} Hz, "
+        f"damping {spec['damping']:.3g}; scenario {spec['scenario']['name']}"
+    )
+    for label, c in cmp.certificates.items():
+        typer.echo(f"  {label}: {c.verdict}")
+    typer.echo(cmp.table())
+    typer.echo(f"\nreport: {report}")
 
 
 def main(argv: list[str] | None = None) -> int:

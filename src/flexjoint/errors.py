@@ -17,6 +17,7 @@ __all__ = [
     "NotPositiveDefiniteError",
     "NotSymmetricError",
     "ShapeError",
+    "SimulationError",
     "SingularMatrixError",
     "ValidationError",
 ]
@@ -90,3 +91,20 @@ class DesignError(ValidationError):
 
 class ControllabilityError(DesignError):
     """A mode of the plant cannot be controlled from the motor input."""
+
+
+class SimulationError(FlexJointError, RuntimeError):
+    """A simulation diverged or cannot be run.
+
+    Attributes
+    ----------
+    time : float or None
+        When it diverged [s].
+    state : str or None
+        Which state variable left the finite range first (``q[j4]``, ``dtheta_m[2]``).
+    """
+
+    def __init__(self, message: str, time: float | None = None, state: str | None = None) -> None:
+        self.time = time
+        self.state = state
+        super().__init__(message)

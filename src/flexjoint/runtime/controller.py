@@ -27,6 +27,7 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
 from ..errors import ValidationError
+from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 
 __all__ = ["StateFeedbackController"]
@@ -104,6 +105,27 @@ class StateFeedbackController:
             self.theta_d = qd.copy()
             ff = np.zeros(self.n)
         self.u0 = self._TtA @ (self.gains.K_P @ self.theta_d + ff)
+
+    def offsets(self, q_d: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``u0`` [N m] and ``theta_d`` [rad] for a whole reference, ``q_d`` of shape ``(N, n)``.
+
+        Row ``k`` equals what :meth:`set_reference` computes for ``q_d[k]``; used by the
+        simulator to precompute a trajectory's offsets in one pass.
+        """
+        qd = np.asarray(q_d, dtype=float)
+        if qd.ndim != 2 or qd.shape[1] != self.n:
+            raise ValidationError("q_d", f"shape (N, {self.n})", f"shape {qd.shape}")
+        rb = self.robot.rigid_body
+        if self.gravity_compensation and isinstance(rb, ConstantInertia):
+            g_d = rb.a[None, :] * np.sin(qd)  # vectorised g_i = a_i sin(q_i)
+        elif self.gravity_compensation:
+            g_d = np.array([rb.gravity(row) for row in qd]).reshape(qd.shape)
+        else:
+            g_d = np.zeros_like(qd)
+        theta_d = qd + g_d @ self._Kc_inv.T
+        ff = g_d @ self._KcKT_Kc_inv.T
+        u0 = (theta_d @ self.gains.K_P.T + ff) @ self._TtA.T
+        return u0, theta_d
 
     def motor_command(self, theta_m: FloatArray, dtheta_m: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
         """The motor torques ``u_m`` [N m], motor coordinates, shape ``(n,)``.

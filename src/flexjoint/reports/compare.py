@@ -1,0 +1,196 @@
+"""SISO versus MIMO on the same robot and scenario: the paper's experiment (Figs. 5-6).
+
+Both controllers are designed to the *same specification*: every mode (MIMO) or
+joint (SISO) gets a double pole pair at one bandwidth with one damping ratio, and
+the same ``lambda_J`` (the MIMO default rule). The default bandwidth is 1.5 times the
+lowest open-loop natural frequency of the robot's modes (motors held), damping 1:
+faster than the slowest mode on its own, so that the slow joints are actively
+controlled, and well inside the range where that mode keeps a positive shaped
+stiffness (``1 + k_T > 0`` for a fourfold critically damped pole needs
+``0.41 < omega / omega_0 < 2.41``). Every joint then has the same closed-loop speed,
+which is how a joint specification is usually written, and the question is who
+delivers it on the coupled plant. The MIMO design meets it on the
+coupled plant; the SISO design meets it only on the diagonal model it sees. Both
+are certified, simulated on the same scenario with the same seed, and measured
+(:mod:`.metrics`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..design.gains import Gains
+from ..design.state_feedback import design_mimo, design_siso
+from ..design.torque_shaping import default_lambda_J
+from ..model.robot import FlexibleJointRobot
+from ..simulation.result import SimulationResult
+from ..simulation.scenario import make_scenario
+from ..simulation.simulate import simulate
+from ..stability.certificate import Certificate, certify
+from .metrics import METRICS, metrics
+from .text import jsonable
+
+__all__ = ["BANDWIDTH_FACTOR", "Comparison", "compare", "default_bandwidth_hz"]
+
+
+@dataclass(eq=False)
+class Comparison:
+    """Designs, certificates, simulations and metrics of SISO and MIMO on one scenario."""
+
+    robot: FlexibleJointRobot
+    spec: dict[str, Any]
+    gains: dict[str, Gains]
+    certificates: dict[str, Certificate]
+    results: dict[str, SimulationResult]
+    metrics: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Flat table: one row per controller and joint."""
+        return [{"controller": c, **row} for c, rows in self.metrics.items() for row in rows]
+
+    def table(self) -> str:
+        """The metrics as an aligned text table with units."""
+        heads = ["controller", "joint"] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in METRICS.items()]
+        rows = [[str(r["controller"]), str(r["joint"])] + [_fmt(r[k]) for k in METRICS] for r in self.rows()]
+        widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(heads)]
+        lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
+        lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in rows]
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON content: spec, verdicts and metrics."""
+        return jsonable(
+            {
+                "model": self.robot.name,
+                "spec": self.spec,
+                "certificates": {
+                    k: {"verdict": c.verdict, "certified": c.certified} for k, c in self.certificates.items()
+                },
+                "metrics": self.rows(),
+            }
+        )
+
+    def write_report(self, out_dir: str | Path) -> Path:
+        """Write ``report.md``, the figures (PNG), ``metrics.csv``/``metrics.json`` and the gains; return the report."""
+        import json
+
+        from .plots import plot_errors, plot_torques
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        f1 = plot_torques(self.results, out / "torques.png")
+        f2 = plot_errors(self.results, out / "errors.png")
+        (out / "metrics.json").write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
+        keys = ["controller", "joint", *METRICS]
+        csv = [",".join(keys)] + [",".join("" if r[k] is None else str(r[k]) for k in keys) for r in self.rows()]
+        (out / "metrics.csv").write_text("\n".join(csv) + "\n", encoding="utf-8")
+        for label, g in self.gains.items():
+            g.save(out / f"gains_{label.lower()}.json")
+        sc = self.spec["scenario"]
+        lines = [
+            f"# SISO vs MIMO on {self.robot.name}",
+            "",
+            f"Specification: every mode/joint at {self.spec['bandwidth_hz']:.4g} Hz, damping "
+            f"{self.spec['damping']:.3g}, lambda_J = {self.spec['lambda_J']:.4g} s^2. "
+            f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if self.spec['friction'] else 'off'}, "
+            f"compensation: {self.spec['compensation']}; controller at {self.spec['rate_hz']:.0f} Hz, seed "
+            f"{self.spec['seed']}.",
+            "",
+            "## Certificates",
+            "",
+        ]
+        for label, c in self.certificates.items():
+            lim = c.limiting()
+            lines.append(
+                f"- {label}: **{c.verdict}** (decay rate {c.decay_rate:.4g} 1/s; smallest margin eq. {lim.equation}, "
+                f"{lim.name}: {lim.margin:.3g})"
+            )
+        lines += ["", "## Metrics", "", "```", self.table(), "```", ""]
+        lines += ["## Figures", "", f"![torques]({f1.name})", "", f"![errors]({f2.name})", ""]
+        lines += ["Metrics are defined in `flexjoint.reports.metrics`; data in metrics.csv / metrics.json.", ""]
+        report = out / "report.md"
+        report.write_text("\n".join(lines), encoding="utf-8")
+        return report
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    return f"{v:.4g}"
+
+
+#: Default bandwidth of the comparison, relative to the robot's slowest mode.
+BANDWIDTH_FACTOR = 1.5
+
+
+def default_bandwidth_hz(robot: FlexibleJointRobot) -> float:
+    """``1.5`` times the lowest open-loop (motors held) natural frequency over all modes [Hz]."""
+    return BANDWIDTH_FACTOR * float(min(float(np.min(gm.locked_hz)) for gm in robot.modal_analysis()))
+
+
+def compare(
+    robot: FlexibleJointRobot,
+    *,
+    scenario: str = "trajectory",
+    bandwidth_hz: float | None = None,
+    damping: float = 1.0,
+    lambda_J: float | None = None,
+    duration: float | None = None,
+    friction: bool = True,
+    compensation: str = "observer",
+    rate_hz: float = 3000.0,
+    seed: int = 0,
+    progress: Any = None,
+) -> Comparison:
+    """Design, certify and simulate SISO and MIMO to one specification (module doc).
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    scenario
+        ``"step"``, ``"trajectory"`` or ``"disturbance"``.
+    bandwidth_hz, damping
+        The common specification; bandwidth default :func:`default_bandwidth_hz`.
+    lambda_J
+        Shaped inertia [s^2]; default the MIMO default rule, used for both.
+    duration
+        Scenario duration [s] (default the scenario's).
+    friction, compensation, rate_hz, seed
+        As in :func:`flexjoint.simulation.simulate`.
+    progress
+        Optional callable taking a message, called at each stage.
+    """
+    say = progress or (lambda msg: None)
+    bw = default_bandwidth_hz(robot) if bandwidth_hz is None else float(bandwidth_hz)
+    lam = (
+        default_lambda_J([(robot.block(robot.J, gi), g.stiffness) for gi, g in enumerate(robot.groups)])
+        if lambda_J is None
+        else float(lambda_J)
+    )
+    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    sc = make_scenario(scenario, robot, **kwargs)
+    spec = {
+        "bandwidth_hz": bw, "damping": damping, "lambda_J": lam, "friction": friction,
+        "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
+        "scenario": {"name": sc.name, "duration": sc.duration, **sc.events},
+    }  # fmt: skip
+    gains: dict[str, Gains] = {}
+    certs: dict[str, Certificate] = {}
+    results: dict[str, SimulationResult] = {}
+    for label, fn in (("SISO", design_siso), ("MIMO", design_mimo)):
+        say(f"designing and certifying {label}")
+        g = fn(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)
+        gains[label] = g
+        certs[label] = certify(robot, g)
+        say(f"simulating {label}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
+        results[label] = simulate(
+            robot, g, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
+        )
+    cmp = Comparison(robot, spec, gains, certs, results)
+    cmp.metrics = {label: metrics(res) for label, res in results.items()}
+    return cmp

@@ -1,0 +1,18 @@
+"""Closed-loop simulation of the robot under the sampled controller."""
+
+from .result import SIGNALS, SimulationResult, load_result
+from .scenario import Scenario, disturbance, make_scenario, step, trajectory
+from .simulate import Sensors, simulate
+
+__all__ = [
+    "SIGNALS",
+    "Scenario",
+    "Sensors",
+    "SimulationResult",
+    "disturbance",
+    "load_result",
+    "make_scenario",
+    "simulate",
+    "step",
+    "trajectory",
+]

@@ -1,0 +1,143 @@
+"""The result of a closed-loop simulation: named, unit-documented signals and the run's metadata."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import ValidationError
+
+__all__ = ["SIGNALS", "SimulationResult", "load_result"]
+
+#: Every signal: (description, unit, coordinates). All have shape (N, n) except ``t`` (N,).
+SIGNALS: dict[str, tuple[str, str, str]] = {
+    "q_d": ("desired link position", "rad", "link"),
+    "theta_d": ("desired motor position, eq. 39 (controller's model)", "rad", "link"),
+    "q": ("link position", "rad", "link"),
+    "dq": ("link velocity", "rad/s", "link"),
+    "theta_m": ("motor position", "rad", "motor"),
+    "dtheta_m": ("motor velocity", "rad/s", "motor"),
+    "theta": ("motor position, T theta_m", "rad", "link"),
+    "dtheta": ("motor velocity, T dtheta_m", "rad/s", "link"),
+    "tau": ("joint torque K (theta - q)", "N m", "link"),
+    "tau_ext": ("external link-side torque", "N m", "link"),
+    "u_m": ("motor torque command (after saturation)", "N m", "motor"),
+    "tau_fric_m": ("friction torque on the motors", "N m", "motor"),
+    "friction_estimate_m": ("friction compensation added by the controller", "N m", "motor"),
+    "theta_m_measured": ("encoder reading", "rad", "motor"),
+    "dtheta_m_estimated": ("controller's motor velocity", "rad/s", "motor"),
+    "tau_measured": ("torque sensor reading", "N m", "link"),
+    "dtau_estimated": ("controller's joint torque rate", "N m/s", "link"),
+    "stuck": ("motor held by static friction (1) or slipping (0)", "-", "motor"),
+}
+
+
+@dataclass(eq=False)
+class SimulationResult:
+    """Signals sampled at the controller rate, and how the run was made.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Sample times [s].
+    signals : dict of str to numpy.ndarray, each of shape (N, n)
+        See :data:`SIGNALS` for names, units and coordinates.
+    joints : tuple of str
+        Link order; motor ``k`` is column ``k`` of the motor signals.
+    metadata : dict
+        Everything needed to reproduce the run (model, gains, scenario, rates, seed, ...).
+    """
+
+    t: FloatArray
+    signals: dict[str, FloatArray]
+    joints: tuple[str, ...]
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> FloatArray:
+        sig = self.__dict__.get("signals", {})
+        if name in sig:
+            return sig[name]
+        raise AttributeError(name)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+    def unit(self, name: str) -> str:
+        """The unit of a signal."""
+        return SIGNALS[name][1]
+
+    def column_names(self) -> list[str]:
+        """``t`` then ``<signal>_<joint>`` for link signals and ``<signal>_<k>`` (1-based) for motor signals."""
+        cols = ["t"]
+        for name in SIGNALS:
+            if name in self.signals:
+                coord = SIGNALS[name][2]
+                cols += [f"{name}_{j}" if coord == "link" else f"{name}_{k + 1}" for k, j in enumerate(self.joints)]
+        return cols
+
+    def as_table(self) -> FloatArray:
+        """All signals side by side, shape ``(N, 1 + n * signals)``, columns as :meth:`column_names`."""
+        parts = [self.t[:, None]] + [self.signals[name] for name in SIGNALS if name in self.signals]
+        return np.hstack(parts)
+
+    def to_dataframe(self) -> Any:
+        """A pandas DataFrame with one column per signal and joint (see :meth:`column_names`)."""
+        import pandas as pd  # type: ignore[import-untyped]
+
+        return pd.DataFrame(self.as_table(), columns=self.column_names())
+
+    def save_csv(self, path: str | Path) -> Path:
+        """Write the table as CSV with a header line; metadata goes to ``<path>.json`` beside it."""
+        path = Path(path)
+        np.savetxt(path, self.as_table(), delimiter=",", header=",".join(self.column_names()), comments="", fmt="%.17g")
+        path.with_suffix(path.suffix + ".json").write_text(json.dumps(self._meta(), indent=2), encoding="utf-8")
+        return path
+
+    def save_npz(self, path: str | Path) -> Path:
+        """Write every signal and the metadata (as JSON) to a compressed NPZ file."""
+        path = Path(path)
+        arrays: dict[str, Any] = {"t": self.t, "meta": np.array(json.dumps(self._meta())), **self.signals}
+        np.savez_compressed(path, **arrays)
+        return path
+
+    def _meta(self) -> dict[str, Any]:
+        from ..reports.text import jsonable
+
+        names = [name for name in SIGNALS if name in self.signals]
+        return {"joints": list(self.joints), "signals": names, "metadata": jsonable(self.metadata)}
+
+    def equals(self, other: SimulationResult) -> bool:
+        """Same joints, signals and time base (exactly)."""
+        return (
+            self.joints == other.joints
+            and np.array_equal(self.t, other.t)
+            and self.signals.keys() == other.signals.keys()
+            and all(np.array_equal(v, other.signals[k]) for k, v in self.signals.items())
+        )
+
+
+def load_result(path: str | Path) -> SimulationResult:
+    """Load a result saved with :meth:`SimulationResult.save_npz` or :meth:`~SimulationResult.save_csv`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValidationError("path", "a saved simulation result (.npz or .csv)", f"no file {path}")
+    if path.suffix == ".npz":
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["meta"]))
+            signals = {k: np.array(data[k]) for k in meta["signals"]}
+            t = np.array(data["t"])
+        return SimulationResult(t, signals, tuple(meta["joints"]), meta["metadata"])
+    meta = json.loads(path.with_suffix(path.suffix + ".json").read_text(encoding="utf-8"))
+    table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    n = len(meta["joints"])
+    signals = {}
+    for i, name in enumerate(meta["signals"]):
+        signals[name] = table[:, 1 + i * n : 1 + (i + 1) * n].copy()
+    return SimulationResult(table[:, 0].copy(), signals, tuple(meta["joints"]), meta["metadata"])

@@ -1,0 +1,158 @@
+"""Scenarios: the desired link position ``q_d(t)`` and an external link-side torque over time.
+
+Built-ins: a step of ``q_d``, a smooth point-to-point motion (quintic, zero velocity
+and acceleration at both ends), and an external torque disturbance on the link
+side with ``q_d`` held. :meth:`Scenario.custom` takes any reference function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray, as_vector
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+
+__all__ = ["SCENARIOS", "Scenario", "disturbance", "make_scenario", "step", "trajectory"]
+
+Signal = Callable[[FloatArray], FloatArray]
+
+
+def _zeros(n: int) -> Signal:
+    return lambda t: np.zeros((t.shape[0], n))
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """What the robot is asked to do.
+
+    Attributes
+    ----------
+    name : str
+    duration : float
+        [s].
+    q_d : callable
+        ``q_d(t)`` [rad]: times of shape ``(N,)`` to positions of shape ``(N, n)``.
+    tau_ext : callable
+        External link-side torque [N m], same signature.
+    q_start : numpy.ndarray, shape (n,)
+        The robot starts at rest in equilibrium at this link position [rad].
+    events : dict
+        Scenario parameters (step time and size, ...) for the metrics and the record.
+    """
+
+    name: str
+    duration: float
+    q_d: Signal
+    tau_ext: Signal
+    q_start: FloatArray
+    events: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def custom(
+        cls,
+        robot: FlexibleJointRobot,
+        q_d: Signal,
+        duration: float,
+        *,
+        tau_ext: Signal | None = None,
+        name: str = "custom",
+    ) -> Scenario:
+        """A user's reference ``q_d(t)`` [rad] (vectorised: ``(N,) -> (N, n)``) and optional torque."""
+        _check_duration(duration)
+        q0 = np.asarray(q_d(np.zeros(1)), dtype=float)
+        if q0.shape != (1, robot.n):
+            raise ValidationError("q_d", f"a function of t (N,) returning shape (N, {robot.n})", f"shape {q0.shape}")
+        return cls(name, float(duration), q_d, tau_ext or _zeros(robot.n), q0[0], {})
+
+
+def _check_duration(duration: float) -> None:
+    if not (np.isfinite(duration) and duration > 0.0):
+        raise ValidationError("duration", "a positive duration [s]", repr(duration))
+
+
+def _amplitudes(robot: FlexibleJointRobot, amplitude: object, name: str) -> FloatArray:
+    a = np.asarray(amplitude, dtype=float)
+    return np.full(robot.n, float(a)) if a.ndim == 0 else as_vector(a, name, robot.n)
+
+
+def step(
+    robot: FlexibleJointRobot,
+    *,
+    amplitude: object = 0.02,
+    t_step: float = 0.05,
+    duration: float = 1.0,
+    q_start: object | None = None,
+) -> Scenario:
+    """A step of ``q_d`` by ``amplitude`` [rad] (per joint or one for all) at ``t_step`` [s]."""
+    _check_duration(duration)
+    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    amp = _amplitudes(robot, amplitude, "amplitude")
+
+    def q_d(t: FloatArray) -> FloatArray:
+        return q0[None, :] + (t[:, None] >= t_step) * amp[None, :]
+
+    return Scenario("step", float(duration), q_d, _zeros(robot.n), q0, {"t_step": t_step, "amplitude": amp})
+
+
+def trajectory(
+    robot: FlexibleJointRobot,
+    *,
+    amplitude: object = 0.1,
+    t_start: float = 0.05,
+    move_time: float = 0.4,
+    duration: float = 1.0,
+    q_start: object | None = None,
+) -> Scenario:
+    """Point-to-point motion by ``amplitude`` [rad] in ``move_time`` [s], quintic (rest to rest)."""
+    _check_duration(duration)
+    if not move_time > 0.0:
+        raise ValidationError("move_time", "a positive time [s]", repr(move_time))
+    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    amp = _amplitudes(robot, amplitude, "amplitude")
+
+    def q_d(t: FloatArray) -> FloatArray:
+        s = np.clip((t - t_start) / move_time, 0.0, 1.0)
+        blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        return q0[None, :] + blend[:, None] * amp[None, :]
+
+    events = {"t_step": t_start, "amplitude": amp, "move_time": move_time}
+    return Scenario("trajectory", float(duration), q_d, _zeros(robot.n), q0, events)
+
+
+def disturbance(
+    robot: FlexibleJointRobot,
+    *,
+    torque: object = 0.5,
+    t_on: float = 0.05,
+    t_off: float = 0.5,
+    duration: float = 1.0,
+    q_start: object | None = None,
+) -> Scenario:
+    """An external link-side torque [N m] (per joint or one for all) from ``t_on`` to ``t_off`` [s]."""
+    _check_duration(duration)
+    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    tq = _amplitudes(robot, torque, "torque")
+
+    def q_d(t: FloatArray) -> FloatArray:
+        return np.repeat(q0[None, :], t.shape[0], axis=0)
+
+    def tau_ext(t: FloatArray) -> FloatArray:
+        on = (t >= t_on) & (t < t_off)
+        return on[:, None] * tq[None, :]
+
+    return Scenario("disturbance", float(duration), q_d, tau_ext, q0, {"t_on": t_on, "t_off": t_off, "torque": tq})
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {"step": step, "trajectory": trajectory, "disturbance": disturbance}
+
+
+def make_scenario(name: str, robot: FlexibleJointRobot, **kwargs: Any) -> Scenario:
+    """A built-in scenario by name (``step``, ``trajectory``, ``disturbance``)."""
+    if name not in SCENARIOS:
+        raise ValidationError("scenario", f"one of {sorted(SCENARIOS)}", repr(name))
+    return SCENARIOS[name](robot, **kwargs)

@@ -1,0 +1,258 @@
+"""Closed-loop simulation as the controller runs on the robot.
+
+The plant is continuous (eq. 4-6 with friction eq. 14, motor side in motor
+coordinates, link side through the rigid-body model); the controller is sampled at
+``rate_hz`` (default 3 kHz) and its command held between samples (zero-order
+hold). Per sample the controller sees what the robot measures:
+
+* motor positions, quantised by the encoder resolution (motor coordinates);
+* joint torques from the torque sensors, with white Gaussian noise;
+* velocities and torque rates from differences of those readings, low-pass
+  filtered (first order, ``derivative_cutoff_hz``), as a real controller computes
+  them, or the true values (``derivative="ideal"``).
+
+It computes eq. 33 + 22 + 19 (:class:`~flexjoint.runtime.StateFeedbackController`),
+adds friction compensation, and saturates at the motor torque limits.
+
+Friction compensation:
+
+* ``"none"``;
+* ``"exact"``: the true friction cancelled continuously (for analysis: the
+  paper's assumption);
+* ``"observer"``: a momentum observer per motor (as in De Luca's collision
+  observers), ``r = L (J_m dtheta_m - p_0 - int (u_m - tau_jm + r) dt)``, with
+  ``tau_jm = T^T (tau + D K^-1 dtau)`` from the torque sensors. Then
+  ``dr/dt = L (-tau_fric - r)``: ``r`` follows minus the friction with first-order
+  bandwidth ``L = 2 pi observer_bandwidth_hz``, and ``-r`` is added to the command.
+  It needs no acceleration and only the motor model.
+
+Integration: fixed-step classical Runge-Kutta, ``substeps`` per control period,
+with the stiction logic of :mod:`~flexjoint.simulation.kernel`; the loop is
+compiled with numba. Everything random is drawn from one seeded generator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from .._checks import FloatArray
+from ..design.gains import Gains
+from ..errors import SimulationError, ValidationError
+from ..model.rigid import ConstantInertia
+from ..model.robot import FlexibleJointRobot
+from ..runtime.controller import StateFeedbackController
+from .result import SimulationResult
+from .scenario import Scenario
+
+__all__ = ["COMPENSATIONS", "Sensors", "simulate"]
+
+COMPENSATIONS = ("none", "exact", "observer")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """What the controller measures, and how it differentiates.
+
+    Attributes
+    ----------
+    encoder_resolution : float
+        Motor position quantum [rad] (motor coordinates, after the gear); 0 for none.
+    torque_noise : float
+        Standard deviation of the torque-sensor noise [N m]; 0 for none.
+    derivative : str
+        ``"filtered"`` (differences, first-order low-pass) or ``"ideal"`` (true values).
+    derivative_cutoff_hz : float
+        Cut-off of the derivative filter [Hz].
+    """
+
+    encoder_resolution: float = 2.0 * np.pi / 2**21
+    torque_noise: float = 0.02
+    derivative: str = "filtered"
+    derivative_cutoff_hz: float = 1000.0
+
+    @classmethod
+    def ideal(cls) -> Sensors:
+        """Exact measurements and derivatives: for checks against an ODE solver."""
+        return cls(0.0, 0.0, "ideal", 1000.0)
+
+    def check(self) -> None:
+        """Validate the settings."""
+        if self.derivative not in ("filtered", "ideal"):
+            raise ValidationError("sensors.derivative", "'filtered' or 'ideal'", repr(self.derivative))
+        for name in ("encoder_resolution", "torque_noise"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0.0):
+                raise ValidationError(f"sensors.{name}", "a non-negative value", repr(v))
+        if not (np.isfinite(self.derivative_cutoff_hz) and self.derivative_cutoff_hz > 0.0):
+            raise ValidationError(
+                "sensors.derivative_cutoff_hz", "a positive frequency [Hz]", repr(self.derivative_cutoff_hz)
+            )
+
+
+def _state_name(robot: FlexibleJointRobot, index: int) -> str:
+    n = robot.n
+    block, i = divmod(index, n)
+    name = ("theta_m", "dtheta_m", "q", "dq")[block]
+    return f"{name}[{robot.joints[i]}]" if block >= 2 else f"{name}[motor {i + 1}]"
+
+
+def simulate(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    scenario: Scenario,
+    *,
+    rate_hz: float = 3000.0,
+    substeps: int = 2,
+    friction: bool = True,
+    compensation: str = "none",
+    observer_bandwidth_hz: float = 20.0,
+    sensors: Sensors | None = None,
+    torque_limits: bool = True,
+    gravity_compensation: bool = True,
+    seed: int = 0,
+) -> SimulationResult:
+    """Simulate the robot under the sampled controller (see module doc).
+
+    Parameters
+    ----------
+    robot, gains, scenario
+        Plant, controller and what to do.
+    rate_hz
+        Controller rate [Hz].
+    substeps
+        Runge-Kutta steps per control period.
+    friction
+        Include the model's motor friction (eq. 14) in the plant.
+    compensation
+        ``"none"``, ``"exact"`` or ``"observer"``.
+    observer_bandwidth_hz
+        Bandwidth of the friction observer [Hz].
+    sensors
+        Measurement model; default :class:`Sensors` (noise on).
+    torque_limits
+        Saturate the command at the motors' torque limits (when the model has them).
+    gravity_compensation
+        Use ``g(q_d)`` in ``theta_d`` and the feed-forward (eq. 33, 39).
+    seed
+        Seed of every random draw.
+
+    Raises
+    ------
+    SimulationError
+        When the state diverges (with the time and the state that left first).
+    """
+    sens = Sensors() if sensors is None else sensors
+    sens.check()
+    if compensation not in COMPENSATIONS:
+        raise ValidationError("compensation", f"one of {list(COMPENSATIONS)}", repr(compensation))
+    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
+    if int(substeps) < 1:
+        raise ValidationError("substeps", "at least 1", repr(substeps))
+    if not (np.isfinite(observer_bandwidth_hz) and observer_bandwidth_hz > 0.0):
+        raise ValidationError("observer_bandwidth_hz", "a positive bandwidth [Hz]", repr(observer_bandwidth_hz))
+    rb = robot.rigid_body
+    if not isinstance(rb, ConstantInertia):
+        raise ValidationError(
+            "robot.rigid_body", "a constant-inertia model (the compiled simulator)", type(rb).__name__
+        )
+    n = robot.n
+    dt = 1.0 / float(rate_hz)
+    N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
+    t: FloatArray = np.arange(N, dtype=np.float64) * dt
+
+    ctrl = StateFeedbackController(robot, gains, gravity_compensation=gravity_compensation)
+    q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
+    tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
+    for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
+        if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
+            raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
+    u0, theta_d = ctrl.offsets(q_d)
+
+    # start at rest in the plant's equilibrium for the initial q_d (eq. 39, 40 with the plant's K)
+    q0 = q_d[0].copy()
+    theta0 = q0 + np.linalg.solve(robot.K, rb.gravity(q0))
+    x = np.concatenate([robot.transmission.T_inv @ theta0, np.zeros(n), q0, np.zeros(n)])
+
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(0.0, sens.torque_noise, (N, n)) if sens.torque_noise > 0 else np.zeros((N, n))
+    fr = robot.friction
+    limit = (
+        robot.motors.torque_limit.copy()
+        if torque_limits and robot.motors.torque_limit is not None
+        else np.full(n, np.inf)
+    )
+    plant_friction = friction and compensation != "exact" and not fr.is_zero()
+    alpha = 1.0 - np.exp(-2.0 * np.pi * sens.derivative_cutoff_hz * dt)
+    L = 2.0 * np.pi * observer_bandwidth_hz if (compensation == "observer" and friction) else 0.0
+    tjm_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
+
+    from .kernel import run_loop
+
+    rec_x = np.zeros((N, 4 * n))
+    rec_u = np.zeros((N, n))
+    rec_meas = np.zeros((N, 4 * n))
+    rec_fric = np.zeros((N, n))
+    rec_obs = np.zeros((N, n))
+    rec_stuck = np.zeros((N, n))
+    done = run_loop(
+        x, N, dt, int(substeps), robot.T, robot.K, robot.D, robot.motors.inertia.copy(),
+        np.linalg.inv(rb.M), rb.a.copy(), fr.coulomb.copy(), fr.viscous.copy(), fr.load.copy(),
+        float(fr.stick_velocity), plant_friction, ctrl.G, u0, tau_ext, limit, float(sens.encoder_resolution),
+        noise, float(alpha), sens.derivative == "ideal", float(L), tjm_model,
+        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+    )  # fmt: skip
+    if done < N:
+        bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
+        raise SimulationError(
+            f"the simulation diverged at t = {done * dt:.4g} s: {_state_name(robot, bad)} left the finite range "
+            f"(|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
+            time=done * dt,
+            state=_state_name(robot, bad),
+        )
+    T = robot.T
+    th_m, dth_m = rec_x[:, :n], rec_x[:, n : 2 * n]
+    q, dq = rec_x[:, 2 * n : 3 * n], rec_x[:, 3 * n :]
+    theta, dtheta = th_m @ T.T, dth_m @ T.T
+    signals: dict[str, FloatArray] = {
+        "q_d": q_d,
+        "theta_d": theta_d,
+        "q": q,
+        "dq": dq,
+        "theta_m": th_m,
+        "dtheta_m": dth_m,
+        "theta": theta,
+        "dtheta": dtheta,
+        "tau": (theta - q) @ robot.K.T,
+        "tau_ext": tau_ext,
+        "u_m": rec_u,
+        "tau_fric_m": rec_fric if plant_friction else np.zeros((N, n)),
+        "friction_estimate_m": rec_obs,
+        "theta_m_measured": rec_meas[:, :n],
+        "dtheta_m_estimated": rec_meas[:, n : 2 * n],
+        "tau_measured": rec_meas[:, 2 * n : 3 * n],
+        "dtau_estimated": rec_meas[:, 3 * n :],
+        "stuck": rec_stuck,
+    }
+    metadata: dict[str, Any] = {
+        "flexjoint_version": __version__,
+        "model": robot.name,
+        "controller": gains.method,
+        "design": gains.spec,
+        "lambda_J": gains.lambda_J,
+        "scenario": {"name": scenario.name, "duration": scenario.duration, **scenario.events},
+        "rate_hz": float(rate_hz),
+        "substeps": int(substeps),
+        "friction": bool(friction),
+        "compensation": compensation,
+        "observer_bandwidth_hz": float(observer_bandwidth_hz),
+        "sensors": asdict(sens),
+        "torque_limits": bool(torque_limits),
+        "gravity_compensation": bool(gravity_compensation),
+        "seed": int(seed),
+    }
+    return SimulationResult(t, signals, robot.joints, metadata)
