@@ -289,35 +289,45 @@ class Gains:
         def cz(v: Any) -> np.ndarray | None:
             return None if v is None else np.array([complex(a, b) for a, b in v])
 
-        groups = [
-            GroupDesign(
-                tuple(g["joints"]),
-                tuple(g["indices"]),
-                np.array(g["Q"], dtype=float),
-                np.array(g["M_Q"], dtype=float),
-                float(g["lambda_D"]),
-                float(g["damping_deviation"]),
-                float(g["modal_damping_coupling"]),
-            )
-            for g in data.get("groups", [])
-        ]
-        modes = [
-            ModeDesign(
-                int(m["group"]),
-                int(m["index"]),
-                tuple(m["joints"]),
-                float(m["M_Q"]),
-                float(m["lambda_D"]),
-                float(m["k_P"]),
-                float(m["k_D"]),
-                float(m["k_T"]),
-                float(m["k_S"]),
-                np.array([complex(a, b) for a, b in m["poles"]]),
-                cz(m["requested"]),
-                float(m["open_loop_hz"]),
-            )
-            for m in data.get("modes", [])
-        ]
+        try:
+            groups = [
+                GroupDesign(
+                    tuple(g["joints"]),
+                    tuple(g["indices"]),
+                    np.array(g["Q"], dtype=float),
+                    np.array(g["M_Q"], dtype=float),
+                    float(g["lambda_D"]),
+                    float(g["damping_deviation"]),
+                    float(g["modal_damping_coupling"]),
+                )
+                for g in data.get("groups", [])
+            ]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(
+                source, "groups", f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
+            ) from None
+        try:
+            modes = [
+                ModeDesign(
+                    int(m["group"]),
+                    int(m["index"]),
+                    tuple(m["joints"]),
+                    float(m["M_Q"]),
+                    float(m["lambda_D"]),
+                    float(m["k_P"]),
+                    float(m["k_D"]),
+                    float(m["k_T"]),
+                    float(m["k_S"]),
+                    np.array([complex(a, b) for a, b in m["poles"]]),
+                    cz(m["requested"]),
+                    float(m["open_loop_hz"]),
+                )
+                for m in data.get("modes", [])
+            ]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(
+                source, "modes", f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
+            ) from None
         return cls(
             joints,
             mats["K_P"],

@@ -28,6 +28,7 @@ It is linear in the gains and triangular in them (``k_P`` from ``s^0``, then ``k
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -49,6 +50,9 @@ __all__ = [
 ]
 
 ComplexArray = NDArray[np.complex128]
+
+#: The 24 one-to-one pairings of four poles, one per row.
+_PAIRINGS = np.array(list(itertools.permutations(range(4))))
 
 
 @dataclass(frozen=True)
@@ -141,8 +145,10 @@ def check_poles(poles: Sequence[complex] | ComplexArray, where: str = "poles") -
         bad = p[p.real >= 0.0][0]
         raise DesignError(where, "poles with negative real part", f"{bad:.6g}")
     scale = max(float(np.max(np.abs(p))), 1.0)
-    conj = np.sort_complex(np.conj(p))
-    if np.max(np.abs(np.sort_complex(p) - conj)) > 1e-9 * scale:
+    # closed under conjugation: some one-to-one pairing of the poles with their conjugates
+    # (sorting both would mispair a near-conjugate pair whose real parts differ by rounding)
+    cost = np.abs(p[:, None] - np.conj(p)[None, :])
+    if np.min(np.max(cost[np.arange(4), _PAIRINGS], axis=1)) > 1e-9 * scale:
         raise DesignError(where, "complex poles in conjugate pairs", str(np.round(p, 6).tolist()))
     return p
 

@@ -38,6 +38,7 @@ Per-mode methods, exactly one of:
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -92,7 +93,7 @@ def locked_mode_hz(M_Q: float) -> float:
 
 def _per_mode(value: Any, n_modes: int, name: str) -> list[Any]:
     """Broadcast a scalar (or a mapping) to every mode, or check a per-mode list."""
-    if value is None or isinstance(value, (int, float, Mapping)):
+    if value is None or isinstance(value, (numbers.Real, Mapping)):  # numbers.Real: numpy scalars too
         return [value] * n_modes
     seq = list(value)
     if len(seq) != n_modes:
