@@ -168,8 +168,10 @@ def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
         f" {'k_P':>9} {'k_D [s]':>9} {'k_T':>9} {'k_S [s]':>10}"
     )
     for i, m in enumerate(gains.modes):
-        hz = np.sort(m.designed_hz)
-        z = np.sort(m.damping_ratios)
+        # the requested poles when there are any: np.roots smears an exact fourfold pole by rounding
+        p = m.poles if m.requested is None else m.requested
+        hz = np.sort(np.abs(p) / (2.0 * np.pi))
+        z = np.sort(-p.real / np.abs(p))
         out.append(
             f"  {i + 1:>4} {'[' + ','.join(m.joints) + ']':<12} {m.M_Q:>10.4g} {m.open_loop_hz:>9.4g} "
             f"{hz[0]:>10.4g}..{hz[-1]:<10.4g} {z[0]:>5.2f}..{z[-1]:<4.2f} "
