@@ -5,6 +5,7 @@ Controller for a Flexible Joint Robot with Strong Joint Coupling", ICRA 2007
 (cited as [LeTien2007] throughout).
 """
 
+from ._version import __version__
 from .design import Gains, design_mimo, design_siso, load_gains
 from .errors import (
     ControllabilityError,
@@ -14,6 +15,7 @@ from .errors import (
     NotPositiveDefiniteError,
     NotSymmetricError,
     ShapeError,
+    SimulationError,
     SingularMatrixError,
     ValidationError,
 )
@@ -32,9 +34,8 @@ from .model import (
     save_model,
 )
 from .runtime import StateFeedbackController
+from .simulation import Scenario, Sensors, SimulationResult, load_result, simulate
 from .stability import Certificate, LyapunovFunction, certify, closed_loop_eigenvalues, closed_loop_matrix
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Certificate",
@@ -52,7 +53,11 @@ __all__ = [
     "NotPositiveDefiniteError",
     "NotSymmetricError",
     "RigidBody",
+    "Scenario",
+    "Sensors",
     "ShapeError",
+    "SimulationError",
+    "SimulationResult",
     "SingularMatrixError",
     "StateFeedbackController",
     "Transmission",
@@ -68,5 +73,7 @@ __all__ = [
     "double_diagonalize",
     "load_gains",
     "load_model",
+    "load_result",
     "save_model",
+    "simulate",
 ]

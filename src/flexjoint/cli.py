@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
-from . import __version__
+from ._version import __version__
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
 from .errors import DesignError, FlexJointError

@@ -5,9 +5,10 @@ Matplotlib with the non-interactive Agg backend, written to PNG files.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
+from .._checks import FloatArray
 from ..simulation.result import SimulationResult
 
 __all__ = ["plot_errors", "plot_torques"]
@@ -22,56 +23,66 @@ def _pyplot():  # type: ignore[no-untyped-def]
     return plt
 
 
-def plot_torques(results: Mapping[str, SimulationResult], path: str | Path) -> Path:
-    """Joint torques [N m] and motor commands [N m] per joint, controllers overlaid (cf. Fig. 5)."""
+Curve = tuple[FloatArray, FloatArray]
+#: Per panel: (column title, y label for joint name / motor number, signal of a result and joint index).
+_Panel = tuple[str, Callable[[str, int], str], Callable[[SimulationResult, int], Curve]]
+
+
+def _figure(results: Mapping[str, SimulationResult], panels: tuple[_Panel, _Panel], path: str | Path) -> Path:
+    """One row per joint, one column per panel, every result overlaid; written as PNG."""
     plt = _pyplot()
     first = next(iter(results.values()))
     n = first.n
     fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), sharex=True, squeeze=False)
     for label, res in results.items():
         for j in range(n):
-            axes[j, 0].plot(res.t, res.tau[:, j], label=label, lw=1.0)
-            axes[j, 1].plot(res.t, res.u_m[:, j], label=label, lw=1.0)
+            for c, (_, _, curve) in enumerate(panels):
+                axes[j, c].plot(*curve(res, j), label=label, lw=1.0)
     for j, name in enumerate(first.joints):
-        axes[j, 0].set_ylabel(f"tau {name} [N m]")
-        axes[j, 1].set_ylabel(f"u_m motor {j + 1} [N m]")
+        for c, (_, ylabel, _) in enumerate(panels):
+            axes[j, c].set_ylabel(ylabel(name, j))
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(loc="best")
-    axes[0, 0].set_title("joint torque (link coordinates)")
-    axes[0, 1].set_title("motor torque command (motor coordinates)")
+    for c, (title, _, _) in enumerate(panels):
+        axes[0, c].set_title(title)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_torques(results: Mapping[str, SimulationResult], path: str | Path) -> Path:
+    """Joint torques [N m] and motor commands [N m] per joint, controllers overlaid (cf. Fig. 5)."""
+    return _figure(
+        results,
+        (
+            ("joint torque (link coordinates)", lambda name, j: f"tau {name} [N m]", lambda r, j: (r.t, r.tau[:, j])),
+            (
+                "motor torque command (motor coordinates)",
+                lambda name, j: f"u_m motor {j + 1} [N m]",
+                lambda r, j: (r.t, r.u_m[:, j]),
+            ),
+        ),
+        path,
+    )
+
+
+def _velocity_error(r: SimulationResult, j: int) -> Curve:
+    dq_d = (r.q_d[1:, j] - r.q_d[:-1, j]) / (r.t[1] - r.t[0])
+    return r.t[1:], dq_d - r.dq[1:, j]
 
 
 def plot_errors(results: Mapping[str, SimulationResult], path: str | Path) -> Path:
-    """Position errors ``q_d - q`` [rad] and link velocity ``dq`` [rad/s] per joint, overlaid (cf. Fig. 6)."""
-    plt = _pyplot()
-    first = next(iter(results.values()))
-    n = first.n
-    fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), sharex=True, squeeze=False)
-    for label, res in results.items():
-        dq_d = (res.q_d[1:] - res.q_d[:-1]) / (res.t[1] - res.t[0])
-        for j in range(n):
-            axes[j, 0].plot(res.t, res.q_d[:, j] - res.q[:, j], label=label, lw=1.0)
-            axes[j, 1].plot(res.t[1:], dq_d[:, j] - res.dq[1:, j], label=label, lw=1.0)
-    for j, name in enumerate(first.joints):
-        axes[j, 0].set_ylabel(f"q_d - q {name} [rad]")
-        axes[j, 1].set_ylabel(f"dq_d - dq {name} [rad/s]")
-    for ax in axes[-1]:
-        ax.set_xlabel("t [s]")
-    for ax in axes.ravel():
-        ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="best")
-    axes[0, 0].set_title("position error")
-    axes[0, 1].set_title("velocity error")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    """Position errors ``q_d - q`` [rad] and velocity errors [rad/s] per joint, overlaid (cf. Fig. 6)."""
+    return _figure(
+        results,
+        (
+            ("position error", lambda name, j: f"q_d - q {name} [rad]", lambda r, j: (r.t, r.q_d[:, j] - r.q[:, j])),
+            ("velocity error", lambda name, j: f"dq_d - dq {name} [rad/s]", _velocity_error),
+        ),
+        path,
+    )

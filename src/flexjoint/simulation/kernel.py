@@ -38,6 +38,20 @@ def _matvec(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:  # pragma: n
 
 
 @njit(cache=True, inline="always")
+def _deflection(x: np.ndarray, T: np.ndarray, de: np.ndarray, dde: np.ndarray) -> None:  # pragma: no cover
+    """``de = T theta_m - q`` and ``dde = T dtheta_m - dq`` from the state (eq. 6)."""
+    n = de.shape[0]
+    for i in range(n):
+        th = 0.0
+        dth = 0.0
+        for j in range(n):
+            th += T[i, j] * x[j]
+            dth += T[i, j] * x[n + j]
+        de[i] = th - x[2 * n + i]
+        dde[i] = dth - x[3 * n + i]
+
+
+@njit(cache=True, inline="always")
 def _joint_torque(
     x: np.ndarray,
     T: np.ndarray,
@@ -53,14 +67,7 @@ def _joint_torque(
     Index arithmetic instead of slices: array views cost more than the arithmetic here.
     """
     n = de.shape[0]
-    for i in range(n):
-        th = 0.0
-        dth = 0.0
-        for j in range(n):
-            th += T[i, j] * x[j]
-            dth += T[i, j] * x[n + j]
-        de[i] = th - x[2 * n + i]
-        dde[i] = dth - x[3 * n + i]
+    _deflection(x, T, de, dde)
     for i in range(n):
         s = 0.0
         for j in range(n):
@@ -226,14 +233,7 @@ def run_loop(
     ext = np.empty(n)
     for k in range(n_steps):
         # ---- true joint torque and rate at the sample
-        for i in range(n):
-            th = 0.0
-            dth = 0.0
-            for j in range(n):
-                th += T[i, j] * x[j]
-                dth += T[i, j] * x[n + j]
-            de[i] = th - x[2 * n + i]
-            dde[i] = dth - x[3 * n + i]
+        _deflection(x, T, de, dde)
         _matvec(K, de, tau_true)
         _matvec(K, dde, dtau_true)
         # ---- sensors

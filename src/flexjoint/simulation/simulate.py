@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
 from .._checks import FloatArray
+from .._version import __version__
 from ..design.gains import Gains
 from ..errors import SimulationError, ValidationError
 from ..model.rigid import ConstantInertia
