@@ -258,11 +258,12 @@ def simulate_cmd(
 
     from .reports.metrics import metrics
     from .simulation.scenario import make_scenario
-    from .simulation.simulate import Sensors, simulate
+    from .simulation.simulate import Sensors, check_simulation_options, simulate
 
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)
     sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
+    check_simulation_options(compensation=compensation, rate_hz=rate_hz)  # before any progress line
     if not as_json:
         _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
     res = simulate(

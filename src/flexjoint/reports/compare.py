@@ -29,7 +29,7 @@ from ..design.torque_shaping import default_lambda_J
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
-from ..simulation.simulate import simulate
+from ..simulation.simulate import check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from .metrics import METRICS, metrics
 from .text import jsonable
@@ -165,6 +165,7 @@ def compare(
     progress
         Optional callable taking a message, called at each stage.
     """
+    check_simulation_options(compensation=compensation, rate_hz=rate_hz)
     say = progress or (lambda msg: None)
     bw = default_bandwidth_hz(robot) if bandwidth_hz is None else float(bandwidth_hz)
     lam = (

@@ -48,7 +48,7 @@ from ..runtime.controller import StateFeedbackController
 from .result import SimulationResult
 from .scenario import Scenario
 
-__all__ = ["COMPENSATIONS", "Sensors", "simulate"]
+__all__ = ["COMPENSATIONS", "Sensors", "check_simulation_options", "simulate"]
 
 COMPENSATIONS = ("none", "exact", "observer")
 
@@ -91,6 +91,20 @@ class Sensors:
             raise ValidationError(
                 "sensors.derivative_cutoff_hz", "a positive frequency [Hz]", repr(self.derivative_cutoff_hz)
             )
+
+
+def check_simulation_options(
+    *, compensation: str = "none", rate_hz: float = 3000.0, substeps: int = 2, observer_bandwidth_hz: float = 20.0
+) -> None:
+    """Validate the loop options of :func:`simulate` (the CLI checks them before it starts)."""
+    if compensation not in COMPENSATIONS:
+        raise ValidationError("compensation", f"one of {list(COMPENSATIONS)}", repr(compensation))
+    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
+    if int(substeps) < 1:
+        raise ValidationError("substeps", "at least 1", repr(substeps))
+    if not (np.isfinite(observer_bandwidth_hz) and observer_bandwidth_hz > 0.0):
+        raise ValidationError("observer_bandwidth_hz", "a positive bandwidth [Hz]", repr(observer_bandwidth_hz))
 
 
 def _state_name(robot: FlexibleJointRobot, index: int) -> str:
@@ -147,14 +161,9 @@ def simulate(
     """
     sens = Sensors() if sensors is None else sensors
     sens.check()
-    if compensation not in COMPENSATIONS:
-        raise ValidationError("compensation", f"one of {list(COMPENSATIONS)}", repr(compensation))
-    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
-        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
-    if int(substeps) < 1:
-        raise ValidationError("substeps", "at least 1", repr(substeps))
-    if not (np.isfinite(observer_bandwidth_hz) and observer_bandwidth_hz > 0.0):
-        raise ValidationError("observer_bandwidth_hz", "a positive bandwidth [Hz]", repr(observer_bandwidth_hz))
+    check_simulation_options(
+        compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz
+    )
     rb = robot.rigid_body
     if not isinstance(rb, ConstantInertia):
         raise ValidationError(
