@@ -45,10 +45,10 @@ from ..errors import SimulationError, ValidationError
 from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
-from .result import SimulationResult
+from .result import SIGNALS, SimulationResult
 from .scenario import Scenario
 
-__all__ = ["COMPENSATIONS", "Sensors", "check_simulation_options", "simulate"]
+__all__ = ["COMPENSATIONS", "Sensors", "check_simulation_options", "simulate", "simulate_open_loop"]
 
 COMPENSATIONS = ("none", "exact", "observer")
 
@@ -164,11 +164,6 @@ def simulate(
     check_simulation_options(
         compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz
     )
-    rb = robot.rigid_body
-    if not isinstance(rb, ConstantInertia):
-        raise ValidationError(
-            "robot.rigid_body", "a constant-inertia model (the compiled simulator)", type(rb).__name__
-        )
     n = robot.n
     dt = 1.0 / float(rate_hz)
     N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
@@ -181,72 +176,12 @@ def simulate(
         if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
             raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
     u0, theta_d = ctrl.offsets(q_d)
-
-    # start at rest in the plant's equilibrium for the initial q_d (eq. 39, 40 with the plant's K)
-    q0 = q_d[0].copy()
-    theta0 = q0 + np.linalg.solve(robot.K, rb.gravity(q0))
-    x = np.concatenate([robot.transmission.T_inv @ theta0, np.zeros(n), q0, np.zeros(n)])
-
-    rng = np.random.default_rng(seed)
-    noise = rng.normal(0.0, sens.torque_noise, (N, n)) if sens.torque_noise > 0 else np.zeros((N, n))
-    fr = robot.friction
-    limit = (
-        robot.motors.torque_limit.copy()
-        if torque_limits and robot.motors.torque_limit is not None
-        else np.full(n, np.inf)
-    )
-    plant_friction = friction and compensation != "exact" and not fr.is_zero()
-    alpha = 1.0 - np.exp(-2.0 * np.pi * sens.derivative_cutoff_hz * dt)
-    L = 2.0 * np.pi * observer_bandwidth_hz if (compensation == "observer" and friction) else 0.0
-    tjm_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
-
-    from .kernel import run_loop
-
-    rec_x = np.zeros((N, 4 * n))
-    rec_u = np.zeros((N, n))
-    rec_meas = np.zeros((N, 4 * n))
-    rec_fric = np.zeros((N, n))
-    rec_obs = np.zeros((N, n))
-    rec_stuck = np.zeros((N, n))
-    done = run_loop(
-        x, N, dt, int(substeps), robot.T, robot.K, robot.D, robot.motors.inertia.copy(),
-        np.linalg.inv(rb.M), rb.a.copy(), fr.coulomb.copy(), fr.viscous.copy(), fr.load.copy(),
-        float(fr.stick_velocity), plant_friction, ctrl.G, u0, tau_ext, limit, float(sens.encoder_resolution),
-        noise, float(alpha), sens.derivative == "ideal", float(L), tjm_model,
-        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+    signals = _run(
+        robot, ctrl.G, u0, tau_ext, q_d[0], dt, substeps=substeps, sensors=sens, friction=friction and
+        compensation != "exact", observer_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
+        torque_limits=torque_limits, seed=seed,
     )  # fmt: skip
-    if done < N:
-        bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
-        raise SimulationError(
-            f"the simulation diverged at t = {done * dt:.4g} s: {_state_name(robot, bad)} left the finite range "
-            f"(|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
-            time=done * dt,
-            state=_state_name(robot, bad),
-        )
-    T = robot.T
-    th_m, dth_m = rec_x[:, :n], rec_x[:, n : 2 * n]
-    q, dq = rec_x[:, 2 * n : 3 * n], rec_x[:, 3 * n :]
-    theta, dtheta = th_m @ T.T, dth_m @ T.T
-    signals: dict[str, FloatArray] = {
-        "q_d": q_d,
-        "theta_d": theta_d,
-        "q": q,
-        "dq": dq,
-        "theta_m": th_m,
-        "dtheta_m": dth_m,
-        "theta": theta,
-        "dtheta": dtheta,
-        "tau": (theta - q) @ robot.K.T,
-        "tau_ext": tau_ext,
-        "u_m": rec_u,
-        "tau_fric_m": rec_fric if plant_friction else np.zeros((N, n)),
-        "friction_estimate_m": rec_obs,
-        "theta_m_measured": rec_meas[:, :n],
-        "dtheta_m_estimated": rec_meas[:, n : 2 * n],
-        "tau_measured": rec_meas[:, 2 * n : 3 * n],
-        "dtau_estimated": rec_meas[:, 3 * n :],
-        "stuck": rec_stuck,
-    }
+    signals = {"q_d": q_d, "theta_d": theta_d, **signals}
     metadata: dict[str, Any] = {
         "flexjoint_version": __version__,
         "model": robot.name,
@@ -264,4 +199,134 @@ def simulate(
         "gravity_compensation": bool(gravity_compensation),
         "seed": int(seed),
     }
-    return SimulationResult(t, signals, robot.joints, metadata)
+    return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
+
+
+def _run(
+    robot: FlexibleJointRobot,
+    G: FloatArray,
+    u0: FloatArray,
+    tau_ext: FloatArray,
+    q_start: FloatArray,
+    dt: float,
+    *,
+    substeps: int,
+    sensors: Sensors,
+    friction: bool,
+    observer_hz: float,
+    torque_limits: bool,
+    seed: int,
+) -> dict[str, FloatArray]:
+    """Run the compiled loop ``u_m = G y + u0[k]`` from rest at ``q_start``; return the plant's signals."""
+    rb = robot.rigid_body
+    if not isinstance(rb, ConstantInertia):
+        raise ValidationError(
+            "robot.rigid_body", "a constant-inertia model (the compiled simulator)", type(rb).__name__
+        )
+    n = robot.n
+    N = u0.shape[0]
+    # start at rest in the plant's equilibrium for q_start (eq. 39, 40 with the plant's K)
+    theta0 = q_start + np.linalg.solve(robot.K, rb.gravity(q_start))
+    x = np.concatenate([robot.transmission.T_inv @ theta0, np.zeros(n), q_start, np.zeros(n)])
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(0.0, sensors.torque_noise, (N, n)) if sensors.torque_noise > 0 else np.zeros((N, n))
+    fr = robot.friction
+    limit = (
+        robot.motors.torque_limit.copy()
+        if torque_limits and robot.motors.torque_limit is not None
+        else np.full(n, np.inf)
+    )
+    plant_friction = friction and not fr.is_zero()
+    alpha = 1.0 - np.exp(-2.0 * np.pi * sensors.derivative_cutoff_hz * dt)
+    L = 2.0 * np.pi * observer_hz
+    tjm_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
+
+    from .kernel import run_loop
+
+    rec_x = np.zeros((N, 4 * n))
+    rec_u = np.zeros((N, n))
+    rec_meas = np.zeros((N, 4 * n))
+    rec_fric = np.zeros((N, n))
+    rec_obs = np.zeros((N, n))
+    rec_stuck = np.zeros((N, n))
+    done = run_loop(
+        x, N, dt, int(substeps), robot.T, robot.K, robot.D, robot.motors.inertia.copy(),
+        np.linalg.inv(rb.M), rb.a.copy(), fr.coulomb.copy(), fr.viscous.copy(), fr.load.copy(),
+        float(fr.stick_velocity), plant_friction, G, u0, tau_ext, limit, float(sensors.encoder_resolution),
+        noise, float(alpha), sensors.derivative == "ideal", float(L), tjm_model,
+        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+    )  # fmt: skip
+    if done < N:
+        bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
+        raise SimulationError(
+            f"the simulation diverged at t = {done * dt:.4g} s: {_state_name(robot, bad)} left the finite range "
+            f"(|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
+            time=done * dt,
+            state=_state_name(robot, bad),
+        )
+    T = robot.T
+    th_m, dth_m = rec_x[:, :n], rec_x[:, n : 2 * n]
+    q, dq = rec_x[:, 2 * n : 3 * n], rec_x[:, 3 * n :]
+    theta, dtheta = th_m @ T.T, dth_m @ T.T
+    return {
+        "q": q,
+        "dq": dq,
+        "theta_m": th_m,
+        "dtheta_m": dth_m,
+        "theta": theta,
+        "dtheta": dtheta,
+        "tau": (theta - q) @ robot.K.T,
+        "tau_ext": tau_ext,
+        "u_m": rec_u,
+        "tau_fric_m": rec_fric if plant_friction else np.zeros((N, n)),
+        "friction_estimate_m": rec_obs,
+        "theta_m_measured": rec_meas[:, :n],
+        "dtheta_m_estimated": rec_meas[:, n : 2 * n],
+        "tau_measured": rec_meas[:, 2 * n : 3 * n],
+        "dtau_estimated": rec_meas[:, 3 * n :],
+        "stuck": rec_stuck,
+    }
+
+
+def simulate_open_loop(
+    robot: FlexibleJointRobot,
+    u_m: FloatArray,
+    *,
+    rate_hz: float,
+    tau_ext: FloatArray | None = None,
+    sensors: Sensors | None = None,
+    substeps: int = 4,
+    friction: bool = True,
+    torque_limits: bool = True,
+    seed: int = 0,
+) -> SimulationResult:
+    """The robot under given motor torques ``u_m`` [N m], shape ``(N, n)``, held per sample (no controller).
+
+    Starts at rest in the gravity equilibrium at ``q = 0``. Used for test-bed
+    experiments (identification) and checks of the plant alone.
+    """
+    sens = Sensors() if sensors is None else sensors
+    sens.check()
+    check_simulation_options(rate_hz=rate_hz, substeps=substeps)
+    n = robot.n
+    u = np.ascontiguousarray(u_m, dtype=np.float64)
+    if u.ndim != 2 or u.shape[1] != n or not np.all(np.isfinite(u)):
+        raise ValidationError("u_m", f"finite motor torques of shape (N, {n})", f"shape {u.shape}")
+    N = u.shape[0]
+    ext = np.zeros((N, n)) if tau_ext is None else np.ascontiguousarray(tau_ext, dtype=np.float64)
+    if ext.shape != (N, n):
+        raise ValidationError("tau_ext", f"shape ({N}, {n})", f"shape {ext.shape}")
+    dt = 1.0 / float(rate_hz)
+    signals = _run(
+        robot, np.zeros((n, 4 * n)), u, ext, np.zeros(n), dt, substeps=substeps, sensors=sens,
+        friction=friction, observer_hz=0.0, torque_limits=torque_limits, seed=seed,
+    )  # fmt: skip
+    signals["q_d"] = np.zeros((N, n))
+    signals["theta_d"] = np.zeros((N, n))
+    metadata = {
+        "flexjoint_version": __version__, "model": robot.name, "controller": "open loop",
+        "rate_hz": float(rate_hz), "substeps": int(substeps), "friction": bool(friction),
+        "sensors": asdict(sens), "torque_limits": bool(torque_limits), "seed": int(seed),
+    }  # fmt: skip
+    t: FloatArray = np.arange(N, dtype=np.float64) * dt
+    return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
