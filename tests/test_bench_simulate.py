@@ -1,0 +1,39 @@
+"""The simulation benchmark runs (tiny duration) and prints its figures."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+
+from flexjoint.simulation import kernel
+
+BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_simulate.py"
+
+
+def load_bench() -> ModuleType:
+    spec = importlib.util.spec_from_file_location("bench_simulate", BENCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_bench_main_prints_figures(capsys: pytest.CaptureFixture[str]) -> None:
+    bench = load_bench()
+    original = kernel.run_loop
+    figures = bench.main(duration=0.05, repeats=2)
+    assert kernel.run_loop is original, "the kernel timer must restore run_loop"
+    out = capsys.readouterr().out
+    for key in ("rtf_siso", "rtf_mimo", "kernel_mimo_s", "python_mimo_s", "first_call_s", "cold_compile_s"):
+        assert key in figures, key
+    assert all(np.isfinite(v) for v in figures.values()), figures
+    for key in ("rtf_siso", "rtf_mimo", "wall_mimo_s", "kernel_mimo_s", "kernel_per_step_us", "cold_compile_s"):
+        assert figures[key] > 0, key
+    assert figures["kernel_mimo_s"] < figures["wall_mimo_s"]
+    for text in ("SISO: real-time factor", "MIMO: real-time factor", "target >= 200", "kernel", "Python set-up"):
+        assert text in out, text
+    assert "first call in this process" in out and "cold compile" in out

@@ -1,0 +1,200 @@
+"""The command line for the simulation: ``flexjoint simulate`` and ``flexjoint compare``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexjoint import load_model
+from flexjoint.cli import main
+from flexjoint.design.state_feedback import design_mimo
+from flexjoint.reports.metrics import METRICS
+from flexjoint.simulation import SIGNALS, load_result
+
+Capsys = pytest.CaptureFixture[str]
+
+
+def run(capsys: Capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def error_line(out: str, err: str) -> str:
+    """The one ``flexjoint: error:`` line; any other stderr line is a progress message."""
+    errors = [ln for ln in err.splitlines() if ln.startswith("flexjoint: error: ")]
+    assert len(errors) == 1, err
+    others = [ln for ln in err.splitlines() if ln not in errors]
+    assert all(ln.startswith("flexjoint: ") and ln.endswith(" ...") for ln in others), err
+    assert "Traceback" not in out + err
+    return errors[0]
+
+
+def only_error_line(out: str, err: str) -> str:
+    """Exactly one stderr line, the error."""
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    return error_line(out, err)
+
+
+@pytest.fixture(scope="module")
+def gains_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("gains") / "g.json"
+    design_mimo(load_model("testbed-45")).save(path)
+    return path
+
+
+# ---------------------------------------------------------------- simulate
+def test_simulate_writes_results_metrics_and_figures(capsys: Capsys, gains_file: Path, tmp_path: Path) -> None:
+    out_dir = tmp_path / "run"
+    code, out, err = run(
+        capsys, "simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir),
+        "--scenario", "trajectory", "--duration", "0.2",
+    )  # fmt: skip
+    assert code == 0, err
+    assert err.strip() == "flexjoint: simulating trajectory for 0.2 s at 3000 Hz ..."
+    lines = out.splitlines()
+    assert lines[0].split()[0] == "joint" and "rms_error [rad]" in lines[0]
+    assert [ln.split()[0] for ln in lines[1:3]] == ["j4", "j5"]
+    assert f"written to {out_dir}/" in out
+    for name in ("result.npz", "result.csv", "metrics.json", "torques.png", "errors.png"):
+        assert (out_dir / name).is_file(), name
+    res = load_result(out_dir / "result.npz")
+    assert set(res.signals) == set(SIGNALS) and len(res.t) == 601
+    assert res.metadata["scenario"]["name"] == "trajectory"
+    assert res.metadata["compensation"] == "observer"  # the CLI default
+    assert load_result(out_dir / "result.csv").equals(res)
+    rows = json.loads((out_dir / "metrics.json").read_text(encoding="utf-8"))
+    assert [r["joint"] for r in rows] == ["j4", "j5"] and set(rows[0]) == {"joint", *METRICS}
+
+
+def test_simulate_json_and_options(capsys: Capsys, gains_file: Path) -> None:
+    code, out, err = run(
+        capsys, "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--json",
+        "--no-friction", "--ideal-sensors", "--compensation", "none", "--rate-hz", "4000", "--seed", "3",
+    )  # fmt: skip
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    assert data["output"] is None
+    assert [r["joint"] for r in data["metrics"]] == ["j4", "j5"]
+    assert data["metrics"][0]["rms_error_rad"] > 0
+
+
+def test_simulate_same_seed_same_result(capsys: Capsys, gains_file: Path, tmp_path: Path) -> None:
+    paths = []
+    for name, seed in (("a", "5"), ("b", "5"), ("c", "6")):
+        code, _, err = run(
+            capsys, "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--seed", seed,
+            "-o", str(tmp_path / name), "--json",
+        )  # fmt: skip
+        assert code == 0, err
+        paths.append(tmp_path / name / "result.npz")
+    a, b, c = (load_result(p) for p in paths)
+    assert a.equals(b) and not a.equals(c)
+    assert a.metadata["seed"] == 5 and c.metadata["seed"] == 6
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--scenario", "ramp"], "scenario: expected one of ['disturbance', 'step', 'trajectory'], got 'ramp'"),
+        (["--duration", "-1"], "duration: expected a positive duration [s], got -1.0"),
+        (["--duration", "abc"], "Invalid value for '--duration'"),
+        (["--rate-hz", "-5"], "rate_hz: expected a positive controller rate [Hz], got -5.0"),
+        (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
+    ],
+)
+def test_simulate_bad_options(
+    capsys: Capsys, gains_file: Path, tmp_path: Path, option: list[str], message: str
+) -> None:
+    out_dir = tmp_path / "never"
+    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir), *option)
+    assert code == 2
+    assert message in only_error_line(out, err)  # options are checked before any progress is printed
+    assert not out_dir.exists()
+
+
+def test_simulate_missing_gains_file(capsys: Capsys, tmp_path: Path) -> None:
+    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(tmp_path / "nope.json"))
+    assert code == 2
+    assert only_error_line(out, err) == f"flexjoint: error: {tmp_path / 'nope.json'}: no such gains file"
+    code, out, err = run(capsys, "simulate", "testbed-45")
+    assert code == 2
+    assert "Missing option '--gains'" in only_error_line(out, err)
+
+
+def test_simulate_gains_of_the_wrong_size(capsys: Capsys, tmp_path: Path) -> None:
+    path = tmp_path / "g3.json"
+    Z = np.zeros((3, 3)).tolist()
+    path.write_text(json.dumps({"K_P": Z, "K_D": Z, "K_T": Z, "K_S": Z, "lambda_J": 1e-4}), encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(path))
+    assert code == 2
+    assert only_error_line(out, err).startswith(f"flexjoint: error: {path}: K_P")
+
+
+def test_simulate_divergence_is_a_one_line_error(capsys: Capsys, gains_file: Path) -> None:
+    argv = ["simulate", "testbed-45", "--gains", str(gains_file), "--rate-hz", "100"]
+    code, out, err = run(capsys, *argv, "--json")
+    assert code == 2
+    line = only_error_line(out, err)
+    assert line.startswith("flexjoint: error: the simulation diverged at t = ") and "dq[j5]" in line
+    # without --json the progress line comes first: the run started, then diverged
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and error_line(out, err) == line
+    assert err.splitlines()[0] == "flexjoint: simulating step for 1 s at 100 Hz ..."
+
+
+# ----------------------------------------------------------------- compare
+def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path: Path) -> None:
+    out_dir = tmp_path / "report"
+    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.5")
+    assert code == 0, err
+    assert out.startswith("testbed-45: SISO vs MIMO, every mode/joint at ")
+    assert "  SISO: " in out and "  MIMO: " in out
+    header = next(ln for ln in out.splitlines() if ln.lstrip().startswith("controller"))
+    assert "rms_error [rad]" in header and "torque_response [s]" in header
+    rows = [ln.split()[:2] for ln in out.splitlines() if ln.split()[:1] in (["SISO"], ["MIMO"])]
+    assert rows == [["SISO", "j4"], ["SISO", "j5"], ["MIMO", "j4"], ["MIMO", "j5"]]
+    assert out.rstrip().endswith(f"report: {out_dir / 'report.md'}")
+    assert "flexjoint: writing the report ..." in err
+    for name in ("report.md", "torques.png", "errors.png", "metrics.csv", "metrics.json"):
+        assert (out_dir / name).is_file(), name
+
+
+def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
+    out_dir = tmp_path / "r"
+    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.3", "--json")
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    assert data["model"] == "testbed-45" and data["report"] == str(out_dir / "report.md")
+    assert set(data["certificates"]) == {"SISO", "MIMO"}
+    assert data["spec"]["scenario"]["duration"] == 0.3
+    assert {(r["controller"], r["joint"]) for r in data["metrics"]} == {
+        ("SISO", "j4"), ("SISO", "j5"), ("MIMO", "j4"), ("MIMO", "j5"),
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--scenario", "ramp"], "scenario: expected one of"),
+        (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
+        (["--duration", "0"], "duration: expected a positive duration"),
+    ],
+)
+def test_compare_bad_options(capsys: Capsys, tmp_path: Path, option: list[str], message: str) -> None:
+    out_dir = tmp_path / "never"
+    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), *option)
+    assert code == 2
+    assert message in only_error_line(out, err)
+    assert not out_dir.exists()
+
+
+@pytest.mark.parametrize("command", ["simulate", "compare"])
+def test_help_has_an_example(capsys: Capsys, command: str) -> None:
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    assert "Example" in out and f"flexjoint {command} testbed-45" in " ".join(out.split())

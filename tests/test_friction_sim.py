@@ -1,0 +1,183 @@
+"""Motor friction (eq. 14) in the closed-loop simulation: stiction, compensation, observer.
+
+The friction law itself (continuity, branches) is tested in ``test_friction.py``; here
+its use in the simulated loop:
+
+* without compensation a step leaves a steady-state position error (the motors stick
+  short of the target); the momentum observer removes most of it; ``"exact"``
+  compensation is the friction-free run;
+* stiction: a motor at rest sticks, holds while its drive torque stays below the
+  breakaway level ``f_c + mu |tau_m|`` and breaks away when it exceeds it; while stuck
+  its velocity is exactly zero and the friction balances the drive; the stick/slip
+  switch does not chatter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from flexjoint import load_model
+from flexjoint.design.gains import Gains
+from flexjoint.design.state_feedback import design_mimo
+from flexjoint.model import ConstantInertia, FlexibleJointRobot, Friction, JointGroup, Motors
+from flexjoint.simulation import Scenario, Sensors, SimulationResult, simulate, step
+
+DURATION = 0.5
+
+
+@pytest.fixture(scope="module")
+def testbed() -> FlexibleJointRobot:
+    return load_model("testbed-45")
+
+
+@pytest.fixture(scope="module")
+def mimo(testbed: FlexibleJointRobot) -> Gains:
+    return design_mimo(testbed)
+
+
+@pytest.fixture(scope="module")
+def runs(testbed: FlexibleJointRobot, mimo: Gains) -> dict[str, SimulationResult]:
+    """The same step (0.02 rad at 0.05 s), default sensors (noise on), seed 0."""
+    sc = step(testbed, duration=DURATION)
+    out = {c: simulate(testbed, mimo, sc, compensation=c, seed=0) for c in ("none", "observer", "exact")}
+    out["off"] = simulate(testbed, mimo, sc, friction=False, seed=0)
+    return out
+
+
+@pytest.fixture(scope="module")
+def ideal_run(testbed: FlexibleJointRobot, mimo: Gains) -> SimulationResult:
+    """The step without compensation, ideal sensors: the stick/slip pattern of the plant alone."""
+    return simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal())
+
+
+def final_error(res: SimulationResult) -> np.ndarray:
+    return np.abs(res.q_d[-1] - res.q[-1])
+
+
+def drive_torque(robot: FlexibleJointRobot, res: SimulationResult) -> np.ndarray:
+    """Net torque on each rotor apart from friction, ``u_m - T^T (K Delta + D dDelta)`` [N m], per sample."""
+    tau_j = res.tau + (res.dtheta - res.dq) @ robot.D.T
+    return res.u_m - tau_j @ robot.T
+
+
+def transitions(res: SimulationResult) -> np.ndarray:
+    return np.sum(np.abs(np.diff(res.stuck, axis=0)), axis=0)
+
+
+# ------------------------------------------------------------- compensation
+def test_friction_leaves_a_steady_state_error_that_the_observer_removes(runs: dict[str, SimulationResult]) -> None:
+    e_none, e_obs, e_off = final_error(runs["none"]), final_error(runs["observer"]), final_error(runs["off"])
+    msg = f"final |q_d - q| [rad]: none {e_none}, observer {e_obs}, friction off {e_off}"
+    assert e_none[0] > 5e-4, msg  # j4 stops 2.5 % of the step short, or more
+    assert np.all(e_none > 10 * e_off), msg
+    assert e_none[0] > 3.0 * e_obs[0], msg  # joint 4: a clear factor
+    assert np.all(e_obs < e_none), msg
+
+
+def test_observer_estimate_follows_the_friction(runs: dict[str, SimulationResult]) -> None:
+    # dr/dt = L (-tau_fric - r) and the estimate is -r: a first-order low-pass of the true friction
+    res = runs["observer"]
+    L = 2 * np.pi * res.metadata["observer_bandwidth_hz"]
+    dt = float(res.t[1] - res.t[0])
+    lp = np.zeros_like(res.tau_fric_m)
+    for k in range(1, len(res.t)):
+        lp[k] = lp[k - 1] + L * dt * (res.tau_fric_m[k - 1] - lp[k - 1])
+    rms_diff = np.sqrt(np.mean((res.friction_estimate_m - lp) ** 2, axis=0))
+    rms_fric = np.sqrt(np.mean(res.tau_fric_m**2, axis=0))
+    assert np.all(rms_fric > 1.0)
+    assert np.all(rms_diff < 0.2 * rms_fric), f"estimate vs low-passed friction: rms {rms_diff} of {rms_fric} N m"
+    assert np.all(runs["none"].friction_estimate_m == 0.0)
+
+
+def test_exact_compensation_is_the_friction_free_run(runs: dict[str, SimulationResult]) -> None:
+    exact, off = runs["exact"], runs["off"]
+    assert exact.equals(off)
+    assert np.all(exact.tau_fric_m == 0.0) and np.all(exact.stuck == 0.0)
+    assert exact.metadata["compensation"] == "exact" and exact.metadata["friction"] is True
+    assert np.all(final_error(exact) < 1e-4)
+
+
+# ------------------------------------------------------------------- stiction
+def test_motor_sticks_at_rest_and_breaks_away_at_the_step(ideal_run: SimulationResult) -> None:
+    res = ideal_run
+    before = (res.t > 0.001) & (res.t < 0.05)
+    assert np.all(res.stuck[before] == 1.0), "at rest in equilibrium the motors stick"
+    after = (res.t > 0.052) & (res.t < 0.1)
+    assert np.all(res.stuck[after] == 0.0), "the step breaks them away"
+    assert np.all(np.abs(res.dtheta_m[after]).max(axis=0) > 0.1)
+    late = res.t > 0.25
+    # near the target the drive hovers at the breakaway level: the motors creep and stick again
+    assert np.all(res.stuck[late].any(axis=0)), "the motors stick again near the target"
+
+
+@pytest.mark.parametrize("which", ["ideal", "noisy", "observer"])
+def test_stuck_motor_is_held_exactly(
+    testbed: FlexibleJointRobot,
+    ideal_run: SimulationResult,
+    runs: dict[str, SimulationResult],
+    which: str,
+) -> None:
+    res = {"ideal": ideal_run, "noisy": runs["none"], "observer": runs["observer"]}[which]
+    stuck = res.stuck == 1.0
+    assert stuck.any(axis=0).all()
+    assert np.all(res.dtheta_m[stuck] == 0.0), "a stuck motor has exactly zero velocity"
+    drive = drive_torque(testbed, res)
+    c = testbed.friction.breakaway(np.zeros(2))  # mu = 0 on the test-bed
+    # stuck at the start and at the end of a period: the drive stayed below the breakaway level,
+    # and the friction balanced it exactly
+    held = stuck[:-1] & stuck[1:]
+    assert np.all(np.abs(drive[:-1][held]) <= np.broadcast_to(c, held.shape)[held] + 1e-9)
+    np.testing.assert_allclose(res.tau_fric_m[:-1][held], drive[:-1][held], atol=1e-9)
+    # slipping: kinetic friction c sign(v) + f_v v
+    slip = ~stuck & (res.dtheta_m != 0.0)
+    v = res.dtheta_m
+    kinetic = c * np.sign(v) + testbed.friction.viscous * v
+    np.testing.assert_allclose(res.tau_fric_m[slip], kinetic[slip], atol=1e-12)
+
+
+def test_no_chattering(testbed: FlexibleJointRobot, mimo: Gains, ideal_run: SimulationResult) -> None:
+    # The drive of a motor near the target hovers at the breakaway level (equal static and kinetic
+    # friction, a command that changes every sample), so it sticks and slips a few dozen times.
+    # A chattering switch would toggle at the integration-step resolution: its count would grow
+    # with the number of RK4 substeps. With the default sensors the command noise (about 2 N m
+    # rms, from the differentiated torque-sensor noise) exceeds f_c = 1.95 N m and dithers the
+    # motors every few samples: that is the controller's noise, not the friction model, so it is
+    # not counted here.
+    n2 = transitions(ideal_run)
+    fine = simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), substeps=8)
+    n8 = transitions(fine)
+    samples = len(ideal_run.t)
+    msg = f"stick/slip transitions per motor in {DURATION} s ({samples} samples): {n2} (2 substeps), {n8} (8 substeps)"
+    print("\n" + msg)
+    assert np.all(n2 < 100) and np.all(n8 < 100), msg
+    assert np.all(n8 <= 1.5 * n2 + 4), msg
+    assert np.all(n2 >= 2), msg  # it does stick and break away
+
+
+def one_joint_robot() -> tuple[FlexibleJointRobot, Gains]:
+    """One joint, ``J_m = lambda_J K`` and zero gains: the motor gets no command (``u_m = 0``)."""
+    Jm, k, d, m = 0.01, 100.0, 0.05, 0.05
+    group = JointGroup(("j1",), (0,), np.eye(1), np.array([[k]]), np.array([[d]]), "identity")
+    friction = Friction.create(1.0, 0.1, 0.0, 1e-3)
+    robot = FlexibleJointRobot("one", ("j1",), (group,), Motors.create([Jm], friction=friction), ConstantInertia([[m]]))
+    Z = np.zeros((1, 1))
+    return robot, Gains(robot.joints, Z, Z, Z, Z, Jm / k)
+
+
+def test_breakaway_when_the_spring_torque_exceeds_coulomb_friction() -> None:
+    # A link torque ramp 5 t [N m] winds the joint spring against the motor, which is held by
+    # static friction f_c = 1 N m until the spring's torque on it exceeds f_c: then it slips on.
+    robot, gains = one_joint_robot()
+    sc = Scenario.custom(robot, lambda t: np.zeros((t.size, 1)), 0.4, tau_ext=lambda t: 5.0 * t[:, None])
+    res = simulate(robot, gains, sc, sensors=Sensors.ideal(), gravity_compensation=False)
+    stuck = res.stuck[:, 0]
+    assert np.all(res.u_m == 0.0)
+    assert transitions(res)[0] == 2, "stick at rest, break away once, then slip with the ramp"
+    k = int(np.flatnonzero(stuck)[-1])  # last sample stuck: it breaks away within this period
+    drive = drive_torque(robot, res)[:, 0]
+    assert np.all(np.abs(drive[1:k]) <= 1.0)
+    assert abs(drive[k]) > 1.0 or abs(drive[k + 1]) > 1.0
+    assert 0.2 < res.t[k] < 0.21  # 5 t = f_c at 0.2 s, the link lags a little
+    assert np.all(res.dtheta_m[1 : k + 1] == 0.0)
+    assert np.all(res.dtheta_m[k + 1 :, 0] > 0.0)
