@@ -333,6 +333,126 @@ def compare_cmd(
     typer.echo(f"\nreport: {report}")
 
 
+@app.command("excite")
+def excite_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Excitation CSV to write.")] = "excitation.csv",
+    band_hz: Annotated[str, typer.Option("--band-hz", help="Band f_low,f_high [Hz].")] = "0.5,40",
+    peak_current: Annotated[
+        float | None, typer.Option("--peak-current", help="Peak current [A] (default: 40 % of the torque limit).")
+    ] = None,
+    duration: Annotated[float, typer.Option("--duration", help="Length [s].")] = 20.0,
+    rate_hz: Annotated[float, typer.Option("--rate-hz", help="Sample rate [Hz].")] = 2000.0,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the phases.")] = 0,
+) -> None:
+    """Write a random-phase multisine current per motor for a test-bed experiment.
+
+    Example: flexjoint excite testbed-45 -o excitation.csv --band-hz 0.5,40
+    """
+    from .identification.excitation import multisine, write_excitation
+
+    robot = load_model(model)
+    band = _parse_floats(band_hz, "--band-hz")
+    if len(band) != 2:
+        raise DesignError("--band-hz", "two frequencies f_low,f_high", repr(band_hz))
+    t, cur = multisine(
+        robot, band_hz=(band[0], band[1]), peak_current=peak_current, duration=duration, rate_hz=rate_hz, seed=seed
+    )
+    write_excitation(output, t, cur)
+    typer.echo(f"{t.size} samples at {rate_hz:g} Hz, {band[0]:g}-{band[1]:g} Hz, peak {abs(cur).max():.3g} A: {output}")
+
+
+@app.command("simulate-experiment")
+def simulate_experiment_cmd(
+    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    excitation: Annotated[str, typer.Option("--excitation", help="Excitation CSV (from flexjoint excite).")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Measurement CSV to write.")] = "measurements.csv",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+) -> None:
+    """Synthetic test-bed measurements: the model under the excitation, with sensor noise and quantisation.
+
+    Example: flexjoint excite testbed-45 && flexjoint simulate-experiment testbed-45 --excitation excitation.csv
+    """
+    from .identification.excitation import read_excitation, simulate_experiment
+
+    robot = load_model(model)
+    t, cur = read_excitation(excitation, robot.n)
+    m = simulate_experiment(robot, t, cur, seed=seed)
+    m.write_csv(output)
+    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}")
+
+
+@app.command("identify")
+def identify_cmd(
+    data: Annotated[str, typer.Argument(help="Measurement CSV (t, current_k, theta_m_k, tau_j, q_j).")],
+    model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
+    irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
+) -> None:
+    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements.
+
+    Example: flexjoint identify measurements.csv --model testbed-45 -o identified
+    """
+    from pathlib import Path
+
+    from .identification.data import read_measurements
+    from .identification.fit import identify
+    from .identification.validate import plot_validation, validate
+    from .model.io import save_model
+    from .reports.text import jsonable
+
+    robot = load_model(model)
+    meas = read_measurements(data, robot, irregular=irregular)
+    idn = identify(meas, robot)
+    val = validate(idn.robot, meas)
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    model_path = save_model(idn.robot, out / f"{robot.name}-identified.yaml")
+    figs = plot_validation(val, out)
+    rows = [
+        f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
+        for p in idn.parameters
+    ]
+    report = "\n".join(
+        [
+            f"# Identification of {robot.name} from {data}",
+            "",
+            f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz. Model file: `{model_path.name}`.",
+            "",
+            "| parameter | value | std. error | unit | excited |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+            "## Validation (identified model simulated on the measured current)",
+            "",
+            "```",
+            val.table(),
+            "```",
+            "",
+            *(f"![{f.stem}]({f.name})" for f in figs),
+            "",
+            *(f"- warning: {w}" for w in idn.warnings),
+            "",
+        ]
+    )
+    (out / "report.md").write_text(report, encoding="utf-8")
+    result = {**idn.to_dict(), "fit": val.fits, "model_file": str(model_path), "report": str(out / "report.md")}
+    (out / "identification.json").write_text(json.dumps(jsonable(result), indent=2), encoding="utf-8")
+    if as_json:
+        _print_json(jsonable(result))
+        return
+    typer.echo(f"{'parameter':<22} {'value':>12} {'std. error':>11}  unit")
+    for p in idn.parameters:
+        flag = "" if p.excited else "  (poorly excited)"
+        typer.echo(f"{p.name:<22} {p.value:>12.6g} {p.std_error:>11.3g}  {p.unit}{flag}")
+    typer.echo("\nvalidation fit (1 - ||y - y_sim|| / ||y - mean y||):")
+    typer.echo(val.table())
+    for w in idn.warnings:
+        typer.echo(f"warning: {w}")
+    typer.echo(f"\nidentified model: {model_path}\nreport: {out / 'report.md'}")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 2 bad input)."""
     args = sys.argv[1:] if argv is None else argv

@@ -36,8 +36,8 @@ import numpy as np
 from numba import njit
 
 # rows of the work array W
-_W_DE, _W_DDE, _W_TAU_E, _W_TAU_JM, _W_U, _W_EXT, _W_STUCK, _W_DRIVE, _W_C, _W_TMP = range(10)
-_ROWS = 10
+_W_DE, _W_DDE, _W_TAU_E, _W_TAU_JM, _W_U, _W_EXT, _W_STUCK, _W_DRIVE, _W_C, _W_TMP, _W_TAU_MK, _W_TAU_K = range(12)
+_ROWS = 12
 # vector columns of P after the four n x n blocks
 _A, _JM_INV, _FC, _FV, _MU = range(5)
 
@@ -58,30 +58,39 @@ def _deflection(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma:
 
 @njit(cache=True, inline="always")
 def _joint_torque(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
-    """``W[TAU_E] = K Delta + D dDelta`` (link) and ``W[TAU_JM] = T^T W[TAU_E]`` (motor)."""
+    """``W[TAU_E] = K Delta + D dDelta`` (link), ``W[TAU_JM] = T^T W[TAU_E]`` (motor), and the
+    elastic joint torque in motor coordinates ``W[TAU_MK] = T^T K Delta``: the ``tau_m`` of the
+    load-dependent friction (eq. 14)."""
     n = P.shape[0]
     _deflection(x, P, W)
     for i in range(n):
-        s = 0.0
+        s_k = 0.0
+        s_d = 0.0
         for j in range(n):
-            s += P[i, n + j] * W[_W_DE, j] + P[i, 2 * n + j] * W[_W_DDE, j]
-        W[_W_TAU_E, i] = s
+            s_k += P[i, n + j] * W[_W_DE, j]
+            s_d += P[i, 2 * n + j] * W[_W_DDE, j]
+        W[_W_TAU_K, i] = s_k
+        W[_W_TAU_E, i] = s_k + s_d
     for k in range(n):
         s = 0.0
+        s_k = 0.0
         for i in range(n):
             s += P[i, k] * W[_W_TAU_E, i]
+            s_k += P[i, k] * W[_W_TAU_K, i]
         W[_W_TAU_JM, k] = s
+        W[_W_TAU_MK, k] = s_k
 
 
 @njit(cache=True, inline="always")
 def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Per motor: ``W[DRIVE]``, the net torque apart from friction, and ``W[C] = f_c + mu |tau_m|``."""
+    """Per motor: ``W[DRIVE]``, the net torque apart from friction, and ``W[C] = f_c + mu |tau_m|``,
+    ``tau_m = T^T K Delta``."""
     n = P.shape[0]
     _joint_torque(x, P, W)
     v0 = 4 * n
     for k in range(n):
         W[_W_DRIVE, k] = W[_W_U, k] - W[_W_TAU_JM, k]
-        W[_W_C, k] = P[k, v0 + _FC] + P[k, v0 + _MU] * abs(W[_W_TAU_JM, k])
+        W[_W_C, k] = P[k, v0 + _FC] + P[k, v0 + _MU] * abs(W[_W_TAU_MK, k])
 
 
 @njit(cache=True, inline="always")
@@ -100,7 +109,7 @@ def _derivative(
         drive = W[_W_U, k] - W[_W_TAU_JM, k]
         f = 0.0
         if friction:
-            c = P[k, v0 + _FC] + P[k, v0 + _MU] * abs(W[_W_TAU_JM, k])  # load term on the joint torque
+            c = P[k, v0 + _FC] + P[k, v0 + _MU] * abs(W[_W_TAU_MK, k])  # load term on tau_m = T^T tau
             v = x[n + k]
             if v > 0.0:
                 f = c + P[k, v0 + _FV] * v

@@ -1,0 +1,23 @@
+"""Identification of the joint parameters from test-bed measurements (Sec. V)."""
+
+from .data import DataError, Measurements, columns_for, read_measurements
+from .excitation import multisine, read_excitation, simulate_experiment, write_excitation
+from .fit import Identification, Parameter, identify
+from .validate import Validation, plot_validation, validate
+
+__all__ = [
+    "DataError",
+    "Identification",
+    "Measurements",
+    "Parameter",
+    "Validation",
+    "columns_for",
+    "identify",
+    "multisine",
+    "plot_validation",
+    "read_excitation",
+    "read_measurements",
+    "simulate_experiment",
+    "validate",
+    "write_excitation",
+]

@@ -1,0 +1,169 @@
+"""Test-bed measurements: the CSV format, reading and the checks before anything is fitted.
+
+One row per sample, SI units, header names exactly:
+
+* ``t`` [s];
+* per motor ``k`` (motor coordinates, counted from 1 in the model's order):
+  ``current_k`` [A] (the commanded current) and ``theta_m_k`` [rad] (motor position
+  after the gear);
+* per joint ``j`` (link coordinates, from 1): ``tau_j`` [N m] (joint torque sensor) and
+  ``q_j`` [rad] (link-side position).
+
+Refused with a clear message: missing columns, NaN or infinite values, time that
+does not increase, gaps (a step more than 1.5 times the median) and irregular
+sampling (unless ``irregular=True``), and a sample rate below
+:data:`MIN_SAMPLES_PER_PERIOD` samples per period of the fastest joint resonance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+
+__all__ = ["MIN_SAMPLES_PER_PERIOD", "DataError", "Measurements", "columns_for", "read_measurements"]
+
+#: Fewest samples per period of the highest free resonance accepted for identification.
+MIN_SAMPLES_PER_PERIOD = 8
+
+
+class DataError(ValidationError):
+    """Measurements that cannot be fitted (the message says which file, column or sample)."""
+
+
+def columns_for(n: int) -> list[str]:
+    """The header of a measurement file for ``n`` motors and joints."""
+    cols = ["t"]
+    cols += [f"current_{k}" for k in range(1, n + 1)]
+    cols += [f"theta_m_{k}" for k in range(1, n + 1)]
+    cols += [f"tau_{j}" for j in range(1, n + 1)]
+    cols += [f"q_{j}" for j in range(1, n + 1)]
+    return cols
+
+
+@dataclass(frozen=True, eq=False)
+class Measurements:
+    """Checked test-bed data, arrays of shape ``(N,)`` or ``(N, n)``.
+
+    Attributes
+    ----------
+    t : [s]; current : [A], motor coordinates; theta_m : [rad], motor coordinates;
+    tau : [N m], link coordinates; q : [rad], link coordinates.
+    source : str
+        Where they came from.
+    """
+
+    t: FloatArray
+    current: FloatArray
+    theta_m: FloatArray
+    tau: FloatArray
+    q: FloatArray
+    source: str = "<arrays>"
+
+    @property
+    def n(self) -> int:
+        """Number of motors (= joints)."""
+        return int(self.current.shape[1])
+
+    @property
+    def rate_hz(self) -> float:
+        """Median sample rate [Hz]."""
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    def write_csv(self, path: str | Path) -> Path:
+        """Write in the CSV format of the module doc."""
+        path = Path(path)
+        table = np.hstack([self.t[:, None], self.current, self.theta_m, self.tau, self.q])
+        np.savetxt(path, table, delimiter=",", header=",".join(columns_for(self.n)), comments="", fmt="%.12g")
+        return path
+
+    def check(self, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+        """Run the checks of the module doc against a model; return ``self``."""
+        src = self.source
+        N = self.t.shape[0]
+        if N < 10:
+            raise DataError(src, "at least 10 samples", f"{N}")
+        for name in ("current", "theta_m", "tau", "q"):
+            arr = getattr(self, name)
+            if arr.shape != (N, robot.n):
+                raise DataError(
+                    f"{src}: {name}", f"shape ({N}, {robot.n}) for the model's {robot.n} joints", str(arr.shape)
+                )
+        for name in ("t", "current", "theta_m", "tau", "q"):
+            arr = getattr(self, name)
+            bad = np.argwhere(~np.isfinite(arr))
+            if bad.size:
+                row = int(bad[0][0])
+                col = name if arr.ndim == 1 else f"{name}_{int(bad[0][1]) + 1}"
+                raise DataError(f"{src}: {col}", "finite values", f"{arr[tuple(bad[0])]} in data row {row + 1}")
+        dt = np.diff(self.t)
+        if np.any(dt <= 0.0):
+            i = int(np.flatnonzero(dt <= 0.0)[0])
+            raise DataError(
+                f"{src}: t", "increasing time", f"t = {self.t[i + 1]:.6g} s after {self.t[i]:.6g} s in data row {i + 2}"
+            )
+        med = float(np.median(dt))
+        if not irregular:
+            gap = np.flatnonzero(dt > 1.5 * med)
+            if gap.size:
+                i = int(gap[0])
+                raise DataError(
+                    f"{src}: t",
+                    f"regular sampling (step {med:.4g} s; pass irregular=True / --irregular for irregular data)",
+                    f"a gap of {dt[i]:.4g} s after t = {self.t[i]:.6g} s",
+                )
+            if np.max(np.abs(dt - med)) > 0.01 * med:
+                i = int(np.argmax(np.abs(dt - med)))
+                raise DataError(
+                    f"{src}: t",
+                    "regular sampling (pass irregular=True / --irregular for irregular data)",
+                    f"a step of {dt[i]:.4g} s against the median {med:.4g} s at t = {self.t[i]:.6g} s",
+                )
+        f_max = max(float(np.max(gm.free_hz)) for gm in robot.modal_analysis())
+        need = MIN_SAMPLES_PER_PERIOD * f_max
+        if 1.0 / med < need:
+            raise DataError(
+                f"{src}: t",
+                f"a sample rate of at least {need:.0f} Hz ({MIN_SAMPLES_PER_PERIOD} samples per period of the "
+                f"fastest joint resonance, {f_max:.1f} Hz)",
+                f"{1.0 / med:.1f} Hz",
+            )
+        return self
+
+
+def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+    """Read and check a measurement CSV (module doc) for a model.
+
+    Raises
+    ------
+    DataError
+        Naming the file and the column or row at fault.
+    """
+    p = Path(path)
+    src = str(p)
+    if not p.is_file():
+        raise DataError(src, "a measurement CSV file", "no such file")
+    with p.open(encoding="utf-8") as fh:
+        header = [h.strip() for h in fh.readline().strip().split(",")]
+    need = columns_for(robot.n)
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise DataError(src, f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
+    try:
+        table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2, filling_values=np.nan)
+    except ValueError as exc:
+        raise DataError(src, "rows of numbers, one per sample", str(exc)) from None
+    if table.ndim != 2 or table.shape[1] != len(header):
+        raise DataError(src, f"{len(header)} values per row", f"shape {table.shape}")
+    col = {h: i for i, h in enumerate(header)}
+
+    def block(prefix: str) -> FloatArray:
+        return table[:, [col[f"{prefix}_{k}"] for k in range(1, robot.n + 1)]]
+
+    m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src)
+    return m.check(robot, irregular=irregular)

@@ -1,0 +1,140 @@
+"""Excitation signals for the test-bed: commanded motor currents, and synthetic experiments.
+
+:func:`multisine` is a random-phase multisine per motor: equal-amplitude sines on
+the frequency grid ``k / duration`` inside the band, independent phases per motor
+(seeded), scaled to a peak current. It excites every frequency of the band with the
+same power, moves both motors of a coupled pair independently (so that every
+entry of ``K_i`` is identifiable), and reverses the motor velocities often (for
+Coulomb friction).
+
+:func:`simulate_experiment` runs the robot open-loop under such a current on the
+simulator and returns what the test-bed's sensors would record.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..simulation.simulate import Sensors, simulate_open_loop
+from .data import DataError, Measurements
+
+__all__ = ["multisine", "read_excitation", "simulate_experiment", "write_excitation"]
+
+#: Link encoder quantum of the synthetic test-bed [rad].
+LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
+
+
+def multisine(
+    robot: FlexibleJointRobot,
+    *,
+    band_hz: tuple[float, float] = (0.5, 40.0),
+    peak_current: float | None = None,
+    duration: float = 20.0,
+    rate_hz: float = 2000.0,
+    seed: int = 0,
+) -> tuple[FloatArray, FloatArray]:
+    """A random-phase multisine current per motor.
+
+    Parameters
+    ----------
+    band_hz
+        ``(f_low, f_high)`` [Hz]. The default reaches well into the joint dynamics, where
+        the damping shows; a band ending at 20 Hz leaves ``D``'s small entries about 6 %
+        uncertain on the test-bed.
+    peak_current
+        Peak current [A]; default: the current that gives 40 % of the motor's torque
+        limit (or 10 N m without one) through its torque constant (1 N m/A when unknown).
+    duration, rate_hz
+        [s], [Hz].
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (N,)
+    current : numpy.ndarray, shape (N, n)
+        [A], motor coordinates.
+    """
+    lo, hi = float(band_hz[0]), float(band_hz[1])
+    if not (0.0 < lo < hi < rate_hz / 2.0):
+        raise ValidationError("band_hz", f"0 < f_low < f_high < rate/2 = {rate_hz / 2:g} Hz", f"({lo:g}, {hi:g})")
+    if not (np.isfinite(duration) and duration * lo >= 1.0):
+        raise ValidationError("duration", f"at least one period of f_low (>= {1.0 / lo:.3g} s)", repr(duration))
+    n = robot.n
+    N = round(duration * rate_hz)
+    t = np.arange(N) / rate_hz
+    freqs = np.arange(int(np.ceil(lo * duration)), int(np.floor(hi * duration)) + 1) / duration
+    rng = np.random.default_rng(seed)
+    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
+    lim = robot.motors.torque_limit if robot.motors.torque_limit is not None else np.full(n, 25.0)
+    peak = 0.4 * lim / kt if peak_current is None else np.full(n, float(peak_current))
+    current = np.zeros((N, n))
+    for k in range(n):
+        phases = rng.uniform(0.0, 2.0 * np.pi, freqs.size)
+        sig = np.sin(2.0 * np.pi * freqs[None, :] * t[:, None] + phases[None, :]).sum(axis=1)
+        current[:, k] = peak[k] * sig / np.max(np.abs(sig))
+    return t, current
+
+
+def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
+    """Write ``t, current_1..current_n`` as CSV."""
+    path = Path(path)
+    n = current.shape[1]
+    header = ",".join(["t", *(f"current_{k}" for k in range(1, n + 1))])
+    np.savetxt(path, np.hstack([t[:, None], current]), delimiter=",", header=header, comments="", fmt="%.12g")
+    return path
+
+
+def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
+    """Read an excitation CSV for ``n`` motors (columns ``t, current_1..current_n``)."""
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(str(p), "an excitation CSV file", "no such file")
+    with p.open(encoding="utf-8") as fh:
+        header = [h.strip() for h in fh.readline().strip().split(",")]
+    need = ["t", *(f"current_{k}" for k in range(1, n + 1))]
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise DataError(str(p), f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
+    table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2)
+    col = {h: i for i, h in enumerate(header)}
+    t = table[:, col["t"]]
+    cur = table[:, [col[f"current_{k}"] for k in range(1, n + 1)]]
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(cur))):
+        raise DataError(str(p), "finite values", "NaN or infinity")
+    dt = np.diff(t)
+    if np.any(dt <= 0) or np.max(np.abs(dt - np.median(dt))) > 0.01 * np.median(dt):
+        raise DataError(f"{p}: t", "increasing, regularly sampled time", "irregular or non-increasing steps")
+    return t, cur
+
+
+def simulate_experiment(
+    robot: FlexibleJointRobot,
+    t: FloatArray,
+    current: FloatArray,
+    *,
+    sensors: Sensors | None = None,
+    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
+    substeps: int = 4,
+    seed: int = 0,
+) -> Measurements:
+    """What the test-bed records under an open-loop commanded current (synthetic measurements).
+
+    The robot starts at rest in its gravity equilibrium at ``q = 0``; the motor torque
+    is ``torque_constant * current`` (held between samples); the recording has the
+    encoder quantisation and torque-sensor noise of ``sensors`` and a link encoder
+    of ``link_encoder_resolution`` [rad].
+    """
+    n = robot.n
+    if current.shape != (t.shape[0], n):
+        raise ValidationError("current", f"shape ({t.shape[0]}, {n})", str(current.shape))
+    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
+    rate = 1.0 / float(np.median(np.diff(t)))
+    res = simulate_open_loop(robot, current * kt[None, :], rate_hz=rate, sensors=sensors, substeps=substeps, seed=seed)
+    q = res.q
+    if link_encoder_resolution > 0:
+        q = np.round(q / link_encoder_resolution) * link_encoder_resolution
+    return Measurements(t.copy(), current.copy(), res.theta_m_measured, res.tau_measured, q, "<simulated experiment>")
