@@ -170,11 +170,11 @@ def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
     assert code == 0 and err == ""
     data = json.loads(out)
     assert data["model"] == "testbed-45" and data["report"] == str(out_dir / "report.md")
-    assert set(data["certificates"]) == {"SISO", "MIMO"}
+    assert set(data["certificates"]) == {"SISO", "MIMO", "MIMO-certified"}
     assert data["spec"]["scenario"]["duration"] == 0.3
     assert {(r["controller"], r["joint"]) for r in data["metrics"]} == {
-        ("SISO", "j4"), ("SISO", "j5"), ("MIMO", "j4"), ("MIMO", "j5"),
-    }  # fmt: skip
+        (c, j) for c in ("SISO", "MIMO", "MIMO-certified") for j in ("j4", "j5")
+    }
 
 
 @pytest.mark.parametrize(

@@ -39,11 +39,12 @@ def test_default_specification(cmp: Comparison) -> None:
     assert cmp.spec["damping"] == 1.0
     assert cmp.spec["scenario"]["name"] == "trajectory"
     assert cmp.spec["compensation"] == "observer" and cmp.spec["friction"] is True
-    assert set(cmp.gains) == set(cmp.results) == set(cmp.certificates) == {"SISO", "MIMO"}
+    assert set(cmp.gains) == set(cmp.results) == set(cmp.certificates) == {"SISO", "MIMO", "MIMO-certified"}
+    assert cmp.certificates["MIMO-certified"].certified  # the proof-backed reference design
     assert cmp.gains["SISO"].lambda_J == cmp.gains["MIMO"].lambda_J == cmp.spec["lambda_J"]
     for label, res in cmp.results.items():
         assert res.metadata["seed"] == 0 and res.metadata["compensation"] == "observer", label
-        assert res.metadata["controller"] == label.lower()
+        assert res.metadata["controller"] == label.lower().removesuffix("-certified")
     # both simulated on the same reference with the same noise
     np.testing.assert_array_equal(cmp.results["SISO"].q_d, cmp.results["MIMO"].q_d)
     siso, mimo = cmp.results["SISO"], cmp.results["MIMO"]
@@ -72,16 +73,17 @@ def test_mimo_torque_response_on_joint_4_is_faster(cmp: Comparison) -> None:
 def test_table_and_dict(cmp: Comparison) -> None:
     table = cmp.table()
     lines = table.splitlines()
-    assert len(lines) == 5
+    assert len(lines) == 7
     assert lines[0].split()[:2] == ["controller", "joint"]
     assert "rms_error [rad]" in lines[0] and "torque_response [s]" in lines[0]
-    assert [ln.split()[:2] for ln in lines[1:]] == [["SISO", "j4"], ["SISO", "j5"], ["MIMO", "j4"], ["MIMO", "j5"]]
+    labels = ("SISO", "MIMO", "MIMO-certified")
+    assert [ln.split()[:2] for ln in lines[1:]] == [[c, j] for c in labels for j in ("j4", "j5")]
     assert len({len(ln) for ln in lines}) == 1  # aligned
     data = cmp.to_dict()
     json.dumps(data)
     assert data["model"] == "testbed-45"
-    assert set(data["certificates"]) == {"SISO", "MIMO"}
-    assert len(data["metrics"]) == 4 and set(data["metrics"][0]) == {"controller", "joint", *METRICS}
+    assert set(data["certificates"]) == {"SISO", "MIMO", "MIMO-certified"}
+    assert len(data["metrics"]) == 6 and set(data["metrics"][0]) == {"controller", "joint", *METRICS}
 
 
 def test_write_report(cmp: Comparison, tmp_path: Path) -> None:
@@ -96,6 +98,7 @@ def test_write_report(cmp: Comparison, tmp_path: Path) -> None:
         "metrics.json",
         "gains_siso.json",
         "gains_mimo.json",
+        "gains_mimo-certified.json",
     ]
     for name in names:
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
@@ -106,7 +109,7 @@ def test_write_report(cmp: Comparison, tmp_path: Path) -> None:
     assert text.startswith("# SISO vs MIMO on testbed-45")
     assert cmp.table() in text
     csv = (out / "metrics.csv").read_text(encoding="utf-8").splitlines()
-    assert csv[0] == ",".join(["controller", "joint", *METRICS]) and len(csv) == 5
+    assert csv[0] == ",".join(["controller", "joint", *METRICS]) and len(csv) == 7
     mj = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
     assert mj["metrics"] == json.loads(json.dumps(cmp.to_dict()))["metrics"]
     for label in ("siso", "mimo"):

@@ -303,6 +303,9 @@ def compare_cmd(
         str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
     ] = "observer",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    no_certified: Annotated[
+        bool, typer.Option("--no-certified", help="Leave out the fastest certified MIMO design.")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
@@ -314,7 +317,7 @@ def compare_cmd(
     robot = load_model(model)
     cmp = compare(
         robot, scenario=scenario, bandwidth_hz=bandwidth_hz, damping=damping, duration=duration,
-        compensation=compensation, seed=seed, progress=None if as_json else _progress,
+        compensation=compensation, seed=seed, certified=not no_certified, progress=None if as_json else _progress,
     )  # fmt: skip
     if not as_json:
         _progress("writing the report")

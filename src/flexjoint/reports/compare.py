@@ -12,7 +12,8 @@ which is how a joint specification is usually written, and the question is who
 delivers it on the coupled plant. The MIMO design meets it on the
 coupled plant; the SISO design meets it only on the diagonal model it sees. Both
 are certified, simulated on the same scenario with the same seed, and measured
-(:mod:`.metrics`).
+(:mod:`.metrics`). A third controller, the fastest certified MIMO design, shows what
+the Lyapunov proof allows on the same scenario.
 """
 
 from __future__ import annotations
@@ -31,10 +32,11 @@ from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
 from ..simulation.simulate import check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
+from ..stability.certified import certified_design
 from .metrics import METRICS, metrics
 from .text import jsonable
 
-__all__ = ["BANDWIDTH_FACTOR", "Comparison", "compare", "default_bandwidth_hz"]
+__all__ = ["BANDWIDTH_FACTOR", "CERTIFIED_LABEL", "Comparison", "compare", "default_bandwidth_hz"]
 
 
 @dataclass(eq=False)
@@ -123,6 +125,9 @@ def _fmt(v: Any) -> str:
     return f"{v:.4g}"
 
 
+#: Label of the certified MIMO design in a comparison.
+CERTIFIED_LABEL = "MIMO-certified"
+
 #: Default bandwidth of the comparison, relative to the robot's slowest mode.
 BANDWIDTH_FACTOR = 1.5
 
@@ -144,6 +149,7 @@ def compare(
     compensation: str = "observer",
     rate_hz: float = 3000.0,
     seed: int = 0,
+    certified: bool = True,
     progress: Any = None,
 ) -> Comparison:
     """Design, certify and simulate SISO and MIMO to one specification (module doc).
@@ -162,6 +168,10 @@ def compare(
         Scenario duration [s] (default the scenario's).
     friction, compensation, rate_hz, seed
         As in :func:`flexjoint.simulation.simulate`.
+    certified
+        Also run the fastest *certified* MIMO design
+        (:func:`flexjoint.stability.certified.certified_design`), labelled ``MIMO-certified``:
+        what a provably stable design achieves on the same scenario.
     progress
         Optional callable taking a message, called at each stage.
     """
@@ -183,9 +193,15 @@ def compare(
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
-    for label, fn in (("SISO", design_siso), ("MIMO", design_mimo)):
+    designs: list[tuple[str, Any]] = [
+        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)),
+        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)),
+    ]
+    if certified:
+        designs.append((CERTIFIED_LABEL, lambda: certified_design(robot).gains))
+    for label, make in designs:
         say(f"designing and certifying {label}")
-        g = fn(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)
+        g = make()
         gains[label] = g
         certs[label] = certify(robot, g)
         say(f"simulating {label}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
