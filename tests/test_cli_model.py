@@ -36,13 +36,15 @@ def test_models(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "models")
     assert code == 0
     assert err == ""
-    assert out.splitlines()[0].startswith("testbed-45 ")
-    assert "2 joints" in out
+    lines = out.splitlines()
+    assert [ln.split()[0] for ln in lines] == available_models()
+    assert any(ln.startswith("testbed-45 ") and "2 joints" in ln for ln in lines)
+    assert any(ln.startswith("medical-7dof ") and "7 joints" in ln for ln in lines)
     code, out, _ = run(capsys, "models", "--json")
     assert code == 0
     rows = json.loads(out)
     assert [r["name"] for r in rows] == available_models()
-    assert rows[0]["joints"] == ["j4", "j5"]
+    assert {r["name"]: r["joints"] for r in rows}["testbed-45"] == ["j4", "j5"]
 
 
 def test_show_text(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot) -> None:

@@ -192,7 +192,12 @@ BAD = [
     ([("groups[1].stiffness", DELETE)], "groups[1].stiffness", "required key is missing$"),
     ([("name", DELETE)], "name", "required key is missing$"),
     ([("joints", "j4")], "joints", "Input should be a valid list"),
-    ([("rigid_body.kind", "urdf")], "rigid_body.kind", "Input should be 'constant'"),
+    (
+        [("rigid_body.kind", "foo")],
+        "rigid_body",
+        "Input tag 'foo' found using 'kind' does not match any of the expected tags",
+    ),
+    ([("rigid_body.kind", "urdf")], "rigid_body.path", "required key is missing$"),
     (
         [("groups[0].stiffness", np.eye(3).tolist())],
         "groups[0].stiffness",

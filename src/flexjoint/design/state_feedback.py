@@ -72,12 +72,32 @@ class _Problem:
     M: FloatArray
 
 
+def _design_inertia(robot: FlexibleJointRobot, q: object | None) -> tuple[FloatArray | None, list[FloatArray]]:
+    """Each group's inertia block for the design, and the one configuration if there is one.
+
+    With ``q`` given, or a constant ``M``: every block at that configuration. Otherwise
+    each group's block at its own worst case (:mod:`~flexjoint.design.worst_case`).
+    """
+    if q is not None or isinstance(robot.rigid_body, ConstantInertia):
+        qv = design_configuration(robot, q)
+        M = robot.mass_matrix(qv)
+        return qv, [robot.block(M, gi) for gi in range(len(robot.groups))]
+    from .worst_case import worst_case_configuration
+
+    blocks = []
+    for gi in range(len(robot.groups)):
+        wc = worst_case_configuration(robot, gi)
+        blocks.append(robot.block(robot.mass_matrix(wc.q), gi))
+    return None, blocks
+
+
 def design_configuration(robot: FlexibleJointRobot, q: object | None = None) -> FloatArray:
     """The configuration [rad], shape ``(n,)``, at which ``M`` is taken for the design.
 
     A given ``q`` is used as it is. Otherwise, for :class:`ConstantInertia` ``M`` does not
-    depend on ``q`` and the zero configuration is returned; configuration-dependent
-    models must be given ``q`` (the worst case per group is the 7-DOF robot's job).
+    depend on ``q`` and the zero configuration is returned; a configuration-dependent
+    model has no single design configuration (each group is designed at its own worst
+    case, see :mod:`~flexjoint.design.worst_case`) and this raises.
     """
     if q is not None:
         return as_vector(q, "q", robot.n)
@@ -163,7 +183,7 @@ def _design(
     robot: FlexibleJointRobot,
     problems: list[_Problem],
     method: str,
-    q: FloatArray,
+    q: FloatArray | None,
     poles: Sequence[Sequence[complex]] | None,
     bandwidth_hz: float | Sequence[float] | None,
     damping: float | Sequence[float] | None,
@@ -245,7 +265,7 @@ def _design(
         J_c,
         groups,
         modes,
-        q.copy(),
+        None if q is None else q.copy(),
     )
 
 
@@ -312,10 +332,9 @@ def design_mimo(
     """
     if certified:
         return _certified(robot, "mimo", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
-    qv = design_configuration(robot, q)
-    M = robot.mass_matrix(qv)
+    qv, blocks = _design_inertia(robot, q)
     problems = [
-        _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), robot.block(M, gi))
+        _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), blocks[gi])
         for gi, g in enumerate(robot.groups)
     ]
     return _design(robot, problems, "mimo", qv, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
@@ -341,8 +360,10 @@ def design_siso(
     """
     if certified:
         return _certified(robot, "siso", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
-    qv = design_configuration(robot, q)
-    M = robot.mass_matrix(qv)
+    qv, blocks = _design_inertia(robot, q)
+    M_diag = np.zeros(robot.n)
+    for gi, g in enumerate(robot.groups):
+        M_diag[list(g.indices)] = np.diag(blocks[gi])
     problems = [
         _Problem(
             (name,),
@@ -350,7 +371,7 @@ def design_siso(
             robot.K[i : i + 1, i : i + 1].copy(),
             robot.D[i : i + 1, i : i + 1].copy(),
             robot.J[i : i + 1, i : i + 1].copy(),
-            M[i : i + 1, i : i + 1].copy(),
+            M_diag[i : i + 1].reshape(1, 1),
         )
         for i, name in enumerate(robot.joints)
     ]

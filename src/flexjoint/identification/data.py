@@ -157,7 +157,8 @@ def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     try:
         table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2, filling_values=np.nan)
     except ValueError as exc:
-        raise DataError(src, "rows of numbers, one per sample", str(exc)) from None
+        # numpy's message spans lines ("... !\n    Line #7 (got 10 columns instead of 9)"): keep it on one
+        raise DataError(src, "rows of numbers, one per sample", " ".join(str(exc).split())) from None
     if table.ndim != 2 or table.shape[1] != len(header):
         raise DataError(src, f"{len(header)} values per row", f"shape {table.shape}")
     col = {h: i for i, h in enumerate(header)}

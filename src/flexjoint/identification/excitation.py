@@ -67,6 +67,12 @@ def multisine(
     N = round(duration * rate_hz)
     t = np.arange(N) / rate_hz
     freqs = np.arange(int(np.ceil(lo * duration)), int(np.floor(hi * duration)) + 1) / duration
+    if freqs.size == 0:  # the sum of no sines is 0, and 0 / max|0| filled the current with NaN
+        raise ValidationError(
+            "band_hz", f"a band holding a multiple of 1 / duration = {1.0 / duration:.3g} Hz", f"({lo:g}, {hi:g})"
+        )
+    if peak_current is not None and not (np.isfinite(peak_current) and peak_current > 0.0):
+        raise ValidationError("peak_current", "a positive current [A]", repr(peak_current))
     rng = np.random.default_rng(seed)
     kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
     lim = robot.motors.torque_limit if robot.motors.torque_limit is not None else np.full(n, 25.0)
@@ -99,7 +105,12 @@ def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
     missing = [c for c in need if c not in header]
     if missing:
         raise DataError(str(p), f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
-    table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2)
+    try:
+        table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2)
+    except ValueError as exc:  # a row with too many or too few values
+        raise DataError(str(p), "rows of numbers, one per sample", " ".join(str(exc).split())) from None
+    if table.shape[0] < 2 or table.shape[1] != len(header):
+        raise DataError(str(p), f"at least 2 rows of {len(header)} values", f"shape {table.shape}")
     col = {h: i for i, h in enumerate(header)}
     t = table[:, col["t"]]
     cur = table[:, [col[f"current_{k}"] for k in range(1, n + 1)]]

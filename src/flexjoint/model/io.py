@@ -29,17 +29,18 @@ key path. A 1x1 block may be written as a number.
 from __future__ import annotations
 
 import importlib.resources
+import os
 from pathlib import Path
 from typing import Any, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 from .._checks import FloatArray, as_matrix, as_vector
 from ..errors import ModelFileError, ValidationError
 from .friction import Friction
-from .rigid import ConstantInertia
+from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, Motors, make_group
 
 __all__ = ["available_models", "load_model", "model_from_dict", "model_to_dict", "save_model"]
@@ -78,18 +79,26 @@ class _ConstantRigidSpec(_Spec):
     gravity_amplitude: Any = None
 
 
+class _UrdfRigidSpec(_Spec):
+    kind: Literal["urdf"]
+    path: str
+    gravity: Any = None
+
+
 class _ModelSpec(_Spec):
     name: str
     description: str = ""
     joints: list[str]
     groups: list[_GroupSpec]
     motors: _MotorsSpec
-    rigid_body: _ConstantRigidSpec
+    rigid_body: _ConstantRigidSpec | _UrdfRigidSpec = Field(discriminator="kind")
 
 
 def _loc(loc: tuple[int | str, ...]) -> str:
     out = ""
-    for part in loc:
+    for i, part in enumerate(loc):
+        if i > 0 and loc[i - 1] == "rigid_body" and part in ("constant", "urdf"):
+            continue  # pydantic's tag of the rigid-body kind, not a key of the file
         if isinstance(part, int):
             out += f"[{part}]"
         else:
@@ -131,12 +140,12 @@ def model_from_dict(data: Any, source: str = "<dict>", base_dir: Path | None = N
         err = exc.errors()[0]
         raise ModelFileError(source, _loc(tuple(err["loc"])), _pydantic_message(err)) from None
     try:
-        return _build(spec)
+        return _build(spec, base_dir)
     except ValidationError as exc:
         raise ModelFileError(source, exc.name, f"expected {exc.expected}, got {exc.got}") from None
 
 
-def _build(spec: _ModelSpec) -> FlexibleJointRobot:
+def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot:
     joints = tuple(spec.joints)
     if len(set(joints)) != len(joints):
         dup = sorted({j for j in joints if joints.count(j) > 1})
@@ -166,11 +175,26 @@ def _build(spec: _ModelSpec) -> FlexibleJointRobot:
     as_vector(m.inertia, "motors.inertia", n)
     motors = Motors.create(m.inertia, m.torque_constant, m.torque_limit, friction)
     rb = spec.rigid_body
-    try:
-        as_matrix(rb.mass_matrix, "mass_matrix", n)
-        rigid = ConstantInertia(rb.mass_matrix, rb.gravity_amplitude)
-    except ValidationError as exc:
-        raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
+    rigid: RigidBody
+    if isinstance(rb, _UrdfRigidSpec):
+        from .pinocchio_model import PinocchioModel
+
+        urdf = Path(rb.path)
+        if not urdf.is_absolute():
+            urdf = (base_dir if base_dir is not None else importlib.resources.files(_LIBRARY)) / urdf  # type: ignore[operator]
+        grav = (0.0, 0.0, -9.81) if rb.gravity is None else tuple(as_vector(rb.gravity, "rigid_body.gravity", 3))
+        if not Path(str(urdf)).is_file():
+            raise ValidationError("rigid_body.path", "an existing URDF file (relative to the model file)", str(urdf))
+        try:
+            rigid = PinocchioModel(str(urdf), joints, grav)
+        except ModelFileError as exc:
+            raise ValidationError("rigid_body.path", "a URDF whose joints are the model's", exc.message) from None
+    else:
+        try:
+            as_matrix(rb.mass_matrix, "mass_matrix", n)
+            rigid = ConstantInertia(rb.mass_matrix, rb.gravity_amplitude)
+        except ValidationError as exc:
+            raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
     return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description)
 
 
@@ -189,12 +213,26 @@ def _vec(a: FloatArray) -> list[float]:
     return [_number(v) for v in a]
 
 
-def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
-    """The model-file content of a robot (inverse of :func:`model_from_dict`)."""
-    if not isinstance(robot.rigid_body, ConstantInertia):
+def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> dict[str, Any]:
+    """The model-file content of a robot (inverse of :func:`model_from_dict`).
+
+    A URDF path is written relative to ``base_dir`` (the folder of the file being
+    written) when given, else absolute.
+    """
+    from .pinocchio_model import PinocchioModel
+
+    rb_any = robot.rigid_body
+    if isinstance(rb_any, PinocchioModel):
+        urdf = rb_any.urdf.resolve()
+        path = os.path.relpath(urdf, base_dir.resolve()) if base_dir is not None else str(urdf)
+        grav = [float(v) for v in rb_any.model.gravity.linear]
+        rigid_entry: dict[str, Any] = {"kind": "urdf", "path": path, "gravity": grav}
+    elif isinstance(rb_any, ConstantInertia):
+        rigid_entry = {"kind": "constant", "mass_matrix": _mat(rb_any.M), "gravity_amplitude": _vec(rb_any.a)}
+    else:
         raise ValidationError(
             "robot.rigid_body",
-            "a rigid body that a model file can describe (ConstantInertia)",
+            "a rigid body that a model file can describe (ConstantInertia or a URDF PinocchioModel)",
             type(robot.rigid_body).__name__,
         )
     groups = []
@@ -221,7 +259,6 @@ def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
             "load": _vec(f.load),
             "stick_velocity": float(f.stick_velocity),
         }
-    rb = robot.rigid_body
     out: dict[str, Any] = {"name": robot.name}
     if robot.description:
         out["description"] = robot.description
@@ -230,11 +267,7 @@ def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
             "joints": list(robot.joints),
             "groups": groups,
             "motors": motors,
-            "rigid_body": {
-                "kind": "constant",
-                "mass_matrix": _mat(rb.M),
-                "gravity_amplitude": _vec(rb.a),
-            },
+            "rigid_body": rigid_entry,
         }
     )
     return out
@@ -243,7 +276,7 @@ def model_to_dict(robot: FlexibleJointRobot) -> dict[str, Any]:
 def save_model(robot: FlexibleJointRobot, path: str | Path) -> Path:
     """Write a robot to a YAML model file that :func:`load_model` reads back to an equal robot."""
     path = Path(path)
-    text = yaml.safe_dump(model_to_dict(robot), sort_keys=False, default_flow_style=None, width=100)
+    text = yaml.safe_dump(model_to_dict(robot, path.parent), sort_keys=False, default_flow_style=None, width=100)
     path.write_text(text, encoding="utf-8")
     return path
 

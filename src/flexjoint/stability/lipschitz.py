@@ -57,7 +57,10 @@ def gravity_lipschitz(
     refine: int = 5,
     seed: int = 0,
 ) -> LipschitzResult:
-    """``alpha`` of eq. 12 over the joint ranges ``[lower, upper]`` [rad] (default ``[-pi, pi]``).
+    """``alpha`` of eq. 12 over the joint ranges ``[lower, upper]`` [rad].
+
+    Default ranges: the rigid body's own joint limits when it has them (a URDF's),
+    else ``[-pi, pi]``.
 
     Parameters
     ----------
@@ -75,8 +78,19 @@ def gravity_lipschitz(
     n = rigid_body.n
     if isinstance(rigid_body, ConstantInertia):
         return LipschitzResult(rigid_body.lipschitz_constant(), np.zeros(n), "exact", 0)
-    lo = -np.pi * np.ones(n) if lower is None else as_vector(lower, "lower", n)
-    hi = np.pi * np.ones(n) if upper is None else as_vector(upper, "upper", n)
+    lim = rigid_body.joint_limits() if hasattr(rigid_body, "joint_limits") else None  # e.g. a URDF's limits
+    if lower is not None:
+        lo = as_vector(lower, "lower", n)
+    elif lim is not None:
+        lo = np.where(np.isfinite(lim[0]), lim[0], -np.pi)
+    else:
+        lo = -np.pi * np.ones(n)
+    if upper is not None:
+        hi = as_vector(upper, "upper", n)
+    elif lim is not None:
+        hi = np.where(np.isfinite(lim[1]), lim[1], np.pi)
+    else:
+        hi = np.pi * np.ones(n)
     if np.any(hi < lo):
         raise ValidationError("upper", "upper >= lower for every joint", f"{hi.tolist()} < {lo.tolist()}")
     if samples < 1:

@@ -1,0 +1,149 @@
+"""Rigid-body dynamics from a URDF with Pinocchio: the :class:`~flexjoint.model.rigid.RigidBody` protocol.
+
+``M(q)`` by the composite rigid-body algorithm, ``C(q, dq) dq`` as Pinocchio's
+non-linear effects minus gravity, ``g(q)`` by the generalised gravity, and
+``dg/dq`` by Pinocchio's analytic gravity derivatives (not finite differences).
+The model file's joint names are matched to the URDF's by name; the robot's link
+order is the model file's, whatever the URDF's order.
+
+Only revolute (and prismatic) one-degree-of-freedom joints are supported: every
+joint of the URDF that is not fixed must be one of the model's joints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import ModelFileError
+
+__all__ = ["PinocchioModel"]
+
+
+def _pin() -> Any:
+    try:
+        import pinocchio
+    except ImportError as exc:  # pragma: no cover - pin is a dependency
+        raise ModelFileError(
+            "pinocchio", "", f"Pinocchio (PyPI package 'pin') is needed for URDF models ({exc})"
+        ) from None
+    return pinocchio
+
+
+class PinocchioModel:
+    """Link-side dynamics of a URDF robot.
+
+    Parameters
+    ----------
+    urdf
+        Path of the URDF file.
+    joints
+        The robot's joint names, in link order; each must be a one-DOF joint of the URDF.
+    gravity
+        Gravity vector in the URDF's base frame [m/s^2], default ``(0, 0, -9.81)``.
+    """
+
+    def __init__(self, urdf: str | Path, joints: Sequence[str], gravity: Sequence[float] = (0.0, 0.0, -9.81)) -> None:
+        pin = _pin()
+        self._pin = pin
+        path = Path(urdf)
+        if not path.is_file():
+            raise ModelFileError(str(path), "", "no such URDF file")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (ValueError, RuntimeError) as exc:
+            raise ModelFileError(str(path), "", f"not a readable URDF ({exc})") from None
+        self.urdf = path
+        self.joints = tuple(joints)
+        names = [model.names[i] for i in range(1, model.njoints)]
+        unknown = [j for j in self.joints if j not in names]
+        if unknown:
+            raise ModelFileError(
+                str(path), "joints", f"the model's joints {unknown} are not in the URDF (it has {names})"
+            )
+        extra = [nm for nm in names if nm not in self.joints]
+        if extra:
+            raise ModelFileError(str(path), "joints", f"the URDF's joints {extra} are not in the model file")
+        for j in self.joints:
+            jid = model.getJointId(j)
+            if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+                raise ModelFileError(str(path), "joints", f"joint {j!r} is not a one-degree-of-freedom joint")
+        model.gravity.linear = np.asarray(gravity, dtype=float)
+        self.model = model
+        self.data = model.createData()
+        # permutation between the model file's link order and Pinocchio's velocity order
+        self._idx = np.array([model.joints[model.getJointId(j)].idx_v for j in self.joints])
+        self._iq = np.array([model.joints[model.getJointId(j)].idx_q for j in self.joints])
+        self._q = np.zeros(model.nq)
+        self._v = np.zeros(model.nv)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+    def _set(self, q: FloatArray, dq: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:
+        self._q[self._iq] = q
+        if dq is not None:
+            self._v[self._idx] = dq
+        else:
+            self._v[:] = 0.0
+        return self._q, self._v
+
+    def mass_matrix(self, q: FloatArray) -> FloatArray:
+        """``M(q)`` [kg m^2], shape ``(n, n)``, symmetric (CRBA fills the upper triangle)."""
+        qq, _ = self._set(q)
+        M = self._pin.crba(self.model, self.data, qq)
+        M = np.triu(M) + np.triu(M, 1).T
+        return np.asarray(M[np.ix_(self._idx, self._idx)])
+
+    def nonlinear_effects(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """``C(q, dq) dq`` [N m], shape ``(n,)`` (Pinocchio's non-linear effects minus gravity)."""
+        qq, vv = self._set(q, dq)
+        nle = self._pin.nonLinearEffects(self.model, self.data, qq, vv)
+        g = self._pin.computeGeneralizedGravity(self.model, self.data, qq)
+        return np.asarray((nle - g)[self._idx])
+
+    def gravity(self, q: FloatArray) -> FloatArray:
+        """``g(q)`` [N m], shape ``(n,)``."""
+        qq, _ = self._set(q)
+        return np.asarray(self._pin.computeGeneralizedGravity(self.model, self.data, qq)[self._idx])
+
+    def gravity_jacobian(self, q: FloatArray) -> FloatArray:
+        """``dg/dq`` [N m/rad], shape ``(n, n)``, from Pinocchio's analytic derivatives."""
+        qq, _ = self._set(q)
+        G = self._pin.computeGeneralizedGravityDerivatives(self.model, self.data, qq)
+        return np.asarray(G[np.ix_(self._idx, self._idx)])
+
+    def potential_energy(self, q: FloatArray) -> float:
+        """``U_g(q)`` [J] with ``g = dU_g/dq``."""
+        qq, _ = self._set(q)
+        return float(self._pin.computePotentialEnergy(self.model, self.data, qq))
+
+    def forward_dynamics(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
+        """``qdd = M^-1 (tau - C dq - g)`` [rad/s^2] by the articulated-body algorithm, shape ``(n,)``."""
+        qq, vv = self._set(q, dq)
+        t = np.zeros(self.model.nv)
+        t[self._idx] = tau
+        return np.asarray(self._pin.aba(self.model, self.data, qq, vv, t)[self._idx])
+
+    def total_mass(self) -> float:
+        """Sum of the link masses [kg]."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    def joint_limits(self) -> tuple[FloatArray, FloatArray]:
+        """Lower and upper position limits from the URDF [rad], shape ``(n,)`` each."""
+        lo = np.asarray(self.model.lowerPositionLimit)[self._iq]
+        hi = np.asarray(self.model.upperPositionLimit)[self._iq]
+        return lo.copy(), hi.copy()
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PinocchioModel):
+            return NotImplemented
+        return self.urdf.resolve() == other.urdf.resolve() and self.joints == other.joints
+
+    __hash__ = None  # type: ignore[assignment]
