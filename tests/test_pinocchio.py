@@ -1,0 +1,152 @@
+"""The URDF rigid body (Pinocchio) and the built-in medical-7dof model: identities, not golden numbers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.design.worst_case import joint_ranges, worst_case_configuration
+from flexjoint.errors import ModelFileError
+from flexjoint.model.io import load_model, save_model
+from flexjoint.model.pinocchio_model import PinocchioModel
+
+LIBRARY = Path(fj.__file__).parent / "model" / "library"
+URDF = LIBRARY / "medical-7dof.urdf"
+JOINTS = [f"j{i}" for i in range(1, 8)]
+
+
+@pytest.fixture(scope="module")
+def arm() -> PinocchioModel:
+    return PinocchioModel(URDF, JOINTS)
+
+
+@pytest.fixture(scope="module")
+def configurations(arm: PinocchioModel) -> np.ndarray:
+    lo, hi = arm.joint_limits()
+    return lo + (hi - lo) * np.random.default_rng(7).random((12, 7))
+
+
+def test_mass_matrix_is_symmetric_positive_definite(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    for q in configurations:
+        M = arm.mass_matrix(q)
+        assert np.array_equal(M, M.T)
+        assert np.linalg.eigvalsh(M)[0] > 0
+
+
+def test_gravity_is_the_gradient_of_the_potential(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    h = 1e-6
+    for q in configurations:
+        fd = np.array(
+            [(arm.potential_energy(q + h * e) - arm.potential_energy(q - h * e)) / (2 * h) for e in np.eye(7)]
+        )
+        np.testing.assert_allclose(arm.gravity(q), fd, rtol=1e-6, atol=1e-6)
+
+
+def test_analytic_gravity_jacobian_equals_finite_differences(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    h = 1e-6
+    for q in configurations:
+        fd = np.column_stack([(arm.gravity(q + h * e) - arm.gravity(q - h * e)) / (2 * h) for e in np.eye(7)])
+        G = arm.gravity_jacobian(q)
+        np.testing.assert_allclose(G, fd, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(G, G.T, atol=1e-9)  # the Hessian of U_g
+
+
+def test_mdot_minus_2c_is_skew_via_the_energy_balance(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    """dq^T (dM/dt - 2 C) dq = 0, with dM/dt along dq by central differences and C dq from Pinocchio."""
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    for q in configurations:
+        dq = rng.normal(size=7)
+        Mdot = (arm.mass_matrix(q + h * dq) - arm.mass_matrix(q - h * dq)) / (2 * h)
+        Cdq = arm.nonlinear_effects(q, dq)
+        scale = abs(dq @ Mdot @ dq) + abs(dq @ Cdq) + 1e-12
+        assert abs(dq @ Mdot @ dq - 2.0 * dq @ Cdq) / scale < 1e-6
+
+
+def test_forward_dynamics_inverts_the_equation_of_motion(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    rng = np.random.default_rng(4)
+    for q in configurations:
+        dq, tau = rng.normal(size=7), rng.normal(size=7) * 10
+        qdd = arm.forward_dynamics(q, dq, tau)
+        np.testing.assert_allclose(
+            arm.mass_matrix(q) @ qdd + arm.nonlinear_effects(q, dq) + arm.gravity(q), tau, rtol=1e-9, atol=1e-9
+        )
+
+
+def test_joints_are_matched_by_name_in_any_order(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    order = [6, 2, 0, 5, 1, 4, 3]
+    other = PinocchioModel(URDF, [JOINTS[i] for i in order])
+    for q in configurations[:3]:
+        np.testing.assert_allclose(other.gravity(q[order]), arm.gravity(q)[order])
+        np.testing.assert_allclose(other.mass_matrix(q[order]), arm.mass_matrix(q)[np.ix_(order, order)])
+
+
+def test_joint_name_mismatch_is_a_clear_error() -> None:
+    with pytest.raises(ModelFileError, match=r"medical-7dof\.urdf: joints: the model's joints \['elbow'\] are not in"):
+        PinocchioModel(URDF, [*JOINTS[:6], "elbow"])
+    with pytest.raises(ModelFileError, match=r"the URDF's joints \['j7'\] are not in the model file"):
+        PinocchioModel(URDF, JOINTS[:6])
+    with pytest.raises(ModelFileError, match="no such URDF file"):
+        PinocchioModel(LIBRARY / "nope.urdf", JOINTS)
+
+
+def test_medical_7dof_is_consistent_with_table_1() -> None:
+    robot = load_model("medical-7dof")
+    rb = robot.rigid_body
+    assert isinstance(rb, PinocchioModel)
+    assert 9.0 <= rb.total_mass() <= 11.0  # "about 10 kg"
+    assert [g.joints for g in robot.groups] == [("j1",), ("j2", "j3"), ("j4", "j5"), ("j6", "j7")]
+    assert all(g.coupling_kind == "differential" for g in robot.groups[1:])
+    lo, hi = joint_ranges(robot)
+    Q = lo + (hi - lo) * np.random.default_rng(0).random((3000, 7))
+    g4 = max(abs(rb.gravity(q)[3]) for q in Q)
+    assert g4 == pytest.approx(18.076, rel=0.1), g4  # worst-case gravity torque on joint 4
+    wc = worst_case_configuration(robot, 2)  # the pair 4-5
+    M44 = rb.mass_matrix(wc.q)[3, 3]
+    assert M44 == pytest.approx(0.6807, rel=0.2), M44
+    pair = robot.groups[2]
+    np.testing.assert_array_equal(pair.stiffness, load_model("testbed-45").groups[0].stiffness)
+
+
+def test_urdf_model_file_round_trip(tmp_path: Path) -> None:
+    robot = load_model("medical-7dof")
+    out = tmp_path / "sub" / "arm.yaml"
+    out.parent.mkdir()
+    save_model(robot, out)
+    again = load_model(out)
+    assert again == robot
+    text = out.read_text()
+    assert "kind: urdf" in text and "medical-7dof.urdf" in text
+
+
+def test_urdf_model_file_errors(tmp_path: Path) -> None:
+    text = (LIBRARY / "medical-7dof.yaml").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text.replace("path: medical-7dof.urdf", "path: missing.urdf"))
+    with pytest.raises(ModelFileError, match=r"bad\.yaml: rigid_body\.path: expected an existing URDF file"):
+        load_model(bad)
+    (tmp_path / "medical-7dof.urdf").write_text(URDF.read_text())
+    bad.write_text(text.replace("[j1, j2, j3, j4, j5, j6, j7]", "[j1, j2, j3, j4, j5, j6, wrist]").replace(
+        "joints: [j6, j7]", "joints: [j6, wrist]"))  # fmt: skip
+    with pytest.raises(ModelFileError, match=r"rigid_body\.path: expected a URDF whose joints are the model's"):
+        load_model(bad)
+
+
+@pytest.mark.slow
+def test_whole_robot_mimo_design_is_certified_with_its_alpha() -> None:
+    robot = load_model("medical-7dof")
+    gains = fj.design_mimo(robot)
+    assert gains.is_symmetric()
+    cert = fj.certify(robot, gains)
+    assert cert.certified, [c for c in cert.conditions if not c.holds]
+    assert cert.alpha.method == "sampled+refined" and cert.alpha.q is not None
+    # alpha bounds the gravity's difference quotients over the workspace
+    lo, hi = joint_ranges(robot)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        q1, q2 = lo + (hi - lo) * rng.random(7), lo + (hi - lo) * rng.random(7)
+        g1, g2 = robot.rigid_body.gravity(q1), robot.rigid_body.gravity(q2)
+        assert np.linalg.norm(g1 - g2) <= cert.alpha.alpha * np.linalg.norm(q1 - q2) * (1 + 1e-9)
