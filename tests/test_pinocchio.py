@@ -135,7 +135,6 @@ def test_urdf_model_file_errors(tmp_path: Path) -> None:
         load_model(bad)
 
 
-@pytest.mark.slow
 def test_whole_robot_mimo_design_is_certified_with_its_alpha() -> None:
     robot = load_model("medical-7dof")
     gains = fj.design_mimo(robot)
