@@ -80,6 +80,9 @@ class PinocchioModel:
         self._iq = np.array([model.joints[model.getJointId(j)].idx_q for j in self.joints])
         self._q = np.zeros(model.nq)
         self._v = np.zeros(model.nv)
+        # the model file's order equals Pinocchio's: no permutation needed on the hot path
+        self._lower = np.tril_indices(model.nv, -1)  # Pinocchio fills the upper triangles of M and M^-1
+        self._identity = bool(np.array_equal(self._idx, np.arange(model.nv)) and np.array_equal(self._iq, self._idx))
 
     @property
     def n(self) -> int:
@@ -97,9 +100,9 @@ class PinocchioModel:
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         """``M(q)`` [kg m^2], shape ``(n, n)``, symmetric (CRBA fills the upper triangle)."""
         qq, _ = self._set(q)
-        M = self._pin.crba(self.model, self.data, qq)
-        M = np.triu(M) + np.triu(M, 1).T
-        return np.asarray(M[np.ix_(self._idx, self._idx)])
+        M = np.array(self._pin.crba(self.model, self.data, qq))
+        M[self._lower] = M.T[self._lower]
+        return M if self._identity else np.asarray(M[np.ix_(self._idx, self._idx)])
 
     def nonlinear_effects(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """``C(q, dq) dq`` [N m], shape ``(n,)`` (Pinocchio's non-linear effects minus gravity)."""
@@ -123,6 +126,24 @@ class PinocchioModel:
         """``U_g(q)`` [J] with ``g = dU_g/dq``."""
         qq, _ = self._set(q)
         return float(self._pin.computePotentialEnergy(self.model, self.data, qq))
+
+    def link_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(M^-1, C dq + g, dg/dq)`` at one state, for the simulator's per-period update.
+
+        Three Pinocchio calls: the inverse mass matrix by the articulated-body
+        algorithm (no factorisation of ``M``), the non-linear effects (Coriolis,
+        centrifugal and gravity together) and the analytic gravity derivatives.
+        """
+        pin = self._pin
+        qq, vv = self._set(q, dq)
+        Mi = np.array(pin.computeMinverse(self.model, self.data, qq))
+        Mi[self._lower] = Mi.T[self._lower]
+        b = pin.nonLinearEffects(self.model, self.data, qq, vv)
+        G = pin.computeGeneralizedGravityDerivatives(self.model, self.data, qq)
+        if self._identity:
+            return Mi, np.array(b), np.array(G)
+        ix = np.ix_(self._idx, self._idx)
+        return Mi[ix], np.asarray(b[self._idx]), np.asarray(G[ix])
 
     def forward_dynamics(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """``qdd = M^-1 (tau - C dq - g)`` [rad/s^2] by the articulated-body algorithm, shape ``(n,)``."""

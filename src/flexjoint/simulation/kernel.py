@@ -26,8 +26,18 @@ the arithmetic. The plant's helpers therefore take two packed arrays, the
 parameters ``P`` and the work rows ``W`` (layouts below), instead of a dozen
 separate ones; measured here, that made one plant evaluation 7x faster.
 
-``P`` has shape ``(n, 4n + 5)``: columns ``[T | K | D | M^-1 | a, 1/J_m, f_c, f_v, mu]``.
-``W`` has shape ``(_ROWS, n)``: the rows named by the ``_W_*`` constants.
+``P`` has shape ``(n, 5n + 7)``: columns
+``[T | K | D | M^-1 | G_q | a, 1/J_m, f_c, f_v, mu, b, q_ref]``, see :func:`pack_parameters`.
+``W`` has shape ``(_ROWS, n)``: the rows named by the ``_W_*`` constants; it carries the
+stuck flags from one call to the next. ``S`` has shape ``(_S_ROWS, n)``: the
+controller's memory (derivative filters, observer), also kept between calls, so that
+a run can be split into segments (progress reports, a rigid body evaluated per period).
+
+Link side: ``qdd = M^-1 (K Delta + D dDelta + tau_ext - a sin(q) - b - G_q (q - q_ref))``.
+For a constant-inertia model ``b = 0``, ``G_q = 0``. For a configuration-dependent one
+the caller evaluates ``M^-1``, ``b = C dq + g`` and ``G_q = dg/dq`` at the start of each
+control period and holds them over it (gravity linearised about ``q_ref``): the rigid
+body moves slowly against a 3 kHz period, the elastic joints are integrated exactly.
 """
 
 from __future__ import annotations
@@ -38,8 +48,11 @@ from numba import njit
 # rows of the work array W
 _W_DE, _W_DDE, _W_TAU_E, _W_TAU_JM, _W_U, _W_EXT, _W_STUCK, _W_DRIVE, _W_C, _W_TMP, _W_TAU_MK, _W_TAU_K = range(12)
 _ROWS = 12
-# vector columns of P after the four n x n blocks
-_A, _JM_INV, _FC, _FV, _MU = range(5)
+# vector columns of P after the five n x n blocks
+_A, _JM_INV, _FC, _FV, _MU, _BIAS, _QREF = range(7)
+# rows of the controller memory S
+_S_PREV_TH, _S_PREV_TAU, _S_VEL, _S_DTAU, _S_R, _S_INTEG, _S_P0 = range(7)
+_S_ROWS = 7
 
 
 @njit(cache=True, inline="always")
@@ -87,7 +100,7 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  
     ``tau_m = T^T K Delta``."""
     n = P.shape[0]
     _joint_torque(x, P, W)
-    v0 = 4 * n
+    v0 = 5 * n
     for k in range(n):
         W[_W_DRIVE, k] = W[_W_U, k] - W[_W_TAU_JM, k]
         W[_W_C, k] = P[k, v0 + _FC] + P[k, v0 + _MU] * abs(W[_W_TAU_MK, k])
@@ -99,7 +112,7 @@ def _derivative(
 ) -> None:  # pragma: no cover - compiled
     """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``."""
     n = P.shape[0]
-    v0 = 4 * n
+    v0 = 5 * n
     _joint_torque(x, P, W)
     for k in range(n):
         dx[k] = x[n + k]
@@ -121,7 +134,10 @@ def _derivative(
                 f = -c
         dx[n + k] = (drive - f) * P[k, v0 + _JM_INV]
     for i in range(n):
-        W[_W_TMP, i] = W[_W_TAU_E, i] - P[i, v0 + _A] * np.sin(x[2 * n + i]) + W[_W_EXT, i]
+        s_g = 0.0
+        for j in range(n):
+            s_g += P[i, 4 * n + j] * (x[2 * n + j] - P[j, v0 + _QREF])
+        W[_W_TMP, i] = W[_W_TAU_E, i] - P[i, v0 + _A] * np.sin(x[2 * n + i]) + W[_W_EXT, i] - P[i, v0 + _BIAS] - s_g
     for i in range(n):
         s = 0.0
         for j in range(n):
@@ -130,27 +146,61 @@ def _derivative(
         dx[3 * n + i] = s
 
 
-@njit(cache=True)
-def run_loop(
-    x: np.ndarray,
-    n_steps: int,
-    dt: float,
-    substeps: int,
+def pack_parameters(
     T: np.ndarray,
     K: np.ndarray,
     D: np.ndarray,
-    Jm: np.ndarray,
     M_inv: np.ndarray,
     a: np.ndarray,
+    Jm: np.ndarray,
     fc: np.ndarray,
     fv: np.ndarray,
     mu: np.ndarray,
+) -> np.ndarray:
+    """The parameter array ``P`` (module doc), with ``G_q = 0``, ``b = 0``, ``q_ref = 0``."""
+    n = a.shape[0]
+    P = np.zeros((n, 5 * n + 7))
+    P[:, :n] = T
+    P[:, n : 2 * n] = K
+    P[:, 2 * n : 3 * n] = D
+    P[:, 3 * n : 4 * n] = M_inv
+    v0 = 5 * n
+    P[:, v0 + _A] = a
+    P[:, v0 + _JM_INV] = 1.0 / Jm
+    P[:, v0 + _FC] = fc
+    P[:, v0 + _FV] = fv
+    P[:, v0 + _MU] = mu
+    return P  # fmt: skip
+
+
+def set_rigid_body(P: np.ndarray, M_inv: np.ndarray, bias: np.ndarray, G_q: np.ndarray, q_ref: np.ndarray) -> None:
+    """Hold a configuration-dependent rigid body over the next period (module doc)."""
+    n = P.shape[0]
+    P[:, 3 * n : 4 * n] = M_inv
+    P[:, 4 * n : 5 * n] = G_q
+    P[:, 5 * n + _BIAS] = bias
+    P[:, 5 * n + _QREF] = q_ref
+
+
+@njit(cache=True)
+def run_loop(
+    x: np.ndarray,
+    k_start: int,
+    k_end: int,
+    dt: float,
+    substeps: int,
+    P: np.ndarray,
+    W: np.ndarray,
+    S: np.ndarray,
+    Jm: np.ndarray,
+    fv: np.ndarray,
     eps: float,
     friction: bool,
     G: np.ndarray,
     u0: np.ndarray,
     tau_ext: np.ndarray,
     limit: np.ndarray,
+    K: np.ndarray,
     enc_res: float,
     tau_noise: np.ndarray,
     filt_alpha: float,
@@ -164,7 +214,7 @@ def run_loop(
     rec_obs: np.ndarray,
     rec_stuck: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
-    """Run ``n_steps`` controller periods; return the number done (less when diverged).
+    """Run controller periods ``k_start .. k_end - 1``; return the period reached (less when diverged).
 
     Per period ``k``: measure (encoder quantisation, torque noise), estimate the
     derivatives (filtered differences or ideal), observer, command
@@ -174,21 +224,11 @@ def run_loop(
     ``T^T (tau + D K^-1 dtau)`` for the observer.
     Recorded at the start of each period: the state, the command, the controller's
     view ``[theta_m, dtheta_m, tau, dtau]`` (measured/estimated), the true friction,
-    the observer output and the stuck flags.
+    the observer output and the stuck flags. ``x``, ``W`` and ``S`` carry the run
+    from one call to the next.
     """
-    n = a.shape[0]
+    n = P.shape[0]
     h = dt / substeps
-    P = np.empty((n, 4 * n + 5))
-    P[:, :n] = T
-    P[:, n : 2 * n] = K
-    P[:, 2 * n : 3 * n] = D
-    P[:, 3 * n : 4 * n] = M_inv
-    P[:, 4 * n + _A] = a
-    P[:, 4 * n + _JM_INV] = 1.0 / Jm
-    P[:, 4 * n + _FC] = fc
-    P[:, 4 * n + _FV] = fv
-    P[:, 4 * n + _MU] = mu
-    W = np.zeros((_ROWS, n))
     k1 = np.empty(4 * n)
     k2 = np.empty(4 * n)
     k3 = np.empty(4 * n)
@@ -196,17 +236,17 @@ def run_loop(
     xs = np.empty(4 * n)
     y = np.empty(4 * n)
     u = np.empty(n)
-    prev_th = np.empty(n)
-    prev_tau = np.empty(n)
-    vel = np.zeros(n)
-    dtau = np.zeros(n)
+    prev_th = S[_S_PREV_TH]
+    prev_tau = S[_S_PREV_TAU]
+    vel = S[_S_VEL]
+    dtau = S[_S_DTAU]
+    r = S[_S_R]
+    integ = S[_S_INTEG]
+    p0 = S[_S_P0]
     tau_true = np.empty(n)
     dtau_true = np.empty(n)
-    r = np.zeros(n)
-    integ = np.zeros(n)
-    p0 = np.zeros(n)
     tjm = np.empty(n)
-    for k in range(n_steps):
+    for k in range(k_start, k_end):
         # ---- true joint torque and rate at the sample
         _deflection(x, P, W)
         for i in range(n):
@@ -326,4 +366,4 @@ def run_loop(
         for i in range(4 * n):
             if not np.isfinite(x[i]) or abs(x[i]) > 1e8:
                 return k + 1
-    return n_steps
+    return k_end

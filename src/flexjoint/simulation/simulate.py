@@ -128,6 +128,7 @@ def simulate(
     torque_limits: bool = True,
     gravity_compensation: bool = True,
     seed: int = 0,
+    progress: Any = None,
 ) -> SimulationResult:
     """Simulate the robot under the sampled controller (see module doc).
 
@@ -153,6 +154,9 @@ def simulate(
         Use ``g(q_d)`` in ``theta_d`` and the feed-forward (eq. 33, 39).
     seed
         Seed of every random draw.
+    progress
+        Optional ``progress(t_done, t_total)`` [s], called after every simulated second
+        of runs longer than one second.
 
     Raises
     ------
@@ -179,7 +183,7 @@ def simulate(
     signals = _run(
         robot, ctrl.G, u0, tau_ext, q_d[0], dt, substeps=substeps, sensors=sens, friction=friction and
         compensation != "exact", observer_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
-        torque_limits=torque_limits, seed=seed,
+        torque_limits=torque_limits, seed=seed, progress=progress,
     )  # fmt: skip
     signals = {"q_d": q_d, "theta_d": theta_d, **signals}
     metadata: dict[str, Any] = {
@@ -216,13 +220,10 @@ def _run(
     observer_hz: float,
     torque_limits: bool,
     seed: int,
+    progress: Any = None,
 ) -> dict[str, FloatArray]:
     """Run the compiled loop ``u_m = G y + u0[k]`` from rest at ``q_start``; return the plant's signals."""
     rb = robot.rigid_body
-    if not isinstance(rb, ConstantInertia):
-        raise ValidationError(
-            "robot.rigid_body", "a constant-inertia model (the compiled simulator)", type(rb).__name__
-        )
     n = robot.n
     N = u0.shape[0]
     # start at rest in the plant's equilibrium for q_start (eq. 39, 40 with the plant's K)
@@ -241,21 +242,56 @@ def _run(
     L = 2.0 * np.pi * observer_hz
     tjm_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
 
-    from .kernel import run_loop
+    from . import kernel
 
+    constant = isinstance(rb, ConstantInertia)
+    if isinstance(rb, ConstantInertia):
+        M_inv, a = np.linalg.inv(rb.M), rb.a.copy()
+    else:
+        M_inv, a = np.eye(n), np.zeros(n)  # replaced every period
+    P = kernel.pack_parameters(
+        robot.T, robot.K, robot.D, M_inv, a, robot.motors.inertia, fr.coulomb, fr.viscous, fr.load
+    )
+    W = np.zeros((kernel._ROWS, n))
+    S = np.zeros((kernel._S_ROWS, n))
     rec_x = np.zeros((N, 4 * n))
     rec_u = np.zeros((N, n))
     rec_meas = np.zeros((N, 4 * n))
     rec_fric = np.zeros((N, n))
     rec_obs = np.zeros((N, n))
     rec_stuck = np.zeros((N, n))
-    done = run_loop(
-        x, N, dt, int(substeps), robot.T, robot.K, robot.D, robot.motors.inertia.copy(),
-        np.linalg.inv(rb.M), rb.a.copy(), fr.coulomb.copy(), fr.viscous.copy(), fr.load.copy(),
-        float(fr.stick_velocity), plant_friction, G, u0, tau_ext, limit, float(sensors.encoder_resolution),
-        noise, float(alpha), sensors.derivative == "ideal", float(L), tjm_model,
-        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
-    )  # fmt: skip
+    Jm = robot.motors.inertia.copy()
+
+    def run(k0: int, k1: int) -> int:
+        return int(kernel.run_loop(
+            x, k0, k1, dt, int(substeps), P, W, S, Jm, fr.viscous, float(fr.stick_velocity), plant_friction,
+            G, u0, tau_ext, limit, robot.K, float(sensors.encoder_resolution), noise, float(alpha),
+            sensors.derivative == "ideal", float(L), tjm_model, rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+        ))  # fmt: skip
+
+    chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
+    link_terms = getattr(rb, "link_terms", None) or _link_terms_of(rb)
+    done = 0
+    while done < N:
+        stop = min(N, done + chunk)
+        if constant:
+            reached = run(done, stop)
+        else:
+            # a configuration-dependent rigid body, evaluated once per control period
+            reached = done
+            for k in range(done, stop):
+                q, dq = x[2 * n : 3 * n], x[3 * n :]
+                M_inv, bias, G_q = link_terms(q, dq)
+                kernel.set_rigid_body(P, M_inv, bias, G_q, q.copy())
+                reached = run(k, k + 1)
+                if reached < k + 1:
+                    break
+        if reached < stop:
+            done = reached
+            break
+        done = stop
+        if progress is not None and N > chunk:
+            progress(done * dt, N * dt)
     if done < N:
         bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
         raise SimulationError(
@@ -286,6 +322,15 @@ def _run(
         "dtau_estimated": rec_meas[:, 3 * n :],
         "stuck": rec_stuck,
     }
+
+
+def _link_terms_of(rb: Any) -> Any:
+    """``(M^-1, C dq + g, dg/dq)`` from the plain :class:`~flexjoint.model.rigid.RigidBody` protocol."""
+
+    def terms(q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return np.linalg.inv(rb.mass_matrix(q)), rb.nonlinear_effects(q, dq) + rb.gravity(q), rb.gravity_jacobian(q)
+
+    return terms
 
 
 def simulate_open_loop(
