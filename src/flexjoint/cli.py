@@ -269,6 +269,7 @@ def simulate_cmd(
     res = simulate(
         robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed,
+        progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
     )  # fmt: skip
     rows = metrics(res)
     if output is not None:
