@@ -129,7 +129,7 @@ def robots(draw: st.DrawFn, max_joints: int = 6) -> FlexibleJointRobot:
     return FlexibleJointRobot(draw(names), tuple(joints), tuple(groups), motors, rigid, draw(st.just("") | names))
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def testbed() -> FlexibleJointRobot:
     """The built-in coupled joint 4-5 test-bed ([LeTien2007], Table I)."""
     return load_model("testbed-45")

@@ -27,15 +27,11 @@ from flexjoint.stability import (
     closed_loop_matrix,
     gravity_lipschitz,
 )
+from random_matrices import orthogonal, spd
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
 MODEL_EQ = "22, 36"
-
-
-@pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
 
 
 @pytest.fixture(scope="module")
@@ -46,17 +42,6 @@ def default_design(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
 @pytest.fixture(scope="module")
 def certified(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
     return certified_design(testbed)
-
-
-def orthogonal(rng: np.random.Generator, k: int) -> np.ndarray:
-    Q, R = np.linalg.qr(rng.normal(size=(k, k)))
-    return Q * np.sign(np.diag(R))
-
-
-def spd(rng: np.random.Generator, k: int, scale: float, cond: float = 10.0) -> np.ndarray:
-    U = orthogonal(rng, k)
-    S = U @ np.diag(scale * cond ** -rng.random(k)) @ U.T
-    return 0.5 * (S + S.T)
 
 
 def random_robot(rng: np.random.Generator) -> FlexibleJointRobot:

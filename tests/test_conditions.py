@@ -31,6 +31,7 @@ from flexjoint.design.gains import Gains
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, make_group
 from flexjoint.stability import Condition, certify, effective_loop, matrix_conditions, siso_conditions
 from flexjoint.stability.conditions import pd_margin
+from random_matrices import orthogonal, spd
 
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -39,19 +40,6 @@ PAIR = ("a", "b")
 
 
 # ---------------------------------------------------------------- random data
-def orthogonal(rng: np.random.Generator, k: int) -> np.ndarray:
-    Q, R = np.linalg.qr(rng.normal(size=(k, k)))
-    return Q * np.sign(np.diag(R))
-
-
-def spd(rng: np.random.Generator, k: int, scale: float, cond: float = 20.0) -> np.ndarray:
-    """SPD with eigenvalues log-uniform in ``[scale / cond, scale]``."""
-    U = orthogonal(rng, k)
-    ev = scale * cond ** -rng.random(k)
-    S = U @ np.diag(ev) @ U.T
-    return 0.5 * (S + S.T)
-
-
 def sym(S: np.ndarray) -> np.ndarray:
     return 0.5 * (S + S.T)
 
@@ -59,13 +47,13 @@ def sym(S: np.ndarray) -> np.ndarray:
 def group_robot(rng: np.random.Generator, k: int = 2) -> FlexibleJointRobot:
     """A random well-posed robot made of one group of ``k`` joints, constant inertia."""
     joints = PAIR if k == 2 else tuple(f"j{i}" for i in range(k))
-    K = spd(rng, k, 10 ** rng.uniform(2.5, 4.0))
-    D = spd(rng, k, 10 ** rng.uniform(-0.5, 1.0))
+    K = spd(rng, k, 10 ** rng.uniform(2.5, 4.0), 20.0)
+    D = spd(rng, k, 10 ** rng.uniform(-0.5, 1.0), 20.0)
     coupling = rng.choice(["differential", "identity", "matrix"]) if k == 2 else "identity"
     T = (orthogonal(rng, k) @ np.diag(rng.uniform(0.3, 3.0, k))) if coupling == "matrix" else str(coupling)
     group = make_group(joints, joints, K, D, T)
     motors = Motors.create(rng.uniform(0.05, 0.5, k))
-    rigid = ConstantInertia(spd(rng, k, 10 ** rng.uniform(-2, 0)), rng.uniform(0.0, 30.0, k))
+    rigid = ConstantInertia(spd(rng, k, 10 ** rng.uniform(-2, 0), 20.0), rng.uniform(0.0, 30.0, k))
     return FlexibleJointRobot("random", joints, (group,), motors, rigid)
 
 
@@ -264,7 +252,7 @@ def test_damping_condition_is_minus_dV_positive_along_a_K_S_shift(seed: int, mod
     rng = np.random.default_rng(seed)
     robot = group_robot(rng)
     gains = random_gains(rng, robot, modal)
-    shift = spd(rng, 2, float(np.max(np.linalg.eigvalsh(gains.K_D))))
+    shift = spd(rng, 2, float(np.max(np.linalg.eigvalsh(gains.K_D))), 20.0)
     grid = np.linspace(-3.0, 3.0, 61)
 
     def shifted(s: float) -> Gains:
@@ -384,7 +372,7 @@ def test_gravity_conditions_flip_at_the_paper_bounds(seed: int, side: float, rel
 def test_eq54_equals_its_modal_form() -> None:
     """``K (K + K_T + K_P)^-1 K_P = Q (I + K_TQ + K_PQ)^-1 K_PQ Q^T`` (eq. 54) for modal gains."""
     rng = np.random.default_rng(54)
-    K = spd(rng, 2, 3000.0)
+    K = spd(rng, 2, 3000.0, 20.0)
     Q = np.linalg.cholesky(K) @ orthogonal(rng, 2)
     kP, kT = rng.uniform(1, 30, 2), rng.uniform(-0.5, 30, 2)
     K_P, K_T = Q @ np.diag(kP) @ Q.T, Q @ np.diag(kT) @ Q.T
@@ -512,10 +500,10 @@ def test_conditions_are_evaluated_per_group() -> None:
     """A robot of two groups: each group's rows name its joints and use its own block."""
     rng = np.random.default_rng(7)
     joints = ("p", "q", "r")
-    K1, D1 = spd(rng, 2, 3000.0), spd(rng, 2, 3.0)
+    K1, D1 = spd(rng, 2, 3000.0, 20.0), spd(rng, 2, 3.0, 20.0)
     g1 = make_group(["p", "r"], joints, K1, D1, "differential")
     g2 = make_group(["q"], joints, 2000.0, 2.0)
-    M = spd(rng, 3, 0.5)
+    M = spd(rng, 3, 0.5, 20.0)
     robot = FlexibleJointRobot("three", joints, (g1, g2), Motors.create([0.1, 0.1, 0.1]), ConstantInertia(M, [5, 5, 5]))
     from flexjoint.design.state_feedback import design_mimo
 

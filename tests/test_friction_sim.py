@@ -17,18 +17,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexjoint import load_model
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Friction, JointGroup, Motors
 from flexjoint.simulation import Scenario, Sensors, SimulationResult, simulate, step
 
 DURATION = 0.5
-
-
-@pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
 
 
 @pytest.fixture(scope="module")

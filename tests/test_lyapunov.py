@@ -28,6 +28,7 @@ from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
+from random_matrices import orthogonal, spd
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -112,17 +113,6 @@ def check_trajectory(
 
 
 # ------------------------------------------------------------- robots
-def orthogonal(rng: np.random.Generator, k: int) -> np.ndarray:
-    Q, R = np.linalg.qr(rng.normal(size=(k, k)))
-    return Q * np.sign(np.diag(R))
-
-
-def spd(rng: np.random.Generator, k: int, scale: float, cond: float = 10.0) -> np.ndarray:
-    U = orthogonal(rng, k)
-    S = U @ np.diag(scale * cond ** -rng.random(k)) @ U.T
-    return 0.5 * (S + S.T)
-
-
 def random_robot(rng: np.random.Generator) -> FlexibleJointRobot:
     """A random well-posed robot: 1-4 joints in groups of 1-3 (any order), couplings, constant M."""
     n = int(rng.integers(1, 5))
@@ -186,11 +176,6 @@ def pendulum_robot() -> FlexibleJointRobot:
     g = tb.groups[0]
     group = make_group(list(g.joints), tb.joints, g.stiffness, g.damping, "differential")
     return FlexibleJointRobot("pendulum", tb.joints, (group,), tb.motors, TwoLinkPendulum())
-
-
-@pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
 
 
 # ---------------------------------------------------------------- V > 0

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint import load_model
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.errors import ValidationError
@@ -24,11 +23,6 @@ from flexjoint.reports.metrics import METRICS, metrics
 from flexjoint.simulation import SIGNALS, SimulationResult, load_result, simulate, trajectory
 
 DURATION = 0.2
-
-
-@pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexjoint import load_model
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.errors import SimulationError, ValidationError
@@ -42,11 +41,6 @@ from flexjoint.simulation import (
 from flexjoint.stability import LyapunovFunction, certify
 
 RATE = 3000.0
-
-
-@pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
 
 
 @pytest.fixture(scope="module")
