@@ -82,12 +82,18 @@ def _design_inertia(robot: FlexibleJointRobot, q: object | None) -> tuple[FloatA
         qv = design_configuration(robot, q)
         M = robot.mass_matrix(qv)
         return qv, [robot.block(M, gi) for gi in range(len(robot.groups))]
+    # The search costs tens of milliseconds per group and depends only on the robot: kept on
+    # the robot, so that a design sweep (the certified search) does it once.
+    cached = robot.__dict__.get("_worst_case_blocks")
+    if cached is not None:
+        return None, list(cached)
     from .worst_case import worst_case_configuration
 
     blocks = []
     for gi in range(len(robot.groups)):
         wc = worst_case_configuration(robot, gi)
         blocks.append(robot.block(robot.mass_matrix(wc.q), gi))
+    robot.__dict__["_worst_case_blocks"] = tuple(blocks)
     return None, blocks
 
 

@@ -16,7 +16,6 @@ just beyond the optimum (or the search bound).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
@@ -24,6 +23,7 @@ from ..design.gains import Gains
 from ..design.state_feedback import design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
+from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 from .certificate import Certificate, certify
 from .lipschitz import LipschitzResult, gravity_lipschitz
@@ -46,16 +46,6 @@ class CertifiedDesign:
     lambda_J: float
     limited_by: str
     evaluated: int
-
-
-def _locked_hz(robot: FlexibleJointRobot, q: Any, method: str) -> list[float]:
-    M = robot.mass_matrix(q)
-    if method == "siso":
-        return [float(np.sqrt(robot.K[i, i] / M[i, i]) / (2 * np.pi)) for i in range(robot.n)]
-    out: list[float] = []
-    for gm in robot.modal_analysis(q):
-        out.extend(float(f) for f in gm.locked_hz)
-    return out
 
 
 def certified_design(
@@ -92,7 +82,9 @@ def certified_design(
         raise DesignError("method", "'mimo' or 'siso'", repr(method))
     if not (np.isfinite(margin) and 0.0 <= margin < 1.0):
         raise DesignError("margin", "a margin in [0, 1)", repr(margin))
-    qv = design_configuration(robot, q)
+    # the design configuration: q, or each group's worst case (then the analysis is at rest at q = 0)
+    qv = None if q is None and not isinstance(robot.rigid_body, ConstantInertia) else design_configuration(robot, q)
+    q_d = np.zeros(robot.n) if qv is None else qv
     lip = gravity_lipschitz(robot.rigid_body) if alpha is None else LipschitzResult(float(alpha), None, "user")
     fn = design_mimo if method == "mimo" else design_siso
     if method == "mimo":
@@ -100,7 +92,7 @@ def certified_design(
     else:
         blocks = [(robot.J[i : i + 1, i : i + 1], robot.K[i : i + 1, i : i + 1]) for i in range(robot.n)]
     lam_max = default_lambda_J(blocks, fraction=1.0)
-    f0 = _locked_hz(robot, qv, method)
+    f0 = [m.open_loop_hz for m in fn(robot, q=qv).modes]  # each mode's locked frequency, as designed
     evaluated = 0
 
     def evaluate(s: float, zeta: float, lam: float) -> tuple[Gains, Certificate] | None:
@@ -110,7 +102,7 @@ def certified_design(
             g = fn(robot, bandwidth_hz=[s * f for f in f0], damping=zeta, lambda_J=lam, q=qv)
         except FlexJointError:
             return None
-        return g, certify(robot, g, alpha=lip, q_d=qv)
+        return g, certify(robot, g, alpha=lip, q_d=q_d)
 
     def ok(c: Certificate) -> bool:
         return c.certified and min(x.margin for x in c.conditions) >= margin
