@@ -152,7 +152,7 @@ def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path
     out_dir = tmp_path / "report"
     code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.5")
     assert code == 0, err
-    assert out.startswith("testbed-45: SISO vs MIMO, every mode/joint at ")
+    assert out.startswith("testbed-45: SISO vs MIMO, group bandwidths ")
     assert "  SISO: " in out and "  MIMO: " in out
     header = next(ln for ln in out.splitlines() if ln.lstrip().startswith("controller"))
     assert "rms_error [rad]" in header and "torque_response [s]" in header

@@ -35,7 +35,8 @@ def test_default_specification(cmp: Comparison) -> None:
     robot = cmp.robot
     slowest = min(float(np.min(gm.locked_hz)) for gm in robot.modal_analysis())
     assert cmp.spec["bandwidth_hz"] == pytest.approx(BANDWIDTH_FACTOR * slowest)
-    assert default_bandwidth_hz(robot) == pytest.approx(1.5 * slowest)
+    assert default_bandwidth_hz(robot) == pytest.approx([1.5 * slowest])  # one group: one bandwidth
+    assert cmp.spec["group_bandwidth_hz"] == pytest.approx([1.5 * slowest])
     assert cmp.spec["damping"] == 1.0
     assert cmp.spec["scenario"]["name"] == "trajectory"
     assert cmp.spec["compensation"] == "observer" and cmp.spec["friction"] is True

@@ -296,7 +296,10 @@ def compare_cmd(
     output: Annotated[str, typer.Option("-o", "--output", help="Folder for the report.")] = "compare-report",
     scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "trajectory",
     bandwidth_hz: Annotated[
-        float | None, typer.Option("--bandwidth-hz", help="Common bandwidth [Hz] (default 1.5 x slowest mode).")
+        float | None,
+        typer.Option(
+            "--bandwidth-hz", help="One bandwidth [Hz] for all joints (default: per group, 1.5 x its slowest mode)."
+        ),
     ] = None,
     damping: Annotated[float, typer.Option("--damping", help="Common damping ratio.")] = 1.0,
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
@@ -328,7 +331,7 @@ def compare_cmd(
         return
     spec = cmp.spec
     typer.echo(
-        f"{robot.name}: SISO vs MIMO, every mode/joint at {spec['bandwidth_hz']:.4g} Hz, "
+        f"{robot.name}: SISO vs MIMO, group bandwidths {', '.join(f'{b:.4g}' for b in spec['group_bandwidth_hz'])} Hz, "
         f"damping {spec['damping']:.3g}; scenario {spec['scenario']['name']}"
     )
     for label, c in cmp.certificates.items():

@@ -1,15 +1,18 @@
 """SISO versus MIMO on the same robot and scenario: the paper's experiment (Figs. 5-6).
 
 Both controllers are designed to the *same specification*: every mode (MIMO) or
-joint (SISO) gets a double pole pair at one bandwidth with one damping ratio, and
-the same ``lambda_J`` (the MIMO default rule). The default bandwidth is 1.5 times the
-lowest open-loop natural frequency of the robot's modes (motors held), damping 1:
-faster than the slowest mode on its own, so that the slow joints are actively
-controlled, and well inside the range where that mode keeps a positive shaped
-stiffness (``1 + k_T > 0`` for a fourfold critically damped pole needs
-``0.41 < omega / omega_0 < 2.41``). Every joint then has the same closed-loop speed,
-which is how a joint specification is usually written, and the question is who
-delivers it on the coupled plant. The MIMO design meets it on the
+joint (SISO) of a joint group gets a double pole pair at the group's bandwidth with
+one damping ratio, and the same ``lambda_J`` (the MIMO default rule). The default
+bandwidth of a group is 1.5 times the lowest open-loop natural frequency of its
+modes (motors held, at the design configuration), damping 1: faster than the
+group's slowest mode on its own, so that its slow joint is actively controlled, and
+well inside the range where that mode keeps a positive shaped stiffness
+(``1 + k_T > 0`` for a fourfold critically damped pole needs
+``0.41 < omega / omega_0 < 2.41``). The joints of a group then have the same
+closed-loop speed, which is how a joint specification is usually written, and the
+question is who delivers it on the coupled plant. (One bandwidth for the whole
+robot would slow the stiff roll joints of the 7-DOF arm to a tenth of their
+natural frequency and leave them soft; ``bandwidth_hz=`` sets one anyway.) The MIMO design meets it on the
 coupled plant; the SISO design meets it only on the diagonal model it sees. Both
 are certified, simulated on the same scenario with the same seed, and measured
 (:mod:`.metrics`). A third controller, the fastest certified MIMO design, shows what
@@ -21,8 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
@@ -96,7 +97,8 @@ class Comparison:
         lines = [
             f"# SISO vs MIMO on {self.robot.name}",
             "",
-            f"Specification: every mode/joint at {self.spec['bandwidth_hz']:.4g} Hz, damping "
+            f"Specification: every mode/joint of a group at the group's bandwidth "
+            f"({', '.join(f'{b:.4g}' for b in self.spec['group_bandwidth_hz'])} Hz), damping "
             f"{self.spec['damping']:.3g}, lambda_J = {self.spec['lambda_J']:.4g} s^2. "
             f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if self.spec['friction'] else 'off'}, "
             f"compensation: {self.spec['compensation']}; controller at {self.spec['rate_hz']:.0f} Hz, seed "
@@ -132,9 +134,15 @@ CERTIFIED_LABEL = "MIMO-certified"
 BANDWIDTH_FACTOR = 1.5
 
 
-def default_bandwidth_hz(robot: FlexibleJointRobot) -> float:
-    """``1.5`` times the lowest open-loop (motors held) natural frequency over all modes [Hz]."""
-    return BANDWIDTH_FACTOR * float(min(float(np.min(gm.locked_hz)) for gm in robot.modal_analysis()))
+def default_bandwidth_hz(robot: FlexibleJointRobot, lambda_J: float | None = None) -> list[float]:
+    """Per group, ``1.5`` times the lowest open-loop (motors held) natural frequency of its modes [Hz].
+
+    The modes are those of the MIMO design (at its design configuration).
+    """
+    probe = design_mimo(robot, lambda_J=lambda_J)
+    return [
+        BANDWIDTH_FACTOR * min(m.open_loop_hz for m in probe.modes if m.group == gi) for gi in range(len(robot.groups))
+    ]
 
 
 def compare(
@@ -177,25 +185,28 @@ def compare(
     """
     check_simulation_options(compensation=compensation, rate_hz=rate_hz)
     say = progress or (lambda msg: None)
-    bw = default_bandwidth_hz(robot) if bandwidth_hz is None else float(bandwidth_hz)
     lam = (
         default_lambda_J([(robot.block(robot.J, gi), g.stiffness) for gi, g in enumerate(robot.groups)])
         if lambda_J is None
         else float(lambda_J)
     )
+    group_bw = default_bandwidth_hz(robot, lam) if bandwidth_hz is None else [float(bandwidth_hz)] * len(robot.groups)
+    probe_modes = design_mimo(robot, lambda_J=lam).modes
+    bw_mimo = [group_bw[m.group] for m in probe_modes]
+    bw_siso = [group_bw[robot.group_of(j)] for j in range(robot.n)]
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     sc = make_scenario(scenario, robot, **kwargs)
     spec = {
-        "bandwidth_hz": bw, "damping": damping, "lambda_J": lam, "friction": friction,
-        "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
+        "bandwidth_hz": min(group_bw), "group_bandwidth_hz": group_bw, "damping": damping, "lambda_J": lam,
+        "friction": friction, "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
         "scenario": {"name": sc.name, "duration": sc.duration, **sc.events},
     }  # fmt: skip
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
     designs: list[tuple[str, Any]] = [
-        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)),
-        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw, damping=damping, lambda_J=lam)),
+        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw_siso, damping=damping, lambda_J=lam)),
+        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw_mimo, damping=damping, lambda_J=lam)),
     ]
     if certified:
         designs.append((CERTIFIED_LABEL, lambda: certified_design(robot).gains))
