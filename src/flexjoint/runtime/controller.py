@@ -86,6 +86,9 @@ class StateFeedbackController:
         self._TtA = T.T @ A
         self._Kc_inv = Kc_inv
         self._KcKT_Kc_inv = (K_c + gains.K_T) @ Kc_inv
+        # u0 = A_q q_d + A_g g(q_d): eq. 33 and 39 folded into two matrices
+        self._A_q = self._TtA @ gains.K_P
+        self._A_g = self._TtA @ (gains.K_P @ Kc_inv + self._KcKT_Kc_inv)
         self._y = np.empty(4 * n)
         self._u = np.empty(n)
         self.u0 = np.zeros(n)
@@ -94,17 +97,23 @@ class StateFeedbackController:
         self.set_reference(np.zeros(n) if q_d is None else q_d)
 
     def set_reference(self, q_d: object) -> None:
-        """Set the desired link position ``q_d`` [rad], shape ``(n,)``: updates ``theta_d`` and ``u0``."""
-        qd = as_vector(q_d, "q_d", self.n)
+        """Set the desired link position ``q_d`` [rad], shape ``(n,)``: updates ``theta_d`` and ``u0``.
+
+        ``u0 = T^T A (K_P theta_d + (K + K_T) K^-1 g(q_d))`` with ``theta_d = q_d + K^-1 g(q_d)``,
+        evaluated as ``A_q q_d + A_g g(q_d)`` with both matrices precomputed: a trajectory
+        calls this every control period.
+        """
+        qd = np.asarray(q_d, dtype=float)
+        if qd.shape != (self.n,) or not np.isfinite(qd).all():
+            qd = as_vector(q_d, "q_d", self.n)  # raises with the full message
         self.q_d = qd.copy()
         if self.gravity_compensation:
             g_d = self.robot.rigid_body.gravity(qd)
             self.theta_d = qd + self._Kc_inv @ g_d  # eq. 39
-            ff = self._KcKT_Kc_inv @ g_d  # (K + K_T) K^-1 g(q_d), eq. 33
+            self.u0 = self._A_q @ qd + self._A_g @ g_d
         else:
-            self.theta_d = qd.copy()
-            ff = np.zeros(self.n)
-        self.u0 = self._TtA @ (self.gains.K_P @ self.theta_d + ff)
+            self.theta_d = self.q_d
+            self.u0 = self._A_q @ qd
 
     def offsets(self, q_d: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad] for a whole reference, ``q_d`` of shape ``(N, n)``.

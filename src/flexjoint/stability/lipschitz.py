@@ -97,7 +97,8 @@ def gravity_lipschitz(
         raise ValidationError("samples", "at least 1", str(samples))
     rng = np.random.default_rng(seed)
     Q = lo + (hi - lo) * rng.random((samples, n))
-    norms = np.array([_spectral_norm(rigid_body.gravity_jacobian(q)) for q in Q])
+    jac = np.array([rigid_body.gravity_jacobian(q) for q in Q])
+    norms = np.linalg.norm(jac, ord=2, axis=(1, 2))  # one batched SVD instead of one call per sample
     order = np.argsort(norms)[::-1][: max(refine, 1)]
     best_q, best = Q[order[0]].copy(), float(norms[order[0]])
 
