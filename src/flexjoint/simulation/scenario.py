@@ -40,7 +40,8 @@ class Scenario:
     tau_ext : callable
         External link-side torque [N m], same signature.
     q_start : numpy.ndarray, shape (n,)
-        The robot starts at rest in equilibrium at this link position [rad].
+        The robot starts at rest at this link position [rad], its motors where the
+        joint torques hold it against gravity (``K (theta - q) = g(q)``).
     events : dict
         Scenario parameters (step time and size, ...) for the metrics and the record.
     """
@@ -61,13 +62,18 @@ class Scenario:
         *,
         tau_ext: Signal | None = None,
         name: str = "custom",
+        q_start: object | None = None,
     ) -> Scenario:
-        """A user's reference ``q_d(t)`` [rad] (vectorised: ``(N,) -> (N, n)``) and optional torque."""
+        """A user's reference ``q_d(t)`` [rad] (vectorised: ``(N,) -> (N, n)``) and optional torque.
+
+        The robot starts at rest at ``q_start`` [rad] (default ``q_d(0)``).
+        """
         _check_duration(duration)
         q0 = np.asarray(q_d(np.zeros(1)), dtype=float)
         if q0.shape != (1, robot.n):
             raise ValidationError("q_d", f"a function of t (N,) returning shape (N, {robot.n})", f"shape {q0.shape}")
-        return cls(name, float(duration), q_d, tau_ext or _zeros(robot.n), q0[0], {})
+        start = q0[0] if q_start is None else as_vector(q_start, "q_start", robot.n)
+        return cls(name, float(duration), q_d, tau_ext or _zeros(robot.n), start, {})
 
 
 def _check_duration(duration: float) -> None:

@@ -181,7 +181,8 @@ def simulate(
             raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
     u0, theta_d = ctrl.offsets(q_d)
     signals = _run(
-        robot, ctrl.G, u0, tau_ext, q_d[0], dt, substeps=substeps, sensors=sens, friction=friction and
+        robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
+        sensors=sens, friction=friction and
         compensation != "exact", observer_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
         torque_limits=torque_limits, seed=seed, progress=progress,
     )  # fmt: skip
