@@ -263,12 +263,25 @@ def _run(
     rec_stuck = np.zeros((N, n))
     Jm = robot.motors.inertia.copy()
 
+    args = (
+        dt, int(substeps), P, W, S, Jm, np.ascontiguousarray(fr.viscous), float(fr.stick_velocity), plant_friction,
+        np.ascontiguousarray(G), u0, tau_ext, limit, robot.K, float(sensors.encoder_resolution), noise, float(alpha),
+        sensors.derivative == "ideal", float(L), tjm_model, rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+    )  # fmt: skip
+    loop = kernel.run_loop
+
     def run(k0: int, k1: int) -> int:
-        return int(kernel.run_loop(
-            x, k0, k1, dt, int(substeps), P, W, S, Jm, fr.viscous, float(fr.stick_velocity), plant_friction,
-            G, u0, tau_ext, limit, robot.K, float(sensors.encoder_resolution), noise, float(alpha),
-            sensors.derivative == "ideal", float(L), tjm_model, rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
-        ))  # fmt: skip
+        return int(loop(x, k0, k1, *args))
+
+    if not isinstance(rb, ConstantInertia):
+        # one call per control period: skip numba's type dispatch after the first call (the
+        # arguments' types never change within a run), which costs several microseconds a call
+        run(0, 0)
+        try:
+            sig = tuple(kernel.run_loop.typeof_pyval(v) for v in (x, 0, 0, *args))
+            loop = getattr(kernel.run_loop.overloads[sig], "entry_point")
+        except (KeyError, AttributeError):  # pragma: no cover - keep the dispatcher
+            loop = kernel.run_loop
 
     chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
     link_terms = getattr(rb, "link_terms", None) or _link_terms_of(rb)
