@@ -279,7 +279,7 @@ def _run(
         run(0, 0)
         try:
             sig = tuple(kernel.run_loop.typeof_pyval(v) for v in (x, 0, 0, *args))
-            loop = getattr(kernel.run_loop.overloads[sig], "entry_point")
+            loop = kernel.run_loop.overloads[sig].entry_point  # type: ignore[attr-defined]
         except (KeyError, AttributeError):  # pragma: no cover - keep the dispatcher
             loop = kernel.run_loop
 
