@@ -154,7 +154,12 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
 
 def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
     """A readable page about a design: per mode the modal data and poles, then the gains."""
-    out = [f"{gains.method.upper()} design for {robot.name} ({gains.spec.get('rule', '?')} rule)"]
+    rule = f"{gains.spec.get('rule', '?')} rule"
+    if gains.spec.get("certified"):
+        rule = f"certified search, speed factor {gains.spec['speed_factor']:.3g} x each mode's natural frequency"
+    out = [f"{gains.method.upper()} design for {robot.name} ({rule})"]
+    if gains.spec.get("certified"):
+        out.append(f"limited by {gains.spec['limited_by']}")
     out.append(f"lambda_J = {gains.lambda_J:.6g} s^2 (shaped motor inertia lambda_J K, eq. 22)")
     for g in gains.groups:
         out.append(
