@@ -29,7 +29,8 @@ separate ones; measured here, that made one plant evaluation 7x faster.
 ``P`` has shape ``(n, 5n + 7)``: columns
 ``[T | K | D | M^-1 | G_q | a, 1/J_m, f_c, f_v, mu, b, q_ref]``, see :func:`pack_parameters`.
 ``W`` has shape ``(_ROWS, n)``: the rows named by the ``_W_*`` constants; it carries the
-stuck flags from one call to the next. ``S`` has shape ``(_S_ROWS, n)``: the
+stuck flags from one call to the next. ``B`` has shape ``(_B_ROWS, 4n)``: scratch.
+``S`` has shape ``(_S_ROWS, n)``: the
 controller's memory (derivative filters, observer), also kept between calls, so that
 a run can be split into segments (progress reports, a rigid body evaluated per period).
 
@@ -53,6 +54,7 @@ _A, _JM_INV, _FC, _FV, _MU, _BIAS, _QREF = range(7)
 # rows of the controller memory S
 _S_PREV_TH, _S_PREV_TAU, _S_VEL, _S_DTAU, _S_R, _S_INTEG, _S_P0 = range(7)
 _S_ROWS = 7
+_B_ROWS = 10
 
 
 @njit(cache=True, inline="always")
@@ -192,6 +194,7 @@ def run_loop(
     P: np.ndarray,
     W: np.ndarray,
     S: np.ndarray,
+    B: np.ndarray,
     Jm: np.ndarray,
     fv: np.ndarray,
     eps: float,
@@ -229,13 +232,17 @@ def run_loop(
     """
     n = P.shape[0]
     h = dt / substeps
-    k1 = np.empty(4 * n)
-    k2 = np.empty(4 * n)
-    k3 = np.empty(4 * n)
-    k4 = np.empty(4 * n)
-    xs = np.empty(4 * n)
-    y = np.empty(4 * n)
-    u = np.empty(n)
+    # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
+    k1 = B[0]
+    k2 = B[1]
+    k3 = B[2]
+    k4 = B[3]
+    xs = B[4]
+    y = B[5]
+    u = B[6, :n]
+    tau_true = B[7, :n]
+    dtau_true = B[8, :n]
+    tjm = B[9, :n]
     prev_th = S[_S_PREV_TH]
     prev_tau = S[_S_PREV_TAU]
     vel = S[_S_VEL]
@@ -243,9 +250,6 @@ def run_loop(
     r = S[_S_R]
     integ = S[_S_INTEG]
     p0 = S[_S_P0]
-    tau_true = np.empty(n)
-    dtau_true = np.empty(n)
-    tjm = np.empty(n)
     for k in range(k_start, k_end):
         # ---- true joint torque and rate at the sample
         _deflection(x, P, W)

@@ -255,6 +255,7 @@ def _run(
     )
     W = np.zeros((kernel._ROWS, n))
     S = np.zeros((kernel._S_ROWS, n))
+    B = np.zeros((kernel._B_ROWS, 4 * n))
     rec_x = np.zeros((N, 4 * n))
     rec_u = np.zeros((N, n))
     rec_meas = np.zeros((N, 4 * n))
@@ -264,7 +265,7 @@ def _run(
     Jm = robot.motors.inertia.copy()
 
     args = (
-        dt, int(substeps), P, W, S, Jm, np.ascontiguousarray(fr.viscous), float(fr.stick_velocity), plant_friction,
+        dt, int(substeps), P, W, S, B, Jm, np.ascontiguousarray(fr.viscous), float(fr.stick_velocity), plant_friction,
         np.ascontiguousarray(G), u0, tau_ext, limit, robot.K, float(sensors.encoder_resolution), noise, float(alpha),
         sensors.derivative == "ideal", float(L), tjm_model, rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
     )  # fmt: skip
