@@ -33,6 +33,9 @@ app = typer.Typer(
 
 _state = {"debug": False}
 
+#: The model argument every command takes.
+ModelArg = Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")]
+
 
 def _print_json(data: Any) -> None:
     typer.echo(json.dumps(data, indent=2))
@@ -77,7 +80,7 @@ def models_cmd(
 
 @app.command("show")
 def show_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Print a model in link and motor coordinates with its open-loop modal frequencies.
@@ -149,7 +152,7 @@ def _design_from_options(
 
 @app.command("design")
 def design_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     method: Annotated[str, typer.Option("--method", help="mimo (modal decoupling) or siso (per joint).")] = "mimo",
     poles: Annotated[
         str | None,
@@ -192,7 +195,7 @@ def design_cmd(
 
 @app.command("certify")
 def certify_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
     alpha: Annotated[
         float | None, typer.Option("--alpha", help="Lipschitz constant of gravity [N m/rad] (default: computed).")
@@ -232,7 +235,7 @@ def _metrics_table(rows: list[dict[str, Any]]) -> str:
 
 @app.command("simulate")
 def simulate_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
     scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "step",
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
@@ -292,7 +295,7 @@ def simulate_cmd(
 
 @app.command("compare")
 def compare_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     output: Annotated[str, typer.Option("-o", "--output", help="Folder for the report.")] = "compare-report",
     scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "trajectory",
     bandwidth_hz: Annotated[
@@ -342,7 +345,7 @@ def compare_cmd(
 
 @app.command("excite")
 def excite_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     output: Annotated[str, typer.Option("-o", "--output", help="Excitation CSV to write.")] = "excitation.csv",
     band_hz: Annotated[str, typer.Option("--band-hz", help="Band f_low,f_high [Hz].")] = "0.5,40",
     peak_current: Annotated[
@@ -371,7 +374,7 @@ def excite_cmd(
 
 @app.command("simulate-experiment")
 def simulate_experiment_cmd(
-    model: Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")],
+    model: ModelArg,
     excitation: Annotated[str, typer.Option("--excitation", help="Excitation CSV (from flexjoint excite).")],
     output: Annotated[str, typer.Option("-o", "--output", help="Measurement CSV to write.")] = "measurements.csv",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,

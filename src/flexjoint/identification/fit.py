@@ -77,7 +77,8 @@ class Identification:
     parameters: list[Parameter]
     robot: FlexibleJointRobot
     warnings: list[str] = field(default_factory=list)
-    window: int = 0
+    #: Samples left out at each end, where the zero-phase filter starts up.
+    edge_samples: int = 0
 
     def get(self, name: str) -> Parameter:
         """A parameter by name."""
@@ -259,7 +260,6 @@ def identify(
     q, tau, sin_q, ddq, Delta, dDelta, cur, dth_m, tau_raw, dDelta_raw = (
         arr[trim] for arr in (q, tau, sin_q, ddq, Delta, dDelta, data.current, dth_m, tau_raw, dDelta_raw)
     )
-    win = edge
     params: list[Parameter] = []
     warnings: list[str] = []
 
@@ -397,4 +397,4 @@ def identify(
         f"{robot.name}-identified", robot.joints, tuple(groups), motors, ConstantInertia(M, a_grav),
         f"identified from {data.source}",
     )  # fmt: skip
-    return Identification(params, identified, warnings, win)
+    return Identification(params, identified, warnings, edge)
