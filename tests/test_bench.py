@@ -2,22 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
-BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench_design.py"
+from scripts import load_script
 
 
-def load_bench():
-    spec = importlib.util.spec_from_file_location("bench_design", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("bench_design", module)
-    spec.loader.exec_module(module)
-    return module
+def load_bench() -> ModuleType:
+    return load_script("bench/bench_design.py")
 
 
 def test_bench_design_runs_and_reports(capsys) -> None:

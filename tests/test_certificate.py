@@ -27,7 +27,7 @@ from flexjoint.stability import (
     closed_loop_matrix,
     gravity_lipschitz,
 )
-from random_matrices import orthogonal, spd
+from random_matrices import random_robot
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -42,24 +42,6 @@ def default_design(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
 @pytest.fixture(scope="module")
 def certified(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
     return certified_design(testbed)
-
-
-def random_robot(rng: np.random.Generator) -> FlexibleJointRobot:
-    """1-4 joints in groups of 1-3, any coupling, D not proportional to K, full constant M."""
-    n = int(rng.integers(1, 5))
-    joints = tuple(f"j{i}" for i in range(n))
-    perm = [int(i) for i in rng.permutation(n)]
-    groups = []
-    while perm:
-        k = int(rng.integers(1, min(3, len(perm)) + 1))
-        ix, perm = sorted(perm[:k]), perm[k:]
-        T = orthogonal(rng, k) @ np.diag(rng.uniform(0.5, 2.0, k)) if rng.random() < 0.5 else None
-        groups.append(
-            make_group([joints[i] for i in ix], joints, spd(rng, k, 10 ** rng.uniform(2.7, 3.7)), spd(rng, k, 3.0), T)
-        )
-    motors = Motors.create(rng.uniform(0.05, 0.5, n))
-    rigid = ConstantInertia(spd(rng, n, 10 ** rng.uniform(-1.3, 0)), rng.uniform(-20.0, 20.0, n))
-    return FlexibleJointRobot("random", joints, tuple(groups), motors, rigid)
 
 
 def closed_loop_jacobian(robot: FlexibleJointRobot, gains: object, q_d: np.ndarray) -> np.ndarray:

@@ -25,10 +25,10 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from flexjoint.design.state_feedback import design_mimo, design_siso
-from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
+from flexjoint.model import FlexibleJointRobot, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
-from random_matrices import orthogonal, spd
+from random_matrices import random_robot
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -113,22 +113,6 @@ def check_trajectory(
 
 
 # ------------------------------------------------------------- robots
-def random_robot(rng: np.random.Generator) -> FlexibleJointRobot:
-    """A random well-posed robot: 1-4 joints in groups of 1-3 (any order), couplings, constant M."""
-    n = int(rng.integers(1, 5))
-    joints = tuple(f"j{i}" for i in range(n))
-    perm = [int(i) for i in rng.permutation(n)]
-    groups = []
-    while perm:
-        k = int(rng.integers(1, min(3, len(perm)) + 1))
-        ix, perm = sorted(perm[:k]), perm[k:]
-        kind = rng.choice(["identity", "differential" if k == 2 else "identity", "matrix"])
-        T = orthogonal(rng, k) @ np.diag(rng.uniform(0.5, 2.0, k)) if kind == "matrix" else str(kind)
-        given_order = [joints[i] for i in rng.permutation(ix)]
-        groups.append(make_group(given_order, joints, spd(rng, k, 10 ** rng.uniform(2.7, 3.7)), spd(rng, k, 3.0), T))
-    motors = Motors.create(rng.uniform(0.05, 0.5, n))
-    rigid = ConstantInertia(spd(rng, n, 10 ** rng.uniform(-1.3, 0)), rng.uniform(-20.0, 20.0, n))
-    return FlexibleJointRobot("random", joints, tuple(groups), motors, rigid)
 
 
 def perturbed(rng: np.random.Generator, x_eq: np.ndarray, pos: float = 0.2, vel: float = 2.0) -> np.ndarray:
