@@ -76,12 +76,34 @@ def test_forward_dynamics_inverts_the_equation_of_motion(arm: PinocchioModel, co
         )
 
 
+def test_link_terms_and_their_views_equal_the_separate_calls(arm: PinocchioModel, configurations: np.ndarray) -> None:
+    """The simulator's per-period terms: M^-1 (upper triangle of the views), C dq + g and dg/dq."""
+    rng = np.random.default_rng(5)
+    upper = np.triu_indices(7)
+    for q in configurations:
+        dq = rng.normal(size=7)
+        M_inv, b, G = arm.link_terms(q, dq)
+        np.testing.assert_allclose(M_inv @ arm.mass_matrix(q), np.eye(7), atol=1e-9)
+        np.testing.assert_allclose(b, arm.nonlinear_effects(q, dq) + arm.gravity(q), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(G, arm.gravity_jacobian(q), rtol=1e-12, atol=1e-12)
+        Mv, bv, Gv = arm.link_terms_views(q, dq)
+        np.testing.assert_allclose(Mv[upper], M_inv[upper], rtol=1e-12)
+        np.testing.assert_allclose(bv, b, rtol=1e-12, atol=1e-12)  # not overwritten by the later calls
+        np.testing.assert_allclose(Gv, G, rtol=1e-12, atol=1e-12)
+
+
 def test_joints_are_matched_by_name_in_any_order(arm: PinocchioModel, configurations: np.ndarray) -> None:
     order = [6, 2, 0, 5, 1, 4, 3]
     other = PinocchioModel(URDF, [JOINTS[i] for i in order])
     for q in configurations[:3]:
         np.testing.assert_allclose(other.gravity(q[order]), arm.gravity(q)[order])
         np.testing.assert_allclose(other.mass_matrix(q[order]), arm.mass_matrix(q)[np.ix_(order, order)])
+        M_inv, b, G = other.link_terms_views(q[order], q[order])  # a permuted model: full, permuted copies
+        ix = np.ix_(order, order)
+        M_ref, b_ref, G_ref = arm.link_terms(q, q)
+        np.testing.assert_allclose(M_inv, M_ref[ix], atol=1e-12)
+        np.testing.assert_allclose(b, b_ref[order], atol=1e-12)
+        np.testing.assert_allclose(G, G_ref[ix], atol=1e-12)
 
 
 def test_joint_name_mismatch_is_a_clear_error() -> None:

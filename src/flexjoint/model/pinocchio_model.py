@@ -83,6 +83,9 @@ class PinocchioModel:
         # the model file's order equals Pinocchio's: no permutation needed on the hot path
         self._lower = np.tril_indices(model.nv, -1)  # Pinocchio fills the upper triangles of M and M^-1
         self._identity = bool(np.array_equal(self._idx, np.arange(model.nv)) and np.array_equal(self._iq, self._idx))
+        # views into Pinocchio's data (its properties return views, its functions copies)
+        self._minv_view = self.data.Minv
+        self._nle_view = self.data.nle
 
     @property
     def n(self) -> int:
@@ -144,6 +147,22 @@ class PinocchioModel:
             return Mi, np.array(b), np.array(G)
         ix = np.ix_(self._idx, self._idx)
         return Mi[ix], np.asarray(b[self._idx]), np.asarray(G[ix])
+
+    def link_terms_views(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`link_terms` without copies, for the simulator's inner loop.
+
+        Returns Pinocchio's own buffers: ``M^-1`` with only its **upper triangle**
+        filled and ``C dq + g`` are views into the model's data, valid until the next
+        call on this model; ``dg/dq`` is a fresh array. ``q`` and ``dq`` are passed to
+        Pinocchio as they are (contiguous float64, link order). When the model file's
+        joint order differs from the URDF's, this is :meth:`link_terms`.
+        """
+        if not self._identity:
+            return self.link_terms(q, dq)
+        pin, model, data = self._pin, self.model, self.data
+        pin.computeMinverse(model, data, q)
+        pin.nonLinearEffects(model, data, q, dq)
+        return self._minv_view, self._nle_view, pin.computeGeneralizedGravityDerivatives(model, data, q)
 
     def forward_dynamics(self, q: FloatArray, dq: FloatArray, tau: FloatArray) -> FloatArray:
         """``qdd = M^-1 (tau - C dq - g)`` [rad/s^2] by the articulated-body algorithm, shape ``(n,)``."""

@@ -175,20 +175,15 @@ def pack_parameters(
     return P  # fmt: skip
 
 
-def set_rigid_body(P: np.ndarray, M_inv: np.ndarray, bias: np.ndarray, G_q: np.ndarray, q_ref: np.ndarray) -> None:
-    """Hold a configuration-dependent rigid body over the next period (module doc)."""
-    n = P.shape[0]
-    P[:, 3 * n : 4 * n] = M_inv
-    P[:, 4 * n : 5 * n] = G_q
-    P[:, 5 * n + _BIAS] = bias
-    P[:, 5 * n + _QREF] = q_ref
-
-
 @njit(cache=True)
 def run_loop(
     x: np.ndarray,
     k_start: int,
     k_end: int,
+    rb_M_inv: np.ndarray,
+    rb_bias: np.ndarray,
+    rb_G_q: np.ndarray,
+    rb_update: bool,
     dt: float,
     substeps: int,
     P: np.ndarray,
@@ -225,6 +220,11 @@ def run_loop(
     is integrated over ``dt`` with ``substeps`` RK4 steps and the stiction logic.
     ``tjm_model`` (n, 2n) maps ``[tau; dtau]`` to the joint torque in motor coordinates
     ``T^T (tau + D K^-1 dtau)`` for the observer.
+    With ``rb_update`` the rigid body of the period is taken first from ``rb_M_inv``
+    (only its upper triangle is read: Pinocchio fills that one), ``rb_bias`` ``= C dq + g``
+    and ``rb_G_q`` ``= dg/dq``, evaluated by the caller at the period's start state, and
+    linearised about the period's ``q`` (module doc); one period per call then.
+    Otherwise they are ignored and ``P`` holds the rigid body.
     Recorded at the start of each period: the state, the command, the controller's
     view ``[theta_m, dtheta_m, tau, dtau]`` (measured/estimated), the true friction,
     the observer output and the stuck flags. ``x``, ``W`` and ``S`` carry the run
@@ -251,6 +251,13 @@ def run_loop(
     integ = S[_S_INTEG]
     p0 = S[_S_P0]
     for k in range(k_start, k_end):
+        if rb_update:
+            for i in range(n):
+                for j in range(n):
+                    P[i, 3 * n + j] = rb_M_inv[i, j] if i <= j else rb_M_inv[j, i]
+                    P[i, 4 * n + j] = rb_G_q[i, j]
+                P[i, 5 * n + _BIAS] = rb_bias[i]
+                P[i, 5 * n + _QREF] = x[2 * n + i]
         # ---- true joint torque and rate at the sample
         _deflection(x, P, W)
         for i in range(n):

@@ -264,42 +264,41 @@ def _run(
     rec_stuck = np.zeros((N, n))
     Jm = robot.motors.inertia.copy()
 
+    # the rigid body of a period: held in P (constant inertia), or evaluated at the start of each
+    # period and handed to the kernel with rb_update (the kernel copies it into P)
+    rb_M_inv, rb_bias, rb_G_q = np.eye(n), np.zeros(n), np.zeros((n, n))
     args = (
-        dt, int(substeps), P, W, S, B, Jm, np.ascontiguousarray(fr.viscous), float(fr.stick_velocity), plant_friction,
-        np.ascontiguousarray(G), u0, tau_ext, limit, robot.K, float(sensors.encoder_resolution), noise, float(alpha),
-        sensors.derivative == "ideal", float(L), tjm_model, rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+        not constant, dt, int(substeps), P, W, S, B, Jm, np.ascontiguousarray(fr.viscous),
+        float(fr.stick_velocity), plant_friction, np.ascontiguousarray(G), u0, tau_ext, limit, robot.K,
+        float(sensors.encoder_resolution), noise, float(alpha), sensors.derivative == "ideal", float(L), tjm_model,
+        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
     )  # fmt: skip
-    loop = kernel.run_loop
-
-    def run(k0: int, k1: int) -> int:
-        return int(loop(x, k0, k1, *args))
-
-    if not isinstance(rb, ConstantInertia):
+    loop: Any = kernel.run_loop
+    link_terms = getattr(rb, "link_terms_views", None) or getattr(rb, "link_terms", None) or _link_terms_of(rb)
+    q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
+    if not constant:
         # one call per control period: skip numba's type dispatch after the first call (the
         # arguments' types never change within a run), which costs several microseconds a call
-        run(0, 0)
+        first = link_terms(q, dq)
+        loop(x, 0, 0, *first, *args)
         try:
-            sig = tuple(kernel.run_loop.typeof_pyval(v) for v in (x, 0, 0, *args))
+            sig = tuple(kernel.run_loop.typeof_pyval(v) for v in (x, 0, 0, *first, *args))
             loop = kernel.run_loop.overloads[sig].entry_point  # type: ignore[attr-defined]
         except (KeyError, AttributeError):  # pragma: no cover - keep the dispatcher
             loop = kernel.run_loop
 
     chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
-    link_terms = getattr(rb, "link_terms", None) or _link_terms_of(rb)
     done = 0
     while done < N:
         stop = min(N, done + chunk)
         if constant:
-            reached = run(done, stop)
+            reached = int(loop(x, done, stop, rb_M_inv, rb_bias, rb_G_q, *args))
         else:
             # a configuration-dependent rigid body, evaluated once per control period
             reached = done
             for k in range(done, stop):
-                q, dq = x[2 * n : 3 * n], x[3 * n :]
-                M_inv, bias, G_q = link_terms(q, dq)
-                kernel.set_rigid_body(P, M_inv, bias, G_q, q.copy())
-                reached = run(k, k + 1)
-                if reached < k + 1:
+                reached = loop(x, k, k + 1, *link_terms(q, dq), *args)
+                if reached <= k:
                     break
         if reached < stop:
             done = reached
