@@ -100,7 +100,10 @@ def test_simulate_same_seed_same_result(capsys: Capsys, gains_file: Path, tmp_pa
 @pytest.mark.parametrize(
     ("option", "message"),
     [
-        (["--scenario", "ramp"], "scenario: expected one of ['disturbance', 'step', 'trajectory'], got 'ramp'"),
+        (
+            ["--scenario", "ramp"],
+            "scenario: expected one of ['disturbance', 'point_to_point', 'step', 'trajectory'], got 'ramp'",
+        ),
         (["--duration", "-1"], "duration: expected a positive duration [s], got -1.0"),
         (["--duration", "abc"], "Invalid value for '--duration'"),
         (["--rate-hz", "-5"], "rate_hz: expected a positive controller rate [Hz], got -5.0"),
@@ -152,7 +155,7 @@ def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path
     out_dir = tmp_path / "report"
     code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.5")
     assert code == 0, err
-    assert out.startswith("testbed-45: SISO vs MIMO, group bandwidths ")
+    assert out.startswith("testbed-45: SISO vs MIMO, every mode/joint of a group at 1.5 x the group's slowest mode (")
     assert "  SISO: " in out and "  MIMO: " in out
     header = next(ln for ln in out.splitlines() if ln.lstrip().startswith("controller"))
     assert "rms_error [rad]" in header and "torque_response [s]" in header

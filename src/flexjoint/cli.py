@@ -237,7 +237,9 @@ def _metrics_table(rows: list[dict[str, Any]]) -> str:
 def simulate_cmd(
     model: ModelArg,
     gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
-    scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "step",
+    scenario: Annotated[
+        str, typer.Option("--scenario", help="step, trajectory, disturbance or point_to_point.")
+    ] = "step",
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
     compensation: Annotated[
         str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
@@ -297,12 +299,28 @@ def simulate_cmd(
 def compare_cmd(
     model: ModelArg,
     output: Annotated[str, typer.Option("-o", "--output", help="Folder for the report.")] = "compare-report",
-    scenario: Annotated[str, typer.Option("--scenario", help="step, trajectory or disturbance.")] = "trajectory",
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            help="step, trajectory, disturbance or point_to_point (default: trajectory for one joint group, "
+            "point_to_point through the workspace for a whole robot).",
+        ),
+    ] = None,
+    spec: Annotated[
+        str | None,
+        typer.Option(
+            "--spec",
+            help="group (every mode/joint of a group at factor x its slowest mode) or natural (every mode/joint "
+            "at factor x its own natural frequency); default group for one joint group, natural otherwise.",
+        ),
+    ] = None,
+    factor: Annotated[
+        float | None, typer.Option("--factor", help="The spec's factor (default 1.5 for group, 1 for natural).")
+    ] = None,
     bandwidth_hz: Annotated[
         float | None,
-        typer.Option(
-            "--bandwidth-hz", help="One bandwidth [Hz] for all joints (default: per group, 1.5 x its slowest mode)."
-        ),
+        typer.Option("--bandwidth-hz", help="One bandwidth [Hz] for every mode and joint instead of --spec."),
     ] = None,
     damping: Annotated[float, typer.Option("--damping", help="Common damping ratio.")] = 1.0,
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
@@ -317,14 +335,15 @@ def compare_cmd(
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
 
-    Example: flexjoint compare testbed-45 -o report
+    Example: flexjoint compare testbed-45 -o report   (or: flexjoint compare medical-7dof --spec natural)
     """
     from .reports.compare import compare
 
     robot = load_model(model)
     cmp = compare(
-        robot, scenario=scenario, bandwidth_hz=bandwidth_hz, damping=damping, duration=duration,
-        compensation=compensation, seed=seed, certified=not no_certified, progress=None if as_json else _progress,
+        robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping,
+        duration=duration, compensation=compensation, seed=seed, certified=not no_certified,
+        progress=None if as_json else _progress,
     )  # fmt: skip
     if not as_json:
         _progress("writing the report")
@@ -332,10 +351,10 @@ def compare_cmd(
     if as_json:
         _print_json({**cmp.to_dict(), "report": str(report)})
         return
-    spec = cmp.spec
+    used = cmp.spec
     typer.echo(
-        f"{robot.name}: SISO vs MIMO, group bandwidths {', '.join(f'{b:.4g}' for b in spec['group_bandwidth_hz'])} Hz, "
-        f"damping {spec['damping']:.3g}; scenario {spec['scenario']['name']}"
+        f"{robot.name}: SISO vs MIMO, {cmp.describe_spec()}, damping {used['damping']:.3g}; "
+        f"scenario {used['scenario']['name']} ({used['scenario']['duration']:.3g} s)"
     )
     for label, c in cmp.certificates.items():
         typer.echo(f"  {label}: {c.verdict}")

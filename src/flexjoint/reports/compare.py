@@ -1,22 +1,36 @@
 """SISO versus MIMO on the same robot and scenario: the paper's experiment (Figs. 5-6).
 
-Both controllers are designed to the *same specification*: every mode (MIMO) or
-joint (SISO) of a joint group gets a double pole pair at the group's bandwidth with
-one damping ratio, and the same ``lambda_J`` (the MIMO default rule). The default
-bandwidth of a group is 1.5 times the lowest open-loop natural frequency of its
-modes (motors held, at the design configuration), damping 1: faster than the
-group's slowest mode on its own, so that its slow joint is actively controlled, and
-well inside the range where that mode keeps a positive shaped stiffness
-(``1 + k_T > 0`` for a fourfold critically damped pole needs
-``0.41 < omega / omega_0 < 2.41``). The joints of a group then have the same
-closed-loop speed, which is how a joint specification is usually written, and the
-question is who delivers it on the coupled plant. (One bandwidth for the whole
-robot would slow the stiff roll joints of the 7-DOF arm to a tenth of their
-natural frequency and leave them soft; ``bandwidth_hz=`` sets one anyway.) The MIMO design meets it on the
-coupled plant; the SISO design meets it only on the diagonal model it sees. Both
-are certified, simulated on the same scenario with the same seed, and measured
-(:mod:`.metrics`). A third controller, the fastest certified MIMO design, shows what
-the Lyapunov proof allows on the same scenario.
+Both controllers are designed to the *same specification*, with one damping ratio
+and the same ``lambda_J`` (the MIMO default rule). Two specifications:
+
+``"group"`` (default for a robot with one joint group: the paper's test-bed)
+    Every mode (MIMO) or joint (SISO) of a group gets a fourfold pole at the group's
+    bandwidth: ``factor`` (default 1.5) times the lowest open-loop natural frequency
+    of its modes (motors held, at the design configuration). A repeated pole set is
+    the same in every coordinate system, so this is one joint specification that
+    both controllers can state: every joint of the group equally fast. The MIMO
+    design meets it on the coupled plant; the SISO design meets it only on the
+    diagonal model it sees.
+``"natural"`` (default for several groups: the whole arm)
+    Every mode (MIMO) or joint (SISO, its diagonal model) at ``factor`` (default 1)
+    times its *own* open-loop natural frequency. On the 7-DOF arm the modes of a
+    group are 6 to 20 times apart (heavy pitch, light roll), and a fourfold
+    critically damped pole keeps the shaped stiffness positive (``1 + k_T > 0``)
+    only for ``0.41 < omega / omega_0 < 2.41``: no common group bandwidth exists,
+    and the group specification leaves both controllers unstable there (measured:
+    both linearised closed loops unstable). With the natural specification both
+    aim at nearly the same pole set (the diagonal frequencies of a group are close
+    to its modal ones); the MIMO closed loop has exactly those poles, the SISO
+    closed loop has them only on its diagonal model.
+
+``bandwidth_hz=`` sets one bandwidth for every mode and joint instead. The three
+designs are certified, simulated on the same scenario with the same seed, and
+measured (:mod:`.metrics`). A third controller, the fastest certified MIMO design,
+shows what the Lyapunov proof allows on the same scenario.
+
+The default scenario is the paper's trajectory for a one-group robot and
+rest-to-rest motions of all joints through the workspace
+(:func:`~flexjoint.simulation.scenario.point_to_point`) for a whole robot.
 """
 
 from __future__ import annotations
@@ -25,9 +39,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
+from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
@@ -37,7 +54,17 @@ from ..stability.certified import certified_design
 from .metrics import METRICS, metrics
 from .text import jsonable
 
-__all__ = ["BANDWIDTH_FACTOR", "CERTIFIED_LABEL", "Comparison", "compare", "default_bandwidth_hz"]
+__all__ = [
+    "BANDWIDTH_FACTOR",
+    "CERTIFIED_LABEL",
+    "DEFAULT_FACTOR",
+    "SPECS",
+    "Comparison",
+    "compare",
+    "default_bandwidth_hz",
+    "default_spec",
+    "specification",
+]
 
 
 @dataclass(eq=False)
@@ -50,6 +77,25 @@ class Comparison:
     certificates: dict[str, Certificate]
     results: dict[str, SimulationResult]
     metrics: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+
+    def describe_spec(self) -> str:
+        """The specification in words, with its bandwidths [Hz]."""
+        sp = self.spec
+
+        def hz(values: list[float]) -> str:
+            return ", ".join(f"{b:.4g}" for b in values) + " Hz"
+
+        if sp["spec"] == "group":
+            return (
+                f"every mode/joint of a group at {sp['factor']:.3g} x the group's slowest mode "
+                f"({hz(sp['group_bandwidth_hz'])})"
+            )
+        if sp["spec"] == "natural":
+            return (
+                f"every mode (MIMO: {hz(sp['mimo_bandwidth_hz'])}) and joint (SISO: {hz(sp['siso_bandwidth_hz'])}) "
+                f"at {sp['factor']:.3g} x its own natural frequency"
+            )
+        return f"every mode and joint at {sp['bandwidth_hz']:.4g} Hz"
 
     def rows(self) -> list[dict[str, Any]]:
         """Flat table: one row per controller and joint."""
@@ -97,8 +143,7 @@ class Comparison:
         lines = [
             f"# SISO vs MIMO on {self.robot.name}",
             "",
-            f"Specification: every mode/joint of a group at the group's bandwidth "
-            f"({', '.join(f'{b:.4g}' for b in self.spec['group_bandwidth_hz'])} Hz), damping "
+            f"Specification: {self.describe_spec()}, damping "
             f"{self.spec['damping']:.3g}, lambda_J = {self.spec['lambda_J']:.4g} s^2. "
             f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if self.spec['friction'] else 'off'}, "
             f"compensation: {self.spec['compensation']}; controller at {self.spec['rate_hz']:.0f} Hz, seed "
@@ -130,8 +175,14 @@ def _fmt(v: Any) -> str:
 #: Label of the certified MIMO design in a comparison.
 CERTIFIED_LABEL = "MIMO-certified"
 
-#: Default bandwidth of the comparison, relative to the robot's slowest mode.
-BANDWIDTH_FACTOR = 1.5
+#: The comparison's specifications (module doc).
+SPECS = ("group", "natural")
+
+#: Default ``factor`` of each specification.
+DEFAULT_FACTOR = {"group": 1.5, "natural": 1.0}
+
+#: Default bandwidth of the group specification, relative to the group's slowest mode.
+BANDWIDTH_FACTOR = DEFAULT_FACTOR["group"]
 
 
 def default_bandwidth_hz(robot: FlexibleJointRobot, lambda_J: float | None = None) -> list[float]:
@@ -145,10 +196,53 @@ def default_bandwidth_hz(robot: FlexibleJointRobot, lambda_J: float | None = Non
     ]
 
 
+def default_spec(robot: FlexibleJointRobot) -> str:
+    """``"group"`` for a robot with one joint group, ``"natural"`` for several (module doc)."""
+    return "group" if len(robot.groups) == 1 else "natural"
+
+
+def specification(
+    robot: FlexibleJointRobot,
+    spec: str,
+    lambda_J: float,
+    *,
+    factor: float | None = None,
+    bandwidth_hz: float | None = None,
+) -> dict[str, list[float]]:
+    """The common specification as bandwidths [Hz]: ``{"mimo": per mode, "siso": per joint, "group": per group}``.
+
+    ``"group"`` lists each group's bandwidth; ``"natural"`` lists each group's slowest
+    target. ``bandwidth_hz`` overrides: one bandwidth for every mode and joint.
+    """
+    if spec not in SPECS:
+        raise ValidationError("spec", f"one of {list(SPECS)}", repr(spec))
+    f = DEFAULT_FACTOR[spec] if factor is None else float(factor)
+    if not (np.isfinite(f) and f > 0.0):
+        raise ValidationError("factor", "a positive factor on the natural frequencies", repr(factor))
+    modes = design_mimo(robot, lambda_J=lambda_J).modes
+    groups = range(len(robot.groups))
+    if bandwidth_hz is not None:
+        bw = float(bandwidth_hz)
+        return {"mimo": [bw] * len(modes), "siso": [bw] * robot.n, "group": [bw] * len(robot.groups)}
+    if spec == "group":
+        group = [f * min(m.open_loop_hz for m in modes if m.group == gi) for gi in groups]
+        return {
+            "mimo": [group[m.group] for m in modes],
+            "siso": [group[robot.group_of(j)] for j in range(robot.n)],
+            "group": group,
+        }
+    mimo = [f * m.open_loop_hz for m in modes]
+    siso = [f * m.open_loop_hz for m in design_siso(robot, lambda_J=lambda_J).modes]
+    slowest = [min(b for b, m in zip(mimo, modes, strict=True) if m.group == gi) for gi in groups]
+    return {"mimo": mimo, "siso": siso, "group": slowest}
+
+
 def compare(
     robot: FlexibleJointRobot,
     *,
-    scenario: str = "trajectory",
+    scenario: str | None = None,
+    spec: str | None = None,
+    factor: float | None = None,
     bandwidth_hz: float | None = None,
     damping: float = 1.0,
     lambda_J: float | None = None,
@@ -167,9 +261,17 @@ def compare(
     robot
         The plant.
     scenario
-        ``"step"``, ``"trajectory"`` or ``"disturbance"``.
-    bandwidth_hz, damping
-        The common specification; bandwidth default :func:`default_bandwidth_hz`.
+        ``"step"``, ``"trajectory"``, ``"disturbance"`` or ``"point_to_point"``; default
+        ``"trajectory"`` for a one-group robot, ``"point_to_point"`` otherwise.
+    spec
+        ``"group"`` or ``"natural"`` (module doc); default :func:`default_spec`.
+    factor
+        The specification's factor on the natural frequencies (default 1.5 for
+        ``"group"``, 1 for ``"natural"``).
+    bandwidth_hz
+        One bandwidth [Hz] for every mode and joint instead of ``spec``.
+    damping
+        The common damping ratio.
     lambda_J
         Shaped inertia [s^2]; default the MIMO default rule, used for both.
     duration
@@ -190,14 +292,17 @@ def compare(
         if lambda_J is None
         else float(lambda_J)
     )
-    group_bw = default_bandwidth_hz(robot, lam) if bandwidth_hz is None else [float(bandwidth_hz)] * len(robot.groups)
-    probe_modes = design_mimo(robot, lambda_J=lam).modes
-    bw_mimo = [group_bw[m.group] for m in probe_modes]
-    bw_siso = [group_bw[robot.group_of(j)] for j in range(robot.n)]
+    spec_name = default_spec(robot) if spec is None else spec
+    bw = specification(robot, spec_name, lam, factor=factor, bandwidth_hz=bandwidth_hz)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    if scenario is None:
+        scenario = "trajectory" if len(robot.groups) == 1 else "point_to_point"
     sc = make_scenario(scenario, robot, **kwargs)
-    spec = {
-        "bandwidth_hz": min(group_bw), "group_bandwidth_hz": group_bw, "damping": damping, "lambda_J": lam,
+    spec_dict = {
+        "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
+        "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
+        "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
+        "mimo_bandwidth_hz": bw["mimo"], "siso_bandwidth_hz": bw["siso"], "damping": damping, "lambda_J": lam,
         "friction": friction, "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
         "scenario": {"name": sc.name, "duration": sc.duration, **sc.events},
     }  # fmt: skip
@@ -205,8 +310,8 @@ def compare(
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
     designs: list[tuple[str, Any]] = [
-        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw_siso, damping=damping, lambda_J=lam)),
-        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw_mimo, damping=damping, lambda_J=lam)),
+        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw["siso"], damping=damping, lambda_J=lam)),
+        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw["mimo"], damping=damping, lambda_J=lam)),
     ]
     if certified:
         designs.append((CERTIFIED_LABEL, lambda: certified_design(robot).gains))
@@ -219,6 +324,6 @@ def compare(
         results[label] = simulate(
             robot, g, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
         )
-    cmp = Comparison(robot, spec, gains, certs, results)
+    cmp = Comparison(robot, spec_dict, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
     return cmp

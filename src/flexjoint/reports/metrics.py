@@ -12,7 +12,12 @@ With ``t0`` the scenario's event time (step, start of motion or of the disturban
 * ``torque_response_s``: from ``t0`` until the joint torque first reaches 90 % of its
   largest deviation from its value at ``t0`` [s].
 
-The step metrics are ``None`` for a joint whose commanded change is zero.
+The step metrics are ``None`` for a joint whose commanded change is zero. For a
+scenario of several moves (``events["moves"]``, :func:`~flexjoint.simulation.scenario.point_to_point`)
+they are taken per move, from its start to the next one's (the last to the end of
+the run), relative to that move's change and start, and the worst move is reported:
+the longest rise, settling and torque-response time (``None`` if one move does not
+settle before the next starts), the largest overshoot.
 """
 
 from __future__ import annotations
@@ -60,6 +65,42 @@ def _first(mask: np.ndarray) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
+def _segments(t: FloatArray, moves: list[list[float]]) -> list[tuple[int, int]]:
+    """Sample ranges ``[start of move i, start of move i + 1)``, the last to the end of the run."""
+    starts = [int(np.searchsorted(t, m[0] - 1e-9)) for m in moves]
+    return [(a, b) for a, b in zip(starts, [*starts[1:], t.size], strict=True) if b > a]
+
+
+def _torque_response(t: FloatArray, tau: FloatArray, i0: int, i1: int) -> float | None:
+    """Time from sample ``i0`` until ``tau`` first reaches 90 % of its largest deviation over ``i0 .. i1 - 1`` [s]."""
+    dev = np.abs(tau[i0:i1] - tau[i0])
+    k90 = _first(dev >= 0.9 * dev.max()) if dev.size and dev.max() > 0 else None
+    return None if k90 is None else float(t[i0 + k90] - t[i0])
+
+
+def _step_metrics(
+    t: FloatArray, q: FloatArray, qd: FloatArray, i0: int, i1: int
+) -> tuple[float | None, float, float | None] | None:
+    """Rise time, overshoot and settling time of ``q`` over samples ``i0 .. i1 - 1`` for the change of
+    ``qd`` from the sample before ``i0`` to ``i1 - 1``; ``None`` when ``qd`` does not change."""
+    q0, qf = float(qd[max(i0 - 1, 0)]), float(qd[i1 - 1])
+    amp = qf - q0
+    if abs(amp) < 1e-12:
+        return None
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    y = (q[i0:i1] - q0) / amp
+    k10, k90 = _first(y >= 0.1), _first(y >= 0.9)
+    rise = None if k10 is None or k90 is None else float((k90 - k10) * dt)
+    overshoot = float(max(0.0, float(np.max(y)) - 1.0) * 100.0)
+    outside = np.abs(q[i0:i1] - qf) > 0.02 * abs(amp)
+    if outside[-1]:
+        settling = None
+    else:
+        last = np.flatnonzero(outside)
+        settling = float(t[i0 + last[-1] + 1] - t[i0]) if last.size else 0.0
+    return rise, overshoot, settling
+
+
 def metrics(result: SimulationResult) -> list[dict[str, Any]]:
     """One dict per joint with the metrics of the module doc (``joint`` names the joint)."""
     t = result.t
@@ -79,23 +120,18 @@ def metrics(result: SimulationResult) -> list[dict[str, Any]]:
         ripple = (tau - _moving_average(tau, window))[sel]
         row["rms_torque_ripple_Nm"] = float(np.sqrt(np.mean(ripple**2))) if ripple.size else None
         i0 = int(np.argmax(sel)) if sel.any() else 0
-        dev = np.abs(tau[i0:] - tau[i0])
-        k90 = _first(dev >= 0.9 * dev.max()) if dev.size and dev.max() > 0 else None
-        row["torque_response_s"] = None if k90 is None else float(t[i0 + k90] - t0)
-        q0, qf = float(qd[0]), float(qd[-1])
-        amp = qf - q0
-        if abs(amp) < 1e-12:
+        moves = result.metadata.get("scenario", {}).get("moves")
+        segments = _segments(t, moves) if moves else [(i0, t.size)]
+        responses = [_torque_response(t, tau, a, b) for a, b in segments]
+        row["torque_response_s"] = None if None in responses else max(r for r in responses if r is not None)
+        steps = [m for a, b in segments if (m := _step_metrics(t, q, qd, a, b)) is not None]
+        if not steps:
             row.update({"rise_time_s": None, "overshoot_pct": None, "settling_time_s": None})
-        else:
-            y = (q[i0:] - q0) / amp
-            k10, k90y = _first(y >= 0.1), _first(y >= 0.9)
-            row["rise_time_s"] = None if k10 is None or k90y is None else float((k90y - k10) * dt)
-            row["overshoot_pct"] = float(max(0.0, float(np.max(y)) - 1.0) * 100.0)
-            outside = np.abs(q[i0:] - qf) > 0.02 * abs(amp)
-            if outside[-1]:
-                row["settling_time_s"] = None
-            else:
-                last = np.flatnonzero(outside)
-                row["settling_time_s"] = float(t[i0 + last[-1] + 1] - t0) if last.size else 0.0
+        else:  # the worst move
+            rises = [m[0] for m in steps]
+            settles = [m[2] for m in steps]
+            row["rise_time_s"] = None if None in rises else max(r for r in rises if r is not None)
+            row["overshoot_pct"] = max(m[1] for m in steps)
+            row["settling_time_s"] = None if None in settles else max(x for x in settles if x is not None)
         out.append({k: row.get(k) for k in ("joint", *METRICS)})
     return out

@@ -1,7 +1,7 @@
 """Closed-loop simulation of the robot under the sampled controller."""
 
 from .result import SIGNALS, SimulationResult, load_result
-from .scenario import Scenario, disturbance, make_scenario, step, trajectory
+from .scenario import Scenario, disturbance, make_scenario, point_to_point, step, trajectory
 from .simulate import Sensors, simulate
 
 __all__ = [
@@ -12,6 +12,7 @@ __all__ = [
     "disturbance",
     "load_result",
     "make_scenario",
+    "point_to_point",
     "simulate",
     "step",
     "trajectory",

@@ -1,8 +1,9 @@
 """Scenarios: the desired link position ``q_d(t)`` and an external link-side torque over time.
 
 Built-ins: a step of ``q_d``, a smooth point-to-point motion (quintic, zero velocity
-and acceleration at both ends), and an external torque disturbance on the link
-side with ``q_d`` held. :meth:`Scenario.custom` takes any reference function.
+and acceleration at both ends), rest-to-rest motions through a sequence of
+waypoints (the whole arm through its workspace), and an external torque
+disturbance on the link side with ``q_d`` held. :meth:`Scenario.custom` takes any reference function.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["SCENARIOS", "Scenario", "disturbance", "make_scenario", "step", "trajectory"]
+__all__ = ["SCENARIOS", "Scenario", "disturbance", "make_scenario", "point_to_point", "step", "trajectory"]
 
 Signal = Callable[[FloatArray], FloatArray]
 
@@ -154,11 +155,96 @@ def disturbance(
     return Scenario("disturbance", float(duration), q_d, tau_ext, q0, {"t_on": t_on, "t_off": t_off, "torque": tq})
 
 
-SCENARIOS: dict[str, Callable[..., Scenario]] = {"step": step, "trajectory": trajectory, "disturbance": disturbance}
+def _default_waypoints(robot: FlexibleJointRobot, q0: FloatArray, amplitude: object | None) -> FloatArray:
+    """``[q0, q0 + a s, q0 - a s, q0]`` with alternating signs ``s = (+1, -1, +1, ...)``.
+
+    ``a`` is ``amplitude`` [rad], or by default 0.3 times each joint's half range when
+    the rigid body has joint limits (0.1 rad otherwise).
+    """
+    if amplitude is None:
+        limits = getattr(robot.rigid_body, "joint_limits", None)
+        if limits is None:
+            a = np.full(robot.n, 0.1)
+        else:
+            lo, hi = limits()
+            a = 0.3 * 0.5 * (np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float))
+    else:
+        a = _amplitudes(robot, amplitude, "amplitude")
+    signs = np.where(np.arange(robot.n) % 2 == 0, 1.0, -1.0)
+    return np.array([q0, q0 + a * signs, q0 - a * signs, q0])
+
+
+def point_to_point(
+    robot: FlexibleJointRobot,
+    *,
+    waypoints: object | None = None,
+    amplitude: object | None = None,
+    move_time: float = 1.0,
+    dwell: float = 0.5,
+    q_start: object | None = None,
+    duration: float | None = None,
+) -> Scenario:
+    """Rest-to-rest motions of all joints through a sequence of waypoints [rad].
+
+    The robot rests at the first waypoint for ``dwell`` [s], then moves to each next one
+    in ``move_time`` [s] (quintic: zero velocity and acceleration at both ends) and rests
+    there for ``dwell``. Default waypoints: from ``q_start`` (default zeros) out by
+    ``amplitude`` with alternating signs per joint, to the mirror pose, and back
+    (see :func:`_default_waypoints`; ``amplitude`` default 0.3 times each joint's half
+    range for a robot with joint limits). Waypoints outside the rigid body's joint
+    limits are refused. ``duration`` default: the motions and their dwells.
+
+    ``events["moves"]`` lists each motion's ``[start, end]`` times [s], for the
+    per-move metrics.
+    """
+    if not (np.isfinite(move_time) and move_time > 0.0):
+        raise ValidationError("move_time", "a positive time [s]", repr(move_time))
+    if not (np.isfinite(dwell) and dwell >= 0.0):
+        raise ValidationError("dwell", "a non-negative time [s]", repr(dwell))
+    if waypoints is None:
+        q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+        W = _default_waypoints(robot, q0, amplitude)
+    else:
+        W = np.asarray(waypoints, dtype=float) if not isinstance(waypoints, str) else np.zeros(0)
+        if W.ndim != 2 or W.shape[0] < 2 or W.shape[1] != robot.n or not np.all(np.isfinite(W)):
+            raise ValidationError(
+                "waypoints", f"at least two finite positions [rad] of shape (k, {robot.n})", f"shape {W.shape}"
+            )
+    limits = getattr(robot.rigid_body, "joint_limits", None)
+    if limits is not None:
+        lo, hi = limits()
+        bad = np.argwhere((W < lo) | (W > hi))
+        if bad.size:
+            w, j = (int(v) for v in bad[0])
+            raise ValidationError(
+                f"waypoints[{w}]",
+                f"joint {robot.joints[j]} within its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad",
+                f"{W[w, j]:.4g} rad",
+            )
+    moves = [[dwell + i * (move_time + dwell), dwell + i * (move_time + dwell) + move_time] for i in range(len(W) - 1)]
+    total = moves[-1][1] + dwell if duration is None else float(duration)
+    _check_duration(total)
+
+    def q_d(t: FloatArray) -> FloatArray:
+        seg = np.clip(np.floor((t - dwell) / (move_time + dwell)).astype(int), 0, len(W) - 2)
+        s = np.clip((t - dwell - seg * (move_time + dwell)) / move_time, 0.0, 1.0)
+        blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        return W[seg] + blend[:, None] * (W[seg + 1] - W[seg])
+
+    events = {"t_step": dwell, "moves": moves, "waypoints": W, "move_time": move_time, "dwell": dwell}
+    return Scenario("point_to_point", total, q_d, _zeros(robot.n), W[0].copy(), events)
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "step": step,
+    "trajectory": trajectory,
+    "disturbance": disturbance,
+    "point_to_point": point_to_point,
+}
 
 
 def make_scenario(name: str, robot: FlexibleJointRobot, **kwargs: Any) -> Scenario:
-    """A built-in scenario by name (``step``, ``trajectory``, ``disturbance``)."""
+    """A built-in scenario by name (``step``, ``trajectory``, ``disturbance``, ``point_to_point``)."""
     if name not in SCENARIOS:
         raise ValidationError("scenario", f"one of {sorted(SCENARIOS)}", repr(name))
     return SCENARIOS[name](robot, **kwargs)
