@@ -3,6 +3,7 @@
 from .coupling import DIFFERENTIAL_GEAR, Transmission, differential_gear
 from .friction import Friction
 from .io import available_models, load_model, model_from_dict, model_to_dict, save_model
+from .mjcf import to_mjcf
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
@@ -26,4 +27,5 @@ __all__ = [
     "model_from_dict",
     "model_to_dict",
     "save_model",
+    "to_mjcf",
 ]
