@@ -180,10 +180,33 @@ def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
     }
 
 
+def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
+    """medical-7dof: the natural specification and point-to-point motions through the workspace by default."""
+    out_dir = tmp_path / "arm"
+    code, out, err = run(capsys, "compare", "medical-7dof", "-o", str(out_dir), "--no-certified")
+    assert code == 0, err
+    first = out.splitlines()[0]
+    assert first.startswith("medical-7dof: SISO vs MIMO, every mode (MIMO: 6.838, 131.6, ")
+    assert "at 1 x its own natural frequency, damping 1; scenario point_to_point (5 s)" in first
+    assert "  SISO: locally stable only" in out and "  MIMO: certified" in out
+    rows = [ln.split()[:2] for ln in out.splitlines() if ln.split()[:1] in (["SISO"], ["MIMO"])]
+    assert rows == [[c, f"j{i}"] for c in ("SISO", "MIMO") for i in range(1, 8)]
+    code, out, err = run(
+        capsys, "compare", "medical-7dof", "-o", str(out_dir), "--spec", "natural", "--factor", "0.8",
+        "--scenario", "step", "--duration", "0.2", "--json", "--no-certified",
+    )  # fmt: skip
+    assert code == 0 and err == ""
+    spec = json.loads(out)["spec"]
+    assert spec["spec"] == "natural" and spec["factor"] == 0.8 and spec["scenario"]["name"] == "step"
+    assert spec["mimo_bandwidth_hz"][0] == pytest.approx(0.8 * 6.838, rel=1e-3)
+
+
 @pytest.mark.parametrize(
     ("option", "message"),
     [
         (["--scenario", "ramp"], "scenario: expected one of"),
+        (["--spec", "fast"], "spec: expected one of ['group', 'natural'], got 'fast'"),
+        (["--factor", "0"], "factor: expected a positive factor on the natural frequencies, got 0.0"),
         (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
         (["--duration", "0"], "duration: expected a positive duration"),
     ],
