@@ -9,8 +9,8 @@ link side in link coordinates) in MuJoCo's terms::
 
 * The links: the Pinocchio model's kinematic tree as nested bodies, each at its
   joint placement (position and quaternion), with the link's mass, centre of mass
-  and full rotational inertia about the centre of mass, and one hinge (or slide)
-  joint on the Pinocchio joint's axis. Pinocchio's ``armature`` becomes the joint's
+  and rotational inertia about the centre of mass (principal moments and axes),
+  and one hinge (or slide) joint on the Pinocchio joint's axis. Pinocchio's ``armature`` becomes the joint's
   armature (Pinocchio adds it to ``M`` as MuJoCo does). Gravity is the Pinocchio
   model's. The URDF's ranges are written with ``limited="false"``: flexjoint's
   simulator enforces no joint limits, neither does this model.
@@ -95,6 +95,22 @@ def _quaternion(R: FloatArray) -> FloatArray:
     quat = np.array(q)
     quat /= np.linalg.norm(quat)
     return quat if quat[0] >= 0.0 else -quat
+
+
+def _inertia(I_c: FloatArray) -> str:
+    """MJCF attributes of a rotational inertia about the centre of mass [kg m^2].
+
+    A diagonal one as ``diaginertia``; otherwise its principal moments and axes
+    (``diaginertia`` and ``quat``), from NumPy's eigendecomposition: MuJoCo would
+    diagonalise a ``fullinertia`` itself, MuJoCo 3.2 to only about 1e-9 relative.
+    """
+    I_c = 0.5 * (I_c + I_c.T)
+    if not np.any(I_c - np.diag(np.diag(I_c))):
+        return f' diaginertia="{_vec(np.diag(I_c))}"'
+    moments, R = np.linalg.eigh(I_c)
+    if np.linalg.det(R) < 0.0:
+        R[:, 2] = -R[:, 2]  # a proper rotation: the principal axes as a right-handed frame
+    return f' quat="{_vec(_quaternion(R))}" diaginertia="{_vec(moments)}"'
 
 
 def _joint_kind(joint: Any, name: str) -> tuple[str, FloatArray]:
@@ -190,13 +206,12 @@ def to_mjcf(
         iq = model.joints[i].idx_q
         lo, hi = float(lower[iq]), float(upper[iq])
         span = f' range="{_vec([lo, hi])}"' if math.isfinite(lo) and math.isfinite(hi) and lo < hi else ""
-        full = _vec([I_c[0, 0], I_c[1, 1], I_c[2, 2], I_c[0, 1], I_c[0, 2], I_c[1, 2]])
         bname = body_names.get(i, f"{names[i]}_body")
         lines.append(
             f'{pad}<body name={quoteattr(bname)} pos="{_vec(placement.translation)}" '
             f'quat="{_vec(_quaternion(np.asarray(placement.rotation)))}">'
         )
-        lines.append(f'{pad}  <inertial pos="{_vec(inertia.lever)}" mass="{_num(inertia.mass)}" fullinertia="{full}"/>')
+        lines.append(f'{pad}  <inertial pos="{_vec(inertia.lever)}" mass="{_num(inertia.mass)}"{_inertia(I_c)}/>')
         lines.append(
             f'{pad}  <joint name={quoteattr(names[i])} type="{kind}" axis="{_vec(axis)}" limited="false"{span} '
             f'armature="{_num(armature[model.joints[i].idx_v])}" '
