@@ -174,3 +174,20 @@ def test_a_bad_reference_is_rejected() -> None:
         ctrl.set_reference([0.0, 0.0, 0.0])
     with pytest.raises(ValidationError, match=r"q_d: expected finite values, got nan at index \(1,\)"):
         ctrl.set_reference([0.0, np.nan])
+
+
+def test_offsets_of_a_whole_reference_equal_set_reference_per_row() -> None:
+    """The per-trajectory precomputation on a URDF arm (gravity once per run of equal rows)."""
+    robot = flexjoint.load_model("medical-7dof")
+    ctrl = StateFeedbackController(robot, design_mimo(robot))
+    rng = np.random.default_rng(11)
+    a, b = rng.uniform(-0.5, 0.5, (2, 7))
+    moving = a + np.linspace(0.0, 1.0, 5)[:, None] * (b - a)
+    # rest, move, rest, a jump back to the first rest position, and a single sample
+    q_d = np.vstack([np.repeat(a[None], 4, 0), moving, np.repeat(b[None], 3, 0), np.repeat(a[None], 2, 0), [b]])
+    u0, theta_d = ctrl.offsets(q_d)
+    assert u0.shape == theta_d.shape == q_d.shape
+    for k, row in enumerate(q_d):
+        ctrl.set_reference(row)
+        np.testing.assert_allclose(u0[k], ctrl.u0, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(theta_d[k], ctrl.theta_d, rtol=1e-12, atol=1e-12)

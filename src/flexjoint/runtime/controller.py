@@ -128,10 +128,10 @@ class StateFeedbackController:
         if self.gravity_compensation and isinstance(rb, ConstantInertia):
             g_d = rb.a[None, :] * np.sin(qd)  # vectorised g_i = a_i sin(q_i)
         elif self.gravity_compensation:
-            # a reference rests most of the time: evaluate gravity once per distinct position
-            rows, inverse = np.unique(qd, axis=0, return_inverse=True)
-            g_rows = np.array([rb.gravity(row) for row in rows]).reshape(rows.shape)
-            g_d = g_rows[np.ravel(inverse)]
+            # a reference rests most of the time: evaluate gravity once per run of equal rows
+            starts = np.flatnonzero(np.concatenate(([True], np.any(qd[1:] != qd[:-1], axis=1))))
+            g_rows = np.array([rb.gravity(qd[k]) for k in starts]).reshape(starts.size, self.n)
+            g_d = np.repeat(g_rows, np.diff(np.append(starts, qd.shape[0])), axis=0)
         else:
             g_d = np.zeros_like(qd)
         theta_d = qd + g_d @ self._Kc_inv.T
