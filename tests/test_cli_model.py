@@ -152,7 +152,7 @@ def test_usage_errors_are_one_line(capsys: pytest.CaptureFixture[str], argv: lis
     assert text in assert_one_error_line(out, err)
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["models", "--help"], ["show", "--help"]])
+@pytest.mark.parametrize("argv", [["--help"], ["models", "--help"], ["show", "--help"], ["export-mjcf", "--help"]])
 def test_help_has_an_example(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
     code, out, _ = run(capsys, *argv)
     assert code == 0
@@ -174,3 +174,34 @@ def test_console_script() -> None:
     assert bad.returncode == 2
     assert bad.stderr.startswith("flexjoint: error: no-such-robot: ")
     assert len(bad.stderr.splitlines()) == 1
+
+
+def test_export_mjcf_writes_a_model_mujoco_loads(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    mujoco = pytest.importorskip("mujoco")
+    out_file = tmp_path / "arm.xml"
+    code, out, err = run(capsys, "export-mjcf", "medical-7dof", "-o", str(out_file), "--integrator", "implicitfast")
+    assert code == 0 and err == ""
+    assert out.strip() == f"medical-7dof: MJCF (implicitfast, time step 0.0003333 s) written to {out_file}"
+    m = mujoco.MjModel.from_xml_path(str(out_file))
+    assert m.nq == 14 and m.opt.timestep == pytest.approx(1.0 / 3000.0)
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert float(np.max(m.dof_frictionloss)) > 0.0  # motor friction on by default
+    code, _, _ = run(capsys, "export-mjcf", "medical-7dof", "-o", str(out_file), "--no-friction", "--rate-hz", "1000")
+    m = mujoco.MjModel.from_xml_path(str(out_file))
+    assert code == 0 and float(np.max(m.dof_frictionloss)) == 0.0 and m.opt.timestep == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize(
+    ("argv", "text"),
+    [
+        (["testbed-45"], "robot.rigid_body: expected a PinocchioModel (a URDF robot) for MJCF, got a ConstantInertia"),
+        (["medical-7dof", "--integrator", "foo"], "integrator: expected one of ['RK4', 'implicitfast', 'implicit',"),
+        (["medical-7dof", "--rate-hz", "0"], "--rate-hz: expected a positive rate [Hz], got 0.0"),
+    ],
+)
+def test_export_mjcf_bad_input(capsys: pytest.CaptureFixture[str], tmp_path: Path, argv: list[str], text: str) -> None:
+    target = tmp_path / "never.xml"
+    code, out, err = run(capsys, "export-mjcf", *argv, "-o", str(target))
+    assert code == 2
+    assert text in assert_one_error_line(out, err)
+    assert not target.exists()

@@ -94,6 +94,33 @@ def show_cmd(
         typer.echo(model_text(robot))
 
 
+@app.command("export-mjcf")
+def export_mjcf_cmd(
+    model: ModelArg,
+    output: Annotated[str, typer.Option("-o", "--output", help="MJCF file to write.")] = "robot.xml",
+    rate_hz: Annotated[float, typer.Option("--rate-hz", help="MuJoCo time step as a rate [Hz].")] = 3000.0,
+    integrator: Annotated[
+        str, typer.Option("--integrator", help="RK4, implicitfast, implicit or Euler (MuJoCo's names).")
+    ] = "RK4",
+    no_friction: Annotated[bool, typer.Option("--no-friction", help="Leave out the motor friction.")] = False,
+) -> None:
+    """Write a URDF robot as a MuJoCo model: links, rotors, elastic joints as tendons (docs/mujoco.md).
+
+    Example: flexjoint export-mjcf medical-7dof -o arm.xml
+    """
+    from pathlib import Path
+
+    from .errors import ValidationError
+    from .model.mjcf import to_mjcf
+
+    robot = load_model(model)
+    if not (rate_hz > 0.0 and rate_hz < float("inf")):
+        raise ValidationError("--rate-hz", "a positive rate [Hz]", repr(rate_hz))
+    text = to_mjcf(robot, timestep=1.0 / rate_hz, integrator=integrator, friction=not no_friction)
+    Path(output).write_text(text, encoding="utf-8")
+    typer.echo(f"{robot.name}: MJCF ({integrator}, time step {1.0 / rate_hz:.4g} s) written to {output}")
+
+
 def _parse_poles(text: str) -> list[list[complex]]:
     """``"-10,-10,-20+5j,-20-5j; -50,-50,-60,-60"``: modes separated by ';', poles by ','."""
     out = []
