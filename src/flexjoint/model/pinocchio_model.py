@@ -116,6 +116,9 @@ class PinocchioModel:
 
     def gravity(self, q: FloatArray) -> FloatArray:
         """``g(q)`` [N m], shape ``(n,)``."""
+        if self._identity:  # the controller's hot path: no index arrays (Pinocchio returns a fresh array)
+            self._q[:] = q
+            return np.asarray(self._pin.computeGeneralizedGravity(self.model, self.data, self._q))
         qq, _ = self._set(q)
         return np.asarray(self._pin.computeGeneralizedGravity(self.model, self.data, qq)[self._idx])
 

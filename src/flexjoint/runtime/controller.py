@@ -89,6 +89,9 @@ class StateFeedbackController:
         # u0 = A_q q_d + A_g g(q_d): eq. 33 and 39 folded into two matrices
         self._A_q = self._TtA @ gains.K_P
         self._A_g = self._TtA @ (gains.K_P @ Kc_inv + self._KcKT_Kc_inv)
+        # [theta_d; u0] = _R [q_d; g(q_d)]: one product per reference
+        self._R = np.block([[eye, Kc_inv], [self._A_q, self._A_g]])
+        self._qg = np.empty(2 * n)
         self._y = np.empty(4 * n)
         self._u = np.empty(n)
         self.u0 = np.zeros(n)
@@ -107,13 +110,11 @@ class StateFeedbackController:
         if qd.shape != (self.n,) or not np.isfinite(qd).all():
             qd = as_vector(q_d, "q_d", self.n)  # raises with the full message
         self.q_d = qd.copy()
-        if self.gravity_compensation:
-            g_d = self.robot.rigid_body.gravity(qd)
-            self.theta_d = qd + self._Kc_inv @ g_d  # eq. 39
-            self.u0 = self._A_q @ qd + self._A_g @ g_d
-        else:
-            self.theta_d = self.q_d
-            self.u0 = self._A_q @ qd
+        qg = self._qg
+        qg[: self.n] = qd
+        qg[self.n :] = self.robot.rigid_body.gravity(qd) if self.gravity_compensation else 0.0
+        out = self._R @ qg  # theta_d = q_d + K^-1 g(q_d) (eq. 39); u0 = A_q q_d + A_g g(q_d)
+        self.theta_d, self.u0 = out[: self.n], out[self.n :]
 
     def offsets(self, q_d: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad] for a whole reference, ``q_d`` of shape ``(N, n)``.
