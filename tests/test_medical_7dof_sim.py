@@ -56,3 +56,14 @@ def test_lyapunov_function_decreases_without_friction(arm: fj.FlexibleJointRobot
         worst[rate] = float(np.max(np.diff(values))) / values[0]
     assert worst[20_000.0] < 1e-3, worst
     assert 1.6 < worst[10_000.0] / worst[20_000.0] < 2.4, worst  # first order in dt: a discretisation effect
+
+
+def test_divergence_of_the_arm_raises_with_time_and_state(arm: fj.FlexibleJointRobot) -> None:
+    """The per-period loop (Pinocchio rigid body) stops at the period that diverged, as the constant one does."""
+    unstable = fj.design_mimo(arm, modal_gains=[[-5.0, 0.1, 0.0, 0.0]] * 7)  # negative position gain on every mode
+    sc = step(arm, amplitude=0.05, t_step=0.02, duration=1.0)
+    with pytest.raises(fj.SimulationError, match=r"diverged at t = [0-9.e-]+ s: \w+\[(motor \d|j\d)\] left") as info:
+        fj.simulate(arm, unstable, sc, torque_limits=False, friction=False)
+    exc = info.value
+    assert exc.time is not None and 0.0 < exc.time < 1.0
+    assert f"t = {exc.time:.4g} s: {exc.state}" in str(exc)

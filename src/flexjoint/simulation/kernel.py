@@ -212,7 +212,7 @@ def run_loop(
     rec_obs: np.ndarray,
     rec_stuck: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
-    """Run controller periods ``k_start .. k_end - 1``; return the period reached (less when diverged).
+    """Run controller periods ``k_start .. k_end - 1``; return ``k_end``, or the period whose integration diverged.
 
     Per period ``k``: measure (encoder quantisation, torque noise), estimate the
     derivatives (filtered differences or ideal), observer, command
@@ -376,5 +376,5 @@ def run_loop(
                             x[n + i] = v
         for i in range(4 * n):
             if not np.isfinite(x[i]) or abs(x[i]) > 1e8:
-                return k + 1
+                return k  # the period whose integration left the finite range
     return k_end
