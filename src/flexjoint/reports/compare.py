@@ -190,10 +190,7 @@ def default_bandwidth_hz(robot: FlexibleJointRobot, lambda_J: float | None = Non
 
     The modes are those of the MIMO design (at its design configuration).
     """
-    probe = design_mimo(robot, lambda_J=lambda_J)
-    return [
-        BANDWIDTH_FACTOR * min(m.open_loop_hz for m in probe.modes if m.group == gi) for gi in range(len(robot.groups))
-    ]
+    return specification(robot, "group", lambda_J)["group"]
 
 
 def default_spec(robot: FlexibleJointRobot) -> str:
@@ -204,7 +201,7 @@ def default_spec(robot: FlexibleJointRobot) -> str:
 def specification(
     robot: FlexibleJointRobot,
     spec: str,
-    lambda_J: float,
+    lambda_J: float | None = None,
     *,
     factor: float | None = None,
     bandwidth_hz: float | None = None,
@@ -213,6 +210,7 @@ def specification(
 
     ``"group"`` lists each group's bandwidth; ``"natural"`` lists each group's slowest
     target. ``bandwidth_hz`` overrides: one bandwidth for every mode and joint.
+    ``lambda_J`` [s^2] default: the MIMO default rule.
     """
     if spec not in SPECS:
         raise ValidationError("spec", f"one of {list(SPECS)}", repr(spec))
