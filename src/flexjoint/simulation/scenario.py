@@ -82,6 +82,11 @@ def _check_duration(duration: float) -> None:
         raise ValidationError("duration", "a positive duration [s]", repr(duration))
 
 
+def _q_start(robot: FlexibleJointRobot, q_start: object | None) -> FloatArray:
+    """The start position [rad], shape ``(n,)``: ``q_start``, default zeros."""
+    return np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+
+
 def _amplitudes(robot: FlexibleJointRobot, amplitude: object, name: str) -> FloatArray:
     a = np.asarray(amplitude, dtype=float)
     return np.full(robot.n, float(a)) if a.ndim == 0 else as_vector(a, name, robot.n)
@@ -97,7 +102,7 @@ def step(
 ) -> Scenario:
     """A step of ``q_d`` by ``amplitude`` [rad] (per joint or one for all) at ``t_step`` [s]."""
     _check_duration(duration)
-    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    q0 = _q_start(robot, q_start)
     amp = _amplitudes(robot, amplitude, "amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
@@ -119,7 +124,7 @@ def trajectory(
     _check_duration(duration)
     if not move_time > 0.0:
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
-    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    q0 = _q_start(robot, q_start)
     amp = _amplitudes(robot, amplitude, "amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
@@ -142,7 +147,7 @@ def disturbance(
 ) -> Scenario:
     """An external link-side torque [N m] (per joint or one for all) from ``t_on`` to ``t_off`` [s]."""
     _check_duration(duration)
-    q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    q0 = _q_start(robot, q_start)
     tq = _amplitudes(robot, torque, "torque")
 
     def q_d(t: FloatArray) -> FloatArray:
@@ -202,7 +207,7 @@ def point_to_point(
     if not (np.isfinite(dwell) and dwell >= 0.0):
         raise ValidationError("dwell", "a non-negative time [s]", repr(dwell))
     if waypoints is None:
-        q0 = np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+        q0 = _q_start(robot, q_start)
         W = _default_waypoints(robot, q0, amplitude)
     else:
         W = np.asarray(waypoints, dtype=float) if not isinstance(waypoints, str) else np.zeros(0)
