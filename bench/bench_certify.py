@@ -26,13 +26,13 @@ from typing import Any
 import numpy as np
 
 from flexjoint.design.state_feedback import design_mimo
-from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
+from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, RigidBody, load_model, make_group
 from flexjoint.stability import LipschitzResult, certified_design, certify, gravity_lipschitz
 
 TARGET_MS = 5.0
 
 
-class SerialChainGravity:
+class SerialChainGravity(RigidBody):
     """Gravity of a planar serial chain (RigidBody protocol, constant M for the benchmark).
 
     ``U = sum_j c_j (1 - cos s_j)`` with ``s_j = q_1 + ... + q_j``, so that

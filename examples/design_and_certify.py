@@ -22,9 +22,9 @@ def main() -> dict[str, object]:
         print(f"{name}: {cert.verdict}; worst relative pole error on the coupled plant {100 * worst:.1f} %")
         print(f"  smallest margin: eq. {cert.limiting().equation} ({cert.limiting().margin:.3g})")
         out[name] = {"verdict": cert.verdict, "pole_error": worst}
-    best = fj.design_mimo(robot, certified=True)
-    cert = fj.certify(robot, best)
-    print(f"certified design: decay rate {cert.decay_rate:.1f} 1/s, limited by {best.spec['limited_by']}")
+    best = fj.certified_design(robot)  # the gains and their certificate together
+    cert = best.certificate
+    print(f"certified design: decay rate {cert.decay_rate:.1f} 1/s, limited by {best.limited_by}")
     out["certified_decay_rate"] = cert.decay_rate
     return out
 

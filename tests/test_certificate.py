@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.errors import DesignError, ValidationError
-from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
+from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, RigidBody, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import (
     LipschitzResult,
@@ -175,7 +175,7 @@ def test_certified_implies_locally_stable_on_random_robots(seed: int) -> None:
 
 
 # ------------------------------------------------------------------ alpha
-class OffsetPendulum:
+class OffsetPendulum(RigidBody):
     """Two links in a vertical plane, link 2's centre of mass off its axis by ``phi`` (RigidBody protocol).
 
     ``U_g = c1 (1 - cos q1) + c2 (1 - cos(q1 + q2 + phi))``.
@@ -292,12 +292,12 @@ def test_alpha_override_and_errors(testbed: FlexibleJointRobot, default_design) 
 
 # ------------------------------------------------------------ certified design
 def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, default_design, certified) -> None:  # type: ignore[no-untyped-def]
-    gains = design_mimo(testbed, certified=True)
+    gains = certified.gains
     cert = certify(testbed, gains)
     assert cert.certified
     assert min(c.margin for c in cert.conditions) >= 0.05
     assert cert.decay_rate >= certify(testbed, default_design).decay_rate
-    assert gains.spec["certified"] is True
+    assert gains.design["certified"] is True
     # the search result itself
     assert certified.certificate.certified
     assert np.allclose(certified.gains.K_P, gains.K_P)
@@ -313,13 +313,9 @@ def test_certified_design_with_a_larger_margin(testbed: FlexibleJointRobot, cert
 
 
 def test_certified_design_errors(testbed: FlexibleJointRobot) -> None:
-    with pytest.raises(DesignError, match=r"certified: expected no other per-mode options"):
-        design_mimo(testbed, certified=True, poles=[[-10, -10, -20, -20], [-10, -10, -20, -20]])
-    with pytest.raises(DesignError, match=r"certified: expected no other per-mode options"):
-        design_siso(testbed, certified=True, bandwidth_hz=5.0)
     # the SISO controller's diagonal model never matches the coupled plant (eq. 22, 36)
     with pytest.raises(DesignError, match=r"certified design: expected a SISO design certified with margin >= 0.05"):
-        design_siso(testbed, certified=True)
+        certified_design(testbed, method="siso")
     with pytest.raises(DesignError, match=r"method: expected 'mimo' or 'siso'"):
         certified_design(testbed, method="pid")
     with pytest.raises(DesignError, match=r"margin: expected a margin in \[0, 1\)"):
@@ -332,7 +328,8 @@ def test_certified_siso_design_on_an_uncoupled_robot() -> None:
     robot = FlexibleJointRobot(
         "uncoupled", joints, groups, Motors.create([0.15, 0.15]), ConstantInertia(np.diag([0.7, 0.05]), [18.0, 1.0])
     )
-    gains = design_siso(robot, certified=True)
-    cert = certify(robot, gains)
+    best = certified_design(robot, method="siso")
+    gains, cert = best.gains, best.certificate
+    assert certify(robot, gains).to_dict() == cert.to_dict()  # the search's certificate is certify's
     assert cert.certified and min(c.margin for c in cert.conditions) >= 0.05
     assert np.count_nonzero(gains.K_P - np.diag(np.diag(gains.K_P))) == 0

@@ -173,7 +173,7 @@ def test_design_certified(capsys: Capsys, tmp_path: Path) -> None:
     code, out, err = run(capsys, "design", "testbed-45", "--certified", "-o", str(path))
     assert code == 0, err
     assert path.exists()
-    spec = json.loads(path.read_text())["spec"]
+    spec = json.loads(path.read_text())["design"]
     assert spec["certified"] is True and spec["margin"] == 0.05 and "eq." in spec["limited_by"]
     code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(path), "--json", "--strict")
     assert code == 0

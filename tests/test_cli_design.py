@@ -79,12 +79,12 @@ def test_design_options_reach_the_api(capsys, args) -> None:
     assert code == 0, err
     data = json.loads(out)
     if "--poles" in args:
-        assert data["spec"]["rule"] == "poles"
+        assert data["design"]["rule"] == "poles"
         assert data["modes"][1]["requested"][0] == [-80.0, -30.0]
     if "--lambda-j" in args:
         assert data["lambda_J"] == 1e-5
     if "--lqr-q" in args:
-        assert data["spec"] == {"rule": "lqr", "lqr": [{"Q": [1.0, 0.0, 1.0, 0.0], "R": 0.01}] * 2}
+        assert data["design"] == {"rule": "lqr", "lqr": [{"Q": [1.0, 0.0, 1.0, 0.0], "R": 0.01}] * 2}
 
 
 @pytest.mark.parametrize(

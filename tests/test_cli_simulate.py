@@ -174,7 +174,7 @@ def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
     data = json.loads(out)
     assert data["model"] == "testbed-45" and data["report"] == str(out_dir / "report.md")
     assert set(data["certificates"]) == {"SISO", "MIMO", "MIMO-certified"}
-    assert data["spec"]["scenario"]["duration"] == 0.3
+    assert data["settings"]["scenario"]["duration"] == 0.3
     assert {(r["controller"], r["joint"]) for r in data["metrics"]} == {
         (c, j) for c in ("SISO", "MIMO", "MIMO-certified") for j in ("j4", "j5")
     }
@@ -196,7 +196,7 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
         "--scenario", "step", "--duration", "0.2", "--json", "--no-certified",
     )  # fmt: skip
     assert code == 0 and err == ""
-    spec = json.loads(out)["spec"]
+    spec = json.loads(out)["settings"]
     assert spec["spec"] == "natural" and spec["factor"] == 0.8 and spec["scenario"]["name"] == "step"
     assert spec["mimo_bandwidth_hz"][0] == pytest.approx(0.8 * 6.838, rel=1e-3)
 

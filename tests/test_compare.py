@@ -34,15 +34,15 @@ def row(cmp: Comparison, controller: str, joint: str) -> dict[str, Any]:
 def test_default_specification(cmp: Comparison) -> None:
     robot = cmp.robot
     slowest = min(float(np.min(gm.locked_hz)) for gm in robot.modal_analysis())
-    assert cmp.spec["bandwidth_hz"] == pytest.approx(BANDWIDTH_FACTOR * slowest)
+    assert cmp.settings["bandwidth_hz"] == pytest.approx(BANDWIDTH_FACTOR * slowest)
     assert default_bandwidth_hz(robot) == pytest.approx([1.5 * slowest])  # one group: one bandwidth
-    assert cmp.spec["group_bandwidth_hz"] == pytest.approx([1.5 * slowest])
-    assert cmp.spec["damping"] == 1.0
-    assert cmp.spec["scenario"]["name"] == "trajectory"
-    assert cmp.spec["compensation"] == "observer" and cmp.spec["friction"] is True
+    assert cmp.settings["group_bandwidth_hz"] == pytest.approx([1.5 * slowest])
+    assert cmp.settings["damping"] == 1.0
+    assert cmp.settings["scenario"]["name"] == "trajectory"
+    assert cmp.settings["compensation"] == "observer" and cmp.settings["friction"] is True
     assert set(cmp.gains) == set(cmp.results) == set(cmp.certificates) == {"SISO", "MIMO", "MIMO-certified"}
     assert cmp.certificates["MIMO-certified"].certified  # the proof-backed reference design
-    assert cmp.gains["SISO"].lambda_J == cmp.gains["MIMO"].lambda_J == cmp.spec["lambda_J"]
+    assert cmp.gains["SISO"].lambda_J == cmp.gains["MIMO"].lambda_J == cmp.settings["lambda_J"]
     for label, res in cmp.results.items():
         assert res.metadata["seed"] == 0 and res.metadata["compensation"] == "observer", label
         assert res.metadata["controller"] == label.lower().removesuffix("-certified")

@@ -33,11 +33,11 @@ def cmp(arm: fj.FlexibleJointRobot) -> Comparison:
 
 
 def test_default_specification_and_scenario(cmp: Comparison, arm: fj.FlexibleJointRobot) -> None:
-    sp = cmp.spec
+    sp = cmp.settings
     assert sp["spec"] == "natural" and sp["factor"] == 1.0 and sp["damping"] == 1.0
     lam = sp["lambda_J"]
-    assert sp["mimo_bandwidth_hz"] == pytest.approx([m.open_loop_hz for m in design_mimo(arm, lambda_J=lam).modes])
-    assert sp["siso_bandwidth_hz"] == pytest.approx([m.open_loop_hz for m in design_siso(arm, lambda_J=lam).modes])
+    assert sp["mimo_bandwidth_hz"] == pytest.approx([m.locked_hz for m in design_mimo(arm, lambda_J=lam).modes])
+    assert sp["siso_bandwidth_hz"] == pytest.approx([m.locked_hz for m in design_siso(arm, lambda_J=lam).modes])
     assert sp["friction"] is True and sp["compensation"] == "observer"
     sc = sp["scenario"]
     assert sc["name"] == "point_to_point" and len(sc["moves"]) == 3
@@ -70,9 +70,9 @@ def test_every_controller_reaches_every_waypoint(cmp: Comparison) -> None:
 
 def test_the_group_specification_destabilises_the_arm(arm: fj.FlexibleJointRobot, cmp: Comparison) -> None:
     """Why the arm's default is "natural": one bandwidth per group slows its light roll modes by 10-20 times."""
-    lam = cmp.spec["lambda_J"]
+    lam = cmp.settings["lambda_J"]
     bw = specification(arm, "group", lam)
-    assert len(bw["group"]) == 4 and bw["mimo"] != cmp.spec["mimo_bandwidth_hz"]
+    assert len(bw["group"]) == 4 and bw["mimo"] != cmp.settings["mimo_bandwidth_hz"]
     for design, key in ((design_siso, "siso"), (design_mimo, "mimo")):
         gains = design(arm, bandwidth_hz=bw[key], lambda_J=lam)
         assert fj.certify(arm, gains).verdict == "unstable", key
@@ -133,7 +133,7 @@ def test_metrics_take_the_worst_move() -> None:
         t,
         {"q": q[:, None], "q_d": q_d[:, None], "tau": np.zeros((t.size, 1))},
         ("j1",),
-        {"scenario": {"name": "point_to_point", "t_step": 0.1, "moves": moves}},
+        {"scenario": {"name": "point_to_point", "t_start": 0.1, "moves": moves}},
     )
     (m,) = metrics(res)
     y2 = (q[t >= 1.1] - 1.0) / -1.0
@@ -144,7 +144,7 @@ def test_metrics_take_the_worst_move() -> None:
             t[t < 1.1],
             {"q": q[t < 1.1, None], "q_d": q_d[t < 1.1, None], "tau": np.zeros((int(np.sum(t < 1.1)), 1))},
             ("j1",),
-            {"scenario": {"name": "step", "t_step": 0.1}},
+            {"scenario": {"name": "step", "t_start": 0.1}},
         )
     )[0]
     assert single["overshoot_pct"] == 0.0

@@ -273,7 +273,7 @@ def test_mimo_bandwidth_rule_places_its_poles_on_the_coupled_plant(spec) -> None
     specs, order, lambda_D = spec
     robot = build_robot(specs, lambda_D, order)
     gains = design_mimo(robot)
-    assert gains.spec["rule"] == "bandwidth"
+    assert gains.design["rule"] == "bandwidth"
     want = requested_poles(gains)
     assert_decoupled_into_modes(robot, gains)
     for m in gains.modes:  # each mode loop has the requested characteristic polynomial
@@ -557,7 +557,7 @@ def test_lqr_per_mode_gives_a_stable_closed_loop(spec, q_diag, r) -> None:
     specs, order, lambda_D = spec
     robot = build_robot(specs, lambda_D, order)
     gains = design_mimo(robot, lqr={"Q": q_diag, "R": r})
-    assert gains.spec["rule"] == "lqr"
+    assert gains.design["rule"] == "lqr"
     ev = closed_loop_eigenvalues(robot, gains, gravity=False)
     assert np.all(ev.real < 0)
     # the closed loop is the union of the mode LQR loops, each stable
@@ -600,7 +600,7 @@ def test_modal_gains_reproduce_given_gains(spec, seed) -> None:
     placed = design_mimo(robot, poles=poles)
     rows = [[m.k_P, m.k_D, m.k_T, m.k_S] for m in placed.modes]
     explicit = design_mimo(robot, modal_gains=rows)
-    assert explicit.spec == {"rule": "modal_gains", "modal_gains": rows}
+    assert explicit.design == {"rule": "modal_gains", "modal_gains": rows}
     for m, row in zip(explicit.modes, rows, strict=True):
         assert [m.k_P, m.k_D, m.k_T, m.k_S] == row
         assert m.requested is None
@@ -645,13 +645,6 @@ def test_conflicting_options_are_rejected(testbed_prop, kwargs, match) -> None:
         design_mimo(testbed_prop, **kwargs)
 
 
-@pytest.mark.parametrize("design", [design_mimo, design_siso])
-def test_certified_excludes_the_per_mode_options(testbed_prop, design) -> None:
-    match = r"certified: expected no other per-mode options \(the search chooses them\), got options given"
-    with pytest.raises(DesignError, match=match):
-        design(testbed_prop, certified=True, poles=[[-1, -2, -3, -4]] * 2)
-
-
 @pytest.mark.parametrize(
     ("poles", "match"),
     [
@@ -691,7 +684,7 @@ def test_gains_json_round_trip(testbed_prop, tmp_path, design) -> None:
     for name in GAIN_NAMES:
         np.testing.assert_array_equal(getattr(back, name), getattr(gains, name))
     assert back.lambda_J == gains.lambda_J
-    assert back.method == gains.method and back.joints == gains.joints and back.spec == gains.spec
+    assert back.method == gains.method and back.joints == gains.joints and back.design == gains.design
     for A, B in ((back.K_c, gains.K_c), (back.D_c, gains.D_c), (back.J_c, gains.J_c)):
         np.testing.assert_array_equal(A, B)
     np.testing.assert_array_equal(back.configuration, gains.configuration)
@@ -828,7 +821,7 @@ def test_a_missing_gains_file(tmp_path) -> None:
 def test_design_records_its_modes_and_poles(testbed_prop) -> None:
     poles = [[-300, -400, -500 + 100j, -500 - 100j], [-40, -60, -80, -100]]
     gains = design_mimo(testbed_prop, poles=poles)
-    assert gains.method == "mimo" and gains.spec["rule"] == "poles"
+    assert gains.method == "mimo" and gains.design["rule"] == "poles"
     assert [m.index for m in gains.modes] == [0, 1]
     assert gains.modes[0].M_Q < gains.modes[1].M_Q  # stiffest (fastest) mode first
     for m, p in zip(gains.modes, poles, strict=True):
@@ -836,7 +829,7 @@ def test_design_records_its_modes_and_poles(testbed_prop) -> None:
         np.testing.assert_allclose(
             m.poles, mode_poles(m.M_Q, gains.lambda_J, m.lambda_D, place_mode(m.M_Q, gains.lambda_J, m.lambda_D, p))
         )
-        np.testing.assert_allclose(m.open_loop_hz, 1 / (2 * np.pi * np.sqrt(m.M_Q)))
+        np.testing.assert_allclose(m.locked_hz, 1 / (2 * np.pi * np.sqrt(m.M_Q)))
     np.testing.assert_array_equal(gains.K_c, testbed_prop.K)
     np.testing.assert_array_equal(gains.configuration, np.zeros(2))
 

@@ -12,9 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexjoint.errors import ValidationError
+from flexjoint.errors import DataError, ValidationError
 from flexjoint.identification import (
-    DataError,
     Measurements,
     columns_for,
     multisine,

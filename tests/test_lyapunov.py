@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from flexjoint.design.state_feedback import design_mimo, design_siso
-from flexjoint.model import FlexibleJointRobot, load_model, make_group
+from flexjoint.model import FlexibleJointRobot, RigidBody, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
 from random_matrices import random_robot
@@ -123,7 +123,7 @@ def perturbed(rng: np.random.Generator, x_eq: np.ndarray, pos: float = 0.2, vel:
     return x_eq + d
 
 
-class TwoLinkPendulum:
+class TwoLinkPendulum(RigidBody):
     """Planar two-link arm in a vertical plane, ``q = 0`` hanging (the RigidBody protocol).
 
     ``M(q) = [[a + 2 b cos q2, c + b cos q2], [c + b cos q2, c]]``, Christoffel Coriolis terms,

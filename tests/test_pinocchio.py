@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
-from flexjoint.design.worst_case import joint_ranges, worst_case_configuration
 from flexjoint.errors import ModelFileError
 from flexjoint.model.io import load_model, save_model
 from flexjoint.model.pinocchio_model import PinocchioModel
+from flexjoint.model.worst_case import worst_case_configuration
 
 LIBRARY = Path(fj.__file__).parent / "model" / "library"
 URDF = LIBRARY / "medical-7dof.urdf"
@@ -86,7 +86,7 @@ def test_link_terms_and_their_views_equal_the_separate_calls(arm: PinocchioModel
         np.testing.assert_allclose(M_inv @ arm.mass_matrix(q), np.eye(7), atol=1e-9)
         np.testing.assert_allclose(b, arm.nonlinear_effects(q, dq) + arm.gravity(q), rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(G, arm.gravity_jacobian(q), rtol=1e-12, atol=1e-12)
-        Mv, bv, Gv = arm.link_terms_views(q, dq)
+        Mv, bv, Gv = arm.period_terms(q, dq)
         np.testing.assert_allclose(Mv[upper], M_inv[upper], rtol=1e-12)
         np.testing.assert_allclose(bv, b, rtol=1e-12, atol=1e-12)  # not overwritten by the later calls
         np.testing.assert_allclose(Gv, G, rtol=1e-12, atol=1e-12)
@@ -98,7 +98,7 @@ def test_joints_are_matched_by_name_in_any_order(arm: PinocchioModel, configurat
     for q in configurations[:3]:
         np.testing.assert_allclose(other.gravity(q[order]), arm.gravity(q)[order])
         np.testing.assert_allclose(other.mass_matrix(q[order]), arm.mass_matrix(q)[np.ix_(order, order)])
-        M_inv, b, G = other.link_terms_views(q[order], q[order])  # a permuted model: full, permuted copies
+        M_inv, b, G = other.period_terms(q[order], q[order])  # a permuted model: full, permuted copies
         ix = np.ix_(order, order)
         M_ref, b_ref, G_ref = arm.link_terms(q, q)
         np.testing.assert_allclose(M_inv, M_ref[ix], atol=1e-12)
@@ -122,7 +122,7 @@ def test_medical_7dof_is_consistent_with_table_1() -> None:
     assert 9.0 <= rb.total_mass() <= 11.0  # "about 10 kg"
     assert [g.joints for g in robot.groups] == [("j1",), ("j2", "j3"), ("j4", "j5"), ("j6", "j7")]
     assert all(g.coupling_kind == "differential" for g in robot.groups[1:])
-    lo, hi = joint_ranges(robot)
+    lo, hi = robot.rigid_body.joint_ranges()
     Q = lo + (hi - lo) * np.random.default_rng(0).random((3000, 7))
     g4 = max(abs(rb.gravity(q)[3]) for q in Q)
     assert g4 == pytest.approx(18.076, rel=0.1), g4  # worst-case gravity torque on joint 4
@@ -165,7 +165,7 @@ def test_whole_robot_mimo_design_is_certified_with_its_alpha() -> None:
     assert cert.certified, [c for c in cert.conditions if not c.holds]
     assert cert.alpha.method == "sampled+refined" and cert.alpha.q is not None
     # alpha bounds the gravity's difference quotients over the workspace
-    lo, hi = joint_ranges(robot)
+    lo, hi = robot.rigid_body.joint_ranges()
     rng = np.random.default_rng(1)
     for _ in range(200):
         q1, q2 = lo + (hi - lo) * rng.random(7), lo + (hi - lo) * rng.random(7)

@@ -72,7 +72,7 @@ def test_metadata(result: SimulationResult) -> None:
     assert md["seed"] == 7 and md["rate_hz"] == 3000.0 and md["compensation"] == "observer"
     assert md["model"] == "testbed-45" and md["controller"] == "mimo"
     assert md["scenario"]["name"] == "trajectory" and md["scenario"]["duration"] == DURATION
-    assert md["scenario"]["t_step"] == 0.05
+    assert md["scenario"]["t_start"] == 0.05
 
 
 def test_dataframe_columns(result: SimulationResult) -> None:
@@ -149,7 +149,7 @@ def synthetic(
     N = q.shape[0]
     t = np.arange(N) * DT
     signals = {"q": q[:, None], "q_d": q_d[:, None], "tau": (np.zeros(N) if tau is None else tau)[:, None]}
-    md = {} if t_step is None else {"scenario": {"name": "step", "t_step": t_step}}
+    md = {} if t_step is None else {"scenario": {"name": "step", "t_start": t_step}}
     return SimulationResult(t, signals, ("j1",), md)
 
 

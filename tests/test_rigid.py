@@ -68,14 +68,14 @@ def test_hanging_rest_position() -> None:
     assert body.potential_energy(np.zeros(2)) == 0.0
     np.testing.assert_array_equal(body.gravity(np.zeros(2)), [0.0, 0.0])
     np.testing.assert_allclose(body.gravity(np.array([np.pi / 2, -np.pi / 2])), [3.0, -4.0])
-    assert ConstantInertia(np.eye(3)).lipschitz_constant() == 0.0  # no gravity by default
+    assert ConstantInertia(np.eye(3)).exact_gravity_lipschitz() == 0.0  # no gravity by default
 
 
 @given(with_points(2))
 def test_lipschitz_constant_bounds_gravity(case: tuple) -> None:
     # eq. 12: ||g(q1) - g(q2)|| <= alpha ||q1 - q2||, and the implied eq. 13
     body, q1, q2 = case
-    alpha = body.lipschitz_constant()
+    alpha = body.exact_gravity_lipschitz()
     d = np.linalg.norm(q1 - q2)
     assert np.linalg.norm(body.gravity(q1) - body.gravity(q2)) <= alpha * d * (1 + 1e-12) + 1e-12
     lhs = abs(body.potential_energy(q2) - body.potential_energy(q1) + (q1 - q2) @ body.gravity(q2))
@@ -85,7 +85,7 @@ def test_lipschitz_constant_bounds_gravity(case: tuple) -> None:
 @given(bodies())
 def test_lipschitz_constant_is_tight(body: ConstantInertia) -> None:
     # near the rest position of the joint with the largest amplitude the bound is reached
-    alpha = body.lipschitz_constant()
+    alpha = body.exact_gravity_lipschitz()
     i = int(np.argmax(np.abs(body.a)))
     q = np.zeros(body.n)
     q[i] = 1e-4

@@ -306,7 +306,7 @@ def test_step_scenario(testbed: FlexibleJointRobot) -> None:
     np.testing.assert_allclose(sc.q_d(t), [[0.2, 0.1], [0.2, 0.1], [0.23, 0.09], [0.23, 0.09]], rtol=1e-15)
     np.testing.assert_array_equal(sc.tau_ext(t), np.zeros((4, 2)))
     np.testing.assert_array_equal(sc.q_start, [0.2, 0.1])
-    assert sc.events["t_step"] == 0.1
+    assert sc.events["t_start"] == 0.1
     np.testing.assert_array_equal(sc.events["amplitude"], [0.03, -0.01])
 
 
@@ -326,7 +326,7 @@ def test_trajectory_scenario_is_a_rest_to_rest_quintic(testbed: FlexibleJointRob
     np.testing.assert_allclose(v_mid, 15.0 / 8.0 * amp / T, rtol=1e-6)  # peak velocity of the quintic
     s = np.linspace(0.0, 0.6, 601)
     assert np.all(np.diff(q(s)[:, 0]) >= 0) and np.all(np.diff(q(s)[:, 1]) <= 0)  # monotone
-    assert sc.events == {"t_step": t0, "amplitude": sc.events["amplitude"], "move_time": T}
+    assert sc.events == {"t_start": t0, "amplitude": sc.events["amplitude"], "move_time": T}
 
 
 def test_disturbance_scenario(testbed: FlexibleJointRobot) -> None:
@@ -335,7 +335,7 @@ def test_disturbance_scenario(testbed: FlexibleJointRobot) -> None:
     on = np.array([0, 0, 1, 1, 0, 0], dtype=float)[:, None]
     np.testing.assert_array_equal(sc.tau_ext(t), on * [2.0, -1.0])
     np.testing.assert_array_equal(sc.q_d(t), np.tile([0.1, 0.0], (6, 1)))
-    assert (sc.events["t_on"], sc.events["t_off"]) == (0.1, 0.2)
+    assert (sc.events["t_start"], sc.events["t_off"]) == (0.1, 0.2)
 
 
 def test_make_scenario_by_name(testbed: FlexibleJointRobot) -> None:

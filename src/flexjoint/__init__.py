@@ -3,12 +3,22 @@
 Implements and extends Le Tien, Albu-Schaeffer and Hirzinger, "MIMO State Feedback
 Controller for a Flexible Joint Robot with Strong Joint Coupling", ICRA 2007
 (cited as [LeTien2007] throughout).
+
+The top level is what a user reaches for, in the order of the work: a model
+(:func:`load_model`, :class:`RigidBody` for one's own link dynamics), a design
+(:func:`design_mimo`, :func:`design_siso`, :func:`certified_design`), its proof
+(:func:`certify`), a simulation (:func:`simulate` on a scenario: :func:`step`,
+:func:`trajectory`, :func:`disturbance`, :func:`point_to_point`), the paper's
+comparison (:func:`compare`), identification from measurements (:func:`identify`)
+and the MuJoCo export (:func:`to_mjcf`). Every error raised on purpose is a
+:class:`FlexJointError` from :mod:`flexjoint.errors`.
 """
 
 from ._version import __version__
 from .design import Gains, design_mimo, design_siso, load_gains
 from .errors import (
     ControllabilityError,
+    DataError,
     DesignError,
     FlexJointError,
     ModelFileError,
@@ -18,6 +28,15 @@ from .errors import (
     SimulationError,
     SingularMatrixError,
     ValidationError,
+)
+from .identification import (
+    Identification,
+    Measurements,
+    identify,
+    multisine,
+    read_measurements,
+    simulate_experiment,
+    validate,
 )
 from .model import (
     ConstantInertia,
@@ -32,22 +51,51 @@ from .model import (
     double_diagonalize,
     load_model,
     save_model,
+    to_mjcf,
 )
+from .reports import Comparison, compare, metrics
 from .runtime import StateFeedbackController
-from .simulation import Scenario, Sensors, SimulationResult, load_result, simulate
-from .stability import Certificate, LyapunovFunction, certify, closed_loop_eigenvalues, closed_loop_matrix
+from .simulation import (
+    Scenario,
+    Sensors,
+    SimulationResult,
+    disturbance,
+    load_result,
+    make_scenario,
+    point_to_point,
+    simulate,
+    step,
+    trajectory,
+)
+from .stability import (
+    Certificate,
+    CertifiedDesign,
+    ConditionKind,
+    LyapunovFunction,
+    certified_design,
+    certify,
+    closed_loop_eigenvalues,
+    closed_loop_matrix,
+    gravity_lipschitz,
+)
 
 __all__ = [
     "Certificate",
+    "CertifiedDesign",
+    "Comparison",
+    "ConditionKind",
     "ConstantInertia",
     "ControllabilityError",
+    "DataError",
     "DesignError",
     "FlexJointError",
     "FlexibleJointRobot",
     "Friction",
     "Gains",
+    "Identification",
     "JointGroup",
     "LyapunovFunction",
+    "Measurements",
     "ModelFileError",
     "Motors",
     "NotPositiveDefiniteError",
@@ -64,16 +112,31 @@ __all__ = [
     "ValidationError",
     "__version__",
     "available_models",
+    "certified_design",
     "certify",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
+    "compare",
     "design_mimo",
     "design_siso",
     "differential_gear",
+    "disturbance",
     "double_diagonalize",
+    "gravity_lipschitz",
+    "identify",
     "load_gains",
     "load_model",
     "load_result",
+    "make_scenario",
+    "metrics",
+    "multisine",
+    "point_to_point",
+    "read_measurements",
     "save_model",
     "simulate",
+    "simulate_experiment",
+    "step",
+    "to_mjcf",
+    "trajectory",
+    "validate",
 ]

@@ -12,6 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
+from ._json import jsonable
 from ._version import __version__
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
@@ -378,7 +379,7 @@ def compare_cmd(
     if as_json:
         _print_json({**cmp.to_dict(), "report": str(report)})
         return
-    used = cmp.spec
+    used = cmp.settings
     typer.echo(
         f"{robot.name}: SISO vs MIMO, {cmp.describe_spec()}, damping {used['damping']:.3g}; "
         f"scenario {used['scenario']['name']} ({used['scenario']['duration']:.3g} s)"
@@ -456,7 +457,6 @@ def identify_cmd(
     from .identification.fit import identify
     from .identification.validate import plot_validation, validate
     from .model.io import save_model
-    from .reports.text import jsonable
 
     robot = load_model(model)
     meas = read_measurements(data, robot, irregular=irregular)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 __all__ = [
     "ControllabilityError",
+    "DataError",
     "DesignError",
     "FlexJointError",
     "ModelFileError",
@@ -91,6 +92,10 @@ class DesignError(ValidationError):
 
 class ControllabilityError(DesignError):
     """A mode of the plant cannot be controlled from the motor input."""
+
+
+class DataError(ValidationError):
+    """Measurements that cannot be fitted (the message says which file, column or sample)."""
 
 
 class SimulationError(FlexJointError, RuntimeError):

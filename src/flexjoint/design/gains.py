@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray, as_matrix
+from .._json import jsonable
 from ..errors import ModelFileError, ValidationError
-from ..reports.text import jsonable
 
 __all__ = ["Gains", "GroupDesign", "ModeDesign", "load_gains"]
 
@@ -43,7 +43,7 @@ class ModeDesign:
         The closed-loop poles of the mode model under these gains [rad/s].
     requested : numpy.ndarray of complex or None, shape (4,)
         The poles that were asked for (pole placement), else ``None``.
-    open_loop_hz : float
+    locked_hz : float
         Natural frequency of the mode with the motor held, ``1 / (2 pi sqrt(M_Q))`` [Hz].
     """
 
@@ -58,7 +58,7 @@ class ModeDesign:
     k_S: float
     poles: np.ndarray
     requested: np.ndarray | None
-    open_loop_hz: float
+    locked_hz: float
 
     @property
     def designed_hz(self) -> FloatArray:
@@ -116,9 +116,11 @@ class Gains:
         Shaped motor inertia factor [s^2] (eq. 22).
     method : str
         ``"mimo"``, ``"siso"`` or ``"file"`` (loaded without design data).
-    spec : dict
+    design : dict
         How the modal gains were chosen (``{"rule": "poles" | "bandwidth" | "lqr" |
-        "modal_gains", ...}``).
+        "modal_gains", ...}``; a certified search adds ``certified``, ``speed_factor``,
+        ``margin`` and ``limited_by``). JSON key ``design`` (``spec`` in files written
+        by flexjoint 0.1, still read).
     K_c, D_c, J_c : numpy.ndarray or None, shape (n, n)
         The model the control law uses for ``K^-1 tau``, ``theta_d`` (eq. 39) and the
         torque feedback (eq. 22): the robot's ``K, D, J`` for MIMO, their diagonals for
@@ -137,7 +139,7 @@ class Gains:
     K_S: FloatArray
     lambda_J: float
     method: str = "file"
-    spec: dict[str, Any] = field(default_factory=dict)
+    design: dict[str, Any] = field(default_factory=dict)
     K_c: FloatArray | None = None
     D_c: FloatArray | None = None
     J_c: FloatArray | None = None
@@ -195,7 +197,7 @@ class Gains:
             "lambda_J": self.lambda_J,
             "joints": list(self.joints),
             "method": self.method,
-            "spec": self.spec,
+            "design": self.design,
             "units": {
                 "K_P": "N m/rad",
                 "K_D": "N m s/rad",
@@ -235,7 +237,7 @@ class Gains:
                 "k_S": m.k_S,
                 "poles": c(m.poles),
                 "requested": c(m.requested),
-                "open_loop_hz": m.open_loop_hz,
+                "locked_hz": m.locked_hz,
             }
             for m in self.modes
         ]
@@ -320,7 +322,7 @@ class Gains:
                     float(m["k_S"]),
                     np.array([complex(a, b) for a, b in m["poles"]]),
                     cz(m["requested"]),
-                    float(m["open_loop_hz"]),
+                    float(m["locked_hz"] if "locked_hz" in m else m["open_loop_hz"]),  # the name in 0.1
                 )
                 for m in data.get("modes", [])
             ]
@@ -336,7 +338,7 @@ class Gains:
             mats["K_S"],
             float(lj),
             str(data.get("method", "file")),
-            dict(data.get("spec", {})),
+            dict(data.get("design", data.get("spec")) or {}),  # "spec": the name in 0.1
             K_c,
             D_c,
             J_c,

@@ -47,14 +47,13 @@ import numpy as np
 
 from .._checks import FloatArray, as_vector
 from ..errors import ControllabilityError, DesignError
-from ..model.modal import double_diagonalize
-from ..model.rigid import ConstantInertia
+from ..model.modal import double_diagonalize, locked_hz
 from ..model.robot import FlexibleJointRobot
 from .gains import Gains, GroupDesign, ModeDesign
 from .mode_gains import ComplexArray, ModeGains, bandwidth_poles, check_poles, lqr_mode, mode_poles, place_mode
 from .torque_shaping import check_lambda_J, default_lambda_J
 
-__all__ = ["DEFAULT_DAMPING", "design_configuration", "design_mimo", "design_siso", "locked_mode_hz"]
+__all__ = ["DEFAULT_DAMPING", "design_configuration", "design_mimo", "design_siso"]
 
 #: Default damping ratio of the bandwidth rule.
 DEFAULT_DAMPING = 1.0
@@ -76,45 +75,29 @@ def _design_inertia(robot: FlexibleJointRobot, q: object | None) -> tuple[FloatA
     """Each group's inertia block for the design, and the one configuration if there is one.
 
     With ``q`` given, or a constant ``M``: every block at that configuration. Otherwise
-    each group's block at its own worst case (:mod:`~flexjoint.design.worst_case`).
+    each group's block at its own worst case (:attr:`FlexibleJointRobot.worst_case`,
+    searched once per robot).
     """
-    if q is not None or isinstance(robot.rigid_body, ConstantInertia):
+    if q is not None or robot.rigid_body.constant_inertia:
         qv = design_configuration(robot, q)
         M = robot.mass_matrix(qv)
         return qv, [robot.block(M, gi) for gi in range(len(robot.groups))]
-    # The search costs tens of milliseconds per group and depends only on the robot: kept on
-    # the robot, so that a design sweep (the certified search) does it once.
-    cached = robot.__dict__.get("_worst_case_blocks")
-    if cached is not None:
-        return None, list(cached)
-    from .worst_case import worst_case_configuration
-
-    blocks = []
-    for gi in range(len(robot.groups)):
-        wc = worst_case_configuration(robot, gi)
-        blocks.append(robot.block(robot.mass_matrix(wc.q), gi))
-    robot.__dict__["_worst_case_blocks"] = tuple(blocks)
-    return None, blocks
+    return None, [robot.block(robot.mass_matrix(wc.q), wc.group) for wc in robot.worst_case]
 
 
 def design_configuration(robot: FlexibleJointRobot, q: object | None = None) -> FloatArray:
     """The configuration [rad], shape ``(n,)``, at which ``M`` is taken for the design.
 
-    A given ``q`` is used as it is. Otherwise, for :class:`ConstantInertia` ``M`` does not
-    depend on ``q`` and the zero configuration is returned; a configuration-dependent
+    A given ``q`` is used as it is. Otherwise, for a constant ``M`` (the rigid body's
+    ``constant_inertia``) the zero configuration is returned; a configuration-dependent
     model has no single design configuration (each group is designed at its own worst
     case, see :mod:`~flexjoint.design.worst_case`) and this raises.
     """
     if q is not None:
         return as_vector(q, "q", robot.n)
-    if isinstance(robot.rigid_body, ConstantInertia):
+    if robot.rigid_body.constant_inertia:
         return np.zeros(robot.n)
     raise DesignError("q", "a design configuration for a configuration-dependent mass matrix", "none given")
-
-
-def locked_mode_hz(M_Q: float) -> float:
-    """Natural frequency [Hz] of a mode with the motor held, ``1 / (2 pi sqrt(M_Q))`` (eq. 16)."""
-    return float(1.0 / (2.0 * np.pi * np.sqrt(M_Q)))
 
 
 def _per_mode(value: Any, n_modes: int, name: str) -> list[Any]:
@@ -178,7 +161,7 @@ def _mode_rule(
     spec = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping": zeta}
 
     def by_bandwidth(i: int, m: float, lj: float, d: float) -> tuple[ModeGains, ComplexArray]:
-        f = locked_mode_hz(m) if bws[i] is None else float(bws[i])
+        f = locked_hz(m) if bws[i] is None else float(bws[i])
         p = bandwidth_poles(f, float(zetas[i]))
         return place_mode(m, lj, d, p), p
 
@@ -245,7 +228,7 @@ def _design(
                     g.k_S,
                     mode_poles(m, lj, d, g),
                     None if requested is None else np.sort_complex(requested),
-                    locked_mode_hz(m),
+                    locked_hz(m),
                 )
             )
         sel = np.ix_(p.indices, p.indices)
@@ -275,15 +258,6 @@ def _design(
     )
 
 
-def _certified(robot: FlexibleJointRobot, method: str, q: object | None, margin: float, *others: Any) -> Gains:
-    if any(o is not None for o in others):
-        raise DesignError("certified", "no other per-mode options (the search chooses them)", "options given")
-    # the certified search lives with the certificate (stability depends on design, not back)
-    from ..stability.certified import certified_design
-
-    return certified_design(robot, method=method, margin=margin, q=q).gains
-
-
 def design_mimo(
     robot: FlexibleJointRobot,
     *,
@@ -294,8 +268,6 @@ def design_mimo(
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
-    certified: bool = False,
-    margin: float = 0.05,
 ) -> Gains:
     """Design the MIMO controller of [LeTien2007] by modal decoupling (see module doc).
 
@@ -315,12 +287,6 @@ def design_mimo(
         Shaped inertia factor [s^2]; default half the smallest eigenvalue of ``K^-1 J``.
     q
         Configuration [rad] where ``M`` is taken (see :func:`design_configuration`).
-    certified
-        Search the fastest design whose stability certificate holds with ``margin``
-        (:func:`flexjoint.stability.certified.certified_design`); the other per-mode
-        options must then be left out.
-    margin
-        Smallest accepted margin of every certificate condition, with ``certified``.
 
     Returns
     -------
@@ -336,8 +302,6 @@ def design_mimo(
     ControllabilityError
         For a mode with vanishing modal inertia.
     """
-    if certified:
-        return _certified(robot, "mimo", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
     qv, blocks = _design_inertia(robot, q)
     problems = [
         _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), blocks[gi])
@@ -356,16 +320,12 @@ def design_siso(
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
-    certified: bool = False,
-    margin: float = 0.05,
 ) -> Gains:
     """Design the SISO baseline: each joint alone from the diagonals of ``K, D, J, M``.
 
     Same options as :func:`design_mimo`; here every joint is one mode, in link order.
     The gains are diagonal, and the control law uses the diagonal model as well.
     """
-    if certified:
-        return _certified(robot, "siso", q, margin, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
     qv, blocks = _design_inertia(robot, q)
     M_diag = np.zeros(robot.n)
     for gi, g in enumerate(robot.groups):

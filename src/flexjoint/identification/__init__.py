@@ -1,12 +1,11 @@
 """Identification of the joint parameters from test-bed measurements (Sec. V)."""
 
-from .data import DataError, Measurements, columns_for, read_measurements
+from .data import Measurements, columns_for, read_measurements
 from .excitation import multisine, read_excitation, simulate_experiment, write_excitation
 from .fit import Identification, Parameter, identify
 from .validate import Validation, plot_validation, validate
 
 __all__ = [
-    "DataError",
     "Identification",
     "Measurements",
     "Parameter",

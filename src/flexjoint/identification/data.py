@@ -23,17 +23,13 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import FloatArray
-from ..errors import ValidationError
+from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["MIN_SAMPLES_PER_PERIOD", "DataError", "Measurements", "columns_for", "read_measurements"]
+__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "read_measurements"]
 
 #: Fewest samples per period of the highest free resonance accepted for identification.
 MIN_SAMPLES_PER_PERIOD = 8
-
-
-class DataError(ValidationError):
-    """Measurements that cannot be fitted (the message says which file, column or sample)."""
 
 
 def columns_for(n: int) -> list[str]:

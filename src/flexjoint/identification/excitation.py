@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import FloatArray
-from ..errors import ValidationError
+from ..errors import DataError, ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.simulate import Sensors, simulate_open_loop
-from .data import DataError, Measurements
+from .data import Measurements
 
 __all__ = ["multisine", "read_excitation", "simulate_experiment", "write_excitation"]
 

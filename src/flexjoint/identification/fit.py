@@ -93,6 +93,7 @@ class Identification:
         r = self.robot
         fr = r.friction
         kt = r.motors.torque_constant
+        held = r.rigid_body.constant_dynamics()  # the identified M and gravity amplitude
         return {
             "stiffness": [g.stiffness.tolist() for g in r.groups],
             "damping": [g.damping.tolist() for g in r.groups],
@@ -101,8 +102,8 @@ class Identification:
             "coulomb": fr.coulomb.tolist(),
             "viscous": fr.viscous.tolist(),
             "load": fr.load.tolist(),
-            "mass_matrix": r.rigid_body.M.tolist() if isinstance(r.rigid_body, ConstantInertia) else None,
-            "gravity_amplitude": r.rigid_body.a.tolist() if isinstance(r.rigid_body, ConstantInertia) else None,
+            "mass_matrix": None if held is None else held[0].tolist(),
+            "gravity_amplitude": None if held is None else held[1].tolist(),
             "parameters": [
                 {"name": p.name, "value": p.value, "std_error": p.std_error, "unit": p.unit, "excited": p.excited}
                 for p in self.parameters

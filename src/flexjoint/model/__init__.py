@@ -4,9 +4,10 @@ from .coupling import DIFFERENTIAL_GEAR, Transmission, differential_gear
 from .friction import Friction
 from .io import available_models, load_model, model_from_dict, model_to_dict, save_model
 from .mjcf import to_mjcf
-from .modal import GroupModes, double_diagonalize, free_frequencies_hz
+from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
+from .worst_case import WorstCase, worst_case_configuration
 
 __all__ = [
     "DIFFERENTIAL_GEAR",
@@ -18,14 +19,17 @@ __all__ = [
     "Motors",
     "RigidBody",
     "Transmission",
+    "WorstCase",
     "available_models",
     "differential_gear",
     "double_diagonalize",
     "free_frequencies_hz",
     "load_model",
+    "locked_hz",
     "make_group",
     "model_from_dict",
     "model_to_dict",
     "save_model",
     "to_mjcf",
+    "worst_case_configuration",
 ]

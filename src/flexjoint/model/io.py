@@ -1,6 +1,6 @@
 """Model files: YAML, read with ``yaml.safe_load``, structure checked with pydantic.
 
-The keys (see ``docs/model-files.md``)::
+The keys (see ``docs/model.md``)::
 
     name: testbed-45
     description: ...                 # optional
@@ -29,7 +29,6 @@ key path. A 1x1 block may be written as a number.
 from __future__ import annotations
 
 import importlib.resources
-import os
 from pathlib import Path
 from typing import Any, Literal
 
@@ -219,22 +218,7 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
     A URDF path is written relative to ``base_dir`` (the folder of the file being
     written) when given, else absolute.
     """
-    from .pinocchio_model import PinocchioModel
-
-    rb_any = robot.rigid_body
-    if isinstance(rb_any, PinocchioModel):
-        urdf = rb_any.urdf.resolve()
-        path = os.path.relpath(urdf, base_dir.resolve()) if base_dir is not None else str(urdf)
-        grav = [float(v) for v in rb_any.model.gravity.linear]
-        rigid_entry: dict[str, Any] = {"kind": "urdf", "path": path, "gravity": grav}
-    elif isinstance(rb_any, ConstantInertia):
-        rigid_entry = {"kind": "constant", "mass_matrix": _mat(rb_any.M), "gravity_amplitude": _vec(rb_any.a)}
-    else:
-        raise ValidationError(
-            "robot.rigid_body",
-            "a rigid body that a model file can describe (ConstantInertia or a URDF PinocchioModel)",
-            type(robot.rigid_body).__name__,
-        )
+    rigid_entry = robot.rigid_body.model_file_entry(base_dir)
     groups = []
     for g in robot.groups:
         entry: dict[str, Any] = {"joints": list(g.joints)}

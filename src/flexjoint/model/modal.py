@@ -14,13 +14,14 @@ when the motor is held.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
 
 from .._checks import FloatArray, as_matrix, check_positive_definite
 
-__all__ = ["GroupModes", "double_diagonalize", "free_frequencies_hz"]
+__all__ = ["GroupModes", "double_diagonalize", "free_frequencies_hz", "locked_hz"]
 
 
 def double_diagonalize(K: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -59,6 +60,15 @@ def double_diagonalize(K: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatA
     signs = np.sign(Q[idx, np.arange(Q.shape[1])])
     Q = Q * signs
     return Q, m
+
+
+def locked_hz(M_Q: object) -> Any:
+    """Natural frequency [Hz] of a mode with the motor held, ``1 / (2 pi sqrt(M_Q))`` (eq. 16, 24).
+
+    ``M_Q`` [s^2] is a modal inertia (a scalar or an array of them); a float for a scalar.
+    """
+    f = 1.0 / (2.0 * np.pi * np.sqrt(np.asarray(M_Q, dtype=float)))
+    return float(f) if f.ndim == 0 else f
 
 
 def free_frequencies_hz(K: FloatArray, J: FloatArray, M: FloatArray) -> FloatArray:

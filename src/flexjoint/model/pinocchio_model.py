@@ -1,4 +1,4 @@
-"""Rigid-body dynamics from a URDF with Pinocchio: the :class:`~flexjoint.model.rigid.RigidBody` protocol.
+"""Rigid-body dynamics from a URDF with Pinocchio: a :class:`~flexjoint.model.rigid.RigidBody`.
 
 ``M(q)`` by the composite rigid-body algorithm, ``C(q, dq) dq`` as Pinocchio's
 non-linear effects minus gravity, ``g(q)`` by the generalised gravity, and
@@ -12,6 +12,7 @@ joint of the URDF that is not fixed must be one of the model's joints.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..errors import ModelFileError
+from .rigid import RigidBody
 
 __all__ = ["PinocchioModel"]
 
@@ -34,7 +36,7 @@ def _pin() -> Any:
     return pinocchio
 
 
-class PinocchioModel:
+class PinocchioModel(RigidBody):
     """Link-side dynamics of a URDF robot.
 
     Parameters
@@ -151,8 +153,8 @@ class PinocchioModel:
         ix = np.ix_(self._idx, self._idx)
         return Mi[ix], np.asarray(b[self._idx]), np.asarray(G[ix])
 
-    def link_terms_views(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """:meth:`link_terms` without copies, for the simulator's inner loop.
+    def period_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`link_terms` without copies, for the simulator's per-period update.
 
         Returns Pinocchio's own buffers: ``M^-1`` with only its **upper triangle**
         filled and ``C dq + g`` are views into the model's data, valid until the next
@@ -183,6 +185,16 @@ class PinocchioModel:
         lo = np.asarray(self.model.lowerPositionLimit)[self._iq]
         hi = np.asarray(self.model.upperPositionLimit)[self._iq]
         return lo.copy(), hi.copy()
+
+    def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
+        """``{"kind": "urdf", "path": ..., "gravity": [...]}``; the path relative to ``base_dir`` when given."""
+        urdf = self.urdf.resolve()
+        path = os.path.relpath(urdf, base_dir.resolve()) if base_dir is not None else str(urdf)
+        return {"kind": "urdf", "path": path, "gravity": [float(v) for v in self.model.gravity.linear]}
+
+    def describe(self) -> dict[str, Any]:
+        """The model-file entry with the joints and the total mass [kg]."""
+        return {**self.model_file_entry(None), "joints": list(self.joints), "total_mass_kg": self.total_mass()}
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PinocchioModel):

@@ -1,52 +1,161 @@
 """Rigid-body dynamics of the link side, eq. 5 and properties E.1-E.3 of [LeTien2007].
 
 The link side obeys ``M(q) qdd + C(q, dq) dq + g(q) = tau + D K^-1 dtau`` (eq. 5).
-Everything that provides the four functions of :class:`RigidBody` plugs into the
-rest of flexjoint: the constant-inertia test-bed here, a URDF robot later.
+:class:`RigidBody` is the one interface through which every layer of flexjoint
+reaches the link dynamics: the design (inertia at the worst case), the certificate
+(``alpha`` of gravity), the controller (``g(q_d)``), the simulator (the terms of a
+control period) and the reports. Implementations: :class:`ConstantInertia` (the
+test-bed), :class:`~flexjoint.model.pinocchio_model.PinocchioModel` (a URDF), or a
+user's own subclass, which needs only the five abstract members; the others have
+defaults written against them.
 """
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+import abc
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite
+from ..errors import ValidationError
 
 __all__ = ["ConstantInertia", "RigidBody"]
 
+#: Relative step of the central differences of the default :meth:`RigidBody.gravity_jacobian`.
+GRAVITY_JACOBIAN_STEP = 1e-6
 
-@runtime_checkable
-class RigidBody(Protocol):
-    """What the link-side dynamics must provide (link coordinates, SI units)."""
+
+class RigidBody(abc.ABC):
+    """What the link-side dynamics provide (link coordinates, SI units, ``q`` of shape ``(n,)``).
+
+    Subclasses implement :attr:`n`, :meth:`mass_matrix`, :meth:`nonlinear_effects`,
+    :meth:`gravity` and :meth:`potential_energy`; everything else has a default that
+    uses those and may be overridden for speed or exactness.
+    """
 
     @property
+    @abc.abstractmethod
     def n(self) -> int:
         """Number of joints."""
-        ...
 
+    @abc.abstractmethod
     def mass_matrix(self, q: FloatArray) -> FloatArray:
         """``M(q)`` [kg m^2], shape ``(n, n)``, symmetric positive definite (E.1)."""
-        ...
 
+    @abc.abstractmethod
     def nonlinear_effects(self, q: FloatArray, dq: FloatArray) -> FloatArray:
         """``C(q, dq) dq`` [N m], shape ``(n,)``: Coriolis and centrifugal torques, no gravity."""
-        ...
 
+    @abc.abstractmethod
     def gravity(self, q: FloatArray) -> FloatArray:
         """``g(q) = dU_g/dq`` [N m], shape ``(n,)`` (E.3)."""
-        ...
 
-    def gravity_jacobian(self, q: FloatArray) -> FloatArray:
-        """``dg/dq`` [N m/rad], shape ``(n, n)``, symmetric (the Hessian of ``U_g``)."""
-        ...
-
+    @abc.abstractmethod
     def potential_energy(self, q: FloatArray) -> float:
         """``U_g(q)`` [J], with ``g = dU_g/dq``."""
-        ...
+
+    # ------------------------------------------------------------ with defaults
+    def gravity_jacobian(self, q: FloatArray) -> FloatArray:
+        """``dg/dq`` [N m/rad], shape ``(n, n)``, symmetric (the Hessian of ``U_g``).
+
+        Default: central differences of :meth:`gravity` with the step
+        ``GRAVITY_JACOBIAN_STEP * max(1, |q_j|)``, symmetrised.
+        """
+        qv = np.asarray(q, dtype=float)
+        n = self.n
+        G = np.empty((n, n))
+        for j in range(n):
+            h = GRAVITY_JACOBIAN_STEP * max(1.0, abs(float(qv[j])))
+            qp, qm = qv.copy(), qv.copy()
+            qp[j] += h
+            qm[j] -= h
+            G[:, j] = (np.asarray(self.gravity(qp)) - np.asarray(self.gravity(qm))) / (2.0 * h)
+        return 0.5 * (G + G.T)
+
+    def joint_limits(self) -> tuple[FloatArray, FloatArray]:
+        """Lower and upper position limits [rad], shape ``(n,)`` each; default none (``-inf``, ``inf``)."""
+        return np.full(self.n, -np.inf), np.full(self.n, np.inf)
+
+    def joint_ranges(self) -> tuple[FloatArray, FloatArray]:
+        """The box the analyses search [rad], shape ``(n,)`` each: :meth:`joint_limits`, with
+        ``[-pi, pi]`` where a joint has no finite limit (the worst case of the design,
+        ``alpha`` of the certificate)."""
+        lo, hi = self.joint_limits()
+        lo = np.where(np.isfinite(lo), lo, -np.pi)
+        hi = np.where(np.isfinite(hi), hi, np.pi)
+        return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+
+    def gravity_batch(self, q: FloatArray) -> FloatArray:
+        """``g`` of many configurations [N m]: ``q`` of shape ``(N, n)`` to shape ``(N, n)``.
+
+        Default: :meth:`gravity` once per run of equal consecutive rows (a reference
+        rests most of the time).
+        """
+        Q = np.asarray(q, dtype=float)
+        if Q.shape[0] == 0:
+            return np.zeros_like(Q)
+        starts = np.flatnonzero(np.concatenate(([True], np.any(Q[1:] != Q[:-1], axis=1))))
+        rows = np.array([self.gravity(Q[k]) for k in starts]).reshape(starts.size, Q.shape[1])
+        return np.repeat(rows, np.diff(np.append(starts, Q.shape[0])), axis=0)
+
+    def link_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(M^-1, C dq + g, dg/dq)`` at one state: shapes ``(n, n)``, ``(n,)``, ``(n, n)``, fresh arrays."""
+        return (
+            np.asarray(np.linalg.inv(self.mass_matrix(q)), dtype=float),
+            np.asarray(self.nonlinear_effects(q, dq)) + np.asarray(self.gravity(q)),
+            np.asarray(self.gravity_jacobian(q)),
+        )
+
+    def period_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`link_terms` for the simulator's per-period update of a configuration-dependent body.
+
+        The simulator reads only the **upper triangle** of ``M^-1`` and uses the arrays
+        before the next call, so an implementation may return its own buffers (as the
+        Pinocchio model does). Default: :meth:`link_terms`.
+        """
+        return self.link_terms(q, dq)
+
+    def constant_dynamics(self) -> tuple[FloatArray, FloatArray] | None:
+        """``(M, a)`` when the link side is exactly ``M qdd + a sin(q) = ...`` elementwise (constant
+        ``M`` [kg m^2], no Coriolis terms, gravity ``g_i = a_i sin q_i`` [N m]): the simulator then
+        holds it for a whole run. Default ``None``: evaluated per control period."""
+        return None
+
+    @property
+    def constant_inertia(self) -> bool:
+        """True when ``M`` does not depend on ``q``: the design takes it at ``q = 0`` without a
+        worst-case search. Default: whether :meth:`constant_dynamics` is given."""
+        return self.constant_dynamics() is not None
+
+    def exact_gravity_lipschitz(self) -> float | None:
+        """``alpha`` of eq. 12 [N m/rad] when known in closed form; default ``None`` (searched)."""
+        return None
+
+    def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
+        """The ``rigid_body`` entry of a model file (paths relative to ``base_dir``).
+
+        Raises
+        ------
+        ValidationError
+            By default: a model file cannot describe a user's own rigid body.
+        """
+        raise ValidationError(
+            "robot.rigid_body",
+            "a rigid body that a model file can describe (ConstantInertia or a URDF PinocchioModel)",
+            type(self).__name__,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """A short JSON-able description for reports: ``{"kind": ...}`` and what the kind has."""
+        try:
+            return self.model_file_entry(None)
+        except ValidationError:
+            return {"kind": type(self).__name__}
 
 
-class ConstantInertia:
+class ConstantInertia(RigidBody):
     """Constant mass matrix and pendulum-like gravity: the linear test-bed of the paper.
 
     ``M(q) = M``, ``C(q, dq) dq = 0`` and ``g_i(q) = a_i sin(q_i)``, so that
@@ -93,9 +202,22 @@ class ConstantInertia:
         """``U_g(q) = sum_i a_i (1 - cos q_i)`` [J]."""
         return float(np.sum(self.a * (1.0 - np.cos(q))))
 
-    def lipschitz_constant(self) -> float:
+    def gravity_batch(self, q: FloatArray) -> FloatArray:
+        """``a_i sin(q_i)`` row by row [N m], shape ``(N, n)``, vectorised."""
+        return self.a[None, :] * np.sin(np.asarray(q, dtype=float))
+
+    def constant_dynamics(self) -> tuple[FloatArray, FloatArray]:
+        """``(M, a)``: this model is exactly the form the simulator holds for a run."""
+        return self.M, self.a
+
+    def exact_gravity_lipschitz(self) -> float:
         """Exact ``alpha`` of eq. 12: ``max_i |a_i|`` [N m/rad]."""
         return float(np.max(np.abs(self.a))) if self.a.size else 0.0
+
+    def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
+        """``{"kind": "constant", "mass_matrix": M, "gravity_amplitude": a}`` (nested lists)."""
+        M: Any = float(self.M[0, 0]) if self.M.shape == (1, 1) else [[float(v) for v in row] for row in self.M]
+        return {"kind": "constant", "mass_matrix": M, "gravity_amplitude": [float(v) for v in self.a]}
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, ConstantInertia):

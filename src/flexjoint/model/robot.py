@@ -16,6 +16,7 @@ symmetric positive definite, in link coordinates.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -32,8 +33,9 @@ from .._checks import (
 from ..errors import ValidationError
 from .coupling import DIFFERENTIAL_GEAR, Transmission
 from .friction import Friction
-from .modal import GroupModes, double_diagonalize, free_frequencies_hz
+from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import RigidBody
+from .worst_case import WorstCase, worst_case_configuration
 
 __all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
 
@@ -167,9 +169,9 @@ class Motors:
     __hash__ = None  # type: ignore[assignment]
 
 
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class FlexibleJointRobot:
-    """A robot with elastic joints and coupled transmissions.
+    """A robot with elastic joints and coupled transmissions (immutable).
 
     Parameters
     ----------
@@ -209,8 +211,9 @@ class FlexibleJointRobot:
     J: FloatArray = field(init=False)
 
     def __post_init__(self) -> None:
-        self.joints = tuple(self.joints)
-        self.groups = tuple(self.groups)
+        setattr_ = object.__setattr__  # frozen: the derived fields are set once, here
+        setattr_(self, "joints", tuple(self.joints))
+        setattr_(self, "groups", tuple(self.groups))
         n = len(self.joints)
         if len(set(self.joints)) != n:
             dup = sorted({j for j in self.joints if self.joints.count(j) > 1})
@@ -222,18 +225,29 @@ class FlexibleJointRobot:
             raise ValidationError("groups", f"a partition of the {n} joints", f"group indices {sorted(seen)}")
         if self.motors.n != n:
             raise ValidationError("motors", f"{n} motors (one per joint)", f"{self.motors.n}")
+        if not isinstance(self.rigid_body, RigidBody):
+            raise ValidationError(
+                "rigid_body",
+                "a flexjoint.model.RigidBody (subclass it: n, mass_matrix, nonlinear_effects, gravity, "
+                "potential_energy)",
+                type(self.rigid_body).__name__,
+            )
         if self.rigid_body.n != n:
             raise ValidationError("rigid_body", f"dynamics of {n} joints", f"{self.rigid_body.n}")
-        self.transmission = Transmission([g.coupling for g in self.groups], [g.indices for g in self.groups])
-        self.K = np.zeros((n, n))
-        self.D = np.zeros((n, n))
+        transmission = Transmission([g.coupling for g in self.groups], [g.indices for g in self.groups])
+        K = np.zeros((n, n))
+        D = np.zeros((n, n))
         for g in self.groups:
             sel = np.ix_(g.indices, g.indices)
-            self.K[sel] = g.stiffness
-            self.D[sel] = g.damping
-        self.J_m = np.diag(self.motors.inertia)
-        self.J = self.transmission.inertia_to_link(self.J_m)
-        self.J = 0.5 * (self.J + self.J.T)
+            K[sel] = g.stiffness
+            D[sel] = g.damping
+        J_m = np.diag(self.motors.inertia)
+        J = transmission.inertia_to_link(J_m)
+        setattr_(self, "transmission", transmission)
+        setattr_(self, "K", K)
+        setattr_(self, "D", D)
+        setattr_(self, "J_m", J_m)
+        setattr_(self, "J", 0.5 * (J + J.T))
 
     # ------------------------------------------------------------------ basics
     @property
@@ -277,6 +291,44 @@ class FlexibleJointRobot:
         """``M(q)`` [kg m^2], shape ``(n, n)``."""
         return self.rigid_body.mass_matrix(as_vector(q, "q", self.n))
 
+    @functools.cached_property
+    def worst_case(self) -> tuple[WorstCase, ...]:
+        """Per group, the configuration where its inertia block is heaviest (:mod:`.worst_case`).
+
+        Computed on first use (tens of milliseconds per group for a URDF robot) and kept:
+        the robot is immutable, so a design sweep searches once.
+        """
+        return tuple(worst_case_configuration(self, gi) for gi in range(len(self.groups)))
+
+    def check_within_limits(self, q: object, name: str = "q") -> FloatArray:
+        """Check configurations against the rigid body's joint limits; return them as an array.
+
+        Parameters
+        ----------
+        q
+            Positions [rad], shape ``(n,)`` or ``(k, n)``.
+        name
+            The argument's name, for the message (``waypoints``).
+
+        Raises
+        ------
+        ValidationError
+            Naming the row (for ``(k, n)``), the joint, its limits and the value.
+        """
+        Q = np.asarray(q, dtype=float)
+        lo, hi = self.rigid_body.joint_limits()
+        bad = np.argwhere((Q < lo) | (Q > hi))
+        if bad.size:
+            where = tuple(int(v) for v in bad[0])
+            j = where[-1]
+            label = f"{name}[{where[0]}]" if Q.ndim == 2 else name
+            raise ValidationError(
+                label,
+                f"joint {self.joints[j]} within its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad",
+                f"{Q[where]:.4g} rad",
+            )
+        return Q
+
     def block(self, A: FloatArray, group: int) -> FloatArray:
         """The ``(k, k)`` block of an ``(n, n)`` matrix that belongs to a group."""
         ix = self.groups[group].indices
@@ -317,7 +369,7 @@ class FlexibleJointRobot:
             K_i = g.stiffness
             M_i = self.block(M, gi)
             Q, M_Q = double_diagonalize(K_i, M_i)
-            locked = 1.0 / (2.0 * np.pi * np.sqrt(M_Q))
+            locked = locked_hz(M_Q)
             free = free_frequencies_hz(K_i, self.block(self.J, gi), M_i)
             out.append(GroupModes(gi, g.joints, Q, M_Q, locked, free))
         return out

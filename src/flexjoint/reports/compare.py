@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .._json import jsonable
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
@@ -52,7 +53,6 @@ from ..simulation.simulate import check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
 from .metrics import METRICS, metrics
-from .text import jsonable
 
 __all__ = [
     "BANDWIDTH_FACTOR",
@@ -69,10 +69,16 @@ __all__ = [
 
 @dataclass(eq=False)
 class Comparison:
-    """Designs, certificates, simulations and metrics of SISO and MIMO on one scenario."""
+    """Designs, certificates, simulations and metrics of SISO and MIMO on one scenario.
+
+    ``settings`` records how the comparison was made: ``spec`` (the name of the common
+    specification: ``"group"``, ``"natural"`` or ``"bandwidth"``), ``factor``, the
+    bandwidths [Hz] per group, mode and joint, ``damping``, ``lambda_J`` [s^2], the
+    simulation options and the scenario.
+    """
 
     robot: FlexibleJointRobot
-    spec: dict[str, Any]
+    settings: dict[str, Any]
     gains: dict[str, Gains]
     certificates: dict[str, Certificate]
     results: dict[str, SimulationResult]
@@ -80,7 +86,7 @@ class Comparison:
 
     def describe_spec(self) -> str:
         """The specification in words, with its bandwidths [Hz]."""
-        sp = self.spec
+        sp = self.settings
 
         def hz(values: list[float]) -> str:
             return ", ".join(f"{b:.4g}" for b in values) + " Hz"
@@ -115,7 +121,7 @@ class Comparison:
         return jsonable(
             {
                 "model": self.robot.name,
-                "spec": self.spec,
+                "settings": self.settings,
                 "certificates": {
                     k: {"verdict": c.verdict, "certified": c.certified} for k, c in self.certificates.items()
                 },
@@ -139,15 +145,15 @@ class Comparison:
         (out / "metrics.csv").write_text("\n".join(csv) + "\n", encoding="utf-8")
         for label, g in self.gains.items():
             g.save(out / f"gains_{label.lower()}.json")
-        sc = self.spec["scenario"]
+        sc, st = self.settings["scenario"], self.settings
         lines = [
             f"# SISO vs MIMO on {self.robot.name}",
             "",
             f"Specification: {self.describe_spec()}, damping "
-            f"{self.spec['damping']:.3g}, lambda_J = {self.spec['lambda_J']:.4g} s^2. "
-            f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if self.spec['friction'] else 'off'}, "
-            f"compensation: {self.spec['compensation']}; controller at {self.spec['rate_hz']:.0f} Hz, seed "
-            f"{self.spec['seed']}.",
+            f"{st['damping']:.3g}, lambda_J = {st['lambda_J']:.4g} s^2. "
+            f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if st['friction'] else 'off'}, "
+            f"compensation: {st['compensation']}; controller at {st['rate_hz']:.0f} Hz, seed "
+            f"{st['seed']}.",
             "",
             "## Certificates",
             "",
@@ -223,14 +229,14 @@ def specification(
         bw = float(bandwidth_hz)
         return {"mimo": [bw] * len(modes), "siso": [bw] * robot.n, "group": [bw] * len(robot.groups)}
     if spec == "group":
-        group = [f * min(m.open_loop_hz for m in modes if m.group == gi) for gi in groups]
+        group = [f * min(m.locked_hz for m in modes if m.group == gi) for gi in groups]
         return {
             "mimo": [group[m.group] for m in modes],
             "siso": [group[robot.group_of(j)] for j in range(robot.n)],
             "group": group,
         }
-    mimo = [f * m.open_loop_hz for m in modes]
-    siso = [f * m.open_loop_hz for m in design_siso(robot, lambda_J=lambda_J).modes]
+    mimo = [f * m.locked_hz for m in modes]
+    siso = [f * m.locked_hz for m in design_siso(robot, lambda_J=lambda_J).modes]
     slowest = [min(b for b, m in zip(mimo, modes, strict=True) if m.group == gi) for gi in groups]
     return {"mimo": mimo, "siso": siso, "group": slowest}
 
@@ -296,7 +302,7 @@ def compare(
     if scenario is None:
         scenario = "trajectory" if len(robot.groups) == 1 else "point_to_point"
     sc = make_scenario(scenario, robot, **kwargs)
-    spec_dict = {
+    settings = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
         "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
         "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
@@ -307,21 +313,26 @@ def compare(
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
+    def matched(g: Gains) -> tuple[Gains, Certificate]:
+        return g, certify(robot, g)
+
+    def fastest_certified() -> tuple[Gains, Certificate]:
+        best = certified_design(robot)  # its certificate is certify's (at rest at q = 0, the default alpha)
+        return best.gains, best.certificate
+
     designs: list[tuple[str, Any]] = [
-        ("SISO", lambda: design_siso(robot, bandwidth_hz=bw["siso"], damping=damping, lambda_J=lam)),
-        ("MIMO", lambda: design_mimo(robot, bandwidth_hz=bw["mimo"], damping=damping, lambda_J=lam)),
+        ("SISO", lambda: matched(design_siso(robot, bandwidth_hz=bw["siso"], damping=damping, lambda_J=lam))),
+        ("MIMO", lambda: matched(design_mimo(robot, bandwidth_hz=bw["mimo"], damping=damping, lambda_J=lam))),
     ]
     if certified:
-        designs.append((CERTIFIED_LABEL, lambda: certified_design(robot).gains))
+        designs.append((CERTIFIED_LABEL, fastest_certified))
     for label, make in designs:
         say(f"designing and certifying {label}")
-        g = make()
-        gains[label] = g
-        certs[label] = certify(robot, g)
+        gains[label], certs[label] = make()
         say(f"simulating {label}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
         results[label] = simulate(
-            robot, g, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
+            robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
         )
-    cmp = Comparison(robot, spec_dict, gains, certs, results)
+    cmp = Comparison(robot, settings, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
     return cmp

@@ -1,6 +1,6 @@
 """Performance metrics of a simulation, per joint (link coordinates).
 
-With ``t0`` the scenario's event time (step, start of motion or of the disturbance):
+With ``t0`` the scenario's ``t_start`` (the step, the start of motion or of the disturbance):
 
 * ``rise_time_s``: from 10 % to 90 % of the commanded change of ``q`` [s];
 * ``overshoot_pct``: how far ``q`` goes past the commanded change [%];
@@ -44,8 +44,9 @@ METRICS: dict[str, str] = {
 
 
 def _event_time(result: SimulationResult) -> float:
+    """The scenario's ``t_start`` [s] (``t_step`` or ``t_on`` in results saved by flexjoint 0.1), else 0."""
     sc = result.metadata.get("scenario", {})
-    for key in ("t_step", "t_on"):
+    for key in ("t_start", "t_step", "t_on"):
         if key in sc:
             return float(sc[key])
     return 0.0

@@ -7,28 +7,10 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
+from .._json import jsonable
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["format_matrix", "jsonable", "model_summary", "model_text"]
-
-
-def jsonable(x: Any) -> Any:
-    """Convert numpy arrays and scalars (also nested in dicts and lists) to plain JSON types."""
-    if isinstance(x, dict):
-        return {str(k): jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        return float(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, complex):
-        return {"re": x.real, "im": x.imag}
-    return x
+__all__ = ["certificate_text", "design_text", "format_matrix", "model_summary", "model_text"]
 
 
 def format_matrix(A: FloatArray, indent: str = "    ", fmt: str = "{:>11.5g}") -> str:
@@ -60,6 +42,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
             }
         )
     rb = robot.rigid_body
+    held = rb.constant_dynamics()  # (M, a) of g_i = a_i sin(q_i), when the model has that form
     return jsonable(
         {
             "name": robot.name,
@@ -73,7 +56,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
                 "J_kgm2": robot.J,
                 "M_kgm2": robot.mass_matrix(qv),
                 "gravity_Nm": rb.gravity(qv),
-                "gravity_amplitude_Nm": getattr(rb, "a", None),
+                "gravity_amplitude_Nm": None if held is None else held[1],
             },
             "motor": {
                 "T": robot.T,
@@ -154,12 +137,12 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
 
 def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
     """A readable page about a design: per mode the modal data and poles, then the gains."""
-    rule = f"{gains.spec.get('rule', '?')} rule"
-    if gains.spec.get("certified"):
-        rule = f"certified search, speed factor {gains.spec['speed_factor']:.3g} x each mode's natural frequency"
+    rule = f"{gains.design.get('rule', '?')} rule"
+    if gains.design.get("certified"):
+        rule = f"certified search, speed factor {gains.design['speed_factor']:.3g} x each mode's natural frequency"
     out = [f"{gains.method.upper()} design for {robot.name} ({rule})"]
-    if gains.spec.get("certified"):
-        out.append(f"limited by {gains.spec['limited_by']}")
+    if gains.design.get("certified"):
+        out.append(f"limited by {gains.design['limited_by']}")
     out.append(f"lambda_J = {gains.lambda_J:.6g} s^2 (shaped motor inertia lambda_J K, eq. 22)")
     for g in gains.groups:
         out.append(
@@ -178,7 +161,7 @@ def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
         hz = np.sort(np.abs(p) / (2.0 * np.pi))
         z = np.sort(-p.real / np.abs(p))
         out.append(
-            f"  {i + 1:>4} {'[' + ','.join(m.joints) + ']':<12} {m.M_Q:>10.4g} {m.open_loop_hz:>9.4g} "
+            f"  {i + 1:>4} {'[' + ','.join(m.joints) + ']':<12} {m.M_Q:>10.4g} {m.locked_hz:>9.4g} "
             f"{hz[0]:>10.4g}..{hz[-1]:<10.4g} {z[0]:>5.2f}..{z[-1]:<4.2f} "
             f"{m.k_P:>9.4g} {m.k_D:>9.4g} {m.k_T:>9.4g} {m.k_S:>10.4g}"
         )

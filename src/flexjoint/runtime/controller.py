@@ -27,7 +27,6 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
 from ..errors import ValidationError
-from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 
 __all__ = ["StateFeedbackController"]
@@ -125,16 +124,7 @@ class StateFeedbackController:
         qd = np.asarray(q_d, dtype=float)
         if qd.ndim != 2 or qd.shape[1] != self.n:
             raise ValidationError("q_d", f"shape (N, {self.n})", f"shape {qd.shape}")
-        rb = self.robot.rigid_body
-        if self.gravity_compensation and isinstance(rb, ConstantInertia):
-            g_d = rb.a[None, :] * np.sin(qd)  # vectorised g_i = a_i sin(q_i)
-        elif self.gravity_compensation:
-            # a reference rests most of the time: evaluate gravity once per run of equal rows
-            starts = np.flatnonzero(np.concatenate(([True], np.any(qd[1:] != qd[:-1], axis=1))))
-            g_rows = np.array([rb.gravity(qd[k]) for k in starts]).reshape(starts.size, self.n)
-            g_d = np.repeat(g_rows, np.diff(np.append(starts, qd.shape[0])), axis=0)
-        else:
-            g_d = np.zeros_like(qd)
+        g_d = self.robot.rigid_body.gravity_batch(qd) if self.gravity_compensation else np.zeros_like(qd)
         theta_d = qd + g_d @ self._Kc_inv.T
         ff = g_d @ self._KcKT_Kc_inv.T
         u0 = (theta_d @ self.gains.K_P.T + ff) @ self._TtA.T

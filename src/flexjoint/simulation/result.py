@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
+from .._json import jsonable
 from ..errors import ValidationError
 
 __all__ = ["SIGNALS", "SimulationResult", "load_result"]
@@ -108,8 +109,6 @@ class SimulationResult:
         return path
 
     def _meta(self) -> dict[str, Any]:
-        from ..reports.text import jsonable
-
         names = [name for name in SIGNALS if name in self.signals]
         return {"joints": list(self.joints), "signals": names, "metadata": jsonable(self.metadata)}
 

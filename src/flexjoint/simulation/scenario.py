@@ -44,7 +44,10 @@ class Scenario:
         The robot starts at rest at this link position [rad], its motors where the
         joint torques hold it against gravity (``K (theta - q) = g(q)``).
     events : dict
-        Scenario parameters (step time and size, ...) for the metrics and the record.
+        Scenario parameters for the metrics and the record. Every built-in scenario has
+        ``t_start`` [s], when it first acts (the step, the start of the motion, the
+        disturbance's onset: the metrics start there), and its own parameters (``amplitude``,
+        ``move_time``, ``t_off``, ``torque``, ``moves``, ...).
     """
 
     name: str
@@ -108,7 +111,7 @@ def step(
     def q_d(t: FloatArray) -> FloatArray:
         return q0[None, :] + (t[:, None] >= t_step) * amp[None, :]
 
-    return Scenario("step", float(duration), q_d, _zeros(robot.n), q0, {"t_step": t_step, "amplitude": amp})
+    return Scenario("step", float(duration), q_d, _zeros(robot.n), q0, {"t_start": t_step, "amplitude": amp})
 
 
 def trajectory(
@@ -132,7 +135,7 @@ def trajectory(
         blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
         return q0[None, :] + blend[:, None] * amp[None, :]
 
-    events = {"t_step": t_start, "amplitude": amp, "move_time": move_time}
+    events = {"t_start": t_start, "amplitude": amp, "move_time": move_time}
     return Scenario("trajectory", float(duration), q_d, _zeros(robot.n), q0, events)
 
 
@@ -157,22 +160,20 @@ def disturbance(
         on = (t >= t_on) & (t < t_off)
         return on[:, None] * tq[None, :]
 
-    return Scenario("disturbance", float(duration), q_d, tau_ext, q0, {"t_on": t_on, "t_off": t_off, "torque": tq})
+    events = {"t_start": t_on, "t_off": t_off, "torque": tq}
+    return Scenario("disturbance", float(duration), q_d, tau_ext, q0, events)
 
 
 def _default_waypoints(robot: FlexibleJointRobot, q0: FloatArray, amplitude: object | None) -> FloatArray:
     """``[q0, q0 + a s, q0 - a s, q0]`` with alternating signs ``s = (+1, -1, +1, ...)``.
 
-    ``a`` is ``amplitude`` [rad], or by default 0.3 times each joint's half range when
-    the rigid body has joint limits (0.1 rad otherwise).
+    ``a`` is ``amplitude`` [rad], or by default 0.3 times each joint's half range where
+    the rigid body limits the joint (0.1 rad where it does not).
     """
     if amplitude is None:
-        limits = getattr(robot.rigid_body, "joint_limits", None)
-        if limits is None:
-            a = np.full(robot.n, 0.1)
-        else:
-            lo, hi = limits()
-            a = 0.3 * 0.5 * (np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float))
+        lo, hi = robot.rigid_body.joint_limits()
+        limited = np.isfinite(lo) & np.isfinite(hi)
+        a = np.where(limited, 0.3 * 0.5 * (np.where(limited, hi, 0.0) - np.where(limited, lo, 0.0)), 0.1)
     else:
         a = _amplitudes(robot, amplitude, "amplitude")
     signs = np.where(np.arange(robot.n) % 2 == 0, 1.0, -1.0)
@@ -215,17 +216,7 @@ def point_to_point(
             raise ValidationError(
                 "waypoints", f"at least two finite positions [rad] of shape (k, {robot.n})", f"shape {W.shape}"
             )
-    limits = getattr(robot.rigid_body, "joint_limits", None)
-    if limits is not None:
-        lo, hi = limits()
-        bad = np.argwhere((W < lo) | (W > hi))
-        if bad.size:
-            w, j = (int(v) for v in bad[0])
-            raise ValidationError(
-                f"waypoints[{w}]",
-                f"joint {robot.joints[j]} within its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad",
-                f"{W[w, j]:.4g} rad",
-            )
+    robot.check_within_limits(W, "waypoints")
     moves = [[dwell + i * (move_time + dwell), dwell + i * (move_time + dwell) + move_time] for i in range(len(W) - 1)]
     total = moves[-1][1] + dwell if duration is None else float(duration)
     _check_duration(total)
@@ -236,7 +227,7 @@ def point_to_point(
         blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
         return W[seg] + blend[:, None] * (W[seg + 1] - W[seg])
 
-    events = {"t_step": dwell, "moves": moves, "waypoints": W, "move_time": move_time, "dwell": dwell}
+    events = {"t_start": dwell, "moves": moves, "waypoints": W, "move_time": move_time, "dwell": dwell}
     return Scenario("point_to_point", total, q_d, _zeros(robot.n), W[0].copy(), events)
 
 

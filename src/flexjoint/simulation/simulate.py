@@ -42,7 +42,6 @@ from .._checks import FloatArray
 from .._version import __version__
 from ..design.gains import Gains
 from ..errors import SimulationError, ValidationError
-from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
 from .result import SIGNALS, SimulationResult
@@ -182,8 +181,8 @@ def simulate(
     u0, theta_d = ctrl.offsets(q_d)
     signals = _run(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
-        sensors=sens, friction=friction and
-        compensation != "exact", observer_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
+        sensors=sens, friction=friction and compensation != "exact",
+        observer_bandwidth_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
         torque_limits=torque_limits, seed=seed, progress=progress,
     )  # fmt: skip
     signals = {"q_d": q_d, "theta_d": theta_d, **signals}
@@ -191,7 +190,7 @@ def simulate(
         "flexjoint_version": __version__,
         "model": robot.name,
         "controller": gains.method,
-        "design": gains.spec,
+        "design": gains.design,
         "lambda_J": gains.lambda_J,
         "scenario": {"name": scenario.name, "duration": scenario.duration, **scenario.events},
         "rate_hz": float(rate_hz),
@@ -209,7 +208,7 @@ def simulate(
 
 def _run(
     robot: FlexibleJointRobot,
-    G: FloatArray,
+    gain: FloatArray,
     u0: FloatArray,
     tau_ext: FloatArray,
     q_start: FloatArray,
@@ -218,12 +217,15 @@ def _run(
     substeps: int,
     sensors: Sensors,
     friction: bool,
-    observer_hz: float,
+    observer_bandwidth_hz: float,
     torque_limits: bool,
     seed: int,
     progress: Any = None,
 ) -> dict[str, FloatArray]:
-    """Run the compiled loop ``u_m = G y + u0[k]`` from rest at ``q_start``; return the plant's signals."""
+    """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals.
+
+    ``observer_bandwidth_hz`` 0 runs without the friction observer.
+    """
     rb = robot.rigid_body
     n = robot.n
     N = u0.shape[0]
@@ -239,65 +241,39 @@ def _run(
         else np.full(n, np.inf)
     )
     plant_friction = friction and not fr.is_zero()
-    alpha = 1.0 - np.exp(-2.0 * np.pi * sensors.derivative_cutoff_hz * dt)
-    L = 2.0 * np.pi * observer_hz
-    tjm_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
 
     from . import kernel
 
-    constant = isinstance(rb, ConstantInertia)
-    if isinstance(rb, ConstantInertia):
-        M_inv, a = np.linalg.inv(rb.M), rb.a.copy()
-    else:
-        M_inv, a = np.eye(n), np.zeros(n)  # replaced every period
-    P = kernel.pack_parameters(
-        robot.T, robot.K, robot.D, M_inv, a, robot.motors.inertia, fr.coulomb, fr.viscous, fr.load
-    )
-    W = np.zeros((kernel._ROWS, n))
-    S = np.zeros((kernel._S_ROWS, n))
-    B = np.zeros((kernel._B_ROWS, 4 * n))
-    rec_x = np.zeros((N, 4 * n))
-    rec_u = np.zeros((N, n))
-    rec_meas = np.zeros((N, 4 * n))
-    rec_fric = np.zeros((N, n))
-    rec_obs = np.zeros((N, n))
-    rec_stuck = np.zeros((N, n))
-    Jm = robot.motors.inertia.copy()
-
-    # the rigid body of a period: held in P (constant inertia), or evaluated at the start of each
-    # period and handed to the kernel with rb_update (the kernel copies it into P)
-    rb_M_inv, rb_bias, rb_G_q = np.eye(n), np.zeros(n), np.zeros((n, n))
-    args = (
-        not constant, dt, int(substeps), P, W, S, B, Jm, np.ascontiguousarray(fr.viscous),
-        float(fr.stick_velocity), plant_friction, np.ascontiguousarray(G), u0, tau_ext, limit, robot.K,
-        float(sensors.encoder_resolution), noise, float(alpha), sensors.derivative == "ideal", float(L), tjm_model,
-        rec_x, rec_u, rec_meas, rec_fric, rec_obs, rec_stuck,
+    # the rigid body: held in the kernel for the whole run (constant M, a sin(q) gravity), or
+    # evaluated at the start of each control period and handed to it (the kernel copies it in)
+    held = rb.constant_dynamics()
+    M_inv, a = (np.linalg.inv(held[0]), held[1].copy()) if held is not None else (np.eye(n), np.zeros(n))
+    data = kernel.pack(
+        T=robot.T, K=robot.K, D=robot.D, M_inv=M_inv, gravity_amplitude=a, motor_inertia=robot.motors.inertia,
+        coulomb=fr.coulomb, viscous=fr.viscous, load=fr.load, torque_limit=limit, gain=gain,
+        joint_torque_model=np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)]),
+        u0=u0, tau_ext=tau_ext, torque_noise=noise, dt=dt, substeps=int(substeps),
+        stick_velocity=float(fr.stick_velocity), friction=plant_friction,
+        encoder_resolution=float(sensors.encoder_resolution),
+        derivative_filter_coefficient=1.0 - np.exp(-2.0 * np.pi * sensors.derivative_cutoff_hz * dt),
+        ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
+        rigid_body_per_period=held is None,
     )  # fmt: skip
-    loop: Any = kernel.run_loop
-    link_terms = getattr(rb, "link_terms_views", None) or getattr(rb, "link_terms", None) or _link_terms_of(rb)
     q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
-    if not constant:
-        # one call per control period: skip numba's type dispatch after the first call (the
-        # arguments' types never change within a run), which costs several microseconds a call
-        first = link_terms(q, dq)
-        loop(x, 0, 0, *first, *args)
-        try:
-            sig = tuple(kernel.run_loop.typeof_pyval(v) for v in (x, 0, 0, *first, *args))
-            loop = kernel.run_loop.overloads[sig].entry_point  # type: ignore[attr-defined]
-        except (KeyError, AttributeError):  # pragma: no cover - keep the dispatcher
-            loop = kernel.run_loop
+    unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
+    loop = kernel.fast_entry(x, rb.period_terms(q, dq), data) if held is None else None
 
     chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
     done = 0
     while done < N:
         stop = min(N, done + chunk)
-        if constant:
-            reached = int(loop(x, done, stop, rb_M_inv, rb_bias, rb_G_q, *args))
+        if held is not None:
+            reached = kernel.run(x, done, stop, unused, data)
         else:
             # a configuration-dependent rigid body, evaluated once per control period
             reached = done
             for k in range(done, stop):
-                reached = loop(x, k, k + 1, *link_terms(q, dq), *args)
+                reached = kernel.run(x, k, k + 1, rb.period_terms(q, dq), data, loop)
                 if reached <= k:
                     break
         if reached < stop:
@@ -314,37 +290,21 @@ def _run(
             time=done * dt,
             state=_state_name(robot, bad),
         )
+    rec = kernel.records(data)
     T = robot.T
-    th_m, dth_m = rec_x[:, :n], rec_x[:, n : 2 * n]
-    q, dq = rec_x[:, 2 * n : 3 * n], rec_x[:, 3 * n :]
-    theta, dtheta = th_m @ T.T, dth_m @ T.T
-    return {
-        "q": q,
-        "dq": dq,
-        "theta_m": th_m,
-        "dtheta_m": dth_m,
-        "theta": theta,
-        "dtheta": dtheta,
-        "tau": (theta - q) @ robot.K.T,
-        "tau_ext": tau_ext,
-        "u_m": rec_u,
-        "tau_fric_m": rec_fric if plant_friction else np.zeros((N, n)),
-        "friction_estimate_m": rec_obs,
-        "theta_m_measured": rec_meas[:, :n],
-        "dtheta_m_estimated": rec_meas[:, n : 2 * n],
-        "tau_measured": rec_meas[:, 2 * n : 3 * n],
-        "dtau_estimated": rec_meas[:, 3 * n :],
-        "stuck": rec_stuck,
-    }
-
-
-def _link_terms_of(rb: Any) -> Any:
-    """``(M^-1, C dq + g, dg/dq)`` from the plain :class:`~flexjoint.model.rigid.RigidBody` protocol."""
-
-    def terms(q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return np.linalg.inv(rb.mass_matrix(q)), rb.nonlinear_effects(q, dq) + rb.gravity(q), rb.gravity_jacobian(q)
-
-    return terms
+    theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
+    signals = dict(rec)
+    signals.update(
+        {
+            "theta": theta,
+            "dtheta": dtheta,
+            "tau": (theta - rec["q"]) @ robot.K.T,
+            "tau_ext": tau_ext,
+        }
+    )
+    if not plant_friction:
+        signals["tau_fric_m"] = np.zeros((N, n))
+    return signals
 
 
 def simulate_open_loop(
@@ -378,7 +338,7 @@ def simulate_open_loop(
     dt = 1.0 / float(rate_hz)
     signals = _run(
         robot, np.zeros((n, 4 * n)), u, ext, np.zeros(n), dt, substeps=substeps, sensors=sens,
-        friction=friction, observer_hz=0.0, torque_limits=torque_limits, seed=seed,
+        friction=friction, observer_bandwidth_hz=0.0, torque_limits=torque_limits, seed=seed,
     )  # fmt: skip
     signals["q_d"] = np.zeros((N, n))
     signals["theta_d"] = np.zeros((N, n))

@@ -2,7 +2,7 @@
 
 from .certificate import Certificate, certify
 from .certified import CertifiedDesign, certified_design
-from .conditions import Condition, matrix_conditions, siso_conditions
+from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues, closed_loop_matrix
 from .lipschitz import LipschitzResult, gravity_lipschitz
@@ -12,6 +12,7 @@ __all__ = [
     "Certificate",
     "CertifiedDesign",
     "Condition",
+    "ConditionKind",
     "EffectiveLoop",
     "LipschitzResult",
     "LyapunovFunction",

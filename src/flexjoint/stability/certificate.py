@@ -29,11 +29,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._checks import FloatArray, as_vector
+from .._json import jsonable
 from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
-from ..reports.text import jsonable
-from .conditions import Condition, exactness_margin, matrix_conditions
+from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
 from .effective import effective_loop
 from .linear import closed_loop_eigenvalues
 from .lipschitz import LipschitzResult, gravity_lipschitz
@@ -78,7 +78,7 @@ class Certificate:
     @property
     def extended_certified(self) -> bool:
         """The Lyapunov conditions hold on the effective loop, whatever the controller's model."""
-        return all(c.holds for c in self.conditions if c.equation != _MODEL_EQ)
+        return all(c.holds for c in self.conditions if c.kind is not ConditionKind.MODEL_MATCH)
 
     @property
     def locally_stable(self) -> bool:
@@ -130,6 +130,7 @@ class Certificate:
                 "conditions": [
                     {
                         "name": c.name,
+                        "kind": c.kind.value,
                         "equation": c.equation,
                         "group": list(c.group),
                         "margin": c.margin,
@@ -198,11 +199,12 @@ def certify(
             exactness_margin(mismatch, _MODEL_TOL),
             "1 when the models match (relative 1e-9), else minus the relative mismatch",
             robot.joints,
+            ConditionKind.MODEL_MATCH,
         )
     ]
     for g in robot.groups:
         conditions.extend(matrix_conditions(loop, lip.alpha, g.indices, g.joints))
-    symmetric = all(c.holds for c in conditions if c.equation == "48" and "symmetric" in c.name)
+    symmetric = all(c.holds for c in conditions if c.kind.is_symmetry)
     notes: list[str] = []
     if not conditions[0].holds:
         notes.append(
@@ -226,6 +228,7 @@ def certify(
             exactness_margin(rel, _MODEL_TOL),
             "1 when theta_d matches (relative 1e-9), else minus the relative offset (the rest position moves)",
             robot.joints,
+            ConditionKind.REST_POSITION,
         )
     )
     if not conditions[-1].holds:

@@ -23,7 +23,6 @@ from ..design.gains import Gains
 from ..design.state_feedback import design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
-from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot
 from .certificate import Certificate, certify
 from .lipschitz import LipschitzResult, gravity_lipschitz
@@ -83,7 +82,7 @@ def certified_design(
     if not (np.isfinite(margin) and 0.0 <= margin < 1.0):
         raise DesignError("margin", "a margin in [0, 1)", repr(margin))
     # the design configuration: q, or each group's worst case (then the analysis is at rest at q = 0)
-    qv = None if q is None and not isinstance(robot.rigid_body, ConstantInertia) else design_configuration(robot, q)
+    qv = None if q is None and not robot.rigid_body.constant_inertia else design_configuration(robot, q)
     q_d = np.zeros(robot.n) if qv is None else qv
     lip = gravity_lipschitz(robot.rigid_body) if alpha is None else LipschitzResult(float(alpha), None, "user")
     fn = design_mimo if method == "mimo" else design_siso
@@ -92,7 +91,7 @@ def certified_design(
     else:
         blocks = [(robot.J[i : i + 1, i : i + 1], robot.K[i : i + 1, i : i + 1]) for i in range(robot.n)]
     lam_max = default_lambda_J(blocks, fraction=1.0)
-    f0 = [m.open_loop_hz for m in fn(robot, q=qv).modes]  # each mode's locked frequency, as designed
+    f0 = [m.locked_hz for m in fn(robot, q=qv).modes]  # each mode's locked frequency, as designed
     evaluated = 0
 
     def evaluate(s: float, zeta: float, lam: float) -> tuple[Gains, Certificate] | None:
@@ -151,7 +150,7 @@ def certified_design(
         worst = min(beyond[1].conditions, key=lambda c: c.margin)
         where = ", ".join(worst.group)
         limited = f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
-    spec = dict(g_best.spec)
-    spec.update({"certified": True, "speed_factor": s_best, "margin": margin, "limited_by": limited})
-    g_best = replace(g_best, spec=spec)
+    design = dict(g_best.design)
+    design.update({"certified": True, "speed_factor": s_best, "margin": margin, "limited_by": limited})
+    g_best = replace(g_best, design=design)
     return CertifiedDesign(g_best, c_best, s_best, zeta_best, g_best.lambda_J, limited, evaluated)

@@ -38,6 +38,7 @@ matrix has no positive headroom at all). Symmetry reports
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,10 +46,48 @@ import numpy as np
 from .._checks import FloatArray
 from .effective import EffectiveLoop
 
-__all__ = ["SYMMETRY_TOL", "Condition", "exactness_margin", "matrix_conditions", "pd_margin", "siso_conditions"]
+__all__ = [
+    "SYMMETRY_TOL",
+    "Condition",
+    "ConditionKind",
+    "exactness_margin",
+    "matrix_conditions",
+    "pd_margin",
+    "siso_conditions",
+]
 
 #: Relative asymmetry ``||S - S^T||_F / ||S||_F`` accepted as symmetric.
 SYMMETRY_TOL = 1e-8
+
+
+class ConditionKind(str, enum.Enum):
+    """Which condition of the proof a :class:`Condition` is: the certificate decides by kind, never by text."""
+
+    #: eq. 22, 36: the controller runs with the plant's ``K, D, J`` (the paper's proof applies).
+    MODEL_MATCH = "model_match"
+    #: eq. 48: ``W B`` symmetric (the motor kinetic energy of ``V``).
+    KINETIC_SYMMETRIC = "kinetic_symmetric"
+    #: eq. 48: ``W K_P`` symmetric (the controller potential of ``V``).
+    POTENTIAL_SYMMETRIC = "potential_symmetric"
+    #: eq. 43, 48: ``W B > 0``.
+    KINETIC_POSITIVE = "kinetic_positive"
+    #: eq. 42, 48: ``W K_P > 0``.
+    POTENTIAL_POSITIVE = "potential_positive"
+    #: eq. 44: ``K > alpha I``.
+    JOINT_STIFFNESS = "joint_stiffness"
+    #: eq. 45, 52: the Hessian of ``V_1`` positive definite.
+    V_POSITIVE = "v_positive"
+    #: eq. 45, 53, 54: ``alpha I < K (K + K_T + K_P)^-1 K_P``.
+    CONTROLLED_STIFFNESS = "controlled_stiffness"
+    #: eq. 46, 60-64: ``-dV/dt`` positive definite.
+    DAMPING = "damping"
+    #: eq. 39: the controller's ``theta_d`` with the plant's ``K``.
+    REST_POSITION = "rest_position"
+
+    @property
+    def is_symmetry(self) -> bool:
+        """True for the two symmetry conditions of eq. 48 (without them ``V`` is no energy function)."""
+        return self in (ConditionKind.KINETIC_SYMMETRIC, ConditionKind.POTENTIAL_SYMMETRIC)
 
 
 @dataclass(frozen=True)
@@ -67,6 +106,8 @@ class Condition:
     meaning : str
     group : tuple of str
         The joints of the group it is about.
+    kind : ConditionKind
+        Which condition it is.
     """
 
     name: str
@@ -75,6 +116,7 @@ class Condition:
     margin: float
     meaning: str
     group: tuple[str, ...]
+    kind: ConditionKind
 
 
 def _sym(S: FloatArray) -> FloatArray:
@@ -128,27 +170,46 @@ def matrix_conditions(
     single = k == 1
     out: list[Condition] = []
 
-    def add(name: str, eq_single: str, eq_group: str, margin: float, meaning: str, holds: bool | None = None) -> None:
+    def add(
+        kind: ConditionKind,
+        name: str,
+        eq_single: str,
+        eq_group: str,
+        margin: float,
+        meaning: str,
+        holds: bool | None = None,
+    ) -> None:
         ok = margin > 0.0 if holds is None else holds
-        out.append(Condition(name, eq_single if single else eq_group, bool(ok), float(margin), meaning, joints))
+        out.append(Condition(name, eq_single if single else eq_group, bool(ok), float(margin), meaning, joints, kind))
 
-    for name, S in (("W B symmetric (motor kinetic energy)", WB), ("W K_P symmetric (controller potential)", P)):
+    Kind = ConditionKind
+    for kind, name, S in (
+        (Kind.KINETIC_SYMMETRIC, "W B symmetric (motor kinetic energy)", WB),
+        (Kind.POTENTIAL_SYMMETRIC, "W K_P symmetric (controller potential)", P),
+    ):
         asym = _asymmetry(S)
-        add(name, "48", "48", exactness_margin(asym, SYMMETRY_TOL), _SYM, asym <= SYMMETRY_TOL)
-    add("W B positive definite (motor kinetic energy)", "43", "43, 48", pd_margin(WB), _PD)
-    add("W K_P positive definite (controller potential)", "42", "48", pd_margin(P), _PD)
+        add(kind, name, "48", "48", exactness_margin(asym, SYMMETRY_TOL), _SYM, asym <= SYMMETRY_TOL)
+    add(Kind.KINETIC_POSITIVE, "W B positive definite (motor kinetic energy)", "43", "43, 48", pd_margin(WB), _PD)
+    add(Kind.POTENTIAL_POSITIVE, "W K_P positive definite (controller potential)", "42", "48", pd_margin(P), _PD)
     _, m44 = _headroom(alpha, K)
-    add("joint stiffness holds the robot against gravity, K > alpha I", "44", "44", m44, _HEAD)
+    add(Kind.JOINT_STIFFNESS, "joint stiffness holds the robot against gravity, K > alpha I", "44", "44", m44, _HEAD)
     Ps = _sym(P)
     H_V = np.block([[K + Ps, -K], [-K, K - alpha * eye]])
-    add("V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), _PD)
+    add(Kind.V_POSITIVE, "V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), _PD)
     S54 = K - K @ np.linalg.solve(K + Ps, K)  # = K (K + K_T + K_P)^-1 K_P for symmetric P
     _, m54 = _headroom(alpha, S54)
-    add("controlled stiffness holds the robot, alpha I < K (K + K_T + K_P)^-1 K_P", "45", "53, 54", m54, _HEAD)
+    add(
+        Kind.CONTROLLED_STIFFNESS,
+        "controlled stiffness holds the robot, alpha I < K (K + K_T + K_P)^-1 K_P",
+        "45",
+        "53, 54",
+        m54,
+        _HEAD,
+    )
     X = W @ (K_D + K_S + D)
     Y = W @ (K_S + D) + D
     H_dV = np.block([[_sym(X), -0.5 * Y], [-0.5 * Y.T, _sym(D)]])
-    add("-dV/dt positive definite (enough damping)", "46", "60-64", pd_margin(H_dV), _PD)
+    add(Kind.DAMPING, "-dV/dt positive definite (enough damping)", "46", "60-64", pd_margin(H_dV), _PD)
     return out
 
 

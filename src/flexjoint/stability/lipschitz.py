@@ -2,8 +2,9 @@
 
 ``||g(q1) - g(q2)|| <= alpha ||q1 - q2||``. On a box of joint ranges (convex), the
 smallest such ``alpha`` is the largest spectral norm of the gravity Jacobian
-``dg/dq`` over the box. For :class:`~flexjoint.model.rigid.ConstantInertia` it is
-exactly ``max |a_i|``. Otherwise it is found by sampling the box (seeded,
+``dg/dq`` over the box. Where the rigid body knows it in closed form
+(:meth:`~flexjoint.model.rigid.RigidBody.exact_gravity_lipschitz`: ``max |a_i|`` for
+:class:`~flexjoint.model.rigid.ConstantInertia`) that value is taken. Otherwise it is found by sampling the box (seeded,
 uniform) and refining the best samples by a bounded local maximisation
 (L-BFGS-B on ``-||dg/dq||_2``); the result says how it was found.
 """
@@ -17,7 +18,7 @@ import scipy.optimize
 
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
-from ..model.rigid import ConstantInertia, RigidBody
+from ..model.rigid import RigidBody
 
 __all__ = ["LipschitzResult", "gravity_lipschitz"]
 
@@ -59,8 +60,8 @@ def gravity_lipschitz(
 ) -> LipschitzResult:
     """``alpha`` of eq. 12 over the joint ranges ``[lower, upper]`` [rad].
 
-    Default ranges: the rigid body's own joint limits when it has them (a URDF's),
-    else ``[-pi, pi]``.
+    Default ranges: the rigid body's :meth:`~flexjoint.model.rigid.RigidBody.joint_ranges`
+    (its joint limits, ``[-pi, pi]`` where a joint has none).
 
     Parameters
     ----------
@@ -76,21 +77,12 @@ def gravity_lipschitz(
         Seed of the sampling.
     """
     n = rigid_body.n
-    if isinstance(rigid_body, ConstantInertia):
-        return LipschitzResult(rigid_body.lipschitz_constant(), np.zeros(n), "exact", 0)
-    lim = rigid_body.joint_limits() if hasattr(rigid_body, "joint_limits") else None  # e.g. a URDF's limits
-    if lower is not None:
-        lo = as_vector(lower, "lower", n)
-    elif lim is not None:
-        lo = np.where(np.isfinite(lim[0]), lim[0], -np.pi)
-    else:
-        lo = -np.pi * np.ones(n)
-    if upper is not None:
-        hi = as_vector(upper, "upper", n)
-    elif lim is not None:
-        hi = np.where(np.isfinite(lim[1]), lim[1], np.pi)
-    else:
-        hi = np.pi * np.ones(n)
+    exact = rigid_body.exact_gravity_lipschitz()
+    if exact is not None:
+        return LipschitzResult(float(exact), np.zeros(n), "exact", 0)
+    box_lo, box_hi = rigid_body.joint_ranges()  # the limits, [-pi, pi] where a joint has none
+    lo = box_lo if lower is None else as_vector(lower, "lower", n)
+    hi = box_hi if upper is None else as_vector(upper, "upper", n)
     if np.any(hi < lo):
         raise ValidationError("upper", "upper >= lower for every joint", f"{hi.tolist()} < {lo.tolist()}")
     if samples < 1:

@@ -5,21 +5,26 @@ for the whole nonlinear robot. Criterion here: the configuration over the joint
 ranges that maximises the largest eigenvalue of the group's inertia block ``M_i(q)``
 (the heaviest direction: its mode is the slowest, and a design at the largest inertia
 keeps the shaped stiffness and damping conditions where the inertia is smaller).
-Found by seeded uniform sampling of the joint ranges and bounded local refinement
-(L-BFGS-B) of the best samples.
+Found by seeded uniform sampling of the joint ranges
+(:meth:`~flexjoint.model.rigid.RigidBody.joint_ranges`) and bounded local refinement
+(L-BFGS-B) of the best samples. The robot computes it once per group, on first use
+(:attr:`~flexjoint.model.robot.FlexibleJointRobot.worst_case`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.optimize
 
 from .._checks import FloatArray
-from ..model.robot import FlexibleJointRobot
 
-__all__ = ["WorstCase", "joint_ranges", "worst_case_configuration"]
+if TYPE_CHECKING:  # the robot holds its worst cases (FlexibleJointRobot.worst_case): no import at run time
+    from .robot import FlexibleJointRobot
+
+__all__ = ["WorstCase", "worst_case_configuration"]
 
 
 @dataclass(frozen=True)
@@ -42,23 +47,12 @@ class WorstCase:
     samples: int
 
 
-def joint_ranges(robot: FlexibleJointRobot) -> tuple[FloatArray, FloatArray]:
-    """The joint ranges [rad]: the rigid body's limits when it has them, else ``[-pi, pi]``."""
-    rb = robot.rigid_body
-    if hasattr(rb, "joint_limits"):
-        lo, hi = rb.joint_limits()
-        lo = np.where(np.isfinite(lo), lo, -np.pi)
-        hi = np.where(np.isfinite(hi), hi, np.pi)
-        return np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    return -np.pi * np.ones(robot.n), np.pi * np.ones(robot.n)
-
-
 def worst_case_configuration(
     robot: FlexibleJointRobot, group: int, *, samples: int = 1000, refine: int = 3, seed: int = 0
 ) -> WorstCase:
     """The configuration maximising ``lambda_max(M_i(q))`` for group ``group`` (module doc)."""
     ix = np.ix_(robot.groups[group].indices, robot.groups[group].indices)
-    lo, hi = joint_ranges(robot)
+    lo, hi = robot.rigid_body.joint_ranges()
     rng = np.random.default_rng(seed)
     Q = lo + (hi - lo) * rng.random((samples, robot.n))
 

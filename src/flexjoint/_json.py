@@ -1,0 +1,34 @@
+"""Conversion to plain JSON types: a leaf helper that every layer may use."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["jsonable"]
+
+
+def jsonable(x: Any) -> Any:
+    """Convert numpy arrays and scalars (also nested in dicts and lists) to plain JSON types.
+
+    Examples
+    --------
+    >>> jsonable({"K": np.eye(2), "n": np.int64(2), "ok": np.bool_(True)})
+    {'K': [[1.0, 0.0], [0.0, 1.0]], 'n': 2, 'ok': True}
+    """
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, complex):
+        return {"re": x.real, "im": x.imag}
+    return x
