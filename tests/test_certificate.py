@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.errors import DesignError, ValidationError
-from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, RigidBody, load_model, make_group
+from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import (
     LipschitzResult,
@@ -28,6 +28,7 @@ from flexjoint.stability import (
     gravity_lipschitz,
 )
 from random_matrices import random_robot
+from two_link_arm import TwoLinkArmWithJacobian
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -175,43 +176,20 @@ def test_certified_implies_locally_stable_on_random_robots(seed: int) -> None:
 
 
 # ------------------------------------------------------------------ alpha
-class OffsetPendulum(RigidBody):
-    """Two links in a vertical plane, link 2's centre of mass off its axis by ``phi`` (RigidBody protocol).
+def OffsetPendulum(c1: float, c2: float, phi: float) -> TwoLinkArmWithJacobian:
+    """Two links in a vertical plane, link 2's centre of mass off its axis by ``phi``: a user's rigid body.
 
     ``U_g = c1 (1 - cos q1) + c2 (1 - cos(q1 + q2 + phi))``.
     """
-
-    n = 2
-
-    def __init__(self, c1: float, c2: float, phi: float) -> None:
-        self.c1, self.c2, self.phi = c1, c2, phi
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        c = np.cos(q[1])
-        return np.array([[1.0 + 0.3 * c, 0.15 + 0.15 * c], [0.15 + 0.15 * c, 0.15]])
-
-    def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        h = 0.15 * np.sin(q[1])
-        return np.array([-h * (2 * dq[0] * dq[1] + dq[1] ** 2), h * dq[0] ** 2])
-
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        s = self.c2 * np.sin(q[0] + q[1] + self.phi)
-        return np.array([self.c1 * np.sin(q[0]) + s, s])
-
-    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
-        c = self.c2 * np.cos(q[0] + q[1] + self.phi)
-        return np.array([[self.c1 * np.cos(q[0]) + c, c], [c, c]])
-
-    def potential_energy(self, q: np.ndarray) -> float:
-        return float(self.c1 * (1 - np.cos(q[0])) + self.c2 * (1 - np.cos(q[0] + q[1] + self.phi)))
+    return TwoLinkArmWithJacobian(a=1.0, b=0.15, c=0.15, g1=c1, g2=c2, phi=phi)
 
 
-def grid_max_jacobian_norm(body: OffsetPendulum, points: int = 721) -> float:
+def grid_max_jacobian_norm(body: TwoLinkArmWithJacobian, points: int = 721) -> float:
     """Largest ``||dg/dq||_2`` on a dense grid of ``[-pi, pi]^2`` (closed form for symmetric 2 x 2)."""
     t = np.linspace(-np.pi, np.pi, points)
     q1, q2 = np.meshgrid(t, t, indexing="ij")
-    c = body.c2 * np.cos(q1 + q2 + body.phi)
-    a, b, d = body.c1 * np.cos(q1) + c, c, c
+    c = body.g2 * np.cos(q1 + q2 + body.phi)
+    a, b, d = body.g1 * np.cos(q1) + c, c, c
     norm = np.abs(0.5 * (a + d)) + np.sqrt((0.5 * (a - d)) ** 2 + b**2)
     return float(norm.max())
 

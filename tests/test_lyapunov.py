@@ -25,10 +25,11 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from flexjoint.design.state_feedback import design_mimo, design_siso
-from flexjoint.model import FlexibleJointRobot, RigidBody, load_model, make_group
+from flexjoint.model import FlexibleJointRobot, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
 from random_matrices import random_robot
+from two_link_arm import TwoLinkArmWithJacobian
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
@@ -123,43 +124,11 @@ def perturbed(rng: np.random.Generator, x_eq: np.ndarray, pos: float = 0.2, vel:
     return x_eq + d
 
 
-class TwoLinkPendulum(RigidBody):
-    """Planar two-link arm in a vertical plane, ``q = 0`` hanging (the RigidBody protocol).
-
-    ``M(q) = [[a + 2 b cos q2, c + b cos q2], [c + b cos q2, c]]``, Christoffel Coriolis terms,
-    ``U_g = g1 (1 - cos q1) + g2 (1 - cos(q1 + q2))``.
-    """
-
-    n = 2
-
-    def __init__(self, a: float = 0.9, b: float = 0.12, c: float = 0.15, g1: float = 15.0, g2: float = 4.0) -> None:
-        self.a, self.b, self.c, self.g1, self.g2 = a, b, c, g1, g2
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        c2 = np.cos(q[1])
-        return np.array([[self.a + 2 * self.b * c2, self.c + self.b * c2], [self.c + self.b * c2, self.c]])
-
-    def nonlinear_effects(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        h = self.b * np.sin(q[1])
-        return np.array([-h * (2 * dq[0] * dq[1] + dq[1] ** 2), h * dq[0] ** 2])
-
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        s12 = self.g2 * np.sin(q[0] + q[1])
-        return np.array([self.g1 * np.sin(q[0]) + s12, s12])
-
-    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
-        c12 = self.g2 * np.cos(q[0] + q[1])
-        return np.array([[self.g1 * np.cos(q[0]) + c12, c12], [c12, c12]])
-
-    def potential_energy(self, q: np.ndarray) -> float:
-        return float(self.g1 * (1 - np.cos(q[0])) + self.g2 * (1 - np.cos(q[0] + q[1])))
-
-
 def pendulum_robot() -> FlexibleJointRobot:
     tb = load_model("testbed-45")
     g = tb.groups[0]
     group = make_group(list(g.joints), tb.joints, g.stiffness, g.damping, "differential")
-    return FlexibleJointRobot("pendulum", tb.joints, (group,), tb.motors, TwoLinkPendulum())
+    return FlexibleJointRobot("pendulum", tb.joints, (group,), tb.motors, TwoLinkArmWithJacobian())
 
 
 # ---------------------------------------------------------------- V > 0

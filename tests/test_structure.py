@@ -1,0 +1,189 @@
+"""The package's structure: layers that import only downwards, no import cycles, one rigid-body interface.
+
+Read from the source with :mod:`ast` (nothing is imported), so that a lazy import
+inside a function counts as much as one at the top; imports under
+``if TYPE_CHECKING:`` are for the type checker only and do not count.
+
+The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
+``_checks``, ``_json``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
+``simulation``, ``identification``, ``reports``, ``cli``, and the package's own
+``__init__`` that exports the public API.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "src" / "flexjoint"
+
+#: Layer of each top-level part of the package, bottom (0) to top.
+LAYERS: dict[str, int] = {
+    "errors": 0,
+    "_checks": 0,
+    "_json": 0,
+    "_version": 0,
+    "model": 1,
+    "design": 2,
+    "stability": 3,
+    "runtime": 4,
+    "simulation": 5,
+    "identification": 6,
+    "reports": 7,
+    "cli": 8,
+    "__init__": 9,
+}
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__" and len(parts) > 1:
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    t = node.test
+    return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
+        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
+    )
+
+
+def _runtime_imports(tree: ast.AST) -> list[ast.Import | ast.ImportFrom]:
+    out: list[ast.Import | ast.ImportFrom] = []
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and _is_type_checking(node):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            out.append(node)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return out
+
+
+def imports_of(path: Path) -> set[str]:
+    """The ``flexjoint`` modules a source file imports at run time (absolute names)."""
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in _runtime_imports(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names if a.name.split(".")[0] == "flexjoint")
+            continue
+        if node.level:
+            base = package.split(".")
+            base = base[: len(base) - (node.level - 1)]
+            target = ".".join(base + ([node.module] if node.module else []))
+        else:
+            target = node.module or ""
+        if target.split(".")[0] != "flexjoint":
+            continue
+        for alias in node.names:  # `from . import kernel` imports a module, `from .x import y` a name of x
+            sub = f"{target}.{alias.name}"
+            found.add(sub if (PACKAGE.parent / Path(*sub.split("."))).with_suffix(".py").exists() else target)
+    return found
+
+
+def all_modules() -> dict[str, set[str]]:
+    return {module_name(p): imports_of(p) for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def layer(module: str) -> int:
+    parts = module.split(".")
+    return LAYERS["__init__"] if len(parts) == 1 else LAYERS[parts[1]]
+
+
+def test_every_part_of_the_package_has_a_layer() -> None:
+    parts = {p.stem if p.is_file() else p.name for p in PACKAGE.iterdir() if p.suffix == ".py" or p.is_dir()}
+    parts -= {"__pycache__", "library"}
+    assert parts <= set(LAYERS), f"new parts without a layer: {sorted(parts - set(LAYERS))}"
+
+
+def test_no_module_imports_from_a_layer_above() -> None:
+    upward = [
+        f"{m} (layer {layer(m)}) imports {i} (layer {layer(i)})"
+        for m, imported in all_modules().items()
+        for i in sorted(imported)
+        if layer(i) > layer(m)
+    ]
+    assert not upward, "\n".join(upward)
+
+
+def test_there_is_no_import_cycle() -> None:
+    graph = all_modules()
+    # Tarjan's strongly connected components; a component of more than one module is a cycle
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    cycles: list[list[str]] = []
+
+    def connect(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph.get(v, set()):
+            if w not in graph:
+                continue
+            if w not in index:
+                connect(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1 or v in graph.get(v, set()):
+                cycles.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            connect(v)
+    assert not cycles, f"import cycles: {cycles}"
+
+
+def test_the_checker_sees_lazy_upward_imports_and_cycles(tmp_path: Path) -> None:
+    """The check itself: a lazy import inside a function counts; one under TYPE_CHECKING does not."""
+    src = tmp_path / "flexjoint" / "design"
+    src.mkdir(parents=True)
+    f = src / "thing.py"
+    f.write_text(
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from ..reports.text import x\n"
+        "def f():\n    from ..stability.certified import certified_design\n"
+        "from . import other\n"
+    )
+    (src / "other.py").write_text("")
+    global PACKAGE
+    saved, PACKAGE = PACKAGE, tmp_path / "flexjoint"
+    try:
+        assert imports_of(f) == {"flexjoint.stability.certified", "flexjoint.design.other"}
+    finally:
+        PACKAGE = saved
+
+
+# ----------------------------------------------------------- the rigid-body interface
+_CONCRETE = re.compile(r"isinstance\([^)]*\b(ConstantInertia|PinocchioModel)\b")
+_PROBE = re.compile(r"\b(getattr|hasattr)\(\s*(rb|rigid_body|[\w.]*rigid_body)\b")
+
+
+@pytest.mark.parametrize("path", sorted(p for p in PACKAGE.rglob("*.py") if "model" not in p.relative_to(PACKAGE).parts))
+def test_no_concrete_rigid_body_checks_outside_the_model(path: Path) -> None:
+    """Outside ``flexjoint.model`` a rigid body is used only through :class:`~flexjoint.model.RigidBody`."""
+    text = path.read_text(encoding="utf-8")
+    assert not _CONCRETE.search(text), f"{path.name}: isinstance on a concrete rigid-body class"
+    assert not _PROBE.search(text), f"{path.name}: getattr/hasattr probing of a rigid body"
