@@ -181,7 +181,10 @@ _CONCRETE = re.compile(r"isinstance\([^)]*\b(ConstantInertia|PinocchioModel)\b")
 _PROBE = re.compile(r"\b(getattr|hasattr)\(\s*(rb|rigid_body|[\w.]*rigid_body)\b")
 
 
-@pytest.mark.parametrize("path", sorted(p for p in PACKAGE.rglob("*.py") if "model" not in p.relative_to(PACKAGE).parts))
+OUTSIDE_MODEL = sorted(p for p in PACKAGE.rglob("*.py") if "model" not in p.relative_to(PACKAGE).parts)
+
+
+@pytest.mark.parametrize("path", OUTSIDE_MODEL, ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_no_concrete_rigid_body_checks_outside_the_model(path: Path) -> None:
     """Outside ``flexjoint.model`` a rigid body is used only through :class:`~flexjoint.model.RigidBody`."""
     text = path.read_text(encoding="utf-8")

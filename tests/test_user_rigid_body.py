@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from two_link_arm import TwoLinkArm, TwoLinkArmWithJacobian
 
 import flexjoint as fj
 from flexjoint.model import FlexibleJointRobot, RigidBody, make_group
 from flexjoint.reports.text import model_summary
+from two_link_arm import TwoLinkArm, TwoLinkArmWithJacobian
 
 LIMITS = ([-1.5, -2.0], [1.5, 2.0])
 
@@ -126,7 +126,7 @@ def test_simulation_converges_to_the_reference(robot: FlexibleJointRobot) -> Non
     sc = fj.step(robot, amplitude=[0.05, -0.05], t_step=0.05, duration=1.5, q_start=q0)
     res = fj.simulate(robot, gains, sc, sensors=fj.Sensors.ideal(), friction=False)
     np.testing.assert_allclose(res.q[0], q0, atol=1e-12)  # starts at rest where asked
-    np.testing.assert_allclose(res.q[-1], q0 + [0.05, -0.05], atol=2e-4)
+    np.testing.assert_allclose(res.q[-1], q0 + np.array([0.05, -0.05]), atol=2e-4)
     assert np.all(np.abs(res.dq[-1]) < 1e-2)
 
 
