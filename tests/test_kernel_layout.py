@@ -1,0 +1,112 @@
+"""The compiled kernel's inputs: one named layout, packed in one place, read back the same.
+
+:func:`flexjoint.simulation.kernel.pack` is the only writer of the layout and
+:func:`~flexjoint.simulation.kernel.unpack` / :func:`~flexjoint.simulation.kernel.records`
+read it; the compiled loop uses the same named slots. These tests check that every
+input comes back where it was put, that no two slots overlap, and that the compiled
+loop reads the slots the packer wrote (one period against the model equations).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.simulation import kernel
+
+
+def random_inputs(n: int, N: int, seed: int) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+
+    def mat(cols: int = 1) -> np.ndarray:
+        return rng.normal(size=(n, cols * n))
+
+    def vec() -> np.ndarray:
+        return rng.uniform(0.5, 2.0, n)
+
+    return {
+        "T": mat(), "K": mat(), "D": mat(), "M_inv": mat(), "gravity_amplitude": vec(), "motor_inertia": vec(),
+        "coulomb": vec(), "viscous": vec(), "load": vec(), "torque_limit": vec(), "gain": mat(4),
+        "joint_torque_model": mat(2), "u0": rng.normal(size=(N, n)), "tau_ext": rng.normal(size=(N, n)),
+        "torque_noise": rng.normal(size=(N, n)), "dt": 1.0 / 3000.0, "substeps": 3, "stick_velocity": 1e-3,
+        "friction": True, "encoder_resolution": 3e-6, "derivative_filter_coefficient": 0.87,
+        "ideal_derivatives": False, "observer_bandwidth": 125.0, "rigid_body_per_period": True,
+    }  # fmt: skip
+
+
+@pytest.mark.parametrize(("n", "N", "seed"), [(1, 5, 0), (2, 7, 1), (7, 3, 2)])
+def test_pack_then_unpack_gives_every_input_back(n: int, N: int, seed: int) -> None:
+    given = random_inputs(n, N, seed)
+    data = kernel.pack(**given)
+    back = kernel.unpack(data)
+    for name, value in given.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(back[name], value, err_msg=name)
+        else:
+            assert back[name] == value and type(back[name]) is type(value), name
+    np.testing.assert_array_equal(back["motor_inertia_inv"], 1.0 / given["motor_inertia"])
+    # the rigid body's per-period slots start empty
+    assert not np.any(back["G_q"]) and not np.any(back["bias"]) and not np.any(back["q_ref"])
+    assert data.REC.shape == (kernel.REC_END, N, n) and not np.any(data.REC)
+    recs = kernel.records(data)
+    assert set(recs) == set(kernel.RECORDS) and all(r.shape == (N, n) for r in recs.values())
+
+
+def test_the_slots_tile_the_arrays_without_overlap() -> None:
+    n = 3
+    cols = [c for first, width in kernel.BLOCKS.values() for c in range(n * first, n * (first + width))]
+    cols += [n * kernel.BLOCK_END + v for v in kernel.VECTORS.values()]
+    assert sorted(cols) == list(range(n * kernel.BLOCK_END + kernel.VECTOR_END))
+    tables = ((kernel.SETTINGS, kernel.CF_END), (kernel.SERIES, kernel.IN_END), (kernel.RECORDS, kernel.REC_END))
+    for table, end in tables:
+        assert sorted(table.values()) == list(range(end))
+    # the signals of a simulation are the records, named alike (plus what simulate derives from them)
+    assert set(kernel.RECORDS) <= set(fj.simulation.SIGNALS)
+
+
+def test_the_compiled_loop_reads_the_packed_slots() -> None:
+    """One control period with ideal sensors, no friction and one RK4 substep, against the equations
+    written out here with the same inputs: the command (gain, u0, saturation) and the plant step."""
+    tb = fj.load_model("testbed-45")
+    n, dt = tb.n, 1.0 / 3000.0
+    M, a = tb.rigid_body.constant_dynamics()  # type: ignore[misc]
+    rng = np.random.default_rng(7)
+    gain = rng.normal(size=(n, 4 * n)) * 10.0
+    u0, ext = rng.normal(size=(1, n)), rng.normal(size=(1, n))
+    limit = np.array([0.5, 50.0])
+    x0 = np.concatenate([rng.normal(size=n) * 1e-2, rng.normal(size=n), rng.normal(size=n) * 1e-2, rng.normal(size=n)])
+    data = kernel.pack(
+        T=tb.T, K=tb.K, D=tb.D, M_inv=np.linalg.inv(M), gravity_amplitude=a, motor_inertia=tb.motors.inertia,
+        coulomb=np.zeros(n), viscous=np.zeros(n), load=np.zeros(n), torque_limit=limit, gain=gain,
+        joint_torque_model=np.zeros((n, 2 * n)), u0=u0, tau_ext=ext, torque_noise=np.zeros((1, n)), dt=dt,
+        substeps=1, stick_velocity=1e-3, friction=False, encoder_resolution=0.0, derivative_filter_coefficient=1.0,
+        ideal_derivatives=True, observer_bandwidth=0.0, rigid_body_per_period=False,
+    )  # fmt: skip
+    x = x0.copy()
+    assert kernel.run(x, 0, 1, (np.eye(n), np.zeros(n), np.zeros((n, n))), data) == 1
+
+    T, K, D, Jm = tb.T, tb.K, tb.D, tb.motors.inertia
+    th, dth, q, dq = np.split(x0, 4)
+    tau, dtau = K @ (T @ th - q), K @ (T @ dth - dq)
+    u = np.clip(gain @ np.concatenate([th, dth, tau, dtau]) + u0[0], -limit, limit)
+    assert abs(u[0]) == 0.5  # the saturation is exercised
+
+    def f(s: np.ndarray) -> np.ndarray:
+        th, dth, q, dq = np.split(s, 4)
+        tau_e = K @ (T @ th - q) + D @ (T @ dth - dq)
+        return np.concatenate([dth, (u - T.T @ tau_e) / Jm, dq, np.linalg.solve(M, tau_e - a * np.sin(q) + ext[0])])
+
+    k1 = f(x0)
+    k2 = f(x0 + 0.5 * dt * k1)
+    k3 = f(x0 + 0.5 * dt * k2)
+    k4 = f(x0 + dt * k3)
+    want = x0 + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(x, want, rtol=1e-12, atol=1e-12)
+    rec = kernel.records(data)
+    np.testing.assert_array_equal(rec["u_m"][0], u)
+    np.testing.assert_array_equal(np.concatenate([rec[s][0] for s in ("theta_m", "dtheta_m", "q", "dq")]), x0)
+    np.testing.assert_allclose(rec["tau_measured"][0], tau, rtol=1e-14)
+    np.testing.assert_allclose(rec["dtau_estimated"][0], dtau, rtol=1e-14)
