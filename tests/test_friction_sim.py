@@ -9,18 +9,25 @@ its use in the simulated loop:
 * stiction: a motor at rest sticks, holds while its drive torque stays below the
   breakaway level ``f_c + mu |tau_m|`` and breaks away when it exceeds it; while stuck
   its velocity is exactly zero and the friction balances the drive; the stick/slip
-  switch does not chatter.
+  switch does not chatter;
+* the load-dependent term of eq. 14 (``mu |tau_m|``, ``tau_m = T^T K Delta``): an open-loop
+  run of the coupled test-bed with ``mu > 0``, both motors slipping throughout, against
+  ``scipy.integrate.solve_ivp``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Friction, JointGroup, Motors
 from flexjoint.simulation import Scenario, Sensors, SimulationResult, simulate, step
+from flexjoint.simulation.simulate import simulate_open_loop
 
 DURATION = 0.5
 
@@ -175,3 +182,131 @@ def test_breakaway_when_the_spring_torque_exceeds_coulomb_friction() -> None:
     assert 0.2 < res.t[k] < 0.21  # 5 t = f_c at 0.2 s, the link lags a little
     assert np.all(res.dtheta_m[1 : k + 1] == 0.0)
     assert np.all(res.dtheta_m[k + 1 :, 0] > 0.0)
+
+
+# ------------------------------------------------------- load-dependent friction
+LOAD_RATE = 1000.0  # [Hz]: the open-loop command is held over each 1 ms period
+LOAD_SUBSTEPS = 16  # RK4 step 62.5 us
+#: Friction with a large load term: on average mu |tau_m| is 1.4-2.6 times f_c in the runs below.
+LOAD_FRICTION = {"coulomb": [0.5, 0.4], "viscous": [0.3, 0.4], "load": [0.2, 0.15]}
+
+
+def load_friction_reference(
+    robot: FlexibleJointRobot, u_m: np.ndarray, rate_hz: float, direction: np.ndarray, load: np.ndarray
+) -> np.ndarray:
+    """The plant (eq. 4-6) with slipping friction (eq. 14), integrated by solve_ivp per period.
+
+    From rest at ``q = 0`` (the start of ``simulate_open_loop``), ``u_m[k]`` held over period ``k``;
+    every motor slips in its ``direction`` (+-1) throughout, so the friction is smooth::
+
+        J_m thdd_m = u_m - T^T (K Delta + D dDelta) - tau_fric_m,  M qdd = K Delta + D dDelta - a sin(q),
+        tau_fric_m = (f_c + load |tau_m|) direction + f_v dtheta_m,  tau_m = T^T K Delta.
+
+    At rest the direction is that of the drive (kinetic friction against it, as the
+    kernel breaks a motor away). ``load`` replaces ``mu`` of the robot's friction. Returns
+    the state ``[theta_m, dtheta_m, q, dq]`` at the start of each period, shape ``(N, 4n)``.
+    """
+    n = robot.n
+    T, K, D = robot.T, robot.K, robot.D
+    J_m, M, a = robot.motors.inertia, robot.rigid_body.M, robot.rigid_body.a
+    f_c, f_v = robot.friction.coulomb, robot.friction.viscous
+
+    def f(_t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        th_m, dth_m, q, dq = np.split(x, 4)
+        delta = T @ th_m - q
+        tau_j = K @ delta + D @ (T @ dth_m - dq)
+        fric = (f_c + load * np.abs(T.T @ K @ delta)) * direction + f_v * dth_m
+        return np.concatenate([dth_m, (u - T.T @ tau_j - fric) / J_m, dq, np.linalg.solve(M, tau_j - a * np.sin(q))])
+
+    x = np.zeros(4 * n)  # at rest, q = 0: no gravity torque, no deflection
+    X = np.empty((u_m.shape[0], 4 * n))
+    for k in range(u_m.shape[0]):
+        X[k] = x
+        x = solve_ivp(f, (0.0, 1.0 / rate_hz), x, method="DOP853", rtol=1e-10, atol=1e-12, args=(u_m[k],)).y[:, -1]
+    return X
+
+
+def load_test_torques(case: str, t: np.ndarray) -> np.ndarray:
+    """Ramped motor torques [N m], shape ``(N, 2)``, that keep both motors slipping (see the test)."""
+    forward = np.column_stack(
+        [3.0 + 60.0 * t + np.sin(2 * np.pi * 8 * t), 2.5 + 50.0 * t + 0.8 * np.cos(2 * np.pi * 5 * t)]
+    )
+    if case == "forward":
+        return forward
+    if case == "backward":
+        return -forward
+    # motor 2 backwards, weakly at first: the tau_m of motor 2 is positive from the start
+    return np.column_stack(
+        [8.0 + 40.0 * t + np.sin(2 * np.pi * 8 * t), -0.7 - 15.0 * t + 0.1 * np.sin(2 * np.pi * 5 * t)]
+    )
+
+
+@pytest.mark.parametrize(("case", "tau_m_sign"), [("forward", 1.0), ("backward", -1.0), ("opposite", 1.0)])
+def test_load_dependent_friction_agrees_with_solve_ivp(
+    testbed: FlexibleJointRobot, case: str, tau_m_sign: float
+) -> None:
+    """The load term ``mu |tau_m|`` of eq. 14 in the plant, against an independent integration.
+
+    The test-bed with ``mu`` = 0.2, 0.15 (the load term is 60-70 % of the Coulomb level) under
+    ramped open-loop motor torques for 0.3 s. ``"forward"``: both motors forward, joint 4 lifted
+    against gravity (``v > 0``, ``tau_m > 0``); ``"backward"``: its mirror image (``v < 0``,
+    ``tau_m < 0``: tells ``|tau_m|`` from ``tau_m``); ``"opposite"``: motor 2 turns backwards
+    against a positive ``tau_m`` (tells ``mu |tau_m| sign(v)`` from ``mu |tau_m|`` or ``mu tau_m``).
+    Both motors slip from the first step on (the drive exceeds breakaway at rest), never
+    reach the stick band, and ``tau_m`` keeps its sign: the friction is smooth, and the
+    reference needs no stiction logic.
+    Checked: states and recorded friction agree with ``solve_ivp`` (DOP853, rtol 1e-10) to
+    1e-10 rad, 2e-8 rad/s, 1e-8 N m (RK4, 16 substeps, measured at most 6e-12 rad, 4.3e-9 rad/s,
+    2.3e-9 N m); the same reference with ``mu = 0`` misses by more than 1e6 times that.
+    """
+    robot = dataclasses.replace(
+        testbed,
+        motors=dataclasses.replace(
+            testbed.motors, friction=Friction.create(**LOAD_FRICTION, stick_velocity=testbed.friction.stick_velocity)
+        ),
+    )
+    fr = robot.friction
+    t = np.arange(int(0.3 * LOAD_RATE) + 1) / LOAD_RATE
+    u_m = load_test_torques(case, t)
+    direction = np.sign(u_m[0])
+    res = simulate_open_loop(
+        robot, u_m, rate_hz=LOAD_RATE, sensors=Sensors.ideal(), substeps=LOAD_SUBSTEPS, friction=True,
+        torque_limits=False, seed=0,
+    )  # fmt: skip
+    X = load_friction_reference(robot, u_m, LOAD_RATE, direction, fr.load)
+    X0 = load_friction_reference(robot, u_m, LOAD_RATE, direction, np.zeros(2))
+
+    # the premise: slipping in one direction all along (smooth friction), tau_m of one sign
+    v = res.signals["dtheta_m"]
+    assert np.all(v[0] == 0.0)
+    assert np.all(direction * v[1:] > fr.stick_velocity), f"min |v| {np.abs(v[1:]).min(axis=0)} rad/s"
+    assert np.all(res.signals["stuck"] == 0.0)
+    tau_m = (res.signals["theta_m"] @ robot.T.T - res.signals["q"]) @ robot.K @ robot.T  # T^T K Delta per sample
+    assert np.all(tau_m_sign * tau_m[1:] > 0.0), f"tau_m from {tau_m.min(axis=0)} to {tau_m.max(axis=0)} N m"
+    load_part = fr.load * np.abs(tau_m).mean(axis=0)
+    assert np.all(load_part > fr.coulomb), f"mean load term {load_part} N m, coulomb {fr.coulomb} N m"
+
+    S = np.hstack([res.signals[k] for k in ("theta_m", "dtheta_m", "q", "dq")])
+    n = robot.n
+    pos, vel = np.r_[0:n, 2 * n : 3 * n], np.r_[n : 2 * n, 3 * n : 4 * n]
+
+    def errors(R: np.ndarray, load: np.ndarray) -> tuple[float, float, float]:
+        th_m, dth_m, q, _ = np.split(R, 4, axis=1)
+        tau_m_ref = (th_m @ robot.T.T - q) @ robot.K @ robot.T
+        fric = (fr.coulomb + load * np.abs(tau_m_ref)) * direction + fr.viscous * dth_m
+        e = np.abs(S - R)
+        # from sample 1: at rest (sample 0) the record has no sign for the friction and says 0,
+        # while the dynamics apply kinetic friction against the drive
+        e_fric = np.abs(res.signals["tau_fric_m"][1:] - fric[1:])
+        return float(e[:, pos].max()), float(e[:, vel].max()), float(e_fric.max())
+
+    tol = (1e-10, 2e-8, 1e-8)  # [rad], [rad/s], [N m]
+    err, err0 = errors(X, fr.load), errors(X0, np.zeros(2))
+    msg = (
+        f"{case}: max error position, velocity, friction {err[0]:.3g} rad, {err[1]:.3g} rad/s, {err[2]:.3g} N m; "
+        f"reference without the load term {err0[0]:.3g} rad, {err0[1]:.3g} rad/s, {err0[2]:.3g} N m; "
+        f"mean load term {np.round(load_part, 2)} N m"
+    )
+    print("\n" + msg)
+    assert all(e < t_ for e, t_ in zip(err, tol, strict=True)), msg
+    assert all(e > 1e6 * t_ for e, t_ in zip(err0, tol, strict=True)), msg
