@@ -9,7 +9,7 @@ hand-written file with only those five keys is a valid gains file; everything el
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -186,9 +186,6 @@ class Gains:
     def to_dict(self) -> dict[str, Any]:
         """The JSON content (see module doc)."""
 
-        def c(z: np.ndarray | None) -> Any:
-            return None if z is None else [[float(v.real), float(v.imag)] for v in z]
-
         out: dict[str, Any] = {
             "K_P": self.K_P,
             "K_D": self.K_D,
@@ -212,35 +209,8 @@ class Gains:
             out["controller_model"] = {"K": self.K_c, "D": self.D_c, "J": self.J_c}
         if self.configuration is not None:
             out["configuration"] = self.configuration
-        out["groups"] = [
-            {
-                "joints": list(g.joints),
-                "indices": list(g.indices),
-                "Q": g.Q,
-                "M_Q": g.M_Q,
-                "lambda_D": g.lambda_D,
-                "damping_deviation": g.damping_deviation,
-                "modal_damping_coupling": g.modal_damping_coupling,
-            }
-            for g in self.groups
-        ]
-        out["modes"] = [
-            {
-                "group": m.group,
-                "index": m.index,
-                "joints": list(m.joints),
-                "M_Q": m.M_Q,
-                "lambda_D": m.lambda_D,
-                "k_P": m.k_P,
-                "k_D": m.k_D,
-                "k_T": m.k_T,
-                "k_S": m.k_S,
-                "poles": c(m.poles),
-                "requested": c(m.requested),
-                "locked_hz": m.locked_hz,
-            }
-            for m in self.modes
-        ]
+        out["groups"] = [_to_record(g) for g in self.groups]
+        out["modes"] = [_to_record(m) for m in self.modes]
         return jsonable(out)
 
     def save(self, path: str | Path) -> Path:
@@ -288,64 +258,67 @@ class Gains:
         except (KeyError, TypeError) as exc:
             raise ModelFileError(source, "controller_model", f"expected keys K, D, J ({exc})") from None
 
-        def cz(v: Any) -> np.ndarray | None:
-            return None if v is None else np.array([complex(a, b) for a, b in v])
-
-        try:
-            groups = [
-                GroupDesign(
-                    tuple(g["joints"]),
-                    tuple(g["indices"]),
-                    np.array(g["Q"], dtype=float),
-                    np.array(g["M_Q"], dtype=float),
-                    float(g["lambda_D"]),
-                    float(g["damping_deviation"]),
-                    float(g["modal_damping_coupling"]),
-                )
-                for g in data.get("groups", [])
-            ]
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(
-                source, "groups", f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
-            ) from None
-        try:
-            modes = [
-                ModeDesign(
-                    int(m["group"]),
-                    int(m["index"]),
-                    tuple(m["joints"]),
-                    float(m["M_Q"]),
-                    float(m["lambda_D"]),
-                    float(m["k_P"]),
-                    float(m["k_D"]),
-                    float(m["k_T"]),
-                    float(m["k_S"]),
-                    np.array([complex(a, b) for a, b in m["poles"]]),
-                    cz(m["requested"]),
-                    float(m["locked_hz"] if "locked_hz" in m else m["open_loop_hz"]),  # the name in 0.1
-                )
-                for m in data.get("modes", [])
-            ]
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(
-                source, "modes", f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
-            ) from None
+        groups = _from_records(GroupDesign, data.get("groups", []), source, "groups")
+        modes = _from_records(ModeDesign, data.get("modes", []), source, "modes")
         return cls(
-            joints,
-            mats["K_P"],
-            mats["K_D"],
-            mats["K_T"],
-            mats["K_S"],
-            float(lj),
-            str(data.get("method", "file")),
-            dict(data.get("design", data.get("spec")) or {}),  # "spec": the name in 0.1
-            K_c,
-            D_c,
-            J_c,
-            groups,
-            modes,
-            None if cfg is None else np.asarray(cfg, dtype=float),
+            joints=joints,
+            K_P=mats["K_P"],
+            K_D=mats["K_D"],
+            K_T=mats["K_T"],
+            K_S=mats["K_S"],
+            lambda_J=float(lj),
+            method=str(data.get("method", "file")),
+            design=dict(data.get("design", data.get("spec")) or {}),  # "spec": the name in 0.1
+            K_c=K_c,
+            D_c=D_c,
+            J_c=J_c,
+            groups=groups,
+            modes=modes,
+            configuration=None if cfg is None else np.asarray(cfg, dtype=float),
         )
+
+
+_COMPLEX = ("poles", "requested")  # complex arrays, stored as [[re, im], ...]
+_LEGACY = {"locked_hz": "open_loop_hz"}  # field -> its JSON key in files of flexjoint 0.1
+
+
+def _to_record(obj: GroupDesign | ModeDesign) -> dict[str, Any]:
+    """A design record as JSON content, one key per dataclass field (so none can be forgotten)."""
+    out: dict[str, Any] = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if f.name in _COMPLEX:
+            v = None if v is None else [[float(z.real), float(z.imag)] for z in v]
+        elif isinstance(v, tuple):
+            v = list(v)
+        out[f.name] = v
+    return out
+
+
+def _from_records(cls: type[Any], rows: Any, source: str, key: str) -> list[Any]:
+    """Inverse of :func:`_to_record` for a list of rows, each field converted to its declared type."""
+    out = []
+    try:
+        for row in rows:
+            kw: dict[str, Any] = {}
+            for f in fields(cls):
+                v = row[f.name] if f.name in row or f.name not in _LEGACY else row[_LEGACY[f.name]]
+                if f.name in _COMPLEX:
+                    kw[f.name] = None if v is None else np.array([complex(a, b) for a, b in v])
+                elif f.type in ("int", int):
+                    kw[f.name] = int(v)
+                elif f.type in ("float", float):
+                    kw[f.name] = float(v)
+                elif str(f.type).startswith("tuple"):
+                    kw[f.name] = tuple(v)
+                else:
+                    kw[f.name] = np.array(v, dtype=float)
+            out.append(cls(**kw))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(
+            source, key, f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
+        ) from None
+    return out
 
 
 def load_gains(path: str | Path, n: int | None = None) -> Gains:

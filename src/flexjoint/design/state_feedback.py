@@ -121,7 +121,7 @@ def _mode_rule(
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
     modal_gains: Sequence[Sequence[float]] | None,
 ) -> tuple[dict[str, Any], _ModeDesigner]:
-    """Validate the per-mode method; return its record and ``f(mode, M_Q, lambda_J, lambda_D)``."""
+    """Validate the per-mode method; return its record (``Gains.design``) and ``f(mode, M_Q, lambda_J, lambda_D)``."""
     chosen = [k for k, v in (("poles", poles), ("lqr", lqr), ("modal_gains", modal_gains)) if v is not None]
     if bandwidth_hz is not None or damping is not None:
         chosen.append("bandwidth_hz/damping")
@@ -135,8 +135,8 @@ def _mode_rule(
                 "poles", f"one list of four poles per mode ({n_modes} modes)", f"{len(pole_list)} list(s)"
             )
         checked = [check_poles(pm, where=f"poles[{i}]") for i, pm in enumerate(pole_list)]
-        spec: dict[str, Any] = {"rule": "poles", "poles": [[[z.real, z.imag] for z in pm] for pm in checked]}
-        return spec, lambda i, m, lj, d: (place_mode(m, lj, d, checked[i]), checked[i])
+        record: dict[str, Any] = {"rule": "poles", "poles": [[[z.real, z.imag] for z in pm] for pm in checked]}
+        return record, lambda i, m, lj, d: (place_mode(m, lj, d, checked[i]), checked[i])
 
     if lqr is not None:
         weights = _per_mode(lqr, n_modes, "lqr")
@@ -144,28 +144,28 @@ def _mode_rule(
             parsed = [(np.asarray(w["Q"], dtype=float), float(w["R"])) for w in weights]
         except (KeyError, TypeError, ValueError) as exc:
             raise DesignError("lqr", "a mapping {'Q': 4 weights or 4x4, 'R': number} per mode", repr(exc)) from None
-        spec = {"rule": "lqr", "lqr": [{"Q": Qw.tolist(), "R": R} for Qw, R in parsed]}
-        return spec, lambda i, m, lj, d: (lqr_mode(m, lj, d, *parsed[i]), None)
+        record = {"rule": "lqr", "lqr": [{"Q": Qw.tolist(), "R": R} for Qw, R in parsed]}
+        return record, lambda i, m, lj, d: (lqr_mode(m, lj, d, *parsed[i]), None)
 
     if modal_gains is not None:
         mg = list(modal_gains)
         if len(mg) != n_modes:
             raise DesignError("modal_gains", f"[k_P, k_D, k_T, k_S] per mode ({n_modes} modes)", f"{len(mg)} entries")
         rows = [as_vector(g, f"modal_gains[{i}]", 4) for i, g in enumerate(mg)]
-        spec = {"rule": "modal_gains", "modal_gains": [r.tolist() for r in rows]}
-        return spec, lambda i, m, lj, d: (ModeGains(*(float(v) for v in rows[i])), None)
+        record = {"rule": "modal_gains", "modal_gains": [r.tolist() for r in rows]}
+        return record, lambda i, m, lj, d: (ModeGains(*(float(v) for v in rows[i])), None)
 
     zeta = DEFAULT_DAMPING if damping is None else damping
     bws = _per_mode(bandwidth_hz, n_modes, "bandwidth_hz")
     zetas = _per_mode(zeta, n_modes, "damping")
-    spec = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping": zeta}
+    record = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping": zeta}
 
     def by_bandwidth(i: int, m: float, lj: float, d: float) -> tuple[ModeGains, ComplexArray]:
         f = locked_hz(m) if bws[i] is None else float(bws[i])
         p = bandwidth_poles(f, float(zetas[i]))
         return place_mode(m, lj, d, p), p
 
-    return spec, by_bandwidth
+    return record, by_bandwidth
 
 
 def _design(
@@ -201,10 +201,20 @@ def _design(
         dev = float(np.linalg.norm(D_Q - lam_fit * np.eye(len(M_Q)))) / nrm
         off = float(np.linalg.norm(D_Q - np.diag(np.diag(D_Q)))) / nrm
         modal.append((Q, M_Q, np.diag(D_Q).copy()))
-        groups.append(GroupDesign(p.joints, p.indices, Q, M_Q, lam_fit, dev, off))
+        groups.append(
+            GroupDesign(
+                joints=p.joints,
+                indices=p.indices,
+                Q=Q,
+                M_Q=M_Q,
+                lambda_D=lam_fit,
+                damping_deviation=dev,
+                modal_damping_coupling=off,
+            )
+        )
 
     n_modes = sum(len(m[1]) for m in modal)
-    spec, mode_design = _mode_rule(n_modes, poles, bandwidth_hz, damping, lqr, modal_gains)
+    design, mode_design = _mode_rule(n_modes, poles, bandwidth_hz, damping, lqr, modal_gains)
 
     n = robot.n
     K_X = {name: np.zeros((n, n)) for name in ("K_P", "K_D", "K_T", "K_S")}
@@ -217,18 +227,18 @@ def _design(
             k[:, j] = g.as_array()
             modes.append(
                 ModeDesign(
-                    gi,
-                    j,
-                    p.joints,
-                    m,
-                    d,
-                    g.k_P,
-                    g.k_D,
-                    g.k_T,
-                    g.k_S,
-                    mode_poles(m, lj, d, g),
-                    None if requested is None else np.sort_complex(requested),
-                    locked_hz(m),
+                    group=gi,
+                    index=j,
+                    joints=p.joints,
+                    M_Q=m,
+                    lambda_D=d,
+                    k_P=g.k_P,
+                    k_D=g.k_D,
+                    k_T=g.k_T,
+                    k_S=g.k_S,
+                    poles=mode_poles(m, lj, d, g),
+                    requested=None if requested is None else np.sort_complex(requested),
+                    locked_hz=locked_hz(m),
                 )
             )
         sel = np.ix_(p.indices, p.indices)
@@ -241,20 +251,20 @@ def _design(
     else:
         K_c, D_c, J_c = robot.K.copy(), robot.D.copy(), robot.J.copy()
     return Gains(
-        robot.joints,
-        K_X["K_P"],
-        K_X["K_D"],
-        K_X["K_T"],
-        K_X["K_S"],
-        lj,
-        method,
-        spec,
-        K_c,
-        D_c,
-        J_c,
-        groups,
-        modes,
-        None if q is None else q.copy(),
+        joints=robot.joints,
+        K_P=K_X["K_P"],
+        K_D=K_X["K_D"],
+        K_T=K_X["K_T"],
+        K_S=K_X["K_S"],
+        lambda_J=lj,
+        method=method,
+        design=design,
+        K_c=K_c,
+        D_c=D_c,
+        J_c=J_c,
+        groups=groups,
+        modes=modes,
+        configuration=None if q is None else q.copy(),
     )
 
 
