@@ -43,5 +43,6 @@ def test_a_file_of_flexjoint_0_1_loads(gains: fj.Gains) -> None:
 def test_a_broken_mode_entry_names_the_key(gains: fj.Gains) -> None:
     data = json.loads(json.dumps(gains.to_dict()))
     del data["modes"][1]["k_T"]
-    with pytest.raises(fj.ModelFileError, match=r"g.json: modes: expected the entries written by Gains.save \(KeyError"):
+    match = r"g.json: modes: expected the entries written by Gains.save \(KeyError"
+    with pytest.raises(fj.ModelFileError, match=match):
         fj.Gains.from_dict(data, "g.json")
