@@ -57,7 +57,6 @@ body moves slowly against a 3 kHz period, the elastic joints are integrated exac
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -589,11 +588,9 @@ def run(
     k_end: int,
     rigid_body: tuple[np.ndarray, np.ndarray, np.ndarray],
     data: KernelData,
-    loop: Callable[..., int] | None = None,
 ) -> int:
-    """:func:`run_loop` on packed data; ``loop`` is a compiled entry point from :func:`fast_entry`."""
-    fn = run_loop if loop is None else loop
-    return int(fn(x, k_start, k_end, *rigid_body, *data))
+    """:func:`run_loop` on packed data: ``run_loop(x, k_start, k_end, *rigid_body, *data)``."""
+    return int(run_loop(x, k_start, k_end, *rigid_body, *data))
 
 
 def fast_entry(x: np.ndarray, rigid_body: tuple[np.ndarray, np.ndarray, np.ndarray], data: KernelData) -> Any:

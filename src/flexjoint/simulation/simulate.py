@@ -261,7 +261,9 @@ def _run(
     )  # fmt: skip
     q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
     unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
-    loop = kernel.fast_entry(x, rb.period_terms(q, dq), data) if held is None else None
+    period_terms = rb.period_terms
+    # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
+    loop = kernel.fast_entry(x, period_terms(q, dq), data) if held is None else kernel.run_loop
 
     chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
     done = 0
@@ -273,7 +275,7 @@ def _run(
             # a configuration-dependent rigid body, evaluated once per control period
             reached = done
             for k in range(done, stop):
-                reached = kernel.run(x, k, k + 1, rb.period_terms(q, dq), data, loop)
+                reached = loop(x, k, k + 1, *period_terms(q, dq), *data)
                 if reached <= k:
                     break
         if reached < stop:
