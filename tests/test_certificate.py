@@ -27,7 +27,7 @@ from flexjoint.stability import (
     closed_loop_matrix,
     gravity_lipschitz,
 )
-from random_matrices import random_robot
+from strategies import random_robot
 from two_link_arm import TwoLinkArmWithJacobian
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import invertible_matrices, sizes, spd_matrices
 from flexjoint import errors
 from flexjoint._checks import (
     MAX_CONDITION,
@@ -30,6 +29,7 @@ from flexjoint.errors import (
     SingularMatrixError,
     ValidationError,
 )
+from strategies import invertible_matrices, sizes, spd_matrices
 
 
 def message(name: str, expected: str, got: str) -> str:

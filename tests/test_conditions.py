@@ -31,30 +31,15 @@ from flexjoint.design.gains import Gains
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, make_group
 from flexjoint.stability import Condition, certify, effective_loop, matrix_conditions, siso_conditions
 from flexjoint.stability.conditions import pd_margin
-from random_matrices import orthogonal, spd
+from strategies import random_group_robot, random_orthogonal, random_spd
 
 SETTINGS = settings(max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
-
-PAIR = ("a", "b")
 
 
 # ---------------------------------------------------------------- random data
 def sym(S: np.ndarray) -> np.ndarray:
     return 0.5 * (S + S.T)
-
-
-def group_robot(rng: np.random.Generator, k: int = 2) -> FlexibleJointRobot:
-    """A random well-posed robot made of one group of ``k`` joints, constant inertia."""
-    joints = PAIR if k == 2 else tuple(f"j{i}" for i in range(k))
-    K = spd(rng, k, 10 ** rng.uniform(2.5, 4.0), 20.0)
-    D = spd(rng, k, 10 ** rng.uniform(-0.5, 1.0), 20.0)
-    coupling = rng.choice(["differential", "identity", "matrix"]) if k == 2 else "identity"
-    T = (orthogonal(rng, k) @ np.diag(rng.uniform(0.3, 3.0, k))) if coupling == "matrix" else str(coupling)
-    group = make_group(joints, joints, K, D, T)
-    motors = Motors.create(rng.uniform(0.05, 0.5, k))
-    rigid = ConstantInertia(spd(rng, k, 10 ** rng.uniform(-2, 0), 20.0), rng.uniform(0.0, 30.0, k))
-    return FlexibleJointRobot("random", joints, (group,), motors, rigid)
 
 
 def random_gains(rng: np.random.Generator, robot: FlexibleJointRobot, modal: bool) -> Gains:
@@ -67,7 +52,7 @@ def random_gains(rng: np.random.Generator, robot: FlexibleJointRobot, modal: boo
     k = robot.n
     lam = rng.uniform(0.05, 1.0) * float(np.min(np.linalg.eigvals(np.linalg.solve(K, robot.J)).real))
     if modal:
-        Q = np.linalg.cholesky(K) @ orthogonal(rng, k)
+        Q = np.linalg.cholesky(K) @ random_orthogonal(rng, k)
         kP = rng.uniform(0.1, 50.0, k)
         kD = rng.uniform(0.001, 0.3, k)
         kT = rng.uniform(-0.8, 60.0, k)
@@ -76,9 +61,9 @@ def random_gains(rng: np.random.Generator, robot: FlexibleJointRobot, modal: boo
     else:
         L = np.linalg.cholesky(K)
         s = float(np.max(np.linalg.eigvalsh(K)))
-        K_P = sym(L @ spd(rng, k, rng.uniform(0.1, 50.0), 5.0) @ L.T)
-        K_D = spd(rng, k, s * rng.uniform(1e-4, 0.1), 5.0)
-        R = orthogonal(rng, k)
+        K_P = sym(L @ random_spd(rng, k, rng.uniform(0.1, 50.0), 5.0) @ L.T)
+        K_D = random_spd(rng, k, s * rng.uniform(1e-4, 0.1), 5.0)
+        R = random_orthogonal(rng, k)
         K_T = sym(L @ R @ np.diag(rng.uniform(-0.8, 30.0, k)) @ R.T @ L.T)
         K_S = sym(rng.normal(size=(k, k))) * s * rng.uniform(0.0, 1e-3)
     return Gains(robot.joints, K_P, K_D, K_T, K_S, lam)
@@ -189,7 +174,7 @@ def check_family(
 @given(seed=seeds, modal=st.booleans())
 def test_V_positive_definite_condition_is_V1_positive_along_alpha(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     kmax = float(np.max(np.linalg.eigvalsh(robot.K)))
     grid = np.linspace(0.0, 2.0 * kmax, 41)
@@ -208,7 +193,7 @@ def test_V_positive_definite_condition_is_V1_positive_along_alpha(seed: int, mod
 @given(seed=seeds, modal=st.booleans())
 def test_V_positive_definite_condition_is_V1_positive_along_a_K_P_scale(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     alpha = rng.uniform(0.05, 0.9) * float(np.min(np.linalg.eigvalsh(robot.K)))
     grid = np.concatenate([-np.geomspace(10.0, 1e-4, 11), np.geomspace(1e-4, 1e5, 28)])
@@ -229,7 +214,7 @@ def test_V_positive_definite_condition_is_V1_positive_along_a_K_P_scale(seed: in
 @given(seed=seeds, modal=st.booleans())
 def test_damping_condition_is_minus_dV_positive_along_a_K_D_scale(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     grid = np.geomspace(1e-8, 1e5, 40)
 
@@ -250,9 +235,9 @@ def test_damping_condition_is_minus_dV_positive_along_a_K_D_scale(seed: int, mod
 @given(seed=seeds, modal=st.booleans())
 def test_damping_condition_is_minus_dV_positive_along_a_K_S_shift(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
-    shift = spd(rng, 2, float(np.max(np.linalg.eigvalsh(gains.K_D))), 20.0)
+    shift = random_spd(rng, 2, float(np.max(np.linalg.eigvalsh(gains.K_D))), 20.0)
     grid = np.linspace(-3.0, 3.0, 61)
 
     def shifted(s: float) -> Gains:
@@ -269,11 +254,11 @@ def test_damping_condition_is_minus_dV_positive_along_a_K_S_shift(seed: int, mod
 @given(seed=seeds, modal=st.booleans())
 def test_kinetic_energy_condition_is_the_form_of_W_B(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     K = robot.K
     # K_T crosses -K in one direction: K + t K_T0 loses positive definiteness at t = 1
-    R = orthogonal(rng, 2)
+    R = random_orthogonal(rng, 2)
     L = np.linalg.cholesky(K)
     K_T0 = sym(L @ R @ np.diag([-1.0, rng.uniform(-0.9, 5.0)]) @ R.T @ L.T)
     grid = np.linspace(0.013, 2.0, 20)  # no grid point or midpoint at t = 1, where K + K_T is singular
@@ -301,7 +286,7 @@ def test_kinetic_energy_condition_is_the_form_of_W_B(seed: int, modal: bool) -> 
 @given(seed=seeds, modal=st.booleans())
 def test_controller_energy_condition_is_the_form_of_W_K_P(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     grid = np.linspace(-500.0, 500.0, 51)
 
@@ -323,7 +308,7 @@ def test_controller_energy_condition_is_the_form_of_W_K_P(seed: int, modal: bool
 @given(seed=seeds, modal=st.booleans())
 def test_symmetry_conditions(seed: int, modal: bool) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal)
     conds = conditions_of(robot, gains, 1.0)
     W = W_of(robot.K, gains.K_T)
@@ -350,7 +335,7 @@ def test_symmetry_conditions(seed: int, modal: bool) -> None:
 @given(seed=seeds, side=st.sampled_from([-1.0, 1.0]), rel=st.sampled_from([1e-9, 1e-6, 1e-3, 0.3]))
 def test_gravity_conditions_flip_at_the_paper_bounds(seed: int, side: float, rel: float) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, modal=True)
     K = robot.K
     # eq. 44: alpha < lambda_min(K); eq. 54 / 69: alpha < lambda_min(K (K + K_T + K_P)^-1 K_P)
@@ -372,8 +357,8 @@ def test_gravity_conditions_flip_at_the_paper_bounds(seed: int, side: float, rel
 def test_eq54_equals_its_modal_form() -> None:
     """``K (K + K_T + K_P)^-1 K_P = Q (I + K_TQ + K_PQ)^-1 K_PQ Q^T`` (eq. 54) for modal gains."""
     rng = np.random.default_rng(54)
-    K = spd(rng, 2, 3000.0, 20.0)
-    Q = np.linalg.cholesky(K) @ orthogonal(rng, 2)
+    K = random_spd(rng, 2, 3000.0, 20.0)
+    Q = np.linalg.cholesky(K) @ random_orthogonal(rng, 2)
     kP, kT = rng.uniform(1, 30, 2), rng.uniform(-0.5, 30, 2)
     K_P, K_T = Q @ np.diag(kP) @ Q.T, Q @ np.diag(kT) @ Q.T
     lhs = K @ np.linalg.solve(K + K_T + K_P, K_P)
@@ -487,7 +472,7 @@ def test_pd_margin_sign_is_definiteness_and_invariant_to_units(seed: int) -> Non
 @given(seed=seeds)
 def test_margins_are_positive_exactly_when_conditions_hold(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    robot = group_robot(rng)
+    robot = random_group_robot(rng)
     gains = random_gains(rng, robot, bool(rng.integers(2)))
     cert = certify(robot, gains, alpha=rng.uniform(0.0, 100.0))
     for c in cert.conditions:
@@ -500,10 +485,10 @@ def test_conditions_are_evaluated_per_group() -> None:
     """A robot of two groups: each group's rows name its joints and use its own block."""
     rng = np.random.default_rng(7)
     joints = ("p", "q", "r")
-    K1, D1 = spd(rng, 2, 3000.0, 20.0), spd(rng, 2, 3.0, 20.0)
+    K1, D1 = random_spd(rng, 2, 3000.0, 20.0), random_spd(rng, 2, 3.0, 20.0)
     g1 = make_group(["p", "r"], joints, K1, D1, "differential")
     g2 = make_group(["q"], joints, 2000.0, 2.0)
-    M = spd(rng, 3, 0.5, 20.0)
+    M = random_spd(rng, 3, 0.5, 20.0)
     robot = FlexibleJointRobot("three", joints, (g1, g2), Motors.create([0.1, 0.1, 0.1]), ConstantInertia(M, [5, 5, 5]))
     from flexjoint.design.state_feedback import design_mimo
 

@@ -15,8 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flexjoint
+from design_helpers import proportional
 from flexjoint import StateFeedbackController, ValidationError, design_mimo, design_siso, load_gains
-from test_design import GroupSpec, build_robot, proportional, robot_specs
+from strategies import GroupSpec, build_robot, robot_specs
 
 SETTINGS = settings(max_examples=25, deadline=None)
 

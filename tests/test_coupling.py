@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import invertible_matrices, orthogonal_matrices, partitions, spd_matrices, vectors
 from flexjoint import ShapeError, SingularMatrixError
 from flexjoint.model import DIFFERENTIAL_GEAR, Transmission, differential_gear
+from strategies import invertible_matrices, orthogonal_matrices, partitions, spd_matrices, vectors
 
 
 @st.composite

@@ -9,16 +9,14 @@ test-bed do not.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from hypothesis.extra.numpy import arrays
-from scipy.optimize import linear_sum_assignment
 
 import flexjoint
+from design_helpers import matched_error, proportional
 from flexjoint import (
     ConstantInertia,
     DesignError,
@@ -35,129 +33,12 @@ from flexjoint import (
 from flexjoint.design import Gains
 from flexjoint.design.mode_gains import ModeGains, lqr_mode, mode_poles, mode_state_space, place_mode
 from flexjoint.model import make_group
-from flexjoint.model.coupling import DIFFERENTIAL_GEAR
+from strategies import GroupSpec, build_robot, group_specs, log_uniform, robot_specs
 
 SETTINGS = settings(max_examples=25, deadline=None)
 
-# ----------------------------------------------------------------- _strategies
-# Well-posed robots at the scales of the paper's test-bed (K ~ 1e3 N m/rad,
-# M ~ 1e-2..1 kg m^2, J ~ 0.1 kg m^2), with damping exactly proportional to stiffness.
 
-
-@dataclass(frozen=True)
-class GroupSpec:
-    """One group in its own joint order: ``K``, ``M`` blocks, coupling ``T``, motor inertias ``J_m``."""
-
-    K: np.ndarray
-    M: np.ndarray
-    T: np.ndarray
-    J_m: np.ndarray
-    gravity: np.ndarray
-
-    @property
-    def size(self) -> int:
-        return self.K.shape[0]
-
-
-def log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Positive floats spread evenly over the decades ``[lo, hi]``."""
-    return st.floats(np.log10(lo), np.log10(hi)).map(lambda e: float(10.0**e))
-
-
-@st.composite
-def orthogonal(draw: st.DrawFn, k: int) -> np.ndarray:
-    A = draw(arrays(np.float64, (k, k), elements=st.floats(-1.0, 1.0, allow_subnormal=False)))
-    Q, _ = np.linalg.qr(A + 1e-3 * np.eye(k))
-    return Q
-
-
-@st.composite
-def spd(draw: st.DrawFn, k: int, lo: float, hi: float, max_cond: float = 10.0) -> np.ndarray:
-    """Symmetric positive definite ``(k, k)``: scale in ``[lo, hi]``, condition number <= ``max_cond``."""
-    V = draw(orthogonal(k))
-    scale = draw(log_uniform(lo, hi))
-    eig = scale * np.array([draw(log_uniform(1.0, max_cond)) for _ in range(k)])
-    S = V @ np.diag(eig) @ V.T
-    return 0.5 * (S + S.T)
-
-
-@st.composite
-def couplings(draw: st.DrawFn, k: int) -> np.ndarray:
-    """An invertible coupling block: identity, the differential gear (pairs) or ``U diag(s) V^T``."""
-    kinds = ["identity", "matrix"] + (["differential"] if k == 2 else [])
-    kind = draw(st.sampled_from(kinds))
-    if kind == "identity":
-        return np.eye(k)
-    if kind == "differential":
-        return DIFFERENTIAL_GEAR.copy()
-    s = np.array([draw(st.floats(0.3, 3.0)) for _ in range(k)])
-    return draw(orthogonal(k)) @ np.diag(s) @ draw(orthogonal(k)).T
-
-
-@st.composite
-def group_specs(draw: st.DrawFn, k: int) -> GroupSpec:
-    return GroupSpec(
-        K=draw(spd(k, 1e2, 1e4)),
-        M=draw(spd(k, 1e-3, 1.0)),
-        T=draw(couplings(k)),
-        J_m=np.array([draw(log_uniform(1e-2, 1.0)) for _ in range(k)]),
-        gravity=np.array([draw(st.floats(-30.0, 30.0)) for _ in range(k)]),
-    )
-
-
-@st.composite
-def robot_specs(draw: st.DrawFn, max_groups: int = 3) -> tuple[list[GroupSpec], list[int], float]:
-    """Groups of 1-3 joints, a link order (a permutation: groups need not be contiguous), ``lambda_D``."""
-    sizes = draw(st.lists(st.integers(1, 3), min_size=1, max_size=max_groups))
-    specs = [draw(group_specs(k)) for k in sizes]
-    order = draw(st.permutations(range(sum(sizes))))
-    lambda_D = draw(log_uniform(1e-4, 1e-2))
-    return specs, list(order), lambda_D
-
-
-def build_robot(
-    specs: list[GroupSpec],
-    lambda_D: float | None = 1e-3,
-    order: list[int] | None = None,
-    names: list[str] | None = None,
-    damping: list[np.ndarray] | None = None,
-) -> FlexibleJointRobot:
-    """A robot from group specs; ``D_i = lambda_D K_i`` exactly unless ``damping`` is given.
-
-    The canonical joints are the groups' joints one after the other (``names``,
-    default ``j1..jn``); ``order`` lists the canonical indices in link order. ``M`` is
-    block diagonal over the groups (the design takes only the group blocks).
-    """
-    n = sum(s.size for s in specs)
-    canon = names if names is not None else [f"j{i + 1}" for i in range(n)]
-    order = list(range(n)) if order is None else list(order)
-    joints = [canon[i] for i in order]
-    link_of = {name: joints.index(name) for name in canon}
-    M = np.zeros((n, n))
-    J_m = np.zeros(n)
-    a = np.zeros(n)
-    groups = []
-    start = 0
-    for gi, s in enumerate(specs):
-        names_i = canon[start : start + s.size]
-        ix = [link_of[nm] for nm in names_i]
-        M[np.ix_(ix, ix)] = s.M
-        J_m[ix] = s.J_m  # motor k belongs to joint k (make_group permutes T rows and columns alike)
-        a[ix] = s.gravity
-        D = lambda_D * s.K if damping is None else damping[gi]
-        groups.append(make_group(names_i, joints, s.K, D, s.T, where=f"groups[{gi}]"))
-        start += s.size
-    return FlexibleJointRobot("random", tuple(joints), tuple(groups), Motors.create(J_m), ConstantInertia(M, a))
-
-
-def matched_error(actual: np.ndarray, requested: np.ndarray) -> float:
-    """Largest relative distance ``|a - p| / |p|`` under the best one-to-one matching of the two sets."""
-    assert actual.shape == requested.shape
-    cost = np.abs(actual[:, None] - requested[None, :]) / np.abs(requested)[None, :]
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].max())
-
-
+# -------------------------------------------------------------------- helpers
 def random_mode_poles(M_Q: list[float], seed: int, min_gap: float = 0.1) -> list[list[complex]]:
     """Four stable poles per mode near its locked frequency ``1/sqrt(M_Q)``, all distinct over the robot.
 
@@ -187,14 +68,6 @@ def random_mode_poles(M_Q: list[float], seed: int, min_gap: float = 0.1) -> list
                 taken.append(complex(-r))
         out.append(poles)
     return out
-
-
-def proportional(robot: FlexibleJointRobot, lambda_D: float | None = None) -> FlexibleJointRobot:
-    """The same robot with ``D_i = lambda_D K_i`` (default: the design's fit, ``trace(K^-1 D) / n``)."""
-    if lambda_D is None:
-        lambda_D = float(np.trace(np.linalg.solve(robot.K, robot.D))) / robot.n
-    groups = [make_group(g.joints, robot.joints, g.stiffness, lambda_D * g.stiffness, g.coupling) for g in robot.groups]
-    return FlexibleJointRobot(robot.name, robot.joints, tuple(groups), robot.motors, robot.rigid_body)
 
 
 def requested_poles(gains: Gains) -> np.ndarray:

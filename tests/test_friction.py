@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import log_uniform, vectors
 from flexjoint import ShapeError, ValidationError
 from flexjoint.model import Friction
+from strategies import log_uniform, vectors
 
 
 @st.composite

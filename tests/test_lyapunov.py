@@ -28,7 +28,7 @@ from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.model import FlexibleJointRobot, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
-from random_matrices import random_robot
+from strategies import random_robot
 from two_link_arm import TwoLinkArmWithJacobian
 
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])

@@ -14,8 +14,8 @@ import pytest
 import scipy.linalg
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from scipy.optimize import linear_sum_assignment
 
+from design_helpers import matched_error
 from flexjoint import ControllabilityError, DesignError
 from flexjoint.design.mode_gains import (
     ModeGains,
@@ -27,16 +27,12 @@ from flexjoint.design.mode_gains import (
     mode_state_space,
     place_mode,
 )
+from strategies import log_uniform
 
 SETTINGS = settings(max_examples=25, deadline=None)
 
 
 # ----------------------------------------------------------------- _strategies
-def log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
-    """Positive floats spread evenly over the decades ``[lo, hi]``."""
-    return st.floats(np.log10(lo), np.log10(hi)).map(lambda e: float(10.0**e))
-
-
 @st.composite
 def modes(draw: st.DrawFn) -> tuple[float, float, float]:
     """``(m, lambda_J, lambda_D)`` [s^2, s^2, s] of a well-posed mode (test-bed scales and beyond)."""
@@ -89,13 +85,6 @@ def gains_values() -> st.SearchStrategy[ModeGains]:
     """Arbitrary (not necessarily stabilising) finite modal gains."""
     v = st.floats(-1e3, 1e3, allow_nan=False, allow_subnormal=False)
     return st.builds(ModeGains, v, v, v, v)
-
-
-def matched_error(actual: np.ndarray, requested: np.ndarray) -> float:
-    """Largest relative distance ``|a - p| / |p|`` under the best one-to-one matching."""
-    cost = np.abs(actual[:, None] - requested[None, :]) / np.abs(requested)[None, :]
-    rows, cols = linear_sum_assignment(cost)
-    return float(cost[rows, cols].max())
 
 
 def closed_loop(m: float, lambda_J: float, lambda_D: float, g: ModeGains) -> np.ndarray:

@@ -12,7 +12,6 @@ import pytest
 import yaml
 from hypothesis import given
 
-from conftest import robots
 from flexjoint import ModelFileError
 from flexjoint.model import (
     DIFFERENTIAL_GEAR,
@@ -23,6 +22,7 @@ from flexjoint.model import (
     model_to_dict,
     save_model,
 )
+from strategies import robots
 
 #: A two-group, three-joint file with every optional key: the base of the bad-input tests.
 BASE: dict[str, Any] = {

@@ -7,9 +7,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import spd_matrices, vectors
 from flexjoint import NotPositiveDefiniteError, ShapeError
 from flexjoint.model import ConstantInertia, RigidBody
+from strategies import spd_matrices, vectors
 
 
 @st.composite

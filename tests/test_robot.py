@@ -10,7 +10,6 @@ import scipy.linalg
 from hypothesis import given
 from hypothesis import strategies as st
 
-from conftest import robots, sizes, spd_matrices, vectors
 from flexjoint import NotPositiveDefiniteError, NotSymmetricError, ShapeError, SingularMatrixError, ValidationError
 from flexjoint.model import (
     DIFFERENTIAL_GEAR,
@@ -22,6 +21,7 @@ from flexjoint.model import (
     free_frequencies_hz,
     make_group,
 )
+from strategies import robots, sizes, spd_matrices, vectors
 
 
 def group_mask(robot: FlexibleJointRobot) -> np.ndarray:
