@@ -67,8 +67,9 @@ def locked_hz(M_Q: object) -> Any:
 
     ``M_Q`` [s^2] is a modal inertia (a scalar or an array of them); a float for a scalar.
     """
-    f = 1.0 / (2.0 * np.pi * np.sqrt(np.asarray(M_Q, dtype=float)))
-    return float(f) if f.ndim == 0 else f
+    if isinstance(M_Q, (int, float, np.floating)):  # the design's per-mode call: plain float arithmetic
+        return 1.0 / (2.0 * np.pi * float(np.sqrt(M_Q)))
+    return 1.0 / (2.0 * np.pi * np.sqrt(np.asarray(M_Q, dtype=float)))
 
 
 def free_frequencies_hz(K: FloatArray, J: FloatArray, M: FloatArray) -> FloatArray:
