@@ -170,7 +170,7 @@ def test_compare_and_reports(robot: FlexibleJointRobot, tmp_path) -> None:  # ty
     report = cmp.write_report(tmp_path / "report")
     assert report.exists() and (tmp_path / "report" / "torques.png").exists()
     summary = model_summary(robot)
-    assert summary["link"]["gravity_amplitude_Nm"] is None
+    assert summary["link"]["gravity_amplitude_Nm"] is None and summary["rigid_body"] == {"kind": "TwoLinkArm"}
     with pytest.raises(fj.ValidationError, match=r"robot.rigid_body: expected a rigid body that a model file can "):
         fj.save_model(robot, tmp_path / "arm.yaml")
 

@@ -50,6 +50,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
             "joints": list(robot.joints),
             "groups": [{"joints": list(g.joints), "coupling": g.coupling_kind, "T": g.coupling} for g in robot.groups],
             "configuration_rad": qv,
+            "rigid_body": rb.describe(),
             "link": {
                 "K_Nm_per_rad": robot.K,
                 "D_Nms_per_rad": robot.D,
