@@ -289,9 +289,10 @@ def simulate_cmd(
     """
     from pathlib import Path
 
+    from .model.sensors import Sensors
     from .reports.metrics import metrics
     from .simulation.scenario import make_scenario
-    from .simulation.simulate import Sensors, check_simulation_options, simulate
+    from .simulation.simulate import check_simulation_options, simulate
 
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)

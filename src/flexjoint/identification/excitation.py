@@ -20,7 +20,8 @@ import numpy as np
 from .._checks import FloatArray
 from ..errors import DataError, ValidationError
 from ..model.robot import FlexibleJointRobot
-from ..simulation.simulate import Sensors, simulate_open_loop
+from ..model.sensors import Sensors
+from ..simulation.simulate import simulate_open_loop
 from .data import Measurements
 
 __all__ = ["multisine", "read_excitation", "simulate_experiment", "write_excitation"]

@@ -396,6 +396,6 @@ def identify(
     motors = Motors.create(inertia, kt, robot.motors.torque_limit, friction)
     identified = FlexibleJointRobot(
         f"{robot.name}-identified", robot.joints, tuple(groups), motors, ConstantInertia(M, a_grav),
-        f"identified from {data.source}",
+        f"identified from {data.source}", robot.sensors,
     )  # fmt: skip
     return Identification(params, identified, warnings, edge)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..model.robot import FlexibleJointRobot
-from ..simulation.simulate import Sensors
+from ..model.sensors import Sensors
 from .data import Measurements
 from .excitation import simulate_experiment
 

@@ -7,6 +7,7 @@ from .mjcf import to_mjcf
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
+from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
 
 __all__ = [
@@ -18,6 +19,7 @@ __all__ = [
     "JointGroup",
     "Motors",
     "RigidBody",
+    "Sensors",
     "Transmission",
     "WorstCase",
     "available_models",

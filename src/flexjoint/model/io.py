@@ -19,6 +19,11 @@ The keys (see ``docs/model.md``)::
       kind: constant
       mass_matrix: [[...], [...]]    # M [kg m^2]
       gravity_amplitude: [...]       # g_i(q) = a_i sin(q_i) [N m]
+    sensors:                         # optional, each key too (defaults: flexjoint.model.sensors)
+      encoder_resolution: 2.996e-06  # [rad], motor side after the gear
+      torque_noise: 0.02             # [N m]
+      derivative: filtered           # or ideal
+      derivative_cutoff_hz: 1000.0   # [Hz]
 
 Pydantic checks the structure (unknown or missing keys, types); the numerical
 checks (shapes, finiteness, symmetry, positive definiteness, invertibility, the
@@ -29,6 +34,7 @@ key path. A 1x1 block may be written as a number.
 from __future__ import annotations
 
 import importlib.resources
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -41,6 +47,7 @@ from ..errors import ModelFileError, ValidationError
 from .friction import Friction
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, Motors, make_group
+from .sensors import Sensors
 
 __all__ = ["available_models", "load_model", "model_from_dict", "model_to_dict", "save_model"]
 
@@ -84,6 +91,13 @@ class _UrdfRigidSpec(_Spec):
     gravity: Any = None
 
 
+class _SensorsSpec(_Spec):
+    encoder_resolution: Any = None
+    torque_noise: Any = None
+    derivative: str | None = None
+    derivative_cutoff_hz: Any = None
+
+
 class _ModelSpec(_Spec):
     name: str
     description: str = ""
@@ -91,6 +105,7 @@ class _ModelSpec(_Spec):
     groups: list[_GroupSpec]
     motors: _MotorsSpec
     rigid_body: _ConstantRigidSpec | _UrdfRigidSpec = Field(discriminator="kind")
+    sensors: _SensorsSpec | None = None
 
 
 def _loc(loc: tuple[int | str, ...]) -> str:
@@ -194,7 +209,11 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
             rigid = ConstantInertia(rb.mass_matrix, rb.gravity_amplitude)
         except ValidationError as exc:
             raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
-    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description)
+    sensors = Sensors()
+    if spec.sensors is not None:
+        given = {k: v for k, v in spec.sensors.model_dump().items() if v is not None}
+        sensors = replace(sensors, **given).check("sensors")
+    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description, sensors)
 
 
 def _number(x: float) -> float:
@@ -254,6 +273,8 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
             "rigid_body": rigid_entry,
         }
     )
+    if robot.sensors != Sensors():
+        out["sensors"] = robot.sensors.to_dict()
     return out
 
 

@@ -35,6 +35,7 @@ from .coupling import DIFFERENTIAL_GEAR, Transmission
 from .friction import Friction
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import RigidBody
+from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
 
 __all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
@@ -185,6 +186,11 @@ class FlexibleJointRobot:
         The ``n`` motors; motor ``k`` belongs to the group of joint ``k``.
     rigid_body
         Link-side dynamics (:class:`~flexjoint.model.rigid.RigidBody`).
+    description
+        One line about the robot.
+    sensors
+        What the controller measures (:class:`~flexjoint.model.sensors.Sensors`); default
+        a 21-bit motor encoder, 0.02 N m torque-sensor noise, 1 kHz derivative filters.
 
     Attributes
     ----------
@@ -204,6 +210,7 @@ class FlexibleJointRobot:
     motors: Motors
     rigid_body: RigidBody
     description: str = ""
+    sensors: Sensors = field(default_factory=Sensors)
     transmission: Transmission = field(init=False)
     K: FloatArray = field(init=False)
     D: FloatArray = field(init=False)
@@ -225,6 +232,9 @@ class FlexibleJointRobot:
             raise ValidationError("groups", f"a partition of the {n} joints", f"group indices {sorted(seen)}")
         if self.motors.n != n:
             raise ValidationError("motors", f"{n} motors (one per joint)", f"{self.motors.n}")
+        if not isinstance(self.sensors, Sensors):
+            raise ValidationError("sensors", "a flexjoint.model.Sensors", type(self.sensors).__name__)
+        self.sensors.check()
         if not isinstance(self.rigid_body, RigidBody):
             raise ValidationError(
                 "rigid_body",
@@ -383,6 +393,7 @@ class FlexibleJointRobot:
             and self.groups == other.groups
             and self.motors == other.motors
             and self.rigid_body == other.rigid_body
+            and self.sensors == other.sensors
         )
 
     __hash__ = None  # type: ignore[assignment]

@@ -1,8 +1,9 @@
 """Closed-loop simulation of the robot under the sampled controller."""
 
+from ..model.sensors import Sensors
 from .result import SIGNALS, SimulationResult, load_result
 from .scenario import Scenario, disturbance, make_scenario, point_to_point, step, trajectory
-from .simulate import Sensors, simulate
+from .simulate import simulate
 
 __all__ = [
     "SIGNALS",

@@ -33,7 +33,7 @@ compiled with numba. Everything random is drawn from one seeded generator.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -43,53 +43,14 @@ from .._version import __version__
 from ..design.gains import Gains
 from ..errors import SimulationError, ValidationError
 from ..model.robot import FlexibleJointRobot
+from ..model.sensors import Sensors
 from ..runtime.controller import StateFeedbackController
 from .result import SIGNALS, SimulationResult
 from .scenario import Scenario
 
-__all__ = ["COMPENSATIONS", "Sensors", "check_simulation_options", "simulate", "simulate_open_loop"]
+__all__ = ["COMPENSATIONS", "check_simulation_options", "simulate", "simulate_open_loop"]
 
 COMPENSATIONS = ("none", "exact", "observer")
-
-
-@dataclass(frozen=True)
-class Sensors:
-    """What the controller measures, and how it differentiates.
-
-    Attributes
-    ----------
-    encoder_resolution : float
-        Motor position quantum [rad] (motor coordinates, after the gear); 0 for none.
-    torque_noise : float
-        Standard deviation of the torque-sensor noise [N m]; 0 for none.
-    derivative : str
-        ``"filtered"`` (differences, first-order low-pass) or ``"ideal"`` (true values).
-    derivative_cutoff_hz : float
-        Cut-off of the derivative filter [Hz].
-    """
-
-    encoder_resolution: float = 2.0 * np.pi / 2**21
-    torque_noise: float = 0.02
-    derivative: str = "filtered"
-    derivative_cutoff_hz: float = 1000.0
-
-    @classmethod
-    def ideal(cls) -> Sensors:
-        """Exact measurements and derivatives: for checks against an ODE solver."""
-        return cls(0.0, 0.0, "ideal", 1000.0)
-
-    def check(self) -> None:
-        """Validate the settings."""
-        if self.derivative not in ("filtered", "ideal"):
-            raise ValidationError("sensors.derivative", "'filtered' or 'ideal'", repr(self.derivative))
-        for name in ("encoder_resolution", "torque_noise"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0.0):
-                raise ValidationError(f"sensors.{name}", "a non-negative value", repr(v))
-        if not (np.isfinite(self.derivative_cutoff_hz) and self.derivative_cutoff_hz > 0.0):
-            raise ValidationError(
-                "sensors.derivative_cutoff_hz", "a positive frequency [Hz]", repr(self.derivative_cutoff_hz)
-            )
 
 
 def check_simulation_options(
@@ -146,7 +107,7 @@ def simulate(
     observer_bandwidth_hz
         Bandwidth of the friction observer [Hz].
     sensors
-        Measurement model; default :class:`Sensors` (noise on).
+        Measurement model; default the robot's own (``robot.sensors``, from its model file).
     torque_limits
         Saturate the command at the motors' torque limits (when the model has them).
     gravity_compensation
@@ -162,8 +123,7 @@ def simulate(
     SimulationError
         When the state diverges (with the time and the state that left first).
     """
-    sens = Sensors() if sensors is None else sensors
-    sens.check()
+    sens = (robot.sensors if sensors is None else sensors).check()
     check_simulation_options(
         compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz
     )
@@ -255,7 +215,7 @@ def _run(
         u0=u0, tau_ext=tau_ext, torque_noise=noise, dt=dt, substeps=int(substeps),
         stick_velocity=float(fr.stick_velocity), friction=plant_friction,
         encoder_resolution=float(sensors.encoder_resolution),
-        derivative_filter_coefficient=1.0 - np.exp(-2.0 * np.pi * sensors.derivative_cutoff_hz * dt),
+        derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
         rigid_body_per_period=held is None,
     )  # fmt: skip
@@ -326,8 +286,7 @@ def simulate_open_loop(
     Starts at rest in the gravity equilibrium at ``q = 0``. Used for test-bed
     experiments (identification) and checks of the plant alone.
     """
-    sens = Sensors() if sensors is None else sensors
-    sens.check()
+    sens = (robot.sensors if sensors is None else sensors).check()
     check_simulation_options(rate_hz=rate_hz, substeps=substeps)
     n = robot.n
     u = np.ascontiguousarray(u_m, dtype=np.float64)
