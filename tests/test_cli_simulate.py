@@ -160,7 +160,12 @@ def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path
     header = next(ln for ln in out.splitlines() if ln.lstrip().startswith("controller"))
     assert "rms_error [rad]" in header and "torque_response [s]" in header
     rows = [ln.split()[:2] for ln in out.splitlines() if ln.split()[:1] in (["SISO"], ["MIMO"])]
-    assert rows == [["SISO", "j4"], ["SISO", "j5"], ["MIMO", "j4"], ["MIMO", "j5"]]
+    assert rows == [["SISO", "j4"], ["SISO", "j5"], ["MIMO", "j4"], ["MIMO", "j5"]] + [
+        [c, m] for c in ("SISO", "MIMO") for m in ("m1", "m2")
+    ]  # the joint table, then the motor-command table
+    assert "noise_command [N m]" in out and "saturation [%]" in out
+    claims = [ln for ln in out.splitlines() if ln.startswith("  the ")]
+    assert len(claims) == 3 and all(("holds" in ln) for ln in claims), claims
     assert out.rstrip().endswith(f"report: {out_dir / 'report.md'}")
     assert "flexjoint: writing the report ..." in err
     for name in ("report.md", "torques.png", "errors.png", "metrics.csv", "metrics.json"):
@@ -190,7 +195,9 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
     assert "at 1 x its own natural frequency, damping 1; scenario point_to_point (5 s)" in first
     assert "  SISO: locally stable only" in out and "  MIMO: certified" in out
     rows = [ln.split()[:2] for ln in out.splitlines() if ln.split()[:1] in (["SISO"], ["MIMO"])]
-    assert rows == [[c, f"j{i}"] for c in ("SISO", "MIMO") for i in range(1, 8)]
+    assert rows == [[c, f"j{i}"] for c in ("SISO", "MIMO") for i in range(1, 8)] + [
+        [c, f"m{k}"] for c in ("SISO", "MIMO") for k in range(1, 8)
+    ]
     code, out, err = run(
         capsys, "compare", "medical-7dof", "-o", str(out_dir), "--spec", "natural", "--factor", "0.8",
         "--scenario", "step", "--duration", "0.2", "--json", "--no-certified",

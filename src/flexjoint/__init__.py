@@ -53,7 +53,7 @@ from .model import (
     save_model,
     to_mjcf,
 )
-from .reports import Comparison, compare, metrics
+from .reports import Comparison, compare, metrics, motor_metrics
 from .runtime import StateFeedbackController
 from .simulation import (
     Scenario,
@@ -129,6 +129,7 @@ __all__ = [
     "load_result",
     "make_scenario",
     "metrics",
+    "motor_metrics",
     "multisine",
     "point_to_point",
     "read_measurements",

@@ -250,11 +250,12 @@ def _progress(msg: str) -> None:
     typer.echo(f"flexjoint: {msg} ...", err=True)
 
 
-def _metrics_table(rows: list[dict[str, Any]]) -> str:
-    from .reports.metrics import METRICS
+def _metrics_table(rows: list[dict[str, Any]], key: str = "joint") -> str:
+    from .reports.metrics import METRICS, MOTOR_METRICS
 
-    heads = ["joint"] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in METRICS.items()]
-    body = [[str(r["joint"])] + ["-" if r[k] is None else f"{r[k]:.4g}" for k in METRICS] for r in rows]
+    names = METRICS if key == "joint" else MOTOR_METRICS
+    heads = [key] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in names.items()]
+    body = [[str(r[key])] + ["-" if r[k] is None else f"{r[k]:.4g}" for k in names] for r in rows]
     widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(heads)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
     lines += ["  ".join(v.rjust(w) for v, w in zip(b, widths, strict=True)) for b in body]
@@ -290,7 +291,7 @@ def simulate_cmd(
     from pathlib import Path
 
     from .model.sensors import Sensors
-    from .reports.metrics import metrics
+    from .reports.metrics import metrics, motor_metrics
     from .simulation.scenario import make_scenario
     from .simulation.simulate import check_simulation_options, simulate
 
@@ -306,20 +307,25 @@ def simulate_cmd(
         progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
     )  # fmt: skip
     rows = metrics(res)
+    motors = motor_metrics(res)
     if output is not None:
-        from .reports.plots import plot_errors, plot_torques
+        from .reports.plots import plot_commands, plot_errors, plot_torques
 
         out = Path(output)
         out.mkdir(parents=True, exist_ok=True)
         res.save_npz(out / "result.npz")
         res.save_csv(out / "result.csv")
         (out / "metrics.json").write_text(json.dumps(rows, indent=2), encoding="utf-8")
+        (out / "motors.json").write_text(json.dumps(motors, indent=2), encoding="utf-8")
         plot_torques({gains.method.upper(): res}, out / "torques.png")
+        plot_commands({gains.method.upper(): res}, out / "commands.png")
         plot_errors({gains.method.upper(): res}, out / "errors.png")
     if as_json:
-        _print_json({"metrics": rows, "output": output})
+        _print_json({"metrics": rows, "motors": motors, "output": output})
         return
     typer.echo(_metrics_table(rows))
+    typer.echo("")
+    typer.echo(_metrics_table(motors, "motor"))
     if output is not None:
         typer.echo(f"\nresult, metrics and figures written to {output}/")
 
@@ -388,6 +394,11 @@ def compare_cmd(
     for label, c in cmp.certificates.items():
         typer.echo(f"  {label}: {c.verdict}")
     typer.echo(cmp.table())
+    typer.echo("")
+    typer.echo(cmp.motor_table())
+    typer.echo("\nthe paper's claims (MIMO against SISO):")
+    for claim in cmp.claims:
+        typer.echo(f"  {claim.sentence()}")
     typer.echo(f"\nreport: {report}")
 
 

@@ -52,7 +52,8 @@ from ..simulation.scenario import make_scenario
 from ..simulation.simulate import check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
-from .metrics import METRICS, metrics
+from .claims import Claim, check_claims
+from .metrics import METRICS, MOTOR_METRICS, metrics, motor_metrics
 
 __all__ = [
     "BANDWIDTH_FACTOR",
@@ -83,6 +84,8 @@ class Comparison:
     certificates: dict[str, Certificate]
     results: dict[str, SimulationResult]
     metrics: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    motors: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    claims: list[Claim] = field(default_factory=list)
 
     def describe_spec(self) -> str:
         """The specification in words, with its bandwidths [Hz]."""
@@ -107,17 +110,20 @@ class Comparison:
         """Flat table: one row per controller and joint."""
         return [{"controller": c, **row} for c, rows in self.metrics.items() for row in rows]
 
+    def motor_rows(self) -> list[dict[str, Any]]:
+        """Flat table of the command metrics: one row per controller and motor."""
+        return [{"controller": c, **row} for c, rows in self.motors.items() for row in rows]
+
     def table(self) -> str:
-        """The metrics as an aligned text table with units."""
-        heads = ["controller", "joint"] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in METRICS.items()]
-        rows = [[str(r["controller"]), str(r["joint"])] + [_fmt(r[k]) for k in METRICS] for r in self.rows()]
-        widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(heads)]
-        lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
-        lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in rows]
-        return "\n".join(lines)
+        """The joint metrics as an aligned text table with units."""
+        return _table(self.rows(), "joint", METRICS)
+
+    def motor_table(self) -> str:
+        """The command metrics per controller and motor as an aligned text table with units."""
+        return _table(self.motor_rows(), "motor", MOTOR_METRICS)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON content: spec, verdicts and metrics."""
+        """JSON content: settings, verdicts, the joint and command metrics, the paper's claims."""
         return jsonable(
             {
                 "model": self.robot.name,
@@ -126,6 +132,8 @@ class Comparison:
                     k: {"verdict": c.verdict, "certified": c.certified} for k, c in self.certificates.items()
                 },
                 "metrics": self.rows(),
+                "motors": self.motor_rows(),
+                "claims": [c.to_dict() for c in self.claims],
             }
         )
 
@@ -133,12 +141,13 @@ class Comparison:
         """Write ``report.md``, the figures (PNG), ``metrics.csv``/``metrics.json`` and the gains; return the report."""
         import json
 
-        from .plots import plot_errors, plot_torques
+        from .plots import plot_commands, plot_errors, plot_torques
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         f1 = plot_torques(self.results, out / "torques.png")
         f2 = plot_errors(self.results, out / "errors.png")
+        f3 = plot_commands(self.results, out / "commands.png")
         (out / "metrics.json").write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
         keys = ["controller", "joint", *METRICS]
         csv = [",".join(keys)] + [",".join("" if r[k] is None else str(r[k]) for k in keys) for r in self.rows()]
@@ -165,11 +174,26 @@ class Comparison:
                 f"{lim.name}: {lim.margin:.3g})"
             )
         lines += ["", "## Metrics", "", "```", self.table(), "```", ""]
-        lines += ["## Figures", "", f"![torques]({f1.name})", "", f"![errors]({f2.name})", ""]
+        lines += ["## Motor commands", "", "```", self.motor_table(), "```", ""]
+        lines += ["## The paper's claims (MIMO against SISO, Figs. 5-6)", ""]
+        lines += [f"- {c.sentence()}" for c in self.claims] or ["- no coupled pair: nothing to check"]
+        lines += [""]
+        lines += ["## Figures", "", f"![torques]({f1.name})", "", f"![commands]({f3.name})", ""]
+        lines += [f"![errors]({f2.name})", ""]
         lines += ["Metrics are defined in `flexjoint.reports.metrics`; data in metrics.csv / metrics.json.", ""]
         report = out / "report.md"
         report.write_text("\n".join(lines), encoding="utf-8")
         return report
+
+
+def _table(records: list[dict[str, Any]], key: str, names: dict[str, str]) -> str:
+    """Rows of ``controller``, ``key`` and the metrics ``names`` (with units) as aligned text."""
+    heads = ["controller", key] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in names.items()]
+    rows = [[str(r["controller"]), str(r[key])] + [_fmt(r[k]) for k in names] for r in records]
+    widths = [max(len(h), *(len(row[i]) for row in rows)) for i, h in enumerate(heads)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in rows]
+    return "\n".join(lines)
 
 
 def _fmt(v: Any) -> str:
@@ -335,4 +359,6 @@ def compare(
         )
     cmp = Comparison(robot, settings, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
+    cmp.motors = {label: motor_metrics(res) for label, res in results.items()}
+    cmp.claims = check_claims(robot, cmp.metrics["SISO"], cmp.metrics["MIMO"])
     return cmp

@@ -18,6 +18,17 @@ they are taken per move, from its start to the next one's (the last to the end o
 the run), relative to that move's change and start, and the worst move is reported:
 the longest rise, settling and torque-response time (``None`` if one move does not
 settle before the next starts), the largest overshoot.
+
+Per motor (motor coordinates, named ``m1``, ``m2``, ... in the model's order), of the
+command ``u_m`` over the whole run (it holds the load from the start):
+
+* ``rms_command_Nm``: its RMS [N m];
+* ``peak_command_Nm``: its largest magnitude [N m];
+* ``noise_command_Nm``: the standard deviation of its sample-to-sample differences
+  divided by ``sqrt(2)`` [N m]: for white noise on a slow signal this is the noise's
+  standard deviation, blind to the smooth part that holds and moves the load;
+* ``saturation_pct``: the percentage of control periods in which the command sat at
+  the torque limit (clipped) [%]; ``None`` when the run had no limits.
 """
 
 from __future__ import annotations
@@ -29,7 +40,7 @@ import numpy as np
 from .._checks import FloatArray
 from ..simulation.result import SimulationResult
 
-__all__ = ["METRICS", "metrics"]
+__all__ = ["METRICS", "MOTOR_METRICS", "metrics", "motor_metrics"]
 
 #: Metric name -> unit.
 METRICS: dict[str, str] = {
@@ -41,6 +52,40 @@ METRICS: dict[str, str] = {
     "rms_torque_ripple_Nm": "N m",
     "torque_response_s": "s",
 }
+
+
+#: Motor metric name -> unit.
+MOTOR_METRICS: dict[str, str] = {
+    "rms_command_Nm": "N m",
+    "peak_command_Nm": "N m",
+    "noise_command_Nm": "N m",
+    "saturation_pct": "%",
+}
+
+
+def motor_metrics(result: SimulationResult) -> list[dict[str, Any]]:
+    """One dict per motor with the command metrics of the module doc (``motor`` names it ``m1``, ...).
+
+    The torque limits are the run's (``metadata["torque_limit_Nm"]``, written by
+    :func:`~flexjoint.simulation.simulate`); a clipped command equals the limit exactly.
+    """
+    u = result.u_m
+    limit = result.metadata.get("torque_limit_Nm")
+    out = []
+    for k in range(u.shape[1]):
+        uk = u[:, k]
+        d = np.diff(uk)
+        row: dict[str, Any] = {
+            "motor": f"m{k + 1}",
+            "rms_command_Nm": float(np.sqrt(np.mean(uk**2))) if uk.size else None,
+            "peak_command_Nm": float(np.max(np.abs(uk))) if uk.size else None,
+            "noise_command_Nm": float(np.std(d) / np.sqrt(2.0)) if d.size else None,
+            "saturation_pct": None,
+        }
+        if limit is not None and limit[k] is not None and np.isfinite(limit[k]) and uk.size:
+            row["saturation_pct"] = float(100.0 * np.mean(np.abs(uk) >= float(limit[k])))
+        out.append(row)
+    return out
 
 
 def _event_time(result: SimulationResult) -> float:

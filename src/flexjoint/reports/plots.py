@@ -1,4 +1,8 @@
-"""Figures in the style of the paper's Figs. 5-6: controllers overlaid, one row per joint.
+"""Figures in the style of the paper's Figs. 5-6: one row per joint (or motor).
+
+Joint torques and errors overlay the controllers, as the paper does; the motor
+commands get one column per controller (:func:`plot_commands`), because a noisy
+command would hide the others.
 
 Matplotlib with the non-interactive Agg backend, written to PNG files.
 """
@@ -11,7 +15,7 @@ from pathlib import Path
 from .._checks import FloatArray
 from ..simulation.result import SimulationResult
 
-__all__ = ["plot_errors", "plot_torques"]
+__all__ = ["plot_commands", "plot_errors", "plot_torques"]
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -28,12 +32,12 @@ Curve = tuple[FloatArray, FloatArray]
 _Panel = tuple[str, Callable[[str, int], str], Callable[[SimulationResult, int], Curve]]
 
 
-def _figure(results: Mapping[str, SimulationResult], panels: tuple[_Panel, _Panel], path: str | Path) -> Path:
+def _figure(results: Mapping[str, SimulationResult], panels: tuple[_Panel, ...], path: str | Path) -> Path:
     """One row per joint, one column per panel, every result overlaid; written as PNG."""
     plt = _pyplot()
     first = next(iter(results.values()))
     n = first.n
-    fig, axes = plt.subplots(n, 2, figsize=(11, 2.6 * n), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(n, len(panels), figsize=(5.5 * len(panels), 2.6 * n), sharex=True, squeeze=False)
     for label, res in results.items():
         for j in range(n):
             for c, (_, _, curve) in enumerate(panels):
@@ -56,19 +60,43 @@ def _figure(results: Mapping[str, SimulationResult], panels: tuple[_Panel, _Pane
 
 
 def plot_torques(results: Mapping[str, SimulationResult], path: str | Path) -> Path:
-    """Joint torques [N m] and motor commands [N m] per joint, controllers overlaid (cf. Fig. 5)."""
+    """Joint torques [N m] per joint, controllers overlaid (cf. Fig. 5); the commands are :func:`plot_commands`."""
     return _figure(
         results,
-        (
-            ("joint torque (link coordinates)", lambda name, j: f"tau {name} [N m]", lambda r, j: (r.t, r.tau[:, j])),
-            (
-                "motor torque command (motor coordinates)",
-                lambda name, j: f"u_m motor {j + 1} [N m]",
-                lambda r, j: (r.t, r.u_m[:, j]),
-            ),
-        ),
+        (("joint torque (link coordinates)", lambda name, j: f"tau {name} [N m]", lambda r, j: (r.t, r.tau[:, j])),),
         path,
     )
+
+
+def plot_commands(results: Mapping[str, SimulationResult], path: str | Path) -> Path:
+    """Motor commands ``u_m`` [N m]: one column per controller, one row per motor, a shared scale per
+    motor and the torque limits dashed, so that no controller's trace hides another's."""
+    plt = _pyplot()
+    first = next(iter(results.values()))
+    n, labels = first.n, list(results)
+    fig, axes = plt.subplots(n, len(labels), figsize=(4.2 * len(labels), 2.3 * n), sharex=True, squeeze=False)
+    for k in range(n):
+        peak = max(float(abs(r.u_m[:, k]).max()) for r in results.values()) or 1.0
+        for c, label in enumerate(labels):
+            r, ax = results[label], axes[k, c]
+            ax.plot(r.t, r.u_m[:, k], lw=0.8, color=f"C{c}")
+            limit = r.metadata.get("torque_limit_Nm")
+            if limit is not None:
+                for sign in (-1.0, 1.0):
+                    ax.axhline(sign * limit[k], color="k", ls="--", lw=0.8)
+            ax.set_ylim(-1.1 * peak, 1.1 * peak)
+            ax.grid(True, alpha=0.3)
+            if c == 0:
+                ax.set_ylabel(f"u_m motor {k + 1} [N m]")
+            if k == 0:
+                ax.set_title(f"{label}: motor commands")
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def _velocity_error(r: SimulationResult, j: int) -> Curve:

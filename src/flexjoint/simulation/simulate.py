@@ -67,6 +67,12 @@ def check_simulation_options(
         raise ValidationError("observer_bandwidth_hz", "a positive bandwidth [Hz]", repr(observer_bandwidth_hz))
 
 
+def _limits(robot: FlexibleJointRobot, torque_limits: bool) -> list[float] | None:
+    """The motor torque limits the run saturates at [N m], or ``None`` (no limits)."""
+    lim = robot.motors.torque_limit
+    return None if not torque_limits or lim is None else [float(v) for v in lim]
+
+
 def _state_name(robot: FlexibleJointRobot, index: int) -> str:
     n = robot.n
     block, i = divmod(index, n)
@@ -160,6 +166,7 @@ def simulate(
         "observer_bandwidth_hz": float(observer_bandwidth_hz),
         "sensors": asdict(sens),
         "torque_limits": bool(torque_limits),
+        "torque_limit_Nm": _limits(robot, torque_limits),
         "gravity_compensation": bool(gravity_compensation),
         "seed": int(seed),
     }
@@ -306,7 +313,8 @@ def simulate_open_loop(
     metadata = {
         "flexjoint_version": __version__, "model": robot.name, "controller": "open loop",
         "rate_hz": float(rate_hz), "substeps": int(substeps), "friction": bool(friction),
-        "sensors": asdict(sens), "torque_limits": bool(torque_limits), "seed": int(seed),
+        "sensors": asdict(sens), "torque_limits": bool(torque_limits),
+        "torque_limit_Nm": _limits(robot, torque_limits), "seed": int(seed),
     }  # fmt: skip
     t: FloatArray = np.arange(N, dtype=np.float64) * dt
     return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
