@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import FloatArray, as_vector
+from ..design.control_law import motor_command_matrix, torque_shaping_gain
 from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
@@ -71,17 +72,12 @@ class StateFeedbackController:
         self.gains = gains
         self.n = n
         self.gravity_compensation = gravity_compensation
-        K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
+        K_c, _, _ = gains.controller_model(robot.K, robot.D, robot.J)
         T = robot.T
         Kc_inv = np.linalg.inv(K_c)
-        A = J_c @ np.linalg.inv(gains.lambda_J * K_c)
+        A = torque_shaping_gain(robot, gains)
         eye = np.eye(n)
-        G = np.empty((n, 4 * n))
-        G[:, 0:n] = -T.T @ A @ gains.K_P @ T
-        G[:, n : 2 * n] = -T.T @ A @ gains.K_D @ T
-        G[:, 2 * n : 3 * n] = T.T @ (-A @ gains.K_T @ Kc_inv + (eye - A))
-        G[:, 3 * n :] = T.T @ (-A @ gains.K_S @ Kc_inv + (eye - A) @ D_c @ Kc_inv)
-        self.G = G
+        self.G = motor_command_matrix(robot, gains)
         self._TtA = T.T @ A
         self._Kc_inv = Kc_inv
         self._KcKT_Kc_inv = (K_c + gains.K_T) @ Kc_inv
