@@ -21,6 +21,7 @@ from .model.io import available_models, load_model
 from .reports.text import certificate_text, design_text, model_summary, model_text
 from .stability.certificate import certify
 from .stability.certified import certified_design
+from .stability.command_noise import command_noise
 
 app = typer.Typer(
     add_completion=False,
@@ -213,10 +214,14 @@ def design_cmd(
     )
     if output is not None:
         gains.save(output)
+    noise = command_noise(robot, gains)
     if as_json:
-        _print_json(gains.to_dict())
+        _print_json({**gains.to_dict(), "command_noise": noise.to_dict()})
     else:
         typer.echo(design_text(robot, gains))
+        typer.echo("")
+        typer.echo(noise.text())
+        _warn_budget(noise)
         if output is not None:
             typer.echo(f"\ngains written to {output}")
 
@@ -238,12 +243,33 @@ def certify_cmd(
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)
     cert = certify(robot, gains, alpha=alpha)
+    noise = command_noise(robot, gains, q_d=cert.q_d)
     if as_json:
-        _print_json(cert.to_dict())
+        _print_json({**cert.to_dict(), "command_noise": noise.to_dict()})
     else:
         typer.echo(certificate_text(robot, cert))
+        typer.echo("")
+        typer.echo(noise.text())
+        _warn_budget(noise)
     if strict and not cert.certified:
         raise typer.Exit(3)
+
+
+#: Share of a motor's torque limit that the predicted command noise may take before the CLI warns.
+COMMAND_BUDGET = 0.05
+
+
+def _warn_budget(noise: Any) -> None:
+    frac = noise.fraction_of_limit()
+    if frac is None:
+        return
+    for k, f in enumerate(frac):
+        if f > COMMAND_BUDGET:
+            typer.echo(
+                f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
+                f"(budget {100 * COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
+                "torque and torque-rate feedback; a slower design or a larger lambda_J lowers it"
+            )
 
 
 def _progress(msg: str) -> None:

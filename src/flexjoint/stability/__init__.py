@@ -2,6 +2,7 @@
 
 from .certificate import Certificate, certify
 from .certified import CertifiedDesign, certified_design
+from .command_noise import CommandNoise, command_noise, sampled_loop
 from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues, closed_loop_matrix
@@ -11,6 +12,7 @@ from .lyapunov import LyapunovFunction
 __all__ = [
     "Certificate",
     "CertifiedDesign",
+    "CommandNoise",
     "Condition",
     "ConditionKind",
     "EffectiveLoop",
@@ -20,8 +22,10 @@ __all__ = [
     "certify",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
+    "command_noise",
     "effective_loop",
     "gravity_lipschitz",
     "matrix_conditions",
+    "sampled_loop",
     "siso_conditions",
 ]

@@ -1,0 +1,252 @@
+"""The motor-command noise a design gets from the sensors: the sampled linear loop and a discrete Lyapunov equation.
+
+At a rest configuration ``q_d`` the loop is linear: the plant (eq. 4-6 in motor
+coordinates, no friction, gravity linearised with ``G_q = dg/dq(q_d)``), held by a
+zero-order hold over the control period ``dt`` and discretised exactly::
+
+    x[k+1] = Phi x[k] + Gamma u[k],      x = [theta_m, dtheta_m, q, dq] (deviations)
+
+and the controller as it runs (:mod:`flexjoint.simulation.kernel`): at sample ``k`` it
+reads ``theta_m + e`` (encoder quantisation ``e``, modelled as white and uniform,
+variance ``Delta^2 / 12``) and ``tau + w`` (torque-sensor noise ``w``, variance
+``sigma^2``), differentiates both with the first-order filtered differences
+``v[k] = (1 - a) v[k-1] + (a / dt) (y[k] - y[k-1])`` (or takes the true derivatives,
+``derivative="ideal"``), and commands ``u = G y`` (:mod:`flexjoint.design.control_law`).
+With the controller's memory ``z[k] = y[k-1]`` (the previous readings and filter
+outputs), ``y[k] = M_x x[k] + M_z z[k] + M_v v[k]`` for the noise ``v = [e, w]``, and
+the augmented state ``s = [x; z]`` obeys::
+
+    s[k+1] = A_s s[k] + B_s v[k],   A_s = [[Phi + Gamma G M_x, Gamma G M_z], [M_x, M_z]],
+                                    B_s = [[Gamma G M_v], [M_v]]
+
+Its stationary covariance solves the discrete Lyapunov equation
+``P = A_s P A_s^T + B_s V B_s^T`` (``V = diag(Delta^2/12, sigma^2)``), and the command's
+covariance is ``G (M P M^T + M_v V M_v^T) G^T`` with ``M = [M_x, M_z]``: its diagonal is
+the RMS of each motor's command at rest caused by the sensors alone. No simulation.
+
+The sampled loop must be stable for a stationary covariance to exist (all
+eigenvalues of ``A_s`` inside the unit circle); otherwise the result says so and
+carries no numbers.
+
+Quantisation is white only where the motor's own jitter spans the quantum. The result
+gives that jitter (``position_jitter_rad``, the predicted standard deviation of
+``theta_m``): where it is well below the encoder resolution (a motor that barely
+moves at rest) the reading changes at few samples, and the white model over-predicts
+the encoder's share; measured on medical-7dof's base motor (jitter 0.13 quanta) by
+25 %, within 10 % on the motors whose jitter is a quantum or more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from .._checks import FloatArray, as_vector
+from ..design.control_law import motor_command_matrix
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..model.sensors import Sensors
+
+__all__ = ["CommandNoise", "command_noise", "sampled_loop"]
+
+
+@dataclass(frozen=True, eq=False)
+class CommandNoise:
+    """The predicted command noise of a design at rest.
+
+    Attributes
+    ----------
+    rms_Nm : numpy.ndarray or None, shape (n,)
+        Standard deviation of each motor's command [N m] caused by the sensors
+        (``None`` when the sampled loop is unstable).
+    from_torque_sensors_Nm, from_encoders_Nm : numpy.ndarray or None, shape (n,)
+        The same with only the torque-sensor noise or only the encoder quantisation [N m].
+    torque_limit_Nm : numpy.ndarray or None, shape (n,)
+        The motors' limits [N m] (``None`` when the model has none).
+    position_jitter_rad : numpy.ndarray or None, shape (n,)
+        Predicted standard deviation of each motor position ``theta_m`` [rad] (module doc).
+    spectral_radius : float
+        Largest ``|eig(A_s)|`` of the sampled loop: below 1 when it is stable.
+    rate_hz : float
+        The controller rate [Hz].
+    q_d : numpy.ndarray, shape (n,)
+        The rest configuration [rad].
+    """
+
+    rms_Nm: FloatArray | None
+    from_torque_sensors_Nm: FloatArray | None
+    from_encoders_Nm: FloatArray | None
+    torque_limit_Nm: FloatArray | None
+    position_jitter_rad: FloatArray | None
+    spectral_radius: float
+    rate_hz: float
+    q_d: FloatArray
+
+    @property
+    def stable(self) -> bool:
+        """The sampled linear loop is stable (a stationary noise exists)."""
+        return bool(self.spectral_radius < 1.0)
+
+    def fraction_of_limit(self) -> FloatArray | None:
+        """``rms_Nm / torque_limit_Nm`` per motor [-], or ``None`` (no limits, or unstable)."""
+        if self.rms_Nm is None or self.torque_limit_Nm is None:
+            return None
+        return np.asarray(self.rms_Nm / self.torque_limit_Nm)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON content: per motor ``m1``, ``m2``, ... the RMS [N m], its sources, the limit and the fraction."""
+        frac = self.fraction_of_limit()
+        motors = []
+        def at(a: FloatArray | None, k: int) -> float | None:
+            return None if a is None else float(a[k])
+
+        for k in range(self.q_d.shape[0]):
+            motors.append(
+                {
+                    "motor": f"m{k + 1}",
+                    "rms_Nm": at(self.rms_Nm, k),
+                    "from_torque_sensors_Nm": at(self.from_torque_sensors_Nm, k),
+                    "from_encoders_Nm": at(self.from_encoders_Nm, k),
+                    "torque_limit_Nm": at(self.torque_limit_Nm, k),
+                    "fraction_of_limit": at(frac, k),
+                    "position_jitter_rad": at(self.position_jitter_rad, k),
+                }
+            )
+        return {
+            "stable": self.stable,
+            "spectral_radius": self.spectral_radius,
+            "rate_hz": self.rate_hz,
+            "q_d": [float(v) for v in self.q_d],
+            "motors": motors,
+        }
+
+    def text(self) -> str:
+        """A readable block: per motor the RMS, its sources and the share of the torque limit."""
+        if self.rms_Nm is None:
+            return f"predicted command noise: none (the sampled loop at {self.rate_hz:.0f} Hz is unstable)"
+        out = [f"Predicted command noise at rest (sensors only, sampled loop at {self.rate_hz:.0f} Hz)"]
+        out.append(f"  {'motor':<6} {'rms [N m]':>10} {'torque sensors':>15} {'encoders':>9} {'of limit':>9}")
+        frac = self.fraction_of_limit()
+        for k in range(self.q_d.shape[0]):
+            share = "-" if frac is None else f"{100 * frac[k]:.1f} %"
+            enc = self.from_encoders_Nm[k] if self.from_encoders_Nm is not None else float("nan")
+            tor = self.from_torque_sensors_Nm[k] if self.from_torque_sensors_Nm is not None else float("nan")
+            out.append(f"  m{k + 1:<5} {self.rms_Nm[k]:>10.4g} {tor:>15.4g} {enc:>9.4g} {share:>9}")
+        return "\n".join(out)
+
+
+def sampled_loop(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    *,
+    rate_hz: float = 3000.0,
+    sensors: Sensors | None = None,
+    q_d: object | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(A_s, B_s, C_u, D_u)`` of the sampled loop (module doc): ``u = C_u s + D_u v``.
+
+    Shapes ``(8n, 8n)``, ``(8n, 2n)``, ``(n, 8n)``, ``(n, 2n)``; ``sensors`` default the robot's.
+    """
+    n = robot.n
+    sens = (robot.sensors if sensors is None else sensors).check()
+    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
+    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    dt = 1.0 / float(rate_hz)
+    T, K, D = robot.T, robot.K, robot.D
+    Jm_inv = np.diag(1.0 / robot.motors.inertia)
+    M_inv = np.linalg.inv(robot.mass_matrix(qd))
+    G_q = robot.rigid_body.gravity_jacobian(qd)
+    Z, I = np.zeros((n, n)), np.eye(n)
+    # continuous plant, motor coordinates: x = [theta_m, dtheta_m, q, dq]
+    KT, DT = K @ T, D @ T
+    A = np.block(
+        [
+            [Z, I, Z, Z],
+            [-Jm_inv @ T.T @ KT, -Jm_inv @ T.T @ DT, Jm_inv @ T.T @ K, Jm_inv @ T.T @ D],
+            [Z, Z, Z, I],
+            [M_inv @ KT, M_inv @ DT, -M_inv @ (K + G_q), -M_inv @ D],
+        ]
+    )
+    B = np.vstack([Z, Jm_inv, Z, Z])
+    # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt
+    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt)
+    Phi, Gamma = E[: 4 * n, : 4 * n], E[: 4 * n, 4 * n :]
+    C_th = np.hstack([I, Z, Z, Z])
+    C_dth = np.hstack([Z, I, Z, Z])
+    C_tau = np.hstack([KT, Z, -K, Z])
+    C_dtau = np.hstack([Z, KT, Z, -K])
+    Gu = motor_command_matrix(robot, gains)
+    # y = M_x x + M_z z + M_v v, z = [theta_meas, vel, tau_meas, dtau] of the previous sample
+    M_x = np.zeros((4 * n, 4 * n))
+    M_z = np.zeros((4 * n, 4 * n))
+    M_v = np.zeros((4 * n, 2 * n))
+    th, vel, tau, dtau = (slice(i * n, (i + 1) * n) for i in range(4))
+    M_x[th], M_v[th, :n] = C_th, I
+    M_x[tau], M_v[tau, n:] = C_tau, I
+    if sens.derivative == "ideal":
+        M_x[vel], M_x[dtau] = C_dth, C_dtau
+    else:
+        a = sens.filter_coefficient(dt)
+        M_x[vel], M_z[vel, vel], M_z[vel, th], M_v[vel, :n] = (a / dt) * C_th, (1 - a) * I, -(a / dt) * I, (a / dt) * I
+        M_x[dtau], M_z[dtau, dtau], M_z[dtau, tau] = (a / dt) * C_tau, (1 - a) * I, -(a / dt) * I
+        M_v[dtau, n:] = (a / dt) * I
+    A_s = np.block([[Phi + Gamma @ Gu @ M_x, Gamma @ Gu @ M_z], [M_x, M_z]])
+    B_s = np.vstack([Gamma @ Gu @ M_v, M_v])
+    return A_s, B_s, Gu @ np.hstack([M_x, M_z]), Gu @ M_v
+
+
+def command_noise(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    *,
+    rate_hz: float = 3000.0,
+    sensors: Sensors | None = None,
+    q_d: object | None = None,
+) -> CommandNoise:
+    """The stationary RMS of each motor command caused by the sensors, at rest at ``q_d`` (module doc).
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    rate_hz
+        Controller rate [Hz].
+    sensors
+        The measurement model; default the robot's (``robot.sensors``).
+    q_d
+        Rest configuration [rad], default zeros.
+    """
+    n = robot.n
+    sens = (robot.sensors if sensors is None else sensors).check()
+    A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d)
+    rho = float(np.max(np.abs(np.linalg.eigvals(A_s))))
+    lim = robot.motors.torque_limit
+    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    if rho >= 1.0:
+        return CommandNoise(None, None, None, lim, None, rho, float(rate_hz), qd)
+    var_e = sens.encoder_resolution**2 / 12.0
+    var_w = sens.torque_noise**2
+
+    def stationary(v_e: float, v_w: float) -> tuple[FloatArray, FloatArray]:
+        """RMS of the commands and of the motor positions for noise variances ``v_e``, ``v_w``."""
+        V = np.diag(np.concatenate([np.full(n, v_e), np.full(n, v_w)]))
+        P = scipy.linalg.solve_discrete_lyapunov(A_s, B_s @ V @ B_s.T)
+        cov = C_u @ P @ C_u.T + D_u @ V @ D_u.T
+        return np.sqrt(np.maximum(np.diag(cov), 0.0)), np.sqrt(np.maximum(np.diag(P)[:n], 0.0))
+
+    both, jitter = stationary(var_e, var_w)
+    return CommandNoise(
+        rms_Nm=both,
+        from_torque_sensors_Nm=stationary(0.0, var_w)[0],
+        from_encoders_Nm=stationary(var_e, 0.0)[0],
+        torque_limit_Nm=None if lim is None else lim.copy(),
+        position_jitter_rad=jitter,
+        spectral_radius=rho,
+        rate_hz=float(rate_hz),
+        q_d=qd,
+    )

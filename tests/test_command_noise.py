@@ -1,0 +1,115 @@
+"""The predicted command noise (sampled loop, discrete Lyapunov equation) against simulations at rest."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.cli import main
+from flexjoint.model import FlexibleJointRobot, Sensors
+from flexjoint.stability import command_noise, sampled_loop
+
+ARM_POSE = np.array([0.0, 0.5, 0.0, 0.8, 0.0, 0.4, 0.0])
+
+
+def simulated_rms(
+    robot: FlexibleJointRobot, gains: fj.Gains, q0: np.ndarray, sensors: Sensors | None = None
+) -> np.ndarray:
+    """Standard deviation of each motor command at rest, no friction, after 0.5 s of settling [N m]."""
+    sc = fj.step(robot, amplitude=0.0, duration=2.0, q_start=q0)
+    res = fj.simulate(robot, gains, sc, friction=False, sensors=sensors, torque_limits=False)
+    return np.asarray(np.std(res.u_m[1500:], axis=0))
+
+
+@pytest.mark.parametrize("design", [fj.design_mimo, fj.design_siso])
+def test_prediction_equals_the_simulated_noise_on_the_testbed(testbed: FlexibleJointRobot, design) -> None:  # type: ignore[no-untyped-def]
+    gains = design(testbed)
+    cn = command_noise(testbed, gains)
+    assert cn.stable and cn.rms_Nm is not None
+    sim = simulated_rms(testbed, gains, np.zeros(2))
+    np.testing.assert_allclose(cn.rms_Nm, sim, rtol=0.08)  # measured 1.7-2.8 %
+    # the two sources add in variance
+    assert cn.from_torque_sensors_Nm is not None and cn.from_encoders_Nm is not None
+    np.testing.assert_allclose(cn.rms_Nm**2, cn.from_torque_sensors_Nm**2 + cn.from_encoders_Nm**2, rtol=1e-6)
+
+
+def test_prediction_on_the_whole_arm() -> None:
+    """Within 10 % where a motor's jitter spans the encoder quantum; an upper estimate where it does not."""
+    arm = fj.load_model("medical-7dof")
+    gains = fj.design_mimo(arm)
+    cn = command_noise(arm, gains, q_d=ARM_POSE)
+    assert cn.rms_Nm is not None and cn.position_jitter_rad is not None
+    sim = simulated_rms(arm, gains, ARM_POSE)
+    ratio = cn.rms_Nm / sim
+    dithered = cn.position_jitter_rad >= 0.5 * arm.sensors.encoder_resolution
+    assert dithered.sum() == 6 and not dithered[0]  # the base motor barely moves at rest
+    np.testing.assert_allclose(ratio[dithered], 1.0, atol=0.12)  # measured 1.7-9.5 %
+    assert 1.0 <= ratio[0] <= 1.35  # measured 1.25: quantisation is not white when it hardly changes
+    # with torque-sensor noise only, the model is exact up to sampling error
+    torque_only = Sensors(encoder_resolution=0.0)
+    cn_t = command_noise(arm, gains, q_d=ARM_POSE, sensors=torque_only)
+    np.testing.assert_allclose(cn_t.rms_Nm, simulated_rms(arm, gains, ARM_POSE, torque_only), rtol=0.08)
+
+
+def test_noise_scales_with_the_sensors(testbed: FlexibleJointRobot) -> None:
+    gains = fj.design_mimo(testbed)
+    base = command_noise(testbed, gains, sensors=Sensors(encoder_resolution=0.0, torque_noise=0.02))
+    double = command_noise(testbed, gains, sensors=Sensors(encoder_resolution=0.0, torque_noise=0.04))
+    np.testing.assert_allclose(double.rms_Nm, 2.0 * base.rms_Nm, rtol=1e-9)  # type: ignore[operator]
+    ideal = command_noise(testbed, gains, sensors=Sensors.ideal())
+    np.testing.assert_allclose(ideal.rms_Nm, 0.0, atol=1e-12)
+    # the robot's own sensors by default
+    quiet = dataclasses.replace(testbed, sensors=Sensors(encoder_resolution=0.0, torque_noise=0.04))
+    np.testing.assert_allclose(command_noise(quiet, gains).rms_Nm, double.rms_Nm, rtol=1e-12)  # type: ignore[arg-type]
+    frac = base.fraction_of_limit()
+    assert frac is not None
+    np.testing.assert_allclose(frac, base.rms_Nm / 40.0)  # type: ignore[operator]
+
+
+def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot) -> None:
+    """A small step with ideal sensors and no friction: the compiled loop's state (motor coordinates) follows
+    the sampled linear model's ``x[k] - x_eq = (Phi + Gamma G M_x)^k (x[0] - x_eq)``, period by period."""
+    gains = fj.design_mimo(testbed)
+    amp = 1e-4  # gravity a sin(q) is linear to 1e-12 here
+    sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
+    res = fj.simulate(testbed, gains, sc, sensors=Sensors.ideal(), friction=False, torque_limits=False, substeps=8)
+    A_s, *_ = sampled_loop(testbed, gains, sensors=Sensors.ideal())
+    n = testbed.n
+    A = A_s[: 4 * n, : 4 * n]  # ideal derivatives: no controller memory
+    x = np.hstack([res.theta_m, res.dtheta_m, res.q, res.dq])
+    q_d = np.full(n, amp)
+    theta_d = q_d + np.linalg.solve(testbed.K, testbed.rigid_body.gravity(q_d))  # the plant's rest (eq. 39)
+    x_eq = np.concatenate([testbed.transmission.T_inv @ theta_d, np.zeros(n), q_d, np.zeros(n)])
+    e = x[0] - x_eq
+    worst = 0.0
+    for k in range(1, x.shape[0]):
+        e = A @ e
+        worst = max(worst, float(np.max(np.abs(x[k, 2 * n : 3 * n] - x_eq[2 * n : 3 * n] - e[2 * n : 3 * n]))))
+    assert worst < 1e-7 * amp, worst  # measured 9e-10 amp: the kernel's RK4 error against the exact hold
+
+
+def test_an_unstable_sampled_loop_has_no_noise_figure(testbed: FlexibleJointRobot) -> None:
+    cn = command_noise(testbed, fj.design_mimo(testbed), rate_hz=100.0)
+    assert not cn.stable and cn.rms_Nm is None and cn.fraction_of_limit() is None
+    assert "unstable" in cn.text()
+    with pytest.raises(fj.ValidationError, match=r"rate_hz: expected a positive controller rate \[Hz\], got -1"):
+        command_noise(testbed, fj.design_mimo(testbed), rate_hz=-1.0)
+
+
+def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "g.json"
+    assert main(["design", "testbed-45", "-o", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "Predicted command noise at rest" in out and "warning: motor m1: predicted command noise" in out
+    assert "command_noise" not in json.loads(path.read_text())  # the gains file holds gains only
+    assert main(["design", "testbed-45", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert [m["motor"] for m in data["command_noise"]["motors"]] == ["m1", "m2"]
+    assert main(["certify", "testbed-45", "--gains", str(path), "--json"]) == 0
+    cert = json.loads(capsys.readouterr().out)
+    m1 = cert["command_noise"]["motors"][0]
+    assert m1["fraction_of_limit"] == pytest.approx(m1["rms_Nm"] / 40.0)
