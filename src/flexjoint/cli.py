@@ -22,6 +22,7 @@ from .reports.text import certificate_text, design_text, model_summary, model_te
 from .stability.certificate import certify
 from .stability.certified import certified_design
 from .stability.command_noise import command_noise
+from .stability.linear import least_damped
 
 app = typer.Typer(
     add_completion=False,
@@ -215,13 +216,17 @@ def design_cmd(
     if output is not None:
         gains.save(output)
     noise = command_noise(robot, gains)
+    damped = least_damped(robot, gains)
     if as_json:
-        _print_json({**gains.to_dict(), "command_noise": noise.to_dict()})
+        _print_json(
+            {**gains.to_dict(), "command_noise": noise.to_dict(), "least_damped": [d.to_dict() for d in damped]}
+        )
     else:
         typer.echo(design_text(robot, gains))
         typer.echo("")
         typer.echo(noise.text())
         _warn_budget(noise)
+        _say_damping(damped, len(robot.groups))
         if output is not None:
             typer.echo(f"\ngains written to {output}")
 
@@ -244,13 +249,15 @@ def certify_cmd(
     gains = load_gains(gains_file, robot.n)
     cert = certify(robot, gains, alpha=alpha)
     noise = command_noise(robot, gains, q_d=cert.q_d)
+    damped = least_damped(robot, gains, cert.q_d)
     if as_json:
-        _print_json({**cert.to_dict(), "command_noise": noise.to_dict()})
+        _print_json({**cert.to_dict(), "command_noise": noise.to_dict(), "least_damped": [d.to_dict() for d in damped]})
     else:
         typer.echo(certificate_text(robot, cert))
         typer.echo("")
         typer.echo(noise.text())
         _warn_budget(noise)
+        _say_damping(damped, len(robot.groups))
     if strict and not cert.certified:
         raise typer.Exit(3)
 
@@ -268,7 +275,21 @@ def _warn_budget(noise: Any) -> None:
             typer.echo(
                 f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
                 f"(budget {100 * COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
-                "torque and torque-rate feedback; a slower design or a larger lambda_J lowers it"
+                "position, torque and torque-rate feedback; slower poles of the modes that drive it lower it"
+            )
+
+
+def _say_damping(damped: list[Any], groups: int) -> None:
+    why = (
+        "the per-group design takes each group's block of M and does not see the inertial coupling between groups"
+        if groups > 1
+        else "gravity, the non-proportional damping and the placed poles' spread leave it so"
+    )
+    for d in damped:
+        typer.echo(d.sentence())
+        if d.poorly_damped:
+            typer.echo(
+                f"warning: a mode at {d.frequency_hz:.3g} Hz is damped only {d.damping_ratio:.2f} at {d.where}: {why}"
             )
 
 

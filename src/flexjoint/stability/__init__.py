@@ -5,7 +5,7 @@ from .certified import CertifiedDesign, certified_design
 from .command_noise import CommandNoise, command_noise, sampled_loop
 from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
-from .linear import closed_loop_eigenvalues, closed_loop_matrix
+from .linear import LeastDamped, closed_loop_eigenvalues, closed_loop_matrix, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 from .lyapunov import LyapunovFunction
 
@@ -16,6 +16,7 @@ __all__ = [
     "Condition",
     "ConditionKind",
     "EffectiveLoop",
+    "LeastDamped",
     "LipschitzResult",
     "LyapunovFunction",
     "certified_design",
@@ -25,6 +26,7 @@ __all__ = [
     "command_noise",
     "effective_loop",
     "gravity_lipschitz",
+    "least_damped",
     "matrix_conditions",
     "sampled_loop",
     "siso_conditions",

@@ -10,6 +10,8 @@ the SISO baseline is analysed with the diagonal model it really uses.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -17,7 +19,10 @@ from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["closed_loop_eigenvalues", "closed_loop_matrix"]
+__all__ = ["DAMPING_WARNING", "LeastDamped", "closed_loop_eigenvalues", "closed_loop_matrix", "least_damped"]
+
+#: Damping ratio below which a mode of the linearised loop is reported as poorly damped.
+DAMPING_WARNING = 0.3
 
 
 def closed_loop_matrix(
@@ -73,3 +78,76 @@ def closed_loop_eigenvalues(
     """Eigenvalues [rad/s] of :func:`closed_loop_matrix`, sorted, shape ``(4n,)``."""
     ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
     return np.sort_complex(ev)
+
+
+@dataclass(frozen=True)
+class LeastDamped:
+    """The least-damped mode of the loop linearised at one configuration.
+
+    Attributes
+    ----------
+    q : numpy.ndarray, shape (n,)
+        The configuration [rad].
+    where : str
+        What the configuration is (``"q_d"``, ``"worst case of group [j4, j5]"``, ...).
+    eigenvalue : complex
+        [rad/s].
+    frequency_hz : float
+        ``|eig| / 2 pi`` [Hz].
+    damping_ratio : float
+        ``-Re(eig) / |eig|`` [-].
+    """
+
+    q: FloatArray
+    where: str
+    eigenvalue: complex
+    frequency_hz: float
+    damping_ratio: float
+
+    @property
+    def poorly_damped(self) -> bool:
+        """Below :data:`DAMPING_WARNING`."""
+        return self.damping_ratio < DAMPING_WARNING
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON content."""
+        return {
+            "where": self.where,
+            "q": [float(v) for v in self.q],
+            "eigenvalue": [float(self.eigenvalue.real), float(self.eigenvalue.imag)],
+            "frequency_hz": self.frequency_hz,
+            "damping_ratio": self.damping_ratio,
+            "poorly_damped": self.poorly_damped,
+        }
+
+    def sentence(self) -> str:
+        """One line: the mode, its damping and where."""
+        flag = f" (below {DAMPING_WARNING:g})" if self.poorly_damped else ""
+        return (
+            f"least-damped mode at {self.where}: {self.frequency_hz:.4g} Hz, damping ratio "
+            f"{self.damping_ratio:.3f}{flag}"
+        )
+
+
+def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None) -> list[LeastDamped]:
+    """The least-damped mode of the loop linearised (gravity included) where the design and certificate look.
+
+    At ``q_d`` (default zeros: where the certificate linearises) and, for a configuration-dependent
+    ``M(q)``, at each group's worst case (where the design takes its inertia). The per-group design
+    sees one group's block of ``M``; the inertial coupling between groups it ignores shows up here.
+    """
+    n = robot.n
+    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    places: list[tuple[str, FloatArray]] = [("q_d", qd)]
+    if not robot.rigid_body.constant_inertia:
+        for wc in robot.worst_case:
+            places.append((f"the worst case of group [{', '.join(robot.groups[wc.group].joints)}]", wc.q))
+    out = []
+    for where, q in places:
+        ev = closed_loop_eigenvalues(robot, gains, q, gravity=True)
+        mag = np.maximum(np.abs(ev), np.finfo(float).tiny)
+        zeta = -ev.real / mag
+        i = int(np.argmin(zeta))
+        hz = float(mag[i] / (2 * np.pi))
+        out.append(LeastDamped(np.asarray(q, dtype=float), where, complex(ev[i]), hz, float(zeta[i])))
+    return out
