@@ -92,6 +92,30 @@ def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot) -> N
     assert worst < 1e-7 * amp, worst  # measured 9e-10 amp: the kernel's RK4 error against the exact hold
 
 
+def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(testbed: FlexibleJointRobot) -> None:
+    """The same with the derivative filters (no noise, no quantisation): the augmented state
+    ``[x - x_eq; y[k-1] - y_eq]`` of the model follows the compiled loop's records."""
+    gains = fj.design_mimo(testbed)
+    amp = 1e-4
+    sensors = Sensors(encoder_resolution=0.0, torque_noise=0.0)
+    sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
+    res = fj.simulate(testbed, gains, sc, sensors=sensors, friction=False, torque_limits=False, substeps=8)
+    A_s, *_ = sampled_loop(testbed, gains, sensors=sensors)
+    n = testbed.n
+    x = np.hstack([res.theta_m, res.dtheta_m, res.q, res.dq])
+    y = np.hstack([res.theta_m_measured, res.dtheta_m_estimated, res.tau_measured, res.dtau_estimated])
+    q_d = np.full(n, amp)
+    theta_d = q_d + np.linalg.solve(testbed.K, testbed.rigid_body.gravity(q_d))
+    x_eq = np.concatenate([testbed.transmission.T_inv @ theta_d, np.zeros(n), q_d, np.zeros(n)])
+    y_eq = np.concatenate([x_eq[:n], np.zeros(n), testbed.rigid_body.gravity(q_d), np.zeros(n)])
+    e = np.concatenate([x[1] - x_eq, y[0] - y_eq])  # the kernel starts its filters at the true values
+    worst = 0.0
+    for k in range(2, x.shape[0]):
+        e = A_s @ e
+        worst = max(worst, float(np.max(np.abs(x[k, 2 * n : 3 * n] - x_eq[2 * n : 3 * n] - e[2 * n : 3 * n]))))
+    assert worst < 1e-6 * amp, worst
+
+
 def test_an_unstable_sampled_loop_has_no_noise_figure(testbed: FlexibleJointRobot) -> None:
     cn = command_noise(testbed, fj.design_mimo(testbed), rate_hz=100.0)
     assert not cn.stable and cn.rms_Nm is None and cn.fraction_of_limit() is None

@@ -1,8 +1,9 @@
-"""What the docs claim, checked: the certified design is the fastest certified one, and the
+"""What the docs claim, checked: the certified design is the fastest allowed one, and the
 example prints the figures that ``docs/model.md`` quotes, computed, not just some text."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -10,49 +11,54 @@ import pytest
 
 import flexjoint as fj
 from flexjoint.model import FlexibleJointRobot
+from flexjoint.stability import command_noise
 from scripts import load_script
 
 
 @pytest.fixture(scope="module")
 def best(testbed: FlexibleJointRobot) -> fj.CertifiedDesign:
-    return fj.certified_design(testbed)
+    return fj.certified_design(testbed, command_budget=None)
 
 
 def margin_ok(cert: fj.Certificate, margin: float) -> bool:
     return cert.certified and min(c.margin for c in cert.conditions) >= margin
 
 
-def test_a_design_5_percent_faster_fails_its_certificate(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
-    """docs/stability.md: the search maximises the decay rate subject to the certificate with margin 0.05,
-    and names the condition that fails first just beyond the optimum."""
+def running_decay(robot: FlexibleJointRobot, gains: fj.Gains) -> float | None:
+    """The search's objective: the decay rate [1/s] of the loop as it runs (sampled at 3 kHz), None if unstable."""
+    cn = command_noise(robot, gains)
+    if not cn.stable:
+        return None
+    return min(-np.log(cn.spectral_radius) * cn.rate_hz, fj.certify(robot, gains).decay_rate)
+
+
+def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
+    """docs/stability.md: the search maximises the decay rate of the loop as it runs, subject to the certificate
+    with margin 0.05, and names what stops it just beyond the optimum: here the sampled loop's stability."""
     assert margin_ok(best.certificate, 0.05)
+    assert best.limited_by == "the controller rate: 5 % faster, the loop sampled at 3000 Hz is unstable"
     f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
+
+    def at(factor: float) -> fj.Gains:
+        bw = [factor * best.speed * f for f in f0]
+        return fj.design_mimo(testbed, bandwidth_hz=bw, damping=best.damping, lambda_J=best.lambda_J)
+
     for factor in (1.05, 1.1, 1.25):
-        faster = fj.design_mimo(
-            testbed, bandwidth_hz=[factor * best.speed * f for f in f0], damping=best.damping, lambda_J=best.lambda_J
-        )
-        cert = fj.certify(testbed, faster)
-        assert cert.decay_rate > best.certificate.decay_rate  # faster indeed
-        assert not margin_ok(cert, 0.05), factor
-        if factor == 1.05:
-            worst = cert.limiting()
-            assert best.limited_by.startswith(f"eq. {worst.equation}: {worst.name}")
-            assert f"margin {worst.margin:.3g} at 5 % faster" in best.limited_by
+        assert not command_noise(testbed, at(factor)).stable, factor
     # and the speed it reports is the one its gains were designed with
-    again = fj.design_mimo(
-        testbed, bandwidth_hz=[best.speed * f for f in f0], damping=best.damping, lambda_J=best.lambda_J
-    )
-    np.testing.assert_allclose(again.K_P, best.gains.K_P, rtol=1e-12)
+    np.testing.assert_allclose(at(1.0).K_P, best.gains.K_P, rtol=1e-12)
 
 
-def test_no_other_damping_or_lambda_J_of_the_search_space_is_faster(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
-    """Every other (damping, lambda_J) of the search space, at the speed it would need to beat the
-    optimum's decay rate, is not certified with the margin (sampled on the search's own grid)."""
+def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
+    """Every (damping, lambda_J, speed) of the search grid that is certified with the margin and stable as
+    sampled decays no faster than the optimum."""
     from flexjoint.stability import certified as search
 
     f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
     J_K = [(testbed.block(testbed.J, gi), g.stiffness) for gi, g in enumerate(testbed.groups)]
     lam_max = fj.design.default_lambda_J(J_K, fraction=1.0)
+    goal = running_decay(testbed, best.gains)
+    assert goal is not None
     for frac in search._LAMBDA_FRACTIONS:
         for zeta in search._DAMPINGS:
             for s in search._SPEEDS:
@@ -60,9 +66,23 @@ def test_no_other_damping_or_lambda_J_of_the_search_space_is_faster(testbed: Fle
                     g = fj.design_mimo(testbed, bandwidth_hz=[s * f for f in f0], damping=zeta, lambda_J=frac * lam_max)
                 except fj.FlexJointError:
                     continue
-                cert = fj.certify(testbed, g)
-                if margin_ok(cert, 0.05):
-                    assert cert.decay_rate <= best.certificate.decay_rate * (1 + 1e-9), (frac, zeta, s)
+                if margin_ok(fj.certify(testbed, g), 0.05) and (rate := running_decay(testbed, g)) is not None:
+                    assert rate <= goal * (1 + 1e-9), (frac, zeta, s)
+
+
+def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot) -> None:
+    """The default search keeps the predicted command noise within 5 % of each torque limit and says which
+    modes it slowed; the design 5 % faster (its mode speeds) breaks the budget or the certificate."""
+    b = fj.certified_design(testbed)
+    assert b.budget_met and b.command_noise is not None
+    frac = b.command_noise.fraction_of_limit()
+    assert frac is not None and float(np.max(frac)) <= 0.05
+    assert b.slowed_modes and "the command budget slowed mode(s)" in b.limited_by
+    f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
+    bw = [1.05 * v * f for v, f in zip(b.speeds, f0, strict=True)]
+    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping=b.damping, lambda_J=b.lambda_J)
+    noise = command_noise(testbed, faster).fraction_of_limit()
+    assert not margin_ok(fj.certify(testbed, faster), 0.05) or float(np.max(noise)) > 0.05  # type: ignore[arg-type]
 
 
 def test_the_example_prints_the_figures_the_docs_quote(capsys: pytest.CaptureFixture[str]) -> None:
@@ -82,3 +102,16 @@ def test_the_example_prints_the_figures_the_docs_quote(capsys: pytest.CaptureFix
     rate = float(re.search(r"certified design: decay rate ([\d.]+) 1/s", text).group(1))  # type: ignore[union-attr]
     robot = fj.load_model("testbed-45")
     assert rate == pytest.approx(fj.certify(robot, fj.certified_design(robot).gains).decay_rate, abs=0.05)
+
+
+def test_the_cli_budget_option(capsys: pytest.CaptureFixture[str]) -> None:
+    from flexjoint.cli import main
+
+    assert main(["design", "testbed-45", "--certified", "--command-budget", "0", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["design"]["command_budget"] is None and data["design"]["command_budget_met"] is True
+    assert main(["design", "testbed-45", "--certified", "--command-budget", "1.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (
+        "flexjoint: error: --command-budget: expected a share of the torque limit in [0, 1) (0 for none), got 1.5"
+    )

@@ -155,6 +155,7 @@ def _design_from_options(
     lambda_j: float | None,
     certified: bool = False,
     margin: float = 0.05,
+    command_budget: float = 0.05,
 ) -> tuple[Any, Gains]:
     robot = load_model(model)
     if method not in ("mimo", "siso"):
@@ -162,7 +163,11 @@ def _design_from_options(
     if certified:
         if any(o is not None for o in (poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j)):
             raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
-        return robot, certified_design(robot, method=method, margin=margin).gains
+        if not (0.0 <= command_budget < 1.0):
+            expected = "a share of the torque limit in [0, 1) (0 for none)"
+            raise DesignError("--command-budget", expected, repr(command_budget))
+        budget = None if command_budget == 0.0 else command_budget
+        return robot, certified_design(robot, method=method, margin=margin, command_budget=budget).gains
     kwargs: dict[str, Any] = {"lambda_J": lambda_j}
     if poles is not None:
         kwargs["poles"] = _parse_poles(poles)
@@ -203,6 +208,14 @@ def design_cmd(
         bool, typer.Option("--certified", help="Search the fastest design whose stability certificate holds.")
     ] = False,
     margin: Annotated[float, typer.Option("--margin", help="Smallest certificate margin for --certified.")] = 0.05,
+    command_budget: Annotated[
+        float,
+        typer.Option(
+            "--command-budget",
+            help="For --certified: largest predicted command noise per motor as a share of its torque limit "
+            "(0 for none).",
+        ),
+    ] = 0.05,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
 ) -> None:
@@ -211,7 +224,7 @@ def design_cmd(
     Example: flexjoint design testbed-45 --method siso -o siso.json
     """
     robot, gains = _design_from_options(
-        model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin
+        model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin, command_budget
     )
     if output is not None:
         gains.save(output)

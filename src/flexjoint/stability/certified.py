@@ -1,7 +1,8 @@
 """A design certified by construction: the fastest bandwidth-rule design whose certificate holds.
 
-Objective: maximise the decay rate ``min(-Re(eig))`` [1/s] of the closed loop
-linearised at the design configuration (gravity included), subject to
+Objective: maximise the decay rate [1/s] of the closed loop linearised at the design
+configuration (gravity included) as it runs: the smaller of the continuous loop's
+``min(-Re(eig))`` and the sampled loop's ``-ln(spectral radius) * rate_hz``, subject to
 ``certify(...).certified`` with every condition's margin at least ``margin``.
 
 Search space: the bandwidth rule of :mod:`flexjoint.design.state_feedback` with a
@@ -11,6 +12,21 @@ frequency), a common damping ratio ``zeta`` and the torque-shaping factor
 geometric grid of ``s`` finds the fastest certified value, then bisection refines the
 boundary. The result records what limited it: the condition that fails first
 just beyond the optimum (or the search bound).
+
+Every candidate's loop as it runs, sampled at ``rate_hz`` with the robot's derivative
+filters (:func:`~flexjoint.stability.command_noise.sampled_loop`), must be stable: the
+certificate is proved for the continuous loop, and a fast design can lose stability to
+the sampling and the filters (measured: the fastest continuous-certified design of
+medical-7dof is unstable at 3 kHz and chatters at its torque limits).
+
+The command budget (default 5 %): the predicted command noise at rest
+(:mod:`.command_noise`, the robot's sensors, the controller rate) may take at most
+that share of each motor's torque limit. Where the speed factor would break it, the
+search slows the modes that drive the worst motor, one at a time (the fastest mode of
+that motor's group by 15 %), until the budget holds; the result lists the modes it
+slowed. The noise does not depend on ``lambda_J`` (four placed poles fix the law in
+physical units; ``lambda_J`` only changes how the proof parameterises it), so this
+fitting is done once per ``(s, zeta)``.
 """
 
 from __future__ import annotations
@@ -25,6 +41,7 @@ from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from .certificate import Certificate, certify
+from .command_noise import CommandNoise, command_noise
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["CertifiedDesign", "certified_design"]
@@ -36,7 +53,14 @@ _SPEEDS = tuple(np.geomspace(0.2, 5.0, 15))
 
 @dataclass(frozen=True, eq=False)
 class CertifiedDesign:
-    """The chosen design, its certificate and what limited it."""
+    """The chosen design, its certificate and what limited it.
+
+    ``speeds`` are the per-mode speed factors (``speed`` unless the command budget slowed a
+    mode); ``slowed_modes`` the modes (1-based, design order) the budget slowed;
+    ``command_noise`` the design's predicted command noise; ``budget_met`` is false when no
+    certified design of the search space keeps within the command budget (the fastest certified
+    one is returned then, and ``limited_by`` says so and names the motor).
+    """
 
     gains: Gains
     certificate: Certificate
@@ -45,6 +69,10 @@ class CertifiedDesign:
     lambda_J: float
     limited_by: str
     evaluated: int
+    speeds: tuple[float, ...] = ()
+    slowed_modes: tuple[int, ...] = ()
+    command_noise: CommandNoise | None = None
+    budget_met: bool = True
 
 
 def certified_design(
@@ -54,6 +82,8 @@ def certified_design(
     margin: float = 0.05,
     alpha: float | None = None,
     q: object | None = None,
+    command_budget: float | None = 0.05,
+    rate_hz: float = 3000.0,
 ) -> CertifiedDesign:
     """Search the fastest certified design (see module doc).
 
@@ -71,6 +101,11 @@ def certified_design(
         Lipschitz constant of gravity [N m/rad]; default computed once.
     q
         Design configuration [rad].
+    command_budget
+        Largest predicted command noise per motor as a share of its torque limit (module
+        doc); ``None`` for no budget (also when the model has no torque limits).
+    rate_hz
+        Controller rate [Hz] of the predicted command noise.
 
     Raises
     ------
@@ -81,6 +116,9 @@ def certified_design(
         raise DesignError("method", "'mimo' or 'siso'", repr(method))
     if not (np.isfinite(margin) and 0.0 <= margin < 1.0):
         raise DesignError("margin", "a margin in [0, 1)", repr(margin))
+    if command_budget is not None and not (np.isfinite(command_budget) and 0.0 < command_budget < 1.0):
+        raise DesignError("command_budget", "a share of the torque limit in (0, 1)", repr(command_budget))
+    budget = command_budget if robot.motors.torque_limit is not None else None
     # the design configuration: q, or each group's worst case (then the analysis is at rest at q = 0)
     qv = None if q is None and not robot.rigid_body.constant_inertia else design_configuration(robot, q)
     q_d = np.zeros(robot.n) if qv is None else qv
@@ -91,66 +129,156 @@ def certified_design(
     else:
         blocks = [(robot.J[i : i + 1, i : i + 1], robot.K[i : i + 1, i : i + 1]) for i in range(robot.n)]
     lam_max = default_lambda_J(blocks, fraction=1.0)
-    f0 = [m.locked_hz for m in fn(robot, q=qv).modes]  # each mode's locked frequency, as designed
+    modes = fn(robot, q=qv).modes
+    f0 = [m.locked_hz for m in modes]  # each mode's locked frequency, as designed
+    # the motors of each mode: those of its group (SISO: its joint's group)
+    mode_group = [robot.group_of(m.joints[0]) for m in modes]
+    motor_group = [robot.group_of(k) for k in range(robot.n)]
+    lam_default = default_lambda_J(blocks)
     evaluated = 0
+    fitted: dict[tuple[float, float, float | None], tuple[float, ...] | None] = {}
+    sampled_decay: dict[tuple[float, float, float | None], float] = {}  # [1/s] of the loop as it runs
 
-    def evaluate(s: float, zeta: float, lam: float) -> tuple[Gains, Certificate] | None:
+    def fit(s: float, zeta: float) -> tuple[float, ...] | None:
+        """Per-mode speeds within the command budget, from ``s`` for every mode (module doc); ``None``: none."""
+        key = (s, zeta, budget)
+        if key not in fitted:
+            speeds = [s] * len(f0)
+            result: tuple[float, ...] | None = None
+            for _ in range(60):
+                try:
+                    g = fn(robot, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=zeta,
+                           lambda_J=lam_default, q=qv)  # fmt: skip
+                except FlexJointError:
+                    break
+                cn = command_noise(robot, g, rate_hz=rate_hz, q_d=q_d, sources=False)
+                if not cn.stable:
+                    break  # the loop as sampled at rate_hz (with the derivative filters) is unstable
+                frac = cn.fraction_of_limit()
+                if budget is None or frac is None or float(np.max(frac)) <= budget:
+                    result = tuple(speeds)
+                    sampled_decay[key] = -np.log(cn.spectral_radius) * rate_hz
+                    break
+                worst = motor_group[int(np.argmax(frac))]
+                j = max((i for i in range(len(f0)) if mode_group[i] == worst), key=lambda i: speeds[i] * f0[i])
+                speeds[j] *= 0.85
+                if speeds[j] < _SPEEDS[0]:
+                    break
+            fitted[key] = result
+        return fitted[key]
+
+    def evaluate(s: float, zeta: float, lam: float) -> tuple[Gains, Certificate, float] | None:
+        """The design at speed ``s``, its certificate and its sampled decay rate [1/s]; ``None``: infeasible."""
         nonlocal evaluated
         evaluated += 1
+        speeds = fit(s, zeta)
+        if speeds is None:
+            return None
         try:
-            g = fn(robot, bandwidth_hz=[s * f for f in f0], damping=zeta, lambda_J=lam, q=qv)
+            g = fn(robot, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=zeta, lambda_J=lam,
+                   q=qv)  # fmt: skip
         except FlexJointError:
             return None
-        return g, certify(robot, g, alpha=lip, q_d=q_d)
+        return g, certify(robot, g, alpha=lip, q_d=q_d), sampled_decay[(s, zeta, budget)]
 
     def ok(c: Certificate) -> bool:
         return c.certified and min(x.margin for x in c.conditions) >= margin
 
-    best: tuple[float, float, float, float, Gains, Certificate] | None = None
-    for frac in _LAMBDA_FRACTIONS:
-        lam = frac * lam_max
-        for zeta in _DAMPINGS:
-            last_ok: tuple[float, Gains, Certificate] | None = None
-            first_bad: float | None = None
-            for s in _SPEEDS:
-                r = evaluate(float(s), zeta, lam)
-                if r is not None and ok(r[1]):
-                    last_ok = (float(s), r[0], r[1])
-                elif last_ok is not None:
-                    first_bad = float(s)
-                    break
-            if last_ok is None:
-                continue
-            if first_bad is not None:
-                lo, hi = last_ok[0], first_bad
+    Best = tuple[float, float, float, float, Gains, Certificate]
+
+    def better(best: Best | None, s: float, zeta: float, r: tuple[Gains, Certificate, float]) -> Best:
+        # the objective: the decay rate of the loop as it runs (sampled), then the smallest margin
+        key = (min(r[2], r[1].decay_rate), min(x.margin for x in r[1].conditions))
+        return (key[0], key[1], s, zeta, r[0], r[1]) if best is None or key > (best[0], best[1]) else best
+
+    def search() -> Best | None:
+        best: Best | None = None
+        for frac in _LAMBDA_FRACTIONS:
+            lam = frac * lam_max
+            for zeta in _DAMPINGS:
+                last_ok: float | None = None
+                first_bad: float | None = None
+                for s in _SPEEDS:
+                    r = evaluate(float(s), zeta, lam)
+                    if r is not None and ok(r[1]):
+                        last_ok = float(s)
+                        best = better(best, float(s), zeta, r)
+                    elif last_ok is not None:
+                        first_bad = float(s)
+                        break
+                if last_ok is None or first_bad is None:
+                    continue
+                lo, hi = last_ok, first_bad
                 for _ in range(6):
                     mid = float(np.sqrt(lo * hi))
                     r = evaluate(mid, zeta, lam)
                     if r is not None and ok(r[1]):
-                        last_ok, lo = (mid, r[0], r[1]), mid
+                        lo = mid
+                        best = better(best, mid, zeta, r)
                     else:
                         hi = mid
-            s_ok, g_ok, c_ok = last_ok
-            key = (c_ok.decay_rate, min(x.margin for x in c_ok.conditions))
-            if best is None or key > (best[0], best[1]):
-                best = (key[0], key[1], s_ok, zeta, g_ok, c_ok)
+        return best
+
+    best = search()
+    budget_met = True
+    if best is None and budget is not None:
+        budget_met, budget = False, None  # no certified design meets the budget: the fastest certified one, said so
+        best = search()
     if best is None:
         raise DesignError(
             "certified design",
             f"a {method.upper()} design certified with margin >= {margin:g} in the search space",
             "none (try a smaller margin, or check the model: for SISO the proof needs an uncoupled robot)",
         )
-    _, _, s_best, zeta_best, g_best, c_best = best
+    decay_best, _, s_best, zeta_best, g_best, c_best = best
+    speeds_best = fit(s_best, zeta_best)
+    assert speeds_best is not None  # the best was evaluated with them
+    slowed = tuple(i + 1 for i, v in enumerate(speeds_best) if v < s_best * (1 - 1e-12))
     beyond = evaluate(s_best * 1.05, zeta_best, g_best.lambda_J)
     if s_best >= _SPEEDS[-1] * 0.999:
         limited = f"the search bound (speed factor {s_best:.3g})"
+    elif beyond is None and fit(s_best * 1.05, zeta_best) is None:
+        limited = (
+            f"the command budget ({100 * budget:.0f} % of the torque limit): 5 % faster, no slowing of the "
+            "modes keeps the predicted command noise within it"
+            if budget is not None
+            else f"the controller rate: 5 % faster, the loop sampled at {rate_hz:.0f} Hz is unstable"
+        )
     elif beyond is None:
         limited = "the design of the next faster candidate failed"
+    elif ok(beyond[1]):
+        limited = (
+            f"the loop as it runs (sampled at {rate_hz:.0f} Hz with the derivative filters): 5 % faster it decays "
+            f"at {min(beyond[2], beyond[1].decay_rate):.3g} 1/s instead of {decay_best:.3g}"
+        )
     else:
         worst = min(beyond[1].conditions, key=lambda c: c.margin)
         where = ", ".join(worst.group)
         limited = f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
+    if slowed:
+        limited += f"; the command budget slowed mode(s) {', '.join(map(str, slowed))}"
+    noise = command_noise(robot, g_best, rate_hz=rate_hz, q_d=q_d)
+    frac = noise.fraction_of_limit()
+    if not budget_met and frac is not None and command_budget is not None:
+        k = int(np.argmax(frac))
+        limited = (
+            f"NOT within the command budget: no certified design of the search space keeps the predicted command "
+            f"noise within {100 * command_budget:.0f} % of the torque limits (motor m{k + 1}: {100 * frac[k]:.1f} % "
+            f"here, from its torque sensors and encoders); fastest certified: {limited}"
+        )
     design = dict(g_best.design)
-    design.update({"certified": True, "speed_factor": s_best, "margin": margin, "limited_by": limited})
+    design.update(
+        {
+            "certified": True,
+            "speed_factor": s_best,
+            "margin": margin,
+            "limited_by": limited,
+            "command_budget": command_budget if robot.motors.torque_limit is not None else None,
+            "command_budget_met": budget_met,
+            "mode_speed_factors": list(speeds_best),
+        }
+    )
     g_best = replace(g_best, design=design)
-    return CertifiedDesign(g_best, c_best, s_best, zeta_best, g_best.lambda_J, limited, evaluated)
+    return CertifiedDesign(
+        g_best, c_best, s_best, zeta_best, g_best.lambda_J, limited, evaluated, speeds_best, slowed, noise, budget_met
+    )

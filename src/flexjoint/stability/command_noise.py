@@ -207,6 +207,7 @@ def command_noise(
     rate_hz: float = 3000.0,
     sensors: Sensors | None = None,
     q_d: object | None = None,
+    sources: bool = True,
 ) -> CommandNoise:
     """The stationary RMS of each motor command caused by the sensors, at rest at ``q_d`` (module doc).
 
@@ -220,6 +221,9 @@ def command_noise(
         The measurement model; default the robot's (``robot.sensors``).
     q_d
         Rest configuration [rad], default zeros.
+    sources
+        Also split the RMS into the torque sensors' and the encoders' shares (two more
+        Lyapunov equations; a design search leaves them out).
     """
     n = robot.n
     sens = (robot.sensors if sensors is None else sensors).check()
@@ -242,8 +246,8 @@ def command_noise(
     both, jitter = stationary(var_e, var_w)
     return CommandNoise(
         rms_Nm=both,
-        from_torque_sensors_Nm=stationary(0.0, var_w)[0],
-        from_encoders_Nm=stationary(var_e, 0.0)[0],
+        from_torque_sensors_Nm=stationary(0.0, var_w)[0] if sources else None,
+        from_encoders_Nm=stationary(var_e, 0.0)[0] if sources else None,
         torque_limit_Nm=None if lim is None else lim.copy(),
         position_jitter_rad=jitter,
         spectral_radius=rho,
