@@ -10,8 +10,8 @@ import pytest
 
 import flexjoint as fj
 from flexjoint.cli import main
+from flexjoint.design import command_noise, sampled_loop
 from flexjoint.model import FlexibleJointRobot, Sensors
-from flexjoint.stability import command_noise, sampled_loop
 
 ARM_POSE = np.array([0.0, 0.5, 0.0, 0.8, 0.0, 0.4, 0.0])
 
@@ -137,3 +137,27 @@ def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[st
     cert = json.loads(capsys.readouterr().out)
     m1 = cert["command_noise"]["motors"][0]
     assert m1["fraction_of_limit"] == pytest.approx(m1["rms_Nm"] / 40.0)
+
+
+def test_the_budget_fitter(testbed: FlexibleJointRobot) -> None:
+    """fit_to_budget: no budget keeps the speeds of a stable loop; an impossible budget ends at the floor and
+    says so; a sampled-unstable design is refused (or slowed) as asked."""
+    from flexjoint.design.budget import fit_to_budget
+
+    modes = fj.design_mimo(testbed).modes
+    f0 = [m.locked_hz for m in modes]
+    groups = [0] * len(modes)
+
+    def design_at(speeds):  # type: ignore[no-untyped-def]
+        return fj.design_mimo(testbed, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)])
+
+    free = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], None)
+    assert free.met and free.speeds == (1.0, 1.0) and free.slowed == ()
+    tight = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], 1e-4, floor=0.5)
+    assert not tight.met and all(v >= 0.5 for v in tight.speeds) and tight.slowed
+    worst = tight.worst_motor()
+    assert worst is not None and worst[1] > 1e-4
+    fast = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], None, slow_unstable=False)
+    assert not fast.met and fast.noise is not None and not fast.noise.stable
+    slowed = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], None)
+    assert slowed.met and slowed.noise is not None and slowed.noise.stable and slowed.slowed

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from flexjoint.design import command_noise
 from flexjoint.model import FlexibleJointRobot
-from flexjoint.stability import command_noise
 from scripts import load_script
 
 

@@ -15,7 +15,7 @@ and the MuJoCo export (:func:`to_mjcf`). Every error raised on purpose is a
 """
 
 from ._version import __version__
-from .design import Gains, design_mimo, design_siso, load_gains
+from .design import CommandNoise, Gains, command_noise, design_mimo, design_siso, load_gains
 from .errors import (
     ControllabilityError,
     DataError,
@@ -82,6 +82,7 @@ from .stability import (
 __all__ = [
     "Certificate",
     "CertifiedDesign",
+    "CommandNoise",
     "Comparison",
     "ConditionKind",
     "ConstantInertia",
@@ -116,6 +117,7 @@ __all__ = [
     "certify",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
+    "command_noise",
     "compare",
     "design_mimo",
     "design_siso",

@@ -14,6 +14,7 @@ import typer
 
 from ._json import jsonable
 from ._version import __version__
+from .design.command_noise import command_noise
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
 from .errors import DesignError, FlexJointError
@@ -21,7 +22,6 @@ from .model.io import available_models, load_model
 from .reports.text import certificate_text, design_text, model_summary, model_text
 from .stability.certificate import certify
 from .stability.certified import certified_design
-from .stability.command_noise import command_noise
 from .stability.linear import least_damped
 
 app = typer.Typer(

@@ -11,7 +11,7 @@ with, for the gains' controller model ``(K, D, J)`` and ``A = J (lambda_J K)^-1`
     G = T^T [ -A K_P T,  -A K_D T,  -A K_T K^-1 + (I - A),  -A K_S K^-1 + (I - A) D K^-1 ]
 
 The runtime controller (:class:`~flexjoint.runtime.StateFeedbackController`) runs it;
-the analysis of the sampled loop (:mod:`flexjoint.stability.command_noise`) needs the
+the analysis of the sampled loop (:mod:`flexjoint.design.command_noise`) needs the
 same matrix, so it lives here, below both.
 """
 

@@ -2,7 +2,6 @@
 
 from .certificate import Certificate, certify
 from .certified import CertifiedDesign, certified_design
-from .command_noise import CommandNoise, command_noise, sampled_loop
 from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
 from .linear import LeastDamped, closed_loop_eigenvalues, closed_loop_matrix, least_damped
@@ -12,7 +11,6 @@ from .lyapunov import LyapunovFunction
 __all__ = [
     "Certificate",
     "CertifiedDesign",
-    "CommandNoise",
     "Condition",
     "ConditionKind",
     "EffectiveLoop",
@@ -23,11 +21,9 @@ __all__ = [
     "certify",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
-    "command_noise",
     "effective_loop",
     "gravity_lipschitz",
     "least_damped",
     "matrix_conditions",
-    "sampled_loop",
     "siso_conditions",
 ]

@@ -14,13 +14,13 @@ boundary. The result records what limited it: the condition that fails first
 just beyond the optimum (or the search bound).
 
 Every candidate's loop as it runs, sampled at ``rate_hz`` with the robot's derivative
-filters (:func:`~flexjoint.stability.command_noise.sampled_loop`), must be stable: the
+filters (:func:`~flexjoint.design.command_noise.sampled_loop`), must be stable: the
 certificate is proved for the continuous loop, and a fast design can lose stability to
 the sampling and the filters (measured: the fastest continuous-certified design of
 medical-7dof is unstable at 3 kHz and chatters at its torque limits).
 
 The command budget (default 5 %): the predicted command noise at rest
-(:mod:`.command_noise`, the robot's sensors, the controller rate) may take at most
+(:mod:`flexjoint.design.command_noise`, the robot's sensors, the controller rate) may take at most
 that share of each motor's torque limit. Where the speed factor would break it, the
 search slows the modes that drive the worst motor, one at a time (the fastest mode of
 that motor's group by 15 %), until the budget holds; the result lists the modes it
@@ -31,17 +31,19 @@ fitting is done once per ``(s, zeta)``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..design.budget import fit_to_budget
+from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from .certificate import Certificate, certify
-from .command_noise import CommandNoise, command_noise
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["CertifiedDesign", "certified_design"]
@@ -133,7 +135,6 @@ def certified_design(
     f0 = [m.locked_hz for m in modes]  # each mode's locked frequency, as designed
     # the motors of each mode: those of its group (SISO: its joint's group)
     mode_group = [robot.group_of(m.joints[0]) for m in modes]
-    motor_group = [robot.group_of(k) for k in range(robot.n)]
     lam_default = default_lambda_J(blocks)
     evaluated = 0
     fitted: dict[tuple[float, float, float | None], tuple[float, ...] | None] = {}
@@ -143,28 +144,18 @@ def certified_design(
         """Per-mode speeds within the command budget, from ``s`` for every mode (module doc); ``None``: none."""
         key = (s, zeta, budget)
         if key not in fitted:
-            speeds = [s] * len(f0)
-            result: tuple[float, ...] | None = None
-            for _ in range(60):
-                try:
-                    g = fn(robot, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=zeta,
-                           lambda_J=lam_default, q=qv)  # fmt: skip
-                except FlexJointError:
-                    break
-                cn = command_noise(robot, g, rate_hz=rate_hz, q_d=q_d, sources=False)
-                if not cn.stable:
-                    break  # the loop as sampled at rate_hz (with the derivative filters) is unstable
-                frac = cn.fraction_of_limit()
-                if budget is None or frac is None or float(np.max(frac)) <= budget:
-                    result = tuple(speeds)
-                    sampled_decay[key] = -np.log(cn.spectral_radius) * rate_hz
-                    break
-                worst = motor_group[int(np.argmax(frac))]
-                j = max((i for i in range(len(f0)) if mode_group[i] == worst), key=lambda i: speeds[i] * f0[i])
-                speeds[j] *= 0.85
-                if speeds[j] < _SPEEDS[0]:
-                    break
-            fitted[key] = result
+
+            def design_at(speeds: Sequence[float]) -> Gains:
+                bw = [v * f for v, f in zip(speeds, f0, strict=True)]
+                return fn(robot, bandwidth_hz=bw, damping=zeta, lambda_J=lam_default, q=qv)
+
+            r = fit_to_budget(
+                robot, design_at, f0, mode_group, [s] * len(f0), budget, rate_hz=rate_hz, q_d=q_d,
+                floor=_SPEEDS[0], slow_unstable=False,
+            )  # fmt: skip
+            fitted[key] = r.speeds if r.met else None
+            if r.met and r.noise is not None:
+                sampled_decay[key] = -np.log(r.noise.spectral_radius) * rate_hz
         return fitted[key]
 
     def evaluate(s: float, zeta: float, lam: float) -> tuple[Gains, Certificate, float] | None:

@@ -45,11 +45,11 @@ import numpy as np
 import scipy.linalg
 
 from .._checks import FloatArray, as_vector
-from ..design.control_law import motor_command_matrix
-from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
+from .control_law import motor_command_matrix
+from .gains import Gains
 
 __all__ = ["CommandNoise", "command_noise", "sampled_loop"]
 
