@@ -14,6 +14,7 @@ import typer
 
 from ._json import jsonable
 from ._version import __version__
+from .design.budget import DEFAULT_COMMAND_BUDGET
 from .design.command_noise import command_noise
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
@@ -155,7 +156,7 @@ def _design_from_options(
     lambda_j: float | None,
     certified: bool = False,
     margin: float = 0.05,
-    command_budget: float = 0.05,
+    command_budget: float = DEFAULT_COMMAND_BUDGET,
 ) -> tuple[Any, Gains]:
     robot = load_model(model)
     if method not in ("mimo", "siso"):
@@ -215,7 +216,7 @@ def design_cmd(
             help="For --certified: largest predicted command noise per motor as a share of its torque limit "
             "(0 for none).",
         ),
-    ] = 0.05,
+    ] = DEFAULT_COMMAND_BUDGET,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
 ) -> None:
@@ -275,19 +276,15 @@ def certify_cmd(
         raise typer.Exit(3)
 
 
-#: Share of a motor's torque limit that the predicted command noise may take before the CLI warns.
-COMMAND_BUDGET = 0.05
-
-
 def _warn_budget(noise: Any) -> None:
     frac = noise.fraction_of_limit()
     if frac is None:
         return
     for k, f in enumerate(frac):
-        if f > COMMAND_BUDGET:
+        if f > DEFAULT_COMMAND_BUDGET:
             typer.echo(
                 f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
-                f"(budget {100 * COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
+                f"(budget {100 * DEFAULT_COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
                 "position, torque and torque-rate feedback; slower poles of the modes that drive it lower it"
             )
 

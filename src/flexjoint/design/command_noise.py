@@ -236,20 +236,28 @@ def command_noise(
     var_e = sens.encoder_resolution**2 / 12.0
     var_w = sens.torque_noise**2
 
-    def stationary(v_e: float, v_w: float) -> tuple[FloatArray, FloatArray]:
-        """RMS of the commands and of the motor positions for noise variances ``v_e``, ``v_w``."""
+    def variances(v_e: float, v_w: float) -> tuple[FloatArray, FloatArray]:
+        """Stationary variances of the commands [N m^2] and of the motor positions [rad^2] for the noise
+        variances ``v_e`` (encoders) and ``v_w`` (torque sensors)."""
         V = np.diag(np.concatenate([np.full(n, v_e), np.full(n, v_w)]))
         P = scipy.linalg.solve_discrete_lyapunov(A_s, B_s @ V @ B_s.T)
         cov = C_u @ P @ C_u.T + D_u @ V @ D_u.T
-        return np.sqrt(np.maximum(np.diag(cov), 0.0)), np.sqrt(np.maximum(np.diag(P)[:n], 0.0))
+        return np.maximum(np.diag(cov), 0.0), np.maximum(np.diag(P)[:n], 0.0)
 
-    both, jitter = stationary(var_e, var_w)
+    def rms(v: FloatArray) -> FloatArray:
+        return np.asarray(np.sqrt(v))
+
+    if sources:  # the loop is linear in the noise: the two sources' variances add
+        (enc, enc_pos), (tor, tor_pos) = variances(var_e, 0.0), variances(0.0, var_w)
+        total, position = enc + tor, enc_pos + tor_pos
+    else:
+        total, position = variances(var_e, var_w)
     return CommandNoise(
-        rms_Nm=both,
-        from_torque_sensors_Nm=stationary(0.0, var_w)[0] if sources else None,
-        from_encoders_Nm=stationary(var_e, 0.0)[0] if sources else None,
+        rms_Nm=rms(total),
+        from_torque_sensors_Nm=rms(tor) if sources else None,
+        from_encoders_Nm=rms(enc) if sources else None,
         torque_limit_Nm=None if lim is None else lim.copy(),
-        position_jitter_rad=jitter,
+        position_jitter_rad=rms(position),
         spectral_radius=rho,
         rate_hz=float(rate_hz),
         q_d=qd,

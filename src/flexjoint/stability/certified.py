@@ -36,7 +36,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..design.budget import fit_to_budget
+from ..design.budget import DEFAULT_COMMAND_BUDGET, fit_to_budget
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import design_configuration, design_mimo, design_siso
@@ -84,7 +84,7 @@ def certified_design(
     margin: float = 0.05,
     alpha: float | None = None,
     q: object | None = None,
-    command_budget: float | None = 0.05,
+    command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     rate_hz: float = 3000.0,
 ) -> CertifiedDesign:
     """Search the fastest certified design (see module doc).
