@@ -285,7 +285,7 @@ def _warn_budget(noise: Any) -> None:
             typer.echo(
                 f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
                 f"(budget {100 * DEFAULT_COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
-                "position, torque and torque-rate feedback; slower poles of the modes that drive it lower it"
+                "position, torque and torque-rate feedback; --certified searches for a design within the budget"
             )
 
 

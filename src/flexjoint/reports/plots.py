@@ -84,6 +84,9 @@ def plot_commands(results: Mapping[str, SimulationResult], path: str | Path) -> 
             if limit is not None:
                 for sign in (-1.0, 1.0):
                     ax.axhline(sign * limit[k], color="k", ls="--", lw=0.8)
+                if limit[k] > 1.1 * peak:  # the dashed limit lies outside the scale: say where it is
+                    ax.text(0.99, 0.97, f"limit \u00b1{limit[k]:.4g} N m (off scale)", transform=ax.transAxes,
+                            ha="right", va="top", fontsize=8)  # fmt: skip
             ax.set_ylim(-1.1 * peak, 1.1 * peak)
             ax.grid(True, alpha=0.3)
             if c == 0:
