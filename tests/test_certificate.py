@@ -280,7 +280,11 @@ def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, default_de
     assert certified.certificate.certified
     assert np.allclose(certified.gains.K_P, gains.K_P)
     assert isinstance(certified.limited_by, str) and certified.limited_by
-    assert re.search(r"eq\. \d+", certified.limited_by), certified.limited_by
+    # it names what limited it: a condition, the command budget, the loop as sampled or the torque limit
+    assert re.search(r"eq\. \d+|the command budget|the loop as it runs|the torque limit", certified.limited_by)
+    assert certified.budget_met and certified.command_noise is not None
+    frac = certified.command_noise.fraction_of_limit()
+    assert frac is not None and float(np.max(frac)) <= 0.05
     assert certified.evaluated > 0 and certified.speed > 0 and certified.damping > 0 and certified.lambda_J > 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -174,7 +175,8 @@ def test_design_certified(capsys: Capsys, tmp_path: Path) -> None:
     assert code == 0, err
     assert path.exists()
     spec = json.loads(path.read_text())["design"]
-    assert spec["certified"] is True and spec["margin"] == 0.05 and "eq." in spec["limited_by"]
+    assert spec["certified"] is True and spec["margin"] == 0.05
+    assert re.search(r"eq\. \d+|the command budget|the loop as it runs|the torque limit", spec["limited_by"])
     code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(path), "--json", "--strict")
     assert code == 0
     data = json.loads(out)

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import flexjoint
-from flexjoint import design_mimo, design_siso, load_gains
+from flexjoint import design_mimo, load_gains
 from flexjoint.cli import main
+from flexjoint.design.budget import budget_design
 
 GAIN_NAMES = ("K_P", "K_D", "K_T", "K_S")
 
@@ -48,7 +49,7 @@ def test_design_writes_loadable_gains(capsys, tmp_path) -> None:
     assert code == 0, err
     assert f"gains written to {path}" in out
     gains = load_gains(path, n=2)
-    want = design_siso(flexjoint.load_model("testbed-45"))
+    want = budget_design(flexjoint.load_model("testbed-45"), method="siso").gains  # the default rule, fitted
     assert gains.method == "siso"
     for name in GAIN_NAMES:
         np.testing.assert_array_equal(getattr(gains, name), getattr(want, name))
@@ -59,7 +60,7 @@ def test_design_json(capsys) -> None:
     assert code == 0, err
     data = json.loads(out)
     assert {"K_P", "K_D", "K_T", "K_S", "lambda_J"} <= set(data)
-    want = design_mimo(flexjoint.load_model("testbed-45"))
+    want = budget_design(flexjoint.load_model("testbed-45")).gains
     for name in GAIN_NAMES:
         np.testing.assert_allclose(np.array(data[name]), getattr(want, name), rtol=1e-15)
     assert data["lambda_J"] == want.lambda_J

@@ -20,9 +20,7 @@ DT = 1.0 / 3000.0
 
 def commands(u: np.ndarray, limit: list[float] | None) -> SimulationResult:
     N, n = u.shape
-    return SimulationResult(
-        np.arange(N) * DT, {"u_m": u}, tuple(f"j{k}" for k in range(n)), {"torque_limit_Nm": limit}
-    )
+    return SimulationResult(np.arange(N) * DT, {"u_m": u}, tuple(f"j{k}" for k in range(n)), {"torque_limit_Nm": limit})
 
 
 def test_the_definitions_on_a_smooth_command_with_white_noise() -> None:

@@ -124,11 +124,28 @@ def test_an_unstable_sampled_loop_has_no_noise_figure(testbed: FlexibleJointRobo
         command_noise(testbed, fj.design_mimo(testbed), rate_hz=-1.0)
 
 
+def _paper_rule(tmp_path) -> object:  # type: ignore[no-untyped-def]
+    path = tmp_path / "paper.json"
+    fj.design_mimo(fj.load_model("testbed-45")).save(path)
+    return path
+
+
 def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "g.json"
+    # the paper's rule as it is (--command-budget 0) breaks the budget, and the output says so
+    assert main(["design", "testbed-45", "--command-budget", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "Predicted command noise at rest" in out and "the command budget changed" not in out
+    assert main(["certify", "testbed-45", "--gains", str(_paper_rule(tmp_path))]) == 0
+    assert (
+        "warning: motor m1: predicted command noise 7.9 % of its torque limit (budget 5 %)" in capsys.readouterr().out
+    )
+    # the default rule fits the budget and says what it changed
     assert main(["design", "testbed-45", "-o", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "Predicted command noise at rest" in out and "warning: motor m1: predicted command noise" in out
+    assert "Predicted command noise at rest" in out and "warning: motor" not in out
+    assert "the command budget changed mode 1 [j4, j5]: damping ratio lowered to 0.72" in out
+    assert "(motor m1 would command 7.9 % of its torque limit in sensor noise)" in out
     assert "command_noise" not in json.loads(path.read_text())  # the gains file holds gains only
     assert main(["design", "testbed-45", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -140,24 +157,34 @@ def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[st
 
 
 def test_the_budget_fitter(testbed: FlexibleJointRobot) -> None:
-    """fit_to_budget: no budget keeps the speeds of a stable loop; an impossible budget ends at the floor and
-    says so; a sampled-unstable design is refused (or slowed) as asked."""
-    from flexjoint.design.budget import fit_to_budget
+    """fit_to_budget: no budget keeps the rule; a budget lowers the damping of the mode that drives the noise
+    first, and the noise then holds; an impossible budget ends at the floors and says so; a sampled-unstable
+    design is refused (or slowed) as asked."""
+    from flexjoint.design.budget import DAMPING_FLOOR, fit_to_budget
 
     modes = fj.design_mimo(testbed).modes
     f0 = [m.locked_hz for m in modes]
     groups = [0] * len(modes)
 
-    def design_at(speeds):  # type: ignore[no-untyped-def]
-        return fj.design_mimo(testbed, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)])
+    def design_at(speeds, dampings):  # type: ignore[no-untyped-def]
+        return fj.design_mimo(testbed, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=dampings)
 
-    free = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], None)
-    assert free.met and free.speeds == (1.0, 1.0) and free.slowed == ()
-    tight = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], 1e-4, floor=0.5)
-    assert not tight.met and all(v >= 0.5 for v in tight.speeds) and tight.slowed
+    free = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], None)
+    assert free.met and free.speeds == (1.0, 1.0) and free.dampings == (1.0, 1.0) and free.slowed == ()
+    fitted = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], 0.05, sources=True)
+    assert fitted.met and fitted.softened == (1,) and fitted.slowed == () and fitted.dampings[1] == 1.0
+    assert fitted.noise is not None and fitted.start_noise is not None
+    frac, start = fitted.noise.fraction_of_limit(), fitted.start_noise.fraction_of_limit()
+    assert frac is not None and start is not None and float(np.max(frac)) <= 0.05 < float(np.max(start))
+    assert fitted.noise.from_torque_sensors_Nm is not None  # sources split on request
+    (line,) = fitted.changes(testbed)
+    assert line.startswith("the command budget changed mode 1 [j4, j5]: damping ratio lowered to 0.72")
+    tight = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], 1e-4, floor=0.5)
+    assert not tight.met and all(v >= 0.5 for v in tight.speeds) and tight.softened
+    assert all(z >= DAMPING_FLOOR for z in tight.dampings)
     worst = tight.worst_motor()
     assert worst is not None and worst[1] > 1e-4
-    fast = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], None, slow_unstable=False)
+    fast = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], [1.0, 1.0], None, slow_unstable=False)
     assert not fast.met and fast.noise is not None and not fast.noise.stable
-    slowed = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], None)
+    slowed = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], [1.0, 1.0], None)
     assert slowed.met and slowed.noise is not None and slowed.noise.stable and slowed.slowed

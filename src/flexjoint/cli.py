@@ -8,18 +8,20 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 import typer
 
 from ._json import jsonable
 from ._version import __version__
-from .design.budget import DEFAULT_COMMAND_BUDGET
+from .design.budget import DAMPING_FLOOR, DEFAULT_COMMAND_BUDGET, budget_design
 from .design.command_noise import command_noise
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
 from .errors import DesignError, FlexJointError
 from .model.io import available_models, load_model
+from .reports.actuators import command_peaks, saturation_check
 from .reports.text import certificate_text, design_text, model_summary, model_text
 from .stability.certificate import certify
 from .stability.certified import certified_design
@@ -157,18 +159,38 @@ def _design_from_options(
     certified: bool = False,
     margin: float = 0.05,
     command_budget: float = DEFAULT_COMMAND_BUDGET,
-) -> tuple[Any, Gains]:
+    coupled: bool = False,
+    scenario: str | None = None,
+) -> tuple[Any, Gains, list[str]]:
+    """The robot, the gains and what the design says about itself (lines to print)."""
     robot = load_model(model)
     if method not in ("mimo", "siso"):
         raise DesignError("--method", "'mimo' or 'siso'", repr(method))
+    if not (0.0 <= command_budget < 1.0):
+        expected = "a share of the torque limit in [0, 1) (0 for none)"
+        raise DesignError("--command-budget", expected, repr(command_budget))
+    budget = None if command_budget == 0.0 else command_budget
+    per_mode = any(o is not None for o in (poles, bandwidth_hz, damping, lqr_q, lqr_r))
+    if coupled and (method != "mimo" or certified):
+        raise DesignError("--coupled", "the MIMO design without --certified", "--method siso or --certified")
     if certified:
-        if any(o is not None for o in (poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j)):
+        if per_mode or lambda_j is not None:
             raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
-        if not (0.0 <= command_budget < 1.0):
-            expected = "a share of the torque limit in [0, 1) (0 for none)"
-            raise DesignError("--command-budget", expected, repr(command_budget))
-        budget = None if command_budget == 0.0 else command_budget
-        return robot, certified_design(robot, method=method, margin=margin, command_budget=budget).gains
+        check = None if scenario == "none" else saturation_check(robot, scenario)
+        best = certified_design(robot, method=method, margin=margin, command_budget=budget, accept=check)
+        return robot, best.gains, []
+    if not per_mode and not coupled and lambda_j is None:
+        fit = budget_design(robot, method=method, command_budget=budget)
+        assert fit.gains is not None  # budget_design raises otherwise
+        notes = fit.changes(robot)
+        if not fit.met and fit.noise is not None and budget is not None:
+            worst = fit.worst_motor()
+            where = "" if worst is None else f" (motor m{worst[0] + 1}: {100 * worst[1]:.1f} %)"
+            notes.append(
+                f"warning: the bandwidth rule cannot keep the predicted command noise within {100 * budget:.0f} % of "
+                f"the torque limits{where}: lowering the damping to {DAMPING_FLOOR:g} and the speed no longer lowers it"
+            )
+        return robot, fit.gains, notes
     kwargs: dict[str, Any] = {"lambda_J": lambda_j}
     if poles is not None:
         kwargs["poles"] = _parse_poles(poles)
@@ -182,8 +204,10 @@ def _design_from_options(
         if lqr_q is None or lqr_r is None:
             raise DesignError("--lqr-q/--lqr-r", "both LQR weights", "only one of them")
         kwargs["lqr"] = {"Q": _parse_floats(lqr_q, "--lqr-q"), "R": lqr_r}
+    if coupled:
+        kwargs["coupled"] = True
     fn = design_mimo if method == "mimo" else design_siso
-    return robot, fn(robot, **kwargs)
+    return robot, fn(robot, **kwargs), []
 
 
 @app.command("design")
@@ -213,34 +237,49 @@ def design_cmd(
         float,
         typer.Option(
             "--command-budget",
-            help="For --certified: largest predicted command noise per motor as a share of its torque limit "
-            "(0 for none).",
+            help="Largest predicted command noise per motor as a share of its torque limit, for the default "
+            "rule and --certified (0 for none: the paper's rule as it is).",
         ),
     ] = DEFAULT_COMMAND_BUDGET,
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            help="Scenario of the simulated peak command (and of --certified's no-saturation test): step, "
+            "trajectory, disturbance, point_to_point, or none; default trajectory for one joint group, "
+            "point_to_point otherwise.",
+        ),
+    ] = None,
+    coupled: Annotated[
+        bool,
+        typer.Option(
+            "--coupled",
+            help="Decouple all joints together with the full M(q) at q = 0 (inertial coupling between groups).",
+        ),
+    ] = False,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
 ) -> None:
     """Design the MIMO controller (or the SISO baseline) and print the modes and gains.
 
+    Without per-mode options the paper's bandwidth rule is fitted to the command budget: where a
+    motor would command more sensor noise than the budget, the damping, then the bandwidth, of
+    the modes driving it are lowered, and the output says which.
+
     Example: flexjoint design testbed-45 --method siso -o siso.json
     """
-    robot, gains = _design_from_options(
-        model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin, command_budget
-    )
+    robot, gains, notes = _design_from_options(
+        model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin, command_budget,
+        coupled, scenario,
+    )  # fmt: skip
     if output is not None:
         gains.save(output)
-    noise = command_noise(robot, gains)
-    damped = least_damped(robot, gains)
+    facts = _actuator_facts(robot, gains, None, scenario)
     if as_json:
-        _print_json(
-            {**gains.to_dict(), "command_noise": noise.to_dict(), "least_damped": [d.to_dict() for d in damped]}
-        )
+        _print_json({**gains.to_dict(), **facts.to_dict()})
     else:
         typer.echo(design_text(robot, gains))
-        typer.echo("")
-        typer.echo(noise.text())
-        _warn_budget(noise)
-        _say_damping(damped, len(robot.groups))
+        facts.echo(notes, command_budget or None, gains)
         if output is not None:
             typer.echo(f"\ngains written to {output}")
 
@@ -252,6 +291,14 @@ def certify_cmd(
     alpha: Annotated[
         float | None, typer.Option("--alpha", help="Lipschitz constant of gravity [N m/rad] (default: computed).")
     ] = None,
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            help="Scenario of the simulated peak command: step, trajectory, disturbance, point_to_point, or none; "
+            "default trajectory for one joint group, point_to_point otherwise.",
+        ),
+    ] = None,
     strict: Annotated[bool, typer.Option("--strict", help="Exit with code 3 when not certified.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -262,39 +309,93 @@ def certify_cmd(
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)
     cert = certify(robot, gains, alpha=alpha)
-    noise = command_noise(robot, gains, q_d=cert.q_d)
-    damped = least_damped(robot, gains, cert.q_d)
+    facts = _actuator_facts(robot, gains, cert.q_d, scenario)
     if as_json:
-        _print_json({**cert.to_dict(), "command_noise": noise.to_dict(), "least_damped": [d.to_dict() for d in damped]})
+        _print_json({**cert.to_dict(), **facts.to_dict()})
     else:
         typer.echo(certificate_text(robot, cert))
-        typer.echo("")
-        typer.echo(noise.text())
-        _warn_budget(noise)
-        _say_damping(damped, len(robot.groups))
+        facts.echo([], DEFAULT_COMMAND_BUDGET, gains)
     if strict and not cert.certified:
         raise typer.Exit(3)
 
 
-def _warn_budget(noise: Any) -> None:
+@dataclass
+class _ActuatorFacts:
+    """What design and certify say beside the poles: predicted noise, least-damped modes, simulated peaks."""
+
+    noise: Any
+    damped: list[Any]
+    peaks: Any
+    peak_note: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "command_noise": self.noise.to_dict(),
+            "least_damped": [d.to_dict() for d in self.damped],
+            "command_peaks": None if self.peaks is None else self.peaks.to_dict(),
+        }
+
+    def echo(self, notes: list[str], budget: float | None, gains: Gains) -> None:
+        typer.echo("")
+        typer.echo(self.noise.text())
+        for line in notes:
+            typer.echo(line)
+        _warn_budget(self.noise, budget)
+        _say_damping(self.damped, gains)
+        if self.peaks is not None:
+            typer.echo("")
+            typer.echo(self.peaks.text())
+            for k in self.peaks.saturated():
+                typer.echo(
+                    f"warning: motor m{k + 1} is clipped at its torque limit in {self.peaks.saturation_pct[k]:.2f} % "
+                    f"of the periods of {self.peaks.scenario}: the certificate assumes no saturation"
+                )
+        elif self.peak_note:
+            typer.echo(f"peak command: {self.peak_note}")
+
+
+def _actuator_facts(robot: Any, gains: Gains, q_d: Any, scenario: str | None) -> _ActuatorFacts:
+    noise = command_noise(robot, gains, q_d=q_d)
+    damped = least_damped(robot, gains, q_d)
+    peaks, note = None, None
+    if scenario == "none":
+        note = "not simulated (--scenario none)"
+    elif not noise.stable:
+        note = "not simulated: the loop sampled at 3000 Hz is unstable"
+    else:
+        try:
+            peaks = command_peaks(robot, gains, scenario)
+        except FlexJointError as exc:
+            if scenario is not None:
+                raise
+            note = f"not simulated: {exc}"
+    return _ActuatorFacts(noise, damped, peaks, note)
+
+
+def _warn_budget(noise: Any, budget: float | None) -> None:
     frac = noise.fraction_of_limit()
-    if frac is None:
+    if frac is None or budget is None:
         return
     for k, f in enumerate(frac):
-        if f > DEFAULT_COMMAND_BUDGET:
+        if f > budget:
             typer.echo(
                 f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
-                f"(budget {100 * DEFAULT_COMMAND_BUDGET:.0f} %): the sensors' noise reaches the motor through the "
-                "position, torque and torque-rate feedback; --certified searches for a design within the budget"
+                f"(budget {100 * budget:.0f} %): the sensors' noise reaches the motor through the "
+                "position, torque and torque-rate feedback; the default rule and --certified fit the budget"
             )
 
 
-def _say_damping(damped: list[Any], groups: int) -> None:
-    why = (
-        "the per-group design takes each group's block of M and does not see the inertial coupling between groups"
-        if groups > 1
-        else "gravity, the non-proportional damping and the placed poles' spread leave it so"
-    )
+def _say_damping(damped: list[Any], gains: Gains) -> None:
+    if len(gains.groups) > 1:
+        why = (
+            "the per-group design takes each group's block of M and does not see the inertial coupling between "
+            "groups (--coupled designs with the full M at one configuration)"
+        )
+    else:
+        why = "gravity, the non-proportional damping, the placed poles and M(q) away from the design leave it so"
+    fitted = gains.design.get("fitted_modes") or []
+    if fitted:
+        why += f"; the command budget lowered the damping or speed of mode(s) {', '.join(map(str, fitted))}"
     for d in damped:
         typer.echo(d.sentence())
         if d.poorly_damped:

@@ -101,6 +101,7 @@ class CommandNoise:
         """JSON content: per motor ``m1``, ``m2``, ... the RMS [N m], its sources, the limit and the fraction."""
         frac = self.fraction_of_limit()
         motors = []
+
         def at(a: FloatArray | None, k: int) -> float | None:
             return None if a is None else float(a[k])
 

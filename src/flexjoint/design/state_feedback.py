@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -278,6 +278,7 @@ def design_mimo(
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
+    coupled: bool = False,
 ) -> Gains:
     """Design the MIMO controller of [LeTien2007] by modal decoupling (see module doc).
 
@@ -297,11 +298,16 @@ def design_mimo(
         Shaped inertia factor [s^2]; default half the smallest eigenvalue of ``K^-1 J``.
     q
         Configuration [rad] where ``M`` is taken (see :func:`design_configuration`).
+    coupled
+        Decouple all joints together (one problem of size ``n``) with the full ``M(q)`` at
+        ``q`` (default zeros): the modes then take the inertial coupling between groups into
+        account at that configuration, which the per-group design (each group's block of
+        ``M``) ignores. The gains are full ``(n, n)`` matrices.
 
     Returns
     -------
     Gains
-        Symmetric, block-diagonal ``K_P, K_D, K_T, K_S`` with all design data.
+        Symmetric ``K_P, K_D, K_T, K_S``, block-diagonal by group (full with ``coupled``), with all design data.
 
     Raises
     ------
@@ -312,6 +318,11 @@ def design_mimo(
     ControllabilityError
         For a mode with vanishing modal inertia.
     """
+    if coupled:
+        q0 = np.zeros(robot.n) if q is None else as_vector(q, "q", robot.n)
+        whole = _Problem(robot.joints, tuple(range(robot.n)), robot.K, robot.D, robot.J, robot.mass_matrix(q0))
+        g = _design(robot, [whole], "mimo", q0, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
+        return replace(g, design={**g.design, "coupled": True})
     qv, blocks = _design_inertia(robot, q)
     problems = [
         _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), blocks[gi])

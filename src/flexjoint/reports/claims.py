@@ -86,9 +86,7 @@ def paper_joints(robot: FlexibleJointRobot) -> tuple[str, str] | None:
     return None
 
 
-def check_claims(
-    robot: FlexibleJointRobot, siso: list[dict[str, Any]], mimo: list[dict[str, Any]]
-) -> list[Claim]:
+def check_claims(robot: FlexibleJointRobot, siso: list[dict[str, Any]], mimo: list[dict[str, Any]]) -> list[Claim]:
     """The three claims on per-joint metrics of the SISO and the MIMO run (rows of :func:`metrics`)."""
     roles = paper_joints(robot)
     if roles is None:

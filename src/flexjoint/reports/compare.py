@@ -48,10 +48,11 @@ from ..design.torque_shaping import default_lambda_J
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
-from ..simulation.scenario import make_scenario
+from ..simulation.scenario import make_scenario, reference_scenario
 from ..simulation.simulate import check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
+from .actuators import saturation_check
 from .claims import Claim, check_claims
 from .metrics import METRICS, MOTOR_METRICS, metrics, motor_metrics
 
@@ -323,9 +324,7 @@ def compare(
     spec_name = default_spec(robot) if spec is None else spec
     bw = specification(robot, spec_name, lam, factor=factor, bandwidth_hz=bandwidth_hz)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
-    if scenario is None:
-        scenario = "trajectory" if len(robot.groups) == 1 else "point_to_point"
-    sc = make_scenario(scenario, robot, **kwargs)
+    sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
     settings = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
         "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
@@ -337,11 +336,17 @@ def compare(
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
+
     def matched(g: Gains) -> tuple[Gains, Certificate]:
         return g, certify(robot, g)
 
     def fastest_certified() -> tuple[Gains, Certificate]:
-        best = certified_design(robot)  # its certificate is certify's (at rest at q = 0, the default alpha)
+        # its certificate is certify's (at rest at q = 0, the default alpha); no motor clipped on this scenario
+        check = saturation_check(
+            robot, sc.name, duration=sc.duration, friction=friction, compensation=compensation, rate_hz=rate_hz,
+            seed=seed,
+        )  # fmt: skip
+        best = certified_design(robot, rate_hz=rate_hz, accept=check)
         return best.gains, best.certificate
 
     designs: list[tuple[str, Any]] = [

@@ -18,7 +18,16 @@ from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["SCENARIOS", "Scenario", "disturbance", "make_scenario", "point_to_point", "step", "trajectory"]
+__all__ = [
+    "SCENARIOS",
+    "Scenario",
+    "disturbance",
+    "make_scenario",
+    "point_to_point",
+    "reference_scenario",
+    "step",
+    "trajectory",
+]
 
 Signal = Callable[[FloatArray], FloatArray]
 
@@ -237,6 +246,12 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "disturbance": disturbance,
     "point_to_point": point_to_point,
 }
+
+
+def reference_scenario(robot: FlexibleJointRobot) -> str:
+    """The scenario a design is judged on by default: ``trajectory`` (the paper's experiment) for
+    a robot of one joint group, ``point_to_point`` (every joint moves) for a whole robot."""
+    return "trajectory" if len(robot.groups) == 1 else "point_to_point"
 
 
 def make_scenario(name: str, robot: FlexibleJointRobot, **kwargs: Any) -> Scenario:

@@ -34,11 +34,11 @@ from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
-from .effective import effective_loop
+from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["Certificate", "certify"]
+__all__ = ["Certificate", "certify", "coupled_blocks"]
 
 _MODEL_EQ = "22, 36"
 _MODEL_TOL = 1e-9
@@ -148,6 +148,32 @@ class Certificate:
         )
 
 
+def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple[int, ...]]:
+    """The joint blocks on which the conditions are evaluated: the robot's groups, merged where the
+    loop couples them (gains that are not block-diagonal by group, e.g. ``design_mimo(coupled=True)``).
+
+    Each condition is a matrix inequality; on a block-diagonal loop it splits into one per
+    group, and where gains couple two groups only their union's matrix decides.
+    """
+    parent = list(range(len(robot.groups)))
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            a = parent[a]
+        return a
+
+    mats = (loop.K_P, loop.K_D, loop.K_T, loop.K_S, loop.B, loop.W)
+    for a, ga in enumerate(robot.groups):
+        for b in range(a + 1, len(robot.groups)):
+            sel = np.ix_(ga.indices, robot.groups[b].indices)
+            if any(np.max(np.abs(X[sel])) > 1e-12 * max(float(np.max(np.abs(X))), 1e-300) for X in mats):
+                parent[find(b)] = find(a)
+    blocks: dict[int, list[int]] = {}
+    for gi, g in enumerate(robot.groups):
+        blocks.setdefault(find(gi), []).extend(g.indices)
+    return [tuple(sorted(v)) for v in blocks.values()]
+
+
 def certify(
     robot: FlexibleJointRobot,
     gains: Gains,
@@ -202,8 +228,8 @@ def certify(
             ConditionKind.MODEL_MATCH,
         )
     ]
-    for g in robot.groups:
-        conditions.extend(matrix_conditions(loop, lip.alpha, g.indices, g.joints))
+    for indices in coupled_blocks(robot, loop):
+        conditions.extend(matrix_conditions(loop, lip.alpha, indices, tuple(robot.joints[i] for i in indices)))
     symmetric = all(c.holds for c in conditions if c.kind.is_symmetry)
     notes: list[str] = []
     if not conditions[0].holds:

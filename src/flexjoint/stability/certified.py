@@ -21,17 +21,17 @@ medical-7dof is unstable at 3 kHz and chatters at its torque limits).
 
 The command budget (default 5 %): the predicted command noise at rest
 (:mod:`flexjoint.design.command_noise`, the robot's sensors, the controller rate) may take at most
-that share of each motor's torque limit. Where the speed factor would break it, the
-search slows the modes that drive the worst motor, one at a time (the fastest mode of
-that motor's group by 15 %), until the budget holds; the result lists the modes it
-slowed. The noise does not depend on ``lambda_J`` (four placed poles fix the law in
+that share of each motor's torque limit. Where a candidate breaks it, the search lowers the
+damping ratio, then the speed, of the modes that drive the worst motor
+(:func:`~flexjoint.design.budget.fit_to_budget`) until the budget holds; the result lists the
+modes it changed. The noise does not depend on ``lambda_J`` (four placed poles fix the law in
 physical units; ``lambda_J`` only changes how the proof parameterises it), so this
 fitting is done once per ``(s, zeta)``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -57,11 +57,13 @@ _SPEEDS = tuple(np.geomspace(0.2, 5.0, 15))
 class CertifiedDesign:
     """The chosen design, its certificate and what limited it.
 
-    ``speeds`` are the per-mode speed factors (``speed`` unless the command budget slowed a
-    mode); ``slowed_modes`` the modes (1-based, design order) the budget slowed;
+    ``speeds`` and ``dampings`` are the per-mode speed factors and damping ratios (``speed`` and
+    ``damping`` unless the command budget lowered them); ``slowed_modes`` and ``softened_modes``
+    the modes (1-based, design order) whose speed, respectively damping, the budget lowered;
     ``command_noise`` the design's predicted command noise; ``budget_met`` is false when no
     certified design of the search space keeps within the command budget (the fastest certified
-    one is returned then, and ``limited_by`` says so and names the motor).
+    one is returned then, and ``limited_by`` says so and names the motor); ``saturation_free`` is
+    the verdict of ``accept`` (``None`` without it).
     """
 
     gains: Gains
@@ -75,6 +77,9 @@ class CertifiedDesign:
     slowed_modes: tuple[int, ...] = ()
     command_noise: CommandNoise | None = None
     budget_met: bool = True
+    dampings: tuple[float, ...] = ()
+    softened_modes: tuple[int, ...] = ()
+    saturation_free: bool | None = None
 
 
 def certified_design(
@@ -86,6 +91,7 @@ def certified_design(
     q: object | None = None,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     rate_hz: float = 3000.0,
+    accept: Callable[[Gains], str | None] | None = None,
 ) -> CertifiedDesign:
     """Search the fastest certified design (see module doc).
 
@@ -108,6 +114,10 @@ def certified_design(
         doc); ``None`` for no budget (also when the model has no torque limits).
     rate_hz
         Controller rate [Hz] of the predicted command noise.
+    accept
+        A last test of a candidate (``None``: accepted, else why not), tried on the best
+        candidates in order of the objective: :func:`flexjoint.reports.actuators.saturation_check`
+        rejects a design that clips a motor on its reference scenario (module doc).
 
     Raises
     ------
@@ -137,23 +147,25 @@ def certified_design(
     mode_group = [robot.group_of(m.joints[0]) for m in modes]
     lam_default = default_lambda_J(blocks)
     evaluated = 0
-    fitted: dict[tuple[float, float, float | None], tuple[float, ...] | None] = {}
+    Fit = tuple[tuple[float, ...], tuple[float, ...]]
+    fitted: dict[tuple[float, float, float | None], Fit | None] = {}
     sampled_decay: dict[tuple[float, float, float | None], float] = {}  # [1/s] of the loop as it runs
 
-    def fit(s: float, zeta: float) -> tuple[float, ...] | None:
-        """Per-mode speeds within the command budget, from ``s`` for every mode (module doc); ``None``: none."""
+    def fit(s: float, zeta: float) -> Fit | None:
+        """Per-mode speeds and dampings within the command budget, from ``(s, zeta)`` for every mode
+        (module doc); ``None``: none."""
         key = (s, zeta, budget)
         if key not in fitted:
 
-            def design_at(speeds: Sequence[float]) -> Gains:
+            def design_at(speeds: Sequence[float], dampings: Sequence[float]) -> Gains:
                 bw = [v * f for v, f in zip(speeds, f0, strict=True)]
-                return fn(robot, bandwidth_hz=bw, damping=zeta, lambda_J=lam_default, q=qv)
+                return fn(robot, bandwidth_hz=bw, damping=list(dampings), lambda_J=lam_default, q=qv)
 
             r = fit_to_budget(
-                robot, design_at, f0, mode_group, [s] * len(f0), budget, rate_hz=rate_hz, q_d=q_d,
-                floor=_SPEEDS[0], slow_unstable=False,
+                robot, design_at, f0, mode_group, [s] * len(f0), [zeta] * len(f0), budget, rate_hz=rate_hz,
+                q_d=q_d, floor=_SPEEDS[0], slow_unstable=False,
             )  # fmt: skip
-            fitted[key] = r.speeds if r.met else None
+            fitted[key] = (r.speeds, r.dampings) if r.met else None
             if r.met and r.noise is not None:
                 sampled_decay[key] = -np.log(r.noise.spectral_radius) * rate_hz
         return fitted[key]
@@ -162,12 +174,13 @@ def certified_design(
         """The design at speed ``s``, its certificate and its sampled decay rate [1/s]; ``None``: infeasible."""
         nonlocal evaluated
         evaluated += 1
-        speeds = fit(s, zeta)
-        if speeds is None:
+        fitted_sz = fit(s, zeta)
+        if fitted_sz is None:
             return None
+        speeds, dampings = fitted_sz
         try:
-            g = fn(robot, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=zeta, lambda_J=lam,
-                   q=qv)  # fmt: skip
+            g = fn(robot, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=list(dampings),
+                   lambda_J=lam, q=qv)  # fmt: skip
         except FlexJointError:
             return None
         return g, certify(robot, g, alpha=lip, q_d=q_d), sampled_decay[(s, zeta, budget)]
@@ -177,12 +190,16 @@ def certified_design(
 
     Best = tuple[float, float, float, float, Gains, Certificate]
 
+    pool: list[Best] = []  # every accepted candidate of the last search
+
     def better(best: Best | None, s: float, zeta: float, r: tuple[Gains, Certificate, float]) -> Best:
         # the objective: the decay rate of the loop as it runs (sampled), then the smallest margin
         key = (min(r[2], r[1].decay_rate), min(x.margin for x in r[1].conditions))
+        pool.append((key[0], key[1], s, zeta, r[0], r[1]))
         return (key[0], key[1], s, zeta, r[0], r[1]) if best is None or key > (best[0], best[1]) else best
 
     def search() -> Best | None:
+        pool.clear()
         best: Best | None = None
         for frac in _LAMBDA_FRACTIONS:
             lam = frac * lam_max
@@ -221,17 +238,38 @@ def certified_design(
             f"a {method.upper()} design certified with margin >= {margin:g} in the search space",
             "none (try a smaller margin, or check the model: for SISO the proof needs an uncoupled robot)",
         )
+    rejected: str | None = None
+    saturation_free = True
+    if accept is not None:
+        # the best candidates in order; after a rejection the next tried is at least 10 % slower
+        chosen: Best | None = None
+        ceiling = np.inf
+        for cand in sorted(pool, key=lambda b: (b[0], b[1]), reverse=True):
+            if cand[0] > ceiling:
+                continue
+            why = accept(cand[4])
+            if why is None:
+                chosen = cand
+                break
+            rejected = rejected or why
+            ceiling = 0.9 * cand[0]
+        saturation_free = chosen is not None
+        best = chosen if chosen is not None else best
     decay_best, _, s_best, zeta_best, g_best, c_best = best
-    speeds_best = fit(s_best, zeta_best)
-    assert speeds_best is not None  # the best was evaluated with them
+    fit_best = fit(s_best, zeta_best)
+    assert fit_best is not None  # the best was evaluated with them
+    speeds_best, dampings_best = fit_best
     slowed = tuple(i + 1 for i, v in enumerate(speeds_best) if v < s_best * (1 - 1e-12))
+    softened = tuple(i + 1 for i, v in enumerate(dampings_best) if v < zeta_best * (1 - 1e-12))
     beyond = evaluate(s_best * 1.05, zeta_best, g_best.lambda_J)
-    if s_best >= _SPEEDS[-1] * 0.999:
+    if rejected is not None and saturation_free:
+        limited = f"the torque limit: a faster certified design {rejected}"
+    elif s_best >= _SPEEDS[-1] * 0.999:
         limited = f"the search bound (speed factor {s_best:.3g})"
     elif beyond is None and fit(s_best * 1.05, zeta_best) is None:
         limited = (
-            f"the command budget ({100 * budget:.0f} % of the torque limit): 5 % faster, no slowing of the "
-            "modes keeps the predicted command noise within it"
+            f"the command budget ({100 * budget:.0f} % of the torque limit): 5 % faster, no lowering of the "
+            "modes' damping or speed keeps the predicted command noise within it"
             if budget is not None
             else f"the controller rate: 5 % faster, the loop sampled at {rate_hz:.0f} Hz is unstable"
         )
@@ -246,6 +284,10 @@ def certified_design(
         worst = min(beyond[1].conditions, key=lambda c: c.margin)
         where = ", ".join(worst.group)
         limited = f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
+    if not saturation_free:
+        limited = f"NOT free of saturation: every certified design tried {rejected}; fastest certified: {limited}"
+    if softened:
+        limited += f"; the command budget lowered the damping of mode(s) {', '.join(map(str, softened))}"
     if slowed:
         limited += f"; the command budget slowed mode(s) {', '.join(map(str, slowed))}"
     noise = command_noise(robot, g_best, rate_hz=rate_hz, q_d=q_d)
@@ -267,9 +309,13 @@ def certified_design(
             "command_budget": command_budget if robot.motors.torque_limit is not None else None,
             "command_budget_met": budget_met,
             "mode_speed_factors": list(speeds_best),
+            "mode_damping_ratios": list(dampings_best),
+            "fitted_modes": sorted(set(slowed) | set(softened)),
+            "saturation_free": saturation_free if accept is not None else None,
         }
     )
     g_best = replace(g_best, design=design)
     return CertifiedDesign(
-        g_best, c_best, s_best, zeta_best, g_best.lambda_J, limited, evaluated, speeds_best, slowed, noise, budget_met
-    )
+        g_best, c_best, s_best, zeta_best, g_best.lambda_J, limited, evaluated, speeds_best, slowed, noise, budget_met,
+        dampings_best, softened, saturation_free if accept is not None else None,
+    )  # fmt: skip

@@ -1,0 +1,150 @@
+"""A design's motor commands on a scenario: the peak and the clipping, simulated.
+
+The command noise at rest is predicted from the sampled linear loop
+(:mod:`flexjoint.design.command_noise`). The peak command is not a linear quantity: it
+depends on the motion, on gravity, on friction and its observer, and on the clipping at
+the torque limit, which a linear loop cannot have. So it is simulated: the closed loop as
+it runs (:func:`~flexjoint.simulation.simulate`: sampled controller, the robot's sensors,
+friction with the observer) on the scenario a design is judged on
+(:func:`~flexjoint.simulation.scenario.reference_scenario` by default: the trajectory for
+one joint group, ``point_to_point`` for a whole robot).
+
+:func:`saturation_check` turns it into the acceptance test of
+:func:`~flexjoint.stability.certified.certified_design` (no motor clipped on the scenario).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..design.gains import Gains
+from ..model.robot import FlexibleJointRobot
+from ..simulation.scenario import make_scenario, reference_scenario
+from ..simulation.simulate import check_simulation_options, simulate
+from .metrics import motor_metrics
+
+__all__ = ["CommandPeaks", "command_peaks", "saturation_check"]
+
+
+@dataclass(frozen=True, eq=False)
+class CommandPeaks:
+    """Per motor (motor coordinates, the model's order): the largest command and the clipped share.
+
+    Attributes
+    ----------
+    scenario : str
+        The scenario's name.
+    duration : float
+        Its duration [s].
+    peak_Nm : numpy.ndarray, shape (n,)
+        ``max |u_m|`` over the run [N m].
+    saturation_pct : numpy.ndarray, shape (n,)
+        Percentage of control periods in which the command was clipped (0 without limits).
+    torque_limit_Nm : numpy.ndarray or None, shape (n,)
+        The limits [N m].
+    """
+
+    scenario: str
+    duration: float
+    peak_Nm: FloatArray
+    saturation_pct: FloatArray
+    torque_limit_Nm: FloatArray | None
+
+    def fraction_of_limit(self) -> FloatArray | None:
+        """``peak / limit`` per motor, or ``None`` without limits."""
+        return None if self.torque_limit_Nm is None else self.peak_Nm / self.torque_limit_Nm
+
+    def saturated(self) -> list[int]:
+        """The motors (0-based) clipped in at least one period."""
+        return [k for k, v in enumerate(self.saturation_pct) if v > 0.0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON content."""
+        frac = self.fraction_of_limit()
+        return {
+            "scenario": self.scenario,
+            "duration_s": self.duration,
+            "motors": [
+                {
+                    "motor": f"m{k + 1}",
+                    "peak_command_Nm": float(self.peak_Nm[k]),
+                    "fraction_of_limit": None if frac is None else float(frac[k]),
+                    "saturation_pct": float(self.saturation_pct[k]),
+                }
+                for k in range(self.peak_Nm.shape[0])
+            ],
+        }
+
+    def text(self) -> str:
+        """A small table."""
+        out = [f"Peak command on {self.scenario} ({self.duration:.3g} s, simulated with friction and the observer)"]
+        out.append(f"  {'motor':<6} {'peak [N m]':>10} {'of limit':>9} {'clipped':>9}")
+        frac = self.fraction_of_limit()
+        for k in range(self.peak_Nm.shape[0]):
+            share = "-" if frac is None else f"{100 * frac[k]:.0f} %"
+            out.append(f"  m{k + 1:<5} {self.peak_Nm[k]:>10.4g} {share:>9} {self.saturation_pct[k]:>7.2f} %")
+        return "\n".join(out)
+
+
+def command_peaks(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    scenario: str | None = None,
+    *,
+    duration: float | None = None,
+    friction: bool = True,
+    compensation: str = "observer",
+    rate_hz: float = 3000.0,
+    seed: int = 0,
+) -> CommandPeaks:
+    """Simulate ``gains`` on ``scenario`` (default the robot's reference scenario) and read the commands.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    scenario
+        A built-in scenario name (:func:`~flexjoint.simulation.scenario.make_scenario`).
+    duration
+        [s], default the scenario's.
+    friction, compensation, rate_hz, seed
+        As in :func:`~flexjoint.simulation.simulate`.
+    """
+    check_simulation_options(compensation=compensation, rate_hz=rate_hz)
+    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
+    res = simulate(robot, gains, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed)
+    rows = motor_metrics(res)
+    lim = robot.motors.torque_limit
+    return CommandPeaks(
+        scenario=sc.name,
+        duration=sc.duration,
+        peak_Nm=np.array([r["peak_command_Nm"] for r in rows], dtype=float),
+        saturation_pct=np.array([r["saturation_pct"] or 0.0 for r in rows], dtype=float),
+        torque_limit_Nm=None if lim is None else np.asarray(lim, dtype=float).copy(),
+    )
+
+
+def saturation_check(
+    robot: FlexibleJointRobot, scenario: str | None = None, **options: Any
+) -> Callable[[Gains], str | None]:
+    """An acceptance test for :func:`~flexjoint.stability.certified.certified_design`: ``None`` when no
+    motor is clipped on ``scenario``, else a sentence naming the motor (options as :func:`command_peaks`)."""
+
+    def check(gains: Gains) -> str | None:
+        p = command_peaks(robot, gains, scenario, **options)
+        bad = p.saturated()
+        if not bad:
+            return None
+        k = max(bad, key=lambda i: p.saturation_pct[i])
+        return (
+            f"it saturates on {p.scenario}: motor m{k + 1} at its torque limit in {p.saturation_pct[k]:.2f} % of "
+            "the periods"
+        )
+
+    return check

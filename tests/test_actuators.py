@@ -1,0 +1,112 @@
+"""Designs that respect the actuators: the default rule within the command budget, the simulated peak
+command, and the certified design free of saturation on its reference scenario (issue 12)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.cli import main
+from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET, budget_design
+from flexjoint.model import FlexibleJointRobot
+from flexjoint.reports.actuators import command_peaks, saturation_check
+from flexjoint.reports.metrics import motor_metrics
+from flexjoint.simulation.scenario import make_scenario, reference_scenario
+from flexjoint.stability.linear import DAMPING_WARNING, least_damped
+
+
+def _limited(robot: FlexibleJointRobot, limit: float) -> FlexibleJointRobot:
+    motors = dataclasses.replace(robot.motors, torque_limit=np.full(robot.n, limit))
+    return dataclasses.replace(robot, motors=motors)
+
+
+@pytest.mark.parametrize("name", fj.available_models())
+def test_the_default_rule_fits_every_built_in_robot(name: str) -> None:
+    """Within the budget; its least-damped mode at q_d at least 0.3 or reported as such."""
+    robot = fj.load_model(name)
+    fit = budget_design(robot)
+    assert fit.met and fit.noise is not None
+    frac = fit.noise.fraction_of_limit()
+    assert frac is not None and float(np.max(frac)) <= DEFAULT_COMMAND_BUDGET
+    # the paper's rule as it is breaks the budget on both: the fitter changed something and says what
+    start = fit.start_noise.fraction_of_limit() if fit.start_noise is not None else None
+    assert start is not None and float(np.max(start)) > DEFAULT_COMMAND_BUDGET
+    assert fit.changes(robot) and all(line.startswith("the command budget changed mode") for line in fit.changes(robot))
+    assert fit.gains is not None and fit.gains.design["command_budget_met"] is True
+    for d in least_damped(robot, fit.gains):
+        assert d.poorly_damped == (d.damping_ratio < DAMPING_WARNING)
+    (at_q_d, *_) = least_damped(robot, fit.gains)
+    assert at_q_d.damping_ratio >= DAMPING_WARNING
+
+
+def test_the_budget_design_errors(testbed: FlexibleJointRobot) -> None:
+    with pytest.raises(
+        fj.DesignError, match=r"command_budget: expected a share of the torque limit in \(0, 1\), got 1.5"
+    ):
+        budget_design(testbed, command_budget=1.5)
+    with pytest.raises(fj.DesignError, match=r"method: expected 'mimo' or 'siso', got 'pid'"):
+        budget_design(testbed, method="pid")
+    with pytest.raises(fj.DesignError, match=r"coupled: expected the MIMO design, got method 'siso'"):
+        budget_design(testbed, method="siso", coupled=True)
+    # no budget: the paper's rule unchanged
+    plain = budget_design(testbed, command_budget=None)
+    assert plain.gains is not None and np.array_equal(plain.gains.K_T, fj.design_mimo(testbed).K_T)
+
+
+def test_command_peaks_are_the_simulated_commands(testbed: FlexibleJointRobot) -> None:
+    gains = fj.design_mimo(testbed)
+    assert reference_scenario(testbed) == "trajectory"
+    assert reference_scenario(fj.load_model("medical-7dof")) == "point_to_point"
+    p = command_peaks(testbed, gains, "trajectory", duration=0.5)
+    res = fj.simulate(testbed, gains, make_scenario("trajectory", testbed, duration=0.5), compensation="observer")
+    rows = motor_metrics(res)
+    np.testing.assert_allclose(p.peak_Nm, [r["peak_command_Nm"] for r in rows])
+    assert p.saturated() == [] and saturation_check(testbed, "trajectory", duration=0.5)(gains) is None
+    frac = p.fraction_of_limit()
+    assert frac is not None and np.allclose(frac, p.peak_Nm / 40.0)
+    assert json.loads(json.dumps(p.to_dict()))["motors"][0]["motor"] == "m1"
+    # a limit below the holding torque clips: the check names the motor and the share of periods
+    weak = _limited(testbed, 2.0)
+    q = command_peaks(weak, gains, "trajectory", duration=0.5)
+    assert q.saturated() and np.all(q.peak_Nm <= 2.0 + 1e-12)
+    why = saturation_check(weak, "trajectory", duration=0.5)(gains)
+    assert why is not None and why.startswith("it saturates on trajectory: motor m") and "% of the periods" in why
+
+
+def test_certified_design_keeps_off_the_torque_limit(testbed: FlexibleJointRobot) -> None:
+    """accept: the first candidate in order of the objective that passes is chosen, a rejection moves at least
+    10 % slower and names the torque limit; when every candidate is rejected the result says so."""
+    calls: list[float] = []
+
+    def reject_first(g: fj.Gains) -> str | None:
+        calls.append(fj.certify(testbed, g).decay_rate)
+        return "it saturates on test: motor m1" if len(calls) == 1 else None
+
+    free = fj.certified_design(testbed)
+    chosen = fj.certified_design(testbed, accept=reject_first)
+    assert len(calls) == 2 and chosen.saturation_free is True
+    assert chosen.limited_by.startswith("the torque limit: a faster certified design it saturates on test")
+    assert chosen.certificate.certified and chosen.certificate.decay_rate < free.certificate.decay_rate
+    never = fj.certified_design(testbed, accept=lambda g: "it saturates on test: motor m2")
+    assert never.saturation_free is False and never.limited_by.startswith("NOT free of saturation")
+    assert never.gains.design["saturation_free"] is False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "scenario"), [("testbed-45", "trajectory"), ("medical-7dof", "point_to_point")])
+def test_certified_designs_run_on_the_robot(name: str, scenario: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Issue 12, done when #1: `design --certified` then `simulate` (default sensors, friction with observer):
+    no motor clipped, command noise at most 10 % of each limit."""
+    path = tmp_path / "g.json"
+    assert main(["design", name, "--certified", "-o", str(path)]) == 0
+    robot = fj.load_model(name)
+    res = fj.simulate(
+        robot, fj.load_gains(path, robot.n), make_scenario(scenario, robot), compensation="observer", seed=0
+    )
+    for row, lim in zip(motor_metrics(res), robot.motors.torque_limit, strict=True):
+        assert row["saturation_pct"] == 0.0, row
+        assert row["noise_command_Nm"] <= 0.10 * lim, row
