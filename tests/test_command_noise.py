@@ -25,7 +25,7 @@ def simulated_rms(
     return np.asarray(np.std(res.u_m[1500:], axis=0))
 
 
-@pytest.mark.parametrize("design", [fj.design_mimo, fj.design_siso])
+@pytest.mark.parametrize("design", [fj.design_mimo, fj.design_siso, lambda r: fj.certified_design(r).gains])
 def test_prediction_equals_the_simulated_noise_on_the_testbed(testbed: FlexibleJointRobot, design) -> None:  # type: ignore[no-untyped-def]
     gains = design(testbed)
     cn = command_noise(testbed, gains)
@@ -37,18 +37,23 @@ def test_prediction_equals_the_simulated_noise_on_the_testbed(testbed: FlexibleJ
     np.testing.assert_allclose(cn.rms_Nm**2, cn.from_torque_sensors_Nm**2 + cn.from_encoders_Nm**2, rtol=1e-6)
 
 
-def test_prediction_on_the_whole_arm() -> None:
-    """Within 10 % where a motor's jitter spans the encoder quantum; an upper estimate where it does not."""
+@pytest.mark.parametrize("rule", ["paper", "default"])
+def test_prediction_on_the_whole_arm(rule: str) -> None:
+    """Within 20 % on every motor (issue 12), within 5 % where a motor's jitter spans the encoder quantum;
+    above the simulation where it does not (quantisation is not white when the reading hardly changes)."""
+    from flexjoint.design.budget import budget_design
+
     arm = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(arm)
+    gains = fj.design_mimo(arm) if rule == "paper" else budget_design(arm).gains
     cn = command_noise(arm, gains, q_d=ARM_POSE)
     assert cn.rms_Nm is not None and cn.position_jitter_rad is not None
     sim = simulated_rms(arm, gains, ARM_POSE)
     ratio = cn.rms_Nm / sim
+    np.testing.assert_allclose(ratio, 1.0, atol=0.2)  # measured: at most 15 % (the base motor)
     dithered = cn.position_jitter_rad >= 0.5 * arm.sensors.encoder_resolution
     assert dithered.sum() == 6 and not dithered[0]  # the base motor barely moves at rest
-    np.testing.assert_allclose(ratio[dithered], 1.0, atol=0.12)  # measured 1.7-9.5 %
-    assert 1.0 <= ratio[0] <= 1.35  # measured 1.25: quantisation is not white when it hardly changes
+    np.testing.assert_allclose(ratio[dithered], 1.0, atol=0.05)  # measured 0.1-2.4 %
+    assert ratio[0] >= 1.0  # measured 1.14-1.15
     # with torque-sensor noise only, the model is exact up to sampling error
     torque_only = Sensors(encoder_resolution=0.0)
     cn_t = command_noise(arm, gains, q_d=ARM_POSE, sensors=torque_only)

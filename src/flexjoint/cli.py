@@ -524,6 +524,14 @@ def compare_cmd(
     no_certified: Annotated[
         bool, typer.Option("--no-certified", help="Leave out the fastest certified MIMO design.")
     ] = False,
+    command_budget: Annotated[
+        float,
+        typer.Option(
+            "--command-budget",
+            help="Fit both designs to this largest predicted command noise per motor, as a share of its torque "
+            "limit (0 for the specification as it is).",
+        ),
+    ] = DEFAULT_COMMAND_BUDGET,
     as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
@@ -533,10 +541,13 @@ def compare_cmd(
     from .reports.compare import compare
 
     robot = load_model(model)
+    if not (0.0 <= command_budget < 1.0):
+        expected = "a share of the torque limit in [0, 1) (0 for none)"
+        raise DesignError("--command-budget", expected, repr(command_budget))
     cmp = compare(
         robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping,
         duration=duration, compensation=compensation, seed=seed, certified=not no_certified,
-        progress=None if as_json else _progress,
+        command_budget=command_budget or None, progress=None if as_json else _progress,
     )  # fmt: skip
     if not as_json:
         _progress("writing the report")

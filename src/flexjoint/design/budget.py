@@ -85,6 +85,8 @@ class BudgetFit:
         The budget holds (and the sampled loop is stable).
     start_noise : CommandNoise or None
         The predicted command noise of the starting design, before any step.
+    base_hz : tuple of float
+        The frequencies the speed factors multiply [Hz] (``locked_hz`` of :func:`fit_to_budget`).
     """
 
     gains: Gains | None
@@ -95,6 +97,7 @@ class BudgetFit:
     noise: CommandNoise | None
     met: bool
     start_noise: CommandNoise | None = None
+    base_hz: tuple[float, ...] = ()
 
     def worst_motor(self) -> tuple[int, float] | None:
         """``(motor index, share of its limit)`` of the noisiest motor, or ``None``."""
@@ -112,9 +115,8 @@ class BudgetFit:
             if i in self.softened:
                 what.append(f"damping ratio lowered to {self.dampings[i - 1]:.2f}")
             if i in self.slowed:
-                what.append(
-                    f"bandwidth lowered to {self.speeds[i - 1]:.2f} x its natural frequency {m.locked_hz:.4g} Hz"
-                )
+                base = self.base_hz[i - 1] if self.base_hz else m.locked_hz
+                what.append(f"bandwidth lowered to {self.speeds[i - 1] * base:.4g} Hz ({self.speeds[i - 1]:.2f} x)")
             why = ""
             if start is not None:
                 k = max((robot.joints.index(j) for j in m.joints), key=lambda j: start[j])
@@ -197,12 +199,13 @@ def fit_to_budget(
     def done(r: tuple[Gains, CommandNoise] | None, met: bool, first: CommandNoise | None) -> BudgetFit:
         slowed = tuple(i + 1 for i, (a, b) in enumerate(zip(s0, s, strict=True)) if b < a * (1 - 1e-12))
         softened = tuple(i + 1 for i, (a, b) in enumerate(zip(z0, z, strict=True)) if b < a * (1 - 1e-12))
+        base = tuple(float(f) for f in locked_hz)
         if r is None:
-            return BudgetFit(None, tuple(s), tuple(z), slowed, softened, None, False, first)
+            return BudgetFit(None, tuple(s), tuple(z), slowed, softened, None, False, first, base)
         g, noise = r
         if sources and noise.stable:
             noise = command_noise(robot, g, rate_hz=rate_hz, q_d=q_d)
-        return BudgetFit(g, tuple(s), tuple(z), slowed, softened, noise, met, first)
+        return BudgetFit(g, tuple(s), tuple(z), slowed, softened, noise, met, first, base)
 
     cur = evaluate(s, z)
     first = None if cur is None else cur[1]

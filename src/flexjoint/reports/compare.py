@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from .._json import jsonable
+from ..design.budget import DEFAULT_COMMAND_BUDGET, fit_to_budget
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
@@ -165,6 +166,17 @@ class Comparison:
             f"compensation: {st['compensation']}; controller at {st['rate_hz']:.0f} Hz, seed "
             f"{st['seed']}.",
             "",
+        ]
+        if st.get("command_budget") is not None:
+            lines.append(
+                f"Both designs fitted to the command budget of {100 * st['command_budget']:.0f} % of the torque "
+                "limits (predicted sensor noise per motor):"
+            )
+            lines += [f"- {label}: {line}" for label, ls in st["budget_changes"].items() for line in ls] or [
+                "- neither design needed a change"
+            ]
+            lines.append("")
+        lines += [
             "## Certificates",
             "",
         ]
@@ -281,6 +293,7 @@ def compare(
     rate_hz: float = 3000.0,
     seed: int = 0,
     certified: bool = True,
+    command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     progress: Any = None,
 ) -> Comparison:
     """Design, certify and simulate SISO and MIMO to one specification (module doc).
@@ -311,6 +324,12 @@ def compare(
         Also run the fastest *certified* MIMO design
         (:func:`flexjoint.stability.certified.certified_design`), labelled ``MIMO-certified``:
         what a provably stable design achieves on the same scenario.
+    command_budget
+        Both SISO and MIMO start from the specification and are fitted to the same command
+        budget (:func:`~flexjoint.design.budget.fit_to_budget`: where a motor's predicted
+        noise exceeds this share of its torque limit, the damping, then the bandwidth, of the
+        modes driving it are lowered; ``settings["budget_changes"]`` says which); ``None`` for
+        the specification as it is.
     progress
         Optional callable taking a message, called at each stage.
     """
@@ -337,7 +356,32 @@ def compare(
     certs: dict[str, Certificate] = {}
     results: dict[str, SimulationResult] = {}
 
-    def matched(g: Gains) -> tuple[Gains, Certificate]:
+    budget = command_budget if robot.motors.torque_limit is not None else None
+    changes: dict[str, list[str]] = {}
+
+    def within_budget(label: str, method: str, bws: list[float]) -> tuple[Gains, Certificate]:
+        """The specification's design, fitted to the command budget like the other controller's."""
+        fn = design_mimo if method == "mimo" else design_siso
+        start = fn(robot, bandwidth_hz=bws, damping=damping, lambda_J=lam)
+        if budget is None:
+            return start, certify(robot, start)
+
+        def design_at(speeds: Any, dampings: Any) -> Gains:
+            return fn(
+                robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping=list(dampings),
+                lambda_J=lam,
+            )  # fmt: skip
+
+        groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
+        ones = [1.0] * len(bws)
+        fit = fit_to_budget(
+            robot, design_at, bws, groups, ones, [damping] * len(bws), budget, rate_hz=rate_hz, slow_unstable=False,
+            sources=True,
+        )  # fmt: skip
+        g = start if fit.gains is None else fit.gains
+        changes[label] = fit.changes(robot)
+        if not fit.met and fit.noise is not None and fit.noise.stable:
+            changes[label].append(f"NOT within the command budget of {100 * budget:.0f} %")
         return g, certify(robot, g)
 
     def fastest_certified() -> tuple[Gains, Certificate]:
@@ -350,8 +394,8 @@ def compare(
         return best.gains, best.certificate
 
     designs: list[tuple[str, Any]] = [
-        ("SISO", lambda: matched(design_siso(robot, bandwidth_hz=bw["siso"], damping=damping, lambda_J=lam))),
-        ("MIMO", lambda: matched(design_mimo(robot, bandwidth_hz=bw["mimo"], damping=damping, lambda_J=lam))),
+        ("SISO", lambda: within_budget("SISO", "siso", bw["siso"])),
+        ("MIMO", lambda: within_budget("MIMO", "mimo", bw["mimo"])),
     ]
     if certified:
         designs.append((CERTIFIED_LABEL, fastest_certified))
@@ -362,6 +406,8 @@ def compare(
         results[label] = simulate(
             robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
         )
+    settings["command_budget"] = budget
+    settings["budget_changes"] = changes
     cmp = Comparison(robot, settings, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
     cmp.motors = {label: motor_metrics(res) for label, res in results.items()}
