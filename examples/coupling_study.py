@@ -5,11 +5,14 @@ is scaled by ``c`` from 0 (two independent joints behind the differential gear) 
 the nominal (``c = 1``) to twice it, and the common specification's factor ``f`` on
 the group's slowest natural frequency is swept. At each point both controllers are
 designed to the same specification (``compare``'s group specification: every
-mode/joint at ``f`` times the slowest mode, damping 1, the same ``lambda_J``),
-simulated on the paper's trajectory with friction, observer and sensor noise, and
-the paper's three claims are checked on the metrics (:mod:`flexjoint.reports.claims`).
-The map shows, per claim, how much lower MIMO's metric is than SISO's, in percent
-(positive: MIMO better), and marks the points where the claim holds.
+mode/joint at ``f`` times the slowest mode, damping 1, the same ``lambda_J``) and
+fitted to the same command budget (5 % of the torque limit in predicted sensor noise per
+motor: where a design breaks it, the damping, then the bandwidth, of the modes driving
+the noisy motor are lowered), simulated on the paper's trajectory with friction,
+observer and sensor noise, and the paper's three claims are checked on the metrics
+(:mod:`flexjoint.reports.claims`). The map shows, per claim, how much lower MIMO's
+metric is than SISO's, in percent (positive: MIMO better); a cell's letters say which
+controller the budget changed there (S: SISO, M: MIMO).
 
 Run: python examples/coupling_study.py [output.png]
 """
@@ -51,6 +54,7 @@ def study(
     names = [c for c, *_ in fj.reports.claims.CLAIMS]
     rel = {name: np.full((len(couplings), len(factors)), np.nan) for name in names}
     noise = np.full((len(couplings), len(factors), 2), np.nan)  # each controller's largest noise / limit
+    changed = np.full((len(couplings), len(factors)), "", dtype=object)  # which designs the budget changed
     for i, c in enumerate(couplings):
         robot = scaled(base, c)
         for j, f in enumerate(factors):
@@ -66,10 +70,14 @@ def study(
                 values = [cl.relative for cmp in runs for cl in cmp.claims if cl.claim == name]
                 if values and None not in values:
                     rel[name][i, j] = float(np.mean(values))
+            fitted = runs[0].settings["budget_changes"]
+            changed[i, j] = "".join(label[0] for label in ("SISO", "MIMO") if fitted.get(label))
             lim = np.array(robot.motors.torque_limit)
             for k, label in enumerate(("SISO", "MIMO")):
                 noise[i, j, k] = max(m["noise_command_Nm"] / lim[n] for n, m in enumerate(runs[0].motors[label]))
-    return {"couplings": couplings, "factors": factors, "seeds": seeds, "relative": rel, "noise": noise}
+    return {
+        "couplings": couplings, "factors": factors, "seeds": seeds, "relative": rel, "noise": noise, "changed": changed,
+    }  # fmt: skip
 
 
 def plot(result: dict[str, Any], path: str | Path) -> Path:
@@ -86,12 +94,17 @@ def plot(result: dict[str, Any], path: str | Path) -> Path:
         for i in range(pct.shape[0]):
             for j in range(pct.shape[1]):
                 if np.isfinite(pct[i, j]):
-                    ax.text(j, i, f"{pct[i, j]:+.0f}", ha="center", va="center", fontsize=8)
+                    mark = result["changed"][i, j]
+                    label = f"{pct[i, j]:+.0f}" + (f"\n{mark}" if mark else "")
+                    ax.text(j, i, label, ha="center", va="center", fontsize=8)
         ax.set_xticks(range(len(result["factors"])), [f"{f:g}" for f in result["factors"]])
         ax.set_yticks(range(len(result["couplings"])), [f"{c:g}" for c in result["couplings"]])
         ax.set_xlabel("bandwidth: factor on the slowest natural frequency")
         ax.set_ylabel("coupling: off-diagonal K, M x")
-        ax.set_title(f"{claim}\nMIMO lower than SISO by [%] (colour clipped at 50)", fontsize=9)
+        ax.set_title(
+            f"{claim}\nMIMO lower than SISO by [%] (colour clipped at 50)\nS, M: SISO, MIMO fitted to the budget",
+            fontsize=9,
+        )
         fig.colorbar(im, ax=ax, shrink=0.8)
     fig.tight_layout()
     path = Path(path)
@@ -111,6 +124,9 @@ def main(path: str | Path | None = None, quick: bool = False) -> dict[str, Any]:
         print("        " + " ".join(f"{f:>7g}" for f in result["factors"]))
         for c, row in zip(result["couplings"], R, strict=True):
             print(f"  {c:>5g} " + " ".join("      -" if not np.isfinite(v) else f"{100 * v:>+7.1f}" for v in row))
+    print("designs the command budget changed (S: SISO, M: MIMO; rows: coupling x, columns: bandwidth factor)")
+    for c, row in zip(result["couplings"], result["changed"], strict=True):
+        print(f"  {c:>5g} " + " ".join(f"{m or '-':>7}" for m in row))
     if path is not None:
         print(f"map written to {plot(result, path)}")
     return result

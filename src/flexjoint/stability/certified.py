@@ -10,8 +10,15 @@ common speed factor ``s`` (each mode's poles at ``s`` times its locked natural
 frequency), a common damping ratio ``zeta`` and the torque-shaping factor
 ``lambda_J`` as a fraction of ``min eig(K^-1 J)``. For each ``(lambda_J, zeta)`` a
 geometric grid of ``s`` finds the fastest certified value, then bisection refines the
-boundary. The result records what limited it: the condition that fails first
-just beyond the optimum (or the search bound).
+boundary, and the best is climbed in 5 % steps while that is better (feasibility is
+not monotone in ``s``). The result records what limited it: what fails or gets
+worse 5 % beyond the optimum (or the search bound).
+
+Damping: every candidate's least-damped mode of the loop linearised at ``q_d`` and at each
+group's worst case must be damped at least ``min_damping`` (default 0.3), or as much as the
+default rule's design is there, whichever is less: a certificate proves convergence, and a
+faster design that leaves a mode barely damped is not a better one (measured: without it the
+arm's certified design has a 23 Hz mode damped 0.10 at the wrist's worst case).
 
 Every candidate's loop as it runs, sampled at ``rate_hz`` with the robot's derivative
 filters (:func:`~flexjoint.design.command_noise.sampled_loop`), must be stable: the
@@ -36,7 +43,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..design.budget import DEFAULT_COMMAND_BUDGET, fit_to_budget
+from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design, fit_to_budget
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import design_configuration, design_mimo, design_siso
@@ -44,6 +51,7 @@ from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from .certificate import Certificate, certify
+from .linear import DAMPING_WARNING, LeastDamped, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["CertifiedDesign", "certified_design"]
@@ -91,6 +99,7 @@ def certified_design(
     q: object | None = None,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     rate_hz: float = 3000.0,
+    min_damping: float | None = DAMPING_WARNING,
     accept: Callable[[Gains], str | None] | None = None,
 ) -> CertifiedDesign:
     """Search the fastest certified design (see module doc).
@@ -114,6 +123,11 @@ def certified_design(
         doc); ``None`` for no budget (also when the model has no torque limits).
     rate_hz
         Controller rate [Hz] of the predicted command noise.
+    min_damping
+        Each candidate's least-damped mode (:func:`~flexjoint.stability.linear.least_damped`, at
+        ``q_d`` and each group's worst case) must be damped at least this much, or as much as the
+        default rule's design (:func:`~flexjoint.design.budget.budget_design`) is there, whichever
+        is less; ``None`` for no damping constraint.
     accept
         A last test of a candidate (``None``: accepted, else why not), tried on the best
         candidates in order of the objective: :func:`flexjoint.reports.actuators.saturation_check`
@@ -146,6 +160,16 @@ def certified_design(
     # the motors of each mode: those of its group (SISO: its joint's group)
     mode_group = [robot.group_of(m.joints[0]) for m in modes]
     lam_default = default_lambda_J(blocks)
+    floors: list[float] | None = None
+    if min_damping is not None:
+        if not (np.isfinite(min_damping) and 0.0 <= min_damping < 1.0):
+            raise DesignError("min_damping", "a damping ratio in [0, 1)", repr(min_damping))
+        try:
+            ref = budget_design(robot, method=method, command_budget=budget, q=q, rate_hz=rate_hz).gains
+        except FlexJointError:
+            ref = None
+        if ref is not None:
+            floors = [min(float(min_damping), d.damping_ratio) for d in least_damped(robot, ref, q_d)]
     evaluated = 0
     Fit = tuple[tuple[float, ...], tuple[float, ...]]
     fitted: dict[tuple[float, float, float | None], Fit | None] = {}
@@ -188,6 +212,18 @@ def certified_design(
     def ok(c: Certificate) -> bool:
         return c.certified and min(x.margin for x in c.conditions) >= margin
 
+    def underdamped(g: Gains) -> LeastDamped | None:
+        """The first place where ``g``'s least-damped mode is below its floor (module doc), else ``None``."""
+        if floors is None:
+            return None
+        for d, floor in zip(least_damped(robot, g, q_d), floors, strict=True):
+            if d.damping_ratio < floor:
+                return d
+        return None
+
+    def feasible(r: tuple[Gains, Certificate, float] | None) -> bool:
+        return r is not None and ok(r[1]) and underdamped(r[0]) is None
+
     Best = tuple[float, float, float, float, Gains, Certificate]
 
     pool: list[Best] = []  # every accepted candidate of the last search
@@ -208,7 +244,8 @@ def certified_design(
                 first_bad: float | None = None
                 for s in _SPEEDS:
                     r = evaluate(float(s), zeta, lam)
-                    if r is not None and ok(r[1]):
+                    if feasible(r):
+                        assert r is not None
                         last_ok = float(s)
                         best = better(best, float(s), zeta, r)
                     elif last_ok is not None:
@@ -220,7 +257,8 @@ def certified_design(
                 for _ in range(6):
                     mid = float(np.sqrt(lo * hi))
                     r = evaluate(mid, zeta, lam)
-                    if r is not None and ok(r[1]):
+                    if feasible(r):
+                        assert r is not None
                         lo = mid
                         best = better(best, mid, zeta, r)
                     else:
@@ -238,6 +276,15 @@ def certified_design(
             f"a {method.upper()} design certified with margin >= {margin:g} in the search space",
             "none (try a smaller margin, or check the model: for SISO the proof needs an uncoupled robot)",
         )
+    # feasibility is not monotone in the speed: climb from the best in 5 % steps while that is better
+    for _ in range(20):
+        r = evaluate(best[2] * 1.05, best[3], best[4].lambda_J)
+        if r is None or not feasible(r):
+            break
+        climbed = better(best, best[2] * 1.05, best[3], r)
+        if climbed is best:
+            break
+        best = climbed
     rejected: str | None = None
     saturation_free = True
     if accept is not None:
@@ -275,6 +322,11 @@ def certified_design(
         )
     elif beyond is None:
         limited = "the design of the next faster candidate failed"
+    elif ok(beyond[1]) and (poor := underdamped(beyond[0])) is not None:
+        limited = (
+            f"the damping: 5 % faster, the least-damped mode at {poor.where} is damped {poor.damping_ratio:.2f} "
+            f"({poor.frequency_hz:.3g} Hz)"
+        )
     elif ok(beyond[1]):
         limited = (
             f"the loop as it runs (sampled at {rate_hz:.0f} Hz with the derivative filters): 5 % faster it decays "
