@@ -44,3 +44,5 @@ def test_coupling_study_scales_the_coupling_and_reads_the_claims() -> None:
     error = rel["the position error of joint 4 is considerably lower"]
     assert np.all(np.abs(response[0]) < 0.05) and np.all(np.abs(error[0]) < 0.01)  # c = 0
     assert error[1, 1] > 0.0  # c = 1, factor 1.5: the default comparison's claim (3)
+    # under the command budget: at factor 1 neither design changes, at 1.5 MIMO's fast mode does
+    assert out["changed"][1, 0] == "" and out["changed"][1, 1] == "M"

@@ -238,7 +238,7 @@ def test_torque_ripple_of_a_sinusoid_on_a_slow_ramp() -> None:
 
 
 def test_torque_response_time() -> None:
-    # tau = B (1 - exp(-s / tc)) after the event: 90 % of its largest deviation at tc ln 10
+    # tau = B (1 - exp(-s / tc)) after the event: half its largest deviation at tc ln 2
     # (corrected for the finite run)
     B, tc, t_step = 3.0, 0.03, 0.1
     t, on, t_step = step_grid(t_step)
@@ -246,8 +246,12 @@ def test_torque_response_time() -> None:
     tau = 1.5 + B * on * (1.0 - np.exp(-s / tc))
     (m,) = metrics(synthetic(np.zeros_like(t), np.zeros_like(t), tau=tau, t_step=t_step))
     T = t[-1] - t_step
-    expected = -tc * np.log(1 - 0.9 * (1 - np.exp(-T / tc)))
+    expected = -tc * np.log(1 - 0.5 * (1 - np.exp(-T / tc)))
     assert m["torque_response_s"] == pytest.approx(expected, abs=DT), m
+    # two peaks of nearly equal height: the first one decides, whichever is higher by a hair
+    bump = np.exp(-(((t - t_step - 0.05) / 0.01) ** 2)) + 1.001 * np.exp(-(((t - t_step - 0.5) / 0.01) ** 2))
+    (two,) = metrics(synthetic(np.zeros_like(t), np.zeros_like(t), tau=1.5 + bump, t_step=t_step))
+    assert two["torque_response_s"] is not None and two["torque_response_s"] < 0.05
     (flat,) = metrics(synthetic(np.zeros_like(t), np.zeros_like(t), tau=np.full_like(t, 1.5), t_step=t_step))
     assert flat["torque_response_s"] is None
 

@@ -172,9 +172,8 @@ class Comparison:
                 f"Both designs fitted to the command budget of {100 * st['command_budget']:.0f} % of the torque "
                 "limits (predicted sensor noise per motor):"
             )
-            lines += [f"- {label}: {line}" for label, ls in st["budget_changes"].items() for line in ls] or [
-                "- neither design needed a change"
-            ]
+            for label, ls in st["budget_changes"].items():
+                lines += [f"- {label}: {line}" for line in ls] or [f"- {label}: within the budget as specified"]
             lines.append("")
         lines += [
             "## Certificates",

@@ -9,8 +9,11 @@ With ``t0`` the scenario's ``t_start`` (the step, the start of motion or of the 
 * ``rms_error_rad``, ``peak_error_rad``: of ``q_d - q`` from ``t0`` on [rad];
 * ``rms_torque_ripple_Nm``: RMS of the joint torque minus its centred 5 ms moving
   average, from ``t0`` on [N m]: the torque noise the paper's Fig. 5 shows;
-* ``torque_response_s``: from ``t0`` until the joint torque first reaches 90 % of its
-  largest deviation from its value at ``t0`` [s].
+* ``torque_response_s``: from ``t0`` until the joint torque first reaches half of its
+  largest deviation from its value at ``t0`` [s]. Half, not 90 %: a motion whose torque
+  has two peaks of nearly the same height (accelerating, then braking) would let the
+  sensor noise pick the later one (measured in the coupling study at 90 %: 95, 95 and
+  767 ms for three noise seeds of one design).
 
 The step metrics are ``None`` for a joint whose commanded change is zero. For a
 scenario of several moves (``events["moves"]``, :func:`~flexjoint.simulation.scenario.point_to_point`)
@@ -118,10 +121,10 @@ def _segments(t: FloatArray, moves: list[list[float]]) -> list[tuple[int, int]]:
 
 
 def _torque_response(t: FloatArray, tau: FloatArray, i0: int, i1: int) -> float | None:
-    """Time from sample ``i0`` until ``tau`` first reaches 90 % of its largest deviation over ``i0 .. i1 - 1`` [s]."""
+    """Time from sample ``i0`` until ``tau`` first reaches half its largest deviation over ``i0 .. i1 - 1`` [s]."""
     dev = np.abs(tau[i0:i1] - tau[i0])
-    k90 = _first(dev >= 0.9 * dev.max()) if dev.size and dev.max() > 0 else None
-    return None if k90 is None else float(t[i0 + k90] - t[i0])
+    k50 = _first(dev >= 0.5 * dev.max()) if dev.size and dev.max() > 0 else None
+    return None if k50 is None else float(t[i0 + k50] - t[i0])
 
 
 def _step_metrics(
