@@ -110,3 +110,23 @@ def test_certified_designs_run_on_the_robot(name: str, scenario: str, tmp_path) 
     for row, lim in zip(motor_metrics(res), robot.motors.torque_limit, strict=True):
         assert row["saturation_pct"] == 0.0, row
         assert row["noise_command_Nm"] <= 0.10 * lim, row
+
+
+def test_the_default_rule_on_a_third_party_arm() -> None:
+    """bullet3's KUKA iiwa URDF with equal joint stiffness and 12 N m wrist limits: the paper's rule makes the
+    last joint's loop (356 Hz natural) unstable at 3 kHz and, slowed for that, breaks the budget; the fitted rule
+    keeps every motor within it (the grid search raises that light mode's damping and slows it), is certified,
+    and clips no motor on the point-to-point motion."""
+    from pathlib import Path
+
+    robot = fj.load_model(Path(__file__).parent / "data" / "iiwa" / "iiwa.yaml")
+    paper = fj.command_noise(robot, fj.design_mimo(robot))
+    assert not paper.stable
+    fit = budget_design(robot)
+    assert fit.met and fit.gains is not None and fit.noise is not None
+    frac = fit.noise.fraction_of_limit()
+    assert frac is not None and float(np.max(frac)) <= DEFAULT_COMMAND_BUDGET
+    assert fit.dampings[6] > 1.0 and fit.speeds[6] < 1.0  # the light last joint: more damped, slower
+    assert any("mode 7 [lbr_iiwa_joint_7]: damping ratio raised to 1.40" in line for line in fit.changes(robot))
+    assert fj.certify(robot, fit.gains).certified
+    assert command_peaks(robot, fit.gains, duration=2.0).saturated() == []

@@ -34,18 +34,20 @@ def running_decay(robot: FlexibleJointRobot, gains: fj.Gains) -> float | None:
 
 def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
     """docs/stability.md: the search maximises the decay rate of the loop as it runs, subject to the certificate
-    with margin 0.05, and names what stops it just beyond the optimum: here the sampled loop's stability."""
+    with margin 0.05, and names what stops it just beyond the optimum: here the proof's damping condition (and
+    the loop as sampled, which 5 % faster is unstable too)."""
     assert margin_ok(best.certificate, 0.05)
-    assert best.limited_by == "the controller rate: 5 % faster, the loop sampled at 3000 Hz is unstable"
+    assert best.limited_by.startswith("eq. 60-64: -dV/dt positive definite (enough damping) [j4, j5]")
     f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
 
     def at(factor: float) -> fj.Gains:
-        bw = [factor * best.speed * f for f in f0]
-        return fj.design_mimo(testbed, bandwidth_hz=bw, damping=best.damping, lambda_J=best.lambda_J)
+        bw = [factor * v * f for v, f in zip(best.speeds, f0, strict=True)]
+        return fj.design_mimo(testbed, bandwidth_hz=bw, damping=list(best.dampings), lambda_J=best.lambda_J)
 
     for factor in (1.05, 1.1, 1.25):
+        assert not margin_ok(fj.certify(testbed, at(factor)), 0.05), factor
         assert not command_noise(testbed, at(factor)).stable, factor
-    # and the speed it reports is the one its gains were designed with
+    # and the speeds it reports are the ones its gains were designed with
     np.testing.assert_allclose(at(1.0).K_P, best.gains.K_P, rtol=1e-12)
 
 
@@ -72,17 +74,18 @@ def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot
 
 def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot) -> None:
     """The default search keeps the predicted command noise within 5 % of each torque limit and says which
-    modes it slowed; the design 5 % faster (its mode speeds) breaks the budget or the certificate."""
+    modes it changed; the design 5 % faster (its mode speeds) breaks the budget, the certificate or the
+    sampled loop's stability."""
     b = fj.certified_design(testbed)
     assert b.budget_met and b.command_noise is not None
     frac = b.command_noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= 0.05
-    assert b.slowed_modes and "the command budget slowed mode(s)" in b.limited_by
+    assert b.softened_modes and "the command budget changed the damping of mode(s) 1" in b.limited_by
     f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
     bw = [1.05 * v * f for v, f in zip(b.speeds, f0, strict=True)]
-    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping=b.damping, lambda_J=b.lambda_J)
+    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping=list(b.dampings), lambda_J=b.lambda_J)
     noise = command_noise(testbed, faster).fraction_of_limit()
-    assert not margin_ok(fj.certify(testbed, faster), 0.05) or float(np.max(noise)) > 0.05  # type: ignore[arg-type]
+    assert not margin_ok(fj.certify(testbed, faster), 0.05) or noise is None or float(np.max(noise)) > 0.05
 
 
 def test_the_example_prints_the_figures_the_docs_quote(capsys: pytest.CaptureFixture[str]) -> None:

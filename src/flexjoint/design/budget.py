@@ -17,11 +17,18 @@ of its frequency raises motor 1's noise from 7.9 % to 10 %).
 
 So the fitter (:func:`fit_to_budget`) starts from per-mode speed factors (poles at factor
 times each mode's locked natural frequency) and damping ratios and, while the worst motor's
-predicted noise exceeds the budget, tries one step on each mode of that motor's group: its
-damping ratio times :data:`SOFTEN` (not below :data:`DAMPING_FLOOR`), or, once at the floor,
-its speed times :data:`SLOWDOWN` (not below ``floor``). It takes the step that lowers the
-largest share of any motor most, and stops when none lowers it: then the budget is not met
-by this rule, and the result says so. A loop that is unstable as sampled slows the fastest
+predicted noise exceeds the budget, tries a step on each mode of that motor's group: its
+damping ratio times :data:`SOFTEN` (not below :data:`DAMPING_FLOOR`), which keeps the
+specified bandwidth, and, when no such step lowers the noise, its speed times
+:data:`SLOWDOWN` (not below ``floor``). It takes the step that lowers the largest share of
+any motor most. Then a grid search (:data:`EXPLORE_SPEEDS` x :data:`EXPLORE_DAMPINGS`) on each mode of that
+group looks for the mode's fastest setting that keeps the group's motors within the budget
+(fastest: the largest real part of the slowest pole), or else the one that lowers their noise
+most: a very light mode (a small last link) is quietest where its placed poles come near the
+open-loop ones, slower and more damped (measured on a third-party 7-joint arm's last joint,
+360 Hz natural: 7.8 % of a 12 N m limit at 0.72 x and damping 1, 1.1 % at 0.3 x and
+damping 2). When nothing lowers it, the budget is not met by this rule, and the result says
+so. A loop that is unstable as sampled slows the fastest
 mode of all.
 
 :func:`budget_design` is the default design rule of the command line: the paper's
@@ -46,6 +53,8 @@ from .state_feedback import DEFAULT_DAMPING, design_configuration, design_mimo, 
 __all__ = [
     "DAMPING_FLOOR",
     "DEFAULT_COMMAND_BUDGET",
+    "EXPLORE_DAMPINGS",
+    "EXPLORE_SPEEDS",
     "SLOWDOWN",
     "SOFTEN",
     "BudgetFit",
@@ -62,6 +71,10 @@ SOFTEN = 0.85
 #: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
 #: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
 DAMPING_FLOOR = 0.5
+
+#: Speed factors (on a mode's current speed) and damping ratios of the fitter's grid search.
+EXPLORE_SPEEDS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.4, 0.3, 0.2)
+EXPLORE_DAMPINGS = (0.5, 0.7, 1.0, 1.4, 2.0)
 
 #: The design for per-mode speed factors and damping ratios.
 DesignAt = Callable[[Sequence[float], Sequence[float]], Gains]
@@ -87,6 +100,13 @@ class BudgetFit:
         The predicted command noise of the starting design, before any step.
     base_hz : tuple of float
         The frequencies the speed factors multiply [Hz] (``locked_hz`` of :func:`fit_to_budget`).
+    rate_limited : tuple of int
+        Modes (1-based) slowed because the loop sampled at the controller rate was unstable
+        (not for the budget).
+    rate_hz : float
+        The controller rate [Hz].
+    start_dampings : tuple of float
+        The damping ratios the fitter started from.
     """
 
     gains: Gains | None
@@ -98,6 +118,9 @@ class BudgetFit:
     met: bool
     start_noise: CommandNoise | None = None
     base_hz: tuple[float, ...] = ()
+    rate_limited: tuple[int, ...] = ()
+    rate_hz: float = 3000.0
+    start_dampings: tuple[float, ...] = ()
 
     def worst_motor(self) -> tuple[int, float] | None:
         """``(motor index, share of its limit)`` of the noisiest motor, or ``None``."""
@@ -113,16 +136,27 @@ class BudgetFit:
             m = self.gains.modes[i - 1]
             what = []
             if i in self.softened:
-                what.append(f"damping ratio lowered to {self.dampings[i - 1]:.2f}")
+                z_start = self.start_dampings[i - 1] if self.start_dampings else DEFAULT_DAMPING
+                verb = "raised" if self.dampings[i - 1] > z_start else "lowered"
+                what.append(f"damping ratio {verb} to {self.dampings[i - 1]:.2f}")
             if i in self.slowed:
                 base = self.base_hz[i - 1] if self.base_hz else m.locked_hz
                 what.append(f"bandwidth lowered to {self.speeds[i - 1] * base:.4g} Hz ({self.speeds[i - 1]:.2f} x)")
-            why = ""
-            if start is not None:
+            why, who = "", "the command budget"
+            if i in self.rate_limited and i not in self.softened:
+                who = "the controller rate"
+                why = f" (the loop sampled at {self.rate_hz:.0f} Hz would be unstable)"
+            elif start is not None:
                 k = max((robot.joints.index(j) for j in m.joints), key=lambda j: start[j])
                 why = f" (motor m{k + 1} would command {100 * start[k]:.1f} % of its torque limit in sensor noise)"
-            out.append(f"the command budget changed mode {i} [{', '.join(m.joints)}]: {'; '.join(what)}{why}")
+            out.append(f"{who} changed mode {i} [{', '.join(m.joints)}]: {'; '.join(what)}{why}")
         return out
+
+
+def _set(values: list[float], i: int, v: float) -> list[float]:
+    out = list(values)
+    out[i] = v
+    return out
 
 
 def _worst(noise: CommandNoise | None) -> tuple[int, float] | None:
@@ -149,6 +183,7 @@ def fit_to_budget(
     damping_floor: float = DAMPING_FLOOR,
     sources: bool = False,
     slow_unstable: bool = True,
+    explore: bool = True,
 ) -> BudgetFit:
     """Lower modes' damping, then speed, until the predicted command noise is within ``budget`` (module doc).
 
@@ -178,6 +213,9 @@ def fit_to_budget(
     slow_unstable
         Slow the fastest mode when the sampled loop is unstable; with ``False`` such a
         design is returned as not meeting the budget.
+    explore
+        When no single step helps, search the grid :data:`EXPLORE_SPEEDS` x :data:`EXPLORE_DAMPINGS`
+        for each mode of the worst motor's group (module doc).
     """
     s = [float(v) for v in speeds]
     z = [float(v) for v in dampings]
@@ -196,16 +234,52 @@ def fit_to_budget(
         w = _worst(noise)
         return 0.0 if w is None or not limited else w[1]
 
+    unstable_slowed: set[int] = set()
+
+    def group_share(noise: CommandNoise, group: int) -> float:
+        frac = noise.fraction_of_limit()
+        assert frac is not None
+        return float(max(frac[k] for k in range(robot.n) if motor_group[k] == group))
+
+    def _explore(
+        sv: list[float], zv: list[float], modes: list[int], group: int
+    ) -> tuple[float, list[float], list[float], tuple[Gains, CommandNoise]] | None:
+        """The grid point of one mode of ``group`` that keeps its motors within the budget with the
+        fastest slowest pole, else the one that lowers their noise most; ``None`` if none lowers it."""
+        cur_r = evaluate(sv, zv)
+        assert cur_r is not None
+        now = group_share(cur_r[1], group)
+        within: tuple[float, list[float], list[float], tuple[Gains, CommandNoise]] | None = None
+        lowest: tuple[float, list[float], list[float], tuple[Gains, CommandNoise]] | None = None
+        for i in modes:
+            for fs in EXPLORE_SPEEDS:
+                for zeta in EXPLORE_DAMPINGS:
+                    s2, z2 = list(sv), list(zv)
+                    s2[i], z2[i] = sv[i] * fs, zeta
+                    if s2[i] < floor or (fs == 1.0 and zeta == zv[i]):
+                        continue
+                    r = evaluate(s2, z2)
+                    if r is None or not r[1].stable:
+                        continue
+                    v = group_share(r[1], group)
+                    pole = s2[i] * locked_hz[i] * (zeta if zeta < 1.0 else zeta - np.sqrt(zeta**2 - 1.0))
+                    if v <= float(budget) and (within is None or pole > within[0]):  # type: ignore[arg-type]
+                        within = (pole, s2, z2, r)
+                    if v < now * (1 - 1e-9) and (lowest is None or v < lowest[0]):
+                        lowest = (v, s2, z2, r)
+        return within if within is not None else lowest
+
     def done(r: tuple[Gains, CommandNoise] | None, met: bool, first: CommandNoise | None) -> BudgetFit:
+        rated = tuple(sorted(unstable_slowed))
         slowed = tuple(i + 1 for i, (a, b) in enumerate(zip(s0, s, strict=True)) if b < a * (1 - 1e-12))
-        softened = tuple(i + 1 for i, (a, b) in enumerate(zip(z0, z, strict=True)) if b < a * (1 - 1e-12))
+        softened = tuple(i + 1 for i, (a, b) in enumerate(zip(z0, z, strict=True)) if abs(b - a) > 1e-12 * a)
         base = tuple(float(f) for f in locked_hz)
         if r is None:
-            return BudgetFit(None, tuple(s), tuple(z), slowed, softened, None, False, first, base)
+            return BudgetFit(None, tuple(s), tuple(z), slowed, softened, None, False, first, base, rated, rate_hz, z0)
         g, noise = r
         if sources and noise.stable:
             noise = command_noise(robot, g, rate_hz=rate_hz, q_d=q_d)
-        return BudgetFit(g, tuple(s), tuple(z), slowed, softened, noise, met, first, base)
+        return BudgetFit(g, tuple(s), tuple(z), slowed, softened, noise, met, first, base, rated, rate_hz, z0)
 
     cur = evaluate(s, z)
     first = None if cur is None else cur[1]
@@ -222,26 +296,31 @@ def fit_to_budget(
             if s[j] * SLOWDOWN < floor:
                 return done(cur, False, first)
             s[j] *= SLOWDOWN
+            unstable_slowed.add(j + 1)
             cur = evaluate(s, z)
             continue
         worst = _worst(noise)
         assert worst is not None  # limited and over budget
         group = motor_group[worst[0]]
         best: tuple[float, list[float], list[float], tuple[Gains, CommandNoise]] | None = None
-        for i in (i for i in range(len(s)) if mode_groups[i] == group):
-            s2, z2 = list(s), list(z)
-            if z[i] > damping_floor * (1 + 1e-9):
-                z2[i] = max(damping_floor, z[i] * SOFTEN)
-            elif s[i] * SLOWDOWN >= floor:
-                s2[i] *= SLOWDOWN
-            else:
-                continue
-            r = evaluate(s2, z2)
-            if r is None or not r[1].stable:
-                continue
-            v = share(r[1])
-            if v < worst[1] * (1 - 1e-9) and (best is None or v < best[0]):
-                best = (v, s2, z2, r)
+        modes = [i for i in range(len(s)) if mode_groups[i] == group]
+        # the damping first (it keeps the specified bandwidth), then the speed
+        softer = [
+            (list(s), _set(z, i, max(damping_floor, z[i] * SOFTEN))) for i in modes if z[i] > damping_floor * (1 + 1e-9)
+        ]
+        slower = [(_set(s, i, s[i] * SLOWDOWN), list(z)) for i in modes if s[i] * SLOWDOWN >= floor]
+        for steps in (softer, slower):
+            for s2, z2 in steps:
+                r = evaluate(s2, z2)
+                if r is None or not r[1].stable:
+                    continue
+                v = share(r[1])
+                if v < worst[1] * (1 - 1e-9) and (best is None or v < best[0]):
+                    best = (v, s2, z2, r)
+            if best is not None:
+                break
+        if best is None and explore:
+            best = _explore(s, z, [i for i in range(len(s)) if mode_groups[i] == group], group)
         if best is None:
             return done(cur, False, first)
         _, s, z, cur = best

@@ -43,10 +43,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design, fit_to_budget
+from ..design.budget import DAMPING_FLOOR, DEFAULT_COMMAND_BUDGET, EXPLORE_DAMPINGS, budget_design, fit_to_budget
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
-from ..design.state_feedback import design_configuration, design_mimo, design_siso
+from ..design.state_feedback import DEFAULT_DAMPING, design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
@@ -160,16 +160,18 @@ def certified_design(
     # the motors of each mode: those of its group (SISO: its joint's group)
     mode_group = [robot.group_of(m.joints[0]) for m in modes]
     lam_default = default_lambda_J(blocks)
+    if min_damping is not None and not (np.isfinite(min_damping) and 0.0 <= min_damping < 1.0):
+        raise DesignError("min_damping", "a damping ratio in [0, 1)", repr(min_damping))
+    # the default rule fitted to the robot: its per-mode speeds and dampings are where every candidate starts
+    try:
+        ref = budget_design(robot, method=method, command_budget=budget, q=q, rate_hz=rate_hz)
+    except FlexJointError:
+        ref = None
+    base_s = [1.0] * len(f0) if ref is None else list(ref.speeds)
+    base_z = [1.0] * len(f0) if ref is None else [z / DEFAULT_DAMPING for z in ref.dampings]
     floors: list[float] | None = None
-    if min_damping is not None:
-        if not (np.isfinite(min_damping) and 0.0 <= min_damping < 1.0):
-            raise DesignError("min_damping", "a damping ratio in [0, 1)", repr(min_damping))
-        try:
-            ref = budget_design(robot, method=method, command_budget=budget, q=q, rate_hz=rate_hz).gains
-        except FlexJointError:
-            ref = None
-        if ref is not None:
-            floors = [min(float(min_damping), d.damping_ratio) for d in least_damped(robot, ref, q_d)]
+    if min_damping is not None and ref is not None and ref.gains is not None:
+        floors = [min(float(min_damping), d.damping_ratio) for d in least_damped(robot, ref.gains, q_d)]
     evaluated = 0
     Fit = tuple[tuple[float, ...], tuple[float, ...]]
     fitted: dict[tuple[float, float, float | None], Fit | None] = {}
@@ -185,9 +187,10 @@ def certified_design(
                 bw = [v * f for v, f in zip(speeds, f0, strict=True)]
                 return fn(robot, bandwidth_hz=bw, damping=list(dampings), lambda_J=lam_default, q=qv)
 
+            start_z = [float(np.clip(zeta * b, DAMPING_FLOOR, EXPLORE_DAMPINGS[-1])) for b in base_z]
             r = fit_to_budget(
-                robot, design_at, f0, mode_group, [s] * len(f0), [zeta] * len(f0), budget, rate_hz=rate_hz,
-                q_d=q_d, floor=_SPEEDS[0], slow_unstable=False,
+                robot, design_at, f0, mode_group, [s * b for b in base_s], start_z, budget, rate_hz=rate_hz,
+                q_d=q_d, floor=_SPEEDS[0] * min(base_s), explore=False,
             )  # fmt: skip
             fitted[key] = (r.speeds, r.dampings) if r.met else None
             if r.met and r.noise is not None:
@@ -307,7 +310,7 @@ def certified_design(
     assert fit_best is not None  # the best was evaluated with them
     speeds_best, dampings_best = fit_best
     slowed = tuple(i + 1 for i, v in enumerate(speeds_best) if v < s_best * (1 - 1e-12))
-    softened = tuple(i + 1 for i, v in enumerate(dampings_best) if v < zeta_best * (1 - 1e-12))
+    softened = tuple(i + 1 for i, v in enumerate(dampings_best) if abs(v - zeta_best) > 1e-12 * zeta_best)
     beyond = evaluate(s_best * 1.05, zeta_best, g_best.lambda_J)
     if rejected is not None and saturation_free:
         limited = f"the torque limit: a faster certified design {rejected}"
@@ -339,7 +342,7 @@ def certified_design(
     if not saturation_free:
         limited = f"NOT free of saturation: every certified design tried {rejected}; fastest certified: {limited}"
     if softened:
-        limited += f"; the command budget lowered the damping of mode(s) {', '.join(map(str, softened))}"
+        limited += f"; the command budget changed the damping of mode(s) {', '.join(map(str, softened))}"
     if slowed:
         limited += f"; the command budget slowed mode(s) {', '.join(map(str, slowed))}"
     noise = command_noise(robot, g_best, rate_hz=rate_hz, q_d=q_d)
