@@ -10,7 +10,8 @@ passed). Measured:
 3. the alpha search (``gravity_lipschitz``, sampled + refined) for a configuration-dependent
    gravity of a 7-joint serial chain, ``g_i = sum_{j >= i} c_j sin(q_1 + ... + q_j)``,
    with its analytic Jacobian, 2000 samples;
-4. the certified design (``certified_design``) of the test-bed.
+4. the certified design (``certified_design``) of the test-bed, and of ``medical-7dof`` (once:
+   the search with its command budget, damping floor and sampled-loop check).
 
 Run: ``python bench/bench_certify.py [repetitions]``.
 """
@@ -104,6 +105,8 @@ def _median_ms(fn: Callable[[], object], repetitions: int, warm_up: bool = True)
 def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 2000) -> dict[str, float]:
     """Measure and print; returns the figures [ms]."""
     testbed = load_model("testbed-45")
+    arm = load_model("medical-7dof")
+    _ = arm.worst_case  # searched once per robot, not part of the design's time
     g_tb = design_mimo(testbed)
     alpha_tb = gravity_lipschitz(testbed.rigid_body)
     seven = seven_joint_robot()
@@ -120,6 +123,7 @@ def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 200
             lambda: found.append(gravity_lipschitz(chain, samples=samples)), max(1, min(repetitions, 5)), warm_up=False
         ),
         "certified_design_testbed_ms": _median_ms(lambda: certified_design(testbed), design_repetitions, warm_up=False),
+        "certified_design_7dof_ms": _median_ms(lambda: certified_design(arm), 1, warm_up=False),
     }
     lip = found[-1]
     print("flexjoint certify benchmark (median wall time)")
@@ -134,6 +138,7 @@ def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 200
         f"   (alpha = {lip.alpha:.4g} N m/rad)"
     )
     print(f"  certified design, test-bed:                        {figures['certified_design_testbed_ms']:8.1f} ms")
+    print(f"  certified design, medical-7dof (once):             {figures['certified_design_7dof_ms']:8.1f} ms")
     print(f"  repetitions: {repetitions} (certify), {design_repetitions} (certified design)")
     return figures
 

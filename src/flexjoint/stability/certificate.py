@@ -162,12 +162,20 @@ def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple
             a = parent[a]
         return a
 
-    mats = (loop.K_P, loop.K_D, loop.K_T, loop.K_S, loop.B, loop.W)
-    for a, ga in enumerate(robot.groups):
-        for b in range(a + 1, len(robot.groups)):
-            sel = np.ix_(ga.indices, robot.groups[b].indices)
-            if any(np.max(np.abs(X[sel])) > 1e-12 * max(float(np.max(np.abs(X))), 1e-300) for X in mats):
-                parent[find(b)] = find(a)
+    # one pattern: each matrix's entries relative to its largest, the largest over the matrices
+    pattern = np.max(
+        [
+            np.abs(X) / max(float(np.max(np.abs(X))), 1e-300)
+            for X in (loop.K_P, loop.K_D, loop.K_T, loop.K_S, loop.B, loop.W)
+        ],
+        axis=0,
+    )
+    group = np.empty(robot.n, dtype=int)
+    for gi, g in enumerate(robot.groups):
+        group[list(g.indices)] = gi
+    for i, j in zip(*np.nonzero(pattern > 1e-12), strict=True):
+        if group[i] != group[j]:
+            parent[find(int(group[j]))] = find(int(group[i]))
     blocks: dict[int, list[int]] = {}
     for gi, g in enumerate(robot.groups):
         blocks.setdefault(find(gi), []).extend(g.indices)
