@@ -102,8 +102,10 @@ def _median_ms(fn: Callable[[], object], repetitions: int, warm_up: bool = True)
     return 1e3 * statistics.median(times)
 
 
-def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 2000) -> dict[str, float]:
-    """Measure and print; returns the figures [ms]."""
+def main(
+    repetitions: int = 200, design_repetitions: int = 3, samples: int = 2000, whole_arm: bool = True
+) -> dict[str, float]:
+    """Measure and print; returns the figures [ms] (``whole_arm``: also the arm's certified design, about 15 s)."""
     testbed = load_model("testbed-45")
     arm = load_model("medical-7dof")
     _ = arm.worst_case  # searched once per robot, not part of the design's time
@@ -123,8 +125,9 @@ def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 200
             lambda: found.append(gravity_lipschitz(chain, samples=samples)), max(1, min(repetitions, 5)), warm_up=False
         ),
         "certified_design_testbed_ms": _median_ms(lambda: certified_design(testbed), design_repetitions, warm_up=False),
-        "certified_design_7dof_ms": _median_ms(lambda: certified_design(arm), 1, warm_up=False),
     }
+    if whole_arm:
+        figures["certified_design_7dof_ms"] = _median_ms(lambda: certified_design(arm), 1, warm_up=False)
     lip = found[-1]
     print("flexjoint certify benchmark (median wall time)")
     print(f"  certify, test-bed (2 joints, alpha passed):        {figures['certify_testbed_ms']:8.3f} ms")
@@ -138,7 +141,8 @@ def main(repetitions: int = 200, design_repetitions: int = 3, samples: int = 200
         f"   (alpha = {lip.alpha:.4g} N m/rad)"
     )
     print(f"  certified design, test-bed:                        {figures['certified_design_testbed_ms']:8.1f} ms")
-    print(f"  certified design, medical-7dof (once):             {figures['certified_design_7dof_ms']:8.1f} ms")
+    if whole_arm:
+        print(f"  certified design, medical-7dof (once):             {figures['certified_design_7dof_ms']:8.1f} ms")
     print(f"  repetitions: {repetitions} (certify), {design_repetitions} (certified design)")
     return figures
 

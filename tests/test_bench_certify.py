@@ -16,7 +16,7 @@ def load_bench() -> ModuleType:
 
 def test_bench_main_prints_figures(capsys: pytest.CaptureFixture[str]) -> None:
     bench = load_bench()
-    figures = bench.main(repetitions=2, design_repetitions=1, samples=50)
+    figures = bench.main(repetitions=2, design_repetitions=1, samples=50, whole_arm=False)
     out = capsys.readouterr().out
     assert set(figures) == {
         "certify_testbed_ms",
