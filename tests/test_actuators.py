@@ -130,3 +130,26 @@ def test_the_default_rule_on_a_third_party_arm() -> None:
     assert any("mode 7 [lbr_iiwa_joint_7]: damping ratio raised to 1.40" in line for line in fit.changes(robot))
     assert fj.certify(robot, fit.gains).certified
     assert command_peaks(robot, fit.gains, duration=2.0).saturated() == []
+
+
+def test_bad_scenario_and_budget_options_are_one_line(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type: ignore[no-untyped-def]
+    assert main(["design", "testbed-45", "--certified", "--scenario", "walk"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        "flexjoint: error: --scenario: expected one of ['disturbance', 'point_to_point', 'step', 'trajectory'] "
+        "or none, got 'walk'"
+    )
+    path = tmp_path / "g.json"
+    fj.design_mimo(fj.load_model("testbed-45")).save(path)
+    assert main(["certify", "testbed-45", "--gains", str(path), "--scenario", "walk"]) == 2
+    assert "--scenario: expected one of" in capsys.readouterr().err
+    assert main(["compare", "testbed-45", "--command-budget", "2"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "flexjoint: error: --command-budget: expected a share of the torque limit in [0, 1) (0 for none), got 2.0"
+    )
+    # the simulated peak is in design --json and certify --json
+    assert main(["certify", "testbed-45", "--gains", str(path), "--json"]) == 0
+    peaks = json.loads(capsys.readouterr().out)["command_peaks"]
+    assert peaks["scenario"] == "trajectory" and [m["motor"] for m in peaks["motors"]] == ["m1", "m2"]
+    assert main(["design", "testbed-45", "--scenario", "none", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["command_peaks"] is None

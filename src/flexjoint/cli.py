@@ -23,6 +23,7 @@ from .errors import DesignError, FlexJointError
 from .model.io import available_models, load_model
 from .reports.actuators import command_peaks, saturation_check
 from .reports.text import certificate_text, design_text, model_summary, model_text
+from .simulation.scenario import SCENARIOS
 from .stability.certificate import certify
 from .stability.certified import certified_design
 from .stability.linear import least_damped
@@ -170,6 +171,8 @@ def _design_from_options(
         expected = "a share of the torque limit in [0, 1) (0 for none)"
         raise DesignError("--command-budget", expected, repr(command_budget))
     budget = None if command_budget == 0.0 else command_budget
+    if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
+        raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
     per_mode = any(o is not None for o in (poles, bandwidth_hz, damping, lqr_q, lqr_r))
     if coupled and (method != "mimo" or certified):
         raise DesignError("--coupled", "the MIMO design without --certified", "--method siso or --certified")
@@ -308,6 +311,8 @@ def certify_cmd(
     """
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)
+    if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
+        raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
     cert = certify(robot, gains, alpha=alpha)
     facts = _actuator_facts(robot, gains, cert.q_d, scenario)
     if as_json:
