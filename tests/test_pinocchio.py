@@ -109,8 +109,9 @@ def test_joints_are_matched_by_name_in_any_order(arm: PinocchioModel, configurat
 def test_joint_name_mismatch_is_a_clear_error() -> None:
     with pytest.raises(ModelFileError, match=r"medical-7dof\.urdf: joints: the model's joints \['elbow'\] are not in"):
         PinocchioModel(URDF, [*JOINTS[:6], "elbow"])
-    with pytest.raises(ModelFileError, match=r"the URDF's joints \['j7'\] are not in the model file"):
-        PinocchioModel(URDF, JOINTS[:6])
+    # a URDF joint the model does not list is locked (at 0, within its limits), not refused
+    six = PinocchioModel(URDF, JOINTS[:6])
+    assert six.n == 6 and six.locked == {"j7": 0.0}
     with pytest.raises(ModelFileError, match="no such URDF file"):
         PinocchioModel(LIBRARY / "nope.urdf", JOINTS)
 
@@ -153,7 +154,10 @@ def test_urdf_model_file_errors(tmp_path: Path) -> None:
     (tmp_path / "medical-7dof.urdf").write_text(URDF.read_text())
     bad.write_text(text.replace("[j1, j2, j3, j4, j5, j6, j7]", "[j1, j2, j3, j4, j5, j6, wrist]").replace(
         "joints: [j6, j7]", "joints: [j6, wrist]"))  # fmt: skip
-    with pytest.raises(ModelFileError, match=r"rigid_body\.path: expected a URDF whose joints are the model's"):
+    expected = (
+        r"rigid_body\.path: expected a URDF that has every joint of the model, got the model.s joints \[.wrist.\]"
+    )
+    with pytest.raises(ModelFileError, match=expected):
         load_model(bad)
 
 

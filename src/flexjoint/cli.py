@@ -148,6 +148,25 @@ def _parse_floats(text: str, name: str) -> list[float]:
         raise DesignError(name, "numbers separated by ','", repr(text)) from None
 
 
+def _parse_configuration(robot: Any, text: str | None, option: str) -> Any:
+    """A configuration [rad] from ``a,b,c,...`` in joint order, checked against the joint limits; None: None."""
+    if text is None:
+        return None
+    values = _parse_floats(text, option)
+    if len(values) != robot.n:
+        raise DesignError(option, f"{robot.n} positions [rad], one per joint ({', '.join(robot.joints)})", repr(text))
+    return robot.configuration(values, option)
+
+
+QStartOption = Annotated[
+    str | None,
+    typer.Option(
+        "--q-start",
+        help="Start position [rad], one value per joint in joint order (','); default the model's home, else 0.",
+    ),
+]
+
+
 def _design_from_options(
     model: str,
     method: str,
@@ -302,6 +321,14 @@ def certify_cmd(
             "default trajectory for one joint group, point_to_point otherwise.",
         ),
     ] = None,
+    q_d: Annotated[
+        str | None,
+        typer.Option(
+            "--q-d",
+            help="Desired position [rad] where the loop is linearised (and the noise predicted), one value per "
+            "joint in joint order (','); default the model's home, else 0.",
+        ),
+    ] = None,
     strict: Annotated[bool, typer.Option("--strict", help="Exit with code 3 when not certified.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -313,7 +340,7 @@ def certify_cmd(
     gains = load_gains(gains_file, robot.n)
     if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
         raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
-    cert = certify(robot, gains, alpha=alpha)
+    cert = certify(robot, gains, alpha=alpha, q_d=_parse_configuration(robot, q_d, "--q-d"))
     facts = _actuator_facts(robot, gains, cert.q_d, scenario)
     if as_json:
         _print_json({**cert.to_dict(), **facts.to_dict()})
@@ -445,6 +472,7 @@ def simulate_cmd(
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
+    q_start: QStartOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
 ) -> None:
     """Simulate the closed loop as it runs on the robot and print per-joint metrics.
@@ -460,7 +488,11 @@ def simulate_cmd(
 
     robot = load_model(model)
     gains = load_gains(gains_file, robot.n)
-    sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
+    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    start = _parse_configuration(robot, q_start, "--q-start")
+    if start is not None:
+        kwargs["q_start"] = start
+    sc = make_scenario(scenario, robot, **kwargs)
     check_simulation_options(compensation=compensation, rate_hz=rate_hz)  # before any progress line
     if not as_json:
         _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
@@ -537,6 +569,7 @@ def compare_cmd(
             "limit (0 for the specification as it is).",
         ),
     ] = DEFAULT_COMMAND_BUDGET,
+    q_start: QStartOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
@@ -552,7 +585,8 @@ def compare_cmd(
     cmp = compare(
         robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping,
         duration=duration, compensation=compensation, seed=seed, certified=not no_certified,
-        command_budget=command_budget or None, progress=None if as_json else _progress,
+        command_budget=command_budget or None, q_start=_parse_configuration(robot, q_start, "--q-start"),
+        progress=None if as_json else _progress,
     )  # fmt: skip
     if not as_json:
         _progress("writing the report")

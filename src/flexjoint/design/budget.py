@@ -378,10 +378,10 @@ def budget_design(
     if coupled and method != "mimo":
         raise DesignError("coupled", "the MIMO design", f"method {method!r}")
     if coupled:
-        qv: FloatArray | None = design_configuration(robot, np.zeros(robot.n) if q is None else q)
+        qv: FloatArray | None = design_configuration(robot, robot.operating_point if q is None else q)
     else:
         qv = None if q is None and not robot.rigid_body.constant_inertia else design_configuration(robot, q)
-    q_d = np.zeros(robot.n) if qv is None else qv
+    q_d = robot.operating_point if qv is None else qv
 
     def make(**kwargs: object) -> Gains:
         if coupled:

@@ -156,7 +156,7 @@ def sampled_loop(
     sens = (robot.sensors if sensors is None else sensors).check()
     if not (np.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
-    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     dt = 1.0 / float(rate_hz)
     T, K, D = robot.T, robot.K, robot.D
     Jm_inv = np.diag(1.0 / robot.motors.inertia)
@@ -231,7 +231,7 @@ def command_noise(
     A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d)
     rho = float(np.max(np.abs(np.linalg.eigvals(A_s))))
     lim = robot.motors.torque_limit
-    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     if rho >= 1.0:
         return CommandNoise(None, None, None, lim, None, rho, float(rate_hz), qd)
     var_e = sens.encoder_resolution**2 / 12.0

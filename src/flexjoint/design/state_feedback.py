@@ -89,14 +89,14 @@ def design_configuration(robot: FlexibleJointRobot, q: object | None = None) -> 
     """The configuration [rad], shape ``(n,)``, at which ``M`` is taken for the design.
 
     A given ``q`` is used as it is. Otherwise, for a constant ``M`` (the rigid body's
-    ``constant_inertia``) the zero configuration is returned; a configuration-dependent
+    ``constant_inertia``) the robot's operating point (``home``, else zeros) is returned; a configuration-dependent
     model has no single design configuration (each group is designed at its own worst
     case, see :mod:`~flexjoint.design.worst_case`) and this raises.
     """
     if q is not None:
         return as_vector(q, "q", robot.n)
     if robot.rigid_body.constant_inertia:
-        return np.zeros(robot.n)
+        return robot.operating_point
     raise DesignError("q", "a design configuration for a configuration-dependent mass matrix", "none given")
 
 
@@ -319,7 +319,7 @@ def design_mimo(
         For a mode with vanishing modal inertia.
     """
     if coupled:
-        q0 = np.zeros(robot.n) if q is None else as_vector(q, "q", robot.n)
+        q0 = robot.operating_point if q is None else as_vector(q, "q", robot.n)
         whole = _Problem(robot.joints, tuple(range(robot.n)), robot.K, robot.D, robot.J, robot.mass_matrix(q0))
         g = _design(robot, [whole], "mimo", q0, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
         return replace(g, design={**g.design, "coupled": True})

@@ -15,10 +15,16 @@ The keys (see ``docs/model.md``)::
       torque_constant: [...]         # optional [N m/A]
       torque_limit: [...]            # optional [N m]
       friction: {coulomb: [...], viscous: [...], load: [...], stick_velocity: 1.0e-3}  # optional
-    rigid_body:
+    rigid_body:                      # either a constant inertia ...
       kind: constant
       mass_matrix: [[...], [...]]    # M [kg m^2]
       gravity_amplitude: [...]       # g_i(q) = a_i sin(q_i) [N m]
+    rigid_body:                      # ... or a URDF (Pinocchio)
+      kind: urdf
+      path: arm.urdf                 # relative to the model file
+      gravity: [0, 0, -9.81]         # optional [m/s^2], base frame
+      locked: {finger_joint1: 0.02}  # optional: URDF joints not in `joints` are locked, here or at 0
+    home: [...]                      # optional operating point [rad], within the joint limits
     sensors:                         # optional, each key too (defaults: flexjoint.model.sensors)
       encoder_resolution: 2.996e-06  # [rad], motor side after the gear
       torque_noise: 0.02             # [N m]
@@ -89,6 +95,7 @@ class _UrdfRigidSpec(_Spec):
     kind: Literal["urdf"]
     path: str
     gravity: Any = None
+    locked: dict[str, Any] | None = None
 
 
 class _SensorsSpec(_Spec):
@@ -106,6 +113,7 @@ class _ModelSpec(_Spec):
     motors: _MotorsSpec
     rigid_body: _ConstantRigidSpec | _UrdfRigidSpec = Field(discriminator="kind")
     sensors: _SensorsSpec | None = None
+    home: Any = None
 
 
 def _loc(loc: tuple[int | str, ...]) -> str:
@@ -200,9 +208,11 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
         if not Path(str(urdf)).is_file():
             raise ValidationError("rigid_body.path", "an existing URDF file (relative to the model file)", str(urdf))
         try:
-            rigid = PinocchioModel(str(urdf), joints, grav)
+            rigid = PinocchioModel(str(urdf), joints, grav, locked=rb.locked)
+        except ValidationError as exc:
+            raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
         except ModelFileError as exc:
-            raise ValidationError("rigid_body.path", "a URDF whose joints are the model's", exc.message) from None
+            raise ValidationError("rigid_body.path", "a URDF that has every joint of the model", exc.message) from None
     else:
         try:
             as_matrix(rb.mass_matrix, "mass_matrix", n)
@@ -213,7 +223,8 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
     if spec.sensors is not None:
         given = {k: v for k, v in spec.sensors.model_dump().items() if v is not None}
         sensors = replace(sensors, **given).check("sensors")
-    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description, sensors)
+    home = None if spec.home is None else as_vector(spec.home, "home", n)
+    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description, sensors, home)
 
 
 def _number(x: float) -> float:
@@ -275,6 +286,8 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
     )
     if robot.sensors != Sensors():
         out["sensors"] = robot.sensors.to_dict()
+    if robot.home is not None:
+        out["home"] = [float(v) for v in robot.home]
     return out
 
 

@@ -6,21 +6,25 @@ non-linear effects minus gravity, ``g(q)`` by the generalised gravity, and
 The model file's joint names are matched to the URDF's by name; the robot's link
 order is the model file's, whatever the URDF's order.
 
-Only revolute (and prismatic) one-degree-of-freedom joints are supported: every
-joint of the URDF that is not fixed must be one of the model's joints.
+The model's joints must be one-degree-of-freedom joints of the URDF (revolute,
+prismatic, continuous). A URDF's other joints (a gripper's fingers, a tool changer)
+are *locked*: Pinocchio's reduced model (``buildReducedModel``) fixes them at given
+positions and keeps their links' masses and inertias, rigidly attached. The position
+of a locked joint is ``locked[name]`` [rad or m], by default 0, or the nearest limit
+where 0 is outside them (a finger closed to its stop).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._checks import FloatArray
-from ..errors import ModelFileError
+from ..errors import ModelFileError, ValidationError
 from .rigid import RigidBody
 
 __all__ = ["PinocchioModel"]
@@ -36,6 +40,50 @@ def _pin() -> Any:
     return pinocchio
 
 
+def _lock_others(
+    pin: Any, model: Any, path: Path, joints: Sequence[str], locked: dict[str, float]
+) -> tuple[Any, dict[str, float]]:
+    """The reduced model with every URDF joint that is not in ``joints`` locked, and the positions used."""
+    names = [model.names[i] for i in range(1, model.njoints)]
+    for name in locked:
+        if name in joints:
+            raise ValidationError(f"locked.{name}", "a URDF joint that is not the model's", "one of the model's joints")
+        if name not in names:
+            raise ValidationError(f"locked.{name}", f"a joint of the URDF (it has {names})", repr(name))
+    extra = [nm for nm in names if nm not in joints]
+    if not extra:
+        return model, {}
+    q_ref = pin.neutral(model)
+    used: dict[str, float] = {}
+    for name in extra:
+        jid = model.getJointId(name)
+        jm = model.joints[jid]
+        if jm.nv != 1:
+            raise ValidationError(
+                f"locked.{name}", "a one-degree-of-freedom URDF joint to lock (list it in the model or fix it in "
+                "the URDF)", f"a {jm.shortname()} joint with {jm.nv} degrees of freedom",
+            )  # fmt: skip
+        lo, hi = float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
+        bounded = jm.nq == 1 and np.isfinite(lo) and np.isfinite(hi) and lo <= hi
+        if name in locked:
+            v = float(locked[name])
+            if not np.isfinite(v):
+                raise ValidationError(f"locked.{name}", "a finite position [rad or m]", repr(locked[name]))
+            if bounded and not (lo <= v <= hi):
+                raise ValidationError(
+                    f"locked.{name}", f"a position within the joint's limits [{lo:g}, {hi:g}]", f"{v:g}"
+                )
+        else:
+            v = float(np.clip(0.0, lo, hi)) if bounded else 0.0
+        if jm.nq == 1:
+            q_ref[jm.idx_q] = v
+        else:  # a continuous joint: (cos, sin)
+            q_ref[jm.idx_q : jm.idx_q + 2] = (np.cos(v), np.sin(v))
+        used[name] = v
+    ids = [model.getJointId(name) for name in extra]
+    return pin.buildReducedModel(model, ids, q_ref), used
+
+
 class PinocchioModel(RigidBody):
     """Link-side dynamics of a URDF robot.
 
@@ -47,9 +95,18 @@ class PinocchioModel(RigidBody):
         The robot's joint names, in link order; each must be a one-DOF joint of the URDF.
     gravity
         Gravity vector in the URDF's base frame [m/s^2], default ``(0, 0, -9.81)``.
+    locked
+        Positions [rad or m] of URDF joints that are not the model's (module doc); the others
+        are locked at their default.
     """
 
-    def __init__(self, urdf: str | Path, joints: Sequence[str], gravity: Sequence[float] = (0.0, 0.0, -9.81)) -> None:
+    def __init__(
+        self,
+        urdf: str | Path,
+        joints: Sequence[str],
+        gravity: Sequence[float] = (0.0, 0.0, -9.81),
+        locked: Mapping[str, float] | None = None,
+    ) -> None:
         pin = _pin()
         self._pin = pin
         path = Path(urdf)
@@ -67,9 +124,8 @@ class PinocchioModel(RigidBody):
             raise ModelFileError(
                 str(path), "joints", f"the model's joints {unknown} are not in the URDF (it has {names})"
             )
-        extra = [nm for nm in names if nm not in self.joints]
-        if extra:
-            raise ModelFileError(str(path), "joints", f"the URDF's joints {extra} are not in the model file")
+        model, self.locked = _lock_others(pin, model, path, self.joints, dict(locked or {}))
+        names = [model.names[i] for i in range(1, model.njoints)]
         for j in self.joints:
             jid = model.getJointId(j)
             if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
@@ -190,7 +246,10 @@ class PinocchioModel(RigidBody):
         """``{"kind": "urdf", "path": ..., "gravity": [...]}``; the path relative to ``base_dir`` when given."""
         urdf = self.urdf.resolve()
         path = os.path.relpath(urdf, base_dir.resolve()) if base_dir is not None else str(urdf)
-        return {"kind": "urdf", "path": path, "gravity": [float(v) for v in self.model.gravity.linear]}
+        entry: dict[str, Any] = {"kind": "urdf", "path": path, "gravity": [float(v) for v in self.model.gravity.linear]}
+        if self.locked:
+            entry["locked"] = dict(self.locked)
+        return entry
 
     def describe(self) -> dict[str, Any]:
         """The model-file entry with the joints and the total mass [kg]."""
@@ -199,6 +258,8 @@ class PinocchioModel(RigidBody):
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PinocchioModel):
             return NotImplemented
-        return self.urdf.resolve() == other.urdf.resolve() and self.joints == other.joints
+        return (
+            self.urdf.resolve() == other.urdf.resolve() and self.joints == other.joints and self.locked == other.locked
+        )
 
     __hash__ = None  # type: ignore[assignment]

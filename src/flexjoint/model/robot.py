@@ -191,6 +191,10 @@ class FlexibleJointRobot:
     sensors
         What the controller measures (:class:`~flexjoint.model.sensors.Sensors`); default
         a 21-bit motor encoder, 0.02 N m torque-sensor noise, 1 kHz derivative filters.
+    home
+        The operating point [rad], shape ``(n,)``, within the joint limits: where scenarios
+        start and where the design and the certificate look when no configuration is given
+        (:attr:`operating_point`); default ``None`` (zeros).
 
     Attributes
     ----------
@@ -211,6 +215,7 @@ class FlexibleJointRobot:
     rigid_body: RigidBody
     description: str = ""
     sensors: Sensors = field(default_factory=Sensors)
+    home: FloatArray | None = None
     transmission: Transmission = field(init=False)
     K: FloatArray = field(init=False)
     D: FloatArray = field(init=False)
@@ -244,6 +249,11 @@ class FlexibleJointRobot:
             )
         if self.rigid_body.n != n:
             raise ValidationError("rigid_body", f"dynamics of {n} joints", f"{self.rigid_body.n}")
+        if self.home is not None:
+            home = as_vector(self.home, "home", n)
+            home.setflags(write=False)
+            setattr_(self, "home", home)
+            self.check_within_limits(home, "home")
         transmission = Transmission([g.coupling for g in self.groups], [g.indices for g in self.groups])
         K = np.zeros((n, n))
         D = np.zeros((n, n))
@@ -309,6 +319,23 @@ class FlexibleJointRobot:
         the robot is immutable, so a design sweep searches once.
         """
         return tuple(worst_case_configuration(self, gi) for gi in range(len(self.groups)))
+
+    @property
+    def operating_point(self) -> FloatArray:
+        """``home`` [rad], or zeros for a robot without one, shape ``(n,)`` (a fresh array)."""
+        return np.zeros(self.n) if self.home is None else np.array(self.home)
+
+    def configuration(self, q: object | None, name: str = "q") -> FloatArray:
+        """A configuration [rad], shape ``(n,)``: ``q`` checked against the joint limits, or the operating point.
+
+        Raises
+        ------
+        ValidationError
+            For a wrong shape or a joint outside its limits, naming the joint.
+        """
+        if q is None:
+            return self.operating_point
+        return self.check_within_limits(as_vector(q, name, self.n), name)
 
     def check_within_limits(self, q: object, name: str = "q") -> FloatArray:
         """Check configurations against the rigid body's joint limits; return them as an array.
@@ -394,6 +421,8 @@ class FlexibleJointRobot:
             and self.motors == other.motors
             and self.rigid_body == other.rigid_body
             and self.sensors == other.sensors
+            and np.array_equal(self.operating_point, other.operating_point)
+            and (self.home is None) == (other.home is None)
         )
 
     __hash__ = None  # type: ignore[assignment]

@@ -101,6 +101,7 @@ def command_peaks(
     compensation: str = "observer",
     rate_hz: float = 3000.0,
     seed: int = 0,
+    q_start: object | None = None,
 ) -> CommandPeaks:
     """Simulate ``gains`` on ``scenario`` (default the robot's reference scenario) and read the commands.
 
@@ -114,9 +115,13 @@ def command_peaks(
         [s], default the scenario's.
     friction, compensation, rate_hz, seed
         As in :func:`~flexjoint.simulation.simulate`.
+    q_start
+        Start position [rad] (default the robot's operating point).
     """
     check_simulation_options(compensation=compensation, rate_hz=rate_hz)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    if q_start is not None:
+        kwargs["q_start"] = q_start
     sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
     res = simulate(robot, gains, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed)
     rows = motor_metrics(res)

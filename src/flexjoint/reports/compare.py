@@ -293,6 +293,7 @@ def compare(
     seed: int = 0,
     certified: bool = True,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
+    q_start: object | None = None,
     progress: Any = None,
 ) -> Comparison:
     """Design, certify and simulate SISO and MIMO to one specification (module doc).
@@ -329,6 +330,8 @@ def compare(
         noise exceeds this share of its torque limit, the damping, then the bandwidth, of the
         modes driving it are lowered; ``settings["budget_changes"]`` says which); ``None`` for
         the specification as it is.
+    q_start
+        Start position [rad] of the scenario (default the robot's operating point: ``home``, else zeros).
     progress
         Optional callable taking a message, called at each stage.
     """
@@ -342,6 +345,8 @@ def compare(
     spec_name = default_spec(robot) if spec is None else spec
     bw = specification(robot, spec_name, lam, factor=factor, bandwidth_hz=bandwidth_hz)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    if q_start is not None:
+        kwargs["q_start"] = robot.configuration(q_start, "q_start")
     sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
     settings = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
@@ -387,7 +392,7 @@ def compare(
         # its certificate is certify's (at rest at q = 0, the default alpha); no motor clipped on this scenario
         check = saturation_check(
             robot, sc.name, duration=sc.duration, friction=friction, compensation=compensation, rate_hz=rate_hz,
-            seed=seed,
+            seed=seed, q_start=sc.q_start,
         )  # fmt: skip
         best = certified_design(robot, rate_hz=rate_hz, accept=check)
         return best.gains, best.certificate

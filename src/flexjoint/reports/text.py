@@ -25,7 +25,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
     Units: stiffness [N m/rad], damping [N m s/rad], inertia [kg m^2], torque [N m],
     frequency [Hz], modal inertia [s^2].
     """
-    qv = np.zeros(robot.n) if q is None else q
+    qv = robot.operating_point if q is None else q
     tr = robot.transmission
     mo = robot.motors
     fr = mo.friction
@@ -50,6 +50,7 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
             "joints": list(robot.joints),
             "groups": [{"joints": list(g.joints), "coupling": g.coupling_kind, "T": g.coupling} for g in robot.groups],
             "configuration_rad": qv,
+            "home_rad": robot.home,
             "rigid_body": rb.describe(),
             "link": {
                 "K_Nm_per_rad": robot.K,
@@ -88,6 +89,13 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
     out.append(f"joints (link order): {', '.join(robot.joints)}")
     for g in s["groups"]:
         out.append(f"group [{', '.join(g['joints'])}]: coupling {g['coupling']}")
+    rbd = s["rigid_body"]
+    if rbd.get("kind") == "urdf":
+        out.append(f"rigid body: URDF {rbd['path']} ({rbd['total_mass_kg']:.4g} kg)")
+        for name, v in (rbd.get("locked") or {}).items():
+            out.append(f"  locked URDF joint {name} at {v:g} (not a joint of the model; its links ride along)")
+    if robot.home is not None:
+        out.append(f"home (operating point): {np.round(robot.home, 4).tolist()} rad")
     out.append(f"\nLink coordinates, at q = {np.round(s['configuration_rad'], 4).tolist()} rad")
     for key, label in (
         ("K_Nm_per_rad", "K  stiffness [N m/rad]"),
@@ -145,12 +153,19 @@ def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
     if gains.design.get("certified"):
         out.append(f"limited by {gains.design['limited_by']}")
     out.append(f"lambda_J = {gains.lambda_J:.6g} s^2 (shaped motor inertia lambda_J K, eq. 22)")
+    worst = {} if gains.configuration is not None or robot.rigid_body.constant_inertia else {
+        robot.groups[wc.group].joints: wc.q for wc in robot.worst_case
+    }  # fmt: skip
     for g in gains.groups:
         out.append(
             f"group [{', '.join(g.joints)}]: lambda_D = {g.lambda_D:.4g} s, "
             f"D deviates from lambda_D K by {100 * g.damping_deviation:.1f} % "
             f"({100 * g.modal_damping_coupling:.1f} % not modal)"
         )
+        if tuple(g.joints) in worst:
+            out.append(f"  M taken at the group's worst case q = {np.round(worst[tuple(g.joints)], 4).tolist()} rad")
+    if gains.configuration is not None:
+        out.append(f"M taken at q = {np.round(gains.configuration, 4).tolist()} rad")
     out.append("\nModes (by group, then ascending M_Q)")
     out.append(
         f"  {'mode':>4} {'joints':<12} {'M_Q [s^2]':>10} {'open [Hz]':>9} {'poles [Hz]':>22} {'zeta':>11}"

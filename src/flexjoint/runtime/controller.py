@@ -92,7 +92,7 @@ class StateFeedbackController:
         self.u0 = np.zeros(n)
         self.theta_d = np.zeros(n)
         self.q_d = np.zeros(n)
-        self.set_reference(np.zeros(n) if q_d is None else q_d)
+        self.set_reference(robot.operating_point if q_d is None else q_d)
 
     def set_reference(self, q_d: object) -> None:
         """Set the desired link position ``q_d`` [rad], shape ``(n,)``: updates ``theta_d`` and ``u0``.

@@ -95,8 +95,14 @@ def _check_duration(duration: float) -> None:
 
 
 def _q_start(robot: FlexibleJointRobot, q_start: object | None) -> FloatArray:
-    """The start position [rad], shape ``(n,)``: ``q_start``, default zeros."""
-    return np.zeros(robot.n) if q_start is None else as_vector(q_start, "q_start", robot.n)
+    """The start position [rad], shape ``(n,)``: ``q_start`` within the joint limits, default the robot's
+    operating point (``home``, else zeros)."""
+    if q_start is None and robot.home is None:
+        # zeros may be outside a joint's range: say how to choose a start
+        return robot.check_within_limits(
+            np.zeros(robot.n), "q_start (default 0: set home in the model file, or --q-start)"
+        )
+    return robot.configuration(q_start, "q_start")
 
 
 def _amplitudes(robot: FlexibleJointRobot, amplitude: object, name: str) -> FloatArray:
@@ -116,6 +122,7 @@ def step(
     _check_duration(duration)
     q0 = _q_start(robot, q_start)
     amp = _amplitudes(robot, amplitude, "amplitude")
+    robot.check_within_limits(q0 + amp, "q_start + amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
         return q0[None, :] + (t[:, None] >= t_step) * amp[None, :]
@@ -138,6 +145,7 @@ def trajectory(
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
     q0 = _q_start(robot, q_start)
     amp = _amplitudes(robot, amplitude, "amplitude")
+    robot.check_within_limits(q0 + amp, "q_start + amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
         s = np.clip((t - t_start) / move_time, 0.0, 1.0)
@@ -177,12 +185,16 @@ def _default_waypoints(robot: FlexibleJointRobot, q0: FloatArray, amplitude: obj
     """``[q0, q0 + a s, q0 - a s, q0]`` with alternating signs ``s = (+1, -1, +1, ...)``.
 
     ``a`` is ``amplitude`` [rad], or by default 0.3 times each joint's half range where
-    the rigid body limits the joint (0.1 rad where it does not).
+    the rigid body limits the joint (0.1 rad where it does not), at most 90 % of the way
+    from ``q0`` to its nearer limit.
     """
     if amplitude is None:
         lo, hi = robot.rigid_body.joint_limits()
         limited = np.isfinite(lo) & np.isfinite(hi)
         a = np.where(limited, 0.3 * 0.5 * (np.where(limited, hi, 0.0) - np.where(limited, lo, 0.0)), 0.1)
+        # from a start near a limit, no further than 90 % of the way to it (either sign is used)
+        room = np.minimum(np.where(np.isfinite(hi), hi - q0, np.inf), np.where(np.isfinite(lo), q0 - lo, np.inf))
+        a = np.minimum(a, 0.9 * room)
     else:
         a = _amplitudes(robot, amplitude, "amplitude")
     signs = np.where(np.arange(robot.n) % 2 == 0, 1.0, -1.0)
@@ -203,7 +215,7 @@ def point_to_point(
 
     The robot rests at the first waypoint for ``dwell`` [s], then moves to each next one
     in ``move_time`` [s] (quintic: zero velocity and acceleration at both ends) and rests
-    there for ``dwell``. Default waypoints: from ``q_start`` (default zeros) out by
+    there for ``dwell``. Default waypoints: from ``q_start`` (default the operating point) out by
     ``amplitude`` with alternating signs per joint, to the mirror pose, and back
     (see :func:`_default_waypoints`; ``amplitude`` default 0.3 times each joint's half
     range for a robot with joint limits). Waypoints outside the rigid body's joint

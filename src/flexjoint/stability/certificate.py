@@ -208,7 +208,7 @@ def certify(
     n = robot.n
     if gains.n != n:
         raise ValidationError("gains", f"gains for {n} joints", f"gains for {gains.n} joints")
-    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     if alpha is None:
         lip = gravity_lipschitz(robot.rigid_body)
     elif isinstance(alpha, LipschitzResult):

@@ -147,7 +147,7 @@ def certified_design(
     budget = command_budget if robot.motors.torque_limit is not None else None
     # the design configuration: q, or each group's worst case (then the analysis is at rest at q = 0)
     qv = None if q is None and not robot.rigid_body.constant_inertia else design_configuration(robot, q)
-    q_d = np.zeros(robot.n) if qv is None else qv
+    q_d = robot.operating_point if qv is None else qv
     lip = gravity_lipschitz(robot.rigid_body) if alpha is None else LipschitzResult(float(alpha), None, "user")
     fn = design_mimo if method == "mimo" else design_siso
     if method == "mimo":

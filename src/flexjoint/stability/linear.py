@@ -40,7 +40,7 @@ def closed_loop_matrix(
         Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
     """
     n = robot.n
-    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     K, D, J = robot.K, robot.D, robot.J
     M = robot.mass_matrix(qd)
     G = robot.rigid_body.gravity_jacobian(qd) if gravity else np.zeros((n, n))
@@ -137,7 +137,7 @@ def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = N
     sees one group's block of ``M``; the inertial coupling between groups it ignores shows up here.
     """
     n = robot.n
-    qd = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+    qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     places: list[tuple[str, FloatArray]] = [("q_d", qd)]
     if not robot.rigid_body.constant_inertia:
         for wc in robot.worst_case:

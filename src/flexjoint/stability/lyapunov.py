@@ -47,7 +47,7 @@ class LyapunovFunction:
         n = robot.n
         self.robot = robot
         self.n = n
-        self.q_d = np.zeros(n) if q_d is None else as_vector(q_d, "q_d", n)
+        self.q_d = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
         e = effective_loop(robot, gains)
         self.loop = e
         g_d = robot.rigid_body.gravity(self.q_d)
