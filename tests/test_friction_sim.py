@@ -49,7 +49,7 @@ def runs(testbed: FlexibleJointRobot, mimo: Gains) -> dict[str, SimulationResult
 @pytest.fixture(scope="module")
 def ideal_run(testbed: FlexibleJointRobot, mimo: Gains) -> SimulationResult:
     """The step without compensation, ideal sensors: the stick/slip pattern of the plant alone."""
-    return simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal())
+    return simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), compensation="none")
 
 
 def final_error(res: SimulationResult) -> np.ndarray:
@@ -146,7 +146,9 @@ def test_no_chattering(testbed: FlexibleJointRobot, mimo: Gains, ideal_run: Simu
     # motors every few samples: that is the controller's noise, not the friction model, so it is
     # not counted here.
     n2 = transitions(ideal_run)
-    fine = simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), substeps=8)
+    fine = simulate(
+        testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), substeps=8, compensation="none"
+    )
     n8 = transitions(fine)
     samples = len(ideal_run.t)
     msg = f"stick/slip transitions per motor in {DURATION} s ({samples} samples): {n2} (2 substeps), {n8} (8 substeps)"
@@ -171,7 +173,7 @@ def test_breakaway_when_the_spring_torque_exceeds_coulomb_friction() -> None:
     # static friction f_c = 1 N m until the spring's torque on it exceeds f_c: then it slips on.
     robot, gains = one_joint_robot()
     sc = Scenario.custom(robot, lambda t: np.zeros((t.size, 1)), 0.4, tau_ext=lambda t: 5.0 * t[:, None])
-    res = simulate(robot, gains, sc, sensors=Sensors.ideal(), gravity_compensation=False)
+    res = simulate(robot, gains, sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none")
     stuck = res.stuck[:, 0]
     assert np.all(res.u_m == 0.0)
     assert transitions(res)[0] == 2, "stick at rest, break away once, then slip with the ramp"

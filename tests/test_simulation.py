@@ -194,7 +194,9 @@ def test_energy_is_conserved_without_control_and_damping() -> None:
     # That is the cleanest non-equilibrium start: no external torque, so E must stay constant.
     robot, lam = free_robot()
     sc = step(robot, amplitude=0.0, duration=0.5, q_start=[0.4, -0.3, 0.6])
-    res = simulate(robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False)
+    res = simulate(
+        robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none"
+    )
     assert np.max(np.abs(res.u_m)) < 1e-12
     assert np.all(np.ptp(res.q, axis=0) > 0.3), "the robot must actually move"
     E = energy(robot, res)
@@ -207,7 +209,9 @@ def test_energy_changes_by_the_work_of_the_external_torque() -> None:
     # so the work of period k is exactly tau_ext[k] . (q[k+1] - q[k]); after t_off, E is constant.
     robot, lam = free_robot()
     sc = disturbance(robot, torque=[1.0, -0.5, 0.7], t_on=0.05, t_off=0.25, duration=0.5, q_start=[0.4, -0.3, 0.6])
-    res = simulate(robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False)
+    res = simulate(
+        robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none"
+    )
     E = energy(robot, res)
     work = np.concatenate([[0.0], np.cumsum(np.sum(res.tau_ext[:-1] * np.diff(res.q, axis=0), axis=1))])
     assert abs(work[-1]) > 0.1 * E[0], "the torque must do noticeable work"
@@ -239,7 +243,7 @@ def test_stiff_joints_approach_the_rigid_robot() -> None:
         robot, lam = free_robot(scale, damping=1.0)
         sc = disturbance(robot, torque=tq, t_on=0.0, t_off=1.0, duration=0.3)
         res = simulate(
-            robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False,
+            robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none",
             substeps=int(2 * np.sqrt(scale)),
         )  # fmt: skip
         q_rigid = rigid_reference(robot, tq, res.t)

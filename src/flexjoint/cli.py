@@ -24,6 +24,7 @@ from .model.io import available_models, load_model
 from .reports.actuators import command_peaks, saturation_check
 from .reports.text import certificate_text, design_text, model_summary, model_text
 from .simulation.scenario import SCENARIOS
+from .simulation.simulate import DEFAULT_COMPENSATION
 from .stability.certificate import certify
 from .stability.certified import certified_design
 from .stability.linear import least_damped
@@ -156,6 +157,17 @@ def _parse_configuration(robot: Any, text: str | None, option: str) -> Any:
     if len(values) != robot.n:
         raise DesignError(option, f"{robot.n} positions [rad], one per joint ({', '.join(robot.joints)})", repr(text))
     return robot.configuration(values, option)
+
+
+def _gains_for(robot: Any, gains_file: str, strict: bool) -> Gains:
+    """The gains file, checked against the model it was designed for: a warning, or refused with --strict."""
+    gains = load_gains(gains_file, robot.n)
+    other = gains.designed_for(robot)
+    if other is not None:
+        if strict:
+            raise DesignError("--gains", f"gains designed for {robot.name!r} (--strict)", other)
+        typer.echo(f"warning: --gains: {other}; --strict refuses them", err=True)
+    return gains
 
 
 QStartOption = Annotated[
@@ -329,7 +341,10 @@ def certify_cmd(
             "joint in joint order (','); default the model's home, else 0.",
         ),
     ] = None,
-    strict: Annotated[bool, typer.Option("--strict", help="Exit with code 3 when not certified.")] = False,
+    strict: Annotated[
+        bool,
+        typer.Option("--strict", help="Exit with code 3 when not certified; refuse gains designed for another model."),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Check the Lyapunov conditions of the paper for a model and gains, with margins.
@@ -337,7 +352,7 @@ def certify_cmd(
     Example: flexjoint design testbed-45 -o g.json && flexjoint certify testbed-45 --gains g.json
     """
     robot = load_model(model)
-    gains = load_gains(gains_file, robot.n)
+    gains = _gains_for(robot, gains_file, strict)
     if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
         raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
     cert = certify(robot, gains, alpha=alpha, q_d=_parse_configuration(robot, q_d, "--q-d"))
@@ -462,7 +477,7 @@ def simulate_cmd(
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
     compensation: Annotated[
         str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
-    ] = "observer",
+    ] = DEFAULT_COMPENSATION,
     no_friction: Annotated[bool, typer.Option("--no-friction", help="Simulate without motor friction.")] = False,
     ideal_sensors: Annotated[
         bool, typer.Option("--ideal-sensors", help="No quantisation or noise; exact derivatives.")
@@ -473,6 +488,9 @@ def simulate_cmd(
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
     q_start: QStartOption = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
 ) -> None:
     """Simulate the closed loop as it runs on the robot and print per-joint metrics.
@@ -487,7 +505,7 @@ def simulate_cmd(
     from .simulation.simulate import check_simulation_options, simulate
 
     robot = load_model(model)
-    gains = load_gains(gains_file, robot.n)
+    gains = _gains_for(robot, gains_file, strict)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     start = _parse_configuration(robot, q_start, "--q-start")
     if start is not None:
@@ -556,7 +574,7 @@ def compare_cmd(
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
     compensation: Annotated[
         str, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
-    ] = "observer",
+    ] = DEFAULT_COMPENSATION,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
     no_certified: Annotated[
         bool, typer.Option("--no-certified", help="Leave out the fastest certified MIMO design.")
@@ -601,6 +619,8 @@ def compare_cmd(
     )
     for label, c in cmp.certificates.items():
         typer.echo(f"  {label}: {c.verdict}")
+    for note in used.get("notes", []):
+        typer.echo(f"note: {note}")
     typer.echo(cmp.table())
     typer.echo("")
     typer.echo(cmp.motor_table())

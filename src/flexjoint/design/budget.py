@@ -149,6 +149,8 @@ class BudgetFit:
             elif start is not None:
                 k = max((robot.joints.index(j) for j in m.joints), key=lambda j: start[j])
                 why = f" (motor m{k + 1} would command {100 * start[k]:.1f} % of its torque limit in sensor noise)"
+            elif self.start_noise is not None and not self.start_noise.stable:
+                why = f" (as specified, the loop sampled at {self.rate_hz:.0f} Hz was unstable)"
             out.append(f"{who} changed mode {i} [{', '.join(m.joints)}]: {'; '.join(what)}{why}")
         return out
 

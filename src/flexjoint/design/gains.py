@@ -130,6 +130,9 @@ class Gains:
         In design order: by group, then ascending ``M_Q``.
     configuration : numpy.ndarray or None, shape (n,)
         Where ``M`` was taken for the design [rad].
+    model : dict or None
+        The model the gains were designed for: ``{"name": ..., "fingerprint": ...}``
+        (:attr:`~flexjoint.model.robot.FlexibleJointRobot.fingerprint`); ``None`` for a hand-written file.
     """
 
     joints: tuple[str, ...]
@@ -146,6 +149,7 @@ class Gains:
     groups: list[GroupDesign] = field(default_factory=list)
     modes: list[ModeDesign] = field(default_factory=list)
     configuration: FloatArray | None = None
+    model: dict[str, str] | None = None
 
     def __post_init__(self) -> None:
         self.joints = tuple(self.joints)
@@ -209,6 +213,8 @@ class Gains:
             out["controller_model"] = {"K": self.K_c, "D": self.D_c, "J": self.J_c}
         if self.configuration is not None:
             out["configuration"] = self.configuration
+        if self.model is not None:
+            out["model"] = dict(self.model)
         out["groups"] = [_to_record(g) for g in self.groups]
         out["modes"] = [_to_record(m) for m in self.modes]
         return jsonable(out)
@@ -275,7 +281,25 @@ class Gains:
             groups=groups,
             modes=modes,
             configuration=None if cfg is None else np.asarray(cfg, dtype=float),
+            model=_model_record(data.get("model"), source),
         )
+
+    def designed_for(self, robot: Any) -> str | None:
+        """``None`` when these gains were made for ``robot`` (or do not say), else a sentence saying for which."""
+        if self.model is None or self.model.get("fingerprint") == robot.fingerprint:
+            return None
+        return (
+            f"gains designed for model {self.model.get('name')!r} (fingerprint {self.model.get('fingerprint')}), "
+            f"used with {robot.name!r} (fingerprint {robot.fingerprint})"
+        )
+
+
+def _model_record(value: Any, source: str) -> dict[str, str] | None:
+    if value is None:
+        return None
+    if not isinstance(value, dict) or not {"name", "fingerprint"} <= set(value):
+        raise ModelFileError(source, "model", f"expected {{'name': ..., 'fingerprint': ...}}, got {value!r}")
+    return {"name": str(value["name"]), "fingerprint": str(value["fingerprint"])}
 
 
 _COMPLEX = ("poles", "requested")  # complex arrays, stored as [[re, im], ...]

@@ -265,6 +265,7 @@ def _design(
         groups=groups,
         modes=modes,
         configuration=None if q is None else q.copy(),
+        model={"name": robot.name, "fingerprint": robot.fingerprint},
     )
 
 

@@ -17,8 +17,11 @@ symmetric positive definite, in link coordinates.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -30,6 +33,7 @@ from .._checks import (
     check_positive,
     check_positive_definite,
 )
+from .._json import jsonable
 from ..errors import ValidationError
 from .coupling import DIFFERENTIAL_GEAR, Transmission
 from .friction import Friction
@@ -319,6 +323,34 @@ class FlexibleJointRobot:
         the robot is immutable, so a design sweep searches once.
         """
         return tuple(worst_case_configuration(self, gi) for gi in range(len(self.groups)))
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """A short hash [hex] of everything that shapes the dynamics and the design: the joints,
+        ``K``, ``D``, ``J_m``, ``T``, the motors' limits and friction, the sensors, the rigid body
+        (for a URDF: its file's bytes and the locked joints) and ``home``. Gains record it
+        (:attr:`~flexjoint.design.gains.Gains.model`) so that they can tell the model they were made for."""
+        h = hashlib.sha256()
+        h.update(json.dumps(list(self.joints)).encode())
+        for A in (self.K, self.D, self.J_m, self.T, self.operating_point):
+            h.update(np.ascontiguousarray(A, dtype=float).tobytes())
+        mo = self.motors
+        for v in (mo.torque_limit, None if mo.friction is None else mo.friction.coulomb,
+                  None if mo.friction is None else mo.friction.viscous):  # fmt: skip
+            h.update(b"-" if v is None else np.ascontiguousarray(v, dtype=float).tobytes())
+        h.update(json.dumps(self.sensors.to_dict(), sort_keys=True, default=str).encode())
+        try:
+            entry = dict(self.rigid_body.model_file_entry(None))
+        except ValidationError:  # a user's rigid body: its class and its dynamics at the operating point
+            q = self.operating_point
+            entry = {"class": type(self.rigid_body).__name__}
+            for A in (self.rigid_body.mass_matrix(q), self.rigid_body.gravity(q)):
+                h.update(np.ascontiguousarray(A, dtype=float).tobytes())
+        path = entry.pop("path", None)
+        h.update(json.dumps(jsonable(entry), sort_keys=True, default=str).encode())
+        if path is not None and Path(path).is_file():
+            h.update(Path(path).read_bytes())
+        return h.hexdigest()[:16]
 
     @property
     def operating_point(self) -> FloatArray:

@@ -25,7 +25,7 @@ from .._checks import FloatArray
 from ..design.gains import Gains
 from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import make_scenario, reference_scenario
-from ..simulation.simulate import check_simulation_options, simulate
+from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
 from .metrics import motor_metrics
 
 __all__ = ["CommandPeaks", "command_peaks", "saturation_check"]
@@ -98,7 +98,7 @@ def command_peaks(
     *,
     duration: float | None = None,
     friction: bool = True,
-    compensation: str = "observer",
+    compensation: str = DEFAULT_COMPENSATION,
     rate_hz: float = 3000.0,
     seed: int = 0,
     q_start: object | None = None,

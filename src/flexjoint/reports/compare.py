@@ -50,7 +50,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario, reference_scenario
-from ..simulation.simulate import check_simulation_options, simulate
+from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
 from .actuators import saturation_check
@@ -157,13 +157,18 @@ class Comparison:
         for label, g in self.gains.items():
             g.save(out / f"gains_{label.lower()}.json")
         sc, st = self.settings["scenario"], self.settings
+        if self.robot.motors.friction is None:
+            friction = "the model has no motor friction"
+        elif st["friction"]:
+            friction = f"motor friction on, compensation: {st['compensation']}"
+        else:
+            friction = "motor friction off (the model has it)"
         lines = [
             f"# SISO vs MIMO on {self.robot.name}",
             "",
             f"Specification: {self.describe_spec()}, damping "
             f"{st['damping']:.3g}, lambda_J = {st['lambda_J']:.4g} s^2. "
-            f"Scenario: {sc['name']} ({sc['duration']:.3g} s); friction {'on' if st['friction'] else 'off'}, "
-            f"compensation: {st['compensation']}; controller at {st['rate_hz']:.0f} Hz, seed "
+            f"Scenario: {sc['name']} ({sc['duration']:.3g} s); {friction}; controller at {st['rate_hz']:.0f} Hz, seed "
             f"{st['seed']}.",
             "",
         ]
@@ -175,6 +180,7 @@ class Comparison:
             for label, ls in st["budget_changes"].items():
                 lines += [f"- {label}: {line}" for line in ls] or [f"- {label}: within the budget as specified"]
             lines.append("")
+        lines += [f"**Note:** {note}." for note in st.get("notes", [])] + ([""] if st.get("notes") else [])
         lines += [
             "## Certificates",
             "",
@@ -212,6 +218,19 @@ def _fmt(v: Any) -> str:
     if v is None:
         return "-"
     return f"{v:.4g}"
+
+
+def same_controller(a: Gains, b: Gains, rtol: float = 1e-9) -> bool:
+    """Whether two designs give the same control law: equal gains, ``lambda_J`` and controller model."""
+
+    def close(x: Any, y: Any) -> bool:
+        if x is None or y is None:
+            return x is None and y is None
+        scale = max(float(np.max(np.abs(x))), float(np.max(np.abs(y))), 1e-300)
+        return bool(np.max(np.abs(np.asarray(x) - np.asarray(y))) <= rtol * scale)
+
+    mats = ("K_P", "K_D", "K_T", "K_S", "K_c", "D_c", "J_c")
+    return abs(a.lambda_J - b.lambda_J) <= rtol * a.lambda_J and all(close(getattr(a, m), getattr(b, m)) for m in mats)
 
 
 #: Label of the certified MIMO design in a comparison.
@@ -288,7 +307,7 @@ def compare(
     lambda_J: float | None = None,
     duration: float | None = None,
     friction: bool = True,
-    compensation: str = "observer",
+    compensation: str = DEFAULT_COMPENSATION,
     rate_hz: float = 3000.0,
     seed: int = 0,
     certified: bool = True,
@@ -328,8 +347,9 @@ def compare(
         Both SISO and MIMO start from the specification and are fitted to the same command
         budget (:func:`~flexjoint.design.budget.fit_to_budget`: where a motor's predicted
         noise exceeds this share of its torque limit, the damping, then the bandwidth, of the
-        modes driving it are lowered; ``settings["budget_changes"]`` says which); ``None`` for
-        the specification as it is.
+        modes driving it are lowered; a mode the loop sampled at ``rate_hz`` cannot take is
+        slowed; ``settings["budget_changes"]`` says which); ``None`` for the specification
+        as it is (still slowed where the sampled loop would be unstable).
     q_start
         Start position [rad] of the scenario (default the robot's operating point: ``home``, else zeros).
     progress
@@ -348,7 +368,7 @@ def compare(
     if q_start is not None:
         kwargs["q_start"] = robot.configuration(q_start, "q_start")
     sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
-    settings = {
+    settings: dict[str, Any] = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
         "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
         "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
@@ -367,8 +387,6 @@ def compare(
         """The specification's design, fitted to the command budget like the other controller's."""
         fn = design_mimo if method == "mimo" else design_siso
         start = fn(robot, bandwidth_hz=bws, damping=damping, lambda_J=lam)
-        if budget is None:
-            return start, certify(robot, start)
 
         def design_at(speeds: Any, dampings: Any) -> Gains:
             return fn(
@@ -379,12 +397,11 @@ def compare(
         groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
         ones = [1.0] * len(bws)
         fit = fit_to_budget(
-            robot, design_at, bws, groups, ones, [damping] * len(bws), budget, rate_hz=rate_hz, slow_unstable=False,
-            sources=True,
+            robot, design_at, bws, groups, ones, [damping] * len(bws), budget, rate_hz=rate_hz, sources=True,
         )  # fmt: skip
         g = start if fit.gains is None else fit.gains
         changes[label] = fit.changes(robot)
-        if not fit.met and fit.noise is not None and fit.noise.stable:
+        if not fit.met and fit.noise is not None and fit.noise.stable and budget is not None:
             changes[label].append(f"NOT within the command budget of {100 * budget:.0f} %")
         return g, certify(robot, g)
 
@@ -412,6 +429,14 @@ def compare(
         )
     settings["command_budget"] = budget
     settings["budget_changes"] = changes
+    notes: list[str] = []
+    if same_controller(gains["SISO"], gains["MIMO"]):
+        notes.append(
+            "SISO and MIMO are the same controller on this robot: no joint group couples its joints (every group "
+            "has one joint, or K, D, J and M are diagonal in it), so the modal design is the per-joint one and "
+            "their curves coincide (drawn solid and dashed)"
+        )
+    settings["notes"] = notes
     cmp = Comparison(robot, settings, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
     cmp.motors = {label: motor_metrics(res) for label, res in results.items()}

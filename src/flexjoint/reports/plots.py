@@ -32,16 +32,41 @@ Curve = tuple[FloatArray, FloatArray]
 _Panel = tuple[str, Callable[[str, int], str], Callable[[SimulationResult, int], Curve]]
 
 
+#: Line styles of the overlaid results, in order: identical curves stay visible (dashed over solid).
+_STYLES = ("-", "--", ":", "-.")
+
+
+def _robust_limits(ax, values: list[FloatArray]) -> None:  # type: ignore[no-untyped-def]
+    """Scale to what matters: where a few samples (a step's first instant) exceed the 99.5th percentile
+    of the rest by more than twice, clip them and say where the peak is."""
+    import numpy as np
+
+    y = np.abs(np.concatenate([v[np.isfinite(v)] for v in values])) if values else np.zeros(0)
+    if y.size == 0:
+        return
+    bulk, peak = float(np.percentile(y, 99.5)), float(y.max())
+    if bulk > 0.0 and peak > 2.0 * bulk:
+        ax.set_ylim(-1.3 * bulk, 1.3 * bulk)
+        ax.text(0.99, 0.97, f"peak \u00b1{peak:.3g} off scale", transform=ax.transAxes, ha="right", va="top",
+                fontsize=8)  # fmt: skip
+
+
 def _figure(results: Mapping[str, SimulationResult], panels: tuple[_Panel, ...], path: str | Path) -> Path:
-    """One row per joint, one column per panel, every result overlaid; written as PNG."""
+    """One row per joint, one column per panel, every result overlaid (each its own line style), each panel
+    scaled to its bulk (:func:`_robust_limits`); written as PNG."""
     plt = _pyplot()
     first = next(iter(results.values()))
     n = first.n
     fig, axes = plt.subplots(n, len(panels), figsize=(5.5 * len(panels), 2.6 * n), sharex=True, squeeze=False)
-    for label, res in results.items():
+    drawn: dict[tuple[int, int], list[FloatArray]] = {}
+    for r_index, (label, res) in enumerate(results.items()):
         for j in range(n):
             for c, (_, _, curve) in enumerate(panels):
-                axes[j, c].plot(*curve(res, j), label=label, lw=1.0)
+                t, y = curve(res, j)
+                axes[j, c].plot(t, y, label=label, lw=1.0, ls=_STYLES[r_index % len(_STYLES)])
+                drawn.setdefault((j, c), []).append(y)
+    for (j, c), ys in drawn.items():
+        _robust_limits(axes[j, c], ys)
     for j, name in enumerate(first.joints):
         for c, (_, ylabel, _) in enumerate(panels):
             axes[j, c].set_ylabel(ylabel(name, j))

@@ -48,13 +48,20 @@ from ..runtime.controller import StateFeedbackController
 from .result import SIGNALS, SimulationResult
 from .scenario import Scenario
 
-__all__ = ["COMPENSATIONS", "check_simulation_options", "simulate", "simulate_open_loop"]
+__all__ = ["COMPENSATIONS", "DEFAULT_COMPENSATION", "check_simulation_options", "simulate", "simulate_open_loop"]
 
 COMPENSATIONS = ("none", "exact", "observer")
+#: The friction compensation of :func:`simulate`, the command line and :func:`~flexjoint.reports.compare.compare`
+#: when none is given: the friction observer, as the robot runs it.
+DEFAULT_COMPENSATION = "observer"
 
 
 def check_simulation_options(
-    *, compensation: str = "none", rate_hz: float = 3000.0, substeps: int = 2, observer_bandwidth_hz: float = 20.0
+    *,
+    compensation: str = DEFAULT_COMPENSATION,
+    rate_hz: float = 3000.0,
+    substeps: int = 2,
+    observer_bandwidth_hz: float = 20.0,
 ) -> None:
     """Validate the loop options of :func:`simulate` (the CLI checks them before it starts)."""
     if compensation not in COMPENSATIONS:
@@ -88,7 +95,7 @@ def simulate(
     rate_hz: float = 3000.0,
     substeps: int = 2,
     friction: bool = True,
-    compensation: str = "none",
+    compensation: str = DEFAULT_COMPENSATION,
     observer_bandwidth_hz: float = 20.0,
     sensors: Sensors | None = None,
     torque_limits: bool = True,
@@ -109,7 +116,7 @@ def simulate(
     friction
         Include the model's motor friction (eq. 14) in the plant.
     compensation
-        ``"none"``, ``"exact"`` or ``"observer"``.
+        ``"none"``, ``"exact"`` or ``"observer"`` (default, :data:`DEFAULT_COMPENSATION`).
     observer_bandwidth_hz
         Bandwidth of the friction observer [Hz].
     sensors
@@ -248,8 +255,9 @@ def _run(
         if reached < stop:
             done = reached
             break
+        full = stop - done == chunk  # not the few samples of a last, partial second: one line per second
         done = stop
-        if progress is not None and N > chunk:
+        if progress is not None and N > chunk and full:
             progress(done * dt, N * dt)
     if done < N:
         bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
