@@ -207,3 +207,29 @@ def test_figures_scale_to_what_matters_and_show_every_result() -> None:
     assert ax2.get_ylim() == before and not ax2.texts
     plt.close("all")
     assert len(set(_STYLES)) == len(_STYLES) >= 3
+
+
+@pytest.mark.slow
+def test_the_worked_example_of_the_docs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """docs/model.md, the arm with a gripper from the URDF as shipped to compare: every command as printed there."""
+    for name in ("arm.yaml", "arm.urdf"):
+        (tmp_path / name).write_text((ARM.parent / name).read_text())
+    model, gains = str(tmp_path / "arm.yaml"), str(tmp_path / "arm-gains.json")
+    assert main(["show", model]) == 0
+    out = capsys.readouterr().out
+    assert "locked URDF joint finger_joint1 at 0.02" in out and "home (operating point)" in out
+    assert main(["design", model, "-o", gains]) == 0
+    out = capsys.readouterr().out
+    assert "the command budget changed mode 7 [arm_joint7]: damping ratio lowered to 0.52" in out
+    assert "Peak command on point_to_point" in out and "warning: motor" not in out
+    assert main(["certify", model, "--gains", gains, "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "CERTIFIED" in out and "Linearised closed loop at q_d = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]" in out
+    assert main(["simulate", model, "--gains", gains, "--scenario", "point_to_point", "--json"]) == 0
+    run = json.loads(capsys.readouterr().out)
+    assert all(m["saturation_pct"] == 0.0 for m in run["motors"])
+    assert main(["compare", model, "-o", str(tmp_path / "report"), "--json"]) == 0
+    cmp = json.loads(capsys.readouterr().out)
+    assert cmp["settings"]["scenario"]["name"] == "point_to_point"
+    assert any("the same controller" in note for note in cmp["settings"]["notes"])
+    assert all(m["saturation_pct"] == 0.0 for m in cmp["motors"])
