@@ -374,7 +374,7 @@ def compare(
         "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
         "mimo_bandwidth_hz": bw["mimo"], "siso_bandwidth_hz": bw["siso"], "damping": damping, "lambda_J": lam,
         "friction": friction, "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
-        "scenario": {"name": sc.name, "duration": sc.duration, **sc.events},
+        "scenario": {"name": sc.name, "duration": sc.duration, "q_start": sc.q_start, **sc.events},
     }  # fmt: skip
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
