@@ -1,0 +1,135 @@
+"""Smooth references (issue 14): analytic derivatives up to the fourth, continuity at the joins, and the
+checks of a sampled reference, each with its message."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import flexjoint as fj
+from flexjoint.model import FlexibleJointRobot
+from flexjoint.simulation.reference import (
+    from_samples,
+    read_reference_csv,
+    rest_to_rest,
+    smooth_step,
+    through_waypoints,
+)
+
+
+def test_the_rest_to_rest_polynomial() -> None:
+    x = np.array([0.0, 1.0])
+    assert smooth_step(x).tolist() == [0.0, 1.0]
+    for k in range(1, 5):  # derivatives 1..4 vanish at both ends
+        np.testing.assert_allclose(smooth_step(x, k), 0.0, atol=1e-9)
+    xs = np.linspace(0, 1, 2001)
+    assert np.all(np.diff(smooth_step(xs)) >= 0.0)  # monotone: a move stays between its waypoints
+    assert smooth_step(np.array([-0.5, 1.5]), 1).tolist() == [0.0, 0.0]
+    with pytest.raises(fj.ValidationError, match=r"order: expected a derivative order 0..4, got 5"):
+        smooth_step(xs, 5)
+
+
+@settings(max_examples=15, deadline=None)
+@given(a=st.floats(-0.3, 0.3), b=st.floats(-0.3, 0.3), move=st.floats(0.2, 2.0), dwell=st.floats(0.0, 0.5))
+def test_moves_have_continuous_derivatives_that_are_the_derivatives(
+    testbed: FlexibleJointRobot, a: float, b: float, move: float, dwell: float
+) -> None:
+    ref = through_waypoints(testbed, [[0.0, 0.0], [a, b], [b, -a]], move_time=move, dwell=dwell)
+    t = np.linspace(-0.1, ref.t_end + 0.1, 40001)
+    h = t[1] - t[0]
+    D = ref.derivatives(t)
+    for k in range(4):  # each derivative is the time derivative of the one before (central differences)
+        fd = (D[k][2:] - D[k][:-2]) / (2 * h)
+        scale = max(float(np.max(np.abs(D[k + 1]))), 1e-12)
+        assert float(np.max(np.abs(fd - D[k + 1][1:-1]))) <= 2e-3 * scale + 1e-9, k
+    for k in range(5):  # no jumps, even in the fourth derivative, at the joins of moves and rests
+        scale = max(float(np.max(np.abs(D[k]))), 1e-12)
+        assert float(np.max(np.abs(np.diff(D[k], axis=0)))) <= 0.02 * scale + 1e-12, k
+    np.testing.assert_allclose(ref(np.array([ref.t_end + 1.0]))[0], [b, -a], atol=1e-12)
+
+
+def test_rest_to_rest_and_the_limits(testbed: FlexibleJointRobot) -> None:
+    ref = rest_to_rest(testbed, [0.0, 0.0], [0.1, -0.2], t_start=0.2, move_time=0.5)
+    assert ref.t_start == 0.2 and ref.t_end == pytest.approx(0.7)
+    np.testing.assert_allclose(ref(np.array([0.0, 0.45, 1.0])), [[0, 0], [0.05, -0.1], [0.1, -0.2]], atol=1e-12)
+    arm = fj.load_model(Path(__file__).parent / "data" / "gripper_arm" / "arm.yaml")
+    with pytest.raises(fj.ValidationError, match=r"waypoints\[1\]: expected joint arm_joint4 within its limits"):
+        through_waypoints(arm, [arm.home, np.zeros(7)])
+    with pytest.raises(fj.ValidationError, match=r"move_time: expected positive move times"):
+        through_waypoints(testbed, [[0, 0], [0.1, 0.1]], move_time=-1.0)
+
+
+def sampled(testbed: FlexibleJointRobot, rate: float = 500.0, duration: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, duration, 1.0 / rate)
+    return t, np.stack([0.1 * np.sin(np.pi * t), 0.05 * (1 - np.cos(0.6 * np.pi * t))], axis=1)
+
+
+def test_a_sampled_reference_and_its_derivatives(testbed: FlexibleJointRobot) -> None:
+    t, Q = sampled(testbed)
+    ref = from_samples(testbed, t, Q)
+    tt = np.linspace(0.5, 2.5, 200)
+    w = np.pi
+    exact = [0.1 * np.sin(w * tt), 0.1 * w * np.cos(w * tt), -0.1 * w**2 * np.sin(w * tt),
+             -0.1 * w**3 * np.cos(w * tt), 0.1 * w**4 * np.sin(w * tt)]  # fmt: skip
+    for k in range(5):
+        err = float(np.max(np.abs(ref.derivative(tt, k)[:, 0] - exact[k])))
+        assert err <= 1e-4 * 0.1 * w**k, (k, err)
+    np.testing.assert_allclose(ref.start, Q[0])
+    assert ref.t_start == 0.0 and ref.t_end == pytest.approx(t[-1])
+
+
+def write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
+    path.write_text(",".join(header) + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n")
+    return path
+
+
+def test_the_reference_csv_and_its_refusals(testbed: FlexibleJointRobot, tmp_path: Path) -> None:
+    t, Q = sampled(testbed)
+    header = ["t", "q_d_j4", "q_d_j5", "tau_j4"]
+    rows = np.column_stack([t, Q, np.zeros_like(t)])
+    ref = read_reference_csv(write_csv(tmp_path / "ok.csv", header, rows), testbed)
+    np.testing.assert_allclose(ref(t[:5]), Q[:5], atol=1e-12)
+
+    def refused(name: str, data: np.ndarray, match: str, head: list[str] = header) -> None:
+        path = write_csv(tmp_path / name, head, data)
+        with pytest.raises(fj.DataError, match=match):
+            read_reference_csv(path, testbed)
+
+    refused("missing.csv", rows[:, :2], r"missing\.csv: expected the columns t, q_d_j4, q_d_j5, got missing q_d_j5",
+            head=["t", "q_d_j4"])  # fmt: skip
+    nan = rows.copy()
+    nan[7, 2] = np.nan
+    refused("nan.csv", nan, r"nan\.csv: row 8, column q_d_j5: expected a finite position \[rad\], got NaN")
+    unsorted = rows.copy()
+    unsorted[[10, 11]] = unsorted[[11, 10]]
+    refused(
+        "unsorted.csv",
+        unsorted,
+        r"unsorted\.csv: row 12: expected strictly increasing times t \[s\], got a time earlier",
+    )
+    dup = rows.copy()
+    dup[21, 0] = dup[20, 0]
+    refused("dup.csv", dup, r"dup\.csv: row 22: expected strictly increasing times t \[s\], got a duplicate time")
+    gap = np.delete(rows, slice(100, 110), axis=0)
+    refused("gap.csv", gap, r"gap\.csv: row 101: expected evenly spaced samples \(median step 0.002 s\), got a gap")
+    coarse = np.column_stack([np.arange(0.0, 3.0, 0.1), 0.1 * np.sin(np.pi * np.arange(0.0, 3.0, 0.1)),
+                              np.zeros(30), np.zeros(30)])  # fmt: skip
+    refused("coarse.csv", coarse, r"coarse\.csv: expected a sample rate that resolves the fourth derivative")
+    with pytest.raises(fj.DataError, match=r"nope\.csv: expected a reference CSV file, got no such file"):
+        read_reference_csv(tmp_path / "nope.csv", testbed)
+
+
+def test_a_sampled_reference_within_the_joint_limits(tmp_path: Path) -> None:
+    arm = fj.load_model(Path(__file__).parent / "data" / "gripper_arm" / "arm.yaml")
+    t = np.arange(0.0, 2.0, 0.002)
+    Q = np.repeat(arm.home[None, :], t.size, axis=0)
+    Q[:, 3] += 3.0 * np.sin(np.pi * t) ** 2  # joint 4 pushed up through its upper limit
+    k = int(np.flatnonzero(Q[:, 3] > -0.0698)[0])
+    with pytest.raises(fj.DataError, match=rf"planner: row {k + 1}: expected joint arm_joint4 within its limits"):
+        from_samples(arm, t, Q, source="planner")
+    with pytest.raises(fj.DataError, match=r"planner: expected at least 12 samples"):
+        from_samples(arm, t[:5], Q[:5], source="planner")
