@@ -232,6 +232,26 @@ class PinocchioModel(RigidBody):
         t[self._idx] = tau
         return np.asarray(self._pin.aba(self.model, self.data, qq, vv, t)[self._idx])
 
+    def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """``M ddq + C dq + g`` [N m] by the recursive Newton-Euler algorithm, shape ``(n,)``."""
+        qq, vv = self._set(q, dq)
+        a = np.zeros(self.model.nv)
+        a[self._idx] = ddq
+        return np.asarray(self._pin.rnea(self.model, self.data, qq, vv, a)[self._idx])
+
+    def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
+        """``d/dt (M ddq + C dq + g) = dtau/dq dq + dtau/ddq ddq + M dddq`` [N m/s] from Pinocchio's
+        analytic RNEA derivatives, shape ``(n,)``."""
+        pin = self._pin
+        qq, vv = self._set(q, dq)
+        a = np.zeros(self.model.nv)
+        a[self._idx] = ddq
+        dtau_dq, dtau_dv, M = pin.computeRNEADerivatives(self.model, self.data, qq, vv, a)
+        M = np.triu(M) + np.triu(M, 1).T
+        ix = np.ix_(self._idx, self._idx)
+        dq_, ddq_, dddq_ = (np.asarray(v, dtype=float) for v in (dq, ddq, dddq))
+        return np.asarray(dtau_dq[ix] @ dq_ + dtau_dv[ix] @ ddq_ + M[ix] @ dddq_)
+
     def total_mass(self) -> float:
         """Sum of the link masses [kg]."""
         return float(sum(inertia.mass for inertia in self.model.inertias))

@@ -25,6 +25,8 @@ __all__ = ["ConstantInertia", "RigidBody"]
 
 #: Relative step of the central differences of the default :meth:`RigidBody.gravity_jacobian`.
 GRAVITY_JACOBIAN_STEP = 1e-6
+#: Time step [s] of the central difference of the default :meth:`RigidBody.inverse_dynamics_rate`.
+INVERSE_DYNAMICS_STEP = 1e-5
 
 
 class RigidBody(abc.ABC):
@@ -73,6 +75,26 @@ class RigidBody(abc.ABC):
             qm[j] -= h
             G[:, j] = (np.asarray(self.gravity(qp)) - np.asarray(self.gravity(qm))) / (2.0 * h)
         return 0.5 * (G + G.T)
+
+    def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """``M(q) ddq + C(q, dq) dq + g(q)`` [N m], shape ``(n,)``: the link torque a motion needs."""
+        return np.asarray(
+            self.mass_matrix(q) @ np.asarray(ddq, dtype=float) + self.nonlinear_effects(q, dq) + self.gravity(q)
+        )
+
+    def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
+        """The time derivative of :meth:`inverse_dynamics` along the motion [N m/s], shape ``(n,)``.
+
+        Default: a central difference along the motion, ``(F(x + h v) - F(x - h v)) / 2h`` with
+        ``x = (q, dq, ddq)``, ``v = (dq, ddq, dddq)`` and ``h = INVERSE_DYNAMICS_STEP`` [s]
+        (error ``O(h^2)``, tested against the analytic derivatives of the built-in bodies).
+        """
+        h = INVERSE_DYNAMICS_STEP
+        x = [np.asarray(v, dtype=float) for v in (q, dq, ddq)]
+        v = [np.asarray(w, dtype=float) for w in (dq, ddq, dddq)]
+        plus = self.inverse_dynamics(*(a + h * b for a, b in zip(x, v, strict=True)))
+        minus = self.inverse_dynamics(*(a - h * b for a, b in zip(x, v, strict=True)))
+        return np.asarray((plus - minus) / (2.0 * h))
 
     def joint_limits(self) -> tuple[FloatArray, FloatArray]:
         """Lower and upper position limits [rad], shape ``(n,)`` each; default none (``-inf``, ``inf``)."""
@@ -197,6 +219,10 @@ class ConstantInertia(RigidBody):
     def gravity_jacobian(self, q: FloatArray) -> FloatArray:
         """``diag(a_i cos q_i)`` [N m/rad], shape ``(n, n)``."""
         return np.diag(self.a * np.cos(q))
+
+    def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
+        """``M dddq + diag(a cos q) dq`` [N m/s], in closed form."""
+        return np.asarray(self.M @ np.asarray(dddq, dtype=float) + self.a * np.cos(q) * np.asarray(dq, dtype=float))
 
     def potential_energy(self, q: FloatArray) -> float:
         """``U_g(q) = sum_i a_i (1 - cos q_i)`` [J]."""
