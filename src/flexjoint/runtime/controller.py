@@ -29,6 +29,7 @@ from ..design.control_law import motor_command_matrix, torque_shaping_gain
 from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
+from .feedforward import ReferenceStates
 
 __all__ = ["StateFeedbackController"]
 
@@ -125,6 +126,31 @@ class StateFeedbackController:
         ff = g_d @ self._KcKT_Kc_inv.T
         u0 = (theta_d @ self.gains.K_P.T + ff) @ self._TtA.T
         return u0, theta_d
+
+    def tracking_offsets(self, states: ReferenceStates) -> tuple[FloatArray, FloatArray]:
+        """``u0`` [N m] and ``theta_d`` [rad], shape ``(N, n)`` each, of the tracking law for reference states.
+
+        Eq. 33 acting on the errors to the reference state, plus the feed-forward through the
+        torque shaping of eq. 22 (``w_d = lambda_J K theta_d'' + tau_d + D K^-1 dtau_d``, the
+        shaped motor side of eq. 23 along the reference)::
+
+            w = K_P (theta_d - theta) + K_D (dtheta_d - dtheta) + K_T K^-1 (tau_d - tau)
+                + K_S K^-1 (dtau_d - dtau) + w_d
+
+        The measured parts are the regulator's ``G``; the rest is ``u0[k] = T^T A (...)``. With a
+        constant reference (``tau_d = g(q_d)``, no velocities) this is :meth:`offsets` exactly.
+        ``states`` should be computed with the gains' controller model
+        (``reference_states(robot, t, D, model=gains.controller_model(robot.K, robot.D, robot.J))``).
+        """
+        g = self.gains
+        K_c, D_c, _ = g.controller_model(self.robot.K, self.robot.D, self.robot.J)
+        Ki = self._Kc_inv
+        w_d = g.lambda_J * states.ddtheta_d @ K_c.T + states.tau_d + states.dtau_d @ (D_c @ Ki).T
+        w = (
+            states.theta_d @ g.K_P.T + states.dtheta_d @ g.K_D.T + states.tau_d @ (g.K_T @ Ki).T
+            + states.dtau_d @ (g.K_S @ Ki).T + w_d
+        )  # fmt: skip
+        return w @ self._TtA.T, states.theta_d.copy()
 
     def motor_command(self, theta_m: FloatArray, dtheta_m: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
         """The motor torques ``u_m`` [N m], motor coordinates, shape ``(n,)``.

@@ -44,7 +44,8 @@ class ReferenceStates:
     """The states and torques that follow a reference, sampled at ``t``; all ``(N, n)`` but ``t``.
 
     Link coordinates: ``q_d`` [rad], ``dq_d`` [rad/s], ``theta_d`` [rad], ``dtheta_d`` [rad/s],
-    ``tau_d`` [N m], ``dtau_d`` [N m/s], ``F`` (``M q'' + C q' + g``) [N m], ``u_d`` [N m].
+    ``tau_d`` [N m], ``dtau_d`` [N m/s], ``ddtheta_d`` [rad/s^2], ``F`` (``M q'' + C q' + g``) [N m],
+    ``u_d`` [N m].
     Motor coordinates: ``theta_m_d`` [rad], ``dtheta_m_d`` [rad/s], ``u_m_d`` [N m].
     """
 
@@ -55,6 +56,7 @@ class ReferenceStates:
     dtheta_d: FloatArray
     tau_d: FloatArray
     dtau_d: FloatArray
+    ddtheta_d: FloatArray
     F: FloatArray
     u_d: FloatArray
     theta_m_d: FloatArray
@@ -82,7 +84,12 @@ def _along(robot: FlexibleJointRobot, q: FloatArray, dq: FloatArray, ddq: FloatA
     return F, dF
 
 
-def reference_states(robot: FlexibleJointRobot, t: object, derivatives: object) -> ReferenceStates:
+def reference_states(
+    robot: FlexibleJointRobot,
+    t: object,
+    derivatives: object,
+    model: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+) -> ReferenceStates:
     """The feed-forward of a reference (module doc).
 
     Parameters
@@ -94,6 +101,9 @@ def reference_states(robot: FlexibleJointRobot, t: object, derivatives: object) 
     derivatives
         ``q_d`` and its first three time derivatives at ``t`` (more are ignored), shape ``(>= 4, N, n)``:
         for example ``reference.derivatives(t)``.
+    model
+        ``(K, D, J)`` the feed-forward assumes (a controller's model, ``Gains.controller_model``);
+        default the robot's. The rigid body is always the robot's.
 
     Raises
     ------
@@ -113,7 +123,7 @@ def reference_states(robot: FlexibleJointRobot, t: object, derivatives: object) 
         raise ValidationError("t", "evenly spaced increasing times [s]", f"steps from {np.min(np.diff(tt)):g} s")
     q, dq, ddq, dddq = (np.ascontiguousarray(Dq[k]) for k in range(4))
     F, dF = _along(robot, q, dq, ddq, dddq)
-    K, D = robot.K, robot.D
+    K, D, J = (robot.K, robot.D, robot.J) if model is None else (np.asarray(m, dtype=float) for m in model)
     L = D @ np.linalg.inv(K)  # D K^-1 [s]
     Li = np.linalg.inv(L)
     # z = [tau, F, dF/dt] with F linear over a sample: z' = [[-Li, Li, 0], [0, 0, I], [0, 0, 0]] z
@@ -131,7 +141,7 @@ def reference_states(robot: FlexibleJointRobot, t: object, derivatives: object) 
     theta = q + tau @ K_inv.T
     dtheta = dq + dtau @ K_inv.T
     ddtheta = ddq + ddtau @ K_inv.T
-    u = ddtheta @ robot.J.T + F
+    u = ddtheta @ J.T + F
     tr = robot.transmission
     return ReferenceStates(
         t=tt,
@@ -141,6 +151,7 @@ def reference_states(robot: FlexibleJointRobot, t: object, derivatives: object) 
         dtheta_d=dtheta,
         tau_d=tau,
         dtau_d=dtau,
+        ddtheta_d=ddtheta,
         F=F,
         u_d=u,
         theta_m_d=theta @ tr.T_inv.T,

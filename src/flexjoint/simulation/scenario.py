@@ -17,6 +17,7 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
+from .reference import Reference
 
 __all__ = [
     "SCENARIOS",
@@ -57,6 +58,10 @@ class Scenario:
         ``t_start`` [s], when it first acts (the step, the start of the motion, the
         disturbance's onset: the metrics start there), and its own parameters (``amplitude``,
         ``move_time``, ``t_off``, ``torque``, ``moves``, ...).
+    reference : Reference or None
+        The smooth reference behind ``q_d`` with its derivatives up to the fourth
+        (:mod:`.reference`), which tracking with feed-forward needs; ``None`` for the
+        built-in regulator scenarios.
     """
 
     name: str
@@ -65,6 +70,40 @@ class Scenario:
     tau_ext: Signal
     q_start: FloatArray
     events: dict[str, Any] = field(default_factory=dict)
+    reference: Reference | None = None
+
+    @classmethod
+    def from_reference(
+        cls,
+        robot: FlexibleJointRobot,
+        reference: Reference,
+        *,
+        duration: float | None = None,
+        q_start: object | None = None,
+        name: str = "reference",
+    ) -> Scenario:
+        """Follow a smooth reference (:mod:`.reference`); the robot starts at rest at its first value.
+
+        ``duration`` default: to the reference's end. A ``q_start`` that is not the reference's
+        first value is refused (the robot starts at rest where the reference begins).
+        """
+        if reference.joints != robot.joints:
+            raise ValidationError(
+                "reference", f"a reference for the joints {list(robot.joints)}", str(list(reference.joints))
+            )
+        start = reference.start
+        if q_start is not None:
+            given = robot.configuration(q_start, "q_start")
+            if not np.allclose(given, start, atol=1e-9, rtol=0.0):
+                raise ValidationError(
+                    "q_start", f"the reference's first sample {np.round(start, 6).tolist()} rad",
+                    f"{np.round(given, 6).tolist()} rad",
+                )  # fmt: skip
+        robot.check_within_limits(start, "reference start")
+        total = reference.t_end if duration is None else float(duration)
+        _check_duration(total)
+        events = {"t_start": reference.t_start, "kind": reference.kind}
+        return cls(name, total, reference, _zeros(robot.n), start, events, reference)
 
     @classmethod
     def custom(

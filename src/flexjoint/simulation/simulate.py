@@ -102,6 +102,7 @@ def simulate(
     gravity_compensation: bool = True,
     seed: int = 0,
     progress: Any = None,
+    feedforward: bool = False,
 ) -> SimulationResult:
     """Simulate the robot under the sampled controller (see module doc).
 
@@ -127,6 +128,10 @@ def simulate(
         Use ``g(q_d)`` in ``theta_d`` and the feed-forward (eq. 33, 39).
     seed
         Seed of every random draw.
+    feedforward
+        Track the scenario's smooth reference (``scenario.reference``) with the feed-forward of
+        :mod:`flexjoint.runtime.feedforward` (:meth:`StateFeedbackController.tracking_offsets`);
+        without it, the regulator follows ``q_d`` as it moves.
     progress
         Optional ``progress(t_done, t_total)`` [s], called after every simulated second
         of runs longer than one second.
@@ -151,7 +156,20 @@ def simulate(
     for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
         if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
             raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
-    u0, theta_d = ctrl.offsets(q_d)
+    if feedforward:
+        if scenario.reference is None:
+            raise ValidationError(
+                "feedforward", "a scenario with a smooth reference (Scenario.from_reference, or --reference)",
+                f"the scenario {scenario.name!r} without one",
+            )  # fmt: skip
+        from ..runtime.feedforward import reference_states
+
+        states = reference_states(
+            robot, t, scenario.reference.derivatives(t), model=gains.controller_model(robot.K, robot.D, robot.J)
+        )
+        u0, theta_d = ctrl.tracking_offsets(states)
+    else:
+        u0, theta_d = ctrl.offsets(q_d)
     signals = _run(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
         sensors=sens, friction=friction and compensation != "exact",
@@ -175,6 +193,7 @@ def simulate(
         "torque_limits": bool(torque_limits),
         "torque_limit_Nm": _limits(robot, torque_limits),
         "gravity_compensation": bool(gravity_compensation),
+        "feedforward": bool(feedforward),
         "seed": int(seed),
     }
     return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
