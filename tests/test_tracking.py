@@ -86,3 +86,75 @@ def test_what_tracking_refuses(testbed: FlexibleJointRobot) -> None:
     with pytest.raises(fj.ValidationError, match=r"q_start: expected the reference's first sample \[0.1, 0.0\] rad"):
         fj.Scenario.from_reference(testbed, ref, q_start=[0.0, 0.0])
     assert fj.Scenario.from_reference(testbed, ref, q_start=[0.1, 0.0]).q_start.tolist() == [0.1, 0.0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "scenario"), [("testbed-45", "trajectory"), ("medical-7dof", "point_to_point")])
+def test_the_cli_feedforward_on_the_built_in_scenarios(name: str, scenario: str, tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Issue 14, done when 1: the same gains and noise seed, with and without --feedforward: the largest
+    per-joint RMS error falls at least 20 times, and no motor command is clipped."""
+    import json
+
+    from flexjoint.cli import main
+
+    gains = tmp_path / "g.json"
+    assert main(["design", name, "--scenario", "none", "-o", str(gains)]) == 0
+    capsys.readouterr()
+    runs = {}
+    for ff in ([], ["--feedforward"]):
+        assert main(["simulate", name, "--gains", str(gains), "--scenario", scenario, "--json", *ff]) == 0
+        runs[bool(ff)] = json.loads(capsys.readouterr().out)
+    worst = {k: max(m["rms_error_rad"] for m in v["metrics"]) for k, v in runs.items()}
+    assert worst[False] / worst[True] >= 20.0, worst
+    assert all(m["saturation_pct"] == 0.0 for m in runs[True]["motors"])
+
+
+def test_the_cli_reference_file(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A smooth multi-joint motion sampled by a planner (generated here), with and without --feedforward;
+    bad files and options are refused in one line."""
+    import json
+
+    from flexjoint.cli import main
+
+    robot = fj.load_model("testbed-45")
+    t = np.arange(0.0, 2.0, 0.002)
+    s = np.sin(np.pi * t / 2.0) ** 2
+    path = tmp_path / "plan.csv"
+    rows = [f"{a:.6f},{0.12 * b:.9f},{-0.08 * b:.9f}" for a, b in zip(t, s, strict=True)]
+    path.write_text("t,q_d_j4,q_d_j5\n" + "\n".join(rows) + "\n")
+    gains = tmp_path / "g.json"
+    budget_design(robot).gains.save(gains)  # type: ignore[union-attr]
+    runs = {}
+    for ff in ([], ["--feedforward"]):
+        assert main(["simulate", "testbed-45", "--gains", str(gains), "--reference", str(path), "--json", *ff]) == 0
+        runs[bool(ff)] = json.loads(capsys.readouterr().out)
+    worst = {k: max(m["rms_error_rad"] for m in v["metrics"]) for k, v in runs.items()}
+    assert worst[False] / worst[True] >= 20.0, worst
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,q_d_j4\n" + "\n".join(r.rsplit(",", 1)[0] for r in rows) + "\n")
+    assert main(["simulate", "testbed-45", "--gains", str(gains), "--reference", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"flexjoint: error: {bad}: expected the columns t, q_d_j4, q_d_j5, got missing q_d_j5"
+    assert main(["simulate", "testbed-45", "--gains", str(gains), "--reference", str(path), "--q-start", "0.1,0"]) == 2
+    assert "q_start: expected the reference's first sample [0.0, 0.0] rad" in capsys.readouterr().err
+    assert main(["simulate", "testbed-45", "--gains", str(gains), "--scenario", "step", "--feedforward"]) == 2
+    assert "--feedforward: expected a smooth reference" in capsys.readouterr().err
+
+
+def test_smooth_built_in_scenarios(testbed: FlexibleJointRobot) -> None:
+    """smooth=True: the same waypoints and move centres, degree-9 moves no faster in acceleration."""
+    arm = fj.load_model("medical-7dof")
+    a = fj.make_scenario("point_to_point", arm)
+    b = fj.make_scenario("point_to_point", arm, smooth=True)
+    assert b.reference is not None and a.reference is None and a.duration == b.duration
+    ends = np.array([m[1] for m in a.events["moves"]])
+    mids = np.array([0.5 * (m[0] + m[1]) for m in a.events["moves"]])
+    np.testing.assert_allclose(a.q_d(ends + 0.2), b.q_d(ends + 0.2), atol=1e-12)  # resting at the same waypoints
+    np.testing.assert_allclose(a.q_d(mids), b.q_d(mids), atol=1e-12)  # halfway at the same time
+    t = np.linspace(0.0, a.duration, 20001)
+    h = t[1] - t[0]
+    acc_a = np.max(np.abs(np.diff(a.q_d(t), 2, axis=0))) / h**2
+    acc_b = np.max(np.abs(b.reference.derivative(t, 2)))
+    assert acc_b <= acc_a * 1.001
+    tr = fj.make_scenario("trajectory", testbed, smooth=True)
+    assert tr.reference is not None and tr.events["smooth"] is True

@@ -491,11 +491,27 @@ def simulate_cmd(
     strict: Annotated[
         bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
     ] = False,
+    feedforward: Annotated[
+        bool,
+        typer.Option(
+            "--feedforward",
+            help="Track with the feed-forward of the elastic joints (a smooth reference: trajectory, "
+            "point_to_point or --reference); without it, the regulator on the same reference.",
+        ),
+    ] = False,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            "--reference",
+            help="A planner's reference CSV (columns t and q_d_<joint> for every joint) instead of --scenario.",
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
 ) -> None:
     """Simulate the closed loop as it runs on the robot and print per-joint metrics.
 
     Example: flexjoint design testbed-45 -o g.json && flexjoint simulate testbed-45 --gains g.json -o run
+    (tracking: flexjoint simulate testbed-45 --gains g.json --scenario trajectory --feedforward)
     """
     from pathlib import Path
 
@@ -508,15 +524,28 @@ def simulate_cmd(
     gains = _gains_for(robot, gains_file, strict)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     start = _parse_configuration(robot, q_start, "--q-start")
-    if start is not None:
-        kwargs["q_start"] = start
-    sc = make_scenario(scenario, robot, **kwargs)
+    if reference is not None:
+        from .simulation.reference import read_reference_csv
+        from .simulation.scenario import Scenario
+
+        sc = Scenario.from_reference(robot, read_reference_csv(reference, robot), duration=duration, q_start=start)
+    else:
+        if start is not None:
+            kwargs["q_start"] = start
+        if feedforward:
+            if scenario not in ("trajectory", "point_to_point"):
+                raise DesignError(
+                    "--feedforward", "a smooth reference: --scenario trajectory or point_to_point, or --reference",
+                    repr(scenario),
+                )  # fmt: skip
+            kwargs["smooth"] = True
+        sc = make_scenario(scenario, robot, **kwargs)
     check_simulation_options(compensation=compensation, rate_hz=rate_hz)  # before any progress line
     if not as_json:
         _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
     res = simulate(
         robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
-        sensors=Sensors.ideal() if ideal_sensors else None, seed=seed,
+        sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
         progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
     )  # fmt: skip
     rows = metrics(res)

@@ -11,8 +11,9 @@ continuous up to its fourth derivative. Two kinds:
   ends: the pieces and the rests between them join with continuous derivatives up to
   the fourth (the quintic of the built-in scenarios is only continuous up to the second).
 * **Samples** (:func:`from_samples`, :func:`read_reference_csv`): a reference sampled by
-  a user's planner, interpolated by a spline of degree 5 (continuous up to the fourth
-  derivative) through every sample, with its derivatives from the spline.
+  a user's planner, fitted by a spline of degree 5 (continuous up to the fourth
+  derivative) with knots every 20 ms (through every sample when they are sparser), with
+  its derivatives from the spline.
 
 Every reference is checked against the joint limits at its samples (moves: at their
 waypoints; a move of this polynomial is monotone between them).
@@ -25,13 +26,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import BSpline, make_interp_spline
+from scipy.interpolate import BSpline, make_interp_spline, make_lsq_spline
 
 from .._checks import FloatArray, as_vector
 from ..errors import DataError, ValidationError
 from ..model.robot import FlexibleJointRobot
 
 __all__ = [
+    "KNOT_SPACING",
     "MAX_ORDER",
     "Reference",
     "from_samples",
@@ -154,12 +156,26 @@ def through_waypoints(
     return Reference(robot.joints, float(t_start), t_end, "moves", evaluate)
 
 
+#: Knot spacing [s] of the least-squares spline through a sampled reference (:func:`from_samples`).
+KNOT_SPACING = 0.02
+
+
 def from_samples(
-    robot: FlexibleJointRobot, t: object, q: object, *, source: str = "reference", resolve_tol: float = 0.1
+    robot: FlexibleJointRobot,
+    t: object,
+    q: object,
+    *,
+    source: str = "reference",
+    resolve_tol: float = 0.1,
+    knot_spacing: float = KNOT_SPACING,
 ) -> Reference:
     """A reference through samples ``q`` [rad], shape ``(N, n)``, at times ``t`` [s], shape ``(N,)``.
 
-    A spline of degree 5 (continuous up to the fourth derivative) through every sample.
+    A spline of degree 5 (continuous up to the fourth derivative): through every sample when they are
+    at least ``knot_spacing`` [s] apart, else fitted by least squares with knots every ``knot_spacing``
+    (default 20 ms). The fourth derivative multiplies a sample's error by ``1/h^4`` (a planner's
+    rounding to 1e-9 rad at 500 Hz gives about 60 rad/s^4): the knots keep the motion, up to about
+    ``1 / (2 knot_spacing)`` Hz, and drop that noise.
 
     Raises
     ------
@@ -201,8 +217,7 @@ def from_samples(
     except ValidationError as exc:
         row = exc.name.removeprefix("row[").removesuffix("]")
         raise DataError(f"{source}: row {int(row) + 1}", exc.expected, exc.got) from None
-    spline: BSpline = make_interp_spline(tt, Q, k=5)
-    half: BSpline = make_interp_spline(tt[::2], Q[::2], k=5)
+    spline, half = _fit(tt, Q, knot_spacing)
     lo_t, hi_t = tt[0] + 0.1 * (tt[-1] - tt[0]), tt[-1] - 0.1 * (tt[-1] - tt[0])
     probe = tt[(tt >= lo_t) & (tt <= hi_t)]
     d4, d4_half = spline(probe, 4), half(probe, 4)
@@ -213,7 +228,8 @@ def from_samples(
             raise DataError(
                 source, f"a sample rate that resolves the fourth derivative (it changes by at most "
                 f"{100 * resolve_tol:.0f} % when every other sample is dropped)",
-                f"{1.0 / step:.4g} Hz, which changes it by {100 * change:.0f} %",
+                f"{1.0 / step:.4g} Hz, which changes it by {100 * change:.0f} % (too coarse a rate, or samples "
+                "written with too few digits)",
             )  # fmt: skip
     t0, t1 = float(tt[0]), float(tt[-1])
     first, last = Q[0].copy(), Q[-1].copy()
@@ -229,6 +245,21 @@ def from_samples(
         return out
 
     return Reference(robot.joints, t0, t1, f"samples of {source}", evaluate)
+
+
+def _fit(t: FloatArray, Q: FloatArray, spacing: float) -> tuple[BSpline, BSpline]:
+    """The degree-5 spline through (or, with knots every ``spacing`` [s], by least squares near) the
+    samples, and the same fit to every other sample (for the resolution check)."""
+    step = float(np.median(np.diff(t)))
+    every = max(1, round(spacing / step))
+    if every == 1:
+        return make_interp_spline(t, Q, k=5), make_interp_spline(t[::2], Q[::2], k=5)
+    k = 5
+    knots = np.concatenate([[t[0]] * (k + 1), t[every:-every:every], [t[-1]] * (k + 1)])
+    half = np.arange(0, t.size, 2)
+    if half[-1] != t.size - 1:
+        half = np.append(half, t.size - 1)
+    return make_lsq_spline(t, Q, knots, k=k), make_lsq_spline(t[half], Q[half], knots, k=k)
 
 
 def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: float) -> Reference:

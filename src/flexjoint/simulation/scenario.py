@@ -17,7 +17,7 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
-from .reference import Reference
+from .reference import Reference, rest_to_rest, through_waypoints
 
 __all__ = [
     "SCENARIOS",
@@ -94,10 +94,10 @@ class Scenario:
         start = reference.start
         if q_start is not None:
             given = robot.configuration(q_start, "q_start")
-            if not np.allclose(given, start, atol=1e-9, rtol=0.0):
+            if not np.allclose(given, start, atol=1e-6, rtol=0.0):
                 raise ValidationError(
-                    "q_start", f"the reference's first sample {np.round(start, 6).tolist()} rad",
-                    f"{np.round(given, 6).tolist()} rad",
+                    "q_start", f"the reference's first sample {(np.round(start, 6) + 0.0).tolist()} rad",
+                    f"{(np.round(given, 6) + 0.0).tolist()} rad",
                 )  # fmt: skip
         robot.check_within_limits(start, "reference start")
         total = reference.t_end if duration is None else float(duration)
@@ -126,6 +126,11 @@ class Scenario:
             raise ValidationError("q_d", f"a function of t (N,) returning shape (N, {robot.n})", f"shape {q0.shape}")
         start = q0[0] if q_start is None else as_vector(q_start, "q_start", robot.n)
         return cls(name, float(duration), q_d, tau_ext or _zeros(robot.n), start, {})
+
+
+#: Length of a smooth (degree-9) move relative to the quintic one with the same peak acceleration:
+#: ``sqrt(9.372 / 5.774)``, the ratio of the two polynomials' largest second derivatives.
+SMOOTH_STRETCH = float(np.sqrt(9.371976 / 5.773503))
 
 
 def _check_duration(duration: float) -> None:
@@ -177,8 +182,13 @@ def trajectory(
     move_time: float = 0.4,
     duration: float = 1.0,
     q_start: object | None = None,
+    smooth: bool = False,
 ) -> Scenario:
-    """Point-to-point motion by ``amplitude`` [rad] in ``move_time`` [s], quintic (rest to rest)."""
+    """Point-to-point motion by ``amplitude`` [rad] in ``move_time`` [s], quintic (rest to rest).
+
+    ``smooth``: the degree-9 move of :mod:`.reference` instead, continuous up to the fourth
+    derivative, with its :class:`~.reference.Reference` attached (for tracking with feed-forward).
+    """
     _check_duration(duration)
     if not move_time > 0.0:
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
@@ -192,6 +202,9 @@ def trajectory(
         return q0[None, :] + blend[:, None] * amp[None, :]
 
     events = {"t_start": t_start, "amplitude": amp, "move_time": move_time}
+    if smooth:
+        ref = rest_to_rest(robot, q0, q0 + amp, t_start=t_start, move_time=move_time)
+        return Scenario("trajectory", float(duration), ref, _zeros(robot.n), q0, {**events, "smooth": True}, ref)
     return Scenario("trajectory", float(duration), q_d, _zeros(robot.n), q0, events)
 
 
@@ -249,6 +262,7 @@ def point_to_point(
     dwell: float = 0.5,
     q_start: object | None = None,
     duration: float | None = None,
+    smooth: bool = False,
 ) -> Scenario:
     """Rest-to-rest motions of all joints through a sequence of waypoints [rad].
 
@@ -261,7 +275,10 @@ def point_to_point(
     limits are refused. ``duration`` default: the motions and their dwells.
 
     ``events["moves"]`` lists each motion's ``[start, end]`` times [s], for the
-    per-move metrics.
+    per-move metrics. ``smooth``: degree-9 moves (:mod:`.reference`, continuous up to the
+    fourth derivative) with their :class:`~.reference.Reference` attached, for tracking with
+    feed-forward; each is :data:`SMOOTH_STRETCH` times longer (taken from the rests, centred
+    where the quintic move is), so that its peak acceleration is the quintic's.
     """
     if not (np.isfinite(move_time) and move_time > 0.0):
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
@@ -288,6 +305,14 @@ def point_to_point(
         return W[seg] + blend[:, None] * (W[seg + 1] - W[seg])
 
     events = {"t_start": dwell, "moves": moves, "waypoints": W, "move_time": move_time, "dwell": dwell}
+    if smooth:
+        # the degree-9 move peaks at 9.37 A / T^2, the quintic at 5.77 A / T^2: stretched by their square root
+        # (into the rests, each move centred where the quintic's is) the smooth moves ask no more acceleration
+        stretched = min(move_time * SMOOTH_STRETCH, move_time + dwell)
+        rest = dwell - (stretched - move_time)
+        ref = through_waypoints(robot, W, move_time=stretched, dwell=rest, t_start=0.5 * (stretched - move_time))
+        events = {**events, "smooth": True, "smooth_move_time": stretched}
+        return Scenario("point_to_point", total, ref, _zeros(robot.n), W[0].copy(), events, ref)
     return Scenario("point_to_point", total, q_d, _zeros(robot.n), W[0].copy(), events)
 
 
