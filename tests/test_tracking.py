@@ -158,3 +158,22 @@ def test_smooth_built_in_scenarios(testbed: FlexibleJointRobot) -> None:
     assert acc_b <= acc_a * 1.001
     tr = fj.make_scenario("trajectory", testbed, smooth=True)
     assert tr.reference is not None and tr.events["smooth"] is True
+
+
+def test_compare_with_and_without_the_feedforward(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from flexjoint.cli import main
+
+    robot = fj.load_model("testbed-45")
+    cmp = fj.compare(robot, certified=False, feedforward=True)
+    assert set(cmp.results) == {"SISO", "MIMO", "SISO+ff", "MIMO+ff"} and cmp.settings["feedforward"] is True
+    assert cmp.settings["scenario"]["smooth"] is True
+    for label in ("SISO", "MIMO"):  # the same gains, the same reference: the feed-forward only
+        assert cmp.gains[label + "+ff"] is cmp.gains[label]
+        np.testing.assert_array_equal(cmp.results[label].q_d, cmp.results[label + "+ff"].q_d)
+        assert cmp.largest_rms_error(label + "+ff") < cmp.largest_rms_error(label) / 3.0
+    report = cmp.write_report(tmp_path / "r").read_text()
+    assert "## Tracking with and without the feed-forward" in report and "| MIMO |" in report
+    with pytest.raises(fj.ValidationError, match=r"feedforward: expected a smooth reference"):
+        fj.compare(robot, scenario="step", feedforward=True, certified=False)
+    assert main(["compare", "testbed-45", "--no-certified", "--feedforward", "-o", str(tmp_path / "c")]) == 0
+    assert "tracking, largest RMS position error [rad]: regulator -> with feed-forward" in capsys.readouterr().out

@@ -617,13 +617,25 @@ def compare_cmd(
         ),
     ] = DEFAULT_COMMAND_BUDGET,
     q_start: QStartOption = None,
+    feedforward: Annotated[
+        bool,
+        typer.Option(
+            "--feedforward",
+            help="Also run every controller with the feed-forward on the same smooth reference, side by side.",
+        ),
+    ] = False,
+    reference: Annotated[
+        str | None,
+        typer.Option("--reference", help="A planner's reference CSV (t, q_d_<joint>) instead of --scenario."),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
 
     Example: flexjoint compare testbed-45 -o report   (or: flexjoint compare medical-7dof --spec natural)
     """
-    from .reports.compare import compare
+    from .reports.compare import FF_SUFFIX, compare
+    from .simulation.reference import read_reference_csv
 
     robot = load_model(model)
     if not (0.0 <= command_budget < 1.0):
@@ -633,6 +645,7 @@ def compare_cmd(
         robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping,
         duration=duration, compensation=compensation, seed=seed, certified=not no_certified,
         command_budget=command_budget or None, q_start=_parse_configuration(robot, q_start, "--q-start"),
+        feedforward=feedforward, reference=None if reference is None else read_reference_csv(reference, robot),
         progress=None if as_json else _progress,
     )  # fmt: skip
     if not as_json:
@@ -653,6 +666,11 @@ def compare_cmd(
     typer.echo(cmp.table())
     typer.echo("")
     typer.echo(cmp.motor_table())
+    if feedforward:
+        typer.echo("\ntracking, largest RMS position error [rad]: regulator -> with feed-forward")
+        for label in [k for k in cmp.results if not k.endswith(FF_SUFFIX)]:
+            a, b = cmp.largest_rms_error(label), cmp.largest_rms_error(label + FF_SUFFIX)
+            typer.echo(f"  {label}: {a:.4g} -> {b:.4g} ({a / b:.3g} times lower)")
     typer.echo("\nthe paper's claims (MIMO against SISO):")
     for claim in cmp.claims:
         typer.echo(f"  {claim.sentence()}")

@@ -49,7 +49,7 @@ from ..design.torque_shaping import default_lambda_J
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
-from ..simulation.scenario import make_scenario, reference_scenario
+from ..simulation.scenario import Scenario, make_scenario, reference_scenario
 from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
@@ -107,6 +107,10 @@ class Comparison:
                 f"at {sp['factor']:.3g} x its own natural frequency"
             )
         return f"every mode and joint at {sp['bandwidth_hz']:.4g} Hz"
+
+    def largest_rms_error(self, label: str) -> float:
+        """The largest per-joint RMS position error [rad] of one controller's run."""
+        return float(max(r["rms_error_rad"] for r in self.metrics[label] if r["rms_error_rad"] is not None))
 
     def rows(self) -> list[dict[str, Any]]:
         """Flat table: one row per controller and joint."""
@@ -193,6 +197,16 @@ class Comparison:
             )
         lines += ["", "## Metrics", "", "```", self.table(), "```", ""]
         lines += ["## Motor commands", "", "```", self.motor_table(), "```", ""]
+        if st.get("feedforward"):
+            lines += ["## Tracking with and without the feed-forward", ""]
+            lines += [
+                "| controller | largest RMS error, regulator [rad] | with feed-forward [rad] | ratio |",
+                "|---|---|---|---|",
+            ]
+            for label in [k for k in self.results if not k.endswith(FF_SUFFIX)]:
+                a_, b_ = self.largest_rms_error(label), self.largest_rms_error(label + FF_SUFFIX)
+                lines.append(f"| {label} | {a_:.4g} | {b_:.4g} | {a_ / b_:.3g} |")
+            lines.append("")
         lines += ["## The paper's claims (MIMO against SISO, Figs. 5-6)", ""]
         lines += [f"- {c.sentence()}" for c in self.claims] or ["- no coupled pair: nothing to check"]
         lines += [""]
@@ -232,6 +246,9 @@ def same_controller(a: Gains, b: Gains, rtol: float = 1e-9) -> bool:
     mats = ("K_P", "K_D", "K_T", "K_S", "K_c", "D_c", "J_c")
     return abs(a.lambda_J - b.lambda_J) <= rtol * a.lambda_J and all(close(getattr(a, m), getattr(b, m)) for m in mats)
 
+
+#: Suffix of a controller's label when it tracks with the feed-forward.
+FF_SUFFIX = "+ff"
 
 #: Label of the certified MIMO design in a comparison.
 CERTIFIED_LABEL = "MIMO-certified"
@@ -313,6 +330,8 @@ def compare(
     certified: bool = True,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     q_start: object | None = None,
+    feedforward: bool = False,
+    reference: Any = None,
     progress: Any = None,
 ) -> Comparison:
     """Design, certify and simulate SISO and MIMO to one specification (module doc).
@@ -352,6 +371,11 @@ def compare(
         as it is (still slowed where the sampled loop would be unstable).
     q_start
         Start position [rad] of the scenario (default the robot's operating point: ``home``, else zeros).
+    feedforward
+        Also run every controller tracking with the feed-forward (labels ``"<label>+ff"``) on the same
+        smooth reference: the built-in trajectory or point_to_point made smooth, or ``reference``.
+    reference
+        A :class:`~flexjoint.simulation.reference.Reference` to follow instead of ``scenario``.
     progress
         Optional callable taking a message, called at each stage.
     """
@@ -367,7 +391,18 @@ def compare(
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     if q_start is not None:
         kwargs["q_start"] = robot.configuration(q_start, "q_start")
-    sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
+    if reference is not None:
+        sc = Scenario.from_reference(robot, reference, duration=duration, q_start=q_start)
+    else:
+        name = reference_scenario(robot) if scenario is None else scenario
+        if feedforward:
+            if name not in ("trajectory", "point_to_point"):
+                raise ValidationError(
+                    "feedforward", "a smooth reference: the trajectory or point_to_point scenario, or a reference",
+                    repr(name),
+                )  # fmt: skip
+            kwargs["smooth"] = True
+        sc = make_scenario(name, robot, **kwargs)
     settings: dict[str, Any] = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
         "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
@@ -427,6 +462,15 @@ def compare(
         results[label] = simulate(
             robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
         )
+    if feedforward:
+        for label in [label for label, _ in designs]:
+            say(f"simulating {label} with feed-forward")
+            gains[label + FF_SUFFIX], certs[label + FF_SUFFIX] = gains[label], certs[label]
+            results[label + FF_SUFFIX] = simulate(
+                robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed,
+                feedforward=True,
+            )  # fmt: skip
+    settings["feedforward"] = bool(feedforward)
     settings["command_budget"] = budget
     settings["budget_changes"] = changes
     notes: list[str] = []
