@@ -177,3 +177,37 @@ def test_compare_with_and_without_the_feedforward(tmp_path, capsys) -> None:  # 
         fj.compare(robot, scenario="step", feedforward=True, certified=False)
     assert main(["compare", "testbed-45", "--no-certified", "--feedforward", "-o", str(tmp_path / "c")]) == 0
     assert "tracking, largest RMS position error [rad]: regulator -> with feed-forward" in capsys.readouterr().out
+
+
+def test_what_flexjoint_says_about_tracking(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """certify --reference: the frozen-time check along the reference and the statement that tracking is not
+    proved (the proof covers regulation); a gravity-free constant-inertia plant has linear error dynamics."""
+    import json
+
+    from flexjoint.cli import main
+    from flexjoint.model import ConstantInertia
+    from flexjoint.stability.tracking import along_reference
+
+    robot = fj.load_model("testbed-45")
+    gains = fj.design_mimo(robot)
+    ref = through_waypoints(robot, [[0.0, 0.0], [0.3, -0.2]], move_time=1.0)
+    a = along_reference(robot, gains, ref(np.linspace(0, ref.t_end, 100)))
+    assert a.stable_at_every_sample and not a.linear_error_dynamics and 0.0 < a.least_damping <= 1.0
+    assert any("tracking is not proved" in line for line in a.sentences())
+    flat = dataclasses.replace(robot, rigid_body=ConstantInertia(robot.rigid_body.mass_matrix(np.zeros(2))))
+    b = along_reference(flat, gains, ref(np.linspace(0, ref.t_end, 10)))
+    assert b.linear_error_dynamics and b.to_dict()["proved"] is True
+    t = np.arange(0.0, 2.0, 0.002)
+    csv = tmp_path / "plan.csv"
+    csv.write_text("t,q_d_j4,q_d_j5\n" + "\n".join(f"{x:.6f},{0.1 * np.sin(x) ** 2:.12f},0" for x in t) + "\n")
+    path = tmp_path / "g.json"
+    gains.save(path)
+    assert main(["certify", "testbed-45", "--gains", str(path), "--reference", str(csv), "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "along the reference (" in out and "tracking is not proved" in out
+    assert (
+        main(["certify", "testbed-45", "--gains", str(path), "--reference", str(csv), "--scenario", "none", "--json"])
+        == 0
+    )
+    data = json.loads(capsys.readouterr().out)["along_reference"]
+    assert data["stable_at_every_sample"] is True and data["proved"] is False

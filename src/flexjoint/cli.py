@@ -11,6 +11,7 @@ import sys
 from dataclasses import dataclass
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from ._json import jsonable
@@ -333,6 +334,14 @@ def certify_cmd(
             "default trajectory for one joint group, point_to_point otherwise.",
         ),
     ] = None,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            "--reference",
+            help="A reference CSV (t, q_d_<joint>): also check the loop linearised along it (tracking is not "
+            "covered by the proof; the output says what the check does and does not show).",
+        ),
+    ] = None,
     q_d: Annotated[
         str | None,
         typer.Option(
@@ -355,13 +364,26 @@ def certify_cmd(
     gains = _gains_for(robot, gains_file, strict)
     if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
         raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
+    along = None
+    if reference is not None:
+        from .simulation.reference import read_reference_csv
+        from .stability.tracking import along_reference
+
+        ref = read_reference_csv(reference, robot)
+        along = along_reference(robot, gains, ref(np.linspace(ref.t_start, ref.t_end, 200)))
     cert = certify(robot, gains, alpha=alpha, q_d=_parse_configuration(robot, q_d, "--q-d"))
     facts = _actuator_facts(robot, gains, cert.q_d, scenario)
     if as_json:
-        _print_json({**cert.to_dict(), **facts.to_dict()})
+        _print_json(
+            {**cert.to_dict(), **facts.to_dict(), "along_reference": None if along is None else along.to_dict()}
+        )
     else:
         typer.echo(certificate_text(robot, cert))
         facts.echo([], DEFAULT_COMMAND_BUDGET, gains)
+        if along is not None:
+            typer.echo("")
+            for line in along.sentences():
+                typer.echo(line)
     if strict and not cert.certified:
         raise typer.Exit(3)
 
