@@ -130,6 +130,7 @@ def test_the_cli_reference_file(tmp_path, capsys) -> None:  # type: ignore[no-un
         runs[bool(ff)] = json.loads(capsys.readouterr().out)
     worst = {k: max(m["rms_error_rad"] for m in v["metrics"]) for k, v in runs.items()}
     assert worst[False] / worst[True] >= 20.0, worst
+    assert all(m["saturation_pct"] == 0.0 for m in runs[True]["motors"])
     bad = tmp_path / "bad.csv"
     bad.write_text("t,q_d_j4\n" + "\n".join(r.rsplit(",", 1)[0] for r in rows) + "\n")
     assert main(["simulate", "testbed-45", "--gains", str(gains), "--reference", str(bad)]) == 2
@@ -211,3 +212,17 @@ def test_what_flexjoint_says_about_tracking(tmp_path, capsys) -> None:  # type: 
     )
     data = json.loads(capsys.readouterr().out)["along_reference"]
     assert data["stable_at_every_sample"] is True and data["proved"] is False
+
+
+def test_the_tracking_mode_step_by_step(testbed: FlexibleJointRobot) -> None:
+    """set_reference_state per period gives the rows of tracking_offsets (what the simulator precomputes)."""
+    gains = fj.design_mimo(testbed)
+    ctrl = StateFeedbackController(testbed, gains)
+    ref = through_waypoints(testbed, [[0.0, 0.0], [0.1, -0.1]], move_time=0.3, dwell=0.05)
+    t = np.arange(0.0, ref.t_end, 1 / 3000)
+    S = reference_states(testbed, t, ref.derivatives(t))
+    u0, theta = ctrl.tracking_offsets(S)
+    for k in (0, len(t) // 3, len(t) // 2, len(t) - 1):
+        ctrl.set_reference_state(S.q_d[k], S.theta_d[k], S.dtheta_d[k], S.ddtheta_d[k], S.tau_d[k], S.dtau_d[k])
+        np.testing.assert_allclose(ctrl.u0, u0[k], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ctrl.theta_d, theta[k], rtol=1e-12, atol=1e-14)

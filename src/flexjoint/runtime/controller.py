@@ -127,6 +127,29 @@ class StateFeedbackController:
         u0 = (theta_d @ self.gains.K_P.T + ff) @ self._TtA.T
         return u0, theta_d
 
+    def set_reference_state(
+        self,
+        q_d: object,
+        theta_d: object,
+        dtheta_d: object,
+        ddtheta_d: object,
+        tau_d: object,
+        dtau_d: object,
+    ) -> None:
+        """Tracking mode, one control period: set ``u0`` (and ``theta_d``) for the reference state of this
+        period (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s]); row ``k`` of
+        :meth:`tracking_offsets` is what this computes for row ``k`` of its states."""
+        n = self.n
+        rows = [as_vector(v, name, n) for v, name in ((q_d, "q_d"), (theta_d, "theta_d"), (dtheta_d, "dtheta_d"),
+                (ddtheta_d, "ddtheta_d"), (tau_d, "tau_d"), (dtau_d, "dtau_d"))]  # fmt: skip
+        one = ReferenceStates(
+            t=np.zeros(1), q_d=rows[0][None], dq_d=np.zeros((1, n)), theta_d=rows[1][None], dtheta_d=rows[2][None],
+            tau_d=rows[4][None], dtau_d=rows[5][None], ddtheta_d=rows[3][None], F=np.zeros((1, n)),
+            u_d=np.zeros((1, n)), theta_m_d=np.zeros((1, n)), dtheta_m_d=np.zeros((1, n)), u_m_d=np.zeros((1, n)),
+        )  # fmt: skip
+        u0, theta = self.tracking_offsets(one)
+        self.q_d, self.theta_d, self.u0 = rows[0].copy(), theta[0], u0[0]
+
     def tracking_offsets(self, states: ReferenceStates) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad], shape ``(N, n)`` each, of the tracking law for reference states.
 
