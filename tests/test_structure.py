@@ -5,7 +5,7 @@ inside a function counts as much as one at the top; imports under
 ``if TYPE_CHECKING:`` are for the type checker only and do not count.
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
-``_checks``, ``_json``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
+``_checks``, ``_json``, ``_csv``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
 ``simulation``, ``identification``, ``reports``, ``cli``, and the package's own
 ``__init__`` that exports the public API.
 """
@@ -25,6 +25,7 @@ LAYERS: dict[str, int] = {
     "errors": 0,
     "_checks": 0,
     "_json": 0,
+    "_csv": 0,
     "_version": 0,
     "model": 1,
     "design": 2,

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import FloatArray
+from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
@@ -140,24 +141,7 @@ def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     DataError
         Naming the file and the column or row at fault.
     """
-    p = Path(path)
-    src = str(p)
-    if not p.is_file():
-        raise DataError(src, "a measurement CSV file", "no such file")
-    with p.open(encoding="utf-8") as fh:
-        header = [h.strip() for h in fh.readline().strip().split(",")]
-    need = columns_for(robot.n)
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise DataError(src, f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
-    try:
-        table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2, filling_values=np.nan)
-    except ValueError as exc:
-        # numpy's message spans lines ("... !\n    Line #7 (got 10 columns instead of 9)"): keep it on one
-        raise DataError(src, "rows of numbers, one per sample", " ".join(str(exc).split())) from None
-    if table.ndim != 2 or table.shape[1] != len(header):
-        raise DataError(src, f"{len(header)} values per row", f"shape {table.shape}")
-    col = {h: i for i, h in enumerate(header)}
+    src, table, col = read_columns(path, columns_for(robot.n), "a measurement CSV file")
 
     def block(prefix: str) -> FloatArray:
         return table[:, [col[f"{prefix}_{k}"] for k in range(1, robot.n + 1)]]

@@ -29,6 +29,7 @@ import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline, make_lsq_spline
 
 from .._checks import FloatArray, as_vector
+from .._csv import read_columns
 from ..errors import DataError, ValidationError
 from ..model.robot import FlexibleJointRobot
 
@@ -271,23 +272,8 @@ def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: fl
     DataError
         Naming the file and the column or row at fault (:func:`from_samples`), or the missing columns.
     """
-    p = Path(path)
-    src = str(p)
-    if not p.is_file():
-        raise DataError(src, "a reference CSV file", "no such file")
-    with p.open(encoding="utf-8") as fh:
-        header = [h.strip() for h in fh.readline().strip().split(",")]
     need = ["t", *(f"q_d_{j}" for j in robot.joints)]
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise DataError(src, f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
-    try:
-        table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2, filling_values=np.nan)
-    except ValueError as exc:
-        raise DataError(src, "rows of numbers, one per sample", " ".join(str(exc).split())) from None
-    if table.ndim != 2 or table.shape[1] != len(header):
-        raise DataError(src, f"{len(header)} values per row", f"shape {table.shape}")
-    col = {h: i for i, h in enumerate(header)}
+    src, table, col = read_columns(path, need, "a reference CSV file")
     t = table[:, col["t"]]
     Q = table[:, [col[f"q_d_{j}"] for j in robot.joints]]
     return from_samples(robot, t, Q, source=src, **kwargs)
