@@ -285,7 +285,10 @@ def test_reordering_or_relabelling_joints_gives_the_same_controller(spec, data) 
         assert ga.lambda_J == pytest.approx(gb.lambda_J, rel=1e-12)
         for name in GAIN_NAMES:
             A, B, R = (getattr(g, name) for g in (ga, gb, gr))
-            np.testing.assert_allclose(B, A[sel], rtol=0, atol=1e-9 * np.abs(A).max())
+            # LQR solves a Riccati equation: its gains agree across joint orders to ~1e-9 relative, not exactly
+            # (measured 2.6e-9 on a stiff 1e5 N m/rad example)
+            tol = 1e-8 if "lqr" in kwargs else 1e-9
+            np.testing.assert_allclose(B, A[sel], rtol=0, atol=tol * np.abs(A).max())
             np.testing.assert_array_equal(R, A)  # new names, same order: bit for bit
         for ma, mb in zip(ga.modes, gb.modes, strict=True):
             assert mb.M_Q == pytest.approx(ma.M_Q, rel=1e-9)
