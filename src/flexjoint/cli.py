@@ -539,7 +539,7 @@ def simulate_cmd(
 
     from .model.sensors import Sensors
     from .reports.metrics import metrics, motor_metrics
-    from .simulation.scenario import make_scenario
+    from .simulation.scenario import make_scenario, smooth_scenario
     from .simulation.simulate import check_simulation_options, simulate
 
     robot = load_model(model)
@@ -554,14 +554,11 @@ def simulate_cmd(
     else:
         if start is not None:
             kwargs["q_start"] = start
-        if feedforward:
-            if scenario not in ("trajectory", "point_to_point"):
-                raise DesignError(
-                    "--feedforward", "a smooth reference: --scenario trajectory or point_to_point, or --reference",
-                    repr(scenario),
-                )  # fmt: skip
-            kwargs["smooth"] = True
-        sc = make_scenario(scenario, robot, **kwargs)
+        sc = (
+            smooth_scenario(scenario, robot, "--feedforward", **kwargs)
+            if feedforward
+            else make_scenario(scenario, robot, **kwargs)
+        )
     check_simulation_options(compensation=compensation, rate_hz=rate_hz)  # before any progress line
     if not as_json:
         _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")

@@ -49,7 +49,7 @@ from ..design.torque_shaping import default_lambda_J
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
-from ..simulation.scenario import Scenario, make_scenario, reference_scenario
+from ..simulation.scenario import Scenario, make_scenario, reference_scenario, smooth_scenario
 from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
@@ -395,14 +395,7 @@ def compare(
         sc = Scenario.from_reference(robot, reference, duration=duration, q_start=q_start)
     else:
         name = reference_scenario(robot) if scenario is None else scenario
-        if feedforward:
-            if name not in ("trajectory", "point_to_point"):
-                raise ValidationError(
-                    "feedforward", "a smooth reference: the trajectory or point_to_point scenario, or a reference",
-                    repr(name),
-                )  # fmt: skip
-            kwargs["smooth"] = True
-        sc = make_scenario(name, robot, **kwargs)
+        sc = smooth_scenario(name, robot, **kwargs) if feedforward else make_scenario(name, robot, **kwargs)
     settings: dict[str, Any] = {
         "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
         "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),

@@ -26,6 +26,7 @@ __all__ = [
     "make_scenario",
     "point_to_point",
     "reference_scenario",
+    "smooth_scenario",
     "step",
     "trajectory",
 ]
@@ -328,6 +329,18 @@ def reference_scenario(robot: FlexibleJointRobot) -> str:
     """The scenario a design is judged on by default: ``trajectory`` (the paper's experiment) for
     a robot of one joint group, ``point_to_point`` (every joint moves) for a whole robot."""
     return "trajectory" if len(robot.groups) == 1 else "point_to_point"
+
+
+#: The built-in scenarios that can be made smooth for tracking with feed-forward (``smooth=True``).
+SMOOTH_SCENARIOS = ("trajectory", "point_to_point")
+
+
+def smooth_scenario(name: str, robot: FlexibleJointRobot, option: str = "feedforward", **kwargs: Any) -> Scenario:
+    """A built-in scenario made smooth (``smooth=True``); any other is refused, naming ``option``."""
+    if name not in SMOOTH_SCENARIOS:
+        expected = f"a smooth reference: the {' or '.join(SMOOTH_SCENARIOS)} scenario, or a reference"
+        raise ValidationError(option, expected, repr(name))
+    return make_scenario(name, robot, smooth=True, **kwargs)
 
 
 def make_scenario(name: str, robot: FlexibleJointRobot, **kwargs: Any) -> Scenario:
