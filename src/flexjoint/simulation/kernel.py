@@ -60,9 +60,13 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import cfunc, njit, types
+from numba.core.types.function_type import WrapperAddressProtocol
+from numba.experimental import function_type as _function_type  # registers typeof for WrapperAddressProtocol
 
-__all__ = ["RECORDS", "KernelData", "fast_entry", "pack", "records", "run", "unpack"]
+__all__ = ["CONTROLLER_SIGNATURE", "RECORDS", "KernelData", "controller_function", "fast_entry", "pack", "records",
+           "run", "unpack"]  # fmt: skip
+_ = _function_type
 
 # ---------------------------------------------------------------- the layout of P
 # matrix blocks: the first column of each, in units of n (gain is 4 wide, joint_torque_model 2)
@@ -113,8 +117,9 @@ VECTORS: dict[str, int] = {
     CF_IDEAL_DERIVATIVES,
     CF_OBSERVER_BANDWIDTH,
     CF_RIGID_BODY_PER_PERIOD,
-) = range(9)
-CF_END = 9
+    CF_EXTERNAL_CONTROLLER,
+) = range(10)
+CF_END = 10
 SETTINGS: dict[str, int] = {
     "dt": CF_DT,
     "substeps": CF_SUBSTEPS,
@@ -125,6 +130,7 @@ SETTINGS: dict[str, int] = {
     "ideal_derivatives": CF_IDEAL_DERIVATIVES,
     "observer_bandwidth": CF_OBSERVER_BANDWIDTH,
     "rigid_body_per_period": CF_RIGID_BODY_PER_PERIOD,
+    "external_controller": CF_EXTERNAL_CONTROLLER,
 }
 # ---------------------------------------------------------------- the series IN, the records REC
 IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE = range(3)
@@ -167,6 +173,38 @@ _W_ROWS = 12
 _S_PREV_TH, _S_PREV_TAU, _S_VEL, _S_DTAU, _S_R, _S_INTEG, _S_P0 = range(7)
 _S_ROWS = 7
 _B_ROWS = 10
+
+
+# ---------------------------------------------------------------- an external (compiled C) controller
+#: ``int period(void *memory, int64_t k, const double *y, double *out)``: one control period of an
+#: external controller, called by the loop with the period ``k``, the view ``y`` (``4n``) and ``out``
+#: (``2n``: the motor command ``u_m``, then the friction estimate ``-r``); pointers as integers.
+CONTROLLER_SIGNATURE = types.int32(types.uintp, types.int64, types.uintp, types.uintp)
+
+
+@cfunc(CONTROLLER_SIGNATURE, cache=True)
+def _no_controller(memory: int, k: int, y: int, out: int) -> int:  # pragma: no cover - compiled
+    """The placeholder of a run with the loop's own controller (never called then)."""
+    return 0
+
+
+class _Address(WrapperAddressProtocol):
+    """A C function of :data:`CONTROLLER_SIGNATURE` at a given address, as numba calls it."""
+
+    def __init__(self, address: int) -> None:
+        self._address = address
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self) -> Any:
+        return CONTROLLER_SIGNATURE
+
+
+def controller_function(address: int | None = None) -> Any:
+    """The external controller at ``address`` (a C function of :data:`CONTROLLER_SIGNATURE`), or the
+    placeholder of a run with the loop's own controller when ``None``."""
+    return _no_controller if address is None else _Address(int(address))
 
 
 @njit(cache=True, inline="always")
@@ -264,7 +302,8 @@ def _derivative(
 
 
 class KernelData(NamedTuple):
-    """Everything :func:`run_loop` reads and writes besides the state (module doc), from :func:`pack`."""
+    """Everything :func:`run_loop` reads and writes besides the state (module doc), from :func:`pack`;
+    the last two are the external controller (:func:`controller_function`) and its memory address."""
 
     P: np.ndarray
     CF: np.ndarray
@@ -273,6 +312,8 @@ class KernelData(NamedTuple):
     S: np.ndarray
     B: np.ndarray
     REC: np.ndarray
+    controller: Any
+    controller_memory: np.uint64
 
 
 def pack(
@@ -301,6 +342,7 @@ def pack(
     ideal_derivatives: bool,
     observer_bandwidth: float,
     rigid_body_per_period: bool,
+    controller: tuple[Any, int] | None = None,
 ) -> KernelData:
     """Pack the loop's inputs into the named layout (module doc); the one place that does.
 
@@ -332,6 +374,11 @@ def pack(
         ``2 pi observer_bandwidth_hz`` [rad/s] of the friction observer; 0 for none.
     rigid_body_per_period
         The rigid body is handed to :func:`run_loop` per period (configuration dependent).
+    controller
+        ``(function, memory)``: an external controller (:func:`controller_function`) that computes
+        the command, observer and saturation included, in place of ``gain``, ``u0`` and the
+        loop's observer (``observer_bandwidth`` should be 0 then); the plant still saturates at
+        ``torque_limit``. ``None``: the loop's own controller.
     """
     n = int(np.shape(T)[0])
     N = int(np.shape(u0)[0])
@@ -353,14 +400,16 @@ def pack(
         ("dt", dt), ("substeps", substeps), ("stick_velocity", stick_velocity), ("friction", friction),
         ("encoder_resolution", encoder_resolution), ("derivative_filter_coefficient", derivative_filter_coefficient),
         ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
-        ("rigid_body_per_period", rigid_body_per_period),
+        ("rigid_body_per_period", rigid_body_per_period), ("external_controller", controller is not None),
     ):  # fmt: skip
         CF[SETTINGS[name]] = float(value)
+    function, memory = (controller_function(), 0) if controller is None else controller
     IN = np.empty((IN_END, N, n))
     IN[IN_U0], IN[IN_TAU_EXT], IN[IN_TORQUE_NOISE] = u0, tau_ext, torque_noise
     return KernelData(
-        P, CF, IN, np.zeros((_W_ROWS, n)), np.zeros((_S_ROWS, n)), np.zeros((_B_ROWS, 4 * n)), np.zeros((REC_END, N, n))
-    )
+        P, CF, IN, np.zeros((_W_ROWS, n)), np.zeros((_S_ROWS, n)), np.zeros((_B_ROWS, 4 * n)),
+        np.zeros((REC_END, N, n)), function, np.uint64(memory),
+    )  # fmt: skip
 
 
 def unpack(data: KernelData) -> dict[str, Any]:
@@ -381,7 +430,7 @@ def unpack(data: KernelData) -> dict[str, Any]:
     return out
 
 
-_FLAGS = ("friction", "ideal_derivatives", "rigid_body_per_period")
+_FLAGS = ("friction", "ideal_derivatives", "rigid_body_per_period", "external_controller")
 
 
 def records(data: KernelData) -> dict[str, np.ndarray]:
@@ -404,6 +453,8 @@ def run_loop(
     S: np.ndarray,
     B: np.ndarray,
     REC: np.ndarray,
+    controller: Any,
+    controller_memory: np.uint64,
 ) -> int:  # pragma: no cover - compiled
     """Run controller periods ``k_start .. k_end - 1``; return ``k_end``, or the period whose integration diverged.
 
@@ -418,7 +469,9 @@ def run_loop(
     period per call then. Otherwise they are ignored and ``P`` holds the rigid body.
     Recorded at the start of each period (``REC``): the state, the command, the
     controller's view ``y``, the true friction, the observer output and the stuck
-    flags. ``x``, ``W`` and ``S`` carry the run from one call to the next.
+    flags. ``x``, ``W`` and ``S`` carry the run from one call to the next. With an external
+    controller (``CF_EXTERNAL_CONTROLLER``) the command and friction estimate of each period come
+    from ``controller(controller_memory, k, y, out)`` instead (:func:`pack`).
     """
     n = P.shape[0]
     v0 = n * BLOCK_END
@@ -431,6 +484,7 @@ def run_loop(
     ideal_derivatives = CF[CF_IDEAL_DERIVATIVES] > 0.0
     observer_bandwidth = CF[CF_OBSERVER_BANDWIDTH]
     rb_update = CF[CF_RIGID_BODY_PER_PERIOD] > 0.0
+    external = CF[CF_EXTERNAL_CONTROLLER] > 0.0
     h = dt / substeps
     # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
     k1 = B[0]
@@ -493,14 +547,20 @@ def run_loop(
             prev_tau[i] = y[2 * n + i]
             y[n + i] = vel[i]
             y[3 * n + i] = dtau[i]
-        # ---- control law (precomputed eq. 33 + 22 + 19)
-        for i in range(n):
-            s_u = IN[IN_U0, k, i]
-            for j in range(4 * n):
-                s_u += P[i, n * BLK_GAIN + j] * y[j]
-            u[i] = s_u
+        if external:
+            # ---- the external controller: u_m into B[6, :n] (= u), its friction estimate -r after it
+            controller(controller_memory, k, y.ctypes.data, B[6].ctypes.data)
+            for i in range(n):
+                r[i] = -B[6, n + i]
+        else:
+            # ---- control law (precomputed eq. 33 + 22 + 19)
+            for i in range(n):
+                s_u = IN[IN_U0, k, i]
+                for j in range(4 * n):
+                    s_u += P[i, n * BLK_GAIN + j] * y[j]
+                u[i] = s_u
         # ---- momentum observer on the motor side: r -> -tau_fric
-        if observer_bandwidth > 0.0:
+        if observer_bandwidth > 0.0 and not external:
             for i in range(n):
                 s_ = 0.0
                 for j in range(2 * n):
@@ -518,7 +578,7 @@ def run_loop(
                 u[i] = limit
             elif u[i] < -limit:
                 u[i] = -limit
-        if observer_bandwidth > 0.0:
+        if observer_bandwidth > 0.0 and not external:
             for i in range(n):
                 integ[i] += (u[i] - tjm[i] + r[i]) * dt
         # ---- record
@@ -590,7 +650,7 @@ def run(
     data: KernelData,
 ) -> int:
     """:func:`run_loop` on packed data: ``run_loop(x, k_start, k_end, *rigid_body, *data)``."""
-    return int(run_loop(x, k_start, k_end, *rigid_body, *data))
+    return int(run_loop(x, k_start, k_end, *rigid_body, *data))  # type: ignore[arg-type]
 
 
 def fast_entry(x: np.ndarray, rigid_body: tuple[np.ndarray, np.ndarray, np.ndarray], data: KernelData) -> Any:

@@ -103,6 +103,7 @@ def simulate(
     seed: int = 0,
     progress: Any = None,
     feedforward: bool = False,
+    controller: Any = None,
 ) -> SimulationResult:
     """Simulate the robot under the sampled controller (see module doc).
 
@@ -135,6 +136,13 @@ def simulate(
     progress
         Optional ``progress(t_done, t_total)`` [s], called after every simulated second
         of runs longer than one second.
+    controller
+        Software in the loop: a folder written by :func:`~flexjoint.export.export_c` (or its
+        :class:`~flexjoint.export.CompiledController`), compiled with the system C compiler; its
+        ``fj_set_reference`` (``fj_set_reference_state`` with ``feedforward``) and
+        ``fj_motor_command`` (``fj_observer_command`` with the observer) run in place of the Python
+        controller, called from the compiled loop. It must be made from ``gains``, and for the
+        observer for this ``rate_hz`` and ``observer_bandwidth_hz``.
 
     Raises
     ------
@@ -151,6 +159,9 @@ def simulate(
     t: FloatArray = np.arange(N, dtype=np.float64) * dt
 
     ctrl = StateFeedbackController(robot, gains, gravity_compensation=gravity_compensation)
+    compiled = None if controller is None else _compiled(controller, robot, gains, rate_hz=rate_hz,
+        observer=compensation == "observer" and friction, observer_bandwidth_hz=observer_bandwidth_hz,
+        gravity_compensation=gravity_compensation)  # fmt: skip
     q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
     tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
     for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
@@ -168,14 +179,23 @@ def simulate(
             robot, t, scenario.reference.derivatives(t), model=gains.controller_model(robot.K, robot.D, robot.J)
         )
         u0, theta_d = ctrl.tracking_offsets(states)
+        loop_reference = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d, states.ddtheta_d,
+                                               states.tau_d, states.dtau_d])}  # fmt: skip
     else:
         u0, theta_d = ctrl.offsets(q_d)
+        loop_reference = {"q_d": q_d}
+    observer_on = compensation == "observer" and friction
+    external = None
+    if compiled is not None:
+        external = compiled.loop_controller(**loop_reference, observer=observer_on)
     signals = _run(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
         sensors=sens, friction=friction and compensation != "exact",
-        observer_bandwidth_hz=observer_bandwidth_hz if compensation == "observer" and friction else 0.0,
+        observer_bandwidth_hz=observer_bandwidth_hz if observer_on and external is None else 0.0,
         torque_limits=torque_limits, seed=seed, progress=progress,
+        controller=None if external is None else external[:2],
     )  # fmt: skip
+    del external  # the C controller's memory lived until here
     signals = {"q_d": q_d, "theta_d": theta_d, **signals}
     metadata: dict[str, Any] = {
         "flexjoint_version": __version__,
@@ -195,6 +215,7 @@ def simulate(
         "gravity_compensation": bool(gravity_compensation),
         "feedforward": bool(feedforward),
         "seed": int(seed),
+        "controller_code": None if compiled is None else str(compiled.directory),
     }
     return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
 
@@ -214,10 +235,12 @@ def _run(
     torque_limits: bool,
     seed: int,
     progress: Any = None,
+    controller: tuple[Any, int] | None = None,
 ) -> dict[str, FloatArray]:
     """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals.
 
-    ``observer_bandwidth_hz`` 0 runs without the friction observer.
+    ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
+    controller for the loop (:func:`~flexjoint.simulation.kernel.pack`).
     """
     rb = robot.rigid_body
     n = robot.n
@@ -250,7 +273,7 @@ def _run(
         encoder_resolution=float(sensors.encoder_resolution),
         derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
-        rigid_body_per_period=held is None,
+        rigid_body_per_period=held is None, controller=controller,
     )  # fmt: skip
     q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
     unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
@@ -268,7 +291,7 @@ def _run(
             # a configuration-dependent rigid body, evaluated once per control period
             reached = done
             for k in range(done, stop):
-                reached = loop(x, k, k + 1, *period_terms(q, dq), *data)
+                reached = loop(x, k, k + 1, *period_terms(q, dq), *data)  # type: ignore[arg-type]
                 if reached <= k:
                     break
         if reached < stop:
@@ -301,6 +324,35 @@ def _run(
     if not plant_friction:
         signals["tau_fric_m"] = np.zeros((N, n))
     return signals
+
+
+def _compiled(
+    controller: Any, robot: FlexibleJointRobot, gains: Gains, *, rate_hz: float, observer: bool,
+    observer_bandwidth_hz: float, gravity_compensation: bool,
+) -> Any:  # fmt: skip
+    """The compiled controller of ``controller`` (a folder or a CompiledController), checked against the run."""
+    from ..export import CompiledController, gains_hash
+
+    c = controller if isinstance(controller, CompiledController) else CompiledController(controller)
+    if c.n != robot.n:
+        raise ValidationError(
+            "controller", f"C code for {robot.n} joints", f"code for {c.n} (FJ_N) from {c.directory}"
+        )
+    if gains_hash(c.gains) != gains_hash(gains):
+        raise ValidationError(
+            "controller", "C code exported from the gains simulated", f"{c.directory}, made from other gains"
+        )
+    if not gravity_compensation:
+        raise ValidationError("gravity_compensation", "True with exported C code (it compensates g(q_d))", "False")
+    if observer:
+        for name, want, got in (("rate_hz", c.rate_hz, rate_hz), ("observer_bandwidth_hz", c.observer_bandwidth_hz,
+                                observer_bandwidth_hz)):  # fmt: skip
+            if float(got) != want:
+                raise ValidationError(
+                    name, f"{want:g} Hz, what the C code's friction observer was exported for ({c.directory})",
+                    f"{got:g}",
+                )  # fmt: skip
+    return c
 
 
 def simulate_open_loop(

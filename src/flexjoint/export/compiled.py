@@ -1,0 +1,292 @@
+"""An exported controller folder, compiled with the system C compiler and called from Python.
+
+:class:`CompiledController` compiles ``fj_controller.c`` of a folder written by
+:func:`~flexjoint.export.c_code.export_c` with the flags the real-time build uses
+(:data:`CFLAGS`), together with a small adapter of flexjoint's own (:data:`SIL_SOURCE`)
+into a shared library, and loads it with :mod:`ctypes`. Its methods call the exported
+functions one by one (for tests and checks); :meth:`CompiledController.loop_controller`
+hands the simulation loop a function pointer that runs one control period of the C
+controller (reference, observer, command), so that the software-in-the-loop simulation
+calls the compiled C from the compiled loop, not from Python.
+
+The compiler is ``$CC`` or ``cc``; without one, :class:`CompilerError` says so.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..design.gains import Gains
+from ..errors import FlexJointError, ModelFileError, ValidationError
+from .c_code import HEADER, MANIFEST, SOURCE
+
+__all__ = ["CFLAGS", "SIL_SOURCE", "CompiledController", "CompilerError", "compiler"]
+
+#: The flags of the real-time build: the exported code compiles cleanly with all of them.
+CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
+
+#: One control period of the exported controller as the simulation loop calls it: set the
+#: reference of period ``k`` (a position, or a tracking state), then the command, with or
+#: without the friction observer; ``out[0:n]`` is ``u_m``, ``out[n:2n]`` the friction estimate ``-r``.
+SIL_SOURCE = r"""
+#include <stddef.h>
+#include <stdint.h>
+#include "fj_controller.h"
+
+typedef struct {
+    fj_controller c;
+    fj_observer o;
+    const double *q_d;     /* (N, FJ_N) reference positions, or NULL */
+    const double *states;  /* (N, 6 FJ_N): q_d, theta_d, dtheta_d, ddtheta_d, tau_d, dtau_d; or NULL */
+    int observer;
+    int status;            /* the first non-zero return code, 0 while none */
+} fj_sil;
+
+size_t fj_sil_size(void) { return sizeof(fj_sil); }
+size_t fj_sil_controller_size(void) { return sizeof(fj_controller); }
+size_t fj_sil_observer_size(void) { return sizeof(fj_observer); }
+int fj_sil_n(void) { return FJ_N; }
+const char *fj_sil_fingerprint(void) { return FJ_MODEL_FINGERPRINT; }
+const char *fj_sil_gains(void) { return FJ_GAINS_SHA256; }
+
+void fj_sil_start(fj_sil *s, const double *q_d, const double *states, int observer)
+{
+    fj_init(&s->c);
+    fj_observer_init(&s->o);
+    s->q_d = q_d;
+    s->states = states;
+    s->observer = observer;
+    s->status = 0;
+}
+
+int fj_sil_period(fj_sil *s, int64_t k, const double *y, double *out)
+{
+    int rc = FJ_OK;
+    int i;
+    if (s->states != NULL) {
+        const double *row = s->states + (ptrdiff_t)k * 6 * FJ_N;
+        rc = fj_set_reference_state(&s->c, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N, row + 4 * FJ_N,
+                                    row + 5 * FJ_N);
+    } else if (s->q_d != NULL) {
+        rc = fj_set_reference(&s->c, s->q_d + (ptrdiff_t)k * FJ_N);
+    }
+    if (rc == FJ_OK) {
+        if (s->observer) {
+            rc = fj_observer_command(&s->o, &s->c, y, y + FJ_N, y + 2 * FJ_N, y + 3 * FJ_N, out);
+        } else {
+            rc = fj_motor_command(&s->c, y, y + FJ_N, y + 2 * FJ_N, y + 3 * FJ_N, out);
+        }
+    }
+    for (i = 0; i < FJ_N; ++i) {
+        out[FJ_N + i] = s->observer ? -s->o.r[i] : 0.0;
+    }
+    if (rc != FJ_OK && s->status == 0) {
+        s->status = rc;
+    }
+    return rc;
+}
+"""
+
+
+class CompilerError(FlexJointError, RuntimeError):
+    """No C compiler, or the exported code did not compile (the compiler's message included)."""
+
+
+def compiler() -> str | None:
+    """The C compiler to use: ``$CC`` or ``cc`` when on the path, else ``None``."""
+    return shutil.which(os.environ.get("CC", "cc"))
+
+
+def _vec(x: object, name: str, n: int) -> FloatArray:
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    if a.shape != (n,):
+        raise ValidationError(name, f"shape ({n},)", f"shape {a.shape}")
+    return a  # non-finite values are the C code's to report
+
+
+class CompiledController:
+    """The exported controller of ``directory``, compiled and loaded (module doc).
+
+    Parameters
+    ----------
+    directory
+        A folder written by :func:`~flexjoint.export.c_code.export_c` (with its ``fj_controller.json``).
+
+    Attributes
+    ----------
+    n : int
+        ``FJ_N``.
+    gains : Gains
+        The gains the code was made from (from the folder's manifest).
+    model : dict
+        ``{"name": ..., "fingerprint": ...}`` of the model it was made for.
+    rate_hz, observer_bandwidth_hz : float
+        The rate and observer bandwidth it was exported for [Hz].
+    q_d, theta_d, u0 : numpy.ndarray, shape (n,)
+        Views of the C struct ``fj_controller`` held by this object.
+
+    Raises
+    ------
+    ModelFileError
+        When the folder lacks the files or its manifest is unreadable.
+    CompilerError
+        Without a C compiler, or when the code does not compile with :data:`CFLAGS`.
+    """
+
+    def __init__(self, directory: str | Path) -> None:
+        d = Path(directory)
+        for name in (HEADER, SOURCE, MANIFEST):
+            if not (d / name).is_file():
+                raise ModelFileError(
+                    str(d), "", f"not a folder written by 'flexjoint export-c': {name} is missing"
+                )  # fmt: skip
+        try:
+            manifest = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
+            self.gains = Gains.from_dict(manifest["gains"], str(d / MANIFEST))
+            self.model: dict[str, str] = dict(manifest["model"])
+            self.rate_hz = float(manifest["rate_hz"])
+            self.observer_bandwidth_hz = float(manifest["observer_bandwidth_hz"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ModelFileError(str(d / MANIFEST), "", f"not a readable export manifest ({exc})") from None
+        self.directory = d
+        self._build = Path(tempfile.mkdtemp(prefix="flexjoint-c-"))
+        self.library = self._compile()
+        lib = ctypes.CDLL(str(self.library))
+        self._lib = lib
+        p = ctypes.c_void_p
+        for fname, args, res in (
+            ("fj_init", [p], None), ("fj_set_reference", [p, p], ctypes.c_int),
+            ("fj_set_reference_state", [p] * 7, ctypes.c_int), ("fj_motor_command", [p] * 6, ctypes.c_int),
+            ("fj_observer_init", [p], None), ("fj_observer_command", [p] * 7, ctypes.c_int),
+            ("fj_gravity_torque", [p, p], None), ("fj_sil_size", [], ctypes.c_size_t),
+            ("fj_sil_controller_size", [], ctypes.c_size_t), ("fj_sil_observer_size", [], ctypes.c_size_t),
+            ("fj_sil_n", [], ctypes.c_int), ("fj_sil_fingerprint", [], ctypes.c_char_p),
+            ("fj_sil_gains", [], ctypes.c_char_p), ("fj_sil_start", [p, p, p, ctypes.c_int], None),
+            ("fj_sil_period", [p, ctypes.c_int64, p, p], ctypes.c_int),
+        ):  # fmt: skip
+            f = getattr(lib, fname)
+            f.argtypes = args
+            f.restype = res
+        self.n = int(lib.fj_sil_n())
+        if self.gains.n != self.n:
+            raise ModelFileError(
+                str(d / MANIFEST), "gains", f"gains for {self.gains.n} joints, the C code has {self.n}"
+            )
+        self.fingerprint = lib.fj_sil_fingerprint().decode()
+        n = self.n
+        # the C structs live in numpy buffers (8-byte aligned doubles), sized by the compiled code
+        self._c = np.zeros(-(-int(lib.fj_sil_controller_size()) // 8))
+        self._o = np.zeros(-(-int(lib.fj_sil_observer_size()) // 8))
+        self.q_d, self.theta_d, self.u0 = self._c[:n], self._c[n : 2 * n], self._c[2 * n : 3 * n]
+        self._u = np.zeros(n)
+        self.init()
+        self.observer_init()
+
+    def _compile(self) -> Path:
+        cc = compiler()
+        if cc is None:
+            raise CompilerError(
+                f"no C compiler: {os.environ.get('CC', 'cc')!r} is not on the path (set CC or install one)"
+            )
+        (self._build / "fj_sil.c").write_text(SIL_SOURCE, encoding="utf-8")
+        lib = self._build / "libfj_controller.so"
+        cmd = [cc, *CFLAGS, "-fPIC", "-shared", f"-I{self.directory}", str(self.directory / SOURCE),
+               str(self._build / "fj_sil.c"), "-o", str(lib), "-lm"]  # fmt: skip
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        if done.returncode != 0:
+            first = "\n".join((done.stderr or done.stdout).strip().splitlines()[:8])
+            raise CompilerError(f"{self.directory / SOURCE} does not compile with {' '.join(CFLAGS)}:\n{first}")
+        return lib
+
+    def __del__(self) -> None:
+        shutil.rmtree(getattr(self, "_build", ""), ignore_errors=True)
+
+    # ------------------------------------------------------------------ the exported functions
+    def init(self) -> None:
+        """``fj_init``: ``q_d = 0``."""
+        self._lib.fj_init(self._c.ctypes.data)
+
+    def set_reference(self, q_d: object) -> int:
+        """``fj_set_reference`` [rad]; the return code (0 on success)."""
+        return int(self._lib.fj_set_reference(self._c.ctypes.data, _vec(q_d, "q_d", self.n).ctypes.data))
+
+    def set_reference_state(
+        self, q_d: object, theta_d: object, dtheta_d: object, ddtheta_d: object, tau_d: object, dtau_d: object
+    ) -> int:
+        """``fj_set_reference_state`` (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s])."""
+        names = ("q_d", "theta_d", "dtheta_d", "ddtheta_d", "tau_d", "dtau_d")
+        values = (q_d, theta_d, dtheta_d, ddtheta_d, tau_d, dtau_d)
+        rows = [_vec(v, nm, self.n) for v, nm in zip(values, names, strict=True)]
+        return int(self._lib.fj_set_reference_state(self._c.ctypes.data, *(r.ctypes.data for r in rows)))
+
+    def _measurements(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> list[FloatArray]:
+        names = ("theta_m", "dtheta_m", "tau", "dtau")
+        return [_vec(v, nm, self.n) for v, nm in zip((theta_m, dtheta_m, tau, dtau), names, strict=True)]
+
+    def motor_command(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> tuple[int, FloatArray]:
+        """``fj_motor_command``: ``(return code, u_m)`` [N m], motor coordinates (a fresh array)."""
+        ys = self._measurements(theta_m, dtheta_m, tau, dtau)
+        u = np.empty(self.n)
+        rc = self._lib.fj_motor_command(self._c.ctypes.data, *(y.ctypes.data for y in ys), u.ctypes.data)
+        return int(rc), u
+
+    def observer_init(self) -> None:
+        """``fj_observer_init``."""
+        self._lib.fj_observer_init(self._o.ctypes.data)
+
+    def observer_command(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> tuple[int, FloatArray]:
+        """``fj_observer_command``: ``(return code, u_m)`` [N m]; advances the observer held here."""
+        ys = self._measurements(theta_m, dtheta_m, tau, dtau)
+        u = np.empty(self.n)
+        rc = self._lib.fj_observer_command(
+            self._o.ctypes.data, self._c.ctypes.data, *(y.ctypes.data for y in ys), u.ctypes.data
+        )
+        return int(rc), u
+
+    @property
+    def observer_state(self) -> dict[str, FloatArray]:
+        """Copies of ``p0``, ``integral`` and ``r`` of the observer held here."""
+        n = self.n
+        return {"p0": self._o[:n].copy(), "integral": self._o[n : 2 * n].copy(), "r": self._o[2 * n : 3 * n].copy()}
+
+    def gravity(self, q: object) -> FloatArray:
+        """``fj_gravity_torque``: ``g(q)`` [N m] as the C code computes it."""
+        g = np.empty(self.n)
+        self._lib.fj_gravity_torque(_vec(q, "q", self.n).ctypes.data, g.ctypes.data)
+        return g
+
+    # ------------------------------------------------------------------ the simulation loop's view
+    def loop_controller(
+        self, q_d: FloatArray | None = None, states: FloatArray | None = None, *, observer: bool
+    ) -> tuple[Any, int, Any]:
+        """``(function, memory, keep)`` for :func:`flexjoint.simulation.kernel.pack`: a fresh C
+        controller (``fj_init``, ``fj_observer_init``) whose period ``k`` sets the reference from row
+        ``k`` of ``q_d`` (``(N, n)`` [rad]) or of ``states`` (``(N, 6n)``: ``q_d, theta_d, dtheta_d,
+        ddtheta_d, tau_d, dtau_d``) and computes the command, with the observer when ``observer``.
+        ``keep`` holds the memory the function reads: keep it alive while the loop runs."""
+        from ..simulation.kernel import controller_function
+
+        n = self.n
+        refs: list[FloatArray] = []
+        ptrs: list[int | None] = [None, None]
+        for slot, (arr, width) in enumerate(((q_d, n), (states, 6 * n))):
+            if arr is not None:
+                a = np.ascontiguousarray(arr, dtype=np.float64)
+                if a.ndim != 2 or a.shape[1] != width:
+                    raise ValidationError(("q_d", "states")[slot], f"shape (N, {width})", f"shape {a.shape}")
+                refs.append(a)
+                ptrs[slot] = a.ctypes.data
+        mem = np.zeros(-(-int(self._lib.fj_sil_size()) // 8))
+        self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], int(bool(observer)))
+        address = ctypes.cast(self._lib.fj_sil_period, ctypes.c_void_p).value
+        return controller_function(int(address or 0)), int(mem.ctypes.data), (mem, refs, self)
