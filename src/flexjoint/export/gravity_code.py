@@ -20,6 +20,7 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -146,20 +147,21 @@ def _urdf_gravity(rb: PinocchioModel) -> GravityCode:
     )
 
 
-def _check_against_model(f: object, rb: PinocchioModel) -> None:
+def _check_against_model(f: Any, rb: PinocchioModel) -> None:
     """The generated function equals Pinocchio's ``g(q)`` at seeded configurations within the joint
     ranges (1e-9 of the largest torque), or the export stops: the C code must compute what flexjoint used."""
     lo, hi = rb.joint_ranges()
     rng = np.random.default_rng(0)
     for _ in range(8):
         q = rng.uniform(lo, hi)
-        want = rb.gravity(q)
-        got = np.asarray(f(q), dtype=float).ravel()  # type: ignore[operator]
+        want = np.asarray(rb.gravity(q), dtype=float)
+        got = np.asarray(f(q), dtype=float).ravel()
         scale = max(float(np.max(np.abs(want))), 1e-9)
-        if not np.max(np.abs(got - want)) <= 1e-9 * scale:
+        err = float(np.max(np.abs(got - want)))
+        if not err <= 1e-9 * scale:
             raise ValidationError(
                 "robot.rigid_body", f"CasADi's gravity of {rb.urdf.name} equal to Pinocchio's",
-                f"a difference of {np.max(np.abs(got - want)):.3g} N m at q = {np.round(q, 4).tolist()} rad",
+                f"a difference of {err:.3g} N m at q = {np.round(q, 4).tolist()} rad",
             )  # fmt: skip
 
 
