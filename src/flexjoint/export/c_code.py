@@ -141,6 +141,15 @@ def export_c(
     eye = np.eye(n)
     TtA = ctrl._TtA
     S = TtA @ np.hstack([gains.K_P, gains.K_D, gains.lambda_J * K_c, gains.K_T @ Ki + eye, (gains.K_S + D_c) @ Ki])
+    _, _, J_c = gains.controller_model(robot.K, robot.D, robot.J)
+    reference = {
+        "fj_K_inv": (Ki, "rad/(N m): K^-1 of eq. 39"),
+        "fj_T_inv": (robot.transmission.T_inv, "-: link to motor coordinates"),
+        "fj_T_inv_K_inv": (ctrl._T_inv_Kc_inv, "rad/(N m): T^-1 K^-1"),
+        "fj_T": (robot.T, "-: theta = T theta_m (eq. 18); u_m = T^T u (eq. 19)"),
+        "fj_J": (J_c, "kg m^2: J of eq. 22, link coordinates"),
+        "fj_D_K_inv": (D_c @ Ki, "s: D K^-1"),
+    }
     joint_torque_model = np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)])
     limit = robot.motors.torque_limit
     dt = 1.0 / float(rate_hz)
@@ -160,7 +169,7 @@ def export_c(
     header = _header(n, _comment_safe(made), _comment_safe(joints), _comment_safe(motors), fp, gh, rate_hz,
                      observer_bandwidth_hz, limit is not None)  # fmt: skip
     source = _source(
-        n, _comment_safe(made), _comment_safe(grav.origin), grav.source, ctrl.G, ctrl._R, S, limit,
+        n, _comment_safe(made), _comment_safe(grav.origin), grav.source, ctrl.G, ctrl._R[n:], S, reference, limit,
         np.asarray(robot.motors.inertia, dtype=float), joint_torque_model, L, dt,
     )  # fmt: skip
     (out / HEADER).write_text(header, encoding="utf-8")
@@ -214,6 +223,15 @@ typedef struct {{
     double q_d[FJ_N];      /* desired link position [rad] */
     double theta_d[FJ_N];  /* desired motor position in link coordinates, eq. 39 [rad] */
     double u0[FJ_N];       /* command offset for q_d [N m], motor coordinates */
+    /* the reference in the error form u_m = u_ref + G (y - y_ref), motor coordinates:
+     * theta_m on the reference = theta_m_q + theta_m_g [rad], dtheta_m_ref [rad/s],
+     * tau_ref [N m], dtau_ref [N m/s] (link coordinates) and u_ref = G y_ref + u0 [N m] */
+    double theta_m_q[FJ_N];
+    double theta_m_g[FJ_N];
+    double dtheta_m_ref[FJ_N];
+    double tau_ref[FJ_N];
+    double dtau_ref[FJ_N];
+    double u_ref[FJ_N];
 }} fj_controller;
 
 /* The friction observer's memory: r follows minus the motor friction [N m], motor coordinates. */
@@ -246,8 +264,9 @@ void fj_gravity_torque(const double q[FJ_N], double g[FJ_N]);
 
 
 def _source(
-    n: int, made: str, gravity_origin: str, gravity_source: str, G: FloatArray, R: FloatArray, S: FloatArray,
-    limit: FloatArray | None, J_m: FloatArray, JTM: FloatArray, L: float, dt: float,
+    n: int, made: str, gravity_origin: str, gravity_source: str, G: FloatArray, R_u: FloatArray, S: FloatArray,
+    reference: dict[str, tuple[FloatArray, str]], limit: FloatArray | None, J_m: FloatArray, JTM: FloatArray,
+    L: float, dt: float,
 ) -> str:  # fmt: skip
     clip = (
         "static void fj_clip(double u_m[FJ_N])\n{\n    int i;\n    for (i = 0; i < FJ_N; ++i) {\n"
@@ -261,8 +280,9 @@ def _source(
         [
             "/* u_m = G [theta_m; dtheta_m; tau; dtau] + u0: eq. 33, 22 and 19 in one gain */\n",
             _table("fj_G", G, "N m/rad, N m s/rad, -, s"),
-            "/* [theta_d; u0] = R [q_d; g(q_d)]: eq. 39 and the offsets of eq. 33 */\n",
-            _table("fj_R", R, "-, rad/(N m), N m/rad, -"),
+            "/* u0 = R_u [q_d; g(q_d)]: the offset of eq. 33 for q_d */\n",
+            _table("fj_R_u", R_u, "N m/rad, -"),
+            *(_table(name, A, unit) for name, (A, unit) in reference.items()),
             "/* u0 = S [theta_d; dtheta_d; ddtheta_d; tau_d; dtau_d]: the tracking law */\n",
             _table("fj_S", S, "N m/rad, N m s/rad, N m s^2/rad, -, s"),
             _table("fj_torque_limit", limit, "N m, per motor") if limit is not None else "",
@@ -302,26 +322,37 @@ static void fj_zero(double u_m[FJ_N])
     }}
 }}
 
-/* G y + u0, summed in the order of y = [theta_m; dtheta_m; tau; dtau] */
+/* s = A x, summed from the first column (the order flexjoint's Python controller uses) */
+static void fj_product(int rows, int cols, const double *A, const double *x, double *s)
+{{
+    int i, j;
+    for (i = 0; i < rows; ++i) {{
+        double acc = 0.0;
+        for (j = 0; j < cols; ++j) {{
+            acc += A[i * cols + j] * x[j];
+        }}
+        s[i] = acc;
+    }}
+}}
+
+/* u_m = u_ref + G (y - y_ref): G y + u0 in its well-conditioned error form */
 static void fj_law(const fj_controller *c, const double theta_m[FJ_N], const double dtheta_m[FJ_N],
                    const double tau[FJ_N], const double dtau[FJ_N], double u_m[FJ_N])
 {{
+    double e[4 * FJ_N];
     int i, j;
+    for (j = 0; j < FJ_N; ++j) {{
+        e[j] = (theta_m[j] - c->theta_m_q[j]) - c->theta_m_g[j];
+        e[FJ_N + j] = dtheta_m[j] - c->dtheta_m_ref[j];
+        e[2 * FJ_N + j] = tau[j] - c->tau_ref[j];
+        e[3 * FJ_N + j] = dtau[j] - c->dtau_ref[j];
+    }}
     for (i = 0; i < FJ_N; ++i) {{
-        double s = c->u0[i];
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_G[i][j] * theta_m[j];
+        double s = 0.0;
+        for (j = 0; j < 4 * FJ_N; ++j) {{
+            s += fj_G[i][j] * e[j];
         }}
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_G[i][FJ_N + j] * dtheta_m[j];
-        }}
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_G[i][2 * FJ_N + j] * tau[j];
-        }}
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_G[i][3 * FJ_N + j] * dtau[j];
-        }}
-        u_m[i] = s;
+        u_m[i] = s + c->u_ref[i];
     }}
 }}
 
@@ -348,9 +379,9 @@ void fj_init(fj_controller *c)
 
 int fj_set_reference(fj_controller *c, const double q_d[FJ_N])
 {{
-    double x[2 * FJ_N];
-    double out[2 * FJ_N];
-    int i, j;
+    double x[2 * FJ_N];  /* [q_d; g(q_d)] */
+    double u0[FJ_N], corr[FJ_N], th_q[FJ_N], th_g[FJ_N], u_ref[FJ_N];
+    int i;
     if (!fj_finite(q_d, FJ_N)) {{
         return FJ_ERROR_NONFINITE;
     }}
@@ -361,17 +392,28 @@ int fj_set_reference(fj_controller *c, const double q_d[FJ_N])
     if (!fj_finite(x + FJ_N, FJ_N)) {{
         return FJ_ERROR_NONFINITE;
     }}
-    for (i = 0; i < 2 * FJ_N; ++i) {{
+    fj_product(FJ_N, 2 * FJ_N, &fj_R_u[0][0], x, u0);
+    fj_product(FJ_N, FJ_N, &fj_K_inv[0][0], x + FJ_N, corr);
+    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], x, th_q);
+    fj_product(FJ_N, FJ_N, &fj_T_inv_K_inv[0][0], x + FJ_N, th_g);
+    for (i = 0; i < FJ_N; ++i) {{  /* u_ref = T^T g(q_d) */
+        int j;
         double s = 0.0;
-        for (j = 0; j < 2 * FJ_N; ++j) {{
-            s += fj_R[i][j] * x[j];
+        for (j = 0; j < FJ_N; ++j) {{
+            s += fj_T[j][i] * x[FJ_N + j];
         }}
-        out[i] = s;
+        u_ref[i] = s;
     }}
     for (i = 0; i < FJ_N; ++i) {{
         c->q_d[i] = x[i];
-        c->theta_d[i] = out[i];
-        c->u0[i] = out[FJ_N + i];
+        c->theta_d[i] = x[i] + corr[i];  /* eq. 39 */
+        c->u0[i] = u0[i];
+        c->theta_m_q[i] = th_q[i];
+        c->theta_m_g[i] = th_g[i];
+        c->dtheta_m_ref[i] = 0.0;
+        c->tau_ref[i] = x[FJ_N + i];
+        c->dtau_ref[i] = 0.0;
+        c->u_ref[i] = u_ref[i];
     }}
     return FJ_OK;
 }}
@@ -381,7 +423,7 @@ int fj_set_reference_state(fj_controller *c, const double q_d[FJ_N], const doubl
                            const double tau_d[FJ_N], const double dtau_d[FJ_N])
 {{
     const double *parts[5];
-    double u0[FJ_N];
+    double u0[FJ_N], th_q[FJ_N], dth[FJ_N], jdd[FJ_N], ddt[FJ_N], w[FJ_N], u_ref[FJ_N];
     int i, j, b;
     parts[0] = theta_d;
     parts[1] = dtheta_d;
@@ -405,10 +447,31 @@ int fj_set_reference_state(fj_controller *c, const double q_d[FJ_N], const doubl
         }}
         u0[i] = s;
     }}
+    /* on the reference state (eq. 22, 23): u = J theta_d'' + tau_d + D K^-1 dtau_d, u_m = T^T u */
+    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], theta_d, th_q);
+    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], dtheta_d, dth);
+    fj_product(FJ_N, FJ_N, &fj_J[0][0], ddtheta_d, jdd);
+    fj_product(FJ_N, FJ_N, &fj_D_K_inv[0][0], dtau_d, ddt);
+    for (i = 0; i < FJ_N; ++i) {{
+        w[i] = (jdd[i] + tau_d[i]) + ddt[i];
+    }}
+    for (i = 0; i < FJ_N; ++i) {{
+        double s = 0.0;
+        for (j = 0; j < FJ_N; ++j) {{
+            s += fj_T[j][i] * w[j];
+        }}
+        u_ref[i] = s;
+    }}
     for (i = 0; i < FJ_N; ++i) {{
         c->q_d[i] = q_d[i];
         c->theta_d[i] = theta_d[i];
         c->u0[i] = u0[i];
+        c->theta_m_q[i] = th_q[i];
+        c->theta_m_g[i] = 0.0;
+        c->dtheta_m_ref[i] = dth[i];
+        c->tau_ref[i] = tau_d[i];
+        c->dtau_ref[i] = dtau_d[i];
+        c->u_ref[i] = u_ref[i];
     }}
     return FJ_OK;
 }}

@@ -17,7 +17,18 @@ into one ``(n, 4n)`` matrix and an offset that depends on ``q_d`` only::
 
     u_m = G [theta_m; dtheta_m; tau; dtau] + u_0(q_d)
 
-A step is one matrix-vector product into a preallocated buffer.
+:meth:`StateFeedbackController.motor_command` evaluates the same law in its error form,
+about the reference's own measurements ``y_ref`` and command ``u_ref = G y_ref + u_0``::
+
+    u_m = u_ref + G (y - y_ref),    y_ref = [T^-1 q_d + T^-1 K^-1 g(q_d); 0; g(q_d); 0],  u_ref = T^T g(q_d)
+
+(at rest on the reference, eq. 33 gives ``w = g`` and eq. 22 ``u = g``). The two are equal;
+the error form is the well-conditioned one: ``G`` holds stiff position gains (1e4 to 1e5
+N m/rad), so ``G y`` and ``u_0`` are large and cancel to a command of a few N m, losing
+digits in the last bits of the positions. ``T^-1 q_d`` and ``T^-1 K^-1 g`` are kept apart
+and summed column by column in a fixed order (:func:`ordered_product`), the order of the
+exported C code, so that both compute the position error from bit-identical references.
+A step is a few vector operations and one matrix-vector product into preallocated buffers.
 """
 
 from __future__ import annotations
@@ -31,7 +42,17 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .feedforward import ReferenceStates
 
-__all__ = ["StateFeedbackController"]
+__all__ = ["StateFeedbackController", "ordered_product"]
+
+
+def ordered_product(A: FloatArray, x: FloatArray) -> FloatArray:
+    """``A @ x`` summed column by column from the first, without fused multiply-adds: the order of
+    the exported C code (``s = 0; s += A[i][j] * x[j]`` for ``j = 0, 1, ...``), so both give the
+    same bits. ``A`` of shape ``(m, k)``, ``x`` of shape ``(k,)``."""
+    acc = A[:, 0] * x[0]
+    for j in range(1, A.shape[1]):
+        acc += A[:, j] * x[j]
+    return acc
 
 
 class StateFeedbackController:
@@ -56,6 +77,10 @@ class StateFeedbackController:
         The offset for the current ``q_d`` [N m].
     theta_d : numpy.ndarray, shape (n,)
         Desired motor position in link coordinates [rad] (eq. 39).
+    y_ref : numpy.ndarray, shape (4n,)
+        The measurements on the reference, ``[theta_m; dtheta_m; tau; dtau]`` (module doc).
+    u_ref : numpy.ndarray, shape (n,)
+        The command on the reference [N m], motor coordinates: ``G y_ref + u0``.
     """
 
     def __init__(
@@ -90,6 +115,13 @@ class StateFeedbackController:
         self._qg = np.empty(2 * n)
         self._y = np.empty(4 * n)
         self._u = np.empty(n)
+        # the error form (module doc): references kept as [T^-1 q_d (or theta_d); dtheta_m; tau; dtau] and T^-1 K^-1 g
+        self._T_inv = robot.transmission.T_inv
+        self._T_inv_Kc_inv = self._T_inv @ Kc_inv
+        self._Tt = T.T.copy()
+        self._ref_q = np.zeros(4 * n)
+        self._ref_g = np.zeros(n)
+        self.u_ref = np.zeros(n)
         self.u0 = np.zeros(n)
         self.theta_d = np.zeros(n)
         self.q_d = np.zeros(n)
@@ -111,6 +143,14 @@ class StateFeedbackController:
         qg[self.n :] = self.robot.rigid_body.gravity(qd) if self.gravity_compensation else 0.0
         out = self._R @ qg  # theta_d = q_d + K^-1 g(q_d) (eq. 39); u0 = A_q q_d + A_g g(q_d)
         self.theta_d, self.u0 = out[: self.n], out[self.n :]
+        g_d = qg[self.n :]
+        n = self.n
+        self._ref_q[:n] = ordered_product(self._T_inv, qd)
+        self._ref_q[n : 2 * n] = 0.0
+        self._ref_q[2 * n : 3 * n] = g_d
+        self._ref_q[3 * n :] = 0.0
+        self._ref_g[:] = ordered_product(self._T_inv_Kc_inv, g_d)
+        self.u_ref = ordered_product(self._Tt, g_d)  # at rest on the reference: u = g (eq. 33, 22), u_m = T^T g
 
     def offsets(self, q_d: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad] for a whole reference, ``q_d`` of shape ``(N, n)``.
@@ -149,6 +189,15 @@ class StateFeedbackController:
         )  # fmt: skip
         u0, theta = self.tracking_offsets(one)
         self.q_d, self.theta_d, self.u0 = rows[0].copy(), theta[0], u0[0]
+        _, D_c, J_c = self.gains.controller_model(self.robot.K, self.robot.D, self.robot.J)
+        self._ref_q[:n] = ordered_product(self._T_inv, rows[1])
+        self._ref_q[n : 2 * n] = ordered_product(self._T_inv, rows[2])
+        self._ref_q[2 * n : 3 * n] = rows[4]
+        self._ref_q[3 * n :] = rows[5]
+        self._ref_g[:] = 0.0
+        # on the reference state, eq. 22 and 23: u = J theta_d'' + tau_d + D K^-1 dtau_d, u_m = T^T u
+        w = ordered_product(J_c, rows[3]) + rows[4] + ordered_product(D_c @ self._Kc_inv, rows[5])
+        self.u_ref = ordered_product(self._Tt, w)
 
     def tracking_offsets(self, states: ReferenceStates) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad], shape ``(N, n)`` each, of the tracking law for reference states.
@@ -191,14 +240,23 @@ class StateFeedbackController:
             A buffer owned by the controller, overwritten by the next call: copy it to keep it.
         """
         n = self.n
-        y = self._y
-        y[:n] = theta_m
-        y[n : 2 * n] = dtheta_m
-        y[2 * n : 3 * n] = tau
-        y[3 * n :] = dtau
-        np.dot(self.G, y, out=self._u)
-        self._u += self.u0
+        e = self._y  # y - y_ref, the position error as (theta_m - T^-1 q_d) - T^-1 K^-1 g (module doc)
+        ref = self._ref_q
+        np.subtract(theta_m, ref[:n], out=e[:n])
+        e[:n] -= self._ref_g
+        np.subtract(dtheta_m, ref[n : 2 * n], out=e[n : 2 * n])
+        np.subtract(tau, ref[2 * n : 3 * n], out=e[2 * n : 3 * n])
+        np.subtract(dtau, ref[3 * n :], out=e[3 * n :])
+        np.dot(self.G, e, out=self._u)
+        self._u += self.u_ref
         return self._u
+
+    @property
+    def y_ref(self) -> FloatArray:
+        """``[theta_m; dtheta_m; tau; dtau]`` on the reference (module doc), shape ``(4n,)``."""
+        out = self._ref_q.copy()
+        out[: self.n] += self._ref_g
+        return out
 
     def modal_command(self, theta: FloatArray, dtheta: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
         """``w`` of eq. 33 [N m], link coordinates, computed term by term (for checks, not speed)."""
