@@ -130,6 +130,92 @@ def export_mjcf_cmd(
     typer.echo(f"{robot.name}: MJCF ({integrator}, time step {1.0 / rate_hz:.4g} s) written to {output}")
 
 
+@app.command("export-c")
+def export_c_cmd(
+    model: ModelArg,
+    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    output: Annotated[
+        str, typer.Option("-o", "--output", help="Folder for fj_controller.h, fj_controller.c (and .json).")
+    ] = "fj_controller",
+    rate_hz: Annotated[
+        float, typer.Option("--rate-hz", help="Control rate [Hz] the friction observer integrates at.")
+    ] = 3000.0,
+    observer_bandwidth_hz: Annotated[
+        float, typer.Option("--observer-bandwidth-hz", help="Bandwidth of the friction observer [Hz].")
+    ] = 20.0,
+    samples: Annotated[
+        int,
+        typer.Option("--samples", help="Random inputs to compare the compiled C with the Python controller (0: skip)."),
+    ] = 2000,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print what was written and checked as JSON.")] = False,
+) -> None:
+    """Write the controller as self-contained C99 for the real-time computer (docs/export-c.md).
+
+    Compiles it with cc -std=c99 -O2 -Wall -Wextra -Werror -pedantic and compares it with the Python
+    controller on random inputs (when a C compiler is on the path).
+
+    Example: flexjoint design medical-7dof -o g.json && flexjoint export-c medical-7dof --gains g.json -o rt
+    """
+    from .errors import ValidationError
+    from .export import CompiledController, CompilerError, export_c
+    from .export.check import check_export
+    from .export.compiled import CFLAGS, compiler
+
+    robot = load_model(model)
+    gains = _gains_for(robot, gains_file, strict)
+    if samples < 0:
+        raise ValidationError("--samples", "a number of inputs >= 0", repr(samples))
+    from pathlib import Path
+
+    written = export_c(
+        robot, gains, output, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
+        gains_name=Path(gains_file).name,
+    )  # fmt: skip
+    info: dict[str, Any] = {
+        "directory": str(written.directory), "files": [str(written.header), str(written.source),
+        str(written.manifest)], "FJ_N": written.n, "model": robot.name,
+        "model_fingerprint": written.model_fingerprint, "gains_sha256": written.gains_sha256, "check": None,
+    }  # fmt: skip
+    cc = compiler()
+    if samples and cc is not None:
+        try:
+            check = check_export(robot, CompiledController(written.directory), samples=samples)
+        except CompilerError as exc:
+            raise typer.Exit(_fail(str(exc))) from None
+        info["check"] = {"compiler": cc, "flags": list(CFLAGS), **check.to_dict()}
+    if as_json:
+        _print_json(info)
+    else:
+        typer.echo(
+            f"{robot.name}: {written.header.name}, {written.source.name} (and {written.manifest.name}) written to "
+            f"{written.directory}/ (FJ_N {written.n}, model fingerprint {written.model_fingerprint}, gains sha256 "
+            f"{written.gains_sha256[:16]}...)"
+        )
+        if info["check"] is None:
+            why = "--samples 0" if not samples else "no C compiler on the path (set CC)"
+            typer.echo(f"not compiled: {why}")
+        else:
+            c = info["check"]
+            typer.echo(
+                f"compiled with {Path(str(cc)).name} {' '.join(CFLAGS)}; against the Python controller on {samples} "
+                f"random inputs, largest relative difference: fj_set_reference {c['set_reference']:.2g}, "
+                f"fj_motor_command {c['motor_command']:.2g} ({c['clipped']:.0%} of them clipped), "
+                f"fj_set_reference_state {c['set_reference_state']:.2g}; non-finite inputs "
+                + ("rejected as documented" if c["nonfinite"] else "NOT rejected as documented")
+            )
+    if info["check"] is not None and not (info["check"]["nonfinite"] and max(
+            info["check"][k] for k in ("set_reference", "motor_command", "set_reference_state")) <= 1e-12):
+        raise typer.Exit(_fail("the compiled C code does not agree with the Python controller to 1e-12"))
+
+
+def _fail(message: str) -> int:
+    typer.echo(f"error: {message}", err=True)
+    return 1
+
+
 def _parse_poles(text: str) -> list[list[complex]]:
     """``"-10,-10,-20+5j,-20-5j; -50,-50,-60,-60"``: modes separated by ';', poles by ','."""
     out = []
@@ -492,7 +578,10 @@ def _metrics_table(rows: list[dict[str, Any]], key: str = "joint") -> str:
 @app.command("simulate")
 def simulate_cmd(
     model: ModelArg,
-    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    gains_file: Annotated[
+        str | None,
+        typer.Option("--gains", help="Gains JSON file (from flexjoint design -o); not needed with --controller."),
+    ] = None,
     scenario: Annotated[
         str, typer.Option("--scenario", help="step, trajectory, disturbance or point_to_point.")
     ] = "step",
@@ -504,7 +593,10 @@ def simulate_cmd(
     ideal_sensors: Annotated[
         bool, typer.Option("--ideal-sensors", help="No quantisation or noise; exact derivatives.")
     ] = False,
-    rate_hz: Annotated[float, typer.Option("--rate-hz", help="Controller rate [Hz].")] = 3000.0,
+    rate_hz: Annotated[
+        float | None,
+        typer.Option("--rate-hz", help="Controller rate [Hz] (default 3000, or the rate --controller was made for)."),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
@@ -528,12 +620,22 @@ def simulate_cmd(
             help="A planner's reference CSV (columns t and q_d_<joint> for every joint) instead of --scenario.",
         ),
     ] = None,
+    controller: Annotated[
+        str | None,
+        typer.Option(
+            "--controller",
+            help="Software in the loop: a folder from flexjoint export-c, compiled with cc and run in place of "
+            "the Python controller (its gains, rate and observer bandwidth).",
+        ),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
 ) -> None:
     """Simulate the closed loop as it runs on the robot and print per-joint metrics.
 
     Example: flexjoint design testbed-45 -o g.json && flexjoint simulate testbed-45 --gains g.json -o run
-    (tracking: flexjoint simulate testbed-45 --gains g.json --scenario trajectory --feedforward)
+    (tracking: flexjoint simulate testbed-45 --gains g.json --scenario trajectory --feedforward;
+    the exported C code: flexjoint export-c testbed-45 --gains g.json -o rt && flexjoint simulate testbed-45
+    --controller rt)
     """
     from pathlib import Path
 
@@ -543,7 +645,22 @@ def simulate_cmd(
     from .simulation.simulate import check_simulation_options, simulate
 
     robot = load_model(model)
-    gains = _gains_for(robot, gains_file, strict)
+    compiled = None
+    if controller is not None:
+        from .export import CompiledController
+
+        compiled = CompiledController(controller)
+        other = compiled.designed_for(robot)
+        if other is not None:
+            if strict:
+                raise DesignError("--controller", f"C code made for {robot.name!r} (--strict)", other)
+            typer.echo(f"warning: --controller: {other}; --strict refuses it", err=True)
+        gains = compiled.gains if gains_file is None else _gains_for(robot, gains_file, strict)
+    elif gains_file is None:
+        raise DesignError("--gains", "a gains JSON file (or --controller DIR)", "neither")
+    else:
+        gains = _gains_for(robot, gains_file, strict)
+    rate_hz = rate_hz if rate_hz is not None else (3000.0 if compiled is None else compiled.rate_hz)
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     start = _parse_configuration(robot, q_start, "--q-start")
     if reference is not None:
@@ -566,6 +683,8 @@ def simulate_cmd(
         robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
         progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
+        controller=compiled,
+        observer_bandwidth_hz=20.0 if compiled is None else compiled.observer_bandwidth_hz,
     )  # fmt: skip
     rows = metrics(res)
     motors = motor_metrics(res)

@@ -211,6 +211,15 @@ class CompiledController:
     def __del__(self) -> None:
         shutil.rmtree(getattr(self, "_build", ""), ignore_errors=True)
 
+    def designed_for(self, robot: Any) -> str | None:
+        """``None`` when the code was made for ``robot`` (same fingerprint), else a sentence saying for which."""
+        if self.fingerprint == robot.fingerprint:
+            return None
+        return (
+            f"C code made for model {self.model.get('name')!r} (fingerprint {self.fingerprint}), "
+            f"used with {robot.name!r} (fingerprint {robot.fingerprint})"
+        )
+
     # ------------------------------------------------------------------ the exported functions
     def init(self) -> None:
         """``fj_init``: ``q_d = 0``."""
