@@ -126,7 +126,9 @@ def test_simulate_missing_gains_file(capsys: Capsys, tmp_path: Path) -> None:
     assert only_error_line(out, err) == f"flexjoint: error: {tmp_path / 'nope.json'}: no such gains file"
     code, out, err = run(capsys, "simulate", "testbed-45")
     assert code == 2
-    assert "Missing option '--gains'" in only_error_line(out, err)
+    assert only_error_line(out, err) == (
+        "flexjoint: error: --gains: expected a gains JSON file (or --controller DIR), got neither"
+    )
 
 
 def test_simulate_gains_of_the_wrong_size(capsys: Capsys, tmp_path: Path) -> None:

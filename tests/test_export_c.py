@@ -149,7 +149,8 @@ def test_a_rigid_body_without_a_generator_is_refused(tmp_path: Path) -> None:
     own = replace(robot, rigid_body=Own()) if hasattr(robot, "__dataclass_fields__") else None
     if own is None:
         pytest.skip("FlexibleJointRobot is not a dataclass")
-    with pytest.raises(ValidationError, match=r"robot.rigid_body: expected a constant-inertia model or a URDF"):
+    expected = r"robot.rigid_body: expected a rigid body with a C gravity generator \(a constant-inertia or a URDF"
+    with pytest.raises(ValidationError, match=expected):
         export_c(own, fj.design_mimo(robot), tmp_path)
 
 

@@ -6,7 +6,7 @@ inside a function counts as much as one at the top; imports under
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
 ``_checks``, ``_json``, ``_csv``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
-``simulation``, ``identification``, ``reports``, ``cli``, and the package's own
+``export``, ``simulation``, ``identification``, ``reports``, ``cli``, and the package's own
 ``__init__`` that exports the public API.
 """
 
@@ -31,11 +31,12 @@ LAYERS: dict[str, int] = {
     "design": 2,
     "stability": 3,
     "runtime": 4,
-    "simulation": 5,
-    "identification": 6,
-    "reports": 7,
-    "cli": 8,
-    "__init__": 9,
+    "export": 5,
+    "simulation": 6,
+    "identification": 7,
+    "reports": 8,
+    "cli": 9,
+    "__init__": 10,
 }
 
 

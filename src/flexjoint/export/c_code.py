@@ -3,7 +3,7 @@
 :func:`export_c` writes ``fj_controller.h`` and ``fj_controller.c``: the control law of
 :class:`~flexjoint.runtime.StateFeedbackController` (eq. 33, 22 and 19 folded into one
 ``(n, 4n)`` gain ``G`` and an offset ``u0(q_d)``), the gravity of eq. 39 for the robot
-(:mod:`.gravity_code`), the clip at the motors' torque limits, the tracking law's
+(:meth:`~flexjoint.model.rigid.RigidBody.gravity_c_code`), the clip at the motors' torque limits, the tracking law's
 reference state and the friction observer of the simulator. Every number is a
 ``static const`` table written with the shortest decimal that reads back to the same
 double, so the C computes with exactly the matrices flexjoint certified and simulated.
@@ -41,7 +41,6 @@ from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
-from .gravity_code import gravity_code
 
 __all__ = ["HEADER", "MANIFEST", "SOURCE", "ExportedController", "export_c", "gains_hash"]
 
@@ -135,7 +134,12 @@ def export_c(
         if not (np.isfinite(value) and value > 0.0):
             raise ValidationError(name, "a positive frequency [Hz]", repr(value))
     ctrl = StateFeedbackController(robot, gains, q_d=np.zeros(n))
-    grav = gravity_code(robot.rigid_body)
+    grav = robot.rigid_body.gravity_c_code()
+    if grav is None:
+        raise ValidationError(
+            "robot.rigid_body", "a rigid body with a C gravity generator (a constant-inertia or a URDF model, or "
+            "one that implements RigidBody.gravity_c_code)", f"a {type(robot.rigid_body).__name__}",
+        )  # fmt: skip
     K_c, D_c, _ = gains.controller_model(robot.K, robot.D, robot.J)
     Ki = np.linalg.inv(K_c)
     eye = np.eye(n)

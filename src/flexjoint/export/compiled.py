@@ -277,14 +277,13 @@ class CompiledController:
     # ------------------------------------------------------------------ the simulation loop's view
     def loop_controller(
         self, q_d: FloatArray | None = None, states: FloatArray | None = None, *, observer: bool
-    ) -> tuple[Any, int, Any]:
-        """``(function, memory, keep)`` for :func:`flexjoint.simulation.kernel.pack`: a fresh C
+    ) -> tuple[int, int, Any]:
+        """``(address, memory, keep)`` for the simulation loop (:func:`flexjoint.simulation.kernel.pack`
+        with ``controller_function(address)``): a fresh C
         controller (``fj_init``, ``fj_observer_init``) whose period ``k`` sets the reference from row
         ``k`` of ``q_d`` (``(N, n)`` [rad]) or of ``states`` (``(N, 6n)``: ``q_d, theta_d, dtheta_d,
         ddtheta_d, tau_d, dtau_d``) and computes the command, with the observer when ``observer``.
         ``keep`` holds the memory the function reads: keep it alive while the loop runs."""
-        from ..simulation.kernel import controller_function
-
         n = self.n
         refs: list[FloatArray] = []
         ptrs: list[int | None] = [None, None]
@@ -298,4 +297,4 @@ class CompiledController:
         mem = np.zeros(-(-int(self._lib.fj_sil_size()) // 8))
         self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], int(bool(observer)))
         address = ctypes.cast(self._lib.fj_sil_period, ctypes.c_void_p).value
-        return controller_function(int(address or 0)), int(mem.ctypes.data), (mem, refs, self)
+        return int(address or 0), int(mem.ctypes.data), (mem, refs, self)

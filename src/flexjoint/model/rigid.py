@@ -20,6 +20,7 @@ import numpy as np
 
 from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite
 from ..errors import ValidationError
+from .gravity_code import GravityCode
 
 __all__ = ["ConstantInertia", "RigidBody"]
 
@@ -155,6 +156,13 @@ class RigidBody(abc.ABC):
         """``alpha`` of eq. 12 [N m/rad] when known in closed form; default ``None`` (searched)."""
         return None
 
+    def gravity_c_code(self) -> GravityCode | None:
+        """C99 source of ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` ([rad] -> [N m])
+        for the exported controller (:func:`flexjoint.export.export_c`), or ``None`` (the default) when
+        this rigid body has none: override it to export a robot with your own rigid body
+        (:mod:`flexjoint.model.gravity_code` has the built-in generators)."""
+        return None
+
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
         """The ``rigid_body`` entry of a model file (paths relative to ``base_dir``).
 
@@ -239,6 +247,12 @@ class ConstantInertia(RigidBody):
     def exact_gravity_lipschitz(self) -> float:
         """Exact ``alpha`` of eq. 12: ``max_i |a_i|`` [N m/rad]."""
         return float(np.max(np.abs(self.a))) if self.a.size else 0.0
+
+    def gravity_c_code(self) -> GravityCode:
+        """``g_i = a_i sin(q_i)`` as C (:func:`~flexjoint.model.gravity_code.constant_inertia_gravity_code`)."""
+        from .gravity_code import constant_inertia_gravity_code
+
+        return constant_inertia_gravity_code(self.a)
 
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
         """``{"kind": "constant", "mass_matrix": M, "gravity_amplitude": a}`` (nested lists)."""

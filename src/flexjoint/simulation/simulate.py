@@ -187,7 +187,10 @@ def simulate(
     observer_on = compensation == "observer" and friction
     external = None
     if compiled is not None:
-        external = compiled.loop_controller(**loop_reference, observer=observer_on)
+        from .kernel import controller_function
+
+        address, memory, keep = compiled.loop_controller(**loop_reference, observer=observer_on)
+        external = (controller_function(address), memory, keep)
     signals = _run(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
         sensors=sens, friction=friction and compensation != "exact",

@@ -1,4 +1,7 @@
-"""The gravity torque ``g(q)`` of eq. 39 as C code, generated from the robot's model.
+"""The gravity torque ``g(q)`` of eq. 39 as C code for the exported controller, generated from the model.
+
+:meth:`~flexjoint.model.rigid.RigidBody.gravity_c_code` is the interface (``None`` for a
+rigid body without a generator); the two generators:
 
 * A constant-inertia model (:class:`~flexjoint.model.rigid.ConstantInertia`, the paper's
   test-bed): ``g_i(q) = a_i sin(q_i)``, written out with the amplitudes ``a`` [N m].
@@ -9,9 +12,6 @@
   model does), sets the model's gravity vector, and wraps CasADi's function body in a
   ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` with the model's link
   order.
-
-Any other :class:`~flexjoint.model.rigid.RigidBody` has no generator: :func:`gravity_code`
-raises a :class:`~flexjoint.errors.ValidationError` that says so.
 """
 
 from __future__ import annotations
@@ -20,15 +20,16 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import ValidationError
-from ..model.pinocchio_model import PinocchioModel
-from ..model.rigid import ConstantInertia, RigidBody
 
-__all__ = ["GravityCode", "gravity_code"]
+if TYPE_CHECKING:
+    from .pinocchio_model import PinocchioModel
+
+__all__ = ["GravityCode", "constant_inertia_gravity_code", "urdf_gravity_code"]
 
 
 @dataclass(frozen=True)
@@ -53,27 +54,12 @@ def _c(x: float) -> str:
     return s if any(ch in s for ch in ".en") else s + ".0"
 
 
-def gravity_code(rigid_body: RigidBody) -> GravityCode:
-    """The C code of ``g(q)`` for ``rigid_body`` (module doc).
-
-    Raises
-    ------
-    ValidationError
-        For a rigid body that is neither constant-inertia nor a URDF model.
-    """
-    if isinstance(rigid_body, ConstantInertia):
-        lines = [f"    g[{i}] = {_c(a)} * sin(q[{i}]);" for i, a in enumerate(rigid_body.a)]
-        body = "\n".join(lines)
-        return GravityCode(
-            "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n" + body + "\n}\n",
-            "g_i(q) = a_i sin(q_i) of the constant-inertia model",
-        )
-    if isinstance(rigid_body, PinocchioModel):
-        return _urdf_gravity(rigid_body)
-    raise ValidationError(
-        "robot.rigid_body",
-        "a constant-inertia model or a URDF model (the rigid bodies whose gravity flexjoint can write as C)",
-        f"a {type(rigid_body).__name__}",
+def constant_inertia_gravity_code(a: np.ndarray) -> GravityCode:
+    """``g_i(q) = a_i sin(q_i)`` with the amplitudes ``a`` [N m], shape ``(n,)``."""
+    lines = [f"    g[{i}] = {_c(v)} * sin(q[{i}]);" for i, v in enumerate(np.asarray(a, dtype=float))]
+    return GravityCode(
+        "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n" + "\n".join(lines) + "\n}\n",
+        "g_i(q) = a_i sin(q_i) of the constant-inertia model",
     )
 
 
@@ -108,7 +94,8 @@ def _locked_as_fixed(urdf: Path, locked: dict[str, float]) -> str:
     return ET.tostring(tree.getroot(), encoding="unicode")
 
 
-def _urdf_gravity(rb: PinocchioModel) -> GravityCode:
+def urdf_gravity_code(rb: PinocchioModel) -> GravityCode:
+    """The URDF's gravity through adam-robotics and CasADi (module doc), checked against Pinocchio's."""
     import casadi as cs
     from adam.casadi import KinDynComputations
 
