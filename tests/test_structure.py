@@ -6,7 +6,7 @@ inside a function counts as much as one at the top; imports under
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
 ``_checks``, ``_json``, ``_csv``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
-``export``, ``simulation``, ``identification``, ``reports``, ``cli``, and the package's own
+``export``, ``simulation``, ``identification``, ``reports``, ``robustness``, ``cli``, and the package's own
 ``__init__`` that exports the public API.
 """
 
@@ -35,8 +35,9 @@ LAYERS: dict[str, int] = {
     "simulation": 6,
     "identification": 7,
     "reports": 8,
-    "cli": 9,
-    "__init__": 10,
+    "robustness": 9,
+    "cli": 10,
+    "__init__": 11,
 }
 
 

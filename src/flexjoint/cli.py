@@ -815,6 +815,90 @@ def compare_cmd(
     typer.echo(f"\nreport: {report}")
 
 
+@app.command("robustness")
+def robustness_cmd(
+    model: ModelArg,
+    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    uncertainty_file: Annotated[
+        str, typer.Option("--uncertainty", help="Uncertainty YAML: factor distributions (docs/robustness.md).")
+    ],
+    samples: Annotated[int, typer.Option("--samples", help="Number of perturbed plants.")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the draws (with the sample index).")] = 0,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", help="Worker processes of a local Dask cluster (default: one per core; 1: serial)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Address of an existing Dask scheduler, tcp://HOST:PORT.")
+    ] = None,
+    batch_size: Annotated[int | None, typer.Option("--batch-size", help="Samples per task.")] = None,
+    scenario: Annotated[
+        str | None,
+        typer.Option("--scenario", help="Also simulate this scenario on every plant (step, trajectory, ...)."),
+    ] = None,
+    duration: Annotated[float | None, typer.Option("--duration", help="The scenario's duration [s].")] = None,
+    output: Annotated[
+        str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
+    ] = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """Monte Carlo robustness: which share of plausible robots the controller keeps stable, and how well.
+
+    Example: flexjoint robustness testbed-45 --gains g.json --uncertainty u.yaml --samples 2000 -o rob
+    """
+    from .model.uncertainty import load_uncertainty
+    from .robustness import robustness
+
+    robot = load_model(model)
+    gains = _gains_for(robot, gains_file, strict)
+    unc = load_uncertainty(uncertainty_file)
+    last = [0.0]
+
+    def report(done: int, total: int) -> None:
+        now = __import__("time").monotonic()
+        if not as_json and (now - last[0] >= 1.0 or done == total):
+            last[0] = now
+            _progress(f"{done} of {total} samples")
+
+    res = robustness(
+        robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
+        scheduler=scheduler, batch_size=batch_size, progress=report,
+    )  # fmt: skip
+    summary = res.to_dict()
+    if output is not None:
+        res.save(output)
+    if as_json:
+        _print_json(summary)
+        return
+    run = res.run
+    typer.echo(
+        f"{robot.name}, {gains.method.upper()} gains, {summary['samples']} samples "
+        f"({run['engine']}, {run['workers']} worker(s), {run['samples_per_s']:.0f} samples/s)"
+    )
+    typer.echo(
+        f"  locally stable: {summary['fraction_locally_stable']:.1%} "
+        f"(+- {summary['standard_error_locally_stable']:.1%});"
+        f" extended certified: {summary['fraction_extended_certified']:.1%}"
+    )
+    dr = summary["decay_rate"]
+    typer.echo(f"  decay rate [1/s]: p01 {dr['p01']:.3g}, p05 {dr['p05']:.3g}, p50 {dr['p50']:.3g}")
+    w = summary["worst"]
+    typer.echo(f"  worst: sample {w['sample']}, decay rate {w['decay_rate']:.3g} 1/s, factors "
+               + ", ".join(f"{k} {v:.3g}" for k, v in w["factors"].items()))  # fmt: skip
+    typer.echo("  sensitivity (Spearman rank correlation with the decay rate):")
+    for s in summary["sensitivity"]:
+        typer.echo(f"    {s['factor']:<28} {s['spearman_decay_rate']:+.2f}")
+    for name, q in summary.get("metrics", {}).items():
+        typer.echo(f"  {name} [{q['unit']}]: p50 {q['p50']:.3g}, p95 {q['p95']:.3g}, p99 {q['p99']:.3g}")
+    if summary["redrawn"]:
+        typer.echo(f"  {summary['redrawn']} normal draws were non-positive and redrawn")
+    if output is not None:
+        typer.echo(f"samples, summary and figures written to {output}/")
+
+
 @app.command("excite")
 def excite_cmd(
     model: ModelArg,
@@ -920,6 +1004,9 @@ def identify_cmd(
     (out / "report.md").write_text(report, encoding="utf-8")
     result = {**idn.to_dict(), "fit": val.fits, "model_file": str(model_path), "report": str(out / "report.md")}
     (out / "identification.json").write_text(json.dumps(jsonable(result), indent=2), encoding="utf-8")
+    from .identification.fit import uncertainty_from_identification
+
+    uncertainty_from_identification(idn).save(out / "uncertainty.yaml")  # feeds flexjoint robustness
     if as_json:
         _print_json(jsonable(result))
         return
@@ -932,6 +1019,7 @@ def identify_cmd(
     for w in idn.warnings:
         typer.echo(f"warning: {w}")
     typer.echo(f"\nidentified model: {model_path}\nreport: {out / 'report.md'}")
+    typer.echo(f"uncertainty from the standard errors (for flexjoint robustness): {out / 'uncertainty.yaml'}")
 
 
 def main(argv: list[str] | None = None) -> int:

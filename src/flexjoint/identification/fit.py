@@ -39,6 +39,7 @@ from ..errors import ValidationError
 from ..model.friction import Friction
 from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot, JointGroup, Motors
+from ..model.uncertainty import Uncertainty
 from .data import Measurements
 
 __all__ = ["Identification", "Parameter", "identify"]
@@ -399,3 +400,29 @@ def identify(
         f"identified from {data.source}", robot.sensors,
     )  # fmt: skip
     return Identification(params, identified, warnings, edge)
+
+
+#: identified parameter name prefix -> uncertainty parameter (:mod:`flexjoint.model.uncertainty`)
+_UNCERTAIN = {"K": "stiffness", "D": "damping", "J_m": "motor_inertia", "M": "link_inertia", "a": "gravity",
+              "f_c": "coulomb", "f_v": "viscous"}  # fmt: skip
+
+
+def uncertainty_from_identification(identification: Identification) -> Uncertainty:
+    """Normal factor distributions from the standard errors: per parameter kind, ``sigma`` the largest
+    relative standard error ``se / |value|`` over its entries (the diagonal ones for ``K``, ``D``, ``M``;
+    entries estimated as zero left out), so that identification feeds a robustness study directly."""
+    sigmas: dict[str, float] = {}
+    for p in identification.parameters:
+        prefix, _, rest = p.name.partition("[")
+        key = _UNCERTAIN.get(prefix)
+        if key is None or not (np.isfinite(p.value) and np.isfinite(p.std_error)) or p.value == 0.0:
+            continue
+        if prefix in ("K", "D", "M"):
+            a, _, b = rest.rstrip("]").partition(",")
+            if a != b:
+                continue  # the off-diagonal entries: the factor scales the whole block
+        rel = abs(p.std_error / p.value)
+        if rel > 0.0:
+            sigmas[key] = max(sigmas.get(key, 0.0), rel)
+    data = {k: {"distribution": "normal", "sigma": float(s)} for k, s in sigmas.items()}
+    return Uncertainty.from_dict(data, "<identification>")

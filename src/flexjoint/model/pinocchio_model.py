@@ -146,6 +146,12 @@ class PinocchioModel(RigidBody):
         self._minv_view = self.data.Minv
         self._nle_view = self.data.nle
 
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled as what builds it (the URDF's path, the joints, gravity, the locked joints), so that
+        a robot travels to worker processes (Dask, multiprocessing) and is rebuilt there."""
+        gravity = tuple(float(v) for v in self.model.gravity.linear)
+        return (PinocchioModel, (str(self.urdf), self.joints, gravity, dict(self.locked)))
+
     @property
     def n(self) -> int:
         """Number of joints."""

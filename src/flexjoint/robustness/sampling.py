@@ -1,0 +1,129 @@
+"""One sample of a robustness study: a perturbed plant under the nominal controller.
+
+Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``(seed, i)``):
+
+* **locally stable**: the continuous-time linearisation of the closed loop at ``q_d``
+  (:func:`~flexjoint.stability.linear.closed_loop_matrix`: the plant with the perturbed
+  ``K, D, J_m, M(q_d)`` and gravity stiffness; the controller of eq. 33, 22, 19 with the
+  gains' own nominal model) has every eigenvalue in the open left half-plane;
+* **decay rate** ``min_k -Re(lambda_k)`` [1/s] of that matrix (negative when unstable);
+* **extended certified**: the Lyapunov conditions on the effective loop of the perturbed
+  plant with the nominal controller (:func:`~flexjoint.stability.certificate.certify`,
+  ``extended_certified``), and their smallest margin. ``alpha`` is the nominal one times
+  the gravity factor (gravity scales linearly, so that is exact);
+* with a scenario, the simulation of it on the perturbed plant (the default sensors,
+  friction and observer), summarised as the worst joint's RMS and peak error [rad], the
+  largest peak command as a share of its motor's limit and the largest saturation time [%];
+  ``diverged`` when the run left the finite range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..design.gains import Gains
+from ..errors import SimulationError
+from ..model.robot import FlexibleJointRobot
+from ..model.uncertainty import Uncertainty, draw, perturbed_robot
+from ..reports.metrics import metrics, motor_metrics
+from ..simulation.scenario import make_scenario
+from ..simulation.simulate import simulate
+from ..stability.certificate import certify
+from ..stability.linear import closed_loop_matrix
+
+__all__ = ["SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch"]
+
+#: the per-sample summary of a scenario's simulation -> unit
+SCENARIO_METRICS: dict[str, str] = {
+    "rms_error_rad": "rad",
+    "peak_error_rad": "rad",
+    "peak_command_share": "-",
+    "saturation_pct": "%",
+}
+
+
+@dataclass(frozen=True)
+class Study:
+    """What every sample needs (shipped once to every worker).
+
+    Attributes
+    ----------
+    robot, gains, uncertainty
+        The nominal robot, the controller and the factors' distributions.
+    seed : int
+        With the sample index, the seed of every draw.
+    q_d : numpy.ndarray, shape (n,)
+        Where the loop is linearised and certified [rad].
+    alpha : float
+        The nominal Lipschitz constant of gravity [N m/rad].
+    scenario : str or None
+        A built-in scenario to simulate per sample (made on the nominal robot), or none.
+    duration : float or None
+        Its duration [s] (``None``: the scenario's default).
+    """
+
+    robot: FlexibleJointRobot
+    gains: Gains
+    uncertainty: Uncertainty
+    seed: int
+    q_d: FloatArray
+    alpha: float
+    scenario: str | None = None
+    duration: float | None = None
+
+
+def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
+    """Sample ``index`` (module doc): its factors and results, one flat row."""
+    robot = study.robot
+    factors = draw(study.uncertainty, robot, study.seed, index)
+    plant = perturbed_robot(robot, factors)
+    eig = np.linalg.eigvals(closed_loop_matrix(plant, study.gains, study.q_d))
+    decay = float(np.min(-eig.real))
+    f_g = float(factors.values["gravity"][0]) if "gravity" in factors.values else 1.0
+    cert = certify(plant, study.gains, alpha=f_g * study.alpha, q_d=study.q_d)
+    row: dict[str, Any] = {
+        "sample": int(index),
+        **factors.columns(robot),
+        "redrawn": int(factors.redrawn),
+        "locally_stable": bool(decay > 0.0),
+        "decay_rate": decay,
+        "extended_certified": bool(cert.extended_certified),
+        "smallest_margin": float(cert.limiting().margin),
+    }
+    if scenario is not None:
+        row.update(_simulated(plant, study.gains, scenario))
+    return row
+
+
+def _simulated(plant: FlexibleJointRobot, gains: Gains, scenario: Any) -> dict[str, Any]:
+    try:
+        res = simulate(plant, gains, scenario)
+    except SimulationError:
+        return {**{k: float("nan") for k in SCENARIO_METRICS}, "diverged": True}
+    rows, motors = metrics(res), motor_metrics(res)
+    limit = plant.motors.torque_limit
+    share = (
+        max(m["peak_command_Nm"] / float(lim) for m, lim in zip(motors, limit, strict=True))
+        if limit is not None
+        else float("nan")
+    )  # fmt: skip
+    return {
+        "rms_error_rad": max(float(r["rms_error_rad"]) for r in rows),
+        "peak_error_rad": max(float(r["peak_error_rad"]) for r in rows),
+        "peak_command_share": float(share),
+        "saturation_pct": max(float(m["saturation_pct"]) for m in motors),
+        "diverged": False,
+    }
+
+
+def evaluate_batch(study: Study, indices: list[int]) -> list[dict[str, Any]]:
+    """The samples ``indices`` (a task of the engine); the scenario is made once per batch."""
+    scenario = None
+    if study.scenario is not None:
+        kwargs = {} if study.duration is None else {"duration": study.duration}
+        scenario = make_scenario(study.scenario, study.robot, **kwargs)
+    return [evaluate(study, i, scenario) for i in indices]

@@ -1,0 +1,246 @@
+"""A robustness study: many perturbed plants under one controller, serially or on a Dask cluster.
+
+:func:`robustness` splits the sample indices into batches (``batch_size`` per task) and
+evaluates them (:mod:`.sampling`):
+
+* serially in this process (``workers=1``, no cluster: small runs and tests);
+* on a local Dask cluster, one single-threaded worker process per core by default
+  (``workers`` to choose);
+* on an existing cluster (``scheduler="tcp://host:port"``).
+
+Every sample's draws depend only on ``(seed, sample index)``, and the rows are put back in
+index order, so the result is identical for any number of workers and any batch size. A
+task whose worker dies is resubmitted by Dask (``retries``), so the run completes.
+
+The summary (:meth:`RobustnessResult.to_dict`) gives the fractions locally stable and
+extended certified, quantiles of the decay rate, the worst sample and a sensitivity
+ranking. The ranking method: for every factor, Spearman's rank correlation with the decay
+rate over the samples (a monotone effect of any shape counts; the sign says whether a
+larger factor helps); the factors ranked by its absolute value. With a scenario the
+quantiles of its metrics come too.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._json import jsonable
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..model.uncertainty import Uncertainty
+from ..stability.lipschitz import gravity_lipschitz
+from .sampling import SCENARIO_METRICS, Study, evaluate_batch
+
+__all__ = ["RobustnessResult", "robustness"]
+
+QUANTILES = {"p01": 0.01, "p05": 0.05, "p50": 0.5}
+#: the upper tail of the scenario metrics (larger is worse)
+METRIC_QUANTILES = {"p50": 0.5, "p95": 0.95, "p99": 0.99}
+
+
+@dataclass
+class RobustnessResult:
+    """Every sample's factors and results (``rows``, in sample order), and how the run was made."""
+
+    rows: list[dict[str, Any]]
+    factor_names: list[str]
+    settings: dict[str, Any] = field(default_factory=dict)
+    #: how it ran (engine, workers, batch size, wall time [s], samples per second); not in :meth:`to_dict`,
+    #: which is the same for any engine
+    run: dict[str, Any] = field(default_factory=dict)
+
+    def column(self, name: str) -> np.ndarray:
+        """One column over the samples."""
+        return np.array([r[name] for r in self.rows])
+
+    def sensitivity(self) -> list[dict[str, Any]]:
+        """Per factor: Spearman's rank correlation with the decay rate, ranked by its size (module doc)."""
+        from scipy.stats import spearmanr
+
+        decay = self.column("decay_rate")
+        out = []
+        for name in self.factor_names:
+            x = self.column(name)
+            rho = float(spearmanr(x, decay).statistic) if np.ptp(x) > 0 and np.ptp(decay) > 0 else 0.0
+            out.append({"factor": name, "spearman_decay_rate": 0.0 if not np.isfinite(rho) else rho})
+        return sorted(out, key=lambda d: -abs(d["spearman_decay_rate"]))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The summary (module doc), for ``--json``."""
+        n = len(self.rows)
+        decay = self.column("decay_rate")
+        stable = self.column("locally_stable").astype(bool)
+        worst = self.rows[int(np.argmin(decay))]
+        out: dict[str, Any] = {
+            "samples": n,
+            "fraction_locally_stable": float(stable.mean()),
+            "fraction_extended_certified": float(self.column("extended_certified").astype(bool).mean()),
+            "standard_error_locally_stable": float(np.sqrt(stable.mean() * (1 - stable.mean()) / n)),
+            "decay_rate": {k: float(np.quantile(decay, q)) for k, q in QUANTILES.items()},
+            "decay_rate_unit": "1/s",
+            "redrawn": int(self.column("redrawn").sum()),
+            "worst": {
+                "sample": worst["sample"], "decay_rate": worst["decay_rate"],
+                "factors": {k: worst[k] for k in self.factor_names},
+            },
+            "sensitivity": self.sensitivity(),
+            "sensitivity_method": "Spearman rank correlation of each factor with the decay rate",
+        }
+        if self.settings.get("scenario") is not None:
+            diverged = self.column("diverged").astype(bool)
+            out["fraction_diverged"] = float(diverged.mean())
+            out["metrics"] = {}
+            for name, unit in SCENARIO_METRICS.items():
+                v = self.column(name)[~diverged]
+                out["metrics"][name] = {
+                    "unit": unit,
+                    **{k: float(np.quantile(v, q)) if v.size else float("nan") for k, q in METRIC_QUANTILES.items()},
+                }
+        out["settings"] = self.settings
+        return jsonable(out)
+
+    def save(self, directory: str | Path) -> Path:
+        """``samples.csv``, ``samples.npz``, ``summary.json`` and the figures into ``directory``."""
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        names = list(self.rows[0])
+        with open(d / "samples.csv", "w", encoding="utf-8") as fh:
+            fh.write(",".join(names) + "\n")
+            for r in self.rows:
+                fh.write(",".join(repr(float(r[k])) if not isinstance(r[k], bool) else str(int(r[k])) for k in names)
+                         + "\n")  # fmt: skip
+        columns: dict[str, Any] = {k: self.column(k) for k in names}
+        np.savez(d / "samples.npz", **columns)
+        (d / "summary.json").write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
+        from .figures import plot_robustness
+
+        plot_robustness(self, d)
+        return d
+
+
+def robustness(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    uncertainty: Uncertainty,
+    samples: int,
+    *,
+    seed: int = 0,
+    q_d: object | None = None,
+    scenario: str | None = None,
+    duration: float | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    batch_size: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> RobustnessResult:
+    """Evaluate ``samples`` perturbed plants under ``gains`` (module doc).
+
+    Parameters
+    ----------
+    robot, gains, uncertainty
+        The nominal robot, the controller (it keeps its nominal model) and the factors.
+    samples, seed
+        How many samples, and the seed of their draws.
+    q_d
+        Where to linearise and certify [rad]; default the scenario's final ``q_d`` with a
+        scenario, else the robot's operating point.
+    scenario, duration
+        A built-in scenario to simulate per sample, and its duration [s].
+    workers
+        ``1``: serial, in this process; more: a local Dask cluster of that many single-threaded
+        worker processes; default one per core (serial when there is one core).
+    scheduler
+        The address of an existing Dask scheduler (``tcp://host:port``) instead of a local cluster.
+    batch_size
+        Samples per task; default such that every worker gets about 8 tasks.
+    progress
+        ``progress(done, total)`` after every finished batch.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise ValidationError("samples", "a positive number of samples", repr(samples))
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise ValidationError("workers", "a positive number of worker processes", repr(workers))
+    if batch_size is not None and batch_size < 1:
+        raise ValidationError("batch_size", "a positive number of samples per task", repr(batch_size))
+    from ..simulation.scenario import make_scenario
+
+    n = robot.n
+    if q_d is None:
+        if scenario is not None:
+            sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
+            q_lin = np.asarray(sc.q_d(np.array([sc.duration])), dtype=float)[0]
+        else:
+            q_lin = robot.operating_point.copy()
+    else:
+        from .._checks import as_vector
+
+        q_lin = as_vector(q_d, "q_d", n)
+    alpha = float(gravity_lipschitz(robot.rigid_body).alpha)
+    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration)
+    cores = os.cpu_count() or 1
+    n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
+    size = batch_size or max(1, -(-samples // (8 * n_workers)))
+    batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
+    t0 = time.perf_counter()
+    if scheduler is None and n_workers == 1:
+        rows: list[dict[str, Any]] = []
+        for b in batches:
+            rows.extend(evaluate_batch(study, b))
+            if progress is not None:
+                progress(len(rows), samples)
+        engine = "serial"
+    else:
+        rows = _on_dask(study, batches, n_workers, scheduler, progress, samples)
+        engine = "dask" if scheduler is None else f"dask {scheduler}"
+    rows.sort(key=lambda r: r["sample"])
+    wall = time.perf_counter() - t0
+    factor_names = [k for k in rows[0] if k not in _RESULT_KEYS]
+    settings = {
+        "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
+        "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
+        "alpha_nominal": alpha,
+    }  # fmt: skip
+    run = {"engine": engine, "workers": n_workers, "batch_size": size, "wall_time_s": wall,
+           "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
+    return RobustnessResult(rows, factor_names, settings, run)
+
+
+_RESULT_KEYS = {"sample", "redrawn", "locally_stable", "decay_rate", "extended_certified", "smallest_margin",
+                "diverged", *SCENARIO_METRICS}  # fmt: skip
+
+
+def _on_dask(
+    study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
+    progress: Callable[[int, int], None] | None, total: int,
+) -> list[dict[str, Any]]:  # fmt: skip
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)  # fmt: skip
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        shipped = client.scatter(study, broadcast=True)
+        futures = [client.submit(evaluate_batch, shipped, b, retries=3, pure=False) for b in batches]
+        rows: list[dict[str, Any]] = []
+        for fut in as_completed(futures):
+            rows.extend(fut.result())
+            if progress is not None:
+                progress(len(rows), total)
+        return rows
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
