@@ -1,0 +1,244 @@
+"""Robustness under parameter uncertainty: uncertainty files, perturbed plants, the Monte Carlo study
+(serial and on a local Dask cluster, identical), its summary, the command line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.cli import main
+from flexjoint.errors import ModelFileError, ValidationError
+from flexjoint.identification.fit import Identification, Parameter, uncertainty_from_identification
+from flexjoint.model.uncertainty import (
+    Factors,
+    ScaledRigidBody,
+    Uncertainty,
+    draw,
+    load_uncertainty,
+    perturbed_robot,
+)
+from flexjoint.robustness import robustness
+
+#: wide enough on the test-bed that part of the plants lose stability (stiff joints beyond ~20x)
+WIDE = {"stiffness": {"distribution": "uniform", "low": 0.5, "high": 40.0},
+        "damping": {"distribution": "lognormal", "sigma": 1.0}}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def testbed_mimo() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
+    robot = fj.load_model("testbed-45")
+    return robot, fj.design_mimo(robot)
+
+
+# ------------------------------------------------------------------ the file
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"stifness": {"distribution": "uniform", "low": 1, "high": 2}}, r"stifness: unknown parameter"),
+        ({"damping": {"distribution": "gamma", "sigma": 1}}, r"damping.distribution: expected uniform, normal or "),
+        ({"damping": {"distribution": "uniform", "low": 0.0, "high": 2}}, r"damping.low: expected a positive factor"),
+        ({"damping": {"distribution": "uniform", "low": 2.0, "high": 1}}, r"damping.high: expected at least low"),
+        ({"gravity": {"distribution": "normal", "sigma": -0.1}}, r"gravity.sigma: expected a positive spread"),
+        ({"gravity": {"distribution": "normal"}}, r"gravity.sigma: required by normal"),
+        ({"gravity": {"distribution": "normal", "sigma": 0.1, "low": 1}}, r"gravity.low: not a parameter of normal"),
+        ({"coulomb": {"distribution": "lognormal", "sigma": "x"}}, r"coulomb.sigma: expected a finite number"),
+        ({"coulomb": 3}, r"coulomb: expected \{distribution: uniform\|normal\|lognormal"),
+    ],
+)
+def test_bad_uncertainty_files_are_refused_naming_the_key(data, message) -> None:
+    with pytest.raises(ModelFileError, match=message):
+        Uncertainty.from_dict(data, "u.yaml")
+
+
+def test_an_uncertainty_file_round_trips(tmp_path: Path) -> None:
+    u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.05}})
+    back = load_uncertainty(u.save(tmp_path / "u.yaml"))
+    assert back.to_dict() == u.to_dict()
+    with pytest.raises(ModelFileError, match=r"no such uncertainty file"):
+        load_uncertainty(tmp_path / "none.yaml")
+
+
+def test_draws_depend_only_on_seed_and_index(testbed_mimo) -> None:
+    robot, _ = testbed_mimo
+    u = Uncertainty.from_dict({**WIDE, "coulomb": {"distribution": "normal", "sigma": 2.0}})
+    a = draw(u, robot, 7, 123)
+    b = draw(u, robot, 7, 123)
+    assert all(np.array_equal(a.values[k], b.values[k]) for k in a.values)
+    assert not np.array_equal(draw(u, robot, 7, 124).values["stiffness"], a.values["stiffness"])
+    # a wide normal: non-positive factors are redrawn, and counted
+    draws = [draw(u, robot, 1, i) for i in range(200)]
+    assert all(np.all(d.values["coulomb"] > 0) for d in draws)
+    assert sum(d.redrawn for d in draws) > 0
+    assert a.values["stiffness"].shape == (1,) and a.values["coulomb"].shape == (2,)
+
+
+def test_a_perturbed_plant_scales_what_its_factors_say(testbed_mimo) -> None:
+    robot, _ = testbed_mimo
+    f = Factors({"stiffness": np.array([2.0]), "damping": np.array([0.5]), "motor_inertia": np.array([1.5, 3.0]),
+                 "link_inertia": np.array([1.2]), "gravity": np.array([0.9]), "coulomb": np.array([2.0, 1.0]),
+                 "viscous": np.array([1.0, 4.0])})  # fmt: skip
+    p = perturbed_robot(robot, f)
+    np.testing.assert_allclose(p.K, 2.0 * robot.K)
+    np.testing.assert_allclose(p.D, 0.5 * robot.D)
+    np.testing.assert_allclose(p.motors.inertia, [1.5, 3.0] * robot.motors.inertia)
+    q = np.array([0.3, -0.2])
+    np.testing.assert_allclose(p.mass_matrix(q), 1.2 * robot.mass_matrix(q))
+    np.testing.assert_allclose(p.rigid_body.gravity(q), 0.9 * robot.rigid_body.gravity(q))
+    np.testing.assert_allclose(p.friction.coulomb, [2.0, 1.0] * robot.friction.coulomb)
+    np.testing.assert_allclose(p.friction.viscous, [1.0, 4.0] * robot.friction.viscous)
+    assert p.rigid_body.constant_dynamics() is not None  # the test-bed stays constant-inertia (fast simulation)
+
+
+def test_a_urdf_plant_is_scaled_through_its_interface() -> None:
+    robot = fj.load_model("medical-7dof")
+    p = perturbed_robot(robot, Factors({"link_inertia": np.array([1.3]), "gravity": np.array([1.1])}))
+    assert isinstance(p.rigid_body, ScaledRigidBody)
+    q, dq = robot.operating_point + 0.1, np.full(7, 0.2)
+    np.testing.assert_allclose(p.mass_matrix(q), 1.3 * robot.mass_matrix(q))
+    np.testing.assert_allclose(p.rigid_body.nonlinear_effects(q, dq), 1.3 * robot.rigid_body.nonlinear_effects(q, dq))
+    np.testing.assert_allclose(p.rigid_body.gravity_jacobian(q), 1.1 * robot.rigid_body.gravity_jacobian(q))
+
+
+# ------------------------------------------------------------------ the study
+
+
+def _own_closed_loop(robot: fj.FlexibleJointRobot, gains: fj.Gains, q_d: np.ndarray) -> np.ndarray:
+    """The closed loop written out here from eq. 4-6, 22, 33 (not flexjoint's closed_loop_matrix): deviations
+    x = [theta, dtheta, q, dq] (link coordinates); the torque sensor reads the spring, tau = K (theta - q)."""
+    n = robot.n
+    K, D, J, M = robot.K, robot.D, robot.J, robot.mass_matrix(q_d)
+    G = robot.rigid_body.gravity_jacobian(q_d)
+    Kc, Dc, Jc = gains.K_c, gains.D_c, gains.J_c
+    Kci = np.linalg.inv(Kc)
+    A = Jc @ np.linalg.inv(gains.lambda_J * Kc)
+    I, Z = np.eye(n), np.zeros((n, n))
+    # measurements as linear maps of x
+    th, dth = np.hstack([I, Z, Z, Z]), np.hstack([Z, I, Z, Z])
+    q, dq = np.hstack([Z, Z, I, Z]), np.hstack([Z, Z, Z, I])
+    tau, dtau = K @ (th - q), K @ (dth - dq)
+    w = -gains.K_P @ th - gains.K_D @ dth - gains.K_T @ Kci @ tau - gains.K_S @ Kci @ dtau
+    u = A @ w + (I - A) @ (tau + Dc @ Kci @ dtau)
+    spring = K @ (th - q) + D @ (dth - dq)
+    return np.vstack([dth, np.linalg.solve(J, u - spring), dq, np.linalg.solve(M, spring - G @ q)])
+
+
+def test_the_fraction_locally_stable_agrees_with_an_independent_computation(testbed_mimo) -> None:
+    """Same definition, own matrix, own draws: within three binomial standard errors; and on the same
+    plants, every verdict equal."""
+    robot, gains = testbed_mimo
+    u = Uncertainty.from_dict(WIDE)
+    N = 400
+    res = robustness(robot, gains, u, N, seed=11, workers=1)
+    summary = res.to_dict()
+    p = summary["fraction_locally_stable"]
+    assert 0.1 < p < 0.95  # the uncertainty is wide enough to matter
+    rng = np.random.default_rng(2024)
+    own = []
+    for _ in range(N):
+        fk, fd = rng.uniform(0.5, 40.0), np.exp(1.0 * rng.standard_normal())
+        plant = perturbed_robot(robot, Factors({"stiffness": np.array([fk]), "damping": np.array([fd])}))
+        own.append(np.max(np.linalg.eigvals(_own_closed_loop(plant, gains, robot.operating_point)).real) < 0)
+    p_own = float(np.mean(own))
+    se = np.sqrt(p * (1 - p) / N + p_own * (1 - p_own) / N)
+    assert abs(p - p_own) <= 3 * se, (p, p_own, se)
+    for row in res.rows[:100]:
+        f = Factors({"stiffness": np.array([row["stiffness_j4-j5"]]), "damping": np.array([row["damping_j4-j5"]])})
+        eig = np.linalg.eigvals(_own_closed_loop(perturbed_robot(robot, f), gains, robot.operating_point))
+        assert row["locally_stable"] == bool(np.max(eig.real) < 0)
+        np.testing.assert_allclose(row["decay_rate"], np.min(-eig.real), rtol=1e-8, atol=1e-9)
+    # the ranking names stiffness first: it is what destabilises
+    assert summary["sensitivity"][0]["factor"] == "stiffness_j4-j5"
+    assert summary["worst"]["factors"]["stiffness_j4-j5"] > 15.0
+
+
+@pytest.mark.slow
+def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
+    """Two worker processes, another batch size, the serial path: identical summaries (the --json output)."""
+    robot, gains = testbed_mimo
+    u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
+    serial = robustness(robot, gains, u, 300, seed=3, workers=1)
+    other_batches = robustness(robot, gains, u, 300, seed=3, workers=1, batch_size=7)
+    seen: list[tuple[int, int]] = []
+    cluster = robustness(robot, gains, u, 300, seed=3, workers=2, batch_size=23,
+                         progress=lambda done, total: seen.append((done, total)))  # fmt: skip
+    assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2
+    a, b, c = (json.dumps(r.to_dict()) for r in (serial, other_batches, cluster))
+    assert a == b == c
+    assert seen[-1] == (300, 300) and len(seen) == 14  # one report per task
+    assert [r["sample"] for r in cluster.rows] == list(range(300))
+
+
+def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> None:
+    robot, gains = testbed_mimo
+    u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
+                               "coulomb": {"distribution": "uniform", "low": 0.5, "high": 2.0}})  # fmt: skip
+    res = robustness(robot, gains, u, 12, seed=0, workers=1, scenario="step", duration=0.3)
+    s = res.to_dict()
+    assert s["fraction_diverged"] == 0.0
+    for name in ("rms_error_rad", "peak_error_rad", "peak_command_share", "saturation_pct"):
+        q = s["metrics"][name]
+        assert np.isfinite(q["p50"]) and q["p50"] <= q["p95"] <= q["p99"]
+    assert 0.0 < s["metrics"]["peak_command_share"]["p99"] <= 1.0
+    out = res.save(tmp_path / "rob")
+    for f in ("samples.csv", "samples.npz", "summary.json", "decay_rate.png", "factors.png"):
+        assert (out / f).is_file()
+    header = (out / "samples.csv").read_text().splitlines()[0].split(",")
+    assert {"sample", "stiffness_j4-j5", "coulomb_m1", "decay_rate", "rms_error_rad"} <= set(header)
+    assert len(np.load(out / "samples.npz")["decay_rate"]) == 12
+
+
+def test_the_arm_under_a_payload(tmp_path: Path) -> None:
+    robot = fj.load_model("medical-7dof")
+    gains = fj.design_mimo(robot)
+    u = Uncertainty.from_dict({"link_inertia": {"distribution": "uniform", "low": 1.0, "high": 1.5},
+                               "gravity": {"distribution": "uniform", "low": 0.9, "high": 1.3}})  # fmt: skip
+    s = robustness(robot, gains, u, 8, workers=1).to_dict()
+    assert s["samples"] == 8 and s["fraction_locally_stable"] == 1.0
+    assert {x["factor"] for x in s["sensitivity"]} == {"link_inertia", "gravity"}
+
+
+def test_bad_study_arguments_are_named(testbed_mimo) -> None:
+    robot, gains = testbed_mimo
+    u = Uncertainty.from_dict(WIDE)
+    with pytest.raises(ValidationError, match=r"samples: expected a positive number of samples, got 0"):
+        robustness(robot, gains, u, 0)
+    with pytest.raises(ValidationError, match=r"workers: expected a positive number of worker processes, got 0"):
+        robustness(robot, gains, u, 5, workers=0)
+
+
+def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed_mimo) -> None:
+    robot, _ = testbed_mimo
+    params = [Parameter("K[j4,j4]", 100.0, 2.0, "N m/rad", True), Parameter("K[j4,j5]", 10.0, 5.0, "N m/rad", True),
+              Parameter("K[j5,j5]", 200.0, 1.0, "N m/rad", True), Parameter("J_m[1]", 0.01, 0.0005, "kg m^2", True),
+              Parameter("J_m[2]", 0.02, 0.0002, "kg m^2", True), Parameter("f_c[1]", 0.0, 0.01, "N m", True),
+              Parameter("torque_constant[1]", 1.0, 0.1, "N m/A", True)]  # fmt: skip
+    u = uncertainty_from_identification(Identification(params, robot))
+    assert u.to_dict() == {"stiffness": {"distribution": "normal", "sigma": 0.02},
+                           "motor_inertia": {"distribution": "normal", "sigma": 0.05}}  # fmt: skip
+
+
+def test_cli_robustness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    g, uf = tmp_path / "g.json", tmp_path / "u.yaml"
+    assert main(["design", "testbed-45", "-o", str(g)]) == 0
+    Uncertainty.from_dict(WIDE).save(uf)
+    capsys.readouterr()
+    argv = ["robustness", "testbed-45", "--gains", str(g), "--uncertainty", str(uf), "--samples", "60"]
+    argv += ["--workers", "1"]
+    assert main([*argv, "--json", "-o", str(tmp_path / "rob")]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["samples"] == 60 and set(s["decay_rate"]) == {"p01", "p05", "p50"}
+    assert (tmp_path / "rob" / "decay_rate.png").is_file()
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "locally stable:" in out and "sensitivity (Spearman rank correlation with the decay rate):" in out
+    (tmp_path / "bad.yaml").write_text("stiffness: {distribution: uniform, low: -1, high: 2}\n")
+    assert main([*argv[:4], "--uncertainty", str(tmp_path / "bad.yaml"), "--workers", "1"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"flexjoint: error: {tmp_path / 'bad.yaml'}: stiffness.low: expected a positive factor, got -1"
+    )
