@@ -410,12 +410,13 @@ _UNCERTAIN = {"K": "stiffness", "D": "damping", "J_m": "motor_inertia", "M": "li
 def uncertainty_from_identification(identification: Identification) -> Uncertainty:
     """Normal factor distributions from the standard errors: per parameter kind, ``sigma`` the largest
     relative standard error ``se / |value|`` over its entries (the diagonal ones for ``K``, ``D``, ``M``;
-    entries estimated as zero left out), so that identification feeds a robustness study directly."""
+    entries consistent with zero, ``|value| < 3 se``, left out: a factor on them says nothing), so that
+    identification feeds a robustness study directly."""
     sigmas: dict[str, float] = {}
     for p in identification.parameters:
         prefix, _, rest = p.name.partition("[")
         key = _UNCERTAIN.get(prefix)
-        if key is None or not (np.isfinite(p.value) and np.isfinite(p.std_error)) or p.value == 0.0:
+        if key is None or not (np.isfinite(p.value) and np.isfinite(p.std_error)) or abs(p.value) < 3 * p.std_error:
             continue
         if prefix in ("K", "D", "M"):
             a, _, b = rest.rstrip("]").partition(",")

@@ -33,6 +33,7 @@ from ..reports.metrics import metrics, motor_metrics
 from ..simulation.scenario import make_scenario
 from ..simulation.simulate import simulate
 from ..stability.certificate import certify
+from ..stability.conditions import ConditionKind
 from ..stability.linear import closed_loop_matrix
 
 __all__ = ["SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch"]
@@ -92,7 +93,7 @@ def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
         "locally_stable": bool(decay > 0.0),
         "decay_rate": decay,
         "extended_certified": bool(cert.extended_certified),
-        "smallest_margin": float(cert.limiting().margin),
+        "smallest_margin": min(float(c.margin) for c in cert.conditions if c.kind is not ConditionKind.MODEL_MATCH),
     }
     if scenario is not None:
         row.update(_simulated(plant, study.gains, scenario))

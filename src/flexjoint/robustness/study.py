@@ -17,7 +17,8 @@ extended certified, quantiles of the decay rate, the worst sample and a sensitiv
 ranking. The ranking method: for every factor, Spearman's rank correlation with the decay
 rate over the samples (a monotone effect of any shape counts; the sign says whether a
 larger factor helps); the factors ranked by its absolute value. With a scenario the
-quantiles of its metrics come too.
+quantiles of its metrics over the locally stable samples come too (an unstable plant under
+the torque limits may oscillate at the limits without diverging; it would dominate them).
 """
 
 from __future__ import annotations
@@ -98,9 +99,11 @@ class RobustnessResult:
         if self.settings.get("scenario") is not None:
             diverged = self.column("diverged").astype(bool)
             out["fraction_diverged"] = float(diverged.mean())
+            out["metrics_over"] = "the locally stable samples whose simulation stayed finite"
             out["metrics"] = {}
+            keep = ~diverged & self.column("locally_stable").astype(bool)
             for name, unit in SCENARIO_METRICS.items():
-                v = self.column(name)[~diverged]
+                v = self.column(name)[keep]
                 out["metrics"][name] = {
                     "unit": unit,
                     **{k: float(np.quantile(v, q)) if v.size else float("nan") for k, q in METRIC_QUANTILES.items()},

@@ -1,0 +1,94 @@
+"""Robustness study throughput: samples per second, serial and on a local Dask cluster, in the same run.
+
+Issue "Robustness under parameter uncertainty": samples per second, serial and on the
+local cluster, on both models, and the speed-up on this machine's cores.
+
+Per model (``testbed-45``, ``medical-7dof``; MIMO gains of ``design_mimo``) and an
+uncertainty on every parameter of the file format, the same samples are evaluated:
+
+* serially (``workers=1``: this process, no cluster), before the cluster starts;
+* on a local Dask cluster with one single-threaded worker process per core, started
+  before the timing (its start-up is reported on its own), warmed by a small study (a
+  worker's first task imports flexjoint and rebuilds the robot) and reached through its
+  scheduler address, as ``--scheduler`` does.
+
+BLAS runs single-threaded in this process as in the workers (set before numpy loads), so
+the serial figure is one core's. Each sample: the perturbed plant, the eigenvalues of its linearised closed
+loop, and the
+Lyapunov certificate of the effective loop (no simulation). The summaries of the two
+runs must be equal (they are compared).
+
+Run: python bench/bench_robustness.py
+"""
+
+from __future__ import annotations
+
+import os
+
+# single-threaded BLAS here too, as in every Dask worker: the serial baseline is one core, and an
+# idle multi-threaded BLAS in this process would spin against the workers (measured: 2x slower)
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import json  # noqa: E402
+import time  # noqa: E402
+
+import flexjoint as fj  # noqa: E402
+from flexjoint.model.uncertainty import Uncertainty  # noqa: E402
+from flexjoint.robustness import robustness  # noqa: E402
+
+UNCERTAINTY = {
+    "stiffness": {"distribution": "uniform", "low": 0.7, "high": 1.3},
+    "damping": {"distribution": "lognormal", "sigma": 0.5},
+    "motor_inertia": {"distribution": "normal", "sigma": 0.05},
+    "link_inertia": {"distribution": "uniform", "low": 1.0, "high": 1.5},
+    "gravity": {"distribution": "uniform", "low": 0.9, "high": 1.3},
+    "coulomb": {"distribution": "uniform", "low": 0.5, "high": 2.0},
+    "viscous": {"distribution": "uniform", "low": 0.5, "high": 2.0},
+}
+SAMPLES = {"testbed-45": 8000, "medical-7dof": 1600}
+
+
+def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
+    """Time both engines per model; ``scale`` multiplies the sample counts. Returns the figures."""
+    from distributed import LocalCluster
+
+    cores = os.cpu_count() or 1
+    u = Uncertainty.from_dict(UNCERTAINTY)
+    out: dict[str, float] = {"cores": float(cores)}
+    studies = {}
+    for name, n in SAMPLES.items():  # serial first, with no cluster alive on the machine
+        robot = fj.load_model(name)
+        gains = fj.design_mimo(robot)
+        samples = max(2 * cores, int(n * scale))
+        robustness(robot, gains, u, min(samples, 4), workers=1)  # warm: imports, caches
+        studies[name] = (robot, gains, samples, robustness(robot, gains, u, samples, workers=1))
+    t0 = time.perf_counter()
+    cluster = LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=40)  # fmt: skip
+    startup = time.perf_counter() - t0
+    out["cluster_startup_s"] = startup
+    try:
+        for name, (robot, gains, samples, serial) in studies.items():
+            # warm the workers: their first task imports flexjoint and rebuilds the robot
+            robustness(robot, gains, u, 4 * cores, scheduler=cluster.scheduler_address, batch_size=1)
+            dask = robustness(robot, gains, u, samples, scheduler=cluster.scheduler_address)
+            if json.dumps(serial.to_dict()) != json.dumps(dask.to_dict()):
+                raise RuntimeError(f"{name}: the cluster's summary differs from the serial one")
+            s, d = serial.run["samples_per_s"], dask.run["samples_per_s"]
+            out.update({f"{name}_samples": float(samples), f"{name}_serial_samples_per_s": s,
+                        f"{name}_dask_samples_per_s": d, f"{name}_speedup": d / s})  # fmt: skip
+    finally:
+        cluster.close()
+    if not quiet:
+        print(f"robustness samples per second: serial vs a local Dask cluster of {cores} single-threaded workers")
+        print(f"(cluster start-up {startup:.2f} s, not in the figures; identical summaries checked)")
+        print(f"{'model':<14} {'samples':>8} {'serial [1/s]':>13} {'dask [1/s]':>11} {'speed-up':>9}")
+        for name in SAMPLES:
+            print(f"{name:<14} {out[f'{name}_samples']:>8.0f} {out[f'{name}_serial_samples_per_s']:>13.1f} "
+                  f"{out[f'{name}_dask_samples_per_s']:>11.1f} {out[f'{name}_speedup']:>9.2f}")  # fmt: skip
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,17 @@
+"""bench/bench_robustness.py stays runnable (tiny size; it prints figures and asserts nothing about time)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scripts import load_script
+
+
+@pytest.mark.slow
+def test_bench_robustness_runs() -> None:
+    out = load_script("bench/bench_robustness.py").main(scale=0.005, quiet=True)
+    for name in ("testbed-45", "medical-7dof"):
+        s, d = out[f"{name}_serial_samples_per_s"], out[f"{name}_dask_samples_per_s"]
+        assert np.isfinite(s) and np.isfinite(d) and s > 0 and d > 0
+        assert out[f"{name}_speedup"] == pytest.approx(d / s)
