@@ -122,7 +122,10 @@ def test_identify_prints_parameters_and_validation(pipeline: Pipeline) -> None:
         assert any(ln.startswith(f"{name} ") for ln in lines), name
     assert "validation fit (1 - ||y - y_sim|| / ||y - mean y||):" in out
     d = pipeline.out_dir
-    assert out.endswith(f"\nidentified model: {d / 'testbed-45-identified.yaml'}\nreport: {d / 'report.md'}\n")
+    assert out.endswith(
+        f"\nidentified model: {d / 'testbed-45-identified.yaml'}\nreport: {d / 'report.md'}\n"
+        f"uncertainty from the standard errors (for flexjoint robustness): {d / 'uncertainty.yaml'}\n"
+    )
 
 
 def test_identify_recovers_the_test_bed(pipeline: Pipeline) -> None:
@@ -154,7 +157,15 @@ def test_the_identified_model_file_designs_and_certifies(pipeline: Pipeline, cap
 
 def test_the_report_links_its_figures(pipeline: Pipeline) -> None:
     d = pipeline.out_dir
-    assert {"report.md", "identification.json", "testbed-45-identified.yaml"} <= {p.name for p in d.iterdir()}
+    assert {"report.md", "identification.json", "testbed-45-identified.yaml", "uncertainty.yaml"} <= {
+        p.name for p in d.iterdir()
+    }
+    # the uncertainty file feeds flexjoint robustness: normal factors from the relative standard errors
+    from flexjoint.model.uncertainty import load_uncertainty
+
+    unc = load_uncertainty(d / "uncertainty.yaml").to_dict()
+    assert {"stiffness", "damping", "motor_inertia"} <= set(unc)
+    assert all(v["distribution"] == "normal" and 0 < v["sigma"] < 0.2 for v in unc.values())
     report = (d / "report.md").read_text(encoding="utf-8")
     assert report.startswith(f"# Identification of testbed-45 from {pipeline.measurements}\n")
     assert "40000 samples at 2000 Hz. Model file: `testbed-45-identified.yaml`." in report

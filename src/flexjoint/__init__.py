@@ -9,8 +9,10 @@ The top level is what a user reaches for, in the order of the work: a model
 (:func:`design_mimo`, :func:`design_siso`, :func:`certified_design`), its proof
 (:func:`certify`), a simulation (:func:`simulate` on a scenario: :func:`step`,
 :func:`trajectory`, :func:`disturbance`, :func:`point_to_point`), the paper's
-comparison (:func:`compare`), identification from measurements (:func:`identify`)
-and the MuJoCo export (:func:`to_mjcf`). Every error raised on purpose is a
+comparison (:func:`compare`), identification from measurements (:func:`identify`),
+robustness under parameter uncertainty (:func:`robustness`, :func:`load_uncertainty`), the
+controller as C code (:func:`export_c`, :class:`CompiledController`) and the MuJoCo export
+(:func:`to_mjcf`). Every error raised on purpose is a
 :class:`FlexJointError` from :mod:`flexjoint.errors`.
 """
 
@@ -29,6 +31,7 @@ from .errors import (
     SingularMatrixError,
     ValidationError,
 )
+from .export import CompiledController, export_c
 from .identification import (
     Identification,
     Measurements,
@@ -53,7 +56,9 @@ from .model import (
     save_model,
     to_mjcf,
 )
+from .model.uncertainty import Uncertainty, load_uncertainty
 from .reports import Comparison, compare, metrics, motor_metrics
+from .robustness import RobustnessResult, robustness
 from .runtime import StateFeedbackController
 from .simulation import (
     Scenario,
@@ -84,6 +89,7 @@ __all__ = [
     "CertifiedDesign",
     "CommandNoise",
     "Comparison",
+    "CompiledController",
     "ConditionKind",
     "ConstantInertia",
     "ControllabilityError",
@@ -102,6 +108,7 @@ __all__ = [
     "NotPositiveDefiniteError",
     "NotSymmetricError",
     "RigidBody",
+    "RobustnessResult",
     "Scenario",
     "Sensors",
     "ShapeError",
@@ -110,6 +117,7 @@ __all__ = [
     "SingularMatrixError",
     "StateFeedbackController",
     "Transmission",
+    "Uncertainty",
     "ValidationError",
     "__version__",
     "available_models",
@@ -124,17 +132,20 @@ __all__ = [
     "differential_gear",
     "disturbance",
     "double_diagonalize",
+    "export_c",
     "gravity_lipschitz",
     "identify",
     "load_gains",
     "load_model",
     "load_result",
+    "load_uncertainty",
     "make_scenario",
     "metrics",
     "motor_metrics",
     "multisine",
     "point_to_point",
     "read_measurements",
+    "robustness",
     "save_model",
     "simulate",
     "simulate_experiment",
