@@ -20,7 +20,7 @@ from flexjoint.errors import ValidationError
 from flexjoint.model import FlexibleJointRobot, Motors, make_group, to_mjcf
 from flexjoint.model.mjcf import _quaternion
 from flexjoint.model.pinocchio_model import PinocchioModel
-from flexjoint.simulation import trajectory
+from flexjoint.simulation import point_to_point, trajectory
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -254,3 +254,34 @@ def test_errors_name_the_argument(arm: FlexibleJointRobot) -> None:
         to_mjcf(arm, timestep=-1e-3)
     with pytest.raises(ValidationError, match=r"^timestep: expected a positive time step \[s\], got nan$"):
         to_mjcf(arm, timestep=float("nan"))
+
+
+def test_the_exact_integration_converges_to_mujocos_continuous_model(arm: FlexibleJointRobot) -> None:
+    """``integration="exact"``: the compiled rigid body at every integrator stage (no frozen ``M``, ``C``,
+    ``g``). medical-7dof on ``point_to_point`` for 2 s, without friction, ideal sensors: the link
+    trajectories agree with MuJoCo's RK4 at half the control period (converged) to 1e-6 rad, where
+    the per-period loop is 1.3e-5 rad off."""
+    gains = fj.design_mimo(arm)
+    sc = point_to_point(arm, duration=2.0)
+    q_mj = run_mujoco_loop(arm, gains, sc, steps_per_period=2)
+    kw = {"friction": False, "sensors": fj.Sensors.ideal(), "torque_limits": False}
+    exact = fj.simulate(arm, gains, sc, integration="exact", **kw)
+    per_period = fj.simulate(arm, gains, sc, integration="per-period", **kw)
+    assert exact.metadata["integration"] == "exact"
+    assert np.max(np.abs(exact.q - sc.q_start)) > 0.2  # it moved
+    assert np.max(np.abs(exact.q - q_mj)) < 1e-6
+    assert np.max(np.abs(per_period.q - q_mj)) > 5e-6  # what the frozen rigid body costs
+
+
+def test_the_fast_integration_is_the_per_period_loop_compiled(arm: FlexibleJointRobot) -> None:
+    """``integration="fast"`` (the default for a URDF robot): the same frozen rigid body per period, evaluated
+    by the compiled code inside the loop instead of Pinocchio from Python: the same trajectory to 1e-12 rad."""
+    gains = fj.design_mimo(arm)
+    sc = point_to_point(arm, duration=0.5)
+    kw = {"friction": False, "sensors": fj.Sensors.ideal()}
+    fast = fj.simulate(arm, gains, sc, **kw)
+    assert fast.metadata["integration"] == "fast"
+    slow = fj.simulate(arm, gains, sc, integration="per-period", **kw)
+    np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
+    with pytest.raises(ValidationError, match=r"integration: expected one of \['fast', 'exact', 'per-period'\]"):
+        fj.simulate(arm, gains, sc, integration="rk4")

@@ -620,6 +620,14 @@ def simulate_cmd(
             help="A planner's reference CSV (columns t and q_d_<joint> for every joint) instead of --scenario.",
         ),
     ] = None,
+    integration: Annotated[
+        str | None,
+        typer.Option(
+            "--integration",
+            help="URDF robots: fast (default: compiled rigid body, held per period), exact (evaluated at every "
+            "integrator stage) or per-period (Pinocchio from Python, the fallback).",
+        ),
+    ] = None,
     controller: Annotated[
         str | None,
         typer.Option(
@@ -683,7 +691,7 @@ def simulate_cmd(
         robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
         progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
-        controller=compiled,
+        controller=compiled, integration=integration,
         observer_bandwidth_hz=20.0 if compiled is None else compiled.observer_bandwidth_hz,
     )  # fmt: skip
     rows = metrics(res)

@@ -10,6 +10,7 @@ keep that data as attributes.
 from __future__ import annotations
 
 __all__ = [
+    "CompilerError",
     "ControllabilityError",
     "DataError",
     "DesignError",
@@ -113,3 +114,7 @@ class SimulationError(FlexJointError, RuntimeError):
         self.time = time
         self.state = state
         super().__init__(message)
+
+
+class CompilerError(FlexJointError, RuntimeError):
+    """No C compiler, or generated C code did not compile (the compiler's message included)."""

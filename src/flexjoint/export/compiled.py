@@ -27,7 +27,8 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..design.gains import Gains
-from ..errors import FlexJointError, ModelFileError, ValidationError
+from ..errors import CompilerError, ModelFileError, ValidationError
+from ..model.rigid_body_code import compiler as _compiler
 from .c_code import HEADER, MANIFEST, SOURCE
 
 __all__ = ["CFLAGS", "SIL_SOURCE", "CompiledController", "CompilerError", "compiler"]
@@ -98,13 +99,9 @@ int fj_sil_period(fj_sil *s, int64_t k, const double *y, double *out)
 """
 
 
-class CompilerError(FlexJointError, RuntimeError):
-    """No C compiler, or the exported code did not compile (the compiler's message included)."""
-
-
 def compiler() -> str | None:
     """The C compiler to use: ``$CC`` or ``cc`` when on the path, else ``None``."""
-    return shutil.which(os.environ.get("CC", "cc"))
+    return _compiler()
 
 
 def _vec(x: object, name: str, n: int) -> FloatArray:

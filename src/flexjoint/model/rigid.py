@@ -156,6 +156,14 @@ class RigidBody(abc.ABC):
         """``alpha`` of eq. 12 [N m/rad] when known in closed form; default ``None`` (searched)."""
         return None
 
+    def compiled_terms(self) -> Any:
+        """Compiled ``M(q)``, ``C dq + g`` and ``dg/dq`` for the simulation loop
+        (:class:`~flexjoint.model.rigid_body_code.CompiledRigidBody`), or ``None`` (the default):
+        the simulator then evaluates this class per control period from Python. May raise
+        :class:`~flexjoint.errors.CompilerError` (no compiler), which the simulator reports and
+        falls back from."""
+        return None
+
     def gravity_c_code(self) -> GravityCode | None:
         """C99 source of ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` ([rad] -> [N m])
         for the exported controller (:func:`flexjoint.export.export_c`), or ``None`` (the default) when

@@ -64,8 +64,8 @@ from numba import cfunc, njit, types
 from numba.core.types.function_type import WrapperAddressProtocol
 from numba.experimental import function_type as _function_type  # registers typeof for WrapperAddressProtocol
 
-__all__ = ["CONTROLLER_SIGNATURE", "RECORDS", "KernelData", "controller_function", "fast_entry", "pack", "records",
-           "run", "unpack"]  # fmt: skip
+__all__ = ["CONTROLLER_SIGNATURE", "RECORDS", "RIGID_BODY_SIGNATURE", "KernelData", "controller_function",
+           "fast_entry", "pack", "records", "rigid_body_function", "run", "unpack"]  # fmt: skip
 _ = _function_type
 
 # ---------------------------------------------------------------- the layout of P
@@ -118,8 +118,12 @@ VECTORS: dict[str, int] = {
     CF_OBSERVER_BANDWIDTH,
     CF_RIGID_BODY_PER_PERIOD,
     CF_EXTERNAL_CONTROLLER,
-) = range(10)
-CF_END = 10
+    CF_RIGID_BODY_MODE,
+) = range(11)
+CF_END = 11
+#: ``CF_RIGID_BODY_MODE``: the rigid body held in ``P`` (constant, or handed in per period); compiled
+#: code evaluated in the loop at each period's start and held (``fast``); at every integrator stage (``exact``)
+RB_HELD, RB_COMPILED_PERIOD, RB_COMPILED_EXACT = 0, 1, 2
 SETTINGS: dict[str, int] = {
     "dt": CF_DT,
     "substeps": CF_SUBSTEPS,
@@ -131,6 +135,7 @@ SETTINGS: dict[str, int] = {
     "observer_bandwidth": CF_OBSERVER_BANDWIDTH,
     "rigid_body_per_period": CF_RIGID_BODY_PER_PERIOD,
     "external_controller": CF_EXTERNAL_CONTROLLER,
+    "rigid_body_mode": CF_RIGID_BODY_MODE,
 }
 # ---------------------------------------------------------------- the series IN, the records REC
 IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE = range(3)
@@ -188,23 +193,68 @@ def _no_controller(memory: int, k: int, y: int, out: int) -> int:  # pragma: no 
     return 0
 
 
+#: ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G)``: compiled rigid-body
+#: terms (:class:`~flexjoint.model.rigid_body_code.CompiledRigidBody`), pointers as integers
+RIGID_BODY_SIGNATURE = types.int32(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+
+
+@cfunc(RIGID_BODY_SIGNATURE, cache=True)
+def _no_rigid_body(q: int, dq: int, M: int, h: int, G: int) -> int:  # pragma: no cover - compiled
+    """The placeholder of a run whose rigid body is held in ``P`` (never called then)."""
+    return 0
+
+
 class _Address(WrapperAddressProtocol):
     """A C function of :data:`CONTROLLER_SIGNATURE` at a given address, as numba calls it."""
 
-    def __init__(self, address: int) -> None:
+    def __init__(self, address: int, signature: Any = CONTROLLER_SIGNATURE) -> None:
         self._address = address
+        self._signature = signature
 
     def __wrapper_address__(self) -> int:
         return self._address
 
     def signature(self) -> Any:
-        return CONTROLLER_SIGNATURE
+        return self._signature
 
 
 def controller_function(address: int | None = None) -> Any:
     """The external controller at ``address`` (a C function of :data:`CONTROLLER_SIGNATURE`), or the
     placeholder of a run with the loop's own controller when ``None``."""
     return _no_controller if address is None else _Address(int(address))
+
+
+def rigid_body_function(address: int | None = None) -> Any:
+    """The compiled rigid-body terms at ``address`` (:data:`RIGID_BODY_SIGNATURE`), or the placeholder."""
+    return _no_rigid_body if address is None else _Address(int(address), RIGID_BODY_SIGNATURE)
+
+
+@njit(cache=True, inline="always")
+def _cholesky_solve(A: np.ndarray, L: np.ndarray, b: np.ndarray, factor: bool) -> None:  # pragma: no cover
+    """``b <- A^-1 b`` for a symmetric positive definite ``A`` (the mass matrix), with its Cholesky
+    factor ``L`` (computed into ``L`` when ``factor``, else reused)."""
+    n = A.shape[0]
+    if factor:
+        for j in range(n):
+            d = A[j, j]
+            for k in range(j):
+                d -= L[j, k] * L[j, k]
+            L[j, j] = np.sqrt(d)
+            for i in range(j + 1, n):
+                v = A[i, j]
+                for k in range(j):
+                    v -= L[i, k] * L[j, k]
+                L[i, j] = v / L[j, j]
+    for i in range(n):
+        v = b[i]
+        for k in range(i):
+            v -= L[i, k] * b[k]
+        b[i] = v / L[i, i]
+    for i in range(n - 1, -1, -1):
+        v = b[i]
+        for k in range(i + 1, n):
+            v -= L[k, i] * b[k]
+        b[i] = v / L[i, i]
 
 
 @njit(cache=True, inline="always")
@@ -260,9 +310,11 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  
 
 @njit(cache=True, inline="always")
 def _derivative(
-    x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray
+    x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool, rigid_fn: Any,
+    RB: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``."""
+    """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``; with ``exact``
+    the link side from the compiled rigid body at ``x`` itself: ``M(q) qdd = K Delta + D dDelta + tau_ext - h``."""
     n = P.shape[0]
     v0 = n * BLOCK_END
     _joint_torque(x, P, W)
@@ -285,6 +337,16 @@ def _derivative(
             elif drive < 0.0:
                 f = -c
         dx[n + k] = (drive - f) * P[k, v0 + VEC_MOTOR_INERTIA_INV]
+    if exact:
+        rigid_fn(x[2 * n : 3 * n].ctypes.data, x[3 * n :].ctypes.data, RB[0].ctypes.data, RB[3, 0].ctypes.data,
+                 RB[1].ctypes.data)  # fmt: skip
+        for i in range(n):
+            RB[3, 1, i] = W[_W_TAU_E, i] + W[_W_EXT, i] - RB[3, 0, i]
+            dx[2 * n + i] = x[3 * n + i]
+        _cholesky_solve(RB[0], RB[2], RB[3, 1], True)
+        for i in range(n):
+            dx[3 * n + i] = RB[3, 1, i]
+        return
     for i in range(n):
         s_g = 0.0
         for j in range(n):
@@ -303,7 +365,9 @@ def _derivative(
 
 class KernelData(NamedTuple):
     """Everything :func:`run_loop` reads and writes besides the state (module doc), from :func:`pack`;
-    the last two are the external controller (:func:`controller_function`) and its memory address."""
+    then the external controller (:func:`controller_function`) and its memory address, and the compiled
+    rigid body (:func:`rigid_body_function`) with its scratch ``RB`` (``M``, ``dg/dq``, a Cholesky factor,
+    ``h`` and a right-hand side)."""
 
     P: np.ndarray
     CF: np.ndarray
@@ -314,6 +378,8 @@ class KernelData(NamedTuple):
     REC: np.ndarray
     controller: Any
     controller_memory: np.uint64
+    rigid_fn: Any
+    RB: np.ndarray
 
 
 def pack(
@@ -343,6 +409,7 @@ def pack(
     observer_bandwidth: float,
     rigid_body_per_period: bool,
     controller: tuple[Any, int] | None = None,
+    rigid_body: tuple[Any, int] | None = None,
 ) -> KernelData:
     """Pack the loop's inputs into the named layout (module doc); the one place that does.
 
@@ -379,6 +446,10 @@ def pack(
         the command, observer and saturation included, in place of ``gain``, ``u0`` and the
         loop's observer (``observer_bandwidth`` should be 0 then); the plant still saturates at
         ``torque_limit``. ``None``: the loop's own controller.
+    rigid_body
+        ``(function, mode)``: compiled rigid-body terms (:func:`rigid_body_function`) evaluated in the
+        loop, at each period's start (``RB_COMPILED_PERIOD``) or at every integrator stage
+        (``RB_COMPILED_EXACT``); ``rigid_body_per_period`` must be false then. ``None``: held in ``P``.
     """
     n = int(np.shape(T)[0])
     N = int(np.shape(u0)[0])
@@ -404,11 +475,13 @@ def pack(
     ):  # fmt: skip
         CF[SETTINGS[name]] = float(value)
     function, memory = (controller_function(), 0) if controller is None else controller
+    rigid_fn, mode = (rigid_body_function(), RB_HELD) if rigid_body is None else rigid_body
+    CF[CF_RIGID_BODY_MODE] = float(mode)
     IN = np.empty((IN_END, N, n))
     IN[IN_U0], IN[IN_TAU_EXT], IN[IN_TORQUE_NOISE] = u0, tau_ext, torque_noise
     return KernelData(
         P, CF, IN, np.zeros((_W_ROWS, n)), np.zeros((_S_ROWS, n)), np.zeros((_B_ROWS, 4 * n)),
-        np.zeros((REC_END, N, n)), function, np.uint64(memory),
+        np.zeros((REC_END, N, n)), function, np.uint64(memory), rigid_fn, np.zeros((4, n, n)),
     )  # fmt: skip
 
 
@@ -425,7 +498,10 @@ def unpack(data: KernelData) -> dict[str, Any]:
     out.update({name: P[:, n * BLOCK_END + v] for name, v in VECTORS.items()})
     for name, i in SETTINGS.items():
         value = float(data.CF[i])
-        out[name] = int(value) if name == "substeps" else (value > 0.0 if name in _FLAGS else value)
+        if name in ("substeps", "rigid_body_mode"):
+            out[name] = int(value)
+        else:
+            out[name] = value > 0.0 if name in _FLAGS else value
     out.update({name: data.IN[i] for name, i in SERIES.items()})
     return out
 
@@ -455,6 +531,8 @@ def run_loop(
     REC: np.ndarray,
     controller: Any,
     controller_memory: np.uint64,
+    rigid_fn: Any,
+    RB: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
     """Run controller periods ``k_start .. k_end - 1``; return ``k_end``, or the period whose integration diverged.
 
@@ -485,6 +563,8 @@ def run_loop(
     observer_bandwidth = CF[CF_OBSERVER_BANDWIDTH]
     rb_update = CF[CF_RIGID_BODY_PER_PERIOD] > 0.0
     external = CF[CF_EXTERNAL_CONTROLLER] > 0.0
+    rb_mode = int(CF[CF_RIGID_BODY_MODE])
+    exact = rb_mode == RB_COMPILED_EXACT
     h = dt / substeps
     # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
     k1 = B[0]
@@ -511,6 +591,21 @@ def run_loop(
                     P[i, n * BLK_M_INV + j] = rb_M_inv[i, j] if i <= j else rb_M_inv[j, i]
                     P[i, n * BLK_G_Q + j] = rb_G_q[i, j]
                 P[i, v0 + VEC_BIAS] = rb_bias[i]
+                P[i, v0 + VEC_Q_REF] = x[2 * n + i]
+        elif rb_mode == RB_COMPILED_PERIOD:
+            # the compiled rigid body at the period's start, held over it as the per-period path does
+            rigid_fn(x[2 * n : 3 * n].ctypes.data, x[3 * n :].ctypes.data, RB[0].ctypes.data, RB[3, 0].ctypes.data,
+                     RB[1].ctypes.data)  # fmt: skip
+            for j in range(n):
+                for i in range(n):
+                    RB[3, 1, i] = 1.0 if i == j else 0.0
+                _cholesky_solve(RB[0], RB[2], RB[3, 1], j == 0)
+                for i in range(n):
+                    P[i, n * BLK_M_INV + j] = RB[3, 1, i]
+            for i in range(n):
+                for j in range(n):
+                    P[i, n * BLK_G_Q + j] = RB[1, i, j]
+                P[i, v0 + VEC_BIAS] = RB[3, 0, i]
                 P[i, v0 + VEC_Q_REF] = x[2 * n + i]
         # ---- true joint torque and rate at the sample
         _deflection(x, P, W)
@@ -610,16 +705,16 @@ def run_loop(
                 for i in range(n):
                     if W[_W_STUCK, i] > 0.0 and abs(W[_W_DRIVE, i]) > W[_W_C, i]:
                         W[_W_STUCK, i] = 0.0
-            _derivative(x, P, W, friction, k1)
+            _derivative(x, P, W, friction, k1, exact, rigid_fn, RB)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k1[i]
-            _derivative(xs, P, W, friction, k2)
+            _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k2[i]
-            _derivative(xs, P, W, friction, k3)
+            _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB)
             for i in range(4 * n):
                 xs[i] = x[i] + h * k3[i]
-            _derivative(xs, P, W, friction, k4)
+            _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB)
             for i in range(n):
                 xs[i] = x[n + i]  # velocities before the step
             for j in range(4 * n):

@@ -104,6 +104,7 @@ def simulate(
     progress: Any = None,
     feedforward: bool = False,
     controller: Any = None,
+    integration: str | None = None,
 ) -> SimulationResult:
     """Simulate the robot under the sampled controller (see module doc).
 
@@ -136,6 +137,12 @@ def simulate(
     progress
         Optional ``progress(t_done, t_total)`` [s], called after every simulated second
         of runs longer than one second.
+    integration
+        For a configuration-dependent rigid body (a URDF): ``"fast"`` (default when a C compiler is
+        present) evaluates compiled rigid-body terms inside the loop at each period's start and holds
+        them, as ``"per-period"`` does from Python (the fallback, and today's loop); ``"exact"``
+        evaluates them at every integrator stage (no frozen rigid body). Ignored for a
+        constant-inertia robot.
     controller
         Software in the loop: a folder written by :func:`~flexjoint.export.export_c` (or its
         :class:`~flexjoint.export.CompiledController`), compiled with the system C compiler; its
@@ -196,7 +203,7 @@ def simulate(
         sensors=sens, friction=friction and compensation != "exact",
         observer_bandwidth_hz=observer_bandwidth_hz if observer_on and external is None else 0.0,
         torque_limits=torque_limits, seed=seed, progress=progress,
-        controller=None if external is None else external[:2],
+        controller=None if external is None else external[:2], integration=integration,
     )  # fmt: skip
     del external  # the C controller's memory lived until here
     signals = {"q_d": q_d, "theta_d": theta_d, **signals}
@@ -219,6 +226,7 @@ def simulate(
         "feedforward": bool(feedforward),
         "seed": int(seed),
         "controller_code": None if compiled is None else str(compiled.directory),
+        "integration": signals.pop("_integration"),
     }
     return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
 
@@ -239,7 +247,8 @@ def _run(
     seed: int,
     progress: Any = None,
     controller: tuple[Any, int] | None = None,
-) -> dict[str, FloatArray]:
+    integration: str | None = None,
+) -> dict[str, Any]:
     """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals.
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
@@ -267,6 +276,7 @@ def _run(
     # evaluated at the start of each control period and handed to it (the kernel copies it in)
     held = rb.constant_dynamics()
     M_inv, a = (np.linalg.inv(held[0]), held[1].copy()) if held is not None else (np.eye(n), np.zeros(n))
+    mode, rigid = _integration_mode(rb, integration, held is not None)
     data = kernel.pack(
         T=robot.T, K=robot.K, D=robot.D, M_inv=M_inv, gravity_amplitude=a, motor_inertia=robot.motors.inertia,
         coulomb=fr.coulomb, viscous=fr.viscous, load=fr.load, torque_limit=limit, gain=gain,
@@ -276,19 +286,21 @@ def _run(
         encoder_resolution=float(sensors.encoder_resolution),
         derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
-        rigid_body_per_period=held is None, controller=controller,
+        rigid_body_per_period=held is None and rigid is None, controller=controller,
+        rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.address), kernel_mode(mode)),
     )  # fmt: skip
     q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
     unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
     period_terms = rb.period_terms
     # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
-    loop = kernel.fast_entry(x, period_terms(q, dq), data) if held is None else kernel.run_loop
+    per_period = held is None and rigid is None
+    loop = kernel.fast_entry(x, period_terms(q, dq), data) if per_period else kernel.run_loop
 
     chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
     done = 0
     while done < N:
         stop = min(N, done + chunk)
-        if held is not None:
+        if not per_period:
             reached = kernel.run(x, done, stop, unused, data)
         else:
             # a configuration-dependent rigid body, evaluated once per control period
@@ -315,7 +327,7 @@ def _run(
     rec = kernel.records(data)
     T = robot.T
     theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
-    signals = dict(rec)
+    signals: dict[str, Any] = dict(rec)
     signals.update(
         {
             "theta": theta,
@@ -326,7 +338,45 @@ def _run(
     )
     if not plant_friction:
         signals["tau_fric_m"] = np.zeros((N, n))
+    signals["_integration"] = mode
     return signals
+
+
+INTEGRATIONS = ("fast", "exact", "per-period")
+
+
+def kernel_mode(mode: str) -> int:
+    """The kernel's ``CF_RIGID_BODY_MODE`` of a compiled integration mode."""
+    from . import kernel
+
+    return kernel.RB_COMPILED_EXACT if mode == "exact" else kernel.RB_COMPILED_PERIOD
+
+
+def _integration_mode(rb: Any, integration: str | None, constant: bool) -> tuple[str, Any]:
+    """``(mode, compiled rigid body or None)`` for a run (``simulate``'s ``integration``)."""
+    if integration is not None and integration not in INTEGRATIONS:
+        raise ValidationError("integration", f"one of {list(INTEGRATIONS)}", repr(integration))
+    if constant:
+        return "constant", None
+    if integration == "per-period":
+        return "per-period", None
+    from ..errors import CompilerError
+
+    try:
+        compiled = rb.compiled_terms()
+    except CompilerError as exc:
+        import warnings
+
+        warnings.warn(f"{exc}; the rigid body is evaluated per control period from Python instead", stacklevel=3)
+        compiled = None
+    if compiled is None:
+        if integration == "exact":
+            raise ValidationError(
+                "integration", "a rigid body with compiled terms for 'exact' (a URDF model and a C compiler)",
+                f"a {type(rb).__name__} without them",
+            )  # fmt: skip
+        return "per-period", None
+    return integration or "fast", compiled
 
 
 def _compiled(
