@@ -269,6 +269,14 @@ class PinocchioModel(RigidBody):
         hi = np.asarray(self.model.upperPositionLimit)[self._iq]
         return lo.copy(), hi.copy()
 
+    def gravity_batch(self, q: FloatArray) -> FloatArray:
+        """``g`` row by row [N m], shape ``(N, n)``: from the compiled code once it is built
+        (:meth:`compiled_terms`, one call for all rows), else Pinocchio once per run of equal rows."""
+        compiled = getattr(self, "_compiled", None)
+        if compiled is not None:
+            return np.asarray(compiled.gravity_batch(q))
+        return super().gravity_batch(q)
+
     def compiled_terms(self) -> Any:
         """The URDF's rigid-body terms compiled (:class:`~flexjoint.model.rigid_body_code.CompiledRigidBody`),
         built once per URDF and joint selection and cached on disk; kept on this model."""

@@ -9,9 +9,11 @@ the reference the tests compare against (and every build is checked against it).
 
 The function ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h,
 double *G)`` writes ``M`` and ``G`` row-major ``(n, n)`` and ``h`` ``(n,)``; the simulation
-loop calls it through its address. Libraries are cached in ``$FLEXJOINT_CACHE`` (default
-``~/.cache/flexjoint``), keyed by a hash of the URDF's bytes, the joints, the locked joints,
-gravity and the generator's version: built once per robot.
+loop calls it through its address. ``fj_rb_gravity_batch`` gives ``g`` for many
+configurations in one call (the controller's offsets along a reference). Libraries are
+cached in ``$FLEXJOINT_CACHE`` (default ``~/.cache/flexjoint``), keyed by a hash of the
+URDF's bytes, the joints, the locked joints, gravity and the generator's version: built
+once per robot.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = ["CompiledRigidBody", "cache_directory", "compiler"]
 
-_GENERATOR_VERSION = "1"
+_GENERATOR_VERSION = "2"
 _CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 
 
@@ -79,15 +81,26 @@ def _source(rb: PinocchioModel) -> str:
     # CasADi writes dense matrices column-major: M and G are symmetric, so row-major is the same
     f = cs.Function("fj_rb_casadi", [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q))],
                     {"cse": True})  # fmt: skip
-    gen = cs.CodeGenerator("fj_rb", {"with_export": False, "with_header": False, "casadi_real": "double"})
-    gen.add(f)
-    body = _function_body(gen.dump())
+    fg = cs.Function("fj_rb_casadi", [q], [cs.densify(g)], {"cse": True})
+    bodies = []
+    for fun in (f, fg):
+        gen = cs.CodeGenerator("fj_rb", {"with_export": False, "with_header": False, "casadi_real": "double"})
+        gen.add(fun)
+        bodies.append(_function_body(gen.dump()))
     return (
         "#include <math.h>\n\n"
         "int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G)\n{\n"
         "    const double *arg[2];\n    double *res[3];\n"
         "    arg[0] = q;\n    arg[1] = dq;\n    res[0] = M;\n    res[1] = h;\n    res[2] = G;\n"
-        f"{body}    return 0;\n}}\n"
+        f"{bodies[0]}    return 0;\n}}\n\n"
+        "static void fj_rb_gravity(const double *q, double *g)\n{\n"
+        "    const double *arg[1];\n    double *res[1];\n    arg[0] = q;\n    res[0] = g;\n"
+        f"{bodies[1]}}}\n\n"
+        "/* g(q) for rows of q, (rows, n) row-major each */\n"
+        "int fj_rb_gravity_batch(const double *q, long long rows, double *g)\n{\n"
+        "    long long k;\n"
+        f"    for (k = 0; k < rows; ++k) {{\n        fj_rb_gravity(q + k * {n}, g + k * {n});\n    }}\n"
+        "    return 0;\n}\n"
     )
 
 
@@ -113,6 +126,9 @@ class CompiledRigidBody:
         self._fn = lib.fj_rb_terms
         self._fn.argtypes = [ctypes.c_void_p] * 5
         self._fn.restype = ctypes.c_int
+        self._batch = lib.fj_rb_gravity_batch
+        self._batch.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p]
+        self._batch.restype = ctypes.c_int
         self._lib = lib
         self.address = int(ctypes.cast(self._fn, ctypes.c_void_p).value or 0)
         self._check()
@@ -142,6 +158,15 @@ class CompiledRigidBody:
         self._fn(qa.ctypes.data, va.ctypes.data, M.ctypes.data, h.ctypes.data, G.ctypes.data)
         return M, h, G
 
+    def gravity_batch(self, q: object) -> FloatArray:
+        """``g(q)`` [N m] row by row, ``q`` of shape ``(N, n)``, from the compiled code (one call)."""
+        qa = np.ascontiguousarray(q, dtype=np.float64)
+        if qa.ndim != 2 or qa.shape[1] != self.n:
+            raise ValidationError("q", f"shape (N, {self.n})", f"shape {qa.shape}")
+        g = np.empty_like(qa)
+        self._batch(qa.ctypes.data, qa.shape[0], g.ctypes.data)
+        return g
+
     def _check(self) -> None:
         rb = self.rigid_body
         lo, hi = rb.joint_ranges()
@@ -150,7 +175,8 @@ class CompiledRigidBody:
             q, dq = rng.uniform(lo, hi), rng.uniform(-1.0, 1.0, self.n)
             M, h, G = self.terms(q, dq)
             for name, got, want in (("M", M, rb.mass_matrix(q)), ("h", h, rb.nonlinear_effects(q, dq) + rb.gravity(q)),
-                                    ("dg/dq", G, rb.gravity_jacobian(q))):  # fmt: skip
+                                    ("dg/dq", G, rb.gravity_jacobian(q)),
+                                    ("g", self.gravity_batch(q[None])[0], rb.gravity(q))):  # fmt: skip
                 scale = max(float(np.max(np.abs(want))), 1e-9)
                 if not float(np.max(np.abs(got - want))) <= 1e-9 * scale:
                     raise ValidationError("robot.rigid_body", f"compiled {name} equal to Pinocchio's",
