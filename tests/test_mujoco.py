@@ -285,3 +285,18 @@ def test_the_fast_integration_is_the_per_period_loop_compiled(arm: FlexibleJoint
     np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
     with pytest.raises(ValidationError, match=r"integration: expected one of \['fast', 'exact', 'per-period'\]"):
         fj.simulate(arm, gains, sc, integration="rk4")
+
+
+def test_without_a_compiler_a_urdf_robot_falls_back_to_the_per_period_loop(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("FLEXJOINT_CACHE", str(tmp_path))  # nothing built yet
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    arm = fj.load_model("medical-7dof")  # a fresh model: nothing compiled on it
+    sc = point_to_point(arm, duration=0.05)
+    with pytest.warns(UserWarning, match=r"no C compiler: 'no-such-compiler-here' is not on the path .*; the rigid "
+                      r"body is evaluated per control period from Python instead"):  # fmt: skip
+        res = fj.simulate(arm, fj.design_mimo(arm), sc)
+    assert res.metadata["integration"] == "per-period"
+    with pytest.raises(ValidationError, match=r"integration: expected a rigid body with compiled terms for 'exact'"):
+        fj.simulate(arm, fj.design_mimo(arm), sc, integration="exact")
