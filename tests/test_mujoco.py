@@ -298,5 +298,8 @@ def test_without_a_compiler_a_urdf_robot_falls_back_to_the_per_period_loop(
                       r"body is evaluated per control period from Python instead"):  # fmt: skip
         res = fj.simulate(arm, fj.design_mimo(arm), sc)
     assert res.metadata["integration"] == "per-period"
-    with pytest.raises(ValidationError, match=r"integration: expected a rigid body with compiled terms for 'exact'"):
+    with (
+        pytest.warns(UserWarning, match=r"no C compiler"),
+        pytest.raises(ValidationError, match=r"integration: expected a rigid body with compiled terms for 'exact'"),
+    ):
         fj.simulate(arm, fj.design_mimo(arm), sc, integration="exact")
