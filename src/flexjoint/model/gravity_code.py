@@ -94,16 +94,25 @@ def _locked_as_fixed(urdf: Path, locked: dict[str, float]) -> str:
     return ET.tostring(tree.getroot(), encoding="unicode")
 
 
-def urdf_gravity_code(rb: PinocchioModel) -> GravityCode:
-    """The URDF's gravity through adam-robotics and CasADi (module doc), checked against Pinocchio's."""
-    import casadi as cs
+def adam_model(rb: PinocchioModel) -> Any:
+    """adam-robotics' CasADi model of ``rb``'s URDF: the model's joints in its order, the locked joints
+    fixed in the URDF text at their positions (adam never sees them move; CasADi folds them in), the
+    model's gravity vector."""
     from adam.casadi import KinDynComputations
 
     locked = dict(rb.locked)
     gravity = np.asarray(rb.model.gravity.linear, dtype=float)
-    # the locked joints fixed in the URDF itself (adam then never sees them move; CasADi folds them in)
     urdf = _locked_as_fixed(rb.urdf, locked) if locked else str(rb.urdf)
-    kd = KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
+    return KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
+
+
+def urdf_gravity_code(rb: PinocchioModel) -> GravityCode:
+    """The URDF's gravity through adam-robotics and CasADi (module doc), checked against Pinocchio's."""
+    import casadi as cs
+
+    locked = dict(rb.locked)
+    gravity = np.asarray(rb.model.gravity.linear, dtype=float)
+    kd = adam_model(rb)
     n = rb.n
     q = cs.SX.sym("q", n)
     try:

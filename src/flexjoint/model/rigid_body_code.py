@@ -32,7 +32,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..errors import CompilerError, ValidationError
-from .gravity_code import _function_body, _locked_as_fixed
+from .gravity_code import _function_body, adam_model
 
 if TYPE_CHECKING:
     from .pinocchio_model import PinocchioModel
@@ -62,12 +62,8 @@ def _key(rb: PinocchioModel) -> str:
 
 def _source(rb: PinocchioModel) -> str:
     import casadi as cs
-    from adam.casadi import KinDynComputations
 
-    locked = dict(rb.locked)
-    gravity = np.asarray(rb.model.gravity.linear, dtype=float)
-    urdf = _locked_as_fixed(rb.urdf, locked) if locked else str(rb.urdf)
-    kd = KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
+    kd = adam_model(rb)
     n = rb.n
     q, dq = cs.SX.sym("q", n), cs.SX.sym("dq", n)
     H = np.eye(4)
