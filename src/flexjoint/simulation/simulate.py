@@ -198,7 +198,7 @@ def simulate(
 
         address, memory, keep = compiled.loop_controller(**loop_reference, observer=observer_on)
         external = (controller_function(address), memory, keep)
-    signals = _run(
+    signals, integration_used = _run(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
         sensors=sens, friction=friction and compensation != "exact",
         observer_bandwidth_hz=observer_bandwidth_hz if observer_on and external is None else 0.0,
@@ -226,7 +226,7 @@ def simulate(
         "feedforward": bool(feedforward),
         "seed": int(seed),
         "controller_code": None if compiled is None else str(compiled.directory),
-        "integration": signals.pop("_integration"),
+        "integration": integration_used,
     }
     return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
 
@@ -248,8 +248,9 @@ def _run(
     progress: Any = None,
     controller: tuple[Any, int] | None = None,
     integration: str | None = None,
-) -> dict[str, Any]:
-    """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals.
+) -> tuple[dict[str, FloatArray], str]:
+    """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals
+    and the integration mode used (``"constant"`` for a constant-inertia robot).
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
     controller for the loop (:func:`~flexjoint.simulation.kernel.pack`).
@@ -327,7 +328,7 @@ def _run(
     rec = kernel.records(data)
     T = robot.T
     theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
-    signals: dict[str, Any] = dict(rec)
+    signals = dict(rec)
     signals.update(
         {
             "theta": theta,
@@ -338,8 +339,7 @@ def _run(
     )
     if not plant_friction:
         signals["tau_fric_m"] = np.zeros((N, n))
-    signals["_integration"] = mode
-    return signals
+    return signals, mode
 
 
 INTEGRATIONS = ("fast", "exact", "per-period")
@@ -436,7 +436,7 @@ def simulate_open_loop(
     if ext.shape != (N, n):
         raise ValidationError("tau_ext", f"shape ({N}, {n})", f"shape {ext.shape}")
     dt = 1.0 / float(rate_hz)
-    signals = _run(
+    signals, _ = _run(
         robot, np.zeros((n, 4 * n)), u, ext, np.zeros(n), dt, substeps=substeps, sensors=sens,
         friction=friction, observer_bandwidth_hz=0.0, torque_limits=torque_limits, seed=seed,
     )  # fmt: skip
