@@ -364,7 +364,7 @@ def _integration_mode(rb: Any, integration: str | None, constant: bool) -> tuple
 
     try:
         compiled = rb.compiled_terms()
-    except CompilerError as exc:
+    except (CompilerError, ValidationError, OSError) as exc:  # no compiler, a URDF adam cannot build, no cache
         import warnings
 
         warnings.warn(f"{exc}; the rigid body is evaluated per control period from Python instead", stacklevel=3)
