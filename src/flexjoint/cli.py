@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from dataclasses import dataclass
 from typing import Annotated, Any
 
@@ -44,6 +45,12 @@ _state = {"debug": False}
 
 #: The model argument every command takes.
 ModelArg = Annotated[str, typer.Argument(help="A built-in model name or a model file (YAML).")]
+#: The gains file of the commands that run a design.
+GainsOption = Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")]
+#: Refuse gains (or C code) made for another model.
+StrictOption = Annotated[
+    bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
+]
 
 
 def _print_json(data: Any) -> None:
@@ -133,7 +140,7 @@ def export_mjcf_cmd(
 @app.command("export-c")
 def export_c_cmd(
     model: ModelArg,
-    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    gains_file: GainsOption,
     output: Annotated[
         str, typer.Option("-o", "--output", help="Folder for fj_controller.h, fj_controller.c (and .json).")
     ] = "fj_controller",
@@ -147,9 +154,7 @@ def export_c_cmd(
         int,
         typer.Option("--samples", help="Random inputs to compare the compiled C with the Python controller (0: skip)."),
     ] = 2000,
-    strict: Annotated[
-        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
-    ] = False,
+    strict: StrictOption = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print what was written and checked as JSON.")] = False,
 ) -> None:
     """Write the controller as self-contained C99 for the real-time computer (docs/export-c.md).
@@ -408,7 +413,7 @@ def design_cmd(
 @app.command("certify")
 def certify_cmd(
     model: ModelArg,
-    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    gains_file: GainsOption,
     alpha: Annotated[
         float | None, typer.Option("--alpha", help="Lipschitz constant of gravity [N m/rad] (default: computed).")
     ] = None,
@@ -602,9 +607,7 @@ def simulate_cmd(
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
     q_start: QStartOption = None,
-    strict: Annotated[
-        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
-    ] = False,
+    strict: StrictOption = False,
     feedforward: Annotated[
         bool,
         typer.Option(
@@ -826,7 +829,7 @@ def compare_cmd(
 @app.command("robustness")
 def robustness_cmd(
     model: ModelArg,
-    gains_file: Annotated[str, typer.Option("--gains", help="Gains JSON file (from flexjoint design -o).")],
+    gains_file: GainsOption,
     uncertainty_file: Annotated[
         str, typer.Option("--uncertainty", help="Uncertainty YAML: factor distributions (docs/robustness.md).")
     ],
@@ -848,9 +851,7 @@ def robustness_cmd(
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
     ] = None,
-    strict: Annotated[
-        bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
-    ] = False,
+    strict: StrictOption = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:
     """Monte Carlo robustness: which share of plausible robots the controller keeps stable, and how well.
@@ -866,7 +867,7 @@ def robustness_cmd(
     last = [0.0]
 
     def report(done: int, total: int) -> None:
-        now = __import__("time").monotonic()
+        now = time.monotonic()
         if not as_json and (now - last[0] >= 1.0 or done == total):
             last[0] = now
             _progress(f"{done} of {total} samples")

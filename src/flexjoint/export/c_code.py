@@ -39,6 +39,7 @@ from .._checks import FloatArray
 from .._version import __version__
 from ..design.gains import Gains
 from ..errors import ValidationError
+from ..model.gravity_code import c_double
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
 
@@ -78,10 +79,9 @@ def gains_hash(gains: Gains) -> str:
 
 
 def _c(x: float) -> str:
-    s = repr(float(x))
     if not np.isfinite(x):
-        raise ValidationError("gains", "finite matrices", s)
-    return s if any(ch in s for ch in ".en") else s + ".0"
+        raise ValidationError("gains", "finite matrices", repr(float(x)))
+    return c_double(x)
 
 
 def _table(name: str, A: FloatArray, unit: str) -> str:

@@ -28,7 +28,7 @@ import numpy as np
 from .._checks import FloatArray
 from ..design.gains import Gains
 from ..errors import CompilerError, ModelFileError, ValidationError
-from ..model.rigid_body_code import compiler as _compiler
+from ..model.rigid_body_code import compiler
 from .c_code import HEADER, MANIFEST, SOURCE
 
 __all__ = ["CFLAGS", "SIL_SOURCE", "CompiledController", "CompilerError", "compiler"]
@@ -97,11 +97,6 @@ int fj_sil_period(fj_sil *s, int64_t k, const double *y, double *out)
     return rc;
 }
 """
-
-
-def compiler() -> str | None:
-    """The C compiler to use: ``$CC`` or ``cc`` when on the path, else ``None``."""
-    return _compiler()
 
 
 def _vec(x: object, name: str, n: int) -> FloatArray:

@@ -29,7 +29,7 @@ from ..errors import ValidationError
 if TYPE_CHECKING:
     from .pinocchio_model import PinocchioModel
 
-__all__ = ["GravityCode", "constant_inertia_gravity_code", "urdf_gravity_code"]
+__all__ = ["GravityCode", "adam_model", "c_double", "constant_inertia_gravity_code", "urdf_gravity_code"]
 
 
 @dataclass(frozen=True)
@@ -48,15 +48,15 @@ class GravityCode:
     origin: str
 
 
-def _c(x: float) -> str:
-    """A double literal that reads back exactly (shortest round trip)."""
+def c_double(x: float) -> str:
+    """A C double literal that reads back to the same double (the shortest round-trip decimal)."""
     s = repr(float(x))
     return s if any(ch in s for ch in ".en") else s + ".0"
 
 
 def constant_inertia_gravity_code(a: np.ndarray) -> GravityCode:
     """``g_i(q) = a_i sin(q_i)`` with the amplitudes ``a`` [N m], shape ``(n,)``."""
-    lines = [f"    g[{i}] = {_c(v)} * sin(q[{i}]);" for i, v in enumerate(np.asarray(a, dtype=float))]
+    lines = [f"    g[{i}] = {c_double(v)} * sin(q[{i}]);" for i, v in enumerate(np.asarray(a, dtype=float))]
     return GravityCode(
         "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n" + "\n".join(lines) + "\n}\n",
         "g_i(q) = a_i sin(q_i) of the constant-inertia model",

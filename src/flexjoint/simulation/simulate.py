@@ -166,8 +166,9 @@ def simulate(
     t: FloatArray = np.arange(N, dtype=np.float64) * dt
 
     ctrl = StateFeedbackController(robot, gains, gravity_compensation=gravity_compensation)
+    observer_on = compensation == "observer" and friction
     compiled = None if controller is None else _compiled(controller, robot, gains, rate_hz=rate_hz,
-        observer=compensation == "observer" and friction, observer_bandwidth_hz=observer_bandwidth_hz,
+        observer=observer_on, observer_bandwidth_hz=observer_bandwidth_hz,
         gravity_compensation=gravity_compensation)  # fmt: skip
     q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
     tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
@@ -191,7 +192,6 @@ def simulate(
     else:
         u0, theta_d = ctrl.offsets(q_d)
         loop_reference = {"q_d": q_d}
-    observer_on = compensation == "observer" and friction
     external = None
     if compiled is not None:
         from .kernel import controller_function
