@@ -69,6 +69,7 @@ from .simulation import (
     make_scenario,
     point_to_point,
     simulate,
+    simulate_batch,
     step,
     trajectory,
 )
@@ -148,6 +149,7 @@ __all__ = [
     "robustness",
     "save_model",
     "simulate",
+    "simulate_batch",
     "simulate_experiment",
     "step",
     "to_mjcf",

@@ -8,16 +8,18 @@ compiler builds a shared library. No rigid-body algorithm is written here; Pinoc
 the reference the tests compare against (and every build is checked against it).
 
 The function ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h,
-double *G)`` writes ``M`` and ``G`` row-major ``(n, n)`` and ``h`` ``(n,)``; the simulation
-loop calls it through its address. ``fj_rb_gravity_batch`` gives ``g`` for many
-configurations in one call (the controller's offsets along a reference). Libraries are
-cached in ``$FLEXJOINT_CACHE`` (default ``~/.cache/flexjoint``), keyed by a hash of the
-URDF's bytes, the joints, the locked joints, gravity and the generator's version: built
-once per robot.
+double *G, double *g)`` writes ``M`` and ``G`` row-major ``(n, n)``, ``h`` and ``g`` ``(n,)``; the
+simulation loop calls it through its address (``g`` apart lets it scale inertia and gravity
+separately: :meth:`CompiledRigidBody.scaled`, the perturbed plants of a robustness study).
+``fj_rb_gravity_batch`` gives ``g`` for many configurations in one call (the controller's
+offsets along a reference). Libraries are cached in ``$FLEXJOINT_CACHE`` (default
+``~/.cache/flexjoint``), keyed by a hash of the URDF's bytes, the joints, the locked joints,
+gravity and the generator's version: built once per robot.
 """
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import hashlib
 import json
@@ -39,7 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = ["CompiledRigidBody", "cache_directory", "compiler"]
 
-_GENERATOR_VERSION = "2"
+_GENERATOR_VERSION = "3"
 _CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
 
 
@@ -75,8 +77,8 @@ def _source(rb: PinocchioModel) -> str:
         raise ValidationError("robot.rigid_body", "a URDF adam-robotics can build (revolute joints)",
                               f"{Path(rb.urdf).name} (adam-robotics: {exc})") from None  # fmt: skip
     # CasADi writes dense matrices column-major: M and G are symmetric, so row-major is the same
-    f = cs.Function("fj_rb_casadi", [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q))],
-                    {"cse": True})  # fmt: skip
+    f = cs.Function("fj_rb_casadi", [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q)),
+                                              cs.densify(g)], {"cse": True})  # fmt: skip
     fg = cs.Function("fj_rb_casadi", [q], [cs.densify(g)], {"cse": True})
     bodies = []
     for fun in (f, fg):
@@ -85,9 +87,9 @@ def _source(rb: PinocchioModel) -> str:
         bodies.append(_function_body(gen.dump()))
     return (
         "#include <math.h>\n\n"
-        "int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G)\n{\n"
-        "    const double *arg[2];\n    double *res[3];\n"
-        "    arg[0] = q;\n    arg[1] = dq;\n    res[0] = M;\n    res[1] = h;\n    res[2] = G;\n"
+        "int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G, double *g)\n{\n"
+        "    const double *arg[2];\n    double *res[4];\n"
+        "    arg[0] = q;\n    arg[1] = dq;\n    res[0] = M;\n    res[1] = h;\n    res[2] = G;\n    res[3] = g;\n"
         f"{bodies[0]}    return 0;\n}}\n\n"
         "static void fj_rb_gravity(const double *q, double *g)\n{\n"
         "    const double *arg[1];\n    double *res[1];\n    arg[0] = q;\n    res[0] = g;\n"
@@ -120,14 +122,23 @@ class CompiledRigidBody:
             self._build(rigid_body)
         lib = ctypes.CDLL(str(self.library))
         self._fn = lib.fj_rb_terms
-        self._fn.argtypes = [ctypes.c_void_p] * 5
+        self._fn.argtypes = [ctypes.c_void_p] * 6
         self._fn.restype = ctypes.c_int
         self._batch = lib.fj_rb_gravity_batch
         self._batch.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p]
         self._batch.restype = ctypes.c_int
         self._lib = lib
         self.address = int(ctypes.cast(self._fn, ctypes.c_void_p).value or 0)
+        #: ``f_M``, ``f_g``: the loop uses ``f_M M``, ``f_M C dq + f_g g`` and ``f_g dg/dq`` (:meth:`scaled`)
+        self.inertia_scale, self.gravity_scale = 1.0, 1.0
         self._check()
+
+    def scaled(self, inertia: float, gravity: float) -> CompiledRigidBody:
+        """The same code for ``f_M M``, ``f_M C dq + f_g g``, ``f_g dg/dq`` (on top of this one's factors): the
+        plant of :class:`~flexjoint.model.uncertainty.ScaledRigidBody`, without building anything."""
+        out = copy.copy(self)
+        out.inertia_scale, out.gravity_scale = self.inertia_scale * float(inertia), self.gravity_scale * float(gravity)
+        return out
 
     def _build(self, rb: PinocchioModel) -> None:
         cc = compiler()
@@ -147,12 +158,13 @@ class CompiledRigidBody:
             os.replace(out, self.library)  # atomic: parallel builds do not see half a library
 
     def terms(self, q: object, dq: object) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(M, h, G)`` at ``(q, dq)`` from the compiled code (for checks)."""
+        """``(M, h, G)`` at ``(q, dq)`` from the compiled code, with this object's factors (for checks)."""
         n = self.n
         qa, va = (np.ascontiguousarray(v, dtype=np.float64) for v in (q, dq))
-        M, h, G = np.empty((n, n)), np.empty(n), np.empty((n, n))
-        self._fn(qa.ctypes.data, va.ctypes.data, M.ctypes.data, h.ctypes.data, G.ctypes.data)
-        return M, h, G
+        M, h, G, g = np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n)
+        self._fn(qa.ctypes.data, va.ctypes.data, M.ctypes.data, h.ctypes.data, G.ctypes.data, g.ctypes.data)
+        f_M, f_g = self.inertia_scale, self.gravity_scale
+        return f_M * M, f_M * h + (f_g - f_M) * g, f_g * G
 
     def gravity_batch(self, q: object) -> FloatArray:
         """``g(q)`` [N m] row by row, ``q`` of shape ``(N, n)``, from the compiled code (one call)."""
@@ -161,6 +173,8 @@ class CompiledRigidBody:
             raise ValidationError("q", f"shape (N, {self.n})", f"shape {qa.shape}")
         g = np.empty_like(qa)
         self._batch(qa.ctypes.data, qa.shape[0], g.ctypes.data)
+        if self.gravity_scale != 1.0:
+            g *= self.gravity_scale
         return g
 
     def _check(self) -> None:
@@ -179,4 +193,10 @@ class CompiledRigidBody:
                                           f"a difference of {np.max(np.abs(got - want)):.3g}")  # fmt: skip
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (CompiledRigidBody, (self.rigid_body,))
+        return (_rebuilt, (self.rigid_body, self.inertia_scale, self.gravity_scale))
+
+
+def _rebuilt(rigid_body: PinocchioModel, inertia: float, gravity: float) -> CompiledRigidBody:
+    """A :class:`CompiledRigidBody` in another process (from the cache), with its factors."""
+    built = CompiledRigidBody(rigid_body)
+    return built if inertia == 1.0 and gravity == 1.0 else built.scaled(inertia, gravity)

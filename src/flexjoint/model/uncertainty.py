@@ -250,6 +250,16 @@ class ScaledRigidBody(RigidBody):
         """The base's limits [rad]."""
         return self.base.joint_limits()
 
+    def gravity_batch(self, q: FloatArray) -> FloatArray:
+        """``f_g g_0`` row by row [N m], by the base's batch (compiled when it has it)."""
+        return self.gravity_factor * self.base.gravity_batch(q)
+
+    def compiled_terms(self) -> Any:
+        """The base's compiled terms with the factors applied in the loop
+        (:meth:`~flexjoint.model.rigid_body_code.CompiledRigidBody.scaled`: no build per sample), or ``None``."""
+        base = self.base.compiled_terms()
+        return None if base is None else base.scaled(self.inertia, self.gravity_factor)
+
     def describe(self) -> dict[str, Any]:
         """The base, and the factors."""
         return {"scaled": self.base.describe(), "inertia": self.inertia, "gravity": self.gravity_factor}

@@ -3,7 +3,7 @@
 from ..model.sensors import Sensors
 from .result import SIGNALS, SimulationResult, load_result
 from .scenario import Scenario, disturbance, make_scenario, point_to_point, step, trajectory
-from .simulate import simulate
+from .simulate import simulate, simulate_batch
 
 __all__ = [
     "SIGNALS",
@@ -15,6 +15,7 @@ __all__ = [
     "make_scenario",
     "point_to_point",
     "simulate",
+    "simulate_batch",
     "step",
     "trajectory",
 ]

@@ -119,8 +119,10 @@ VECTORS: dict[str, int] = {
     CF_RIGID_BODY_PER_PERIOD,
     CF_EXTERNAL_CONTROLLER,
     CF_RIGID_BODY_MODE,
-) = range(11)
-CF_END = 11
+    CF_INERTIA_SCALE,
+    CF_GRAVITY_SCALE,
+) = range(13)
+CF_END = 13
 #: ``CF_RIGID_BODY_MODE``: the rigid body held in ``P`` (constant, or handed in per period); compiled
 #: code evaluated in the loop at each period's start and held (``fast``); at every integrator stage (``exact``)
 RB_HELD, RB_COMPILED_PERIOD, RB_COMPILED_EXACT = 0, 1, 2
@@ -136,6 +138,8 @@ SETTINGS: dict[str, int] = {
     "rigid_body_per_period": CF_RIGID_BODY_PER_PERIOD,
     "external_controller": CF_EXTERNAL_CONTROLLER,
     "rigid_body_mode": CF_RIGID_BODY_MODE,
+    "inertia_scale": CF_INERTIA_SCALE,
+    "gravity_scale": CF_GRAVITY_SCALE,
 }
 # ---------------------------------------------------------------- the series IN, the records REC
 IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE = range(3)
@@ -193,13 +197,13 @@ def _no_controller(memory: int, k: int, y: int, out: int) -> int:  # pragma: no 
     return 0
 
 
-#: ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G)``: compiled rigid-body
-#: terms (:class:`~flexjoint.model.rigid_body_code.CompiledRigidBody`), pointers as integers
-RIGID_BODY_SIGNATURE = types.int32(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+#: ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G, double *g)``: compiled
+#: rigid-body terms (:class:`~flexjoint.model.rigid_body_code.CompiledRigidBody`), pointers as integers
+RIGID_BODY_SIGNATURE = types.int32(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
 
 
 @cfunc(RIGID_BODY_SIGNATURE, cache=True)
-def _no_rigid_body(q: int, dq: int, M: int, h: int, G: int) -> int:  # pragma: no cover - compiled
+def _no_rigid_body(q: int, dq: int, M: int, h: int, G: int, g: int) -> int:  # pragma: no cover - compiled
     """The placeholder of a run whose rigid body is held in ``P`` (never called then)."""
     return 0
 
@@ -258,6 +262,22 @@ def _cholesky_solve(A: np.ndarray, L: np.ndarray, b: np.ndarray, factor: bool) -
 
 
 @njit(cache=True, inline="always")
+def _rigid_body_at(x: np.ndarray, rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float) -> None:  # pragma: no cover
+    """The compiled rigid body at the state ``x`` into ``RB``: ``M`` (``RB[0]``), ``dg/dq`` (``RB[1]``),
+    ``h = C dq + g`` (``RB[3, 0]``) and ``g`` (``RB[4, 0]``), scaled to ``f_M M``, ``f_M C dq + f_g g`` and
+    ``f_g dg/dq`` when a factor differs from 1 (a perturbed plant)."""
+    n = RB.shape[1]
+    rigid_fn(x[2 * n : 3 * n].ctypes.data, x[3 * n :].ctypes.data, RB[0].ctypes.data, RB[3, 0].ctypes.data,
+             RB[1].ctypes.data, RB[4, 0].ctypes.data)  # fmt: skip
+    if f_M != 1.0 or f_g != 1.0:
+        for i in range(n):
+            RB[3, 0, i] = f_M * RB[3, 0, i] + (f_g - f_M) * RB[4, 0, i]
+            for j in range(n):
+                RB[0, i, j] *= f_M
+                RB[1, i, j] *= f_g
+
+
+@njit(cache=True, inline="always")
 def _deflection(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
     """``W[DE] = T theta_m - q``, ``W[DDE] = T dtheta_m - dq`` (eq. 6)."""
     n = P.shape[0]
@@ -311,10 +331,11 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  
 @njit(cache=True, inline="always")
 def _derivative(
     x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool, rigid_fn: Any,
-    RB: np.ndarray,
+    RB: np.ndarray, f_M: float, f_g: float,
 ) -> None:  # pragma: no cover - compiled
     """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``; with ``exact``
-    the link side from the compiled rigid body at ``x`` itself: ``M(q) qdd = K Delta + D dDelta + tau_ext - h``."""
+    the link side from the compiled rigid body at ``x`` itself (factors ``f_M``, ``f_g``:
+    :func:`_rigid_body_at`): ``M(q) qdd = K Delta + D dDelta + tau_ext - h``."""
     n = P.shape[0]
     v0 = n * BLOCK_END
     _joint_torque(x, P, W)
@@ -338,8 +359,7 @@ def _derivative(
                 f = -c
         dx[n + k] = (drive - f) * P[k, v0 + VEC_MOTOR_INERTIA_INV]
     if exact:
-        rigid_fn(x[2 * n : 3 * n].ctypes.data, x[3 * n :].ctypes.data, RB[0].ctypes.data, RB[3, 0].ctypes.data,
-                 RB[1].ctypes.data)  # fmt: skip
+        _rigid_body_at(x, rigid_fn, RB, f_M, f_g)
         for i in range(n):
             RB[3, 1, i] = W[_W_TAU_E, i] + W[_W_EXT, i] - RB[3, 0, i]
             dx[2 * n + i] = x[3 * n + i]
@@ -367,7 +387,7 @@ class KernelData(NamedTuple):
     """Everything :func:`run_loop` reads and writes besides the state (module doc), from :func:`pack`;
     then the external controller (:func:`controller_function`) and its memory address, and the compiled
     rigid body (:func:`rigid_body_function`) with its scratch ``RB`` (``M``, ``dg/dq``, a Cholesky factor,
-    ``h`` and a right-hand side)."""
+    ``h`` and a right-hand side, ``g``)."""
 
     P: np.ndarray
     CF: np.ndarray
@@ -410,6 +430,8 @@ def pack(
     rigid_body_per_period: bool,
     controller: tuple[Any, int] | None = None,
     rigid_body: tuple[Any, int] | None = None,
+    inertia_scale: float = 1.0,
+    gravity_scale: float = 1.0,
 ) -> KernelData:
     """Pack the loop's inputs into the named layout (module doc); the one place that does.
 
@@ -450,6 +472,9 @@ def pack(
         ``(function, mode)``: compiled rigid-body terms (:func:`rigid_body_function`) evaluated in the
         loop, at each period's start (``RB_COMPILED_PERIOD``) or at every integrator stage
         (``RB_COMPILED_EXACT``); ``rigid_body_per_period`` must be false then. ``None``: held in ``P``.
+    inertia_scale, gravity_scale
+        ``f_M``, ``f_g`` [-]: the compiled rigid body as ``f_M M``, ``f_M C dq + f_g g``, ``f_g dg/dq`` (a
+        perturbed plant, :class:`~flexjoint.model.uncertainty.ScaledRigidBody`).
     """
     n = int(np.shape(T)[0])
     N = int(np.shape(u0)[0])
@@ -472,6 +497,7 @@ def pack(
         ("encoder_resolution", encoder_resolution), ("derivative_filter_coefficient", derivative_filter_coefficient),
         ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
         ("rigid_body_per_period", rigid_body_per_period), ("external_controller", controller is not None),
+        ("inertia_scale", inertia_scale), ("gravity_scale", gravity_scale),
     ):  # fmt: skip
         CF[SETTINGS[name]] = float(value)
     function, memory = (controller_function(), 0) if controller is None else controller
@@ -481,7 +507,7 @@ def pack(
     IN[IN_U0], IN[IN_TAU_EXT], IN[IN_TORQUE_NOISE] = u0, tau_ext, torque_noise
     return KernelData(
         P, CF, IN, np.zeros((_W_ROWS, n)), np.zeros((_S_ROWS, n)), np.zeros((_B_ROWS, 4 * n)),
-        np.zeros((REC_END, N, n)), function, np.uint64(memory), rigid_fn, np.zeros((4, n, n)),
+        np.zeros((REC_END, N, n)), function, np.uint64(memory), rigid_fn, np.zeros((5, n, n)),
     )  # fmt: skip
 
 
@@ -514,7 +540,7 @@ def records(data: KernelData) -> dict[str, np.ndarray]:
     return {name: data.REC[i] for name, i in RECORDS.items()}
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_loop(
     x: np.ndarray,
     k_start: int,
@@ -565,6 +591,8 @@ def run_loop(
     external = CF[CF_EXTERNAL_CONTROLLER] > 0.0
     rb_mode = int(CF[CF_RIGID_BODY_MODE])
     exact = rb_mode == RB_COMPILED_EXACT
+    f_M = CF[CF_INERTIA_SCALE]
+    f_g = CF[CF_GRAVITY_SCALE]
     h = dt / substeps
     # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
     k1 = B[0]
@@ -594,8 +622,7 @@ def run_loop(
                 P[i, v0 + VEC_Q_REF] = x[2 * n + i]
         elif rb_mode == RB_COMPILED_PERIOD:
             # the compiled rigid body at the period's start, held over it as the per-period path does
-            rigid_fn(x[2 * n : 3 * n].ctypes.data, x[3 * n :].ctypes.data, RB[0].ctypes.data, RB[3, 0].ctypes.data,
-                     RB[1].ctypes.data)  # fmt: skip
+            _rigid_body_at(x, rigid_fn, RB, f_M, f_g)
             for j in range(n):
                 for i in range(n):
                     RB[3, 1, i] = 1.0 if i == j else 0.0
@@ -705,16 +732,16 @@ def run_loop(
                 for i in range(n):
                     if W[_W_STUCK, i] > 0.0 and abs(W[_W_DRIVE, i]) > W[_W_C, i]:
                         W[_W_STUCK, i] = 0.0
-            _derivative(x, P, W, friction, k1, exact, rigid_fn, RB)
+            _derivative(x, P, W, friction, k1, exact, rigid_fn, RB, f_M, f_g)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k1[i]
-            _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB)
+            _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB, f_M, f_g)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k2[i]
-            _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB)
+            _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB, f_M, f_g)
             for i in range(4 * n):
                 xs[i] = x[i] + h * k3[i]
-            _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB)
+            _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB, f_M, f_g)
             for i in range(n):
                 xs[i] = x[n + i]  # velocities before the step
             for j in range(4 * n):

@@ -33,8 +33,11 @@ compiled with numba. Everything random is drawn from one seeded generator.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
@@ -48,7 +51,8 @@ from ..runtime.controller import StateFeedbackController
 from .result import SIGNALS, SimulationResult
 from .scenario import Scenario
 
-__all__ = ["COMPENSATIONS", "DEFAULT_COMPENSATION", "check_simulation_options", "simulate", "simulate_open_loop"]
+__all__ = ["COMPENSATIONS", "DEFAULT_COMPENSATION", "check_simulation_options", "simulate", "simulate_batch",
+           "simulate_open_loop"]  # fmt: skip
 
 COMPENSATIONS = ("none", "exact", "observer")
 #: The friction compensation of :func:`simulate`, the command line and :func:`~flexjoint.reports.compare.compare`
@@ -156,6 +160,184 @@ def simulate(
     SimulationError
         When the state diverges (with the time and the state that left first).
     """
+    return _prepare(
+        robot, gains, scenario, rate_hz=rate_hz, substeps=substeps, friction=friction, compensation=compensation,
+        observer_bandwidth_hz=observer_bandwidth_hz, sensors=sensors, torque_limits=torque_limits,
+        gravity_compensation=gravity_compensation, seed=seed, feedforward=feedforward, controller=controller,
+        integration=integration,
+    ).run(progress)  # fmt: skip
+
+
+#: the arguments of :func:`simulate` a run of :func:`simulate_batch` may set
+_RUN_KEYS = ("robot", "gains", "scenario", "rate_hz", "substeps", "friction", "compensation", "observer_bandwidth_hz",
+             "sensors", "torque_limits", "gravity_compensation", "seed", "feedforward", "controller", "integration")
+ERRORS = ("raise", "return")
+
+
+@overload
+def simulate_batch(
+    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Sequence[Mapping[str, Any]], *,
+    workers: int | None = ..., errors: Literal["raise"] = ..., progress: Callable[[int, int], None] | None = ...,
+    **options: Any,
+) -> list[SimulationResult]: ...  # fmt: skip
+
+
+@overload
+def simulate_batch(
+    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Sequence[Mapping[str, Any]], *,
+    workers: int | None = ..., errors: Literal["return"], progress: Callable[[int, int], None] | None = ...,
+    **options: Any,
+) -> list[SimulationResult | SimulationError]: ...  # fmt: skip
+
+
+def simulate_batch(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    scenario: Scenario,
+    runs: int | Sequence[Mapping[str, Any]],
+    *,
+    workers: int | None = None,
+    errors: str = "raise",
+    progress: Callable[[int, int], None] | None = None,
+    **options: Any,
+) -> list[SimulationResult] | list[SimulationResult | SimulationError]:
+    """Many simulations in one call, spread over the cores; one result per run, in the order of ``runs``.
+
+    Run ``i`` is :func:`simulate` with ``robot``, ``gains``, ``scenario`` and ``options``, overridden by the
+    entries of ``runs[i]`` (any of :func:`simulate`'s arguments but ``progress``: ``seed``, ``gains``, a
+    perturbed ``robot``, another ``scenario``, ...). Each run gives the same result as :func:`simulate`
+    with those arguments, bit for bit.
+
+    The runs are prepared one after the other (the reference, the controller's offsets: milliseconds),
+    then their compiled loops run in ``workers`` threads side by side: the loop releases the GIL, so a
+    batch of URDF robots in ``fast`` or ``exact`` mode, or of constant-inertia robots, keeps every core
+    busy with no copy of the data and no process to start. Runs in ``per-period`` mode call Python (and
+    the rigid body's shared buffers) every period: they run one after the other in this thread.
+
+    Parameters
+    ----------
+    robot, gains, scenario
+        What every run shares unless it overrides it.
+    runs
+        One mapping of overrides per run, or a number: that many runs with seeds ``seed, seed + 1, ...``
+        (``seed`` from ``options``, default 0).
+    workers
+        Threads [-]; default one per core.
+    errors
+        ``"raise"``: the first divergence (in run order) raises its :class:`~flexjoint.errors.SimulationError`;
+        ``"return"``: it takes that run's place in the list.
+    progress
+        ``progress(done, total)`` after every finished run.
+    **options
+        Further arguments of :func:`simulate` for every run.
+    """
+    if errors not in ERRORS:
+        raise ValidationError("errors", f"one of {list(ERRORS)}", repr(errors))
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1):
+        raise ValidationError("workers", "a positive number of threads", repr(workers))
+    if isinstance(runs, (int, np.integer)) and not isinstance(runs, bool):
+        if runs < 1:
+            raise ValidationError("runs", "a positive number of runs, or one mapping of overrides per run",
+                                  repr(runs))  # fmt: skip
+        first = int(options.get("seed", 0))
+        runs = [{"seed": first + i} for i in range(int(runs))]
+    elif isinstance(runs, (str, bytes)) or not isinstance(runs, Sequence) or not runs:
+        raise ValidationError("runs", "a positive number of runs, or one mapping of overrides per run",
+                              repr(runs)[:80])  # fmt: skip
+    for name in options:
+        if name not in _RUN_KEYS or name in ("robot", "gains", "scenario"):
+            raise ValidationError(name, f"an argument of simulate ({', '.join(_RUN_KEYS[3:])})", "an unknown option")
+    common: dict[str, Any] = {"robot": robot, "gains": gains, "scenario": scenario, **options}
+    for i, run in enumerate(runs):
+        if not isinstance(run, Mapping):
+            raise ValidationError(f"runs[{i}]", "a mapping of simulate's arguments", type(run).__name__)
+        unknown = [k for k in run if k not in _RUN_KEYS]
+        if unknown:
+            raise ValidationError(f"runs[{i}]", f"arguments of simulate ({', '.join(_RUN_KEYS)})",
+                                  f"{unknown[0]!r}")  # fmt: skip
+    total = len(runs)
+    prepared: list[_Simulation] = []
+    out: list[dict[str, FloatArray] | SimulationError | None] = [None] * total
+    finished = 0
+
+    def one(i: int) -> None:
+        try:
+            out[i] = prepared[i].loop.run()
+        except SimulationError as exc:
+            out[i] = exc
+
+    def tick() -> None:
+        nonlocal finished
+        finished += 1
+        if progress is not None:
+            progress(finished, total)
+
+    n_threads = min(total, workers if workers is not None else os.cpu_count() or 1)
+    serial: list[int] = []
+    # each run is handed to the threads as soon as it is prepared: its preparation overlaps the others' loops
+    with ThreadPoolExecutor(max_workers=max(1, n_threads), thread_name_prefix="flexjoint-batch") as pool:
+        futures = []
+        for i, run in enumerate(runs):
+            args = {**common, **run}
+            prepared.append(_prepare(args.pop("robot"), args.pop("gains"), args.pop("scenario"), **args))
+            if n_threads > 1 and prepared[i].loop.mode != "per-period":
+                futures.append(pool.submit(one, i))
+            else:
+                serial.append(i)
+        for i in serial:
+            one(i)
+            tick()
+        for fut in as_completed(futures):
+            fut.result()
+            tick()
+    results: list[SimulationResult | SimulationError] = []
+    for i, (p, got) in enumerate(zip(prepared, out, strict=True)):
+        if isinstance(got, SimulationError):
+            if errors == "raise":
+                raise SimulationError(f"run {i} of the batch: {got}", time=got.time, state=got.state)
+            results.append(got)
+        else:
+            assert got is not None
+            results.append(p.result(got))
+    return results
+
+
+class _Simulation:
+    """A packed simulation (:func:`_prepare`): its loop, and how its result is made from the loop's signals."""
+
+    def __init__(self, loop: _Loop, finish: Any, keep: Any = None) -> None:
+        self.loop, self._finish, self._keep = loop, finish, keep  # keep: the C controller's memory
+
+    def run(self, progress: Any = None) -> SimulationResult:
+        """Run the loop (raises :class:`~flexjoint.errors.SimulationError`) and make the result."""
+        return self.result(self.loop.run(progress))
+
+    def result(self, signals: dict[str, FloatArray]) -> SimulationResult:
+        """The result of this simulation from its loop's signals."""
+        out: SimulationResult = self._finish(signals, self.loop.mode)
+        self._keep = None  # the C controller's memory lived until here
+        return out
+
+
+def _prepare(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    scenario: Scenario,
+    *,
+    rate_hz: float = 3000.0,
+    substeps: int = 2,
+    friction: bool = True,
+    compensation: str = DEFAULT_COMPENSATION,
+    observer_bandwidth_hz: float = 20.0,
+    sensors: Sensors | None = None,
+    torque_limits: bool = True,
+    gravity_compensation: bool = True,
+    seed: int = 0,
+    feedforward: bool = False,
+    controller: Any = None,
+    integration: str | None = None,
+) -> _Simulation:
+    """Everything :func:`simulate` does before and after its loop; the loop packed, not run."""
     sens = (robot.sensors if sensors is None else sensors).check()
     check_simulation_options(
         compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz
@@ -198,15 +380,13 @@ def simulate(
 
         address, memory, keep = compiled.loop_controller(**loop_reference, observer=observer_on)
         external = (controller_function(address), memory, keep)
-    signals, integration_used = _run(
+    loop = _pack(
         robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=substeps,
         sensors=sens, friction=friction and compensation != "exact",
         observer_bandwidth_hz=observer_bandwidth_hz if observer_on and external is None else 0.0,
-        torque_limits=torque_limits, seed=seed, progress=progress,
+        torque_limits=torque_limits, seed=seed,
         controller=None if external is None else external[:2], integration=integration,
     )  # fmt: skip
-    del external  # the C controller's memory lived until here
-    signals = {"q_d": q_d, "theta_d": theta_d, **signals}
     metadata: dict[str, Any] = {
         "flexjoint_version": __version__,
         "model": robot.name,
@@ -226,12 +406,17 @@ def simulate(
         "feedforward": bool(feedforward),
         "seed": int(seed),
         "controller_code": None if compiled is None else str(compiled.directory),
-        "integration": integration_used,
     }
-    return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints, metadata)
+
+    def finish(signals: dict[str, FloatArray], mode: str) -> SimulationResult:
+        signals = {"q_d": q_d, "theta_d": theta_d, **signals}
+        return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints,
+                                {**metadata, "integration": mode})  # fmt: skip
+
+    return _Simulation(loop, finish, external)
 
 
-def _run(
+def _pack(
     robot: FlexibleJointRobot,
     gain: FloatArray,
     u0: FloatArray,
@@ -245,12 +430,10 @@ def _run(
     observer_bandwidth_hz: float,
     torque_limits: bool,
     seed: int,
-    progress: Any = None,
     controller: tuple[Any, int] | None = None,
     integration: str | None = None,
-) -> tuple[dict[str, FloatArray], str]:
-    """Run the compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``; return the plant's signals
-    and the integration mode used (``"constant"`` for a constant-inertia robot).
+) -> _Loop:
+    """The compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``, packed (:class:`_Loop`).
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
     controller for the loop (:func:`~flexjoint.simulation.kernel.pack`).
@@ -273,8 +456,8 @@ def _run(
 
     from . import kernel
 
-    # the rigid body: held in the kernel for the whole run (constant M, a sin(q) gravity), or
-    # evaluated at the start of each control period and handed to it (the kernel copies it in)
+    # the rigid body: held in the kernel for the whole run (constant M, a sin(q) gravity), compiled code
+    # evaluated in the loop, or evaluated at the start of each period from Python and handed to it
     held = rb.constant_dynamics()
     M_inv, a = (np.linalg.inv(held[0]), held[1].copy()) if held is not None else (np.eye(n), np.zeros(n))
     mode, rigid = _integration_mode(rb, integration, held is not None)
@@ -287,59 +470,95 @@ def _run(
         encoder_resolution=float(sensors.encoder_resolution),
         derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
-        rigid_body_per_period=held is None and rigid is None, controller=controller,
+        rigid_body_per_period=mode == "per-period", controller=controller,
         rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.address), kernel_mode(mode)),
+        inertia_scale=1.0 if rigid is None else rigid.inertia_scale,
+        gravity_scale=1.0 if rigid is None else rigid.gravity_scale,
     )  # fmt: skip
-    q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
-    unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
-    period_terms = rb.period_terms
-    # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
-    per_period = held is None and rigid is None
-    loop = kernel.fast_entry(x, period_terms(q, dq), data) if per_period else kernel.run_loop
+    return _Loop(robot, x, data, dt, mode, plant_friction, tau_ext)
 
-    chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
-    done = 0
-    while done < N:
-        stop = min(N, done + chunk)
-        if not per_period:
-            reached = kernel.run(x, done, stop, unused, data)
-        else:
-            # a configuration-dependent rigid body, evaluated once per control period
-            reached = done
-            for k in range(done, stop):
-                reached = loop(x, k, k + 1, *period_terms(q, dq), *data)  # type: ignore[arg-type]
-                if reached <= k:
-                    break
-        if reached < stop:
-            done = reached
-            break
-        full = stop - done == chunk  # not the few samples of a last, partial second: one line per second
-        done = stop
-        if progress is not None and N > chunk and full:
-            progress(done * dt, N * dt)
-    if done < N:
-        bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
-        raise SimulationError(
-            f"the simulation diverged at t = {done * dt:.4g} s: {_state_name(robot, bad)} left the finite range "
-            f"(|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
-            time=done * dt,
-            state=_state_name(robot, bad),
+
+class _Loop:
+    """One packed run of the compiled loop (:func:`_pack`): run it, in any thread, then read its signals.
+
+    Runs of the compiled modes (``constant``, ``fast``, ``exact``) spend all their time in
+    :func:`~flexjoint.simulation.kernel.run_loop`, which releases the GIL: a batch runs them in threads
+    side by side (:func:`simulate_batch`). A ``per-period`` run calls Python every control period.
+    """
+
+    def __init__(self, robot: FlexibleJointRobot, x: FloatArray, data: Any, dt: float, mode: str,
+                 plant_friction: bool, tau_ext: FloatArray) -> None:  # fmt: skip
+        self.robot, self.x, self.data, self.dt, self.mode = robot, x, data, dt, mode
+        self._plant_friction, self._tau_ext = plant_friction, tau_ext
+
+    @property
+    def periods(self) -> int:
+        """Control periods of the run."""
+        return int(self.data.IN.shape[1])
+
+    def run(self, progress: Any = None) -> dict[str, FloatArray]:
+        """Run every period (``progress(t_done, t_total)`` [s] once per simulated second of a run longer than
+        one); return the plant's signals. Raises :class:`~flexjoint.errors.SimulationError` on divergence."""
+        from . import kernel
+
+        x, data, dt, N = self.x, self.data, self.dt, self.periods
+        n = self.robot.n
+        q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
+        unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
+        per_period = self.mode == "per-period"
+        period_terms = self.robot.rigid_body.period_terms
+        # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
+        loop = kernel.fast_entry(x, period_terms(q, dq), data) if per_period else kernel.run_loop
+        chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
+        done = 0
+        while done < N:
+            stop = min(N, done + chunk)
+            if not per_period:
+                reached = kernel.run(x, done, stop, unused, data)
+            else:
+                # a configuration-dependent rigid body, evaluated once per control period
+                reached = done
+                for k in range(done, stop):
+                    reached = loop(x, k, k + 1, *period_terms(q, dq), *data)
+                    if reached <= k:
+                        break
+            if reached < stop:
+                done = reached
+                break
+            full = stop - done == chunk  # not the few samples of a last, partial second: one line per second
+            done = stop
+            if progress is not None and N > chunk and full:
+                progress(done * dt, N * dt)
+        if done < N:
+            bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
+            raise SimulationError(
+                f"the simulation diverged at t = {done * dt:.4g} s: {_state_name(self.robot, bad)} left the finite "
+                f"range (|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
+                time=done * dt,
+                state=_state_name(self.robot, bad),
+            )
+        return self.signals()
+
+    def signals(self) -> dict[str, FloatArray]:
+        """The plant's signals of the run (:func:`~flexjoint.simulation.kernel.records` and those derived)."""
+        from . import kernel
+
+        robot = self.robot
+        rec = kernel.records(self.data)
+        T = robot.T
+        theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
+        signals = dict(rec)
+        signals.update(
+            {
+                "theta": theta,
+                "dtheta": dtheta,
+                "tau": (theta - rec["q"]) @ robot.K.T,
+                "tau_ext": self._tau_ext,
+            }
         )
-    rec = kernel.records(data)
-    T = robot.T
-    theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
-    signals = dict(rec)
-    signals.update(
-        {
-            "theta": theta,
-            "dtheta": dtheta,
-            "tau": (theta - rec["q"]) @ robot.K.T,
-            "tau_ext": tau_ext,
-        }
-    )
-    if not plant_friction:
-        signals["tau_fric_m"] = np.zeros((N, n))
-    return signals, mode
+        if not self._plant_friction:
+            signals["tau_fric_m"] = np.zeros((self.periods, robot.n))
+        return signals
 
 
 INTEGRATIONS = ("fast", "exact", "per-period")
@@ -436,10 +655,10 @@ def simulate_open_loop(
     if ext.shape != (N, n):
         raise ValidationError("tau_ext", f"shape ({N}, {n})", f"shape {ext.shape}")
     dt = 1.0 / float(rate_hz)
-    signals, _ = _run(
+    signals = _pack(
         robot, np.zeros((n, 4 * n)), u, ext, np.zeros(n), dt, substeps=substeps, sensors=sens,
         friction=friction, observer_bandwidth_hz=0.0, torque_limits=torque_limits, seed=seed,
-    )  # fmt: skip
+    ).run()  # fmt: skip
     signals["q_d"] = np.zeros((N, n))
     signals["theta_d"] = np.zeros((N, n))
     metadata = {
