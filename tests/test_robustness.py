@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -185,6 +186,10 @@ def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> 
         q = s["metrics"][name]
         assert np.isfinite(q["p50"]) and q["p50"] <= q["p95"] <= q["p99"]
     assert 0.0 < s["metrics"]["peak_command_share"]["p99"] <= 1.0
+    # the batch's simulations side by side in threads: the same rows as one thread
+    assert res.run["threads"] == (os.cpu_count() or 1)
+    one = robustness(robot, gains, u, 12, seed=0, workers=1, threads=1, scenario="step", duration=0.3)
+    assert one.run["threads"] == 1 and one.rows == res.rows
     out = res.save(tmp_path / "rob")
     for f in ("samples.csv", "samples.npz", "summary.json", "decay_rate.png", "factors.png"):
         assert (out / f).is_file()
@@ -210,6 +215,8 @@ def test_bad_study_arguments_are_named(testbed_mimo) -> None:
         robustness(robot, gains, u, 0)
     with pytest.raises(ValidationError, match=r"workers: expected a positive number of worker processes, got 0"):
         robustness(robot, gains, u, 5, workers=0)
+    with pytest.raises(ValidationError, match=r"threads: expected a positive number of threads per worker, got 0"):
+        robustness(robot, gains, u, 5, threads=0)
 
 
 def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed_mimo) -> None:
@@ -242,3 +249,18 @@ def test_cli_robustness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert capsys.readouterr().err.strip() == (
         f"flexjoint: error: {tmp_path / 'bad.yaml'}: stiffness.low: expected a positive factor, got -1"
     )
+
+
+def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process() -> None:
+    """Perturbed URDF plants in the compiled loop on the workers (the compiled rigid body loaded from the
+    cache there): the same rows as the in-process threads."""
+    robot = fj.load_model("medical-7dof")
+    gains = fj.design_mimo(robot)
+    u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
+                               "link_inertia": {"distribution": "uniform", "low": 0.8, "high": 1.3}})  # fmt: skip
+    kw = {"seed": 2, "scenario": "point_to_point", "duration": 0.9}
+    here = robustness(robot, gains, u, 6, workers=1, **kw)  # type: ignore[arg-type]
+    there = robustness(robot, gains, u, 6, workers=2, batch_size=3, **kw)  # type: ignore[arg-type]
+    assert there.run["engine"] == "dask" and there.run["threads"] == 1
+    assert json.dumps(here.rows) == json.dumps(there.rows)
+    assert not any(r["diverged"] for r in here.rows) and min(r["rms_error_rad"] for r in here.rows) > 0.0

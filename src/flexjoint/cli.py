@@ -843,6 +843,11 @@ def robustness_cmd(
         str | None, typer.Option("--scheduler", help="Address of an existing Dask scheduler, tcp://HOST:PORT.")
     ] = None,
     batch_size: Annotated[int | None, typer.Option("--batch-size", help="Samples per task.")] = None,
+    threads: Annotated[
+        int | None,
+        typer.Option("--threads", help="Threads per worker for a task's simulations, side by side (default: one "
+                     "per core with --workers 1, else 1)."),
+    ] = None,
     scenario: Annotated[
         str | None,
         typer.Option("--scenario", help="Also simulate this scenario on every plant (step, trajectory, ...)."),
@@ -874,7 +879,7 @@ def robustness_cmd(
 
     res = robustness(
         robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
-        scheduler=scheduler, batch_size=batch_size, progress=report,
+        scheduler=scheduler, batch_size=batch_size, threads=threads, progress=report,
     )  # fmt: skip
     summary = res.to_dict()
     if output is not None:
@@ -885,7 +890,8 @@ def robustness_cmd(
     run = res.run
     typer.echo(
         f"{robot.name}, {gains.method.upper()} gains, {summary['samples']} samples "
-        f"({run['engine']}, {run['workers']} worker(s), {run['samples_per_s']:.0f} samples/s)"
+        f"({run['engine']}, {run['workers']} worker(s) x {run['threads']} thread(s), {run['samples_per_s']:.0f} "
+        "samples/s)"
     )
     typer.echo(
         f"  locally stable: {summary['fraction_locally_stable']:.1%} "

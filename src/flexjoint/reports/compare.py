@@ -50,7 +50,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import Scenario, make_scenario, reference_scenario, smooth_scenario
-from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
+from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate_batch
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
 from .actuators import saturation_check
@@ -451,18 +451,18 @@ def compare(
     for label, make in designs:
         say(f"designing and certifying {label}")
         gains[label], certs[label] = make()
-        say(f"simulating {label}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
-        results[label] = simulate(
-            robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed
-        )
+    # every run in one batch, side by side on the cores
+    runs: list[tuple[str, dict[str, Any]]] = [(label, {"gains": gains[label]}) for label, _ in designs]
     if feedforward:
-        for label in [label for label, _ in designs]:
-            say(f"simulating {label} with feed-forward")
+        for label, _ in designs:
             gains[label + FF_SUFFIX], certs[label + FF_SUFFIX] = gains[label], certs[label]
-            results[label + FF_SUFFIX] = simulate(
-                robot, gains[label], sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed,
-                feedforward=True,
-            )  # fmt: skip
+        runs += [(label + FF_SUFFIX, {"gains": gains[label], "feedforward": True}) for label, _ in designs]
+    say(f"simulating {', '.join(label for label, _ in runs)}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
+    batch = simulate_batch(
+        robot, gains["MIMO"], sc, [run for _, run in runs], rate_hz=rate_hz, friction=friction,
+        compensation=compensation, seed=seed,
+    )  # fmt: skip
+    results.update({label: res for (label, _), res in zip(runs, batch, strict=True)})
     settings["feedforward"] = bool(feedforward)
     settings["command_budget"] = budget
     settings["budget_changes"] = changes

@@ -172,7 +172,10 @@ def metrics(result: SimulationResult) -> list[dict[str, Any]]:
         moves = result.metadata.get("scenario", {}).get("moves")
         segments = _segments(t, moves) if moves else [(i0, t.size)]
         responses = [_torque_response(t, tau, a, b) for a, b in segments]
-        row["torque_response_s"] = None if None in responses else max(r for r in responses if r is not None)
+        # none when a move never settles in the run, or when the run ends before the first move starts
+        row["torque_response_s"] = None if not responses or None in responses else max(
+            r for r in responses if r is not None
+        )
         steps = [m for a, b in segments if (m := _step_metrics(t, q, qd, a, b)) is not None]
         if not steps:
             row.update({"rise_time_s": None, "overshoot_pct": None, "settling_time_s": None})

@@ -19,6 +19,7 @@ Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,8 +31,9 @@ from ..errors import SimulationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty, draw, perturbed_robot
 from ..reports.metrics import metrics, motor_metrics
+from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
-from ..simulation.simulate import simulate
+from ..simulation.simulate import simulate_batch
 from ..stability.certificate import certify
 from ..stability.conditions import ConditionKind
 from ..stability.linear import closed_loop_matrix
@@ -65,6 +67,8 @@ class Study:
         A built-in scenario to simulate per sample (made on the nominal robot), or none.
     duration : float or None
         Its duration [s] (``None``: the scenario's default).
+    threads : int
+        Threads for a batch's simulations (:func:`~flexjoint.simulation.simulate_batch`).
     """
 
     robot: FlexibleJointRobot
@@ -75,10 +79,20 @@ class Study:
     alpha: float
     scenario: str | None = None
     duration: float | None = None
+    threads: int = 1
 
 
 def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
     """Sample ``index`` (module doc): its factors and results, one flat row."""
+    row, plant = _analysed(study, index)
+    if scenario is not None:
+        row.update(_summary(plant, simulate_batch(study.robot, study.gains, scenario, [{"robot": plant}],
+                                                  errors="return")[0]))  # fmt: skip
+    return row
+
+
+def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRobot]:
+    """Sample ``index``'s row without the scenario, and its plant."""
     robot = study.robot
     factors = draw(study.uncertainty, robot, study.seed, index)
     plant = perturbed_robot(robot, factors)
@@ -95,15 +109,12 @@ def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
         "extended_certified": bool(cert.extended_certified),
         "smallest_margin": min(float(c.margin) for c in cert.conditions if c.kind is not ConditionKind.MODEL_MATCH),
     }
-    if scenario is not None:
-        row.update(_simulated(plant, study.gains, scenario))
-    return row
+    return row, plant
 
 
-def _simulated(plant: FlexibleJointRobot, gains: Gains, scenario: Any) -> dict[str, Any]:
-    try:
-        res = simulate(plant, gains, scenario)
-    except SimulationError:
+def _summary(plant: FlexibleJointRobot, res: SimulationResult | SimulationError) -> dict[str, Any]:
+    """The scenario's columns of a sample (module doc) from its simulation, or its divergence."""
+    if isinstance(res, SimulationError):
         return {**{k: float("nan") for k in SCENARIO_METRICS}, "diverged": True}
     rows, motors = metrics(res), motor_metrics(res)
     limit = plant.motors.torque_limit
@@ -112,9 +123,12 @@ def _simulated(plant: FlexibleJointRobot, gains: Gains, scenario: Any) -> dict[s
         if limit is not None
         else float("nan")
     )  # fmt: skip
+    def worst(key: str) -> float:  # nan for a metric with no samples to it (a run ending before its first move)
+        return max((float(r[key]) for r in rows if r[key] is not None), default=float("nan"))
+
     return {
-        "rms_error_rad": max(float(r["rms_error_rad"]) for r in rows),
-        "peak_error_rad": max(float(r["peak_error_rad"]) for r in rows),
+        "rms_error_rad": worst("rms_error_rad"),
+        "peak_error_rad": worst("peak_error_rad"),
         "peak_command_share": float(share),
         "saturation_pct": max(float(m["saturation_pct"]) for m in motors),
         "diverged": False,
@@ -122,9 +136,21 @@ def _simulated(plant: FlexibleJointRobot, gains: Gains, scenario: Any) -> dict[s
 
 
 def evaluate_batch(study: Study, indices: list[int]) -> list[dict[str, Any]]:
-    """The samples ``indices`` (a task of the engine); the scenario is made once per batch."""
-    scenario = None
-    if study.scenario is not None:
-        kwargs = {} if study.duration is None else {"duration": study.duration}
-        scenario = make_scenario(study.scenario, study.robot, **kwargs)
-    return [evaluate(study, i, scenario) for i in indices]
+    """The samples ``indices`` (a task of the engine): the scenario is made once per batch and the batch's
+    simulations run side by side (:func:`~flexjoint.simulation.simulate_batch`, ``study.threads``
+    threads), each sample analysed while the previous ones' simulations run."""
+    if study.scenario is None:
+        return [_analysed(study, i)[0] for i in indices]
+    kwargs = {} if study.duration is None else {"duration": study.duration}
+    scenario = make_scenario(study.scenario, study.robot, **kwargs)
+    analysed: list[tuple[dict[str, Any], FlexibleJointRobot]] = []
+
+    def runs() -> Iterator[dict[str, Any]]:
+        for i in indices:
+            analysed.append(_analysed(study, i))
+            yield {"robot": analysed[-1][1]}
+
+    sims = simulate_batch(study.robot, study.gains, scenario, runs(), workers=study.threads, errors="return")
+    for (row, plant), res in zip(analysed, sims, strict=True):
+        row.update(_summary(plant, res))
+    return [row for row, _ in analysed]

@@ -143,6 +143,7 @@ def robustness(
     workers: int | None = None,
     scheduler: str | None = None,
     batch_size: int | None = None,
+    threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> RobustnessResult:
     """Evaluate ``samples`` perturbed plants under ``gains`` (module doc).
@@ -165,6 +166,10 @@ def robustness(
         The address of an existing Dask scheduler (``tcp://host:port``) instead of a local cluster.
     batch_size
         Samples per task; default such that every worker gets about 8 tasks.
+    threads
+        Threads per worker for a task's simulations, side by side
+        (:func:`~flexjoint.simulation.simulate_batch`); default one per core in this process, 1 on a
+        Dask worker (it has a core of its own).
     progress
         ``progress(done, total)`` after every finished batch.
     """
@@ -174,6 +179,8 @@ def robustness(
         raise ValidationError("workers", "a positive number of worker processes", repr(workers))
     if batch_size is not None and batch_size < 1:
         raise ValidationError("batch_size", "a positive number of samples per task", repr(batch_size))
+    if threads is not None and (isinstance(threads, bool) or threads < 1):
+        raise ValidationError("threads", "a positive number of threads per worker", repr(threads))
     from ..simulation.scenario import make_scenario
 
     n = robot.n
@@ -188,13 +195,15 @@ def robustness(
 
         q_lin = as_vector(q_d, "q_d", n)
     alpha = float(gravity_lipschitz(robot.rigid_body).alpha)
-    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration)
     cores = os.cpu_count() or 1
     n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
+    in_process = scheduler is None and n_workers == 1
+    n_threads = threads if threads is not None else (cores if in_process else 1)
+    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads))
     size = batch_size or max(1, -(-samples // (8 * n_workers)))
     batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
     t0 = time.perf_counter()
-    if scheduler is None and n_workers == 1:
+    if in_process:
         rows: list[dict[str, Any]] = []
         for b in batches:
             rows.extend(evaluate_batch(study, b))
@@ -212,7 +221,7 @@ def robustness(
         "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
         "alpha_nominal": alpha,
     }  # fmt: skip
-    run = {"engine": engine, "workers": n_workers, "batch_size": size, "wall_time_s": wall,
+    run = {"engine": engine, "workers": n_workers, "threads": n_threads, "batch_size": size, "wall_time_s": wall,
            "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
     return RobustnessResult(rows, factor_names, settings, run)
 

@@ -34,7 +34,7 @@ compiled with numba. Everything random is drawn from one seeded generator.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sized
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict
 from typing import Any, Literal, overload
@@ -176,7 +176,7 @@ ERRORS = ("raise", "return")
 
 @overload
 def simulate_batch(
-    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Sequence[Mapping[str, Any]], *,
+    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Iterable[Mapping[str, Any]], *,
     workers: int | None = ..., errors: Literal["raise"] = ..., progress: Callable[[int, int], None] | None = ...,
     **options: Any,
 ) -> list[SimulationResult]: ...  # fmt: skip
@@ -184,7 +184,7 @@ def simulate_batch(
 
 @overload
 def simulate_batch(
-    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Sequence[Mapping[str, Any]], *,
+    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, runs: int | Iterable[Mapping[str, Any]], *,
     workers: int | None = ..., errors: Literal["return"], progress: Callable[[int, int], None] | None = ...,
     **options: Any,
 ) -> list[SimulationResult | SimulationError]: ...  # fmt: skip
@@ -194,7 +194,7 @@ def simulate_batch(
     robot: FlexibleJointRobot,
     gains: Gains,
     scenario: Scenario,
-    runs: int | Sequence[Mapping[str, Any]],
+    runs: int | Iterable[Mapping[str, Any]],
     *,
     workers: int | None = None,
     errors: str = "raise",
@@ -219,8 +219,9 @@ def simulate_batch(
     robot, gains, scenario
         What every run shares unless it overrides it.
     runs
-        One mapping of overrides per run, or a number: that many runs with seeds ``seed, seed + 1, ...``
-        (``seed`` from ``options``, default 0).
+        One mapping of overrides per run (a list, or any iterable: a generator is drawn one run at a
+        time, each as the previous ones run), or a number: that many runs with seeds ``seed, seed + 1,
+        ...`` (``seed`` from ``options``, default 0).
     workers
         Threads [-]; default one per core.
     errors
@@ -241,23 +242,16 @@ def simulate_batch(
                                   repr(runs))  # fmt: skip
         first = int(options.get("seed", 0))
         runs = [{"seed": first + i} for i in range(int(runs))]
-    elif isinstance(runs, (str, bytes)) or not isinstance(runs, Sequence) or not runs:
+    elif isinstance(runs, (str, bytes, Mapping)) or not isinstance(runs, Iterable):
         raise ValidationError("runs", "a positive number of runs, or one mapping of overrides per run",
                               repr(runs)[:80])  # fmt: skip
     for name in options:
         if name not in _RUN_KEYS or name in ("robot", "gains", "scenario"):
             raise ValidationError(name, f"an argument of simulate ({', '.join(_RUN_KEYS[3:])})", "an unknown option")
     common: dict[str, Any] = {"robot": robot, "gains": gains, "scenario": scenario, **options}
-    for i, run in enumerate(runs):
-        if not isinstance(run, Mapping):
-            raise ValidationError(f"runs[{i}]", "a mapping of simulate's arguments", type(run).__name__)
-        unknown = [k for k in run if k not in _RUN_KEYS]
-        if unknown:
-            raise ValidationError(f"runs[{i}]", f"arguments of simulate ({', '.join(_RUN_KEYS)})",
-                                  f"{unknown[0]!r}")  # fmt: skip
-    total = len(runs)
+    total = len(runs) if isinstance(runs, Sized) else 0  # 0: not known before the runs are drawn
     prepared: list[_Simulation] = []
-    out: list[dict[str, FloatArray] | SimulationError | None] = [None] * total
+    out: list[dict[str, FloatArray] | SimulationError | None] = []
     finished = 0
 
     def one(i: int) -> None:
@@ -270,20 +264,32 @@ def simulate_batch(
         nonlocal finished
         finished += 1
         if progress is not None:
-            progress(finished, total)
+            progress(finished, max(total, len(prepared)))
 
-    n_threads = min(total, workers if workers is not None else os.cpu_count() or 1)
+    n_threads = workers if workers is not None else os.cpu_count() or 1
+    if total:
+        n_threads = min(total, n_threads)
     serial: list[int] = []
-    # each run is handed to the threads as soon as it is prepared: its preparation overlaps the others' loops
+    # each run goes to the threads as soon as it is prepared: preparing the next (and whatever makes the
+    # overrides of a lazy ``runs``) overlaps the loops already running
     with ThreadPoolExecutor(max_workers=max(1, n_threads), thread_name_prefix="flexjoint-batch") as pool:
         futures = []
         for i, run in enumerate(runs):
+            if not isinstance(run, Mapping):
+                raise ValidationError(f"runs[{i}]", "a mapping of simulate's arguments", type(run).__name__)
+            unknown = [k for k in run if k not in _RUN_KEYS]
+            if unknown:
+                raise ValidationError(f"runs[{i}]", f"arguments of simulate ({', '.join(_RUN_KEYS)})",
+                                      f"{unknown[0]!r}")  # fmt: skip
             args = {**common, **run}
             prepared.append(_prepare(args.pop("robot"), args.pop("gains"), args.pop("scenario"), **args))
+            out.append(None)
             if n_threads > 1 and prepared[i].loop.mode != "per-period":
                 futures.append(pool.submit(one, i))
             else:
                 serial.append(i)
+        if not prepared:
+            raise ValidationError("runs", "at least one run", "none")
         for i in serial:
             one(i)
             tick()
@@ -347,6 +353,10 @@ def _prepare(
     N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
     t: FloatArray = np.arange(N, dtype=np.float64) * dt
 
+    # the integration mode first: building the compiled rigid body also gives the offsets' g(q_d) (one call),
+    # so that a run's offsets do not depend on whether an earlier run built it
+    rb = robot.rigid_body
+    integration_mode = _integration_mode(rb, integration, rb.constant_dynamics() is not None)
     ctrl = StateFeedbackController(robot, gains, gravity_compensation=gravity_compensation)
     observer_on = compensation == "observer" and friction
     compiled = None if controller is None else _compiled(controller, robot, gains, rate_hz=rate_hz,
@@ -385,7 +395,7 @@ def _prepare(
         sensors=sens, friction=friction and compensation != "exact",
         observer_bandwidth_hz=observer_bandwidth_hz if observer_on and external is None else 0.0,
         torque_limits=torque_limits, seed=seed,
-        controller=None if external is None else external[:2], integration=integration,
+        controller=None if external is None else external[:2], integration=integration_mode,
     )  # fmt: skip
     metadata: dict[str, Any] = {
         "flexjoint_version": __version__,
@@ -431,12 +441,13 @@ def _pack(
     torque_limits: bool,
     seed: int,
     controller: tuple[Any, int] | None = None,
-    integration: str | None = None,
+    integration: tuple[str, Any] | None = None,
 ) -> _Loop:
     """The compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``, packed (:class:`_Loop`).
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
-    controller for the loop (:func:`~flexjoint.simulation.kernel.pack`).
+    controller for the loop (:func:`~flexjoint.simulation.kernel.pack`); ``integration`` the mode and
+    compiled rigid body of :func:`_integration_mode` (default: the robot's default mode).
     """
     rb = robot.rigid_body
     n = robot.n
@@ -460,7 +471,7 @@ def _pack(
     # evaluated in the loop, or evaluated at the start of each period from Python and handed to it
     held = rb.constant_dynamics()
     M_inv, a = (np.linalg.inv(held[0]), held[1].copy()) if held is not None else (np.eye(n), np.zeros(n))
-    mode, rigid = _integration_mode(rb, integration, held is not None)
+    mode, rigid = _integration_mode(rb, None, held is not None) if integration is None else integration
     data = kernel.pack(
         T=robot.T, K=robot.K, D=robot.D, M_inv=M_inv, gravity_amplitude=a, motor_inertia=robot.motors.inertia,
         coulomb=fr.coulomb, viscous=fr.viscous, load=fr.load, torque_limit=limit, gain=gain,
