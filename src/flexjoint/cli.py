@@ -51,6 +51,15 @@ GainsOption = Annotated[str, typer.Option("--gains", help="Gains JSON file (from
 StrictOption = Annotated[
     bool, typer.Option("--strict", help="Refuse gains designed for another model (default: a warning).")
 ]
+#: The same for a command that simulates: also exit 3 when a run looks unstable or overdriven.
+SimulateStrictOption = Annotated[
+    bool,
+    typer.Option(
+        "--strict",
+        help="Refuse gains designed for another model (default: a warning); exit with code 3 when a run looks "
+        "unstable (a motor at its torque limit in more than 5 % of the periods, a joint running away).",
+    ),
+]
 
 
 def _print_json(data: Any) -> None:
@@ -564,6 +573,18 @@ def _say_damping(damped: list[Any], gains: Gains) -> None:
             )
 
 
+def _warn_health(results: dict[str, Any], strict: bool) -> None:
+    """A warning on stderr per sign of an unstable or overdriven run (:mod:`flexjoint.simulation.health`);
+    exit code 3 after them with ``strict``."""
+    flagged = False
+    for label, res in results.items():
+        for line in res.warnings:
+            flagged = True
+            typer.echo(f"flexjoint: warning: {label + ': ' if label else ''}{line}", err=True)
+    if strict and flagged:
+        raise typer.Exit(3)
+
+
 def _progress(msg: str) -> None:
     typer.echo(f"flexjoint: {msg} ...", err=True)
 
@@ -607,7 +628,7 @@ def simulate_cmd(
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
     q_start: QStartOption = None,
-    strict: StrictOption = False,
+    strict: SimulateStrictOption = False,
     feedforward: Annotated[
         bool,
         typer.Option(
@@ -712,13 +733,14 @@ def simulate_cmd(
         plot_commands({gains.method.upper(): res}, out / "commands.png")
         plot_errors({gains.method.upper(): res}, out / "errors.png")
     if as_json:
-        _print_json({"metrics": rows, "motors": motors, "output": output})
-        return
-    typer.echo(_metrics_table(rows))
-    typer.echo("")
-    typer.echo(_metrics_table(motors, "motor"))
-    if output is not None:
-        typer.echo(f"\nresult, metrics and figures written to {output}/")
+        _print_json({"metrics": rows, "motors": motors, "health": res.metadata["health"], "output": output})
+    else:
+        typer.echo(_metrics_table(rows))
+        typer.echo("")
+        typer.echo(_metrics_table(motors, "motor"))
+        if output is not None:
+            typer.echo(f"\nresult, metrics and figures written to {output}/")
+    _warn_health({"": res}, strict)
 
 
 @app.command("compare")
@@ -800,6 +822,7 @@ def compare_cmd(
     if not as_json:
         _progress("writing the report")
     report = cmp.write_report(output)
+    _warn_health(cmp.results, strict=False)
     if as_json:
         _print_json({**cmp.to_dict(), "report": str(report)})
         return

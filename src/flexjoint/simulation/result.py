@@ -70,6 +70,14 @@ class SimulationResult:
         """Number of joints."""
         return len(self.joints)
 
+    @property
+    def warnings(self) -> list[str]:
+        """One line per sign of an unstable or overdriven loop (``metadata["health"]``,
+        :mod:`~flexjoint.simulation.health`); empty for a healthy run."""
+        from .health import describe
+
+        return [describe(f) for f in self.metadata.get("health", [])]
+
     def unit(self, name: str) -> str:
         """The unit of a signal."""
         return SIGNALS[name][1]

@@ -48,6 +48,7 @@ from ..errors import SimulationError, ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from ..runtime.controller import StateFeedbackController
+from .health import loop_health
 from .result import SIGNALS, SimulationResult
 from .scenario import Scenario
 
@@ -154,6 +155,14 @@ def simulate(
         ``fj_motor_command`` (``fj_observer_command`` with the observer) run in place of the Python
         controller, called from the compiled loop. It must be made from ``gains``, and for the
         observer for this ``rate_hz`` and ``observer_bandwidth_hz``.
+
+    Returns
+    -------
+    SimulationResult
+        With ``metadata["health"]``: the signs of an unstable or overdriven loop that stayed finite
+        (a motor at its torque limit in more than 5 % of the periods, a joint running away), each
+        naming the motor or joint and the time (:mod:`~flexjoint.simulation.health`); empty when
+        none. They raise nothing.
 
     Raises
     ------
@@ -418,10 +427,14 @@ def _prepare(
         "controller_code": None if compiled is None else str(compiled.directory),
     }
 
+    limit = metadata["torque_limit_Nm"]
+
     def finish(signals: dict[str, FloatArray], mode: str) -> SimulationResult:
         signals = {"q_d": q_d, "theta_d": theta_d, **signals}
+        health = loop_health(t, q_d, signals["q"], signals["u_m"], None if limit is None else np.asarray(limit),
+                             robot.joints)  # fmt: skip
         return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints,
-                                {**metadata, "integration": mode})  # fmt: skip
+                                {**metadata, "integration": mode, "health": health})  # fmt: skip
 
     return _Simulation(loop, finish, external)
 
