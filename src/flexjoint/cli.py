@@ -10,12 +10,14 @@ import json
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
 
 from ._json import jsonable
+from ._output import check_output, json_text, output_folder, safe_name, write_text
 from ._version import __version__
 from .design.budget import DAMPING_FLOOR, DEFAULT_COMMAND_BUDGET, budget_design
 from .design.command_noise import command_noise
@@ -133,16 +135,15 @@ def export_mjcf_cmd(
 
     Example: flexjoint export-mjcf medical-7dof -o arm.xml
     """
-    from pathlib import Path
-
     from .errors import ValidationError
     from .model.mjcf import to_mjcf
 
+    check_output(output, "--output")
     robot = load_model(model)
     if not (rate_hz > 0.0 and rate_hz < float("inf")):
         raise ValidationError("--rate-hz", "a positive rate [Hz]", repr(rate_hz))
     text = to_mjcf(robot, timestep=1.0 / rate_hz, integrator=integrator, friction=not no_friction)
-    Path(output).write_text(text, encoding="utf-8")
+    write_text(output, text)
     typer.echo(f"{robot.name}: MJCF ({integrator}, time step {1.0 / rate_hz:.4g} s) written to {output}")
 
 
@@ -178,12 +179,11 @@ def export_c_cmd(
     from .export.check import check_export
     from .export.compiled import CFLAGS, compiler
 
+    check_output(output, "--output", "folder")
     robot = load_model(model)
     gains = _gains_for(robot, gains_file, strict)
     if samples < 0:
         raise ValidationError("--samples", "a number of inputs >= 0", repr(samples))
-    from pathlib import Path
-
     written = export_c(
         robot, gains, output, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
         gains_name=Path(gains_file).name,
@@ -403,6 +403,8 @@ def design_cmd(
 
     Example: flexjoint design testbed-45 --method siso -o siso.json
     """
+    if output is not None:
+        check_output(output, "--output")
     robot, gains, notes = _design_from_options(
         model, method, poles, bandwidth_hz, damping, lqr_q, lqr_r, lambda_j, certified, margin, command_budget,
         coupled, scenario,
@@ -669,13 +671,13 @@ def simulate_cmd(
     the exported C code: flexjoint export-c testbed-45 --gains g.json -o rt && flexjoint simulate testbed-45
     --controller rt)
     """
-    from pathlib import Path
-
     from .model.sensors import Sensors
     from .reports.metrics import metrics, motor_metrics
     from .simulation.scenario import make_scenario, smooth_scenario
     from .simulation.simulate import check_simulation_options, simulate
 
+    if output is not None:
+        check_output(output, "--output", "folder")
     robot = load_model(model)
     compiled = None
     if controller is not None:
@@ -723,15 +725,14 @@ def simulate_cmd(
     if output is not None:
         from .reports.plots import plot_commands, plot_errors, plot_torques
 
-        out = Path(output)
-        out.mkdir(parents=True, exist_ok=True)
-        res.save_npz(out / "result.npz")
-        res.save_csv(out / "result.csv")
-        (out / "metrics.json").write_text(json.dumps(rows, indent=2), encoding="utf-8")
-        (out / "motors.json").write_text(json.dumps(motors, indent=2), encoding="utf-8")
-        plot_torques({gains.method.upper(): res}, out / "torques.png")
-        plot_commands({gains.method.upper(): res}, out / "commands.png")
-        plot_errors({gains.method.upper(): res}, out / "errors.png")
+        with output_folder(output, "--output") as out:  # every file, or none
+            res.save_npz(out / "result.npz")
+            res.save_csv(out / "result.csv")
+            (out / "metrics.json").write_text(json_text(rows, "metrics"), encoding="utf-8")
+            (out / "motors.json").write_text(json_text(motors, "motor metrics"), encoding="utf-8")
+            plot_torques({gains.method.upper(): res}, out / "torques.png")
+            plot_commands({gains.method.upper(): res}, out / "commands.png")
+            plot_errors({gains.method.upper(): res}, out / "errors.png")
     if as_json:
         _print_json({"metrics": rows, "motors": motors, "health": res.metadata["health"], "output": output})
     else:
@@ -808,6 +809,7 @@ def compare_cmd(
     from .reports.compare import FF_SUFFIX, compare
     from .simulation.reference import read_reference_csv
 
+    check_output(output, "--output", "folder")
     robot = load_model(model)
     if not (0.0 <= command_budget < 1.0):
         expected = "a share of the torque limit in [0, 1) (0 for none)"
@@ -889,6 +891,8 @@ def robustness_cmd(
     from .model.uncertainty import load_uncertainty
     from .robustness import robustness
 
+    if output is not None:
+        check_output(output, "--output", "folder")
     robot = load_model(model)
     gains = _gains_for(robot, gains_file, strict)
     unc = load_uncertainty(uncertainty_file)
@@ -955,6 +959,7 @@ def excite_cmd(
     """
     from .identification.excitation import multisine, write_excitation
 
+    check_output(output, "--output")
     robot = load_model(model)
     band = _parse_floats(band_hz, "--band-hz")
     if len(band) != 2:
@@ -979,6 +984,7 @@ def simulate_experiment_cmd(
     """
     from .identification.excitation import read_excitation, simulate_experiment
 
+    check_output(output, "--output")
     robot = load_model(model)
     t, cur = read_excitation(excitation, robot.n)
     m = simulate_experiment(robot, t, cur, seed=seed)
@@ -986,32 +992,11 @@ def simulate_experiment_cmd(
     typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}")
 
 
-@app.command("identify")
-def identify_cmd(
-    data: Annotated[str, typer.Argument(help="Measurement CSV (t, current_k, theta_m_k, tau_j, q_j).")],
-    model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
-    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
-    irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
-) -> None:
-    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements.
-
-    Example: flexjoint identify measurements.csv --model testbed-45 -o identified
-    """
-    from pathlib import Path
-
-    from .identification.data import read_measurements
-    from .identification.fit import identify
-    from .identification.validate import plot_validation, validate
-    from .model.io import save_model
-
-    robot = load_model(model)
-    meas = read_measurements(data, robot, irregular=irregular)
-    idn = identify(meas, robot)
-    val = validate(idn.robot, meas)
-    out = Path(output)
-    out.mkdir(parents=True, exist_ok=True)
-    model_path = save_model(idn.robot, out / f"{robot.name}-identified.yaml")
+def _write_identification(
+    out: Path, final: Path, data: str, robot: Any, meas: Any, idn: Any, val: Any, save_model: Any, plot_validation: Any
+) -> dict[str, Any]:
+    """identify's files into ``out`` (a temporary folder that becomes ``final``); the JSON result."""
+    model_path = save_model(idn.robot, out / f"{safe_name(robot.name)}-identified.yaml")
     figs = plot_validation(val, out)
     rows = [
         f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
@@ -1040,11 +1025,41 @@ def identify_cmd(
         ]
     )
     (out / "report.md").write_text(report, encoding="utf-8")
-    result = {**idn.to_dict(), "fit": val.fits, "model_file": str(model_path), "report": str(out / "report.md")}
-    (out / "identification.json").write_text(json.dumps(jsonable(result), indent=2), encoding="utf-8")
+    result = {**idn.to_dict(), "fit": val.fits, "model_file": str(final / model_path.name),
+              "report": str(final / "report.md")}  # fmt: skip
+    (out / "identification.json").write_text(json_text(result, "identification"), encoding="utf-8")
     from .identification.fit import uncertainty_from_identification
 
     uncertainty_from_identification(idn).save(out / "uncertainty.yaml")  # feeds flexjoint robustness
+    return dict(jsonable(result))
+
+
+@app.command("identify")
+def identify_cmd(
+    data: Annotated[str, typer.Argument(help="Measurement CSV (t, current_k, theta_m_k, tau_j, q_j).")],
+    model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
+    irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
+) -> None:
+    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements.
+
+    Example: flexjoint identify measurements.csv --model testbed-45 -o identified
+    """
+    from .identification.data import read_measurements
+    from .identification.fit import identify
+    from .identification.validate import plot_validation, validate
+    from .model.io import save_model
+
+    check_output(output, "--output", "folder")
+    robot = load_model(model)
+    meas = read_measurements(data, robot, irregular=irregular)
+    idn = identify(meas, robot)
+    val = validate(idn.robot, meas)
+    final = Path(output)
+    with output_folder(output, "--output") as out:  # every file, or none
+        result = _write_identification(out, final, data, robot, meas, idn, val, save_model, plot_validation)
+    out, model_path = final, Path(result["model_file"])
     if as_json:
         _print_json(jsonable(result))
         return

@@ -220,10 +220,10 @@ class Gains:
         return jsonable(out)
 
     def save(self, path: str | Path) -> Path:
-        """Write the gains as JSON."""
-        path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
-        return path
+        """Write the gains as JSON, atomically; non-finite gains are refused (:mod:`flexjoint._output`)."""
+        from .._output import check_output, json_text, write_text
+
+        return write_text(check_output(path, "path"), json_text(self.to_dict(), "gains"))
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<dict>", n: int | None = None) -> Gains:

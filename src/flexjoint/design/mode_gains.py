@@ -79,6 +79,12 @@ class ModeGains:
         return cls(float(F[0]) - k_T, float(F[1]) - k_S, k_T, k_S)
 
 
+#: The largest pole magnitude a design accepts [rad/s]: a million hertz, beyond any controller's rate
+MAX_POLE = 2.0 * np.pi * 1e6
+#: The largest damping ratio of the bandwidth rule [-] (its poles spread by 4 zeta^2)
+MAX_DAMPING = 100.0
+
+
 def _check_mode(m: float, lambda_J: float, where: str) -> None:
     if not (np.isfinite(lambda_J) and lambda_J > 0.0):
         raise DesignError("lambda_J", "a positive shaped inertia lambda_J [s^2]", f"{lambda_J!r}")
@@ -141,6 +147,9 @@ def check_poles(poles: Sequence[complex] | ComplexArray, where: str = "poles") -
         raise DesignError(where, "exactly four poles per mode", f"{p.size}")
     if not np.all(np.isfinite(p)):
         raise DesignError(where, "finite poles", str(p.tolist()))
+    if np.max(np.abs(p)) > MAX_POLE:
+        raise DesignError(where, f"poles within {MAX_POLE:.3g} rad/s of the origin (beyond any controller's rate)",
+                          f"{p[int(np.argmax(np.abs(p)))]:.6g}")  # fmt: skip
     if np.any(p.real >= 0.0):
         bad = p[p.real >= 0.0][0]
         raise DesignError(where, "poles with negative real part", f"{bad:.6g}")
@@ -191,10 +200,11 @@ def bandwidth_poles(bandwidth_hz: float, damping: float) -> ComplexArray:
     ``-zeta omega +- j omega sqrt(1 - zeta^2)`` for ``zeta < 1``; for ``zeta >= 1`` the
     real pair ``-omega (zeta +- sqrt(zeta^2 - 1))``, twice.
     """
-    if not (np.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
-        raise DesignError("bandwidth_hz", "a positive bandwidth [Hz]", f"{bandwidth_hz!r}")
-    if not (np.isfinite(damping) and damping > 0.0):
-        raise DesignError("damping", "a positive damping ratio", f"{damping!r}")
+    if not (np.isfinite(bandwidth_hz) and 0.0 < bandwidth_hz <= MAX_POLE / (2.0 * np.pi)):
+        raise DesignError("bandwidth_hz", f"a positive bandwidth up to {MAX_POLE / (2.0 * np.pi):.3g} Hz",
+                          f"{bandwidth_hz!r}")  # fmt: skip
+    if not (np.isfinite(damping) and 0.0 < damping <= MAX_DAMPING):
+        raise DesignError("damping", f"a positive damping ratio up to {MAX_DAMPING:g}", f"{damping!r}")
     w = 2.0 * np.pi * bandwidth_hz
     if damping < 1.0:
         pair = [complex(-damping * w, w * np.sqrt(1 - damping**2)), complex(-damping * w, -w * np.sqrt(1 - damping**2))]
@@ -230,5 +240,15 @@ def lqr_mode(m: float, lambda_J: float, lambda_D: float, state_weight: FloatArra
         raise DesignError("lqr.Q", "a positive semidefinite weight", "a negative eigenvalue")
     if not (np.isfinite(input_weight) and input_weight > 0.0):
         raise DesignError("lqr.R", "a positive input weight", f"{input_weight!r}")
-    F, _, _ = control.lqr(A, B, Qw, np.array([[input_weight]]))
-    return ModeGains.from_state_feedback(np.asarray(F, dtype=float).ravel())
+    try:
+        F, _, _ = control.lqr(A, B, Qw, np.array([[input_weight]]))
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:  # the Riccati solver gives up
+        raise DesignError(
+            "lqr", "weights Q, R whose Riccati equation has a stabilising solution",
+            f"Q = {np.diag(Qw).tolist()}, R = {input_weight:.3g} ({' '.join(str(exc).split())})",
+        ) from None  # fmt: skip
+    F = np.asarray(F, dtype=float).ravel()
+    if not np.all(np.isfinite(F)):
+        raise DesignError("lqr", "weights Q, R that give finite gains",
+                          f"Q = {np.diag(Qw).tolist()}, R = {input_weight:.3g}")  # fmt: skip
+    return ModeGains.from_state_feedback(F)

@@ -180,7 +180,8 @@ def _design(
     modal_gains: Sequence[Sequence[float]] | None,
     lambda_J: float | None,
 ) -> Gains:
-    lj = default_lambda_J([(p.J, p.K) for p in problems]) if lambda_J is None else check_lambda_J(lambda_J)
+    blocks = [(p.J, p.K) for p in problems]
+    lj = default_lambda_J(blocks) if lambda_J is None else check_lambda_J(lambda_J, blocks)
 
     # eq. 24 per group, and the modal damping
     modal: list[tuple[FloatArray, FloatArray, FloatArray]] = []

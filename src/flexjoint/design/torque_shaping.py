@@ -51,19 +51,33 @@ def default_lambda_J(blocks: list[tuple[FloatArray, FloatArray]], fraction: floa
     return fraction * lo
 
 
-def check_lambda_J(lambda_J: float) -> float:
-    """Validate a user's ``lambda_J``: the shaped inertia ``lambda_J K`` must be positive definite.
+#: How far a user's ``lambda_J`` may lie from the robot's own ratios ``eig(K^-1 J)``: the shaped inertia
+#: ``lambda_J K`` between ``1 / LAMBDA_J_SPAN`` of the smallest and ``LAMBDA_J_SPAN`` times the largest
+#: motor inertia (beyond, the torque feedback gains ``J (lambda_J K)^-1`` are not a controller).
+LAMBDA_J_SPAN = 1e6
 
-    ``K`` is positive definite, so that is ``lambda_J > 0`` (and finite).
-    """
+
+def check_lambda_J(lambda_J: float, blocks: list[tuple[FloatArray, FloatArray]] | None = None) -> float:
+    """Validate a user's ``lambda_J`` [s^2]: the shaped inertia ``lambda_J K`` must be positive definite
+    (``lambda_J > 0``, finite) and, given the ``(J_i, K_i)`` blocks, within :data:`LAMBDA_J_SPAN` of the
+    robot's ratios ``eig(K^-1 J)``."""
     try:
         lj = float(lambda_J)
-    except (TypeError, ValueError):
-        raise DesignError("lambda_J", "a number [s^2]", repr(lambda_J)) from None
+    except (TypeError, ValueError, OverflowError):
+        raise DesignError("lambda_J", "a number [s^2]", repr(lambda_J)[:40]) from None
     if not np.isfinite(lj) or lj <= 0.0:
         raise DesignError(
             "lambda_J", "a positive value [s^2] (the shaped inertia lambda_J K must be positive definite)", f"{lj!r}"
         )
+    if blocks:
+        bounds = [inertia_ratio_bounds(J_i, K_i) for J_i, K_i in blocks]
+        lo = min(b[0] for b in bounds) / LAMBDA_J_SPAN
+        hi = max(b[1] for b in bounds) * LAMBDA_J_SPAN
+        if not lo <= lj <= hi:
+            raise DesignError(
+                "lambda_J", f"a shaped inertia within {LAMBDA_J_SPAN:.0e} of the motor inertias ({lo:.3g} to "
+                f"{hi:.3g} s^2 for this robot)", f"{lj:.3g}",
+            )  # fmt: skip
     return lj
 
 

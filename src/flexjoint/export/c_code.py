@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
+from .._output import check_output, json_text, output_folder
 from .._version import __version__
 from ..design.gains import Gains
 from ..errors import ValidationError
@@ -166,18 +167,13 @@ def export_c(
     )
     joints = ", ".join(f"{i}: {j}" for i, j in enumerate(robot.joints))
     motors = ", ".join(f"{i}: m{i + 1}" for i in range(n))
-    out = Path(directory)
-    if out.exists() and not out.is_dir():
-        raise ValidationError("directory", "a folder (or a path to create one)", f"the file {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output(directory, "directory", "folder")
     header = _header(n, _comment_safe(made), _comment_safe(joints), _comment_safe(motors), fp, gh, rate_hz,
                      observer_bandwidth_hz, limit is not None)  # fmt: skip
     source = _source(
         n, _comment_safe(made), _comment_safe(grav.origin), grav.source, ctrl.G, ctrl._R[n:], S, reference, limit,
         np.asarray(robot.motors.inertia, dtype=float), joint_torque_model, L, dt,
     )  # fmt: skip
-    (out / HEADER).write_text(header, encoding="utf-8")
-    (out / SOURCE).write_text(source, encoding="utf-8")
     manifest: dict[str, Any] = {
         "flexjoint_version": __version__,
         "model": {"name": robot.name, "fingerprint": fp},
@@ -191,7 +187,10 @@ def export_c(
         "gravity": grav.origin,
         "files": [HEADER, SOURCE],
     }
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=2), encoding="utf-8")
+    with output_folder(out, "directory") as tmp:  # the three files appear together, or none
+        (tmp / HEADER).write_text(header, encoding="utf-8")
+        (tmp / SOURCE).write_text(source, encoding="utf-8")
+        (tmp / MANIFEST).write_text(json_text(manifest, "manifest"), encoding="utf-8")
     return ExportedController(out, out / HEADER, out / SOURCE, out / MANIFEST, n, fp, gh)
 
 

@@ -74,9 +74,13 @@ class Measurements:
 
     def write_csv(self, path: str | Path) -> Path:
         """Write in the CSV format of the module doc."""
-        path = Path(path)
+        from .._output import atomic_file, check_finite, check_output
+
+        path = check_output(path, "path")
         table = np.hstack([self.t[:, None], self.current, self.theta_m, self.tau, self.q])
-        np.savetxt(path, table, delimiter=",", header=",".join(columns_for(self.n)), comments="", fmt="%.12g")
+        check_finite("measurements", dict(zip(columns_for(self.n), table.T, strict=True)))
+        with atomic_file(path) as tmp:
+            np.savetxt(tmp, table, delimiter=",", header=",".join(columns_for(self.n)), comments="", fmt="%.12g")
         return path
 
     def check(self, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:

@@ -293,10 +293,13 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
 
 def save_model(robot: FlexibleJointRobot, path: str | Path) -> Path:
     """Write a robot to a YAML model file that :func:`load_model` reads back to an equal robot."""
-    path = Path(path)
-    text = yaml.safe_dump(model_to_dict(robot, path.parent), sort_keys=False, default_flow_style=None, width=100)
-    path.write_text(text, encoding="utf-8")
-    return path
+    from .._output import check_output, json_text, write_text
+
+    path = check_output(path, "path")
+    data = model_to_dict(robot, path.parent)
+    json_text(data, f"model {robot.name!r}")  # refuses NaN and infinity, naming the key
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+    return write_text(path, text)
 
 
 def available_models() -> list[str]:

@@ -122,9 +122,11 @@ class Uncertainty:
 
     def save(self, path: str | Path) -> Path:
         """Write the YAML file."""
-        p = Path(path)
-        p.write_text(yaml.safe_dump(self.to_dict(), sort_keys=False), encoding="utf-8")
-        return p
+        from .._output import check_output, json_text, write_text
+
+        p = check_output(path, "path")
+        json_text(self.to_dict(), "uncertainty")  # refuses NaN and infinity, naming the key
+        return write_text(p, yaml.safe_dump(self.to_dict(), sort_keys=False))
 
 
 def _number(value: Any, source: str, key: str) -> float:

@@ -145,16 +145,20 @@ class Comparison:
 
     def write_report(self, out_dir: str | Path) -> Path:
         """Write ``report.md``, the figures (PNG), ``metrics.csv``/``metrics.json`` and the gains; return the report."""
-        import json
+        from .._output import output_folder
 
+        with output_folder(out_dir, "out_dir") as tmp:  # the report appears whole, or not at all
+            self._write_report(tmp)
+        return Path(out_dir) / "report.md"
+
+    def _write_report(self, out: Path) -> None:
+        from .._output import json_text
         from .plots import plot_commands, plot_errors, plot_torques
 
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         f1 = plot_torques(self.results, out / "torques.png")
         f2 = plot_errors(self.results, out / "errors.png")
         f3 = plot_commands(self.results, out / "commands.png")
-        (out / "metrics.json").write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
+        (out / "metrics.json").write_text(json_text(self.to_dict(), "metrics"), encoding="utf-8")
         keys = ["controller", "joint", *METRICS]
         csv = [",".join(keys)] + [",".join("" if r[k] is None else str(r[k]) for k in keys) for r in self.rows()]
         (out / "metrics.csv").write_text("\n".join(csv) + "\n", encoding="utf-8")
@@ -213,9 +217,7 @@ class Comparison:
         lines += ["## Figures", "", f"![torques]({f1.name})", "", f"![commands]({f3.name})", ""]
         lines += [f"![errors]({f2.name})", ""]
         lines += ["Metrics are defined in `flexjoint.reports.metrics`; data in metrics.csv / metrics.json.", ""]
-        report = out / "report.md"
-        report.write_text("\n".join(lines), encoding="utf-8")
-        return report
+        (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
 
 
 def _table(records: list[dict[str, Any]], key: str, names: dict[str, str]) -> str:

@@ -23,7 +23,6 @@ the torque limits may oscillate at the limits without diverging; it would domina
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable
@@ -103,31 +102,37 @@ class RobustnessResult:
             out["metrics"] = {}
             keep = ~diverged & self.column("locally_stable").astype(bool)
             for name, unit in SCENARIO_METRICS.items():
-                v = self.column(name)[keep]
+                v = self.column(name)[keep].astype(float)
+                v = v[np.isfinite(v)]  # a metric a run does not define (no move within it, no torque limit)
                 out["metrics"][name] = {
                     "unit": unit,
-                    **{k: float(np.quantile(v, q)) if v.size else float("nan") for k, q in METRIC_QUANTILES.items()},
+                    **{k: float(np.quantile(v, q)) if v.size else None for k, q in METRIC_QUANTILES.items()},
                 }
         out["settings"] = self.settings
         return jsonable(out)
 
     def save(self, directory: str | Path) -> Path:
         """``samples.csv``, ``samples.npz``, ``summary.json`` and the figures into ``directory``."""
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
-        names = list(self.rows[0])
-        with open(d / "samples.csv", "w", encoding="utf-8") as fh:
-            fh.write(",".join(names) + "\n")
-            for r in self.rows:
-                fh.write(",".join(repr(float(r[k])) if not isinstance(r[k], bool) else str(int(r[k])) for k in names)
-                         + "\n")  # fmt: skip
-        columns: dict[str, Any] = {k: self.column(k) for k in names}
-        np.savez(d / "samples.npz", **columns)
-        (d / "summary.json").write_text(json.dumps(self.to_dict(), indent=2), encoding="utf-8")
+        from .._output import json_text, output_folder
         from .figures import plot_robustness
 
-        plot_robustness(self, d)
-        return d
+        names = list(self.rows[0])
+        summary = json_text(self.to_dict(), "summary")
+
+        def cell(v: Any) -> str:  # an empty cell for what a sample does not define (a diverged run's metrics)
+            if isinstance(v, (bool, np.bool_)):
+                return str(int(v))
+            return repr(float(v)) if np.isfinite(v) else ""
+
+        with output_folder(directory, "directory") as d:
+            lines = [",".join(names)] + [",".join(cell(r[k]) for k in names) for r in self.rows]
+            (d / "samples.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+            # NaN in the .npz marks the same undefined entries, as numpy's missing value
+            columns: dict[str, Any] = {k: self.column(k) for k in names}
+            np.savez(d / "samples.npz", **columns)
+            (d / "summary.json").write_text(summary, encoding="utf-8")
+            plot_robustness(self, d)
+        return Path(directory)
 
 
 def robustness(

@@ -104,16 +104,27 @@ class SimulationResult:
 
     def save_csv(self, path: str | Path) -> Path:
         """Write the table as CSV with a header line; metadata goes to ``<path>.json`` beside it."""
-        path = Path(path)
-        np.savetxt(path, self.as_table(), delimiter=",", header=",".join(self.column_names()), comments="", fmt="%.17g")
-        path.with_suffix(path.suffix + ".json").write_text(json.dumps(self._meta(), indent=2), encoding="utf-8")
+        from .._output import atomic_file, check_finite, check_output, json_text, write_text
+
+        path = check_output(path, "path")
+        check_finite("result", self.signals)
+        meta = json_text(self._meta(), "result metadata")
+        with atomic_file(path) as tmp:
+            np.savetxt(tmp, self.as_table(), delimiter=",", header=",".join(self.column_names()), comments="",
+                       fmt="%.17g")  # fmt: skip
+        write_text(path.with_suffix(path.suffix + ".json"), meta)
         return path
 
     def save_npz(self, path: str | Path) -> Path:
         """Write every signal and the metadata (as JSON) to a compressed NPZ file."""
-        path = Path(path)
-        arrays: dict[str, Any] = {"t": self.t, "meta": np.array(json.dumps(self._meta())), **self.signals}
-        np.savez_compressed(path, **arrays)
+        from .._output import atomic_file, check_finite, check_output, json_text
+
+        path = check_output(path, "path")
+        check_finite("result", self.signals)
+        arrays: dict[str, Any] = {"t": self.t, "meta": np.array(json_text(self._meta(), "result metadata")),
+                                  **self.signals}  # fmt: skip
+        with atomic_file(path) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)  # a file object: numpy adds no ".npz" to the temporary name
         return path
 
     def _meta(self) -> dict[str, Any]:
