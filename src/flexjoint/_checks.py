@@ -47,6 +47,8 @@ def _first_non_number(x: Any) -> tuple[bool, Any]:
 def _describe(x: Any, raw: np.ndarray) -> str:
     """``"<type> (<what is not a number>)"`` for the message of :func:`as_array`."""
     kind = raw.dtype.kind
+    if isinstance(x, dict):
+        return "dict (a mapping, not a list of numbers)"
     if kind == "b":
         detail = "booleans"
     elif kind in "US":

@@ -262,7 +262,7 @@ def _parse_configuration(robot: Any, text: str | None, option: str) -> Any:
 
 def _gains_for(robot: Any, gains_file: str, strict: bool) -> Gains:
     """The gains file, checked against the model it was designed for: a warning, or refused with --strict."""
-    gains = load_gains(gains_file, robot.n)
+    gains = load_gains(gains_file, robot.n, robot.joints)
     other = gains.designed_for(robot)
     if other is not None:
         if strict:

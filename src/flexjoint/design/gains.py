@@ -8,14 +8,14 @@ hand-written file with only those five keys is a valid gains file; everything el
 
 from __future__ import annotations
 
-import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._checks import FloatArray, as_matrix
+from .._checks import FloatArray, as_matrix, as_vector, check_symmetric
 from .._json import jsonable
 from ..errors import ModelFileError, ValidationError
 
@@ -226,14 +226,20 @@ class Gains:
         return write_text(check_output(path, "path"), json_text(self.to_dict(), "gains"))
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "<dict>", n: int | None = None) -> Gains:
-        """Read gains from their JSON content; ``n`` checks the matrix size against a model.
+    def from_dict(
+        cls, data: Any, source: str = "<dict>", n: int | None = None, joints: Sequence[str] | None = None
+    ) -> Gains:
+        """Read gains from their JSON content; ``n`` checks the matrix size against a model, ``joints`` the
+        joint names (a file without names takes these).
 
         Raises
         ------
         ModelFileError
             Naming ``source`` and the key for a missing key, a matrix that is not
-            ``n x n`` or not finite, or a bad ``lambda_J``.
+            ``n x n``, not finite or too large to be a gain (:data:`MAX_GAIN`), a bad
+            ``lambda_J``, a controller model that is not a robot's (``K``, ``J`` positive
+            definite, ``D`` symmetric positive semidefinite), a configuration that is not
+            ``n`` finite angles, or joint names that are not the model's.
         """
         if not isinstance(data, dict):
             raise ModelFileError(source, "", f"expected a JSON object, got {type(data).__name__}")
@@ -241,46 +247,66 @@ class Gains:
             if key not in data:
                 raise ModelFileError(source, key, "required key is missing")
         try:
-            mats = {k: as_matrix(data[k], k, n) for k in ("K_P", "K_D", "K_T", "K_S")}
+            mats = {k: _gain(data[k], k, n) for k in ("K_P", "K_D", "K_T", "K_S")}
             sizes = {k: v.shape[0] for k, v in mats.items()}
             if len(set(sizes.values())) != 1:
                 raise ValidationError("K_D", f"the size of K_P ({sizes['K_P']}x{sizes['K_P']})", str(sizes))
             size = sizes["K_P"]
             lj = data["lambda_J"]
-            if isinstance(lj, bool) or not isinstance(lj, (int, float)) or not np.isfinite(lj) or lj <= 0:
-                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj))
-            joints = tuple(data.get("joints", [f"j{i + 1}" for i in range(size)]))
-            if len(joints) != size:
-                raise ValidationError("joints", f"{size} names", f"{len(joints)}")
+            if isinstance(lj, bool) or not isinstance(lj, (int, float)):
+                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj)[:40])
+            lj = _finite_float(lj, "lambda_J", "a positive number [s^2]")
+            if not 0.0 < lj <= MAX_GAIN:
+                raise ValidationError("lambda_J", f"a positive number up to {MAX_GAIN:.0e} [s^2]", repr(lj))
+            names = data.get("joints")
+            if names is None:
+                names = list(joints) if joints is not None else [f"j{i + 1}" for i in range(size)]
+            if not isinstance(names, list) or not all(isinstance(j, str) for j in names):
+                raise ValidationError("joints", "a list of joint names", repr(names)[:60])
+            if len(names) != size:
+                raise ValidationError("joints", f"{size} names", f"{len(names)}")
+            if joints is not None and tuple(names) != tuple(joints):
+                raise ValidationError("joints", f"the model's joints {list(joints)}", str(names)[:80])
             cm = data.get("controller_model")
             K_c = D_c = J_c = None
             if cm is not None:
-                K_c = as_matrix(cm["K"], "controller_model.K", size)
-                D_c = as_matrix(cm["D"], "controller_model.D", size)
-                J_c = as_matrix(cm["J"], "controller_model.J", size)
+                if not isinstance(cm, dict) or not {"K", "D", "J"} <= set(cm):
+                    raise ValidationError("controller_model", "a mapping with keys K, D, J", repr(cm)[:60])
+                K_c = _controller_matrix(cm["K"], "controller_model.K", size, "a stiffness [N m/rad]")
+                D_c = _controller_matrix(cm["D"], "controller_model.D", size, "a damping [N m s/rad]", semi=True)
+                J_c = _controller_matrix(cm["J"], "controller_model.J", size, "a motor inertia [kg m^2]")
             cfg = data.get("configuration")
+            if cfg is not None:
+                cfg = as_vector(cfg, "configuration", size)
+                if np.max(np.abs(cfg)) > 1e3:
+                    raise ValidationError("configuration", "joint angles [rad] of a configuration",
+                                          f"{float(np.max(np.abs(cfg))):.3g}")  # fmt: skip
+            design = data.get("design", data.get("spec"))  # "spec": the name in 0.1
+            if design is not None and not isinstance(design, dict):
+                raise ValidationError("design", "a mapping (the design's record)", type(design).__name__)
+            method = data.get("method", "file")
+            if not isinstance(method, str):
+                raise ValidationError("method", "a string (mimo, siso, ...)", repr(method)[:40])
         except ValidationError as exc:
             raise ModelFileError(source, exc.name, f"expected {exc.expected}, got {exc.got}") from None
-        except (KeyError, TypeError) as exc:
-            raise ModelFileError(source, "controller_model", f"expected keys K, D, J ({exc})") from None
 
         groups = _from_records(GroupDesign, data.get("groups", []), source, "groups")
         modes = _from_records(ModeDesign, data.get("modes", []), source, "modes")
         return cls(
-            joints=joints,
+            joints=tuple(names),
             K_P=mats["K_P"],
             K_D=mats["K_D"],
             K_T=mats["K_T"],
             K_S=mats["K_S"],
             lambda_J=float(lj),
-            method=str(data.get("method", "file")),
-            design=dict(data.get("design", data.get("spec")) or {}),  # "spec": the name in 0.1
+            method=method,
+            design=dict(design or {}),
             K_c=K_c,
             D_c=D_c,
             J_c=J_c,
             groups=groups,
             modes=modes,
-            configuration=None if cfg is None else np.asarray(cfg, dtype=float),
+            configuration=cfg,
             model=_model_record(data.get("model"), source),
         )
 
@@ -292,6 +318,48 @@ class Gains:
             f"gains designed for model {self.model.get('name')!r} (fingerprint {self.model.get('fingerprint')}), "
             f"used with {robot.name!r} (fingerprint {robot.fingerprint})"
         )
+
+
+#: The largest gain entry a gains file may hold: far beyond any motor's torque per unit of state
+MAX_GAIN = 1e12
+
+
+def _finite_float(x: Any, name: str, expected: str) -> float:
+    """``x`` as a finite float (a huge JSON integer is refused, not overflowed)."""
+    try:
+        v = float(x)
+    except (OverflowError, TypeError, ValueError):
+        raise ValidationError(name, expected, repr(x)[:40]) from None
+    if not np.isfinite(v):
+        raise ValidationError(name, expected, repr(v))
+    return v
+
+
+def _gain(x: Any, name: str, n: int | None) -> FloatArray:
+    """A gain matrix: finite, square, entries within :data:`MAX_GAIN`."""
+    try:
+        a = as_matrix(x, name, n)
+    except OverflowError:  # an integer beyond the float range
+        raise ValidationError(name, "a matrix of finite numbers", "an integer too large for a float") from None
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    if big > MAX_GAIN:
+        raise ValidationError(name, f"gains up to {MAX_GAIN:.0e} in size (larger is no controller)", f"{big:.3g}")
+    return a
+
+
+def _controller_matrix(x: Any, name: str, n: int, what: str, semi: bool = False) -> FloatArray:
+    """A matrix of the controller's model: symmetric, positive (semi)definite, not too large to be ``what``."""
+    a = _gain(x, name, n)
+    try:
+        s = check_symmetric(a, name)
+    except ValidationError:
+        raise ValidationError(name, f"a symmetric matrix ({what})", "an asymmetric one") from None
+    ev = np.linalg.eigvalsh(s)
+    if (ev[0] < 0.0) if semi else (ev[0] <= 1e-12 * max(float(ev[-1]), 1e-300)):
+        word = "positive semidefinite" if semi else "positive definite"
+        raise ValidationError(name, f"a {word} matrix ({what}; the controller model is singular otherwise)",
+                              f"smallest eigenvalue {ev[0]:.3g}")  # fmt: skip
+    return s
 
 
 def _model_record(value: Any, source: str) -> dict[str, str] | None:
@@ -345,13 +413,9 @@ def _from_records(cls: type[Any], rows: Any, source: str, key: str) -> list[Any]
     return out
 
 
-def load_gains(path: str | Path, n: int | None = None) -> Gains:
-    """Load a gains JSON file; ``n`` is the model's number of joints, to check shapes."""
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelFileError(str(p), "", "no such gains file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelFileError(str(p), "", f"not a readable JSON file ({exc})") from None
-    return Gains.from_dict(data, str(p), n)
+def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | None = None) -> Gains:
+    """Load a gains JSON file; ``n`` is the model's number of joints, to check shapes, ``joints`` its joint
+    names (:meth:`Gains.from_dict`)."""
+    from .._input import read_json
+
+    return Gains.from_dict(read_json(path, "gains file"), str(path), n, joints)

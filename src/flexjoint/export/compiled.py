@@ -15,7 +15,6 @@ The compiler is ``$CC`` or ``cc``; without one, :class:`CompilerError` says so.
 from __future__ import annotations
 
 import ctypes
-import json
 import os
 import shutil
 import subprocess
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
+from .._input import read_json
 from ..design.gains import Gains
 from ..errors import CompilerError, ModelFileError, ValidationError
 from ..model.rigid_body_code import compiler
@@ -143,12 +143,18 @@ class CompiledController:
                     str(d), "", f"not a folder written by 'flexjoint export-c': {name} is missing"
                 )  # fmt: skip
         try:
-            manifest = json.loads((d / MANIFEST).read_text(encoding="utf-8"))
+            manifest = read_json(d / MANIFEST, "export manifest")
             self.gains = Gains.from_dict(manifest["gains"], str(d / MANIFEST))
             self.model: dict[str, str] = dict(manifest["model"])
             self.rate_hz = float(manifest["rate_hz"])
             self.observer_bandwidth_hz = float(manifest["observer_bandwidth_hz"])
-        except (ValueError, KeyError, TypeError) as exc:
+            for key in ("rate_hz", "observer_bandwidth_hz"):
+                v = getattr(self, key)
+                if not (np.isfinite(v) and 0.0 < v <= 1e7):
+                    raise ModelFileError(str(d / MANIFEST), key, f"expected a positive rate [Hz], got {v!r}")
+        except ModelFileError:
+            raise
+        except (ValueError, KeyError, TypeError, OverflowError) as exc:
             raise ModelFileError(str(d / MANIFEST), "", f"not a readable export manifest ({exc})") from None
         self.directory = d
         self._build = Path(tempfile.mkdtemp(prefix="flexjoint-c-"))

@@ -324,12 +324,9 @@ class _UniqueKeyLoader(yaml.SafeLoader):
 
 
 def _read_yaml(text: str, source: str) -> Any:
-    try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else ""
-        raise ModelFileError(source, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    from .._input import yaml_load
+
+    return yaml_load(text, source, _UniqueKeyLoader)  # a SafeLoader subclass
 
 
 def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
@@ -347,11 +344,9 @@ def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
     """
     p = Path(name_or_path)
     if p.is_file():
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelFileError(str(p), "", f"cannot be read ({exc})") from None
-        return model_from_dict(_read_yaml(text, str(p)), str(p), p.parent)
+        from .._input import read_text
+
+        return model_from_dict(_read_yaml(read_text(p, "model file"), str(p)), str(p), p.parent)
     name = str(name_or_path)
     if name in available_models():
         res = importlib.resources.files(_LIBRARY).joinpath(name + ".yaml")

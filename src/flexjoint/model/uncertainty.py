@@ -164,14 +164,9 @@ def _distribution(entry: Any, source: str, key: str) -> Distribution:
 
 def load_uncertainty(path: str | Path) -> Uncertainty:
     """Read an uncertainty file (YAML, module doc)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ModelFileError(str(p), "", "no such uncertainty file")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ModelFileError(str(p), "", f"not valid YAML ({exc})") from None
-    return Uncertainty.from_dict(data, str(p))
+    from .._input import read_text, yaml_load
+
+    return Uncertainty.from_dict(yaml_load(read_text(path, "uncertainty file"), str(path)), str(path))
 
 
 @dataclass(frozen=True)

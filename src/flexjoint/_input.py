@@ -1,0 +1,64 @@
+"""Reading input files safely: a leaf helper that every layer may use.
+
+Every JSON and YAML file flexjoint reads goes through here, so that whatever is in the file
+ends as a :class:`~flexjoint.errors.ModelFileError` naming the file, never as an exception
+from deep inside a parser: a missing file or a folder, unreadable bytes, a file larger than
+:data:`MAX_INPUT_BYTES`, a syntax error (with its line), nesting too deep for the parser
+(``RecursionError``), and YAML anchors (aliases can make a small file expand to a huge one).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ModelFileError
+
+__all__ = ["MAX_INPUT_BYTES", "read_json", "read_text", "yaml_load"]
+
+#: The largest input file read [bytes]: far beyond any model, gains or measurement file of a robot
+MAX_INPUT_BYTES = 512 * 1024 * 1024
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of ``path`` (``what``: the kind of file, for the message)."""
+    p = Path(path)
+    if not p.exists():
+        raise ModelFileError(str(p), "", f"no such {what}")
+    if p.is_dir():
+        raise ModelFileError(str(p), "", f"expected a {what}, got a folder")
+    try:
+        if p.stat().st_size > MAX_INPUT_BYTES:
+            raise ModelFileError(str(p), "", f"larger than {MAX_INPUT_BYTES // 2**20} MiB: not a {what}")
+        return p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelFileError(str(p), "", f"cannot be read as a {what} ({' '.join(str(exc).split())[:120]})") from None
+
+
+def read_json(path: str | Path, what: str) -> Any:
+    """The JSON content of ``path`` (module doc)."""
+    text = read_text(path, what)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(str(path), f"line {exc.lineno}", f"not valid JSON ({exc.msg})") from None
+    except RecursionError:
+        raise ModelFileError(str(path), "", "not a readable JSON file (nested too deeply)") from None
+
+
+def yaml_load(text: str, source: str, loader: type[Any] = yaml.SafeLoader) -> Any:
+    """The YAML content of ``text`` with a safe ``loader`` (module doc); ``source`` names it in messages."""
+    try:
+        for event in yaml.parse(text, Loader=loader):
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                raise ModelFileError(source, "", "YAML anchors and aliases (&, *) are not accepted")
+        return yaml.load(text, Loader=loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else ""
+        raise ModelFileError(source, where, f"not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
+    except RecursionError:
+        raise ModelFileError(source, "", "not a readable YAML file (nested too deeply)") from None
