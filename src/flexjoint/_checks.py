@@ -193,3 +193,28 @@ def check_positive(x: FloatArray, name: str, *, allow_zero: bool = False) -> Flo
         word = "non-negative" if allow_zero else "positive"
         raise ValidationError(name, f"{word} values", f"{x.ravel()[i]:.6g} at index {i}")
     return x
+
+
+#: The most memory the arrays of one run may take [bytes] (a simulation's records and results, an
+#: excitation); a longer run is refused before it starts, with the bound in the message.
+MAX_RUN_BYTES = 4 * 2**30
+
+
+def check_samples(duration: float, rate_hz: float, bytes_per_sample: float, name: str = "duration") -> int:
+    """The number of samples ``floor(duration * rate_hz) + 1`` of a run, refused when its arrays would take more
+    than :data:`MAX_RUN_BYTES` (``bytes_per_sample`` each) or the product is not finite."""
+    periods = float(duration) * float(rate_hz)
+    limit = MAX_RUN_BYTES / max(float(bytes_per_sample), 1.0)
+    if not (np.isfinite(periods) and periods <= limit):
+        raise ValidationError(
+            name, f"a run of at most {limit:.3g} samples at {float(rate_hz):g} Hz ({MAX_RUN_BYTES / 2**30:g} GiB of "
+            f"arrays, about {limit / float(rate_hz):.3g} s)", f"{float(duration):g} s ({periods:.3g} samples)",
+        )  # fmt: skip
+    return int(np.floor(periods + 1e-9)) + 1
+
+
+def check_seed(seed: Any, name: str = "seed") -> int:
+    """A seed of numpy's generators: a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValidationError(name, "a non-negative integer", repr(seed)[:40])
+    return int(seed)

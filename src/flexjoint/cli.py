@@ -710,7 +710,8 @@ def simulate_cmd(
             if feedforward
             else make_scenario(scenario, robot, **kwargs)
         )
-    check_simulation_options(compensation=compensation, rate_hz=rate_hz)  # before any progress line
+    # before any progress line: the options, and the run's size
+    check_simulation_options(compensation=compensation, rate_hz=rate_hz, seed=seed, duration=sc.duration, n=robot.n)
     if not as_json:
         _progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
     res = simulate(

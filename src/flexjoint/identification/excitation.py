@@ -30,6 +30,10 @@ __all__ = ["multisine", "read_excitation", "simulate_experiment", "write_excitat
 LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
 
 
+#: The most sine samples an excitation sums (samples x frequencies x motors): about a minute of work
+MAX_SINE_EVALUATIONS = 2e10
+
+
 def multisine(
     robot: FlexibleJointRobot,
     *,
@@ -59,12 +63,18 @@ def multisine(
     current : numpy.ndarray, shape (N, n)
         [A], motor coordinates.
     """
+    from .._checks import check_samples, check_seed
+
+    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValidationError("rate_hz", "a positive sample rate [Hz]", repr(rate_hz))
+    check_seed(seed)
     lo, hi = float(band_hz[0]), float(band_hz[1])
     if not (0.0 < lo < hi < rate_hz / 2.0):
         raise ValidationError("band_hz", f"0 < f_low < f_high < rate/2 = {rate_hz / 2:g} Hz", f"({lo:g}, {hi:g})")
     if not (np.isfinite(duration) and duration * lo >= 1.0):
         raise ValidationError("duration", f"at least one period of f_low (>= {1.0 / lo:.3g} s)", repr(duration))
     n = robot.n
+    check_samples(duration, rate_hz, 8 * (3 * n + 2) + 8 * 64, "duration")  # the table, and the sines per chunk
     N = round(duration * rate_hz)
     t = np.arange(N) / rate_hz
     freqs = np.arange(int(np.ceil(lo * duration)), int(np.floor(hi * duration)) + 1) / duration
@@ -77,12 +87,24 @@ def multisine(
     rng = np.random.default_rng(seed)
     kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
     lim = robot.motors.torque_limit if robot.motors.torque_limit is not None else np.full(n, 25.0)
+    if peak_current is not None and robot.motors.torque_limit is not None:
+        most = float(np.min(lim / kt))  # the current at the weakest motor's torque limit
+        if peak_current > most:
+            raise ValidationError("peak_current", f"a current the motors can take: at most {most:.3g} A (the "
+                                  "torque limit through the torque constant)", repr(peak_current))  # fmt: skip
     peak = 0.4 * lim / kt if peak_current is None else np.full(n, float(peak_current))
+    if float(N) * freqs.size * n > MAX_SINE_EVALUATIONS:
+        raise ValidationError(
+            "duration", f"an excitation of at most {MAX_SINE_EVALUATIONS:.0e} sine samples (samples x frequencies x "
+            f"motors; {freqs.size} frequencies in the band)", f"{duration:g} s at {rate_hz:g} Hz",
+        )  # fmt: skip
     current = np.zeros((N, n))
     for k in range(n):
         phases = rng.uniform(0.0, 2.0 * np.pi, freqs.size)
-        sig = np.sin(2.0 * np.pi * freqs[None, :] * t[:, None] + phases[None, :]).sum(axis=1)
-        current[:, k] = peak[k] * sig / np.max(np.abs(sig))
+        sig = np.zeros(N)
+        for a in range(0, freqs.size, 64):  # a few frequencies at a time: memory of N x 64, not N x all
+            sig += np.sin(2.0 * np.pi * freqs[None, a : a + 64] * t[:, None] + phases[None, a : a + 64]).sum(axis=1)
+        current[:, k] = peak[k] * (sig / np.max(np.abs(sig)))
     return t, current
 
 

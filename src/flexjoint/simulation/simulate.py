@@ -41,7 +41,7 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
-from .._checks import FloatArray
+from .._checks import FloatArray, check_samples, check_seed
 from .._version import __version__
 from ..design.gains import Gains
 from ..errors import SimulationError, ValidationError
@@ -61,20 +61,36 @@ COMPENSATIONS = ("none", "exact", "observer")
 DEFAULT_COMPENSATION = "observer"
 
 
+#: The memory of one control period of a run [bytes per joint]: the loop's records and inputs, the
+#: result's signals and their table (what :func:`check_simulation_options` bounds)
+BYTES_PER_PERIOD_AND_JOINT = 8 * 48
+#: The fastest controller rate simulated [Hz]
+MAX_RATE_HZ = 1e6
+#: The most Runge-Kutta steps per period
+MAX_SUBSTEPS = 1000
+
+
 def check_simulation_options(
     *,
     compensation: str = DEFAULT_COMPENSATION,
     rate_hz: float = 3000.0,
     substeps: int = 2,
     observer_bandwidth_hz: float = 20.0,
+    seed: int = 0,
+    duration: float | None = None,
+    n: int = 1,
 ) -> None:
-    """Validate the loop options of :func:`simulate` (the CLI checks them before it starts)."""
+    """Validate the loop options of :func:`simulate` (the CLI checks them before it starts); with ``duration``
+    [s] and ``n`` joints, the run's size too (:func:`~flexjoint._checks.check_samples`)."""
     if compensation not in COMPENSATIONS:
         raise ValidationError("compensation", f"one of {list(COMPENSATIONS)}", repr(compensation))
-    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
-        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
-    if int(substeps) < 1:
-        raise ValidationError("substeps", "at least 1", repr(substeps))
+    if not (np.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
+        raise ValidationError("rate_hz", f"a positive controller rate [Hz] up to {MAX_RATE_HZ:g}", repr(rate_hz))
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= MAX_SUBSTEPS:
+        raise ValidationError("substeps", f"an integer from 1 to {MAX_SUBSTEPS}", repr(substeps))
+    check_seed(seed)
+    if duration is not None:
+        check_samples(duration, rate_hz, BYTES_PER_PERIOD_AND_JOINT * n)
     if not (np.isfinite(observer_bandwidth_hz) and observer_bandwidth_hz > 0.0):
         raise ValidationError("observer_bandwidth_hz", "a positive bandwidth [Hz]", repr(observer_bandwidth_hz))
 
@@ -355,8 +371,9 @@ def _prepare(
     """Everything :func:`simulate` does before and after its loop; the loop packed, not run."""
     sens = (robot.sensors if sensors is None else sensors).check()
     check_simulation_options(
-        compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz
-    )
+        compensation=compensation, rate_hz=rate_hz, substeps=substeps, observer_bandwidth_hz=observer_bandwidth_hz,
+        seed=seed, duration=scenario.duration, n=robot.n,
+    )  # fmt: skip
     n = robot.n
     dt = 1.0 / float(rate_hz)
     N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
@@ -669,7 +686,7 @@ def simulate_open_loop(
     experiments (identification) and checks of the plant alone.
     """
     sens = (robot.sensors if sensors is None else sensors).check()
-    check_simulation_options(rate_hz=rate_hz, substeps=substeps)
+    check_simulation_options(rate_hz=rate_hz, substeps=substeps, seed=seed)
     n = robot.n
     u = np.ascontiguousarray(u_m, dtype=np.float64)
     if u.ndim != 2 or u.shape[1] != n or not np.all(np.isfinite(u)):
