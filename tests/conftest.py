@@ -20,6 +20,15 @@ settings.register_profile(
 settings.load_profile("flexjoint")
 
 
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--fuzz-cases",
+        type=int,
+        default=None,
+        help="cases of the CLI fuzz campaign (tests/test_fuzz.py), spread over the input kinds; default: the CI share",
+    )
+
+
 @pytest.fixture(scope="session")
 def testbed() -> FlexibleJointRobot:
     """The built-in coupled joint 4-5 test-bed ([LeTien2007], Table I)."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import faulthandler
 import gc
 import hashlib
 import io
@@ -108,6 +109,8 @@ viscous:       {distribution: uniform, low: 0.5, high: 2.0}
 """
 
 DEFAULT_TIMEOUT_S = 30.0
+#: After the timeout (SIGALRM in the child), how long before the child is killed (stuck in native code).
+HARD_KILL_GRACE_S = 10.0
 #: The child's address-space cap: at least this, and at least the warm parent's size plus 2 GiB.
 MEMORY_LIMIT_BYTES = 4 << 30
 
@@ -1508,9 +1511,11 @@ class Run:
     new_paths: list[str] = field(default_factory=list)
 
 
-def _deepest_location(tb: Any, prefix: str = "flexjoint") -> str:
+def _deepest_location(tb: Any, prefix: str = "flexjoint", drop_last: bool = False) -> str:
     """The innermost frame in the flexjoint package (else the innermost frame), as 'flexjoint/x.py:12 in f'."""
-    frames = traceback.extract_tb(tb)
+    frames = list(traceback.extract_tb(tb))
+    if drop_last:  # the alarm handler
+        frames = frames[:-1]
     best = None
     for fr in frames:
         fn = fr.filename.replace(os.sep, "/")
@@ -1535,6 +1540,7 @@ def _child(entry: Entry | None, argv: list[str], workdir: str, timeout_s: float,
         os.dup2(fd, 1)
         os.dup2(fd, 2)
         os.close(fd)
+        faulthandler.enable(file=open(log_path, "a"), all_threads=True)  # the file lives as long as the child
         os.environ["TMPDIR"] = tmp
         tempfile.tempdir = None
         with open("/proc/self/statm") as f:
@@ -1563,7 +1569,7 @@ def _child(entry: Entry | None, argv: list[str], workdir: str, timeout_s: float,
                 signal.setitimer(signal.ITIMER_REAL, 0.0)
             res["exit_code"] = rc if isinstance(rc, int) else repr(rc)
         except _Hang as exc:
-            res.update(hang=True, location=_deepest_location(exc.__traceback__),
+            res.update(hang=True, location=_deepest_location(exc.__traceback__, drop_last=True),
                        traceback="".join(traceback.format_exception(exc))[-4000:])  # fmt: skip
         except BaseException as exc:  # anything escaping main is a finding
             res.update(
@@ -1623,7 +1629,8 @@ class _Handle:
     deadline: float
 
 
-def _start(argv: Sequence[str], workdir: Path, timeout_s: float, output: str | None, entry: Entry | None) -> _Handle:
+def _start(argv: Sequence[str], workdir: Path, timeout_s: float, output: str | None, entry: Entry | None,
+           grace_s: float = HARD_KILL_GRACE_S) -> _Handle:  # fmt: skip
     workdir = Path(workdir).resolve()
     scratch = Path(tempfile.mkdtemp(prefix="fz-", dir=workdir.parent))
     (scratch / "tmp").mkdir()
@@ -1637,7 +1644,7 @@ def _start(argv: Sequence[str], workdir: Path, timeout_s: float, output: str | N
     )
     now = time.monotonic()
     proc.start()
-    return _Handle(list(argv), workdir, timeout_s, output, before, proc, scratch, now, now + timeout_s + 10.0)
+    return _Handle(list(argv), workdir, timeout_s, output, before, proc, scratch, now, now + timeout_s + grace_s)
 
 
 def _kill_group(pid: int | None) -> None:
@@ -1666,14 +1673,21 @@ def _finish(h: _Handle, killed: bool = False) -> Run:
     return run
 
 
-def run_case(argv: Sequence[str], workdir: str | Path, timeout_s: float = DEFAULT_TIMEOUT_S, *,
-             command: str | None = None, entry: Entry | None = None) -> Run:  # fmt: skip
+def run_case(
+    argv: Sequence[str],
+    workdir: str | Path,
+    timeout_s: float = DEFAULT_TIMEOUT_S,
+    *,
+    command: str | None = None,
+    entry: Entry | None = None,
+    grace_s: float = HARD_KILL_GRACE_S,
+) -> Run:
     """Run ``flexjoint.cli.main(argv)`` (or ``entry``) in a forked child with cwd ``workdir``; classify it.
 
     ``workdir`` should hold the inputs and nothing else: whatever appears in it is output.
     """
     cmd = command if command is not None else next((a for a in argv if not a.startswith("-")), "")
-    h = _start(argv, Path(workdir), timeout_s, output_path(argv, cmd), entry)
+    h = _start(argv, Path(workdir), timeout_s, output_path(argv, cmd), entry, grace_s)
     h.proc.join(timeout=max(0.0, h.deadline - time.monotonic()))
     return _finish(h, killed=h.proc.is_alive())
 
@@ -1787,14 +1801,17 @@ def classify(raw: dict[str, Any] | None, h: _Handle, after: dict[str, tuple[bool
     """The outcome of a run from the child's report and the folder before/after (module doc)."""
     if raw is None:
         if killed:
-            return Run("hang", None, "", "", exc_type="Timeout", message=f"no answer in {h.timeout_s + 10:.0f} s",
+            waited = h.deadline - h.started
+            return Run("hang", None, "", "", exc_type="Timeout", message=f"no answer in {waited:.0f} s (killed)",
                        location="(native code: SIGALRM not handled)", detail=log[-2000:], seconds=wall)  # fmt: skip
         err = (h.scratch / "result.json.err")
         msg = err.read_text(encoding="utf-8")[-2000:] if err.exists() else ""
         sig = -exitcode if exitcode is not None and exitcode < 0 else None
         name = signal.Signals(sig).name if sig else f"exit {exitcode}"
-        return Run("crash", None, "", "", exc_type=name, message=f"child died ({name})",
-                   traceback=msg, detail=log[-2000:], seconds=wall)  # fmt: skip
+        m = re.search(r'File "[^"]*/(flexjoint/[^"]+)", line (\d+) in (\w+)', log)
+        where = f"{m.group(1)}:{m.group(2)} in {m.group(3)}" if m else ""
+        return Run("crash", None, "", "", exc_type=name, message=f"child died ({name})", location=where,
+                   traceback=msg or log[-4000:], detail=log[-2000:], seconds=wall)  # fmt: skip
     stdout, stderr = str(raw.get("stdout", "")), str(raw.get("stderr", ""))
     run = Run("ok", raw.get("exit_code") if isinstance(raw.get("exit_code"), int) else None, stdout, stderr,
               exc_type=str(raw.get("exc_type", "")), message=str(raw.get("message", "")),
@@ -2043,8 +2060,8 @@ def format_failure(r: Result) -> str:
         f"    {r.shell()}",
         f"  mutation: {r.mutation[:300]}",
     ]
-    if r.outcome == "partial" and r.detail:
-        lines.append(f"  stderr: {r.detail}")
+    if r.detail:
+        lines.append(f"  stderr/log: {r.detail[-300:]!r}")
     return "\n".join(lines)
 
 

@@ -154,9 +154,7 @@ def test_urdf_model_file_errors(tmp_path: Path) -> None:
     (tmp_path / "medical-7dof.urdf").write_text(URDF.read_text())
     bad.write_text(text.replace("[j1, j2, j3, j4, j5, j6, j7]", "[j1, j2, j3, j4, j5, j6, wrist]").replace(
         "joints: [j6, j7]", "joints: [j6, wrist]"))  # fmt: skip
-    expected = (
-        r"rigid_body\.path: expected a URDF that has every joint of the model, got the model.s joints \[.wrist.\]"
-    )
+    expected = r"medical-7dof\.urdf: joints: the model.s joints \[.wrist.\] are not in the URDF"
     with pytest.raises(ModelFileError, match=expected):
         load_model(bad)
 

@@ -29,8 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import FloatArray, as_vector, check_positive
+from ..errors import ValidationError
 
 __all__ = ["Friction"]
+
+
+#: The stick band's accepted half-width [rad/s]
+STICK_VELOCITY_RANGE = (1e-9, 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +51,7 @@ class Friction:
     load
         ``mu`` [-], load-dependent coefficient on ``|tau_m|``, shape ``(n,)``, non-negative.
     stick_velocity
-        ``epsilon`` [rad/s], half-width of the stick band, positive.
+        ``epsilon`` [rad/s], half-width of the stick band, in :data:`STICK_VELOCITY_RANGE`.
     """
 
     coulomb: FloatArray
@@ -70,7 +75,11 @@ class Friction:
         mu = np.zeros(n) if load is None else as_vector(load, "friction.load", n)
         check_positive(mu, "friction.load", allow_zero=True)
         eps = float(as_vector(stick_velocity, "friction.stick_velocity", 1)[0])
-        check_positive(np.array([eps]), "friction.stick_velocity")
+        if not STICK_VELOCITY_RANGE[0] <= eps <= STICK_VELOCITY_RANGE[1]:
+            lo, hi = STICK_VELOCITY_RANGE
+            expected = (f"a stick band from {lo:g} to {hi:g} rad/s (below, no integrator step resolves it; above, "
+                        "a motor sticks while it turns)")  # fmt: skip
+            raise ValidationError("friction.stick_velocity", expected, f"{eps:g}")
         return cls(f_c, f_v, mu, eps)
 
     @classmethod

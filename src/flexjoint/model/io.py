@@ -211,8 +211,7 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
             rigid = PinocchioModel(str(urdf), joints, grav, locked=rb.locked)
         except ValidationError as exc:
             raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
-        except ModelFileError as exc:
-            raise ValidationError("rigid_body.path", "a URDF that has every joint of the model", exc.message) from None
+        # a ModelFileError names the URDF and what in it is wrong: it goes up as it is
     else:
         try:
             as_matrix(rb.mass_matrix, "mass_matrix", n)

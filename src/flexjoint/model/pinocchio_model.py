@@ -85,6 +85,60 @@ def _lock_others(
     return pin.buildReducedModel(model, ids, q_ref), used
 
 
+#: The heaviest link accepted [kg] and the largest inertia entry [kg m^2]: far beyond any robot arm
+MAX_LINK_MASS = 1e6
+MAX_LINK_INERTIA = 1e6
+
+
+def check_urdf_inertials(path: Path) -> None:
+    """Refuse a URDF whose ``<inertial>`` elements are not a rigid body's: every ``mass`` a finite number in
+    ``[0, MAX_LINK_MASS]`` kg, every inertia entry finite, a link with mass a positive semidefinite inertia
+    tensor, and some mass in all (named by link and attribute)."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError, RecursionError) as exc:
+        raise ModelFileError(str(path), "", f"not a readable URDF ({' '.join(str(exc).split())[:120]})") from None
+    total = 0.0
+    for link in root.iter("link"):
+        name = link.get("name", "?")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"link {name!r} inertial"
+        mass_el = inertial.find("mass")
+        text = None if mass_el is None else mass_el.get("value")
+        try:
+            mass = float(text) if text is not None else float("nan")
+        except ValueError:
+            raise ModelFileError(str(path), f"{where}.mass", f"expected a mass [kg], got {text!r}") from None
+        if not (np.isfinite(mass) and 0.0 <= mass <= MAX_LINK_MASS):
+            raise ModelFileError(str(path), f"{where}.mass",
+                                 f"expected a mass in [0, {MAX_LINK_MASS:g}] kg, got {text!r}")  # fmt: skip
+        el = inertial.find("inertia")
+        values = {}
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            raw = None if el is None else el.get(key)
+            try:
+                v = float(raw) if raw is not None else 0.0
+            except ValueError:
+                raise ModelFileError(str(path), f"{where}.inertia.{key}",
+                                     f"expected a number [kg m^2], got {raw!r}") from None  # fmt: skip
+            if not (np.isfinite(v) and abs(v) <= MAX_LINK_INERTIA):
+                expected = f"expected a finite inertia up to {MAX_LINK_INERTIA:g} kg m^2, got {raw!r}"
+                raise ModelFileError(str(path), f"{where}.inertia.{key}", expected)
+            values[key] = v
+        I = np.array([[values["ixx"], values["ixy"], values["ixz"]], [values["ixy"], values["iyy"], values["iyz"]],
+                      [values["ixz"], values["iyz"], values["izz"]]])  # fmt: skip
+        if mass > 0.0 and np.linalg.eigvalsh(I)[0] < -1e-9 * max(float(np.max(np.abs(I))), 1e-12):
+            raise ModelFileError(str(path), f"{where}.inertia", "expected a positive semidefinite inertia tensor, got "
+                                 f"principal moments {np.round(np.linalg.eigvalsh(I), 9).tolist()}")  # fmt: skip
+        total += mass
+    if total <= 0.0:
+        raise ModelFileError(str(path), "inertial", "expected links with mass, got a total mass of 0 kg")
+
+
 class PinocchioModel(RigidBody):
     """Link-side dynamics of a URDF robot.
 
@@ -113,6 +167,7 @@ class PinocchioModel(RigidBody):
         path = Path(urdf)
         if not path.is_file():
             raise ModelFileError(str(path), "", "no such URDF file")
+        check_urdf_inertials(path)  # Pinocchio reads a mass of "nan" or "abc" without a word
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (ValueError, RuntimeError) as exc:
