@@ -43,6 +43,15 @@ def columns_for(n: int) -> list[str]:
     return cols
 
 
+#: column prefix -> (largest magnitude accepted, unit, what it is): beyond any test-bed's sensor
+SENSOR_RANGES: dict[str, tuple[float, str, str]] = {
+    "current": (1e4, "A", "a motor current"),
+    "theta_m": (1e6, "rad", "a motor position"),
+    "tau": (1e7, "N m", "a joint torque"),
+    "q": (1e6, "rad", "a link position"),
+}
+
+
 @dataclass(frozen=True, eq=False)
 class Measurements:
     """Checked test-bed data, arrays of shape ``(N,)`` or ``(N, n)``.
@@ -102,6 +111,18 @@ class Measurements:
                 row = int(bad[0][0])
                 col = name if arr.ndim == 1 else f"{name}_{int(bad[0][1]) + 1}"
                 raise DataError(f"{src}: {col}", "finite values", f"{arr[tuple(bad[0])]} in data row {row + 1}")
+        for name, (limit, unit, what) in SENSOR_RANGES.items():
+            arr = getattr(self, name)
+            for k in range(robot.n):
+                col, v = f"{name}_{k + 1}", arr[:, k]
+                big = float(np.max(np.abs(v)))
+                if big > limit:
+                    raise DataError(f"{src}: {col}", f"{what} within {limit:g} {unit} (a sensor's range)",
+                                    f"{big:.3g} {unit}")  # fmt: skip
+                if np.ptp(v) == 0.0:
+                    expected = (f"{what} that varies (a constant column cannot be fitted: the sensor is stuck, not "
+                                "connected, or the axis was not excited)")  # fmt: skip
+                    raise DataError(f"{src}: {col}", expected, f"{v[0]:.6g} {unit} in every row")
         dt = np.diff(self.t)
         if np.any(dt <= 0.0):
             i = int(np.flatnonzero(dt <= 0.0)[0])
