@@ -44,6 +44,13 @@ def _first_non_number(x: Any) -> tuple[bool, Any]:
     return False, None
 
 
+def _has_huge_int(x: Any) -> bool:
+    """Whether nested lists hold an integer beyond the float range (numpy keeps those as objects)."""
+    if isinstance(x, (list, tuple)):
+        return any(_has_huge_int(v) for v in x)
+    return isinstance(x, int) and not isinstance(x, bool) and abs(x) > 1.7976931348623157e308
+
+
 def _describe(x: Any, raw: np.ndarray) -> str:
     """``"<type> (<what is not a number>)"`` for the message of :func:`as_array`."""
     kind = raw.dtype.kind
@@ -57,7 +64,9 @@ def _describe(x: Any, raw: np.ndarray) -> str:
         detail = "complex values"
     else:
         found, bad = _first_non_number(x)
-        if not found:
+        if not found and _has_huge_int(x):
+            detail = "an integer too large for a float"
+        elif not found:
             detail = "ragged rows"
         elif isinstance(bad, bool):
             detail = "booleans"

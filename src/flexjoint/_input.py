@@ -49,8 +49,26 @@ def read_json(path: str | Path, what: str) -> Any:
         raise ModelFileError(str(path), "", "not a readable JSON file (nested too deeply)") from None
 
 
+#: The deepest bracket nesting a YAML file may have (PyYAML parses deep nesting in quadratic time)
+MAX_YAML_DEPTH = 100
+
+
+def _bracket_depth(text: str) -> int:
+    """The deepest nesting of ``[`` and ``{`` in ``text`` (brackets in quoted strings count too: an upper bound)."""
+    import re
+
+    depth = deepest = 0
+    for m in re.finditer(r"[\[\]{}]", text):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
 def yaml_load(text: str, source: str, loader: type[Any] = yaml.SafeLoader) -> Any:
     """The YAML content of ``text`` with a safe ``loader`` (module doc); ``source`` names it in messages."""
+    if _bracket_depth(text) > MAX_YAML_DEPTH:
+        raise ModelFileError(source, "", f"not a readable YAML file (nested too deeply: more than {MAX_YAML_DEPTH} "
+                             "levels of brackets)")  # fmt: skip
     try:
         for event in yaml.parse(text, Loader=loader):
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):

@@ -53,8 +53,13 @@ def check_output(path: str | Path, name: str, kind: str = "file") -> Path:
         parent = parent.parent
     if not parent.is_dir():
         raise ValidationError(name, f"a {kind} to write", f"{text}, which lies under the file {parent}")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ValidationError(name, f"a {kind} in a writable place", f"{text} ({parent} is not writable)")
+    try:  # a real probe: os.access says yes to root on read-only and virtual file systems
+        fd, probe = tempfile.mkstemp(prefix=".flexjoint-probe.", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ValidationError(name, f"a {kind} in a writable place", f"{text} ({parent}: {why})") from None
     return p
 
 
@@ -68,6 +73,7 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # what a plain write leaves (mkstemp makes it private)
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -91,6 +97,7 @@ def output_folder(path: str | Path, name: str = "output") -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
     try:
         yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # what a plain mkdir leaves (mkdtemp makes it private)
         if not target.exists():
             os.replace(tmp, target)  # the whole folder at once
             return
@@ -103,6 +110,13 @@ def output_folder(path: str | Path, name: str = "output") -> Iterator[Path]:
             os.replace(item, dest)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _umask() -> int:
+    """The process's file mode mask (read by setting it, then put back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _first_nonfinite(x: Any, where: str) -> str | None:

@@ -110,10 +110,14 @@ def multisine(
 
 def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
     """Write ``t, current_1..current_n`` as CSV."""
-    path = Path(path)
+    from .._output import atomic_file, check_finite, check_output
+
+    path = check_output(path, "path")
     n = current.shape[1]
     header = ",".join(["t", *(f"current_{k}" for k in range(1, n + 1))])
-    np.savetxt(path, np.hstack([t[:, None], current]), delimiter=",", header=header, comments="", fmt="%.12g")
+    check_finite("excitation", {"t": t, "current": current})
+    with atomic_file(path) as tmp:
+        np.savetxt(tmp, np.hstack([t[:, None], current]), delimiter=",", header=header, comments="", fmt="%.12g")
     return path
 
 
