@@ -76,7 +76,8 @@ def test_simulate_json_and_options(capsys: Capsys, gains_file: Path) -> None:
         capsys, "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--json",
         "--no-friction", "--ideal-sensors", "--compensation", "none", "--rate-hz", "4000", "--seed", "3",
     )  # fmt: skip
-    assert code == 0 and err == ""
+    # the step's command clips for a few ms, more than 5 % of this short run: a warning, nothing else
+    assert code == 0 and all(ln.startswith("flexjoint: warning: motor ") for ln in err.splitlines()), err
     data = json.loads(out)
     assert data["output"] is None
     assert [r["joint"] for r in data["metrics"]] == ["j4", "j5"]
@@ -204,7 +205,7 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
         capsys, "compare", "medical-7dof", "-o", str(out_dir), "--spec", "natural", "--factor", "0.8",
         "--scenario", "step", "--duration", "0.2", "--json", "--no-certified",
     )  # fmt: skip
-    assert code == 0 and err == ""
+    assert code == 0 and all(ln.startswith("flexjoint: warning: ") for ln in err.splitlines()), err
     spec = json.loads(out)["settings"]
     assert spec["spec"] == "natural" and spec["factor"] == 0.8 and spec["scenario"]["name"] == "step"
     assert spec["mimo_bandwidth_hz"][0] == pytest.approx(0.8 * 6.838, rel=1e-3)

@@ -161,7 +161,12 @@ def test_defaults_and_no_friction() -> None:
         ({"coulomb": [1.0], "viscous": [0.0], "load": [-0.1]}, r"^friction\.load: expected non-negative values"),
         (
             {"coulomb": [1.0], "viscous": [0.0], "stick_velocity": 0.0},
-            r"^friction\.stick_velocity: expected positive values, got 0",
+            r"^friction\.stick_velocity: expected a stick band from 1e-09 to 1 rad/s \(below, no integrator step "
+            r"resolves it; above, a motor sticks while it turns\), got 0$",
+        ),
+        (
+            {"coulomb": [1.0], "viscous": [0.0], "stick_velocity": 2.0},
+            r"^friction\.stick_velocity: expected a stick band from 1e-09 to 1 rad/s .*, got 2$",
         ),
         (
             {"coulomb": [1.0], "viscous": [0.0], "stick_velocity": float("nan")},

@@ -133,13 +133,14 @@ def test_nothing_non_finite_is_written(tmp_path: Path) -> None:
     [
         (["--lambda-j", "1e308"], r"lambda_J: expected a shaped inertia within 1e\+06 of the motor inertias \(.* s\^2 "
                                   r"for this robot\), got 1e\+308$"),
-        (["--damping", "1e308"], r"damping: expected a positive damping ratio up to 100, got 1e\+308$"),
+        (["--damping", "1e308"], r"damping: expected a damping ratio up to 100, got 1e\+308$"),
         (["--lqr-q", "1,0.1,1,0.1", "--lqr-r", "1e-300"],
          r"lqr: expected weights Q, R whose Riccati equation has a stabilising solution, got Q = \[1\.0, 0\.1, 1\.0, "
          r"0\.1\], R = 1e-300"),
         (["--poles", "-1e308,-1e308,-1e308,-1e308;-60,-60,-80,-80"],
          r"poles\[0\]: expected poles within 6\.28e\+06 rad/s of the origin \(beyond any controller's rate\)"),
-        (["--bandwidth-hz", "1e308"], r"bandwidth_hz: expected a positive bandwidth up to 1e\+06 Hz, got 1e\+308$"),
+        (["--bandwidth-hz", "1e308"],
+         r"bandwidth_hz: expected a bandwidth up to 1e\+06 Hz \(beyond any controller's rate\), got 1e\+308$"),
     ],
 )
 def test_extreme_design_options_are_named(capsys: Capsys, option: list[str], message: str) -> None:
@@ -207,7 +208,7 @@ def test_yaml_anchors_are_refused(capsys: Capsys, tmp_path: Path, gains: dict[st
         (["--duration", "1e308"], r"duration: expected a run of at most [0-9.e+]+ samples at 3000 Hz \(4 GiB of "
                                   r"arrays, about [0-9.e+]+ s\), got 1e\+308 s \(inf samples\)$"),
         (["--rate-hz", "1e12"],
-         r"rate_hz: expected a positive controller rate \[Hz\] up to 1e\+06, got 1000000000000\.0$"),
+         r"rate_hz: expected a controller rate up to 1e\+06 Hz, got 1000000000000\.0$"),
         (["--duration", "1e6"],
          r"duration: expected a run of at most .* samples at 3000 Hz .*, got 1e\+06 s \(3e\+09 "),
         (["--seed", "-1"], r"seed: expected a non-negative integer, got -1$"),

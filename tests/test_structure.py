@@ -5,7 +5,7 @@ inside a function counts as much as one at the top; imports under
 ``if TYPE_CHECKING:`` are for the type checker only and do not count.
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
-``_checks``, ``_json``, ``_csv``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
+``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``), ``model``, ``design``, ``stability``, ``runtime``,
 ``export``, ``simulation``, ``identification``, ``reports``, ``robustness``, ``cli``, and the package's own
 ``__init__`` that exports the public API.
 """
@@ -26,6 +26,8 @@ LAYERS: dict[str, int] = {
     "_checks": 0,
     "_json": 0,
     "_csv": 0,
+    "_input": 0,
+    "_output": 0,
     "_version": 0,
     "model": 1,
     "design": 2,

@@ -44,7 +44,7 @@ def read_json(path: str | Path, what: str) -> Any:
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ModelFileError(str(path), f"line {exc.lineno}", f"not valid JSON ({exc.msg})") from None
+        raise ModelFileError(str(path), "", f"not a readable JSON file (line {exc.lineno}: {exc.msg})") from None
     except RecursionError:
         raise ModelFileError(str(path), "", "not a readable JSON file (nested too deeply)") from None
 

@@ -256,8 +256,10 @@ class Gains:
             if isinstance(lj, bool) or not isinstance(lj, (int, float)):
                 raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj)[:40])
             lj = _finite_float(lj, "lambda_J", "a positive number [s^2]")
-            if not 0.0 < lj <= MAX_GAIN:
-                raise ValidationError("lambda_J", f"a positive number up to {MAX_GAIN:.0e} [s^2]", repr(lj))
+            if lj <= 0.0:
+                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj))
+            if lj > MAX_GAIN:
+                raise ValidationError("lambda_J", f"a number up to {MAX_GAIN:.0e} [s^2]", repr(lj))
             names = data.get("joints")
             if names is None:
                 names = list(joints) if joints is not None else [f"j{i + 1}" for i in range(size)]
@@ -271,7 +273,8 @@ class Gains:
             K_c = D_c = J_c = None
             if cm is not None:
                 if not isinstance(cm, dict) or not {"K", "D", "J"} <= set(cm):
-                    raise ValidationError("controller_model", "a mapping with keys K, D, J", repr(cm)[:60])
+                    raise ValidationError("controller_model", "a mapping with the expected keys K, D, J",
+                                          repr(cm)[:60])  # fmt: skip
                 K_c = _controller_matrix(cm["K"], "controller_model.K", size, "a stiffness [N m/rad]")
                 D_c = _controller_matrix(cm["D"], "controller_model.D", size, "a damping [N m s/rad]", semi=True)
                 J_c = _controller_matrix(cm["J"], "controller_model.J", size, "a motor inertia [kg m^2]")

@@ -200,11 +200,15 @@ def bandwidth_poles(bandwidth_hz: float, damping: float) -> ComplexArray:
     ``-zeta omega +- j omega sqrt(1 - zeta^2)`` for ``zeta < 1``; for ``zeta >= 1`` the
     real pair ``-omega (zeta +- sqrt(zeta^2 - 1))``, twice.
     """
-    if not (np.isfinite(bandwidth_hz) and 0.0 < bandwidth_hz <= MAX_POLE / (2.0 * np.pi)):
-        raise DesignError("bandwidth_hz", f"a positive bandwidth up to {MAX_POLE / (2.0 * np.pi):.3g} Hz",
-                          f"{bandwidth_hz!r}")  # fmt: skip
-    if not (np.isfinite(damping) and 0.0 < damping <= MAX_DAMPING):
-        raise DesignError("damping", f"a positive damping ratio up to {MAX_DAMPING:g}", f"{damping!r}")
+    if not (np.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
+        raise DesignError("bandwidth_hz", "a positive bandwidth [Hz]", f"{bandwidth_hz!r}")
+    if bandwidth_hz > MAX_POLE / (2.0 * np.pi):
+        raise DesignError("bandwidth_hz", f"a bandwidth up to {MAX_POLE / (2.0 * np.pi):.3g} Hz (beyond any "
+                          "controller's rate)", f"{bandwidth_hz!r}")  # fmt: skip
+    if not (np.isfinite(damping) and damping > 0.0):
+        raise DesignError("damping", "a positive damping ratio", f"{damping!r}")
+    if damping > MAX_DAMPING:
+        raise DesignError("damping", f"a damping ratio up to {MAX_DAMPING:g}", f"{damping!r}")
     w = 2.0 * np.pi * bandwidth_hz
     if damping < 1.0:
         pair = [complex(-damping * w, w * np.sqrt(1 - damping**2)), complex(-damping * w, -w * np.sqrt(1 - damping**2))]

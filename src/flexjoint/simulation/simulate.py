@@ -84,10 +84,14 @@ def check_simulation_options(
     [s] and ``n`` joints, the run's size too (:func:`~flexjoint._checks.check_samples`)."""
     if compensation not in COMPENSATIONS:
         raise ValidationError("compensation", f"one of {list(COMPENSATIONS)}", repr(compensation))
-    if not (np.isfinite(rate_hz) and 0.0 < rate_hz <= MAX_RATE_HZ):
-        raise ValidationError("rate_hz", f"a positive controller rate [Hz] up to {MAX_RATE_HZ:g}", repr(rate_hz))
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or not 1 <= substeps <= MAX_SUBSTEPS:
-        raise ValidationError("substeps", f"an integer from 1 to {MAX_SUBSTEPS}", repr(substeps))
+    if not (np.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
+    if rate_hz > MAX_RATE_HZ:
+        raise ValidationError("rate_hz", f"a controller rate up to {MAX_RATE_HZ:g} Hz", repr(rate_hz))
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValidationError("substeps", "at least 1", repr(substeps))
+    if substeps > MAX_SUBSTEPS:
+        raise ValidationError("substeps", f"at most {MAX_SUBSTEPS}", repr(substeps))
     check_seed(seed)
     if duration is not None:
         check_samples(duration, rate_hz, BYTES_PER_PERIOD_AND_JOINT * n)
