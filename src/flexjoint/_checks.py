@@ -227,3 +227,15 @@ def check_seed(seed: Any, name: str = "seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValidationError(name, "a non-negative integer", repr(seed)[:40])
     return int(seed)
+
+
+def check_range(x: FloatArray, name: str, what: str, unit: str, high: float, low: float | None = None) -> FloatArray:
+    """Check that every entry of ``x`` lies within ``[low, high]`` (``|x| <= high`` without ``low``): a physical
+    quantity of a robot (``what`` in ``unit``), so that absurd but finite numbers are named, not computed with."""
+    a = np.asarray(x, dtype=float)
+    bad = (np.abs(a) > high) if low is None else ((a > high) | (a < low))
+    if np.any(bad):
+        i = int(np.flatnonzero(bad.ravel())[0])
+        span = f"up to {high:g} {unit} in size" if low is None else f"from {low:g} to {high:g} {unit}"
+        raise ValidationError(name, f"{what} {span}", f"{a.ravel()[i]:.6g} at index {i}")
+    return x

@@ -10,6 +10,7 @@ from deep inside a parser: a missing file or a folder, unreadable bytes, a file 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,23 @@ def _bracket_depth(text: str) -> int:
     return deepest
 
 
+#: YAML 1.2's floats: PyYAML (YAML 1.1) reads ``1e-3`` and ``2E5``, without a dot, as text
+_FLOAT_12 = re.compile(
+    r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
+)
+_LOADERS: dict[type[Any], type[Any]] = {}
+
+
+def _yaml12(loader: type[Any]) -> type[Any]:
+    """``loader`` with YAML 1.2's float resolver added (``1e-3`` a number, as every engineer writes it)."""
+    if loader not in _LOADERS:
+        sub: Any = type(f"{loader.__name__}12", (loader,), {})
+        sub.yaml_implicit_resolvers = {k: list(v) for k, v in loader.yaml_implicit_resolvers.items()}
+        sub.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+        _LOADERS[loader] = sub
+    return _LOADERS[loader]
+
+
 def yaml_load(text: str, source: str, loader: type[Any] = yaml.SafeLoader) -> Any:
     """The YAML content of ``text`` with a safe ``loader`` (module doc); ``source`` names it in messages."""
     if _bracket_depth(text) > MAX_YAML_DEPTH:
@@ -73,7 +91,7 @@ def yaml_load(text: str, source: str, loader: type[Any] = yaml.SafeLoader) -> An
         for event in yaml.parse(text, Loader=loader):
             if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
                 raise ModelFileError(source, "", "YAML anchors and aliases (&, *) are not accepted")
-        return yaml.load(text, Loader=loader)
+        return yaml.load(text, Loader=_yaml12(loader))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else ""

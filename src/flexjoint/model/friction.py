@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import FloatArray, as_vector, check_positive
+from .._checks import FloatArray, as_vector, check_positive, check_range
 from ..errors import ValidationError
 
 __all__ = ["Friction"]
@@ -74,6 +74,9 @@ class Friction:
         f_v = check_positive(as_vector(viscous, "friction.viscous", n), "friction.viscous", allow_zero=True)
         mu = np.zeros(n) if load is None else as_vector(load, "friction.load", n)
         check_positive(mu, "friction.load", allow_zero=True)
+        check_range(f_c, "friction.coulomb", "a Coulomb friction", "N m", 1e6)
+        check_range(f_v, "friction.viscous", "a viscous friction", "N m s/rad", 1e6)
+        check_range(mu, "friction.load", "a load-dependent friction coefficient", "-", 10.0)
         eps = float(as_vector(stick_velocity, "friction.stick_velocity", 1)[0])
         if not STICK_VELOCITY_RANGE[0] <= eps <= STICK_VELOCITY_RANGE[1]:
             lo, hi = STICK_VELOCITY_RANGE

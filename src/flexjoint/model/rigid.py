@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite
+from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite, check_range
 from ..errors import ValidationError
 from .gravity_code import GravityCode
 
@@ -208,9 +208,11 @@ class ConstantInertia(RigidBody):
     """
 
     def __init__(self, mass_matrix: object, gravity_amplitude: object | None = None) -> None:
-        M = check_positive_definite(as_matrix(mass_matrix, "mass_matrix"), "mass_matrix")
+        M = check_range(as_matrix(mass_matrix, "mass_matrix"), "mass_matrix", "a link inertia", "kg m^2", 1e6)
+        M = check_positive_definite(M, "mass_matrix")
         n = M.shape[0]
         a = np.zeros(n) if gravity_amplitude is None else as_vector(gravity_amplitude, "gravity_amplitude", n)
+        check_range(a, "gravity_amplitude", "a gravity torque", "N m", 1e7)
         self.M: FloatArray = M
         self.a: FloatArray = a
         self._zeros = np.zeros(n)

@@ -32,6 +32,7 @@ from .._checks import (
     check_invertible,
     check_positive,
     check_positive_definite,
+    check_range,
 )
 from .._json import jsonable
 from ..errors import ValidationError
@@ -135,13 +136,16 @@ class Motors:
     ) -> Motors:
         """Validate and build; every array must have one entry per motor."""
         J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
+        check_range(J_m, "motors.inertia", "a motor inertia", "kg m^2", 1e4, 1e-9)
         n = J_m.shape[0]
         kt = None
         if torque_constant is not None:
             kt = check_positive(as_vector(torque_constant, "motors.torque_constant", n), "motors.torque_constant")
+            check_range(kt, "motors.torque_constant", "a torque constant", "N m/A", 1e4, 1e-6)
         lim = None
         if torque_limit is not None:
             lim = check_positive(as_vector(torque_limit, "motors.torque_limit", n), "motors.torque_limit")
+            check_range(lim, "motors.torque_limit", "a torque limit", "N m", 1e6)
         if friction is not None and friction.n != n:
             raise ValidationError("motors.friction", f"{n} motors", f"{friction.n}")
         return cls(J_m, kt, lim, friction)
@@ -488,8 +492,11 @@ def make_group(
     missing = [j for j in joints if j not in all_joints]
     if missing:
         raise ValidationError(f"{where}.joints", f"names among {list(all_joints)}", f"unknown {missing}")
-    K = check_positive_definite(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness")
-    D = check_positive_definite(as_matrix(damping, f"{where}.damping", k), f"{where}.damping")
+    K = check_range(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness", "a joint stiffness",
+                    "N m/rad", 1e9)  # fmt: skip
+    K = check_positive_definite(K, f"{where}.stiffness")
+    D = check_range(as_matrix(damping, f"{where}.damping", k), f"{where}.damping", "a joint damping", "N m s/rad", 1e6)
+    D = check_positive_definite(D, f"{where}.damping")
     kind: str
     if coupling is None or (isinstance(coupling, str) and coupling == "identity"):
         T = np.eye(k)
