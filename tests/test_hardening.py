@@ -338,3 +338,33 @@ def test_output_file_permissions_are_kept_plain(tmp_path: Path) -> None:
     path = fj.design_mimo(fj.load_model("testbed-45")).save(tmp_path / "g.json")
     mode = os.stat(path).st_mode & 0o777
     assert mode & 0o044 == 0o044, oct(mode)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ("[[2976.0, -884.7], [-884.7, 2815.0]]", "[[1e308, 0], [0, 1e308]]",
+         r"groups\[0\]\.stiffness: expected a joint stiffness up to 1e\+09 N m/rad in size, got 1e\+308 at index 0$"),
+        ("[[3.89, -0.3], [-0.3, 1.0]]", "[[1e308, 0], [0, 1]]",
+         r"groups\[0\]\.damping: expected a joint damping up to 1e\+06 N m s/rad in size, got 1e\+308 at index 0$"),
+        ("inertia: [0.1492, 0.1492]", "inertia: [1e-300, 1e-300]",
+         r"motors\.inertia: expected a motor inertia from 1e-09 to 10000 kg m\^2, got 1e-300 at index 0$"),
+        ("torque_limit: [40.0, 40.0]", "torque_limit: [1e308, 1e308]",
+         r"motors\.torque_limit: expected a torque limit up to 1e\+06 N m in size, got 1e\+308 at index 0$"),
+        ("torque_constant: [5.0, 5.0]", "torque_constant: [1e-300, 5]",
+         r"motors\.torque_constant: expected a torque constant from 1e-06 to 10000 N m/A, got 1e-300 at index 0$"),
+        ("gravity_amplitude: [18.076, 0.0]", "gravity_amplitude: [1e308, 0.0]",
+         r"rigid_body\.gravity_amplitude: expected a gravity torque up to 1e\+07 N m in size, got 1e\+308 at index 0$"),
+        ("coulomb: [1.9461, 1.9461]", "coulomb: [1e308, 1]",
+         r"motors\.friction\.coulomb: expected a Coulomb friction up to 1e\+06 N m in size, got 1e\+308 at index 0$"),
+    ],
+)
+def test_absurd_model_numbers_are_named(capsys: Capsys, tmp_path: Path, old: str, new: str, message: str) -> None:
+    """Finite but beyond any robot: named before a design or simulation computes with them (``1e308`` without a
+    dot is a number, as in YAML 1.2)."""
+    text = (LIBRARY / "testbed-45.yaml").read_text()
+    assert old in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace(old, new))
+    for command in (["show", str(path)], ["design", str(path)]):
+        refused(capsys, command, rf"m\.yaml: {message}")
