@@ -246,10 +246,9 @@ def test_too_few_samples(csv_lines: list[str], robot: FlexibleJointRobot, tmp_pa
     with pytest.raises(DataError, match=rf"^{re.escape(str(path))}: expected at least 10 samples, got 5$"):
         read_measurements(path, robot)
     path = write(tmp_path, csv_lines[:1], "header-only.csv")
-    with (
-        pytest.warns(UserWarning, match="Empty input file"),  # numpy's own warning
-        pytest.raises(DataError, match=rf"^{re.escape(str(path))}: expected 9 values per row, got shape \(0, 1\)$"),
-    ):
+    # refused before numpy's own "Empty input file" warning could reach stderr
+    expected = rf"^{re.escape(str(path))}: expected rows of numbers after the header, got none$"
+    with pytest.raises(DataError, match=expected):
         read_measurements(path, robot)
 
 

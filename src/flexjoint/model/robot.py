@@ -46,6 +46,10 @@ from .worst_case import WorstCase, worst_case_configuration
 __all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
 
 
+#: The largest joint angle accepted in a configuration or reference [rad], for joints without limits too
+MAX_ANGLE = 1e4
+
+
 @dataclass(frozen=True, eq=False)
 class JointGroup:
     """A single joint or a set of joints coupled by their transmission.
@@ -390,7 +394,9 @@ class FlexibleJointRobot:
         """
         Q = np.asarray(q, dtype=float)
         lo, hi = self.rigid_body.joint_limits()
-        bad = np.argwhere((Q < lo) | (Q > hi))
+        # a joint without limits still turns less than MAX_ANGLE (about 1600 turns): beyond is no configuration
+        lo, hi = np.maximum(lo, -MAX_ANGLE), np.minimum(hi, MAX_ANGLE)
+        bad = np.argwhere((Q < lo) | (Q > hi) | ~np.isfinite(Q))
         if bad.size:
             where = tuple(int(v) for v in bad[0])
             j = where[-1]
