@@ -1080,6 +1080,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 2 bad input)."""
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
+    import warnings
+
+    shown = warnings.showwarning
+    if not debug:  # a Python warning (ours, or numpy's) as one line on stderr, like every other message
+        warnings.showwarning = _one_line_warning
     try:
         result = app(args=args, standalone_mode=False, prog_name="flexjoint")
     except typer.Exit as exc:
@@ -1102,7 +1107,14 @@ def main(argv: list[str] | None = None) -> int:
         line = " ".join(str(exc.format_message()).split())
         typer.echo(f"flexjoint: error: {line} (see 'flexjoint --help')", err=True)
         return int(getattr(exc, "exit_code", 2)) or 2
+    finally:
+        warnings.showwarning = shown
     return int(result) if isinstance(result, int) else 0
+
+
+def _one_line_warning(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+    """``warnings.showwarning`` for the command line: ``flexjoint: warning: <message>``, one line."""
+    typer.echo(f"flexjoint: warning: {' '.join(str(message).split())}", err=True)
 
 
 if __name__ == "__main__":  # pragma: no cover
