@@ -368,3 +368,26 @@ def test_absurd_model_numbers_are_named(capsys: Capsys, tmp_path: Path, old: str
     path.write_text(text.replace(old, new))
     for command in (["show", str(path)], ["design", str(path)]):
         refused(capsys, command, rf"m\.yaml: {message}")
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ("stiffness: {distribution: uniform, low: 1e308, high: 1e308}",
+         r"stiffness\.low: expected a factor from 0\.001 to 1000 \(a plausible plant, not another robot\), "
+         r"got 1e\+308$"),
+        ("stiffness: {distribution: normal, sigma: 1e308}",
+         r"stiffness\.sigma: expected a spread up to 100 for normal \(its factors stay within 0\.001 to 1000\), "
+         r"got 1e\+308$"),
+        ("stiffness: {distribution: lognormal, sigma: 1000}",
+         r"stiffness\.sigma: expected a spread up to 1 for lognormal .*, got 1000$"),
+    ],
+)
+def test_absurd_uncertainties_are_named(
+    capsys: Capsys, tmp_path: Path, gains: dict[str, Any], body: str, message: str
+) -> None:
+    path = tmp_path / "u.yaml"
+    path.write_text(body + "\n")
+    g = gains_file(tmp_path, gains, lambda d: None, "g.json")
+    refused(capsys, ["robustness", "testbed-45", "--gains", str(g), "--uncertainty", str(path), "--workers", "1"],
+            rf"u\.yaml: {message}")  # fmt: skip

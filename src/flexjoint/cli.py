@@ -935,6 +935,9 @@ def robustness_cmd(
     for s in summary["sensitivity"]:
         typer.echo(f"    {s['factor']:<28} {s['spearman_decay_rate']:+.2f}")
     for name, q in summary.get("metrics", {}).items():
+        if q["p50"] is None:
+            typer.echo(f"  {name} [{q['unit']}]: not defined by any sample's run")
+            continue
         typer.echo(f"  {name} [{q['unit']}]: p50 {q['p50']:.3g}, p95 {q['p95']:.3g}, p99 {q['p99']:.3g}")
     if summary["redrawn"]:
         typer.echo(f"  {summary['redrawn']} normal draws were non-positive and redrawn")

@@ -129,6 +129,13 @@ class Uncertainty:
         return write_text(p, yaml.safe_dump(self.to_dict(), sort_keys=False))
 
 
+#: The factors a distribution may give [-]: a plausible plant of the nominal robot, not another robot
+FACTOR_RANGE = (1e-3, 1e3)
+#: The largest spread per distribution: normal 1 + sigma N(0, 1) and lognormal exp(sigma N(0, 1)) within
+#: FACTOR_RANGE out to 6 standard deviations
+MAX_SIGMA = {"normal": 100.0, "lognormal": 1.0}
+
+
 def _number(value: Any, source: str, key: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
         raise ModelFileError(source, key, f"expected a finite number, got {value!r}")
@@ -155,10 +162,19 @@ def _distribution(entry: Any, source: str, key: str) -> Distribution:
             raise ModelFileError(source, f"{key}.low", f"expected a positive factor, got {low:g}")
         if high < low:
             raise ModelFileError(source, f"{key}.high", f"expected at least low ({low:g}), got {high:g}")
+        lo, hi = FACTOR_RANGE
+        for name, v in (("low", low), ("high", high)):
+            if not lo <= v <= hi:
+                raise ModelFileError(source, f"{key}.{name}", f"expected a factor from {lo:g} to {hi:g} (a plausible "
+                                     f"plant, not another robot), got {v:g}")  # fmt: skip
         return Distribution("uniform", low=low, high=high)
     sigma = _number(entry["sigma"], source, f"{key}.sigma")
     if sigma <= 0.0:
         raise ModelFileError(source, f"{key}.sigma", f"expected a positive spread, got {sigma:g}")
+    if sigma > MAX_SIGMA[kind]:
+        lo, hi = FACTOR_RANGE
+        raise ModelFileError(source, f"{key}.sigma", f"expected a spread up to {MAX_SIGMA[kind]:g} for {kind} (its "
+                             f"factors stay within {lo:g} to {hi:g}), got {sigma:g}")  # fmt: skip
     return Distribution(kind, sigma=sigma)
 
 
