@@ -44,6 +44,14 @@ def check_output(path: str | Path, name: str, kind: str = "file") -> Path:
     if "\x00" in text:
         raise ValidationError(name, f"a {kind} to write", "a path with a NUL character")
     p = Path(text)
+    too_long = [part for part in p.parts if len(os.fsencode(part)) > 255]
+    if too_long:
+        raise ValidationError(name, f"a {kind} to write", f"a path whose name {too_long[0][:20]}... is longer than 255 "
+                              "bytes")  # fmt: skip
+    if p.is_symlink() and not p.exists():
+        raise ValidationError(name, f"a {kind} to write", f"{text}, a symbolic link to nothing")
+    if p.exists() and not (p.is_dir() or p.is_file()):
+        raise ValidationError(name, f"a {kind} to write", f"{text}, an existing special file (a device or a pipe)")
     if kind == "folder" and p.exists() and not p.is_dir():
         raise ValidationError(name, "a folder to write into", f"{text}, an existing file")
     if kind == "file" and p.is_dir():

@@ -147,6 +147,14 @@ def export_mjcf_cmd(
     typer.echo(f"{robot.name}: MJCF ({integrator}, time step {1.0 / rate_hz:.4g} s) written to {output}")
 
 
+def _exported(directory: Path, robot: Any, gains: Gains) -> Any:
+    """The :class:`~flexjoint.export.c_code.ExportedController` record of an export moved to ``directory``."""
+    from .export.c_code import HEADER, MANIFEST, SOURCE, ExportedController, gains_hash
+
+    return ExportedController(directory, directory / HEADER, directory / SOURCE, directory / MANIFEST, robot.n,
+                              robot.fingerprint, gains_hash(gains))  # fmt: skip
+
+
 @app.command("export-c")
 def export_c_cmd(
     model: ModelArg,
@@ -182,23 +190,26 @@ def export_c_cmd(
     check_output(output, "--output", "folder")
     robot = load_model(model)
     gains = _gains_for(robot, gains_file, strict)
-    if samples < 0:
-        raise ValidationError("--samples", "a number of inputs >= 0", repr(samples))
-    written = export_c(
-        robot, gains, output, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
-        gains_name=Path(gains_file).name,
-    )  # fmt: skip
+    if not 0 <= samples <= 10**6:
+        raise ValidationError("--samples", "a number of inputs from 0 to 1000000", repr(samples))
+    cc = compiler()
+    check = None
+    # written, compiled and checked in a temporary folder: the folder appears only when all of it passed
+    with output_folder(output, "--output") as tmp:
+        export_c(robot, gains, tmp, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
+                 gains_name=Path(gains_file).name)  # fmt: skip
+        if samples and cc is not None:
+            try:
+                check = check_export(robot, CompiledController(tmp), samples=samples)
+            except CompilerError as exc:
+                raise typer.Exit(_fail(str(exc))) from None
+    written = _exported(Path(output), robot, gains)
     info: dict[str, Any] = {
         "directory": str(written.directory), "files": [str(written.header), str(written.source),
         str(written.manifest)], "FJ_N": written.n, "model": robot.name,
         "model_fingerprint": written.model_fingerprint, "gains_sha256": written.gains_sha256, "check": None,
     }  # fmt: skip
-    cc = compiler()
-    if samples and cc is not None:
-        try:
-            check = check_export(robot, CompiledController(written.directory), samples=samples)
-        except CompilerError as exc:
-            raise typer.Exit(_fail(str(exc))) from None
+    if check is not None:
         info["check"] = {"compiler": cc, "flags": list(CFLAGS), **check.to_dict()}
     if as_json:
         _print_json(info)
@@ -226,7 +237,9 @@ def export_c_cmd(
 
 
 def _fail(message: str) -> int:
-    typer.echo(f"error: {message}", err=True)
+    """A failure that is not bad input (our own code does not compile or agree): one line, exit code 1."""
+    lines = [" ".join(ln.split()) for ln in message.splitlines()]
+    typer.echo(f"flexjoint: error: {' | '.join(ln for ln in lines if ln)}", err=True)
     return 1
 
 
@@ -1098,7 +1111,9 @@ def main(argv: list[str] | None = None) -> int:
     except FlexJointError as exc:
         if debug:
             raise
-        typer.echo(f"flexjoint: error: {exc}", err=True)
+        # one line, always: a compiler's or a parser's message of several lines is joined with " | "
+        lines = [" ".join(ln.split()) for ln in str(exc).replace("\x00", " ").splitlines()]
+        typer.echo(f"flexjoint: error: {' | '.join(ln for ln in lines if ln)}", err=True)
         return 2
     except Exception as exc:
         # click's usage errors (typer vendors click in recent releases, so match by shape)

@@ -134,6 +134,11 @@ def export_c(
     for name, value in (("rate_hz", rate_hz), ("observer_bandwidth_hz", observer_bandwidth_hz)):
         if not (np.isfinite(value) and value > 0.0):
             raise ValidationError(name, "a positive frequency [Hz]", repr(value))
+    if rate_hz > 1e6:
+        raise ValidationError("rate_hz", "a control rate up to 1e+06 Hz", repr(rate_hz))
+    if observer_bandwidth_hz >= rate_hz / 2.0:
+        raise ValidationError("observer_bandwidth_hz", f"a bandwidth below half the control rate ({rate_hz / 2:g} Hz: "
+                              "the sampled observer is unstable beyond)", repr(observer_bandwidth_hz))  # fmt: skip
     ctrl = StateFeedbackController(robot, gains, q_d=np.zeros(n))
     grav = robot.rigid_body.gravity_c_code()
     if grav is None:

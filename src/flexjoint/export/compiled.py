@@ -198,7 +198,8 @@ class CompiledController:
             )
         (self._build / "fj_sil.c").write_text(SIL_SOURCE, encoding="utf-8")
         lib = self._build / "libfj_controller.so"
-        cmd = [cc, *CFLAGS, "-fPIC", "-shared", f"-I{self.directory}", str(self.directory / SOURCE),
+        d = self.directory.resolve()  # absolute: a folder named "-" is no compiler option
+        cmd = [cc, *CFLAGS, "-fPIC", "-shared", f"-I{d}", str(d / SOURCE),
                str(self._build / "fj_sil.c"), "-o", str(lib), "-lm"]  # fmt: skip
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:

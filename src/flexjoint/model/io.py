@@ -342,7 +342,11 @@ def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
         If the name is neither a file nor a built-in, or the file is invalid.
     """
     p = Path(name_or_path)
-    if p.is_file():
+    try:
+        is_file = p.is_file()
+    except (OSError, ValueError):  # a name too long for the file system, or with a NUL character
+        is_file = False
+    if is_file:
         from .._input import read_text
 
         return model_from_dict(_read_yaml(read_text(p, "model file"), str(p)), str(p), p.parent)
@@ -350,6 +354,5 @@ def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
     if name in available_models():
         res = importlib.resources.files(_LIBRARY).joinpath(name + ".yaml")
         return model_from_dict(_read_yaml(res.read_text(encoding="utf-8"), name), name)
-    raise ModelFileError(
-        name, "", f"expected a model file or a built-in model ({', '.join(available_models())}); no such file or model"
-    )
+    known = ", ".join(available_models())
+    raise ModelFileError(name[:80], "", f"expected a model file or a built-in model ({known}); no such file or model")
