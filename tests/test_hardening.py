@@ -391,3 +391,13 @@ def test_absurd_uncertainties_are_named(
     g = gains_file(tmp_path, gains, lambda d: None, "g.json")
     refused(capsys, ["robustness", "testbed-45", "--gains", str(g), "--uncertainty", str(path), "--workers", "1"],
             rf"u\.yaml: {message}")  # fmt: skip
+
+
+@pytest.mark.parametrize("device", ["/dev/null", "/dev/full"])
+def test_a_device_is_never_replaced_by_an_output(capsys: Capsys, device: str) -> None:
+    """An atomic write renames a temporary onto its target: onto /dev/null, as root, it would replace the device."""
+    import stat
+
+    refused(capsys, ["design", "testbed-45", "-o", device],
+            rf"--output: expected a file to write, got {device}, an existing special file \(a device or a pipe\)$")
+    assert stat.S_ISCHR(os.stat(device).st_mode)
