@@ -201,7 +201,7 @@ class CompiledController:
         d = self.directory.resolve()  # absolute: a folder named "-" is no compiler option
         cmd = [cc, *CFLAGS, "-fPIC", "-shared", f"-I{d}", str(d / SOURCE),
                str(self._build / "fj_sil.c"), "-o", str(lib), "-lm"]  # fmt: skip
-        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        done = subprocess.run(cmd, capture_output=True, encoding="utf-8", errors="replace", check=False)
         if done.returncode != 0:
             first = "\n".join((done.stderr or done.stdout).strip().splitlines()[:8])
             raise CompilerError(f"{self.directory / SOURCE} does not compile with {' '.join(CFLAGS)}:\n{first}")

@@ -150,8 +150,8 @@ class CompiledRigidBody:
             src = Path(tmp) / "fj_rb.c"
             src.write_text(_source(rb), encoding="utf-8")
             out = Path(tmp) / self.library.name
-            done = subprocess.run([cc, *_CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True,
-                                  check=False)  # fmt: skip
+            done = subprocess.run([cc, *_CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True,
+                                  encoding="utf-8", errors="replace", check=False)  # fmt: skip
             if done.returncode != 0:
                 raise CompilerError(f"the rigid body of {Path(rb.urdf).name} does not compile:\n"
                                     + "\n".join(done.stderr.splitlines()[:8]))  # fmt: skip

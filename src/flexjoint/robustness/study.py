@@ -180,8 +180,16 @@ def robustness(
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValidationError("samples", "a positive number of samples", repr(samples))
+    if samples > MAX_SAMPLES:
+        raise ValidationError("samples", f"at most {MAX_SAMPLES:.0e} samples (their rows are kept in memory)",
+                              repr(samples))  # fmt: skip
     if workers is not None and (isinstance(workers, bool) or workers < 1):
         raise ValidationError("workers", "a positive number of worker processes", repr(workers))
+    if workers is not None and scheduler is None and workers > MAX_LOCAL_WORKERS:
+        raise ValidationError("workers", f"at most {MAX_LOCAL_WORKERS} worker processes on this machine (a cluster "
+                              "of more: --scheduler)", repr(workers))  # fmt: skip
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     if batch_size is not None and batch_size < 1:
         raise ValidationError("batch_size", "a positive number of samples per task", repr(batch_size))
     if threads is not None and (isinstance(threads, bool) or threads < 1):
@@ -235,6 +243,22 @@ _RESULT_KEYS = {"sample", "redrawn", "locally_stable", "decay_rate", "extended_c
                 "diverged", *SCENARIO_METRICS}  # fmt: skip
 
 
+#: The most samples of one study (every row is kept, with its factors)
+MAX_SAMPLES = 10**7
+#: The most local worker processes (each one a Python process with the robot and numba loaded)
+MAX_LOCAL_WORKERS = 256
+
+
+def check_scheduler_address(address: str) -> str:
+    """A Dask scheduler address ``tcp://host:port`` (or ``tls://``), checked before any work."""
+    import re
+
+    m = re.fullmatch(r"(tcp|tls)://(\[[0-9A-Fa-f:]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", address)
+    if m is None or not 0 < int(m.group(3)) < 65536:
+        raise ValidationError("scheduler", "a Dask scheduler address tcp://HOST:PORT", repr(address)[:80])
+    return address
+
+
 def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
     progress: Callable[[int, int], None] | None, total: int,
@@ -247,7 +271,11 @@ def _on_dask(
                                silence_logs=40)  # fmt: skip
         client = Client(cluster)
     else:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, ValueError, TimeoutError) as exc:
+            raise ValidationError("scheduler", "the address of a running Dask scheduler", f"{scheduler} "
+                                  f"({' '.join(str(exc).split())[:120]})") from None  # fmt: skip
     try:
         shipped = client.scatter(study, broadcast=True)
         futures = [client.submit(evaluate_batch, shipped, b, retries=3, pure=False) for b in batches]
