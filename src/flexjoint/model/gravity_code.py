@@ -103,7 +103,13 @@ def adam_model(rb: PinocchioModel) -> Any:
     locked = dict(rb.locked)
     gravity = np.asarray(rb.model.gravity.linear, dtype=float)
     urdf = _locked_as_fixed(rb.urdf, locked) if locked else str(rb.urdf)
-    return KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
+    try:
+        return KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
+    except (AttributeError, KeyError, TypeError, ValueError, IndexError) as exc:  # a URDF Pinocchio reads, adam not
+        raise ValidationError(
+            "robot.rigid_body", "a URDF adam-robotics can read (every joint with its origin, axis and limits)",
+            f"{Path(rb.urdf).name} (adam-robotics: {type(exc).__name__}: {' '.join(str(exc).split())[:100]})",
+        ) from None  # fmt: skip
 
 
 def urdf_gravity_code(rb: PinocchioModel) -> GravityCode:

@@ -90,10 +90,11 @@ MAX_LINK_MASS = 1e6
 MAX_LINK_INERTIA = 1e6
 
 
-def check_urdf_inertials(path: Path) -> None:
-    """Refuse a URDF whose ``<inertial>`` elements are not a rigid body's: every ``mass`` a finite number in
-    ``[0, MAX_LINK_MASS]`` kg, every inertia entry finite, a link with mass a positive semidefinite inertia
-    tensor, and some mass in all (named by link and attribute)."""
+def check_urdf(path: Path) -> None:
+    """Refuse a URDF whose numbers are not a rigid body's (named by link or joint and attribute): every
+    ``mass`` a finite number in ``[0, MAX_LINK_MASS]`` kg, every inertia entry finite, a link with mass a
+    positive semidefinite inertia tensor, some mass in all; every joint ``origin`` finite and ``axis`` a
+    finite direction of length at least 1e-6."""
     import xml.etree.ElementTree as ET
 
     try:
@@ -137,6 +138,23 @@ def check_urdf_inertials(path: Path) -> None:
         total += mass
     if total <= 0.0:
         raise ModelFileError(str(path), "inertial", "expected links with mass, got a total mass of 0 kg")
+    for joint in root.iter("joint"):
+        name = joint.get("name", "?")
+        for tag, attr in (("origin", "xyz"), ("origin", "rpy"), ("axis", "xyz")):
+            el = joint.find(tag)
+            raw = None if el is None else el.get(attr)
+            if raw is None:
+                continue
+            try:
+                vec = np.array([float(x) for x in raw.split()])
+            except ValueError:
+                vec = np.array([np.nan])
+            if vec.shape != (3,) or not np.all(np.isfinite(vec)) or np.max(np.abs(vec)) > 1e6:
+                raise ModelFileError(str(path), f"joint {name!r} {tag}.{attr}", f"expected three finite numbers, "
+                                     f"got {raw!r}")  # fmt: skip
+            if tag == "axis" and float(np.linalg.norm(vec)) < 1e-6:
+                raise ModelFileError(str(path), f"joint {name!r} axis.xyz", f"expected a direction, got {raw!r} "
+                                     "(length below 1e-6)")  # fmt: skip
 
 
 class PinocchioModel(RigidBody):
@@ -167,7 +185,7 @@ class PinocchioModel(RigidBody):
         path = Path(urdf)
         if not path.is_file():
             raise ModelFileError(str(path), "", "no such URDF file")
-        check_urdf_inertials(path)  # Pinocchio reads a mass of "nan" or "abc" without a word
+        check_urdf(path)  # Pinocchio reads a mass of "nan" or "abc" without a word
         try:
             model = pin.buildModelFromUrdf(str(path))
         except (ValueError, RuntimeError) as exc:
@@ -197,6 +215,7 @@ class PinocchioModel(RigidBody):
         # the model file's order equals Pinocchio's: no permutation needed on the hot path
         self._lower = np.tril_indices(model.nv, -1)  # Pinocchio fills the upper triangles of M and M^-1
         self._identity = bool(np.array_equal(self._idx, np.arange(model.nv)) and np.array_equal(self._iq, self._idx))
+        self._check_inertia(path)
         # views into Pinocchio's data (its properties return views, its functions copies)
         self._minv_view = self.data.Minv
         self._nle_view = self.data.nle
@@ -270,6 +289,19 @@ class PinocchioModel(RigidBody):
             return Mi, np.array(b), np.array(G)
         ix = np.ix_(self._idx, self._idx)
         return Mi[ix], np.asarray(b[self._idx]), np.asarray(G[ix])
+
+    def _check_inertia(self, path: Path) -> None:
+        """Refuse a URDF whose joints move no inertia somewhere: ``M(q)`` positive definite and finite at the
+        limits' mid-point (point masses on the joint axes, or a degenerate axis, make it singular)."""
+        lo, hi = self.joint_limits()
+        q0 = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+        M = self.mass_matrix(q0)
+        ev = np.linalg.eigvalsh(M) if np.all(np.isfinite(M)) else np.array([np.nan])
+        if not np.all(np.isfinite(ev)) or ev[0] <= 1e-12 * max(float(ev[-1]), 1e-300):
+            raise ModelFileError(
+                str(path), "inertial", f"expected links whose joints each move some inertia (M(q) positive definite), "
+                f"got M(q) with smallest eigenvalue {float(ev[0]):.3g} kg m^2 at the mid-range configuration",
+            )  # fmt: skip
 
     def period_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """:meth:`link_terms` without copies, for the simulator's per-period update.
