@@ -409,9 +409,9 @@ def _from_records(cls: type[Any], rows: Any, source: str, key: str) -> list[Any]
                 else:
                     kw[f.name] = np.array(v, dtype=float)
             out.append(cls(**kw))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise ModelFileError(
-            source, key, f"expected the entries written by Gains.save ({type(exc).__name__}: {exc})"
+            source, key, f"expected the entries written by Gains.save ({type(exc).__name__}: {str(exc)[:80]})"
         ) from None
     return out
 
