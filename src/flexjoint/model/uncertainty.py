@@ -137,8 +137,12 @@ MAX_SIGMA = {"normal": 100.0, "lognormal": 1.0}
 
 
 def _number(value: Any, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise ModelFileError(source, key, f"expected a finite number, got {value!r}")
+    try:
+        ok = not isinstance(value, bool) and isinstance(value, (int, float)) and bool(np.isfinite(float(value)))
+    except OverflowError:  # an integer beyond the float range
+        ok = False
+    if not ok:
+        raise ModelFileError(source, key, f"expected a finite number, got {repr(value)[:40]}")
     return float(value)
 
 

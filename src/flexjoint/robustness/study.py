@@ -127,8 +127,14 @@ class RobustnessResult:
         with output_folder(directory, "directory") as d:
             lines = [",".join(names)] + [",".join(cell(r[k]) for k in names) for r in self.rows]
             (d / "samples.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
-            # NaN in the .npz marks the same undefined entries, as numpy's missing value
-            columns: dict[str, Any] = {k: self.column(k) for k in names}
+            # nothing non-finite in the .npz either: an undefined entry is 0 there, with a mask <name>_defined
+            columns: dict[str, Any] = {}
+            for k in names:
+                col = self.column(k)
+                if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
+                    columns[f"{k}_defined"] = np.isfinite(col)
+                    col = np.where(np.isfinite(col), col, 0.0)
+                columns[k] = col
             np.savez(d / "samples.npz", **columns)
             (d / "summary.json").write_text(summary, encoding="utf-8")
             plot_robustness(self, d)
