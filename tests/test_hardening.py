@@ -205,7 +205,7 @@ def test_yaml_anchors_are_refused(capsys: Capsys, tmp_path: Path, gains: dict[st
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--duration", "1e308"], r"duration: expected a run of at most [0-9.e+]+ samples at 3000 Hz \(4 GiB of "
+        (["--duration", "1e308"], r"duration: expected a run of at most [0-9.e+]+ samples at 3000 Hz \(2 GiB of "
                                   r"arrays, about [0-9.e+]+ s\), got 1e\+308 s \(inf samples\)$"),
         (["--rate-hz", "1e12"],
          r"rate_hz: expected a controller rate up to 1e\+06 Hz, got 1000000000000\.0$"),

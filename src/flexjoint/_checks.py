@@ -206,7 +206,7 @@ def check_positive(x: FloatArray, name: str, *, allow_zero: bool = False) -> Flo
 
 #: The most memory the arrays of one run may take [bytes] (a simulation's records and results, an
 #: excitation); a longer run is refused before it starts, with the bound in the message.
-MAX_RUN_BYTES = 4 * 2**30
+MAX_RUN_BYTES = 2 * 2**30
 
 
 def check_samples(duration: float, rate_hz: float, bytes_per_sample: float, name: str = "duration") -> int:

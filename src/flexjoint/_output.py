@@ -76,7 +76,7 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` to write to; moved onto ``path`` when the block ends without an
     exception, removed when it raises. The parent folders are made as needed."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
+    made = _make_parents(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     try:
@@ -85,6 +85,7 @@ def atomic_file(path: str | Path) -> Iterator[Path]:
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        _remove_parents(made)
         raise
 
 
@@ -101,8 +102,9 @@ def output_folder(path: str | Path, name: str = "output") -> Iterator[Path]:
     exception they are moved into ``path`` (made if missing; files of the same name replaced, others
     left alone), when it raises the temporary folder is removed and ``path`` is untouched."""
     target = check_output(path, name, "folder")
-    target.parent.mkdir(parents=True, exist_ok=True)
+    made = _make_parents(target)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    done = False
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())  # what a plain mkdir leaves (mkdtemp makes it private)
@@ -116,8 +118,31 @@ def output_folder(path: str | Path, name: str = "output") -> Iterator[Path]:
             if dest.is_dir():
                 shutil.rmtree(dest)
             os.replace(item, dest)
+        done = True
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        if not done and not target.exists():
+            _remove_parents(made)
+
+
+def _make_parents(target: Path) -> list[Path]:
+    """Make ``target``'s missing parent folders; return those made, deepest first (to remove on failure)."""
+    made: list[Path] = []
+    parent = target.parent
+    while not parent.exists():
+        made.append(parent)
+        parent = parent.parent
+    target.parent.mkdir(parents=True, exist_ok=True)
+    return made
+
+
+def _remove_parents(made: list[Path]) -> None:
+    """Remove the folders :func:`_make_parents` made, when still empty: a failure leaves nothing behind."""
+    for d in made:
+        try:
+            d.rmdir()
+        except OSError:
+            break
 
 
 def _umask() -> int:

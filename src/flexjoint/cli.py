@@ -578,6 +578,8 @@ def _say_damping(damped: list[Any], gains: Gains) -> None:
     else:
         why = "gravity, the non-proportional damping, the placed poles and M(q) away from the design leave it so"
     fitted = gains.design.get("fitted_modes") or []
+    if not isinstance(fitted, list):  # the design record of a hand-edited file: say nothing rather than guess
+        fitted = []
     if fitted:
         why += f"; the command budget lowered the damping or speed of mode(s) {', '.join(map(str, fitted))}"
     for d in damped:

@@ -123,22 +123,13 @@ def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Pa
 
 def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
     """Read an excitation CSV for ``n`` motors (columns ``t, current_1..current_n``)."""
-    p = Path(path)
-    if not p.is_file():
-        raise DataError(str(p), "an excitation CSV file", "no such file")
-    with p.open(encoding="utf-8") as fh:
-        header = [h.strip() for h in fh.readline().strip().split(",")]
+    from .._csv import read_columns
+
     need = ["t", *(f"current_{k}" for k in range(1, n + 1))]
-    missing = [c for c in need if c not in header]
-    if missing:
-        raise DataError(str(p), f"the columns {', '.join(need)}", f"missing {', '.join(missing)}")
-    try:
-        table = np.genfromtxt(p, delimiter=",", skip_header=1, dtype=float, ndmin=2)
-    except ValueError as exc:  # a row with too many or too few values
-        raise DataError(str(p), "rows of numbers, one per sample", " ".join(str(exc).split())) from None
-    if table.shape[0] < 2 or table.shape[1] != len(header):
-        raise DataError(str(p), f"at least 2 rows of {len(header)} values", f"shape {table.shape}")
-    col = {h: i for i, h in enumerate(header)}
+    src, table, col = read_columns(path, need, "an excitation CSV file")
+    p = Path(src)
+    if table.shape[0] < 2:
+        raise DataError(src, f"at least 2 rows of {table.shape[1]} values", f"shape {table.shape}")
     t = table[:, col["t"]]
     cur = table[:, [col[f"current_{k}"] for k in range(1, n + 1)]]
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(cur))):

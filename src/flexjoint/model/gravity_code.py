@@ -105,7 +105,7 @@ def adam_model(rb: PinocchioModel) -> Any:
     urdf = _locked_as_fixed(rb.urdf, locked) if locked else str(rb.urdf)
     try:
         return KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
-    except (AttributeError, KeyError, TypeError, ValueError, IndexError) as exc:  # a URDF Pinocchio reads, adam not
+    except Exception as exc:  # a URDF Pinocchio reads and adam-robotics (urdf_parser_py) not: its errors are its own
         raise ValidationError(
             "robot.rigid_body", "a URDF adam-robotics can read (every joint with its origin, axis and limits)",
             f"{Path(rb.urdf).name} (adam-robotics: {type(exc).__name__}: {' '.join(str(exc).split())[:100]})",

@@ -138,11 +138,16 @@ def check_urdf(path: Path) -> None:
         total += mass
     if total <= 0.0:
         raise ModelFileError(str(path), "inertial", "expected links with mass, got a total mass of 0 kg")
-    for joint in root.iter("joint"):
-        name = joint.get("name", "?")
-        for tag, attr in (("origin", "xyz"), ("origin", "rpy"), ("axis", "xyz")):
-            el = joint.find(tag)
-            raw = None if el is None else el.get(attr)
+    parents = {child: parent for parent in root.iter() for child in parent}
+    for el in [*root.iter("origin"), *root.iter("axis")]:
+        owner = parents.get(el)
+        while owner is not None and owner.tag not in ("joint", "link"):
+            owner = parents.get(owner)
+        name = "?" if owner is None else owner.get("name", "?")
+        kind = "?" if owner is None else owner.tag
+        for attr in ("xyz", "rpy") if el.tag == "origin" else ("xyz",):
+            tag = el.tag if owner is None or parents.get(el) is owner else f"{parents[el].tag}.{el.tag}"
+            raw = el.get(attr)
             if raw is None:
                 continue
             try:
@@ -150,10 +155,10 @@ def check_urdf(path: Path) -> None:
             except ValueError:
                 vec = np.array([np.nan])
             if vec.shape != (3,) or not np.all(np.isfinite(vec)) or np.max(np.abs(vec)) > 1e6:
-                raise ModelFileError(str(path), f"joint {name!r} {tag}.{attr}", f"expected three finite numbers, "
+                raise ModelFileError(str(path), f"{kind} {name!r} {tag}.{attr}", f"expected three finite numbers, "
                                      f"got {raw!r}")  # fmt: skip
-            if tag == "axis" and float(np.linalg.norm(vec)) < 1e-6:
-                raise ModelFileError(str(path), f"joint {name!r} axis.xyz", f"expected a direction, got {raw!r} "
+            if el.tag == "axis" and float(np.linalg.norm(vec)) < 1e-6:
+                raise ModelFileError(str(path), f"{kind} {name!r} axis.xyz", f"expected a direction, got {raw!r} "
                                      "(length below 1e-6)")  # fmt: skip
 
 

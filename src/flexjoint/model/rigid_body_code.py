@@ -73,7 +73,7 @@ def _source(rb: PinocchioModel) -> str:
         M = kd.mass_matrix(H, q)[6:, 6:]
         h = kd.bias_force(H, q, np.zeros(6), dq)[6:]
         g = kd.gravity_term(H, q)[6:]
-    except ValueError as exc:  # adam-robotics 0.5 cannot build prismatic joints
+    except (ValueError, RuntimeError) as exc:  # adam-robotics 0.5 cannot build prismatic joints (CasADi asserts)
         raise ValidationError("robot.rigid_body", "a URDF adam-robotics can build (revolute joints)",
                               f"{Path(rb.urdf).name} (adam-robotics: {exc})") from None  # fmt: skip
     # CasADi writes dense matrices column-major: M and G are symmetric, so row-major is the same

@@ -151,7 +151,7 @@ def _distribution(entry: Any, source: str, key: str) -> Distribution:
         raise ModelFileError(source, key, f"expected {{distribution: uniform|normal|lognormal, ...}}, got {entry!r}")
     kind = entry["distribution"]
     allowed = {"uniform": {"low", "high"}, "normal": {"sigma"}, "lognormal": {"sigma"}}
-    if kind not in allowed:
+    if not isinstance(kind, str) or kind not in allowed:
         raise ModelFileError(source, f"{key}.distribution", f"expected uniform, normal or lognormal, got {kind!r}")
     extra = sorted(set(entry) - allowed[kind] - {"distribution"})
     if extra:

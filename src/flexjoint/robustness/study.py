@@ -196,6 +196,9 @@ def robustness(
                               "of more: --scheduler)", repr(workers))  # fmt: skip
     if scheduler is not None:
         check_scheduler_address(scheduler)
+    from .._checks import check_seed
+
+    check_seed(seed)
     if batch_size is not None and batch_size < 1:
         raise ValidationError("batch_size", "a positive number of samples per task", repr(batch_size))
     if threads is not None and (isinstance(threads, bool) or threads < 1):

@@ -218,7 +218,11 @@ def from_samples(
     except ValidationError as exc:
         row = exc.name.removeprefix("row[").removesuffix("]")
         raise DataError(f"{source}: row {int(row) + 1}", exc.expected, exc.got) from None
-    spline, half = _fit(tt, Q, knot_spacing)
+    try:
+        spline, half = _fit(tt, Q, knot_spacing)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # too few samples between the knots
+        raise DataError(source, "samples dense enough for the spline (a few per knot)",
+                        f"{tt.size} samples over {tt[-1] - tt[0]:.3g} s ({' '.join(str(exc).split())[:60]})") from None
     lo_t, hi_t = tt[0] + 0.1 * (tt[-1] - tt[0]), tt[-1] - 0.1 * (tt[-1] - tt[0])
     probe = tt[(tt >= lo_t) & (tt <= hi_t)]
     d4, d4_half = spline(probe, 4), half(probe, 4)

@@ -103,6 +103,9 @@ class Scenario:
         robot.check_within_limits(start, "reference start")
         total = reference.t_end if duration is None else float(duration)
         _check_duration(total)
+        if total < MIN_DURATION:
+            raise ValidationError("duration", f"a reference of at least {MIN_DURATION:g} s (a few control periods)",
+                                  f"{total:.3g} s")  # fmt: skip
         events = {"t_start": reference.t_start, "kind": reference.kind}
         return cls(name, total, reference, _zeros(robot.n), start, events, reference)
 
@@ -132,6 +135,10 @@ class Scenario:
 #: Length of a smooth (degree-9) move relative to the quintic one with the same peak acceleration:
 #: ``sqrt(9.372 / 5.774)``, the ratio of the two polynomials' largest second derivatives.
 SMOOTH_STRETCH = float(np.sqrt(9.371976 / 5.773503))
+
+
+#: The shortest scenario made from a reference [s]: a few control periods
+MIN_DURATION = 1e-3
 
 
 def _check_duration(duration: float) -> None:
