@@ -559,7 +559,10 @@ def _write_csv(header: list[str], rows: list[list[str]], sep: str = ",", end: st
 
 def mutate_csv(g: Gen, data: bytes, limit_rows: int | None = None) -> tuple[bytes, str]:
     """A CSV mutation: cells, columns, rows, time axis, format."""
-    header, rows = _parse_csv(data)
+    try:
+        header, rows = _parse_csv(data)
+    except UnicodeDecodeError:  # already mangled by an earlier mutation
+        return mutate_bytes(g, data)
     if limit_rows is not None:
         rows = rows[:limit_rows]
     ncol = len(header)
@@ -1721,7 +1724,7 @@ def stderr_problem(stderr: str) -> str | None:
     if not lines[k][len(_ERROR) :].strip():
         return "an empty error message"
     for ln in lines[:k]:
-        if not (_PROGRESS.match(ln) or ln.startswith("warning: ")):
+        if not (_PROGRESS.match(ln) or ln.startswith(("warning: ", "flexjoint: warning: "))):
             return f"a stray stderr line before the error: {_describe_line(ln)}"
     return None
 
@@ -1744,6 +1747,16 @@ def _nonfinite_in_tree(tree: Any, path: str = "$") -> str | None:
     return None
 
 
+def _recording(tokens: list[str]) -> Callable[[str], float]:
+    """A ``json.loads`` ``parse_constant`` that records the NaN/Infinity tokens it meets."""
+
+    def hook(token: str) -> float:
+        tokens.append(token)
+        return float(token)
+
+    return hook
+
+
 def _nonfinite_token(cell: str) -> bool:
     c = cell.strip().strip('"').strip()
     if c.lower() in _NONFINITE_TOKENS:
@@ -1760,7 +1773,7 @@ def nonfinite_in_file(path: Path) -> str | None:
     try:
         if suffix == ".json":
             tokens: list[str] = []
-            tree = json.loads(path.read_text(encoding="utf-8"), parse_constant=lambda s: tokens.append(s) or float(s))
+            tree = json.loads(path.read_text(encoding="utf-8"), parse_constant=_recording(tokens))
             return f"token {tokens[0]}" if tokens else _nonfinite_in_tree(tree)
         if suffix == ".csv":
             with open(path, encoding="utf-8") as f:
@@ -1789,11 +1802,13 @@ def nonfinite_in_file(path: Path) -> str | None:
 
 
 def _under(rel: str, out_rel: str | None) -> bool:
+    """``rel`` is the output, inside it, or one of its parent folders (made for it)."""
     if out_rel is None:
         return False
     if out_rel in ("", "."):
         return True
-    return rel == out_rel or rel.startswith(out_rel.rstrip("/") + "/")
+    out = out_rel.rstrip("/")
+    return rel == out or rel.startswith(out + "/") or out.startswith(rel + "/")
 
 
 def classify(raw: dict[str, Any] | None, h: _Handle, after: dict[str, tuple[bool, str]], *, killed: bool,
@@ -1837,7 +1852,7 @@ def classify(raw: dict[str, Any] | None, h: _Handle, after: dict[str, tuple[bool
     if not isinstance(code, int):
         run.outcome, run.exc_type, run.message = "failed", "BadExitCode", f"main returned {code!r}"
         return run
-    if code != 0:
+    if code not in (0, 3):  # 3: --strict on a completed run (a failed certificate, a run that looks unstable)
         touched = [p for p in new + changed + removed]
         if touched:
             run.outcome, run.exc_type = "partial", "LeftBehind"
@@ -1862,14 +1877,16 @@ def classify(raw: dict[str, Any] | None, h: _Handle, after: dict[str, tuple[bool
             run.message = "exit 0; beside the output: " + ", ".join((strays + removed)[:5])
             return run
         if "--json" in h.argv and stdout.strip():
-            tokens: list[str] = []
+            seen: list[str] = []
             with contextlib.suppress(ValueError):
-                tree = json.loads(stdout, parse_constant=lambda s: tokens.append(s) or float(s))
-                if tokens or _nonfinite_in_tree(tree):
+                tree = json.loads(stdout, parse_constant=_recording(seen))
+                if seen or _nonfinite_in_tree(tree):
                     run.flags.append("nonfinite-stdout-json")
         problem = stderr_problem(stderr + "flexjoint: error: x\n")
         if problem is not None:
             run.flags.append(f"stderr-noise-on-success: {problem}")
+        if code == 3:
+            run.outcome = "strict"
         return run
     if code == 2:
         problem = stderr_problem(stderr)
@@ -1923,6 +1940,12 @@ class Result:
     def shell(self) -> str:
         return "flexjoint " + " ".join(shlex.quote(a) for a in self.argv)
 
+    def short_shell(self) -> str:
+        """:meth:`shell` with tokens over 80 characters abbreviated (the repro folder has the exact one)."""
+        return "flexjoint " + " ".join(
+            shlex.quote(a) if len(a) <= 80 else f"{shlex.quote(a[:20])}...[{len(a)} chars]" for a in self.argv
+        )
+
     def signature(self) -> tuple[str, ...]:
         """What groups failures: command, kind, outcome, exception type, where and the normalised message."""
         if self.outcome == "partial":
@@ -1931,7 +1954,8 @@ class Result:
         if self.outcome == "nonfinite":
             f, _, where = self.message.partition(": ")
             return (self.command, self.kind, self.outcome, self.exc_type, Path(f).name, _normalize(where))
-        return (self.command, self.kind, self.outcome, self.exc_type, self.location, _normalize(self.message))
+        where = re.sub(r":\d+ in ", " in ", self.location)  # not the line: src changes under a long campaign
+        return (self.command, self.kind, self.outcome, self.exc_type, where, _normalize(self.message))
 
 
 def _normalize(text: str) -> str:
@@ -2018,7 +2042,11 @@ def campaign(seed: int, n_cases: int, kinds: Sequence[str] | None = None, *, job
             count, index = 0, start
             while count < n_cases:
                 if kind_of(index) in wanted:
-                    yield make_case(seed, index, b, timeout_s)
+                    try:
+                        case = make_case(seed, index, b, timeout_s)
+                    except Exception as exc:  # a harness bug: name the case
+                        raise RuntimeError(f"fuzz harness: case {index} of seed {seed}: {exc!r}") from exc
+                    yield case
                     count += 1
                 index += 1
 
@@ -2055,9 +2083,9 @@ def failure_groups(results: Sequence[Result]) -> list[Group]:
 def format_failure(r: Result) -> str:
     lines = [
         f"{r.outcome}: {r.exc_type} {('at ' + r.location) if r.location else ''}".rstrip(),
-        f"  message: {r.message}",
+        f"  message: {r.message if len(r.message) <= 300 else r.message[:300] + '...'}",
         f"  repro (seed {r.seed}, case {r.index}, kind {r.kind}; inputs {', '.join(r.inputs) or '-'}):",
-        f"    {r.shell()}",
+        f"    {r.short_shell()}",
         f"  mutation: {r.mutation[:300]}",
     ]
     if r.detail:
@@ -2092,8 +2120,8 @@ def format_summary(results: Sequence[Result], wall_s: float | None = None, jobs:
     groups = failure_groups(results)
     out.append(f"failure groups: {len(groups)} ({sum(len(g.results) for g in groups)} failing cases)")
     for rank, g in enumerate(groups, 1):
-        c, k, o, e = g.signature[:4]
-        out.append(f"\n#{rank} [{len(g.results)}] {c} / {k} / {o} / {e}")
+        cmd, kind, outcome, exc = g.signature[:4]
+        out.append(f"\n#{rank} [{len(g.results)}] {cmd} / {kind} / {outcome} / {exc}")
         out.append("  " + format_failure(g.first).replace("\n", "\n  "))
     flags = Counter(f.split(":")[0] for r in results for f in r.flags)
     if flags:
@@ -2101,7 +2129,7 @@ def format_summary(results: Sequence[Result], wall_s: float | None = None, jobs:
         for key in flags:
             ex = next(r for r in results if any(f.split(":")[0] == key for f in r.flags))
             note = next(f for f in ex.flags if f.split(":")[0] == key)
-            out.append(f"  {note[:200]}\n    e.g. {ex.shell()[:300]}")
+            out.append(f"  {note[:200]}\n    e.g. {ex.short_shell()[:300]}")
     return "\n".join(out)
 
 
@@ -2126,7 +2154,7 @@ def write_repros(groups: Sequence[Group], bases: Bases, out_dir: str | Path) -> 
         )
         (d / "cmd.sh").chmod(0o755)
         body = [format_failure(r), f"\ncases in this group: {len(g.results)}; others:"]
-        body += [f"  case {x.index}: {x.shell()[:300]}" for x in g.results[1:6]]
+        body += [f"  case {x.index}: {x.short_shell()[:300]}" for x in g.results[1:6]]
         if r.traceback:
             body += ["", "traceback / stack:", r.traceback]
         if r.stderr:
