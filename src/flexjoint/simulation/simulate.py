@@ -33,6 +33,7 @@ compiled with numba. Everything random is drawn from one seeded generator.
 
 from __future__ import annotations
 
+import inspect
 import os
 from collections.abc import Callable, Iterable, Mapping, Sized
 from concurrent.futures import ThreadPoolExecutor, as_completed
@@ -198,8 +199,7 @@ def simulate(
 
 
 #: the arguments of :func:`simulate` a run of :func:`simulate_batch` may set
-_RUN_KEYS = ("robot", "gains", "scenario", "rate_hz", "substeps", "friction", "compensation", "observer_bandwidth_hz",
-             "sensors", "torque_limits", "gravity_compensation", "seed", "feedforward", "controller", "integration")
+_RUN_KEYS = tuple(name for name in inspect.signature(simulate).parameters if name != "progress")
 ERRORS = ("raise", "return")
 
 
