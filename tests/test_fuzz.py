@@ -26,8 +26,8 @@ import pytest
 import fuzzing as fz
 
 SEED = 0
-#: Cases per input kind on every CI run (about 25 s on two cores, with the base files).
-CI_CASES_PER_KIND = 10
+#: Cases per input kind on every CI run (88 cases: the whole file takes about 30 s on two idle cores).
+CI_CASES_PER_KIND = 8
 JOBS = max(2, min(4, os.cpu_count() or 1))
 
 

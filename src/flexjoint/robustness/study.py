@@ -194,6 +194,8 @@ def robustness(
     if workers is not None and scheduler is None and workers > MAX_LOCAL_WORKERS:
         raise ValidationError("workers", f"at most {MAX_LOCAL_WORKERS} worker processes on this machine (a cluster "
                               "of more: --scheduler)", repr(workers))  # fmt: skip
+    if duration is not None and not (np.isfinite(duration) and duration > 0.0):
+        raise ValidationError("duration", "a positive duration [s]", repr(duration))
     if scheduler is not None:
         check_scheduler_address(scheduler)
     from .._checks import check_seed
