@@ -238,9 +238,15 @@ def export_c_cmd(
 
 def _fail(message: str) -> int:
     """A failure that is not bad input (our own code does not compile or agree): one line, exit code 1."""
-    lines = [" ".join(ln.split()) for ln in message.splitlines()]
-    typer.echo(f"flexjoint: error: {' | '.join(ln for ln in lines if ln)}", err=True)
+    _error_line(message)
     return 1
+
+
+def _error_line(message: str) -> None:
+    """``flexjoint: error: <message>`` on stderr, one line always: a compiler's or a parser's message of several
+    lines joined with " | ", NUL characters and runs of white space made one space."""
+    lines = [" ".join(ln.split()) for ln in message.replace("\x00", " ").splitlines()]
+    typer.echo(f"flexjoint: error: {' | '.join(ln for ln in lines if ln)}", err=True)
 
 
 def _parse_poles(text: str) -> list[list[complex]]:
@@ -1113,9 +1119,7 @@ def main(argv: list[str] | None = None) -> int:
     except FlexJointError as exc:
         if debug:
             raise
-        # one line, always: a compiler's or a parser's message of several lines is joined with " | "
-        lines = [" ".join(ln.split()) for ln in str(exc).replace("\x00", " ").splitlines()]
-        typer.echo(f"flexjoint: error: {' | '.join(ln for ln in lines if ln)}", err=True)
+        _error_line(str(exc))
         return 2
     except Exception as exc:
         # click's usage errors (typer vendors click in recent releases, so match by shape)
