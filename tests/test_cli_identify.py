@@ -168,7 +168,11 @@ def test_the_report_links_its_figures(pipeline: Pipeline) -> None:
     assert all(v["distribution"] == "normal" and 0 < v["sigma"] < 0.2 for v in unc.values())
     report = (d / "report.md").read_text(encoding="utf-8")
     assert report.startswith(f"# Identification of testbed-45 from {pipeline.measurements}\n")
-    assert "40000 samples at 2000 Hz. Model file: `testbed-45-identified.yaml`." in report
+    assert "40000 samples at 2000 Hz, excited 0.5-40 Hz. Model file: `testbed-45-identified.yaml`." in report
+    assert "Residual checks passed: the standard errors are the noise's." in report
+    assert "## Measurement chain (against the commanded current)" in report
+    assert re.search(r"^\| tau_1 \| offset \| [-+][0-9.e-]+ \| [0-9.e-]+ \| N m \|$", report, re.M), report
+    assert re.search(r"^\| q_2 \| delay \| [-+][0-9.e-]+ \| [0-9.e-]+ \| ms \|$", report, re.M), report
     assert "| parameter | value | std. error | unit | excited |" in report
     assert re.search(r"^\| K\[j4,j5\] \| -8[0-9.]+ \| [0-9.e-]+ \| N m/rad \| yes \|$", report, re.M), report
     assert "## Validation (identified model simulated on the measured current)" in report

@@ -29,6 +29,7 @@ from flexjoint.identification import (
 from flexjoint.identification.fit import POOR_EXCITATION
 from flexjoint.model import FlexibleJointRobot, Friction, Motors, load_model
 from flexjoint.model.io import model_from_dict, model_to_dict, save_model
+from flexjoint.model.measurement import delay_columns, offset_columns
 from flexjoint.model.rigid import ConstantInertia
 from flexjoint.stability.certificate import certify
 
@@ -69,6 +70,11 @@ def true_parameters(robot: FlexibleJointRobot) -> dict[str, float]:
             ("mu", fr.load),
         ):
             out[f"{label}[{k + 1}]"] = float(values[k])
+    chain = robot.measurement  # the measurement model: offsets and delays, zero unless the truth has them
+    for col, v in zip(offset_columns(robot.n), chain.offset_vector(robot.n), strict=True):
+        out[f"offset[{col}]"] = float(v)
+    for col, v in zip(delay_columns(robot.n), chain.delay_vector(robot.n), strict=True):
+        out[f"delay[{col}]"] = float(v)
     return out
 
 
@@ -129,14 +135,14 @@ def test_every_parameter_is_reported(run: Run) -> None:
     names = [p.name for p in run.idn.parameters]
     assert len(names) == len(set(names))
     assert set(names) == set(true_parameters(run.truth))
-    assert len(names) == 3 + 3 + 3 + 2 + 2 * 5  # K, D, M (symmetric 2x2), a, five per motor
+    assert len(names) == 3 + 3 + 3 + 2 + 2 * 5 + 2 + 6  # K, D, M (symmetric 2x2), a, five per motor, offsets, delays
     for p in run.idn.parameters:
         assert np.isfinite(p.value) and p.std_error > 0.0, p
         assert run.idn.get(p.name) is p
     assert run.idn.get("K[j4,j5]").unit == "N m/rad"
     assert run.idn.get("mu[2]").unit == "-"
     with pytest.raises(
-        ValidationError, match=r"^name: expected one of \['K\[j4,j4\]', .*'mu\[2\]'\], got 'K\[j5,j4\]'$"
+        ValidationError, match=r"^name: expected one of \['K\[j4,j4\]', .*'mu\[2\]', .*'delay\[q_2\]'\], got 'K\[j5,j4\]'$"
     ):
         run.idn.get("K[j5,j4]")
 
@@ -229,8 +235,14 @@ def test_bad_filter_settings_and_short_records_are_refused(run: Run) -> None:
         identify(run.data, run.truth, cutoff_hz=0.0)
     d = run.data
     short = Measurements(d.t[:400], d.current[:400], d.theta_m[:400], d.tau[:400], d.q[:400])
-    with pytest.raises(ValidationError, match=r"^data: expected more than 480 samples for the 50 Hz filter, got 400$"):
+    # the filter's start-up, 120 samples at each end, and the room the delays shift in, 18 more
+    with pytest.raises(ValidationError, match=r"^data: expected more than 552 samples for the 50 Hz filter, got 400$"):
         identify(short, run.truth)
+    with pytest.raises(ValidationError, match=r"^data: expected more than 480 samples for the 50 Hz filter, got 400$"):
+        identify(short, run.truth, delays=False)
+    for bad in (0.0, -1.0, float("nan"), 1e4):
+        with pytest.raises(ValidationError, match=r"^max_delay_samples: expected a bound between 0 and 1000 samples"):
+            identify(run.data, run.truth, max_delay_samples=bad)
 
 
 # ------------------------------------------------------------------ the identified robot
@@ -310,7 +322,9 @@ def test_validation_fits(run: Run) -> None:
     assert v.fits["tau"][1] == pytest.approx(ceiling, abs=0.01), v.table()
     lines = v.table().splitlines()
     assert lines[0].split() == ["signal", "ch", "1", "ch", "2"]
-    assert [ln.split()[0] for ln in lines[1:]] == ["tau", "theta_m", "dtheta_m", "q"]
+    assert [ln.split()[0] for ln in lines[1:5]] == ["tau", "theta_m", "dtheta_m", "q"]
+    assert lines[5] == "without the noise (limit):"
+    assert [ln.split()[0] for ln in lines[6:]] == ["tau", "theta_m", "dtheta_m", "q"]
 
 
 def test_plot_validation_writes_two_figures(run: Run, tmp_path: Path) -> None:

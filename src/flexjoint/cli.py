@@ -23,7 +23,7 @@ from .design.budget import DAMPING_FLOOR, DEFAULT_COMMAND_BUDGET, budget_design
 from .design.command_noise import command_noise
 from .design.gains import Gains, load_gains
 from .design.state_feedback import design_mimo, design_siso
-from .errors import DesignError, FlexJointError
+from .errors import DesignError, FlexJointError, ValidationError
 from .model.io import available_models, load_model
 from .reports.actuators import command_peaks, saturation_check
 from .reports.text import certificate_text, design_text, model_summary, model_text
@@ -970,13 +970,21 @@ def robustness_cmd(
 def excite_cmd(
     model: ModelArg,
     output: Annotated[str, typer.Option("-o", "--output", help="Excitation CSV to write.")] = "excitation.csv",
-    band_hz: Annotated[str, typer.Option("--band-hz", help="Band f_low,f_high [Hz].")] = "0.5,40",
+    band_hz: Annotated[str | None, typer.Option("--band-hz", help="Band f_low,f_high [Hz] (default 0.5,40).")] = None,
     peak_current: Annotated[
         float | None, typer.Option("--peak-current", help="Peak current [A] (default: 40 % of the torque limit).")
     ] = None,
-    duration: Annotated[float, typer.Option("--duration", help="Length [s].")] = 20.0,
-    rate_hz: Annotated[float, typer.Option("--rate-hz", help="Sample rate [Hz].")] = 2000.0,
+    duration: Annotated[float | None, typer.Option("--duration", help="Length [s] (default 20).")] = None,
+    rate_hz: Annotated[float | None, typer.Option("--rate-hz", help="Sample rate [Hz] (default 2000).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the phases.")] = 0,
+    advice: Annotated[
+        str | None,
+        typer.Option(
+            "--advice",
+            help="identification.json of flexjoint identify: its advised band, peak, duration and rate "
+            "(the options above still win).",
+        ),
+    ] = None,
 ) -> None:
     """Write a random-phase multisine current per motor for a test-bed experiment.
 
@@ -986,14 +994,42 @@ def excite_cmd(
 
     check_output(output, "--output")
     robot = load_model(model)
-    band = _parse_floats(band_hz, "--band-hz")
-    if len(band) != 2:
-        raise DesignError("--band-hz", "two frequencies f_low,f_high", repr(band_hz))
-    t, cur = multisine(
-        robot, band_hz=(band[0], band[1]), peak_current=peak_current, duration=duration, rate_hz=rate_hz, seed=seed
-    )
-    write_excitation(output, t, cur)
-    typer.echo(f"{t.size} samples at {rate_hz:g} Hz, {band[0]:g}-{band[1]:g} Hz, peak {abs(cur).max():.3g} A: {output}")
+    settings: dict[str, Any] = {"band_hz": (0.5, 40.0), "peak_current": None, "duration": 20.0, "rate_hz": 2000.0}
+    if advice is not None:
+        settings.update(_read_advice(advice))
+    if band_hz is not None:
+        band = _parse_floats(band_hz, "--band-hz")
+        if len(band) != 2:
+            raise DesignError("--band-hz", "two frequencies f_low,f_high", repr(band_hz))
+        settings["band_hz"] = (band[0], band[1])
+    for key, value in (("peak_current", peak_current), ("duration", duration), ("rate_hz", rate_hz)):
+        if value is not None:
+            settings[key] = value
+    t, cur = multisine(robot, seed=seed, **settings)
+    lo, hi = settings["band_hz"]
+    typer.echo(f"{t.size} samples at {settings['rate_hz']:g} Hz, {lo:g}-{hi:g} Hz, peak {abs(cur).max():.3g} A: "
+               f"{write_excitation(output, t, cur)}")  # fmt: skip
+
+
+def _read_advice(path: str) -> dict[str, Any]:
+    """The advised settings of multisine from identify's JSON (``advice``), checked."""
+    from ._input import read_json
+
+    data = read_json(path, "--advice")
+    adv = data.get("advice", "missing") if isinstance(data, dict) else "missing"
+    if adv is None:
+        raise DesignError("--advice", "an identification whose advice is not empty (every parameter was well "
+                          "excited: nothing to advise)", f"{path}: advice null")  # fmt: skip
+    if not isinstance(adv, dict):
+        raise DesignError("--advice", "the identification.json of flexjoint identify, with an 'advice' entry", path)
+    try:
+        band = [float(v) for v in adv["band_hz"]]
+        out = {"band_hz": (band[0], band[1]), "peak_current": float(adv["peak_current"]),
+               "duration": float(adv["duration_s"]), "rate_hz": float(adv["rate_hz"])}  # fmt: skip
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise DesignError("--advice", "advice with band_hz [f_low, f_high], peak_current, duration_s and rate_hz "
+                          "numbers", path) from None  # fmt: skip
+    return out
 
 
 @app.command("simulate-experiment")
@@ -1002,19 +1038,56 @@ def simulate_experiment_cmd(
     excitation: Annotated[str, typer.Option("--excitation", help="Excitation CSV (from flexjoint excite).")],
     output: Annotated[str, typer.Option("-o", "--output", help="Measurement CSV to write.")] = "measurements.csv",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
-) -> None:
-    """Synthetic test-bed measurements: the model under the excitation, with sensor noise and quantisation.
+    offset: Annotated[
+        list[str] | None,
+        typer.Option("--offset", help="A torque-sensor offset COLUMN=N_m, such as tau_1=0.3; repeat for more "
+                     "(over the model file's measurement section)."),
+    ] = None,
+    delay: Annotated[
+        list[str] | None,
+        typer.Option("--delay", help="A signal delay COLUMN=SECONDS against the current, such as tau_2=0.001 "
+                     "(columns theta_m_k, tau_j, q_j); repeat for more."),
+    ] = None,
+) -> None:  # fmt: skip
+    """Synthetic test-bed measurements: the model under the excitation, with sensor noise and quantisation,
+    and the torque-sensor offsets and signal delays of its measurement chain.
 
-    Example: flexjoint excite testbed-45 && flexjoint simulate-experiment testbed-45 --excitation excitation.csv
+    Example: flexjoint simulate-experiment testbed-45 --excitation excitation.csv --offset tau_1=0.3 --delay tau_2=0.001
     """
     from .identification.excitation import read_excitation, simulate_experiment
+    from .model.measurement import MeasurementChain
 
     check_output(output, "--output")
     robot = load_model(model)
     t, cur = read_excitation(excitation, robot.n)
-    m = simulate_experiment(robot, t, cur, seed=seed)
+    chain = robot.measurement
+    offsets = {**chain.offsets, **_parse_assignments(offset, "--offset")}
+    delays = {**chain.delays_s, **_parse_assignments(delay, "--delay")}
+    try:
+        chain = MeasurementChain.create(robot.n, offsets, delays, where="")
+    except ValidationError as exc:  # ".offsets.tau_9" -> "--offset tau_9"
+        option, _, column = exc.name.lstrip(".").partition(".")
+        raise DesignError(f"--{'offset' if option == 'offsets' else 'delay'} {column}".rstrip(), exc.expected,
+                          exc.got) from None  # fmt: skip
+    m = simulate_experiment(robot, t, cur, seed=seed, measurement=chain)
     m.write_csv(output)
-    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}")
+    extra = "".join(f", {k} {v:+g} N m" for k, v in chain.offsets.items())
+    extra += "".join(f", {k} {1e3 * v:g} ms late" for k, v in chain.delays_s.items())
+    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}{extra}")
+
+
+def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]:
+    """``["tau_1=0.3", ...]`` -> ``{"tau_1": 0.3}``; the column names are checked by the caller."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        try:
+            if not eq or not key.strip():
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise DesignError(option, "COLUMN=VALUE, such as tau_1=0.3", repr(item)) from None
+    return out
 
 
 def _write_identification(
@@ -1027,15 +1100,34 @@ def _write_identification(
         f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
         for p in idn.parameters
     ]
+    warnings = [*idn.warnings, *val.warnings]
+    trustworthy = idn.trustworthy and not val.warnings
+    se = {p.name: p.std_error for p in idn.parameters}
+    measured = [f"| {k} | offset | {v:+.4g} | {se[f'offset[{k}]']:.2g} | N m |" for k, v in idn.offsets.items()]
+    measured += [f"| {k} | delay | {1e3 * v:+.4g} | {1e3 * se[f'delay[{k}]']:.2g} | ms |"
+                 for k, v in idn.delays_s.items()]  # fmt: skip
+    advice = [] if idn.advice is None else [
+        "## Experiment advice", "", *(f"- {r}" for r in idn.advice.reasons), "",
+        f"`{idn.advice.command(robot.name)}`", "",
+    ]  # fmt: skip
     report = "\n".join(
         [
             f"# Identification of {robot.name} from {data}",
             "",
-            f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz. Model file: `{model_path.name}`.",
+            f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz, excited {idn.band_hz[0]:.3g}-{idn.band_hz[1]:.3g} Hz. "
+            f"Model file: `{model_path.name}`.",
+            "",
+            "**The standard errors count sensor noise only and are not trustworthy: see the warnings.**"
+            if not trustworthy else "Residual checks passed: the standard errors are the noise's.",
             "",
             "| parameter | value | std. error | unit | excited |",
             "|---|---|---|---|---|",
             *rows,
+            "",
+            "## Measurement chain (against the commanded current)",
+            "",
+            *(["| column | kind | value | std. error | unit |", "|---|---|---|---|---|", *measured]
+              if measured else ["not estimated"]),
             "",
             "## Validation (identified model simulated on the measured current)",
             "",
@@ -1045,13 +1137,17 @@ def _write_identification(
             "",
             *(f"![{f.stem}]({f.name})" for f in figs),
             "",
-            *(f"- warning: {w}" for w in idn.warnings),
+            *advice,
+            *(f"- warning: {w}" for w in warnings),
             "",
         ]
-    )
+    )  # fmt: skip
     (out / "report.md").write_text(report, encoding="utf-8")
-    result = {**idn.to_dict(), "fit": val.fits, "model_file": str(final / model_path.name),
+    result = {**idn.to_dict(), "fit": val.fits, "model_fit": val.model_fits, "warnings": warnings,
+              "trustworthy": trustworthy, "model_file": str(final / model_path.name),
               "report": str(final / "report.md")}  # fmt: skip
+    if idn.advice is not None:
+        result["advice"] = idn.advice.to_dict(robot.name)
     (out / "identification.json").write_text(json_text(result, "identification"), encoding="utf-8")
     from .identification.fit import uncertainty_from_identification
 
@@ -1065,9 +1161,18 @@ def identify_cmd(
     model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
     output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
     irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
+    max_delay: Annotated[
+        float, typer.Option("--max-delay-samples", help="Bound of the signal delays [samples], either sign.")
+    ] = 10.0,
+    no_delays: Annotated[bool, typer.Option("--no-delays", help="Take every signal as on time.")] = False,
+    no_offsets: Annotated[bool, typer.Option("--no-offsets", help="Take the torque sensors as unbiased.")] = False,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Exit with code 3 when a residual check fails (after writing).")
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
 ) -> None:
-    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements.
+    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements,
+    with the torque-sensor offsets and signal delays.
 
     Example: flexjoint identify measurements.csv --model testbed-45 -o identified
     """
@@ -1079,25 +1184,41 @@ def identify_cmd(
     check_output(output, "--output", "folder")
     robot = load_model(model)
     meas = read_measurements(data, robot, irregular=irregular)
-    idn = identify(meas, robot)
+    try:
+        idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
+    except ValidationError as exc:
+        if exc.name != "max_delay_samples":
+            raise
+        raise DesignError("--max-delay-samples", exc.expected, exc.got) from None
     val = validate(idn.robot, meas)
     final = Path(output)
     with output_folder(output, "--output") as out:  # every file, or none
         result = _write_identification(out, final, data, robot, meas, idn, val, save_model, plot_validation)
     out, model_path = final, Path(result["model_file"])
+    for w in result["warnings"]:
+        typer.echo(f"flexjoint: warning: {w}", err=True)
+    if not result["trustworthy"]:
+        typer.echo("flexjoint: warning: a residual check failed: the standard errors count sensor noise only and "
+                   "are not trustworthy", err=True)  # fmt: skip
     if as_json:
         _print_json(jsonable(result))
-        return
-    typer.echo(f"{'parameter':<22} {'value':>12} {'std. error':>11}  unit")
-    for p in idn.parameters:
-        flag = "" if p.excited else "  (poorly excited)"
-        typer.echo(f"{p.name:<22} {p.value:>12.6g} {p.std_error:>11.3g}  {p.unit}{flag}")
-    typer.echo("\nvalidation fit (1 - ||y - y_sim|| / ||y - mean y||):")
-    typer.echo(val.table())
-    for w in idn.warnings:
-        typer.echo(f"warning: {w}")
-    typer.echo(f"\nidentified model: {model_path}\nreport: {out / 'report.md'}")
-    typer.echo(f"uncertainty from the standard errors (for flexjoint robustness): {out / 'uncertainty.yaml'}")
+    else:
+        typer.echo(f"{'parameter':<22} {'value':>12} {'std. error':>11}  unit")
+        for p in idn.parameters:
+            flag = "" if p.excited else "  (poorly excited)"
+            typer.echo(f"{p.name:<22} {p.value:>12.6g} {p.std_error:>11.3g}  {p.unit}{flag}")
+        typer.echo("\nvalidation fit (1 - ||y - y_sim|| / ||y - mean y||):")
+        typer.echo(val.table())
+        if idn.advice is not None:
+            typer.echo("\nexperiment advice:")
+            for r in idn.advice.reasons:
+                typer.echo(f"  {r}")
+            typer.echo(f"  {idn.advice.command(model)}  (or: flexjoint excite {model} --advice "
+                       f"{out / 'identification.json'})")  # fmt: skip
+        typer.echo(f"\nidentified model: {model_path}\nreport: {out / 'report.md'}")
+        typer.echo(f"uncertainty from the standard errors (for flexjoint robustness): {out / 'uncertainty.yaml'}")
+    if strict and not result["trustworthy"]:
+        raise typer.Exit(3)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..errors import DataError, ValidationError
+from ..model.measurement import MeasurementChain
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from ..simulation.simulate import simulate_open_loop
@@ -140,6 +141,11 @@ def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
     return t, cur
 
 
+#: Time steps per sample of the simulation behind a recording with delays: a late column is read
+#: between them (linear interpolation, relative error below 1e-5 in the band of the multisine).
+DELAY_FINE_STEPS = 8
+
+
 def simulate_experiment(
     robot: FlexibleJointRobot,
     t: FloatArray,
@@ -149,21 +155,52 @@ def simulate_experiment(
     link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
     substeps: int = 4,
     seed: int = 0,
+    measurement: MeasurementChain | None = None,
 ) -> Measurements:
     """What the test-bed records under an open-loop commanded current (synthetic measurements).
 
     The robot starts at rest in its gravity equilibrium at ``q = 0``; the motor torque
     is ``torque_constant * current`` (held between samples); the recording has the
     encoder quantisation and torque-sensor noise of ``sensors`` and a link encoder
-    of ``link_encoder_resolution`` [rad].
+    of ``link_encoder_resolution`` [rad], and the torque-sensor offsets and signal
+    delays of ``measurement`` (default: the robot's own,
+    :attr:`~flexjoint.model.FlexibleJointRobot.measurement`; see
+    :mod:`flexjoint.model.measurement`). A late column reads the state of its delay
+    before the sample (the robot rests before ``t = 0``); with delays the simulation
+    runs :data:`DELAY_FINE_STEPS` times finer.
     """
     n = robot.n
     if current.shape != (t.shape[0], n):
         raise ValidationError("current", f"shape ({t.shape[0]}, {n})", str(current.shape))
+    chain = robot.measurement if measurement is None else measurement
+    if not isinstance(chain, MeasurementChain):
+        raise ValidationError("measurement", "a flexjoint.model.MeasurementChain", type(chain).__name__)
+    chain = MeasurementChain.create(n, chain.offsets, chain.delays_s)
+    sens = (robot.sensors if sensors is None else sensors).check()
     kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
     rate = 1.0 / float(np.median(np.diff(t)))
-    res = simulate_open_loop(robot, current * kt[None, :], rate_hz=rate, sensors=sensors, substeps=substeps, seed=seed)
-    q = res.q
+    delays = chain.delay_vector(n)
+    if not np.any(delays):
+        res = simulate_open_loop(robot, current * kt[None, :], rate_hz=rate, sensors=sens, substeps=substeps,
+                                 seed=seed)  # fmt: skip
+        theta_m, tau, q = res.theta_m_measured, res.tau_measured, res.q
+    else:
+        f = DELAY_FINE_STEPS
+        fine = simulate_open_loop(robot, np.repeat(current * kt[None, :], f, axis=0), rate_hz=f * rate,
+                                  sensors=Sensors.ideal(), substeps=max(1, -(-substeps // f)), seed=seed)  # fmt: skip
+        t_rel = np.arange(t.shape[0]) / rate
+
+        def late(x: FloatArray, d: FloatArray) -> FloatArray:
+            return np.column_stack([np.interp(t_rel - d[k], fine.t, x[:, k]) for k in range(n)])
+
+        theta_m = late(fine.theta_m, delays[:n])
+        tau = late(fine.tau, delays[n : 2 * n])
+        q = late(fine.q, delays[2 * n :])
+        if sens.encoder_resolution > 0:  # the sensors of the kernel, on the late signals
+            theta_m = np.round(theta_m / sens.encoder_resolution) * sens.encoder_resolution
+        if sens.torque_noise > 0:
+            tau = tau + np.random.default_rng(seed).normal(0.0, sens.torque_noise, tau.shape)
+    tau = tau + chain.offset_vector(n)[None, :]
     if link_encoder_resolution > 0:
         q = np.round(q / link_encoder_resolution) * link_encoder_resolution
-    return Measurements(t.copy(), current.copy(), res.theta_m_measured, res.tau_measured, q, "<simulated experiment>")
+    return Measurements(t.copy(), current.copy(), theta_m, tau, q, "<simulated experiment>")

@@ -21,9 +21,24 @@ another and every linear relation of the model survives the filtering):
    filter commutes with), and windows touching the stick band are left out. The
    torque sensor gives the scale, so the torque constant ``k_t`` is identifiable.
 
+The measurement model (:mod:`flexjoint.model.measurement`): each torque sensor has
+a constant offset ``o_j``, a regressor of problem 1 (it then holds ``K`` times any
+misalignment of the encoders' zeros too: the two cannot be told apart); each
+measured column is ``d_s`` late against the commanded current. The delays enter
+nonlinearly: they are searched by variable projection (for each trial, every
+column is read ``d_s`` later by band-limited interpolation and the three linear
+problems are solved), within a bound. Problems 1 and 2 see only the delays of the
+columns against each other; problem 3, which holds the current, fixes them against
+the current.
+
+After the fit, the residual of problem 1 on the samples, ``tau - o - K Delta``, is
+checked for whiteness (:mod:`flexjoint.identification.residuals`); a coloured
+residual or a delay at its bound is a fault the model does not cover, and the
+result says so and is not trustworthy.
+
 Assumptions: the model's joints, groups and couplings ``T`` are known; ``M`` is
 constant (the test-bed); measurement noise is white and small against the
-excitation; the current is the commanded one.
+excitation; the current is the commanded one, and the time reference.
 """
 
 from __future__ import annotations
@@ -37,15 +52,30 @@ from scipy.signal import butter, filtfilt
 from .._checks import FloatArray
 from ..errors import ValidationError
 from ..model.friction import Friction
+from ..model.measurement import MAX_DELAY_S, MeasurementChain, delay_columns
 from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot, JointGroup, Motors
 from ..model.uncertainty import Uncertainty
+from .advice import ExperimentAdvice, advise
 from .data import Measurements
+from .residuals import colour_ratio, excitation_band
 
 __all__ = ["Identification", "Parameter", "identify"]
 
 #: Relative standard error above which a parameter is reported as poorly excited.
 POOR_EXCITATION = 0.1
+#: Default bound of the delays [samples].
+MAX_DELAY_SAMPLES = 10.0
+#: Standard error [samples] above which a delay is reported as poorly determined.
+DELAY_RESOLUTION = 0.1
+#: Floor of a delay's standard error [samples]: the interpolation and the motor side's approximations
+#: (measured on the simulator's records: the common delay moves by up to 0.03 samples with its step,
+#: whose friction switching shifts the motor side by a fraction of a step; the noise alone gives less).
+DELAY_FLOOR = 0.03
+#: Standard error above which an offset is poorly determined, as a share of its torque signal's standard deviation.
+OFFSET_RESOLUTION = 0.01
+#: In-band over out-of-band power of a residual above which it is not white (:func:`colour_ratio`).
+COLOUR_LIMIT = 3.0
 
 
 @dataclass(frozen=True)
@@ -61,7 +91,11 @@ class Parameter:
     unit : str
     excited : bool
         The data determine it (relative standard error below 10 %, or the estimate is
-        consistent with zero and so is the truth it bounds).
+        consistent with zero and so is the truth it bounds; for an offset or a delay,
+        a standard error below ``resolution``).
+    resolution : float or None
+        The standard error [``unit``] that determines an offset or a delay; None for the
+        joint parameters, which are judged relative to their value.
     """
 
     name: str
@@ -69,17 +103,30 @@ class Parameter:
     std_error: float
     unit: str
     excited: bool
+    resolution: float | None = None
 
 
 @dataclass(eq=False)
 class Identification:
-    """Identified parameters, the identified robot and what to watch out for."""
+    """Identified parameters, the identified robot (with its measurement chain) and what to watch out for."""
 
     parameters: list[Parameter]
     robot: FlexibleJointRobot
     warnings: list[str] = field(default_factory=list)
-    #: Samples left out at each end, where the zero-phase filter starts up.
+    #: Samples left out at each end, where the zero-phase filter starts up (and the delays shift).
     edge_samples: int = 0
+    #: ``tau_j`` -> torque-sensor offset [N m] (empty when not estimated).
+    offsets: dict[str, float] = field(default_factory=dict)
+    #: ``theta_m_k`` / ``tau_j`` / ``q_j`` -> delay [s] against the commanded current (empty when not estimated).
+    delays_s: dict[str, float] = field(default_factory=dict)
+    #: False when a residual check failed or a delay reached its bound: the standard errors count noise only.
+    trustworthy: bool = True
+    #: ``tau_j`` -> in-band over noise-floor power of the elasticity residual (1 for white; None: not measurable).
+    residual_colour: dict[str, float | None] = field(default_factory=dict)
+    #: The excitation band of the data [Hz], read off the current.
+    band_hz: tuple[float, float] = (0.0, 0.0)
+    #: What excitation would determine the poorly excited parameters (None when every one is).
+    advice: ExperimentAdvice | None = None
 
     def get(self, name: str) -> Parameter:
         """A parameter by name."""
@@ -90,7 +137,8 @@ class Identification:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON content: ``stiffness``, ``damping`` (group blocks) and per motor ``inertia``,
-        ``torque_constant``, ``coulomb``, ``viscous``, ``load`` at the top level, with the rest."""
+        ``torque_constant``, ``coulomb``, ``viscous``, ``load`` at the top level, ``offsets``
+        (``tau_j`` -> N m) and ``delays_s`` (column -> s), with the rest."""
         r = self.robot
         fr = r.friction
         kt = r.motors.torque_constant
@@ -105,10 +153,16 @@ class Identification:
             "load": fr.load.tolist(),
             "mass_matrix": None if held is None else held[0].tolist(),
             "gravity_amplitude": None if held is None else held[1].tolist(),
+            "offsets": dict(self.offsets),
+            "delays_s": dict(self.delays_s),
             "parameters": [
                 {"name": p.name, "value": p.value, "std_error": p.std_error, "unit": p.unit, "excited": p.excited}
                 for p in self.parameters
             ],
+            "trustworthy": self.trustworthy,
+            "residual_colour": dict(self.residual_colour),
+            "excitation_band_hz": list(self.band_hz),
+            "advice": None if self.advice is None else self.advice.to_dict(self.robot.name.removesuffix("-identified")),
             "warnings": self.warnings,
         }
 
@@ -195,6 +249,257 @@ def _nearest_pd(S: FloatArray, floor: float) -> FloatArray:
     return np.asarray((V * np.maximum(w, floor)) @ V.T)
 
 
+class _Advance:
+    """Columns of ``x`` (shape ``(N, c)``) read a fractional number of samples later: ``x(t + s dt)``.
+
+    Band-limited (FFT) interpolation of the columns less the straight line through their
+    end points, zero-padded by ``pad`` samples each side so that no end wraps onto the
+    other; the first and last ``pad`` samples of a result are not data.
+    """
+
+    def __init__(self, x: FloatArray, pad: int) -> None:
+        from scipy.fft import next_fast_len, rfft, rfftfreq
+
+        N = x.shape[0]
+        self.x, self.N = x, N
+        self.i = np.arange(N, dtype=float)[:, None]
+        self.x0, self.slope = x[0], (x[-1] - x[0]) / (N - 1)
+        self.nfft = next_fast_len(N + 2 * pad, real=True)
+        self.R = rfft(x - (self.x0 + self.slope * self.i), n=self.nfft, axis=0)
+        self.w = 2j * np.pi * rfftfreq(self.nfft)[:, None]  # [rad per sample]
+
+    def __call__(self, s: FloatArray) -> FloatArray:
+        if not np.any(s):
+            return self.x
+        from scipy.fft import irfft
+
+        out = irfft(self.R * np.exp(self.w * s[None, :]), n=self.nfft, axis=0)[: self.N]
+        return np.asarray(out + self.x0 + self.slope * (self.i + s[None, :]))
+
+
+@dataclass
+class _Stages:
+    """Estimates and residuals of the three least-squares problems for one set of delays."""
+
+    K: list[FloatArray]
+    D: list[FloatArray]
+    offsets: FloatArray  # (n,) [N m]
+    M: FloatArray
+    a: FloatArray
+    motor: FloatArray  # (n, 5): k_t, J_m, f_c, f_v, mu
+    residuals: list[FloatArray]  # per group (stage 1), stage 2, per motor (stage 3)
+    errors: dict[str, FloatArray] = field(default_factory=dict)  # standard errors, when asked for
+    raw_elastic: FloatArray | None = None  # (N, n) tau - o - K Delta on the samples, unfiltered
+
+
+class _Problem:
+    """What stays fixed while the delays are searched: the filter, the windows, the current."""
+
+    def __init__(self, data: Measurements, robot: FlexibleJointRobot, cutoff_hz: float, min_speed: float,
+                 motor_window_s: float, pad: int, offsets: bool) -> None:  # fmt: skip
+        self.robot, self.n, self.rate = robot, robot.n, data.rate_hz
+        self.dt = 1.0 / self.rate
+        self.b, self.a = butter(4, cutoff_hz / (0.5 * self.rate))
+        self.edge = int(np.ceil(3.0 * self.rate / cutoff_hz)) + pad  # filter start-up, and the shifted ends
+        self.trim = slice(self.edge, -self.edge)
+        self.cur = data.current[self.trim]
+        self.fit_offsets = offsets
+        self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
+        self.windows = [self._windows(data, k, min_speed, motor_window_s, pad) for k in range(self.n)]
+
+    def lp(self, x: FloatArray) -> FloatArray:
+        return np.asarray(filtfilt(self.b, self.a, x, axis=0))
+
+    def _windows(self, data: Measurements, k: int, min_speed: float, window_s: float, pad: int) -> FloatArray:
+        """Windows ``(a, b, sign)`` of one-directional slip of motor ``k`` (trimmed sample indices), kept
+        where the motor slips ``pad`` samples before and after too, so that they hold for every delay."""
+        v = _derivative(data.theta_m[:, k], self.dt, 1)
+        width = max(4, round(window_s * self.rate))
+        N = v.shape[0]
+        span = width + 2 * pad + 1
+        ok = np.zeros(N, dtype=bool)
+        for mask in ((v > min_speed), (v < -min_speed)):  # the same sign over [a - pad, a + width + pad]
+            cs = np.concatenate([[0], np.cumsum(mask)])
+            a = np.arange(pad, N - width - pad)
+            ok[a] |= (cs[a + width + pad + 1] - cs[a - pad]) == span
+        ok[: self.edge] = False
+        ok[max(N - self.edge - width, 0) :] = False
+        starts = np.flatnonzero(ok)
+        out = []
+        i = 0
+        while i < starts.size:  # greedy, non-overlapping: the next window starts where this one ends
+            a0 = int(starts[i])
+            out.append((a0 - self.edge, a0 + width - self.edge, 1.0 if v[a0] > 0 else -1.0))
+            i = int(np.searchsorted(starts, a0 + width))
+        if len(out) < 20:
+            raise ValidationError(
+                f"{data.source}: theta_m_{k + 1}",
+                f"motor {k + 1} slipping faster than {min_speed} rad/s for at least 20 windows of {width} samples",
+                f"{len(out)} windows",
+            )
+        return np.array(out)
+
+    def solve(self, theta_m: FloatArray, tau_raw: FloatArray, q_raw: FloatArray, errors: bool) -> _Stages:
+        """The three problems of the module doc on (delay-corrected) samples, shape ``(N, n)`` each.
+
+        Without ``errors`` (the delay search), problems 1 and 2 use every ``search_step``-th
+        filtered sample: the low-pass leaves nothing between them that the rest do not hold.
+        """
+        robot, n, dt, T, trim = self.robot, self.n, self.dt, self.robot.T, self.trim
+        solve = _lstsq if errors else _lstsq_only
+        q, tau, sin_q = self.lp(q_raw), self.lp(tau_raw), self.lp(np.sin(q_raw))
+        ddq = _derivative(q, dt, 2)
+        Delta_raw = theta_m @ T.T - q_raw
+        Delta = self.lp(Delta_raw)
+        dDelta = _derivative(Delta, dt, 1)
+        dth_m = _derivative(theta_m, dt, 1)
+        dDelta_raw = _derivative(Delta_raw, dt, 1)
+        rows = trim if errors else slice(self.edge, -self.edge, self.search_step)
+        q, tau, sin_q, ddq, Delta, dDelta = (x[rows] for x in (q, tau, sin_q, ddq, Delta, dDelta))
+        th_t, dth_m, tau_r, dDelta_r, Delta_r = (x[trim] for x in (theta_m, dth_m, tau_raw, dDelta_raw, Delta_raw))
+        residuals: list[FloatArray] = []
+        errs: dict[str, FloatArray] = {}
+
+        # 1. elasticity per group (eq. 6), with a constant offset per torque sensor
+        K_blocks, offsets = [], np.zeros(n)
+        for gi, g in enumerate(robot.groups):
+            ix = list(g.indices)
+            k = len(ix)
+            pairs = _sym_pairs(k)
+            X = _sym_regressor(Delta[:, ix], pairs)
+            if self.fit_offsets:
+                Xo = np.zeros((X.shape[0], k))
+                for i in range(k):
+                    Xo[i::k, i] = 1.0
+                X = np.hstack([X, Xo])
+            y = tau[:, ix].ravel()
+            beta, se = solve(X, y, k)
+            residuals.append(y - X @ beta)
+            K_blocks.append(_unpack(beta[: len(pairs)], pairs, k))
+            if self.fit_offsets:
+                offsets[ix] = beta[len(pairs) :]
+            errs[f"K{gi}"] = se
+        tau_c = tau - offsets
+        tau_rc = tau_r - offsets  # on every sample: the motor side and the residual checks
+
+        # 2. link side: tau = M qdd + a sin(q) - D dDelta (constant inertia)
+        mpairs = _sym_pairs(n)
+        cols = [_sym_regressor(ddq, mpairs)]
+        Xa = np.zeros((ddq.shape[0] * n, n))
+        for j in range(n):
+            Xa[j::n, j] = sin_q[:, j]
+        cols.append(Xa)
+        for g in robot.groups:
+            ix = list(g.indices)
+            pairs = _sym_pairs(len(ix))
+            Xg = np.zeros((ddq.shape[0] * n, len(pairs)))
+            sub = _sym_regressor(-dDelta[:, ix], pairs)  # rows (sample, i in group)
+            for r, i in enumerate(ix):
+                Xg[i::n, :] = sub[r :: len(ix), :]
+            cols.append(Xg)
+        X = np.hstack(cols)
+        beta, se = solve(X, tau_c.ravel(), n)
+        residuals.append(tau_c.ravel() - X @ beta)
+        errs["link"] = se
+        nm = len(mpairs)
+        M = _unpack(beta[:nm], mpairs, n)
+        a_grav = beta[nm : nm + n]
+        D_blocks, off = [], nm + n
+        D_full = np.zeros((n, n))
+        for g in robot.groups:
+            pairs = _sym_pairs(g.size)
+            Dg = _unpack(beta[off : off + len(pairs)], pairs, g.size)
+            D_blocks.append(Dg)
+            D_full[np.ix_(g.indices, g.indices)] = Dg
+            off += len(pairs)
+
+        # 3. motor side, per motor, in integral (momentum) form over windows of pure slip:
+        #    J_m (v_b - v_a) = k_t int(i) - int(y) - f_c s (t_b - t_a) - f_v (theta_b - theta_a) - mu s int(|tau_m|)
+        #    No acceleration and no filter: friction switches with the sign of the velocity, which no
+        #    filter commutes with, and a stuck motor breaks any pointwise model of friction.
+        y_m = (tau_rc + dDelta_r @ D_full.T) @ T  # (T^T (tau + D dDelta))_k
+        tau_m = np.abs(tau_rc @ T)
+        motor = np.zeros((n, 5))
+        for k in range(n):
+            w = self.windows[k]
+            a0, b0, sgn = w[:, 0].astype(int), w[:, 1].astype(int), w[:, 2]
+            ci = np.concatenate([[0.0], np.cumsum(self.cur[:, k])]) * dt  # the current is held per sample
+            cy = _cumtrapz(y_m[:, k], dt)
+            ct = _cumtrapz(tau_m[:, k], dt)
+            R = np.column_stack([
+                cy[b0] - cy[a0], ci[b0] - ci[a0], -(dth_m[b0, k] - dth_m[a0, k]), -sgn * (b0 - a0) * dt,
+                -(th_t[b0, k] - th_t[a0, k]), -sgn * (ct[b0] - ct[a0]),
+            ])  # fmt: skip
+            beta, se = solve(R[:, 1:], R[:, 0])
+            residuals.append(R[:, 0] - R[:, 1:] @ beta)
+            motor[k] = beta
+            errs[f"motor{k}"] = se
+        st = _Stages(K_blocks, D_blocks, offsets, M, a_grav, motor, residuals, errs if errors else {})
+        if errors:
+            K_full = np.zeros((n, n))
+            for g, Kg in zip(robot.groups, K_blocks, strict=True):
+                K_full[np.ix_(g.indices, g.indices)] = Kg
+            st.raw_elastic = tau_rc - Delta_r @ K_full.T
+        return st
+
+
+def _cumtrapz(x: FloatArray, dt: float) -> FloatArray:
+    """``c[i] = int_0^{t_i} x``, shape ``(N,)``: the trapezoidal rule with its end correction
+    ``-dt^2 / 12 (x'(t_i) - x'(0))`` (Euler-Maclaurin), fourth order like the derivatives."""
+    dx = _derivative(x, dt, 1)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]))]) * dt - dt**2 / 12.0 * (dx - dx[0])
+
+
+def _lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
+    """:func:`_lstsq` without the standard errors, by the normal equations of the scaled columns
+    (the delay search calls it many times; the final fit uses :func:`_lstsq`)."""
+    G = X.T @ X
+    scale = np.sqrt(np.diag(G)).copy()
+    scale[scale == 0.0] = 1.0
+    Gs = G / np.outer(scale, scale)
+    beta_s = np.linalg.lstsq(Gs, (X.T @ y) / scale, rcond=None)[0]
+    return beta_s / scale, np.zeros(X.shape[1])
+
+
+def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) -> tuple[FloatArray, FloatArray]:
+    """Delays [samples] in the order of :func:`~flexjoint.model.measurement.delay_columns` and their
+    standard errors: the three problems' residuals, each block scaled by its RMS, least squares over
+    the delays (variable projection: the linear parameters solved for each trial), twice, the second
+    time with the scales of the first solution."""
+    from scipy.optimize import least_squares
+
+    n = problem.n
+
+    def corrected(s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        # each column read s samples later: the delay taken out
+        return shifters[0](s[:n]), shifters[1](s[n : 2 * n]), shifters[2](s[2 * n :])
+
+    def blocks(s: FloatArray) -> list[FloatArray]:
+        return problem.solve(*corrected(s), errors=False).residuals
+
+    s = np.zeros(3 * n)
+    res: Any = None
+    scales = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
+    for _ in range(3):  # the blocks weighted by their residual's RMS at the last solution
+
+        def fun(x: FloatArray, scales: list[float] = scales) -> FloatArray:
+            return np.concatenate([r / c for r, c in zip(blocks(x), scales, strict=True)])
+
+        res = least_squares(fun, s, bounds=(-bound, bound), x_scale=1.0, diff_step=1e-6, xtol=1e-5, ftol=1e-10)
+        s = res.x
+        new = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
+        if max(abs(np.log(a / b)) for a, b in zip(new, scales, strict=True)) < 0.2:
+            break
+        scales = new
+    J = res.jac
+    resid = res.fun
+    dof = max(resid.size - s.size, 1)
+    sigma2 = float(resid @ resid) / dof
+    tau = max(_correlation_time(r) for r in blocks(s))
+    cov = tau * sigma2 * np.linalg.pinv(J.T @ J)
+    return s, np.sqrt(np.clip(np.diag(cov), 0.0, None))
+
+
 def identify(
     data: Measurements,
     robot: FlexibleJointRobot,
@@ -202,8 +507,12 @@ def identify(
     cutoff_hz: float = 50.0,
     min_speed: float = 0.05,
     motor_window_s: float = 0.01,
+    offsets: bool = True,
+    delays: bool = True,
+    max_delay_samples: float = MAX_DELAY_SAMPLES,
 ) -> Identification:
-    """Identify ``K``, ``D``, motor inertia, torque constant, friction, ``M`` and gravity.
+    """Identify ``K``, ``D``, motor inertia, torque constant, friction, ``M`` and gravity, with the
+    torque-sensor offsets and the signal delays of the measurement model.
 
     Parameters
     ----------
@@ -220,163 +529,136 @@ def identify(
         Motor samples slower than this [rad/s] are left out of the friction fit.
     motor_window_s
         Length of the integration windows of the motor-side fit [s].
+    offsets
+        Estimate a constant offset per torque sensor (:mod:`flexjoint.model.measurement`).
+    delays
+        Estimate a delay per measured column against the commanded current.
+    max_delay_samples
+        Bound of the delays [samples], either sign; a delay found at the bound is
+        reported as a fault the measurement model does not cover.
     """
     n = robot.n
     rate = data.rate_hz
-    dt = 1.0 / rate
     if not (0.0 < cutoff_hz < 0.45 * rate):
         raise ValidationError(
             "cutoff_hz", f"a cut-off between 0 and {0.45 * rate:.0f} Hz (0.45 x the sample rate)", repr(cutoff_hz)
         )
-    b, a = butter(4, cutoff_hz / (0.5 * rate))
-    edge = int(np.ceil(3.0 * rate / cutoff_hz))  # the filter's start-up transients are left out
+    if isinstance(max_delay_samples, bool) or not (np.isfinite(max_delay_samples) and 0 < max_delay_samples <= 1000):
+        raise ValidationError("max_delay_samples", "a bound between 0 and 1000 samples", repr(max_delay_samples))
+    pad = int(np.ceil(max_delay_samples)) + 8 if delays else 0
+    edge = int(np.ceil(3.0 * rate / cutoff_hz)) + pad
     if data.t.shape[0] <= 4 * edge:
         raise ValidationError(
             "data", f"more than {4 * edge} samples for the {cutoff_hz:g} Hz filter", str(data.t.shape[0])
         )
+    problem = _Problem(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets)
+    columns = delay_columns(n)
+    if delays:
+        shifters = [_Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
+        s, s_se = _search_delays(problem, shifters, float(max_delay_samples))
+        signals = (shifters[0](s[:n]), shifters[1](s[n : 2 * n]), shifters[2](s[2 * n :]))
+    else:
+        s, s_se = np.zeros(3 * n), np.zeros(3 * n)
+        signals = (data.theta_m, data.tau, data.q)
+    st = problem.solve(*signals, errors=True)
 
-    def lp(x: FloatArray) -> FloatArray:
-        return np.asarray(filtfilt(b, a, x, axis=0))
-
-    def d(x: FloatArray) -> FloatArray:
-        return _derivative(x, dt, 1)
-
-    def d2(x: FloatArray) -> FloatArray:
-        return _derivative(x, dt, 2)
-
-    # One zero-phase low-pass for every signal, then central differences: both are linear and
-    # time-invariant, so they commute and keep every linear equation of the model exact (a
-    # Savitzky-Golay derivative is not the derivative of the Savitzky-Golay smoothing).
-    T = robot.T
-    q, tau = lp(data.q), lp(data.tau)
-    sin_q = lp(np.sin(data.q))  # filter the regressor, not its argument: keeps the equation exact
-    ddq = d2(q)
-    Delta = lp(data.theta_m @ T.T - data.q)
-    dDelta = d(Delta)
-    # the motor side works on the raw samples (see step 3)
-    th_raw = data.theta_m
-    dth_m = d(th_raw)
-    tau_raw = data.tau
-    dDelta_raw = d(data.theta_m @ T.T - data.q)
-    trim = slice(edge, -edge)
-    q, tau, sin_q, ddq, Delta, dDelta, cur, dth_m, tau_raw, dDelta_raw = (
-        arr[trim] for arr in (q, tau, sin_q, ddq, Delta, dDelta, data.current, dth_m, tau_raw, dDelta_raw)
-    )
     params: list[Parameter] = []
     warnings: list[str] = []
 
-    def add(name: str, v: float, se: float, unit: str, zero_ok: bool = False) -> None:
+    def add(name: str, v: float, se: float, unit: str, zero_ok: bool = False, tol: float | None = None) -> None:
         rel = se / abs(v) if v != 0 else np.inf
-        consistent_zero = zero_ok and abs(v) <= 3.0 * se
-        excited = bool(rel <= POOR_EXCITATION or consistent_zero)
+        if tol is not None:  # an absolute resolution: a delay or an offset may well be zero
+            excited = bool(se <= tol)
+        else:
+            excited = bool(rel <= POOR_EXCITATION or (zero_ok and abs(v) <= 3.0 * se))
         if not excited:
+            share = f"{100 * min(rel, 9.99):.0f} % of the value" if tol is None else f"{se:.3g} {unit}"
             warnings.append(
-                f"{name} is poorly excited by the data (standard error {100 * min(rel, 9.99):.0f} % of the value): "
+                f"{name} is poorly excited by the data (standard error {share}): "
                 "widen the excitation band or raise its amplitude"
             )
-        params.append(Parameter(name, float(v), float(se), unit, excited))
+        params.append(Parameter(name, float(v), float(se), unit, excited, tol))
 
-    # 1. elasticity per group (eq. 6)
-    K_blocks, D_blocks = [], []
-    for g in robot.groups:
-        ix = list(g.indices)
-        k = len(ix)
-        pairs = _sym_pairs(k)
-        beta, se = _lstsq(_sym_regressor(Delta[:, ix], pairs), tau[:, ix].ravel(), k)
-        K_blocks.append(_unpack(beta, pairs, k))
-        for (a, b), v, s in zip(pairs, beta, se, strict=True):
-            add(f"K[{g.joints[a]},{g.joints[b]}]", v, s, "N m/rad", zero_ok=a != b)
-
-    # 2. link side: tau = M qdd + a sin(q) - D dDelta (constant inertia)
+    for gi, g in enumerate(robot.groups):
+        pairs = _sym_pairs(g.size)
+        se = st.errors[f"K{gi}"]
+        for c, (a, b) in enumerate(pairs):
+            add(f"K[{g.joints[a]},{g.joints[b]}]", st.K[gi][a, b], se[c], "N m/rad", zero_ok=a != b)
     mpairs = _sym_pairs(n)
-    cols = [_sym_regressor(ddq, mpairs)]
-    Xa = np.zeros((ddq.shape[0] * n, n))
-    for j in range(n):
-        Xa[j::n, j] = sin_q[:, j]
-    cols.append(Xa)
-    dgroups = []
-    for g in robot.groups:
-        ix = list(g.indices)
-        pairs = _sym_pairs(len(ix))
-        Xg = np.zeros((ddq.shape[0] * n, len(pairs)))
-        sub = _sym_regressor(-dDelta[:, ix], pairs)  # rows (sample, i in group)
-        for r, i in enumerate(ix):
-            Xg[i::n, :] = sub[r :: len(ix), :]
-        cols.append(Xg)
-        dgroups.append((g, pairs))
-    beta, se = _lstsq(np.hstack(cols), tau.ravel(), n)
+    se = st.errors["link"]
+    for c, (a, b) in enumerate(mpairs):
+        add(f"M[{robot.joints[a]},{robot.joints[b]}]", st.M[a, b], se[c], "kg m^2", zero_ok=a != b)
     nm = len(mpairs)
-    M = _unpack(beta[:nm], mpairs, n)
-    for (a, b), v, s in zip(mpairs, beta[:nm], se[:nm], strict=True):
-        add(f"M[{robot.joints[a]},{robot.joints[b]}]", v, s, "kg m^2", zero_ok=a != b)
-    a_grav = beta[nm : nm + n]
     for j in range(n):
-        add(f"a[{robot.joints[j]}]", a_grav[j], se[nm + j], "N m", zero_ok=True)
+        add(f"a[{robot.joints[j]}]", st.a[j], se[nm + j], "N m", zero_ok=True)
     off = nm + n
-    for g, pairs in dgroups:
-        vals = beta[off : off + len(pairs)]
-        D_blocks.append(_unpack(vals, pairs, g.size))
-        for (a, b), v, s in zip(pairs, vals, se[off : off + len(pairs)], strict=True):
-            add(f"D[{g.joints[a]},{g.joints[b]}]", v, s, "N m s/rad", zero_ok=a != b)
+    for gi, g in enumerate(robot.groups):
+        pairs = _sym_pairs(g.size)
+        for c, (a, b) in enumerate(pairs):
+            add(f"D[{g.joints[a]},{g.joints[b]}]", st.D[gi][a, b], se[off + c], "N m s/rad", zero_ok=a != b)
         off += len(pairs)
-    D_full = np.zeros((n, n))
-    for g, Dg in zip(robot.groups, D_blocks, strict=True):
-        D_full[np.ix_(g.indices, g.indices)] = Dg
-
-    # 3. motor side, per motor, in integral (momentum) form over windows of pure slip:
-    #    J_m (v_b - v_a) = k_t int(i) - int(y) - f_c s (t_b - t_a) - f_v (theta_b - theta_a) - mu s int(|tau_m|)
-    #    No acceleration and no filter: friction switches with the sign of the velocity, which no
-    #    filter commutes with, and a stuck motor breaks any pointwise model of friction.
-    y_m = (tau_raw + dDelta_raw @ D_full.T) @ T  # (T^T (tau + D dDelta))_k
-    tau_m = tau_raw @ T
-    th_raw_t = th_raw[trim]
-    width = max(4, round(motor_window_s * rate))
-    inertia, kt, fc, fv, mu = (np.zeros(n) for _ in range(5))
     for k in range(n):
-        v = dth_m[:, k]
-        slip = np.abs(v) > min_speed
-        rows = []
-        a0 = 0
-        N_t = v.shape[0]
-        while a0 + width < N_t:
-            b0 = a0 + width
-            seg = v[a0 : b0 + 1]
-            if slip[a0 : b0 + 1].all() and (np.all(seg > 0) or np.all(seg < 0)):
-                sgn = 1.0 if seg[0] > 0 else -1.0
-                i_int = float(np.sum(cur[a0:b0, k])) * dt  # the current is held over each sample period
-                y_int = float(np.trapezoid(y_m[a0 : b0 + 1, k], dx=dt))
-                tm_int = float(np.trapezoid(np.abs(tau_m[a0 : b0 + 1, k]), dx=dt))
-                rows.append(
-                    (
-                        y_int,
-                        i_int,
-                        -(v[b0] - v[a0]),
-                        -sgn * width * dt,
-                        -(th_raw_t[b0, k] - th_raw_t[a0, k]),
-                        -sgn * tm_int,
-                    )
-                )
-                a0 = b0
-            else:
-                a0 += 1
-        if len(rows) < 20:
-            raise ValidationError(
-                f"{data.source}: theta_m_{k + 1}",
-                f"motor {k + 1} slipping faster than {min_speed} rad/s for at least 20 windows of {width} samples",
-                f"{len(rows)} windows",
-            )
-        R = np.array(rows)
-        b, s = _lstsq(R[:, 1:], R[:, 0])
-        kt[k], inertia[k], fc[k], fv[k], mu[k] = b
-        for name, val, err, unit, z in zip(
-            ("torque_constant", "J_m", "f_c", "f_v", "mu"), b, s, ("N m/A", "kg m^2", "N m", "N m s/rad", "-"),
-            (False, False, True, True, True), strict=True,
+        for c, (name, unit, z) in enumerate(
+            (("torque_constant", "N m/A", False), ("J_m", "kg m^2", False), ("f_c", "N m", True),
+             ("f_v", "N m s/rad", True), ("mu", "-", True))
         ):  # fmt: skip
-            add(f"{name}[{k + 1}]", val, err, unit, zero_ok=z)
+            add(f"{name}[{k + 1}]", st.motor[k, c], st.errors[f"motor{k}"][c], unit, zero_ok=z)
+    offset_map: dict[str, float] = {}
+    if offsets:
+        tau_std = np.std(data.tau, axis=0)
+        for gi, g in enumerate(robot.groups):
+            se = st.errors[f"K{gi}"][len(_sym_pairs(g.size)) :]
+            for r, j in enumerate(g.indices):
+                col = f"tau_{j + 1}"
+                offset_map[col] = float(st.offsets[j])
+                add(f"offset[{col}]", st.offsets[j], se[r], "N m", tol=OFFSET_RESOLUTION * float(tau_std[j]))
+    delay_map: dict[str, float] = {}
+    at_bound: list[str] = []
+    if delays:
+        dt = 1.0 / rate
+        for c, col in enumerate(columns):
+            delay_map[col] = float(s[c] * dt)
+            se_c = float(np.hypot(s_se[c], DELAY_FLOOR)) * dt
+            add(f"delay[{col}]", s[c] * dt, se_c, "s", tol=DELAY_RESOLUTION * dt)
+            if abs(s[c]) >= 0.98 * max_delay_samples:
+                at_bound.append(col)
+    for col in at_bound:
+        warnings.append(
+            f"{col}: the delay reached its bound of {max_delay_samples:g} samples ({1e3 * max_delay_samples / rate:.3g}"
+            " ms): the signal is further off in time than the measurement model allows (a larger delay, a clock "
+            "fault or a dropped sample); the identified parameters are not trustworthy"
+        )
 
-    # the identified robot (physically admissible values)
+    # residual check: is what tau - o - K Delta leaves on the samples white, like sensor noise?
+    band = excitation_band(data.current, rate)
+    colour: dict[str, float | None] = {}
+    assert st.raw_elastic is not None
+    for j in range(n):
+        col = f"tau_{j + 1}"
+        ratio = colour_ratio(st.raw_elastic[:, j], rate, band)
+        colour[col] = ratio
+        if ratio is not None and ratio > COLOUR_LIMIT and col not in at_bound:
+            warnings.append(
+                f"{col}: the residual of the elasticity fit (tau - offset - K Delta) has {ratio:.3g} times the "
+                f"noise floor's power in the excitation band {band[0]:.3g}-{band[1]:.3g} Hz (white: 1, limit "
+                f"{COLOUR_LIMIT:g}): the model misses something in this sensor or its group (a delay beyond the "
+                "bound, a nonlinear or hysteretic stiffness, backlash, a sensor fault); the standard errors count "
+                "only noise and are not trustworthy"
+            )
+    trustworthy = not at_bound and all(r is None or r <= COLOUR_LIMIT for r in colour.values())
+    identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings)
+    out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
+                         band)  # fmt: skip
+    out.advice = advise(out, data, robot)
+    return out
+
+
+def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: _Stages, offsets: dict[str, float],
+                      delays: dict[str, float], warnings: list[str]) -> FlexibleJointRobot:  # fmt: skip
+    """The identified robot: physically admissible values (projected, with a warning, where not)."""
+    n = robot.n
     groups = []
-    for g, Kg, Dg in zip(robot.groups, K_blocks, D_blocks, strict=True):
+    for g, Kg, Dg in zip(robot.groups, st.K, st.D, strict=True):
         if np.linalg.eigvalsh(Kg)[0] <= 0:
             warnings.append(f"the identified K of group {list(g.joints)} is not positive definite: projected")
             Kg = _nearest_pd(Kg, 1e-6 * float(np.max(np.abs(Kg))))
@@ -384,9 +666,11 @@ def identify(
             warnings.append(f"the identified D of group {list(g.joints)} is not positive definite: projected")
             Dg = _nearest_pd(Dg, 1e-6 * max(float(np.max(np.abs(Dg))), 1e-9))
         groups.append(JointGroup(g.joints, g.indices, g.coupling, Kg, Dg, g.coupling_kind))
+    M = st.M
     if np.linalg.eigvalsh(M)[0] <= 0:
         warnings.append("the identified M is not positive definite: projected")
         M = _nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
+    kt, inertia, fc, fv, mu = st.motor.T
     if np.any(inertia <= 0) or np.any(kt <= 0):
         raise ValidationError(
             "data", "motor data that give positive inertia and torque constant", f"J_m = {inertia}, k_t = {kt}"
@@ -395,11 +679,12 @@ def identify(
         np.clip(fc, 0, None), np.clip(fv, 0, None), np.clip(mu, 0, None), robot.friction.stick_velocity, n=n
     )
     motors = Motors.create(inertia, kt, robot.motors.torque_limit, friction)
-    identified = FlexibleJointRobot(
-        f"{robot.name}-identified", robot.joints, tuple(groups), motors, ConstantInertia(M, a_grav),
-        f"identified from {data.source}", robot.sensors,
+    bounded = {k: float(np.clip(v, -MAX_DELAY_S, MAX_DELAY_S)) for k, v in delays.items()}
+    chain = MeasurementChain.create(n, offsets, bounded)
+    return FlexibleJointRobot(
+        f"{robot.name}-identified", robot.joints, tuple(groups), motors, ConstantInertia(M, st.a),
+        f"identified from {data.source}", robot.sensors, measurement=chain,
     )  # fmt: skip
-    return Identification(params, identified, warnings, edge)
 
 
 #: identified parameter name prefix -> uncertainty parameter (:mod:`flexjoint.model.uncertainty`)

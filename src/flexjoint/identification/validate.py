@@ -9,11 +9,17 @@ torque ``tau``, motor position ``theta_m`` and velocity ``dtheta_m`` (difference
 the encoder), link position ``q``. The commanded current is the input and is shown,
 not fitted. The simulation is open-loop over the whole record, so slow drift of the
 positions (gravity and friction are not exactly known) shows as a lower position fit.
+The identified model simulates its measurement chain too (offsets and delays).
+
+The check: the *noise-corrected* fit (:func:`~flexjoint.identification.residuals.noise_corrected_fit`),
+which is 1 when the model explains everything but the sensor noise, must reach
+:data:`FIT_LIMITS` per signal (lower for the positions, where an open-loop run
+drifts); a channel below it gets a warning naming it.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,23 +29,41 @@ from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
 from .excitation import simulate_experiment
+from .residuals import excitation_band, noise_corrected_fit
 
-__all__ = ["Validation", "plot_validation", "validate"]
+__all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
+
+#: Least noise-corrected fit per signal before a warning.
+FIT_LIMITS: dict[str, float] = {"tau": 0.9, "theta_m": 0.8, "dtheta_m": 0.9, "q": 0.8}
+
+#: signal -> (column name of channel k, what it is)
+_COLUMN = {"tau": ("tau_{k}", "the torque"), "theta_m": ("theta_m_{k}", "the motor position"),
+           "dtheta_m": ("theta_m_{k}", "the motor velocity"), "q": ("q_{k}", "the link position")}  # fmt: skip
 
 
 @dataclass(eq=False)
 class Validation:
-    """Measured and simulated signals and the fit of each."""
+    """Measured and simulated signals, the fit of each and the noise-corrected fit, with warnings."""
 
     measured: Measurements
     simulated: Measurements
     fits: dict[str, list[float]]
+    #: signal -> per channel: the fit with the noise floor's share of the misfit taken out
+    model_fits: dict[str, list[float]] = field(default_factory=dict)
+    #: one per channel whose model fit is below :data:`FIT_LIMITS`, naming its column
+    warnings: list[str] = field(default_factory=list)
 
     def table(self) -> str:
-        """``signal channel fit`` rows."""
-        lines = [f"{'signal':<10} " + " ".join(f"{f'ch {k + 1}':>8}" for k in range(self.measured.n))]
+        """``signal channel fit`` rows, then the noise-corrected fits with their limits."""
+        head = f"{'signal':<10} " + " ".join(f"{f'ch {k + 1}':>8}" for k in range(self.measured.n))
+        lines = [head]
         for name, vals in self.fits.items():
             lines.append(f"{name:<10} " + " ".join(f"{100 * v:>7.1f}%" for v in vals))
+        if self.model_fits:
+            lines += ["without the noise (limit):"]
+            for name, vals in self.model_fits.items():
+                lines.append(f"{name:<10} " + " ".join(f"{100 * v:>7.1f}%" for v in vals)
+                             + f"  ({100 * FIT_LIMITS[name]:.0f} %)")  # fmt: skip
         return "\n".join(lines)
 
 
@@ -56,16 +80,32 @@ def _velocity(theta: FloatArray, t: FloatArray) -> FloatArray:
 
 
 def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4) -> Validation:
-    """Simulate ``robot`` (identified) under the measured current; compare with ``data``."""
+    """Simulate ``robot`` (identified, with its measurement chain) under the measured current; compare
+    with ``data``; warn per channel below :data:`FIT_LIMITS`."""
     sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
                               substeps=substeps)  # fmt: skip
-    fits = {
-        "tau": _fit(data.tau, sim.tau),
-        "theta_m": _fit(data.theta_m, sim.theta_m),
-        "dtheta_m": _fit(_velocity(data.theta_m, data.t), _velocity(sim.theta_m, sim.t)),
-        "q": _fit(data.q, sim.q),
+    pairs = {
+        "tau": (data.tau, sim.tau),
+        "theta_m": (data.theta_m, sim.theta_m),
+        "dtheta_m": (_velocity(data.theta_m, data.t), _velocity(sim.theta_m, sim.t)),
+        "q": (data.q, sim.q),
     }
-    return Validation(data, sim, fits)
+    rate = data.rate_hz
+    band = excitation_band(data.current, rate)
+    fits, model_fits, warnings = {}, {}, []
+    for name, (y, y_sim) in pairs.items():
+        fits[name] = _fit(y, y_sim)
+        model_fits[name] = [noise_corrected_fit(y[:, k], y_sim[:, k], rate, band) for k in range(y.shape[1])]
+        col, what = _COLUMN[name]
+        for k, f in enumerate(model_fits[name]):
+            if np.isfinite(f) and f < FIT_LIMITS[name]:
+                warnings.append(
+                    f"{col.format(k=k + 1)}: the identified model reproduces {100 * f:.0f} % of {what} in the "
+                    f"excitation band (validation fit without the noise, limit {100 * FIT_LIMITS[name]:.0f} %): "
+                    "the model misses something in this signal (a delay or an offset beyond the measurement model, "
+                    "unmodelled dynamics such as backlash or a varying inertia, a drifting sensor)"
+                )
+    return Validation(data, sim, fits, model_fits, warnings)
 
 
 def plot_validation(v: Validation, out_dir: str | Path, span_s: float = 2.0) -> list[Path]:

@@ -3,6 +3,7 @@
 from .coupling import DIFFERENTIAL_GEAR, Transmission, differential_gear
 from .friction import Friction
 from .io import available_models, load_model, model_from_dict, model_to_dict, save_model
+from .measurement import MeasurementChain
 from .mjcf import to_mjcf
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import ConstantInertia, RigidBody
@@ -17,6 +18,7 @@ __all__ = [
     "Friction",
     "GroupModes",
     "JointGroup",
+    "MeasurementChain",
     "Motors",
     "RigidBody",
     "Sensors",

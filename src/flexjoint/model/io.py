@@ -30,6 +30,9 @@ The keys (see ``docs/model.md``)::
       torque_noise: 0.02             # [N m]
       derivative: filtered           # or ideal
       derivative_cutoff_hz: 1000.0   # [Hz]
+    measurement:                     # optional: how a test-bed records (flexjoint.model.measurement)
+      offsets: {tau_1: 0.3}          # torque-sensor offsets [N m]
+      delays_s: {tau_1: 0.001}       # delays against the commanded current [s]
 
 Pydantic checks the structure (unknown or missing keys, types); the numerical
 checks (shapes, finiteness, symmetry, positive definiteness, invertibility, the
@@ -51,6 +54,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from .._checks import FloatArray, as_matrix, as_vector
 from ..errors import ModelFileError, ValidationError
 from .friction import Friction
+from .measurement import MeasurementChain
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, Motors, make_group
 from .sensors import Sensors
@@ -105,6 +109,11 @@ class _SensorsSpec(_Spec):
     derivative_cutoff_hz: Any = None
 
 
+class _MeasurementSpec(_Spec):
+    offsets: dict[str, Any] | None = None
+    delays_s: dict[str, Any] | None = None
+
+
 class _ModelSpec(_Spec):
     name: str
     description: str = ""
@@ -114,6 +123,7 @@ class _ModelSpec(_Spec):
     rigid_body: _ConstantRigidSpec | _UrdfRigidSpec = Field(discriminator="kind")
     sensors: _SensorsSpec | None = None
     home: Any = None
+    measurement: _MeasurementSpec | None = None
 
 
 def _loc(loc: tuple[int | str, ...]) -> str:
@@ -223,7 +233,10 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
         given = {k: v for k, v in spec.sensors.model_dump().items() if v is not None}
         sensors = replace(sensors, **given).check("sensors")
     home = None if spec.home is None else as_vector(spec.home, "home", n)
-    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description, sensors, home)
+    chain = MeasurementChain()
+    if spec.measurement is not None:
+        chain = MeasurementChain.create(len(joints), spec.measurement.offsets, spec.measurement.delays_s)
+    return FlexibleJointRobot(spec.name, joints, tuple(groups), motors, rigid, spec.description, sensors, home, chain)
 
 
 def _number(x: float) -> float:
@@ -287,6 +300,8 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
         out["sensors"] = robot.sensors.to_dict()
     if robot.home is not None:
         out["home"] = [float(v) for v in robot.home]
+    if not robot.measurement.is_ideal:
+        out["measurement"] = robot.measurement.to_dict()
     return out
 
 

@@ -38,6 +38,7 @@ from .._json import jsonable
 from ..errors import ValidationError
 from .coupling import DIFFERENTIAL_GEAR, Transmission
 from .friction import Friction
+from .measurement import MeasurementChain
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import RigidBody
 from .sensors import Sensors
@@ -207,6 +208,10 @@ class FlexibleJointRobot:
         The operating point [rad], shape ``(n,)``, within the joint limits: where scenarios
         start and where the design and the certificate look when no configuration is given
         (:attr:`operating_point`); default ``None`` (zeros).
+    measurement
+        How a test-bed records its signals: torque-sensor offsets and signal delays
+        (:class:`~flexjoint.model.measurement.MeasurementChain`), used by synthetic
+        experiments; default none.
 
     Attributes
     ----------
@@ -228,6 +233,7 @@ class FlexibleJointRobot:
     description: str = ""
     sensors: Sensors = field(default_factory=Sensors)
     home: FloatArray | None = None
+    measurement: MeasurementChain = field(default_factory=MeasurementChain)
     transmission: Transmission = field(init=False)
     K: FloatArray = field(init=False)
     D: FloatArray = field(init=False)
@@ -252,6 +258,9 @@ class FlexibleJointRobot:
         if not isinstance(self.sensors, Sensors):
             raise ValidationError("sensors", "a flexjoint.model.Sensors", type(self.sensors).__name__)
         self.sensors.check()
+        if not isinstance(self.measurement, MeasurementChain):
+            raise ValidationError("measurement", "a flexjoint.model.MeasurementChain", type(self.measurement).__name__)
+        MeasurementChain.create(n, self.measurement.offsets, self.measurement.delays_s)  # the columns exist
         if not isinstance(self.rigid_body, RigidBody):
             raise ValidationError(
                 "rigid_body",

@@ -1,0 +1,128 @@
+"""Experiment advice: which excitation would determine the parameters the data left poorly excited.
+
+A parameter's standard error falls about in proportion to the excitation's amplitude
+and to the square root of the record's length (the noise stays, the signal grows),
+so a relative error ``r`` needs ``r / (POOR_EXCITATION / 2)`` times more of both
+together: first the amplitude, up to the motors' torque limit, then the length.
+What the band must hold depends on the parameter:
+
+* stiffness ``K`` and damping ``D`` of a group show in the joint dynamics: the band must
+  reach past the group's highest free resonance (:meth:`~flexjoint.model.FlexibleJointRobot.modal_analysis`);
+* gravity ``a`` needs large, slow link motion: the band starts low (0.2 Hz at most);
+* the rest (link and motor inertia, torque constant, friction, offsets, delays)
+  need amplitude and length.
+
+The advice is the options of ``flexjoint excite`` (:func:`~flexjoint.identification.excitation.multisine`)
+that produce the excitation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..model.robot import FlexibleJointRobot
+from .data import Measurements
+
+if TYPE_CHECKING:
+    from .fit import Identification
+
+__all__ = ["MAX_ADVISED_DURATION_S", "ExperimentAdvice", "advise"]
+
+#: Longest record advised [s].
+MAX_ADVISED_DURATION_S = 600.0
+#: Share of the motors' current limit (torque limit through the torque constant) advised at most.
+LIMIT_SHARE = 0.8
+
+
+@dataclass
+class ExperimentAdvice:
+    """An excitation for ``flexjoint excite`` and why.
+
+    Attributes
+    ----------
+    reasons : list[str]
+        One line per poorly excited parameter: what it needs.
+    band_hz : tuple[float, float]
+        ``(f_low, f_high)`` [Hz].
+    peak_current : float
+        [A].
+    duration_s, rate_hz : float
+        [s], [Hz] (the rate of the data, which is enough for the model's resonances).
+    """
+
+    reasons: list[str] = field(default_factory=list)
+    band_hz: tuple[float, float] = (0.5, 40.0)
+    peak_current: float = 1.0
+    duration_s: float = 20.0
+    rate_hz: float = 2000.0
+
+    def command(self, model: str) -> str:
+        """The ``flexjoint excite`` command line for ``model``."""
+        lo, hi = self.band_hz
+        return (f"flexjoint excite {model} --band-hz {lo:.3g},{hi:.4g} --peak-current {self.peak_current:.3g} "
+                f"--duration {self.duration_s:.4g} --rate-hz {self.rate_hz:.6g}")  # fmt: skip
+
+    def to_dict(self, model: str) -> dict[str, Any]:
+        """JSON content, with the command line."""
+        return {"reasons": list(self.reasons), "band_hz": list(self.band_hz), "peak_current": self.peak_current,
+                "duration_s": self.duration_s, "rate_hz": self.rate_hz, "command": self.command(model)}  # fmt: skip
+
+
+def _group_of(robot: FlexibleJointRobot, name: str) -> int | None:
+    joint = name[name.index("[") + 1 :].split(",")[0].rstrip("]")
+    for gi, g in enumerate(robot.groups):
+        if joint in g.joints:
+            return gi
+    return None
+
+
+def advise(identification: Identification, data: Measurements, robot: FlexibleJointRobot) -> ExperimentAdvice | None:
+    """The excitation that would determine every poorly excited parameter, or None when none is.
+
+    ``robot`` is the model given to identification (its torque limits bound the
+    current); the resonances are those of the identified robot.
+    """
+    from .fit import POOR_EXCITATION
+
+    poor = [p for p in identification.parameters if not p.excited]
+    if not poor:
+        return None
+    rate = data.rate_hz
+    lo, hi = identification.band_hz
+    duration = float(data.t[-1] - data.t[0]) + 1.0 / rate
+    peak = float(np.max(np.abs(data.current)))
+    ident = identification.robot
+    kt = ident.motors.torque_constant
+    limit = robot.motors.torque_limit
+    most = float(np.min(limit / kt)) * LIMIT_SHARE if limit is not None and kt is not None else 2.0 * peak
+    modes = ident.modal_analysis()
+    new_lo, new_hi, new_peak, new_duration = lo, hi, peak, duration
+    reasons = []
+    for p in poor:
+        prefix = p.name.partition("[")[0]
+        rel = abs(p.std_error / p.value) if p.value != 0 else np.inf
+        gain = float(min(rel / (0.5 * POOR_EXCITATION), 1e3)) if np.isfinite(rel) else 1e3
+        if prefix in ("K", "D") and (gi := _group_of(ident, p.name)) is not None:
+            f_r = float(np.max(modes[gi].free_hz))
+            if hi < 1.25 * f_r:
+                new_hi = max(new_hi, min(1.25 * f_r, 0.45 * rate))
+                reasons.append(f"{p.name}: the excitation ends at {hi:.3g} Hz, below the group's resonance at "
+                               f"{f_r:.3g} Hz where the joint dynamics show: excite up to {new_hi:.3g} Hz")  # fmt: skip
+                continue
+        if prefix == "a" and lo > 0.2:
+            new_lo = 0.2
+            reasons.append(f"{p.name}: gravity needs large, slow link motion: start the band at 0.2 Hz "
+                           "(and raise the amplitude)")  # fmt: skip
+        amp = min(peak * gain, most)
+        rest = gain / max(amp / peak, 1.0)
+        need = min(duration * rest**2, MAX_ADVISED_DURATION_S)
+        new_peak, new_duration = max(new_peak, amp), max(new_duration, need)
+        what = f"{amp:.3g} A peak" + (f" for {need:.4g} s" if need > duration else "")
+        short = " (even so it may stay short of 10 %: the record is at its longest advised)" if (
+            duration * rest**2 > MAX_ADVISED_DURATION_S) else ""  # fmt: skip
+        reasons.append(f"{p.name}: standard error {100 * min(rel, 9.99):.0f} % of the value needs about "
+                       f"{gain:.2g} times the excitation: {what}{short}")  # fmt: skip
+    return ExperimentAdvice(reasons, (new_lo, new_hi), new_peak, float(np.ceil(new_duration)), rate)
