@@ -267,14 +267,23 @@ class _Advance:
         self.nfft = next_fast_len(N + 2 * pad, real=True)
         self.R = rfft(x - (self.x0 + self.slope * self.i), n=self.nfft, axis=0)
         self.w = 2j * np.pi * rfftfreq(self.nfft)[:, None]  # [rad per sample]
+        self.last: FloatArray | None = None
+        self.out = x
 
     def __call__(self, s: FloatArray) -> FloatArray:
+        """The columns read ``s`` samples later, shape ``(N, c)``; only the columns whose shift changed
+        since the last call are computed again (a finite-difference Jacobian moves one at a time)."""
         if not np.any(s):
             return self.x
         from scipy.fft import irfft
 
-        out = irfft(self.R * np.exp(self.w * s[None, :]), n=self.nfft, axis=0)[: self.N]
-        return np.asarray(out + self.x0 + self.slope * (self.i + s[None, :]))
+        if self.last is None:
+            self.last, self.out = np.zeros_like(s), self.x.copy()
+        for c in np.flatnonzero(s != self.last):
+            col = irfft(self.R[:, c] * np.exp(self.w[:, 0] * s[c]), n=self.nfft)[: self.N]
+            self.out[:, c] = col + self.x0[c] + self.slope[c] * (self.i[:, 0] + s[c])
+            self.last[c] = s[c]
+        return self.out.copy()
 
 
 @dataclass
@@ -444,10 +453,8 @@ class _Problem:
 
 
 def _cumtrapz(x: FloatArray, dt: float) -> FloatArray:
-    """``c[i] = int_0^{t_i} x``, shape ``(N,)``: the trapezoidal rule with its end correction
-    ``-dt^2 / 12 (x'(t_i) - x'(0))`` (Euler-Maclaurin), fourth order like the derivatives."""
-    dx = _derivative(x, dt, 1)
-    return np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]))]) * dt - dt**2 / 12.0 * (dx - dx[0])
+    """``c[i] = int_0^{t_i} x`` by the trapezoidal rule, shape ``(N,)``."""
+    return np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]))]) * dt
 
 
 def _lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
@@ -485,7 +492,9 @@ def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) ->
         def fun(x: FloatArray, scales: list[float] = scales) -> FloatArray:
             return np.concatenate([r / c for r, c in zip(blocks(x), scales, strict=True)])
 
-        res = least_squares(fun, s, bounds=(-bound, bound), x_scale=1.0, diff_step=1e-6, xtol=1e-5, ftol=1e-10)
+        # x_scale="jac": the common delay (problem 3 alone) is a far softer direction than the delays of the
+        # columns against each other (problems 1 and 2); unscaled, the trust region stalls along it
+        res = least_squares(fun, s, bounds=(-bound, bound), x_scale="jac", diff_step=1e-6, xtol=1e-5, ftol=1e-10)
         s = res.x
         new = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
         if max(abs(np.log(a / b)) for a, b in zip(new, scales, strict=True)) < 0.2:
