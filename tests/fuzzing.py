@@ -852,9 +852,18 @@ OPTION_SPECS: dict[str, dict[str, tuple[str, Any]]] = {
     "excite": {
         "--band-hz": (L, (2, 2, 0.5, 100.0)), "--peak-current": (F, (0.1, 10.0)), "--duration": (F, (2.0, 4.0)),
         "--rate-hz": (F, (200.0, 5000.0)), "--seed": (I, (0, 100)),
+        "--advice": (W, ("idn/identification.json", "x.csv", "nope.json", "g.json", "")),
     },
-    "simulate-experiment": {"--seed": (I, (0, 100))},
-    "identify": {"--irregular": (B, None), "--json": (B, None)},
+    "simulate-experiment": {
+        "--seed": (I, (0, 100)),
+        "--offset": (W, ("tau_1=0.3", "tau_2=-1e3", "tau_9=1", "q_1=0.1", "tau_1=nan", "tau_1", "=1", "tau_1=1e8")),
+        "--delay": (W, ("tau_1=0.001", "q_2=0.0005", "theta_m_1=-0.002", "tau_1=inf", "tau_3=0.1", "tau_1=2",
+                        "theta_m_1=x")),
+    },
+    "identify": {
+        "--irregular": (B, None), "--json": (B, None), "--max-delay-samples": (F, (-1.0, 30.0)),
+        "--no-delays": (B, None), "--no-offsets": (B, None), "--strict": (B, None),
+    },
     "robustness": {
         "--samples": (I, (1, 20)), "--seed": (I, (0, 100)), "--workers": (I, (1, 2)), "--batch-size": (I, (1, 10)),
         "--threads": (I, (1, 2)), "--scenario": (W, SCENARIOS), "--duration": (F, (0.02, 0.1)),

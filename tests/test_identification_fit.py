@@ -142,7 +142,8 @@ def test_every_parameter_is_reported(run: Run) -> None:
     assert run.idn.get("K[j4,j5]").unit == "N m/rad"
     assert run.idn.get("mu[2]").unit == "-"
     with pytest.raises(
-        ValidationError, match=r"^name: expected one of \['K\[j4,j4\]', .*'mu\[2\]', .*'delay\[q_2\]'\], got 'K\[j5,j4\]'$"
+        ValidationError,
+        match=r"^name: expected one of \['K\[j4,j4\]', .*'mu\[2\]', .*'delay\[q_2\]'\], got 'K\[j5,j4\]'$",
     ):
         run.idn.get("K[j5,j4]")
 

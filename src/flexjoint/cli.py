@@ -1177,19 +1177,15 @@ def identify_cmd(
     Example: flexjoint identify measurements.csv --model testbed-45 -o identified
     """
     from .identification.data import read_measurements
-    from .identification.fit import identify
+    from .identification.fit import check_max_delay, identify
     from .identification.validate import plot_validation, validate
     from .model.io import save_model
 
     check_output(output, "--output", "folder")
+    check_max_delay(max_delay, "--max-delay-samples")
     robot = load_model(model)
     meas = read_measurements(data, robot, irregular=irregular)
-    try:
-        idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
-    except ValidationError as exc:
-        if exc.name != "max_delay_samples":
-            raise
-        raise DesignError("--max-delay-samples", exc.expected, exc.got) from None
+    idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
     val = validate(idn.robot, meas)
     final = Path(output)
     with output_folder(output, "--output") as out:  # every file, or none

@@ -509,6 +509,13 @@ def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) ->
     return s, np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
 
+def check_max_delay(value: float, name: str = "max_delay_samples") -> float:
+    """The bound of the delays [samples]: above 0, at most 1000; returned as a float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (np.isfinite(value) and 0 < value <= 1000):
+        raise ValidationError(name, "a bound between 0 and 1000 samples", repr(value))
+    return float(value)
+
+
 def identify(
     data: Measurements,
     robot: FlexibleJointRobot,
@@ -552,8 +559,7 @@ def identify(
         raise ValidationError(
             "cutoff_hz", f"a cut-off between 0 and {0.45 * rate:.0f} Hz (0.45 x the sample rate)", repr(cutoff_hz)
         )
-    if isinstance(max_delay_samples, bool) or not (np.isfinite(max_delay_samples) and 0 < max_delay_samples <= 1000):
-        raise ValidationError("max_delay_samples", "a bound between 0 and 1000 samples", repr(max_delay_samples))
+    check_max_delay(max_delay_samples)
     pad = int(np.ceil(max_delay_samples)) + 8 if delays else 0
     edge = int(np.ceil(3.0 * rate / cutoff_hz)) + pad
     if data.t.shape[0] <= 4 * edge:
