@@ -195,8 +195,9 @@ def test_late_encoders_on_another_bench(bench3: FlexibleJointRobot) -> None:
 
 
 def test_a_delay_beyond_the_bound_is_warned_about_by_name(testbed: FlexibleJointRobot) -> None:
-    data = record(testbed, {}, {"q_1": 12.5e-3}, duration=10.0)  # 25 samples: beyond the bound of 10, and beyond what the
-    idn = identify(data, testbed)  # other columns' shifts could make up
+    # 25 samples: beyond the bound of 10, and beyond what the other columns' shifts could make up
+    data = record(testbed, {}, {"q_1": 12.5e-3}, duration=10.0)
+    idn = identify(data, testbed)
     named = [w for w in idn.warnings if "the delay reached its bound of 10 samples (5 ms)" in w]
     assert "q_1" in [w.split(":")[0] for w in named], idn.warnings
     assert all(abs(idn.delays_s[w.split(":")[0]]) == pytest.approx(5e-3, rel=0.03) for w in named)

@@ -18,18 +18,19 @@ that produce the excitation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from ..model.robot import FlexibleJointRobot
 from .data import Measurements
 
-if TYPE_CHECKING:
-    from .fit import Identification
+__all__ = ["MAX_ADVISED_DURATION_S", "POOR_EXCITATION", "ExperimentAdvice", "advise"]
 
-__all__ = ["MAX_ADVISED_DURATION_S", "ExperimentAdvice", "advise"]
+#: Relative standard error above which a parameter is reported as poorly excited.
+POOR_EXCITATION = 0.1
 
 #: Longest record advised [s].
 MAX_ADVISED_DURATION_S = 600.0
@@ -79,22 +80,36 @@ def _group_of(robot: FlexibleJointRobot, name: str) -> int | None:
     return None
 
 
-def advise(identification: Identification, data: Measurements, robot: FlexibleJointRobot) -> ExperimentAdvice | None:
+class _Estimate(Protocol):
+    """What advice reads of an identified parameter (:class:`~flexjoint.identification.fit.Parameter`)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def value(self) -> float: ...
+    @property
+    def std_error(self) -> float: ...
+    @property
+    def excited(self) -> bool: ...
+    @property
+    def resolution(self) -> float | None: ...
+
+
+def advise(parameters: Sequence[_Estimate], band_hz: tuple[float, float], identified: FlexibleJointRobot,
+           data: Measurements, robot: FlexibleJointRobot) -> ExperimentAdvice | None:  # fmt: skip
     """The excitation that would determine every poorly excited parameter, or None when none is.
 
-    ``robot`` is the model given to identification (its torque limits bound the
-    current); the resonances are those of the identified robot.
+    ``band_hz`` is the band of ``data`` [Hz]; ``robot`` the model given to identification
+    (its torque limits bound the current); the resonances are those of ``identified``.
     """
-    from .fit import POOR_EXCITATION
-
-    poor = [p for p in identification.parameters if not p.excited]
+    poor = [p for p in parameters if not p.excited]
     if not poor:
         return None
     rate = data.rate_hz
-    lo, hi = identification.band_hz
+    lo, hi = band_hz
     duration = float(data.t[-1] - data.t[0]) + 1.0 / rate
     peak = float(np.max(np.abs(data.current)))
-    ident = identification.robot
+    ident = identified
     kt = ident.motors.torque_constant
     limit = robot.motors.torque_limit
     most = float(np.min(limit / kt)) * LIMIT_SHARE if limit is not None and kt is not None else 2.0 * peak
@@ -104,7 +119,11 @@ def advise(identification: Identification, data: Measurements, robot: FlexibleJo
     for p in poor:
         prefix = p.name.partition("[")[0]
         rel = abs(p.std_error / p.value) if p.value != 0 else np.inf
-        gain = float(min(rel / (0.5 * POOR_EXCITATION), 1e3)) if np.isfinite(rel) else 1e3
+        if p.resolution is not None:  # an offset or a delay: judged against its resolution
+            ratio = p.std_error / (0.5 * p.resolution)
+        else:
+            ratio = rel / (0.5 * POOR_EXCITATION)
+        gain = float(min(ratio, 1e3)) if np.isfinite(ratio) else 1e3
         if prefix in ("K", "D") and (gi := _group_of(ident, p.name)) is not None:
             f_r = float(np.max(modes[gi].free_hz))
             if hi < 1.25 * f_r:
@@ -123,6 +142,7 @@ def advise(identification: Identification, data: Measurements, robot: FlexibleJo
         what = f"{amp:.3g} A peak" + (f" for {need:.4g} s" if need > duration else "")
         short = " (even so it may stay short of 10 %: the record is at its longest advised)" if (
             duration * rest**2 > MAX_ADVISED_DURATION_S) else ""  # fmt: skip
-        reasons.append(f"{p.name}: standard error {100 * min(rel, 9.99):.0f} % of the value needs about "
-                       f"{gain:.2g} times the excitation: {what}{short}")  # fmt: skip
+        share = f"{100 * min(rel, 9.99):.0f} % of the value" if p.resolution is None else f"{p.std_error:.3g}"
+        reasons.append(f"{p.name}: standard error {share} needs about {gain:.2g} times the excitation: "
+                       f"{what}{short}")  # fmt: skip
     return ExperimentAdvice(reasons, (new_lo, new_hi), new_peak, float(np.ceil(new_duration)), rate)

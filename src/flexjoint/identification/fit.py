@@ -56,14 +56,12 @@ from ..model.measurement import MAX_DELAY_S, MeasurementChain, delay_columns
 from ..model.rigid import ConstantInertia
 from ..model.robot import FlexibleJointRobot, JointGroup, Motors
 from ..model.uncertainty import Uncertainty
-from .advice import ExperimentAdvice, advise
+from .advice import POOR_EXCITATION, ExperimentAdvice, advise
 from .data import Measurements
 from .residuals import colour_ratio, excitation_band
 
-__all__ = ["Identification", "Parameter", "identify"]
+__all__ = ["POOR_EXCITATION", "Identification", "Parameter", "check_max_delay", "identify"]
 
-#: Relative standard error above which a parameter is reported as poorly excited.
-POOR_EXCITATION = 0.1
 #: Default bound of the delays [samples].
 MAX_DELAY_SAMPLES = 10.0
 #: Standard error [samples] above which a delay is reported as poorly determined.
@@ -664,7 +662,7 @@ def identify(
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings)
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
                          band)  # fmt: skip
-    out.advice = advise(out, data, robot)
+    out.advice = advise(params, band, identified, data, robot)
     return out
 
 
