@@ -156,6 +156,7 @@ def simulate_experiment(
     substeps: int = 4,
     seed: int = 0,
     measurement: MeasurementChain | None = None,
+    fine_steps: int = DELAY_FINE_STEPS,
 ) -> Measurements:
     """What the test-bed records under an open-loop commanded current (synthetic measurements).
 
@@ -167,7 +168,8 @@ def simulate_experiment(
     :attr:`~flexjoint.model.FlexibleJointRobot.measurement`; see
     :mod:`flexjoint.model.measurement`). A late column reads the state of its delay
     before the sample (the robot rests before ``t = 0``); with delays the simulation
-    runs :data:`DELAY_FINE_STEPS` times finer.
+    runs ``fine_steps`` times finer (default :data:`DELAY_FINE_STEPS`) and the late
+    columns are interpolated linearly between its steps.
     """
     n = robot.n
     if current.shape != (t.shape[0], n):
@@ -185,7 +187,9 @@ def simulate_experiment(
                                  seed=seed)  # fmt: skip
         theta_m, tau, q = res.theta_m_measured, res.tau_measured, res.q
     else:
-        f = DELAY_FINE_STEPS
+        if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or not 1 <= fine_steps <= 64:
+            raise ValidationError("fine_steps", "a whole number of steps per sample from 1 to 64", repr(fine_steps))
+        f = fine_steps
         fine = simulate_open_loop(robot, np.repeat(current * kt[None, :], f, axis=0), rate_hz=f * rate,
                                   sensors=Sensors.ideal(), substeps=max(1, -(-substeps // f)), seed=seed)  # fmt: skip
         t_rel = np.arange(t.shape[0]) / rate

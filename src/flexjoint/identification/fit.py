@@ -311,11 +311,27 @@ class _Problem:
         self.trim = slice(self.edge, -self.edge)
         self.cur = data.current[self.trim]
         self.fit_offsets = offsets
+        self._cache: dict[str, tuple[FloatArray, FloatArray]] = {}
         self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
-        self.windows = [self._windows(data, k, min_speed, motor_window_s, pad) for k in range(self.n)]
+        N = data.t.shape[0]
+        self.rows = np.arange(self.edge, N - self.edge)
+        self.search_rows = self.rows[:: self.search_step]
+        windows = [self._windows(data, k, min_speed, motor_window_s, pad) for k in range(self.n)]
+        #: per motor: window starts and ends (trimmed sample indices) and the sign of the velocity
+        self.window_ends = [(w[:, 0].astype(int), w[:, 1].astype(int), w[:, 2]) for w in windows]
+        self.c_cur = np.concatenate([np.zeros((1, self.n)), np.cumsum(self.cur, axis=0)]) * self.dt  # held per sample
 
-    def lp(self, x: FloatArray) -> FloatArray:
-        return np.asarray(filtfilt(self.b, self.a, x, axis=0))
+    def lp(self, x: FloatArray, key: str = "") -> FloatArray:
+        """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
+        while the input is the same (a finite-difference Jacobian moves one column at a time)."""
+        if key:
+            hit = self._cache.get(key)
+            if hit is not None and np.array_equal(hit[0], x):
+                return hit[1]
+        y = np.asarray(filtfilt(self.b, self.a, x, axis=0))
+        if key:
+            self._cache[key] = (x.copy(), y)
+        return y
 
     def _windows(self, data: Measurements, k: int, min_speed: float, window_s: float, pad: int) -> FloatArray:
         """Windows ``(a, b, sign)`` of one-directional slip of motor ``k`` (trimmed sample indices), kept
@@ -354,16 +370,13 @@ class _Problem:
         """
         robot, n, dt, T, trim = self.robot, self.n, self.dt, self.robot.T, self.trim
         solve = _lstsq if errors else _lstsq_only
-        q, tau, sin_q = self.lp(q_raw), self.lp(tau_raw), self.lp(np.sin(q_raw))
-        ddq = _derivative(q, dt, 2)
+        q, tau, sin_q = self.lp(q_raw, "q"), self.lp(tau_raw, "tau"), self.lp(np.sin(q_raw), "sin q")
         Delta_raw = theta_m @ T.T - q_raw
-        Delta = self.lp(Delta_raw)
-        dDelta = _derivative(Delta, dt, 1)
-        dth_m = _derivative(theta_m, dt, 1)
-        dDelta_raw = _derivative(Delta_raw, dt, 1)
-        rows = trim if errors else slice(self.edge, -self.edge, self.search_step)
-        q, tau, sin_q, ddq, Delta, dDelta = (x[rows] for x in (q, tau, sin_q, ddq, Delta, dDelta))
-        th_t, dth_m, tau_r, dDelta_r, Delta_r = (x[trim] for x in (theta_m, dth_m, tau_raw, dDelta_raw, Delta_raw))
+        Delta = self.lp(Delta_raw, "Delta")
+        rows = self.rows if errors else self.search_rows
+        ddq, dDelta = _derivative_at(q, dt, 2, rows), _derivative_at(Delta, dt, 1, rows)
+        q, tau, sin_q, Delta = (x[rows] for x in (q, tau, sin_q, Delta))
+        th_t, tau_r, Delta_r = (x[trim] for x in (theta_m, tau_raw, Delta_raw))
         residuals: list[FloatArray] = []
         errs: dict[str, FloatArray] = {}
 
@@ -424,18 +437,18 @@ class _Problem:
         #    J_m (v_b - v_a) = k_t int(i) - int(y) - f_c s (t_b - t_a) - f_v (theta_b - theta_a) - mu s int(|tau_m|)
         #    No acceleration and no filter: friction switches with the sign of the velocity, which no
         #    filter commutes with, and a stuck motor breaks any pointwise model of friction.
-        y_m = (tau_rc + dDelta_r @ D_full.T) @ T  # (T^T (tau + D dDelta))_k
-        tau_m = np.abs(tau_rc @ T)
+        #    int(y) = int(T^T tau) + T^T D (Delta_b - Delta_a): the damping term integrates exactly
+        tau_m = tau_rc @ T
+        c_tau, c_abs = _cumtrapz(tau_m, dt), _cumtrapz(np.abs(tau_m), dt)
+        DT = D_full.T @ T
         motor = np.zeros((n, 5))
         for k in range(n):
-            w = self.windows[k]
-            a0, b0, sgn = w[:, 0].astype(int), w[:, 1].astype(int), w[:, 2]
-            ci = np.concatenate([[0.0], np.cumsum(self.cur[:, k])]) * dt  # the current is held per sample
-            cy = _cumtrapz(y_m[:, k], dt)
-            ct = _cumtrapz(tau_m[:, k], dt)
+            a0, b0, sgn = self.window_ends[k]
+            v = _derivative_at(theta_m[:, k], dt, 1, np.concatenate([a0, b0]) + self.edge)
+            y_int = c_tau[b0, k] - c_tau[a0, k] + (Delta_r[b0] - Delta_r[a0]) @ DT[:, k]
             R = np.column_stack([
-                cy[b0] - cy[a0], ci[b0] - ci[a0], -(dth_m[b0, k] - dth_m[a0, k]), -sgn * (b0 - a0) * dt,
-                -(th_t[b0, k] - th_t[a0, k]), -sgn * (ct[b0] - ct[a0]),
+                y_int, self.c_cur[b0, k] - self.c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
+                -(th_t[b0, k] - th_t[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
             ])  # fmt: skip
             beta, se = solve(R[:, 1:], R[:, 0])
             residuals.append(R[:, 0] - R[:, 1:] @ beta)
@@ -451,8 +464,17 @@ class _Problem:
 
 
 def _cumtrapz(x: FloatArray, dt: float) -> FloatArray:
-    """``c[i] = int_0^{t_i} x`` by the trapezoidal rule, shape ``(N,)``."""
-    return np.concatenate([[0.0], np.cumsum(0.5 * (x[1:] + x[:-1]))]) * dt
+    """``c[i] = int_0^{t_i} x`` by the trapezoidal rule, along the first axis of ``x``."""
+    return np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(0.5 * (x[1:] + x[:-1]), axis=0)]) * dt
+
+
+def _derivative_at(x: FloatArray, dt: float, order: int, rows: FloatArray) -> FloatArray:
+    """:func:`_derivative` at the interior ``rows`` only (at least 2 samples from either end)."""
+    if order == 1:
+        return np.asarray((-x[rows + 2] + 8.0 * x[rows + 1] - 8.0 * x[rows - 1] + x[rows - 2]) / (12.0 * dt))
+    return np.asarray(
+        (-x[rows + 2] + 16.0 * x[rows + 1] - 30.0 * x[rows] + 16.0 * x[rows - 1] - x[rows - 2]) / (12.0 * dt**2)
+    )
 
 
 def _lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
@@ -492,7 +514,7 @@ def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) ->
 
         # x_scale="jac": the common delay (problem 3 alone) is a far softer direction than the delays of the
         # columns against each other (problems 1 and 2); unscaled, the trust region stalls along it
-        res = least_squares(fun, s, bounds=(-bound, bound), x_scale="jac", diff_step=1e-6, xtol=1e-5, ftol=1e-10)
+        res = least_squares(fun, s, bounds=(-bound, bound), x_scale="jac", diff_step=1e-6, xtol=1e-3, ftol=1e-8)
         s = res.x
         new = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
         if max(abs(np.log(a / b)) for a, b in zip(new, scales, strict=True)) < 0.2:

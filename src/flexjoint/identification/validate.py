@@ -33,6 +33,9 @@ from .residuals import excitation_band, noise_corrected_fit
 
 __all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
 
+#: Steps per sample of the validation run when the identified model has delays.
+VALIDATION_FINE_STEPS = 4
+
 #: Least noise-corrected fit per signal before a warning.
 FIT_LIMITS: dict[str, float] = {"tau": 0.9, "theta_m": 0.8, "dtheta_m": 0.9, "q": 0.8}
 
@@ -82,8 +85,10 @@ def _velocity(theta: FloatArray, t: FloatArray) -> FloatArray:
 def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4) -> Validation:
     """Simulate ``robot`` (identified, with its measurement chain) under the measured current; compare
     with ``data``; warn per channel below :data:`FIT_LIMITS`."""
+    # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
+    # band, far below the fit limits, at a quarter of the default cost
     sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
-                              substeps=substeps)  # fmt: skip
+                              substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
     pairs = {
         "tau": (data.tau, sim.tau),
         "theta_m": (data.theta_m, sim.theta_m),
