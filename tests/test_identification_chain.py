@@ -178,6 +178,11 @@ def test_without_the_delays_the_same_record_is_flagged(testbed: FlexibleJointRob
     assert [w.split(":")[0] for w in colour] == ["tau_1", "tau_2"], idn.warnings
     assert all(float(w.split(" has ")[1].split(" times")[0]) > COLOUR_LIMIT for w in colour)
     assert "the standard errors count only noise and are not trustworthy" in colour[0]
+    # what looks poorly excited is the mismatch's doing: no advice to excite more
+    poor = [w for w in idn.warnings if " is poorly excited by the data " in w]
+    assert poor and all(w.endswith("the residual checks failed: the model's mismatch, not the excitation, is the "
+                                   "likely cause") for w in poor), poor  # fmt: skip
+    assert idn.advice is None
     v = validate(idn.robot, data)
     assert any(w.startswith("tau_1: the identified model reproduces ") for w in v.warnings), v.warnings
 

@@ -62,6 +62,7 @@ from .residuals import colour_ratio, excitation_band
 
 __all__ = ["POOR_EXCITATION", "Identification", "Parameter", "check_max_delay", "identify"]
 
+_MORE_EXCITATION = "widen the excitation band or raise its amplitude"
 #: Default bound of the delays [samples].
 MAX_DELAY_SAMPLES = 10.0
 #: Standard error [samples] above which a delay is reported as poorly determined.
@@ -608,10 +609,7 @@ def identify(
             excited = bool(rel <= POOR_EXCITATION or (zero_ok and abs(v) <= 3.0 * se))
         if not excited:
             share = f"{100 * min(rel, 9.99):.0f} % of the value" if tol is None else f"{se:.3g} {unit}"
-            warnings.append(
-                f"{name} is poorly excited by the data (standard error {share}): "
-                "widen the excitation band or raise its amplitude"
-            )
+            warnings.append(f"{name} is poorly excited by the data (standard error {share}): {_MORE_EXCITATION}")
         params.append(Parameter(name, float(v), float(se), unit, excited, tol))
 
     for gi, g in enumerate(robot.groups):
@@ -681,10 +679,13 @@ def identify(
                 "only noise and are not trustworthy"
             )
     trustworthy = not at_bound and all(r is None or r <= COLOUR_LIMIT for r in colour.values())
+    if not trustworthy:  # a model that does not fit inflates the errors too: more excitation would not help
+        warnings[:] = [w.replace(_MORE_EXCITATION, "the residual checks failed: the model's mismatch, not the "
+                                 "excitation, is the likely cause") for w in warnings]  # fmt: skip
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings)
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
                          band)  # fmt: skip
-    out.advice = advise(params, band, identified, data, robot)
+    out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
 
 
