@@ -387,3 +387,22 @@ def test_a_bad_delay_bound_exits_2(tmp_path: Path, capsys: Capsys) -> None:
         assert code == 2, err
         expected = f"--max-delay-samples: expected a bound between 0 and 1000 samples, got {float(bad)!r}"
         assert err == f"flexjoint: error: {expected}\n"
+
+
+def test_an_identified_model_that_diverges_is_a_warning(testbed: FlexibleJointRobot, tmp_path: Path) -> None:
+    """Far beyond the measurement model the projected fit can be a robot the record's rate cannot simulate: the
+    validation says so instead of failing, and its figures show the measurement alone."""
+    from flexjoint.identification import plot_validation
+    from flexjoint.model import JointGroup
+
+    g = testbed.groups[0]
+    stiff = replace(testbed, groups=(JointGroup(g.joints, g.indices, g.coupling, 1e4 * g.stiffness, g.damping,
+                                                g.coupling_kind),))  # fmt: skip
+    data = record(testbed, {}, {}, duration=4.0)
+    v = validate(stiff, data)
+    assert v.simulated is None
+    assert len(v.warnings) == 1 and v.warnings[0].startswith("the identified model diverges at t = "), v.warnings
+    assert "when simulated on the measured current: it does not describe this test-bed" in v.warnings[0]
+    assert all(np.isnan(f) for fits in (*v.fits.values(), *v.model_fits.values()) for f in fits)
+    assert [p.name for p in plot_validation(v, tmp_path)] == ["current_torque.png", "position_velocity.png"]
+    assert "nan%" in v.table()

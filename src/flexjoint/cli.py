@@ -1143,7 +1143,10 @@ def _write_identification(
         ]
     )  # fmt: skip
     (out / "report.md").write_text(report, encoding="utf-8")
-    result = {**idn.to_dict(), "fit": val.fits, "model_fit": val.model_fits, "warnings": warnings,
+    def finite(fits: dict[str, list[float]]) -> dict[str, list[float | None]]:  # NaN: the model diverged
+        return {k: [v if np.isfinite(v) else None for v in vals] for k, vals in fits.items()}
+
+    result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits), "warnings": warnings,
               "trustworthy": trustworthy, "model_file": str(final / model_path.name),
               "report": str(final / "report.md")}  # fmt: skip
     if idn.advice is not None:

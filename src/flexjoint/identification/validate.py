@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from .._checks import FloatArray
+from ..errors import SimulationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
@@ -46,10 +47,13 @@ _COLUMN = {"tau": ("tau_{k}", "the torque"), "theta_m": ("theta_m_{k}", "the mot
 
 @dataclass(eq=False)
 class Validation:
-    """Measured and simulated signals, the fit of each and the noise-corrected fit, with warnings."""
+    """Measured and simulated signals, the fit of each and the noise-corrected fit, with warnings.
+
+    ``simulated`` is None (and every fit NaN) when the identified model diverged on the record.
+    """
 
     measured: Measurements
-    simulated: Measurements
+    simulated: Measurements | None
     fits: dict[str, list[float]]
     #: signal -> per channel: the fit with the noise floor's share of the misfit taken out
     model_fits: dict[str, list[float]] = field(default_factory=dict)
@@ -87,8 +91,15 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
     with ``data``; warn per channel below :data:`FIT_LIMITS`."""
     # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
     # band, far below the fit limits, at a quarter of the default cost
-    sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
-                              substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
+    try:
+        sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
+                                  substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
+    except SimulationError as exc:
+        nan = {name: [float("nan")] * data.n for name in _COLUMN}
+        when = "" if exc.time is None else f" at t = {exc.time:.4g} s"
+        return Validation(data, None, nan, dict(nan), [
+            f"the identified model diverges{when} when simulated on the measured current: it does not describe this "
+            "test-bed (a fault the measurement model does not cover; see the other warnings)"])  # fmt: skip
     pairs = {
         "tau": (data.tau, sim.tau),
         "theta_m": (data.theta_m, sim.theta_m),
@@ -126,15 +137,18 @@ def plot_validation(v: Validation, out_dir: str | Path, span_s: float = 2.0) -> 
     out = Path(out_dir)
     m, s = v.measured, v.simulated
     n = m.n
+    sim_tau = None if s is None else s.tau
+    sim_theta = None if s is None else s.theta_m
+    sim_vel = None if s is None else _velocity(s.theta_m, s.t)
     sel = m.t <= m.t[0] + span_s
     paths = []
     panels = (
-        ("current_torque.png", (("current [A]", m.current, None), ("tau [N m]", m.tau, s.tau))),
+        ("current_torque.png", (("current [A]", m.current, None), ("tau [N m]", m.tau, sim_tau))),
         (
             "position_velocity.png",
             (
-                ("theta_m [rad]", m.theta_m, s.theta_m),
-                ("dtheta_m [rad/s]", _velocity(m.theta_m, m.t), _velocity(s.theta_m, s.t)),
+                ("theta_m [rad]", m.theta_m, sim_theta),
+                ("dtheta_m [rad/s]", _velocity(m.theta_m, m.t), sim_vel),
             ),
         ),
     )
@@ -145,7 +159,7 @@ def plot_validation(v: Validation, out_dir: str | Path, span_s: float = 2.0) -> 
                 ax = axes[k, c]
                 ax.plot(m.t[sel], meas[sel, k], lw=0.8, label="measured")
                 if simu is not None:
-                    ax.plot(s.t[sel], simu[sel, k], lw=0.8, ls="--", label="simulated (identified model)")
+                    ax.plot(m.t[sel], simu[sel, k], lw=0.8, ls="--", label="simulated (identified model)")
                 ax.set_ylabel(f"{label} {k + 1}")
                 ax.grid(True, alpha=0.3)
         for ax in axes[-1]:
