@@ -176,7 +176,7 @@ def test_the_report_links_its_figures(pipeline: Pipeline) -> None:
     assert "| parameter | value | std. error | unit | excited |" in report
     assert re.search(r"^\| K\[j4,j5\] \| -8[0-9.]+ \| [0-9.e-]+ \| N m/rad \| yes \|$", report, re.M), report
     assert "## Validation (identified model simulated on the measured current)" in report
-    for fig in ("current_torque", "position_velocity"):
+    for fig in ("current_torque", "position_velocity", "residual_spectrum"):
         assert f"![{fig}]({fig}.png)" in report
         assert (d / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
 

@@ -1094,8 +1094,13 @@ def _write_identification(
     out: Path, final: Path, data: str, robot: Any, meas: Any, idn: Any, val: Any, save_model: Any, plot_validation: Any
 ) -> dict[str, Any]:
     """identify's files into ``out`` (a temporary folder that becomes ``final``); the JSON result."""
+    from .identification.fit import COLOUR_LIMIT
+    from .identification.residuals import plot_residuals
+
     model_path = save_model(idn.robot, out / f"{safe_name(robot.name)}-identified.yaml")
     figs = plot_validation(val, out)
+    if idn.elastic_residual is not None:
+        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
     rows = [
         f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
         for p in idn.parameters

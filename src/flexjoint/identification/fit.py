@@ -126,6 +126,11 @@ class Identification:
     band_hz: tuple[float, float] = (0.0, 0.0)
     #: What excitation would determine the poorly excited parameters (None when every one is).
     advice: ExperimentAdvice | None = None
+    #: ``tau - o - K Delta`` on the samples inside the edges [N m], shape ``(N - 2 edge, n)``: what the
+    #: whiteness check looks at (:func:`~flexjoint.identification.residuals.plot_residuals`).
+    elastic_residual: FloatArray | None = None
+    #: The sample rate of the data [Hz].
+    rate_hz: float = 0.0
 
     def get(self, name: str) -> Parameter:
         """A parameter by name."""
@@ -684,7 +689,7 @@ def identify(
                                  "excitation, is the likely cause") for w in warnings]  # fmt: skip
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings)
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
-                         band)  # fmt: skip
+                         band, elastic_residual=st.raw_elastic, rate_hz=rate)  # fmt: skip
     out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
 

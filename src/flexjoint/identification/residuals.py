@@ -19,11 +19,13 @@ The excitation band is read off the commanded current (:func:`excitation_band`).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from .._checks import FloatArray
 
-__all__ = ["colour_ratio", "excitation_band", "noise_corrected_fit"]
+__all__ = ["colour_ratio", "excitation_band", "noise_corrected_fit", "plot_residuals"]
 
 #: Share of the current's peak power density that still counts as excited.
 BAND_LEVEL = 0.01
@@ -99,3 +101,43 @@ def noise_corrected_fit(y: FloatArray, y_sim: FloatArray, rate_hz: float, band: 
         return 1.0 - float(np.sqrt(E + E_high) / np.sqrt(den))
     E_noise = float(np.sum(weight[low])) * floor / N
     return 1.0 - float(np.sqrt(max(E - E_noise, 0.0) / den))
+
+
+def plot_residuals(residual: FloatArray, rate_hz: float, band: tuple[float, float], out_dir: str | Path,
+                   limit: float, names: list[str] | None = None) -> Path:  # fmt: skip
+    """``residual_spectrum.png``: per column of ``residual`` (shape ``(N, n)``), its power spectral density
+    (Welch, [unit^2/Hz]) with the excitation ``band`` shaded, the noise floor measured above it and the
+    floor times ``limit``, where the check of :func:`colour_ratio` would fail."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    from scipy.signal import welch
+
+    n = residual.shape[1]
+    names = names or [f"tau_{j + 1}" for j in range(n)]
+    fig, axes = plt.subplots(n, 1, figsize=(9, 2.8 * n), sharex=True, squeeze=False)
+    seg = int(min(residual.shape[0], max(256, round(4.0 * rate_hz))))  # about 0.25 Hz resolution
+    for j in range(n):
+        ax = axes[j, 0]
+        f, P = welch(residual[:, j], fs=rate_hz, nperseg=seg)
+        ax.semilogy(f[1:], P[1:], lw=0.8, label="residual tau - offset - K Delta")
+        ax.axvspan(band[0], band[1], color="C2", alpha=0.12, label="excitation band")
+        above = (f > 1.5 * band[1]) & (f < 0.45 * rate_hz)
+        if above.any():
+            floor = float(np.median(P[above]))
+            ax.axhline(floor, color="k", lw=0.8, ls="--", label="noise floor (above the band)")
+            ax.axhline(limit * floor, color="C3", lw=0.8, ls=":", label=f"{limit:g} x floor (check limit)")
+        ratio = colour_ratio(residual[:, j], rate_hz, band)
+        title = f"{names[j]}: in-band / floor = {ratio:.3g}" if ratio is not None else f"{names[j]}: no floor"
+        ax.set_title(title, fontsize=9)
+        ax.set_xscale("log")
+        ax.set_ylabel("PSD [N^2 m^2/Hz]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("f [Hz]")
+    fig.tight_layout()
+    path = Path(out_dir) / "residual_spectrum.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
