@@ -6,7 +6,7 @@ are the signals after one zero-phase low-pass and their central-difference
 derivatives (the same linear filter for every signal, so that no signal lags
 another and every linear relation of the model survives the filtering):
 
-1. **Elasticity** per group, eq. 6: ``tau_i = K_i Delta_i`` with
+1. **Elasticity** per group, eq. 6: ``tau_i = K_i Delta_i + o_i`` with
    ``Delta = T theta_m - q``; ``K_i`` full and symmetric. Needs the joints of a group
    deflected independently (both motors excited).
 2. **Link side** (constant-inertia test-bed), eq. 5:
@@ -16,7 +16,8 @@ another and every linear relation of the model survives the filtering):
 3. **Motor side** per motor ``k``, eq. 4 with eq. 14 while slipping, integrated over
    short windows in which the motor slips in one direction (momentum form):
    ``J_m (v_b - v_a) = k_t int i - int y - (f_c s + mu s |tau_m|) (t_b - t_a) - f_v (theta_b - theta_a)``
-   with ``y = (T^T (tau + D dDelta))_k`` and ``s`` the sign of the velocity. It needs no
+   with ``y = (T^T (tau - o + D dDelta))_k`` (its damping part integrates exactly to
+   ``T^T D (Delta_b - Delta_a)``) and ``s`` the sign of the velocity. It needs no
    acceleration and no filter (friction switches with the velocity's sign, which no
    filter commutes with), and windows touching the stick band are left out. The
    torque sensor gives the scale, so the torque constant ``k_t`` is identifiable.
