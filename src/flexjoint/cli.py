@@ -1072,7 +1072,7 @@ def simulate_experiment_cmd(
     m = simulate_experiment(robot, t, cur, seed=seed, measurement=chain)
     m.write_csv(output)
     extra = "".join(f", {k} {v:+g} N m" for k, v in chain.offsets.items())
-    extra += "".join(f", {k} {1e3 * v:g} ms late" for k, v in chain.delays_s.items())
+    extra += "".join(f", {k} {1e3 * abs(v):g} ms {'late' if v > 0 else 'early'}" for k, v in chain.delays_s.items())
     typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}{extra}")
 
 
