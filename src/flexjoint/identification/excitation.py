@@ -167,7 +167,8 @@ def simulate_experiment(
     delays of ``measurement`` (default: the robot's own,
     :attr:`~flexjoint.model.FlexibleJointRobot.measurement`; see
     :mod:`flexjoint.model.measurement`). A late column reads the state of its delay
-    before the sample (the robot rests before ``t = 0``); with delays the simulation
+    before the sample (the robot rests before ``t = 0``; an early column holds its last
+    value past the end of the record); with delays the simulation
     runs ``fine_steps`` times finer (default :data:`DELAY_FINE_STEPS`) and the late
     columns are interpolated linearly between its steps.
     """
