@@ -142,7 +142,7 @@ def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
 
 
 #: Time steps per sample of the simulation behind a recording with delays: a late column is read
-#: between them (linear interpolation, relative error below 1e-5 in the band of the multisine).
+#: between them (linear interpolation: (2 pi f dt / 8)^2 / 8 relative, 3e-5 at 40 Hz and 2 kHz).
 DELAY_FINE_STEPS = 8
 
 
