@@ -179,12 +179,11 @@ def _derivative(x: FloatArray, dt: float, order: int) -> FloatArray:
     plain central differences would bias inertias by ``(omega dt)^2 / 3``.
     """
     out = np.empty_like(x)
+    out[2:-2] = _derivative_at(x, dt, order, np.arange(2, x.shape[0] - 2))
     if order == 1:
-        out[2:-2] = (-x[4:] + 8.0 * x[3:-1] - 8.0 * x[1:-3] + x[:-4]) / (12.0 * dt)
         out[:2] = (x[1:3] - x[:2]) / dt
         out[-2:] = (x[-2:] - x[-3:-1]) / dt
     else:
-        out[2:-2] = (-x[4:] + 16.0 * x[3:-1] - 30.0 * x[2:-2] + 16.0 * x[1:-3] - x[:-4]) / (12.0 * dt**2)
         out[:2] = out[2]
         out[-2:] = out[-3]
     return out
@@ -272,8 +271,7 @@ class _Advance:
         self.nfft = next_fast_len(N + 2 * pad, real=True)
         self.R = rfft(x - (self.x0 + self.slope * self.i), n=self.nfft, axis=0)
         self.w = 2j * np.pi * rfftfreq(self.nfft)[:, None]  # [rad per sample]
-        self.last: FloatArray | None = None
-        self.out = x
+        self.last, self.out = np.zeros(x.shape[1]), x.copy()  # the shifts of the columns in ``out``
 
     def __call__(self, s: FloatArray) -> FloatArray:
         """The columns read ``s`` samples later, shape ``(N, c)``; only the columns whose shift changed
@@ -282,8 +280,6 @@ class _Advance:
             return self.x
         from scipy.fft import irfft
 
-        if self.last is None:
-            self.last, self.out = np.zeros_like(s), self.x.copy()
         for c in np.flatnonzero(s != self.last):
             col = irfft(self.R[:, c] * np.exp(self.w[:, 0] * s[c]), n=self.nfft)[: self.N]
             self.out[:, c] = col + self.x0[c] + self.slope[c] * (self.i[:, 0] + s[c])
@@ -314,7 +310,7 @@ class _Problem:
         self.robot, self.n, self.rate = robot, robot.n, data.rate_hz
         self.dt = 1.0 / self.rate
         self.b, self.a = butter(4, cutoff_hz / (0.5 * self.rate))
-        self.edge = int(np.ceil(3.0 * self.rate / cutoff_hz)) + pad  # filter start-up, and the shifted ends
+        self.edge = _edge(self.rate, cutoff_hz, pad)  # filter start-up, and the shifted ends
         self.trim = slice(self.edge, -self.edge)
         self.cur = data.current[self.trim]
         self.fit_offsets = offsets
@@ -323,9 +319,8 @@ class _Problem:
         N = data.t.shape[0]
         self.rows = np.arange(self.edge, N - self.edge)
         self.search_rows = self.rows[:: self.search_step]
-        windows = [self._windows(data, k, min_speed, motor_window_s, pad) for k in range(self.n)]
         #: per motor: window starts and ends (trimmed sample indices) and the sign of the velocity
-        self.window_ends = [(w[:, 0].astype(int), w[:, 1].astype(int), w[:, 2]) for w in windows]
+        self.window_ends = [self._windows(data, k, min_speed, motor_window_s, pad) for k in range(self.n)]
         self.c_cur = np.concatenate([np.zeros((1, self.n)), np.cumsum(self.cur, axis=0)]) * self.dt  # held per sample
 
     def lp(self, x: FloatArray, key: str = "") -> FloatArray:
@@ -340,9 +335,11 @@ class _Problem:
             self._cache[key] = (x.copy(), y)
         return y
 
-    def _windows(self, data: Measurements, k: int, min_speed: float, window_s: float, pad: int) -> FloatArray:
-        """Windows ``(a, b, sign)`` of one-directional slip of motor ``k`` (trimmed sample indices), kept
-        where the motor slips ``pad`` samples before and after too, so that they hold for every delay."""
+    def _windows(self, data: Measurements, k: int, min_speed: float, window_s: float,
+                 pad: int) -> tuple[np.ndarray, np.ndarray, FloatArray]:  # fmt: skip
+        """Starts, ends (trimmed sample indices) and velocity signs of the windows of one-directional slip
+        of motor ``k``, kept where the motor slips ``pad`` samples before and after too, so that they hold
+        for every delay."""
         v = _derivative(data.theta_m[:, k], self.dt, 1)
         width = max(4, round(window_s * self.rate))
         N = v.shape[0]
@@ -355,19 +352,19 @@ class _Problem:
         ok[: self.edge] = False
         ok[max(N - self.edge - width, 0) :] = False
         starts = np.flatnonzero(ok)
-        out = []
+        chosen = []
         i = 0
         while i < starts.size:  # greedy, non-overlapping: the next window starts where this one ends
-            a0 = int(starts[i])
-            out.append((a0 - self.edge, a0 + width - self.edge, 1.0 if v[a0] > 0 else -1.0))
-            i = int(np.searchsorted(starts, a0 + width))
-        if len(out) < 20:
+            chosen.append(int(starts[i]))
+            i = int(np.searchsorted(starts, starts[i] + width))
+        if len(chosen) < 20:
             raise ValidationError(
                 f"{data.source}: theta_m_{k + 1}",
                 f"motor {k + 1} slipping faster than {min_speed} rad/s for at least 20 windows of {width} samples",
-                f"{len(out)} windows",
+                f"{len(chosen)} windows",
             )
-        return np.array(out)
+        a0 = np.array(chosen, dtype=int)
+        return a0 - self.edge, a0 + width - self.edge, np.where(v[a0] > 0, 1.0, -1.0)
 
     def solve(self, theta_m: FloatArray, tau_raw: FloatArray, q_raw: FloatArray, errors: bool) -> _Stages:
         """The three problems of the module doc on (delay-corrected) samples, shape ``(N, n)`` each.
@@ -470,6 +467,11 @@ class _Problem:
         return st
 
 
+def _edge(rate_hz: float, cutoff_hz: float, pad: int) -> int:
+    """Samples left out at each end: the low-pass's start-up (3 periods of the cut-off) and ``pad``."""
+    return int(np.ceil(3.0 * rate_hz / cutoff_hz)) + pad
+
+
 def _cumtrapz(x: FloatArray, dt: float) -> FloatArray:
     """``c[i] = int_0^{t_i} x`` by the trapezoidal rule, along the first axis of ``x``."""
     return np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(0.5 * (x[1:] + x[:-1]), axis=0)]) * dt
@@ -495,25 +497,30 @@ def _lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple
     return beta_s / scale, np.zeros(X.shape[1])
 
 
+def _corrected(shifters: list[_Advance], s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``theta_m``, ``tau``, ``q`` with each column read ``s`` samples later (the delays taken out);
+    ``s`` in the order of :func:`~flexjoint.model.measurement.delay_columns`."""
+    n = s.size // 3
+    return shifters[0](s[:n]), shifters[1](s[n : 2 * n]), shifters[2](s[2 * n :])
+
+
 def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) -> tuple[FloatArray, FloatArray]:
     """Delays [samples] in the order of :func:`~flexjoint.model.measurement.delay_columns` and their
     standard errors: the three problems' residuals, each block scaled by its RMS, least squares over
-    the delays (variable projection: the linear parameters solved for each trial), twice, the second
-    time with the scales of the first solution."""
+    the delays (variable projection: the linear parameters solved for each trial), solved again with
+    the scales of the solution until they settle (at most three times)."""
     from scipy.optimize import least_squares
 
-    n = problem.n
-
-    def corrected(s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        # each column read s samples later: the delay taken out
-        return shifters[0](s[:n]), shifters[1](s[n : 2 * n]), shifters[2](s[2 * n :])
-
     def blocks(s: FloatArray) -> list[FloatArray]:
-        return problem.solve(*corrected(s), errors=False).residuals
+        return problem.solve(*_corrected(shifters, s), errors=False).residuals
 
-    s = np.zeros(3 * n)
+    def rms(rs: list[FloatArray]) -> list[float]:
+        return [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in rs]
+
+    s = np.zeros(3 * problem.n)
     res: Any = None
-    scales = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
+    last = blocks(s)
+    scales = rms(last)
     for _ in range(3):  # the blocks weighted by their residual's RMS at the last solution
 
         def fun(x: FloatArray, scales: list[float] = scales) -> FloatArray:
@@ -523,7 +530,8 @@ def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) ->
         # columns against each other (problems 1 and 2); unscaled, the trust region stalls along it
         res = least_squares(fun, s, bounds=(-bound, bound), x_scale="jac", diff_step=1e-6, xtol=1e-3, ftol=1e-8)
         s = res.x
-        new = [max(float(np.sqrt(np.mean(r**2))), 1e-300) for r in blocks(s)]
+        last = blocks(s)
+        new = rms(last)
         if max(abs(np.log(a / b)) for a, b in zip(new, scales, strict=True)) < 0.2:
             break
         scales = new
@@ -531,7 +539,7 @@ def _search_delays(problem: _Problem, shifters: list[_Advance], bound: float) ->
     resid = res.fun
     dof = max(resid.size - s.size, 1)
     sigma2 = float(resid @ resid) / dof
-    tau = max(_correlation_time(r) for r in blocks(s))
+    tau = max(_correlation_time(r) for r in last)
     cov = tau * sigma2 * np.linalg.pinv(J.T @ J)
     return s, np.sqrt(np.clip(np.diag(cov), 0.0, None))
 
@@ -588,7 +596,7 @@ def identify(
         )
     check_max_delay(max_delay_samples)
     pad = int(np.ceil(max_delay_samples)) + 8 if delays else 0
-    edge = int(np.ceil(3.0 * rate / cutoff_hz)) + pad
+    edge = _edge(rate, cutoff_hz, pad)
     if data.t.shape[0] <= 4 * edge:
         raise ValidationError(
             "data", f"more than {4 * edge} samples for the {cutoff_hz:g} Hz filter", str(data.t.shape[0])
@@ -598,7 +606,7 @@ def identify(
     if delays:
         shifters = [_Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
         s, s_se = _search_delays(problem, shifters, float(max_delay_samples))
-        signals = (shifters[0](s[:n]), shifters[1](s[n : 2 * n]), shifters[2](s[2 * n :]))
+        signals = _corrected(shifters, s)
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)
