@@ -201,10 +201,8 @@ def simulate_experiment(
         theta_m = late(fine.theta_m, delays[:n])
         tau = late(fine.tau, delays[n : 2 * n])
         q = late(fine.q, delays[2 * n :])
-        if sens.encoder_resolution > 0:  # the sensors of the kernel, on the late signals
-            theta_m = np.round(theta_m / sens.encoder_resolution) * sens.encoder_resolution
-        if sens.torque_noise > 0:
-            tau = tau + np.random.default_rng(seed).normal(0.0, sens.torque_noise, tau.shape)
+        theta_m = sens.quantise(theta_m)  # the sensors of the kernel, on the late signals
+        tau = tau + sens.torque_noise_samples(tau.shape[0], n, seed)
     tau = tau + chain.offset_vector(n)[None, :]
     if link_encoder_resolution > 0:
         q = np.round(q / link_encoder_resolution) * link_encoder_resolution

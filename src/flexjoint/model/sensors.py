@@ -73,6 +73,18 @@ class Sensors:
             raise ValidationError(f"{where}.derivative_cutoff_hz", "a positive frequency [Hz]", repr(f))
         return self
 
+    def torque_noise_samples(self, N: int, n: int, seed: int) -> np.ndarray:
+        """The torque-sensor noise of a run [N m], shape ``(N, n)``: white, seeded (zeros without noise)."""
+        if self.torque_noise <= 0:
+            return np.zeros((N, n))
+        return np.random.default_rng(seed).normal(0.0, self.torque_noise, (N, n))
+
+    def quantise(self, theta_m: np.ndarray) -> np.ndarray:
+        """Motor positions [rad] as the encoder reads them (the simulation kernel does the same per sample)."""
+        if self.encoder_resolution <= 0:
+            return theta_m
+        return np.asarray(np.round(theta_m / self.encoder_resolution) * self.encoder_resolution)
+
     def filter_coefficient(self, dt: float) -> float:
         """``1 - exp(-2 pi f_c dt)`` of the first-order derivative filters at the control period ``dt`` [s]."""
         return float(1.0 - np.exp(-2.0 * np.pi * self.derivative_cutoff_hz * dt))

@@ -489,8 +489,7 @@ def _pack(
     # start at rest in the plant's equilibrium for q_start (eq. 39, 40 with the plant's K)
     theta0 = q_start + np.linalg.solve(robot.K, rb.gravity(q_start))
     x = np.concatenate([robot.transmission.T_inv @ theta0, np.zeros(n), q_start, np.zeros(n)])
-    rng = np.random.default_rng(seed)
-    noise = rng.normal(0.0, sensors.torque_noise, (N, n)) if sensors.torque_noise > 0 else np.zeros((N, n))
+    noise = sensors.torque_noise_samples(N, n, seed)
     fr = robot.friction
     limit = (
         robot.motors.torque_limit.copy()
