@@ -370,6 +370,16 @@ def test_absurd_model_numbers_are_named(capsys: Capsys, tmp_path: Path, old: str
         refused(capsys, command, rf"m\.yaml: {message}")
 
 
+def test_yaml_numbers_and_the_text_that_looks_like_them() -> None:
+    """YAML 1.2's floats are numbers; text of dots and underscores without a digit stays text (hypothesis found
+    ``name: ._`` read as a float that could not be converted)."""
+    from flexjoint._input import yaml_load
+
+    for text, value in (("1e-3", 1e-3), ("2E5", 2e5), ("-.5", -0.5), ("._5", "._5"), ("1_000.5", 1000.5),
+                        ("._", "._"), ("-._", "-._"), ("._e5", "._e5"), (".", ".")):  # fmt: skip
+        assert yaml_load(f"x: {text}", "s.yaml") == {"x": value}, text
+
+
 @pytest.mark.parametrize(
     ("body", "message"),
     [

@@ -65,9 +65,11 @@ def _bracket_depth(text: str) -> int:
     return deepest
 
 
-#: YAML 1.2's floats: PyYAML (YAML 1.1) reads ``1e-3`` and ``2E5``, without a dot, as text
+#: YAML 1.2's floats: PyYAML (YAML 1.1) reads ``1e-3`` and ``2E5``, without a dot, as text. A digit must
+#: follow a leading dot: ``._`` is text (PyYAML drops the underscores and could not read ``.`` as a number)
 _FLOAT_12 = re.compile(
-    r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
+    r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?$|^[-+]?\.(?:inf|Inf|INF)$"
+    r"|^\.(?:nan|NaN|NAN)$"
 )
 _LOADERS: dict[type[Any], type[Any]] = {}
 
