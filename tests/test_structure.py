@@ -5,9 +5,9 @@ inside a function counts as much as one at the top; imports under
 ``if TYPE_CHECKING:`` are for the type checker only and do not count.
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
-``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``), ``model``, ``design``,
+``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``, ``_progress``), ``model``, ``design``,
 ``stability``, ``runtime``, ``export``, ``simulation``, ``identification``, ``reports``, ``robustness``,
-``cli``, and the package's own ``__init__`` that exports the public API.
+``workflow`` (the decisions: which design a user gets), ``cli``, and the package's own ``__init__`` that exports the public API.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ LAYERS: dict[str, int] = {
     "_input": 0,
     "_output": 0,
     "_version": 0,
+    "_modes": 0,
+    "_progress": 0,
     "model": 1,
     "design": 2,
     "stability": 3,
@@ -38,8 +40,9 @@ LAYERS: dict[str, int] = {
     "identification": 7,
     "reports": 8,
     "robustness": 9,
-    "cli": 10,
-    "__init__": 11,
+    "workflow": 10,
+    "cli": 11,
+    "__init__": 12,
 }
 
 
