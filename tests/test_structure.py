@@ -5,9 +5,10 @@ inside a function counts as much as one at the top; imports under
 ``if TYPE_CHECKING:`` are for the type checker only and do not count.
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
-``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``, ``_progress``), ``model``, ``design``,
-``stability``, ``runtime``, ``export``, ``simulation``, ``identification``, ``reports``, ``robustness``,
-``workflow`` (the decisions: which design a user gets), ``cli``, and the package's own ``__init__`` that exports the public API.
+``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``,
+``_progress``), ``model``, ``design``, ``stability``, ``runtime``, ``export``, ``simulation``,
+``identification``, ``reports``, ``robustness``, ``workflow`` (the decisions: which design a
+user gets), ``cli``, and the package's own ``__init__`` that exports the public API.
 """
 
 from __future__ import annotations
