@@ -7,6 +7,7 @@ import json
 import re
 import subprocess
 from dataclasses import replace
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +77,40 @@ def test_the_compiled_c_agrees_with_the_python_controller(exported, case) -> Non
     assert check.set_reference_state <= 1e-12
     assert 0.2 < check.clipped < 0.8  # both regimes are exercised
     assert check.nonfinite
+
+
+
+def test_the_fixed_c_is_the_packaged_template_with_only_the_tables_generated(exported) -> None:
+    """The templates ship with the package (pyproject's package-data); every placeholder is filled and
+    every line of the templates without one is in the files, in order."""
+    _, d = exported[("testbed-45", "mimo")]
+    folder = files("flexjoint.export") / "templates"
+    clip = (folder / "fj_clip_limited.c").read_text(encoding="utf-8")
+    for name in ("fj_controller.h", "fj_controller.c"):
+        template = (folder / name).read_text(encoding="utf-8").replace("$clip\n", clip)
+        text = (d / name).read_text(encoding="utf-8")
+        assert "$" not in text
+        lines = iter(text.splitlines())
+        for line in template.splitlines():
+            if "$" not in line:
+                assert any(got == line for got in lines), f"{name}: {line!r} is not in the output, in order"
+    assert "$tables" in (folder / "fj_controller.c").read_text(encoding="utf-8")
+    package_data = re.search(r"\[tool\.setuptools\.package-data\]\nflexjoint = \[(.*)\]",
+                             (ROOT / "pyproject.toml").read_text())  # fmt: skip
+    assert package_data is not None
+    assert '"export/templates/*.c"' in package_data.group(1) and '"export/templates/*.h"' in package_data.group(1)
+
+
+@needs_cc
+def test_a_robot_without_torque_limits_gets_no_clip(tmp_path: Path) -> None:
+    robot = fj.load_model("testbed-45")
+    free = replace(robot, motors=replace(robot.motors, torque_limit=None))
+    export_c(free, fj.design_mimo(robot), tmp_path)
+    assert "#define FJ_TORQUE_LIMITED 0" in (tmp_path / "fj_controller.h").read_text()
+    source = (tmp_path / "fj_controller.c").read_text()
+    assert "(void)u_m;  /* the model has no torque limits */" in source and "fj_torque_limit" not in source
+    check = check_export(free, CompiledController(tmp_path), samples=2000, seed=1)
+    assert check.clipped == 0.0 and check.motor_command <= 1e-12 and check.nonfinite
 
 
 @needs_cc

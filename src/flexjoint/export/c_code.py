@@ -20,6 +20,11 @@ The law, per control period (link coordinates unless said)::
 with ``R = [[I, K^-1], [T^T A K_P, T^T A (K_P K^-1 + (K + K_T) K^-1)]]`` and ``A = J (lambda_J K)^-1``
 for the gains' controller model, as in :mod:`flexjoint.runtime.controller`.
 
+The fixed C is packaged text, ``templates/fj_controller.h`` and ``templates/fj_controller.c``
+(with the clip, ``fj_clip_limited.c`` or ``fj_clip_unlimited.c``), filled in with
+:class:`string.Template`: only what depends on the robot and the gains is generated (``$tables``,
+``$gravity_source``, the ``#define`` values and the comments that say what the code was made from).
+
 A third file, ``fj_controller.json``, records what the code was made from (the model's
 name and fingerprint, the gains, the rate and the observer bandwidth); the
 software-in-the-loop simulation (:mod:`.compiled`) reads it.
@@ -30,7 +35,9 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
+from importlib.resources import files
 from pathlib import Path
+from string import Template
 from typing import Any
 
 import numpy as np
@@ -49,6 +56,8 @@ __all__ = ["HEADER", "MANIFEST", "SOURCE", "ExportedController", "export_c", "ga
 HEADER = "fj_controller.h"
 SOURCE = "fj_controller.c"
 MANIFEST = "fj_controller.json"
+# the clip at the motors' torque limits, or none for a model without limits (FJ_TORQUE_LIMITED 0)
+_CLIP = {True: "fj_clip_limited.c", False: "fj_clip_unlimited.c"}
 
 
 @dataclass(frozen=True)
@@ -175,10 +184,9 @@ def export_c(
     out = check_output(directory, "directory", "folder")
     header = _header(n, _comment_safe(made), _comment_safe(joints), _comment_safe(motors), fp, gh, rate_hz,
                      observer_bandwidth_hz, limit is not None)  # fmt: skip
-    source = _source(
-        n, _comment_safe(made), _comment_safe(grav.origin), grav.source, ctrl.G, ctrl._R[n:], S, reference, limit,
-        np.asarray(robot.motors.inertia, dtype=float), joint_torque_model, L, dt,
-    )  # fmt: skip
+    tables = _tables(ctrl.G, ctrl._R[n:], S, reference, limit, np.asarray(robot.motors.inertia, dtype=float),
+                     joint_torque_model, L, dt)  # fmt: skip
+    source = _source(_comment_safe(made), _comment_safe(grav.origin), grav.source, tables, limit is not None)
     manifest: dict[str, Any] = {
         "flexjoint_version": __version__,
         "model": {"name": robot.name, "fingerprint": fp},
@@ -199,92 +207,26 @@ def export_c(
     return ExportedController(out, out / HEADER, out / SOURCE, out / MANIFEST, n, fp, gh)
 
 
+def _read(name: str) -> str:
+    """The packaged file ``templates/<name>`` (module doc), as UTF-8 text."""
+    return (files("flexjoint.export") / "templates" / name).read_text(encoding="utf-8")
+
+
 def _header(
     n: int, made: str, joints: str, motors: str, fp: str, gh: str, rate_hz: float, bw: float, limited: bool
 ) -> str:
-    return f"""/* fj_controller.h: the MIMO state-feedback controller of Le Tien, Albu-Schaeffer and
- * Hirzinger (ICRA 2007) for one robot, as C99.
- * {made}
- *
- * Units: SI. Link coordinates for q_d, theta_d, tau, dtau (joints {joints});
- * motor coordinates for theta_m, dtheta_m, u_m (motors {motors}).
- * Per period: read the sensors; fj_set_reference (or fj_set_reference_state) when the reference
- * moves; then fj_observer_command (friction observer) or fj_motor_command; send u_m.
- * Every function returns FJ_OK (0), or FJ_ERROR_NONFINITE when an input is not finite: then
- * the reference functions leave the controller unchanged and the command functions write zeros.
- */
-#ifndef FJ_CONTROLLER_H
-#define FJ_CONTROLLER_H
-
-#define FJ_N {n}
-#define FJ_OK 0
-#define FJ_ERROR_NONFINITE 1
-/* the control rate the friction observer integrates at [Hz], and its bandwidth [Hz] */
-#define FJ_RATE_HZ {_c(rate_hz)}
-#define FJ_OBSERVER_BANDWIDTH_HZ {_c(bw)}
-/* 1 when u_m is clipped at the motors' torque limits */
-#define FJ_TORQUE_LIMITED {1 if limited else 0}
-#define FJ_MODEL_FINGERPRINT "{fp}"
-#define FJ_GAINS_SHA256 "{gh}"
-
-typedef struct {{
-    double q_d[FJ_N];      /* desired link position [rad] */
-    double theta_d[FJ_N];  /* desired motor position in link coordinates, eq. 39 [rad] */
-    double u0[FJ_N];       /* command offset for q_d [N m], motor coordinates */
-    /* the reference in the error form u_m = u_ref + G (y - y_ref), motor coordinates:
-     * theta_m on the reference = theta_m_q + theta_m_g [rad], dtheta_m_ref [rad/s],
-     * tau_ref [N m], dtau_ref [N m/s] (link coordinates) and u_ref = G y_ref + u0 [N m] */
-    double theta_m_q[FJ_N];
-    double theta_m_g[FJ_N];
-    double dtheta_m_ref[FJ_N];
-    double tau_ref[FJ_N];
-    double dtau_ref[FJ_N];
-    double u_ref[FJ_N];
-}} fj_controller;
-
-/* The friction observer's memory: r follows minus the motor friction [N m], motor coordinates. */
-typedef struct {{
-    double p0[FJ_N];        /* J_m dtheta_m at the first call [N m s] */
-    double integral[FJ_N];  /* integral of (u_m - T^T (tau + D K^-1 dtau) + r) dt [N m s] */
-    double r[FJ_N];         /* the observer output of the last call [N m] */
-    int started;            /* 0 until the first call */
-}} fj_observer;
-
-void fj_init(fj_controller *c);  /* q_d = 0 */
-int fj_set_reference(fj_controller *c, const double q_d[FJ_N]);
-/* Tracking: the reference state of this period [rad], [rad], [rad/s], [rad/s^2], [N m], [N m/s]
- * (link coordinates), from the trajectory's inverse dynamics (flexjoint.runtime.feedforward). */
-int fj_set_reference_state(fj_controller *c, const double q_d[FJ_N], const double theta_d[FJ_N],
-                           const double dtheta_d[FJ_N], const double ddtheta_d[FJ_N],
-                           const double tau_d[FJ_N], const double dtau_d[FJ_N]);
-int fj_motor_command(const fj_controller *c, const double theta_m[FJ_N], const double dtheta_m[FJ_N],
-                     const double tau[FJ_N], const double dtau[FJ_N], double u_m[FJ_N]);
-void fj_observer_init(fj_observer *o);
-/* fj_motor_command with the friction compensation -r, clipped; advances the observer by one period. */
-int fj_observer_command(fj_observer *o, const fj_controller *c, const double theta_m[FJ_N],
-                        const double dtheta_m[FJ_N], const double tau[FJ_N], const double dtau[FJ_N],
-                        double u_m[FJ_N]);
-/* g(q) [N m] of the model (link coordinates), as used by fj_set_reference. */
-void fj_gravity_torque(const double q[FJ_N], double g[FJ_N]);
-
-#endif /* FJ_CONTROLLER_H */
-"""
+    return Template(_read(HEADER)).substitute(
+        made=made, joints=joints, motors=motors, n=n, rate_hz=_c(rate_hz), observer_bandwidth_hz=_c(bw),
+        torque_limited=1 if limited else 0, model_fingerprint=fp, gains_sha256=gh,
+    )  # fmt: skip
 
 
-def _source(
-    n: int, made: str, gravity_origin: str, gravity_source: str, G: FloatArray, R_u: FloatArray, S: FloatArray,
-    reference: dict[str, tuple[FloatArray, str]], limit: FloatArray | None, J_m: FloatArray, JTM: FloatArray,
-    L: float, dt: float,
+def _tables(
+    G: FloatArray, R_u: FloatArray, S: FloatArray, reference: dict[str, tuple[FloatArray, str]],
+    limit: FloatArray | None, J_m: FloatArray, JTM: FloatArray, L: float, dt: float,
 ) -> str:  # fmt: skip
-    clip = (
-        "static void fj_clip(double u_m[FJ_N])\n{\n    int i;\n    for (i = 0; i < FJ_N; ++i) {\n"
-        "        if (u_m[i] > fj_torque_limit[i]) {\n            u_m[i] = fj_torque_limit[i];\n"
-        "        } else if (u_m[i] < -fj_torque_limit[i]) {\n            u_m[i] = -fj_torque_limit[i];\n"
-        "        }\n    }\n}\n"
-        if limit is not None
-        else "static void fj_clip(double u_m[FJ_N])\n{\n    (void)u_m;  /* the model has no torque limits */\n}\n"
-    )
-    tables = "".join(
+    """The ``static const`` tables of the source, each with its unit, in the order the template reads them."""
+    return "".join(
         [
             "/* u_m = G [theta_m; dtheta_m; tau; dtau] + u0: eq. 33, 22 and 19 in one gain */\n",
             _table("fj_G", G, "N m/rad, N m s/rad, -, s"),
@@ -301,243 +243,10 @@ def _source(
             f"static const double fj_period = {_c(dt)};  /* [s] */\n",
         ]
     )
-    return f"""/* fj_controller.c: see fj_controller.h.
- * {made}
- */
-#include <math.h>
-#include "fj_controller.h"
 
-{tables}
-/* {gravity_origin} */
-{gravity_source}
-static int fj_finite(const double *x, int count)
-{{
-    int i;
-    for (i = 0; i < count; ++i) {{
-        if (!isfinite(x[i])) {{
-            return 0;
-        }}
-    }}
-    return 1;
-}}
 
-{clip}
-static void fj_zero(double u_m[FJ_N])
-{{
-    int i;
-    for (i = 0; i < FJ_N; ++i) {{
-        u_m[i] = 0.0;
-    }}
-}}
-
-/* s = A x, summed from the first column (the order flexjoint's Python controller uses) */
-static void fj_product(int rows, int cols, const double *A, const double *x, double *s)
-{{
-    int i, j;
-    for (i = 0; i < rows; ++i) {{
-        double acc = 0.0;
-        for (j = 0; j < cols; ++j) {{
-            acc += A[i * cols + j] * x[j];
-        }}
-        s[i] = acc;
-    }}
-}}
-
-/* u_m = u_ref + G (y - y_ref): G y + u0 in its well-conditioned error form */
-static void fj_law(const fj_controller *c, const double theta_m[FJ_N], const double dtheta_m[FJ_N],
-                   const double tau[FJ_N], const double dtau[FJ_N], double u_m[FJ_N])
-{{
-    double e[4 * FJ_N];
-    int i, j;
-    for (j = 0; j < FJ_N; ++j) {{
-        e[j] = (theta_m[j] - c->theta_m_q[j]) - c->theta_m_g[j];
-        e[FJ_N + j] = dtheta_m[j] - c->dtheta_m_ref[j];
-        e[2 * FJ_N + j] = tau[j] - c->tau_ref[j];
-        e[3 * FJ_N + j] = dtau[j] - c->dtau_ref[j];
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        double s = 0.0;
-        for (j = 0; j < 4 * FJ_N; ++j) {{
-            s += fj_G[i][j] * e[j];
-        }}
-        u_m[i] = s + c->u_ref[i];
-    }}
-}}
-
-static int fj_inputs_finite(const double theta_m[FJ_N], const double dtheta_m[FJ_N], const double tau[FJ_N],
-                            const double dtau[FJ_N])
-{{
-    return fj_finite(theta_m, FJ_N) && fj_finite(dtheta_m, FJ_N) && fj_finite(tau, FJ_N) && fj_finite(dtau, FJ_N);
-}}
-
-void fj_gravity_torque(const double q[FJ_N], double g[FJ_N])
-{{
-    fj_gravity(q, g);
-}}
-
-void fj_init(fj_controller *c)
-{{
-    double zero[FJ_N];
-    int i;
-    for (i = 0; i < FJ_N; ++i) {{
-        zero[i] = 0.0;
-    }}
-    (void)fj_set_reference(c, zero);
-}}
-
-int fj_set_reference(fj_controller *c, const double q_d[FJ_N])
-{{
-    double x[2 * FJ_N];  /* [q_d; g(q_d)] */
-    double u0[FJ_N], corr[FJ_N], th_q[FJ_N], th_g[FJ_N], u_ref[FJ_N];
-    int i;
-    if (!fj_finite(q_d, FJ_N)) {{
-        return FJ_ERROR_NONFINITE;
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        x[i] = q_d[i];
-    }}
-    fj_gravity(q_d, x + FJ_N);
-    if (!fj_finite(x + FJ_N, FJ_N)) {{
-        return FJ_ERROR_NONFINITE;
-    }}
-    fj_product(FJ_N, 2 * FJ_N, &fj_R_u[0][0], x, u0);
-    fj_product(FJ_N, FJ_N, &fj_K_inv[0][0], x + FJ_N, corr);
-    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], x, th_q);
-    fj_product(FJ_N, FJ_N, &fj_T_inv_K_inv[0][0], x + FJ_N, th_g);
-    for (i = 0; i < FJ_N; ++i) {{  /* u_ref = T^T g(q_d) */
-        int j;
-        double s = 0.0;
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_T[j][i] * x[FJ_N + j];
-        }}
-        u_ref[i] = s;
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        c->q_d[i] = x[i];
-        c->theta_d[i] = x[i] + corr[i];  /* eq. 39 */
-        c->u0[i] = u0[i];
-        c->theta_m_q[i] = th_q[i];
-        c->theta_m_g[i] = th_g[i];
-        c->dtheta_m_ref[i] = 0.0;
-        c->tau_ref[i] = x[FJ_N + i];
-        c->dtau_ref[i] = 0.0;
-        c->u_ref[i] = u_ref[i];
-    }}
-    return FJ_OK;
-}}
-
-int fj_set_reference_state(fj_controller *c, const double q_d[FJ_N], const double theta_d[FJ_N],
-                           const double dtheta_d[FJ_N], const double ddtheta_d[FJ_N],
-                           const double tau_d[FJ_N], const double dtau_d[FJ_N])
-{{
-    const double *parts[5];
-    double u0[FJ_N], th_q[FJ_N], dth[FJ_N], jdd[FJ_N], ddt[FJ_N], w[FJ_N], u_ref[FJ_N];
-    int i, j, b;
-    parts[0] = theta_d;
-    parts[1] = dtheta_d;
-    parts[2] = ddtheta_d;
-    parts[3] = tau_d;
-    parts[4] = dtau_d;
-    if (!fj_finite(q_d, FJ_N)) {{
-        return FJ_ERROR_NONFINITE;
-    }}
-    for (b = 0; b < 5; ++b) {{
-        if (!fj_finite(parts[b], FJ_N)) {{
-            return FJ_ERROR_NONFINITE;
-        }}
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        double s = 0.0;
-        for (b = 0; b < 5; ++b) {{
-            for (j = 0; j < FJ_N; ++j) {{
-                s += fj_S[i][b * FJ_N + j] * parts[b][j];
-            }}
-        }}
-        u0[i] = s;
-    }}
-    /* on the reference state (eq. 22, 23): u = J theta_d'' + tau_d + D K^-1 dtau_d, u_m = T^T u */
-    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], theta_d, th_q);
-    fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], dtheta_d, dth);
-    fj_product(FJ_N, FJ_N, &fj_J[0][0], ddtheta_d, jdd);
-    fj_product(FJ_N, FJ_N, &fj_D_K_inv[0][0], dtau_d, ddt);
-    for (i = 0; i < FJ_N; ++i) {{
-        w[i] = (jdd[i] + tau_d[i]) + ddt[i];
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        double s = 0.0;
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_T[j][i] * w[j];
-        }}
-        u_ref[i] = s;
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        c->q_d[i] = q_d[i];
-        c->theta_d[i] = theta_d[i];
-        c->u0[i] = u0[i];
-        c->theta_m_q[i] = th_q[i];
-        c->theta_m_g[i] = 0.0;
-        c->dtheta_m_ref[i] = dth[i];
-        c->tau_ref[i] = tau_d[i];
-        c->dtau_ref[i] = dtau_d[i];
-        c->u_ref[i] = u_ref[i];
-    }}
-    return FJ_OK;
-}}
-
-int fj_motor_command(const fj_controller *c, const double theta_m[FJ_N], const double dtheta_m[FJ_N],
-                     const double tau[FJ_N], const double dtau[FJ_N], double u_m[FJ_N])
-{{
-    if (!fj_inputs_finite(theta_m, dtheta_m, tau, dtau)) {{
-        fj_zero(u_m);
-        return FJ_ERROR_NONFINITE;
-    }}
-    fj_law(c, theta_m, dtheta_m, tau, dtau, u_m);
-    fj_clip(u_m);
-    return FJ_OK;
-}}
-
-void fj_observer_init(fj_observer *o)
-{{
-    int i;
-    for (i = 0; i < FJ_N; ++i) {{
-        o->p0[i] = 0.0;
-        o->integral[i] = 0.0;
-        o->r[i] = 0.0;
-    }}
-    o->started = 0;
-}}
-
-int fj_observer_command(fj_observer *o, const fj_controller *c, const double theta_m[FJ_N],
-                        const double dtheta_m[FJ_N], const double tau[FJ_N], const double dtau[FJ_N],
-                        double u_m[FJ_N])
-{{
-    int i, j;
-    if (!fj_inputs_finite(theta_m, dtheta_m, tau, dtau)) {{
-        fj_zero(u_m);
-        return FJ_ERROR_NONFINITE;
-    }}
-    fj_law(c, theta_m, dtheta_m, tau, dtau, u_m);
-    if (!o->started) {{
-        for (i = 0; i < FJ_N; ++i) {{
-            o->p0[i] = fj_motor_inertia[i] * dtheta_m[i];
-        }}
-        o->started = 1;
-    }}
-    for (i = 0; i < FJ_N; ++i) {{
-        o->r[i] = fj_observer_gain * (fj_motor_inertia[i] * dtheta_m[i] - o->p0[i] - o->integral[i]);
-        u_m[i] -= o->r[i];
-    }}
-    fj_clip(u_m);
-    for (i = 0; i < FJ_N; ++i) {{
-        double s = 0.0;
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_joint_torque_model[i][j] * tau[j];
-        }}
-        for (j = 0; j < FJ_N; ++j) {{
-            s += fj_joint_torque_model[i][FJ_N + j] * dtau[j];
-        }}
-        o->integral[i] += (u_m[i] - s + o->r[i]) * fj_period;
-    }}
-    return FJ_OK;
-}}
-"""
+def _source(made: str, gravity_origin: str, gravity_source: str, tables: str, limited: bool) -> str:
+    return Template(_read(SOURCE)).substitute(
+        made=made, tables=tables, gravity_origin=gravity_origin, gravity_source=gravity_source,
+        clip=_read(_CLIP[limited]),
+    )
