@@ -9,6 +9,8 @@ closed loop stepped in MuJoCo follows flexjoint's simulator.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -185,6 +187,32 @@ def test_options_are_written(arm: FlexibleJointRobot) -> None:
     assert p.m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     np.testing.assert_array_equal(p.m.opt.gravity, arm.rigid_body.model.gravity.linear)  # type: ignore[attr-defined]
     assert p.m.nq == p.m.nv == 2 * arm.n and p.m.ntendon == sum(2 * g.size for g in arm.groups)
+
+
+
+def test_the_document_is_an_indented_tree_with_the_names_as_given(arm: FlexibleJointRobot) -> None:
+    """Built with xml.etree: attribute values escaped by the serialiser (a model name with quotes,
+    an ampersand and brackets reads back as given), indented by two spaces, the two comments kept."""
+    name = 'arm "7" & <tool>'
+    text = to_mjcf(replace(arm, name=name))
+    root = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
+    assert root.tag == "mujoco" and root.get("model") == name
+    assert [c.tag for c in root] == ["compiler", "option", "worldbody", ET.Comment, "tendon"]
+    world = root.find("worldbody")
+    assert world is not None
+    assert [b.get("name") for b in world.iter("body") if b.get("name", "").startswith("rotor_")] == [
+        f"rotor_{j}" for j in arm.joints
+    ]
+    comments = [c.text for c in root.iter(ET.Comment)]
+    assert comments == [
+        " motors: rotor inertia J_m as armature, motor coordinates ",
+        " elastic joints: Delta = T theta_m - q, one tendon per eigenvector of K_i and of D_i ",
+    ]
+    lines = text.splitlines()
+    assert lines[1] == '  <compiler angle="radian" autolimits="false" inertiafromgeom="false" />'
+    assert text.endswith("</mujoco>\n") and all((len(x) - len(x.lstrip(" "))) % 2 == 0 for x in lines)
+    m = mujoco.MjModel.from_xml_string(text)
+    assert m.nq == m.nv == 2 * arm.n and m.ntendon == sum(2 * g.size for g in arm.groups)
 
 
 def test_quaternion_is_the_rotation() -> None:

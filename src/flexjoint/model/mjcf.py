@@ -38,7 +38,9 @@ link side in link coordinates) in MuJoCo's terms::
   loop that needs it adds ``-mu |tau_m| sign(dtheta_m)`` through ``qfrc_applied``.
 
 The motor torques ``u_m`` are not actuators: write them to ``qfrc_applied`` at the
-motor dofs. This module writes text and does not import MuJoCo; load the result
+motor dofs. The document is built as an :mod:`xml.etree.ElementTree` tree (attributes in the
+order written, indented by two spaces, two comments that say what the motors and tendons are).
+This module writes text and does not import MuJoCo; load the result
 with ``mujoco.MjModel.from_xml_string``.
 """
 
@@ -46,7 +48,7 @@ from __future__ import annotations
 
 import math
 from typing import Any
-from xml.sax.saxutils import quoteattr
+from xml.etree import ElementTree as ET
 
 import numpy as np
 
@@ -97,7 +99,7 @@ def _quaternion(R: FloatArray) -> FloatArray:
     return quat if quat[0] >= 0.0 else -quat
 
 
-def _inertia(I_c: FloatArray) -> str:
+def _inertia(I_c: FloatArray) -> dict[str, str]:
     """MJCF attributes of a rotational inertia about the centre of mass [kg m^2].
 
     A diagonal one as ``diaginertia``; otherwise its principal moments and axes
@@ -106,11 +108,11 @@ def _inertia(I_c: FloatArray) -> str:
     """
     I_c = 0.5 * (I_c + I_c.T)
     if not np.any(I_c - np.diag(np.diag(I_c))):
-        return f' diaginertia="{_vec(np.diag(I_c))}"'
+        return {"diaginertia": _vec(np.diag(I_c))}
     moments, R = np.linalg.eigh(I_c)
     if np.linalg.det(R) < 0.0:
         R[:, 2] = -R[:, 2]  # a proper rotation: the principal axes as a right-handed frame
-    return f' quat="{_vec(_quaternion(R))}" diaginertia="{_vec(moments)}"'
+    return {"quat": _vec(_quaternion(R)), "diaginertia": _vec(moments)}
 
 
 def _joint_kind(joint: Any, name: str) -> tuple[str, FloatArray]:
@@ -177,6 +179,24 @@ def to_mjcf(
     if integrator not in INTEGRATORS:
         raise ValidationError("integrator", f"one of {list(INTEGRATORS)}", repr(integrator))
     model = rb.model
+    root = ET.Element("mujoco", model=robot.name)
+    ET.SubElement(root, "compiler", angle="radian", autolimits="false", inertiafromgeom="false")
+    option = ET.SubElement(
+        root, "option", timestep=_num(timestep), integrator=integrator, gravity=_vec(model.gravity.linear)
+    )
+    ET.SubElement(option, "flag", contact="disable")
+    world = ET.SubElement(root, "worldbody")
+    _links(world, model)
+    world.append(ET.Comment(" motors: rotor inertia J_m as armature, motor coordinates "))
+    _motors(world, robot, timestep, friction)
+    root.append(ET.Comment(" elastic joints: Delta = T theta_m - q, one tendon per eigenvector of K_i and of D_i "))
+    _tendons(ET.SubElement(root, "tendon"), robot)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _links(world: ET.Element, model: Any) -> None:
+    """The Pinocchio model's kinematic tree as nested bodies under ``world`` (module doc)."""
     names = [model.names[i] for i in range(model.njoints)]
     children: dict[int, list[int]] = {}
     for i in range(1, model.njoints):
@@ -188,60 +208,47 @@ def to_mjcf(
     lower, upper = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
     armature = np.asarray(model.armature)
 
-    lines: list[str] = [
-        f"<mujoco model={quoteattr(robot.name)}>",
-        '  <compiler angle="radian" autolimits="false" inertiafromgeom="false"/>',
-        f'  <option timestep="{_num(timestep)}" integrator="{integrator}" gravity="{_vec(model.gravity.linear)}">',
-        '    <flag contact="disable"/>',
-        "  </option>",
-        "  <worldbody>",
-    ]
-
-    def body(i: int, depth: int) -> None:
-        pad = "  " * depth
+    def body(parent: ET.Element, i: int) -> None:
         placement = model.jointPlacements[i]
         inertia = model.inertias[i]
-        I_c = np.asarray(inertia.inertia)
         kind, axis = _joint_kind(model.joints[i], names[i])
         iq = model.joints[i].idx_q
         lo, hi = float(lower[iq]), float(upper[iq])
-        span = f' range="{_vec([lo, hi])}"' if math.isfinite(lo) and math.isfinite(hi) and lo < hi else ""
-        bname = body_names.get(i, f"{names[i]}_body")
-        lines.append(
-            f'{pad}<body name={quoteattr(bname)} pos="{_vec(placement.translation)}" '
-            f'quat="{_vec(_quaternion(np.asarray(placement.rotation)))}">'
-        )
-        lines.append(f'{pad}  <inertial pos="{_vec(inertia.lever)}" mass="{_num(inertia.mass)}"{_inertia(I_c)}/>')
-        lines.append(
-            f'{pad}  <joint name={quoteattr(names[i])} type="{kind}" axis="{_vec(axis)}" limited="false"{span} '
-            f'armature="{_num(armature[model.joints[i].idx_v])}" '
-            'damping="0" frictionloss="0"/>'
-        )
+        span = {"range": _vec([lo, hi])} if math.isfinite(lo) and math.isfinite(hi) and lo < hi else {}
+        element = ET.SubElement(parent, "body", {
+            "name": body_names.get(i, f"{names[i]}_body"), "pos": _vec(placement.translation),
+            "quat": _vec(_quaternion(np.asarray(placement.rotation))),
+        })  # fmt: skip
+        ET.SubElement(element, "inertial", {
+            "pos": _vec(inertia.lever), "mass": _num(inertia.mass), **_inertia(np.asarray(inertia.inertia)),
+        })  # fmt: skip
+        ET.SubElement(element, "joint", {
+            "name": names[i], "type": kind, "axis": _vec(axis), "limited": "false", **span,
+            "armature": _num(armature[model.joints[i].idx_v]), "damping": "0", "frictionloss": "0",
+        })  # fmt: skip
         for c in children.get(i, []):
-            body(c, depth + 1)
-        lines.append(f"{pad}</body>")
+            body(element, c)
 
     for c in children.get(0, []):
-        body(c, 2)
+        body(world, c)
 
+
+def _motors(world: ET.Element, robot: FlexibleJointRobot, timestep: float, friction: bool) -> None:
+    """One body per motor under ``world``, its rotor inertia ``J_m`` as the hinge's armature (module doc)."""
     fr = robot.friction
-    lines.append("    <!-- motors: rotor inertia J_m as armature, motor coordinates -->")
     for k, joint in enumerate(robot.joints):
         f_v, f_c = (fr.viscous[k], fr.coulomb[k]) if friction else (0.0, 0.0)
-        lines.append(f'    <body name={quoteattr(f"rotor_{joint}")} pos="0 0 0">')
-        lines.append(
-            f'      <inertial pos="0 0 0" mass="{_num(_ROTOR_MASS)}" diaginertia="{_vec([_ROTOR_INERTIA] * 3)}"/>'
-        )
-        lines.append(
-            f'      <joint name={quoteattr(f"motor_{joint}")} type="hinge" axis="0 0 1" limited="false" '
-            f'armature="{_num(robot.motors.inertia[k])}" damping="{_num(f_v)}" frictionloss="{_num(f_c)}" '
-            f'solreffriction="{_num(2.0 * timestep)} 1"/>'
-        )
-        lines.append("    </body>")
-    lines.append("  </worldbody>")
+        rotor = ET.SubElement(world, "body", name=f"rotor_{joint}", pos="0 0 0")
+        ET.SubElement(rotor, "inertial", pos="0 0 0", mass=_num(_ROTOR_MASS), diaginertia=_vec([_ROTOR_INERTIA] * 3))
+        ET.SubElement(rotor, "joint", {
+            "name": f"motor_{joint}", "type": "hinge", "axis": "0 0 1", "limited": "false",
+            "armature": _num(robot.motors.inertia[k]), "damping": _num(f_v), "frictionloss": _num(f_c),
+            "solreffriction": f"{_num(2.0 * timestep)} 1",
+        })  # fmt: skip
 
-    lines.append("  <!-- elastic joints: Delta = T theta_m - q, one tendon per eigenvector of K_i and of D_i -->")
-    lines.append("  <tendon>")
+
+def _tendons(tendon: ET.Element, robot: FlexibleJointRobot) -> None:
+    """The elastic joints as fixed tendons on ``Delta = T theta_m - q`` under ``tendon`` (module doc)."""
     for gi, g in enumerate(robot.groups):
         motors = [f"motor_{robot.joints[i]}" for i in g.indices]
         links = [robot.joints[i] for i in g.indices]
@@ -251,15 +258,11 @@ def to_mjcf(
                 v = V[:, j]
                 c_m = v @ g.coupling  # v^T T_i on the motors
                 value = _num(max(float(w[j]), 0.0))
-                attrs = f'stiffness="{value}" springlength="0"' if kind == "stiffness" else f'damping="{value}"'
-                lines.append(f'    <fixed name="{kind}_g{gi + 1}_{j + 1}" {attrs}>')
+                attrs = {"stiffness": value, "springlength": "0"} if kind == "stiffness" else {"damping": value}
+                fixed = ET.SubElement(tendon, "fixed", {"name": f"{kind}_g{gi + 1}_{j + 1}", **attrs})
                 for jn, c in zip(motors, c_m, strict=True):
                     if c != 0.0:
-                        lines.append(f'      <joint joint={quoteattr(jn)} coef="{_num(c)}"/>')
+                        ET.SubElement(fixed, "joint", joint=jn, coef=_num(c))
                 for jn, c in zip(links, v, strict=True):
                     if c != 0.0:
-                        lines.append(f'      <joint joint={quoteattr(jn)} coef="{_num(-c)}"/>')
-                lines.append("    </fixed>")
-    lines.append("  </tendon>")
-    lines.append("</mujoco>")
-    return "\n".join(lines) + "\n"
+                        ET.SubElement(fixed, "joint", joint=jn, coef=_num(-c))
