@@ -9,13 +9,16 @@ loop reads the slots the packer wrote (one period against the model equations).
 
 from __future__ import annotations
 
+import inspect
+import re
 from typing import Any
 
 import numpy as np
 import pytest
 
 import flexjoint as fj
-from flexjoint.simulation import kernel
+from flexjoint.simulation import kernel, layout
+from scripts import ROOT
 
 
 def random_inputs(n: int, N: int, seed: int) -> dict[str, Any]:
@@ -110,3 +113,26 @@ def test_the_compiled_loop_reads_the_packed_slots() -> None:
     np.testing.assert_array_equal(np.concatenate([rec[s][0] for s in ("theta_m", "dtheta_m", "q", "dq")]), x0)
     np.testing.assert_allclose(rec["tau_measured"][0], tau, rtol=1e-14)
     np.testing.assert_allclose(rec["dtau_estimated"][0], dtau, rtol=1e-14)
+
+
+def test_the_kernel_exports_the_layout_it_was_written_for(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The layout lives in its own module; the kernel exports its names and records its fingerprint (numba's
+    cache is keyed to kernel.py alone, so a changed slot must come with a change of kernel.py)."""
+    for name in layout.__all__:
+        assert getattr(kernel, name) is getattr(layout, name), name
+    assert set(layout.__all__) | {"LAYOUT_FINGERPRINT", "fast_entry", "run", "run_loop"} == set(kernel.__all__)
+    assert kernel.LAYOUT_FINGERPRINT == layout.fingerprint()
+    for slot in ("BLK_GAIN", "CF_DT", "REC_Q", "_W_STUCK", "_S_R"):
+        with monkeypatch.context() as m:
+            m.setattr(layout, slot, getattr(layout, slot) + 1)
+            assert layout.fingerprint() != kernel.LAYOUT_FINGERPRINT, slot
+
+
+def test_the_architecture_doc_counts_run_loops_arguments() -> None:
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    said = re.search(r"`run_loop` takes (\d+)\s+arguments", text)
+    assert said is not None
+    assert int(said.group(1)) == len(inspect.signature(kernel.run_loop.py_func).parameters) == 17
+    for name in ("CF", "IN", "REC"):  # the shapes the table gives
+        end = {"CF": kernel.CF_END, "IN": kernel.IN_END, "REC": kernel.REC_END}[name]
+        assert re.search(rf"\| `{name}` \| `\({end}[,)]", text), name
