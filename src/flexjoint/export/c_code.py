@@ -155,12 +155,11 @@ def export_c(
             "robot.rigid_body", "a rigid body with a C gravity generator (a constant-inertia or a URDF model, or "
             "one that implements RigidBody.gravity_c_code)", f"a {type(robot.rigid_body).__name__}",
         )  # fmt: skip
-    K_c, D_c, _ = gains.controller_model(robot.K, robot.D, robot.J)
+    K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
     Ki = np.linalg.inv(K_c)
     eye = np.eye(n)
     TtA = ctrl._TtA
     S = TtA @ np.hstack([gains.K_P, gains.K_D, gains.lambda_J * K_c, gains.K_T @ Ki + eye, (gains.K_S + D_c) @ Ki])
-    _, _, J_c = gains.controller_model(robot.K, robot.D, robot.J)
     reference = {
         "fj_K_inv": (Ki, "rad/(N m): K^-1 of eq. 39"),
         "fj_T_inv": (robot.transmission.T_inv, "-: link to motor coordinates"),
