@@ -5,9 +5,10 @@ inside a function counts as much as one at the top; imports under
 ``if TYPE_CHECKING:`` are for the type checker only and do not count.
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
-``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``, ``_progress``), ``model``, ``design``,
-``stability``, ``runtime``, ``export``, ``simulation``, ``identification``, ``reports``, ``robustness``,
-``workflow`` (the decisions: which design a user gets), ``cli``, and the package's own ``__init__`` that exports the public API.
+``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``, ``_progress``,
+``_ccode``), ``model``, ``design``, ``stability``, ``runtime``, ``export``, ``simulation``,
+``identification``, ``reports``, ``robustness``, ``workflow`` (the decisions: which design a user
+gets), ``cli``, and the package's own ``__init__`` that exports the public API.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ LAYERS: dict[str, int] = {
     "_version": 0,
     "_modes": 0,
     "_progress": 0,
+    "_ccode": 0,
     "model": 1,
     "design": 2,
     "stability": 3,
@@ -198,3 +200,79 @@ def test_no_concrete_rigid_body_checks_outside_the_model(path: Path) -> None:
     text = path.read_text(encoding="utf-8")
     assert not _CONCRETE.search(text), f"{path.name}: isinstance on a concrete rigid-body class"
     assert not _PROBE.search(text), f"{path.name}: getattr/hasattr probing of a rigid body"
+
+
+# ----------------------------------------------------------- a rigid body's concrete classes stay in the model
+#: The concrete rigid-body classes (and what generates code from one) ...
+CONCRETE_CLASSES = {"ConstantInertia", "PinocchioModel", "CompiledRigidBody", "URDFSpec"}
+#: ... and the modules that hold them: outside ``flexjoint.model`` a rigid body is a ``RigidBody``.
+CONCRETE_MODULES = {f"flexjoint.model.{m}" for m in ("pinocchio_model", "rigid_body_code", "gravity_code", "symbolic")}
+
+
+def _import_target(node: ast.ImportFrom, path: Path) -> str:
+    """The absolute module of ``from ... import ...`` in ``path``."""
+    if not node.level:
+        return node.module or ""
+    name = module_name(path)
+    base = (name if path.name == "__init__.py" else name.rpartition(".")[0]).split(".")
+    return ".".join(base[: len(base) - (node.level - 1)] + ([node.module] if node.module else []))
+
+
+def concrete_references(path: Path) -> list[str]:
+    """Where ``path`` reaches a concrete rigid-body class: an import of one (at run time, inside a function
+    or under ``TYPE_CHECKING``), an import of a module that holds one, an attribute of that name
+    (``fj.ConstantInertia``); in line order."""
+    found: list[tuple[int, str]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, f"import {a.name}") for a in node.names
+                      if any(a.name == m or a.name.startswith(m + ".") for m in CONCRETE_MODULES)]  # fmt: skip
+        elif isinstance(node, ast.ImportFrom):
+            target = _import_target(node, path)
+            found += [(node.lineno, f"from {target} import {a.name}") for a in node.names
+                      if target in CONCRETE_MODULES or f"{target}.{a.name}" in CONCRETE_MODULES
+                      or a.name in CONCRETE_CLASSES]  # fmt: skip
+        elif isinstance(node, ast.Attribute) and node.attr in CONCRETE_CLASSES:
+            found.append((node.lineno, f".{node.attr}"))
+    return [f"line {line}: {what}" for line, what in sorted(found)]
+
+
+#: The package's ``__init__`` re-exports the public classes (``fj.ConstantInertia``, ``fj.PinocchioModel``).
+REACHING_ALLOWED = {PACKAGE / "__init__.py"}
+
+
+@pytest.mark.parametrize("path", OUTSIDE_MODEL, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_outside_the_model_reaches_into_a_concrete_rigid_body(path: Path) -> None:
+    """Outside ``flexjoint.model`` no module imports ``ConstantInertia``, ``PinocchioModel`` or the code
+    generators, not even for the type checker: they build and use a rigid body through ``RigidBody``."""
+    found = [] if path in REACHING_ALLOWED else concrete_references(path)
+    assert not found, f"{path.relative_to(PACKAGE)} reaches into a concrete rigid body: " + "; ".join(found)
+
+
+def test_the_checker_sees_every_way_into_a_concrete_rigid_body(tmp_path: Path) -> None:
+    """The check itself: imports under TYPE_CHECKING and inside functions count, modules and attributes too;
+    the interface does not."""
+    src = tmp_path / "flexjoint" / "reports"
+    src.mkdir(parents=True)
+    f = src / "thing.py"
+    f.write_text(
+        "from typing import TYPE_CHECKING\n"
+        "import flexjoint as fj\n"
+        "from ..model.rigid import RigidBody\n"
+        "if TYPE_CHECKING:\n    from ..model.pinocchio_model import PinocchioModel\n"
+        "def f():\n    from ..model import rigid_body_code\n    import flexjoint.model.gravity_code\n"
+        "    from flexjoint.model.rigid import ConstantInertia\n"
+        "    return fj.ConstantInertia\n"
+    )
+    global PACKAGE
+    saved, PACKAGE = PACKAGE, tmp_path / "flexjoint"
+    try:
+        assert concrete_references(f) == [
+            "line 5: from flexjoint.model.pinocchio_model import PinocchioModel",
+            "line 7: from flexjoint.model import rigid_body_code",
+            "line 8: import flexjoint.model.gravity_code",
+            "line 9: from flexjoint.model.rigid import ConstantInertia",
+            "line 10: .ConstantInertia",
+        ]
+    finally:
+        PACKAGE = saved

@@ -35,12 +35,12 @@ from typing import Any
 
 import numpy as np
 
+from .._ccode import c_double
 from .._checks import FloatArray
 from .._output import check_output, json_text, output_folder
 from .._version import __version__
 from ..design.gains import Gains
 from ..errors import ValidationError
-from ..model.gravity_code import c_double
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
 

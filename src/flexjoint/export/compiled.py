@@ -9,26 +9,25 @@ hands the simulation loop a function pointer that runs one control period of the
 controller (reference, observer, command), so that the software-in-the-loop simulation
 calls the compiled C from the compiled loop, not from Python.
 
-The compiler is ``$CC`` or ``cc``; without one, :class:`CompilerError` says so.
+The compiler is ``$CC`` or ``cc``; without one, :class:`CompilerError` says so. The build is the
+one of the rigid body's compiled terms (:func:`flexjoint._ccode.load_library`): kept in
+``$FLEXJOINT_CACHE`` (default ``~/.cache/flexjoint``) under a hash of the folder's C files, the
+adapter and the flags, so a folder is compiled once.
 """
 
 from __future__ import annotations
 
 import ctypes
-import os
-import shutil
-import subprocess
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._ccode import compiler, load_library
 from .._checks import FloatArray
 from .._input import read_json
 from ..design.gains import Gains
 from ..errors import CompilerError, ModelFileError, ValidationError
-from ..model.rigid_body_code import compiler
 from .c_code import HEADER, MANIFEST, SOURCE
 
 __all__ = ["CFLAGS", "SIL_SOURCE", "CompiledController", "CompilerError", "compiler"]
@@ -157,9 +156,7 @@ class CompiledController:
         except (ValueError, KeyError, TypeError, OverflowError) as exc:
             raise ModelFileError(str(d / MANIFEST), "", f"not a readable export manifest ({exc})") from None
         self.directory = d
-        self._build = Path(tempfile.mkdtemp(prefix="flexjoint-c-"))
-        self.library = self._compile()
-        lib = ctypes.CDLL(str(self.library))
+        self.library, lib = self._compile()
         self._lib = lib
         p = ctypes.c_void_p
         for fname, args, res in (
@@ -190,25 +187,15 @@ class CompiledController:
         self.init()
         self.observer_init()
 
-    def _compile(self) -> Path:
-        cc = compiler()
-        if cc is None:
-            raise CompilerError(
-                f"no C compiler: {os.environ.get('CC', 'cc')!r} is not on the path (set CC or install one)"
-            )
-        (self._build / "fj_sil.c").write_text(SIL_SOURCE, encoding="utf-8")
-        lib = self._build / "libfj_controller.so"
-        d = self.directory.resolve()  # absolute: a folder named "-" is no compiler option
-        cmd = [cc, *CFLAGS, "-fPIC", "-shared", f"-I{d}", str(d / SOURCE),
-               str(self._build / "fj_sil.c"), "-o", str(lib), "-lm"]  # fmt: skip
-        done = subprocess.run(cmd, capture_output=True, encoding="utf-8", errors="replace", check=False)
-        if done.returncode != 0:
-            first = "\n".join((done.stderr or done.stdout).strip().splitlines()[:8])
-            raise CompilerError(f"{self.directory / SOURCE} does not compile with {' '.join(CFLAGS)}:\n{first}")
-        return lib
-
-    def __del__(self) -> None:
-        shutil.rmtree(getattr(self, "_build", ""), ignore_errors=True)
+    def _compile(self) -> tuple[Path, ctypes.CDLL]:
+        """The folder's ``fj_controller.c`` (with its header) and :data:`SIL_SOURCE`, compiled with
+        :data:`CFLAGS` (or taken from the cache) and loaded."""
+        sources = {name: (self.directory / name).read_bytes().decode("utf-8", "surrogateescape")
+                   for name in (SOURCE, HEADER)}  # fmt: skip
+        return load_library(
+            "controller", {**sources, "fj_sil.c": SIL_SOURCE}, flags=CFLAGS,
+            failure=f"{self.directory / SOURCE} does not compile with {' '.join(CFLAGS)}",
+        )  # fmt: skip
 
     def designed_for(self, robot: Any) -> str | None:
         """``None`` when the code was made for ``robot`` (same fingerprint), else a sentence saying for which."""

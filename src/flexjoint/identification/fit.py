@@ -54,7 +54,7 @@ from .._checks import FloatArray
 from ..errors import ValidationError
 from ..model.friction import Friction
 from ..model.measurement import MAX_DELAY_S, MeasurementChain, delay_columns
-from ..model.rigid import ConstantInertia
+from ..model.rigid import RigidBody
 from ..model.robot import FlexibleJointRobot, JointGroup, Motors
 from ..model.uncertainty import Uncertainty
 from .advice import POOR_EXCITATION, ExperimentAdvice, advise
@@ -732,7 +732,7 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: _Stages
     bounded = {k: float(np.clip(v, -MAX_DELAY_S, MAX_DELAY_S)) for k, v in delays.items()}
     chain = MeasurementChain.create(n, offsets, bounded)
     return FlexibleJointRobot(
-        f"{robot.name}-identified", robot.joints, tuple(groups), motors, ConstantInertia(M, st.a),
+        f"{robot.name}-identified", robot.joints, tuple(groups), motors, RigidBody.from_constant_dynamics(M, st.a),
         f"identified from {data.source}", robot.sensors, measurement=chain,
     )  # fmt: skip
 

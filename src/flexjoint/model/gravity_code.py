@@ -1,180 +1,121 @@
-"""The gravity torque ``g(q)`` of eq. 39 as C code for the exported controller, generated from the model.
+"""The gravity torque ``g(q)`` of eq. 39 as C code for the exported controller, generated from a URDF.
 
-:meth:`~flexjoint.model.rigid.RigidBody.gravity_c_code` is the interface (``None`` for a
-rigid body without a generator); the two generators:
+:meth:`~flexjoint.model.rigid.RigidBody.gravity_c_code` is the interface and
+:class:`~flexjoint.model.rigid.GravityCode` the C it returns (``None`` for a rigid body
+without a generator). A constant-inertia model writes its ``g_i(q) = a_i sin(q_i)`` itself
+(:func:`~flexjoint.model.rigid.constant_inertia_gravity_code`). A URDF robot
+(:class:`~flexjoint.model.pinocchio_model.PinocchioModel`) comes here with its
+:class:`~flexjoint.model.symbolic.URDFSpec`: adam-robotics builds the symbolic recursive
+Newton-Euler gravity of the URDF in CasADi (:func:`~flexjoint.model.symbolic.adam_model`), and
+CasADi's code generator writes the function named :data:`GRAVITY_FUNCTION` as straight-line C.
+No rigid-body algorithm is written here: this module takes the statements CasADi wrote for that
+function, found by its name, and wraps them in a
+``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` with the model's link order.
 
-* A constant-inertia model (:class:`~flexjoint.model.rigid.ConstantInertia`, the paper's
-  test-bed): ``g_i(q) = a_i sin(q_i)``, written out with the amplitudes ``a`` [N m].
-* A URDF robot (:class:`~flexjoint.model.pinocchio_model.PinocchioModel`): adam-robotics
-  builds the symbolic recursive Newton-Euler gravity of the URDF in CasADi, and CasADi's
-  code generator writes it as straight-line C. No rigid-body algorithm is written here:
-  this module only fixes the locked joints at their positions (as Pinocchio's reduced
-  model does), sets the model's gravity vector, and wraps CasADi's function body in a
-  ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` with the model's link
-  order.
+The exported file takes the statements, not CasADi's whole file: the file is compiled with
+``-Wall -Wextra -Werror -pedantic`` (CasADi's calling convention has parameters a gravity
+function leaves unused) and holds no file-scope data but ``static const double`` tables.
 """
 
 from __future__ import annotations
 
-import re
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from .._ccode import c_double
 from ..errors import ValidationError
+from .rigid import GravityCode, RigidBody, constant_inertia_gravity_code
+from .symbolic import URDFSpec, adam_model, casadi_c
 
-if TYPE_CHECKING:
-    from .pinocchio_model import PinocchioModel
+__all__ = ["GRAVITY_FUNCTION", "GravityCode", "c_double", "constant_inertia_gravity_code", "urdf_gravity_code"]
 
-__all__ = ["GravityCode", "adam_model", "c_double", "constant_inertia_gravity_code", "urdf_gravity_code"]
-
-
-@dataclass(frozen=True)
-class GravityCode:
-    """C99 source of ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` [rad] -> [N m].
-
-    Attributes
-    ----------
-    source : str
-        The function, ready to paste after ``#include <math.h>`` and ``FJ_N``.
-    origin : str
-        One line on how it was made (for the file's comment).
-    """
-
-    source: str
-    origin: str
+#: The name of the CasADi function of ``g(q)`` whose statements the exported ``fj_gravity`` holds.
+GRAVITY_FUNCTION = "fj_gravity_casadi"
 
 
-def c_double(x: float) -> str:
-    """A C double literal that reads back to the same double (the shortest round-trip decimal)."""
-    s = repr(float(x))
-    return s if any(ch in s for ch in ".en") else s + ".0"
-
-
-def constant_inertia_gravity_code(a: np.ndarray) -> GravityCode:
-    """``g_i(q) = a_i sin(q_i)`` with the amplitudes ``a`` [N m], shape ``(n,)``."""
-    lines = [f"    g[{i}] = {c_double(v)} * sin(q[{i}]);" for i, v in enumerate(np.asarray(a, dtype=float))]
-    return GravityCode(
-        "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n" + "\n".join(lines) + "\n}\n",
-        "g_i(q) = a_i sin(q_i) of the constant-inertia model",
-    )
-
-
-def _locked_as_fixed(urdf: Path, locked: dict[str, float]) -> str:
-    """The URDF's text with every locked joint made a fixed joint at its position: its origin
-    becomes ``origin * motion(position)`` (a translation along the axis for a prismatic joint, a
-    rotation about it otherwise), as Pinocchio's reduced model fixes it."""
-    from scipy.spatial.transform import Rotation
-
-    tree = ET.parse(urdf)
-    for joint in tree.getroot().iter("joint"):
-        name = joint.get("name")
-        if name not in locked:
-            continue
-        origin = joint.find("origin")
-        xyz = np.array([float(v) for v in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()])
-        rpy = [float(v) for v in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
-        axis_el = joint.find("axis")
-        axis = np.array([float(v) for v in (axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0").split()])
-        axis = axis / np.linalg.norm(axis)
-        R0 = Rotation.from_euler("xyz", rpy)  # URDF rpy: fixed axes x, y, z
-        if joint.get("type") == "prismatic":
-            xyz, R = xyz + R0.apply(axis * locked[name]), R0
-        else:
-            R = R0 * Rotation.from_rotvec(axis * locked[name])
-        for child in list(joint):
-            if child.tag in ("origin", "axis", "limit", "mimic", "dynamics", "safety_controller", "calibration"):
-                joint.remove(child)
-        ET.SubElement(joint, "origin", xyz=" ".join(repr(float(v)) for v in xyz),
-                      rpy=" ".join(repr(float(v)) for v in R.as_euler("xyz")))  # fmt: skip
-        joint.set("type", "fixed")
-    return ET.tostring(tree.getroot(), encoding="unicode")
-
-
-def adam_model(rb: PinocchioModel) -> Any:
-    """adam-robotics' CasADi model of ``rb``'s URDF: the model's joints in its order, the locked joints
-    fixed in the URDF text at their positions (adam never sees them move; CasADi folds them in), the
-    model's gravity vector."""
-    from adam.casadi import KinDynComputations
-
-    locked = dict(rb.locked)
-    gravity = np.asarray(rb.model.gravity.linear, dtype=float)
-    urdf = _locked_as_fixed(rb.urdf, locked) if locked else str(rb.urdf)
-    try:
-        return KinDynComputations(urdf, list(rb.joints), gravity=np.concatenate([gravity, np.zeros(3)]))
-    except Exception as exc:  # a URDF Pinocchio reads and adam-robotics (urdf_parser_py) not: its errors are its own
-        raise ValidationError(
-            "robot.rigid_body", "a URDF adam-robotics can read (every joint with its origin, axis and limits)",
-            f"{Path(rb.urdf).name} (adam-robotics: {type(exc).__name__}: {' '.join(str(exc).split())[:100]})",
-        ) from None  # fmt: skip
-
-
-def urdf_gravity_code(rb: PinocchioModel) -> GravityCode:
-    """The URDF's gravity through adam-robotics and CasADi (module doc), checked against Pinocchio's."""
+def urdf_gravity_code(spec: URDFSpec, reference: RigidBody) -> GravityCode:
+    """The URDF's gravity through adam-robotics and CasADi (module doc), checked against ``reference``'s
+    (the rigid body ``spec`` describes: the export stops when they differ)."""
     import casadi as cs
 
-    locked = dict(rb.locked)
-    gravity = np.asarray(rb.model.gravity.linear, dtype=float)
-    kd = adam_model(rb)
-    n = rb.n
+    kd = adam_model(spec)
+    n = spec.n
     q = cs.SX.sym("q", n)
     try:
         # adam's floating-base gravity term: 6 base rows, then the joints in the model's order; the base fixed
         g = kd.gravity_term(np.eye(4), q)[6 : 6 + n]
     except ValueError as exc:  # adam-robotics 0.5 cannot build prismatic joints
-        kinds = {j: rb.model.joints[rb.model.getJointId(j)].shortname() for j in rb.joints}
+        kinds = dict(zip(spec.joints, spec.joint_kinds, strict=True))
         raise ValidationError(
             "robot.rigid_body", "a URDF whose gravity adam-robotics can build (revolute joints)",
-            f"{rb.urdf.name} with joints {kinds} (adam-robotics: {exc})",
+            f"{spec.urdf.name} with joints {kinds} (adam-robotics: {exc})",
         ) from None  # fmt: skip
-    f = cs.Function("fj_gravity_casadi", [q], [g], {"cse": True})
-    _check_against_model(f, rb)
-    gen = cs.CodeGenerator("fj_gravity", {"with_export": False, "with_header": False, "casadi_real": "double"})
-    gen.add(f)
-    body = _function_body(gen.dump())
+    f = cs.Function(GRAVITY_FUNCTION, [q], [g], {"cse": True})
+    _check_against(f, spec, reference)
+    body = _function_body(casadi_c("fj_gravity", [f]), GRAVITY_FUNCTION)
     wrapped = (
         "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n"
         "    const double *arg[1];\n    double *res[1];\n    arg[0] = q;\n    res[0] = g;\n"
         f"{body}}}\n"
     )
+    locked = dict(spec.locked)
     what = f"with {', '.join(f'{k} = {v:g}' for k, v in locked.items())} locked" if locked else "no joint locked"
     return GravityCode(
         wrapped,
         f"g(q) generated by CasADi {getattr(cs, '__version__', '')} from adam-robotics' symbolic model of "
-        f"{rb.urdf.name} "
-        f"(gravity {gravity.tolist()} m/s^2, {what})",
+        f"{spec.urdf.name} "
+        f"(gravity {[float(v) for v in spec.gravity]} m/s^2, {what})",
     )
 
 
-def _check_against_model(f: Any, rb: PinocchioModel) -> None:
-    """The generated function equals Pinocchio's ``g(q)`` at seeded configurations within the joint
+def _check_against(f: Any, spec: URDFSpec, reference: RigidBody) -> None:
+    """The generated function equals the reference's ``g(q)`` at seeded configurations within the joint
     ranges (1e-9 of the largest torque), or the export stops: the C code must compute what flexjoint used."""
-    lo, hi = rb.joint_ranges()
+    lo, hi = reference.joint_ranges()
     rng = np.random.default_rng(0)
     for _ in range(8):
         q = rng.uniform(lo, hi)
-        want = np.asarray(rb.gravity(q), dtype=float)
+        want = np.asarray(reference.gravity(q), dtype=float)
         got = np.asarray(f(q), dtype=float).ravel()
         scale = max(float(np.max(np.abs(want))), 1e-9)
         err = float(np.max(np.abs(got - want)))
         if not err <= 1e-9 * scale:
             raise ValidationError(
-                "robot.rigid_body", f"CasADi's gravity of {rb.urdf.name} equal to Pinocchio's",
+                "robot.rigid_body", f"CasADi's gravity of {spec.urdf.name} equal to Pinocchio's",
                 f"a difference of {err:.3g} N m at q = {np.round(q, 4).tolist()} rad",
             )  # fmt: skip
 
 
-def _function_body(code: str) -> str:
-    """The statements of CasADi's generated ``casadi_f0`` (its declarations and assignments), without
-    the ``return``; every ``casadi_real`` spelled ``double``."""
-    match = re.search(r"static int casadi_f0\([^)]*\) \{\n(.*?)\n  return 0;\n\}", code, re.S)
-    if match is None:  # pragma: no cover - CasADi's layout changed
-        raise RuntimeError("could not find the generated function in CasADi's output")
-    body = match.group(1).replace("casadi_real", "double")
-    if re.search(r"\b(w|iw|mem|casadi_\w+)\b", body):  # pragma: no cover - a helper or work array appeared
-        raise RuntimeError("CasADi's gravity function uses helpers or work arrays this wrapper does not provide")
-    return "\n".join("  " + line for line in body.splitlines()) + "\n"
+def _identifiers(text: str) -> set[str]:
+    return set("".join(ch if ch.isalnum() or ch == "_" else " " for ch in text).split())
 
+
+def _function_body(code: str, name: str) -> str:
+    """The statements CasADi wrote for its function ``name`` in ``code`` (:func:`casadi_c`), without the
+    ``return``, every ``casadi_real`` spelled ``double``, indented for a wrapper that sets ``arg`` and ``res``.
+
+    CasADi defines ``name`` as a call of its internal function (``return casadi_f0(arg, res, iw, w,
+    mem);``) and that function at column 0, its statements indented, closed by ``}`` at column 0.
+
+    Raises
+    ------
+    RuntimeError
+        When CasADi's file is not laid out so, or the statements use work arrays or CasADi's helpers.
+    """
+    lines = code.splitlines()
+    try:
+        entry = next(i for i, line in enumerate(lines) if line.startswith(f"int {name}("))
+        internal = lines[entry + 1].strip().removeprefix("return ").partition("(")[0]
+        start = next(i for i, line in enumerate(lines) if line.startswith(f"static int {internal}("))
+        stop = lines.index("}", start)
+    except (StopIteration, ValueError, IndexError):  # pragma: no cover - CasADi's layout changed
+        raise RuntimeError(f"could not find CasADi's function {name} in its generated code") from None
+    body = lines[start + 1 : stop]
+    if not body or body[-1].strip() != "return 0;":  # pragma: no cover - CasADi's layout changed
+        raise RuntimeError(f"CasADi's function {name} does not end with 'return 0;'")
+    text = "\n".join(body[:-1]).replace("casadi_real", "double")
+    used = _identifiers(text)
+    if used & {"w", "iw", "mem"} or any(s.startswith("casadi_") for s in used):  # pragma: no cover
+        raise RuntimeError("CasADi's gravity function uses helpers or work arrays this wrapper does not provide")
+    return "\n".join("  " + line for line in text.splitlines()) + "\n"

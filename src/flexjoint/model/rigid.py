@@ -13,21 +13,39 @@ defaults written against them.
 from __future__ import annotations
 
 import abc
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._ccode import c_double
 from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite, check_range
 from ..errors import ValidationError
-from .gravity_code import GravityCode
 
-__all__ = ["ConstantInertia", "RigidBody"]
+__all__ = ["ConstantInertia", "GravityCode", "RigidBody", "constant_inertia_gravity_code"]
 
 #: Relative step of the central differences of the default :meth:`RigidBody.gravity_jacobian`.
 GRAVITY_JACOBIAN_STEP = 1e-6
 #: Time step [s] of the central difference of the default :meth:`RigidBody.inverse_dynamics_rate`.
 INVERSE_DYNAMICS_STEP = 1e-5
+
+
+@dataclass(frozen=True)
+class GravityCode:
+    """C99 source of ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` [rad] -> [N m]:
+    what :meth:`RigidBody.gravity_c_code` returns.
+
+    Attributes
+    ----------
+    source : str
+        The function, ready to paste after ``#include <math.h>`` and ``FJ_N``.
+    origin : str
+        One line on how it was made (for the file's comment).
+    """
+
+    source: str
+    origin: str
 
 
 class RigidBody(abc.ABC):
@@ -58,6 +76,14 @@ class RigidBody(abc.ABC):
     @abc.abstractmethod
     def potential_energy(self, q: FloatArray) -> float:
         """``U_g(q)`` [J], with ``g = dU_g/dq``."""
+
+    @staticmethod
+    def from_constant_dynamics(mass_matrix: object, gravity_amplitude: object | None = None) -> RigidBody:
+        """The rigid body whose :meth:`constant_dynamics` is ``(M, a)``: ``M qdd + a sin(q) = ...``
+        (``M`` [kg m^2], shape ``(n, n)``; ``a`` [N m], shape ``(n,)``, default zeros), a
+        :class:`ConstantInertia`. For a layer that estimates ``M`` and ``a`` (identification)
+        without naming the class."""
+        return ConstantInertia(mass_matrix, gravity_amplitude)
 
     # ------------------------------------------------------------ with defaults
     def gravity_jacobian(self, q: FloatArray) -> FloatArray:
@@ -168,7 +194,8 @@ class RigidBody(abc.ABC):
         """C99 source of ``static void fj_gravity(const double q[FJ_N], double g[FJ_N])`` ([rad] -> [N m])
         for the exported controller (:func:`flexjoint.export.export_c`), or ``None`` (the default) when
         this rigid body has none: override it to export a robot with your own rigid body
-        (:mod:`flexjoint.model.gravity_code` has the built-in generators)."""
+        (:func:`constant_inertia_gravity_code` writes ``a_i sin(q_i)``; :mod:`flexjoint.model.gravity_code`
+        has the URDF's generator)."""
         return None
 
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
@@ -259,9 +286,7 @@ class ConstantInertia(RigidBody):
         return float(np.max(np.abs(self.a))) if self.a.size else 0.0
 
     def gravity_c_code(self) -> GravityCode:
-        """``g_i = a_i sin(q_i)`` as C (:func:`~flexjoint.model.gravity_code.constant_inertia_gravity_code`)."""
-        from .gravity_code import constant_inertia_gravity_code
-
+        """``g_i = a_i sin(q_i)`` as C (:func:`constant_inertia_gravity_code`)."""
         return constant_inertia_gravity_code(self.a)
 
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
@@ -275,3 +300,12 @@ class ConstantInertia(RigidBody):
         return bool(np.array_equal(self.M, other.M) and np.array_equal(self.a, other.a))
 
     __hash__ = None  # type: ignore[assignment]
+
+
+def constant_inertia_gravity_code(a: object) -> GravityCode:
+    """``g_i(q) = a_i sin(q_i)`` as C, with the amplitudes ``a`` [N m], shape ``(n,)`` (the test-bed's gravity)."""
+    lines = [f"    g[{i}] = {c_double(v)} * sin(q[{i}]);" for i, v in enumerate(np.asarray(a, dtype=float))]
+    return GravityCode(
+        "static void fj_gravity(const double q[FJ_N], double g[FJ_N])\n{\n" + "\n".join(lines) + "\n}\n",
+        "g_i(q) = a_i sin(q_i) of the constant-inertia model",
+    )

@@ -1,72 +1,70 @@
 """The URDF's rigid-body terms as compiled code, for the simulation loop.
 
 :class:`CompiledRigidBody` generates C for ``M(q)``, ``h(q, dq) = C(q, dq) dq + g(q)`` and
-``G(q) = dg/dq`` of a :class:`~flexjoint.model.pinocchio_model.PinocchioModel`: adam-robotics
-builds them symbolically from the URDF (the locked joints fixed in place, the model's
-gravity vector), CasADi differentiates ``g`` and writes straight-line C, and the system C
-compiler builds a shared library. No rigid-body algorithm is written here; Pinocchio stays
-the reference the tests compare against (and every build is checked against it).
+``G(q) = dg/dq`` of a URDF model from its :class:`~flexjoint.model.symbolic.URDFSpec`:
+adam-robotics builds them symbolically from the URDF (the locked joints fixed in place, the
+model's gravity vector), CasADi differentiates ``g`` and writes the named functions
+:data:`TERMS_FUNCTION` and :data:`GRAVITY_FUNCTION` as straight-line C (its whole file, nothing
+cut out), and the system C compiler builds a shared library (:func:`flexjoint._ccode.load_library`).
+No rigid-body algorithm is written here; Pinocchio stays the reference the tests compare against
+(and every build is checked against the rigid body it was made for).
 
 The function ``int fj_rb_terms(const double *q, const double *dq, double *M, double *h,
 double *G, double *g)`` writes ``M`` and ``G`` row-major ``(n, n)``, ``h`` and ``g`` ``(n,)``; the
 simulation loop calls it through its address (``g`` apart lets it scale inertia and gravity
 separately: :meth:`CompiledRigidBody.scaled`, the perturbed plants of a robustness study).
 ``fj_rb_gravity_batch`` gives ``g`` for many configurations in one call (the controller's
-offsets along a reference). Libraries are cached in ``$FLEXJOINT_CACHE`` (default
+offsets along a reference). Both call CasADi's functions by their names; they are the library's
+only visible symbols. Libraries are cached in ``$FLEXJOINT_CACHE`` (default
 ``~/.cache/flexjoint``), keyed by a hash of the URDF's bytes, the joints, the locked joints,
-gravity and the generator's version: built once per robot.
+gravity, the generator's version, adam-robotics' and CasADi's, and the flags: built once per robot.
 """
 
 from __future__ import annotations
 
 import copy
 import ctypes
-import hashlib
 import json
-import os
-import shutil
-import subprocess
-import tempfile
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from .._ccode import cache_directory, compiler, load_library
 from .._checks import FloatArray
-from ..errors import CompilerError, ValidationError
-from .gravity_code import _function_body, adam_model
+from ..errors import ValidationError
+from .rigid import RigidBody
+from .symbolic import URDFSpec, adam_model, casadi_c, generator_versions
 
-if TYPE_CHECKING:
-    from .pinocchio_model import PinocchioModel
+__all__ = ["GRAVITY_FUNCTION", "TERMS_FUNCTION", "CompiledRigidBody", "cache_directory", "compiler"]
 
-__all__ = ["CompiledRigidBody", "cache_directory", "compiler"]
-
-_GENERATOR_VERSION = "3"
-_CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
-
-
-def compiler() -> str | None:
-    """The C compiler to use: ``$CC`` or ``cc`` when on the path, else ``None``."""
-    return shutil.which(os.environ.get("CC", "cc"))
+_GENERATOR_VERSION = "4"
+#: The flags of the build: C99, optimised, CasADi's functions hidden (only the two entry points visible).
+CFLAGS = ("-std=c99", "-O2", "-fvisibility=hidden")
+#: The names of CasADi's functions: ``(q, dq) -> (M, h, dg/dq, g)`` and ``q -> g``.
+TERMS_FUNCTION, GRAVITY_FUNCTION = "fj_rb_terms_casadi", "fj_rb_gravity_casadi"
 
 
-def cache_directory() -> Path:
-    """Where compiled rigid bodies are kept: ``$FLEXJOINT_CACHE`` or ``~/.cache/flexjoint``."""
-    return Path(os.environ.get("FLEXJOINT_CACHE", Path.home() / ".cache" / "flexjoint"))
+def _call(fun: Any, name: str, inputs: list[str], outputs: list[str]) -> str:
+    """C statements that call CasADi's function ``name`` (``fun``) with ``inputs`` and ``outputs`` and
+    work arrays of the sizes it asks for, and return what it returns."""
+    sizes = {"arg": int(fun.sz_arg()), "res": int(fun.sz_res()), "iw": int(fun.sz_iw()), "w": int(fun.sz_w())}
+    lines = [
+        f"    const casadi_real *arg[{max(sizes['arg'], 1)}];",
+        f"    casadi_real *res[{max(sizes['res'], 1)}];",
+        f"    casadi_int iw[{max(sizes['iw'], 1)}];",
+        f"    casadi_real w[{max(sizes['w'], 1)}];",
+        *(f"    arg[{i}] = {v};" for i, v in enumerate(inputs)),
+        *(f"    res[{i}] = {v};" for i, v in enumerate(outputs)),
+        f"    return {name}(arg, res, iw, w, 0);",
+    ]
+    return "\n".join(lines) + "\n"
 
 
-def _key(rb: PinocchioModel) -> str:
-    h = hashlib.sha256(Path(rb.urdf).read_bytes())
-    h.update(json.dumps([list(rb.joints), dict(rb.locked), [float(v) for v in rb.model.gravity.linear],
-                         _GENERATOR_VERSION]).encode())  # fmt: skip
-    return h.hexdigest()[:20]
-
-
-def _source(rb: PinocchioModel) -> str:
+def _source(spec: URDFSpec) -> str:
     import casadi as cs
 
-    kd = adam_model(rb)
-    n = rb.n
+    kd = adam_model(spec)
+    n = spec.n
     q, dq = cs.SX.sym("q", n), cs.SX.sym("dq", n)
     H = np.eye(4)
     try:
@@ -75,31 +73,29 @@ def _source(rb: PinocchioModel) -> str:
         g = kd.gravity_term(H, q)[6:]
     except (ValueError, RuntimeError) as exc:  # adam-robotics 0.5 cannot build prismatic joints (CasADi asserts)
         raise ValidationError("robot.rigid_body", "a URDF adam-robotics can build (revolute joints)",
-                              f"{Path(rb.urdf).name} (adam-robotics: {exc})") from None  # fmt: skip
+                              f"{spec.urdf.name} (adam-robotics: {exc})") from None  # fmt: skip
     # CasADi writes dense matrices column-major: M and G are symmetric, so row-major is the same
-    f = cs.Function("fj_rb_casadi", [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q)),
+    f = cs.Function(TERMS_FUNCTION, [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q)),
                                               cs.densify(g)], {"cse": True})  # fmt: skip
-    fg = cs.Function("fj_rb_casadi", [q], [cs.densify(g)], {"cse": True})
-    bodies = []
-    for fun in (f, fg):
-        gen = cs.CodeGenerator("fj_rb", {"with_export": False, "with_header": False, "casadi_real": "double"})
-        gen.add(fun)
-        bodies.append(_function_body(gen.dump()))
+    fg = cs.Function(GRAVITY_FUNCTION, [q], [cs.densify(g)], {"cse": True})
+    visible = '__attribute__((visibility("default")))'
     return (
-        "#include <math.h>\n\n"
-        "int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G, double *g)\n{\n"
-        "    const double *arg[2];\n    double *res[4];\n"
-        "    arg[0] = q;\n    arg[1] = dq;\n    res[0] = M;\n    res[1] = h;\n    res[2] = G;\n    res[3] = g;\n"
-        f"{bodies[0]}    return 0;\n}}\n\n"
-        "static void fj_rb_gravity(const double *q, double *g)\n{\n"
-        "    const double *arg[1];\n    double *res[1];\n    arg[0] = q;\n    res[0] = g;\n"
-        f"{bodies[1]}}}\n\n"
+        f"{casadi_c('fj_rb', [f, fg])}\n"
+        f"/* the library's entry points: CasADi's functions called by their names */\n"
+        f"{visible} int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G, double *g)\n"
+        f"{{\n{_call(f, TERMS_FUNCTION, ['q', 'dq'], ['M', 'h', 'G', 'g'])}}}\n\n"
+        "static int fj_rb_gravity(const double *q, double *g)\n"
+        f"{{\n{_call(fg, GRAVITY_FUNCTION, ['q'], ['g'])}}}\n\n"
         "/* g(q) for rows of q, (rows, n) row-major each */\n"
-        "int fj_rb_gravity_batch(const double *q, long long rows, double *g)\n{\n"
+        f"{visible} int fj_rb_gravity_batch(const double *q, long long rows, double *g)\n{{\n"
         "    long long k;\n"
         f"    for (k = 0; k < rows; ++k) {{\n        fj_rb_gravity(q + k * {n}, g + k * {n});\n    }}\n"
         "    return 0;\n}\n"
     )
+
+
+def _key(spec: URDFSpec) -> bytes:
+    return spec.key() + json.dumps([_GENERATOR_VERSION, *generator_versions()]).encode()
 
 
 class CompiledRigidBody:
@@ -113,14 +109,14 @@ class CompiledRigidBody:
         When the generated terms differ from Pinocchio's (1e-9 relative, at seeded configurations).
     """
 
-    def __init__(self, rigid_body: PinocchioModel) -> None:
-        self.rigid_body = rigid_body
-        self.n = rigid_body.n
-        key = _key(rigid_body)
-        self.library = cache_directory() / f"rigid-body-{key}.so"
-        if not self.library.is_file():
-            self._build(rigid_body)
-        lib = ctypes.CDLL(str(self.library))
+    def __init__(self, spec: URDFSpec, reference: RigidBody) -> None:
+        self.spec = spec
+        self.rigid_body = reference
+        self.n = spec.n
+        self.library, lib = load_library(
+            "rigid-body", lambda: {"fj_rb.c": _source(spec)}, flags=CFLAGS, key=_key(spec),
+            failure=f"the rigid body of {spec.urdf.name} does not compile",
+        )  # fmt: skip
         self._fn = lib.fj_rb_terms
         self._fn.argtypes = [ctypes.c_void_p] * 6
         self._fn.restype = ctypes.c_int
@@ -139,23 +135,6 @@ class CompiledRigidBody:
         out = copy.copy(self)
         out.inertia_scale, out.gravity_scale = self.inertia_scale * float(inertia), self.gravity_scale * float(gravity)
         return out
-
-    def _build(self, rb: PinocchioModel) -> None:
-        cc = compiler()
-        if cc is None:
-            raise CompilerError(f"no C compiler: {os.environ.get('CC', 'cc')!r} is not on the path (set CC or "
-                                "install one)")  # fmt: skip
-        self.library.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory() as tmp:
-            src = Path(tmp) / "fj_rb.c"
-            src.write_text(_source(rb), encoding="utf-8")
-            out = Path(tmp) / self.library.name
-            done = subprocess.run([cc, *_CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True,
-                                  encoding="utf-8", errors="replace", check=False)  # fmt: skip
-            if done.returncode != 0:
-                raise CompilerError(f"the rigid body of {Path(rb.urdf).name} does not compile:\n"
-                                    + "\n".join(done.stderr.splitlines()[:8]))  # fmt: skip
-            os.replace(out, self.library)  # atomic: parallel builds do not see half a library
 
     def terms(self, q: object, dq: object) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(M, h, G)`` at ``(q, dq)`` from the compiled code, with this object's factors (for checks)."""
@@ -193,10 +172,10 @@ class CompiledRigidBody:
                                           f"a difference of {np.max(np.abs(got - want)):.3g}")  # fmt: skip
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
-        return (_rebuilt, (self.rigid_body, self.inertia_scale, self.gravity_scale))
+        return (_rebuilt, (self.spec, self.rigid_body, self.inertia_scale, self.gravity_scale))
 
 
-def _rebuilt(rigid_body: PinocchioModel, inertia: float, gravity: float) -> CompiledRigidBody:
+def _rebuilt(spec: URDFSpec, reference: RigidBody, inertia: float, gravity: float) -> CompiledRigidBody:
     """A :class:`CompiledRigidBody` in another process (from the cache), with its factors."""
-    built = CompiledRigidBody(rigid_body)
+    built = CompiledRigidBody(spec, reference)
     return built if inertia == 1.0 and gravity == 1.0 else built.scaled(inertia, gravity)

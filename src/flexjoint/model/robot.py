@@ -339,7 +339,11 @@ class FlexibleJointRobot:
         Computed on first use (tens of milliseconds per group for a URDF robot) and kept:
         the robot is immutable, so a design sweep searches once.
         """
-        return tuple(worst_case_configuration(self, gi) for gi in range(len(self.groups)))
+        rb = self.rigid_body
+        return tuple(
+            worst_case_configuration(rb.mass_matrix, g.indices, rb.joint_ranges(), group=gi)
+            for gi, g in enumerate(self.groups)
+        )
 
     @functools.cached_property
     def fingerprint(self) -> str:

@@ -13,16 +13,13 @@ Found by seeded uniform sampling of the joint ranges
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.optimize
 
 from .._checks import FloatArray
-
-if TYPE_CHECKING:  # the robot holds its worst cases (FlexibleJointRobot.worst_case): no import at run time
-    from .robot import FlexibleJointRobot
 
 __all__ = ["WorstCase", "worst_case_configuration"]
 
@@ -48,16 +45,38 @@ class WorstCase:
 
 
 def worst_case_configuration(
-    robot: FlexibleJointRobot, group: int, *, samples: int = 1000, refine: int = 3, seed: int = 0
+    mass_matrix: Callable[[FloatArray], FloatArray],
+    indices: Sequence[int],
+    ranges: tuple[FloatArray, FloatArray],
+    *,
+    group: int = 0,
+    samples: int = 1000,
+    refine: int = 3,
+    seed: int = 0,
 ) -> WorstCase:
-    """The configuration maximising ``lambda_max(M_i(q))`` for group ``group`` (module doc)."""
-    ix = np.ix_(robot.groups[group].indices, robot.groups[group].indices)
-    lo, hi = robot.rigid_body.joint_ranges()
+    """The configuration maximising ``lambda_max(M_i(q))`` of the block ``indices`` (module doc).
+
+    Parameters
+    ----------
+    mass_matrix
+        ``q -> M(q)`` [kg m^2], shape ``(n, n)`` (:meth:`~flexjoint.model.rigid.RigidBody.mass_matrix`).
+    indices
+        The group's joints: rows and columns of its block ``M_i``.
+    ranges
+        ``(lower, upper)`` [rad], shape ``(n,)`` each: the box searched
+        (:meth:`~flexjoint.model.rigid.RigidBody.joint_ranges`).
+    group
+        The group's number, kept in the result.
+    samples, refine, seed
+        Uniform samples of the box, how many of the best are refined, the generator's seed.
+    """
+    ix = np.ix_(indices, indices)
+    lo, hi = (np.asarray(v, dtype=float) for v in ranges)
     rng = np.random.default_rng(seed)
-    Q = lo + (hi - lo) * rng.random((samples, robot.n))
+    Q = lo + (hi - lo) * rng.random((samples, lo.shape[0]))
 
     def lam(q: FloatArray) -> float:
-        return float(np.linalg.eigvalsh(robot.rigid_body.mass_matrix(q)[ix])[-1])
+        return float(np.linalg.eigvalsh(mass_matrix(q)[ix])[-1])
 
     vals = np.array([lam(q) for q in Q])
     order = np.argsort(vals)[::-1][:refine]
