@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 from dataclasses import replace
 from pathlib import Path
@@ -169,11 +170,35 @@ def test_bad_export_arguments_are_named(tmp_path: Path) -> None:
 
 
 @needs_cc
-def test_no_compiler_is_a_clear_error(exported, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_no_compiler_is_a_clear_error(exported, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     _, d = exported[("testbed-45", "mimo")]
+    monkeypatch.setenv("FLEXJOINT_CACHE", str(tmp_path))  # nothing built yet
     monkeypatch.setenv("CC", "no-such-compiler-here")
     with pytest.raises(CompilerError, match=r"no C compiler: 'no-such-compiler-here' is not on the path"):
         CompiledController(d)
+
+
+@needs_cc
+def test_a_folder_is_compiled_once_and_its_code_named_when_it_does_not_compile(
+    exported, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The build is cached under a hash of the C files and the flags (the rigid body's helper): a second
+    load needs no compiler; a changed file is built anew, and a broken one is named with the compiler's words."""
+    _, d = exported[("testbed-45", "mimo")]
+    monkeypatch.setenv("FLEXJOINT_CACHE", str(tmp_path / "cache"))
+    first = CompiledController(d)
+    assert first.library.parent == tmp_path / "cache" and first.library.name.startswith("controller-")
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    assert CompiledController(d).library == first.library
+    monkeypatch.delenv("CC")
+    broken = tmp_path / "broken"
+    shutil.copytree(d, broken)
+    (broken / "fj_controller.c").write_text((d / "fj_controller.c").read_text() + "\nint fj_broken(void) { return }\n")
+    flags = r"-std=c99 -O2 -Wall -Wextra -Werror -pedantic"
+    with pytest.raises(CompilerError, match=rf"(?s)broken/fj_controller.c does not compile with {flags}:\n"
+                       r".*fj_controller.c:\d+:\d+: error"):  # fmt: skip
+        CompiledController(broken)
+    assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == [first.library.name]  # nothing half-built
 
 
 def _ideal_encoder(robot: fj.FlexibleJointRobot) -> fj.Sensors:

@@ -127,7 +127,10 @@ def test_medical_7dof_is_consistent_with_table_1() -> None:
     Q = lo + (hi - lo) * np.random.default_rng(0).random((3000, 7))
     g4 = max(abs(rb.gravity(q)[3]) for q in Q)
     assert g4 == pytest.approx(18.076, rel=0.1), g4  # worst-case gravity torque on joint 4
-    wc = worst_case_configuration(robot, 2)  # the pair 4-5
+    wc = worst_case_configuration(rb.mass_matrix, robot.groups[2].indices, rb.joint_ranges(), group=2)  # pair 4-5
+    held = robot.worst_case[2]  # what the robot computes with its rigid body: the same search
+    assert (wc.group, wc.largest_eigenvalue, wc.samples) == (held.group, held.largest_eigenvalue, held.samples)
+    np.testing.assert_array_equal(wc.q, held.q)
     M44 = rb.mass_matrix(wc.q)[3, 3]
     assert M44 == pytest.approx(0.6807, rel=0.2), M44
     pair = robot.groups[2]
@@ -173,3 +176,35 @@ def test_whole_robot_mimo_design_is_certified_with_its_alpha() -> None:
         q1, q2 = lo + (hi - lo) * rng.random(7), lo + (hi - lo) * rng.random(7)
         g1, g2 = robot.rigid_body.gravity(q1), robot.rigid_body.gravity(q2)
         assert np.linalg.norm(g1 - g2) <= cert.alpha.alpha * np.linalg.norm(q1 - q2) * (1 + 1e-9)
+
+
+def test_the_code_generators_read_plain_data_and_check_against_the_model(
+    arm: PinocchioModel, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The generators take a ``URDFSpec`` (what ``urdf_spec`` reads off the model) and a rigid body to
+    check against; a spec that does not describe that body is refused, not exported or simulated."""
+    import dataclasses
+    import pickle
+
+    from flexjoint._ccode import compiler
+    from flexjoint.model.gravity_code import urdf_gravity_code
+    from flexjoint.model.rigid_body_code import CompiledRigidBody
+    from flexjoint.model.symbolic import URDFSpec
+
+    spec = arm.urdf_spec()
+    assert spec == URDFSpec(URDF, tuple(JOINTS), (), (0.0, 0.0, -9.81), ("JointModelRZ", "JointModelRY") * 3
+                            + ("JointModelRZ",))  # fmt: skip
+    assert pickle.loads(pickle.dumps(spec)) == spec
+    assert urdf_gravity_code(spec, arm) == arm.gravity_c_code()
+    weightless = dataclasses.replace(spec, gravity=(0.0, 0.0, 0.0))
+    with pytest.raises(fj.ValidationError, match=r"^robot.rigid_body: expected CasADi's gravity of medical-7dof.urdf "
+                       r"equal to Pinocchio's, got a difference of [0-9.e+-]+ N m at q = \["):  # fmt: skip
+        urdf_gravity_code(weightless, arm)
+    if compiler() is not None:
+        monkeypatch.setenv("FLEXJOINT_CACHE", str(tmp_path))
+        compiled = CompiledRigidBody(spec, arm)
+        assert compiled.library.parent == tmp_path
+        assert CompiledRigidBody(spec, arm).library == compiled.library  # one library per spec, built once
+        assert pickle.loads(pickle.dumps(compiled)).library == compiled.library
+        with pytest.raises(fj.ValidationError, match=r"^robot.rigid_body: expected compiled h equal to Pinocchio's"):
+            CompiledRigidBody(weightless, arm)

@@ -122,3 +122,30 @@ def test_equality() -> None:
 def test_bad_parameters_are_rejected(M: np.ndarray, a: object, error: type, match: str) -> None:
     with pytest.raises(error, match=match):
         ConstantInertia(M, a)
+    with pytest.raises(error, match=match):  # the interface's constructor checks the same way
+        RigidBody.from_constant_dynamics(M, a)
+
+
+@given(bodies())
+def test_a_body_from_its_constant_dynamics_is_that_body(body: ConstantInertia) -> None:
+    """``RigidBody.from_constant_dynamics`` (what a layer outside the model builds a constant body with)
+    inverts :meth:`RigidBody.constant_dynamics`."""
+    M, a = body.constant_dynamics()
+    made = RigidBody.from_constant_dynamics(M, a)
+    assert made == body and made.constant_inertia
+    held = made.constant_dynamics()
+    assert held is not None
+    np.testing.assert_array_equal(held[0], M)
+    np.testing.assert_array_equal(held[1], a)
+    np.testing.assert_array_equal(RigidBody.from_constant_dynamics(M).gravity(np.ones(body.n)), np.zeros(body.n))
+
+
+def test_the_gravity_code_record_lives_in_the_interface() -> None:
+    """``GravityCode`` is the interface's (``rigid``); the generators' module still names it."""
+    from flexjoint.model import GravityCode, gravity_code, rigid
+
+    assert gravity_code.GravityCode is rigid.GravityCode is GravityCode
+    code = ConstantInertia(np.eye(2), [18.0, 1.0]).gravity_c_code()
+    assert isinstance(code, GravityCode)
+    assert "g[0] = 18.0 * sin(q[0]);" in code.source and "g[1] = 1.0 * sin(q[1]);" in code.source
+    assert gravity_code.constant_inertia_gravity_code([18.0, 1.0]) == code

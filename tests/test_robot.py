@@ -403,3 +403,20 @@ def test_modal_analysis_defaults_to_zero_configuration(testbed: FlexibleJointRob
 def test_double_diagonalize_rejects_bad_input(K: np.ndarray, M: np.ndarray, error: type, match: str) -> None:
     with pytest.raises(error, match=match):
         double_diagonalize(K, M)
+
+
+def test_the_worst_case_search_reads_plain_data() -> None:
+    """``worst_case_configuration`` needs no robot: ``M(q)``, the group's indices and the box. Here the
+    block of joint 0 is ``2 + cos(q_1)`` (largest, 3, at ``q_1 = 0``) and joint 1's is constant."""
+    from flexjoint.model import worst_case_configuration
+
+    def mass_matrix(q: np.ndarray) -> np.ndarray:
+        return np.diag([2.0 + np.cos(q[1]), 1.0])
+
+    box = (np.array([-1.0, -2.0]), np.array([1.0, 2.5]))
+    wc = worst_case_configuration(mass_matrix, (0,), box, group=4, samples=50, seed=3)
+    assert (wc.group, wc.samples) == (4, 50)
+    assert wc.largest_eigenvalue == pytest.approx(3.0, abs=1e-9) and abs(wc.q[1]) < 1e-4
+    assert np.all(box[0] <= wc.q) and np.all(wc.q <= box[1])
+    again = worst_case_configuration(mass_matrix, (0,), box, group=4, samples=50, seed=3)
+    np.testing.assert_array_equal(again.q, wc.q)  # seeded

@@ -6,7 +6,7 @@ from .io import available_models, load_model, model_from_dict, model_to_dict, sa
 from .measurement import MeasurementChain
 from .mjcf import to_mjcf
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
-from .rigid import ConstantInertia, RigidBody
+from .rigid import ConstantInertia, GravityCode, RigidBody
 from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
 from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
@@ -16,6 +16,7 @@ __all__ = [
     "ConstantInertia",
     "FlexibleJointRobot",
     "Friction",
+    "GravityCode",
     "GroupModes",
     "JointGroup",
     "MeasurementChain",

@@ -7,7 +7,9 @@ reaches the link dynamics: the design (inertia at the worst case), the certifica
 control period) and the reports. Implementations: :class:`ConstantInertia` (the
 test-bed), :class:`~flexjoint.model.pinocchio_model.PinocchioModel` (a URDF), or a
 user's own subclass, which needs only the five abstract members; the others have
-defaults written against them.
+defaults written against them. :class:`GravityCode` is the C of ``g(q)`` that
+:meth:`RigidBody.gravity_c_code` returns for the exported controller. This module imports
+no implementation but its own :class:`ConstantInertia`: the code generators import it.
 """
 
 from __future__ import annotations

@@ -101,12 +101,20 @@ def _key(spec: URDFSpec) -> bytes:
 class CompiledRigidBody:
     """The compiled rigid-body terms of a URDF model (module doc), built or taken from the cache.
 
+    Parameters
+    ----------
+    spec
+        What the code is generated from (:meth:`~flexjoint.model.pinocchio_model.PinocchioModel.urdf_spec`).
+    reference
+        The rigid body ``spec`` describes: every build is checked against its terms, and it is
+        kept (:attr:`rigid_body`) for the check in another process.
+
     Raises
     ------
     CompilerError
         Without a C compiler, or when the generated code does not compile.
     ValidationError
-        When the generated terms differ from Pinocchio's (1e-9 relative, at seeded configurations).
+        When the generated terms differ from the reference's (1e-9 relative, at seeded configurations).
     """
 
     def __init__(self, spec: URDFSpec, reference: RigidBody) -> None:

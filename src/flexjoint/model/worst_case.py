@@ -7,7 +7,9 @@ ranges that maximises the largest eigenvalue of the group's inertia block ``M_i(
 keeps the shaped stiffness and damping conditions where the inertia is smaller).
 Found by seeded uniform sampling of the joint ranges
 (:meth:`~flexjoint.model.rigid.RigidBody.joint_ranges`) and bounded local refinement
-(L-BFGS-B) of the best samples. The robot computes it once per group, on first use
+(L-BFGS-B) of the best samples. It reads plain data: ``M(q)``, the group's indices and the
+box. The robot computes it once per group, on first use, with its rigid body's
+:meth:`~flexjoint.model.rigid.RigidBody.mass_matrix` and ``joint_ranges``
 (:attr:`~flexjoint.model.robot.FlexibleJointRobot.worst_case`).
 """
 
