@@ -149,7 +149,8 @@ class RigidBody(abc.ABC):
             return np.zeros_like(Q)
         starts = np.flatnonzero(np.concatenate(([True], np.any(Q[1:] != Q[:-1], axis=1))))
         rows = np.array([self.gravity(Q[k]) for k in starts]).reshape(starts.size, Q.shape[1])
-        return np.repeat(rows, np.diff(np.append(starts, Q.shape[0])), axis=0)
+        counts = np.diff(np.append(starts, Q.shape[0])).astype(np.intp)  # rows per run
+        return np.repeat(rows, counts, axis=0)
 
     def link_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``(M^-1, C dq + g, dg/dq)`` at one state: shapes ``(n, n)``, ``(n,)``, ``(n, n)``, fresh arrays."""
