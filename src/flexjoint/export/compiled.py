@@ -211,7 +211,13 @@ class CompiledController:
         shutil.rmtree(getattr(self, "_build", ""), ignore_errors=True)
 
     def designed_for(self, robot: Any) -> str | None:
-        """``None`` when the code was made for ``robot`` (same fingerprint), else a sentence saying for which."""
+        """``None`` when the code was made for ``robot`` (same fingerprint), else a sentence saying for which.
+
+        Parameters
+        ----------
+        robot
+            The robot the code is to run on (a :class:`~flexjoint.model.robot.FlexibleJointRobot`).
+        """
         if self.fingerprint == robot.fingerprint:
             return None
         return (
@@ -225,13 +231,30 @@ class CompiledController:
         self._lib.fj_init(self._c.ctypes.data)
 
     def set_reference(self, q_d: object) -> int:
-        """``fj_set_reference`` [rad]; the return code (0 on success)."""
+        """``fj_set_reference`` [rad]; the return code (0 on success).
+
+        Parameters
+        ----------
+        q_d
+            Desired link position [rad], shape ``(n,)``.
+        """
         return int(self._lib.fj_set_reference(self._c.ctypes.data, _vec(q_d, "q_d", self.n).ctypes.data))
 
     def set_reference_state(
         self, q_d: object, theta_d: object, dtheta_d: object, ddtheta_d: object, tau_d: object, dtau_d: object
     ) -> int:
-        """``fj_set_reference_state`` (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s])."""
+        """``fj_set_reference_state`` (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s]).
+
+        Parameters
+        ----------
+        q_d
+            Desired link position [rad], shape ``(n,)``.
+        theta_d, dtheta_d, ddtheta_d
+            Motor position [rad], velocity [rad/s] and acceleration [rad/s^2] of the reference, link
+            coordinates, shape ``(n,)`` each.
+        tau_d, dtau_d
+            Joint torque [N m] and its rate [N m/s] along the reference, shape ``(n,)`` each.
+        """
         names = ("q_d", "theta_d", "dtheta_d", "ddtheta_d", "tau_d", "dtau_d")
         values = (q_d, theta_d, dtheta_d, ddtheta_d, tau_d, dtau_d)
         rows = [_vec(v, nm, self.n) for v, nm in zip(values, names, strict=True)]
@@ -242,7 +265,15 @@ class CompiledController:
         return [_vec(v, nm, self.n) for v, nm in zip((theta_m, dtheta_m, tau, dtau), names, strict=True)]
 
     def motor_command(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> tuple[int, FloatArray]:
-        """``fj_motor_command``: ``(return code, u_m)`` [N m], motor coordinates (a fresh array)."""
+        """``fj_motor_command``: ``(return code, u_m)`` [N m], motor coordinates (a fresh array).
+
+        Parameters
+        ----------
+        theta_m, dtheta_m
+            Motor positions [rad] and velocities [rad/s], motor coordinates, shape ``(n,)``.
+        tau, dtau
+            Joint torques [N m] and their rates [N m/s], link coordinates, shape ``(n,)``.
+        """
         ys = self._measurements(theta_m, dtheta_m, tau, dtau)
         u = np.empty(self.n)
         rc = self._lib.fj_motor_command(self._c.ctypes.data, *(y.ctypes.data for y in ys), u.ctypes.data)
@@ -253,7 +284,15 @@ class CompiledController:
         self._lib.fj_observer_init(self._o.ctypes.data)
 
     def observer_command(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> tuple[int, FloatArray]:
-        """``fj_observer_command``: ``(return code, u_m)`` [N m]; advances the observer held here."""
+        """``fj_observer_command``: ``(return code, u_m)`` [N m]; advances the observer held here.
+
+        Parameters
+        ----------
+        theta_m, dtheta_m
+            Motor positions [rad] and velocities [rad/s], motor coordinates, shape ``(n,)``.
+        tau, dtau
+            Joint torques [N m] and their rates [N m/s], link coordinates, shape ``(n,)``.
+        """
         ys = self._measurements(theta_m, dtheta_m, tau, dtau)
         u = np.empty(self.n)
         rc = self._lib.fj_observer_command(
@@ -268,7 +307,13 @@ class CompiledController:
         return {"p0": self._o[:n].copy(), "integral": self._o[n : 2 * n].copy(), "r": self._o[2 * n : 3 * n].copy()}
 
     def gravity(self, q: object) -> FloatArray:
-        """``fj_gravity_torque``: ``g(q)`` [N m] as the C code computes it."""
+        """``fj_gravity_torque``: ``g(q)`` [N m] as the C code computes it.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
         g = np.empty(self.n)
         self._lib.fj_gravity_torque(_vec(q, "q", self.n).ctypes.data, g.ctypes.data)
         return g
@@ -282,7 +327,20 @@ class CompiledController:
         controller (``fj_init``, ``fj_observer_init``) whose period ``k`` sets the reference from row
         ``k`` of ``q_d`` (``(N, n)`` [rad]) or of ``states`` (``(N, 6n)``: ``q_d, theta_d, dtheta_d,
         ddtheta_d, tau_d, dtau_d``) and computes the command, with the observer when ``observer``.
-        ``keep`` holds the memory the function reads: keep it alive while the loop runs."""
+        ``keep`` holds the memory the function reads: keep it alive while the loop runs.
+
+        Parameters
+        ----------
+        q_d
+            Desired link positions [rad], one control period per row, shape ``(N, n)``; ``None`` (and no
+            ``states``) keeps the reference of ``fj_init``, ``q_d = 0``.
+        states
+            Reference states per control period, shape ``(N, 6n)``: ``q_d, theta_d, dtheta_d, ddtheta_d,
+            tau_d, dtau_d`` (link coordinates, [rad], [rad/s], [rad/s^2], [N m], [N m/s]); when given, it is
+            used instead of ``q_d``.
+        observer
+            Run the friction observer (``fj_observer_command``) instead of ``fj_motor_command``.
+        """
         n = self.n
         refs: list[FloatArray] = []
         ptrs: list[int | None] = [None, None]

@@ -69,20 +69,44 @@ class Transmission:
 
     # positions and velocities: theta = T theta_m (eq. 1, 18)
     def to_link(self, theta_m: FloatArray) -> FloatArray:
-        """Motor-side position or velocity [rad, rad/s] from motor to link coordinates, ``T theta_m``."""
+        """Motor-side position or velocity [rad, rad/s] from motor to link coordinates, ``T theta_m``.
+
+        Parameters
+        ----------
+        theta_m
+            Motor positions [rad] or velocities [rad/s] in motor coordinates, shape ``(n,)``.
+        """
         return self.T @ as_vector(theta_m, "theta_m", self.n)
 
     def to_motor(self, theta: FloatArray) -> FloatArray:
-        """Position or velocity [rad, rad/s] from link to motor coordinates, ``T^-1 theta``."""
+        """Position or velocity [rad, rad/s] from link to motor coordinates, ``T^-1 theta``.
+
+        Parameters
+        ----------
+        theta
+            Motor positions [rad] or velocities [rad/s] in link coordinates, shape ``(n,)``.
+        """
         return self.T_inv @ as_vector(theta, "theta", self.n)
 
     # torques: tau_m = T^T tau (eq. 2)
     def torque_to_motor(self, tau: FloatArray) -> FloatArray:
-        """Torque [N m] from link to motor coordinates, ``tau_m = T^T tau`` (eq. 2)."""
+        """Torque [N m] from link to motor coordinates, ``tau_m = T^T tau`` (eq. 2).
+
+        Parameters
+        ----------
+        tau
+            Joint torques [N m] in link coordinates, shape ``(n,)``.
+        """
         return self.T.T @ as_vector(tau, "tau", self.n)
 
     def torque_to_link(self, tau_m: FloatArray) -> FloatArray:
-        """Torque [N m] from motor to link coordinates, ``tau = T^-T tau_m`` (eq. 19)."""
+        """Torque [N m] from motor to link coordinates, ``tau = T^-T tau_m`` (eq. 19).
+
+        Parameters
+        ----------
+        tau_m
+            Torques [N m] in motor coordinates, shape ``(n,)``.
+        """
         return self.T_inv.T @ as_vector(tau_m, "tau_m", self.n)
 
     # inertias and other quadratic forms: congruence (eq. 20)
@@ -90,12 +114,23 @@ class Transmission:
         """Inertia [kg m^2] from motor to link coordinates, ``J = T^-T J_m T^-1`` (eq. 20).
 
         A congruence: it keeps symmetry and positive definiteness.
+
+        Parameters
+        ----------
+        J_m
+            Inertia matrix [kg m^2] in motor coordinates, shape ``(n, n)``.
         """
         J_m = as_matrix(J_m, "J_m", self.n)
         return self.T_inv.T @ J_m @ self.T_inv
 
     def inertia_to_motor(self, J: FloatArray) -> FloatArray:
-        """Inertia [kg m^2] from link to motor coordinates, ``J_m = T^T J T``."""
+        """Inertia [kg m^2] from link to motor coordinates, ``J_m = T^T J T``.
+
+        Parameters
+        ----------
+        J
+            Inertia matrix [kg m^2] in link coordinates, shape ``(n, n)``.
+        """
         J = as_matrix(J, "J", self.n)
         return self.T.T @ J @ self.T
 
@@ -104,5 +139,10 @@ class Transmission:
 
         Same congruence as :meth:`inertia_to_link`: a spring between motor-side
         coordinates ``x_m`` has energy ``x_m^T K_m x_m / 2`` and ``x_m = T^-1 x``.
+
+        Parameters
+        ----------
+        K_m
+            Stiffness [N m/rad] or damping [N m s/rad] matrix in motor coordinates, shape ``(n, n)``.
         """
         return self.inertia_to_link(K_m)

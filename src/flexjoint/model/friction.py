@@ -68,7 +68,21 @@ class Friction:
         stick_velocity: float = 1e-3,
         n: int | None = None,
     ) -> Friction:
-        """Validate the parameters and build a :class:`Friction`."""
+        """Validate the parameters and build a :class:`Friction`.
+
+        Parameters
+        ----------
+        coulomb
+            ``f_c`` [N m], shape ``(n,)``, non-negative.
+        viscous
+            ``f_v`` [N m s/rad], shape ``(n,)``, non-negative.
+        load
+            ``mu`` [-], shape ``(n,)``, non-negative; default zeros (no load-dependent friction).
+        stick_velocity
+            ``epsilon`` [rad/s], half-width of the stick band, in :data:`STICK_VELOCITY_RANGE`.
+        n
+            Number of motors the vectors must have; default the length of ``coulomb``.
+        """
         f_c = check_positive(as_vector(coulomb, "friction.coulomb", n), "friction.coulomb", allow_zero=True)
         n = f_c.shape[0]
         f_v = check_positive(as_vector(viscous, "friction.viscous", n), "friction.viscous", allow_zero=True)
@@ -87,7 +101,13 @@ class Friction:
 
     @classmethod
     def none(cls, n: int) -> Friction:
-        """No friction on ``n`` motors."""
+        """No friction on ``n`` motors.
+
+        Parameters
+        ----------
+        n
+            Number of motors.
+        """
         z = np.zeros(n)
         return cls(z, z.copy(), z.copy(), 1e-3)
 
@@ -97,11 +117,25 @@ class Friction:
         return int(self.coulomb.shape[0])
 
     def breakaway(self, tau_m: FloatArray) -> FloatArray:
-        """Breakaway (static) friction level ``f_c + mu |tau_m|`` [N m], shape ``(n,)``."""
+        """Breakaway (static) friction level ``f_c + mu |tau_m|`` [N m], shape ``(n,)``.
+
+        Parameters
+        ----------
+        tau_m
+            Joint torques in motor coordinates [N m], shape ``(n,)``, for the load term.
+        """
         return self.coulomb + self.load * np.abs(tau_m)
 
     def slip_torque(self, dtheta_m: FloatArray, tau_m: FloatArray) -> FloatArray:
-        """Friction while slipping, ``(f_c + mu|tau_m|) sign(v) + f_v v`` [N m], shape ``(n,)``."""
+        """Friction while slipping, ``(f_c + mu|tau_m|) sign(v) + f_v v`` [N m], shape ``(n,)``.
+
+        Parameters
+        ----------
+        dtheta_m
+            Motor velocities ``v`` [rad/s], shape ``(n,)``.
+        tau_m
+            Joint torques in motor coordinates [N m], shape ``(n,)``, for the load term.
+        """
         return self.breakaway(tau_m) * np.sign(dtheta_m) + self.viscous * dtheta_m
 
     def torque(self, dtheta_m: FloatArray, tau_drive: FloatArray, tau_m: FloatArray) -> FloatArray:

@@ -306,7 +306,16 @@ def model_to_dict(robot: FlexibleJointRobot, base_dir: Path | None = None) -> di
 
 
 def save_model(robot: FlexibleJointRobot, path: str | Path) -> Path:
-    """Write a robot to a YAML model file that :func:`load_model` reads back to an equal robot."""
+    """Write a robot to a YAML model file that :func:`load_model` reads back to an equal robot.
+
+    Parameters
+    ----------
+    robot
+        The robot to write.
+    path
+        The YAML file to write (atomically; missing folders are made); a URDF the model refers to is
+        written as a path relative to the file's folder.
+    """
     from .._output import check_output, json_text, write_text
 
     path = check_output(path, "path")

@@ -45,19 +45,45 @@ class RigidBody(abc.ABC):
 
     @abc.abstractmethod
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """``M(q)`` [kg m^2], shape ``(n, n)``, symmetric positive definite (E.1)."""
+        """``M(q)`` [kg m^2], shape ``(n, n)``, symmetric positive definite (E.1).
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
 
     @abc.abstractmethod
     def nonlinear_effects(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """``C(q, dq) dq`` [N m], shape ``(n,)``: Coriolis and centrifugal torques, no gravity."""
+        """``C(q, dq) dq`` [N m], shape ``(n,)``: Coriolis and centrifugal torques, no gravity.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
+        """
 
     @abc.abstractmethod
     def gravity(self, q: FloatArray) -> FloatArray:
-        """``g(q) = dU_g/dq`` [N m], shape ``(n,)`` (E.3)."""
+        """``g(q) = dU_g/dq`` [N m], shape ``(n,)`` (E.3).
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
 
     @abc.abstractmethod
     def potential_energy(self, q: FloatArray) -> float:
-        """``U_g(q)`` [J], with ``g = dU_g/dq``."""
+        """``U_g(q)`` [J], with ``g = dU_g/dq``.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
 
     # ------------------------------------------------------------ with defaults
     def gravity_jacobian(self, q: FloatArray) -> FloatArray:
@@ -65,6 +91,11 @@ class RigidBody(abc.ABC):
 
         Default: central differences of :meth:`gravity` with the step
         ``GRAVITY_JACOBIAN_STEP * max(1, |q_j|)``, symmetrised.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
         """
         qv = np.asarray(q, dtype=float)
         n = self.n
@@ -78,7 +109,17 @@ class RigidBody(abc.ABC):
         return 0.5 * (G + G.T)
 
     def inverse_dynamics(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
-        """``M(q) ddq + C(q, dq) dq + g(q)`` [N m], shape ``(n,)``: the link torque a motion needs."""
+        """``M(q) ddq + C(q, dq) dq + g(q)`` [N m], shape ``(n,)``: the link torque a motion needs.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
+        ddq
+            Link accelerations [rad/s^2], shape ``(n,)``.
+        """
         return np.asarray(
             self.mass_matrix(q) @ np.asarray(ddq, dtype=float) + self.nonlinear_effects(q, dq) + self.gravity(q)
         )
@@ -89,6 +130,17 @@ class RigidBody(abc.ABC):
         Default: a central difference along the motion, ``(F(x + h v) - F(x - h v)) / 2h`` with
         ``x = (q, dq, ddq)``, ``v = (dq, ddq, dddq)`` and ``h = INVERSE_DYNAMICS_STEP`` [s]
         (error ``O(h^2)``, tested against the analytic derivatives of the built-in bodies).
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
+        ddq
+            Link accelerations [rad/s^2], shape ``(n,)``.
+        dddq
+            Link jerks [rad/s^3], shape ``(n,)``.
         """
         h = INVERSE_DYNAMICS_STEP
         x = [np.asarray(v, dtype=float) for v in (q, dq, ddq)]
@@ -115,6 +167,11 @@ class RigidBody(abc.ABC):
 
         Default: :meth:`gravity` once per run of equal consecutive rows (a reference
         rests most of the time).
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], one configuration per row, shape ``(N, n)``.
         """
         Q = np.asarray(q, dtype=float)
         if Q.shape[0] == 0:
@@ -124,7 +181,15 @@ class RigidBody(abc.ABC):
         return np.repeat(rows, np.diff(np.append(starts, Q.shape[0])), axis=0)
 
     def link_terms(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(M^-1, C dq + g, dg/dq)`` at one state: shapes ``(n, n)``, ``(n,)``, ``(n, n)``, fresh arrays."""
+        """``(M^-1, C dq + g, dg/dq)`` at one state: shapes ``(n, n)``, ``(n,)``, ``(n, n)``, fresh arrays.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
+        """
         return (
             np.asarray(np.linalg.inv(self.mass_matrix(q)), dtype=float),
             np.asarray(self.nonlinear_effects(q, dq)) + np.asarray(self.gravity(q)),
@@ -137,6 +202,13 @@ class RigidBody(abc.ABC):
         The simulator reads only the **upper triangle** of ``M^-1`` and uses the arrays
         before the next call, so an implementation may return its own buffers (as the
         Pinocchio model does). Default: :meth:`link_terms`.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
         """
         return self.link_terms(q, dq)
 
@@ -173,6 +245,12 @@ class RigidBody(abc.ABC):
 
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
         """The ``rigid_body`` entry of a model file (paths relative to ``base_dir``).
+
+        Parameters
+        ----------
+        base_dir
+            Folder of the model file the entry is written to; a path inside the entry (a URDF) is written
+            relative to it; ``None`` for absolute paths.
 
         Raises
         ------
@@ -223,31 +301,81 @@ class ConstantInertia(RigidBody):
         return int(self.M.shape[0])
 
     def mass_matrix(self, q: FloatArray) -> FloatArray:
-        """The constant ``M`` [kg m^2], shape ``(n, n)``."""
+        """The constant ``M`` [kg m^2], shape ``(n, n)``.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``; unused (``M`` is constant).
+        """
         return self.M
 
     def nonlinear_effects(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """Zero: a constant mass matrix has no Coriolis or centrifugal terms."""
+        """Zero: a constant mass matrix has no Coriolis or centrifugal terms.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``; unused.
+        dq
+            Link velocities [rad/s], shape ``(n,)``; unused.
+        """
         return self._zeros
 
     def gravity(self, q: FloatArray) -> FloatArray:
-        """``g_i(q) = a_i sin(q_i)`` [N m], shape ``(n,)``."""
+        """``g_i(q) = a_i sin(q_i)`` [N m], shape ``(n,)``.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
         return self.a * np.sin(q)
 
     def gravity_jacobian(self, q: FloatArray) -> FloatArray:
-        """``diag(a_i cos q_i)`` [N m/rad], shape ``(n, n)``."""
+        """``diag(a_i cos q_i)`` [N m/rad], shape ``(n, n)``.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
         return np.diag(self.a * np.cos(q))
 
     def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
-        """``M dddq + diag(a cos q) dq`` [N m/s], in closed form."""
+        """``M dddq + diag(a cos q) dq`` [N m/s], in closed form.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        dq
+            Link velocities [rad/s], shape ``(n,)``.
+        ddq
+            Link accelerations [rad/s^2], shape ``(n,)``.
+        dddq
+            Link jerks [rad/s^3], shape ``(n,)``.
+        """
         return np.asarray(self.M @ np.asarray(dddq, dtype=float) + self.a * np.cos(q) * np.asarray(dq, dtype=float))
 
     def potential_energy(self, q: FloatArray) -> float:
-        """``U_g(q) = sum_i a_i (1 - cos q_i)`` [J]."""
+        """``U_g(q) = sum_i a_i (1 - cos q_i)`` [J].
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
         return float(np.sum(self.a * (1.0 - np.cos(q))))
 
     def gravity_batch(self, q: FloatArray) -> FloatArray:
-        """``a_i sin(q_i)`` row by row [N m], shape ``(N, n)``, vectorised."""
+        """``a_i sin(q_i)`` row by row [N m], shape ``(N, n)``, vectorised.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], one configuration per row, shape ``(N, n)``.
+        """
         return self.a[None, :] * np.sin(np.asarray(q, dtype=float))
 
     def constant_dynamics(self) -> tuple[FloatArray, FloatArray]:
@@ -265,7 +393,14 @@ class ConstantInertia(RigidBody):
         return constant_inertia_gravity_code(self.a)
 
     def model_file_entry(self, base_dir: Path | None = None) -> dict[str, Any]:
-        """``{"kind": "constant", "mass_matrix": M, "gravity_amplitude": a}`` (nested lists)."""
+        """``{"kind": "constant", "mass_matrix": M, "gravity_amplitude": a}`` (nested lists).
+
+        Parameters
+        ----------
+        base_dir
+            Folder of the model file the entry is written to; a path inside the entry (a URDF) is written
+            relative to it; ``None`` for absolute paths. (The constant entry has no path.)
+        """
         M: Any = float(self.M[0, 0]) if self.M.shape == (1, 1) else [[float(v) for v in row] for row in self.M]
         return {"kind": "constant", "mass_matrix": M, "gravity_amplitude": [float(v) for v in self.a]}
 

@@ -139,7 +139,19 @@ class Motors:
         torque_limit: object | None = None,
         friction: Friction | None = None,
     ) -> Motors:
-        """Validate and build; every array must have one entry per motor."""
+        """Validate and build; every array must have one entry per motor.
+
+        Parameters
+        ----------
+        inertia
+            ``J_m`` [kg m^2], rotor inertia reflected through the gear, shape ``(n,)``, positive.
+        torque_constant
+            [N m/A], torque per ampere after the gear, shape ``(n,)``, positive; ``None`` when unknown.
+        torque_limit
+            [N m], largest motor torque after the gear, shape ``(n,)``, positive; ``None`` for unlimited.
+        friction
+            Friction of eq. 14 for the ``n`` motors; ``None`` for no friction.
+        """
         J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
         check_range(J_m, "motors.inertia", "a motor inertia", "kg m^2", 1e4, 1e-9)
         n = J_m.shape[0]
@@ -307,14 +319,26 @@ class FlexibleJointRobot:
         return self.motors.friction if self.motors.friction is not None else Friction.none(self.n)
 
     def index(self, joint: str) -> int:
-        """Position of a joint in link order."""
+        """Position of a joint in link order.
+
+        Parameters
+        ----------
+        joint
+            A joint's name, one of :attr:`joints`.
+        """
         try:
             return self.joints.index(joint)
         except ValueError:
             raise ValidationError("joint", f"one of {list(self.joints)}", repr(joint)) from None
 
     def group_of(self, joint: str | int) -> int:
-        """Index of the group that holds a joint (by name or link index)."""
+        """Index of the group that holds a joint (by name or link index).
+
+        Parameters
+        ----------
+        joint
+            A joint's name, or its index in link order.
+        """
         i = self.index(joint) if isinstance(joint, str) else int(joint)
         for gi, g in enumerate(self.groups):
             if i in g.indices:
@@ -329,7 +353,13 @@ class FlexibleJointRobot:
         return bool(np.any(off) or np.any(self.J - np.diag(np.diag(self.J))) or np.any(Moff))
 
     def mass_matrix(self, q: object) -> FloatArray:
-        """``M(q)`` [kg m^2], shape ``(n, n)``."""
+        """``M(q)`` [kg m^2], shape ``(n, n)``.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``.
+        """
         return self.rigid_body.mass_matrix(as_vector(q, "q", self.n))
 
     @functools.cached_property
@@ -377,6 +407,13 @@ class FlexibleJointRobot:
     def configuration(self, q: object | None, name: str = "q") -> FloatArray:
         """A configuration [rad], shape ``(n,)``: ``q`` checked against the joint limits, or the operating point.
 
+        Parameters
+        ----------
+        q
+            Link positions [rad], shape ``(n,)``; ``None`` for the operating point (:attr:`operating_point`).
+        name
+            The argument's name, for the messages.
+
         Raises
         ------
         ValidationError
@@ -418,20 +455,44 @@ class FlexibleJointRobot:
         return Q
 
     def block(self, A: FloatArray, group: int) -> FloatArray:
-        """The ``(k, k)`` block of an ``(n, n)`` matrix that belongs to a group."""
+        """The ``(k, k)`` block of an ``(n, n)`` matrix that belongs to a group.
+
+        Parameters
+        ----------
+        A
+            A matrix in link coordinates, shape ``(n, n)`` (``K``, ``D``, ``J``, ``M(q)``, a gain, ...).
+        group
+            Index of the group (in :attr:`groups`).
+        """
         ix = self.groups[group].indices
         return A[np.ix_(ix, ix)]
 
     # ---------------------------------------------------- coordinate conversion
     def motor_command_to_link(self, u_m: object, tau_fric_m: object | None = None) -> FloatArray:
-        """Motor torques to the link-coordinate input, ``u = T^-T (u_m - tau_fric_m)`` (eq. 19)."""
+        """Motor torques to the link-coordinate input, ``u = T^-T (u_m - tau_fric_m)`` (eq. 19).
+
+        Parameters
+        ----------
+        u_m
+            Motor torques [N m] in motor coordinates, shape ``(n,)``.
+        tau_fric_m
+            Motor friction torques [N m] in motor coordinates, shape ``(n,)``; default zeros.
+        """
         u_m = as_vector(u_m, "u_m", self.n)
         if tau_fric_m is not None:
             u_m = u_m - as_vector(tau_fric_m, "tau_fric_m", self.n)
         return self.transmission.T_inv.T @ u_m
 
     def link_command_to_motor(self, u: object, tau_fric_m: object | None = None) -> FloatArray:
-        """Inverse of eq. 19: ``u_m = T^T u + tau_fric_m``."""
+        """Inverse of eq. 19: ``u_m = T^T u + tau_fric_m``.
+
+        Parameters
+        ----------
+        u
+            Input torques [N m] in link coordinates, shape ``(n,)``.
+        tau_fric_m
+            Motor friction torques [N m] in motor coordinates to add, shape ``(n,)``; default zeros.
+        """
         u_m = self.transmission.T.T @ as_vector(u, "u", self.n)
         if tau_fric_m is not None:
             u_m = u_m + as_vector(tau_fric_m, "tau_fric_m", self.n)
@@ -444,6 +505,11 @@ class FlexibleJointRobot:
         For group ``i`` the eigenproblem of ``K_i`` and the group's block ``M_i`` of
         ``M(q)`` (eq. 24): mode shapes ``Q_i``, modal inertias ``M_Q,i`` and the
         locked-motor natural frequencies; also the free-motor resonances.
+
+        Parameters
+        ----------
+        q
+            Link positions [rad] at which ``M(q)`` is evaluated, shape ``(n,)``; default zeros.
 
         Returns
         -------

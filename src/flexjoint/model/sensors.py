@@ -56,6 +56,11 @@ class Sensors:
     def check(self, where: str = "sensors") -> Sensors:
         """Validate the settings (messages name ``where.<field>``); return ``self``.
 
+        Parameters
+        ----------
+        where
+            Prefix of the names in the messages, e.g. ``"sensors"`` for the model file's entry.
+
         Raises
         ------
         ValidationError
@@ -74,19 +79,41 @@ class Sensors:
         return self
 
     def torque_noise_samples(self, N: int, n: int, seed: int) -> np.ndarray:
-        """The torque-sensor noise of a run [N m], shape ``(N, n)``: white, seeded (zeros without noise)."""
+        """The torque-sensor noise of a run [N m], shape ``(N, n)``: white, seeded (zeros without noise).
+
+        Parameters
+        ----------
+        N
+            Number of samples (control periods).
+        n
+            Number of torque sensors (joints).
+        seed
+            Seed of the random generator (``numpy.random.default_rng``): the same seed gives the same draw.
+        """
         if self.torque_noise <= 0:
             return np.zeros((N, n))
         return np.random.default_rng(seed).normal(0.0, self.torque_noise, (N, n))
 
     def quantise(self, theta_m: np.ndarray) -> np.ndarray:
-        """Motor positions [rad] as the encoder reads them (the simulation kernel does the same per sample)."""
+        """Motor positions [rad] as the encoder reads them (the simulation kernel does the same per sample).
+
+        Parameters
+        ----------
+        theta_m
+            Motor positions [rad] in motor coordinates, any shape.
+        """
         if self.encoder_resolution <= 0:
             return theta_m
         return np.asarray(np.round(theta_m / self.encoder_resolution) * self.encoder_resolution)
 
     def filter_coefficient(self, dt: float) -> float:
-        """``1 - exp(-2 pi f_c dt)`` of the first-order derivative filters at the control period ``dt`` [s]."""
+        """``1 - exp(-2 pi f_c dt)`` of the first-order derivative filters at the control period ``dt`` [s].
+
+        Parameters
+        ----------
+        dt
+            Control period [s].
+        """
         return float(1.0 - np.exp(-2.0 * np.pi * self.derivative_cutoff_hz * dt))
 
     def to_dict(self) -> dict[str, Any]:

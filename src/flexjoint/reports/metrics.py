@@ -71,6 +71,12 @@ def motor_metrics(result: SimulationResult) -> list[dict[str, Any]]:
 
     The torque limits are the run's (``metadata["torque_limit_Nm"]``, written by
     :func:`~flexjoint.simulation.simulate`); a clipped command equals the limit exactly.
+
+    Parameters
+    ----------
+    result
+        A simulation (:func:`~flexjoint.simulation.simulate`): its command ``u_m`` and the torque limits in
+        its metadata.
     """
     u = result.u_m
     limit = result.metadata.get("torque_limit_Nm")
@@ -151,7 +157,14 @@ def _step_metrics(
 
 
 def metrics(result: SimulationResult) -> list[dict[str, Any]]:
-    """One dict per joint with the metrics of the module doc (``joint`` names the joint)."""
+    """One dict per joint with the metrics of the module doc (``joint`` names the joint).
+
+    Parameters
+    ----------
+    result
+        A simulation (:func:`~flexjoint.simulation.simulate`): ``q``, ``q_d`` and ``tau`` per joint, and the
+        scenario in its metadata (``t_start``, the moves of a point-to-point run).
+    """
     t = result.t
     t0 = _event_time(result)
     sel = t >= t0

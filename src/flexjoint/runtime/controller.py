@@ -65,7 +65,7 @@ class StateFeedbackController:
     gains
         The gains; their controller model is used when present.
     q_d
-        Initial desired link position [rad], shape ``(n,)``; default zeros.
+        Initial desired link position [rad], shape ``(n,)``; default the robot's operating point (``home``, else zeros).
     gravity_compensation
         Include ``g(q_d)`` in ``theta_d`` (eq. 39) and the feedforward of eq. 33.
 
@@ -133,6 +133,11 @@ class StateFeedbackController:
         ``u0 = T^T A (K_P theta_d + (K + K_T) K^-1 g(q_d))`` with ``theta_d = q_d + K^-1 g(q_d)``,
         evaluated as ``A_q q_d + A_g g(q_d)`` with both matrices precomputed: a trajectory
         calls this every control period.
+
+        Parameters
+        ----------
+        q_d
+            Desired link position [rad], shape ``(n,)``.
         """
         qd = np.asarray(q_d, dtype=float)
         if qd.shape != (self.n,) or not np.isfinite(qd).all():
@@ -157,6 +162,11 @@ class StateFeedbackController:
 
         Row ``k`` equals what :meth:`set_reference` computes for ``q_d[k]``; used by the
         simulator to precompute a trajectory's offsets in one pass.
+
+        Parameters
+        ----------
+        q_d
+            Desired link positions [rad], one control period per row, shape ``(N, n)``.
         """
         qd = np.asarray(q_d, dtype=float)
         if qd.ndim != 2 or qd.shape[1] != self.n:
@@ -178,7 +188,18 @@ class StateFeedbackController:
     ) -> None:
         """Tracking mode, one control period: set ``u0`` (and ``theta_d``) for the reference state of this
         period (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s]); row ``k`` of
-        :meth:`tracking_offsets` is what this computes for row ``k`` of its states."""
+        :meth:`tracking_offsets` is what this computes for row ``k`` of its states.
+
+        Parameters
+        ----------
+        q_d
+            Desired link position [rad], shape ``(n,)``.
+        theta_d, dtheta_d, ddtheta_d
+            Motor position [rad], velocity [rad/s] and acceleration [rad/s^2] of the reference, link
+            coordinates, shape ``(n,)`` each.
+        tau_d, dtau_d
+            Joint torque [N m] and its rate [N m/s] along the reference, shape ``(n,)`` each.
+        """
         n = self.n
         rows = [as_vector(v, name, n) for v, name in ((q_d, "q_d"), (theta_d, "theta_d"), (dtheta_d, "dtheta_d"),
                 (ddtheta_d, "ddtheta_d"), (tau_d, "tau_d"), (dtau_d, "dtau_d"))]  # fmt: skip
@@ -213,6 +234,11 @@ class StateFeedbackController:
         constant reference (``tau_d = g(q_d)``, no velocities) this is :meth:`offsets` exactly.
         ``states`` should be computed with the gains' controller model
         (``reference_states(robot, t, D, model=gains.controller_model(robot.K, robot.D, robot.J))``).
+
+        Parameters
+        ----------
+        states
+            The reference states, ``N`` samples (:class:`~flexjoint.runtime.feedforward.ReferenceStates`).
         """
         g = self.gains
         K_c, D_c, _ = g.controller_model(self.robot.K, self.robot.D, self.robot.J)
@@ -259,7 +285,15 @@ class StateFeedbackController:
         return out
 
     def modal_command(self, theta: FloatArray, dtheta: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
-        """``w`` of eq. 33 [N m], link coordinates, computed term by term (for checks, not speed)."""
+        """``w`` of eq. 33 [N m], link coordinates, computed term by term (for checks, not speed).
+
+        Parameters
+        ----------
+        theta, dtheta
+            Motor positions [rad] and velocities [rad/s], link coordinates, shape ``(n,)``.
+        tau, dtau
+            Joint torques [N m] and their rates [N m/s], link coordinates, shape ``(n,)``.
+        """
         K_c, _, _ = self.gains.controller_model(self.robot.K, self.robot.D, self.robot.J)
         g = self.gains
         g_d = self.robot.rigid_body.gravity(self.q_d) if self.gravity_compensation else np.zeros(self.n)

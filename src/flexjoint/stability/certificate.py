@@ -199,7 +199,8 @@ def certify(
         Lipschitz constant of gravity [N m/rad]; default: computed (exact for constant
         inertia, sampled and refined otherwise).
     q_d
-        Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation; default zeros.
+        Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation, shape ``(n,)``;
+        default the robot's operating point (``home``, else zeros).
 
     Returns
     -------

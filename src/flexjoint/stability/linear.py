@@ -35,7 +35,8 @@ def closed_loop_matrix(
     robot, gains
         Plant and controller.
     q_d
-        Desired link position [rad], default zeros.
+        Desired link position [rad], shape ``(n,)``; default the robot's operating point (``home``, else
+        zeros).
     gravity
         Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
     """
@@ -75,7 +76,18 @@ def closed_loop_matrix(
 def closed_loop_eigenvalues(
     robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None, *, gravity: bool = True
 ) -> NDArray[np.complex128]:
-    """Eigenvalues [rad/s] of :func:`closed_loop_matrix`, sorted, shape ``(4n,)``."""
+    """Eigenvalues [rad/s] of :func:`closed_loop_matrix`, sorted, shape ``(4n,)``.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    q_d
+        Desired link position [rad] of the linearisation, shape ``(n,)``; default the robot's operating
+        point (``home``, else zeros).
+    gravity
+        Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
+    """
     ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
     return np.sort_complex(ev)
 
@@ -132,7 +144,7 @@ class LeastDamped:
 def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None) -> list[LeastDamped]:
     """The least-damped mode of the loop linearised (gravity included) where the design and certificate look.
 
-    At ``q_d`` (default zeros: where the certificate linearises) and, for a configuration-dependent
+    At ``q_d`` (default the operating point: where the certificate linearises) and, for a configuration-dependent
     ``M(q)``, at each group's worst case (where the design takes its inertia). The per-group design
     sees one group's block of ``M``; the inertial coupling between groups it ignores shows up here.
     """

@@ -40,7 +40,8 @@ class LyapunovFunction:
     robot, gains
         Plant and controller.
     q_d
-        Desired link position [rad], shape ``(n,)``; default zeros.
+        Desired link position [rad], shape ``(n,)``; default the robot's operating point (``home``, else
+        zeros).
     """
 
     def __init__(self, robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None) -> None:
@@ -70,7 +71,13 @@ class LyapunovFunction:
         return xv[:n], xv[n : 2 * n], xv[2 * n : 3 * n], xv[3 * n :]
 
     def value(self, x: object) -> float:
-        """``V(x)`` [J] (eq. 41); zero at the equilibrium ``[theta_d, 0, q_d, 0]``."""
+        """``V(x)`` [J] (eq. 41); zero at the equilibrium ``[theta_d, 0, q_d, 0]``.
+
+        Parameters
+        ----------
+        x
+            State ``[theta, dtheta, q, dq]`` [rad, rad/s, rad, rad/s], link coordinates, shape ``(4n,)``.
+        """
         theta, dtheta, q, dq = self._split(x)
         e = self.loop
         th_t = self.theta_d - theta
@@ -88,7 +95,13 @@ class LyapunovFunction:
         )
 
     def rate(self, x: object) -> float:
-        """``dV/dt`` [W] along the closed loop, eq. 58 (see module doc)."""
+        """``dV/dt`` [W] along the closed loop, eq. 58 (see module doc).
+
+        Parameters
+        ----------
+        x
+            State ``[theta, dtheta, q, dq]`` [rad, rad/s, rad, rad/s], link coordinates, shape ``(4n,)``.
+        """
         _, dtheta, _, dq = self._split(x)
         D = self.loop.D
         return float(-dtheta @ self._X @ dtheta + dtheta @ self._Y @ dq - dq @ D @ dq + dtheta @ self._offset)
