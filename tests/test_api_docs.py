@@ -16,28 +16,10 @@ from typing import Any
 
 import pytest
 
-import flexjoint
+from public_api import public_callables
 
 #: A numpydoc section header: a title line and a line of dashes at the same indentation.
 _DASHES = re.compile(r"\s*-{3,}\s*")
-
-
-def public_callables() -> list[tuple[str, Callable[..., Any]]]:
-    """``(name, function)`` for every public function and method of ``flexjoint.__all__``."""
-    out: list[tuple[str, Callable[..., Any]]] = []
-    for name in flexjoint.__all__:
-        obj = getattr(flexjoint, name)
-        if inspect.isfunction(obj):
-            out.append((name, obj))
-        elif inspect.isclass(obj) and not issubclass(obj, BaseException):
-            for attr, member in vars(obj).items():
-                if attr.startswith("_"):
-                    continue
-                if isinstance(member, (classmethod, staticmethod)):
-                    out.append((f"{name}.{attr}", member.__func__))
-                elif inspect.isfunction(member):
-                    out.append((f"{name}.{attr}", member))
-    return out
 
 
 def documented_parameters(doc: str) -> set[str]:

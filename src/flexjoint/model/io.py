@@ -315,6 +315,17 @@ def save_model(robot: FlexibleJointRobot, path: str | Path) -> Path:
     path
         The YAML file to write (atomically; missing folders are made); a URDF the model refers to is
         written as a path relative to the file's folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = fj.save_model(robot, Path(folder) / "testbed.yaml")
+    ...     print(path.name, fj.load_model(path) == robot)
+    testbed.yaml True
     """
     from .._output import check_output, json_text, write_text
 
@@ -364,6 +375,17 @@ def load_model(name_or_path: str | Path) -> FlexibleJointRobot:
     ------
     ModelFileError
         If the name is neither a file nor a built-in, or the file is invalid.
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")  # or the path of a YAML model file
+    >>> robot.joints
+    ('j4', 'j5')
+    >>> robot.K.tolist()  # joint stiffness [N m/rad], link coordinates
+    [[2976.0, -884.7], [-884.7, 2815.0]]
+    >>> [round(float(f), 1) for f in robot.modal_analysis()[0].locked_hz]  # modes with the motors held [Hz]
+    [112.7, 10.0]
     """
     p = Path(name_or_path)
     try:

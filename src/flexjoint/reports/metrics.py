@@ -164,6 +164,21 @@ def metrics(result: SimulationResult) -> list[dict[str, Any]]:
     result
         A simulation (:func:`~flexjoint.simulation.simulate`): ``q``, ``q_d`` and ``tau`` per joint, and the
         scenario in its metadata (``t_start``, the moves of a point-to-point run).
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> run = fj.simulate(robot, fj.design_mimo(robot), fj.step(robot))
+    >>> rows = fj.metrics(run)  # one dict per joint
+    >>> [row["joint"] for row in rows]
+    ['j4', 'j5']
+    >>> [round(row["rise_time_s"] * 1e3) for row in rows]  # 10 % to 90 % of the 0.02 rad step [ms]
+    [77, 75]
+    >>> [round(row["overshoot_pct"], 1) for row in rows]  # [%]
+    [0.8, 0.3]
+    >>> [round(row["settling_time_s"] * 1e3) for row in rows]  # until within 2 % of the step [ms]
+    [145, 121]
     """
     t = result.t
     t0 = _event_time(result)

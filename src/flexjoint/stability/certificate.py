@@ -205,6 +205,19 @@ def certify(
     Returns
     -------
     Certificate
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> cert = fj.certify(robot, fj.design_mimo(robot))
+    >>> cert.certified, cert.verdict
+    (True, 'certified')
+    >>> worst = cert.limiting()  # the condition with the smallest margin
+    >>> worst.name, worst.equation, round(worst.margin, 3)
+    ('V positive definite (Hessian of V_1)', '52', 0.079)
+    >>> round(cert.alpha.alpha, 3)  # Lipschitz constant of gravity [N m/rad]
+    18.076
     """
     n = robot.n
     if gains.n != n:

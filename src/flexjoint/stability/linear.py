@@ -87,6 +87,17 @@ def closed_loop_eigenvalues(
         point (``home``, else zeros).
     gravity
         Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> ev = fj.closed_loop_eigenvalues(robot, fj.design_mimo(robot))
+    >>> ev.shape, bool(np.all(ev.real < 0))
+    ((8,), True)
+    >>> sorted({round(float(abs(e)) / (2 * np.pi), 1) for e in ev})  # natural frequencies [Hz]
+    [8.1, 12.5, 109.2, 116.2]
     """
     ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
     return np.sort_complex(ev)
