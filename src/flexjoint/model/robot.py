@@ -143,14 +143,9 @@ class Motors:
 
         Parameters
         ----------
-        inertia
-            ``J_m`` [kg m^2], rotor inertia reflected through the gear, shape ``(n,)``, positive.
-        torque_constant
-            [N m/A], torque per ampere after the gear, shape ``(n,)``, positive; ``None`` when unknown.
-        torque_limit
-            [N m], largest motor torque after the gear, shape ``(n,)``, positive; ``None`` for unlimited.
-        friction
-            Friction of eq. 14 for the ``n`` motors; ``None`` for no friction.
+        inertia, torque_constant, torque_limit, friction
+            The attributes above ([kg m^2], [N m/A], [N m], eq. 14), arrays of shape ``(n,)``, positive;
+            ``None`` for an unknown torque constant, no torque limit, no friction.
         """
         J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
         check_range(J_m, "motors.inertia", "a motor inertia", "kg m^2", 1e4, 1e-9)
@@ -459,10 +454,9 @@ class FlexibleJointRobot:
 
         Parameters
         ----------
-        A
-            A matrix in link coordinates, shape ``(n, n)`` (``K``, ``D``, ``J``, ``M(q)``, a gain, ...).
-        group
-            Index of the group (in :attr:`groups`).
+        A, group
+            A matrix in link coordinates, shape ``(n, n)`` (``K``, ``D``, ``J``, ``M(q)``, a gain, ...), and
+            the group's index in :attr:`groups`.
         """
         ix = self.groups[group].indices
         return A[np.ix_(ix, ix)]
@@ -473,10 +467,8 @@ class FlexibleJointRobot:
 
         Parameters
         ----------
-        u_m
-            Motor torques [N m] in motor coordinates, shape ``(n,)``.
-        tau_fric_m
-            Motor friction torques [N m] in motor coordinates, shape ``(n,)``; default zeros.
+        u_m, tau_fric_m
+            Motor torques and motor friction torques [N m], motor coordinates, shape ``(n,)``; no friction by default.
         """
         u_m = as_vector(u_m, "u_m", self.n)
         if tau_fric_m is not None:
@@ -488,10 +480,9 @@ class FlexibleJointRobot:
 
         Parameters
         ----------
-        u
-            Input torques [N m] in link coordinates, shape ``(n,)``.
-        tau_fric_m
-            Motor friction torques [N m] in motor coordinates to add, shape ``(n,)``; default zeros.
+        u, tau_fric_m
+            Input torques [N m], link coordinates, and the motor friction torques to add [N m], motor
+            coordinates, shape ``(n,)`` each; no friction by default.
         """
         u_m = self.transmission.T.T @ as_vector(u, "u", self.n)
         if tau_fric_m is not None:
