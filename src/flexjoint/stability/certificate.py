@@ -199,11 +199,25 @@ def certify(
         Lipschitz constant of gravity [N m/rad]; default: computed (exact for constant
         inertia, sampled and refined otherwise).
     q_d
-        Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation; default zeros.
+        Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation, shape ``(n,)``;
+        default the robot's operating point (``home``, else zeros).
 
     Returns
     -------
     Certificate
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> cert = fj.certify(robot, fj.design_mimo(robot))
+    >>> cert.certified, cert.verdict
+    (True, 'certified')
+    >>> worst = cert.limiting()  # the condition with the smallest margin
+    >>> worst.name, worst.equation, round(worst.margin, 3)
+    ('V positive definite (Hessian of V_1)', '52', 0.079)
+    >>> round(cert.alpha.alpha, 3)  # Lipschitz constant of gravity [N m/rad]
+    18.076
     """
     n = robot.n
     if gains.n != n:

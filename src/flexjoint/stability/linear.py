@@ -35,7 +35,8 @@ def closed_loop_matrix(
     robot, gains
         Plant and controller.
     q_d
-        Desired link position [rad], default zeros.
+        Desired link position [rad], shape ``(n,)``; default the robot's operating point (``home``, else
+        zeros).
     gravity
         Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
     """
@@ -75,7 +76,29 @@ def closed_loop_matrix(
 def closed_loop_eigenvalues(
     robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None, *, gravity: bool = True
 ) -> NDArray[np.complex128]:
-    """Eigenvalues [rad/s] of :func:`closed_loop_matrix`, sorted, shape ``(4n,)``."""
+    """Eigenvalues [rad/s] of :func:`closed_loop_matrix`, sorted, shape ``(4n,)``.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    q_d
+        Desired link position [rad] of the linearisation, shape ``(n,)``; default the robot's operating
+        point (``home``, else zeros).
+    gravity
+        Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> ev = fj.closed_loop_eigenvalues(robot, fj.design_mimo(robot))
+    >>> ev.shape, bool(np.all(ev.real < 0))
+    ((8,), True)
+    >>> sorted({round(float(abs(e)) / (2 * np.pi), 1) for e in ev})  # natural frequencies [Hz]
+    [8.1, 12.5, 109.2, 116.2]
+    """
     ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
     return np.sort_complex(ev)
 
@@ -132,7 +155,7 @@ class LeastDamped:
 def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None) -> list[LeastDamped]:
     """The least-damped mode of the loop linearised (gravity included) where the design and certificate look.
 
-    At ``q_d`` (default zeros: where the certificate linearises) and, for a configuration-dependent
+    At ``q_d`` (default the operating point: where the certificate linearises) and, for a configuration-dependent
     ``M(q)``, at each group's worst case (where the design takes its inertia). The per-group design
     sees one group's block of ``M``; the inertial coupling between groups it ignores shows up here.
     """
