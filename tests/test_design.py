@@ -608,7 +608,7 @@ def _five_keys() -> dict:
         (lambda d: d.pop("K_S"), None, "K_S", r"K_S: required key is missing"),
         (lambda d: d.pop("lambda_J"), None, "lambda_J", r"lambda_J: required key is missing"),
         (lambda d: None, 3, "K_P", r"K_P: expected shape \(3, 3\), got shape \(2, 2\)"),
-        (lambda d: d.update(K_T=np.eye(3).tolist()), None, "K_D", r"K_D: expected the size of K_P \(2x2\)"),
+        (lambda d: d.update(K_T=np.eye(3).tolist()), None, "K_T", r"K_T: expected the size of K_P \(2x2\), got 3x3"),
         (lambda d: d["K_D"][0].__setitem__(1, float("nan")), None, "K_D", r"K_D: expected finite values, got nan"),
         (
             lambda d: d.update(lambda_J=-1e-3),

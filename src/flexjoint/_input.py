@@ -5,20 +5,41 @@ ends as a :class:`~flexjoint.errors.ModelFileError` naming the file, never as an
 from deep inside a parser: a missing file or a folder, unreadable bytes, a file larger than
 :data:`MAX_INPUT_BYTES`, a syntax error (with its line), nesting too deep for the parser
 (``RecursionError``), and YAML anchors (aliases can make a small file expand to a huge one).
+
+The content is then read into a pydantic model (:func:`parse_input`): the first problem found
+becomes a :class:`~flexjoint.errors.ModelFileError` naming the file, the key path
+(``modes[1].k_T``, ``stiffness.low``) and, in the project's words, what was expected and what
+came. A :class:`~flexjoint.errors.ValidationError` raised by a field validator names its key from
+the model that holds the field (``low``, or ``controller_model.K`` for a part of the field); the
+reader puts the model's place in the file in front.
 """
 
 from __future__ import annotations
 
 import json
 import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+import pydantic
 import yaml
 
-from .errors import ModelFileError
+from .errors import ModelFileError, ValidationError
 
-__all__ = ["MAX_INPUT_BYTES", "read_json", "read_text", "yaml_load"]
+__all__ = [
+    "MAX_INPUT_BYTES",
+    "InputProblem",
+    "first_problem",
+    "key_text",
+    "parse_input",
+    "problem_message",
+    "read_json",
+    "read_text",
+    "short",
+    "yaml_load",
+]
 
 #: The largest input file read [bytes]: far beyond any model, gains or measurement file of a robot
 MAX_INPUT_BYTES = 512 * 1024 * 1024
@@ -100,3 +121,143 @@ def yaml_load(text: str, source: str, loader: type[Any] = yaml.SafeLoader) -> An
         raise ModelFileError(source, where, f"not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
     except RecursionError:
         raise ModelFileError(source, "", "not a readable YAML file (nested too deeply)") from None
+
+
+# ------------------------------------------------------------------ pydantic models of input files
+Spec = TypeVar("Spec", bound=pydantic.BaseModel)
+
+#: pydantic's error types that concern the file's structure: reported before any value
+_UNKNOWN = ("extra_forbidden", "invalid_key")  # invalid_key: a key that is no text (YAML 1: x)
+_STRUCTURE = ("missing", "union_tag_invalid", "union_tag_not_found", "model_type", "model_attributes_type")
+
+
+@dataclass(frozen=True)
+class InputProblem:
+    """The first problem pydantic found in an input file, with its key path in the file.
+
+    Attributes
+    ----------
+    loc : tuple of int and str
+        pydantic's location (with the tags of union members, which are no keys of the file).
+    parts : tuple of int and str
+        The key path in the file: ``loc`` without the tags.
+    kind : str
+        pydantic's error type (``missing``, ``extra_forbidden``, ``float_type``, ``value_error``, ...).
+    value : Any
+        What came (for ``missing``, the mapping without the key).
+    text : str
+        pydantic's message.
+    error : Exception or None
+        The exception a validator raised (``value_error``), else ``None``.
+    """
+
+    loc: tuple[int | str, ...]
+    parts: tuple[int | str, ...]
+    kind: str
+    value: Any
+    text: str
+    error: Exception | None = None
+
+    @property
+    def key(self) -> str:
+        """The key path as written in messages: ``groups[0].stiffness``."""
+        return key_text(self.parts)
+
+
+def key_text(parts: tuple[int | str, ...] | list[int | str]) -> str:
+    """``("modes", 1, "k_T")`` as ``modes[1].k_T``."""
+    out = ""
+    for part in parts:
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
+    return out
+
+
+def _key_parts(loc: tuple[int | str, ...], data: Any) -> tuple[int | str, ...]:
+    """``loc`` without the parts that are not in ``data`` (the tags of union members); the last part stays
+    (a missing key is not in the data)."""
+    out: list[int | str] = []
+    node = data
+    for i, part in enumerate(loc):
+        if isinstance(node, Mapping) and part in node:
+            node = node[part]
+            part = str(part)  # a key, even one YAML read as a number
+        elif isinstance(node, (list, tuple)) and isinstance(part, int) and 0 <= part < len(node):
+            node = node[part]
+        elif i < len(loc) - 1:
+            continue  # pydantic's tag of a union member (a distribution's kind), not a key of the file
+        out.append(part)
+    return tuple(out)
+
+
+def first_problem(exc: pydantic.ValidationError, data: Any) -> InputProblem:
+    """The problem to report of those pydantic found in ``data``: unknown keys first, then missing keys and
+    the wrong kind of entry, then values; the shallowest first, in the order of the model's fields."""
+    problems = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        wrapped = err.get("ctx", {}).get("error") if err["type"] == "value_error" else None
+        problems.append(InputProblem(loc, _key_parts(loc, data), err["type"], err.get("input"), str(err["msg"]),
+                                     wrapped if isinstance(wrapped, Exception) else None))  # fmt: skip
+    return min(problems, key=_rank)  # the first of equals
+
+
+def _rank(p: InputProblem) -> tuple[int, int]:
+    return (0 if p.kind in _UNKNOWN else 1 if p.kind in _STRUCTURE else 2), len(p.parts)
+
+
+def short(value: Any, size: int = 40) -> str:
+    """``repr(value)`` cut to ``size`` characters, for a message."""
+    return repr(value)[:size]
+
+
+def problem_message(p: InputProblem) -> tuple[str, str]:
+    """``(key, message)`` in the project's words: a missing or unknown key, a validator's
+    :class:`~flexjoint.errors.ValidationError` (its key put after the model's place), or pydantic's
+    expectation and the value that came."""
+    if p.kind == "missing":
+        return p.key, "required key is missing"
+    if p.kind in _UNKNOWN:
+        return p.key, "unknown key"
+    if isinstance(p.error, ValidationError):
+        where = key_text(p.parts[:-1])
+        name = p.error.name
+        key = where + ("." if where and name and not name.startswith("[") else "") + name
+        return key, f"expected {p.error.expected}, got {p.error.got}"
+    lead = "Input should be "
+    if p.text.startswith(lead):
+        return p.key, f"expected {p.text[len(lead) :]}, got {short(p.value)}"
+    return p.key, f"{p.text[:1].lower()}{p.text[1:]} (got {short(p.value)})"
+
+
+#: ``explain(problem, data)``: ``(key, message)`` for a problem a kind of file words itself, else ``None``
+Explain = Callable[[InputProblem, Any], tuple[str, str] | None]
+
+
+def parse_input(spec: type[Spec], data: Any, source: str, *, context: dict[str, Any] | None = None,
+                explain: Explain | None = None) -> Spec:  # fmt: skip
+    """``data`` (a file's parsed content) read into the pydantic model ``spec``.
+
+    Parameters
+    ----------
+    spec
+        The model of the file (``extra="forbid"`` refuses unknown keys).
+    data
+        What ``json.loads`` or :func:`yaml_load` returned.
+    source
+        The file's name, for messages.
+    context
+        pydantic's validation context (what the validators check against: a robot's ``n``).
+    explain
+        The file kind's own words for some problems (:data:`Explain`); the rest as :func:`problem_message`.
+
+    Raises
+    ------
+    ModelFileError
+        Naming ``source``, the key path and the problem (the first of :func:`first_problem`).
+    """
+    try:
+        return spec.model_validate(data, context=context)
+    except pydantic.ValidationError as exc:
+        p = first_problem(exc, data)
+        key, message = (explain(p, data) if explain is not None else None) or problem_message(p)
+        raise ModelFileError(source, key, message) from None

@@ -3,7 +3,8 @@
 Saved as JSON. The keys ``K_P``, ``K_D``, ``K_T``, ``K_S`` (``n x n`` lists, link
 coordinates, the paper's gains of eq. 33) and ``lambda_J`` are at the top level, so a
 hand-written file with only those five keys is a valid gains file; everything else
-(the controller's model, the groups, the modes) is optional on loading.
+(the controller's model, the groups, the modes) is optional on loading. The file's keys, their
+checks and the old names still read: :mod:`flexjoint.design.gains_file`.
 """
 
 from __future__ import annotations
@@ -15,11 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import FloatArray, as_matrix, as_vector, check_symmetric
+from .._checks import FloatArray, as_matrix
 from .._json import jsonable
-from ..errors import ModelFileError, ValidationError
+from ..errors import ValidationError
+from .gains_file import MAX_GAIN, GroupRecord, ModeRecord, parse_gains
 
-__all__ = ["Gains", "GroupDesign", "ModeDesign", "load_gains"]
+__all__ = ["MAX_GAIN", "Gains", "GroupDesign", "ModeDesign", "load_gains"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,78 +241,27 @@ class Gains:
             ``n x n``, not finite or too large to be a gain (:data:`MAX_GAIN`), a bad
             ``lambda_J``, a controller model that is not a robot's (``K``, ``J`` positive
             definite, ``D`` symmetric positive semidefinite), a configuration that is not
-            ``n`` finite angles, or joint names that are not the model's.
+            ``n`` finite angles, or joint names that are not the model's
+            (:mod:`~flexjoint.design.gains_file`).
         """
-        if not isinstance(data, dict):
-            raise ModelFileError(source, "", f"expected a JSON object, got {type(data).__name__}")
-        for key in ("K_P", "K_D", "K_T", "K_S", "lambda_J"):
-            if key not in data:
-                raise ModelFileError(source, key, "required key is missing")
-        try:
-            mats = {k: _gain(data[k], k, n) for k in ("K_P", "K_D", "K_T", "K_S")}
-            sizes = {k: v.shape[0] for k, v in mats.items()}
-            if len(set(sizes.values())) != 1:
-                raise ValidationError("K_D", f"the size of K_P ({sizes['K_P']}x{sizes['K_P']})", str(sizes))
-            size = sizes["K_P"]
-            lj = data["lambda_J"]
-            if isinstance(lj, bool) or not isinstance(lj, (int, float)):
-                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj)[:40])
-            lj = _finite_float(lj, "lambda_J", "a positive number [s^2]")
-            if lj <= 0.0:
-                raise ValidationError("lambda_J", "a positive number [s^2]", repr(lj))
-            if lj > MAX_GAIN:
-                raise ValidationError("lambda_J", f"a number up to {MAX_GAIN:.0e} [s^2]", repr(lj))
-            names = data.get("joints")
-            if names is None:
-                names = list(joints) if joints is not None else [f"j{i + 1}" for i in range(size)]
-            if not isinstance(names, list) or not all(isinstance(j, str) for j in names):
-                raise ValidationError("joints", "a list of joint names", repr(names)[:60])
-            if len(names) != size:
-                raise ValidationError("joints", f"{size} names", f"{len(names)}")
-            if joints is not None and tuple(names) != tuple(joints):
-                raise ValidationError("joints", f"the model's joints {list(joints)}", str(names)[:80])
-            cm = data.get("controller_model")
-            K_c = D_c = J_c = None
-            if cm is not None:
-                if not isinstance(cm, dict) or not {"K", "D", "J"} <= set(cm):
-                    raise ValidationError("controller_model", "a mapping with the expected keys K, D, J",
-                                          repr(cm)[:60])  # fmt: skip
-                K_c = _controller_matrix(cm["K"], "controller_model.K", size, "a stiffness [N m/rad]")
-                D_c = _controller_matrix(cm["D"], "controller_model.D", size, "a damping [N m s/rad]", semi=True)
-                J_c = _controller_matrix(cm["J"], "controller_model.J", size, "a motor inertia [kg m^2]")
-            cfg = data.get("configuration")
-            if cfg is not None:
-                cfg = as_vector(cfg, "configuration", size)
-                if np.max(np.abs(cfg)) > 1e3:
-                    raise ValidationError("configuration", "joint angles [rad] of a configuration",
-                                          f"{float(np.max(np.abs(cfg))):.3g}")  # fmt: skip
-            design = data.get("design", data.get("spec"))  # "spec": the name in 0.1
-            if design is not None and not isinstance(design, dict):
-                raise ValidationError("design", "a mapping (the design's record)", type(design).__name__)
-            method = data.get("method", "file")
-            if not isinstance(method, str):
-                raise ValidationError("method", "a string (mimo, siso, ...)", repr(method)[:40])
-        except ValidationError as exc:
-            raise ModelFileError(source, exc.name, f"expected {exc.expected}, got {exc.got}") from None
-
-        groups = _from_records(GroupDesign, data.get("groups", []), source, "groups")
-        modes = _from_records(ModeDesign, data.get("modes", []), source, "modes")
+        spec = parse_gains(data, source, n, joints)
+        cm = spec.controller_model
         return cls(
-            joints=tuple(names),
-            K_P=mats["K_P"],
-            K_D=mats["K_D"],
-            K_T=mats["K_T"],
-            K_S=mats["K_S"],
-            lambda_J=float(lj),
-            method=method,
-            design=dict(design or {}),
-            K_c=K_c,
-            D_c=D_c,
-            J_c=J_c,
-            groups=groups,
-            modes=modes,
-            configuration=cfg,
-            model=_model_record(data.get("model"), source),
+            joints=tuple(spec.joints or ()),
+            K_P=spec.K_P,
+            K_D=spec.K_D,
+            K_T=spec.K_T,
+            K_S=spec.K_S,
+            lambda_J=spec.lambda_J,
+            method=spec.method,
+            design=dict(spec.design or {}),
+            K_c=None if cm is None else cm.K,
+            D_c=None if cm is None else cm.D,
+            J_c=None if cm is None else cm.J,
+            groups=[_from_record(GroupDesign, row) for row in spec.groups],
+            modes=[_from_record(ModeDesign, row) for row in spec.modes],
+            configuration=spec.configuration,
+            model=None if spec.model is None else {"name": spec.model.name, "fingerprint": spec.model.fingerprint},
         )
 
     def designed_for(self, robot: Any) -> str | None:
@@ -323,58 +274,7 @@ class Gains:
         )
 
 
-#: The largest gain entry a gains file may hold: far beyond any motor's torque per unit of state
-MAX_GAIN = 1e12
-
-
-def _finite_float(x: Any, name: str, expected: str) -> float:
-    """``x`` as a finite float (a huge JSON integer is refused, not overflowed)."""
-    try:
-        v = float(x)
-    except (OverflowError, TypeError, ValueError):
-        raise ValidationError(name, expected, repr(x)[:40]) from None
-    if not np.isfinite(v):
-        raise ValidationError(name, expected, repr(v))
-    return v
-
-
-def _gain(x: Any, name: str, n: int | None) -> FloatArray:
-    """A gain matrix: finite, square, entries within :data:`MAX_GAIN`."""
-    try:
-        a = as_matrix(x, name, n)
-    except OverflowError:  # an integer beyond the float range
-        raise ValidationError(name, "a matrix of finite numbers", "an integer too large for a float") from None
-    big = float(np.max(np.abs(a))) if a.size else 0.0
-    if big > MAX_GAIN:
-        raise ValidationError(name, f"gains up to {MAX_GAIN:.0e} in size (larger is no controller)", f"{big:.3g}")
-    return a
-
-
-def _controller_matrix(x: Any, name: str, n: int, what: str, semi: bool = False) -> FloatArray:
-    """A matrix of the controller's model: symmetric, positive (semi)definite, not too large to be ``what``."""
-    a = _gain(x, name, n)
-    try:
-        s = check_symmetric(a, name)
-    except ValidationError:
-        raise ValidationError(name, f"a symmetric matrix ({what})", "an asymmetric one") from None
-    ev = np.linalg.eigvalsh(s)
-    if (ev[0] < 0.0) if semi else (ev[0] <= 1e-12 * max(float(ev[-1]), 1e-300)):
-        word = "positive semidefinite" if semi else "positive definite"
-        raise ValidationError(name, f"a {word} matrix ({what}; the controller model is singular otherwise)",
-                              f"smallest eigenvalue {ev[0]:.3g}")  # fmt: skip
-    return s
-
-
-def _model_record(value: Any, source: str) -> dict[str, str] | None:
-    if value is None:
-        return None
-    if not isinstance(value, dict) or not {"name", "fingerprint"} <= set(value):
-        raise ModelFileError(source, "model", f"expected {{'name': ..., 'fingerprint': ...}}, got {value!r}")
-    return {"name": str(value["name"]), "fingerprint": str(value["fingerprint"])}
-
-
 _COMPLEX = ("poles", "requested")  # complex arrays, stored as [[re, im], ...]
-_LEGACY = {"locked_hz": "open_loop_hz"}  # field -> its JSON key in files of flexjoint 0.1
 
 
 def _to_record(obj: GroupDesign | ModeDesign) -> dict[str, Any]:
@@ -390,30 +290,9 @@ def _to_record(obj: GroupDesign | ModeDesign) -> dict[str, Any]:
     return out
 
 
-def _from_records(cls: type[Any], rows: Any, source: str, key: str) -> list[Any]:
-    """Inverse of :func:`_to_record` for a list of rows, each field converted to its declared type."""
-    out = []
-    try:
-        for row in rows:
-            kw: dict[str, Any] = {}
-            for f in fields(cls):
-                v = row[f.name] if f.name in row or f.name not in _LEGACY else row[_LEGACY[f.name]]
-                if f.name in _COMPLEX:
-                    kw[f.name] = None if v is None else np.array([complex(a, b) for a, b in v])
-                elif f.type in ("int", int):
-                    kw[f.name] = int(v)
-                elif f.type in ("float", float):
-                    kw[f.name] = float(v)
-                elif str(f.type).startswith("tuple"):
-                    kw[f.name] = tuple(v)
-                else:
-                    kw[f.name] = np.array(v, dtype=float)
-            out.append(cls(**kw))
-    except (KeyError, TypeError, ValueError, OverflowError) as exc:
-        raise ModelFileError(
-            source, key, f"expected the entries written by Gains.save ({type(exc).__name__}: {str(exc)[:80]})"
-        ) from None
-    return out
+def _from_record(cls: type[Any], row: GroupRecord | ModeRecord) -> Any:
+    """Inverse of :func:`_to_record`: the dataclass of a validated entry (:mod:`~flexjoint.design.gains_file`)."""
+    return cls(**{f.name: getattr(row, f.name) for f in fields(cls)})
 
 
 def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | None = None) -> Gains:
