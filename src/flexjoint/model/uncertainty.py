@@ -29,13 +29,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, create_model, field_validator
 
 from .._checks import FloatArray
-from ..errors import ModelFileError
+from .._input import InputProblem, parse_input, short
+from ..errors import ModelFileError, ValidationError
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, JointGroup
 
@@ -102,19 +104,17 @@ class Uncertainty:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "<dict>") -> Uncertainty:
-        """Validate an uncertainty file's content (module doc); errors name the key."""
-        if data is None:
-            data = {}
-        if not isinstance(data, dict):
-            raise ModelFileError(source, "", f"expected a mapping of parameters, got {type(data).__name__}")
-        unknown = sorted(set(data) - set(PARAMETERS))
-        if unknown:
-            raise ModelFileError(source, unknown[0], f"unknown parameter (expected one of {list(PARAMETERS)})")
-        params: dict[str, Distribution] = {}
-        for key in PARAMETERS:
-            if key in data:
-                params[key] = _distribution(data[key], source, key)
-        return cls(params, source)
+        """Validate an uncertainty file's content (module doc); errors name the key.
+
+        Raises
+        ------
+        ModelFileError
+            Naming ``source`` and the key: an unknown parameter or distribution, a missing or extra
+            parameter of a distribution, a number that is not finite, a factor or spread out of range.
+        """
+        spec = parse_input(_UncertaintyFile, {} if data is None else data, source, explain=_explain)
+        entries = {key: getattr(spec, key) for key in PARAMETERS}
+        return cls({key: e.distribution_() for key, e in entries.items() if e is not None}, source)
 
     def to_dict(self) -> dict[str, Any]:
         """The file's content."""
@@ -136,50 +136,113 @@ FACTOR_RANGE = (1e-3, 1e3)
 MAX_SIGMA = {"normal": 100.0, "lognormal": 1.0}
 
 
-def _number(value: Any, source: str, key: str) -> float:
-    try:
-        ok = not isinstance(value, bool) and isinstance(value, (int, float)) and bool(np.isfinite(float(value)))
-    except OverflowError:  # an integer beyond the float range
-        ok = False
-    if not ok:
-        raise ModelFileError(source, key, f"expected a finite number, got {repr(value)[:40]}")
-    return float(value)
+class _Factors(BaseModel):
+    """A distribution as written: numbers strict (no text, no booleans) and finite, unknown keys refused."""
+
+    model_config = ConfigDict(strict=True, allow_inf_nan=False, extra="forbid")
 
 
-def _distribution(entry: Any, source: str, key: str) -> Distribution:
-    if not isinstance(entry, dict) or "distribution" not in entry:
-        raise ModelFileError(source, key, f"expected {{distribution: uniform|normal|lognormal, ...}}, got {entry!r}")
-    kind = entry["distribution"]
-    allowed = {"uniform": {"low", "high"}, "normal": {"sigma"}, "lognormal": {"sigma"}}
-    if not isinstance(kind, str) or kind not in allowed:
-        raise ModelFileError(source, f"{key}.distribution", f"expected uniform, normal or lognormal, got {kind!r}")
-    extra = sorted(set(entry) - allowed[kind] - {"distribution"})
-    if extra:
-        takes = sorted(allowed[kind])
-        raise ModelFileError(source, f"{key}.{extra[0]}", f"not a parameter of {kind} (it takes {takes})")
-    missing = sorted(allowed[kind] - set(entry))
-    if missing:
-        raise ModelFileError(source, f"{key}.{missing[0]}", f"required by {kind}")
-    if kind == "uniform":
-        low, high = _number(entry["low"], source, f"{key}.low"), _number(entry["high"], source, f"{key}.high")
+def _plausible(value: float, name: str) -> float:
+    lo, hi = FACTOR_RANGE
+    if not lo <= value <= hi:
+        raise ValidationError(name, f"a factor from {lo:g} to {hi:g} (a plausible plant, not another robot)",
+                              f"{value:g}")  # fmt: skip
+    return value
+
+
+class _Uniform(_Factors):
+    """``{distribution: uniform, low: a, high: b}``: factors uniform on ``[a, b]``, ``0 < a <= b``."""
+
+    distribution: Literal["uniform"]
+    low: float
+    high: float
+
+    @field_validator("low")
+    @classmethod
+    def _positive(cls, low: float) -> float:
         if low <= 0.0:
-            raise ModelFileError(source, f"{key}.low", f"expected a positive factor, got {low:g}")
-        if high < low:
-            raise ModelFileError(source, f"{key}.high", f"expected at least low ({low:g}), got {high:g}")
-        lo, hi = FACTOR_RANGE
-        for name, v in (("low", low), ("high", high)):
-            if not lo <= v <= hi:
-                raise ModelFileError(source, f"{key}.{name}", f"expected a factor from {lo:g} to {hi:g} (a plausible "
-                                     f"plant, not another robot), got {v:g}")  # fmt: skip
-        return Distribution("uniform", low=low, high=high)
-    sigma = _number(entry["sigma"], source, f"{key}.sigma")
-    if sigma <= 0.0:
-        raise ModelFileError(source, f"{key}.sigma", f"expected a positive spread, got {sigma:g}")
-    if sigma > MAX_SIGMA[kind]:
-        lo, hi = FACTOR_RANGE
-        raise ModelFileError(source, f"{key}.sigma", f"expected a spread up to {MAX_SIGMA[kind]:g} for {kind} (its "
-                             f"factors stay within {lo:g} to {hi:g}), got {sigma:g}")  # fmt: skip
-    return Distribution(kind, sigma=sigma)
+            raise ValidationError("low", "a positive factor", f"{low:g}")
+        return _plausible(low, "low")
+
+    @field_validator("high")
+    @classmethod
+    def _at_least_low(cls, high: float, info: ValidationInfo) -> float:
+        low = info.data.get("low")
+        if low is not None and high < low:
+            raise ValidationError("high", f"at least low ({low:g})", f"{high:g}")
+        return _plausible(high, "high")
+
+    def distribution_(self) -> Distribution:
+        return Distribution("uniform", low=self.low, high=self.high)
+
+
+class _Spread(_Factors):
+    """``{distribution: <kind>, sigma: s}``: a spread ``0 < s <=`` :data:`MAX_SIGMA` of the kind."""
+
+    kind: ClassVar[str]
+    sigma: float
+
+    @field_validator("sigma")
+    @classmethod
+    def _within_max(cls, sigma: float) -> float:
+        if sigma <= 0.0:
+            raise ValidationError("sigma", "a positive spread", f"{sigma:g}")
+        if sigma > MAX_SIGMA[cls.kind]:
+            lo, hi = FACTOR_RANGE
+            raise ValidationError("sigma", f"a spread up to {MAX_SIGMA[cls.kind]:g} for {cls.kind} (its factors "
+                                  f"stay within {lo:g} to {hi:g})", f"{sigma:g}")  # fmt: skip
+        return sigma
+
+    def distribution_(self) -> Distribution:
+        return Distribution(self.kind, sigma=self.sigma)
+
+
+class _Normal(_Spread):
+    """Factor ``1 + sigma N(0, 1)``, a non-positive draw redrawn."""
+
+    kind: ClassVar[str] = "normal"
+    distribution: Literal["normal"]
+
+
+class _Lognormal(_Spread):
+    """Factor ``exp(sigma N(0, 1))``."""
+
+    kind: ClassVar[str] = "lognormal"
+    distribution: Literal["lognormal"]
+
+
+#: distribution -> its model (pydantic tells them apart by the key ``distribution``)
+_KINDS: dict[str, type[_Uniform | _Spread]] = {"uniform": _Uniform, "normal": _Normal, "lognormal": _Lognormal}
+_Entry = Annotated[_Uniform | _Normal | _Lognormal, Field(discriminator="distribution")]
+#: The file: one optional entry per parameter; null is no entry
+_UncertaintyFile = create_model(
+    "_UncertaintyFile",
+    __base__=_Factors,
+    **{key: (_Entry, None) for key in PARAMETERS},  # type: ignore[call-overload]
+)
+
+
+def _explain(p: InputProblem, data: Any) -> tuple[str, str] | None:
+    """The uncertainty file's words for pydantic's problems."""
+    kinds = "uniform, normal or lognormal"
+    if not p.loc:
+        if p.error is None:
+            return "", f"expected a mapping of parameters, got {type(p.value).__name__}"
+    elif len(p.loc) == 1:
+        if p.kind in ("extra_forbidden", "invalid_key"):
+            return p.key, f"unknown parameter (expected one of {list(PARAMETERS)})"
+        if p.kind == "union_tag_invalid":
+            return f"{p.key}.distribution", f"expected {kinds}, got {short(p.value['distribution'])}"
+        return p.key, f"expected {{distribution: uniform|normal|lognormal, ...}}, got {short(p.value, 80)}"
+    elif len(p.loc) == 3 and p.error is None:
+        kind = str(p.loc[1])
+        if p.kind in ("extra_forbidden", "invalid_key"):
+            takes = sorted(set(_KINDS[kind].model_fields) - {"distribution"})
+            return p.key, f"not a parameter of {kind} (it takes {takes})"
+        if p.kind == "missing":
+            return p.key, f"required by {kind}"
+        return p.key, f"expected a finite number, got {short(p.value)}"
+    return None
 
 
 def load_uncertainty(path: str | Path) -> Uncertainty:
