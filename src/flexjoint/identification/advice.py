@@ -13,21 +13,26 @@ What the band must hold depends on the parameter:
   need amplitude and length.
 
 The advice is the options of ``flexjoint excite`` (:func:`~flexjoint.identification.excitation.multisine`)
-that produce the excitation.
+that produce the excitation. :func:`load_advice_settings` reads them back from identify's JSON
+(its ``advice`` entry, ``flexjoint excite --advice``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from pathlib import Path
+from typing import Annotated, Any, Protocol
 
 import numpy as np
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field
 
+from ..errors import DesignError
 from ..model.robot import FlexibleJointRobot
 from .data import Measurements
 
-__all__ = ["MAX_ADVISED_DURATION_S", "POOR_EXCITATION", "ExperimentAdvice", "advise"]
+__all__ = ["MAX_ADVISED_DURATION_S", "POOR_EXCITATION", "ExperimentAdvice", "advise", "load_advice_settings"]
 
 #: Relative standard error above which a parameter is reported as poorly excited.
 POOR_EXCITATION = 0.1
@@ -146,3 +151,69 @@ def advise(parameters: Sequence[_Estimate], band_hz: tuple[float, float], identi
         reasons.append(f"{p.name}: standard error {share} needs about {gain:.2g} times the excitation: "
                        f"{what}{short}")  # fmt: skip
     return ExperimentAdvice(reasons, (new_lo, new_hi), new_peak, float(np.ceil(new_duration)), rate)
+
+
+# ------------------------------------------------------------------ identify's JSON, read back
+class _AdviceEntry(BaseModel):
+    """The ``advice`` entry of identify's JSON (:meth:`ExperimentAdvice.to_dict`): finite numbers; its reasons
+    and command line are not read."""
+
+    model_config = ConfigDict(strict=True, allow_inf_nan=False, extra="ignore")
+
+    band_hz: Annotated[list[float], Field(min_length=2, max_length=2)]  # [f_low, f_high] [Hz]
+    peak_current: float  # [A]
+    duration_s: float  # [s]
+    rate_hz: float  # [Hz]
+
+
+class _Identification(BaseModel):
+    """identify's JSON as far as advice goes: ``advice`` is required, ``null`` when every parameter was well
+    excited."""
+
+    model_config = ConfigDict(strict=True, extra="ignore")
+
+    advice: _AdviceEntry | None
+
+
+def load_advice_settings(path: str | Path, option: str = "--advice") -> dict[str, Any]:
+    """The settings of :func:`~flexjoint.identification.excitation.multisine` that identify's JSON advises.
+
+    Parameters
+    ----------
+    path
+        The ``identification.json`` of ``flexjoint identify`` (:meth:`ExperimentAdvice.to_dict` in ``advice``).
+    option
+        The option or argument that named the file, for messages.
+
+    Returns
+    -------
+    dict
+        ``band_hz`` ``(f_low, f_high)`` [Hz], ``peak_current`` [A], ``duration`` [s] and ``rate_hz`` [Hz]:
+        keyword arguments of ``multisine``.
+
+    Raises
+    ------
+    ModelFileError
+        If the file cannot be read as JSON.
+    DesignError
+        Naming ``option``: advice ``null`` (every parameter was well excited: nothing to advise), no
+        ``advice`` entry, or an entry whose values are not finite numbers (the key named).
+    """
+    from .._input import first_problem, read_json, short
+
+    data = read_json(path, option)
+    try:
+        advice = _Identification.model_validate(data).advice
+    except pydantic.ValidationError as exc:
+        p = first_problem(exc, data)
+        if len(p.parts) <= 1:  # not a mapping, or no advice entry, or an advice that is not a mapping
+            raise DesignError(option, "the identification.json of flexjoint identify, with an 'advice' entry",
+                              str(path)) from None  # fmt: skip
+        what = "missing" if p.kind == "missing" else short(p.value)
+        raise DesignError(option, "advice with band_hz [f_low, f_high], peak_current, duration_s and rate_hz "
+                          "numbers", f"{path} ({p.key}: {what})") from None  # fmt: skip
+    if advice is None:
+        raise DesignError(option, "an identification whose advice is not empty (every parameter was well "
+                          "excited: nothing to advise)", f"{path}: advice null")  # fmt: skip
+    return {"band_hz": (advice.band_hz[0], advice.band_hz[1]), "peak_current": advice.peak_current,
+            "duration": advice.duration_s, "rate_hz": advice.rate_hz}  # fmt: skip
