@@ -50,11 +50,45 @@ def testbed_mimo() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
         ({"gravity": {"distribution": "normal", "sigma": 0.1, "low": 1}}, r"gravity.low: not a parameter of normal"),
         ({"coulomb": {"distribution": "lognormal", "sigma": "x"}}, r"coulomb.sigma: expected a finite number"),
         ({"coulomb": 3}, r"coulomb: expected \{distribution: uniform\|normal\|lognormal"),
+        # the same checks, through pydantic: every message names the key, what was expected and what came
+        ({"coulomb": None}, r"coulomb: expected \{distribution: uniform\|normal\|lognormal, \.\.\.\}, got None$"),
+        ({"coulomb": {"sigma": 1}}, r"coulomb: expected \{distribution: uniform\|normal\|lognormal, \.\.\.\}, "
+                                    r"got \{'sigma': 1\}$"),
+        ({"damping": {"distribution": None}},
+         r"damping\.distribution: expected uniform, normal or lognormal, got None$"),
+        ({"damping": {"distribution": "uniform", "low": True, "high": 2}}, r"damping\.low: expected a finite number, "
+                                                                          r"got True$"),
+        ({"damping": {"distribution": "uniform", "low": 1, "high": 10**400}},
+         r"damping\.high: expected a finite number, got 1000000000"),
+        ({"damping": {"distribution": "lognormal", "sigma": float("inf")}},
+         r"damping\.sigma: expected a finite number, got inf$"),
+        ({"damping": {"distribution": "uniform", "low": 1, "high": 2, "sigma": 1}},
+         r"damping\.sigma: not a parameter of uniform \(it takes \['high', 'low'\]\)$"),
+        ({"damping": {"distribution": "uniform", "high": 2}}, r"damping\.low: required by uniform$"),
+        ({"damping": {"distribution": "uniform", "low": 0.5, "high": 2000}},
+         r"damping\.high: expected a factor from 0\.001 to 1000 \(a plausible plant, not another robot\), got 2000$"),
+        ({1: {"distribution": "normal", "sigma": 1}}, r"1: unknown parameter \(expected one of \['stiffness', "),
+        ([1, 2], r"expected a mapping of parameters, got list$"),
     ],
-)
+)  # fmt: skip
 def test_bad_uncertainty_files_are_refused_naming_the_key(data, message) -> None:
     with pytest.raises(ModelFileError, match=message):
         Uncertainty.from_dict(data, "u.yaml")
+
+
+def test_the_uncertainty_example_of_the_docs_loads(tmp_path: Path) -> None:
+    """docs/robustness.md's file: each distribution with its parameters, an empty file perturbs nothing."""
+    text = (Path(__file__).parents[1] / "docs" / "robustness.md").read_text(encoding="utf-8")
+    block = text.split("```yaml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "u.yaml"
+    path.write_text(block, encoding="utf-8")
+    u = load_uncertainty(path)
+    assert list(u.parameters) == list(fj.model.uncertainty.PARAMETERS)
+    assert u.parameters["damping"].describe() == "lognormal sigma 0.5"
+    assert u.parameters["motor_inertia"].describe() == "normal sigma 0.05"
+    assert u.parameters["stiffness"].describe() == "uniform [0.7, 1.3]"
+    path.write_text("", encoding="utf-8")
+    assert load_uncertainty(path).parameters == {}
 
 
 def test_an_uncertainty_file_round_trips(tmp_path: Path) -> None:
