@@ -145,3 +145,16 @@ def test_a_broken_mode_names_the_entry_and_what_came(gains: fj.Gains) -> None:
     data["modes"][1]["poles"][2] = [1.0, float("nan")]
     with pytest.raises(fj.ModelFileError, match=r"\(ValueError: modes\[1\]\.poles\[2\]\[1\]: Input should be a finite"):
         fj.Gains.from_dict(data, "g.json")
+
+
+def test_gains_with_a_record_of_the_old_names_save_as_they_load(gains: fj.Gains, tmp_path: Path) -> None:
+    """Saving writes the names a file is read under: the saved gains and the loaded ones are the same gains (the
+    exported C code's hash of its gains, checked before a SIL run, agrees)."""
+    from dataclasses import replace
+
+    from flexjoint.export import gains_hash
+
+    old = replace(gains, design={"rule": "bandwidth", "bandwidth_hz": [100.0, 10.0], "damping": [0.7, 1.0]})
+    assert old.to_dict()["design"] == {"rule": "bandwidth", "bandwidth_hz": [100.0, 10.0], "damping_ratio": [0.7, 1.0]}
+    back = fj.load_gains(old.save(tmp_path / "g.json"), 2)
+    assert back.to_dict() == old.to_dict() and gains_hash(back) == gains_hash(old)

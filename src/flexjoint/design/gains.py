@@ -19,7 +19,7 @@ import numpy as np
 from .._checks import FloatArray, as_matrix
 from .._json import jsonable
 from ..errors import ValidationError
-from .gains_file import MAX_GAIN, GroupRecord, ModeRecord, parse_gains
+from .gains_file import MAX_GAIN, GroupRecord, ModeRecord, current_design_record, parse_gains
 
 __all__ = ["MAX_GAIN", "Gains", "GroupDesign", "ModeDesign", "load_gains"]
 
@@ -190,7 +190,8 @@ class Gains:
 
     # ------------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:
-        """The JSON content (see module doc)."""
+        """The JSON content (see module doc); the design record under the names it is read with
+        (:func:`~flexjoint.design.gains_file.current_design_record`), so that saving and loading agree."""
 
         out: dict[str, Any] = {
             "K_P": self.K_P,
@@ -200,7 +201,7 @@ class Gains:
             "lambda_J": self.lambda_J,
             "joints": list(self.joints),
             "method": self.method,
-            "design": self.design,
+            "design": current_design_record(self.design),  # the names a file is read under
             "units": {
                 "K_P": "N m/rad",
                 "K_D": "N m s/rad",
