@@ -1,0 +1,100 @@
+"""Linear least squares with standard errors, and the regressors of symmetric matrices.
+
+The standard errors are ordinary ones, ``sqrt(diag(sigma^2 (X^T X)^-1))`` with ``sigma^2`` the
+residual variance, scaled by the residuals' integrated autocorrelation time
+(:func:`correlation_time`): the regressors are filtered signals, whose residuals are correlated.
+A symmetric ``S`` (``K_i``, ``D_i``, ``M``) enters a regression through its upper triangle
+(:func:`sym_pairs`), one unknown per pair ``(a, b)`` with ``a <= b``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .._checks import FloatArray
+
+__all__ = ["Solver", "correlation_time", "lstsq", "lstsq_only", "nearest_pd", "sym_pairs", "sym_regressor", "unpack"]
+
+#: A least-squares solver ``(X, y, rows_per_sample) -> (beta, standard errors)``: :func:`lstsq` or :func:`lstsq_only`.
+Solver = Callable[[FloatArray, FloatArray, int], tuple[FloatArray, FloatArray]]
+
+
+def correlation_time(r: FloatArray, max_lag: int = 400) -> float:
+    """Integrated autocorrelation time of residuals [samples], at least 1.
+
+    Filtered data have correlated residuals; ordinary standard errors would claim
+    ``tau`` times too many independent samples, so they are scaled by ``sqrt(tau)``.
+    """
+    r = r - r.mean()
+    v = float(r @ r)
+    if v == 0.0:
+        return 1.0
+    tau = 1.0
+    for lag in range(1, min(max_lag, r.size // 4)):
+        rho = float(r[:-lag] @ r[lag:]) / v
+        if rho < 0.05:
+            break
+        tau += 2.0 * rho
+    return tau
+
+
+def lstsq(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
+    """Least squares with standard errors; columns scaled for conditioning.
+
+    The errors allow for correlated residuals (:func:`correlation_time`, per equation
+    when several rows belong to one sample).
+    """
+    scale = np.sqrt(np.sum(X**2, axis=0))
+    scale[scale == 0.0] = 1.0
+    Xs = X / scale
+    beta_s, *_ = np.linalg.lstsq(Xs, y, rcond=None)
+    resid = y - Xs @ beta_s
+    dof = max(X.shape[0] - X.shape[1], 1)
+    sigma2 = float(resid @ resid) / dof
+    tau = max(correlation_time(resid[j::rows_per_sample]) for j in range(rows_per_sample))
+    cov_s = tau * sigma2 * np.linalg.pinv(Xs.T @ Xs)
+    return beta_s / scale, np.sqrt(np.clip(np.diag(cov_s), 0.0, None)) / scale
+
+
+def lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
+    """:func:`lstsq` without the standard errors (zeros), by the normal equations of the scaled columns
+    (the delay search calls it many times; the final fit uses :func:`lstsq`)."""
+    G = X.T @ X
+    scale = np.sqrt(np.diag(G)).copy()
+    scale[scale == 0.0] = 1.0
+    Gs = G / np.outer(scale, scale)
+    beta_s = np.linalg.lstsq(Gs, (X.T @ y) / scale, rcond=None)[0]
+    return beta_s / scale, np.zeros(X.shape[1])
+
+
+def sym_pairs(k: int) -> list[tuple[int, int]]:
+    """The entries ``(a, b)``, ``a <= b``, of a symmetric ``(k, k)`` matrix, row by row."""
+    return [(a, b) for a in range(k) for b in range(a, k)]
+
+
+def sym_regressor(V: FloatArray, pairs: list[tuple[int, int]]) -> FloatArray:
+    """Rows ``(sample, i)`` of ``sum_j S_ij V_j`` for symmetric ``S`` parametrised by ``pairs``;
+    ``V`` shape ``(N, k)``, the result ``(N k, len(pairs))``."""
+    N, k = V.shape
+    X = np.zeros((N * k, len(pairs)))
+    for c, (a, b) in enumerate(pairs):
+        X[a::k, c] += V[:, b]
+        if a != b:
+            X[b::k, c] += V[:, a]
+    return X
+
+
+def unpack(values: FloatArray, pairs: list[tuple[int, int]], k: int) -> FloatArray:
+    """The symmetric ``(k, k)`` matrix whose entries ``pairs`` are ``values``."""
+    S = np.zeros((k, k))
+    for v, (a, b) in zip(values, pairs, strict=True):
+        S[a, b] = S[b, a] = v
+    return S
+
+
+def nearest_pd(S: FloatArray, floor: float) -> FloatArray:
+    """The symmetric part of ``S`` with its eigenvalues raised to at least ``floor``."""
+    w, V = np.linalg.eigh(0.5 * (S + S.T))
+    return np.asarray((V * np.maximum(w, floor)) @ V.T)

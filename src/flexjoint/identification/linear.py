@@ -1,0 +1,132 @@
+"""The three linear least-squares problems of the identification, for one set of delays.
+
+What stays fixed while the delays are searched (:mod:`flexjoint.identification.delays`) is
+held by :class:`LinearFit`: the zero-phase low-pass (4th-order Butterworth, forward and
+back), the samples left out at the ends, the motor side's windows and the current. Each
+trial set of delay-corrected signals is then solved in turn by
+
+1. the elasticity per group, eq. 6 (:mod:`flexjoint.identification.elasticity`), with the
+   torque-sensor offsets;
+2. the link side, eq. 5 (:mod:`flexjoint.identification.link_side`), on the torques less
+   the offsets of problem 1;
+3. the motor side, eq. 4 with eq. 14 (:mod:`flexjoint.identification.motor_side`), with
+   the damping of problem 2.
+
+Problems 1 and 2 see only the delays of the columns against each other; problem 3, which
+holds the current, fixes them against the current.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import butter, filtfilt
+
+from .._checks import FloatArray
+from ..model.robot import FlexibleJointRobot
+from ._regression import lstsq, lstsq_only
+from ._signals import derivative_at, edge_samples
+from .data import Measurements
+from .elasticity import elastic_residual, fit_elasticity
+from .link_side import fit_link_side
+from .motor_side import MotorSide
+
+__all__ = ["LinearFit", "Stages"]
+
+
+@dataclass
+class Stages:
+    """Estimates and residuals of the three least-squares problems for one set of delays."""
+
+    K: list[FloatArray]
+    D: list[FloatArray]
+    offsets: FloatArray  # (n,) [N m]
+    M: FloatArray
+    a: FloatArray
+    motor: FloatArray  # (n, 5): k_t, J_m, f_c, f_v, mu
+    residuals: list[FloatArray]  # per group (stage 1), stage 2, per motor (stage 3)
+    #: standard errors, when asked for: ``K{g}`` and ``offsets{g}`` per group, ``M``, ``a``, ``D{g}`` per
+    #: group, ``motor{k}`` per motor (the order of the entries as in the estimates)
+    errors: dict[str, FloatArray] = field(default_factory=dict)
+    raw_elastic: FloatArray | None = None  # (N, n) tau - o - K Delta on the samples, unfiltered
+
+
+class LinearFit:
+    """What stays fixed while the delays are searched: the filter, the windows, the current.
+
+    Parameters
+    ----------
+    data, robot
+        The measurements and the known structure.
+    cutoff_hz
+        Cut-off of the zero-phase low-pass [Hz].
+    min_speed, motor_window_s
+        The motor side's slip threshold [rad/s] and window length [s].
+    pad
+        Samples the delay search may shift a column by at most (rounded up), with a margin.
+    offsets
+        Fit a constant offset per torque sensor.
+    """
+
+    def __init__(self, data: Measurements, robot: FlexibleJointRobot, cutoff_hz: float, min_speed: float,
+                 motor_window_s: float, pad: int, offsets: bool) -> None:  # fmt: skip
+        self.robot, self.n, self.rate = robot, robot.n, data.rate_hz
+        self.dt = 1.0 / self.rate
+        self.b, self.a = butter(4, cutoff_hz / (0.5 * self.rate))
+        self.edge = edge_samples(self.rate, cutoff_hz, pad)  # filter start-up, and the shifted ends
+        self.trim = slice(self.edge, -self.edge)
+        self.fit_offsets = offsets
+        self._cache: dict[str, tuple[FloatArray, FloatArray]] = {}
+        self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
+        N = data.t.shape[0]
+        self.rows = np.arange(self.edge, N - self.edge)
+        self.search_rows = self.rows[:: self.search_step]
+        self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
+                                    motor_window_s, pad, data.source)  # fmt: skip
+
+    def lp(self, x: FloatArray, key: str = "") -> FloatArray:
+        """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
+        while the input is the same (a finite-difference Jacobian moves one column at a time)."""
+        if key:
+            hit = self._cache.get(key)
+            if hit is not None and np.array_equal(hit[0], x):
+                return hit[1]
+        y = np.asarray(filtfilt(self.b, self.a, x, axis=0))
+        if key:
+            self._cache[key] = (x.copy(), y)
+        return y
+
+    def solve(self, theta_m: FloatArray, tau_raw: FloatArray, q_raw: FloatArray, errors: bool) -> Stages:
+        """The three problems of the module doc on (delay-corrected) samples, shape ``(N, n)`` each.
+
+        Without ``errors`` (the delay search), problems 1 and 2 use every ``search_step``-th
+        filtered sample: the low-pass leaves nothing between them that the rest do not hold.
+        """
+        robot, n, dt, T, trim = self.robot, self.n, self.dt, self.robot.T, self.trim
+        solve = lstsq if errors else lstsq_only
+        q, tau, sin_q = self.lp(q_raw, "q"), self.lp(tau_raw, "tau"), self.lp(np.sin(q_raw), "sin q")
+        Delta_raw = theta_m @ T.T - q_raw
+        Delta = self.lp(Delta_raw, "Delta")
+        rows = self.rows if errors else self.search_rows
+        ddq, dDelta = derivative_at(q, dt, 2, rows), derivative_at(Delta, dt, 1, rows)
+        tau, sin_q, Delta = (x[rows] for x in (tau, sin_q, Delta))
+        tau_r, Delta_r = tau_raw[trim], Delta_raw[trim]
+
+        elastic = fit_elasticity(robot.groups, n, Delta, tau, self.fit_offsets, solve)
+        tau_rc = tau_r - elastic.offsets  # on every sample: the motor side and the residual checks
+        link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
+        motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, link.D_full, solve)
+
+        residuals = [*elastic.residuals, link.residual, *motor.residuals]
+        st = Stages(elastic.K, link.D, elastic.offsets, link.M, link.a, motor.motor, residuals)
+        if errors:
+            for gi in range(len(robot.groups)):
+                st.errors[f"K{gi}"] = elastic.K_errors[gi]
+                st.errors[f"offsets{gi}"] = elastic.offset_errors[gi]
+                st.errors[f"D{gi}"] = link.D_errors[gi]
+            st.errors["M"], st.errors["a"] = link.M_errors, link.a_errors
+            for k, se in enumerate(motor.errors):
+                st.errors[f"motor{k}"] = se
+            st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)
+        return st

@@ -1,0 +1,138 @@
+"""Problem 3 of the identification: the motor side per motor, eq. 4 with eq. 14 of [LeTien2007] while slipping.
+
+Integrated over short windows ``[t_a, t_b]`` in which motor ``k`` slips in one direction
+(momentum form)::
+
+    J_m (v_b - v_a) = k_t int i - int y - (f_c s + mu s |tau_m|) (t_b - t_a) - f_v (theta_b - theta_a)
+
+with ``y = (T^T (tau - o + D dDelta))_k`` (its damping part integrates exactly to
+``T^T D (Delta_b - Delta_a)``), ``s`` the sign of the velocity, ``J_m`` [kg m^2], ``k_t``
+[N m/A], ``f_c`` [N m], ``f_v`` [N m s/rad], ``mu`` [-]. It needs no acceleration and no
+filter (friction switches with the velocity's sign, which no filter commutes with, and a
+stuck motor breaks any pointwise model of friction), and windows touching the stick band
+are left out. The torque sensor gives the scale, so the torque constant ``k_t`` is
+identifiable; the commanded current ``i`` [A] is the time reference, so this problem
+fixes the delays against it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import ValidationError
+from ._regression import Solver
+from ._signals import cumtrapz, derivative, derivative_at
+
+__all__ = ["MOTOR_PARAMETERS", "MotorSide", "MotorSideFit", "SlipWindows", "slip_windows"]
+
+#: The unknowns of each motor, in the order of :attr:`MotorSideFit.motor`: name, unit, may be zero.
+MOTOR_PARAMETERS: tuple[tuple[str, str, bool], ...] = (
+    ("torque_constant", "N m/A", False), ("J_m", "kg m^2", False), ("f_c", "N m", True),
+    ("f_v", "N m s/rad", True), ("mu", "-", True),
+)  # fmt: skip
+
+#: Fewest windows of slip a motor's record must hold.
+MIN_WINDOWS = 20
+
+
+@dataclass(frozen=True)
+class SlipWindows:
+    """The windows of one motor: starts and ends (indices of the trimmed samples) and the velocity's sign."""
+
+    starts: np.ndarray
+    ends: np.ndarray
+    sign: FloatArray
+
+
+@dataclass
+class MotorSideFit:
+    """Per motor: ``k_t, J_m, f_c, f_v, mu``, the residual of its windows and the standard errors."""
+
+    motor: FloatArray  # (n, 5), the order of MOTOR_PARAMETERS
+    residuals: list[FloatArray]  # per motor, per window [N m s]
+    errors: list[FloatArray]  # per motor, (5,)
+
+
+def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_speed: float, window_s: float,
+                 pad: int, source: str) -> SlipWindows:  # fmt: skip
+    """The windows of one-directional slip of motor ``k`` (``theta_m`` [rad], shape ``(N, n)``), faster than
+    ``min_speed`` [rad/s], ``window_s`` [s] long, kept where the motor slips ``pad`` samples before and after
+    too, so that they hold for every delay, and ``edge`` samples from either end.
+
+    Raises
+    ------
+    ValidationError
+        Naming ``source`` and the column, when fewer than :data:`MIN_WINDOWS` windows are found.
+    """
+    v = derivative(theta_m[:, k], 1.0 / rate_hz, 1)
+    width = max(4, round(window_s * rate_hz))
+    N = v.shape[0]
+    span = width + 2 * pad + 1
+    ok = np.zeros(N, dtype=bool)
+    for mask in ((v > min_speed), (v < -min_speed)):  # the same sign over [a - pad, a + width + pad]
+        cs = np.concatenate([[0], np.cumsum(mask)])
+        a = np.arange(pad, N - width - pad)
+        ok[a] |= (cs[a + width + pad + 1] - cs[a - pad]) == span
+    ok[:edge] = False
+    ok[max(N - edge - width, 0) :] = False
+    starts = np.flatnonzero(ok)
+    chosen = []
+    i = 0
+    while i < starts.size:  # greedy, non-overlapping: the next window starts where this one ends
+        chosen.append(int(starts[i]))
+        i = int(np.searchsorted(starts, starts[i] + width))
+    if len(chosen) < MIN_WINDOWS:
+        raise ValidationError(
+            f"{source}: theta_m_{k + 1}",
+            f"motor {k + 1} slipping faster than {min_speed} rad/s for at least {MIN_WINDOWS} windows of {width} "
+            "samples",
+            f"{len(chosen)} windows",
+        )
+    a0 = np.array(chosen, dtype=int)
+    return SlipWindows(a0 - edge, a0 + width - edge, np.where(v[a0] > 0, 1.0, -1.0))
+
+
+class MotorSide:
+    """What stays fixed while the delays are searched: each motor's windows and the integral of its current."""
+
+    def __init__(self, current: FloatArray, theta_m: FloatArray, T: FloatArray, rate_hz: float, edge: int,
+                 min_speed: float, window_s: float, pad: int, source: str) -> None:  # fmt: skip
+        n = current.shape[1]
+        self.T, self.dt, self.edge = T, 1.0 / rate_hz, edge
+        self.trim = slice(edge, -edge)
+        cur = current[self.trim]
+        #: per motor: the windows of slip
+        self.windows = [slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, pad, source) for k in range(n)]
+        self.c_cur = np.concatenate([np.zeros((1, n)), np.cumsum(cur, axis=0)]) * self.dt  # held per sample
+
+    def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, D: FloatArray,
+            solve: Solver) -> MotorSideFit:  # fmt: skip
+        """The module doc's equation per motor: ``theta_m`` [rad] on every sample (delay-corrected), ``tau``
+        [N m] (offsets taken out) and ``Delta`` [rad] on the trimmed samples, ``D`` [N m s/rad] the whole
+        damping matrix of the link-side fit; each ``(N, n)`` or ``(n, n)``."""
+        T, dt = self.T, self.dt
+        th_t = theta_m[self.trim]
+        tau_m = tau @ T
+        c_tau, c_abs = cumtrapz(tau_m, dt), cumtrapz(np.abs(tau_m), dt)
+        DT = D.T @ T
+        n = T.shape[0]
+        motor = np.zeros((n, 5))
+        residuals: list[FloatArray] = []
+        errors: list[FloatArray] = []
+        for k in range(n):
+            w = self.windows[k]
+            a0, b0, sgn = w.starts, w.ends, w.sign
+            v = derivative_at(theta_m[:, k], dt, 1, np.concatenate([a0, b0]) + self.edge)
+            y_int = c_tau[b0, k] - c_tau[a0, k] + (Delta[b0] - Delta[a0]) @ DT[:, k]
+            R = np.column_stack([
+                y_int, self.c_cur[b0, k] - self.c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
+                -(th_t[b0, k] - th_t[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
+            ])  # fmt: skip
+            beta, se = solve(R[:, 1:], R[:, 0], 1)
+            residuals.append(R[:, 0] - R[:, 1:] @ beta)
+            motor[k] = beta
+            errors.append(se)
+        return MotorSideFit(motor, residuals, errors)
