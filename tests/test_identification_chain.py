@@ -278,9 +278,9 @@ def test_poor_excitation_comes_with_advice_that_excite_produces(testbed: Flexibl
     out = tmp_path / "x.csv"
     assert main(["excite", "testbed-45", "--advice", str(js), "-o", str(out)]) == 0
     capsys.readouterr()
-    from flexjoint.identification import read_excitation
+    from flexjoint.identification import load_excitation
 
-    _, c2 = read_excitation(out, 2)
+    _, c2 = load_excitation(out, 2)
     t_ref, c_ref = multisine(testbed, band_hz=advice.band_hz, peak_current=advice.peak_current,
                              duration=advice.duration_s, rate_hz=advice.rate_hz)  # fmt: skip
     np.testing.assert_allclose(c2, c_ref, rtol=1e-10, atol=1e-12)

@@ -12,13 +12,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import flexjoint
 from flexjoint.errors import DataError, ValidationError
 from flexjoint.identification import (
     Measurements,
     columns_for,
+    load_excitation,
+    load_measurements,
     multisine,
     read_excitation,
     read_measurements,
+    save_excitation,
     simulate_experiment,
     write_excitation,
 )
@@ -49,8 +53,8 @@ def experiment(robot: FlexibleJointRobot, excitation: tuple[np.ndarray, np.ndarr
 
 @pytest.fixture(scope="module")
 def csv_lines(experiment: Measurements, tmp_path_factory: pytest.TempPathFactory) -> list[str]:
-    """The experiment as written by ``write_csv``: header, then one line per sample."""
-    path = experiment.write_csv(tmp_path_factory.mktemp("csv") / "m.csv")
+    """The experiment as written by ``save_csv``: header, then one line per sample."""
+    path = experiment.save_csv(tmp_path_factory.mktemp("csv") / "m.csv")
     return path.read_text(encoding="utf-8").splitlines()
 
 
@@ -95,9 +99,9 @@ def test_columns_for_is_the_documented_header() -> None:
 def test_write_then_read_round_trips_within_the_printed_precision(
     experiment: Measurements, robot: FlexibleJointRobot, tmp_path: Path
 ) -> None:
-    path = experiment.write_csv(tmp_path / "m.csv")
+    path = experiment.save_csv(tmp_path / "m.csv")
     assert path.read_text(encoding="utf-8").splitlines()[0] == ",".join(HEADER_2)
-    back = read_measurements(path, robot)
+    back = load_measurements(path, robot)
     assert back.source == str(path)
     assert back.n == 2
     assert back.rate_hz == pytest.approx(2000.0, rel=1e-9)
@@ -118,8 +122,8 @@ def test_columns_may_come_in_any_order_with_extra_ones(
     for line in csv_lines[1:]:
         cells = line.split(",")
         lines.append(",".join([*(cells[i] for i in order), "21.5"]))
-    m = read_measurements(write(tmp_path, lines), robot)
-    ref = read_measurements(write(tmp_path, csv_lines, "ref.csv"), robot)
+    m = load_measurements(write(tmp_path, lines), robot)
+    ref = load_measurements(write(tmp_path, csv_lines, "ref.csv"), robot)
     for name in ("t", "current", "theta_m", "tau", "q"):
         np.testing.assert_array_equal(getattr(m, name), getattr(ref, name), err_msg=name)
 
@@ -132,7 +136,7 @@ def test_missing_file(robot: FlexibleJointRobot, tmp_path: Path) -> None:
     with pytest.raises(
         DataError, match=rf"^{re.escape(str(path))}: expected a measurement CSV file, got no such file$"
     ):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
 
 
 def test_missing_column_is_named(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path) -> None:
@@ -142,7 +146,7 @@ def test_missing_column_is_named(csv_lines: list[str], robot: FlexibleJointRobot
     with pytest.raises(
         DataError, match=rf"^{re.escape(str(path))}: expected the columns t, current_1, .*, got missing tau_2$"
     ):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
 
 
 @pytest.mark.parametrize(
@@ -155,7 +159,7 @@ def test_a_value_that_is_not_finite_is_named_by_column_and_row(
     with pytest.raises(
         DataError, match=rf"^{re.escape(str(path))}: {column}: expected finite values, got [-a-z]+ in data row 101$"
     ):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
 
 
 def test_nan_in_arrays_is_named_by_column_and_row(experiment: Measurements, robot: FlexibleJointRobot) -> None:
@@ -180,13 +184,13 @@ def test_time_that_does_not_increase(csv_lines: list[str], robot: FlexibleJointR
         match=rf"^{re.escape(str(path))}: t: expected increasing time, "
         r"got t = 0\.024 s after 0\.0245 s in data row 51$",
     ):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
     t = np.arange(len(csv_lines) - 1) / 2000.0
     t[10] = t[9]  # a repeated time stamp
     with pytest.raises(
         DataError, match=r": t: expected increasing time, got t = 0\.0045 s after 0\.0045 s in data row 11$"
     ):
-        read_measurements(write(tmp_path, with_time(csv_lines, t)), robot)
+        load_measurements(write(tmp_path, with_time(csv_lines, t)), robot)
 
 
 def test_a_gap_in_time(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path) -> None:
@@ -197,8 +201,8 @@ def test_a_gap_in_time(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path
         match=rf"^{re.escape(str(path))}: t: expected regular sampling \(step 0\.0005 s; pass irregular=True / "
         r"--irregular for irregular data\), got a gap of 0\.0055 s after t = 0\.4995 s$",
     ):
-        read_measurements(path, robot)
-    assert read_measurements(path, robot, irregular=True).t.size == len(lines) - 1
+        load_measurements(path, robot)
+    assert load_measurements(path, robot, irregular=True).t.size == len(lines) - 1
 
 
 def test_irregular_sampling_is_refused_unless_allowed(
@@ -213,8 +217,8 @@ def test_irregular_sampling_is_refused_unless_allowed(
         match=rf"^{re.escape(str(path))}: t: expected regular sampling \(pass irregular=True / --irregular for "
         r"irregular data\), got a step of [0-9.e-]+ s against the median 0\.0005[0-9]* s at t = [0-9.]+ s$",
     ):
-        read_measurements(path, robot)
-    m = read_measurements(path, robot, irregular=True)
+        load_measurements(path, robot)
+    m = load_measurements(path, robot, irregular=True)
     np.testing.assert_array_equal(m.t, printed(t))
 
 
@@ -233,9 +237,9 @@ def test_a_sample_rate_too_low_for_the_joint_resonance(
         rf"period of the fastest joint resonance, {f_max:.1f} Hz\), got 200\.0 Hz$",
     ):
         m.check(robot)
-    path = m.write_csv(tmp_path / "slow.csv")
+    path = m.save_csv(tmp_path / "slow.csv")
     with pytest.raises(DataError, match=rf"^{re.escape(str(path))}: t: expected a sample rate of at least 911 Hz"):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
     # 1 kHz is enough (8.8 samples per period)
     fast = slice(None, None, 2)
     Measurements(e.t[fast], e.current[fast], e.theta_m[fast], e.tau[fast], e.q[fast]).check(robot)
@@ -244,12 +248,12 @@ def test_a_sample_rate_too_low_for_the_joint_resonance(
 def test_too_few_samples(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path) -> None:
     path = write(tmp_path, csv_lines[:6])
     with pytest.raises(DataError, match=rf"^{re.escape(str(path))}: expected at least 10 samples, got 5$"):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
     path = write(tmp_path, csv_lines[:1], "header-only.csv")
     # refused before numpy's own "Empty input file" warning could reach stderr
     expected = rf"^{re.escape(str(path))}: expected rows of numbers after the header, got none$"
     with pytest.raises(DataError, match=expected):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
 
 
 def test_data_for_another_number_of_joints(experiment: Measurements, robot: FlexibleJointRobot, tmp_path: Path) -> None:
@@ -262,10 +266,10 @@ def test_data_for_another_number_of_joints(experiment: Measurements, robot: Flex
     ):
         m.check(robot)
     # a file written for one joint: the second joint's columns are missing
-    path = m.write_csv(tmp_path / "one-joint.csv")
+    path = m.save_csv(tmp_path / "one-joint.csv")
     assert path.read_text(encoding="utf-8").splitlines()[0] == ",".join(columns_for(1))
     with pytest.raises(DataError, match=r"got missing current_2, theta_m_2, tau_2, q_2$"):
-        read_measurements(path, robot)
+        load_measurements(path, robot)
 
 
 @pytest.mark.parametrize(("extra", "got"), [(",1.0", 10), ("", 8)])
@@ -276,7 +280,7 @@ def test_a_row_with_the_wrong_number_of_values(
     lines[6] = lines[6] + extra if extra else lines[6].rsplit(",", 1)[0]
     path = write(tmp_path, lines)
     with pytest.raises(DataError) as info:
-        read_measurements(path, robot)
+        load_measurements(path, robot)
     msg = str(info.value)
     # one line (the CLI prints it as one), naming the file and its line
     assert "\n" not in msg
@@ -360,36 +364,55 @@ def test_multisine_refuses_a_bad_band_duration_or_peak(
 
 def test_excitation_file_round_trip(excitation: tuple[np.ndarray, np.ndarray], tmp_path: Path) -> None:
     t, current = excitation
-    path = write_excitation(tmp_path / "x.csv", t, current)
+    path = save_excitation(tmp_path / "x.csv", t, current)
     assert path.read_text(encoding="utf-8").splitlines()[0] == "t,current_1,current_2"
-    t2, c2 = read_excitation(path, 2)
+    t2, c2 = load_excitation(path, 2)
     np.testing.assert_array_equal(t2, printed(t))
     np.testing.assert_array_equal(c2, printed(current))
+
+
+def test_the_old_file_names_read_and_write_the_same(
+    robot: FlexibleJointRobot, experiment: Measurements, excitation: tuple[np.ndarray, np.ndarray], tmp_path: Path
+) -> None:
+    """``read_``/``write_`` are the old names of ``load_``/``save_``: the same files, the same arrays."""
+    new, old = experiment.save_csv(tmp_path / "new.csv"), experiment.write_csv(tmp_path / "old.csv")
+    assert old.read_bytes() == new.read_bytes()
+    a, b = load_measurements(new, robot), read_measurements(old, robot)
+    for name in ("t", "current", "theta_m", "tau", "q"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    t, current = excitation
+    new, old = save_excitation(tmp_path / "x-new.csv", t, current), write_excitation(tmp_path / "x-old.csv", t, current)
+    assert old.read_bytes() == new.read_bytes()
+    for x, y in zip(load_excitation(new, 2), read_excitation(old, 2), strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert flexjoint.load_measurements is load_measurements and flexjoint.read_measurements is read_measurements
+    for alias in (read_measurements, Measurements.write_csv, read_excitation, write_excitation):
+        assert "The old name of" in (alias.__doc__ or "")
 
 
 @pytest.fixture
 def excitation_lines(excitation: tuple[np.ndarray, np.ndarray], tmp_path: Path) -> list[str]:
     t, current = excitation
-    return write_excitation(tmp_path / "ref.csv", t, current).read_text(encoding="utf-8").splitlines()
+    return save_excitation(tmp_path / "ref.csv", t, current).read_text(encoding="utf-8").splitlines()
 
 
-def test_read_excitation_refuses_missing_columns_and_files(excitation_lines: list[str], tmp_path: Path) -> None:
+def test_load_excitation_refuses_missing_columns_and_files(excitation_lines: list[str], tmp_path: Path) -> None:
     path = write(tmp_path, [",".join(line.split(",")[:2]) for line in excitation_lines], "x.csv")
     with pytest.raises(
         DataError,
         match=rf"^{re.escape(str(path))}: expected the columns t, current_1, current_2, got missing current_2$",
     ):
-        read_excitation(path, 2)
-    assert read_excitation(path, 1)[1].shape == (4000, 1)
+        load_excitation(path, 2)
+    assert load_excitation(path, 1)[1].shape == (4000, 1)
     missing = tmp_path / "none.csv"
     with pytest.raises(
         DataError, match=rf"^{re.escape(str(missing))}: expected an excitation CSV file, got no such file$"
     ):
-        read_excitation(missing, 2)
+        load_excitation(missing, 2)
 
 
 @pytest.mark.parametrize("fault", ["backwards", "repeated", "jitter", "gap"])
-def test_read_excitation_refuses_bad_time(excitation_lines: list[str], tmp_path: Path, fault: str) -> None:
+def test_load_excitation_refuses_bad_time(excitation_lines: list[str], tmp_path: Path, fault: str) -> None:
     N = len(excitation_lines) - 1
     t = np.arange(N) / 2000.0
     lines = excitation_lines
@@ -409,13 +432,13 @@ def test_read_excitation_refuses_bad_time(excitation_lines: list[str], tmp_path:
         match=rf"^{re.escape(str(path))}: t: expected increasing, regularly sampled time, got irregular or "
         r"non-increasing steps$",
     ):
-        read_excitation(path, 2)
+        load_excitation(path, 2)
 
 
-def test_read_excitation_refuses_bad_rows(excitation_lines: list[str], tmp_path: Path) -> None:
+def test_load_excitation_refuses_bad_rows(excitation_lines: list[str], tmp_path: Path) -> None:
     path = write(tmp_path, edit_cell(excitation_lines, 3, "current_2", "nan"), "nan.csv")
     with pytest.raises(DataError, match=rf"^{re.escape(str(path))}: expected finite values, got NaN or infinity$"):
-        read_excitation(path, 2)
+        load_excitation(path, 2)
     lines = list(excitation_lines)
     lines[7] += ",0.5"
     path = write(tmp_path, lines, "extra.csv")
@@ -424,12 +447,12 @@ def test_read_excitation_refuses_bad_rows(excitation_lines: list[str], tmp_path:
         match=rf"^{re.escape(str(path))}: expected rows of numbers, one per sample, got Some errors were detected ! "
         r"Line #8 \(got 4 columns instead of 3\)$",
     ):
-        read_excitation(path, 2)
+        load_excitation(path, 2)
     path = write(tmp_path, excitation_lines[:2], "one-row.csv")
     with pytest.raises(
         DataError, match=rf"^{re.escape(str(path))}: expected at least 2 rows of 3 values, got shape \(1, 3\)$"
     ):
-        read_excitation(path, 2)
+        load_excitation(path, 2)
 
 
 # ------------------------------------------------------------------ synthetic experiments

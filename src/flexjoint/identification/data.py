@@ -9,10 +9,11 @@ One row per sample, SI units, header names exactly:
 * per joint ``j`` (link coordinates, from 1): ``tau_j`` [N m] (joint torque sensor) and
   ``q_j`` [rad] (link-side position).
 
-Refused with a clear message: missing columns, NaN or infinite values, time that
-does not increase, gaps (a step more than 1.5 times the median) and irregular
-sampling (unless ``irregular=True``), and a sample rate below
-:data:`MIN_SAMPLES_PER_PERIOD` samples per period of the fastest joint resonance.
+Read by :func:`load_measurements`, written by :meth:`Measurements.save_csv`. Refused
+with a clear message: missing columns, NaN or infinite values, time that does not
+increase, gaps (a step more than 1.5 times the median) and irregular sampling (unless
+``irregular=True``), and a sample rate below :data:`MIN_SAMPLES_PER_PERIOD` samples per
+period of the fastest joint resonance.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "read_measurements"]
+__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "load_measurements", "read_measurements"]
 
 #: Fewest samples per period of the highest free resonance accepted for identification.
 MIN_SAMPLES_PER_PERIOD = 8
@@ -81,8 +82,8 @@ class Measurements:
         """Median sample rate [Hz]."""
         return float(1.0 / np.median(np.diff(self.t)))
 
-    def write_csv(self, path: str | Path) -> Path:
-        """Write in the CSV format of the module doc."""
+    def save_csv(self, path: str | Path) -> Path:
+        """Write in the CSV format of the module doc (atomically); the path written."""
         from .._output import atomic_file, check_finite, check_output
 
         path = check_output(path, "path")
@@ -91,6 +92,10 @@ class Measurements:
         with atomic_file(path) as tmp:
             np.savetxt(tmp, table, delimiter=",", header=",".join(columns_for(self.n)), comments="", fmt="%.12g")
         return path
+
+    def write_csv(self, path: str | Path) -> Path:
+        """The old name of :meth:`save_csv` (kept for existing code)."""
+        return self.save_csv(path)
 
     def check(self, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
         """Run the checks of the module doc against a model; return ``self``."""
@@ -158,7 +163,7 @@ class Measurements:
         return self
 
 
-def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
     """Read and check a measurement CSV (module doc) for a model.
 
     Raises
@@ -173,3 +178,8 @@ def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
 
     m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src)
     return m.check(robot, irregular=irregular)
+
+
+def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+    """The old name of :func:`load_measurements` (kept for existing code)."""
+    return load_measurements(path, robot, irregular=irregular)

@@ -25,7 +25,14 @@ from ..model.sensors import Sensors
 from ..simulation.simulate import simulate_open_loop
 from .data import Measurements
 
-__all__ = ["multisine", "read_excitation", "simulate_experiment", "write_excitation"]
+__all__ = [
+    "load_excitation",
+    "multisine",
+    "read_excitation",
+    "save_excitation",
+    "simulate_experiment",
+    "write_excitation",
+]
 
 #: Link encoder quantum of the synthetic test-bed [rad].
 LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
@@ -109,8 +116,9 @@ def multisine(
     return t, current
 
 
-def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
-    """Write ``t, current_1..current_n`` as CSV."""
+def save_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
+    """Write ``t`` [s], shape ``(N,)``, and ``current`` [A], shape ``(N, n)``, as the CSV columns
+    ``t, current_1..current_n`` (atomically); the path written."""
     from .._output import atomic_file, check_finite, check_output
 
     path = check_output(path, "path")
@@ -122,8 +130,9 @@ def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Pa
     return path
 
 
-def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
-    """Read an excitation CSV for ``n`` motors (columns ``t, current_1..current_n``)."""
+def load_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
+    """Read an excitation CSV for ``n`` motors (columns ``t, current_1..current_n``): ``t`` [s], shape
+    ``(N,)``, and the current [A], shape ``(N, n)``."""
     from .._csv import read_columns
 
     need = ["t", *(f"current_{k}" for k in range(1, n + 1))]
@@ -139,6 +148,16 @@ def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
     if np.any(dt <= 0) or np.max(np.abs(dt - np.median(dt))) > 0.01 * np.median(dt):
         raise DataError(f"{p}: t", "increasing, regularly sampled time", "irregular or non-increasing steps")
     return t, cur
+
+
+def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
+    """The old name of :func:`save_excitation` (kept for existing code)."""
+    return save_excitation(path, t, current)
+
+
+def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
+    """The old name of :func:`load_excitation` (kept for existing code)."""
+    return load_excitation(path, n)
 
 
 #: Time steps per sample of the simulation behind a recording with delays: a late column is read
