@@ -174,7 +174,23 @@ class Gains:
     def controller_model(
         self, K: FloatArray, D: FloatArray, J: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(K_c, D_c, J_c)``: the gains' own controller model, or the given robot matrices."""
+        """``(K_c, D_c, J_c)``: the gains' own controller model, or the given robot matrices.
+
+        Parameters
+        ----------
+        K, D
+            The robot's stiffness [N m/rad] and damping [N m s/rad], link coordinates, shape
+            ``(n, n)``; returned where the gains carry no controller model (``K_c``, ``D_c``).
+        J
+            The robot's motor inertia in link coordinates (eq. 20) [kg m^2], shape ``(n, n)``;
+            returned where the gains carry no ``J_c``.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(K_c, D_c, J_c)``, each of shape ``(n, n)``: the model the control law uses for
+            ``K^-1 tau``, ``theta_d`` (eq. 39) and the torque feedback (eq. 22).
+        """
         return (
             K if self.K_c is None else self.K_c,
             D if self.D_c is None else self.D_c,
@@ -182,7 +198,14 @@ class Gains:
         )
 
     def is_symmetric(self, rtol: float = 1e-9) -> bool:
-        """True when all four gain matrices are symmetric (eq. 29 guarantees it for modal designs)."""
+        """True when all four gain matrices are symmetric (eq. 29 guarantees it for modal designs).
+
+        Parameters
+        ----------
+        rtol
+            Relative tolerance [-]: ``G`` counts as symmetric when ``max |G - G^T|`` is at most
+            ``rtol * max(1, max |G|)``, for each of ``K_P``, ``K_D``, ``K_T``, ``K_S``.
+        """
         return all(
             np.max(np.abs(G - G.T)) <= rtol * max(1.0, float(np.max(np.abs(G))))
             for G in (self.K_P, self.K_D, self.K_T, self.K_S)
@@ -223,7 +246,19 @@ class Gains:
         return jsonable(out)
 
     def save(self, path: str | Path) -> Path:
-        """Write the gains as JSON, atomically; non-finite gains are refused (:mod:`flexjoint._output`)."""
+        """Write the gains as JSON, atomically; non-finite gains are refused (:mod:`flexjoint._output`).
+
+        Parameters
+        ----------
+        path
+            The JSON file to write (the content of :meth:`to_dict`); checked before any work, its
+            parent folders made as needed.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .._output import check_output, json_text, write_text
 
         return write_text(check_output(path, "path"), json_text(self.to_dict(), "gains"))
@@ -234,6 +269,24 @@ class Gains:
     ) -> Gains:
         """Read gains from their JSON content; ``n`` checks the matrix size against a model, ``joints`` the
         joint names (a file without names takes these).
+
+        Parameters
+        ----------
+        data
+            The JSON content: a mapping with at least ``K_P``, ``K_D``, ``K_T``, ``K_S`` (``n x n``
+            lists, link coordinates) and ``lambda_J`` [s^2] (module doc).
+        source
+            What ``data`` came from (a file name), for the messages.
+        n
+            The model's number of joints, to check the matrices' size; default not checked.
+        joints
+            The model's joint names, in link order; a file that names its joints must name these,
+            a file without names takes them; default not checked (a file without names gets
+            ``j1, j2, ...``).
+
+        Returns
+        -------
+        Gains
 
         Raises
         ------
@@ -266,7 +319,21 @@ class Gains:
         )
 
     def designed_for(self, robot: Any) -> str | None:
-        """``None`` when these gains were made for ``robot`` (or do not say), else a sentence saying for which."""
+        """``None`` when these gains were made for ``robot`` (or do not say), else a sentence saying for which.
+
+        Parameters
+        ----------
+        robot
+            The model the gains are to be used with
+            (:class:`~flexjoint.model.robot.FlexibleJointRobot`); its
+            :attr:`~flexjoint.model.robot.FlexibleJointRobot.fingerprint` is compared with the one
+            recorded in :attr:`model`.
+
+        Returns
+        -------
+        str or None
+            The sentence naming both models and their fingerprints, or ``None``.
+        """
         if self.model is None or self.model.get("fingerprint") == robot.fingerprint:
             return None
         return (
@@ -298,7 +365,29 @@ def _from_record(cls: type[Any], row: GroupRecord | ModeRecord) -> Any:
 
 def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | None = None) -> Gains:
     """Load a gains JSON file; ``n`` is the model's number of joints, to check shapes, ``joints`` its joint
-    names (:meth:`Gains.from_dict`)."""
+    names (:meth:`Gains.from_dict`).
+
+    Parameters
+    ----------
+    path
+        The gains file (JSON, as written by :meth:`Gains.save`, or by hand with the five keys of the
+        module doc).
+    n
+        The model's number of joints, to check the matrices' size; default not checked.
+    joints
+        The model's joint names, in link order, checked against the file's (a file without names
+        takes them); default not checked.
+
+    Returns
+    -------
+    Gains
+
+    Raises
+    ------
+    ModelFileError
+        For a file that cannot be read or is not JSON, and for the checks of :meth:`Gains.from_dict`,
+        naming the file.
+    """
     from .._input import read_json
 
     return Gains.from_dict(read_json(path, "gains file"), str(path), n, joints)

@@ -83,7 +83,19 @@ class Measurements:
         return float(1.0 / np.median(np.diff(self.t)))
 
     def save_csv(self, path: str | Path) -> Path:
-        """Write in the CSV format of the module doc (atomically); the path written."""
+        """Write in the CSV format of the module doc (atomically); the path written.
+
+        Parameters
+        ----------
+        path
+            The CSV file to write; checked before any work, and a NaN or infinite value is
+            refused, naming its column.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .._output import atomic_file, check_finite, check_output
 
         path = check_output(path, "path")
@@ -94,11 +106,38 @@ class Measurements:
         return path
 
     def write_csv(self, path: str | Path) -> Path:
-        """The old name of :meth:`save_csv` (kept for existing code)."""
+        """The old name of :meth:`save_csv` (kept for existing code).
+
+        Parameters
+        ----------
+        path
+            The CSV file to write (:meth:`save_csv`).
+        """
         return self.save_csv(path)
 
     def check(self, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
-        """Run the checks of the module doc against a model; return ``self``."""
+        """Run the checks of the module doc against a model; return ``self``.
+
+        Parameters
+        ----------
+        robot
+            The model the data are for: its number of joints ``n`` fixes the shapes ``(N, n)``,
+            its fastest free joint resonance [Hz] the lowest sample rate accepted
+            (:data:`MIN_SAMPLES_PER_PERIOD` samples per period).
+        irregular
+            Accept gaps and irregular sampling (steps that differ from the median by more than
+            1 %); time must still increase.
+
+        Returns
+        -------
+        Measurements
+            ``self``.
+
+        Raises
+        ------
+        DataError
+            Naming the source and, where there is one, the column (or ``t``) and row at fault.
+        """
         src = self.source
         N = self.t.shape[0]
         if N < 10:
@@ -166,6 +205,20 @@ class Measurements:
 def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
     """Read and check a measurement CSV (module doc) for a model.
 
+    Parameters
+    ----------
+    path
+        The CSV file, with the header of :func:`columns_for` (``robot.n`` motors and joints).
+    robot
+        The model the data are for (:meth:`Measurements.check`).
+    irregular
+        Accept gaps and irregular sampling (:meth:`Measurements.check`).
+
+    Returns
+    -------
+    Measurements
+        Checked, with the file as ``source``.
+
     Raises
     ------
     DataError
@@ -181,5 +234,11 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
 
 
 def read_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
-    """The old name of :func:`load_measurements` (kept for existing code)."""
+    """The old name of :func:`load_measurements` (kept for existing code).
+
+    Parameters
+    ----------
+    path, robot, irregular
+        As for :func:`load_measurements`.
+    """
     return load_measurements(path, robot, irregular=irregular)

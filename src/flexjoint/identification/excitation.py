@@ -55,6 +55,9 @@ def multisine(
 
     Parameters
     ----------
+    robot
+        The robot to excite: its number of motors ``n``, and its motors' torque limits [N m] and
+        torque constants [N m/A] for the default and the largest ``peak_current``.
     band_hz
         ``(f_low, f_high)`` [Hz]. The default reaches well into the joint dynamics, where
         the damping shows; a band ending at 20 Hz leaves ``D``'s small entries about 6 %
@@ -64,6 +67,8 @@ def multisine(
         limit (or 10 N m without one) through its torque constant (1 N m/A when unknown).
     duration, rate_hz
         [s], [Hz].
+    seed
+        Seed of the random phases (a non-negative integer): the same seed gives the same current.
 
     Returns
     -------
@@ -190,6 +195,37 @@ def simulate_experiment(
     value past the end of the record); with delays the simulation
     runs ``fine_steps`` times finer (default :data:`DELAY_FINE_STEPS`) and the late
     columns are interpolated linearly between its steps.
+
+    Parameters
+    ----------
+    robot
+        The plant (the "true" test-bed), with its motors' torque constants [N m/A] (1 when
+        unknown).
+    t
+        Sample times [s], shape ``(N,)``, regularly spaced; the sample rate is their median step's
+        inverse.
+    current
+        Commanded motor currents [A], motor coordinates, shape ``(N, n)`` (from :func:`multisine`).
+    sensors
+        Encoder quantisation and torque-sensor noise of the recording; default the robot's own
+        (``robot.sensors``).
+    link_encoder_resolution
+        Quantum of the link-side encoder [rad]; ``0`` records ``q`` unquantised.
+    substeps
+        Runge-Kutta steps per sample (with delays, shared out over the ``fine_steps`` finer steps).
+    seed
+        Seed of the torque-sensor noise.
+    measurement
+        Torque-sensor offsets [N m] and signal delays [s] of the recording
+        (:class:`~flexjoint.model.measurement.MeasurementChain`); default the robot's own.
+    fine_steps
+        Simulation steps per sample when the recording has delays, a whole number from 1 to 64.
+
+    Returns
+    -------
+    Measurements
+        The recorded ``t``, ``current``, ``theta_m``, ``tau`` and ``q``, with the source
+        ``"<simulated experiment>"``.
     """
     n = robot.n
     if current.shape != (t.shape[0], n):

@@ -73,7 +73,22 @@ class Identification:
     rate_hz: float = 0.0
 
     def get(self, name: str) -> Parameter:
-        """A parameter by name."""
+        """A parameter by name.
+
+        Parameters
+        ----------
+        name
+            The parameter's name as listed in :attr:`parameters` (``K[j4,j5]``, ``J_m[1]``, ...).
+
+        Returns
+        -------
+        Parameter
+
+        Raises
+        ------
+        ValidationError
+            When no parameter has that name (the message lists the names there are).
+        """
         for p in self.parameters:
             if p.name == name:
                 return p

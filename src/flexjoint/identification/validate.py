@@ -88,7 +88,25 @@ def _velocity(theta: FloatArray, t: FloatArray) -> FloatArray:
 
 def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4) -> Validation:
     """Simulate ``robot`` (identified, with its measurement chain) under the measured current; compare
-    with ``data``; warn per channel below :data:`FIT_LIMITS`."""
+    with ``data``; warn per channel below :data:`FIT_LIMITS`.
+
+    Parameters
+    ----------
+    robot
+        The identified model (:attr:`~flexjoint.identification.result.Identification.robot`), with
+        its measurement chain (offsets and delays); simulated open-loop with ideal sensors.
+    data
+        The measurements to compare with: their current [A] is the input, their ``tau``,
+        ``theta_m`` and ``q`` the signals fitted.
+    substeps
+        Runge-Kutta steps per sample of the simulation.
+
+    Returns
+    -------
+    Validation
+        The fits per signal and channel, the noise-corrected fits and the warnings; when the
+        model diverges on the record, no simulated signals, NaN fits and one warning saying so.
+    """
     # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
     # band, far below the fit limits, at a quarter of the default cost
     try:

@@ -106,6 +106,19 @@ class Uncertainty:
     def from_dict(cls, data: Any, source: str = "<dict>") -> Uncertainty:
         """Validate an uncertainty file's content (module doc); errors name the key.
 
+        Parameters
+        ----------
+        data
+            The content: a mapping from parameter names (the keys of the module doc, each optional)
+            to distributions (``{distribution: uniform, low: a, high: b}``, ...); ``None`` (an empty
+            file) perturbs nothing.
+        source
+            What ``data`` came from (a file name), for the messages and :attr:`source`.
+
+        Returns
+        -------
+        Uncertainty
+
         Raises
         ------
         ModelFileError
@@ -121,7 +134,19 @@ class Uncertainty:
         return {k: d.to_dict() for k, d in self.parameters.items()}
 
     def save(self, path: str | Path) -> Path:
-        """Write the YAML file."""
+        """Write the YAML file.
+
+        Parameters
+        ----------
+        path
+            The YAML file to write (the content of :meth:`to_dict`), atomically; checked before any
+            work, and a non-finite number is refused, naming its key.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         from .._output import check_output, json_text, write_text
 
         p = check_output(path, "path")
@@ -246,7 +271,23 @@ def _explain(p: InputProblem, data: Any) -> tuple[str, str] | None:
 
 
 def load_uncertainty(path: str | Path) -> Uncertainty:
-    """Read an uncertainty file (YAML, module doc)."""
+    """Read an uncertainty file (YAML, module doc).
+
+    Parameters
+    ----------
+    path
+        The YAML file, as written by :meth:`Uncertainty.save` or by hand (module doc).
+
+    Returns
+    -------
+    Uncertainty
+
+    Raises
+    ------
+    ModelFileError
+        For a file that cannot be read or is not YAML, and for the checks of
+        :meth:`Uncertainty.from_dict`, naming the file and the key.
+    """
     from .._input import read_text, yaml_load
 
     return Uncertainty.from_dict(yaml_load(read_text(path, "uncertainty file"), str(path)), str(path))
