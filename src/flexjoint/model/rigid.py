@@ -107,10 +107,17 @@ class RigidBody(abc.ABC):
 
     @staticmethod
     def from_constant_dynamics(mass_matrix: object, gravity_amplitude: object | None = None) -> RigidBody:
-        """The rigid body whose :meth:`constant_dynamics` is ``(M, a)``: ``M qdd + a sin(q) = ...``
-        (``M`` [kg m^2], shape ``(n, n)``; ``a`` [N m], shape ``(n,)``, default zeros), a
-        :class:`ConstantInertia`. For a layer that estimates ``M`` and ``a`` (identification)
-        without naming the class."""
+        """The rigid body whose :meth:`constant_dynamics` is ``(M, a)``: ``M qdd + a sin(q) = ...``, a
+        :class:`ConstantInertia`, for a layer that estimates ``M`` and ``a`` (identification)
+        without naming the class.
+
+        Parameters
+        ----------
+        mass_matrix
+            ``M`` [kg m^2], shape ``(n, n)``, symmetric positive definite.
+        gravity_amplitude
+            ``a`` [N m], shape ``(n,)``; default zeros.
+        """
         return ConstantInertia(mass_matrix, gravity_amplitude)
 
     # ------------------------------------------------------------ with defaults
