@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from flexjoint._progress import ProgressEvent
 from flexjoint.design import design_mimo
 from flexjoint.errors import SimulationError, ValidationError
 from flexjoint.model import FlexibleJointRobot
@@ -83,10 +84,10 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
 
 
 def test_progress_counts_every_run_once(testbed: FlexibleJointRobot) -> None:
-    seen: list[tuple[int, int]] = []
+    seen: list[ProgressEvent] = []
     sc = step(testbed, duration=0.05)
-    fj.simulate_batch(testbed, design_mimo(testbed), sc, 4, progress=lambda d, t: seen.append((d, t)))
-    assert seen == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    fj.simulate_batch(testbed, design_mimo(testbed), sc, 4, progress=seen.append)
+    assert [(e.done, e.total, e.unit) for e in seen] == [(1, 4, "runs"), (2, 4, "runs"), (3, 4, "runs"), (4, 4, "runs")]
 
 
 def test_a_generator_of_runs_is_drawn_as_it_goes(testbed: FlexibleJointRobot) -> None:

@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from flexjoint import load_model
+from flexjoint import SimulationSettings, ValidationError, load_model
+from flexjoint._progress import ProgressEvent
 from flexjoint.reports.compare import BANDWIDTH_FACTOR, Comparison, compare, default_bandwidth_hz
 from flexjoint.reports.metrics import METRICS
 
@@ -37,7 +38,7 @@ def test_default_specification(cmp: Comparison) -> None:
     assert cmp.settings["bandwidth_hz"] == pytest.approx(BANDWIDTH_FACTOR * slowest)
     assert default_bandwidth_hz(robot) == pytest.approx([1.5 * slowest])  # one group: one bandwidth
     assert cmp.settings["group_bandwidth_hz"] == pytest.approx([1.5 * slowest])
-    assert cmp.settings["damping"] == 1.0
+    assert cmp.settings["damping_ratio"] == cmp.damping_ratio == 1.0
     assert cmp.settings["scenario"]["name"] == "trajectory"
     assert cmp.settings["compensation"] == "observer" and cmp.settings["friction"] is True
     assert set(cmp.gains) == set(cmp.results) == set(cmp.certificates) == {"SISO", "MIMO", "MIMO-certified"}
@@ -117,3 +118,35 @@ def test_write_report(cmp: Comparison, tmp_path: Path) -> None:
         g = json.loads((out / f"gains_{label}.json").read_text(encoding="utf-8"))
         assert g["method"] == label
         np.testing.assert_allclose(g["K_P"], cmp.gains[label.upper()].K_P)
+
+
+def test_a_record_of_flexjoint_0_1_still_reads(cmp: Comparison, tmp_path: Path) -> None:
+    """The record's ``damping_ratio`` was ``damping``: a comparison rebuilt from such a record reads it."""
+    old = {k: v for k, v in cmp.settings.items() if k != "damping_ratio"} | {"damping": 0.7}
+    again = Comparison(cmp.robot, old, cmp.gains, cmp.certificates, cmp.results, cmp.metrics, cmp.motors)
+    assert again.damping_ratio == 0.7
+    assert "damping 0.7, lambda_J" in again.write_report(tmp_path / "out").read_text(encoding="utf-8")
+
+
+def test_settings_keywords_progress_and_the_former_damping_keyword() -> None:
+    """``compare(robot, settings)`` is ``compare(robot, **fields)``; progress counts steps; ``damping=`` warns."""
+    robot = load_model("testbed-45")
+    seen: list[ProgressEvent] = []
+    kw: dict[str, Any] = {"certified": False, "duration": 0.1, "command_budget": None}
+    with pytest.warns(DeprecationWarning, match=r"damping_ratio"):
+        old = compare(robot, damping=0.9, seed=2, rate_hz=2000.0, progress=seen.append, **kw)
+    new = compare(robot, SimulationSettings(seed=2, rate_hz=2000.0), damping_ratio=0.9, **kw)
+    assert old.settings["damping_ratio"] == new.settings["damping_ratio"] == 0.9 and "damping" not in old.settings
+    assert old.settings["seed"] == 2 and old.settings["rate_hz"] == 2000.0
+    for label in ("SISO", "MIMO"):
+        assert old.results[label].equals(new.results[label]) and old.results[label].metadata["rate_hz"] == 2000.0
+    assert [(e.done, e.total, e.unit) for e in seen] == [(0, 3, "steps"), (1, 3, "steps"), (2, 3, "steps")]
+    assert [e.stage for e in seen] == [
+        "designing and certifying SISO",
+        "designing and certifying MIMO",
+        "simulating SISO, MIMO: trajectory, 0.1 s at 2000 Hz",
+    ]
+    with pytest.raises(TypeError, match=r"^compare\(\) got an unexpected keyword argument 'speed'$"):
+        compare(robot, speed=2.0)
+    with pytest.raises(ValidationError, match=r"^compensation: expected one of \['none', 'exact', 'observer'\]"):
+        compare(robot, compensation="magic")

@@ -34,7 +34,7 @@ def cmp(arm: fj.FlexibleJointRobot) -> Comparison:
 
 def test_default_specification_and_scenario(cmp: Comparison, arm: fj.FlexibleJointRobot) -> None:
     sp = cmp.settings
-    assert sp["spec"] == "natural" and sp["factor"] == 1.0 and sp["damping"] == 1.0
+    assert sp["spec"] == "natural" and sp["factor"] == 1.0 and sp["damping_ratio"] == 1.0
     lam = sp["lambda_J"]
     assert sp["mimo_bandwidth_hz"] == pytest.approx([m.locked_hz for m in design_mimo(arm, lambda_J=lam).modes])
     assert sp["siso_bandwidth_hz"] == pytest.approx([m.locked_hz for m in design_siso(arm, lambda_J=lam).modes])

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from flexjoint._progress import ProgressEvent
 from flexjoint.cli import main
 from flexjoint.design.budget import budget_design
 from flexjoint.reports.compare import same_controller
@@ -112,10 +113,11 @@ def test_design_says_where_its_worst_case_is(capsys: pytest.CaptureFixture[str],
 
 
 def test_one_progress_line_per_second(testbed: fj.FlexibleJointRobot) -> None:
-    calls: list[tuple[float, float]] = []
+    calls: list[ProgressEvent] = []
     gains = fj.design_mimo(testbed)
-    fj.simulate(testbed, gains, fj.step(testbed, duration=2.0), progress=lambda a, b: calls.append((a, b)))
-    assert [round(a, 6) for a, _ in calls] == [1.0, 2.0]  # not the last, partial second again
+    fj.simulate(testbed, gains, fj.step(testbed, duration=2.0), progress=calls.append)
+    assert [round(e.done, 6) for e in calls] == [1.0, 2.0]  # not the last, partial second again
+    assert {(e.unit, round(e.total, 3)) for e in calls} == {("s", 2.0)}
 
 
 def test_one_default_for_the_friction_compensation() -> None:
@@ -123,7 +125,8 @@ def test_one_default_for_the_friction_compensation() -> None:
     from flexjoint.simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options
 
     assert DEFAULT_COMPENSATION == "observer"
-    for fn in (fj.simulate, fj.compare, command_peaks, check_simulation_options):
+    assert fj.SimulationSettings().compensation == DEFAULT_COMPENSATION  # simulate, simulate_batch, compare
+    for fn in (command_peaks, check_simulation_options):
         assert inspect.signature(fn).parameters["compensation"].default == DEFAULT_COMPENSATION, fn
     from typer.main import get_command
 

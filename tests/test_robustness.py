@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from flexjoint._progress import ProgressEvent
 from flexjoint.cli import main
 from flexjoint.errors import ModelFileError, ValidationError
 from flexjoint.identification.fit import Identification, Parameter, uncertainty_from_identification
@@ -165,13 +166,12 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
     serial = robustness(robot, gains, u, 300, seed=3, workers=1)
     other_batches = robustness(robot, gains, u, 300, seed=3, workers=1, batch_size=7)
-    seen: list[tuple[int, int]] = []
-    cluster = robustness(robot, gains, u, 300, seed=3, workers=2, batch_size=23,
-                         progress=lambda done, total: seen.append((done, total)))  # fmt: skip
+    seen: list[ProgressEvent] = []
+    cluster = robustness(robot, gains, u, 300, seed=3, workers=2, batch_size=23, progress=seen.append)
     assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2
     a, b, c = (json.dumps(r.to_dict()) for r in (serial, other_batches, cluster))
     assert a == b == c
-    assert seen[-1] == (300, 300) and len(seen) == 14  # one report per task
+    assert (seen[-1].done, seen[-1].total, seen[-1].unit) == (300, 300, "samples") and len(seen) == 14  # one per task
     assert [r["sample"] for r in cluster.rows] == list(range(300))
 
 
@@ -196,6 +196,25 @@ def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> 
     header = (out / "samples.csv").read_text().splitlines()[0].split(",")
     assert {"sample", "stiffness_j4-j5", "coulomb_m1", "decay_rate", "rms_error_rad"} <= set(header)
     assert len(np.load(out / "samples.npz")["decay_rate"]) == 12
+
+
+def test_the_settings_are_those_of_every_scenario_run(testbed_mimo) -> None:
+    """``settings=`` reaches each plant's simulation; progress counts the samples."""
+    robot, gains = testbed_mimo
+    u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2}})
+    settings = fj.SimulationSettings(rate_hz=2000.0, compensation="exact", seed=4)
+    seen: list[ProgressEvent] = []
+    res = robustness(robot, gains, u, 3, seed=1, workers=1, batch_size=2, scenario="step", duration=0.2,
+                     settings=settings, progress=seen.append)  # fmt: skip
+    assert [(e.done, e.total, e.unit) for e in seen] == [(2, 3, "samples"), (3, 3, "samples")]
+    assert res.to_dict()["settings"]["simulation"] == settings.to_dict()
+    plant = perturbed_robot(robot, draw(u, robot, 1, 2))
+    run = fj.simulate(plant, gains, fj.step(robot, duration=0.2), settings)
+    assert res.rows[2]["rms_error_rad"] == max(r["rms_error_rad"] for r in fj.metrics(run))
+    default = robustness(robot, gains, u, 3, seed=1, workers=1, scenario="step", duration=0.2)
+    assert default.rows[2]["rms_error_rad"] != res.rows[2]["rms_error_rad"] and "simulation" not in default.settings
+    with pytest.raises(ValidationError, match=r"^settings: expected a SimulationSettings, got dict$"):
+        robustness(robot, gains, u, 3, settings={"seed": 1})  # type: ignore[arg-type]
 
 
 def test_the_arm_under_a_payload(tmp_path: Path) -> None:

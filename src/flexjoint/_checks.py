@@ -209,14 +209,16 @@ def check_positive(x: FloatArray, name: str, *, allow_zero: bool = False) -> Flo
 MAX_RUN_BYTES = 2 * 2**30
 
 
-def check_samples(duration: float, rate_hz: float, bytes_per_sample: float, name: str = "duration") -> int:
+def check_samples(
+    duration: float, rate_hz: float, bytes_per_sample: float, name: str = "duration", max_bytes: float = MAX_RUN_BYTES
+) -> int:
     """The number of samples ``floor(duration * rate_hz) + 1`` of a run, refused when its arrays would take more
-    than :data:`MAX_RUN_BYTES` (``bytes_per_sample`` each) or the product is not finite."""
+    than ``max_bytes`` (default :data:`MAX_RUN_BYTES`; ``bytes_per_sample`` each) or the product is not finite."""
     periods = float(duration) * float(rate_hz)
-    limit = MAX_RUN_BYTES / max(float(bytes_per_sample), 1.0)
+    limit = float(max_bytes) / max(float(bytes_per_sample), 1.0)
     if not (np.isfinite(periods) and periods <= limit):
         raise ValidationError(
-            name, f"a run of at most {limit:.3g} samples at {float(rate_hz):g} Hz ({MAX_RUN_BYTES / 2**30:g} GiB of "
+            name, f"a run of at most {limit:.3g} samples at {float(rate_hz):g} Hz ({float(max_bytes) / 2**30:g} GiB of "
             f"arrays, about {limit / float(rate_hz):.3g} s)", f"{float(duration):g} s ({periods:.3g} samples)",
         )  # fmt: skip
     return int(np.floor(periods + 1e-9)) + 1

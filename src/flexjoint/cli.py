@@ -738,7 +738,7 @@ def simulate_cmd(
     res = simulate(
         robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation,
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
-        progress=None if as_json else (lambda done, total: _progress(f"{done:.0f} of {total:.0f} s simulated")),
+        progress=None if as_json else (lambda e: _progress(f"{e.done:.0f} of {e.total:.0f} s simulated")),
         controller=compiled, integration=integration,
         observer_bandwidth_hz=20.0 if compiled is None else compiled.observer_bandwidth_hz,
     )  # fmt: skip
@@ -837,11 +837,11 @@ def compare_cmd(
         expected = "a share of the torque limit in [0, 1) (0 for none)"
         raise DesignError("--command-budget", expected, repr(command_budget))
     cmp = compare(
-        robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping,
+        robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping_ratio=damping,
         duration=duration, compensation=compensation, seed=seed, certified=not no_certified,
         command_budget=command_budget or None, q_start=_parse_configuration(robot, q_start, "--q-start"),
         feedforward=feedforward, reference=None if reference is None else read_reference_csv(reference, robot),
-        progress=None if as_json else _progress,
+        progress=None if as_json else (lambda e: _progress(e.stage)),
     )  # fmt: skip
     if not as_json:
         _progress("writing the report")
@@ -852,7 +852,7 @@ def compare_cmd(
         return
     used = cmp.settings
     typer.echo(
-        f"{robot.name}: SISO vs MIMO, {cmp.describe_spec()}, damping {used['damping']:.3g}; "
+        f"{robot.name}: SISO vs MIMO, {cmp.describe_spec()}, damping {cmp.damping_ratio:.3g}; "
         f"scenario {used['scenario']['name']} ({used['scenario']['duration']:.3g} s)"
     )
     for label, c in cmp.certificates.items():
@@ -920,8 +920,8 @@ def robustness_cmd(
     unc = load_uncertainty(uncertainty_file)
     last = [0.0]
 
-    def report(done: int, total: int) -> None:
-        now = time.monotonic()
+    def report(event: Any) -> None:
+        done, total, now = int(event.done), int(event.total), time.monotonic()
         if not as_json and (now - last[0] >= 1.0 or done == total):
             last[0] = now
             _progress(f"{done} of {total} samples")

@@ -35,6 +35,7 @@ rest-to-rest motions of all joints through the workspace
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,15 +43,17 @@ from typing import Any
 import numpy as np
 
 from .._json import jsonable
+from .._progress import ProgressCallback, report
 from ..design.budget import DEFAULT_COMMAND_BUDGET, fit_to_budget
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
+from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import Scenario, make_scenario, reference_scenario, smooth_scenario
-from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate_batch
+from ..simulation.settings import SimulationSettings, with_options
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
 from .actuators import saturation_check
@@ -76,8 +79,9 @@ class Comparison:
 
     ``settings`` records how the comparison was made: ``spec`` (the name of the common
     specification: ``"group"``, ``"natural"`` or ``"bandwidth"``), ``factor``, the
-    bandwidths [Hz] per group, mode and joint, ``damping``, ``lambda_J`` [s^2], the
-    simulation options and the scenario.
+    bandwidths [Hz] per group, mode and joint, ``damping_ratio`` (``damping`` in a record of
+    flexjoint 0.1: :attr:`damping_ratio` reads either), ``lambda_J`` [s^2], the simulation options and the
+    scenario.
     """
 
     robot: FlexibleJointRobot
@@ -88,6 +92,12 @@ class Comparison:
     metrics: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     motors: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     claims: list[Claim] = field(default_factory=list)
+
+    @property
+    def damping_ratio(self) -> float:
+        """The common damping ratio [-] (the record's ``"damping_ratio"``, ``"damping"`` in flexjoint 0.1)."""
+        sp = self.settings
+        return float(sp["damping_ratio"] if "damping_ratio" in sp else sp["damping"])
 
     def describe_spec(self) -> str:
         """The specification in words, with its bandwidths [Hz]."""
@@ -175,7 +185,7 @@ class Comparison:
             f"# SISO vs MIMO on {self.robot.name}",
             "",
             f"Specification: {self.describe_spec()}, damping "
-            f"{st['damping']:.3g}, lambda_J = {st['lambda_J']:.4g} s^2. "
+            f"{self.damping_ratio:.3g}, lambda_J = {st['lambda_J']:.4g} s^2. "
             f"Scenario: {sc['name']} ({sc['duration']:.3g} s); {friction}; controller at {st['rate_hz']:.0f} Hz, seed "
             f"{st['seed']}.",
             "",
@@ -317,24 +327,22 @@ def specification(
 
 def compare(
     robot: FlexibleJointRobot,
+    settings: SimulationSettings | None = None,
     *,
     scenario: str | None = None,
     spec: str | None = None,
     factor: float | None = None,
     bandwidth_hz: float | None = None,
-    damping: float = 1.0,
+    damping_ratio: float = 1.0,
     lambda_J: float | None = None,
     duration: float | None = None,
-    friction: bool = True,
-    compensation: str = DEFAULT_COMPENSATION,
-    rate_hz: float = 3000.0,
-    seed: int = 0,
     certified: bool = True,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     q_start: object | None = None,
     feedforward: bool = False,
     reference: Any = None,
-    progress: Any = None,
+    progress: ProgressCallback | None = None,
+    **options: Any,
 ) -> Comparison:
     """Design, certify and simulate SISO and MIMO to one specification (module doc).
 
@@ -342,6 +350,9 @@ def compare(
     ----------
     robot
         The plant.
+    settings
+        How every run is simulated (:class:`~flexjoint.simulation.settings.SimulationSettings`; default
+        its defaults); its ``rate_hz`` is also the rate the designs are fitted and certified for.
     scenario
         ``"step"``, ``"trajectory"``, ``"disturbance"`` or ``"point_to_point"``; default
         ``"trajectory"`` for a one-group robot, ``"point_to_point"`` otherwise.
@@ -352,14 +363,13 @@ def compare(
         ``"group"``, 1 for ``"natural"``).
     bandwidth_hz
         One bandwidth [Hz] for every mode and joint instead of ``spec``.
-    damping
-        The common damping ratio.
+    damping_ratio
+        The common damping ratio ``zeta`` [-] (``damping=``, its former name, still works, with a
+        :class:`DeprecationWarning`).
     lambda_J
         Shaped inertia [s^2]; default the MIMO default rule, used for both.
     duration
         Scenario duration [s] (default the scenario's).
-    friction, compensation, rate_hz, seed
-        As in :func:`flexjoint.simulation.simulate`.
     certified
         Also run the fastest *certified* MIMO design
         (:func:`flexjoint.stability.certified.certified_design`), labelled ``MIMO-certified``:
@@ -379,105 +389,137 @@ def compare(
     reference
         A :class:`~flexjoint.simulation.reference.Reference` to follow instead of ``scenario``.
     progress
-        Optional callable taking a message, called at each stage.
+        Called with a :class:`~flexjoint._progress.ProgressEvent` at the start of each step (unit
+        ``"steps"``: one per design, then the simulations), its ``stage`` saying what is done
+        (``"designing and certifying MIMO"``).
+    **options
+        Fields of the settings (``rate_hz=``, ``seed=``, ``friction=``, ``compensation=``, ...), replacing
+        those of ``settings``.
     """
-    check_simulation_options(compensation=compensation, rate_hz=rate_hz)
-    say = progress or (lambda msg: None)
-    lam = (
-        default_lambda_J([(robot.block(robot.J, gi), g.stiffness) for gi, g in enumerate(robot.groups)])
-        if lambda_J is None
-        else float(lambda_J)
-    )
+    if "damping" in options:
+        warnings.warn("compare(damping=...) is now damping_ratio=", DeprecationWarning, stacklevel=2)
+        damping_ratio = options.pop("damping")
+    sim = with_options(settings, options, "compare")
+    lam = _shaped_inertia(robot, lambda_J)
     spec_name = default_spec(robot) if spec is None else spec
     bw = specification(robot, spec_name, lam, factor=factor, bandwidth_hz=bandwidth_hz)
-    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
-    if q_start is not None:
-        kwargs["q_start"] = robot.configuration(q_start, "q_start")
-    if reference is not None:
-        sc = Scenario.from_reference(robot, reference, duration=duration, q_start=q_start)
-    else:
-        name = reference_scenario(robot) if scenario is None else scenario
-        sc = smooth_scenario(name, robot, **kwargs) if feedforward else make_scenario(name, robot, **kwargs)
-    settings: dict[str, Any] = {
-        "spec": "bandwidth" if bandwidth_hz is not None else spec_name,
-        "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec_name] if factor is None else factor),
-        "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
-        "mimo_bandwidth_hz": bw["mimo"], "siso_bandwidth_hz": bw["siso"], "damping": damping, "lambda_J": lam,
-        "friction": friction, "compensation": compensation, "rate_hz": rate_hz, "seed": seed,
-        "scenario": {"name": sc.name, "duration": sc.duration, "q_start": sc.q_start, **sc.events},
-    }  # fmt: skip
+    sc = _scenario(robot, scenario, duration, q_start, feedforward, reference)
+    record = _record(spec_name, factor, bandwidth_hz, bw, damping_ratio, lam, sim, sc)
+    budget = command_budget if robot.motors.torque_limit is not None else None
+    labels = ["SISO", "MIMO", *([CERTIFIED_LABEL] if certified else [])]
+    steps = len(labels) + 1
     gains: dict[str, Gains] = {}
     certs: dict[str, Certificate] = {}
-    results: dict[str, SimulationResult] = {}
-
-    budget = command_budget if robot.motors.torque_limit is not None else None
     changes: dict[str, list[str]] = {}
-
-    def within_budget(label: str, method: str, bws: list[float]) -> tuple[Gains, Certificate]:
-        """The specification's design, fitted to the command budget like the other controller's."""
-        fn = design_mimo if method == "mimo" else design_siso
-        start = fn(robot, bandwidth_hz=bws, damping=damping, lambda_J=lam)
-
-        def design_at(speeds: Any, dampings: Any) -> Gains:
-            return fn(
-                robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping=list(dampings),
-                lambda_J=lam,
-            )  # fmt: skip
-
-        groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
-        ones = [1.0] * len(bws)
-        fit = fit_to_budget(
-            robot, design_at, bws, groups, ones, [damping] * len(bws), budget, rate_hz=rate_hz, sources=True,
-        )  # fmt: skip
-        g = start if fit.gains is None else fit.gains
-        changes[label] = fit.changes(robot)
-        if not fit.met and fit.noise is not None and fit.noise.stable and budget is not None:
-            changes[label].append(f"NOT within the command budget of {100 * budget:.0f} %")
-        return g, certify(robot, g)
-
-    def fastest_certified() -> tuple[Gains, Certificate]:
-        # its certificate is certify's (at rest at q = 0, the default alpha); no motor clipped on this scenario
-        check = saturation_check(
-            robot, sc.name, duration=sc.duration, friction=friction, compensation=compensation, rate_hz=rate_hz,
-            seed=seed, q_start=sc.q_start,
-        )  # fmt: skip
-        best = certified_design(robot, rate_hz=rate_hz, accept=check)
-        return best.gains, best.certificate
-
-    designs: list[tuple[str, Any]] = [
-        ("SISO", lambda: within_budget("SISO", "siso", bw["siso"])),
-        ("MIMO", lambda: within_budget("MIMO", "mimo", bw["mimo"])),
-    ]
-    if certified:
-        designs.append((CERTIFIED_LABEL, fastest_certified))
-    for label, make in designs:
-        say(f"designing and certifying {label}")
-        gains[label], certs[label] = make()
+    for i, label in enumerate(labels):
+        report(progress, i, steps, "steps", f"designing and certifying {label}")
+        if label == CERTIFIED_LABEL:
+            gains[label], certs[label] = _fastest_certified(robot, sc, sim)
+        else:
+            method = label.lower()
+            gains[label], changes[label] = _within_budget(robot, method, bw[method], damping_ratio, lam, budget,
+                                                          sim.rate_hz)  # fmt: skip
+            certs[label] = certify(robot, gains[label])
     # every run in one batch, side by side on the cores
-    runs: list[tuple[str, dict[str, Any]]] = [(label, {"gains": gains[label]}) for label, _ in designs]
+    runs: list[tuple[str, dict[str, Any]]] = [(label, {"gains": gains[label]}) for label in labels]
     if feedforward:
-        for label, _ in designs:
+        for label in labels:
             gains[label + FF_SUFFIX], certs[label + FF_SUFFIX] = gains[label], certs[label]
-        runs += [(label + FF_SUFFIX, {"gains": gains[label], "feedforward": True}) for label, _ in designs]
-    say(f"simulating {', '.join(label for label, _ in runs)}: {sc.name}, {sc.duration:.3g} s at {rate_hz:.0f} Hz")
-    batch = simulate_batch(
-        robot, gains["MIMO"], sc, [run for _, run in runs], rate_hz=rate_hz, friction=friction,
-        compensation=compensation, seed=seed,
-    )  # fmt: skip
-    results.update({label: res for (label, _), res in zip(runs, batch, strict=True)})
-    settings["feedforward"] = bool(feedforward)
-    settings["command_budget"] = budget
-    settings["budget_changes"] = changes
-    notes: list[str] = []
-    if same_controller(gains["SISO"], gains["MIMO"]):
-        notes.append(
-            "SISO and MIMO are the same controller on this robot: no joint group couples its joints (every group "
-            "has one joint, or K, D, J and M are diagonal in it), so the modal design is the per-joint one and "
-            "their curves coincide (drawn solid and dashed)"
-        )
-    settings["notes"] = notes
-    cmp = Comparison(robot, settings, gains, certs, results)
+        runs += [(label + FF_SUFFIX, {"gains": gains[label], "feedforward": True}) for label in labels]
+    stage = (
+        f"simulating {', '.join(label for label, _ in runs)}: {sc.name}, {sc.duration:.3g} s at {sim.rate_hz:.0f} Hz"
+    )
+    report(progress, len(labels), steps, "steps", stage)
+    batch = simulate_batch(robot, gains["MIMO"], sc, [run for _, run in runs], sim)
+    results = {label: res for (label, _), res in zip(runs, batch, strict=True)}
+    record.update(feedforward=bool(feedforward), command_budget=budget, budget_changes=changes)
+    record["notes"] = _notes(gains)
+    cmp = Comparison(robot, record, gains, certs, results)
     cmp.metrics = {label: metrics(res) for label, res in results.items()}
     cmp.motors = {label: motor_metrics(res) for label, res in results.items()}
     cmp.claims = check_claims(robot, cmp.metrics["SISO"], cmp.metrics["MIMO"])
     return cmp
+
+
+def _record(
+    spec: str, factor: float | None, bandwidth_hz: float | None, bw: dict[str, list[float]], damping_ratio: float,
+    lam: float, sim: SimulationSettings, sc: Scenario,
+) -> dict[str, Any]:  # fmt: skip
+    """The start of a comparison's ``settings`` record: the specification, the design's parameters, the runs."""
+    return {
+        "spec": "bandwidth" if bandwidth_hz is not None else spec,
+        "factor": None if bandwidth_hz is not None else (DEFAULT_FACTOR[spec] if factor is None else factor),
+        "bandwidth_hz": min(bw["group"]), "group_bandwidth_hz": bw["group"],
+        "mimo_bandwidth_hz": bw["mimo"], "siso_bandwidth_hz": bw["siso"], "damping_ratio": damping_ratio,
+        "lambda_J": lam, "friction": sim.friction, "compensation": str(sim.compensation), "rate_hz": sim.rate_hz,
+        "seed": sim.seed, "scenario": {"name": sc.name, "duration": sc.duration, "q_start": sc.q_start, **sc.events},
+    }  # fmt: skip
+
+
+def _shaped_inertia(robot: FlexibleJointRobot, lambda_J: float | None) -> float:
+    """``lambda_J`` [s^2] of both designs: as given, or the MIMO default rule."""
+    if lambda_J is not None:
+        return float(lambda_J)
+    return default_lambda_J([(robot.block(robot.J, gi), g.stiffness) for gi, g in enumerate(robot.groups)])
+
+
+def _scenario(
+    robot: FlexibleJointRobot, scenario: str | None, duration: float | None, q_start: object | None,
+    feedforward: bool, reference: Any,
+) -> Scenario:  # fmt: skip
+    """The comparison's scenario: ``reference`` followed, or the built-in one (made smooth with ``feedforward``)."""
+    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    if q_start is not None:
+        kwargs["q_start"] = robot.configuration(q_start, "q_start")
+    if reference is not None:
+        return Scenario.from_reference(robot, reference, duration=duration, q_start=q_start)
+    name = reference_scenario(robot) if scenario is None else scenario
+    return smooth_scenario(name, robot, **kwargs) if feedforward else make_scenario(name, robot, **kwargs)
+
+
+def _within_budget(
+    robot: FlexibleJointRobot, method: str, bws: list[float], damping_ratio: float, lam: float,
+    budget: float | None, rate_hz: float,
+) -> tuple[Gains, list[str]]:  # fmt: skip
+    """The specification's design (``method``), fitted to the command budget like the other controller's;
+    and the lines saying what the fit changed."""
+    fn = design_mimo if method == "mimo" else design_siso
+    start = fn(robot, bandwidth_hz=bws, damping=damping_ratio, lambda_J=lam)
+
+    def design_at(speeds: Any, dampings: Any) -> Gains:
+        return fn(
+            robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping=list(dampings),
+            lambda_J=lam,
+        )  # fmt: skip
+
+    groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
+    ones = [1.0] * len(bws)
+    fit = fit_to_budget(
+        robot, design_at, bws, groups, ones, [damping_ratio] * len(bws), budget, rate_hz=rate_hz, sources=True,
+    )  # fmt: skip
+    changes = fit.changes(robot)
+    if not fit.met and fit.noise is not None and fit.noise.stable and budget is not None:
+        changes.append(f"NOT within the command budget of {100 * budget:.0f} %")
+    return (start if fit.gains is None else fit.gains), changes
+
+
+def _fastest_certified(robot: FlexibleJointRobot, sc: Scenario, sim: SimulationSettings) -> tuple[Gains, Certificate]:
+    """The fastest certified MIMO design whose motors are not clipped on the scenario; its certificate is
+    certify's (at rest at q = 0, the default alpha)."""
+    check = saturation_check(
+        robot, sc.name, duration=sc.duration, friction=sim.friction, compensation=str(sim.compensation),
+        rate_hz=sim.rate_hz, seed=sim.seed, q_start=sc.q_start,
+    )  # fmt: skip
+    best = certified_design(robot, rate_hz=sim.rate_hz, accept=check)
+    return best.gains, best.certificate
+
+
+def _notes(gains: dict[str, Gains]) -> list[str]:
+    """What a reader of the comparison must know about its designs."""
+    if not same_controller(gains["SISO"], gains["MIMO"]):
+        return []
+    return [
+        "SISO and MIMO are the same controller on this robot: no joint group couples its joints (every group "
+        "has one joint, or K, D, J and M are diagonal in it), so the modal design is the per-joint one and "
+        "their curves coincide (drawn solid and dashed)"
+    ]

@@ -11,7 +11,8 @@ Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``
   plant with the nominal controller (:func:`~flexjoint.stability.certificate.certify`,
   ``extended_certified``), and their smallest margin. ``alpha`` is the nominal one times
   the gravity factor (gravity scales linearly, so that is exact);
-* with a scenario, the simulation of it on the perturbed plant (the default sensors,
+* with a scenario, the simulation of it on the perturbed plant (the study's
+  :class:`~flexjoint.simulation.settings.SimulationSettings`, default: the robot's sensors,
   friction and observer), summarised as the worst joint's RMS and peak error [rad], the
   largest peak command as a share of its motor's limit and the largest saturation time [%];
   ``diverged`` when the run left the finite range.
@@ -31,9 +32,10 @@ from ..errors import SimulationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty, draw, perturbed_robot
 from ..reports.metrics import metrics, motor_metrics
+from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
-from ..simulation.simulate import simulate_batch
+from ..simulation.settings import SimulationSettings
 from ..stability.certificate import certify
 from ..stability.conditions import ConditionKind
 from ..stability.linear import closed_loop_matrix
@@ -69,6 +71,8 @@ class Study:
         Its duration [s] (``None``: the scenario's default).
     threads : int
         Threads for a batch's simulations (:func:`~flexjoint.simulation.simulate_batch`).
+    settings : SimulationSettings or None
+        How the scenario is simulated (``None``: the defaults).
     """
 
     robot: FlexibleJointRobot
@@ -80,6 +84,7 @@ class Study:
     scenario: str | None = None
     duration: float | None = None
     threads: int = 1
+    settings: SimulationSettings | None = None
 
 
 def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
@@ -87,7 +92,7 @@ def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
     row, plant = _analysed(study, index)
     if scenario is not None:
         row.update(_summary(plant, simulate_batch(study.robot, study.gains, scenario, [{"robot": plant}],
-                                                  errors="return")[0]))  # fmt: skip
+                                                  study.settings, errors="return")[0]))  # fmt: skip
     return row
 
 
@@ -150,7 +155,9 @@ def evaluate_batch(study: Study, indices: list[int]) -> list[dict[str, Any]]:
             analysed.append(_analysed(study, i))
             yield {"robot": analysed[-1][1]}
 
-    sims = simulate_batch(study.robot, study.gains, scenario, runs(), workers=study.threads, errors="return")
+    sims = simulate_batch(
+        study.robot, study.gains, scenario, runs(), study.settings, workers=study.threads, errors="return"
+    )
     for (row, plant), res in zip(analysed, sims, strict=True):
         row.update(_summary(plant, res))
     return [row for row, _ in analysed]

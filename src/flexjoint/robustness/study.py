@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,10 +32,12 @@ from typing import Any
 import numpy as np
 
 from .._json import jsonable
+from .._progress import ProgressCallback, report
 from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty
+from ..simulation.settings import SimulationSettings
 from ..stability.lipschitz import gravity_lipschitz
 from .sampling import SCENARIO_METRICS, Study, evaluate_batch
 
@@ -155,7 +156,8 @@ def robustness(
     scheduler: str | None = None,
     batch_size: int | None = None,
     threads: int | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    settings: SimulationSettings | None = None,
+    progress: ProgressCallback | None = None,
 ) -> RobustnessResult:
     """Evaluate ``samples`` perturbed plants under ``gains`` (module doc).
 
@@ -181,8 +183,12 @@ def robustness(
         Threads per worker for a task's simulations, side by side
         (:func:`~flexjoint.simulation.simulate_batch`); default one per core in this process, 1 on a
         Dask worker (it has a core of its own).
+    settings
+        How the scenario is simulated on every plant (:class:`~flexjoint.simulation.settings.SimulationSettings`;
+        default its defaults). Its ``seed`` is the simulations' (sensor noise), ``seed`` above the draws'.
     progress
-        ``progress(done, total)`` after every finished batch.
+        Called with a :class:`~flexjoint._progress.ProgressEvent` after every finished batch (the samples
+        done and in all, unit ``"samples"``).
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValidationError("samples", "a positive number of samples", repr(samples))
@@ -223,7 +229,9 @@ def robustness(
     n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
     in_process = scheduler is None and n_workers == 1
     n_threads = threads if threads is not None else (cores if in_process else 1)
-    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads))
+    if settings is not None and not isinstance(settings, SimulationSettings):
+        raise ValidationError("settings", "a SimulationSettings", type(settings).__name__)
+    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings)
     size = batch_size or max(1, -(-samples // (8 * n_workers)))
     batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
     t0 = time.perf_counter()
@@ -231,8 +239,7 @@ def robustness(
         rows: list[dict[str, Any]] = []
         for b in batches:
             rows.extend(evaluate_batch(study, b))
-            if progress is not None:
-                progress(len(rows), samples)
+            report(progress, len(rows), samples, "samples")
         engine = "serial"
     else:
         rows = _on_dask(study, batches, n_workers, scheduler, progress, samples)
@@ -240,14 +247,16 @@ def robustness(
     rows.sort(key=lambda r: r["sample"])
     wall = time.perf_counter() - t0
     factor_names = [k for k in rows[0] if k not in _RESULT_KEYS]
-    settings = {
+    record = {
         "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
         "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
         "alpha_nominal": alpha,
     }  # fmt: skip
+    if settings is not None:
+        record["simulation"] = settings.to_dict()
     run = {"engine": engine, "workers": n_workers, "threads": n_threads, "batch_size": size, "wall_time_s": wall,
            "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
-    return RobustnessResult(rows, factor_names, settings, run)
+    return RobustnessResult(rows, factor_names, record, run)
 
 
 _RESULT_KEYS = {"sample", "redrawn", "locally_stable", "decay_rate", "extended_certified", "smallest_margin",
@@ -272,7 +281,7 @@ def check_scheduler_address(address: str) -> str:
 
 def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
-    progress: Callable[[int, int], None] | None, total: int,
+    progress: ProgressCallback | None, total: int,
 ) -> list[dict[str, Any]]:  # fmt: skip
     from distributed import Client, LocalCluster, as_completed
 
@@ -293,8 +302,7 @@ def _on_dask(
         rows: list[dict[str, Any]] = []
         for fut in as_completed(futures):
             rows.extend(fut.result())
-            if progress is not None:
-                progress(len(rows), total)
+            report(progress, len(rows), total, "samples")
         return rows
     finally:
         client.close()

@@ -3,6 +3,7 @@
 from ..model.sensors import Sensors
 from .result import SIGNALS, SimulationResult, load_result
 from .scenario import Scenario, disturbance, make_scenario, point_to_point, step, trajectory
+from .settings import SimulationSettings
 from .simulate import simulate, simulate_batch
 
 __all__ = [
@@ -10,6 +11,7 @@ __all__ = [
     "Scenario",
     "Sensors",
     "SimulationResult",
+    "SimulationSettings",
     "disturbance",
     "load_result",
     "make_scenario",

@@ -1,0 +1,217 @@
+"""The compiled loop of one run: packed for the kernel, run in any thread, its signals read back.
+
+:func:`pack` turns a robot, the controller's matrix ``u_m = gain y + u0[k]`` and the run's inputs into the
+kernel's arrays (:func:`~flexjoint.simulation.kernel.pack`); :class:`Loop` runs them
+(:func:`~flexjoint.simulation.kernel.run_loop`) and names what comes out. The rigid body enters in one of
+the modes of :func:`integration_mode` (docs/simulation.md).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from .._modes import Integration
+from .._progress import ProgressCallback, report
+from ..errors import SimulationError, ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..model.sensors import Sensors
+
+__all__ = ["INTEGRATIONS", "Loop", "integration_mode", "kernel_mode", "pack", "state_name"]
+
+INTEGRATIONS = tuple(Integration.names())
+
+
+def state_name(robot: FlexibleJointRobot, index: int) -> str:
+    """The name of entry ``index`` of the plant state ``[theta_m, dtheta_m, q, dq]`` (motor or joint named)."""
+    n = robot.n
+    block, i = divmod(index, n)
+    name = ("theta_m", "dtheta_m", "q", "dq")[block]
+    return f"{name}[{robot.joints[i]}]" if block >= 2 else f"{name}[motor {i + 1}]"
+
+
+def pack(
+    robot: FlexibleJointRobot,
+    gain: FloatArray,
+    u0: FloatArray,
+    tau_ext: FloatArray,
+    q_start: FloatArray,
+    dt: float,
+    *,
+    substeps: int,
+    sensors: Sensors,
+    friction: bool,
+    observer_bandwidth_hz: float,
+    torque_limits: bool,
+    seed: int,
+    controller: tuple[Any, int] | None = None,
+    integration: tuple[str, Any] | None = None,
+) -> Loop:
+    """The compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``, packed (:class:`Loop`).
+
+    ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
+    controller for the loop (:func:`~flexjoint.simulation.kernel.pack`); ``integration`` the mode and
+    compiled rigid body of :func:`integration_mode` (default: the robot's default mode).
+    """
+    rb = robot.rigid_body
+    n = robot.n
+    N = u0.shape[0]
+    # start at rest in the plant's equilibrium for q_start (eq. 39, 40 with the plant's K)
+    theta0 = q_start + np.linalg.solve(robot.K, rb.gravity(q_start))
+    x = np.concatenate([robot.transmission.T_inv @ theta0, np.zeros(n), q_start, np.zeros(n)])
+    noise = sensors.torque_noise_samples(N, n, seed)
+    fr = robot.friction
+    limit = (
+        robot.motors.torque_limit.copy()
+        if torque_limits and robot.motors.torque_limit is not None
+        else np.full(n, np.inf)
+    )
+    plant_friction = friction and not fr.is_zero()
+
+    from . import kernel
+
+    # the rigid body: held in the kernel for the whole run (constant M, a sin(q) gravity), compiled code
+    # evaluated in the loop, or evaluated at the start of each period from Python and handed to it
+    held = rb.constant_dynamics()
+    M_inv, a = (np.linalg.inv(held[0]), held[1].copy()) if held is not None else (np.eye(n), np.zeros(n))
+    mode, rigid = integration_mode(rb, None, held is not None) if integration is None else integration
+    data = kernel.pack(
+        T=robot.T, K=robot.K, D=robot.D, M_inv=M_inv, gravity_amplitude=a, motor_inertia=robot.motors.inertia,
+        coulomb=fr.coulomb, viscous=fr.viscous, load=fr.load, torque_limit=limit, gain=gain,
+        joint_torque_model=np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)]),
+        u0=u0, tau_ext=tau_ext, torque_noise=noise, dt=dt, substeps=int(substeps),
+        stick_velocity=float(fr.stick_velocity), friction=plant_friction,
+        encoder_resolution=float(sensors.encoder_resolution),
+        derivative_filter_coefficient=sensors.filter_coefficient(dt),
+        ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
+        rigid_body_per_period=mode == "per-period", controller=controller,
+        rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.address), kernel_mode(mode)),
+        inertia_scale=1.0 if rigid is None else rigid.inertia_scale,
+        gravity_scale=1.0 if rigid is None else rigid.gravity_scale,
+    )  # fmt: skip
+    return Loop(robot, x, data, dt, mode, plant_friction, tau_ext)
+
+
+class Loop:
+    """One packed run of the compiled loop (:func:`pack`): run it, in any thread, then read its signals.
+
+    Runs of the compiled modes (``constant``, ``fast``, ``exact``) spend all their time in
+    :func:`~flexjoint.simulation.kernel.run_loop`, which releases the GIL: a batch runs them in threads
+    side by side (:func:`~flexjoint.simulation.simulate_batch`). A ``per-period`` run calls Python every control period.
+    """
+
+    def __init__(self, robot: FlexibleJointRobot, x: FloatArray, data: Any, dt: float, mode: str,
+                 plant_friction: bool, tau_ext: FloatArray) -> None:  # fmt: skip
+        self.robot, self.x, self.data, self.dt, self.mode = robot, x, data, dt, mode
+        self._plant_friction, self._tau_ext = plant_friction, tau_ext
+
+    @property
+    def periods(self) -> int:
+        """Control periods of the run."""
+        return int(self.data.IN.shape[1])
+
+    def run(self, progress: ProgressCallback | None = None, stage: str = "") -> dict[str, FloatArray]:
+        """Run every period and return the plant's signals; ``progress`` gets the simulated seconds (unit
+        ``"s"``, ``stage`` as given) once per simulated second of a run longer than one.
+
+        Raises
+        ------
+        SimulationError
+            On divergence, with the time and the state that left first.
+        """
+        from . import kernel
+
+        x, data, dt, N = self.x, self.data, self.dt, self.periods
+        n = self.robot.n
+        q, dq = x[2 * n : 3 * n], x[3 * n :]  # views: x is updated in place
+        unused = (np.eye(n), np.zeros(n), np.zeros((n, n)))  # the rigid-body arguments of a held run
+        per_period = self.mode == "per-period"
+        period_terms = self.robot.rigid_body.period_terms
+        # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
+        loop = kernel.fast_entry(x, period_terms(q, dq), data) if per_period else kernel.run_loop
+        chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
+        done = 0
+        while done < N:
+            stop = min(N, done + chunk)
+            if not per_period:
+                reached = kernel.run(x, done, stop, unused, data)
+            else:
+                # a configuration-dependent rigid body, evaluated once per control period
+                reached = done
+                for k in range(done, stop):
+                    reached = loop(x, k, k + 1, *period_terms(q, dq), *data)
+                    if reached <= k:
+                        break
+            if reached < stop:
+                done = reached
+                break
+            full = stop - done == chunk  # not the few samples of a last, partial second: one line per second
+            done = stop
+            if progress is not None and N > chunk and full:
+                report(progress, done * dt, N * dt, "s", stage)
+        if done < N:
+            bad = int(np.flatnonzero(~np.isfinite(x) | (np.abs(x) > 1e8))[0])
+            raise SimulationError(
+                f"the simulation diverged at t = {done * dt:.4g} s: {state_name(self.robot, bad)} left the finite "
+                f"range (|x| > 1e8); the closed loop is unstable or the controller rate too low for it",
+                time=done * dt,
+                state=state_name(self.robot, bad),
+            )
+        return self.signals()
+
+    def signals(self) -> dict[str, FloatArray]:
+        """The plant's signals of the run (:func:`~flexjoint.simulation.kernel.records` and those derived)."""
+        from . import kernel
+
+        robot = self.robot
+        rec = kernel.records(self.data)
+        T = robot.T
+        theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
+        signals = dict(rec)
+        signals.update(
+            {
+                "theta": theta,
+                "dtheta": dtheta,
+                "tau": (theta - rec["q"]) @ robot.K.T,
+                "tau_ext": self._tau_ext,
+            }
+        )
+        if not self._plant_friction:
+            signals["tau_fric_m"] = np.zeros((self.periods, robot.n))
+        return signals
+
+
+def kernel_mode(mode: str) -> int:
+    """The kernel's ``CF_RIGID_BODY_MODE`` of a compiled integration mode."""
+    from . import kernel
+
+    return kernel.RB_COMPILED_EXACT if mode == "exact" else kernel.RB_COMPILED_PERIOD
+
+
+def integration_mode(rb: Any, integration: str | None, constant: bool) -> tuple[str, Any]:
+    """``(mode, compiled rigid body or None)`` for a run (the settings' ``integration``)."""
+    if integration is not None:
+        integration = str(Integration.parse(integration, "integration"))
+    if constant:
+        return "constant", None
+    if integration == "per-period":
+        return "per-period", None
+    from ..errors import CompilerError
+
+    try:
+        compiled = rb.compiled_terms()
+    except (CompilerError, ValidationError, OSError) as exc:  # no compiler, a URDF adam cannot build, no cache
+        import warnings
+
+        warnings.warn(f"{exc}; the rigid body is evaluated per control period from Python instead", stacklevel=3)
+        compiled = None
+    if compiled is None:
+        if integration == "exact":
+            raise ValidationError(
+                "integration", "a rigid body with compiled terms for 'exact' (a URDF model and a C compiler)",
+                f"a {type(rb).__name__} without them",
+            )  # fmt: skip
+        return "per-period", None
+    return integration or "fast", compiled

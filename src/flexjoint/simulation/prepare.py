@@ -1,0 +1,180 @@
+"""A closed-loop run made ready: everything :func:`~flexjoint.simulation.simulate` does before and after its loop.
+
+:func:`prepare` samples the scenario, computes the controller's offsets (the regulator's, or the
+feed-forward's on a smooth reference), checks an exported C controller against the run and packs the
+compiled loop (:mod:`.loop`); the :class:`PreparedSimulation` it returns runs that loop, in this thread
+or another (:func:`~flexjoint.simulation.simulate_batch`), and turns its signals into the result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict
+from typing import Any
+
+import numpy as np
+
+from .._checks import FloatArray
+from .._progress import ProgressCallback
+from .._version import __version__
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.robot import FlexibleJointRobot
+from ..runtime.controller import StateFeedbackController
+from .health import loop_health
+from .loop import Loop, integration_mode, pack
+from .result import SIGNALS, SimulationResult
+from .scenario import Scenario
+from .settings import SimulationSettings
+
+__all__ = ["PreparedSimulation", "limits_Nm", "prepare"]
+
+
+def limits_Nm(robot: FlexibleJointRobot, torque_limits: bool) -> list[float] | None:
+    """The motor torque limits the run saturates at [N m], or ``None`` (no limits)."""
+    lim = robot.motors.torque_limit
+    return None if not torque_limits or lim is None else [float(v) for v in lim]
+
+
+class PreparedSimulation:
+    """A packed simulation (:func:`prepare`): its loop, and how its result is made from the loop's signals."""
+
+    def __init__(self, loop: Loop, finish: Callable[[dict[str, FloatArray], str], SimulationResult],
+                 keep: Any = None, stage: str = "") -> None:  # fmt: skip
+        self.loop, self._finish, self._keep, self.stage = loop, finish, keep, stage  # keep: the C controller's memory
+
+    def run(self, progress: ProgressCallback | None = None) -> SimulationResult:
+        """Run the loop (raises :class:`~flexjoint.errors.SimulationError`) and make the result."""
+        return self.result(self.loop.run(progress, self.stage))
+
+    def result(self, signals: dict[str, FloatArray]) -> SimulationResult:
+        """The result of this simulation from its loop's signals."""
+        out = self._finish(signals, self.loop.mode)
+        self._keep = None  # the C controller's memory lived until here
+        return out
+
+
+def prepare(
+    robot: FlexibleJointRobot,
+    gains: Gains,
+    scenario: Scenario,
+    settings: SimulationSettings,
+    *,
+    feedforward: bool = False,
+    controller: Any = None,
+) -> PreparedSimulation:
+    """Everything :func:`~flexjoint.simulation.simulate` does before and after its loop; the loop packed, not run."""
+    s = settings
+    sens = (robot.sensors if s.sensors is None else s.sensors).check()
+    s.check_run(scenario.duration, robot.n)
+    n = robot.n
+    dt = 1.0 / float(s.rate_hz)
+    N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
+    t: FloatArray = np.arange(N, dtype=np.float64) * dt
+
+    # the integration mode first: building the compiled rigid body also gives the offsets' g(q_d) (one call),
+    # so that a run's offsets do not depend on whether an earlier run built it
+    rb = robot.rigid_body
+    integration = integration_mode(rb, None if s.integration is None else str(s.integration),
+                                   rb.constant_dynamics() is not None)  # fmt: skip
+    ctrl = StateFeedbackController(robot, gains, gravity_compensation=s.gravity_compensation)
+    compiled = None if controller is None else _compiled(controller, robot, gains, s)
+    q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
+    tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
+    for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
+        if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
+            raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
+    if feedforward:
+        if scenario.reference is None:
+            raise ValidationError(
+                "feedforward", "a scenario with a smooth reference (Scenario.from_reference, or --reference)",
+                f"the scenario {scenario.name!r} without one",
+            )  # fmt: skip
+        from ..runtime.feedforward import reference_states
+
+        states = reference_states(
+            robot, t, scenario.reference.derivatives(t), model=gains.controller_model(robot.K, robot.D, robot.J)
+        )
+        u0, theta_d = ctrl.tracking_offsets(states)
+        loop_reference = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d, states.ddtheta_d,
+                                               states.tau_d, states.dtau_d])}  # fmt: skip
+    else:
+        u0, theta_d = ctrl.offsets(q_d)
+        loop_reference = {"q_d": q_d}
+    external = None
+    if compiled is not None:
+        from .kernel import controller_function
+
+        address, memory, keep = compiled.loop_controller(**loop_reference, observer=s.observer)
+        external = (controller_function(address), memory, keep)
+    loop = pack(
+        robot, ctrl.G, u0, tau_ext, np.asarray(scenario.q_start, dtype=float), dt, substeps=s.substeps,
+        sensors=sens, friction=s.friction and s.compensation != "exact",
+        observer_bandwidth_hz=s.observer_bandwidth_hz if s.observer and external is None else 0.0,
+        torque_limits=s.torque_limits, seed=s.seed,
+        controller=None if external is None else external[:2], integration=integration,
+    )  # fmt: skip
+    metadata = _metadata(robot, gains, scenario, s, sens, feedforward, compiled)
+    limit = metadata["torque_limit_Nm"]
+
+    def finish(signals: dict[str, FloatArray], mode: str) -> SimulationResult:
+        signals = {"q_d": q_d, "theta_d": theta_d, **signals}
+        health = loop_health(t, q_d, signals["q"], signals["u_m"], None if limit is None else np.asarray(limit),
+                             robot.joints)  # fmt: skip
+        return SimulationResult(t, {k: signals[k] for k in SIGNALS if k in signals}, robot.joints,
+                                {**metadata, "integration": mode, "health": health})  # fmt: skip
+
+    return PreparedSimulation(loop, finish, external, f"simulating {scenario.name}")
+
+
+def _metadata(
+    robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, s: SimulationSettings, sensors: Any,
+    feedforward: bool, compiled: Any,
+) -> dict[str, Any]:  # fmt: skip
+    """How the run was made (``SimulationResult.metadata`` before the loop's mode and health)."""
+    return {
+        "flexjoint_version": __version__,
+        "model": robot.name,
+        "controller": gains.method,
+        "design": gains.design,
+        "lambda_J": gains.lambda_J,
+        "scenario": {"name": scenario.name, "duration": scenario.duration, **scenario.events},
+        "rate_hz": float(s.rate_hz),
+        "substeps": int(s.substeps),
+        "friction": bool(s.friction),
+        "compensation": str(s.compensation),
+        "observer_bandwidth_hz": float(s.observer_bandwidth_hz),
+        "sensors": asdict(sensors),
+        "torque_limits": bool(s.torque_limits),
+        "torque_limit_Nm": limits_Nm(robot, s.torque_limits),
+        "gravity_compensation": bool(s.gravity_compensation),
+        "feedforward": bool(feedforward),
+        "seed": int(s.seed),
+        "controller_code": None if compiled is None else str(compiled.directory),
+    }
+
+
+def _compiled(controller: Any, robot: FlexibleJointRobot, gains: Gains, settings: SimulationSettings) -> Any:
+    """The compiled controller of ``controller`` (a folder or a CompiledController), checked against the run."""
+    from ..export import CompiledController, gains_hash
+
+    c = controller if isinstance(controller, CompiledController) else CompiledController(controller)
+    if c.n != robot.n:
+        raise ValidationError("controller", f"C code for {robot.n} joints", f"code for {c.n} (FJ_N) from {c.directory}")
+    if gains_hash(c.gains) != gains_hash(gains):
+        raise ValidationError(
+            "controller", "C code exported from the gains simulated", f"{c.directory}, made from other gains"
+        )
+    if not settings.gravity_compensation:
+        raise ValidationError("gravity_compensation", "True with exported C code (it compensates g(q_d))", "False")
+    if settings.observer:
+        for name, want, got in (
+            ("rate_hz", c.rate_hz, settings.rate_hz),
+            ("observer_bandwidth_hz", c.observer_bandwidth_hz, settings.observer_bandwidth_hz),
+        ):
+            if float(got) != want:
+                raise ValidationError(
+                    name, f"{want:g} Hz, what the C code's friction observer was exported for ({c.directory})",
+                    f"{got:g}",
+                )  # fmt: skip
+    return c
