@@ -83,6 +83,19 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
     assert [r.metadata["integration"] for r in batch] == ["fast"] * 4 + ["per-period", "exact", "fast"]
 
 
+def test_a_batch_takes_the_settings_and_its_runs_override_their_fields(testbed: FlexibleJointRobot) -> None:
+    gains = design_mimo(testbed)
+    sc = step(testbed, duration=0.2)
+    settings = fj.SimulationSettings(rate_hz=2000.0, compensation="exact", seed=3)
+    batch = fj.simulate_batch(testbed, gains, sc, [{}, {"seed": 4, "substeps": 3}], settings, workers=2)
+    _same(batch[0], fj.simulate(testbed, gains, sc, settings))
+    _same(batch[1], fj.simulate(testbed, gains, sc, replace(settings, seed=4, substeps=3)))
+    # keyword options replace the settings' fields for every run; a number of runs counts from their seed
+    seeds = fj.simulate_batch(testbed, gains, sc, 2, settings, seed=8, workers=2)
+    assert [r.metadata["seed"] for r in seeds] == [8, 9] and {r.metadata["rate_hz"] for r in seeds} == {2000.0}
+    _same(seeds[1], fj.simulate(testbed, gains, sc, settings, seed=9))
+
+
 def test_progress_counts_every_run_once(testbed: FlexibleJointRobot) -> None:
     seen: list[ProgressEvent] = []
     sc = step(testbed, duration=0.05)
@@ -127,6 +140,8 @@ RUNS = "a positive number of runs, or one mapping of overrides per run"
         ({"runs": 2, "workers": 0}, r"^workers: expected a positive number of threads, got 0$"),
         ({"runs": 2, "errors": "ignore"}, r"^errors: expected one of \['raise', 'return'\], got 'ignore'$"),
         ({"runs": 2, "duration": 1.0}, r"^duration: expected an argument of simulate \(rate_hz, .*\), got an unknown "),
+        ({"runs": [{"settings": None}]}, r"^runs\[0\]: expected arguments of simulate .*, got 'settings'$"),
+        ({"runs": [{"seed": 1}, {"compensation": "x"}]}, r"^compensation: expected one of \['none', 'exact', "),
         ({"runs": [{"rate_hz": -1.0}]}, r"^rate_hz: expected a positive controller rate \[Hz\], got -1.0$"),
     ],
 )

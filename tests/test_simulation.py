@@ -15,6 +15,7 @@ first call of the session.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -32,6 +33,7 @@ from flexjoint.simulation import (
     Scenario,
     Sensors,
     SimulationResult,
+    SimulationSettings,
     disturbance,
     make_scenario,
     simulate,
@@ -437,6 +439,59 @@ def test_bad_simulation_options_are_rejected(
 ) -> None:
     with pytest.raises(ValidationError, match=message):
         simulate(testbed, mimo, step(testbed, duration=0.1), **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=message):
+        SimulationSettings(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"substeps": 2.5}, r"^substeps: expected at least 1, got 2.5$"),
+        ({"substeps": 1001}, r"^substeps: expected at most 1000, got 1001$"),
+        ({"rate_hz": 2e6}, r"^rate_hz: expected a controller rate up to 1e\+06 Hz, got 2000000.0$"),
+        ({"seed": -1}, r"^seed: expected a non-negative integer, got -1$"),
+        ({"integration": "rk45"}, r"^integration: expected one of \['fast', 'exact', 'per-period'\], got 'rk45'$"),
+        ({"max_run_bytes": 0.0}, r"^max_run_bytes: expected a positive number of bytes, got 0.0$"),
+    ],
+)
+def test_the_settings_check_themselves_when_made(kwargs: dict[str, object], message: str) -> None:
+    """Every field is checked on construction, and again by ``dataclasses.replace``, with one message."""
+    with pytest.raises(ValidationError, match=message):
+        SimulationSettings(**kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=message):
+        dataclasses.replace(SimulationSettings(), **kwargs)
+
+
+def test_the_settings_are_the_keywords(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+    """A run with settings equals the run with the same keywords bit for bit; keywords override settings."""
+    sc = step(testbed, duration=0.2)
+    kw = {"rate_hz": 2000.0, "substeps": 3, "compensation": "exact", "seed": 5, "sensors": Sensors.ideal()}
+    settings = SimulationSettings(**kw)  # type: ignore[arg-type]
+    assert settings.compensation == "exact" and settings.compensation is type(settings.compensation).EXACT
+    by_keywords, by_settings = simulate(testbed, mimo, sc, **kw), simulate(testbed, mimo, sc, settings)
+    assert by_keywords.equals(by_settings) and by_keywords.metadata == by_settings.metadata
+    assert by_keywords.metadata["compensation"] == "exact" and type(by_keywords.metadata["compensation"]) is str
+    seed_6 = simulate(testbed, mimo, sc, settings, seed=6)
+    assert seed_6.equals(simulate(testbed, mimo, sc, dataclasses.replace(settings, seed=6)))
+    assert seed_6.metadata["seed"] == 6 and settings.seed == 5  # the settings are frozen: a new record
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        settings.seed = 7  # type: ignore[misc]
+    with pytest.raises(TypeError, match=r"^simulate\(\) got an unexpected keyword argument 'rate'$"):
+        simulate(testbed, mimo, sc, rate=2000.0)
+    with pytest.raises(ValidationError, match=r"^settings: expected a SimulationSettings, got dict$"):
+        simulate(testbed, mimo, sc, {"seed": 1}, seed=2)  # type: ignore[arg-type]
+    assert settings.to_dict()["compensation"] == "exact" and settings.to_dict()["sensors"]["derivative"] == "ideal"
+
+
+def test_the_run_size_bound_is_a_setting(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+    small = SimulationSettings(max_run_bytes=2**20)  # 1 MiB: 1365 periods of 2 joints at 384 bytes each
+    message = (
+        r"^duration: expected a run of at most 1.37e\+03 samples at 3000 Hz \(0.000976562 GiB of arrays, about "
+        r"0.455 s\), got 1 s \(3e\+03 samples\)$"
+    )
+    with pytest.raises(ValidationError, match=message):
+        simulate(testbed, mimo, step(testbed, duration=1.0), small)
+    assert simulate(testbed, mimo, step(testbed, duration=0.1), small).t.shape == (301,)
 
 
 def test_gains_for_another_robot_are_rejected(testbed: FlexibleJointRobot) -> None:
