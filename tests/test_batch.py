@@ -62,7 +62,7 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
     """Every kind of override, on the arm's compiled loop (threads), the per-period one (serial) and exact."""
     siso = fj.design_siso(arm)
     sc = point_to_point(arm, dwell=0.02, duration=0.15)
-    other = step(arm, amplitude=0.02, t_step=0.02, duration=0.1)
+    other = step(arm, amplitude=0.02, t_start=0.02, duration=0.1)
     plant = perturbed_robot(arm, draw(UNCERTAIN, arm, 3, 0))
     runs: list[dict[str, Any]] = [
         {},

@@ -82,7 +82,7 @@ def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot) -> N
     the sampled linear model's ``x[k] - x_eq = (Phi + Gamma G M_x)^k (x[0] - x_eq)``, period by period."""
     gains = fj.design_mimo(testbed)
     amp = 1e-4  # gravity a sin(q) is linear to 1e-12 here
-    sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
+    sc = fj.step(testbed, amplitude=amp, t_start=0.0, duration=0.05)
     res = fj.simulate(testbed, gains, sc, sensors=Sensors.ideal(), friction=False, torque_limits=False, substeps=8)
     A_s, *_ = sampled_loop(testbed, gains, sensors=Sensors.ideal())
     n = testbed.n
@@ -105,7 +105,7 @@ def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(testbed
     gains = fj.design_mimo(testbed)
     amp = 1e-4
     sensors = Sensors(encoder_resolution=0.0, torque_noise=0.0)
-    sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
+    sc = fj.step(testbed, amplitude=amp, t_start=0.0, duration=0.05)
     res = fj.simulate(testbed, gains, sc, sensors=sensors, friction=False, torque_limits=False, substeps=8)
     A_s, *_ = sampled_loop(testbed, gains, sensors=sensors)
     n = testbed.n

@@ -28,7 +28,7 @@ CONFIGURATIONS = [
 
 @pytest.mark.parametrize("q0", CONFIGURATIONS, ids=["upright", "bent", "other side"])
 def test_converges_to_the_desired_position(arm: fj.FlexibleJointRobot, gains: fj.Gains, q0: np.ndarray) -> None:
-    sc = step(arm, amplitude=0.05, t_step=0.02, duration=1.0, q_start=q0)
+    sc = step(arm, amplitude=0.05, t_start=0.02, duration=1.0, q_start=q0)
     res = fj.simulate(arm, gains, sc, compensation="observer")
     err = np.abs(res.q_d[-1] - res.q[-1])
     assert np.all(err < 2e-3), err  # gravity, friction and the observer on
@@ -61,7 +61,7 @@ def test_lyapunov_function_decreases_without_friction(arm: fj.FlexibleJointRobot
 def test_divergence_of_the_arm_raises_with_time_and_state(arm: fj.FlexibleJointRobot) -> None:
     """The per-period loop (Pinocchio rigid body) stops at the period that diverged, as the constant one does."""
     unstable = fj.design_mimo(arm, modal_gains=[[-5.0, 0.1, 0.0, 0.0]] * 7)  # negative position gain on every mode
-    sc = step(arm, amplitude=0.05, t_step=0.02, duration=1.0)
+    sc = step(arm, amplitude=0.05, t_start=0.02, duration=1.0)
     with pytest.raises(fj.SimulationError, match=r"diverged at t = [0-9.e-]+ s: \w+\[(motor \d|j\d)\] left") as info:
         fj.simulate(arm, unstable, sc, torque_limits=False, friction=False)
     exc = info.value

@@ -14,6 +14,7 @@ import flexjoint as fj
 from flexjoint.model import FlexibleJointRobot
 from flexjoint.simulation.reference import (
     from_samples,
+    load_reference,
     read_reference_csv,
     rest_to_rest,
     smooth_step,
@@ -91,13 +92,16 @@ def test_the_reference_csv_and_its_refusals(testbed: FlexibleJointRobot, tmp_pat
     t, Q = sampled(testbed)
     header = ["t", "q_d_j4", "q_d_j5", "tau_j4"]
     rows = np.column_stack([t, Q, np.zeros_like(t)])
-    ref = read_reference_csv(write_csv(tmp_path / "ok.csv", header, rows), testbed)
+    ref = load_reference(write_csv(tmp_path / "ok.csv", header, rows), testbed)
     np.testing.assert_allclose(ref(t[:5]), Q[:5], atol=1e-6)
+    with pytest.warns(DeprecationWarning, match=r"^read_reference_csv is now load_reference$"):
+        former = read_reference_csv(tmp_path / "ok.csv", testbed)  # the former name
+    np.testing.assert_array_equal(former(t), ref(t))
 
     def refused(name: str, data: np.ndarray, match: str, head: list[str] = header) -> None:
         path = write_csv(tmp_path / name, head, data)
         with pytest.raises(fj.DataError, match=match):
-            read_reference_csv(path, testbed)
+            load_reference(path, testbed)
 
     refused("missing.csv", rows[:, :2], r"missing\.csv: expected the columns t, q_d_j4, q_d_j5, got missing q_d_j5",
             head=["t", "q_d_j4"])  # fmt: skip
@@ -120,7 +124,7 @@ def test_the_reference_csv_and_its_refusals(testbed: FlexibleJointRobot, tmp_pat
                               np.zeros(30), np.zeros(30)])  # fmt: skip
     refused("coarse.csv", coarse, r"coarse\.csv: expected a sample rate that resolves the fourth derivative")
     with pytest.raises(fj.DataError, match=r"nope\.csv: expected a reference CSV file, got no such file"):
-        read_reference_csv(tmp_path / "nope.csv", testbed)
+        load_reference(tmp_path / "nope.csv", testbed)
 
 
 def test_a_sampled_reference_within_the_joint_limits(tmp_path: Path) -> None:

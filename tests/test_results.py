@@ -89,11 +89,24 @@ def test_dataframe_columns(result: SimulationResult) -> None:
     assert cols == result.column_names()
 
 
+def test_save_refuses_a_suffix_it_does_not_know(result: SimulationResult, tmp_path: Path) -> None:
+    message = r"^path: expected a file name ending in \.npz or \.csv, got '.*run\.h5'$"
+    with pytest.raises(ValidationError, match=message):
+        result.save(tmp_path / "run.h5")
+    assert not (tmp_path / "run.h5").exists()
+
+
 @pytest.mark.parametrize("kind", ["npz", "csv"])
 def test_save_and_load_round_trip(result: SimulationResult, tmp_path: Path, kind: str) -> None:
     path = tmp_path / f"run.{kind}"
-    written = result.save_npz(path) if kind == "npz" else result.save_csv(path)
+    written = result.save(path)  # the format by the suffix
     assert written == path and path.is_file()
+    # save_npz and save_csv write their format whatever the name
+    if kind == "csv":
+        assert result.save_csv(tmp_path / "named.txt").read_bytes() == path.read_bytes()
+    else:
+        with np.load(result.save_npz(tmp_path / "named.bin")) as a, np.load(path) as b:
+            assert a.files == b.files and all(np.array_equal(a[k], b[k]) for k in a.files)
     back = load_result(path)
     assert back.equals(result) and result.equals(back)
     assert back.joints == result.joints

@@ -210,7 +210,7 @@ def test_energy_changes_by_the_work_of_the_external_torque() -> None:
     # dE/dt = tau_ext . dq. The torque is held over each control period (zero-order hold),
     # so the work of period k is exactly tau_ext[k] . (q[k+1] - q[k]); after t_off, E is constant.
     robot, lam = free_robot()
-    sc = disturbance(robot, torque=[1.0, -0.5, 0.7], t_on=0.05, t_off=0.25, duration=0.5, q_start=[0.4, -0.3, 0.6])
+    sc = disturbance(robot, torque=[1.0, -0.5, 0.7], t_start=0.05, t_off=0.25, duration=0.5, q_start=[0.4, -0.3, 0.6])
     res = simulate(
         robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none"
     )
@@ -243,7 +243,7 @@ def test_stiff_joints_approach_the_rigid_robot() -> None:
         # K x scale with J = lambda_J K kept (lambda_J / scale), D ~ sqrt(scale) K (same damping
         # ratio), RK4 substeps ~ sqrt(scale) for the faster joint modes
         robot, lam = free_robot(scale, damping=1.0)
-        sc = disturbance(robot, torque=tq, t_on=0.0, t_off=1.0, duration=0.3)
+        sc = disturbance(robot, torque=tq, t_start=0.0, t_off=1.0, duration=0.3)
         res = simulate(
             robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none",
             substeps=int(2 * np.sqrt(scale)),
@@ -289,7 +289,7 @@ def test_saturated_unstable_loop_returns_finite_signals(testbed: FlexibleJointRo
 def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJointRobot, mimo: Gains) -> None:
     assert certify(testbed, mimo).certified
     t_step = 0.01
-    sc = step(testbed, amplitude=0.02, t_step=t_step, duration=0.5)
+    sc = step(testbed, amplitude=0.02, t_start=t_step, duration=0.5)
     # unsaturated (the certificate is for the linear law), friction-free, ideal sensors, 20 kHz
     res = simulate(testbed, mimo, sc, rate_hz=20000.0, friction=False, sensors=Sensors.ideal(), torque_limits=False)
     V = LyapunovFunction(testbed, mimo, res.q_d[-1])
@@ -306,7 +306,7 @@ def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJoin
 
 # -------------------------------------------------------------------- scenarios
 def test_step_scenario(testbed: FlexibleJointRobot) -> None:
-    sc = step(testbed, amplitude=[0.03, -0.01], t_step=0.1, duration=0.4, q_start=[0.2, 0.1])
+    sc = step(testbed, amplitude=[0.03, -0.01], t_start=0.1, duration=0.4, q_start=[0.2, 0.1])
     assert sc.name == "step" and sc.duration == 0.4
     t = np.array([0.0, 0.0999, 0.1, 0.3])
     np.testing.assert_allclose(sc.q_d(t), [[0.2, 0.1], [0.2, 0.1], [0.23, 0.09], [0.23, 0.09]], rtol=1e-15)
@@ -336,12 +336,27 @@ def test_trajectory_scenario_is_a_rest_to_rest_quintic(testbed: FlexibleJointRob
 
 
 def test_disturbance_scenario(testbed: FlexibleJointRobot) -> None:
-    sc = disturbance(testbed, torque=[2.0, -1.0], t_on=0.1, t_off=0.2, duration=0.3, q_start=[0.1, 0.0])
+    sc = disturbance(testbed, torque=[2.0, -1.0], t_start=0.1, t_off=0.2, duration=0.3, q_start=[0.1, 0.0])
     t = np.array([0.0, 0.0999, 0.1, 0.1999, 0.2, 0.3])
     on = np.array([0, 0, 1, 1, 0, 0], dtype=float)[:, None]
     np.testing.assert_array_equal(sc.tau_ext(t), on * [2.0, -1.0])
     np.testing.assert_array_equal(sc.q_d(t), np.tile([0.1, 0.0], (6, 1)))
     assert (sc.events["t_start"], sc.events["t_off"]) == (0.1, 0.2)
+
+
+def test_every_scenario_starts_at_t_start_and_the_former_names_still_work(testbed: FlexibleJointRobot) -> None:
+    t = np.linspace(0.0, 0.5, 501)
+    with pytest.warns(DeprecationWarning, match=r"^step\(t_step=\.\.\.\) is now t_start=$"):
+        old = step(testbed, t_step=0.2)
+    new = step(testbed, t_start=0.2)
+    assert old.events["t_start"] == new.events["t_start"] == 0.2
+    np.testing.assert_array_equal(old.q_d(t), new.q_d(t))
+    with pytest.warns(DeprecationWarning, match=r"^disturbance\(t_on=\.\.\.\) is now t_start=$"):
+        old = disturbance(testbed, t_on=0.1, t_off=0.3)
+    new = make_scenario("disturbance", testbed, t_start=0.1, t_off=0.3)
+    assert old.events["t_start"] == new.events["t_start"] == 0.1
+    np.testing.assert_array_equal(old.tau_ext(t), new.tau_ext(t))
+    assert {make_scenario(name, testbed).events["t_start"] for name in ("trajectory", "point_to_point")} == {0.05, 0.5}
 
 
 def test_make_scenario_by_name(testbed: FlexibleJointRobot) -> None:

@@ -123,7 +123,7 @@ def test_certify_samples_alpha_over_the_limits(robot: FlexibleJointRobot) -> Non
 def test_simulation_converges_to_the_reference(robot: FlexibleJointRobot) -> None:
     gains = fj.certified_design(robot).gains
     q0 = np.array([0.3, -0.4])
-    sc = fj.step(robot, amplitude=[0.05, -0.05], t_step=0.05, duration=1.5, q_start=q0)
+    sc = fj.step(robot, amplitude=[0.05, -0.05], t_start=0.05, duration=1.5, q_start=q0)
     res = fj.simulate(robot, gains, sc, sensors=fj.Sensors.ideal(), friction=False)
     np.testing.assert_allclose(res.q[0], q0, atol=1e-12)  # starts at rest where asked
     np.testing.assert_allclose(res.q[-1], q0 + np.array([0.05, -0.05]), atol=2e-4)

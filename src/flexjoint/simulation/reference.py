@@ -10,7 +10,7 @@ continuous up to its fourth derivative. Two kinds:
   of the normalised time ``x`` in ``[0, 1]``, whose derivatives 1 to 4 vanish at both
   ends: the pieces and the rests between them join with continuous derivatives up to
   the fourth (the quintic of the built-in scenarios is only continuous up to the second).
-* **Samples** (:func:`from_samples`, :func:`read_reference_csv`): a reference sampled by
+* **Samples** (:func:`from_samples`, :func:`load_reference`): a reference sampled by
   a user's planner, fitted by a spline of degree 5 (continuous up to the fourth
   derivative) with knots every 20 ms (through every sample when they are sparser), with
   its derivatives from the spline.
@@ -21,6 +21,7 @@ waypoints; a move of this polynomial is monotone between them).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,7 @@ __all__ = [
     "MAX_ORDER",
     "Reference",
     "from_samples",
+    "load_reference",
     "read_reference_csv",
     "rest_to_rest",
     "smooth_step",
@@ -267,7 +269,7 @@ def _fit(t: FloatArray, Q: FloatArray, spacing: float) -> tuple[BSpline, BSpline
     return make_lsq_spline(t, Q, knots, k=k), make_lsq_spline(t[half], Q[half], knots, k=k)
 
 
-def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: float) -> Reference:
+def load_reference(path: str | Path, robot: FlexibleJointRobot, **kwargs: float) -> Reference:
     """A reference from a CSV with a column ``t`` [s] and ``q_d_<joint>`` [rad] for every joint of the model
     (the names of ``result.csv``; other columns are ignored), through :func:`from_samples`.
 
@@ -281,3 +283,9 @@ def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: fl
     t = table[:, col["t"]]
     Q = table[:, [col[f"q_d_{j}"] for j in robot.joints]]
     return from_samples(robot, t, Q, source=src, **kwargs)
+
+
+def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: float) -> Reference:
+    """The former name of :func:`load_reference` (with a :class:`DeprecationWarning`)."""
+    warnings.warn("read_reference_csv is now load_reference", DeprecationWarning, stacklevel=2)
+    return load_reference(path, robot, **kwargs)

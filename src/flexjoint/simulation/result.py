@@ -38,6 +38,10 @@ SIGNALS: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: The file formats of :meth:`SimulationResult.save`, by suffix.
+SAVERS = (".npz", ".csv")
+
+
 @dataclass(eq=False)
 class SimulationResult:
     """Signals sampled at the controller rate, and how the run was made.
@@ -102,8 +106,23 @@ class SimulationResult:
 
         return pd.DataFrame(self.as_table(), columns=self.column_names())
 
+    def save(self, path: str | Path) -> Path:
+        """Write the result to ``path`` in the format its suffix names: ``.npz`` (:meth:`save_npz`) or ``.csv``
+        (:meth:`save_csv`); :func:`load_result` reads either back.
+
+        Raises
+        ------
+        ValidationError
+            For another suffix.
+        """
+        suffix = Path(path).suffix.lower()
+        if suffix not in SAVERS:
+            raise ValidationError("path", "a file name ending in .npz or .csv", repr(str(path)))
+        return self.save_npz(path) if suffix == ".npz" else self.save_csv(path)
+
     def save_csv(self, path: str | Path) -> Path:
-        """Write the table as CSV with a header line; metadata goes to ``<path>.json`` beside it."""
+        """Write the table as CSV with a header line; metadata goes to ``<path>.json`` beside it (:meth:`save`
+        chooses this for a ``.csv`` file)."""
         from .._output import atomic_file, check_finite, check_output, json_text, write_text
 
         path = check_output(path, "path")
@@ -116,7 +135,8 @@ class SimulationResult:
         return path
 
     def save_npz(self, path: str | Path) -> Path:
-        """Write every signal and the metadata (as JSON) to a compressed NPZ file."""
+        """Write every signal and the metadata (as JSON) to a compressed NPZ file (:meth:`save` chooses this for a
+        ``.npz`` file)."""
         from .._output import atomic_file, check_finite, check_output, json_text
 
         path = check_output(path, "path")
@@ -142,7 +162,7 @@ class SimulationResult:
 
 
 def load_result(path: str | Path) -> SimulationResult:
-    """Load a result saved with :meth:`SimulationResult.save_npz` or :meth:`~SimulationResult.save_csv`."""
+    """Load a result saved with :meth:`SimulationResult.save` (a ``.npz`` file, else CSV with its JSON side file)."""
     path = Path(path)
     if not path.is_file():
         raise ValidationError("path", "a saved simulation result (.npz or .csv)", f"no file {path}")

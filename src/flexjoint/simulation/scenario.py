@@ -8,6 +8,7 @@ disturbance on the link side with ``q_d`` held. :meth:`Scenario.custom` takes an
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -162,24 +163,37 @@ def _amplitudes(robot: FlexibleJointRobot, amplitude: object, name: str) -> Floa
     return np.full(robot.n, float(a)) if a.ndim == 0 else as_vector(a, name, robot.n)
 
 
+def _t_start(function: str, old: str, value: float | None, t_start: float) -> float:
+    """``t_start``, or ``value`` given under its former name ``old`` (with a DeprecationWarning)."""
+    if value is None:
+        return t_start
+    warnings.warn(f"{function}({old}=...) is now t_start=", DeprecationWarning, stacklevel=3)
+    return value
+
+
 def step(
     robot: FlexibleJointRobot,
     *,
     amplitude: object = 0.02,
-    t_step: float = 0.05,
+    t_start: float = 0.05,
     duration: float = 1.0,
     q_start: object | None = None,
+    t_step: float | None = None,
 ) -> Scenario:
-    """A step of ``q_d`` by ``amplitude`` [rad] (per joint or one for all) at ``t_step`` [s]."""
+    """A step of ``q_d`` by ``amplitude`` [rad] (per joint or one for all) at ``t_start`` [s].
+
+    ``t_step``, the former name of ``t_start``, still works (with a :class:`DeprecationWarning`).
+    """
+    t_start = _t_start("step", "t_step", t_step, t_start)
     _check_duration(duration)
     q0 = _q_start(robot, q_start)
     amp = _amplitudes(robot, amplitude, "amplitude")
     robot.check_within_limits(q0 + amp, "q_start + amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
-        return q0[None, :] + (t[:, None] >= t_step) * amp[None, :]
+        return q0[None, :] + (t[:, None] >= t_start) * amp[None, :]
 
-    return Scenario("step", float(duration), q_d, _zeros(robot.n), q0, {"t_start": t_step, "amplitude": amp})
+    return Scenario("step", float(duration), q_d, _zeros(robot.n), q0, {"t_start": t_start, "amplitude": amp})
 
 
 def trajectory(
@@ -220,12 +234,17 @@ def disturbance(
     robot: FlexibleJointRobot,
     *,
     torque: object = 0.5,
-    t_on: float = 0.05,
+    t_start: float = 0.05,
     t_off: float = 0.5,
     duration: float = 1.0,
     q_start: object | None = None,
+    t_on: float | None = None,
 ) -> Scenario:
-    """An external link-side torque [N m] (per joint or one for all) from ``t_on`` to ``t_off`` [s]."""
+    """An external link-side torque [N m] (per joint or one for all) from ``t_start`` to ``t_off`` [s].
+
+    ``t_on``, the former name of ``t_start``, still works (with a :class:`DeprecationWarning`).
+    """
+    t_start = _t_start("disturbance", "t_on", t_on, t_start)
     _check_duration(duration)
     q0 = _q_start(robot, q_start)
     tq = _amplitudes(robot, torque, "torque")
@@ -234,10 +253,10 @@ def disturbance(
         return np.repeat(q0[None, :], t.shape[0], axis=0)
 
     def tau_ext(t: FloatArray) -> FloatArray:
-        on = (t >= t_on) & (t < t_off)
+        on = (t >= t_start) & (t < t_off)
         return on[:, None] * tq[None, :]
 
-    events = {"t_start": t_on, "t_off": t_off, "torque": tq}
+    events = {"t_start": t_start, "t_off": t_off, "torque": tq}
     return Scenario("disturbance", float(duration), q_d, tau_ext, q0, events)
 
 
