@@ -211,6 +211,8 @@ def robustness(
         raise ValidationError("batch_size", "a positive number of samples per task", repr(batch_size))
     if threads is not None and (isinstance(threads, bool) or threads < 1):
         raise ValidationError("threads", "a positive number of threads per worker", repr(threads))
+    if settings is not None and not isinstance(settings, SimulationSettings):
+        raise ValidationError("settings", "a SimulationSettings", type(settings).__name__)
     from ..simulation.scenario import make_scenario
 
     n = robot.n
@@ -229,8 +231,6 @@ def robustness(
     n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
     in_process = scheduler is None and n_workers == 1
     n_threads = threads if threads is not None else (cores if in_process else 1)
-    if settings is not None and not isinstance(settings, SimulationSettings):
-        raise ValidationError("settings", "a SimulationSettings", type(settings).__name__)
     study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings)
     size = batch_size or max(1, -(-samples // (8 * n_workers)))
     batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
