@@ -9,9 +9,10 @@ The top level is what a user reaches for, in the order of the work: a model
 (:func:`design_mimo`, :func:`design_siso`, :func:`certified_design`), its proof
 (:func:`certify`), a simulation (:func:`simulate` on a scenario: :func:`step`,
 :func:`trajectory`, :func:`disturbance`, :func:`point_to_point`; how it runs:
-:class:`SimulationSettings`), the paper's comparison (:func:`compare`), identification from measurements (:func:`identify`),
-robustness under parameter uncertainty (:func:`robustness`, :func:`load_uncertainty`), the
-controller as C code (:func:`export_c`, :class:`CompiledController`) and the MuJoCo export
+:class:`SimulationSettings`), the paper's comparison (:func:`compare`), identification
+from measurements (:func:`identify`), robustness under parameter uncertainty
+(:func:`robustness`, :func:`load_uncertainty`), the controller as C code
+(:func:`export_c`, :class:`CompiledController`) and the MuJoCo export
 (:func:`to_mjcf`). Every error raised on purpose is a
 :class:`FlexJointError` from :mod:`flexjoint.errors`.
 """
