@@ -94,9 +94,7 @@ def test_the_reference_csv_and_its_refusals(testbed: FlexibleJointRobot, tmp_pat
     rows = np.column_stack([t, Q, np.zeros_like(t)])
     ref = load_reference(write_csv(tmp_path / "ok.csv", header, rows), testbed)
     np.testing.assert_allclose(ref(t[:5]), Q[:5], atol=1e-6)
-    with pytest.warns(DeprecationWarning, match=r"^read_reference_csv is now load_reference$"):
-        former = read_reference_csv(tmp_path / "ok.csv", testbed)  # the former name
-    np.testing.assert_array_equal(former(t), ref(t))
+    assert read_reference_csv is load_reference  # the former name
 
     def refused(name: str, data: np.ndarray, match: str, head: list[str] = header) -> None:
         path = write_csv(tmp_path / name, head, data)

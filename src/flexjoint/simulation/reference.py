@@ -21,7 +21,6 @@ waypoints; a move of this polynomial is monotone between them).
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -285,7 +284,5 @@ def load_reference(path: str | Path, robot: FlexibleJointRobot, **kwargs: float)
     return from_samples(robot, t, Q, source=src, **kwargs)
 
 
-def read_reference_csv(path: str | Path, robot: FlexibleJointRobot, **kwargs: float) -> Reference:
-    """The former name of :func:`load_reference` (with a :class:`DeprecationWarning`)."""
-    warnings.warn("read_reference_csv is now load_reference", DeprecationWarning, stacklevel=2)
-    return load_reference(path, robot, **kwargs)
+#: The former name of :func:`load_reference` (deprecated: ``load_`` names the functions that read files).
+read_reference_csv = load_reference
