@@ -15,6 +15,7 @@ first call of the session.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -32,6 +33,7 @@ from flexjoint.simulation import (
     Scenario,
     Sensors,
     SimulationResult,
+    SimulationSettings,
     disturbance,
     make_scenario,
     simulate,
@@ -208,7 +210,7 @@ def test_energy_changes_by_the_work_of_the_external_torque() -> None:
     # dE/dt = tau_ext . dq. The torque is held over each control period (zero-order hold),
     # so the work of period k is exactly tau_ext[k] . (q[k+1] - q[k]); after t_off, E is constant.
     robot, lam = free_robot()
-    sc = disturbance(robot, torque=[1.0, -0.5, 0.7], t_on=0.05, t_off=0.25, duration=0.5, q_start=[0.4, -0.3, 0.6])
+    sc = disturbance(robot, torque=[1.0, -0.5, 0.7], t_start=0.05, t_off=0.25, duration=0.5, q_start=[0.4, -0.3, 0.6])
     res = simulate(
         robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none"
     )
@@ -241,7 +243,7 @@ def test_stiff_joints_approach_the_rigid_robot() -> None:
         # K x scale with J = lambda_J K kept (lambda_J / scale), D ~ sqrt(scale) K (same damping
         # ratio), RK4 substeps ~ sqrt(scale) for the faster joint modes
         robot, lam = free_robot(scale, damping=1.0)
-        sc = disturbance(robot, torque=tq, t_on=0.0, t_off=1.0, duration=0.3)
+        sc = disturbance(robot, torque=tq, t_start=0.0, t_off=1.0, duration=0.3)
         res = simulate(
             robot, zero_gains(robot, lam), sc, sensors=Sensors.ideal(), gravity_compensation=False, compensation="none",
             substeps=int(2 * np.sqrt(scale)),
@@ -287,7 +289,7 @@ def test_saturated_unstable_loop_returns_finite_signals(testbed: FlexibleJointRo
 def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJointRobot, mimo: Gains) -> None:
     assert certify(testbed, mimo).certified
     t_step = 0.01
-    sc = step(testbed, amplitude=0.02, t_step=t_step, duration=0.5)
+    sc = step(testbed, amplitude=0.02, t_start=t_step, duration=0.5)
     # unsaturated (the certificate is for the linear law), friction-free, ideal sensors, 20 kHz
     res = simulate(testbed, mimo, sc, rate_hz=20000.0, friction=False, sensors=Sensors.ideal(), torque_limits=False)
     V = LyapunovFunction(testbed, mimo, res.q_d[-1])
@@ -304,7 +306,7 @@ def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJoin
 
 # -------------------------------------------------------------------- scenarios
 def test_step_scenario(testbed: FlexibleJointRobot) -> None:
-    sc = step(testbed, amplitude=[0.03, -0.01], t_step=0.1, duration=0.4, q_start=[0.2, 0.1])
+    sc = step(testbed, amplitude=[0.03, -0.01], t_start=0.1, duration=0.4, q_start=[0.2, 0.1])
     assert sc.name == "step" and sc.duration == 0.4
     t = np.array([0.0, 0.0999, 0.1, 0.3])
     np.testing.assert_allclose(sc.q_d(t), [[0.2, 0.1], [0.2, 0.1], [0.23, 0.09], [0.23, 0.09]], rtol=1e-15)
@@ -334,12 +336,27 @@ def test_trajectory_scenario_is_a_rest_to_rest_quintic(testbed: FlexibleJointRob
 
 
 def test_disturbance_scenario(testbed: FlexibleJointRobot) -> None:
-    sc = disturbance(testbed, torque=[2.0, -1.0], t_on=0.1, t_off=0.2, duration=0.3, q_start=[0.1, 0.0])
+    sc = disturbance(testbed, torque=[2.0, -1.0], t_start=0.1, t_off=0.2, duration=0.3, q_start=[0.1, 0.0])
     t = np.array([0.0, 0.0999, 0.1, 0.1999, 0.2, 0.3])
     on = np.array([0, 0, 1, 1, 0, 0], dtype=float)[:, None]
     np.testing.assert_array_equal(sc.tau_ext(t), on * [2.0, -1.0])
     np.testing.assert_array_equal(sc.q_d(t), np.tile([0.1, 0.0], (6, 1)))
     assert (sc.events["t_start"], sc.events["t_off"]) == (0.1, 0.2)
+
+
+def test_every_scenario_starts_at_t_start_and_the_former_names_still_work(testbed: FlexibleJointRobot) -> None:
+    t = np.linspace(0.0, 0.5, 501)
+    with pytest.warns(DeprecationWarning, match=r"^step\(t_step=\.\.\.\) is now t_start=$"):
+        old = step(testbed, t_step=0.2)
+    new = step(testbed, t_start=0.2)
+    assert old.events["t_start"] == new.events["t_start"] == 0.2
+    np.testing.assert_array_equal(old.q_d(t), new.q_d(t))
+    with pytest.warns(DeprecationWarning, match=r"^disturbance\(t_on=\.\.\.\) is now t_start=$"):
+        old = disturbance(testbed, t_on=0.1, t_off=0.3)
+    new = make_scenario("disturbance", testbed, t_start=0.1, t_off=0.3)
+    assert old.events["t_start"] == new.events["t_start"] == 0.1
+    np.testing.assert_array_equal(old.tau_ext(t), new.tau_ext(t))
+    assert {make_scenario(name, testbed).events["t_start"] for name in ("trajectory", "point_to_point")} == {0.05, 0.5}
 
 
 def test_make_scenario_by_name(testbed: FlexibleJointRobot) -> None:
@@ -437,6 +454,59 @@ def test_bad_simulation_options_are_rejected(
 ) -> None:
     with pytest.raises(ValidationError, match=message):
         simulate(testbed, mimo, step(testbed, duration=0.1), **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=message):
+        SimulationSettings(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"substeps": 2.5}, r"^substeps: expected at least 1, got 2.5$"),
+        ({"substeps": 1001}, r"^substeps: expected at most 1000, got 1001$"),
+        ({"rate_hz": 2e6}, r"^rate_hz: expected a controller rate up to 1e\+06 Hz, got 2000000.0$"),
+        ({"seed": -1}, r"^seed: expected a non-negative integer, got -1$"),
+        ({"integration": "rk45"}, r"^integration: expected one of \['fast', 'exact', 'per-period'\], got 'rk45'$"),
+        ({"max_run_bytes": 0.0}, r"^max_run_bytes: expected a positive number of bytes, got 0.0$"),
+    ],
+)
+def test_the_settings_check_themselves_when_made(kwargs: dict[str, object], message: str) -> None:
+    """Every field is checked on construction, and again by ``dataclasses.replace``, with one message."""
+    with pytest.raises(ValidationError, match=message):
+        SimulationSettings(**kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=message):
+        dataclasses.replace(SimulationSettings(), **kwargs)
+
+
+def test_the_settings_are_the_keywords(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+    """A run with settings equals the run with the same keywords bit for bit; keywords override settings."""
+    sc = step(testbed, duration=0.2)
+    kw = {"rate_hz": 2000.0, "substeps": 3, "compensation": "exact", "seed": 5, "sensors": Sensors.ideal()}
+    settings = SimulationSettings(**kw)  # type: ignore[arg-type]
+    assert settings.compensation == "exact" and settings.compensation is type(settings.compensation).EXACT
+    by_keywords, by_settings = simulate(testbed, mimo, sc, **kw), simulate(testbed, mimo, sc, settings)
+    assert by_keywords.equals(by_settings) and by_keywords.metadata == by_settings.metadata
+    assert by_keywords.metadata["compensation"] == "exact" and type(by_keywords.metadata["compensation"]) is str
+    seed_6 = simulate(testbed, mimo, sc, settings, seed=6)
+    assert seed_6.equals(simulate(testbed, mimo, sc, dataclasses.replace(settings, seed=6)))
+    assert seed_6.metadata["seed"] == 6 and settings.seed == 5  # the settings are frozen: a new record
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        settings.seed = 7  # type: ignore[misc]
+    with pytest.raises(TypeError, match=r"^simulate\(\) got an unexpected keyword argument 'rate'$"):
+        simulate(testbed, mimo, sc, rate=2000.0)
+    with pytest.raises(ValidationError, match=r"^settings: expected a SimulationSettings, got dict$"):
+        simulate(testbed, mimo, sc, {"seed": 1}, seed=2)  # type: ignore[arg-type]
+    assert settings.to_dict()["compensation"] == "exact" and settings.to_dict()["sensors"]["derivative"] == "ideal"
+
+
+def test_the_run_size_bound_is_a_setting(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+    small = SimulationSettings(max_run_bytes=2**20)  # 1 MiB: 1365 periods of 2 joints at 384 bytes each
+    message = (
+        r"^duration: expected a run of at most 1.37e\+03 samples at 3000 Hz \(0.000976562 GiB of arrays, about "
+        r"0.455 s\), got 1 s \(3e\+03 samples\)$"
+    )
+    with pytest.raises(ValidationError, match=message):
+        simulate(testbed, mimo, step(testbed, duration=1.0), small)
+    assert simulate(testbed, mimo, step(testbed, duration=0.1), small).t.shape == (301,)
 
 
 def test_gains_for_another_robot_are_rejected(testbed: FlexibleJointRobot) -> None:
