@@ -15,20 +15,23 @@ one joint group, ``point_to_point`` for a whole robot).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .._checks import FloatArray
+from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
+from ..errors import FlexJointError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import make_scenario, reference_scenario
 from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
+from ..stability.linear import LeastDamped, least_damped
 from .metrics import motor_metrics
 
-__all__ = ["CommandPeaks", "command_peaks", "saturation_check"]
+__all__ = ["ActuatorFacts", "CommandPeaks", "actuator_facts", "command_peaks", "saturation_check"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,3 +156,121 @@ def saturation_check(
         )
 
     return check
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatorFacts:
+    """What a design says beside its poles: predicted command noise, least-damped modes, simulated peaks.
+
+    Attributes
+    ----------
+    gains : Gains
+        The design they are facts of.
+    noise : CommandNoise
+        The predicted command noise at rest (:func:`~flexjoint.design.command_noise.command_noise`).
+    damped : list of LeastDamped
+        The loop's least-damped mode at ``q_d`` and at each group's worst case
+        (:func:`~flexjoint.stability.linear.least_damped`).
+    peaks : CommandPeaks or None
+        The simulated peak command (:func:`command_peaks`), or ``None`` when not simulated.
+    peak_note : str or None
+        Why the peak was not simulated.
+    """
+
+    gains: Gains
+    noise: CommandNoise
+    damped: list[LeastDamped]
+    peaks: CommandPeaks | None
+    peak_note: str | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON content: ``command_noise``, ``least_damped`` and ``command_peaks``."""
+        return {
+            "command_noise": self.noise.to_dict(),
+            "least_damped": [d.to_dict() for d in self.damped],
+            "command_peaks": None if self.peaks is None else self.peaks.to_dict(),
+        }
+
+    def lines(self, notes: Sequence[str] = (), budget: float | None = None) -> list[str]:
+        """The facts as text lines: the noise table, ``notes`` (a design's own sentences), a warning per
+        motor over ``budget`` (a share of its torque limit; ``None``: no check), the least-damped modes
+        with a warning when poorly damped, and the peak-command table with a warning per clipped motor."""
+        out = ["", *self.noise.text().split("\n"), *notes, *self._budget_warnings(budget), *self._damping_lines()]
+        if self.peaks is not None:
+            out += ["", *self.peaks.text().split("\n")]
+            out += [
+                f"warning: motor m{k + 1} is clipped at its torque limit in {self.peaks.saturation_pct[k]:.2f} % "
+                f"of the periods of {self.peaks.scenario}: the certificate assumes no saturation"
+                for k in self.peaks.saturated()
+            ]
+        elif self.peak_note:
+            out.append(f"peak command: {self.peak_note}")
+        return out
+
+    def _budget_warnings(self, budget: float | None) -> list[str]:
+        frac = self.noise.fraction_of_limit()
+        if frac is None or budget is None:
+            return []
+        return [
+            f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
+            f"(budget {100 * budget:.0f} %): the sensors' noise reaches the motor through the "
+            "position, torque and torque-rate feedback; the default rule and --certified fit the budget"
+            for k, f in enumerate(frac)
+            if f > budget
+        ]
+
+    def _damping_lines(self) -> list[str]:
+        if len(self.gains.groups) > 1:
+            why = (
+                "the per-group design takes each group's block of M and does not see the inertial coupling between "
+                "groups (--coupled designs with the full M at one configuration)"
+            )
+        else:
+            why = "gravity, the non-proportional damping, the placed poles and M(q) away from the design leave it so"
+        fitted = self.gains.design.get("fitted_modes") or []
+        if not isinstance(fitted, list):  # the design record of a hand-edited file: say nothing rather than guess
+            fitted = []
+        if fitted:
+            why += f"; the command budget lowered the damping or speed of mode(s) {', '.join(map(str, fitted))}"
+        out = []
+        for d in self.damped:
+            out.append(d.sentence())
+            if d.poorly_damped:
+                out.append(
+                    f"warning: a mode at {d.frequency_hz:.3g} Hz is damped only {d.damping_ratio:.2f} at {d.where}: "
+                    f"{why}"
+                )
+        return out
+
+
+def actuator_facts(
+    robot: FlexibleJointRobot, gains: Gains, q_d: FloatArray | None = None, scenario: str | None = None
+) -> ActuatorFacts:
+    """The :class:`ActuatorFacts` of ``gains`` on ``robot``.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    q_d
+        Desired position [rad] where the noise is predicted and the loop linearised (default the
+        robot's operating point).
+    scenario
+        Scenario of the simulated peak command (default the robot's reference scenario, and an error
+        there becomes the note of a peak not simulated); ``"none"``: not simulated.
+    """
+    noise = command_noise(robot, gains, q_d=q_d)
+    damped = least_damped(robot, gains, q_d)
+    peaks, note = None, None
+    if scenario == "none":
+        note = "not simulated (--scenario none)"
+    elif not noise.stable:
+        note = "not simulated: the loop sampled at 3000 Hz is unstable"
+    else:
+        try:
+            peaks = command_peaks(robot, gains, scenario)
+        except FlexJointError as exc:
+            if scenario is not None:
+                raise
+            note = f"not simulated: {exc}"
+    return ActuatorFacts(gains, noise, damped, peaks, note)

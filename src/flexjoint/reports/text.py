@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -10,7 +11,10 @@ from .._checks import FloatArray
 from .._json import jsonable
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["certificate_text", "design_text", "format_matrix", "model_summary", "model_text"]
+if TYPE_CHECKING:
+    from .compare import Comparison
+
+__all__ = ["certificate_text", "comparison_lines", "design_text", "format_matrix", "model_summary", "model_text"]
 
 
 def format_matrix(A: FloatArray, indent: str = "    ", fmt: str = "{:>11.5g}") -> str:
@@ -217,3 +221,28 @@ def certificate_text(robot: FlexibleJointRobot, cert: Any) -> str:
     for note in cert.notes:
         out.append(f"note: {note}")
     return "\n".join(out)
+
+
+def comparison_lines(cmp: Comparison, report: str | Path | None = None) -> list[str]:
+    """A comparison in words: the specification, each design's verdict, the joint and command metrics, the
+    feed-forward's gain in tracking (when it ran), the paper's claims and where the ``report`` is."""
+    from .compare import FF_SUFFIX
+
+    used = cmp.settings
+    zeta = used["damping_ratio"] if "damping_ratio" in used else used["damping"]
+    out = [
+        f"{cmp.robot.name}: SISO vs MIMO, {cmp.describe_spec()}, damping {zeta:.3g}; "
+        f"scenario {used['scenario']['name']} ({used['scenario']['duration']:.3g} s)"
+    ]
+    out += [f"  {label}: {c.verdict}" for label, c in cmp.certificates.items()]
+    out += [f"note: {note}" for note in used.get("notes", [])]
+    out += [*cmp.table().split("\n"), "", *cmp.motor_table().split("\n")]
+    if used.get("feedforward"):
+        out += ["", "tracking, largest RMS position error [rad]: regulator -> with feed-forward"]
+        for label in [k for k in cmp.results if not k.endswith(FF_SUFFIX)]:
+            a, b = cmp.largest_rms_error(label), cmp.largest_rms_error(label + FF_SUFFIX)
+            out.append(f"  {label}: {a:.4g} -> {b:.4g} ({a / b:.3g} times lower)")
+    out += ["", "the paper's claims (MIMO against SISO):", *(f"  {claim.sentence()}" for claim in cmp.claims)]
+    if report is not None:
+        out += ["", f"report: {report}"]
+    return out

@@ -1,0 +1,161 @@
+"""What an identification leaves behind: its files (model, report, JSON, uncertainty) and its summary lines.
+
+:func:`save_identification` writes, into one folder, the identified model file, the validation
+figures (and the elastic residual's), ``report.md`` (:func:`report_markdown`: the parameters with
+their standard errors [their units], the measurement chain's offsets [N m] and delays [ms], the
+validation fit, the experiment advice and the warnings), ``identification.json`` and
+``uncertainty.yaml`` (the standard errors as an uncertainty for a robustness study,
+:func:`~flexjoint.identification.fit.uncertainty_from_identification`).
+:func:`summary_lines` and :func:`warning_lines` are what ``flexjoint identify`` prints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._json import jsonable
+from .._output import json_text, safe_name
+from ..model.robot import FlexibleJointRobot
+from .data import Measurements
+from .fit import Identification
+from .validate import Validation
+
+__all__ = ["report_markdown", "save_identification", "summary_lines", "warning_lines"]
+
+
+def report_markdown(
+    robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification, val: Validation,
+    model_file: str, figures: Sequence[Path],
+) -> str:  # fmt: skip
+    """``report.md``: the identification of ``robot`` from the measurement file ``data`` (module doc).
+
+    ``model_file`` is the identified model's file name, ``figures`` the figures beside the report.
+    """
+    rows = [
+        f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
+        for p in idn.parameters
+    ]
+    warnings = [*idn.warnings, *val.warnings]
+    trustworthy = idn.trustworthy and not val.warnings
+    se = {p.name: p.std_error for p in idn.parameters}
+    measured = [f"| {k} | offset | {v:+.4g} | {se[f'offset[{k}]']:.2g} | N m |" for k, v in idn.offsets.items()]
+    measured += [f"| {k} | delay | {1e3 * v:+.4g} | {1e3 * se[f'delay[{k}]']:.2g} | ms |"
+                 for k, v in idn.delays_s.items()]  # fmt: skip
+    advice = [] if idn.advice is None else [
+        "## Experiment advice", "", *(f"- {r}" for r in idn.advice.reasons), "",
+        f"`{idn.advice.command(robot.name)}`", "",
+    ]  # fmt: skip
+    return "\n".join(
+        [
+            f"# Identification of {robot.name} from {data}",
+            "",
+            f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz, excited {idn.band_hz[0]:.3g}-{idn.band_hz[1]:.3g} Hz. "
+            f"Model file: `{model_file}`.",
+            "",
+            "**The standard errors count sensor noise only and are not trustworthy: see the warnings.**"
+            if not trustworthy else "Residual checks passed: the standard errors are the noise's.",
+            "",
+            "| parameter | value | std. error | unit | excited |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+            "## Measurement chain (against the commanded current)",
+            "",
+            *(["| column | kind | value | std. error | unit |", "|---|---|---|---|---|", *measured]
+              if measured else ["not estimated"]),
+            "",
+            "## Validation (identified model simulated on the measured current)",
+            "",
+            "```",
+            val.table(),
+            "```",
+            "",
+            *(f"![{f.stem}]({f.name})" for f in figures),
+            "",
+            *advice,
+            *(f"- warning: {w}" for w in warnings),
+            "",
+        ]
+    )  # fmt: skip
+
+
+def save_identification(
+    folder: str | Path, robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification,
+    val: Validation, *, final: str | Path | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """Write the identification's files into ``folder`` (module doc); return ``identification.json``'s content.
+
+    Parameters
+    ----------
+    folder
+        An existing folder.
+    robot
+        The model identified (its name names the model file).
+    data
+        The measurement file's name, as the report cites it.
+    meas, idn, val
+        The measurements, the identification and its validation.
+    final
+        Where the folder will be when the caller is done (a temporary folder that is then moved):
+        the paths recorded in the JSON are there (default ``folder``).
+    """
+    from ..model.io import save_model
+    from .fit import COLOUR_LIMIT, uncertainty_from_identification
+    from .residuals import plot_residuals
+    from .validate import plot_validation
+
+    out = Path(folder)
+    there = out if final is None else Path(final)
+    model_path = save_model(idn.robot, out / f"{safe_name(robot.name)}-identified.yaml")
+    figs = plot_validation(val, out)
+    if idn.elastic_residual is not None:
+        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
+    report = report_markdown(robot, data, meas, idn, val, model_path.name, figs)
+    (out / "report.md").write_text(report, encoding="utf-8")
+
+    def finite(fits: dict[str, list[float]]) -> dict[str, list[float | None]]:  # NaN: the model diverged
+        return {k: [v if np.isfinite(v) else None for v in vals] for k, vals in fits.items()}
+
+    warnings = [*idn.warnings, *val.warnings]
+    result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits), "warnings": warnings,
+              "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_path.name),
+              "report": str(there / "report.md")}  # fmt: skip
+    if idn.advice is not None:
+        result["advice"] = idn.advice.to_dict(robot.name)
+    (out / "identification.json").write_text(json_text(result, "identification"), encoding="utf-8")
+    uncertainty_from_identification(idn).save(out / "uncertainty.yaml")  # feeds flexjoint robustness
+    return dict(jsonable(result))
+
+
+def warning_lines(result: dict[str, Any]) -> list[str]:
+    """The warnings of :func:`save_identification`'s ``result``, and one more when it is not trustworthy."""
+    out = [str(w) for w in result["warnings"]]
+    if not result["trustworthy"]:
+        out.append("a residual check failed: the standard errors count sensor noise only and are not trustworthy")
+    return out
+
+
+def summary_lines(idn: Identification, val: Validation, model: str, result: dict[str, Any]) -> list[str]:
+    """The parameters with their standard errors, the validation fit, the advice and where the files are.
+
+    ``model`` is the model as the user named it (the advised ``flexjoint excite`` command names it so),
+    ``result`` :func:`save_identification`'s.
+    """
+    model_path, report = Path(result["model_file"]), Path(result["report"])
+    folder = report.parent
+    out = [f"{'parameter':<22} {'value':>12} {'std. error':>11}  unit"]
+    for p in idn.parameters:
+        flag = "" if p.excited else "  (poorly excited)"
+        out.append(f"{p.name:<22} {p.value:>12.6g} {p.std_error:>11.3g}  {p.unit}{flag}")
+    out += ["", "validation fit (1 - ||y - y_sim|| / ||y - mean y||):", *val.table().split("\n")]
+    if idn.advice is not None:
+        out += ["", "experiment advice:", *(f"  {r}" for r in idn.advice.reasons)]
+        out.append(f"  {idn.advice.command(model)}  (or: flexjoint excite {model} --advice "
+                   f"{folder / 'identification.json'})")  # fmt: skip
+    out += ["", f"identified model: {model_path}", f"report: {report}"]
+    out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
+    return out
