@@ -71,6 +71,7 @@ def test_design_json(capsys) -> None:
     [
         ["--poles", "-300,-400,-500+100j,-500-100j; -40,-60,-80+30j,-80-30j"],
         ["--bandwidth-hz", "60,8", "--damping", "0.8"],
+        ["--bandwidth-hz", "60,8", "--damping-ratio", "0.8,0.9"],
         ["--lqr-q", "1,0,1,0", "--lqr-r", "0.01"],
         ["--lambda-j", "1e-5"],
     ],
@@ -97,10 +98,12 @@ def test_design_options_reach_the_api(capsys, args) -> None:
         (["--poles", "-1,-2,x,-4; -1,-2,-3,-4"], "--poles: expected complex numbers such as -20+5j"),
         (["--lambda-j", "-1"], "lambda_J: expected a positive value [s^2]"),
         (["--lambda-j", "0"], "lambda_J: expected a positive value [s^2]"),
-        (["--method", "foo"], "--method: expected 'mimo' or 'siso', got 'foo'"),
+        (["--method", "foo"], "Invalid value for '--method': 'foo' is not one of 'mimo', 'siso'."),
         (["--lqr-q", "1,1,1,1"], "--lqr-q/--lqr-r: expected both LQR weights, got only one of them"),
         (["--lqr-q", "1,1,1", "--lqr-r", "1"], "lqr.Q: expected 4 weights or a 4x4 matrix"),
         (["--bandwidth-hz", "ten"], "--bandwidth-hz: expected numbers separated by ','"),
+        (["--damping-ratio", "x"], "--damping-ratio: expected numbers separated by ',', got 'x'"),
+        (["--damping", "x"], "--damping-ratio: expected numbers separated by ',', got 'x'"),
         (["--poles", "-1,-2,-3,-4; -1,-2,-3,-4", "--damping", "0.5"], "design options: expected one per-mode method"),
         (["--lambda-j", "abc"], "Invalid value for '--lambda-j'"),
         (["--nope"], "No such option: --nope"),
@@ -127,8 +130,9 @@ def test_design_help_has_an_example(capsys) -> None:
     assert code == 0
     assert "Example" in out
     assert "flexjoint design testbed-45" in out
-    for option in ("--method", "--poles", "--lambda-j", "--output", "--json"):
+    for option in ("--method", "--poles", "--lambda-j", "--output", "--json", "--damping-ratio, --damping"):
         assert option in out
+    assert "--method <mimo|siso>" in out  # the choices, from flexjoint._modes.Method
 
 
 def test_design_help_keeps_the_units(capsys) -> None:

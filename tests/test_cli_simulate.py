@@ -108,9 +108,12 @@ def test_simulate_same_seed_same_result(capsys: Capsys, gains_file: Path, tmp_pa
         (["--duration", "-1"], "duration: expected a positive duration [s], got -1.0"),
         (["--duration", "abc"], "Invalid value for '--duration'"),
         (["--rate-hz", "-5"], "rate_hz: expected a positive controller rate [Hz], got -5.0"),
-        (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
+        (["--compensation", "magic"], "Invalid value for '--compensation': 'magic' is not one of 'none', 'exact', "
+         "'observer'."),
+        (["--integration", "rk4"], "Invalid value for '--integration': 'rk4' is not one of 'fast', 'exact', "
+         "'per-period'."),
     ],
-)
+)  # fmt: skip
 def test_simulate_bad_options(
     capsys: Capsys, gains_file: Path, tmp_path: Path, option: list[str], message: str
 ) -> None:
@@ -217,10 +220,11 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
         (["--scenario", "ramp"], "scenario: expected one of"),
         (["--spec", "fast"], "spec: expected one of ['group', 'natural'], got 'fast'"),
         (["--factor", "0"], "factor: expected a positive factor on the natural frequencies, got 0.0"),
-        (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
+        (["--compensation", "magic"], "Invalid value for '--compensation': 'magic' is not one of 'none', 'exact', "
+         "'observer'."),
         (["--duration", "0"], "duration: expected a positive duration"),
     ],
-)
+)  # fmt: skip
 def test_compare_bad_options(capsys: Capsys, tmp_path: Path, option: list[str], message: str) -> None:
     out_dir = tmp_path / "never"
     code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), *option)
@@ -234,3 +238,18 @@ def test_help_has_an_example(capsys: Capsys, command: str) -> None:
     code, out, _ = run(capsys, command, "--help")
     assert code == 0
     assert "Example" in out and f"flexjoint {command} testbed-45" in " ".join(out.split())
+
+
+@pytest.mark.parametrize(
+    ("command", "choices"),
+    [
+        ("simulate", ["--compensation <none|exact|observer>", "--integration <fast|exact|per-period>"]),
+        ("compare", ["--compensation <none|exact|observer>", "--damping-ratio, --damping"]),
+    ],
+)
+def test_help_lists_the_choices_of_the_modes(capsys: Capsys, command: str, choices: list[str]) -> None:
+    """The modes are flexjoint._modes' enumerations: --help lists their names."""
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    for text in choices:
+        assert text in out

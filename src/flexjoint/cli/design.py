@@ -1,0 +1,215 @@
+"""The design commands: ``design`` (:func:`flexjoint.workflow.design` with the options) and ``certify``."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from .._modes import Method
+from .._output import check_output
+from ..design.budget import DEFAULT_COMMAND_BUDGET
+from ..errors import DesignError
+from ..model.io import load_model
+from ..reports.actuators import actuator_facts
+from ..reports.text import certificate_text, design_text
+from ..stability.certificate import certify
+from ..workflow.design import DesignResult, design
+from ._common import (
+    GainsOption,
+    ModelArg,
+    app,
+    check_scenario,
+    command_budget,
+    echo_lines,
+    gains_for,
+    parse_configuration,
+    parse_floats,
+    parse_poles,
+    print_json,
+)
+
+#: --scenario of design and certify.
+_SCENARIO_HELP = (
+    "step, trajectory, disturbance, point_to_point, or none; default trajectory for one joint group, "
+    "point_to_point otherwise."
+)
+
+
+def _one_or_list(values: list[float]) -> float | list[float]:
+    return values[0] if len(values) == 1 else values
+
+
+def _design_from_options(
+    model: str, method: Method, poles: str | None, bandwidth_hz: str | None, damping_ratio: str | None,
+    lqr_q: str | None, lqr_r: float | None, lambda_j: float | None, certified: bool, margin: float,
+    budget_share: float, coupled: bool, scenario: str | None,
+) -> DesignResult:  # fmt: skip
+    """Parse the options of ``design`` and call :func:`~flexjoint.workflow.design` with them.
+
+    The combinations the options cannot make are refused here in the options' names (``design``
+    refuses them as well, in its arguments' names).
+    """
+    robot = load_model(model)
+    budget = command_budget(budget_share)
+    check_scenario(scenario)
+    per_mode = any(o is not None for o in (poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r))
+    if coupled and (method != Method.MIMO or certified):
+        raise DesignError("--coupled", "the MIMO design without --certified", "--method siso or --certified")
+    if certified and (per_mode or lambda_j is not None):
+        raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
+    lqr = None
+    if lqr_q is not None or lqr_r is not None:
+        if lqr_q is None or lqr_r is None:
+            raise DesignError("--lqr-q/--lqr-r", "both LQR weights", "only one of them")
+        lqr = {"Q": parse_floats(lqr_q, "--lqr-q"), "R": lqr_r}
+    return design(
+        robot, method=method, certified=certified, command_budget=budget, margin=margin, scenario=scenario,
+        poles=None if poles is None else parse_poles(poles),
+        bandwidth_hz=None if bandwidth_hz is None else _one_or_list(parse_floats(bandwidth_hz, "--bandwidth-hz")),
+        damping_ratio=None if damping_ratio is None else _one_or_list(parse_floats(damping_ratio, "--damping-ratio")),
+        lqr=lqr, lambda_J=lambda_j, coupled=coupled,
+    )  # fmt: skip
+
+
+@app.command("design")
+def design_cmd(
+    model: ModelArg,
+    method: Annotated[
+        Method, typer.Option("--method", help="mimo (modal decoupling) or siso (per joint).")
+    ] = Method.MIMO,
+    poles: Annotated[
+        str | None,
+        typer.Option("--poles", help="Four poles [rad/s] per mode: ',' between poles, ';' between modes."),
+    ] = None,
+    bandwidth_hz: Annotated[
+        str | None, typer.Option("--bandwidth-hz", help="Bandwidth rule [Hz]: one value, or one per mode (',').")
+    ] = None,
+    damping_ratio: Annotated[
+        str | None,
+        typer.Option(
+            "--damping-ratio",
+            "--damping",
+            help="Damping ratio of the bandwidth rule: one value, or one per mode (','; default 1).",
+        ),
+    ] = None,
+    lqr_q: Annotated[str | None, typer.Option("--lqr-q", help="LQR state weights, 4 numbers (',').")] = None,
+    lqr_r: Annotated[float | None, typer.Option("--lqr-r", help="LQR input weight.")] = None,
+    lambda_j: Annotated[
+        float | None, typer.Option("--lambda-j", help="Shaped inertia factor lambda_J [s^2] (eq. 22).")
+    ] = None,
+    certified: Annotated[
+        bool, typer.Option("--certified", help="Search the fastest design whose stability certificate holds.")
+    ] = False,
+    margin: Annotated[float, typer.Option("--margin", help="Smallest certificate margin for --certified.")] = 0.05,
+    budget_share: Annotated[
+        float,
+        typer.Option(
+            "--command-budget",
+            help="Largest predicted command noise per motor as a share of its torque limit, for the default "
+            "rule and --certified (0 for none: the paper's rule as it is).",
+        ),
+    ] = DEFAULT_COMMAND_BUDGET,
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            help="Scenario of the simulated peak command (and of --certified's no-saturation test): " + _SCENARIO_HELP,
+        ),
+    ] = None,
+    coupled: Annotated[
+        bool,
+        typer.Option(
+            "--coupled",
+            help="Decouple all joints together with the full M(q) at q = 0 (inertial coupling between groups).",
+        ),
+    ] = False,
+    output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
+) -> None:
+    """Design the MIMO controller (or the SISO baseline) and print the modes and gains.
+
+    Without per-mode options the paper's bandwidth rule is fitted to the command budget: where a
+    motor would command more sensor noise than the budget, the damping, then the bandwidth, of
+    the modes driving it are lowered, and the output says which.
+
+    Example: flexjoint design testbed-45 --method siso -o siso.json
+    """
+    if output is not None:
+        check_output(output, "--output")
+    result = _design_from_options(
+        model, method, poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r, lambda_j, certified, margin, budget_share,
+        coupled, scenario,
+    )  # fmt: skip
+    robot, gains = result.robot, result.gains
+    if output is not None:
+        gains.save(output)
+    facts = actuator_facts(robot, gains, None, scenario)
+    if as_json:
+        print_json({**gains.to_dict(), **facts.to_dict()})
+    else:
+        typer.echo(design_text(robot, gains))
+        echo_lines(facts.lines(result.notes, budget_share or None))
+        if output is not None:
+            typer.echo(f"\ngains written to {output}")
+
+
+@app.command("certify")
+def certify_cmd(
+    model: ModelArg,
+    gains_file: GainsOption,
+    alpha: Annotated[
+        float | None, typer.Option("--alpha", help="Lipschitz constant of gravity [N m/rad] (default: computed).")
+    ] = None,
+    scenario: Annotated[
+        str | None, typer.Option("--scenario", help="Scenario of the simulated peak command: " + _SCENARIO_HELP)
+    ] = None,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            "--reference",
+            help="A reference CSV (t, q_d_<joint>): also check the loop linearised along it (tracking is not "
+            "covered by the proof; the output says what the check does and does not show).",
+        ),
+    ] = None,
+    q_d: Annotated[
+        str | None,
+        typer.Option(
+            "--q-d",
+            help="Desired position [rad] where the loop is linearised (and the noise predicted), one value per "
+            "joint in joint order (','); default the model's home, else 0.",
+        ),
+    ] = None,
+    strict: Annotated[
+        bool,
+        typer.Option("--strict", help="Exit with code 3 when not certified; refuse gains designed for another model."),
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Check the Lyapunov conditions of the paper for a model and gains, with margins.
+
+    Example: flexjoint design testbed-45 -o g.json && flexjoint certify testbed-45 --gains g.json
+    """
+    robot = load_model(model)
+    gains = gains_for(robot, gains_file, strict)
+    check_scenario(scenario)
+    along: Any = None
+    if reference is not None:
+        from ..simulation.reference import read_reference_csv
+        from ..stability.tracking import along_reference
+
+        ref = read_reference_csv(reference, robot)
+        along = along_reference(robot, gains, ref(np.linspace(ref.t_start, ref.t_end, 200)))
+    cert = certify(robot, gains, alpha=alpha, q_d=parse_configuration(robot, q_d, "--q-d"))
+    facts = actuator_facts(robot, gains, cert.q_d, scenario)
+    if as_json:
+        print_json({**cert.to_dict(), **facts.to_dict(), "along_reference": None if along is None else along.to_dict()})
+    else:
+        typer.echo(certificate_text(robot, cert))
+        echo_lines(facts.lines((), DEFAULT_COMMAND_BUDGET))
+        if along is not None:
+            typer.echo("")
+            echo_lines(along.sentences())
+    if strict and not cert.certified:
+        raise typer.Exit(3)

@@ -1,0 +1,108 @@
+"""The C export command: ``export-c`` (the controller as C99, compiled and checked against the Python one)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from .._output import check_output, output_folder
+from ..design.gains import Gains
+from ..errors import ValidationError
+from ..model.io import load_model
+from ..model.robot import FlexibleJointRobot
+from ._common import GainsOption, ModelArg, StrictOption, app, fail, gains_for, print_json
+
+#: The largest relative difference between the compiled C and the Python controller that passes.
+AGREEMENT = 1e-12
+#: The three entry points compared (keys of the check's record).
+_ENTRIES = ("set_reference", "motor_command", "set_reference_state")
+
+
+def _exported(directory: Path, robot: FlexibleJointRobot, gains: Gains) -> Any:
+    """The :class:`~flexjoint.export.c_code.ExportedController` record of an export moved to ``directory``."""
+    from ..export.c_code import HEADER, MANIFEST, SOURCE, ExportedController, gains_hash
+
+    return ExportedController(directory, directory / HEADER, directory / SOURCE, directory / MANIFEST, robot.n,
+                              robot.fingerprint, gains_hash(gains))  # fmt: skip
+
+
+@app.command("export-c")
+def export_c_cmd(
+    model: ModelArg,
+    gains_file: GainsOption,
+    output: Annotated[
+        str, typer.Option("-o", "--output", help="Folder for fj_controller.h, fj_controller.c (and .json).")
+    ] = "fj_controller",
+    rate_hz: Annotated[
+        float, typer.Option("--rate-hz", help="Control rate [Hz] the friction observer integrates at.")
+    ] = 3000.0,
+    observer_bandwidth_hz: Annotated[
+        float, typer.Option("--observer-bandwidth-hz", help="Bandwidth of the friction observer [Hz].")
+    ] = 20.0,
+    samples: Annotated[
+        int,
+        typer.Option("--samples", help="Random inputs to compare the compiled C with the Python controller (0: skip)."),
+    ] = 2000,
+    strict: StrictOption = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print what was written and checked as JSON.")] = False,
+) -> None:
+    """Write the controller as self-contained C99 for the real-time computer (docs/export-c.md).
+
+    Compiles it with cc -std=c99 -O2 -Wall -Wextra -Werror -pedantic and compares it with the Python
+    controller on random inputs (when a C compiler is on the path).
+
+    Example: flexjoint design medical-7dof -o g.json && flexjoint export-c medical-7dof --gains g.json -o rt
+    """
+    from ..export import CompiledController, CompilerError, export_c
+    from ..export.check import check_export
+    from ..export.compiled import CFLAGS, compiler
+
+    check_output(output, "--output", "folder")
+    robot = load_model(model)
+    gains = gains_for(robot, gains_file, strict)
+    if not 0 <= samples <= 10**6:
+        raise ValidationError("--samples", "a number of inputs from 0 to 1000000", repr(samples))
+    cc = compiler()
+    check = None
+    # written, compiled and checked in a temporary folder: the folder appears only when all of it passed
+    with output_folder(output, "--output") as tmp:
+        export_c(robot, gains, tmp, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
+                 gains_name=Path(gains_file).name)  # fmt: skip
+        if samples and cc is not None:
+            try:
+                check = check_export(robot, CompiledController(tmp), samples=samples)
+            except CompilerError as exc:
+                raise typer.Exit(fail(str(exc))) from None
+    written = _exported(Path(output), robot, gains)
+    info: dict[str, Any] = {
+        "directory": str(written.directory), "files": [str(written.header), str(written.source),
+        str(written.manifest)], "FJ_N": written.n, "model": robot.name,
+        "model_fingerprint": written.model_fingerprint, "gains_sha256": written.gains_sha256, "check": None,
+    }  # fmt: skip
+    if check is not None:
+        info["check"] = {"compiler": cc, "flags": list(CFLAGS), **check.to_dict()}
+    if as_json:
+        print_json(info)
+    else:
+        typer.echo(
+            f"{robot.name}: {written.header.name}, {written.source.name} (and {written.manifest.name}) written to "
+            f"{written.directory}/ (FJ_N {written.n}, model fingerprint {written.model_fingerprint}, gains sha256 "
+            f"{written.gains_sha256[:16]}...)"
+        )
+        if info["check"] is None:
+            why = "--samples 0" if not samples else "no C compiler on the path (set CC)"
+            typer.echo(f"not compiled: {why}")
+        else:
+            c = info["check"]
+            typer.echo(
+                f"compiled with {Path(str(cc)).name} {' '.join(CFLAGS)}; against the Python controller on {samples} "
+                f"random inputs, largest relative difference: fj_set_reference {c['set_reference']:.2g}, "
+                f"fj_motor_command {c['motor_command']:.2g} ({c['clipped']:.0%} of them clipped), "
+                f"fj_set_reference_state {c['set_reference_state']:.2g}; non-finite inputs "
+                + ("rejected as documented" if c["nonfinite"] else "NOT rejected as documented")
+            )
+    c = info["check"]
+    if c is not None and not (c["nonfinite"] and max(c[k] for k in _ENTRIES) <= AGREEMENT):
+        raise typer.Exit(fail("the compiled C code does not agree with the Python controller to 1e-12"))

@@ -1,0 +1,183 @@
+"""The identification commands: ``excite`` (a multisine current), ``simulate-experiment`` (synthetic
+measurements) and ``identify`` (the parameters from measurements, with their report)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from .._json import jsonable
+from .._output import check_output, output_folder
+from ..errors import DesignError, ValidationError
+from ..model.io import load_model
+from ._common import ModelArg, app, echo_lines, parse_floats, print_json
+
+
+@app.command("excite")
+def excite_cmd(
+    model: ModelArg,
+    output: Annotated[str, typer.Option("-o", "--output", help="Excitation CSV to write.")] = "excitation.csv",
+    band_hz: Annotated[str | None, typer.Option("--band-hz", help="Band f_low,f_high [Hz] (default 0.5,40).")] = None,
+    peak_current: Annotated[
+        float | None, typer.Option("--peak-current", help="Peak current [A] (default: 40 % of the torque limit).")
+    ] = None,
+    duration: Annotated[float | None, typer.Option("--duration", help="Length [s] (default 20).")] = None,
+    rate_hz: Annotated[float | None, typer.Option("--rate-hz", help="Sample rate [Hz] (default 2000).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the phases.")] = 0,
+    advice: Annotated[
+        str | None,
+        typer.Option(
+            "--advice",
+            help="identification.json of flexjoint identify: its advised band, peak, duration and rate "
+            "(the options above still win).",
+        ),
+    ] = None,
+) -> None:
+    """Write a random-phase multisine current per motor for a test-bed experiment.
+
+    Example: flexjoint excite testbed-45 -o excitation.csv --band-hz 0.5,40
+    """
+    from ..identification.excitation import multisine, write_excitation
+
+    check_output(output, "--output")
+    robot = load_model(model)
+    settings: dict[str, Any] = {"band_hz": (0.5, 40.0), "peak_current": None, "duration": 20.0, "rate_hz": 2000.0}
+    if advice is not None:
+        settings.update(_read_advice(advice))
+    if band_hz is not None:
+        band = parse_floats(band_hz, "--band-hz")
+        if len(band) != 2:
+            raise DesignError("--band-hz", "two frequencies f_low,f_high", repr(band_hz))
+        settings["band_hz"] = (band[0], band[1])
+    for key, value in (("peak_current", peak_current), ("duration", duration), ("rate_hz", rate_hz)):
+        if value is not None:
+            settings[key] = value
+    t, cur = multisine(robot, seed=seed, **settings)
+    lo, hi = settings["band_hz"]
+    typer.echo(f"{t.size} samples at {settings['rate_hz']:g} Hz, {lo:g}-{hi:g} Hz, peak {abs(cur).max():.3g} A: "
+               f"{write_excitation(output, t, cur)}")  # fmt: skip
+
+
+def _read_advice(path: str) -> dict[str, Any]:
+    """The advised settings of multisine from identify's JSON (``advice``), checked."""
+    from .._input import read_json
+
+    data = read_json(path, "--advice")
+    adv = data.get("advice", "missing") if isinstance(data, dict) else "missing"
+    if adv is None:
+        raise DesignError("--advice", "an identification whose advice is not empty (every parameter was well "
+                          "excited: nothing to advise)", f"{path}: advice null")  # fmt: skip
+    if not isinstance(adv, dict):
+        raise DesignError("--advice", "the identification.json of flexjoint identify, with an 'advice' entry", path)
+    try:
+        band = [float(v) for v in adv["band_hz"]]
+        out = {"band_hz": (band[0], band[1]), "peak_current": float(adv["peak_current"]),
+               "duration": float(adv["duration_s"]), "rate_hz": float(adv["rate_hz"])}  # fmt: skip
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise DesignError("--advice", "advice with band_hz [f_low, f_high], peak_current, duration_s and rate_hz "
+                          "numbers", path) from None  # fmt: skip
+    return out
+
+
+@app.command("simulate-experiment")
+def simulate_experiment_cmd(
+    model: ModelArg,
+    excitation: Annotated[str, typer.Option("--excitation", help="Excitation CSV (from flexjoint excite).")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Measurement CSV to write.")] = "measurements.csv",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    offset: Annotated[
+        list[str] | None,
+        typer.Option("--offset", help="A torque-sensor offset COLUMN=N_m, such as tau_1=0.3; repeat for more "
+                     "(over the model file's measurement section)."),
+    ] = None,
+    delay: Annotated[
+        list[str] | None,
+        typer.Option("--delay", help="A signal delay COLUMN=SECONDS against the current, such as tau_2=0.001 "
+                     "(columns theta_m_k, tau_j, q_j); repeat for more."),
+    ] = None,
+) -> None:  # fmt: skip
+    """Synthetic test-bed measurements: the model under the excitation, with sensor noise and quantisation,
+    and the torque-sensor offsets and signal delays of its measurement chain.
+
+    Example: flexjoint simulate-experiment testbed-45 --excitation excitation.csv --offset tau_1=0.3 --delay tau_2=0.001
+    """
+    from ..identification.excitation import read_excitation, simulate_experiment
+    from ..model.measurement import MeasurementChain
+
+    check_output(output, "--output")
+    robot = load_model(model)
+    t, cur = read_excitation(excitation, robot.n)
+    chain = robot.measurement
+    offsets = {**chain.offsets, **_parse_assignments(offset, "--offset")}
+    delays = {**chain.delays_s, **_parse_assignments(delay, "--delay")}
+    try:
+        chain = MeasurementChain.create(robot.n, offsets, delays, where="")
+    except ValidationError as exc:  # ".offsets.tau_9" -> "--offset tau_9"
+        option, _, column = exc.name.lstrip(".").partition(".")
+        raise DesignError(f"--{'offset' if option == 'offsets' else 'delay'} {column}".rstrip(), exc.expected,
+                          exc.got) from None  # fmt: skip
+    m = simulate_experiment(robot, t, cur, seed=seed, measurement=chain)
+    m.write_csv(output)
+    extra = "".join(f", {k} {v:+g} N m" for k, v in chain.offsets.items())
+    extra += "".join(f", {k} {1e3 * abs(v):g} ms {'late' if v > 0 else 'early'}" for k, v in chain.delays_s.items())
+    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}{extra}")
+
+
+def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]:
+    """``["tau_1=0.3", ...]`` -> ``{"tau_1": 0.3}``; the column names are checked by the caller."""
+    out: dict[str, float] = {}
+    for item in items or []:
+        key, eq, value = item.partition("=")
+        try:
+            if not eq or not key.strip():
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise DesignError(option, "COLUMN=VALUE, such as tau_1=0.3", repr(item)) from None
+    return out
+
+
+@app.command("identify")
+def identify_cmd(
+    data: Annotated[str, typer.Argument(help="Measurement CSV (t, current_k, theta_m_k, tau_j, q_j).")],
+    model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
+    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
+    irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
+    max_delay: Annotated[
+        float, typer.Option("--max-delay-samples", help="Bound of the signal delays [samples], either sign.")
+    ] = 10.0,
+    no_delays: Annotated[bool, typer.Option("--no-delays", help="Take every signal as on time.")] = False,
+    no_offsets: Annotated[bool, typer.Option("--no-offsets", help="Take the torque sensors as unbiased.")] = False,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Exit with code 3 when a residual check fails (after writing).")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
+) -> None:
+    """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements,
+    with the torque-sensor offsets and signal delays.
+
+    Example: flexjoint identify measurements.csv --model testbed-45 -o identified
+    """
+    from ..identification.data import read_measurements
+    from ..identification.fit import check_max_delay, identify
+    from ..identification.report import save_identification, summary_lines, warning_lines
+    from ..identification.validate import validate
+
+    check_output(output, "--output", "folder")
+    check_max_delay(max_delay, "--max-delay-samples")
+    robot = load_model(model)
+    meas = read_measurements(data, robot, irregular=irregular)
+    idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
+    val = validate(idn.robot, meas)
+    with output_folder(output, "--output") as out:  # every file, or none
+        result = save_identification(out, robot, data, meas, idn, val, final=Path(output))
+    for w in warning_lines(result):
+        typer.echo(f"flexjoint: warning: {w}", err=True)
+    if as_json:
+        print_json(jsonable(result))
+    else:
+        echo_lines(summary_lines(idn, val, model, result))
+    if strict and not result["trustworthy"]:
+        raise typer.Exit(3)

@@ -1,0 +1,81 @@
+"""The robustness command: ``robustness`` (Monte Carlo over the plants an uncertainty file allows)."""
+
+from __future__ import annotations
+
+import time
+from typing import Annotated
+
+import typer
+
+from .._output import check_output
+from ..model.io import load_model
+from ._common import GainsOption, ModelArg, StrictOption, app, echo_lines, gains_for, print_json, progress
+
+
+@app.command("robustness")
+def robustness_cmd(
+    model: ModelArg,
+    gains_file: GainsOption,
+    uncertainty_file: Annotated[
+        str, typer.Option("--uncertainty", help="Uncertainty YAML: factor distributions (docs/robustness.md).")
+    ],
+    samples: Annotated[int, typer.Option("--samples", help="Number of perturbed plants.")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the draws (with the sample index).")] = 0,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", help="Worker processes of a local Dask cluster (default: one per core; 1: serial)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="Address of an existing Dask scheduler, tcp://HOST:PORT.")
+    ] = None,
+    batch_size: Annotated[int | None, typer.Option("--batch-size", help="Samples per task.")] = None,
+    threads: Annotated[
+        int | None,
+        typer.Option("--threads", help="Threads per worker for a task's simulations, side by side (default: one "
+                     "per core with --workers 1, else 1)."),
+    ] = None,
+    scenario: Annotated[
+        str | None,
+        typer.Option("--scenario", help="Also simulate this scenario on every plant (step, trajectory, ...)."),
+    ] = None,
+    duration: Annotated[float | None, typer.Option("--duration", help="The scenario's duration [s].")] = None,
+    output: Annotated[
+        str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
+    ] = None,
+    strict: StrictOption = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:  # fmt: skip
+    """Monte Carlo robustness: which share of plausible robots the controller keeps stable, and how well.
+
+    Example: flexjoint robustness testbed-45 --gains g.json --uncertainty u.yaml --samples 2000 -o rob
+    """
+    from ..model.uncertainty import load_uncertainty
+    from ..robustness import robustness
+    from ..robustness.summary import summary_lines
+
+    if output is not None:
+        check_output(output, "--output", "folder")
+    robot = load_model(model)
+    gains = gains_for(robot, gains_file, strict)
+    unc = load_uncertainty(uncertainty_file)
+    last = [0.0]
+
+    def report(done: int, total: int) -> None:
+        now = time.monotonic()
+        if not as_json and (now - last[0] >= 1.0 or done == total):
+            last[0] = now
+            progress(f"{done} of {total} samples")
+
+    res = robustness(
+        robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
+        scheduler=scheduler, batch_size=batch_size, threads=threads, progress=report,
+    )  # fmt: skip
+    summary = res.to_dict() if as_json else None
+    if output is not None:
+        res.save(output)
+    if summary is not None:
+        print_json(summary)
+        return
+    echo_lines(summary_lines(res, model=robot.name, controller=gains.method))
+    if output is not None:
+        typer.echo(f"samples, summary and figures written to {output}/")

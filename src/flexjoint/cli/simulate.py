@@ -1,0 +1,277 @@
+"""The simulation commands: ``simulate`` (one closed loop, its metrics) and ``compare`` (SISO vs MIMO)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from .._modes import Compensation, Integration
+from .._output import check_output, json_text, output_folder
+from ..design.budget import DEFAULT_COMMAND_BUDGET
+from ..errors import DesignError
+from ..model.io import load_model
+from ..simulation.simulate import DEFAULT_COMPENSATION
+from ._common import (
+    ModelArg,
+    QStartOption,
+    SimulateStrictOption,
+    app,
+    command_budget,
+    echo_lines,
+    gains_for,
+    parse_configuration,
+    print_json,
+    progress,
+    warn_health,
+)
+
+#: --compensation of simulate and compare.
+CompensationOption = Annotated[
+    Compensation, typer.Option("--compensation", help="Friction compensation: none, exact or observer.")
+]
+_DEFAULT_COMPENSATION = Compensation(DEFAULT_COMPENSATION)
+
+
+def _metrics_table(rows: list[dict[str, Any]], key: str = "joint") -> str:
+    from ..reports.metrics import METRICS, MOTOR_METRICS
+
+    names = METRICS if key == "joint" else MOTOR_METRICS
+    heads = [key] + [f"{k.rsplit('_', 1)[0]} [{u}]" for k, u in names.items()]
+    body = [[str(r[key])] + ["-" if r[k] is None else f"{r[k]:.4g}" for k in names] for r in rows]
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(heads)]
+    lines = ["  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(b, widths, strict=True)) for b in body]
+    return "\n".join(lines)
+
+
+def _scenario(
+    robot: Any, scenario: str, duration: float | None, q_start: str | None, feedforward: bool, reference: str | None
+) -> Any:
+    """The scenario of ``simulate``: a planner's reference CSV, or a built-in scenario (smooth for tracking)."""
+    from ..simulation.scenario import Scenario, make_scenario, smooth_scenario
+
+    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    start = parse_configuration(robot, q_start, "--q-start")
+    if reference is not None:
+        from ..simulation.reference import read_reference_csv
+
+        return Scenario.from_reference(robot, read_reference_csv(reference, robot), duration=duration, q_start=start)
+    if start is not None:
+        kwargs["q_start"] = start
+    if feedforward:
+        return smooth_scenario(scenario, robot, "--feedforward", **kwargs)
+    return make_scenario(scenario, robot, **kwargs)
+
+
+def _controller(robot: Any, gains_file: str | None, controller: str | None, strict: bool) -> tuple[Any, Any]:
+    """The gains and the compiled controller (``None`` without ``--controller``) of ``simulate``."""
+    if controller is None:
+        if gains_file is None:
+            raise DesignError("--gains", "a gains JSON file (or --controller DIR)", "neither")
+        return gains_for(robot, gains_file, strict), None
+    from ..export import CompiledController
+
+    compiled = CompiledController(controller)
+    other = compiled.designed_for(robot)
+    if other is not None:
+        if strict:
+            raise DesignError("--controller", f"C code made for {robot.name!r} (--strict)", other)
+        typer.echo(f"warning: --controller: {other}; --strict refuses it", err=True)
+    return (compiled.gains if gains_file is None else gains_for(robot, gains_file, strict)), compiled
+
+
+@app.command("simulate")
+def simulate_cmd(
+    model: ModelArg,
+    gains_file: Annotated[
+        str | None,
+        typer.Option("--gains", help="Gains JSON file (from flexjoint design -o); not needed with --controller."),
+    ] = None,
+    scenario: Annotated[
+        str, typer.Option("--scenario", help="step, trajectory, disturbance or point_to_point.")
+    ] = "step",
+    duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
+    compensation: CompensationOption = _DEFAULT_COMPENSATION,
+    no_friction: Annotated[bool, typer.Option("--no-friction", help="Simulate without motor friction.")] = False,
+    ideal_sensors: Annotated[
+        bool, typer.Option("--ideal-sensors", help="No quantisation or noise; exact derivatives.")
+    ] = False,
+    rate_hz: Annotated[
+        float | None,
+        typer.Option("--rate-hz", help="Controller rate [Hz] (default 3000, or the rate --controller was made for)."),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    output: Annotated[
+        str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
+    ] = None,
+    q_start: QStartOption = None,
+    strict: SimulateStrictOption = False,
+    feedforward: Annotated[
+        bool,
+        typer.Option(
+            "--feedforward",
+            help="Track with the feed-forward of the elastic joints (a smooth reference: trajectory, "
+            "point_to_point or --reference); without it, the regulator on the same reference.",
+        ),
+    ] = False,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            "--reference",
+            help="A planner's reference CSV (columns t and q_d_<joint> for every joint) instead of --scenario.",
+        ),
+    ] = None,
+    integration: Annotated[
+        Integration | None,
+        typer.Option(
+            "--integration",
+            help="URDF robots: fast (default: compiled rigid body, held per period), exact (evaluated at every "
+            "integrator stage) or per-period (Pinocchio from Python, the fallback).",
+        ),
+    ] = None,
+    controller: Annotated[
+        str | None,
+        typer.Option(
+            "--controller",
+            help="Software in the loop: a folder from flexjoint export-c, compiled with cc and run in place of "
+            "the Python controller (its gains, rate and observer bandwidth).",
+        ),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as JSON.")] = False,
+) -> None:
+    """Simulate the closed loop as it runs on the robot and print per-joint metrics.
+
+    Example: flexjoint design testbed-45 -o g.json && flexjoint simulate testbed-45 --gains g.json -o run
+    (tracking: flexjoint simulate testbed-45 --gains g.json --scenario trajectory --feedforward;
+    the exported C code: flexjoint export-c testbed-45 --gains g.json -o rt && flexjoint simulate testbed-45
+    --controller rt)
+    """
+    from ..model.sensors import Sensors
+    from ..reports.metrics import metrics, motor_metrics
+    from ..simulation.simulate import check_simulation_options, simulate
+
+    if output is not None:
+        check_output(output, "--output", "folder")
+    robot = load_model(model)
+    gains, compiled = _controller(robot, gains_file, controller, strict)
+    rate_hz = rate_hz if rate_hz is not None else (3000.0 if compiled is None else compiled.rate_hz)
+    sc = _scenario(robot, scenario, duration, q_start, feedforward, reference)
+    # before any progress line: the options, and the run's size
+    check_simulation_options(compensation=compensation.value, rate_hz=rate_hz, seed=seed, duration=sc.duration,
+                             n=robot.n)  # fmt: skip
+    if not as_json:
+        progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
+    res = simulate(
+        robot, gains, sc, rate_hz=rate_hz, friction=not no_friction, compensation=compensation.value,
+        sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
+        progress=None if as_json else (lambda done, total: progress(f"{done:.0f} of {total:.0f} s simulated")),
+        controller=compiled, integration=None if integration is None else integration.value,
+        observer_bandwidth_hz=20.0 if compiled is None else compiled.observer_bandwidth_hz,
+    )  # fmt: skip
+    rows = metrics(res)
+    motors = motor_metrics(res)
+    if output is not None:
+        from ..reports.plots import plot_commands, plot_errors, plot_torques
+
+        with output_folder(output, "--output") as out:  # every file, or none
+            res.save_npz(out / "result.npz")
+            res.save_csv(out / "result.csv")
+            (out / "metrics.json").write_text(json_text(rows, "metrics"), encoding="utf-8")
+            (out / "motors.json").write_text(json_text(motors, "motor metrics"), encoding="utf-8")
+            plot_torques({gains.method.upper(): res}, out / "torques.png")
+            plot_commands({gains.method.upper(): res}, out / "commands.png")
+            plot_errors({gains.method.upper(): res}, out / "errors.png")
+    if as_json:
+        print_json({"metrics": rows, "motors": motors, "health": res.metadata["health"], "output": output})
+    else:
+        typer.echo(_metrics_table(rows))
+        typer.echo("")
+        typer.echo(_metrics_table(motors, "motor"))
+        if output is not None:
+            typer.echo(f"\nresult, metrics and figures written to {output}/")
+    warn_health({"": res}, strict)
+
+
+@app.command("compare")
+def compare_cmd(
+    model: ModelArg,
+    output: Annotated[str, typer.Option("-o", "--output", help="Folder for the report.")] = "compare-report",
+    scenario: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario",
+            help="step, trajectory, disturbance or point_to_point (default: trajectory for one joint group, "
+            "point_to_point through the workspace for a whole robot).",
+        ),
+    ] = None,
+    spec: Annotated[
+        str | None,
+        typer.Option(
+            "--spec",
+            help="group (every mode/joint of a group at factor x its slowest mode) or natural (every mode/joint "
+            "at factor x its own natural frequency); default group for one joint group, natural otherwise.",
+        ),
+    ] = None,
+    factor: Annotated[
+        float | None, typer.Option("--factor", help="The spec's factor (default 1.5 for group, 1 for natural).")
+    ] = None,
+    bandwidth_hz: Annotated[
+        float | None,
+        typer.Option("--bandwidth-hz", help="One bandwidth [Hz] for every mode and joint instead of --spec."),
+    ] = None,
+    damping_ratio: Annotated[float, typer.Option("--damping-ratio", "--damping", help="Common damping ratio.")] = 1.0,
+    duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
+    compensation: CompensationOption = _DEFAULT_COMPENSATION,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    no_certified: Annotated[
+        bool, typer.Option("--no-certified", help="Leave out the fastest certified MIMO design.")
+    ] = False,
+    budget_share: Annotated[
+        float,
+        typer.Option(
+            "--command-budget",
+            help="Fit both designs to this largest predicted command noise per motor, as a share of its torque "
+            "limit (0 for the specification as it is).",
+        ),
+    ] = DEFAULT_COMMAND_BUDGET,
+    q_start: QStartOption = None,
+    feedforward: Annotated[
+        bool,
+        typer.Option(
+            "--feedforward",
+            help="Also run every controller with the feed-forward on the same smooth reference, side by side.",
+        ),
+    ] = False,
+    reference: Annotated[
+        str | None,
+        typer.Option("--reference", help="A planner's reference CSV (t, q_d_<joint>) instead of --scenario."),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print verdicts and metrics as JSON.")] = False,
+) -> None:
+    """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
+
+    Example: flexjoint compare testbed-45 -o report   (or: flexjoint compare medical-7dof --spec natural)
+    """
+    from ..reports.compare import compare
+    from ..reports.text import comparison_lines
+    from ..simulation.reference import read_reference_csv
+
+    check_output(output, "--output", "folder")
+    robot = load_model(model)
+    budget = command_budget(budget_share)
+    cmp = compare(
+        robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping=damping_ratio,
+        duration=duration, compensation=compensation.value, seed=seed, certified=not no_certified,
+        command_budget=budget, q_start=parse_configuration(robot, q_start, "--q-start"),
+        feedforward=feedforward, reference=None if reference is None else read_reference_csv(reference, robot),
+        progress=None if as_json else progress,
+    )  # fmt: skip
+    if not as_json:
+        progress("writing the report")
+    report = cmp.write_report(output)
+    warn_health(cmp.results, strict=False)
+    if as_json:
+        print_json({**cmp.to_dict(), "report": str(report)})
+        return
+    echo_lines(comparison_lines(cmp, report))
