@@ -176,6 +176,44 @@ def test_console_script() -> None:
     assert len(bad.stderr.splitlines()) == 1
 
 
+def test_python_m_runs_the_command_line() -> None:
+    done = subprocess.run([sys.executable, "-m", "flexjoint.cli", "--version"], capture_output=True, text=True,
+                          timeout=60, check=False)  # fmt: skip
+    assert (done.returncode, done.stdout, done.stderr) == (0, f"flexjoint {__version__}\n", "")
+
+
+#: Every command, and whether it has --json.
+COMMANDS = {
+    "models": True, "show": True, "export-mjcf": False, "export-c": True, "design": True, "certify": True,
+    "simulate": True, "compare": True, "robustness": True, "excite": False, "simulate-experiment": False,
+    "identify": True,
+}  # fmt: skip
+
+
+def test_the_command_line_is_a_package_of_thin_modules() -> None:
+    """One module per command family, none over 400 lines; the commands in the order of ``--help``."""
+    from typer.main import get_command
+
+    import flexjoint.cli as cli
+
+    assert Path(cli.__file__).name == "__init__.py"
+    sizes = {p.name: len(p.read_text(encoding="utf-8").splitlines()) for p in Path(cli.__file__).parent.glob("*.py")}
+    assert {"_common.py", "model.py", "design.py", "simulate.py", "export.py", "robustness.py", "identify.py"} <= set(
+        sizes
+    )
+    assert max(sizes.values()) <= 400, sizes
+    assert list(get_command(cli.app).commands) == list(COMMANDS)  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("command", list(COMMANDS))
+def test_every_command_has_help_with_an_example(capsys: pytest.CaptureFixture[str], command: str) -> None:
+    code, out, _ = run(capsys, command, "--help")
+    assert code == 0
+    text = " ".join(out.split())
+    assert "Example: flexjoint " in text
+    assert ("--json" in text) == COMMANDS[command]
+
+
 def test_export_mjcf_writes_a_model_mujoco_loads(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     mujoco = pytest.importorskip("mujoco")
     out_file = tmp_path / "arm.xml"

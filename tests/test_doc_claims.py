@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
-from flexjoint.design import command_noise
+from flexjoint.design import command_noise, default_lambda_J
 from flexjoint.model import FlexibleJointRobot
 from scripts import load_script
 
@@ -58,7 +58,7 @@ def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot
 
     f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
     J_K = [(testbed.block(testbed.J, gi), g.stiffness) for gi, g in enumerate(testbed.groups)]
-    lam_max = fj.design.default_lambda_J(J_K, fraction=1.0)
+    lam_max = default_lambda_J(J_K, fraction=1.0)
     goal = running_decay(testbed, best.gains)
     assert goal is not None
     for frac in search._LAMBDA_FRACTIONS:

@@ -6,7 +6,9 @@ Controller for a Flexible Joint Robot with Strong Joint Coupling", ICRA 2007
 
 The top level is what a user reaches for, in the order of the work: a model
 (:func:`load_model`, :class:`RigidBody` for one's own link dynamics), a design
-(:func:`design_mimo`, :func:`design_siso`, :func:`certified_design`), its proof
+(:func:`design`, the one entry point with the command line's rules, returning a
+:class:`DesignResult`; or the rules themselves: :func:`design_mimo`, :func:`design_siso`,
+:func:`certified_design`), its proof
 (:func:`certify`), a simulation (:func:`simulate` on a scenario: :func:`step`,
 :func:`trajectory`, :func:`disturbance`, :func:`point_to_point`), the paper's
 comparison (:func:`compare`), identification from measurements (:func:`identify`),
@@ -14,6 +16,9 @@ robustness under parameter uncertainty (:func:`robustness`, :func:`load_uncertai
 controller as C code (:func:`export_c`, :class:`CompiledController`) and the MuJoCo export
 (:func:`to_mjcf`). Every error raised on purpose is a
 :class:`FlexJointError` from :mod:`flexjoint.errors`.
+
+``flexjoint.design`` is the function :func:`design`; the subpackage of the design rules is
+imported by name (``from flexjoint.design import default_lambda_J``).
 """
 
 from ._version import __version__
@@ -84,6 +89,7 @@ from .stability import (
     closed_loop_matrix,
     gravity_lipschitz,
 )
+from .workflow import DesignResult, design  # after .design: the name is the function, not the subpackage
 
 __all__ = [
     "Certificate",
@@ -96,6 +102,7 @@ __all__ = [
     "ControllabilityError",
     "DataError",
     "DesignError",
+    "DesignResult",
     "FlexJointError",
     "FlexibleJointRobot",
     "Friction",
@@ -128,6 +135,7 @@ __all__ = [
     "closed_loop_matrix",
     "command_noise",
     "compare",
+    "design",
     "design_mimo",
     "design_siso",
     "differential_gear",

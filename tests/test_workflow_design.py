@@ -1,0 +1,129 @@
+"""``fj.design``: the one entry point for a design, and the gains ``flexjoint design`` writes with the same options."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint._modes import Method
+from flexjoint._output import json_text
+from flexjoint.cli import main
+from flexjoint.design.budget import budget_design
+
+DATA = Path(__file__).parent / "data"
+IIWA = str(DATA / "iiwa" / "iiwa.yaml")
+
+
+def _written(capsys: pytest.CaptureFixture[str], tmp_path: Path, *argv: str) -> tuple[dict, str]:
+    """The gains file ``flexjoint design ... -o g.json`` writes, and what it prints."""
+    path = tmp_path / "g.json"
+    code = main(["design", *argv, "-o", str(path)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    return json.loads(path.read_text(encoding="utf-8")), out
+
+
+def _content(result: fj.DesignResult) -> dict:
+    """The gains as their JSON file holds them."""
+    return json.loads(json_text(result.gains.to_dict(), "gains"))
+
+
+@pytest.mark.parametrize(
+    ("model", "certified"),
+    [
+        ("testbed-45", False),
+        ("medical-7dof", False),
+        (IIWA, False),
+        ("testbed-45", True),
+        pytest.param("medical-7dof", True, marks=pytest.mark.slow),
+        pytest.param(IIWA, True, marks=pytest.mark.slow),
+    ],
+    ids=["testbed-45", "medical-7dof", "iiwa", "testbed-45-certified", "medical-7dof-certified", "iiwa-certified"],
+)
+def test_the_cli_writes_the_gains_design_returns(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, model: str, certified: bool
+) -> None:
+    """Issue 26, done when: ``fj.design(robot)`` equals ``flexjoint design MODEL -o g.json``, default and
+    ``--certified``; the notes the design makes are the lines the command prints."""
+    result = fj.design(fj.load_model(model), certified=certified)
+    written, out = _written(capsys, tmp_path, model, *(["--certified"] if certified else []))
+    assert _content(result) == written
+    assert result.rule == ("certified" if certified else "budget")
+    for note in result.notes:
+        assert f"\n{note}\n" in out
+    if certified:
+        assert result.search is not None and result.fit is None and not result.notes
+        assert result.certificate is result.search.certificate and result.certificate.certified
+        assert result.gains.design["saturation_free"] is True  # the saturation test ran on the reference scenario
+    else:
+        assert result.fit is not None and result.search is None
+        assert result.notes == tuple(result.fit.changes(result.robot))  # every built-in robot meets the budget
+
+
+def test_the_per_mode_options_are_the_cli_options(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, testbed: fj.FlexibleJointRobot
+) -> None:
+    """Per-mode options make the explicit rule; ``damping_ratio`` is zeta (``--damping-ratio``, ``--damping``)."""
+    result = fj.design(testbed, method="siso", bandwidth_hz=[10.0, 12.0], damping_ratio=0.7, lambda_J=1e-5)
+    assert result.rule == "explicit" and result.fit is None and result.search is None and result.notes == ()
+    argv = ("testbed-45", "--method", "siso", "--bandwidth-hz", "10,12", "--lambda-j", "1e-5", "--scenario", "none")
+    for spelling in ("--damping-ratio", "--damping"):
+        written, _ = _written(capsys, tmp_path, *argv, spelling, "0.7")
+        assert _content(result) == written
+    assert result.gains.method == "siso" and result.gains.lambda_J == 1e-5
+    z = [-p.real / abs(p) for m in result.gains.modes for p in m.requested]
+    np.testing.assert_allclose(z, 0.7)
+    # the certificate of a rule that does not search is computed on demand, once
+    cert = result.certificate
+    assert cert is result.certificate and cert.verdict == fj.certify(testbed, result.gains).verdict
+
+
+def test_the_default_is_the_budget_fitted_rule(testbed: fj.FlexibleJointRobot) -> None:
+    """Method by name or member; no budget gives the paper's rule as it is (the command line's ``0``)."""
+    result = fj.design(testbed, method=Method.MIMO)
+    fit = budget_design(testbed)
+    assert fit.gains is not None and np.array_equal(result.gains.K_P, fit.gains.K_P)
+    assert result.command_budget == 0.05 and result.gains.design["command_budget_met"] is True
+    assert result.notes and result.notes[0].startswith("the command budget changed mode 1 [j4, j5]")
+    plain = fj.design(testbed, command_budget=None)
+    assert plain.notes == () and np.array_equal(plain.gains.K_T, fj.design_mimo(testbed).K_T)
+    assert fj.design(testbed, method="siso").gains.method == "siso"
+    assert "gains" in repr(result) and "robot" not in repr(result)
+
+
+def test_a_budget_that_cannot_be_met_is_a_warning_note(testbed: fj.FlexibleJointRobot) -> None:
+    result = fj.design(testbed, command_budget=0.001)
+    assert result.fit is not None and not result.fit.met
+    assert result.notes[-1].startswith(
+        "warning: the bandwidth rule cannot keep the predicted command noise within 0 % of the torque limits (motor m"
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"method": "pid"}, r"^method: expected 'mimo' or 'siso', got 'pid'$"),
+        ({"command_budget": 0.0}, r"^command_budget: expected a share of the torque limit in \(0, 1\), got 0.0$"),
+        ({"command_budget": float("nan")}, r"^command_budget: expected a share of the torque limit in \(0, 1\)"),
+        ({"scenario": "walk"}, r"^scenario: expected one of \['disturbance', 'point_to_point', 'step', 'trajectory'\] "
+                               r"or 'none', got 'walk'$"),
+        ({"coupled": True, "method": "siso"}, r"^coupled: expected the MIMO design without certified=True, got "
+                                              r"method 'siso', certified=False$"),
+        ({"coupled": True, "certified": True}, r"^coupled: expected the MIMO design without certified=True"),
+        ({"certified": True, "damping_ratio": 0.5, "lambda_J": 1e-5},
+         r"^certified: expected no per-mode options \(the search chooses them\), got damping_ratio, lambda_J$"),
+        ({"poles": [[-1, -2, -3, -4]]}, r"^poles: expected one list of four poles per mode \(2 modes\), got 1 list"),
+    ],
+)  # fmt: skip
+def test_bad_arguments_are_design_errors(testbed: fj.FlexibleJointRobot, kwargs: dict, message: str) -> None:
+    with pytest.raises(fj.DesignError, match=message):
+        fj.design(testbed, **kwargs)
+
+
+def test_the_old_spelling_is_not_in_the_new_api(testbed: fj.FlexibleJointRobot) -> None:
+    with pytest.raises(TypeError, match="damping"):
+        fj.design(testbed, damping=0.7)  # type: ignore[call-arg]
