@@ -13,7 +13,7 @@ import flexjoint as fj
 from flexjoint.cli import main
 from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET, budget_design
 from flexjoint.model import FlexibleJointRobot
-from flexjoint.reports.actuators import command_peaks, saturation_check
+from flexjoint.reports.actuators import actuator_facts, command_peaks, saturation_check
 from flexjoint.reports.metrics import motor_metrics
 from flexjoint.simulation.scenario import make_scenario, reference_scenario
 from flexjoint.stability.linear import DAMPING_WARNING, least_damped
@@ -153,3 +153,23 @@ def test_bad_scenario_and_budget_options_are_one_line(capsys: pytest.CaptureFixt
     assert peaks["scenario"] == "trajectory" and [m["motor"] for m in peaks["motors"]] == ["m1", "m2"]
     assert main(["design", "testbed-45", "--scenario", "none", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["command_peaks"] is None
+
+
+def test_the_actuator_facts_are_the_lines_design_prints(
+    capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot
+) -> None:
+    """The library builds the text; ``flexjoint design`` prints it after the design page."""
+    result = fj.design(testbed)
+    facts = actuator_facts(testbed, result.gains, None, "none")
+    lines = facts.lines(result.notes, result.command_budget)
+    assert main(["design", "testbed-45", "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert out.endswith("\n" + "\n".join(lines) + "\n")
+    assert lines[0] == "" and result.notes[0] in lines
+    assert lines[-1] == "peak command: not simulated (--scenario none)"
+    assert facts.to_dict()["command_peaks"] is None and facts.peaks is None
+    # over a budget: one warning per motor, naming it and the share
+    strict = facts.lines((), 0.001)
+    warned = [ln for ln in strict if ln.startswith("warning: motor m")]
+    assert [ln.split(":")[1] for ln in warned] == [" motor m1", " motor m2"]
+    assert "(budget 0 %)" in warned[0] and not any(ln.startswith("warning: motor") for ln in lines)

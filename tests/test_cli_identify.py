@@ -181,6 +181,30 @@ def test_the_report_links_its_figures(pipeline: Pipeline) -> None:
         assert (d / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_the_report_and_the_lines_are_the_librarys(pipeline: Pipeline, tmp_path: Path) -> None:
+    """identify only prints: report.md, identification.json and the summary are built by
+    :mod:`flexjoint.identification.report`, the same from the library as from the command."""
+    from flexjoint.identification import identify, validate
+    from flexjoint.identification.report import save_identification, summary_lines, warning_lines
+
+    robot = load_model("testbed-45")
+    meas = read_measurements(pipeline.measurements, robot)
+    idn = identify(meas, robot)
+    val = validate(idn.robot, meas)
+    result = save_identification(tmp_path, robot, str(pipeline.measurements), meas, idn, val,
+                                 final=pipeline.out_dir)  # fmt: skip
+    d = pipeline.out_dir
+    assert (tmp_path / "report.md").read_text(encoding="utf-8") == (d / "report.md").read_text(encoding="utf-8")
+    assert json.loads((tmp_path / "identification.json").read_text(encoding="utf-8")) == json.loads(
+        (d / "identification.json").read_text(encoding="utf-8")
+    )
+    assert result["model_file"] == str(d / "testbed-45-identified.yaml") and warning_lines(result) == []
+    assert pipeline.results["identify"][1] == "\n".join(summary_lines(idn, val, "testbed-45", result)) + "\n"
+    untrusted = warning_lines({"warnings": ["w"], "trustworthy": False})
+    assert untrusted == ["w", "a residual check failed: the standard errors count sensor noise only and are not "
+                         "trustworthy"]  # fmt: skip
+
+
 def test_identification_json(pipeline: Pipeline) -> None:
     d = pipeline.out_dir
     data = json.loads((d / "identification.json").read_text(encoding="utf-8"))

@@ -150,7 +150,7 @@ def design_cmd(
         print_json({**gains.to_dict(), **facts.to_dict()})
     else:
         typer.echo(design_text(robot, gains))
-        echo_lines(facts.lines(result.notes, budget_share or None))
+        echo_lines(facts.lines(result.notes, result.command_budget))
         if output is not None:
             typer.echo(f"\ngains written to {output}")
 

@@ -11,6 +11,10 @@ one joint group, ``point_to_point`` for a whole robot).
 
 :func:`saturation_check` turns it into the acceptance test of
 :func:`~flexjoint.stability.certified.certified_design` (no motor clipped on the scenario).
+
+:func:`actuator_facts` gathers what a design says beside its poles (the predicted noise, the
+least-damped modes, the simulated peak) in :class:`ActuatorFacts`, whose
+:meth:`~ActuatorFacts.lines` are what ``flexjoint design`` and ``flexjoint certify`` print.
 """
 
 from __future__ import annotations
