@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from flexjoint.cli import main
-from flexjoint.identification import columns_for, multisine, read_excitation, read_measurements
+from flexjoint.identification import columns_for, load_excitation, load_measurements, multisine
 from flexjoint.model import load_model
 
 Capsys = pytest.CaptureFixture[str]
@@ -91,7 +91,7 @@ def test_the_three_commands_succeed(pipeline: Pipeline) -> None:
 
 
 def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, capsys: Capsys, tmp_path: Path) -> None:
-    t, current = read_excitation(pipeline.excitation, 2)
+    t, current = load_excitation(pipeline.excitation, 2)
     assert t.size == 40000 and t[-1] == pytest.approx(19.9995)
     np.testing.assert_allclose(np.max(np.abs(current), axis=0), [3.2, 3.2], rtol=1e-11)
     path = tmp_path / "x.csv"
@@ -99,7 +99,7 @@ def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, capsys: 
     code, out, err = run(capsys, "excite", "testbed-45", "-o", str(path), *argv)
     assert code == 0 and err == "", err
     assert out == f"4000 samples at 1000 Hz, 1-20 Hz, peak 2 A: {path}\n"
-    t, current = read_excitation(path, 2)
+    t, current = load_excitation(path, 2)
     t_ref, c_ref = multisine(
         load_model("testbed-45"), band_hz=(1, 20), duration=4, rate_hz=1000, peak_current=2, seed=3
     )
@@ -110,7 +110,7 @@ def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, capsys: 
 def test_simulate_experiment_writes_checked_measurements(pipeline: Pipeline) -> None:
     header = pipeline.measurements.read_text(encoding="utf-8").split("\n", 1)[0]
     assert header == ",".join(columns_for(2))
-    m = read_measurements(pipeline.measurements, load_model("testbed-45"))
+    m = load_measurements(pipeline.measurements, load_model("testbed-45"))
     assert m.t.size == 40000 and m.rate_hz == pytest.approx(2000.0)
 
 
@@ -179,6 +179,30 @@ def test_the_report_links_its_figures(pipeline: Pipeline) -> None:
     for fig in ("current_torque", "position_velocity", "residual_spectrum"):
         assert f"![{fig}]({fig}.png)" in report
         assert (d / f"{fig}.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_report_and_the_lines_are_the_librarys(pipeline: Pipeline, tmp_path: Path) -> None:
+    """identify only prints: report.md, identification.json and the summary are built by
+    :mod:`flexjoint.identification.report`, the same from the library as from the command."""
+    from flexjoint.identification import identify, validate
+    from flexjoint.identification.report import save_identification, summary_lines, warning_lines
+
+    robot = load_model("testbed-45")
+    meas = load_measurements(pipeline.measurements, robot)
+    idn = identify(meas, robot)
+    val = validate(idn.robot, meas)
+    result = save_identification(tmp_path, robot, str(pipeline.measurements), meas, idn, val,
+                                 final=pipeline.out_dir)  # fmt: skip
+    d = pipeline.out_dir
+    assert (tmp_path / "report.md").read_text(encoding="utf-8") == (d / "report.md").read_text(encoding="utf-8")
+    assert json.loads((tmp_path / "identification.json").read_text(encoding="utf-8")) == json.loads(
+        (d / "identification.json").read_text(encoding="utf-8")
+    )
+    assert result["model_file"] == str(d / "testbed-45-identified.yaml") and warning_lines(result) == []
+    assert pipeline.results["identify"][1] == "\n".join(summary_lines(idn, val, "testbed-45", result)) + "\n"
+    untrusted = warning_lines({"warnings": ["w"], "trustworthy": False})
+    assert untrusted == ["w", "a residual check failed: the standard errors count sensor noise only and are not "
+                         "trustworthy"]  # fmt: skip
 
 
 def test_identification_json(pipeline: Pipeline) -> None:

@@ -146,13 +146,13 @@ def test_an_unreadable_advice_file_is_named(tmp_path: Path) -> None:
 
 def test_excite_makes_the_advised_excitation(tmp_path: Path, capsys: Capsys) -> None:
     from flexjoint import load_model
-    from flexjoint.identification import read_excitation
+    from flexjoint.identification import load_excitation
 
     path = _identification(tmp_path, GOOD)
     out = tmp_path / "x.csv"
     assert main(["excite", "testbed-45", "--advice", str(path), "-o", str(out)]) == 0, capsys.readouterr().err
     capsys.readouterr()
-    _, current = read_excitation(out, 2)
+    _, current = load_excitation(out, 2)
     _, want = multisine(load_model("testbed-45"), **load_advice_settings(path))
     np.testing.assert_allclose(current, want, rtol=1e-10, atol=1e-12)
 
