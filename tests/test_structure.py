@@ -276,3 +276,66 @@ def test_the_checker_sees_every_way_into_a_concrete_rigid_body(tmp_path: Path) -
         ]
     finally:
         PACKAGE = saved
+
+
+# ----------------------------------------------------------- sizes: one concept per module, functions one can read
+#: The longest function outside the compiled kernel [lines], and the longest module [lines].
+MAX_FUNCTION_LINES = 120
+MAX_MODULE_LINES = 600
+
+
+def _compiled(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    """A numba-compiled function (``@njit``, ``@numba.njit(...)``, ``@jit``): the kernel, exempt from the limit."""
+    for d in node.decorator_list:
+        target = d.func if isinstance(d, ast.Call) else d
+        name = target.attr if isinstance(target, ast.Attribute) else getattr(target, "id", "")
+        if name in ("njit", "jit"):
+            return True
+    return False
+
+
+def long_functions(path: Path) -> list[str]:
+    """``module:function (lines)`` for every function (methods and nested ones included) over the limit."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _compiled(node):
+            length = (node.end_lineno or node.lineno) - node.lineno + 1
+            if length > MAX_FUNCTION_LINES:
+                out.append(f"{module_name(path)}:{node.name} ({length} lines)")
+    return out
+
+
+def test_no_function_outside_the_kernel_is_longer_than_the_limit() -> None:
+    found = [f for p in sorted(PACKAGE.rglob("*.py")) for f in long_functions(p)]
+    assert not found, f"functions over {MAX_FUNCTION_LINES} lines: {found}"
+
+
+def test_no_module_is_longer_than_the_limit() -> None:
+    found = {
+        module_name(p): n
+        for p in sorted(PACKAGE.rglob("*.py"))
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_MODULE_LINES
+    }
+    assert not found, f"modules over {MAX_MODULE_LINES} lines: {found}"
+
+
+def test_the_command_line_is_a_package_of_thin_modules() -> None:
+    cli = PACKAGE / "cli"
+    assert cli.is_dir() and (cli / "__init__.py").exists(), "flexjoint.cli is not a package"
+    assert not (PACKAGE / "cli.py").exists()
+    sizes = {p.name: len(p.read_text(encoding="utf-8").splitlines()) for p in cli.glob("*.py")}
+    assert max(sizes.values()) <= 400, f"command modules over 400 lines: {sizes}"
+
+
+def test_the_size_checks_see_long_functions_and_spare_the_kernel(tmp_path: Path) -> None:
+    """The check itself: a long plain function is found, a long ``@njit`` one is not."""
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    f = tmp_path / "flexjoint" / "thing.py"
+    f.parent.mkdir()
+    f.write_text(f"import numba\ndef plain():\n{body}\n@numba.njit(cache=True)\ndef kernel():\n{body}\n")
+    global PACKAGE
+    saved, PACKAGE = PACKAGE, tmp_path / "flexjoint"
+    try:
+        assert long_functions(f) == [f"flexjoint.thing:plain ({MAX_FUNCTION_LINES + 1} lines)"]
+    finally:
+        PACKAGE = saved
