@@ -65,6 +65,7 @@ def test_the_rigid_body_table_lists_every_member_of_the_interface() -> None:
 @pytest.mark.parametrize("row", table(section("One name per concept"), "concept"), ids=lambda r: r[0])
 def test_every_name_of_the_names_table_is_used_by_the_code(row: list[str]) -> None:
     names = {w for cell in ticked(row[1]) for w in re.findall(r"[A-Za-z_][A-Za-z_0-9]*", cell)}
+    names = {w for w in names if not w.endswith("_")}  # a prefix (`load_`) names a family, not a name
     names -= {"pi", "n", "f_c", "f_v", "mu", "alpha", "M_Q", "JSON", "YAML"}  # formula symbols and words
     unused = sorted(w for w in names if not re.search(rf"\b{re.escape(w)}\b", SOURCE))
     assert not unused, f"{row[0]}: {unused} do not occur in the source"
