@@ -395,6 +395,20 @@ def compare(
     **options
         Fields of the settings (``rate_hz=``, ``seed=``, ``friction=``, ``compensation=``, ...), replacing
         those of ``settings``.
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> comparison = fj.compare(robot, certified=False, duration=0.5)  # SISO and MIMO to one specification
+    >>> sorted(comparison.results)
+    ['MIMO', 'SISO']
+    >>> for label in ("SISO", "MIMO"):  # the worst joint's RMS position error [mrad]
+    ...     print(label, round(comparison.largest_rms_error(label) * 1e3, 1))
+    SISO 12.4
+    MIMO 10.2
+    >>> [claim.holds for claim in comparison.claims]  # the paper's claims for MIMO over SISO
+    [True, True, True]
     """
     if "damping" in options:
         warnings.warn("compare(damping=...) is now damping_ratio=", DeprecationWarning, stacklevel=2)

@@ -183,6 +183,16 @@ def step(
     """A step of ``q_d`` by ``amplitude`` [rad] (per joint or one for all) at ``t_start`` [s].
 
     ``t_step``, the former name of ``t_start``, still works (with a :class:`DeprecationWarning`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> scenario = fj.step(fj.load_model("testbed-45"))
+    >>> scenario.name, scenario.duration, scenario.events["t_start"]  # [s]
+    ('step', 1.0, 0.05)
+    >>> scenario.q_d(np.array([0.0, 0.1])).tolist()  # q_d [rad] at t = 0 and 0.1 s
+    [[0.0, 0.0], [0.02, 0.02]]
     """
     t_start = _t_start("step", "t_step", t_step, t_start)
     _check_duration(duration)
@@ -210,6 +220,16 @@ def trajectory(
 
     ``smooth``: the degree-9 move of :mod:`.reference` instead, continuous up to the fourth
     derivative, with its :class:`~.reference.Reference` attached (for tracking with feed-forward).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> scenario = fj.trajectory(fj.load_model("testbed-45"))
+    >>> scenario.events["t_start"], scenario.events["move_time"]  # [s]
+    (0.05, 0.4)
+    >>> scenario.q_d(np.array([0.05, 0.25, 0.45])).round(3).tolist()  # q_d [rad]: start, half-way, end
+    [[0.0, 0.0], [0.05, 0.05], [0.1, 0.1]]
     """
     _check_duration(duration)
     if not move_time > 0.0:

@@ -119,6 +119,18 @@ def simulate(
     ValidationError
         For a bad setting (named), a scenario of another robot or too long, or a C controller that
         does not fit the run.
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> run = fj.simulate(robot, fj.design_mimo(robot), fj.step(robot))  # 3 kHz loop, sensors, friction, observer
+    >>> run.q.shape, float(run.t[-1])  # one row per control period over 1 s [s]
+    ((3001, 2), 1.0)
+    >>> [round(float(q), 4) for q in run.q[-1]]  # link positions at the end [rad]: the 0.02 rad step reached
+    [0.02, 0.02]
+    >>> run.metadata["health"]  # nothing that looks unstable
+    []
     """
     s = with_options(settings, options, "simulate")
     return prepare(robot, gains, scenario, s, feedforward=feedforward, controller=controller).run(progress)
