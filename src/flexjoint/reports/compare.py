@@ -119,7 +119,26 @@ class Comparison:
         return f"every mode and joint at {sp['bandwidth_hz']:.4g} Hz"
 
     def largest_rms_error(self, label: str) -> float:
-        """The largest per-joint RMS position error [rad] of one controller's run."""
+        """The largest per-joint RMS position error [rad] of one controller's run.
+
+        Parameters
+        ----------
+        label
+            The controller: a key of :attr:`metrics` (``"SISO"``, ``"MIMO"``, ``"MIMO-certified"``, and with the
+            feed-forward the same with ``"+ff"``).
+
+        Returns
+        -------
+        float
+            The largest ``rms_error_rad`` over its joints (:mod:`.metrics`) [rad], joints without one left out.
+
+        Raises
+        ------
+        KeyError
+            For a label the comparison did not run.
+        ValueError
+            When no joint has an RMS error.
+        """
         return float(max(r["rms_error_rad"] for r in self.metrics[label] if r["rms_error_rad"] is not None))
 
     def rows(self) -> list[dict[str, Any]]:
@@ -154,7 +173,24 @@ class Comparison:
         )
 
     def write_report(self, out_dir: str | Path) -> Path:
-        """Write ``report.md``, the figures (PNG), ``metrics.csv``/``metrics.json`` and the gains; return the report."""
+        """Write ``report.md``, the figures (PNG), ``metrics.csv``/``metrics.json`` and the gains; return the report.
+
+        Parameters
+        ----------
+        out_dir
+            The folder to write into (made if missing; files of the same name replaced, others left alone). The
+            files are written to a temporary folder beside it first: they appear together, or not at all.
+
+        Returns
+        -------
+        pathlib.Path
+            ``out_dir / "report.md"``.
+
+        Raises
+        ------
+        ValidationError
+            For a path that cannot take a folder (naming ``out_dir``), or a metric or gain that is not finite.
+        """
         from .._output import output_folder
 
         with output_folder(out_dir, "out_dir") as tmp:  # the report appears whole, or not at all

@@ -60,7 +60,24 @@ class RobustnessResult:
     run: dict[str, Any] = field(default_factory=dict)
 
     def column(self, name: str) -> np.ndarray:
-        """One column over the samples."""
+        """One column over the samples.
+
+        Parameters
+        ----------
+        name
+            A key of every row: ``"sample"``, a factor (:attr:`factor_names`), ``"decay_rate"`` [1/s],
+            ``"locally_stable"``, ``"extended_certified"``, ... (module doc of :mod:`.sampling`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (samples,)
+            The column, in sample order.
+
+        Raises
+        ------
+        KeyError
+            For a name that is no column.
+        """
         return np.array([r[name] for r in self.rows])
 
     def sensitivity(self) -> list[dict[str, Any]]:
@@ -113,7 +130,24 @@ class RobustnessResult:
         return jsonable(out)
 
     def save(self, directory: str | Path) -> Path:
-        """``samples.csv``, ``samples.npz``, ``summary.json`` and the figures into ``directory``."""
+        """``samples.csv``, ``samples.npz``, ``summary.json`` and the figures into ``directory``.
+
+        Parameters
+        ----------
+        directory
+            The folder to write into (made if missing; files of the same name replaced, others left alone). The
+            files are written to a temporary folder beside it first: they appear together, or not at all.
+
+        Returns
+        -------
+        pathlib.Path
+            ``directory``.
+
+        Raises
+        ------
+        ValidationError
+            For a path that cannot take a folder (naming ``directory``), or a summary value that is not finite.
+        """
         from .._output import json_text, output_folder
         from .figures import plot_robustness
 

@@ -83,7 +83,23 @@ class SimulationResult:
         return [describe(f) for f in self.metadata.get("health", [])]
 
     def unit(self, name: str) -> str:
-        """The unit of a signal."""
+        """The unit of a signal.
+
+        Parameters
+        ----------
+        name
+            A signal's name, a key of :data:`SIGNALS` (``"q"``, ``"tau"``, ``"u_m"``, ...).
+
+        Returns
+        -------
+        str
+            Its unit (``"rad"``, ``"N m"``, ...; ``"-"`` for a flag).
+
+        Raises
+        ------
+        KeyError
+            For a name that is no signal.
+        """
         return SIGNALS[name][1]
 
     def column_names(self) -> list[str]:
@@ -110,10 +126,21 @@ class SimulationResult:
         """Write the result to ``path`` in the format its suffix names: ``.npz`` (:meth:`save_npz`) or ``.csv``
         (:meth:`save_csv`); :func:`load_result` reads either back.
 
+        Parameters
+        ----------
+        path
+            The file to write, ending in ``.npz`` or ``.csv``; checked before any work, its parent folders made
+            as needed.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
         Raises
         ------
         ValidationError
-            For another suffix.
+            For another suffix, and as :meth:`save_npz` and :meth:`save_csv` do.
         """
         suffix = Path(path).suffix.lower()
         if suffix not in SAVERS:
@@ -122,7 +149,25 @@ class SimulationResult:
 
     def save_csv(self, path: str | Path) -> Path:
         """Write the table as CSV with a header line; metadata goes to ``<path>.json`` beside it (:meth:`save`
-        chooses this for a ``.csv`` file)."""
+        chooses this for a ``.csv`` file).
+
+        Parameters
+        ----------
+        path
+            The CSV file to write: a header line of :meth:`column_names`, then one row per sample (17
+            significant digits); the metadata goes to ``<path>.json``. Both are written atomically, the parent
+            folders made as needed.
+
+        Returns
+        -------
+        pathlib.Path
+            The CSV file written.
+
+        Raises
+        ------
+        ValidationError
+            For a path that cannot take a file, or a signal or metadata value that is not finite.
+        """
         from .._output import atomic_file, check_finite, check_output, json_text, write_text
 
         path = check_output(path, "path")
@@ -136,7 +181,25 @@ class SimulationResult:
 
     def save_npz(self, path: str | Path) -> Path:
         """Write every signal and the metadata (as JSON) to a compressed NPZ file (:meth:`save` chooses this for a
-        ``.npz`` file)."""
+        ``.npz`` file).
+
+        Parameters
+        ----------
+        path
+            The file to write, atomically (its parent folders made as needed): the arrays ``t``, every signal
+            and ``meta`` (the joints, the signals' names and the metadata as JSON text). No ``.npz`` is added to
+            the name.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+
+        Raises
+        ------
+        ValidationError
+            For a path that cannot take a file, or a signal or metadata value that is not finite.
+        """
         from .._output import atomic_file, check_finite, check_output, json_text
 
         path = check_output(path, "path")
@@ -152,7 +215,18 @@ class SimulationResult:
         return {"joints": list(self.joints), "signals": names, "metadata": jsonable(self.metadata)}
 
     def equals(self, other: SimulationResult) -> bool:
-        """Same joints, signals and time base (exactly)."""
+        """Same joints, signals and time base (exactly).
+
+        Parameters
+        ----------
+        other
+            The result to compare with; its :attr:`metadata` is not compared.
+
+        Returns
+        -------
+        bool
+            True when the joints, the signals' names, ``t`` and every signal are equal (:func:`numpy.array_equal`).
+        """
         return (
             self.joints == other.joints
             and np.array_equal(self.t, other.t)
@@ -162,7 +236,24 @@ class SimulationResult:
 
 
 def load_result(path: str | Path) -> SimulationResult:
-    """Load a result saved with :meth:`SimulationResult.save` (a ``.npz`` file, else CSV with its JSON side file)."""
+    """Load a result saved with :meth:`SimulationResult.save` (a ``.npz`` file, else CSV with its JSON side file).
+
+    Parameters
+    ----------
+    path
+        The saved file: a ``.npz`` file (:meth:`SimulationResult.save_npz`), or any other name read as the CSV
+        table of :meth:`SimulationResult.save_csv`, with its metadata from ``<path>.json`` beside it.
+
+    Returns
+    -------
+    SimulationResult
+        The signals, joints and metadata as saved (the metadata as JSON data: arrays become lists).
+
+    Raises
+    ------
+    ValidationError
+        For a path that is no file.
+    """
     path = Path(path)
     if not path.is_file():
         raise ValidationError("path", "a saved simulation result (.npz or .csv)", f"no file {path}")

@@ -88,6 +88,35 @@ class Scenario:
 
         ``duration`` default: to the reference's end. A ``q_start`` that is not the reference's
         first value is refused (the robot starts at rest where the reference begins).
+
+        Parameters
+        ----------
+        robot
+            The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); the reference must be made for its
+            joints, in its link order, and start within its joint limits.
+        reference
+            The smooth reference (:class:`~.reference.Reference`, e.g. from :func:`~.reference.through_waypoints`
+            or :func:`~.reference.load_reference`): ``q_d`` and :attr:`reference`; its ``t_start`` [s] is
+            ``events["t_start"]``.
+        duration
+            Scenario duration [s], at least :data:`MIN_DURATION`; default the reference's ``t_end`` (after it
+            the reference rests at its last value).
+        q_start
+            Start position [rad], shape ``(n,)``: only checked, it must be the reference's first value (within
+            1e-6 rad); default that value.
+        name
+            The scenario's name (``Scenario.name``, in the result's metadata).
+
+        Returns
+        -------
+        Scenario
+            Without external torque, ``reference`` attached for tracking with feed-forward.
+
+        Raises
+        ------
+        ValidationError
+            For a reference of other joints, a ``q_start`` that is not its start, a start outside the joint
+            limits, or a duration that is not positive or shorter than :data:`MIN_DURATION`.
         """
         if reference.joints != robot.joints:
             raise ValidationError(
@@ -124,6 +153,34 @@ class Scenario:
         """A user's reference ``q_d(t)`` [rad] (vectorised: ``(N,) -> (N, n)``) and optional torque.
 
         The robot starts at rest at ``q_start`` [rad] (default ``q_d(0)``).
+
+        Parameters
+        ----------
+        robot
+            The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
+        q_d
+            The desired link position [rad]: a function of the times [s], shape ``(N,)``, returning positions
+            of shape ``(N, n)`` in link order (checked at ``t = 0``).
+        duration
+            Scenario duration [s], positive.
+        tau_ext
+            External link-side torque [N m], a function with the signature of ``q_d``; default zeros.
+        name
+            The scenario's name (``Scenario.name``, in the result's metadata).
+        q_start
+            Start position [rad], shape ``(n,)``, finite (not checked against the joint limits): the robot
+            starts at rest there; default ``q_d(0)``.
+
+        Returns
+        -------
+        Scenario
+            With empty ``events`` (the metrics start at ``t = 0``) and no :attr:`reference`.
+
+        Raises
+        ------
+        ValidationError
+            For a duration that is not positive, a ``q_d`` of the wrong shape, or a ``q_start`` that is not
+            finite or of the wrong shape.
         """
         _check_duration(duration)
         q0 = np.asarray(q_d(np.zeros(1)), dtype=float)
@@ -184,6 +241,34 @@ def step(
 
     ``t_step``, the former name of ``t_start``, still works (with a :class:`DeprecationWarning`).
 
+    Parameters
+    ----------
+    robot
+        The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
+    amplitude
+        Height of the step [rad]: one for every joint, or one per joint, shape ``(n,)``; the end position
+        ``q_start + amplitude`` must be within the joint limits.
+    t_start
+        When ``q_d`` steps [s] (``events["t_start"]``: the metrics start there).
+    duration
+        Scenario duration [s], positive.
+    q_start
+        Start position [rad], shape ``(n,)``, within the joint limits: the robot starts at rest there (motors
+        where the joint torques hold it against gravity); default the operating point (``home``, else zeros).
+    t_step
+        Former name of ``t_start`` (deprecated); when given, it is used instead of ``t_start``.
+
+    Returns
+    -------
+    Scenario
+        Named ``"step"``, without external torque; ``events`` has ``t_start`` and ``amplitude`` (shape ``(n,)``).
+
+    Raises
+    ------
+    ValidationError
+        For a duration that is not positive, an amplitude of the wrong shape, or a start or end position
+        outside the joint limits.
+
     Examples
     --------
     >>> import numpy as np
@@ -220,6 +305,38 @@ def trajectory(
 
     ``smooth``: the degree-9 move of :mod:`.reference` instead, continuous up to the fourth
     derivative, with its :class:`~.reference.Reference` attached (for tracking with feed-forward).
+
+    Parameters
+    ----------
+    robot
+        The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
+    amplitude
+        Length of the move [rad]: one for every joint, or one per joint, shape ``(n,)``; the end position
+        ``q_start + amplitude`` must be within the joint limits.
+    t_start
+        When the move starts [s] (``events["t_start"]``: the metrics start there).
+    move_time
+        Length of the move [s], positive: it ends at rest at ``t_start + move_time``.
+    duration
+        Scenario duration [s], positive.
+    q_start
+        Start position [rad], shape ``(n,)``, within the joint limits: the robot starts at rest there (motors
+        where the joint torques hold it against gravity); default the operating point (``home``, else zeros).
+    smooth
+        The degree-9 move of :func:`~.reference.rest_to_rest`, its reference attached, instead of the
+        quintic (``events["smooth"]`` is then ``True``).
+
+    Returns
+    -------
+    Scenario
+        Named ``"trajectory"``, without external torque; ``events`` has ``t_start``, ``amplitude`` (shape
+        ``(n,)``) and ``move_time``.
+
+    Raises
+    ------
+    ValidationError
+        For a duration or a move time that is not positive, an amplitude of the wrong shape, or a start or
+        end position outside the joint limits.
 
     Examples
     --------
@@ -263,6 +380,35 @@ def disturbance(
     """An external link-side torque [N m] (per joint or one for all) from ``t_start`` to ``t_off`` [s].
 
     ``t_on``, the former name of ``t_start``, still works (with a :class:`DeprecationWarning`).
+    ``q_d`` is held at ``q_start`` throughout.
+
+    Parameters
+    ----------
+    robot
+        The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
+    torque
+        The external link-side torque [N m]: one for every joint, or one per joint, shape ``(n,)``.
+    t_start
+        When the torque comes on [s] (``events["t_start"]``: the metrics start there).
+    t_off
+        When it goes off [s]: it acts while ``t_start <= t < t_off`` (never when ``t_off <= t_start``).
+    duration
+        Scenario duration [s], positive.
+    q_start
+        Start position [rad], shape ``(n,)``, within the joint limits: the robot starts at rest there (motors
+        where the joint torques hold it against gravity); default the operating point (``home``, else zeros).
+    t_on
+        Former name of ``t_start`` (deprecated); when given, it is used instead of ``t_start``.
+
+    Returns
+    -------
+    Scenario
+        Named ``"disturbance"``; ``events`` has ``t_start``, ``t_off`` and ``torque`` (shape ``(n,)``).
+
+    Raises
+    ------
+    ValidationError
+        For a duration that is not positive, a torque of the wrong shape or a start outside the joint limits.
     """
     t_start = _t_start("disturbance", "t_on", t_on, t_start)
     _check_duration(duration)
@@ -326,6 +472,43 @@ def point_to_point(
     fourth derivative) with their :class:`~.reference.Reference` attached, for tracking with
     feed-forward; each is :data:`SMOOTH_STRETCH` times longer (taken from the rests, centred
     where the quintic move is), so that its peak acceleration is the quintic's.
+
+    Parameters
+    ----------
+    robot
+        The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
+    waypoints
+        The positions to visit [rad], shape ``(k, n)`` with ``k >= 2``, finite and within the joint limits;
+        the robot starts at rest at the first. Default from ``q_start`` and ``amplitude`` (above).
+    amplitude
+        How far the default waypoints go out from ``q_start`` [rad]: one for every joint, or one per joint,
+        shape ``(n,)``. Default 0.3 times each joint's half range (0.1 rad for a joint without limits), at
+        most 90 % of the way to its nearer limit. Ignored with ``waypoints``.
+    move_time
+        Length of each (quintic) move [s], positive.
+    dwell
+        The rest at each waypoint before the next move and after the last [s], non-negative; the first
+        move starts at ``dwell`` (``events["t_start"]``).
+    q_start
+        Start of the default waypoints [rad], shape ``(n,)``, within the joint limits; default the
+        operating point (``home``, else zeros). Ignored with ``waypoints``.
+    duration
+        Scenario duration [s], positive; default the moves and their dwells.
+    smooth
+        Degree-9 moves (:func:`~.reference.through_waypoints`), their reference attached, instead of quintic
+        ones (above); ``events`` then has ``smooth`` and ``smooth_move_time`` [s] too.
+
+    Returns
+    -------
+    Scenario
+        Named ``"point_to_point"``, without external torque; ``events`` has ``t_start``, ``moves``,
+        ``waypoints`` (shape ``(k, n)``), ``move_time`` and ``dwell``.
+
+    Raises
+    ------
+    ValidationError
+        For a move time that is not positive, a negative dwell, waypoints of the wrong shape, not finite or
+        outside the joint limits, or a duration that is not positive.
     """
     if not (np.isfinite(move_time) and move_time > 0.0):
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
@@ -390,7 +573,23 @@ def smooth_scenario(name: str, robot: FlexibleJointRobot, option: str = "feedfor
 
 
 def make_scenario(name: str, robot: FlexibleJointRobot, **kwargs: Any) -> Scenario:
-    """A built-in scenario by name (``step``, ``trajectory``, ``disturbance``, ``point_to_point``)."""
+    """A built-in scenario by name (``step``, ``trajectory``, ``disturbance``, ``point_to_point``).
+
+    Parameters
+    ----------
+    name
+        The scenario: a key of :data:`SCENARIOS`.
+    robot
+        The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`).
+    **kwargs
+        The scenario function's keyword options (:func:`step`, :func:`trajectory`, :func:`disturbance`,
+        :func:`point_to_point`), such as ``duration=`` [s] or ``q_start=`` [rad].
+
+    Raises
+    ------
+    ValidationError
+        For another name (naming ``scenario``), or a bad option (from the scenario's function).
+    """
     if name not in SCENARIOS:
         raise ValidationError("scenario", f"one of {sorted(SCENARIOS)}", repr(name))
     return SCENARIOS[name](robot, **kwargs)

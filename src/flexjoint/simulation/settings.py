@@ -151,7 +151,27 @@ class SimulationSettings:
 
     def check_run(self, duration: float, n: int) -> int:
         """The control periods of a run of ``duration`` [s] with ``n`` joints, refused (``duration`` named) when
-        its arrays would take more than :attr:`max_run_bytes` (:func:`~flexjoint._checks.check_samples`)."""
+        its arrays would take more than :attr:`max_run_bytes` (:func:`~flexjoint._checks.check_samples`).
+
+        Parameters
+        ----------
+        duration
+            The run's length [s] (a scenario's ``duration``).
+        n
+            The robot's number of joints; a run takes :data:`BYTES_PER_PERIOD_AND_JOINT` times ``n`` bytes per
+            control period.
+
+        Returns
+        -------
+        int
+            The number of samples, ``floor(duration * rate_hz) + 1``.
+
+        Raises
+        ------
+        ValidationError
+            Naming ``duration``, for a run over :attr:`max_run_bytes` or a ``duration * rate_hz`` that is not
+            finite.
+        """
         return check_samples(duration, self.rate_hz, BYTES_PER_PERIOD_AND_JOINT * n, max_bytes=self.max_run_bytes)
 
     def to_dict(self) -> dict[str, Any]:
