@@ -122,6 +122,12 @@ def test_save_and_load_round_trip(result: SimulationResult, tmp_path: Path, kind
         assert sidecar["joints"] == ["j4", "j5"] and sidecar["signals"] == list(SIGNALS)
 
 
+@pytest.mark.parametrize("suffix", [".NPZ", ".Csv"])
+def test_a_suffix_in_capitals_saves_and_loads_as_it(result: SimulationResult, tmp_path: Path, suffix: str) -> None:
+    path = result.save(tmp_path / f"run{suffix}")
+    assert load_result(path).equals(result)
+
+
 def test_equals_detects_a_difference(result: SimulationResult) -> None:
     signals = {k: v.copy() for k, v in result.signals.items()}
     signals["q"][5, 1] += 1e-15

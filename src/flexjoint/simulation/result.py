@@ -257,7 +257,7 @@ def load_result(path: str | Path) -> SimulationResult:
     path = Path(path)
     if not path.is_file():
         raise ValidationError("path", "a saved simulation result (.npz or .csv)", f"no file {path}")
-    if path.suffix == ".npz":
+    if path.suffix.lower() == ".npz":
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             signals = {k: np.array(data[k]) for k in meta["signals"]}
