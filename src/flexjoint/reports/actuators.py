@@ -31,7 +31,8 @@ from ..design.gains import Gains
 from ..errors import FlexJointError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import make_scenario, reference_scenario
-from ..simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options, simulate
+from ..simulation.settings import SimulationSettings, with_options
+from ..simulation.simulate import simulate
 from ..stability.linear import LeastDamped, least_damped
 from .metrics import motor_metrics
 
@@ -102,13 +103,11 @@ def command_peaks(
     robot: FlexibleJointRobot,
     gains: Gains,
     scenario: str | None = None,
+    settings: SimulationSettings | None = None,
     *,
     duration: float | None = None,
-    friction: bool = True,
-    compensation: str = DEFAULT_COMPENSATION,
-    rate_hz: float = 3000.0,
-    seed: int = 0,
     q_start: object | None = None,
+    **options: Any,
 ) -> CommandPeaks:
     """Simulate ``gains`` on ``scenario`` (default the robot's reference scenario) and read the commands.
 
@@ -118,19 +117,22 @@ def command_peaks(
         Plant and controller.
     scenario
         A built-in scenario name (:func:`~flexjoint.simulation.scenario.make_scenario`).
+    settings
+        How the run is simulated (:class:`~flexjoint.simulation.settings.SimulationSettings`; default
+        its defaults: 3 kHz, the robot's sensors, friction with the observer).
     duration
         [s], default the scenario's.
-    friction, compensation, rate_hz, seed
-        As in :func:`~flexjoint.simulation.simulate`.
     q_start
         Start position [rad] (default the robot's operating point).
+    **options
+        Fields of the settings to replace (``friction``, ``compensation``, ``rate_hz``, ``seed``, ...).
     """
-    check_simulation_options(compensation=compensation, rate_hz=rate_hz)
+    run = with_options(settings, options, "command_peaks")
     kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
     if q_start is not None:
         kwargs["q_start"] = q_start
     sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
-    res = simulate(robot, gains, sc, rate_hz=rate_hz, friction=friction, compensation=compensation, seed=seed)
+    res = simulate(robot, gains, sc, run)
     rows = motor_metrics(res)
     lim = robot.motors.torque_limit
     return CommandPeaks(
@@ -146,7 +148,8 @@ def saturation_check(
     robot: FlexibleJointRobot, scenario: str | None = None, **options: Any
 ) -> Callable[[Gains], str | None]:
     """An acceptance test for :func:`~flexjoint.stability.certified.certified_design`: ``None`` when no
-    motor is clipped on ``scenario``, else a sentence naming the motor (options as :func:`command_peaks`)."""
+    motor is clipped on ``scenario``, else a sentence naming the motor (``options``: the settings and keywords of
+    :func:`command_peaks`)."""
 
     def check(gains: Gains) -> str | None:
         p = command_peaks(robot, gains, scenario, **options)

@@ -556,10 +556,7 @@ def _within_budget(
 def _fastest_certified(robot: FlexibleJointRobot, sc: Scenario, sim: SimulationSettings) -> tuple[Gains, Certificate]:
     """The fastest certified MIMO design whose motors are not clipped on the scenario; its certificate is
     certify's (at rest at q = 0, the default alpha)."""
-    check = saturation_check(
-        robot, sc.name, duration=sc.duration, friction=sim.friction, compensation=str(sim.compensation),
-        rate_hz=sim.rate_hz, seed=sim.seed, q_start=sc.q_start,
-    )  # fmt: skip
+    check = saturation_check(robot, sc.name, settings=sim, duration=sc.duration, q_start=sc.q_start)
     best = certified_design(robot, rate_hz=sim.rate_hz, accept=check)
     return best.gains, best.certificate
 
