@@ -1,4 +1,8 @@
-"""Test settings and fixtures: the hypothesis profile and the built-in test-bed.
+"""Test settings and fixtures: the hypothesis profile, the built-in robots, their default designs and the CLI.
+
+The session fixtures are shared by every test file: a test that needs to change one works on a
+copy (``dataclasses.replace``, ``.copy()`` of an array). At the end of the session each is compared
+with what it held when it was made, so a test that changed one fails there.
 
 The random robots and matrices are in :mod:`strategies` (import them from there;
 this file is not meant to be imported).
@@ -6,10 +10,19 @@ this file is not meant to be imported).
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Iterator
+from typing import Any, TypeVar
+
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
+from cli_runner import Cli, CliResult
+from flexjoint.design.gains import Gains
+from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.model import FlexibleJointRobot, load_model
+from flexjoint.stability import CertifiedDesign, certified_design
 
 settings.register_profile(
     "flexjoint",
@@ -18,6 +31,8 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.function_scoped_fixture],
 )
 settings.load_profile("flexjoint")
+
+T = TypeVar("T")
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
@@ -29,7 +44,80 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     )
 
 
+def _snapshot(value: object) -> Any:
+    """``value`` as plain data: dataclasses field by field, arrays by dtype, shape and bytes, containers item by
+    item; anything else as itself (compared with ``==``)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _snapshot(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return value.dtype.str, value.shape, value.tobytes()
+    if isinstance(value, dict):
+        return {k: _snapshot(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return type(value), [_snapshot(v) for v in value]
+    if isinstance(value, float) and np.isnan(value):
+        return "nan"
+    return value
+
+
+def _shared(name: str, value: T) -> Iterator[T]:
+    """Yield ``value`` to the session, then check that no test changed it."""
+    before = _snapshot(value)
+    yield value
+    assert _snapshot(value) == before, f"a test changed the session fixture {name!r}: change a copy instead"
+
+
+# ------------------------------------------------------------------ robots
 @pytest.fixture(scope="session")
-def testbed() -> FlexibleJointRobot:
+def testbed() -> Iterator[FlexibleJointRobot]:
     """The built-in coupled joint 4-5 test-bed ([LeTien2007], Table I)."""
-    return load_model("testbed-45")
+    robot = load_model("testbed-45")
+    yield from _shared("testbed", robot)
+    assert robot == load_model("testbed-45"), "a test changed the session fixture 'testbed'"
+
+
+@pytest.fixture(scope="session")
+def arm() -> Iterator[FlexibleJointRobot]:
+    """The built-in 7-joint medical arm (``medical-7dof``: a URDF through Pinocchio, four joint groups).
+
+    Shared: its rigid body keeps its compiled terms once a simulation built them; a test that needs a
+    model with nothing compiled on it loads its own.
+    """
+    robot = load_model("medical-7dof")
+    yield from _shared("arm", robot)
+    assert robot == load_model("medical-7dof"), "a test changed the session fixture 'arm'"
+
+
+# ------------------------------------------------------------------ designs of the test-bed
+@pytest.fixture(scope="session")
+def testbed_mimo(testbed: FlexibleJointRobot) -> Iterator[Gains]:
+    """``design_mimo(testbed)``: the paper's MIMO design with its default bandwidth rule."""
+    yield from _shared("testbed_mimo", design_mimo(testbed))
+
+
+@pytest.fixture(scope="session")
+def testbed_siso(testbed: FlexibleJointRobot) -> Iterator[Gains]:
+    """``design_siso(testbed)``: the decentralised design with its default bandwidth rule."""
+    yield from _shared("testbed_siso", design_siso(testbed))
+
+
+@pytest.fixture(scope="session")
+def certified_testbed(testbed: FlexibleJointRobot) -> Iterator[CertifiedDesign]:
+    """``certified_design(testbed)`` with its default arguments (margin 0.05, the default command budget):
+    the fastest certified MIMO design, its certificate and what limited it (seconds to search, so searched once)."""
+    yield from _shared("certified_testbed", certified_design(testbed))
+
+
+# ------------------------------------------------------------------ the command line
+@pytest.fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
+    """``cli(*argv)``: ``flexjoint argv...`` run in this process (:func:`flexjoint.cli.main`), its exit code and
+    what it printed (read with ``capsys``, so each call sees only its own output)."""
+    from flexjoint.cli import main
+
+    def run(*argv: str) -> CliResult:
+        code = main(list(argv))
+        out, err = capsys.readouterr()
+        return CliResult(code, out, err)
+
+    return run
