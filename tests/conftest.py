@@ -88,6 +88,12 @@ def arm() -> Iterator[FlexibleJointRobot]:
     assert robot == load_model("medical-7dof"), "a test changed the session fixture 'arm'"
 
 
+@pytest.fixture(scope="session")
+def arm_mimo(arm: FlexibleJointRobot) -> Iterator[Gains]:
+    """``design_mimo(arm)``: the paper's per-group MIMO design of the arm with its default bandwidth rule."""
+    yield from _shared("arm_mimo", design_mimo(arm))
+
+
 # ------------------------------------------------------------------ designs of the test-bed
 @pytest.fixture(scope="session")
 def testbed_mimo(testbed: FlexibleJointRobot) -> Iterator[Gains]:

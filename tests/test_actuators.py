@@ -57,10 +57,10 @@ def test_the_budget_design_errors(testbed: FlexibleJointRobot) -> None:
     assert plain.gains is not None and np.array_equal(plain.gains.K_T, fj.design_mimo(testbed).K_T)
 
 
-def test_command_peaks_are_the_simulated_commands(testbed: FlexibleJointRobot) -> None:
+def test_command_peaks_are_the_simulated_commands(testbed: FlexibleJointRobot, arm: FlexibleJointRobot) -> None:
     gains = fj.design_mimo(testbed)
     assert reference_scenario(testbed) == "trajectory"
-    assert reference_scenario(fj.load_model("medical-7dof")) == "point_to_point"
+    assert reference_scenario(arm) == "point_to_point"
     p = command_peaks(testbed, gains, "trajectory", duration=0.5)
     res = fj.simulate(testbed, gains, make_scenario("trajectory", testbed, duration=0.5), compensation="observer")
     rows = motor_metrics(res)

@@ -29,16 +29,6 @@ UNCERTAIN = fj.Uncertainty.from_dict(
 )
 
 
-@pytest.fixture(scope="module")
-def arm() -> FlexibleJointRobot:
-    return fj.load_model("medical-7dof")
-
-
-@pytest.fixture(scope="module")
-def arm_gains(arm: FlexibleJointRobot) -> fj.Gains:
-    return fj.design_mimo(arm)
-
-
 def _same(a: fj.SimulationResult, b: fj.SimulationResult) -> None:
     assert a.signals.keys() == b.signals.keys()
     for k in a.signals:
@@ -57,7 +47,7 @@ def test_a_batch_of_seeds_equals_the_single_runs(testbed: FlexibleJointRobot) ->
     assert not np.array_equal(batch[0].tau_measured, batch[1].tau_measured)
 
 
-def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot, arm_gains: fj.Gains) -> None:
+def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """Every kind of override, on the arm's compiled loop (threads), the per-period one (serial) and exact."""
     siso = fj.design_siso(arm)
     sc = point_to_point(arm, dwell=0.02, duration=0.15)
@@ -72,11 +62,11 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
         {"integration": "exact", "friction": False, "sensors": fj.Sensors.ideal()},
         {"compensation": "none", "rate_hz": 2000.0},
     ]
-    batch = fj.simulate_batch(arm, arm_gains, sc, runs, workers=2)
+    batch = fj.simulate_batch(arm, arm_mimo, sc, runs, workers=2)
     assert len(batch) == len(runs)
     for run, res in zip(runs, batch, strict=True):
         kw = {k: v for k, v in run.items() if k not in ("robot", "gains", "scenario")}
-        single = fj.simulate(run.get("robot", arm), run.get("gains", arm_gains), run.get("scenario", sc), **kw)
+        single = fj.simulate(run.get("robot", arm), run.get("gains", arm_mimo), run.get("scenario", sc), **kw)
         _same(res, single)
         assert np.ptp(res.q) > 1e-3  # the arm moved
     assert [r.metadata["integration"] for r in batch] == ["fast"] * 4 + ["per-period", "exact", "fast"]
@@ -164,15 +154,15 @@ def test_scaled_compiled_terms_equal_the_scaled_pinocchio_terms(
     assert (twice.inertia_scale, twice.gravity_scale) == (2.0 * f_M, 0.5 * f_g)
 
 
-def test_a_perturbed_arm_runs_fast_as_it_runs_per_period(arm: FlexibleJointRobot, arm_gains: fj.Gains) -> None:
+def test_a_perturbed_arm_runs_fast_as_it_runs_per_period(arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """The fast mode holds the same (scaled) rigid body per period as the Python per-period loop: equal runs."""
     plant = replace(arm, rigid_body=ScaledRigidBody(arm.rigid_body, 1.3, 0.85))
     sc = point_to_point(arm, dwell=0.02, duration=0.3)
     kw: dict[str, Any] = {"friction": False, "sensors": fj.Sensors.ideal()}
-    fast = fj.simulate(plant, arm_gains, sc, integration="fast", **kw)
-    slow = fj.simulate(plant, arm_gains, sc, integration="per-period", **kw)
+    fast = fj.simulate(plant, arm_mimo, sc, integration="fast", **kw)
+    slow = fj.simulate(plant, arm_mimo, sc, integration="per-period", **kw)
     assert fast.metadata["integration"] == "fast"
     np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
     # and the perturbation is seen: the nominal plant moves differently
-    nominal = fj.simulate(arm, arm_gains, sc, integration="fast", **kw)
+    nominal = fj.simulate(arm, arm_mimo, sc, integration="fast", **kw)
     assert np.max(np.abs(nominal.q - fast.q)) > 1e-5

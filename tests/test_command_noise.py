@@ -38,13 +38,12 @@ def test_prediction_equals_the_simulated_noise_on_the_testbed(testbed: FlexibleJ
 
 
 @pytest.mark.parametrize("rule", ["paper", "default"])
-def test_prediction_on_the_whole_arm(rule: str) -> None:
+def test_prediction_on_the_whole_arm(rule: str, arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """Within 20 % on every motor (issue 12), within 7 % where a motor's jitter spans the encoder quantum;
     above the simulation where it does not (quantisation is not white when the reading hardly changes)."""
     from flexjoint.design.budget import budget_design
 
-    arm = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(arm) if rule == "paper" else budget_design(arm).gains
+    gains = arm_mimo if rule == "paper" else budget_design(arm).gains
     cn = command_noise(arm, gains, q_d=ARM_POSE)
     assert cn.rms_Nm is not None and cn.position_jitter_rad is not None
     sim = simulated_rms(arm, gains, ARM_POSE)

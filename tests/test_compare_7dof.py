@@ -23,11 +23,6 @@ from flexjoint.simulation.result import SimulationResult
 
 
 @pytest.fixture(scope="module")
-def arm() -> fj.FlexibleJointRobot:
-    return fj.load_model("medical-7dof")
-
-
-@pytest.fixture(scope="module")
 def cmp(arm: fj.FlexibleJointRobot) -> Comparison:
     return compare(arm)
 

@@ -177,10 +177,12 @@ def test_a_bad_reference_is_rejected() -> None:
         ctrl.set_reference([0.0, np.nan])
 
 
-def test_offsets_of_a_whole_reference_equal_set_reference_per_row() -> None:
+def test_offsets_of_a_whole_reference_equal_set_reference_per_row(
+    arm: flexjoint.FlexibleJointRobot, arm_mimo: flexjoint.Gains
+) -> None:
     """The per-trajectory precomputation on a URDF arm (gravity once per run of equal rows)."""
-    robot = flexjoint.load_model("medical-7dof")
-    ctrl = StateFeedbackController(robot, design_mimo(robot))
+    robot = arm
+    ctrl = StateFeedbackController(robot, arm_mimo)
     rng = np.random.default_rng(11)
     a, b = rng.uniform(-0.5, 0.5, (2, 7))
     moving = a + np.linspace(0.0, 1.0, 5)[:, None] * (b - a)

@@ -24,10 +24,9 @@ def test_constant_inertia_is_looked_at_q_d_only(testbed: FlexibleJointRobot) -> 
     assert not d.poorly_damped and "damping ratio 0.946" in d.sentence()
 
 
-def test_the_arm_at_each_worst_case() -> None:
+def test_the_arm_at_each_worst_case(arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """medical-7dof: the per-group design leaves modes below 0.3 at two groups' worst cases (measured 0.23, 0.17)."""
-    arm = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(arm)
+    gains = arm_mimo
     found = least_damped(arm, gains)
     assert [d.where for d in found] == ["q_d"] + [
         f"the worst case of group [{', '.join(g.joints)}]" for g in arm.groups
@@ -54,7 +53,7 @@ def test_design_prints_and_warns(capsys: pytest.CaptureFixture[str]) -> None:
     assert d["where"] == "q_d" and d["poorly_damped"] is False
 
 
-def test_the_coupled_design_sees_the_inertia_between_groups() -> None:
+def test_the_coupled_design_sees_the_inertia_between_groups(arm: FlexibleJointRobot) -> None:
     """design_mimo(coupled=True) at q: one modal problem with the full M(q); at that configuration its
     least-damped mode is better damped than the per-group design's at the same q (measured at the worst
     case of [j2, j3]: 0.23 -> 0.49), and the certificate evaluates its conditions on the whole robot."""
@@ -62,7 +61,6 @@ def test_the_coupled_design_sees_the_inertia_between_groups() -> None:
     from flexjoint.stability.certificate import coupled_blocks
     from flexjoint.stability.effective import effective_loop
 
-    arm = fj.load_model("medical-7dof")
     q = arm.worst_case[1].q
 
     def zeta(g: fj.Gains) -> float:

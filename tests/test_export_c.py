@@ -154,13 +154,13 @@ def test_a_rigid_body_without_a_generator_is_refused(tmp_path: Path) -> None:
         export_c(own, fj.design_mimo(robot), tmp_path)
 
 
-def test_bad_export_arguments_are_named(tmp_path: Path) -> None:
+def test_bad_export_arguments_are_named(tmp_path: Path, arm_mimo: fj.Gains) -> None:
     robot = fj.load_model("testbed-45")
     gains = fj.design_mimo(robot)
     with pytest.raises(ValidationError, match=r"rate_hz: expected a positive frequency \[Hz\], got 0"):
         export_c(robot, gains, tmp_path, rate_hz=0)
     with pytest.raises(ValidationError, match=r"gains: expected gains for 2 joints, got gains for 7 joints"):
-        export_c(robot, fj.design_mimo(fj.load_model("medical-7dof")), tmp_path)
+        export_c(robot, arm_mimo, tmp_path)
     (tmp_path / "file").write_text("")
     with pytest.raises(ValidationError, match=r"directory: expected a folder"):
         export_c(robot, gains, tmp_path / "file")
@@ -210,7 +210,9 @@ def test_software_in_the_loop_tracks_with_the_feedforward(exported) -> None:
 
 
 @needs_cc
-def test_software_in_the_loop_refuses_what_the_code_was_not_made_for(exported) -> None:
+def test_software_in_the_loop_refuses_what_the_code_was_not_made_for(
+    exported, arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains
+) -> None:
     robot, d = exported[("testbed-45", "mimo")]
     c = CompiledController(d)
     s = sc.step(robot)
@@ -219,8 +221,7 @@ def test_software_in_the_loop_refuses_what_the_code_was_not_made_for(exported) -
     with pytest.raises(ValidationError, match=r"controller: expected C code exported from the gains simulated"):
         fj.simulate(robot, fj.design_siso(robot), s, controller=c)
     with pytest.raises(ValidationError, match=r"controller: expected C code for 7 joints"):
-        arm = fj.load_model("medical-7dof")
-        fj.simulate(arm, fj.design_mimo(arm), sc.step(arm), controller=c)
+        fj.simulate(arm, arm_mimo, sc.step(arm), controller=c)
 
 
 @needs_cc

@@ -65,11 +65,13 @@ def test_the_joint_torque_satisfies_the_damped_spring_equation(testbed: Flexible
     assert float(np.max(np.abs(S.tau_d - S.F))) > 1e-3 * float(np.max(np.abs(S.F - S.F[0])))
 
 
-def test_the_inverse_dynamics_rate(testbed: FlexibleJointRobot, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_inverse_dynamics_rate(
+    testbed: FlexibleJointRobot, monkeypatch: pytest.MonkeyPatch, arm: FlexibleJointRobot
+) -> None:
     """Closed form (test-bed) and Pinocchio's analytic derivatives (arm) equal the default central difference,
     whose error falls as h^2."""
     rng = np.random.default_rng(4)
-    for robot in (testbed, fj.load_model("medical-7dof")):
+    for robot in (testbed, arm):
         rb = robot.rigid_body
         x = [rng.normal(size=robot.n) for _ in range(4)]
         exact = rb.inverse_dynamics_rate(*x)

@@ -8,17 +8,6 @@ import pytest
 import flexjoint as fj
 from flexjoint.simulation import Sensors, step
 
-
-@pytest.fixture(scope="module")
-def arm() -> fj.FlexibleJointRobot:
-    return fj.load_model("medical-7dof")
-
-
-@pytest.fixture(scope="module")
-def gains(arm: fj.FlexibleJointRobot) -> fj.Gains:
-    return fj.design_mimo(arm)
-
-
 CONFIGURATIONS = [
     np.zeros(7),
     np.array([0.5, 0.8, -0.4, 1.0, 0.3, -0.6, 0.2]),
@@ -27,15 +16,15 @@ CONFIGURATIONS = [
 
 
 @pytest.mark.parametrize("q0", CONFIGURATIONS, ids=["upright", "bent", "other side"])
-def test_converges_to_the_desired_position(arm: fj.FlexibleJointRobot, gains: fj.Gains, q0: np.ndarray) -> None:
+def test_converges_to_the_desired_position(arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains, q0: np.ndarray) -> None:
     sc = step(arm, amplitude=0.05, t_step=0.02, duration=1.0, q_start=q0)
-    res = fj.simulate(arm, gains, sc, compensation="observer")
+    res = fj.simulate(arm, arm_mimo, sc, compensation="observer")
     err = np.abs(res.q_d[-1] - res.q[-1])
     assert np.all(err < 2e-3), err  # gravity, friction and the observer on
     assert np.all(np.abs(res.dq[-1]) < 0.05)
 
 
-def test_lyapunov_function_decreases_without_friction(arm: fj.FlexibleJointRobot, gains: fj.Gains) -> None:
+def test_lyapunov_function_decreases_without_friction(arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """V falls to zero; its small rises per sample are the discretisation's and vanish linearly with dt.
 
     The continuous closed loop has dV/dt <= 0 (the design is certified); the simulator holds the
@@ -46,10 +35,10 @@ def test_lyapunov_function_decreases_without_friction(arm: fj.FlexibleJointRobot
     sc = fj.Scenario.custom(
         arm, lambda t: np.repeat(q_d[None, :], t.size, axis=0), 0.3, name="regulate", q_start=q_d + 0.05
     )  # start at rest 0.05 rad away from q_d on every joint
-    V = fj.LyapunovFunction(arm, gains, q_d)
+    V = fj.LyapunovFunction(arm, arm_mimo, q_d)
     worst = {}
     for rate in (10_000.0, 20_000.0):
-        res = fj.simulate(arm, gains, sc, friction=False, sensors=Sensors.ideal(), rate_hz=rate)
+        res = fj.simulate(arm, arm_mimo, sc, friction=False, sensors=Sensors.ideal(), rate_hz=rate)
         values = np.array([V.value(np.concatenate(z)) for z in zip(res.theta, res.dtheta, res.q, res.dq, strict=True)])
         assert values[0] > 0
         assert values[-1] < 0.01 * values[0]

@@ -99,11 +99,6 @@ class Plant:
 
 
 @pytest.fixture(scope="module")
-def arm() -> FlexibleJointRobot:
-    return fj.load_model("medical-7dof")
-
-
-@pytest.fixture(scope="module")
 def tree(tmp_path_factory: pytest.TempPathFactory) -> FlexibleJointRobot:
     path: Path = tmp_path_factory.mktemp("tree") / "tree.urdf"
     path.write_text(TREE_URDF)
@@ -224,7 +219,7 @@ def run_mujoco_loop(
     return out
 
 
-def test_closed_loop_follows_flexjoints_simulator(arm: FlexibleJointRobot) -> None:
+def test_closed_loop_follows_flexjoints_simulator(arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """0.4 s of the 0.3 rad move on all joints: MuJoCo (RK4 at the control period) against fj.simulate.
 
     MuJoCo's RK4 at 1/3000 s is converged: half its step changes ``q`` by 7e-11 rad (measured;
@@ -233,7 +228,7 @@ def test_closed_loop_follows_flexjoints_simulator(arm: FlexibleJointRobot) -> No
     (``M^-1``, ``C dq``, gravity linearised about the period's start), and its substeps do not
     change it (2 or 8 give the same ``q`` to 5e-12 rad). The bound, 4e-5 rad, is 2.7 times that.
     """
-    gains = fj.design_mimo(arm)
+    gains = arm_mimo
     sc = trajectory(arm, amplitude=0.3, duration=0.4, q_start=Q_START)
     q_mj = run_mujoco_loop(arm, gains, sc)
     q_half = run_mujoco_loop(arm, gains, sc, steps_per_period=2)
@@ -256,12 +251,14 @@ def test_errors_name_the_argument(arm: FlexibleJointRobot) -> None:
         to_mjcf(arm, timestep=float("nan"))
 
 
-def test_the_exact_integration_converges_to_mujocos_continuous_model(arm: FlexibleJointRobot) -> None:
+def test_the_exact_integration_converges_to_mujocos_continuous_model(
+    arm: FlexibleJointRobot, arm_mimo: fj.Gains
+) -> None:
     """``integration="exact"``: the compiled rigid body at every integrator stage (no frozen ``M``, ``C``,
     ``g``). medical-7dof on ``point_to_point`` for 2 s, without friction, ideal sensors: the link
     trajectories agree with MuJoCo's RK4 at half the control period (converged) to 1e-6 rad, where
     the per-period loop is 1.3e-5 rad off."""
-    gains = fj.design_mimo(arm)
+    gains = arm_mimo
     sc = point_to_point(arm, duration=2.0)
     q_mj = run_mujoco_loop(arm, gains, sc, steps_per_period=2)
     kw = {"friction": False, "sensors": fj.Sensors.ideal(), "torque_limits": False}
@@ -273,10 +270,10 @@ def test_the_exact_integration_converges_to_mujocos_continuous_model(arm: Flexib
     assert np.max(np.abs(per_period.q - q_mj)) > 5e-6  # what the frozen rigid body costs
 
 
-def test_the_fast_integration_is_the_per_period_loop_compiled(arm: FlexibleJointRobot) -> None:
+def test_the_fast_integration_is_the_per_period_loop_compiled(arm: FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
     """``integration="fast"`` (the default for a URDF robot): the same frozen rigid body per period, evaluated
     by the compiled code inside the loop instead of Pinocchio from Python: the same trajectory to 1e-12 rad."""
-    gains = fj.design_mimo(arm)
+    gains = arm_mimo
     sc = point_to_point(arm, duration=0.5)
     kw = {"friction": False, "sensors": fj.Sensors.ideal()}
     fast = fj.simulate(arm, gains, sc, **kw)

@@ -96,8 +96,8 @@ def test_a_perturbed_plant_scales_what_its_factors_say(testbed_mimo) -> None:
     assert p.rigid_body.constant_dynamics() is not None  # the test-bed stays constant-inertia (fast simulation)
 
 
-def test_a_urdf_plant_is_scaled_through_its_interface() -> None:
-    robot = fj.load_model("medical-7dof")
+def test_a_urdf_plant_is_scaled_through_its_interface(arm: fj.FlexibleJointRobot) -> None:
+    robot = arm
     p = perturbed_robot(robot, Factors({"link_inertia": np.array([1.3]), "gravity": np.array([1.1])}))
     assert isinstance(p.rigid_body, ScaledRigidBody)
     q, dq = robot.operating_point + 0.1, np.full(7, 0.2)
@@ -198,9 +198,8 @@ def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> 
     assert len(np.load(out / "samples.npz")["decay_rate"]) == 12
 
 
-def test_the_arm_under_a_payload(tmp_path: Path) -> None:
-    robot = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(robot)
+def test_the_arm_under_a_payload(tmp_path: Path, arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains) -> None:
+    robot, gains = arm, arm_mimo
     u = Uncertainty.from_dict({"link_inertia": {"distribution": "uniform", "low": 1.0, "high": 1.5},
                                "gravity": {"distribution": "uniform", "low": 0.9, "high": 1.3}})  # fmt: skip
     s = robustness(robot, gains, u, 8, workers=1).to_dict()
@@ -251,11 +250,12 @@ def test_cli_robustness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     )
 
 
-def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process() -> None:
+def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process(
+    arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains
+) -> None:
     """Perturbed URDF plants in the compiled loop on the workers (the compiled rigid body loaded from the
     cache there): the same rows as the in-process threads."""
-    robot = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(robot)
+    robot, gains = arm, arm_mimo
     u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
                                "link_inertia": {"distribution": "uniform", "low": 0.8, "high": 1.3}})  # fmt: skip
     kw = {"seed": 2, "scenario": "point_to_point", "duration": 0.9}

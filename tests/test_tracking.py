@@ -142,9 +142,8 @@ def test_the_cli_reference_file(tmp_path, capsys) -> None:  # type: ignore[no-un
     assert "--feedforward: expected a smooth reference" in capsys.readouterr().err
 
 
-def test_smooth_built_in_scenarios(testbed: FlexibleJointRobot) -> None:
+def test_smooth_built_in_scenarios(testbed: FlexibleJointRobot, arm: FlexibleJointRobot) -> None:
     """smooth=True: the same waypoints and move centres, degree-9 moves no faster in acceleration."""
-    arm = fj.load_model("medical-7dof")
     a = fj.make_scenario("point_to_point", arm)
     b = fj.make_scenario("point_to_point", arm, smooth=True)
     assert b.reference is not None and a.reference is None and a.duration == b.duration
