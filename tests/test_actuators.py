@@ -43,7 +43,7 @@ def test_the_default_rule_fits_every_built_in_robot(name: str) -> None:
     assert at_q_d.damping_ratio >= DAMPING_WARNING
 
 
-def test_the_budget_design_errors(testbed: FlexibleJointRobot) -> None:
+def test_the_budget_design_errors(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     with pytest.raises(
         fj.DesignError, match=r"command_budget: expected a share of the torque limit in \(0, 1\), got 1.5"
     ):
@@ -54,11 +54,13 @@ def test_the_budget_design_errors(testbed: FlexibleJointRobot) -> None:
         budget_design(testbed, method="siso", coupled=True)
     # no budget: the paper's rule unchanged
     plain = budget_design(testbed, command_budget=None)
-    assert plain.gains is not None and np.array_equal(plain.gains.K_T, fj.design_mimo(testbed).K_T)
+    assert plain.gains is not None and np.array_equal(plain.gains.K_T, testbed_mimo.K_T)
 
 
-def test_command_peaks_are_the_simulated_commands(testbed: FlexibleJointRobot, arm: FlexibleJointRobot) -> None:
-    gains = fj.design_mimo(testbed)
+def test_command_peaks_are_the_simulated_commands(
+    testbed: FlexibleJointRobot, arm: FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
+    gains = testbed_mimo
     assert reference_scenario(testbed) == "trajectory"
     assert reference_scenario(arm) == "point_to_point"
     p = command_peaks(testbed, gains, "trajectory", duration=0.5)
@@ -132,7 +134,9 @@ def test_the_default_rule_on_a_third_party_arm() -> None:
     assert command_peaks(robot, fit.gains, duration=2.0).saturated() == []
 
 
-def test_bad_scenario_and_budget_options_are_one_line(capsys: pytest.CaptureFixture[str], tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_bad_scenario_and_budget_options_are_one_line(
+    capsys: pytest.CaptureFixture[str], tmp_path, testbed_mimo: fj.Gains
+) -> None:  # type: ignore[no-untyped-def]
     assert main(["design", "testbed-45", "--certified", "--scenario", "walk"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
@@ -140,7 +144,7 @@ def test_bad_scenario_and_budget_options_are_one_line(capsys: pytest.CaptureFixt
         "or none, got 'walk'"
     )
     path = tmp_path / "g.json"
-    fj.design_mimo(fj.load_model("testbed-45")).save(path)
+    testbed_mimo.save(path)
     assert main(["certify", "testbed-45", "--gains", str(path), "--scenario", "walk"]) == 2
     assert "--scenario: expected one of" in capsys.readouterr().err
     assert main(["compare", "testbed-45", "--command-budget", "2"]) == 2

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
-from flexjoint.design import design_mimo
 from flexjoint.errors import SimulationError, ValidationError
 from flexjoint.model import FlexibleJointRobot
 from flexjoint.model.uncertainty import ScaledRigidBody, draw, perturbed_robot
@@ -36,8 +35,8 @@ def _same(a: fj.SimulationResult, b: fj.SimulationResult) -> None:
     assert a.metadata == b.metadata
 
 
-def test_a_batch_of_seeds_equals_the_single_runs(testbed: FlexibleJointRobot) -> None:
-    gains = design_mimo(testbed)
+def test_a_batch_of_seeds_equals_the_single_runs(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     sc = step(testbed, duration=0.3)
     batch = fj.simulate_batch(testbed, gains, sc, 5, seed=10, workers=2)
     assert [r.metadata["seed"] for r in batch] == [10, 11, 12, 13, 14]
@@ -72,23 +71,23 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
     assert [r.metadata["integration"] for r in batch] == ["fast"] * 4 + ["per-period", "exact", "fast"]
 
 
-def test_progress_counts_every_run_once(testbed: FlexibleJointRobot) -> None:
+def test_progress_counts_every_run_once(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     seen: list[tuple[int, int]] = []
     sc = step(testbed, duration=0.05)
-    fj.simulate_batch(testbed, design_mimo(testbed), sc, 4, progress=lambda d, t: seen.append((d, t)))
+    fj.simulate_batch(testbed, testbed_mimo, sc, 4, progress=lambda d, t: seen.append((d, t)))
     assert seen == [(1, 4), (2, 4), (3, 4), (4, 4)]
 
 
-def test_a_generator_of_runs_is_drawn_as_it_goes(testbed: FlexibleJointRobot) -> None:
-    gains = design_mimo(testbed)
+def test_a_generator_of_runs_is_drawn_as_it_goes(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     sc = step(testbed, duration=0.05)
     batch = fj.simulate_batch(testbed, gains, sc, ({"seed": s} for s in (7, 8, 9)), workers=2)
     assert [r.metadata["seed"] for r in batch] == [7, 8, 9]
     _same(batch[1], fj.simulate(testbed, gains, sc, seed=8))
 
 
-def test_a_diverging_run_raises_or_takes_its_place(testbed: FlexibleJointRobot) -> None:
-    gains = design_mimo(testbed)
+def test_a_diverging_run_raises_or_takes_its_place(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     sc = step(testbed, duration=0.5)
     runs: list[dict[str, Any]] = [{}, {"rate_hz": 100.0}, {}]  # the default design sampled at 100 Hz diverges
     first = r"^run 1 of the batch: the simulation diverged at t = [0-9.e-]+ s: "
@@ -120,10 +119,10 @@ RUNS = "a positive number of runs, or one mapping of overrides per run"
     ],
 )
 def test_bad_batches_are_refused_with_the_argument_named(
-    testbed: FlexibleJointRobot, kwargs: dict[str, Any], message: str
+    testbed: FlexibleJointRobot, kwargs: dict[str, Any], message: str, testbed_mimo: fj.Gains
 ) -> None:
     with pytest.raises(ValidationError, match=message):
-        fj.simulate_batch(testbed, design_mimo(testbed), step(testbed, duration=0.05), **kwargs)
+        fj.simulate_batch(testbed, testbed_mimo, step(testbed, duration=0.05), **kwargs)
 
 
 def test_the_loop_releases_the_gil() -> None:

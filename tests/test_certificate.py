@@ -15,9 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.errors import DesignError, ValidationError
-from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, load_model, make_group
+from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import (
     LipschitzResult,
@@ -33,11 +34,6 @@ from two_link_arm import TwoLinkArmWithJacobian
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
 MODEL_EQ = "22, 36"
-
-
-@pytest.fixture(scope="module")
-def default_design(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
-    return design_mimo(testbed)
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +64,8 @@ def closed_loop_jacobian(robot: FlexibleJointRobot, gains: object, q_d: np.ndarr
 
 
 # ------------------------------------------------------------ the test-bed
-def test_default_mimo_design_is_certified(testbed: FlexibleJointRobot, default_design) -> None:  # type: ignore[no-untyped-def]
-    cert = certify(testbed, default_design)
+def test_default_mimo_design_is_certified(testbed: FlexibleJointRobot, testbed_mimo) -> None:  # type: ignore[no-untyped-def]
+    cert = certify(testbed, testbed_mimo)
     assert cert.certified
     assert cert.verdict == "certified"
     assert cert.paper_proof_applies and cert.extended_certified and cert.locally_stable
@@ -85,10 +81,12 @@ def test_default_mimo_design_is_certified(testbed: FlexibleJointRobot, default_d
     assert len(data["eigenvalues"]) == 4 * testbed.n
 
 
-def test_verdict_is_the_linearisation_of_the_simulated_loop(testbed: FlexibleJointRobot, default_design) -> None:  # type: ignore[no-untyped-def]
+def test_verdict_is_the_linearisation_of_the_simulated_loop(
+    testbed: FlexibleJointRobot, testbed_mimo, testbed_siso: Gains
+) -> None:  # type: ignore[no-untyped-def]
     for gains, q_d in (
-        (default_design, np.array([0.3, -0.4])),
-        (design_siso(testbed), np.zeros(2)),  # the SISO rest point is q_d only without gravity torque at q_d
+        (testbed_mimo, np.array([0.3, -0.4])),
+        (testbed_siso, np.zeros(2)),  # the SISO rest point is q_d only without gravity torque at q_d
         (design_mimo(testbed, bandwidth_hz=40.0), np.array([1.0, 0.5])),
     ):
         A = closed_loop_matrix(testbed, gains, q_d)
@@ -128,8 +126,8 @@ def test_siso_design_on_the_coupled_testbed_is_outside_the_proof(testbed: Flexib
         assert cert.extended_certified and stable
 
 
-def test_destabilising_gains(testbed: FlexibleJointRobot, default_design) -> None:  # type: ignore[no-untyped-def]
-    modal = [[m.k_P, m.k_D, m.k_T, m.k_S] for m in default_design.modes]
+def test_destabilising_gains(testbed: FlexibleJointRobot, testbed_mimo) -> None:  # type: ignore[no-untyped-def]
+    modal = [[m.k_P, m.k_D, m.k_T, m.k_S] for m in testbed_mimo.modes]
     negative = [list(r) for r in modal]
     negative[0][0] = -1.0  # a negative position gain on the stiff mode
     cert = certify(testbed, design_mimo(testbed, modal_gains=negative))
@@ -151,8 +149,8 @@ def test_destabilising_gains(testbed: FlexibleJointRobot, default_design) -> Non
     assert "60-64" in {c.equation for c in cert.failed()}
 
 
-def test_certify_rejects_gains_of_another_size(testbed: FlexibleJointRobot) -> None:
-    other = design_mimo(load_model("testbed-45"))
+def test_certify_rejects_gains_of_another_size(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
+    other = testbed_mimo
     robot1 = FlexibleJointRobot(
         "one", ("j",), (make_group(["j"], ["j"], 3000.0, 3.0),), Motors.create([0.2]), ConstantInertia([[0.5]], [5.0])
     )
@@ -238,25 +236,25 @@ def test_alpha_sampled_and_refined_for_a_pendulum(c1: float, c2: float, phi: flo
     assert ratio == pytest.approx(lip.alpha, rel=1e-3)
 
 
-def test_alpha_override_and_errors(testbed: FlexibleJointRobot, default_design) -> None:  # type: ignore[no-untyped-def]
-    cert = certify(testbed, default_design, alpha=5.0)
+def test_alpha_override_and_errors(testbed: FlexibleJointRobot, testbed_mimo) -> None:  # type: ignore[no-untyped-def]
+    cert = certify(testbed, testbed_mimo, alpha=5.0)
     assert cert.alpha.alpha == 5.0 and cert.alpha.method == "user"
     assert next(c for c in cert.conditions if c.equation == "44").margin == pytest.approx(
         1 - 5.0 / np.min(np.linalg.eigvalsh(testbed.K))
     )
     given_lip = LipschitzResult(7.5, None, "mine", 3)
-    assert certify(testbed, default_design, alpha=given_lip).alpha is given_lip
+    assert certify(testbed, testbed_mimo, alpha=given_lip).alpha is given_lip
     # a huge alpha breaks the gravity conditions (44, 53-54) and certification
-    cert = certify(testbed, default_design, alpha=1e4)
+    cert = certify(testbed, testbed_mimo, alpha=1e4)
     assert not cert.certified and {"44", "52", "53, 54"} <= {c.equation for c in cert.failed()}
     for bad in (-1.0, float("nan"), float("inf")):
         with pytest.raises(ValidationError, match=r"alpha: expected a non-negative Lipschitz constant"):
-            certify(testbed, default_design, alpha=bad)
+            certify(testbed, testbed_mimo, alpha=bad)
     # also when it comes as a LipschitzResult, and through the certified design (which builds one)
     with pytest.raises(ValidationError, match=r"alpha: expected a non-negative Lipschitz constant .* got -2.0"):
-        certify(testbed, default_design, alpha=LipschitzResult(-2.0, None, "user"))
+        certify(testbed, testbed_mimo, alpha=LipschitzResult(-2.0, None, "user"))
     with pytest.raises(ValidationError, match=r"alpha: expected a non-negative Lipschitz constant .* got nan"):
-        certify(testbed, default_design, alpha=LipschitzResult(float("nan"), None, "user"))
+        certify(testbed, testbed_mimo, alpha=LipschitzResult(float("nan"), None, "user"))
     with pytest.raises(ValidationError, match=r"alpha: expected a non-negative Lipschitz constant .* got -50.0"):
         certified_design(testbed, alpha=-50.0)
     body = OffsetPendulum(10.0, 3.0, 0.2)
@@ -269,12 +267,12 @@ def test_alpha_override_and_errors(testbed: FlexibleJointRobot, default_design) 
 
 
 # ------------------------------------------------------------ certified design
-def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, default_design, certified) -> None:  # type: ignore[no-untyped-def]
+def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, testbed_mimo, certified) -> None:  # type: ignore[no-untyped-def]
     gains = certified.gains
     cert = certify(testbed, gains)
     assert cert.certified
     assert min(c.margin for c in cert.conditions) >= 0.05
-    assert cert.decay_rate >= certify(testbed, default_design).decay_rate
+    assert cert.decay_rate >= certify(testbed, testbed_mimo).decay_rate
     assert gains.design["certified"] is True
     # the search result itself
     assert certified.certificate.certified

@@ -61,8 +61,8 @@ def test_prediction_on_the_whole_arm(rule: str, arm: FlexibleJointRobot, arm_mim
     np.testing.assert_allclose(cn_t.rms_Nm, simulated_rms(arm, gains, ARM_POSE, torque_only), rtol=0.08)
 
 
-def test_noise_scales_with_the_sensors(testbed: FlexibleJointRobot) -> None:
-    gains = fj.design_mimo(testbed)
+def test_noise_scales_with_the_sensors(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     base = command_noise(testbed, gains, sensors=Sensors(encoder_resolution=0.0, torque_noise=0.02))
     double = command_noise(testbed, gains, sensors=Sensors(encoder_resolution=0.0, torque_noise=0.04))
     np.testing.assert_allclose(double.rms_Nm, 2.0 * base.rms_Nm, rtol=1e-9)  # type: ignore[operator]
@@ -76,10 +76,10 @@ def test_noise_scales_with_the_sensors(testbed: FlexibleJointRobot) -> None:
     np.testing.assert_allclose(frac, base.rms_Nm / 40.0)  # type: ignore[operator]
 
 
-def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot) -> None:
+def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """A small step with ideal sensors and no friction: the compiled loop's state (motor coordinates) follows
     the sampled linear model's ``x[k] - x_eq = (Phi + Gamma G M_x)^k (x[0] - x_eq)``, period by period."""
-    gains = fj.design_mimo(testbed)
+    gains = testbed_mimo
     amp = 1e-4  # gravity a sin(q) is linear to 1e-12 here
     sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
     res = fj.simulate(testbed, gains, sc, sensors=Sensors.ideal(), friction=False, torque_limits=False, substeps=8)
@@ -98,10 +98,12 @@ def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot) -> N
     assert worst < 1e-7 * amp, worst  # measured 9e-10 amp: the kernel's RK4 error against the exact hold
 
 
-def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(testbed: FlexibleJointRobot) -> None:
+def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
     """The same with the derivative filters (no noise, no quantisation): the augmented state
     ``[x - x_eq; y[k-1] - y_eq]`` of the model follows the compiled loop's records."""
-    gains = fj.design_mimo(testbed)
+    gains = testbed_mimo
     amp = 1e-4
     sensors = Sensors(encoder_resolution=0.0, torque_noise=0.0)
     sc = fj.step(testbed, amplitude=amp, t_step=0.0, duration=0.05)
@@ -122,12 +124,12 @@ def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(testbed
     assert worst < 1e-6 * amp, worst
 
 
-def test_an_unstable_sampled_loop_has_no_noise_figure(testbed: FlexibleJointRobot) -> None:
-    cn = command_noise(testbed, fj.design_mimo(testbed), rate_hz=100.0)
+def test_an_unstable_sampled_loop_has_no_noise_figure(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    cn = command_noise(testbed, testbed_mimo, rate_hz=100.0)
     assert not cn.stable and cn.rms_Nm is None and cn.fraction_of_limit() is None
     assert "unstable" in cn.text()
     with pytest.raises(fj.ValidationError, match=r"rate_hz: expected a positive controller rate \[Hz\], got -1"):
-        command_noise(testbed, fj.design_mimo(testbed), rate_hz=-1.0)
+        command_noise(testbed, testbed_mimo, rate_hz=-1.0)
 
 
 def _paper_rule(tmp_path) -> object:  # type: ignore[no-untyped-def]
@@ -162,13 +164,13 @@ def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[st
     assert m1["fraction_of_limit"] == pytest.approx(m1["rms_Nm"] / 40.0)
 
 
-def test_the_budget_fitter(testbed: FlexibleJointRobot) -> None:
+def test_the_budget_fitter(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """fit_to_budget: no budget keeps the rule; a budget lowers the damping of the mode that drives the noise
     first, and the noise then holds; an impossible budget ends at the floors and says so; a sampled-unstable
     design is refused (or slowed) as asked."""
     from flexjoint.design.budget import DAMPING_FLOOR, fit_to_budget
 
-    modes = fj.design_mimo(testbed).modes
+    modes = testbed_mimo.modes
     f0 = [m.locked_hz for m in modes]
     groups = [0] * len(modes)
 

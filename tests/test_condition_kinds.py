@@ -11,8 +11,8 @@ from flexjoint.model import FlexibleJointRobot
 from flexjoint.stability import ConditionKind
 
 
-def test_each_group_has_every_lyapunov_condition_once(testbed: FlexibleJointRobot) -> None:
-    cert = fj.certify(testbed, fj.design_mimo(testbed))
+def test_each_group_has_every_lyapunov_condition_once(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    cert = fj.certify(testbed, testbed_mimo)
     kinds = [c.kind for c in cert.conditions]
     assert kinds[0] is ConditionKind.MODEL_MATCH and kinds[-1] is ConditionKind.REST_POSITION
     per_group = set(ConditionKind) - {ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION}
@@ -24,14 +24,16 @@ def test_each_group_has_every_lyapunov_condition_once(testbed: FlexibleJointRobo
     assert [c["kind"] for c in cert.to_dict()["conditions"]] == [k.value for k in kinds]
 
 
-def test_the_verdict_follows_the_kinds_not_the_words(testbed: FlexibleJointRobot) -> None:
+def test_the_verdict_follows_the_kinds_not_the_words(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains, testbed_siso: fj.Gains
+) -> None:
     """Renaming every condition changes nothing; a failed symmetry condition withdraws the paper's proof."""
-    cert = fj.certify(testbed, fj.design_mimo(testbed))
+    cert = fj.certify(testbed, testbed_mimo)
     assert cert.certified and cert.paper_proof_applies
     renamed = dataclasses.replace(cert, conditions=[dataclasses.replace(c, name="x") for c in cert.conditions])
     assert renamed.certified and renamed.extended_certified
     # diagonal gains running with the coupled plant's full model: W K_P is not symmetric (eq. 48)
-    siso = fj.design_siso(testbed)
+    siso = testbed_siso
     full = dataclasses.replace(siso, K_c=testbed.K, D_c=testbed.D, J_c=testbed.J)
     bad = fj.certify(testbed, full)
     failed = {c.kind for c in bad.failed()}

@@ -14,8 +14,8 @@ from flexjoint.stability import least_damped
 from flexjoint.stability.linear import DAMPING_WARNING
 
 
-def test_constant_inertia_is_looked_at_q_d_only(testbed: FlexibleJointRobot) -> None:
-    gains = fj.design_mimo(testbed)
+def test_constant_inertia_is_looked_at_q_d_only(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     (d,) = least_damped(testbed, gains)
     ev = fj.closed_loop_eigenvalues(testbed, gains)
     zeta = -ev.real / np.abs(ev)

@@ -32,13 +32,13 @@ def running_decay(robot: FlexibleJointRobot, gains: fj.Gains) -> float | None:
     return min(-np.log(cn.spectral_radius) * cn.rate_hz, fj.certify(robot, gains).decay_rate)
 
 
-def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
+def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, best, testbed_mimo: fj.Gains) -> None:  # type: ignore[no-untyped-def]
     """docs/stability.md: the search maximises the decay rate of the loop as it runs, subject to the certificate
     with margin 0.05, and names what stops it just beyond the optimum: here the proof's damping condition (and
     the loop as sampled, which 5 % faster is unstable too)."""
     assert margin_ok(best.certificate, 0.05)
     assert best.limited_by.startswith("eq. 60-64: -dV/dt positive definite (enough damping) [j4, j5]")
-    f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
+    f0 = [m.locked_hz for m in testbed_mimo.modes]
 
     def at(factor: float) -> fj.Gains:
         bw = [factor * v * f for v, f in zip(best.speeds, f0, strict=True)]
@@ -51,12 +51,12 @@ def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, b
     np.testing.assert_allclose(at(1.0).K_P, best.gains.K_P, rtol=1e-12)
 
 
-def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot, best) -> None:  # type: ignore[no-untyped-def]
+def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot, best, testbed_mimo: fj.Gains) -> None:  # type: ignore[no-untyped-def]
     """Every (damping, lambda_J, speed) of the search grid that is certified with the margin and stable as
     sampled decays no faster than the optimum."""
     from flexjoint.stability import certified as search
 
-    f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
+    f0 = [m.locked_hz for m in testbed_mimo.modes]
     J_K = [(testbed.block(testbed.J, gi), g.stiffness) for gi, g in enumerate(testbed.groups)]
     lam_max = fj.design.default_lambda_J(J_K, fraction=1.0)
     goal = running_decay(testbed, best.gains)
@@ -72,7 +72,7 @@ def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot
                     assert rate <= goal * (1 + 1e-9), (frac, zeta, s)
 
 
-def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot) -> None:
+def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """The default search keeps the predicted command noise within 5 % of each torque limit and says which
     modes it changed; the design 5 % faster (its mode speeds) breaks the budget, the certificate or the
     sampled loop's stability."""
@@ -81,7 +81,7 @@ def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot) -> No
     frac = b.command_noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= 0.05
     assert b.softened_modes and "the command budget changed the damping of mode(s) 1" in b.limited_by
-    f0 = [m.locked_hz for m in fj.design_mimo(testbed).modes]
+    f0 = [m.locked_hz for m in testbed_mimo.modes]
     bw = [1.05 * v * f for v, f in zip(b.speeds, f0, strict=True)]
     faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping=list(b.dampings), lambda_J=b.lambda_J)
     noise = command_noise(testbed, faster).fraction_of_limit()

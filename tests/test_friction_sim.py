@@ -24,7 +24,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from flexjoint.design.gains import Gains
-from flexjoint.design.state_feedback import design_mimo
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Friction, JointGroup, Motors
 from flexjoint.simulation import Scenario, Sensors, SimulationResult, simulate, step
 from flexjoint.simulation.simulate import simulate_open_loop
@@ -33,23 +32,20 @@ DURATION = 0.5
 
 
 @pytest.fixture(scope="module")
-def mimo(testbed: FlexibleJointRobot) -> Gains:
-    return design_mimo(testbed)
-
-
-@pytest.fixture(scope="module")
-def runs(testbed: FlexibleJointRobot, mimo: Gains) -> dict[str, SimulationResult]:
+def runs(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> dict[str, SimulationResult]:
     """The same step (0.02 rad at 0.05 s), default sensors (noise on), seed 0."""
     sc = step(testbed, duration=DURATION)
-    out = {c: simulate(testbed, mimo, sc, compensation=c, seed=0) for c in ("none", "observer", "exact")}
-    out["off"] = simulate(testbed, mimo, sc, friction=False, seed=0)
+    out = {c: simulate(testbed, testbed_mimo, sc, compensation=c, seed=0) for c in ("none", "observer", "exact")}
+    out["off"] = simulate(testbed, testbed_mimo, sc, friction=False, seed=0)
     return out
 
 
 @pytest.fixture(scope="module")
-def ideal_run(testbed: FlexibleJointRobot, mimo: Gains) -> SimulationResult:
+def ideal_run(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> SimulationResult:
     """The step without compensation, ideal sensors: the stick/slip pattern of the plant alone."""
-    return simulate(testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), compensation="none")
+    return simulate(
+        testbed, testbed_mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), compensation="none"
+    )
 
 
 def final_error(res: SimulationResult) -> np.ndarray:
@@ -137,7 +133,7 @@ def test_stuck_motor_is_held_exactly(
     np.testing.assert_allclose(res.tau_fric_m[slip], kinetic[slip], atol=1e-12)
 
 
-def test_no_chattering(testbed: FlexibleJointRobot, mimo: Gains, ideal_run: SimulationResult) -> None:
+def test_no_chattering(testbed: FlexibleJointRobot, testbed_mimo: Gains, ideal_run: SimulationResult) -> None:
     # The drive of a motor near the target hovers at the breakaway level (equal static and kinetic
     # friction, a command that changes every sample), so it sticks and slips a few dozen times.
     # A chattering switch would toggle at the integration-step resolution: its count would grow
@@ -147,7 +143,12 @@ def test_no_chattering(testbed: FlexibleJointRobot, mimo: Gains, ideal_run: Simu
     # not counted here.
     n2 = transitions(ideal_run)
     fine = simulate(
-        testbed, mimo, step(testbed, duration=DURATION), sensors=Sensors.ideal(), substeps=8, compensation="none"
+        testbed,
+        testbed_mimo,
+        step(testbed, duration=DURATION),
+        sensors=Sensors.ideal(),
+        substeps=8,
+        compensation="none",
     )
     n8 = transitions(fine)
     samples = len(ideal_run.t)

@@ -38,9 +38,9 @@ def refused(capsys: Capsys, argv: list[str], message: str) -> None:
 
 
 @pytest.fixture(scope="module")
-def gains(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+def gains(tmp_path_factory: pytest.TempPathFactory, testbed_mimo: fj.Gains) -> dict[str, Any]:
     path = tmp_path_factory.mktemp("g") / "g.json"
-    fj.design_mimo(fj.load_model("testbed-45")).save(path)
+    testbed_mimo.save(path)
     return dict(json.loads(path.read_text()))
 
 
@@ -115,12 +115,12 @@ def test_the_output_helpers_are_atomic(tmp_path: Path) -> None:
     assert sorted(p.name for p in folder.iterdir()) == ["a.txt", "mine.txt"]
 
 
-def test_nothing_non_finite_is_written(tmp_path: Path) -> None:
+def test_nothing_non_finite_is_written(tmp_path: Path, testbed_mimo: fj.Gains) -> None:
     with pytest.raises(ValidationError, match=r"^metrics: expected finite numbers to write, got rows\[1\]\.x = nan$"):
         json_text({"rows": [{"x": 1.0}, {"x": float("nan")}]}, "metrics")
     with pytest.raises(ValidationError, match=r"^result\.q: expected finite numbers to write, got inf at index"):
         check_finite("result", {"q": np.array([[0.0, np.inf]])})
-    g = fj.design_mimo(fj.load_model("testbed-45"))
+    g = copy.deepcopy(testbed_mimo)  # the shared gains stay as designed
     g.K_P[0, 0] = np.nan
     with pytest.raises(ValidationError, match=r"^gains: expected finite numbers to write, got K_P\[0\]\[0\] = nan$"):
         g.save(tmp_path / "g.json")
@@ -333,9 +333,9 @@ def test_the_api_returns_the_flags_and_raises_nothing() -> None:
     assert len(res.warnings) == len(kinds)
 
 
-def test_output_file_permissions_are_kept_plain(tmp_path: Path) -> None:
+def test_output_file_permissions_are_kept_plain(tmp_path: Path, testbed_mimo: fj.Gains) -> None:
     """A written file is readable by others as a plain write would leave it (mkstemp makes 0600 files)."""
-    path = fj.design_mimo(fj.load_model("testbed-45")).save(tmp_path / "g.json")
+    path = testbed_mimo.save(tmp_path / "g.json")
     mode = os.stat(path).st_mode & 0o777
     assert mode & 0o044 == 0o044, oct(mode)
 

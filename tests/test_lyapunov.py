@@ -24,7 +24,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from flexjoint.design.state_feedback import design_mimo, design_siso
+from flexjoint.design.gains import Gains
+from flexjoint.design.state_feedback import design_mimo
 from flexjoint.model import FlexibleJointRobot, load_model, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import LyapunovFunction, certify
@@ -173,9 +174,11 @@ def check_positive_definite(
             assert V > 0.0
 
 
-def test_V_is_positive_definite_for_the_default_testbed_design(testbed: FlexibleJointRobot) -> None:
+def test_V_is_positive_definite_for_the_default_testbed_design(
+    testbed: FlexibleJointRobot, testbed_mimo: Gains
+) -> None:
     rng = np.random.default_rng(41)
-    gains = design_mimo(testbed)
+    gains = testbed_mimo
     for q_d in (np.zeros(2), np.array([0.4, -0.3]), np.array([2.5, 1.0])):
         check_positive_definite(testbed, gains, q_d, rng)
 
@@ -192,10 +195,10 @@ def test_V_is_positive_definite_on_random_certified_robots(seed: int) -> None:
 
 
 # ------------------------------------------------------------- eq. 58
-def test_equilibrium_is_the_rest_point_of_the_closed_loop(testbed: FlexibleJointRobot) -> None:
+def test_equilibrium_is_the_rest_point_of_the_closed_loop(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
     for q_d in (np.zeros(2), np.array([0.4, -0.3])):
-        L = LyapunovFunction(testbed, design_mimo(testbed), q_d)
-        dx = closed_loop(testbed, design_mimo(testbed), q_d)(0.0, L.equilibrium())
+        L = LyapunovFunction(testbed, testbed_mimo, q_d)
+        dx = closed_loop(testbed, testbed_mimo, q_d)(0.0, L.equilibrium())
         assert np.max(np.abs(dx)) < 1e-9
 
 
@@ -217,9 +220,9 @@ def test_rate_is_the_quadratic_form_of_eq58(seed: int) -> None:
         assert L.rate(x) == pytest.approx(eq58, rel=1e-9, abs=1e-9 * np.abs(eq58))
 
 
-def test_rate_along_testbed_trajectories(testbed: FlexibleJointRobot) -> None:
+def test_rate_along_testbed_trajectories(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
     rng = np.random.default_rng(58)
-    gains = design_mimo(testbed)
+    gains = testbed_mimo
     for q_d in (np.zeros(2), np.array([0.8, -0.5])):
         x0 = perturbed(rng, LyapunovFunction(testbed, gains, q_d).equilibrium())
         out = check_trajectory(testbed, gains, q_d, x0, 0.3, certified=True)
@@ -251,7 +254,7 @@ def test_rate_with_configuration_dependent_inertia() -> None:
     check_trajectory(robot, gains, q_d, x0, 0.3, certified=True)
 
 
-def test_rate_is_exact_beyond_the_certificate(testbed: FlexibleJointRobot) -> None:
+def test_rate_is_exact_beyond_the_certificate(testbed: FlexibleJointRobot, testbed_siso: Gains) -> None:
     """The rate formula needs only the symmetry of eq. 48, not the other conditions.
 
     A fast MIMO design fails the damping condition (60-64): the rate still matches the
@@ -277,7 +280,7 @@ def test_rate_is_exact_beyond_the_certificate(testbed: FlexibleJointRobot) -> No
     x[2:4], x[6:8] = vec[:2, 0], vec[2:, 0]
     assert L.rate(x) > 0
 
-    siso = design_siso(testbed)
+    siso = testbed_siso
     for q_d in (np.zeros(2), np.array([0.5, 0.2])):
         x0 = perturbed(rng, LyapunovFunction(testbed, siso, q_d).equilibrium())
         check_trajectory(testbed, siso, q_d, x0, 0.2, certified=False)

@@ -111,9 +111,9 @@ def test_design_says_where_its_worst_case_is(capsys: pytest.CaptureFixture[str],
     assert out.count("M taken at the group's worst case q = [") == arm.n
 
 
-def test_one_progress_line_per_second(testbed: fj.FlexibleJointRobot) -> None:
+def test_one_progress_line_per_second(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     calls: list[tuple[float, float]] = []
-    gains = fj.design_mimo(testbed)
+    gains = testbed_mimo
     fj.simulate(testbed, gains, fj.step(testbed, duration=2.0), progress=lambda a, b: calls.append((a, b)))
     assert [round(a, 6) for a, _ in calls] == [1.0, 2.0]  # not the last, partial second again
 
@@ -136,9 +136,9 @@ def test_one_default_for_the_friction_compensation() -> None:
 
 
 def test_gains_know_their_model(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], testbed: fj.FlexibleJointRobot
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
 ) -> None:
-    g = fj.design_mimo(testbed)
+    g = testbed_mimo
     assert g.model == {"name": "testbed-45", "fingerprint": testbed.fingerprint}
     path = g.save(tmp_path / "g.json")
     loaded = fj.load_gains(path, 2)

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from flexjoint.design.gains import Gains
-from flexjoint.design.state_feedback import design_mimo
 from flexjoint.errors import ValidationError
 from flexjoint.model import FlexibleJointRobot
 from flexjoint.reports.metrics import METRICS, metrics
@@ -26,13 +25,8 @@ DURATION = 0.2
 
 
 @pytest.fixture(scope="module")
-def mimo(testbed: FlexibleJointRobot) -> Gains:
-    return design_mimo(testbed)
-
-
-@pytest.fixture(scope="module")
-def result(testbed: FlexibleJointRobot, mimo: Gains) -> SimulationResult:
-    return simulate(testbed, mimo, trajectory(testbed, duration=DURATION), compensation="observer", seed=7)
+def result(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> SimulationResult:
+    return simulate(testbed, testbed_mimo, trajectory(testbed, duration=DURATION), compensation="observer", seed=7)
 
 
 # ---------------------------------------------------------------- signals
@@ -70,7 +64,7 @@ def test_metadata(result: SimulationResult) -> None:
     for key in ("seed", "rate_hz", "scenario", "compensation", "model", "controller", "substeps", "sensors"):
         assert key in md, key
     assert md["seed"] == 7 and md["rate_hz"] == 3000.0 and md["compensation"] == "observer"
-    assert md["model"] == "testbed-45" and md["controller"] == "mimo"
+    assert md["model"] == "testbed-45" and md["controller"] == "testbed_mimo"
     assert md["scenario"]["name"] == "trajectory" and md["scenario"]["duration"] == DURATION
     assert md["scenario"]["t_start"] == 0.05
 
@@ -127,11 +121,11 @@ def test_load_result_rejects_a_missing_file(tmp_path: Path) -> None:
 
 
 def test_same_seed_same_noise_different_seed_different(
-    testbed: FlexibleJointRobot, mimo: Gains, result: SimulationResult
+    testbed: FlexibleJointRobot, testbed_mimo: Gains, result: SimulationResult
 ) -> None:
     sc = trajectory(testbed, duration=DURATION)
-    same = simulate(testbed, mimo, sc, compensation="observer", seed=7)
-    other = simulate(testbed, mimo, sc, compensation="observer", seed=8)
+    same = simulate(testbed, testbed_mimo, sc, compensation="observer", seed=7)
+    other = simulate(testbed, testbed_mimo, sc, compensation="observer", seed=8)
     assert same.equals(result)
     assert not np.array_equal(other.tau_measured - other.tau, result.tau_measured - result.tau)
     assert not np.array_equal(other.q, result.q)

@@ -29,12 +29,6 @@ WIDE = {"stiffness": {"distribution": "uniform", "low": 0.5, "high": 40.0},
         "damping": {"distribution": "lognormal", "sigma": 1.0}}  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def testbed_mimo() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
-    robot = fj.load_model("testbed-45")
-    return robot, fj.design_mimo(robot)
-
-
 # ------------------------------------------------------------------ the file
 
 
@@ -65,8 +59,8 @@ def test_an_uncertainty_file_round_trips(tmp_path: Path) -> None:
         load_uncertainty(tmp_path / "none.yaml")
 
 
-def test_draws_depend_only_on_seed_and_index(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_draws_depend_only_on_seed_and_index(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     u = Uncertainty.from_dict({**WIDE, "coulomb": {"distribution": "normal", "sigma": 2.0}})
     a = draw(u, robot, 7, 123)
     b = draw(u, robot, 7, 123)
@@ -79,8 +73,8 @@ def test_draws_depend_only_on_seed_and_index(testbed_mimo) -> None:
     assert a.values["stiffness"].shape == (1,) and a.values["coulomb"].shape == (2,)
 
 
-def test_a_perturbed_plant_scales_what_its_factors_say(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_a_perturbed_plant_scales_what_its_factors_say(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     f = Factors({"stiffness": np.array([2.0]), "damping": np.array([0.5]), "motor_inertia": np.array([1.5, 3.0]),
                  "link_inertia": np.array([1.2]), "gravity": np.array([0.9]), "coulomb": np.array([2.0, 1.0]),
                  "viscous": np.array([1.0, 4.0])})  # fmt: skip
@@ -129,10 +123,12 @@ def _own_closed_loop(robot: fj.FlexibleJointRobot, gains: fj.Gains, q_d: np.ndar
     return np.vstack([dth, np.linalg.solve(J, u - spring), dq, np.linalg.solve(M, spring - G @ q)])
 
 
-def test_the_fraction_locally_stable_agrees_with_an_independent_computation(testbed_mimo) -> None:
+def test_the_fraction_locally_stable_agrees_with_an_independent_computation(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
     """Same definition, own matrix, own draws: within three binomial standard errors; and on the same
     plants, every verdict equal."""
-    robot, gains = testbed_mimo
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict(WIDE)
     N = 400
     res = robustness(robot, gains, u, N, seed=11, workers=1)
@@ -159,9 +155,9 @@ def test_the_fraction_locally_stable_agrees_with_an_independent_computation(test
 
 
 @pytest.mark.slow
-def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
+def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """Two worker processes, another batch size, the serial path: identical summaries (the --json output)."""
-    robot, gains = testbed_mimo
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
     serial = robustness(robot, gains, u, 300, seed=3, workers=1)
     other_batches = robustness(robot, gains, u, 300, seed=3, workers=1, batch_size=7)
@@ -175,8 +171,10 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
     assert [r["sample"] for r in cluster.rows] == list(range(300))
 
 
-def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> None:
-    robot, gains = testbed_mimo
+def test_a_scenario_adds_the_simulated_metrics(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains, tmp_path: Path
+) -> None:
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
                                "coulomb": {"distribution": "uniform", "low": 0.5, "high": 2.0}})  # fmt: skip
     res = robustness(robot, gains, u, 12, seed=0, workers=1, scenario="step", duration=0.3)
@@ -207,8 +205,8 @@ def test_the_arm_under_a_payload(tmp_path: Path, arm: fj.FlexibleJointRobot, arm
     assert {x["factor"] for x in s["sensitivity"]} == {"link_inertia", "gravity"}
 
 
-def test_bad_study_arguments_are_named(testbed_mimo) -> None:
-    robot, gains = testbed_mimo
+def test_bad_study_arguments_are_named(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict(WIDE)
     with pytest.raises(ValidationError, match=r"samples: expected a positive number of samples, got 0"):
         robustness(robot, gains, u, 0)
@@ -218,8 +216,8 @@ def test_bad_study_arguments_are_named(testbed_mimo) -> None:
         robustness(robot, gains, u, 5, threads=0)
 
 
-def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     params = [Parameter("K[j4,j4]", 100.0, 2.0, "N m/rad", True), Parameter("K[j4,j5]", 10.0, 5.0, "N m/rad", True),
               Parameter("K[j5,j5]", 200.0, 1.0, "N m/rad", True), Parameter("J_m[1]", 0.01, 0.0005, "kg m^2", True),
               Parameter("J_m[2]", 0.02, 0.0002, "kg m^2", True), Parameter("f_c[1]", 0.0, 0.01, "N m", True),

@@ -56,10 +56,10 @@ def test_bad_sensors_are_refused_by_key(tmp_path: Path, sensors: object, key: st
         fj.load_model(path)
 
 
-def test_the_simulator_measures_with_the_robots_sensors(testbed: FlexibleJointRobot) -> None:
+def test_the_simulator_measures_with_the_robots_sensors(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """The torque-sensor noise of a run at rest is the robot's own, unless the call overrides it."""
     noisy = dataclasses.replace(testbed, sensors=Sensors(torque_noise=0.1))
-    gains = fj.design_mimo(testbed)
+    gains = testbed_mimo
     sc = fj.step(testbed, amplitude=0.0, duration=0.5)
     measured = {}
     for label, robot, override in (("default", testbed, None), ("noisy", noisy, None), ("call", noisy, Sensors())):

@@ -43,11 +43,6 @@ from flexjoint.stability import LyapunovFunction, certify
 RATE = 3000.0
 
 
-@pytest.fixture(scope="module")
-def mimo(testbed: FlexibleJointRobot) -> Gains:
-    return design_mimo(testbed)
-
-
 def state(res: SimulationResult) -> np.ndarray:
     """The recorded plant state ``[theta_m, dtheta_m, q, dq]`` (motor side in motor coordinates)."""
     return np.hstack([res.theta_m, res.dtheta_m, res.q, res.dq])
@@ -107,10 +102,10 @@ def split_errors(res: SimulationResult, X: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.mark.parametrize("kind", ["step", "trajectory"])
-def test_agrees_with_solve_ivp_reference(testbed: FlexibleJointRobot, mimo: Gains, kind: str) -> None:
+def test_agrees_with_solve_ivp_reference(testbed: FlexibleJointRobot, testbed_mimo: Gains, kind: str) -> None:
     sc = step(testbed, duration=0.3) if kind == "step" else trajectory(testbed, duration=0.3, move_time=0.2)
-    t, X, U = reference_run(testbed, mimo, sc, RATE)
-    res = simulate(testbed, mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal())
+    t, X, U = reference_run(testbed, testbed_mimo, sc, RATE)
+    res = simulate(testbed, testbed_mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal())
     np.testing.assert_array_equal(res.t, t)
     pos, vel = split_errors(res, X)
     print(f"\n{kind}: position error {pos:.3g} rad, velocity error {vel:.3g} rad/s (substeps 2)")
@@ -121,7 +116,7 @@ def test_agrees_with_solve_ivp_reference(testbed: FlexibleJointRobot, mimo: Gain
     if kind == "step":
         assert np.max(np.abs(res.u_m)) == pytest.approx(40.0)
         # fourth-order Runge-Kutta: halving the step divides the error by about 16
-        res4 = simulate(testbed, mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal(), substeps=4)
+        res4 = simulate(testbed, testbed_mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal(), substeps=4)
         pos4, vel4 = split_errors(res4, X)
         print(f"{kind}: position error {pos4:.3g} rad, velocity error {vel4:.3g} rad/s (substeps 4)")
         assert pos / pos4 > 8.0, f"error ratio substeps 2 -> 4: {pos / pos4:.3g} (RK4 expects ~16)"
@@ -259,12 +254,12 @@ STATE_NAME = r"(theta_m|dtheta_m)\[motor [12]\]|(q|dq)\[j[45]\]"
 
 
 @pytest.mark.parametrize("case", ["unstable gains", "low rate"])
-def test_divergence_raises_with_time_and_state(testbed: FlexibleJointRobot, mimo: Gains, case: str) -> None:
+def test_divergence_raises_with_time_and_state(testbed: FlexibleJointRobot, testbed_mimo: Gains, case: str) -> None:
     if case == "unstable gains":  # negative position gain on both modes, no saturation to hold it
         gains = design_mimo(testbed, modal_gains=[[-5.0, 0.1, 0.0, 0.0], [-5.0, 0.1, 0.0, 0.0]])
         kwargs: dict[str, object] = {"torque_limits": False}
     else:  # the default design sampled at 100 Hz
-        gains, kwargs = mimo, {"rate_hz": 100.0}
+        gains, kwargs = testbed_mimo, {"rate_hz": 100.0}
     with pytest.raises(SimulationError, match=rf"diverged at t = [0-9.e-]+ s: ({STATE_NAME}) left") as info:
         simulate(testbed, gains, step(testbed, duration=0.5), **kwargs)  # type: ignore[arg-type]
     exc = info.value
@@ -284,13 +279,15 @@ def test_saturated_unstable_loop_returns_finite_signals(testbed: FlexibleJointRo
 
 
 # -------------------------------------------------------------- Lyapunov function
-def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJointRobot, mimo: Gains) -> None:
-    assert certify(testbed, mimo).certified
+def test_lyapunov_function_decreases_along_a_certified_run(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
+    assert certify(testbed, testbed_mimo).certified
     t_step = 0.01
     sc = step(testbed, amplitude=0.02, t_step=t_step, duration=0.5)
     # unsaturated (the certificate is for the linear law), friction-free, ideal sensors, 20 kHz
-    res = simulate(testbed, mimo, sc, rate_hz=20000.0, friction=False, sensors=Sensors.ideal(), torque_limits=False)
-    V = LyapunovFunction(testbed, mimo, res.q_d[-1])
+    res = simulate(
+        testbed, testbed_mimo, sc, rate_hz=20000.0, friction=False, sensors=Sensors.ideal(), torque_limits=False
+    )
+    V = LyapunovFunction(testbed, testbed_mimo, res.q_d[-1])
     x = np.hstack([res.theta, res.dtheta, res.q, res.dq])
     k0 = int(np.argmax(res.t >= t_step))
     assert np.all(res.q_d[k0:] == res.q_d[-1])
@@ -348,7 +345,7 @@ def test_make_scenario_by_name(testbed: FlexibleJointRobot) -> None:
         assert sc.name == name and sc.duration == 0.2
 
 
-def test_custom_scenario_is_simulated_as_given(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+def test_custom_scenario_is_simulated_as_given(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
     def q_d(t: np.ndarray) -> np.ndarray:
         return np.stack([0.05 * np.sin(2 * np.pi * 2 * t), 0.02 * t], axis=1)
 
@@ -358,7 +355,7 @@ def test_custom_scenario_is_simulated_as_given(testbed: FlexibleJointRobot, mimo
     sc = Scenario.custom(testbed, q_d, 0.2, tau_ext=tau_ext, name="wave")
     assert sc.name == "wave" and sc.events == {}
     np.testing.assert_array_equal(sc.q_start, [0.0, 0.0])
-    res = simulate(testbed, mimo, sc, seed=3)
+    res = simulate(testbed, testbed_mimo, sc, seed=3)
     np.testing.assert_array_equal(res.q_d, q_d(res.t))
     np.testing.assert_array_equal(res.tau_ext, tau_ext(res.t))
     assert res.metadata["scenario"] == {"name": "wave", "duration": 0.2}
@@ -368,8 +365,8 @@ def test_custom_scenario_is_simulated_as_given(testbed: FlexibleJointRobot, mimo
     np.testing.assert_array_equal(default.tau_ext(np.zeros(3)), np.zeros((3, 2)))
 
 
-def test_every_signal_is_finite_with_the_documented_shape(testbed: FlexibleJointRobot, mimo: Gains) -> None:
-    res = simulate(testbed, mimo, trajectory(testbed, duration=0.2), compensation="observer")
+def test_every_signal_is_finite_with_the_documented_shape(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
+    res = simulate(testbed, testbed_mimo, trajectory(testbed, duration=0.2), compensation="observer")
     N = round(0.2 * RATE) + 1
     assert res.t.shape == (N,)
     assert set(res.signals) == set(SIGNALS)
@@ -388,7 +385,7 @@ def test_bad_duration_is_rejected(testbed: FlexibleJointRobot, duration: float) 
         Scenario.custom(testbed, lambda t: np.zeros((t.size, 2)), duration)
 
 
-def test_bad_scenario_inputs_are_rejected(testbed: FlexibleJointRobot, mimo: Gains) -> None:
+def test_bad_scenario_inputs_are_rejected(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
     with pytest.raises(
         ValidationError, match=r"q_d: expected a function of t \(N,\) returning shape \(N, 2\), got shape \(1,\)"
     ):
@@ -410,10 +407,10 @@ def test_bad_scenario_inputs_are_rejected(testbed: FlexibleJointRobot, mimo: Gai
     with pytest.raises(
         ValidationError, match=r"scenario.tau_ext: expected finite values of shape \(301, 2\), got shape \(301,\)"
     ):
-        simulate(testbed, mimo, bad_torque)
+        simulate(testbed, testbed_mimo, bad_torque)
     nan_ref = Scenario.custom(testbed, lambda t: np.where(t[:, None] > 0.05, np.nan, 0.0) * np.ones(2), 0.1)
     with pytest.raises(ValidationError, match=r"scenario.q_d: expected finite values"):
-        simulate(testbed, mimo, nan_ref)
+        simulate(testbed, testbed_mimo, nan_ref)
 
 
 @pytest.mark.parametrize(
@@ -433,10 +430,10 @@ def test_bad_scenario_inputs_are_rejected(testbed: FlexibleJointRobot, mimo: Gai
     ],
 )
 def test_bad_simulation_options_are_rejected(
-    testbed: FlexibleJointRobot, mimo: Gains, kwargs: dict[str, object], message: str
+    testbed: FlexibleJointRobot, testbed_mimo: Gains, kwargs: dict[str, object], message: str
 ) -> None:
     with pytest.raises(ValidationError, match=message):
-        simulate(testbed, mimo, step(testbed, duration=0.1), **kwargs)  # type: ignore[arg-type]
+        simulate(testbed, testbed_mimo, step(testbed, duration=0.1), **kwargs)  # type: ignore[arg-type]
 
 
 def test_gains_for_another_robot_are_rejected(testbed: FlexibleJointRobot) -> None:

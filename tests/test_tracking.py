@@ -78,8 +78,8 @@ def test_on_an_ideal_plant_the_error_is_the_integration_error(testbed: FlexibleJ
     assert errors[0] < 1e-4 and errors[1] < errors[0] / 3.0, errors
 
 
-def test_what_tracking_refuses(testbed: FlexibleJointRobot) -> None:
-    gains = fj.design_mimo(testbed)
+def test_what_tracking_refuses(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    gains = testbed_mimo
     with pytest.raises(fj.ValidationError, match=r"feedforward: expected a scenario with a smooth reference"):
         fj.simulate(testbed, gains, fj.step(testbed), feedforward=True)
     ref = through_waypoints(testbed, [[0.1, 0.0], [0.2, 0.0]])
@@ -213,9 +213,9 @@ def test_what_flexjoint_says_about_tracking(tmp_path, capsys) -> None:  # type: 
     assert data["stable_at_every_sample"] is True and data["proved"] is False
 
 
-def test_the_tracking_mode_step_by_step(testbed: FlexibleJointRobot) -> None:
+def test_the_tracking_mode_step_by_step(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """set_reference_state per period gives the rows of tracking_offsets (what the simulator precomputes)."""
-    gains = fj.design_mimo(testbed)
+    gains = testbed_mimo
     ctrl = StateFeedbackController(testbed, gains)
     ref = through_waypoints(testbed, [[0.0, 0.0], [0.1, -0.1]], move_time=0.3, dwell=0.05)
     t = np.arange(0.0, ref.t_end, 1 / 3000)
