@@ -79,7 +79,9 @@ def test_command_peaks_are_the_simulated_commands(
     assert why is not None and why.startswith("it saturates on trajectory: motor m") and "% of the periods" in why
 
 
-def test_certified_design_keeps_off_the_torque_limit(testbed: FlexibleJointRobot) -> None:
+def test_certified_design_keeps_off_the_torque_limit(
+    testbed: FlexibleJointRobot, certified_testbed: fj.CertifiedDesign
+) -> None:
     """accept: the first candidate in order of the objective that passes is chosen, a rejection moves at least
     10 % slower and names the torque limit; when every candidate is rejected the result says so."""
     calls: list[float] = []
@@ -88,7 +90,7 @@ def test_certified_design_keeps_off_the_torque_limit(testbed: FlexibleJointRobot
         calls.append(fj.certify(testbed, g).decay_rate)
         return "it saturates on test: motor m1" if len(calls) == 1 else None
 
-    free = fj.certified_design(testbed)
+    free = certified_testbed
     chosen = fj.certified_design(testbed, accept=reject_first)
     assert len(calls) == 2 and chosen.saturation_free is True
     assert chosen.limited_by.startswith("the torque limit: a faster certified design it saturates on test")

@@ -21,6 +21,7 @@ from flexjoint.errors import DesignError, ValidationError
 from flexjoint.model import ConstantInertia, FlexibleJointRobot, Motors, make_group
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability import (
+    CertifiedDesign,
     LipschitzResult,
     LyapunovFunction,
     certified_design,
@@ -34,11 +35,6 @@ from two_link_arm import TwoLinkArmWithJacobian
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 seeds = st.integers(0, 2**32 - 1)
 MODEL_EQ = "22, 36"
-
-
-@pytest.fixture(scope="module")
-def certified(testbed: FlexibleJointRobot):  # type: ignore[no-untyped-def]
-    return certified_design(testbed)
 
 
 def closed_loop_jacobian(robot: FlexibleJointRobot, gains: object, q_d: np.ndarray) -> np.ndarray:
@@ -267,7 +263,10 @@ def test_alpha_override_and_errors(testbed: FlexibleJointRobot, testbed_mimo) ->
 
 
 # ------------------------------------------------------------ certified design
-def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, testbed_mimo, certified) -> None:  # type: ignore[no-untyped-def]
+def test_certified_design_of_the_testbed(
+    testbed: FlexibleJointRobot, testbed_mimo, certified_testbed: CertifiedDesign
+) -> None:  # type: ignore[no-untyped-def]
+    certified = certified_testbed
     gains = certified.gains
     cert = certify(testbed, gains)
     assert cert.certified
@@ -286,7 +285,8 @@ def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, testbed_mi
     assert certified.evaluated > 0 and certified.speed > 0 and certified.damping > 0 and certified.lambda_J > 0
 
 
-def test_certified_design_with_a_larger_margin(testbed: FlexibleJointRobot, certified) -> None:  # type: ignore[no-untyped-def]
+def test_certified_design_with_a_larger_margin(testbed: FlexibleJointRobot, certified_testbed: CertifiedDesign) -> None:  # type: ignore[no-untyped-def]
+    certified = certified_testbed
     strict = certified_design(testbed, margin=0.1)
     assert min(c.margin for c in strict.certificate.conditions) >= 0.1
     assert strict.certificate.decay_rate <= certified.certificate.decay_rate + 1e-9

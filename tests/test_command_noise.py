@@ -25,9 +25,13 @@ def simulated_rms(
     return np.asarray(np.std(res.u_m[1500:], axis=0))
 
 
-@pytest.mark.parametrize("design", [fj.design_mimo, fj.design_siso, lambda r: fj.certified_design(r).gains])
-def test_prediction_equals_the_simulated_noise_on_the_testbed(testbed: FlexibleJointRobot, design) -> None:  # type: ignore[no-untyped-def]
-    gains = design(testbed)
+@pytest.mark.parametrize("design", ["testbed_mimo", "testbed_siso", "certified_testbed"])
+def test_prediction_equals_the_simulated_noise_on_the_testbed(
+    testbed: FlexibleJointRobot, design: str, request: pytest.FixtureRequest
+) -> None:
+    gains = request.getfixturevalue(design)  # the session's designs of the test-bed
+    if design == "certified_testbed":
+        gains = gains.gains
     cn = command_noise(testbed, gains)
     assert cn.stable and cn.rms_Nm is not None
     sim = simulated_rms(testbed, gains, np.zeros(2))

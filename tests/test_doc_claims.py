@@ -72,11 +72,13 @@ def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot
                     assert rate <= goal * (1 + 1e-9), (frac, zeta, s)
 
 
-def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+def test_the_budgeted_design_keeps_its_budget(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains, certified_testbed: fj.CertifiedDesign
+) -> None:
     """The default search keeps the predicted command noise within 5 % of each torque limit and says which
     modes it changed; the design 5 % faster (its mode speeds) breaks the budget, the certificate or the
     sampled loop's stability."""
-    b = fj.certified_design(testbed)
+    b = certified_testbed
     assert b.budget_met and b.command_noise is not None
     frac = b.command_noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= 0.05
@@ -88,7 +90,9 @@ def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot, testb
     assert not margin_ok(fj.certify(testbed, faster), 0.05) or noise is None or float(np.max(noise)) > 0.05
 
 
-def test_the_example_prints_the_figures_the_docs_quote(capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_example_prints_the_figures_the_docs_quote(
+    capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot, certified_testbed: fj.CertifiedDesign
+) -> None:
     """docs/model.md: SISO misses its poles by 42 % on the coupled test-bed, MIMO is within 4 %."""
     out = load_script("examples/design_and_certify.py").main()
     text = capsys.readouterr().out
@@ -103,8 +107,7 @@ def test_the_example_prints_the_figures_the_docs_quote(capsys: pytest.CaptureFix
     assert printed["MIMO"] < 4.05 and printed["SISO"] == pytest.approx(42.0, abs=1.0)
     # the certified design's decay rate as printed is certify's on the printed design
     rate = float(re.search(r"certified design: decay rate ([\d.]+) 1/s", text).group(1))  # type: ignore[union-attr]
-    robot = fj.load_model("testbed-45")
-    assert rate == pytest.approx(fj.certify(robot, fj.certified_design(robot).gains).decay_rate, abs=0.05)
+    assert rate == pytest.approx(fj.certify(testbed, certified_testbed.gains).decay_rate, abs=0.05)
 
 
 def test_the_cli_budget_option(capsys: pytest.CaptureFixture[str]) -> None:
