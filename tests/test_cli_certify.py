@@ -9,15 +9,7 @@ from typing import Any
 
 import pytest
 
-from flexjoint.cli import main
-
-Capsys = pytest.CaptureFixture[str]
-
-
-def run(capsys: Capsys, *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
+from cli_runner import Cli
 
 
 def one_error_line(out: str, err: str) -> str:
@@ -29,34 +21,34 @@ def one_error_line(out: str, err: str) -> str:
 
 
 @pytest.fixture
-def mimo_file(tmp_path: Path, capsys: Capsys) -> Path:
+def mimo_file(tmp_path: Path, cli: Cli) -> Path:
     path = tmp_path / "g.json"
-    code, _, err = run(capsys, "design", "testbed-45", "-o", str(path))
+    code, _, err = cli("design", "testbed-45", "-o", str(path))
     assert code == 0, err
     return path
 
 
 @pytest.fixture
-def siso_file(tmp_path: Path, capsys: Capsys) -> Path:
+def siso_file(tmp_path: Path, cli: Cli) -> Path:
     path = tmp_path / "siso.json"
-    code, _, err = run(capsys, "design", "testbed-45", "--method", "siso", "-o", str(path))
+    code, _, err = cli("design", "testbed-45", "--method", "siso", "-o", str(path))
     assert code == 0, err
     return path
 
 
-def test_certify_a_mimo_design(capsys: Capsys, mimo_file: Path) -> None:
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file))
+def test_certify_a_mimo_design(cli: Cli, mimo_file: Path) -> None:
+    code, out, err = cli("certify", "testbed-45", "--gains", str(mimo_file))
     assert code == 0
     assert err == ""
     assert out.startswith("testbed-45: CERTIFIED")
     for text in ("alpha = 18.076 N m/rad (exact", "60-64", "smallest margin", "decay rate"):
         assert text in out
-    code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file), "--strict")
+    code, out, _ = cli("certify", "testbed-45", "--gains", str(mimo_file), "--strict")
     assert code == 0
 
 
-def test_certify_json(capsys: Capsys, mimo_file: Path) -> None:
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file), "--json")
+def test_certify_json(cli: Cli, mimo_file: Path) -> None:
+    code, out, err = cli("certify", "testbed-45", "--gains", str(mimo_file), "--json")
     assert code == 0 and err == ""
     data = json.loads(out)
     assert data["certified"] is True
@@ -71,29 +63,29 @@ def test_certify_json(capsys: Capsys, mimo_file: Path) -> None:
     assert {c["equation"] for c in data["conditions"]} >= {"22, 36", "52", "60-64"}
 
 
-def test_certify_siso_gains_strict_and_not(capsys: Capsys, siso_file: Path) -> None:
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(siso_file))
+def test_certify_siso_gains_strict_and_not(cli: Cli, siso_file: Path) -> None:
+    code, out, err = cli("certify", "testbed-45", "--gains", str(siso_file))
     assert code == 0 and err == ""
     assert "NOT CERTIFIED" in out
     assert "paper's proof does not apply" in out
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(siso_file), "--strict")
+    code, out, err = cli("certify", "testbed-45", "--gains", str(siso_file), "--strict")
     assert code == 3
     assert "NOT CERTIFIED" in out
-    code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(siso_file), "--json", "--strict")
+    code, out, _ = cli("certify", "testbed-45", "--gains", str(siso_file), "--json", "--strict")
     assert code == 3
     data = json.loads(out)
     assert data["certified"] is False and data["paper_proof_applies"] is False
 
 
-def test_certify_alpha_option(capsys: Capsys, mimo_file: Path) -> None:
-    code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "5", "--json")
+def test_certify_alpha_option(cli: Cli, mimo_file: Path) -> None:
+    code, out, _ = cli("certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "5", "--json")
     assert code == 0
     data = json.loads(out)
     assert data["alpha"] == 5.0
     assert data["alpha_method"] == "user"
-    code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "5")
+    code, out, _ = cli("certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "5")
     assert "alpha = 5 N m/rad (user)" in out
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "-1")
+    code, out, err = cli("certify", "testbed-45", "--gains", str(mimo_file), "--alpha", "-1")
     assert code == 2
     assert "alpha" in one_error_line(out, err)
 
@@ -139,10 +131,10 @@ def _drop(key: str) -> Any:
     ],
 )
 def test_certify_rejects_bad_gains_files(
-    capsys: Capsys, tmp_path: Path, mimo_file: Path, change: Any, key: str, what: str
+    cli: Cli, tmp_path: Path, mimo_file: Path, change: Any, key: str, what: str
 ) -> None:
     path = write_variant(tmp_path, mimo_file, "bad.json", change)
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(path))
+    code, out, err = cli("certify", "testbed-45", "--gains", str(path))
     assert code == 2
     line = one_error_line(out, err)
     assert str(path) in line
@@ -155,43 +147,43 @@ def test_certify_nan_file_is_written_with_a_bare_nan(tmp_path: Path, mimo_file: 
     assert "NaN" in path.read_text()
 
 
-def test_certify_rejects_unreadable_files(capsys: Capsys, tmp_path: Path) -> None:
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(tmp_path / "none.json"))
+def test_certify_rejects_unreadable_files(cli: Cli, tmp_path: Path) -> None:
+    code, out, err = cli("certify", "testbed-45", "--gains", str(tmp_path / "none.json"))
     assert code == 2
     assert "no such gains file" in one_error_line(out, err)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
-    code, out, err = run(capsys, "certify", "testbed-45", "--gains", str(bad))
+    code, out, err = cli("certify", "testbed-45", "--gains", str(bad))
     assert code == 2
     assert "not a readable JSON file" in one_error_line(out, err)
-    code, out, err = run(capsys, "certify", "testbed-45")
+    code, out, err = cli("certify", "testbed-45")
     assert code == 2
     assert "--gains" in one_error_line(out, err)
 
 
-def test_design_certified(capsys: Capsys, tmp_path: Path) -> None:
+def test_design_certified(cli: Cli, tmp_path: Path) -> None:
     path = tmp_path / "cert.json"
-    code, out, err = run(capsys, "design", "testbed-45", "--certified", "-o", str(path))
+    code, out, err = cli("design", "testbed-45", "--certified", "-o", str(path))
     assert code == 0, err
     assert path.exists()
     spec = json.loads(path.read_text())["design"]
     assert spec["certified"] is True and spec["margin"] == 0.05
     assert re.search(r"eq\. \d+|the command budget|the loop as it runs|the torque limit", spec["limited_by"])
-    code, out, _ = run(capsys, "certify", "testbed-45", "--gains", str(path), "--json", "--strict")
+    code, out, _ = cli("certify", "testbed-45", "--gains", str(path), "--json", "--strict")
     assert code == 0
     data = json.loads(out)
     assert data["certified"] is True
     assert min(c["margin"] for c in data["conditions"]) >= 0.05
-    code, out, err = run(capsys, "design", "testbed-45", "--certified", "--bandwidth-hz", "5")
+    code, out, err = cli("design", "testbed-45", "--certified", "--bandwidth-hz", "5")
     assert code == 2
     assert "--certified" in one_error_line(out, err)
-    code, out, err = run(capsys, "design", "testbed-45", "--certified", "--method", "siso")
+    code, out, err = cli("design", "testbed-45", "--certified", "--method", "siso")
     assert code == 2
     assert "certified design" in one_error_line(out, err)
 
 
-def test_certify_help(capsys: Capsys) -> None:
-    code, out, _ = run(capsys, "certify", "--help")
+def test_certify_help(cli: Cli) -> None:
+    code, out, _ = cli("certify", "--help")
     assert code == 0
     assert "Example" in out
     assert "--gains" in out and "--alpha" in out and "--strict" in out

@@ -8,21 +8,15 @@ import numpy as np
 import pytest
 
 import flexjoint
+from cli_runner import Cli
 from flexjoint import design_mimo, load_gains
-from flexjoint.cli import main
 from flexjoint.design.budget import budget_design
 
 GAIN_NAMES = ("K_P", "K_D", "K_T", "K_S")
 
 
-def run(capsys, *args: str) -> tuple[int, str, str]:
-    code = main(list(args))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def test_design_prints_modes_and_gain_matrices(capsys) -> None:
-    code, out, err = run(capsys, "design", "testbed-45")
+def test_design_prints_modes_and_gain_matrices(cli: Cli) -> None:
+    code, out, err = cli("design", "testbed-45")
     assert code == 0, err
     assert err == ""
     assert out.startswith("MIMO design for testbed-45 (bandwidth rule)")
@@ -36,16 +30,16 @@ def test_design_prints_modes_and_gain_matrices(capsys) -> None:
     np.testing.assert_allclose(np.array([[float(v) for v in row.split()] for row in block]), K_P, rtol=1e-4)
 
 
-def test_design_siso(capsys) -> None:
-    code, out, err = run(capsys, "design", "testbed-45", "--method", "siso")
+def test_design_siso(cli: Cli) -> None:
+    code, out, err = cli("design", "testbed-45", "--method", "siso")
     assert code == 0, err
     assert out.startswith("SISO design for testbed-45")
     assert "group [j4]" in out and "group [j5]" in out
 
 
-def test_design_writes_loadable_gains(capsys, tmp_path) -> None:
+def test_design_writes_loadable_gains(cli: Cli, tmp_path) -> None:
     path = tmp_path / "siso.json"
-    code, out, err = run(capsys, "design", "testbed-45", "--method", "siso", "-o", str(path))
+    code, out, err = cli("design", "testbed-45", "--method", "siso", "-o", str(path))
     assert code == 0, err
     assert f"gains written to {path}" in out
     gains = load_gains(path, n=2)
@@ -55,8 +49,8 @@ def test_design_writes_loadable_gains(capsys, tmp_path) -> None:
         np.testing.assert_array_equal(getattr(gains, name), getattr(want, name))
 
 
-def test_design_json(capsys) -> None:
-    code, out, err = run(capsys, "design", "testbed-45", "--json")
+def test_design_json(cli: Cli) -> None:
+    code, out, err = cli("design", "testbed-45", "--json")
     assert code == 0, err
     data = json.loads(out)
     assert {"K_P", "K_D", "K_T", "K_S", "lambda_J"} <= set(data)
@@ -75,8 +69,8 @@ def test_design_json(capsys) -> None:
         ["--lambda-j", "1e-5"],
     ],
 )
-def test_design_options_reach_the_api(capsys, args) -> None:
-    code, out, err = run(capsys, "design", "testbed-45", "--json", *args)
+def test_design_options_reach_the_api(cli: Cli, args) -> None:
+    code, out, err = cli("design", "testbed-45", "--json", *args)
     assert code == 0, err
     data = json.loads(out)
     if "--poles" in args:
@@ -106,8 +100,8 @@ def test_design_options_reach_the_api(capsys, args) -> None:
         (["--nope"], "No such option: --nope"),
     ],
 )
-def test_bad_options_exit_2_with_one_error_line(capsys, args, message) -> None:
-    code, out, err = run(capsys, "design", "testbed-45", *args)
+def test_bad_options_exit_2_with_one_error_line(cli: Cli, args, message) -> None:
+    code, out, err = cli("design", "testbed-45", *args)
     assert code == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
@@ -116,14 +110,14 @@ def test_bad_options_exit_2_with_one_error_line(capsys, args, message) -> None:
     assert out == ""
 
 
-def test_an_unknown_model_is_one_error_line(capsys) -> None:
-    code, _, err = run(capsys, "design", "no-such-model")
+def test_an_unknown_model_is_one_error_line(cli: Cli) -> None:
+    code, _, err = cli("design", "no-such-model")
     assert code == 2
     assert len(err.strip().splitlines()) == 1 and err.startswith("flexjoint: error: ")
 
 
-def test_design_help_has_an_example(capsys) -> None:
-    code, out, _ = run(capsys, "design", "--help")
+def test_design_help_has_an_example(cli: Cli) -> None:
+    code, out, _ = cli("design", "--help")
     assert code == 0
     assert "Example" in out
     assert "flexjoint design testbed-45" in out
@@ -131,9 +125,9 @@ def test_design_help_has_an_example(capsys) -> None:
         assert option in out
 
 
-def test_design_help_keeps_the_units(capsys) -> None:
+def test_design_help_keeps_the_units(cli: Cli) -> None:
     """Regression: rich markup read ``[rad/s]`` and ``[s^2]`` as style tags and dropped them."""
-    code, out, _ = run(capsys, "design", "--help")
+    code, out, _ = cli("design", "--help")
     assert code == 0
     text = " ".join(out.split())
     assert "Four poles [rad/s] per mode" in text

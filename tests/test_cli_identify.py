@@ -18,17 +18,10 @@ from typing import Any
 import numpy as np
 import pytest
 
+from cli_runner import Cli
 from flexjoint.cli import main
 from flexjoint.identification import columns_for, multisine, read_excitation, read_measurements
 from flexjoint.model import load_model
-
-Capsys = pytest.CaptureFixture[str]
-
-
-def run(capsys: Capsys, *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def quiet_run(*argv: str) -> tuple[int, str, str]:
@@ -90,13 +83,13 @@ def test_the_three_commands_succeed(pipeline: Pipeline) -> None:
     )
 
 
-def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, capsys: Capsys, tmp_path: Path) -> None:
+def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
     t, current = read_excitation(pipeline.excitation, 2)
     assert t.size == 40000 and t[-1] == pytest.approx(19.9995)
     np.testing.assert_allclose(np.max(np.abs(current), axis=0), [3.2, 3.2], rtol=1e-11)
     path = tmp_path / "x.csv"
     argv = ("--band-hz", "1,20", "--duration", "4", "--rate-hz", "1000", "--peak-current", "2", "--seed", "3")
-    code, out, err = run(capsys, "excite", "testbed-45", "-o", str(path), *argv)
+    code, out, err = cli("excite", "testbed-45", "-o", str(path), *argv)
     assert code == 0 and err == "", err
     assert out == f"4000 samples at 1000 Hz, 1-20 Hz, peak 2 A: {path}\n"
     t, current = read_excitation(path, 2)
@@ -142,15 +135,15 @@ def test_identify_recovers_the_test_bed(pipeline: Pipeline) -> None:
 # ------------------------------------------------------------------ what identify writes
 
 
-def test_the_identified_model_file_designs_and_certifies(pipeline: Pipeline, capsys: Capsys, tmp_path: Path) -> None:
+def test_the_identified_model_file_designs_and_certifies(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
     path = pipeline.out_dir / "testbed-45-identified.yaml"
     robot = load_model(path)
     assert robot.name == "testbed-45-identified"
     assert robot.joints == ("j4", "j5")
     gains = tmp_path / "g.json"
-    code, _, err = run(capsys, "design", str(path), "-o", str(gains))
+    code, _, err = cli("design", str(path), "-o", str(gains))
     assert code == 0, err
-    code, out, err = run(capsys, "certify", str(path), "--gains", str(gains), "--strict")
+    code, out, err = cli("certify", str(path), "--gains", str(gains), "--strict")
     assert code == 0, out + err
     assert out.startswith("testbed-45-identified: CERTIFIED"), out
 
@@ -214,7 +207,7 @@ def test_identify_json(pipeline: Pipeline, identify_json: tuple[int, str, str, P
 # ------------------------------------------------------------------ bad input
 
 
-def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, capsys: Capsys, tmp_path: Path) -> None:
+def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
     lines = pipeline.measurements.read_text(encoding="utf-8").splitlines()
     col = lines[0].split(",").index("tau_2")
     cells = lines[101].split(",")
@@ -233,7 +226,7 @@ def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, capsys: C
         (none, rf"{re.escape(str(none))}: expected a measurement CSV file, got no such file$"),
     ]
     for path, message in cases:
-        code, out, err = run(capsys, "identify", str(path), "--model", "testbed-45", "-o", str(tmp_path / "out"))
+        code, out, err = cli("identify", str(path), "--model", "testbed-45", "-o", str(tmp_path / "out"))
         assert code == 2, err
         line = only_error_line(out, err)
         assert re.match(rf"flexjoint: error: {message}", line), line
@@ -241,25 +234,23 @@ def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, capsys: C
     assert not (tmp_path / "out").exists()
 
 
-def test_irregular_data_need_the_flag(pipeline: Pipeline, capsys: Capsys, tmp_path: Path) -> None:
+def test_irregular_data_need_the_flag(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
     lines = pipeline.measurements.read_text(encoding="utf-8").splitlines()
     N = len(lines) - 1
     t = np.arange(N) / 2000.0 + np.random.default_rng(3).uniform(-0.02, 0.02, N) / 2000.0
     jittered = tmp_path / "jittered.csv"
     rows = [",".join([f"{ti:.12g}", *ln.split(",")[1:]]) for ln, ti in zip(lines[1:], t, strict=True)]
     jittered.write_text("\n".join([lines[0], *rows]) + "\n", encoding="utf-8")
-    code, out, err = run(capsys, "identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "a"))
+    code, out, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "a"))
     assert code == 2
     line = only_error_line(out, err)
     assert "jittered.csv: t: expected regular sampling (pass irregular=True / --irregular" in line
-    code, out, err = run(
-        capsys, "identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "b"), "--irregular"
-    )
+    code, out, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "b"), "--irregular")
     assert code == 0, err
     assert (tmp_path / "b" / "testbed-45-identified.yaml").is_file()
 
 
-def test_bad_excitation_input_exits_2(capsys: Capsys, tmp_path: Path) -> None:
+def test_bad_excitation_input_exits_2(cli: Cli, tmp_path: Path) -> None:
     bad = tmp_path / "x.csv"
     bad.write_text("t,current_1,current_2\n0,0,0\n0.0005,0,0,1\n0.001,0,0\n", encoding="utf-8")
     cases = [
@@ -287,7 +278,7 @@ def test_bad_excitation_input_exits_2(capsys: Capsys, tmp_path: Path) -> None:
         ),
     ]
     for argv, message in cases:
-        code, out, err = run(capsys, *argv)
+        code, out, err = cli(*argv)
         assert code == 2, (argv, err)
         line = only_error_line(out, err)
         assert re.match(rf"flexjoint: error: {message}", line), line
@@ -295,7 +286,7 @@ def test_bad_excitation_input_exits_2(capsys: Capsys, tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("command", ["excite", "simulate-experiment", "identify"])
-def test_help_has_an_example(capsys: Capsys, command: str) -> None:
-    code, out, _ = run(capsys, command, "--help")
+def test_help_has_an_example(cli: Cli, command: str) -> None:
+    code, out, _ = cli(command, "--help")
     assert code == 0
     assert "Example: flexjoint " in out

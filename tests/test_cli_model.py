@@ -12,15 +12,10 @@ import numpy as np
 import pytest
 import yaml
 
+from cli_runner import Cli
 from flexjoint import ModelFileError, __version__
 from flexjoint.cli import main
 from flexjoint.model import FlexibleJointRobot, available_models, model_to_dict
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def assert_one_error_line(out: str, err: str) -> str:
@@ -32,23 +27,23 @@ def assert_one_error_line(out: str, err: str) -> str:
     return lines[0]
 
 
-def test_models(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(capsys, "models")
+def test_models(cli: Cli) -> None:
+    code, out, err = cli("models")
     assert code == 0
     assert err == ""
     lines = out.splitlines()
     assert [ln.split()[0] for ln in lines] == available_models()
     assert any(ln.startswith("testbed-45 ") and "2 joints" in ln for ln in lines)
     assert any(ln.startswith("medical-7dof ") and "7 joints" in ln for ln in lines)
-    code, out, _ = run(capsys, "models", "--json")
+    code, out, _ = cli("models", "--json")
     assert code == 0
     rows = json.loads(out)
     assert [r["name"] for r in rows] == available_models()
     assert {r["name"]: r["joints"] for r in rows}["testbed-45"] == ["j4", "j5"]
 
 
-def test_show_text(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot) -> None:
-    code, out, err = run(capsys, "show", "testbed-45")
+def test_show_text(cli: Cli, testbed: FlexibleJointRobot) -> None:
+    code, out, err = cli("show", "testbed-45")
     assert code == 0
     assert err == ""
     assert out.startswith("testbed-45: ")
@@ -71,8 +66,8 @@ def test_show_text(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRob
             assert f"{hz:.4g}" in modes
 
 
-def test_show_json(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot) -> None:
-    code, out, err = run(capsys, "show", "testbed-45", "--json")
+def test_show_json(cli: Cli, testbed: FlexibleJointRobot) -> None:
+    code, out, err = cli("show", "testbed-45", "--json")
     assert code == 0
     assert err == ""
     data = json.loads(out)
@@ -90,50 +85,48 @@ def test_show_json(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRob
     np.testing.assert_allclose(mode["M_Q_s2"], gm.M_Q)
 
 
-def test_show_a_model_file(capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot, tmp_path: Path) -> None:
+def test_show_a_model_file(cli: Cli, testbed: FlexibleJointRobot, tmp_path: Path) -> None:
     data = model_to_dict(testbed)
     data["name"] = "copy"
     data["motors"].pop("friction")
     data["motors"].pop("torque_limit")
     path = tmp_path / "copy.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
-    code, out, err = run(capsys, "show", str(path))
+    code, out, err = cli("show", str(path))
     assert code == 0, err
     assert out.startswith("copy: ")
     assert "friction" not in out
     assert "torque limit" not in out
 
 
-def test_unknown_model_is_one_line_and_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(capsys, "show", "no-such-robot")
+def test_unknown_model_is_one_line_and_exit_2(cli: Cli) -> None:
+    code, out, err = cli("show", "no-such-robot")
     assert code == 2
     line = assert_one_error_line(out, err)
     assert line.startswith("flexjoint: error: no-such-robot: expected a model file or a built-in model")
 
 
-def test_bad_model_file_names_file_and_key(
-    capsys: pytest.CaptureFixture[str], testbed: FlexibleJointRobot, tmp_path: Path
-) -> None:
+def test_bad_model_file_names_file_and_key(cli: Cli, testbed: FlexibleJointRobot, tmp_path: Path) -> None:
     data = model_to_dict(testbed)
     data["groups"][0]["stiffness"] = [[2976.0, 3000.0], [3000.0, 2815.0]]
     path = tmp_path / "bad-robot.yaml"
     path.write_text(yaml.safe_dump(data), encoding="utf-8")
-    code, out, err = run(capsys, "show", str(path), "--json")
+    code, out, err = cli("show", str(path), "--json")
     assert code == 2
     assert out == ""
     line = assert_one_error_line(out, err)
     assert line.startswith(f"flexjoint: error: {path}: groups[0].stiffness: expected a positive definite matrix")
 
 
-def test_invalid_yaml_is_one_line(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_invalid_yaml_is_one_line(cli: Cli, tmp_path: Path) -> None:
     path = tmp_path / "broken.yaml"
     path.write_text("name: [x\n", encoding="utf-8")
-    code, out, err = run(capsys, "show", str(path))
+    code, out, err = cli("show", str(path))
     assert code == 2
     assert f"{path}: line " in assert_one_error_line(out, err)
 
 
-def test_debug_shows_the_exception(capsys: pytest.CaptureFixture[str]) -> None:
+def test_debug_shows_the_exception(cli: Cli) -> None:
     with pytest.raises(ModelFileError, match=r"^no-such-robot: "):
         main(["--debug", "show", "no-such-robot"])
 
@@ -146,21 +139,21 @@ def test_debug_shows_the_exception(capsys: pytest.CaptureFixture[str]) -> None:
         (["show", "x", "--colour"], "No such option"),
     ],
 )
-def test_usage_errors_are_one_line(capsys: pytest.CaptureFixture[str], argv: list[str], text: str) -> None:
-    code, out, err = run(capsys, *argv)
+def test_usage_errors_are_one_line(cli: Cli, argv: list[str], text: str) -> None:
+    code, out, err = cli(*argv)
     assert code == 2
     assert text in assert_one_error_line(out, err)
 
 
 @pytest.mark.parametrize("argv", [["--help"], ["models", "--help"], ["show", "--help"], ["export-mjcf", "--help"]])
-def test_help_has_an_example(capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
-    code, out, _ = run(capsys, *argv)
+def test_help_has_an_example(cli: Cli, argv: list[str]) -> None:
+    code, out, _ = cli(*argv)
     assert code == 0
     assert "Example" in out
 
 
-def test_version(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = run(capsys, "--version")
+def test_version(cli: Cli) -> None:
+    code, out, err = cli("--version")
     assert (code, out, err) == (0, f"flexjoint {__version__}\n", "")
 
 
@@ -176,17 +169,17 @@ def test_console_script() -> None:
     assert len(bad.stderr.splitlines()) == 1
 
 
-def test_export_mjcf_writes_a_model_mujoco_loads(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_export_mjcf_writes_a_model_mujoco_loads(cli: Cli, tmp_path: Path) -> None:
     mujoco = pytest.importorskip("mujoco")
     out_file = tmp_path / "arm.xml"
-    code, out, err = run(capsys, "export-mjcf", "medical-7dof", "-o", str(out_file), "--integrator", "implicitfast")
+    code, out, err = cli("export-mjcf", "medical-7dof", "-o", str(out_file), "--integrator", "implicitfast")
     assert code == 0 and err == ""
     assert out.strip() == f"medical-7dof: MJCF (implicitfast, time step 0.0003333 s) written to {out_file}"
     m = mujoco.MjModel.from_xml_path(str(out_file))
     assert m.nq == 14 and m.opt.timestep == pytest.approx(1.0 / 3000.0)
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     assert float(np.max(m.dof_frictionloss)) > 0.0  # motor friction on by default
-    code, _, _ = run(capsys, "export-mjcf", "medical-7dof", "-o", str(out_file), "--no-friction", "--rate-hz", "1000")
+    code, _, _ = cli("export-mjcf", "medical-7dof", "-o", str(out_file), "--no-friction", "--rate-hz", "1000")
     m = mujoco.MjModel.from_xml_path(str(out_file))
     assert code == 0 and float(np.max(m.dof_frictionloss)) == 0.0 and m.opt.timestep == pytest.approx(1e-3)
 
@@ -199,9 +192,9 @@ def test_export_mjcf_writes_a_model_mujoco_loads(capsys: pytest.CaptureFixture[s
         (["medical-7dof", "--rate-hz", "0"], "--rate-hz: expected a positive rate [Hz], got 0.0"),
     ],
 )
-def test_export_mjcf_bad_input(capsys: pytest.CaptureFixture[str], tmp_path: Path, argv: list[str], text: str) -> None:
+def test_export_mjcf_bad_input(cli: Cli, tmp_path: Path, argv: list[str], text: str) -> None:
     target = tmp_path / "never.xml"
-    code, out, err = run(capsys, "export-mjcf", *argv, "-o", str(target))
+    code, out, err = cli("export-mjcf", *argv, "-o", str(target))
     assert code == 2
     assert text in assert_one_error_line(out, err)
     assert not target.exists()

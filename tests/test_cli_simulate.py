@@ -8,19 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cli_runner import Cli
 from flexjoint import load_model
-from flexjoint.cli import main
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.reports.metrics import METRICS
 from flexjoint.simulation import SIGNALS, load_result
-
-Capsys = pytest.CaptureFixture[str]
-
-
-def run(capsys: Capsys, *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def error_line(out: str, err: str) -> str:
@@ -48,10 +40,10 @@ def gains_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 # ---------------------------------------------------------------- simulate
-def test_simulate_writes_results_metrics_and_figures(capsys: Capsys, gains_file: Path, tmp_path: Path) -> None:
+def test_simulate_writes_results_metrics_and_figures(cli: Cli, gains_file: Path, tmp_path: Path) -> None:
     out_dir = tmp_path / "run"
-    code, out, err = run(
-        capsys, "simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir),
+    code, out, err = cli(
+        "simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir),
         "--scenario", "trajectory", "--duration", "0.2",
     )  # fmt: skip
     assert code == 0, err
@@ -71,9 +63,9 @@ def test_simulate_writes_results_metrics_and_figures(capsys: Capsys, gains_file:
     assert [r["joint"] for r in rows] == ["j4", "j5"] and set(rows[0]) == {"joint", *METRICS}
 
 
-def test_simulate_json_and_options(capsys: Capsys, gains_file: Path) -> None:
-    code, out, err = run(
-        capsys, "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--json",
+def test_simulate_json_and_options(cli: Cli, gains_file: Path) -> None:
+    code, out, err = cli(
+        "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--json",
         "--no-friction", "--ideal-sensors", "--compensation", "none", "--rate-hz", "4000", "--seed", "3",
     )  # fmt: skip
     # the step's command clips for a few ms, more than 5 % of this short run: a warning, nothing else
@@ -84,11 +76,11 @@ def test_simulate_json_and_options(capsys: Capsys, gains_file: Path) -> None:
     assert data["metrics"][0]["rms_error_rad"] > 0
 
 
-def test_simulate_same_seed_same_result(capsys: Capsys, gains_file: Path, tmp_path: Path) -> None:
+def test_simulate_same_seed_same_result(cli: Cli, gains_file: Path, tmp_path: Path) -> None:
     paths = []
     for name, seed in (("a", "5"), ("b", "5"), ("c", "6")):
-        code, _, err = run(
-            capsys, "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--seed", seed,
+        code, _, err = cli(
+            "simulate", "testbed-45", "--gains", str(gains_file), "--duration", "0.1", "--seed", seed,
             "-o", str(tmp_path / name), "--json",
         )  # fmt: skip
         assert code == 0, err
@@ -111,52 +103,50 @@ def test_simulate_same_seed_same_result(capsys: Capsys, gains_file: Path, tmp_pa
         (["--compensation", "magic"], "compensation: expected one of ['none', 'exact', 'observer'], got 'magic'"),
     ],
 )
-def test_simulate_bad_options(
-    capsys: Capsys, gains_file: Path, tmp_path: Path, option: list[str], message: str
-) -> None:
+def test_simulate_bad_options(cli: Cli, gains_file: Path, tmp_path: Path, option: list[str], message: str) -> None:
     out_dir = tmp_path / "never"
-    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir), *option)
+    code, out, err = cli("simulate", "testbed-45", "--gains", str(gains_file), "-o", str(out_dir), *option)
     assert code == 2
     assert message in only_error_line(out, err)  # options are checked before any progress is printed
     assert not out_dir.exists()
 
 
-def test_simulate_missing_gains_file(capsys: Capsys, tmp_path: Path) -> None:
-    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(tmp_path / "nope.json"))
+def test_simulate_missing_gains_file(cli: Cli, tmp_path: Path) -> None:
+    code, out, err = cli("simulate", "testbed-45", "--gains", str(tmp_path / "nope.json"))
     assert code == 2
     assert only_error_line(out, err) == f"flexjoint: error: {tmp_path / 'nope.json'}: no such gains file"
-    code, out, err = run(capsys, "simulate", "testbed-45")
+    code, out, err = cli("simulate", "testbed-45")
     assert code == 2
     assert only_error_line(out, err) == (
         "flexjoint: error: --gains: expected a gains JSON file (or --controller DIR), got neither"
     )
 
 
-def test_simulate_gains_of_the_wrong_size(capsys: Capsys, tmp_path: Path) -> None:
+def test_simulate_gains_of_the_wrong_size(cli: Cli, tmp_path: Path) -> None:
     path = tmp_path / "g3.json"
     Z = np.zeros((3, 3)).tolist()
     path.write_text(json.dumps({"K_P": Z, "K_D": Z, "K_T": Z, "K_S": Z, "lambda_J": 1e-4}), encoding="utf-8")
-    code, out, err = run(capsys, "simulate", "testbed-45", "--gains", str(path))
+    code, out, err = cli("simulate", "testbed-45", "--gains", str(path))
     assert code == 2
     assert only_error_line(out, err).startswith(f"flexjoint: error: {path}: K_P")
 
 
-def test_simulate_divergence_is_a_one_line_error(capsys: Capsys, gains_file: Path) -> None:
+def test_simulate_divergence_is_a_one_line_error(cli: Cli, gains_file: Path) -> None:
     argv = ["simulate", "testbed-45", "--gains", str(gains_file), "--rate-hz", "100"]
-    code, out, err = run(capsys, *argv, "--json")
+    code, out, err = cli(*argv, "--json")
     assert code == 2
     line = only_error_line(out, err)
     assert line.startswith("flexjoint: error: the simulation diverged at t = ") and "dq[j5]" in line
     # without --json the progress line comes first: the run started, then diverged
-    code, out, err = run(capsys, *argv)
+    code, out, err = cli(*argv)
     assert code == 2 and error_line(out, err) == line
     assert err.splitlines()[0] == "flexjoint: simulating step for 1 s at 100 Hz ..."
 
 
 # ----------------------------------------------------------------- compare
-def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path: Path) -> None:
+def test_compare_prints_the_table_and_writes_the_report(cli: Cli, tmp_path: Path) -> None:
     out_dir = tmp_path / "report"
-    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.5")
+    code, out, err = cli("compare", "testbed-45", "-o", str(out_dir), "--duration", "0.5")
     assert code == 0, err
     assert out.startswith("testbed-45: SISO vs MIMO, every mode/joint of a group at 1.5 x the group's slowest mode (")
     assert "  SISO: " in out and "  MIMO: " in out
@@ -175,9 +165,9 @@ def test_compare_prints_the_table_and_writes_the_report(capsys: Capsys, tmp_path
         assert (out_dir / name).is_file(), name
 
 
-def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
+def test_compare_json(cli: Cli, tmp_path: Path) -> None:
     out_dir = tmp_path / "r"
-    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), "--duration", "0.3", "--json")
+    code, out, err = cli("compare", "testbed-45", "-o", str(out_dir), "--duration", "0.3", "--json")
     assert code == 0 and err == ""
     data = json.loads(out)
     assert data["model"] == "testbed-45" and data["report"] == str(out_dir / "report.md")
@@ -188,10 +178,10 @@ def test_compare_json(capsys: Capsys, tmp_path: Path) -> None:
     }
 
 
-def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
+def test_compare_the_whole_arm(cli: Cli, tmp_path: Path) -> None:
     """medical-7dof: the natural specification and point-to-point motions through the workspace by default."""
     out_dir = tmp_path / "arm"
-    code, out, err = run(capsys, "compare", "medical-7dof", "-o", str(out_dir), "--no-certified")
+    code, out, err = cli("compare", "medical-7dof", "-o", str(out_dir), "--no-certified")
     assert code == 0, err
     first = out.splitlines()[0]
     assert first.startswith("medical-7dof: SISO vs MIMO, every mode (MIMO: 6.838, 131.6, ")
@@ -201,8 +191,8 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
     assert rows == [[c, f"j{i}"] for c in ("SISO", "MIMO") for i in range(1, 8)] + [
         [c, f"m{k}"] for c in ("SISO", "MIMO") for k in range(1, 8)
     ]
-    code, out, err = run(
-        capsys, "compare", "medical-7dof", "-o", str(out_dir), "--spec", "natural", "--factor", "0.8",
+    code, out, err = cli(
+        "compare", "medical-7dof", "-o", str(out_dir), "--spec", "natural", "--factor", "0.8",
         "--scenario", "step", "--duration", "0.2", "--json", "--no-certified",
     )  # fmt: skip
     assert code == 0 and all(ln.startswith("flexjoint: warning: ") for ln in err.splitlines()), err
@@ -221,16 +211,16 @@ def test_compare_the_whole_arm(capsys: Capsys, tmp_path: Path) -> None:
         (["--duration", "0"], "duration: expected a positive duration"),
     ],
 )
-def test_compare_bad_options(capsys: Capsys, tmp_path: Path, option: list[str], message: str) -> None:
+def test_compare_bad_options(cli: Cli, tmp_path: Path, option: list[str], message: str) -> None:
     out_dir = tmp_path / "never"
-    code, out, err = run(capsys, "compare", "testbed-45", "-o", str(out_dir), *option)
+    code, out, err = cli("compare", "testbed-45", "-o", str(out_dir), *option)
     assert code == 2
     assert message in only_error_line(out, err)
     assert not out_dir.exists()
 
 
 @pytest.mark.parametrize("command", ["simulate", "compare"])
-def test_help_has_an_example(capsys: Capsys, command: str) -> None:
-    code, out, _ = run(capsys, command, "--help")
+def test_help_has_an_example(cli: Cli, command: str) -> None:
+    code, out, _ = cli(command, "--help")
     assert code == 0
     assert "Example" in out and f"flexjoint {command} testbed-45" in " ".join(out.split())
