@@ -32,11 +32,6 @@ Capsys = pytest.CaptureFixture[str]
 
 
 @pytest.fixture(scope="module")
-def testbed() -> FlexibleJointRobot:
-    return load_model("testbed-45")
-
-
-@pytest.fixture(scope="module")
 def bench3() -> FlexibleJointRobot:
     return load_model(DATA / "bench-3.yaml")
 
