@@ -64,7 +64,7 @@ def test_metadata(result: SimulationResult) -> None:
     for key in ("seed", "rate_hz", "scenario", "compensation", "model", "controller", "substeps", "sensors"):
         assert key in md, key
     assert md["seed"] == 7 and md["rate_hz"] == 3000.0 and md["compensation"] == "observer"
-    assert md["model"] == "testbed-45" and md["controller"] == "testbed_mimo"
+    assert md["model"] == "testbed-45" and md["controller"] == "mimo"
     assert md["scenario"]["name"] == "trajectory" and md["scenario"]["duration"] == DURATION
     assert md["scenario"]["t_start"] == 0.05
 
