@@ -121,13 +121,12 @@ def test_one_progress_line_per_second(testbed: fj.FlexibleJointRobot) -> None:
 
 
 def test_one_default_for_the_friction_compensation() -> None:
-    from flexjoint.reports.actuators import command_peaks
     from flexjoint.simulation.simulate import DEFAULT_COMPENSATION, check_simulation_options
 
     assert DEFAULT_COMPENSATION == "observer"
-    assert fj.SimulationSettings().compensation == DEFAULT_COMPENSATION  # simulate, simulate_batch, compare
-    for fn in (command_peaks, check_simulation_options):
-        assert inspect.signature(fn).parameters["compensation"].default == DEFAULT_COMPENSATION, fn
+    # simulate, simulate_batch, compare, command_peaks and robustness take it from the settings
+    assert fj.SimulationSettings().compensation == DEFAULT_COMPENSATION
+    assert inspect.signature(check_simulation_options).parameters["compensation"].default == DEFAULT_COMPENSATION
     from typer.main import get_command
 
     from flexjoint.cli import app
@@ -139,9 +138,9 @@ def test_one_default_for_the_friction_compensation() -> None:
 
 
 def test_gains_know_their_model(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], testbed: fj.FlexibleJointRobot
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
 ) -> None:
-    g = fj.design_mimo(testbed)
+    g = testbed_mimo
     assert g.model == {"name": "testbed-45", "fingerprint": testbed.fingerprint}
     path = g.save(tmp_path / "g.json")
     loaded = fj.load_gains(path, 2)

@@ -30,12 +30,6 @@ WIDE = {"stiffness": {"distribution": "uniform", "low": 0.5, "high": 40.0},
         "damping": {"distribution": "lognormal", "sigma": 1.0}}  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def testbed_mimo() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
-    robot = fj.load_model("testbed-45")
-    return robot, fj.design_mimo(robot)
-
-
 # ------------------------------------------------------------------ the file
 
 
@@ -100,8 +94,8 @@ def test_an_uncertainty_file_round_trips(tmp_path: Path) -> None:
         load_uncertainty(tmp_path / "none.yaml")
 
 
-def test_draws_depend_only_on_seed_and_index(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_draws_depend_only_on_seed_and_index(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     u = Uncertainty.from_dict({**WIDE, "coulomb": {"distribution": "normal", "sigma": 2.0}})
     a = draw(u, robot, 7, 123)
     b = draw(u, robot, 7, 123)
@@ -114,8 +108,8 @@ def test_draws_depend_only_on_seed_and_index(testbed_mimo) -> None:
     assert a.values["stiffness"].shape == (1,) and a.values["coulomb"].shape == (2,)
 
 
-def test_a_perturbed_plant_scales_what_its_factors_say(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_a_perturbed_plant_scales_what_its_factors_say(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     f = Factors({"stiffness": np.array([2.0]), "damping": np.array([0.5]), "motor_inertia": np.array([1.5, 3.0]),
                  "link_inertia": np.array([1.2]), "gravity": np.array([0.9]), "coulomb": np.array([2.0, 1.0]),
                  "viscous": np.array([1.0, 4.0])})  # fmt: skip
@@ -131,8 +125,8 @@ def test_a_perturbed_plant_scales_what_its_factors_say(testbed_mimo) -> None:
     assert p.rigid_body.constant_dynamics() is not None  # the test-bed stays constant-inertia (fast simulation)
 
 
-def test_a_urdf_plant_is_scaled_through_its_interface() -> None:
-    robot = fj.load_model("medical-7dof")
+def test_a_urdf_plant_is_scaled_through_its_interface(arm: fj.FlexibleJointRobot) -> None:
+    robot = arm
     p = perturbed_robot(robot, Factors({"link_inertia": np.array([1.3]), "gravity": np.array([1.1])}))
     assert isinstance(p.rigid_body, ScaledRigidBody)
     q, dq = robot.operating_point + 0.1, np.full(7, 0.2)
@@ -164,10 +158,12 @@ def _own_closed_loop(robot: fj.FlexibleJointRobot, gains: fj.Gains, q_d: np.ndar
     return np.vstack([dth, np.linalg.solve(J, u - spring), dq, np.linalg.solve(M, spring - G @ q)])
 
 
-def test_the_fraction_locally_stable_agrees_with_an_independent_computation(testbed_mimo) -> None:
+def test_the_fraction_locally_stable_agrees_with_an_independent_computation(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
     """Same definition, own matrix, own draws: within three binomial standard errors; and on the same
     plants, every verdict equal."""
-    robot, gains = testbed_mimo
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict(WIDE)
     N = 400
     res = robustness(robot, gains, u, N, seed=11, workers=1)
@@ -194,9 +190,9 @@ def test_the_fraction_locally_stable_agrees_with_an_independent_computation(test
 
 
 @pytest.mark.slow
-def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
+def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """Two worker processes, another batch size, the serial path: identical summaries (the --json output)."""
-    robot, gains = testbed_mimo
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
     serial = robustness(robot, gains, u, 300, seed=3, workers=1)
     other_batches = robustness(robot, gains, u, 300, seed=3, workers=1, batch_size=7)
@@ -209,8 +205,10 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed_mimo) -> None:
     assert [r["sample"] for r in cluster.rows] == list(range(300))
 
 
-def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> None:
-    robot, gains = testbed_mimo
+def test_a_scenario_adds_the_simulated_metrics(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains, tmp_path: Path
+) -> None:
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
                                "coulomb": {"distribution": "uniform", "low": 0.5, "high": 2.0}})  # fmt: skip
     res = robustness(robot, gains, u, 12, seed=0, workers=1, scenario="step", duration=0.3)
@@ -232,9 +230,9 @@ def test_a_scenario_adds_the_simulated_metrics(testbed_mimo, tmp_path: Path) -> 
     assert len(np.load(out / "samples.npz")["decay_rate"]) == 12
 
 
-def test_the_settings_are_those_of_every_scenario_run(testbed_mimo) -> None:
+def test_the_settings_are_those_of_every_scenario_run(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
     """``settings=`` reaches each plant's simulation; progress counts the samples."""
-    robot, gains = testbed_mimo
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2}})
     settings = fj.SimulationSettings(rate_hz=2000.0, compensation="exact", seed=4)
     seen: list[ProgressEvent] = []
@@ -261,8 +259,8 @@ def test_the_arm_under_a_payload(tmp_path: Path) -> None:
     assert {x["factor"] for x in s["sensitivity"]} == {"link_inertia", "gravity"}
 
 
-def test_bad_study_arguments_are_named(testbed_mimo) -> None:
-    robot, gains = testbed_mimo
+def test_bad_study_arguments_are_named(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict(WIDE)
     with pytest.raises(ValidationError, match=r"samples: expected a positive number of samples, got 0"):
         robustness(robot, gains, u, 0)
@@ -272,8 +270,8 @@ def test_bad_study_arguments_are_named(testbed_mimo) -> None:
         robustness(robot, gains, u, 5, threads=0)
 
 
-def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed_mimo) -> None:
-    robot, _ = testbed_mimo
+def test_identification_writes_an_uncertainty_from_its_standard_errors(testbed: fj.FlexibleJointRobot) -> None:
+    robot = testbed
     params = [Parameter("K[j4,j4]", 100.0, 2.0, "N m/rad", True), Parameter("K[j4,j5]", 10.0, 5.0, "N m/rad", True),
               Parameter("K[j5,j5]", 200.0, 1.0, "N m/rad", True), Parameter("J_m[1]", 0.01, 0.0005, "kg m^2", True),
               Parameter("J_m[2]", 0.02, 0.0002, "kg m^2", True), Parameter("f_c[1]", 0.0, 0.01, "N m", True),
@@ -304,11 +302,12 @@ def test_cli_robustness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     )
 
 
-def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process() -> None:
+def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process(
+    arm: fj.FlexibleJointRobot, arm_mimo: fj.Gains
+) -> None:
     """Perturbed URDF plants in the compiled loop on the workers (the compiled rigid body loaded from the
     cache there): the same rows as the in-process threads."""
-    robot = fj.load_model("medical-7dof")
-    gains = fj.design_mimo(robot)
+    robot, gains = arm, arm_mimo
     u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
                                "link_inertia": {"distribution": "uniform", "low": 0.8, "high": 1.3}})  # fmt: skip
     kw = {"seed": 2, "scenario": "point_to_point", "duration": 0.9}
