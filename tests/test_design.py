@@ -176,9 +176,11 @@ def test_mimo_places_random_poles_on_the_testbed(testbed_prop, seed) -> None:
     assert err < 1e-6, f"worst relative pole error {err:.3g}"
 
 
-@pytest.mark.parametrize(("bandwidth_hz", "damping"), [(None, None), (None, 0.7), ([60.0, 8.0], 0.8), (30.0, 1.5)])
-def test_mimo_bandwidth_rule_on_the_testbed(testbed_prop, bandwidth_hz, damping) -> None:
-    gains = design_mimo(testbed_prop, bandwidth_hz=bandwidth_hz, damping=damping)
+@pytest.mark.parametrize(
+    ("bandwidth_hz", "damping_ratio"), [(None, None), (None, 0.7), ([60.0, 8.0], 0.8), (30.0, 1.5)]
+)
+def test_mimo_bandwidth_rule_on_the_testbed(testbed_prop, bandwidth_hz, damping_ratio) -> None:
+    gains = design_mimo(testbed_prop, bandwidth_hz=bandwidth_hz, damping_ratio=damping_ratio)
     want = requested_poles(gains)
     if bandwidth_hz is None:  # the default frequency: each mode's own locked frequency
         for m in gains.modes:
@@ -503,12 +505,12 @@ def test_modal_gains_need_one_row_per_mode(testbed_prop) -> None:
             r"design options: expected one per-mode method, got poles and lqr together",
         ),
         (
-            {"poles": [[-1, -2, -3, -4]] * 2, "damping": 0.7},
-            r"design options: expected one per-mode method, got poles and bandwidth_hz/damping together",
+            {"poles": [[-1, -2, -3, -4]] * 2, "damping_ratio": 0.7},
+            r"design options: expected one per-mode method, got poles and bandwidth_hz/damping_ratio together",
         ),
         (
             {"modal_gains": [[1, 0, 0, 0]] * 2, "bandwidth_hz": 10.0},
-            r"design options: expected one per-mode method, got modal_gains and bandwidth_hz/damping together",
+            r"design options: expected one per-mode method, got modal_gains and bandwidth_hz/damping_ratio together",
         ),
         (
             {"poles": [[-1, -2, -3, -4]] * 2, "lqr": {"Q": [1, 1, 1, 1], "R": 1.0}, "modal_gains": [[1, 0, 0, 0]] * 2},
@@ -519,6 +521,25 @@ def test_modal_gains_need_one_row_per_mode(testbed_prop) -> None:
 def test_conflicting_options_are_rejected(testbed_prop, kwargs, match) -> None:
     with pytest.raises(DesignError, match=match):
         design_mimo(testbed_prop, **kwargs)
+
+
+@pytest.mark.parametrize("design", [design_mimo, design_siso])
+def test_damping_is_the_deprecated_name_of_damping_ratio(testbed_prop, design) -> None:
+    """``damping`` (the matrix D elsewhere) still gives the damping ratio, with a warning; both at once is an error;
+    the design's record names it ``damping_ratio``."""
+    want = design(testbed_prop, bandwidth_hz=[60.0, 8.0], damping_ratio=0.7)
+    assert want.design["damping_ratio"] == 0.7 and "damping" not in want.design
+    with pytest.warns(DeprecationWarning, match=rf"^{design.__name__}: the keyword 'damping' is deprecated, use "
+                      r"'damping_ratio'$"):  # fmt: skip
+        old = design(testbed_prop, bandwidth_hz=[60.0, 8.0], damping=0.7)
+    np.testing.assert_array_equal(old.K_P, want.K_P)
+    np.testing.assert_array_equal(old.K_S, want.K_S)
+    assert old.design == want.design
+    with pytest.raises(DesignError, match=r"^damping_ratio: expected one value \(damping is its deprecated name\), "
+                       r"got damping_ratio and damping$"):  # fmt: skip
+        design(testbed_prop, damping_ratio=0.7, damping=0.7)
+    with pytest.raises(DesignError, match=r"^damping_ratio: expected one value per mode \(2 modes\), got 3 values$"):
+        design(testbed_prop, damping_ratio=[0.7, 0.8, 0.9])
 
 
 @pytest.mark.parametrize(
@@ -538,7 +559,7 @@ def test_bad_poles_are_rejected_with_the_mode_named(testbed_prop, poles, match) 
 @pytest.mark.parametrize("value", [np.int64(10), np.float32(10.0), 10, 10.0])
 def test_numpy_scalars_are_scalars_for_the_bandwidth_rule(testbed_prop, value) -> None:
     """Regression: ``np.int64(10)`` was taken for a per-mode list and failed with a bare TypeError."""
-    gains = design_mimo(testbed_prop, bandwidth_hz=value, damping=np.float32(0.75))
+    gains = design_mimo(testbed_prop, bandwidth_hz=value, damping_ratio=np.float32(0.75))
     for m in gains.modes:
         np.testing.assert_allclose(np.abs(m.requested), 20 * np.pi, rtol=1e-12)
         np.testing.assert_allclose(-m.requested.real / np.abs(m.requested), 0.75, rtol=1e-6)

@@ -133,7 +133,7 @@ def test_nothing_non_finite_is_written(tmp_path: Path) -> None:
     [
         (["--lambda-j", "1e308"], r"lambda_J: expected a shaped inertia within 1e\+06 of the motor inertias \(.* s\^2 "
                                   r"for this robot\), got 1e\+308$"),
-        (["--damping", "1e308"], r"damping: expected a damping ratio up to 100, got 1e\+308$"),
+        (["--damping", "1e308"], r"damping_ratio: expected a damping ratio up to 100, got 1e\+308$"),
         (["--lqr-q", "1,0.1,1,0.1", "--lqr-r", "1e-300"],
          r"lqr: expected weights Q, R whose Riccati equation has a stabilising solution, got Q = \[1\.0, 0\.1, 1\.0, "
          r"0\.1\], R = 1e-300"),

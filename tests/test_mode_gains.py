@@ -223,13 +223,22 @@ def test_bandwidth_poles_critical_damping_is_a_fourfold_pole() -> None:
         (0.0, 1.0, r"bandwidth_hz: expected a positive bandwidth \[Hz\], got 0\.0"),
         (-5.0, 1.0, r"bandwidth_hz: expected a positive bandwidth \[Hz\], got -5\.0"),
         (np.nan, 1.0, r"bandwidth_hz: expected a positive bandwidth \[Hz\], got nan"),
-        (10.0, 0.0, r"damping: expected a positive damping ratio, got 0\.0"),
-        (10.0, np.inf, r"damping: expected a positive damping ratio, got inf"),
+        (10.0, 0.0, r"damping_ratio: expected a positive damping ratio, got 0\.0"),
+        (10.0, np.inf, r"damping_ratio: expected a positive damping ratio, got inf"),
+        (10.0, 101.0, r"damping_ratio: expected a damping ratio up to 100, got 101\.0"),
     ],
 )
 def test_bandwidth_poles_rejects_bad_values(f, zeta, match) -> None:
     with pytest.raises(DesignError, match=match):
         bandwidth_poles(f, zeta)
+
+
+def test_bandwidth_poles_take_the_deprecated_damping_keyword() -> None:
+    with pytest.warns(DeprecationWarning, match=r"^bandwidth_poles: the keyword 'damping' is deprecated"):
+        old = bandwidth_poles(10.0, damping=0.6)
+    np.testing.assert_array_equal(old, bandwidth_poles(10.0, damping_ratio=0.6))
+    with pytest.raises(DesignError, match=r"^damping_ratio: expected a positive damping ratio, got None$"):
+        bandwidth_poles(10.0)
 
 
 # ------------------------------------------------------------------- ModeGains

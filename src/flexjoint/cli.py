@@ -353,7 +353,7 @@ def _design_from_options(
         kwargs["bandwidth_hz"] = bw[0] if len(bw) == 1 else bw
     if damping is not None:
         z = _parse_floats(damping, "--damping")
-        kwargs["damping"] = z[0] if len(z) == 1 else z
+        kwargs["damping_ratio"] = z[0] if len(z) == 1 else z
     if lqr_q is not None or lqr_r is not None:
         if lqr_q is None or lqr_r is None:
             raise DesignError("--lqr-q/--lqr-r", "both LQR weights", "only one of them")

@@ -29,8 +29,11 @@ It is linear in the gains and triangular in them (``k_P`` from ``s^0``, then ``k
 from __future__ import annotations
 
 import itertools
+import numbers
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +53,7 @@ __all__ = [
 ]
 
 ComplexArray = NDArray[np.complex128]
+T = TypeVar("T")
 
 #: The 24 one-to-one pairings of four poles, one per row.
 _PAIRINGS = np.array(list(itertools.permutations(range(4))))
@@ -82,7 +86,9 @@ class ModeGains:
 #: The largest pole magnitude a design accepts [rad/s]: a million hertz, beyond any controller's rate
 MAX_POLE = 2.0 * np.pi * 1e6
 #: The largest damping ratio of the bandwidth rule [-] (its poles spread by 4 zeta^2)
-MAX_DAMPING = 100.0
+MAX_DAMPING_RATIO = 100.0
+#: Earlier name of :data:`MAX_DAMPING_RATIO`.
+MAX_DAMPING = MAX_DAMPING_RATIO
 
 
 def _check_mode(m: float, lambda_J: float, where: str) -> None:
@@ -193,28 +199,53 @@ def place_mode(m: float, lambda_J: float, lambda_D: float, poles: Sequence[compl
     return ModeGains(float(k_P), float(k_D), float(k_T), float(k_S))
 
 
-def bandwidth_poles(bandwidth_hz: float, damping: float) -> ComplexArray:
+def deprecated_damping(damping_ratio: T | None, damping: T | None, where: str) -> T | None:
+    """``damping_ratio``, or the value given under its deprecated name ``damping`` (with a warning).
+
+    ``damping`` names the joint damping matrix ``D`` elsewhere; the damping ratio ``zeta`` of a
+    design is ``damping_ratio``. ``where`` names the function for the warning.
+
+    Raises
+    ------
+    DesignError
+        When both are given.
+    """
+    if damping is None:
+        return damping_ratio
+    if damping_ratio is not None:
+        raise DesignError("damping_ratio", "one value (damping is its deprecated name)", "damping_ratio and damping")
+    warnings.warn(
+        f"{where}: the keyword 'damping' is deprecated, use 'damping_ratio'", DeprecationWarning, stacklevel=3
+    )
+    return damping
+
+
+def bandwidth_poles(
+    bandwidth_hz: float, damping_ratio: float | None = None, *, damping: float | None = None
+) -> ComplexArray:
     """The four poles of the bandwidth rule: a double pole pair at ``omega = 2 pi f``.
 
-    Both pairs sit at natural frequency ``omega`` with damping ratio ``zeta``:
+    Both pairs sit at natural frequency ``omega`` [rad/s] with damping ratio ``zeta``
+    (``damping_ratio`` [-]; ``damping`` is its deprecated name):
     ``-zeta omega +- j omega sqrt(1 - zeta^2)`` for ``zeta < 1``; for ``zeta >= 1`` the
     real pair ``-omega (zeta +- sqrt(zeta^2 - 1))``, twice.
     """
+    zeta = deprecated_damping(damping_ratio, damping, "bandwidth_poles")
     if not (np.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
         raise DesignError("bandwidth_hz", "a positive bandwidth [Hz]", f"{bandwidth_hz!r}")
     if bandwidth_hz > MAX_POLE / (2.0 * np.pi):
         raise DesignError("bandwidth_hz", f"a bandwidth up to {MAX_POLE / (2.0 * np.pi):.3g} Hz (beyond any "
                           "controller's rate)", f"{bandwidth_hz!r}")  # fmt: skip
-    if not (np.isfinite(damping) and damping > 0.0):
-        raise DesignError("damping", "a positive damping ratio", f"{damping!r}")
-    if damping > MAX_DAMPING:
-        raise DesignError("damping", f"a damping ratio up to {MAX_DAMPING:g}", f"{damping!r}")
+    if not (isinstance(zeta, numbers.Real) and np.isfinite(zeta) and zeta > 0.0):
+        raise DesignError("damping_ratio", "a positive damping ratio", f"{zeta!r}")
+    if zeta > MAX_DAMPING_RATIO:
+        raise DesignError("damping_ratio", f"a damping ratio up to {MAX_DAMPING_RATIO:g}", f"{zeta!r}")
     w = 2.0 * np.pi * bandwidth_hz
-    if damping < 1.0:
-        pair = [complex(-damping * w, w * np.sqrt(1 - damping**2)), complex(-damping * w, -w * np.sqrt(1 - damping**2))]
+    if zeta < 1.0:
+        pair = [complex(-zeta * w, w * np.sqrt(1 - zeta**2)), complex(-zeta * w, -w * np.sqrt(1 - zeta**2))]
     else:
-        r = np.sqrt(damping**2 - 1.0)
-        pair = [complex(-w * (damping + r)), complex(-w * (damping - r))]
+        r = np.sqrt(zeta**2 - 1.0)
+        pair = [complex(-w * (zeta + r)), complex(-w * (zeta - r))]
     return np.array(pair + pair, dtype=complex)
 
 

@@ -22,8 +22,9 @@ gains; its control law also uses only those diagonals.
 Per-mode methods, exactly one of:
 
 * ``poles``: one list of four poles [rad/s] per mode, placed in closed form;
-* ``bandwidth_hz`` and ``damping``: a double pole pair at ``2 pi f`` with damping
-  ratio ``zeta`` per mode (scalars apply to every mode). Defaults, and the default
+* ``bandwidth_hz`` and ``damping_ratio``: a double pole pair at ``2 pi f`` with damping
+  ratio ``zeta`` per mode (scalars apply to every mode; ``damping`` is the deprecated
+  name of ``damping_ratio``). Defaults, and the default
   design: ``zeta = 1`` and ``f`` the mode's own natural frequency with the motor held,
   ``1 / (2 pi sqrt(M_Q))``, i.e. a fourfold real pole at ``-1/sqrt(M_Q)``. The closed
   loop is then as fast as the joint's own elasticity allows without positive joint
@@ -50,13 +51,24 @@ from ..errors import ControllabilityError, DesignError
 from ..model.modal import double_diagonalize, locked_hz
 from ..model.robot import FlexibleJointRobot
 from .gains import Gains, GroupDesign, ModeDesign
-from .mode_gains import ComplexArray, ModeGains, bandwidth_poles, check_poles, lqr_mode, mode_poles, place_mode
+from .mode_gains import (
+    ComplexArray,
+    ModeGains,
+    bandwidth_poles,
+    check_poles,
+    deprecated_damping,
+    lqr_mode,
+    mode_poles,
+    place_mode,
+)
 from .torque_shaping import check_lambda_J, default_lambda_J
 
-__all__ = ["DEFAULT_DAMPING", "design_configuration", "design_mimo", "design_siso"]
+__all__ = ["DEFAULT_DAMPING", "DEFAULT_DAMPING_RATIO", "design_configuration", "design_mimo", "design_siso"]
 
 #: Default damping ratio of the bandwidth rule.
-DEFAULT_DAMPING = 1.0
+DEFAULT_DAMPING_RATIO = 1.0
+#: Earlier name of :data:`DEFAULT_DAMPING_RATIO`.
+DEFAULT_DAMPING = DEFAULT_DAMPING_RATIO
 
 
 @dataclass(frozen=True)
@@ -117,14 +129,14 @@ def _mode_rule(
     n_modes: int,
     poles: Sequence[Sequence[complex]] | None,
     bandwidth_hz: float | Sequence[float] | None,
-    damping: float | Sequence[float] | None,
+    damping_ratio: float | Sequence[float] | None,
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
     modal_gains: Sequence[Sequence[float]] | None,
 ) -> tuple[dict[str, Any], _ModeDesigner]:
     """Validate the per-mode method; return its record (``Gains.design``) and ``f(mode, M_Q, lambda_J, lambda_D)``."""
     chosen = [k for k, v in (("poles", poles), ("lqr", lqr), ("modal_gains", modal_gains)) if v is not None]
-    if bandwidth_hz is not None or damping is not None:
-        chosen.append("bandwidth_hz/damping")
+    if bandwidth_hz is not None or damping_ratio is not None:
+        chosen.append("bandwidth_hz/damping_ratio")
     if len(chosen) > 1:
         raise DesignError("design options", "one per-mode method", f"{' and '.join(chosen)} together")
 
@@ -155,10 +167,10 @@ def _mode_rule(
         record = {"rule": "modal_gains", "modal_gains": [r.tolist() for r in rows]}
         return record, lambda i, m, lj, d: (ModeGains(*(float(v) for v in rows[i])), None)
 
-    zeta = DEFAULT_DAMPING if damping is None else damping
+    zeta = DEFAULT_DAMPING_RATIO if damping_ratio is None else damping_ratio
     bws = _per_mode(bandwidth_hz, n_modes, "bandwidth_hz")
-    zetas = _per_mode(zeta, n_modes, "damping")
-    record = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping": zeta}
+    zetas = _per_mode(zeta, n_modes, "damping_ratio")
+    record = {"rule": "bandwidth", "bandwidth_hz": bandwidth_hz, "damping_ratio": zeta}
 
     def by_bandwidth(i: int, m: float, lj: float, d: float) -> tuple[ModeGains, ComplexArray]:
         f = locked_hz(m) if bws[i] is None else float(bws[i])
@@ -175,7 +187,7 @@ def _design(
     q: FloatArray | None,
     poles: Sequence[Sequence[complex]] | None,
     bandwidth_hz: float | Sequence[float] | None,
-    damping: float | Sequence[float] | None,
+    damping_ratio: float | Sequence[float] | None,
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None,
     modal_gains: Sequence[Sequence[float]] | None,
     lambda_J: float | None,
@@ -215,7 +227,7 @@ def _design(
         )
 
     n_modes = sum(len(m[1]) for m in modal)
-    design, mode_design = _mode_rule(n_modes, poles, bandwidth_hz, damping, lqr, modal_gains)
+    design, mode_design = _mode_rule(n_modes, poles, bandwidth_hz, damping_ratio, lqr, modal_gains)
 
     n = robot.n
     K_X = {name: np.zeros((n, n)) for name in ("K_P", "K_D", "K_T", "K_S")}
@@ -275,12 +287,13 @@ def design_mimo(
     *,
     poles: Sequence[Sequence[complex]] | None = None,
     bandwidth_hz: float | Sequence[float] | None = None,
-    damping: float | Sequence[float] | None = None,
+    damping_ratio: float | Sequence[float] | None = None,
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
     coupled: bool = False,
+    damping: float | Sequence[float] | None = None,
 ) -> Gains:
     """Design the MIMO controller of [LeTien2007] by modal decoupling (see module doc).
 
@@ -290,8 +303,9 @@ def design_mimo(
         The plant.
     poles
         One list of four closed-loop poles [rad/s] per mode, in mode order.
-    bandwidth_hz, damping
-        The bandwidth rule [Hz], [-]: scalars or one value per mode.
+    bandwidth_hz, damping_ratio
+        The bandwidth rule: bandwidth [Hz] and damping ratio ``zeta`` [-], scalars or one value per
+        mode (default each mode's locked natural frequency and :data:`DEFAULT_DAMPING_RATIO`).
     lqr
         LQR weights, ``{"Q": ..., "R": ...}`` for all modes or a list per mode.
     modal_gains
@@ -305,6 +319,8 @@ def design_mimo(
         ``q`` (default zeros): the modes then take the inertial coupling between groups into
         account at that configuration, which the per-group design (each group's block of
         ``M``) ignores. The gains are full ``(n, n)`` matrices.
+    damping
+        Deprecated name of ``damping_ratio`` (a :class:`DeprecationWarning`).
 
     Returns
     -------
@@ -320,17 +336,18 @@ def design_mimo(
     ControllabilityError
         For a mode with vanishing modal inertia.
     """
+    damping_ratio = deprecated_damping(damping_ratio, damping, "design_mimo")
     if coupled:
         q0 = robot.operating_point if q is None else as_vector(q, "q", robot.n)
         whole = _Problem(robot.joints, tuple(range(robot.n)), robot.K, robot.D, robot.J, robot.mass_matrix(q0))
-        g = _design(robot, [whole], "mimo", q0, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
+        g = _design(robot, [whole], "mimo", q0, poles, bandwidth_hz, damping_ratio, lqr, modal_gains, lambda_J)
         return replace(g, design={**g.design, "coupled": True})
     qv, blocks = _design_inertia(robot, q)
     problems = [
         _Problem(g.joints, g.indices, g.stiffness, g.damping, robot.block(robot.J, gi), blocks[gi])
         for gi, g in enumerate(robot.groups)
     ]
-    return _design(robot, problems, "mimo", qv, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
+    return _design(robot, problems, "mimo", qv, poles, bandwidth_hz, damping_ratio, lqr, modal_gains, lambda_J)
 
 
 def design_siso(
@@ -338,17 +355,20 @@ def design_siso(
     *,
     poles: Sequence[Sequence[complex]] | None = None,
     bandwidth_hz: float | Sequence[float] | None = None,
-    damping: float | Sequence[float] | None = None,
+    damping_ratio: float | Sequence[float] | None = None,
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
     modal_gains: Sequence[Sequence[float]] | None = None,
     lambda_J: float | None = None,
     q: object | None = None,
+    damping: float | Sequence[float] | None = None,
 ) -> Gains:
     """Design the SISO baseline: each joint alone from the diagonals of ``K, D, J, M``.
 
     Same options as :func:`design_mimo`; here every joint is one mode, in link order.
-    The gains are diagonal, and the control law uses the diagonal model as well.
+    The gains are diagonal, and the control law uses the diagonal model as well
+    (``damping`` is the deprecated name of ``damping_ratio``).
     """
+    damping_ratio = deprecated_damping(damping_ratio, damping, "design_siso")
     qv, blocks = _design_inertia(robot, q)
     M_diag = np.zeros(robot.n)
     for gi, g in enumerate(robot.groups):
@@ -364,4 +384,4 @@ def design_siso(
         )
         for i, name in enumerate(robot.joints)
     ]
-    return _design(robot, problems, "siso", qv, poles, bandwidth_hz, damping, lqr, modal_gains, lambda_J)
+    return _design(robot, problems, "siso", qv, poles, bandwidth_hz, damping_ratio, lqr, modal_gains, lambda_J)
