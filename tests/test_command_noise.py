@@ -164,34 +164,70 @@ def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[st
 
 
 def test_the_budget_fitter(testbed: FlexibleJointRobot) -> None:
-    """fit_to_budget: no budget keeps the rule; a budget lowers the damping of the mode that drives the noise
+    """BudgetFitter: no budget keeps the rule; a budget lowers the damping of the mode that drives the noise
     first, and the noise then holds; an impossible budget ends at the floors and says so; a sampled-unstable
-    design is refused (or slowed) as asked."""
-    from flexjoint.design.budget import DAMPING_FLOOR, fit_to_budget
+    design is refused (or slowed) as the moves allow."""
+    from flexjoint.design.budget_fitter import DAMPING_RATIO_FLOOR, BudgetFitter, FitConfig, Move
 
     modes = fj.design_mimo(testbed).modes
     f0 = [m.locked_hz for m in modes]
     groups = [0] * len(modes)
 
-    def design_at(speeds, dampings):  # type: ignore[no-untyped-def]
-        return fj.design_mimo(testbed, bandwidth_hz=[v * f for v, f in zip(speeds, f0, strict=True)], damping=dampings)
+    def design_at(speed_factors, damping_ratios):  # type: ignore[no-untyped-def]
+        bw = [v * f for v, f in zip(speed_factors, f0, strict=True)]
+        return fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(damping_ratios))
 
-    free = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], None)
-    assert free.met and free.speeds == (1.0, 1.0) and free.dampings == (1.0, 1.0) and free.slowed == ()
-    fitted = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], 0.05, sources=True)
-    assert fitted.met and fitted.softened == (1,) and fitted.slowed == () and fitted.dampings[1] == 1.0
+    def fit(config: FitConfig, start: float = 1.0):  # type: ignore[no-untyped-def]
+        return BudgetFitter(testbed, design_at, f0, groups, config).fit([start, start], [1.0, 1.0])
+
+    free = fit(FitConfig(None))
+    assert free.met and free.speed_factors == (1.0, 1.0) and free.damping_ratios == (1.0, 1.0) and free.slowed == ()
+    fitter = BudgetFitter(testbed, design_at, f0, groups, FitConfig(0.05))
+    fitted = fitter.with_sources(fitter.fit([1.0, 1.0], [1.0, 1.0]))
+    assert fitted.met and fitted.softened == (1,) and fitted.slowed == () and fitted.damping_ratios[1] == 1.0
     assert fitted.noise is not None and fitted.start_noise is not None
     frac, start = fitted.noise.fraction_of_limit(), fitted.start_noise.fraction_of_limit()
     assert frac is not None and start is not None and float(np.max(frac)) <= 0.05 < float(np.max(start))
     assert fitted.noise.from_torque_sensors_Nm is not None  # sources split on request
     (line,) = fitted.changes(testbed)
     assert line.startswith("the command budget changed mode 1 [j4, j5]: damping ratio lowered to 0.72")
-    tight = fit_to_budget(testbed, design_at, f0, groups, [1.0, 1.0], [1.0, 1.0], 1e-4, floor=0.5)
-    assert not tight.met and all(v >= 0.5 for v in tight.speeds) and tight.softened
-    assert all(z >= DAMPING_FLOOR for z in tight.dampings)
+    tight = fit(FitConfig(1e-4, floor=0.5))
+    assert not tight.met and all(v >= 0.5 for v in tight.speed_factors) and tight.softened
+    assert all(z >= DAMPING_RATIO_FLOOR for z in tight.damping_ratios)
     worst = tight.worst_motor()
     assert worst is not None and worst[1] > 1e-4
-    fast = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], [1.0, 1.0], None, slow_unstable=False)
+    fast = fit(FitConfig(None, moves=(Move.SOFTEN, Move.SLOW, Move.EXPLORE)), start=4.0)
     assert not fast.met and fast.noise is not None and not fast.noise.stable
-    slowed = fit_to_budget(testbed, design_at, f0, groups, [4.0, 4.0], [1.0, 1.0], None)
+    slowed = fit(FitConfig(None), start=4.0)
     assert slowed.met and slowed.noise is not None and slowed.noise.stable and slowed.slowed
+
+
+def test_fit_to_budget_is_the_fitter_under_its_earlier_name(testbed: FlexibleJointRobot) -> None:
+    """The earlier function (its mode flags are moves and a method now) gives the same fit."""
+    from flexjoint.design.budget import fit_to_budget
+    from flexjoint.design.budget_fitter import BudgetFitter, FitConfig, Move
+
+    modes = fj.design_mimo(testbed).modes
+    f0 = [m.locked_hz for m in modes]
+
+    def design_at(speed_factors, damping_ratios):  # type: ignore[no-untyped-def]
+        bw = [v * f for v, f in zip(speed_factors, f0, strict=True)]
+        return fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(damping_ratios))
+
+    old = fit_to_budget(testbed, design_at, f0, [0, 0], [1.0, 1.0], [1.0, 1.0], 0.05, sources=True)
+    fitter = BudgetFitter(testbed, design_at, f0, [0, 0], FitConfig(0.05))
+    new = fitter.with_sources(fitter.fit([1.0, 1.0], [1.0, 1.0]))
+    assert (old.speed_factors, old.damping_ratios, old.softened, old.met) == (
+        new.speed_factors, new.damping_ratios, new.softened, new.met,
+    )  # fmt: skip
+    assert old.noise is not None and new.noise is not None
+    np.testing.assert_array_equal(old.noise.from_torque_sensors_Nm, new.noise.from_torque_sensors_Nm)  # type: ignore[arg-type]
+    refused = fit_to_budget(testbed, design_at, f0, [0, 0], [4.0, 4.0], [1.0, 1.0], None, slow_unstable=False)
+    plain = BudgetFitter(testbed, design_at, f0, [0, 0], FitConfig(None, moves=(Move.SOFTEN, Move.SLOW)))
+    assert refused.met is False and refused.speed_factors == plain.fit([4.0, 4.0], [1.0, 1.0]).speed_factors
+    with pytest.warns(DeprecationWarning, match=r"^BudgetFit\.speeds is deprecated, use BudgetFit\.speed_factors$"):
+        assert old.speeds == old.speed_factors
+    with pytest.warns(DeprecationWarning, match=r"^BudgetFit\.dampings is deprecated"):
+        assert old.dampings == old.damping_ratios
+    with pytest.warns(DeprecationWarning, match=r"^BudgetFit\.start_dampings is deprecated"):
+        assert old.start_dampings == old.start_damping_ratios == (1.0, 1.0)

@@ -1,5 +1,7 @@
 """Controller design: torque shaping, modal decoupling, per-mode state feedback (Sec. III)."""
 
+from .budget import DEFAULT_COMMAND_BUDGET, budget_design
+from .budget_fitter import BudgetFit, BudgetFitter, FitConfig, Move
 from .command_noise import CommandNoise, command_noise, sampled_loop
 from .control_law import motor_command_matrix
 from .gains import Gains, GroupDesign, ModeDesign, load_gains
@@ -8,12 +10,18 @@ from .state_feedback import design_configuration, design_mimo, design_siso
 from .torque_shaping import default_lambda_J
 
 __all__ = [
+    "DEFAULT_COMMAND_BUDGET",
+    "BudgetFit",
+    "BudgetFitter",
     "CommandNoise",
+    "FitConfig",
     "Gains",
     "GroupDesign",
     "ModeDesign",
     "ModeGains",
+    "Move",
     "bandwidth_poles",
+    "budget_design",
     "command_noise",
     "default_lambda_J",
     "design_configuration",

@@ -1,0 +1,474 @@
+"""The budget fitter: lower the damping, then the speed, of the modes that drive the noisiest motor
+until the sensors' noise in every motor command stays within a share of its torque limit.
+
+The predicted noise (:mod:`.command_noise`) comes from the torque sensors and the encoders
+through the law. A mode's four poles at its locked natural frequency with damping ``zeta``
+ask for torque-rate feedback (``k_S``) that grows with ``zeta``: the light mode of a
+differential pair (the small link inertia against two motors) is damped almost only by it,
+and its filtered torque derivative carries the torque sensors' noise, amplified by the
+controller rate, into the command. Measured on the built-in robots (poles at each mode's
+locked frequency, sampled at 3 kHz, the models' sensors): the test-bed's fast mode at
+``zeta = 1`` gives motor 1 7.9 % of its limit in noise, at 0.7 3.2 %, at 0.5 1.6 %; the
+arm's wrist mode at 1 gives 57 %, at 0.7 10 %, at 0.5 3.6 %. The noise falls monotonically
+with the damping ratio; it is *not* monotone in a mode's speed (away from the locked
+frequency, in either direction, the torque feedback grows: the test-bed's fast mode at 0.52
+of its frequency raises motor 1's noise from 7.9 % to 10 %).
+
+So the fitter (:class:`BudgetFitter`) starts from per-mode speed factors (poles at factor
+times each mode's locked natural frequency) and damping ratios and, while the worst motor's
+predicted noise exceeds the budget, tries a step on each mode of that motor's group: its
+damping ratio times :data:`SOFTEN` (not below :data:`DAMPING_RATIO_FLOOR`), which keeps the
+specified bandwidth (:meth:`BudgetFitter.soften_steps`), and, when no such step lowers the
+noise, its speed factor times :data:`SLOWDOWN` (not below ``floor``,
+:meth:`BudgetFitter.slow_steps`). It takes the step that lowers the largest share of any
+motor most (:meth:`BudgetFitter.best_step`). Then a grid search
+(:data:`EXPLORE_SPEED_FACTORS` x :data:`EXPLORE_DAMPING_RATIOS`, :meth:`BudgetFitter.explore`)
+on each mode of that group looks for the mode's fastest setting that keeps the group's motors within the budget
+(fastest: the largest real part of the slowest pole), or else the one that lowers their noise
+most: a very light mode (a small last link) is quietest where its placed poles come near the
+open-loop ones, slower and more damped (measured on a third-party 7-joint arm's last joint,
+360 Hz natural: 7.8 % of a 12 N m limit at 0.72 x and damping 1, 1.1 % at 0.3 x and
+damping 2). When nothing lowers it, the budget is not met by this rule, and the result says
+so. A loop that is unstable as sampled slows the fastest
+mode of all (:meth:`BudgetFitter.slow_unstable`). Which of these moves the fitter may make
+is a tuple of :class:`Move` (:attr:`FitConfig.moves`).
+
+The default design rule fitted this way is :func:`flexjoint.design.budget.budget_design`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+import numpy as np
+
+from .._checks import FloatArray
+from ..errors import FlexJointError
+from ..model.robot import FlexibleJointRobot
+from .command_noise import CommandNoise, command_noise
+from .gains import Gains
+from .state_feedback import DEFAULT_DAMPING_RATIO
+
+__all__ = [
+    "ALL_MOVES",
+    "DAMPING_RATIO_FLOOR",
+    "EXPLORE_DAMPING_RATIOS",
+    "EXPLORE_SPEED_FACTORS",
+    "SLOWDOWN",
+    "SOFTEN",
+    "BudgetFit",
+    "BudgetFitter",
+    "DesignAt",
+    "FitConfig",
+    "Move",
+    "Setting",
+]
+
+#: Factor on a mode's speed factor per step of the fitter.
+SLOWDOWN = 0.85
+#: Factor on a mode's damping ratio per step of the fitter.
+SOFTEN = 0.85
+#: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
+#: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
+DAMPING_RATIO_FLOOR = 0.5
+
+#: Speed factors (on a mode's current speed factor) and damping ratios of the fitter's grid search.
+EXPLORE_SPEED_FACTORS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.4, 0.3, 0.2)
+EXPLORE_DAMPING_RATIOS = (0.5, 0.7, 1.0, 1.4, 2.0)
+
+#: The design for per-mode speed factors and damping ratios.
+DesignAt = Callable[[Sequence[float], Sequence[float]], Gains]
+
+
+class Move(str, Enum):
+    """A move the fitter may make (module doc)."""
+
+    #: Lower one mode's damping ratio by :data:`SOFTEN` (:meth:`BudgetFitter.soften_steps`).
+    SOFTEN = "soften"
+    #: Lower one mode's speed factor by :data:`SLOWDOWN` (:meth:`BudgetFitter.slow_steps`).
+    SLOW = "slow"
+    #: When no single step helps, the grid search of one mode (:meth:`BudgetFitter.explore`).
+    EXPLORE = "explore"
+    #: Slow the fastest mode while the loop as sampled is unstable (:meth:`BudgetFitter.slow_unstable`);
+    #: without it such a design ends the fit as not meeting the budget.
+    SLOW_UNSTABLE = "slow-unstable"
+
+
+#: Every move: the default rule's fit (:func:`~flexjoint.design.budget.budget_design`).
+ALL_MOVES = tuple(Move)
+
+
+@dataclass(frozen=True, eq=False)
+class FitConfig:
+    """What the fitter aims at and what it may do.
+
+    Attributes
+    ----------
+    budget : float or None
+        Largest predicted command noise of each motor as a share of its torque limit, or
+        ``None``: then only the sampled loop's stability is required (also when the model has
+        no torque limits).
+    rate_hz : float
+        Controller rate [Hz] of the prediction.
+    q_d : numpy.ndarray or None, shape (n,)
+        Rest configuration [rad] of the prediction (``None``: the robot's operating point).
+    floor : float
+        Smallest speed factor the fitter may give a mode [-].
+    damping_ratio_floor : float
+        Smallest damping ratio the fitter may give a mode [-] (a mode that starts below either
+        floor is not lowered further).
+    moves : tuple of Move
+        The moves it may make (module doc).
+    """
+
+    budget: float | None
+    rate_hz: float = 3000.0
+    q_d: FloatArray | None = None
+    floor: float = 0.2
+    damping_ratio_floor: float = DAMPING_RATIO_FLOOR
+    moves: tuple[Move, ...] = ALL_MOVES
+
+
+@dataclass(frozen=True, eq=False)
+class Setting:
+    """One point of the fit: per-mode speed factors and damping ratios, their design and its noise.
+
+    ``gains`` and ``noise`` are ``None`` when no design could be made there.
+    """
+
+    speed_factors: tuple[float, ...]
+    damping_ratios: tuple[float, ...]
+    gains: Gains | None
+    noise: CommandNoise | None
+
+    @property
+    def stable(self) -> bool:
+        """A design was made and its loop as sampled is stable."""
+        return self.noise is not None and self.noise.stable
+
+
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"BudgetFit.{old} is deprecated, use BudgetFit.{new}", DeprecationWarning, stacklevel=3)
+
+
+@dataclass(frozen=True, eq=False)
+class BudgetFit:
+    """The outcome of a fit (:meth:`BudgetFitter.fit`).
+
+    Attributes
+    ----------
+    gains : Gains or None
+        The last design (``None`` when no design could be made).
+    speed_factors, damping_ratios : tuple of float
+        Per-mode speed factors and damping ratios of that design (design order).
+    slowed, softened : tuple of int
+        Modes (1-based, design order) whose speed, respectively damping, the fitter lowered.
+    noise : CommandNoise or None
+        The design's predicted command noise.
+    met : bool
+        The budget holds (and the sampled loop is stable).
+    start_noise : CommandNoise or None
+        The predicted command noise of the starting design, before any step.
+    base_hz : tuple of float
+        The frequencies the speed factors multiply [Hz] (each mode's locked natural frequency).
+    rate_limited : tuple of int
+        Modes (1-based) slowed because the loop sampled at the controller rate was unstable
+        (not for the budget).
+    rate_hz : float
+        The controller rate [Hz].
+    start_damping_ratios : tuple of float
+        The damping ratios the fitter started from.
+    """
+
+    gains: Gains | None
+    speed_factors: tuple[float, ...]
+    damping_ratios: tuple[float, ...]
+    slowed: tuple[int, ...]
+    softened: tuple[int, ...]
+    noise: CommandNoise | None
+    met: bool
+    start_noise: CommandNoise | None = None
+    base_hz: tuple[float, ...] = ()
+    rate_limited: tuple[int, ...] = ()
+    rate_hz: float = 3000.0
+    start_damping_ratios: tuple[float, ...] = ()
+
+    @property
+    def speeds(self) -> tuple[float, ...]:
+        """Deprecated name of :attr:`speed_factors`."""
+        _deprecated("speeds", "speed_factors")
+        return self.speed_factors
+
+    @property
+    def dampings(self) -> tuple[float, ...]:
+        """Deprecated name of :attr:`damping_ratios`."""
+        _deprecated("dampings", "damping_ratios")
+        return self.damping_ratios
+
+    @property
+    def start_dampings(self) -> tuple[float, ...]:
+        """Deprecated name of :attr:`start_damping_ratios`."""
+        _deprecated("start_dampings", "start_damping_ratios")
+        return self.start_damping_ratios
+
+    def worst_motor(self) -> tuple[int, float] | None:
+        """``(motor index, share of its limit)`` of the noisiest motor, or ``None``."""
+        return _worst(self.noise)
+
+    def changes(self, robot: FlexibleJointRobot) -> list[str]:
+        """One sentence per mode the fitter changed: what it is now, and why (the starting design's noise)."""
+        if self.gains is None:
+            return []
+        out = []
+        start = None if self.start_noise is None else self.start_noise.fraction_of_limit()
+        for i in sorted(set(self.slowed) | set(self.softened)):
+            m = self.gains.modes[i - 1]
+            what = []
+            if i in self.softened:
+                z_start = self.start_damping_ratios[i - 1] if self.start_damping_ratios else DEFAULT_DAMPING_RATIO
+                verb = "raised" if self.damping_ratios[i - 1] > z_start else "lowered"
+                what.append(f"damping ratio {verb} to {self.damping_ratios[i - 1]:.2f}")
+            if i in self.slowed:
+                base = self.base_hz[i - 1] if self.base_hz else m.locked_hz
+                s = self.speed_factors[i - 1]
+                what.append(f"bandwidth lowered to {s * base:.4g} Hz ({s:.2f} x)")
+            why, who = "", "the command budget"
+            if i in self.rate_limited and i not in self.softened:
+                who = "the controller rate"
+                why = f" (the loop sampled at {self.rate_hz:.0f} Hz would be unstable)"
+            elif start is not None:
+                k = max((robot.joints.index(j) for j in m.joints), key=lambda j: start[j])
+                why = f" (motor m{k + 1} would command {100 * start[k]:.1f} % of its torque limit in sensor noise)"
+            elif self.start_noise is not None and not self.start_noise.stable:
+                why = f" (as specified, the loop sampled at {self.rate_hz:.0f} Hz was unstable)"
+            out.append(f"{who} changed mode {i} [{', '.join(m.joints)}]: {'; '.join(what)}{why}")
+        return out
+
+
+def _set(values: tuple[float, ...], i: int, v: float) -> tuple[float, ...]:
+    out = list(values)
+    out[i] = v
+    return tuple(out)
+
+
+def _worst(noise: CommandNoise | None) -> tuple[int, float] | None:
+    frac = None if noise is None else noise.fraction_of_limit()
+    if frac is None:
+        return None
+    k = int(np.argmax(frac))
+    return k, float(frac[k])
+
+
+#: A setting to try: per-mode speed factors and damping ratios.
+Step = tuple[tuple[float, ...], tuple[float, ...]]
+
+
+@dataclass(eq=False)
+class BudgetFitter:
+    """Fits per-mode speed factors and damping ratios of a design to a command budget (module doc).
+
+    Parameters
+    ----------
+    robot
+        The plant (its sensors and torque limits).
+    design_at
+        The design for per-mode speed factors (bandwidths ``speed factor * locked_hz``) and
+        damping ratios.
+    locked_hz
+        Each mode's locked natural frequency [Hz], design order.
+    mode_groups
+        The joint group of each mode.
+    config
+        The budget, the prediction's rate and configuration, the floors and the moves.
+    motor_groups
+        The group of each motor, in the numbering of ``mode_groups`` (default the robot's groups).
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> f0 = [m.locked_hz for m in fj.design_mimo(robot).modes]
+    >>> def design_at(s, z):
+    ...     return fj.design_mimo(robot, bandwidth_hz=[v * f for v, f in zip(s, f0)], damping_ratio=list(z))
+    >>> fit = BudgetFitter(robot, design_at, f0, [0, 0], FitConfig(0.05)).fit([1.0, 1.0], [1.0, 1.0])
+    >>> fit.met, fit.softened, round(fit.damping_ratios[0], 2)
+    (True, (1,), 0.72)
+    """
+
+    robot: FlexibleJointRobot
+    design_at: DesignAt
+    locked_hz: Sequence[float]
+    mode_groups: Sequence[int]
+    config: FitConfig
+    motor_groups: Sequence[int] | None = None
+    _motor_group: list[int] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        n = self.robot.n
+        self._motor_group = (
+            [self.robot.group_of(k) for k in range(n)] if self.motor_groups is None else list(self.motor_groups)
+        )
+
+    @property
+    def limited(self) -> bool:
+        """The budget applies: the model has torque limits and a budget is set."""
+        return self.robot.motors.torque_limit is not None and self.config.budget is not None
+
+    # ------------------------------------------------------------ evaluate
+    def evaluate(self, speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> Setting:
+        """The design at these per-mode settings and its predicted command noise (without its sources)."""
+        s, z = tuple(speed_factors), tuple(damping_ratios)
+        try:
+            g = self.design_at(s, z)
+        except FlexJointError:
+            return Setting(s, z, None, None)
+        noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
+        return Setting(s, z, g, noise)
+
+    def share(self, noise: CommandNoise) -> float:
+        """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply)."""
+        w = _worst(noise)
+        return 0.0 if w is None or not self.limited else w[1]
+
+    def group_share(self, noise: CommandNoise, group: int) -> float:
+        """The largest share of its torque limit a motor of ``group`` commands in noise."""
+        frac = noise.fraction_of_limit()
+        assert frac is not None
+        return float(max(frac[k] for k in range(self.robot.n) if self._motor_group[k] == group))
+
+    def within(self, setting: Setting) -> bool:
+        """The setting's loop is stable as sampled and every motor within the budget."""
+        if setting.noise is None or not setting.noise.stable:
+            return False
+        return self.share(setting.noise) <= (float(self.config.budget) if self.limited else np.inf)  # type: ignore[arg-type]
+
+    def modes_of(self, group: int) -> list[int]:
+        """The modes (0-based, design order) of joint group ``group``."""
+        return [i for i in range(len(self.mode_groups)) if self.mode_groups[i] == group]
+
+    # ------------------------------------------------------------ single steps
+    def soften_steps(self, setting: Setting, modes: Sequence[int]) -> list[Step]:
+        """Each mode's damping ratio times :data:`SOFTEN` (not below the floor; a mode at it is left)."""
+        s, z, floor = setting.speed_factors, setting.damping_ratios, self.config.damping_ratio_floor
+        return [(s, _set(z, i, max(floor, z[i] * SOFTEN))) for i in modes if z[i] > floor * (1 + 1e-9)]
+
+    def slow_steps(self, setting: Setting, modes: Sequence[int]) -> list[Step]:
+        """Each mode's speed factor times :data:`SLOWDOWN` (not below the floor)."""
+        s, z = setting.speed_factors, setting.damping_ratios
+        return [(_set(s, i, s[i] * SLOWDOWN), z) for i in modes if s[i] * SLOWDOWN >= self.config.floor]
+
+    def best_step(self, steps: Sequence[Step], share: float) -> Setting | None:
+        """The step whose stable design lowers the largest share of any motor most, below ``share``; else ``None``."""
+        best: tuple[float, Setting] | None = None
+        for s2, z2 in steps:
+            r = self.evaluate(s2, z2)
+            if r.noise is None or not r.noise.stable:
+                continue
+            v = self.share(r.noise)
+            if v < share * (1 - 1e-9) and (best is None or v < best[0]):
+                best = (v, r)
+        return None if best is None else best[1]
+
+    def step(self, setting: Setting) -> Setting | None:
+        """The next setting of an over-budget, stable one: a single step (the damping first, as it keeps the
+        specified bandwidth, then the speed), else the grid search; ``None`` when none lowers the noise."""
+        worst = _worst(setting.noise)
+        assert worst is not None  # limited and over budget
+        group = self._motor_group[worst[0]]
+        modes = self.modes_of(group)
+        moves = self.config.moves
+        for move, steps in ((Move.SOFTEN, self.soften_steps), (Move.SLOW, self.slow_steps)):
+            if move in moves and (best := self.best_step(steps(setting, modes), worst[1])) is not None:
+                return best
+        return self.explore(setting, group) if Move.EXPLORE in moves else None
+
+    # ------------------------------------------------------------ the grid
+    def explore(self, setting: Setting, group: int) -> Setting | None:
+        """The grid point of one mode of ``group`` that keeps its motors within the budget with the fastest
+        slowest pole, else the one that lowers their noise most; ``None`` if none lowers it."""
+        assert setting.noise is not None
+        now = self.group_share(setting.noise, group)
+        budget = float(self.config.budget)  # type: ignore[arg-type]
+        sv, zv = setting.speed_factors, setting.damping_ratios
+        within: tuple[float, Setting] | None = None
+        lowest: tuple[float, Setting] | None = None
+        for i in self.modes_of(group):
+            for fs in EXPLORE_SPEED_FACTORS:
+                for zeta in EXPLORE_DAMPING_RATIOS:
+                    s2, z2 = _set(sv, i, sv[i] * fs), _set(zv, i, zeta)
+                    if s2[i] < self.config.floor or (fs == 1.0 and zeta == zv[i]):
+                        continue
+                    r = self.evaluate(s2, z2)
+                    if r.noise is None or not r.noise.stable:
+                        continue
+                    v = self.group_share(r.noise, group)
+                    pole = s2[i] * self.locked_hz[i] * (zeta if zeta < 1.0 else zeta - np.sqrt(zeta**2 - 1.0))
+                    if v <= budget and (within is None or pole > within[0]):
+                        within = (pole, r)
+                    if v < now * (1 - 1e-9) and (lowest is None or v < lowest[0]):
+                        lowest = (v, r)
+        best = within if within is not None else lowest
+        return None if best is None else best[1]
+
+    # ------------------------------------------------------------ an unstable loop
+    def slow_unstable(self, setting: Setting) -> tuple[Setting, int] | None:
+        """The fastest mode (by bandwidth) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at
+        the floor."""
+        s = setting.speed_factors
+        j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
+        if s[j] * SLOWDOWN < self.config.floor:
+            return None
+        return self.evaluate(_set(s, j, s[j] * SLOWDOWN), setting.damping_ratios), j
+
+    # ------------------------------------------------------------ the fit
+    def finish(self, start: Setting, end: Setting, met: bool, rate_limited: set[int]) -> BudgetFit:
+        """The outcome: what changed from ``start`` to ``end``."""
+        s0, z0, s, z = start.speed_factors, start.damping_ratios, end.speed_factors, end.damping_ratios
+        slowed = tuple(i + 1 for i, (a, b) in enumerate(zip(s0, s, strict=True)) if b < a * (1 - 1e-12))
+        softened = tuple(i + 1 for i, (a, b) in enumerate(zip(z0, z, strict=True)) if abs(b - a) > 1e-12 * a)
+        return BudgetFit(
+            gains=end.gains,
+            speed_factors=s,
+            damping_ratios=z,
+            slowed=slowed,
+            softened=softened,
+            noise=end.noise,
+            met=met,
+            start_noise=start.noise,
+            base_hz=tuple(float(f) for f in self.locked_hz),
+            rate_limited=tuple(sorted(rate_limited)),
+            rate_hz=self.config.rate_hz,
+            start_damping_ratios=z0,
+        )
+
+    def fit(self, speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> BudgetFit:
+        """Lower modes' damping, then speed, from these per-mode settings until the budget holds (module doc)."""
+        start = self.evaluate([float(v) for v in speed_factors], [float(v) for v in damping_ratios])
+        cur = start
+        rate_limited: set[int] = set()
+        while True:
+            if cur.noise is None:
+                return self.finish(start, cur, False, rate_limited)
+            if self.within(cur):
+                return self.finish(start, cur, True, rate_limited)
+            if not cur.noise.stable:
+                slowed = self.slow_unstable(cur) if Move.SLOW_UNSTABLE in self.config.moves else None
+                if slowed is None:
+                    return self.finish(start, cur, False, rate_limited)
+                cur, j = slowed
+                rate_limited.add(j + 1)
+                continue
+            nxt = self.step(cur)
+            if nxt is None:
+                return self.finish(start, cur, False, rate_limited)
+            cur = nxt
+
+    def with_sources(self, fit: BudgetFit) -> BudgetFit:
+        """``fit`` with its (stable) design's noise split into its sources (torque sensors, encoders)."""
+        if fit.gains is None or fit.noise is None or not fit.noise.stable:
+            return fit
+        noise = command_noise(self.robot, fit.gains, rate_hz=self.config.rate_hz, q_d=self.config.q_d)
+        return replace(fit, noise=noise)
