@@ -108,7 +108,13 @@ def test_verdict_is_the_linearisation_of_the_simulated_loop(testbed: FlexibleJoi
 
 @pytest.mark.parametrize(
     "options",
-    [{}, {"bandwidth_hz": 2.0}, {"bandwidth_hz": 5.0}, {"bandwidth_hz": 20.0, "damping": 0.7}, {"bandwidth_hz": 40.0}],
+    [
+        {},
+        {"bandwidth_hz": 2.0},
+        {"bandwidth_hz": 5.0},
+        {"bandwidth_hz": 20.0, "damping_ratio": 0.7},
+        {"bandwidth_hz": 40.0},
+    ],
 )
 def test_siso_design_on_the_coupled_testbed_is_outside_the_proof(testbed: FlexibleJointRobot, options) -> None:  # type: ignore[no-untyped-def]
     gains = design_siso(testbed, **options)
@@ -285,7 +291,8 @@ def test_certified_design_of_the_testbed(testbed: FlexibleJointRobot, default_de
     assert certified.budget_met and certified.command_noise is not None
     frac = certified.command_noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= 0.05
-    assert certified.evaluated > 0 and certified.speed > 0 and certified.damping > 0 and certified.lambda_J > 0
+    assert certified.evaluated > 0 and certified.lambda_J > 0
+    assert certified.speed_factor > 0 and certified.damping_ratio > 0
 
 
 def test_certified_design_with_a_larger_margin(testbed: FlexibleJointRobot, certified) -> None:  # type: ignore[no-untyped-def]

@@ -1,7 +1,7 @@
 """Stability analysis: the linearised closed loop and the Lyapunov certificate (Sec. IV)."""
 
 from .certificate import Certificate, certify
-from .certified import CertifiedDesign, certified_design
+from .certified import Candidate, CertifiedDesign, CertifiedSearch, certified_design
 from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
 from .linear import LeastDamped, closed_loop_eigenvalues, closed_loop_matrix, least_damped
@@ -9,8 +9,10 @@ from .lipschitz import LipschitzResult, gravity_lipschitz
 from .lyapunov import LyapunovFunction
 
 __all__ = [
+    "Candidate",
     "Certificate",
     "CertifiedDesign",
+    "CertifiedSearch",
     "Condition",
     "ConditionKind",
     "EffectiveLoop",
