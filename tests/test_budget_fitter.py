@@ -131,7 +131,7 @@ def test_the_explored_point_keeps_the_group_within_the_budget_or_lowers_it_most(
                 for zeta in EXPLORE_DAMPING_RATIOS:
                     s, z = [1.0, 1.0], [1.0, 1.0]
                     s[i], z[i] = fs, zeta
-                    if s[i] < fitter.config.floor or (fs == 1.0 and zeta == 1.0):
+                    if s[i] < fitter.config.speed_factor_floor or (fs == 1.0 and zeta == 1.0):
                         continue
                     r = fitter.evaluate(s, z)
                     if r.stable:
@@ -203,7 +203,8 @@ def test_the_fit_ends_within_the_budget_and_is_what_it_records(
 
 def test_the_configuration_is_frozen() -> None:
     config = FitConfig(0.05)
-    assert config.moves == tuple(Move) and config.floor == 0.2 and config.damping_ratio_floor == DAMPING_RATIO_FLOOR
+    assert config.moves == tuple(Move) and config.speed_factor_floor == 0.2
+    assert config.damping_ratio_floor == DAMPING_RATIO_FLOOR
     with pytest.raises(dataclasses.FrozenInstanceError):
         config.budget = 0.1  # type: ignore[misc]
 

@@ -191,7 +191,7 @@ def test_the_budget_fitter(testbed: FlexibleJointRobot) -> None:
     assert fitted.noise.from_torque_sensors_Nm is not None  # sources split on request
     (line,) = fitted.changes(testbed)
     assert line.startswith("the command budget changed mode 1 [j4, j5]: damping ratio lowered to 0.72")
-    tight = fit(FitConfig(1e-4, floor=0.5))
+    tight = fit(FitConfig(1e-4, speed_factor_floor=0.5))
     assert not tight.met and all(v >= 0.5 for v in tight.speed_factors) and tight.softened
     assert all(z >= DAMPING_RATIO_FLOOR for z in tight.damping_ratios)
     worst = tight.worst_motor()

@@ -84,12 +84,14 @@ def fit_to_budget(
     Its mode flags are the fitter's :class:`Move` members (``explore``: :attr:`Move.EXPLORE`,
     ``slow_unstable``: :attr:`Move.SLOW_UNSTABLE`) and a method (``sources``:
     :meth:`BudgetFitter.with_sources`); ``speeds``, ``dampings`` the starting per-mode speed factors
-    and damping ratios, ``damping_floor`` :attr:`FitConfig.damping_ratio_floor`.
+    and damping ratios, ``floor`` and ``damping_floor`` :attr:`FitConfig.speed_factor_floor` and
+    :attr:`FitConfig.damping_ratio_floor`.
     """
     moves = tuple(
         m for m in Move if (m is not Move.EXPLORE or explore) and (m is not Move.SLOW_UNSTABLE or slow_unstable)
     )
-    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d, floor=floor, damping_ratio_floor=damping_floor, moves=moves)
+    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d, speed_factor_floor=floor, damping_ratio_floor=damping_floor,
+                       moves=moves)  # fmt: skip
     fitter = BudgetFitter(robot, design_at, locked_hz, mode_groups, config, motor_groups)
     fit = fitter.fit(speeds, dampings)
     return fitter.with_sources(fit) if sources else fit

@@ -19,7 +19,7 @@ times each mode's locked natural frequency) and damping ratios and, while the wo
 predicted noise exceeds the budget, tries a step on each mode of that motor's group: its
 damping ratio times :data:`SOFTEN` (not below :data:`DAMPING_RATIO_FLOOR`), which keeps the
 specified bandwidth (:meth:`BudgetFitter.soften_steps`), and, when no such step lowers the
-noise, its speed factor times :data:`SLOWDOWN` (not below ``floor``,
+noise, its speed factor times :data:`SLOWDOWN` (not below :attr:`FitConfig.speed_factor_floor`,
 :meth:`BudgetFitter.slow_steps`). It takes the step that lowers the largest share of any
 motor most (:meth:`BudgetFitter.best_step`). Then a grid search
 (:data:`EXPLORE_SPEED_FACTORS` x :data:`EXPLORE_DAMPING_RATIOS`, :meth:`BudgetFitter.explore`)
@@ -115,7 +115,7 @@ class FitConfig:
         Controller rate [Hz] of the prediction.
     q_d : numpy.ndarray or None, shape (n,)
         Rest configuration [rad] of the prediction (``None``: the robot's operating point).
-    floor : float
+    speed_factor_floor : float
         Smallest speed factor the fitter may give a mode [-].
     damping_ratio_floor : float
         Smallest damping ratio the fitter may give a mode [-] (a mode that starts below either
@@ -127,7 +127,7 @@ class FitConfig:
     budget: float | None
     rate_hz: float = 3000.0
     q_d: FloatArray | None = None
-    floor: float = 0.2
+    speed_factor_floor: float = 0.2
     damping_ratio_floor: float = DAMPING_RATIO_FLOOR
     moves: tuple[Move, ...] = ALL_MOVES
 
@@ -358,7 +358,7 @@ class BudgetFitter:
     def slow_steps(self, setting: Setting, modes: Sequence[int]) -> list[Step]:
         """Each mode's speed factor times :data:`SLOWDOWN` (not below the floor)."""
         s, z = setting.speed_factors, setting.damping_ratios
-        return [(_set(s, i, s[i] * SLOWDOWN), z) for i in modes if s[i] * SLOWDOWN >= self.config.floor]
+        return [(_set(s, i, s[i] * SLOWDOWN), z) for i in modes if s[i] * SLOWDOWN >= self.config.speed_factor_floor]
 
     def best_step(self, steps: Sequence[Step], share: float) -> Setting | None:
         """The step whose stable design lowers the largest share of any motor most, below ``share``; else ``None``."""
@@ -399,7 +399,7 @@ class BudgetFitter:
             for fs in EXPLORE_SPEED_FACTORS:
                 for zeta in EXPLORE_DAMPING_RATIOS:
                     s2, z2 = _set(sv, i, sv[i] * fs), _set(zv, i, zeta)
-                    if s2[i] < self.config.floor or (fs == 1.0 and zeta == zv[i]):
+                    if s2[i] < self.config.speed_factor_floor or (fs == 1.0 and zeta == zv[i]):
                         continue
                     r = self.evaluate(s2, z2)
                     if r.noise is None or not r.noise.stable:
@@ -419,7 +419,7 @@ class BudgetFitter:
         the floor."""
         s = setting.speed_factors
         j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
-        if s[j] * SLOWDOWN < self.config.floor:
+        if s[j] * SLOWDOWN < self.config.speed_factor_floor:
             return None
         return self.evaluate(_set(s, j, s[j] * SLOWDOWN), setting.damping_ratios), j
 

@@ -29,7 +29,6 @@ It is linear in the gains and triangular in them (``k_P`` from ``s^0``, then ``k
 from __future__ import annotations
 
 import itertools
-import numbers
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -236,7 +235,7 @@ def bandwidth_poles(
     if bandwidth_hz > MAX_POLE / (2.0 * np.pi):
         raise DesignError("bandwidth_hz", f"a bandwidth up to {MAX_POLE / (2.0 * np.pi):.3g} Hz (beyond any "
                           "controller's rate)", f"{bandwidth_hz!r}")  # fmt: skip
-    if not (isinstance(zeta, numbers.Real) and np.isfinite(zeta) and zeta > 0.0):
+    if zeta is None or not (np.isfinite(zeta) and zeta > 0.0):
         raise DesignError("damping_ratio", "a positive damping ratio", f"{zeta!r}")
     if zeta > MAX_DAMPING_RATIO:
         raise DesignError("damping_ratio", f"a damping ratio up to {MAX_DAMPING_RATIO:g}", f"{zeta!r}")

@@ -262,7 +262,8 @@ class CertifiedSearch:
     def fitter(self, budget: float | None) -> BudgetFitter:
         """The budget fitter of the candidates' per-mode settings (designed at the default ``lambda_J``)."""
         config = FitConfig(budget, rate_hz=self.rate_hz, q_d=self.q_d,
-                           floor=self.SPEED_FACTORS[0] * min(self.base_speed_factors), moves=self.MOVES)  # fmt: skip
+                           speed_factor_floor=self.SPEED_FACTORS[0] * min(self.base_speed_factors),
+                           moves=self.MOVES)  # fmt: skip
 
         def design_at(speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> Gains:
             return self.design(speed_factors, damping_ratios, self.lambda_J_default)
