@@ -416,11 +416,11 @@ def compare(
     def within_budget(label: str, method: str, bws: list[float]) -> tuple[Gains, Certificate]:
         """The specification's design, fitted to the command budget like the other controller's."""
         fn = design_mimo if method == "mimo" else design_siso
-        start = fn(robot, bandwidth_hz=bws, damping=damping, lambda_J=lam)
+        start = fn(robot, bandwidth_hz=bws, damping_ratio=damping, lambda_J=lam)
 
         def design_at(speeds: Any, dampings: Any) -> Gains:
             return fn(
-                robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping=list(dampings),
+                robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping_ratio=list(dampings),
                 lambda_J=lam,
             )  # fmt: skip
 
