@@ -41,8 +41,8 @@ def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, b
     f0 = [m.locked_hz for m in testbed_mimo.modes]
 
     def at(factor: float) -> fj.Gains:
-        bw = [factor * v * f for v, f in zip(best.speeds, f0, strict=True)]
-        return fj.design_mimo(testbed, bandwidth_hz=bw, damping=list(best.dampings), lambda_J=best.lambda_J)
+        bw = [factor * v * f for v, f in zip(best.speed_factors, f0, strict=True)]
+        return fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(best.damping_ratios), lambda_J=best.lambda_J)
 
     for factor in (1.05, 1.1, 1.25):
         assert not margin_ok(fj.certify(testbed, at(factor)), 0.05), factor
@@ -54,18 +54,19 @@ def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, b
 def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot, best, testbed_mimo: fj.Gains) -> None:  # type: ignore[no-untyped-def]
     """Every (damping, lambda_J, speed) of the search grid that is certified with the margin and stable as
     sampled decays no faster than the optimum."""
-    from flexjoint.stability import certified as search
+    from flexjoint.stability.certified_search import CertifiedSearch
 
     f0 = [m.locked_hz for m in testbed_mimo.modes]
     J_K = [(testbed.block(testbed.J, gi), g.stiffness) for gi, g in enumerate(testbed.groups)]
     lam_max = default_lambda_J(J_K, fraction=1.0)
     goal = running_decay(testbed, best.gains)
     assert goal is not None
-    for frac in search._LAMBDA_FRACTIONS:
-        for zeta in search._DAMPINGS:
-            for s in search._SPEEDS:
+    for frac in CertifiedSearch.LAMBDA_FRACTIONS:
+        for zeta in CertifiedSearch.DAMPING_RATIOS:
+            for s in CertifiedSearch.SPEED_FACTORS:
                 try:
-                    g = fj.design_mimo(testbed, bandwidth_hz=[s * f for f in f0], damping=zeta, lambda_J=frac * lam_max)
+                    bw = [s * f for f in f0]
+                    g = fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=frac * lam_max)
                 except fj.FlexJointError:
                     continue
                 if margin_ok(fj.certify(testbed, g), 0.05) and (rate := running_decay(testbed, g)) is not None:
@@ -84,8 +85,8 @@ def test_the_budgeted_design_keeps_its_budget(
     assert frac is not None and float(np.max(frac)) <= 0.05
     assert b.softened_modes and "the command budget changed the damping of mode(s) 1" in b.limited_by
     f0 = [m.locked_hz for m in testbed_mimo.modes]
-    bw = [1.05 * v * f for v, f in zip(b.speeds, f0, strict=True)]
-    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping=list(b.dampings), lambda_J=b.lambda_J)
+    bw = [1.05 * v * f for v, f in zip(b.speed_factors, f0, strict=True)]
+    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(b.damping_ratios), lambda_J=b.lambda_J)
     noise = command_noise(testbed, faster).fraction_of_limit()
     assert not margin_ok(fj.certify(testbed, faster), 0.05) or noise is None or float(np.max(noise)) > 0.05
 

@@ -44,7 +44,8 @@ import numpy as np
 
 from .._json import jsonable
 from .._progress import ProgressCallback, report
-from ..design.budget import DEFAULT_COMMAND_BUDGET, fit_to_budget
+from ..design.budget import DEFAULT_COMMAND_BUDGET
+from ..design.budget_fitter import BudgetFitter, FitConfig
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
@@ -412,7 +413,7 @@ def compare(
         what a provably stable design achieves on the same scenario.
     command_budget
         Both SISO and MIMO start from the specification and are fitted to the same command
-        budget (:func:`~flexjoint.design.budget.fit_to_budget`: where a motor's predicted
+        budget (:class:`~flexjoint.design.budget_fitter.BudgetFitter`: where a motor's predicted
         noise exceeds this share of its torque limit, the damping, then the bandwidth, of the
         modes driving it are lowered; a mode the loop sampled at ``rate_hz`` cannot take is
         slowed; ``settings["budget_changes"]`` says which); ``None`` for the specification
@@ -534,19 +535,17 @@ def _within_budget(
     """The specification's design (``method``), fitted to the command budget like the other controller's;
     and the lines saying what the fit changed."""
     fn = design_mimo if method == "mimo" else design_siso
-    start = fn(robot, bandwidth_hz=bws, damping=damping_ratio, lambda_J=lam)
+    start = fn(robot, bandwidth_hz=bws, damping_ratio=damping_ratio, lambda_J=lam)
 
-    def design_at(speeds: Any, dampings: Any) -> Gains:
+    def design_at(speed_factors: Any, damping_ratios: Any) -> Gains:
         return fn(
-            robot, bandwidth_hz=[v * b for v, b in zip(speeds, bws, strict=True)], damping=list(dampings),
-            lambda_J=lam,
+            robot, bandwidth_hz=[v * b for v, b in zip(speed_factors, bws, strict=True)],
+            damping_ratio=list(damping_ratios), lambda_J=lam,
         )  # fmt: skip
 
     groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
-    ones = [1.0] * len(bws)
-    fit = fit_to_budget(
-        robot, design_at, bws, groups, ones, [damping_ratio] * len(bws), budget, rate_hz=rate_hz, sources=True,
-    )  # fmt: skip
+    fitter = BudgetFitter(robot, design_at, bws, groups, FitConfig(budget, rate_hz=rate_hz))
+    fit = fitter.with_sources(fitter.fit([1.0] * len(bws), [damping_ratio] * len(bws)))
     changes = fit.changes(robot)
     if not fit.met and fit.noise is not None and fit.noise.stable and budget is not None:
         changes.append(f"NOT within the command budget of {100 * budget:.0f} %")

@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._modes import Method
-from ..design.budget import DAMPING_FLOOR, DEFAULT_COMMAND_BUDGET, BudgetFit, budget_design
+from ..design.budget import DAMPING_RATIO_FLOOR, DEFAULT_COMMAND_BUDGET, BudgetFit, budget_design
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..errors import DesignError
@@ -191,9 +191,7 @@ def _explicit(
     robot: FlexibleJointRobot, method: str, per_mode: dict[str, Any], lambda_J: float | None, coupled: bool
 ) -> Gains:
     """design_mimo or design_siso with the options given (and only those)."""
-    kwargs: dict[str, Any] = {"lambda_J": lambda_J}
-    for key, value in per_mode.items():
-        kwargs["damping" if key == "damping_ratio" else key] = value
+    kwargs: dict[str, Any] = {"lambda_J": lambda_J, **per_mode}
     if coupled:
         kwargs["coupled"] = True
     return (design_mimo if method == Method.MIMO else design_siso)(robot, **kwargs)
@@ -207,6 +205,7 @@ def _budget_notes(robot: FlexibleJointRobot, fit: BudgetFit, budget: float | Non
         where = "" if worst is None else f" (motor m{worst[0] + 1}: {100 * worst[1]:.1f} %)"
         notes.append(
             f"warning: the bandwidth rule cannot keep the predicted command noise within {100 * budget:.0f} % of "
-            f"the torque limits{where}: lowering the damping to {DAMPING_FLOOR:g} and the speed no longer lowers it"
+            f"the torque limits{where}: lowering the damping to {DAMPING_RATIO_FLOOR:g} and the speed no longer "
+            "lowers it"
         )
     return notes
