@@ -335,6 +335,21 @@ def design_mimo(
         conflicting options.
     ControllabilityError
         For a mode with vanishing modal inertia.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> gains = fj.design_mimo(robot)
+    >>> gains.method, gains.joints, f"{gains.lambda_J:.3g}"  # lambda_J [s^2]
+    ('mimo', ('j4', 'j5'), '3.94e-05')
+    >>> for mode in gains.modes:  # four poles per mode, at its locked-motor natural frequency by default
+    ...     print(f"locked {mode.locked_hz:.1f} Hz, poles at {np.abs(mode.poles).mean() / (2 * np.pi):.1f} Hz")
+    locked 112.7 Hz, poles at 112.7 Hz
+    locked 10.0 Hz, poles at 10.0 Hz
+    >>> gains.K_P.shape  # full matrices in link coordinates: the coupling is fed back
+    (2, 2)
     """
     damping_ratio = deprecated_damping(damping_ratio, damping, "design_mimo")
     if coupled:
@@ -365,8 +380,50 @@ def design_siso(
     """Design the SISO baseline: each joint alone from the diagonals of ``K, D, J, M``.
 
     Same options as :func:`design_mimo`; here every joint is one mode, in link order.
-    The gains are diagonal, and the control law uses the diagonal model as well
-    (``damping`` is the deprecated name of ``damping_ratio``).
+    The gains are diagonal, and the control law uses the diagonal model as well.
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    poles
+        One list of four closed-loop poles [rad/s] per joint, in link order.
+    bandwidth_hz, damping_ratio
+        The bandwidth rule: bandwidth [Hz] and damping ratio ``zeta`` [-], scalars or one value per
+        joint (default each joint's locked natural frequency on its diagonal model and
+        :data:`DEFAULT_DAMPING_RATIO`).
+    lqr
+        LQR weights, ``{"Q": ..., "R": ...}`` for all joints or a list per joint.
+    modal_gains
+        Explicit ``[k_P, k_D, k_T, k_S]`` per joint.
+    lambda_J
+        Shaped inertia factor [s^2]; default half the smallest eigenvalue of ``K^-1 J`` of the
+        diagonal model.
+    q
+        Configuration [rad] where the diagonal of ``M`` is taken (see :func:`design_configuration`).
+    damping
+        Deprecated name of ``damping_ratio`` (a :class:`DeprecationWarning`).
+
+    Returns
+    -------
+    Gains
+        Diagonal ``K_P, K_D, K_T, K_S`` and the diagonal controller model.
+
+    Raises
+    ------
+    DesignError, ControllabilityError
+        As :func:`design_mimo`.
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> gains = fj.design_siso(robot)
+    >>> gains.method, gains.K_c.tolist()  # the controller's model of K [N m/rad]: diagonal, blind to the coupling
+    ('siso', [[2976.0, 0.0], [0.0, 2815.0]])
+    >>> cert = fj.certify(robot, gains)  # so the paper's proof does not apply on the coupled test-bed
+    >>> cert.certified, cert.paper_proof_applies
+    (False, False)
     """
     damping_ratio = deprecated_damping(damping_ratio, damping, "design_siso")
     qv, blocks = _design_inertia(robot, q)
