@@ -22,8 +22,11 @@ from measurements (:func:`identify`), robustness under parameter uncertainty
 imported by name (``from flexjoint.design import default_lambda_J``).
 """
 
+from ._modes import Compensation, Integration, Method
+from ._progress import ProgressEvent
 from ._version import __version__
 from .design import CommandNoise, Gains, command_noise, design_mimo, design_siso, load_gains
+from .design.budget_fitter import BudgetFit, BudgetFitter, FitConfig
 from .errors import (
     ControllabilityError,
     DataError,
@@ -84,6 +87,7 @@ from .simulation import (
 from .stability import (
     Certificate,
     CertifiedDesign,
+    CertifiedSearch,
     ConditionKind,
     LyapunovFunction,
     certified_design,
@@ -95,10 +99,14 @@ from .stability import (
 from .workflow import DesignResult, design  # after .design: the name is the function, not the subpackage
 
 __all__ = [
+    "BudgetFit",
+    "BudgetFitter",
     "Certificate",
     "CertifiedDesign",
+    "CertifiedSearch",
     "CommandNoise",
     "Comparison",
+    "Compensation",
     "CompiledController",
     "ConditionKind",
     "ConstantInertia",
@@ -106,18 +114,22 @@ __all__ = [
     "DataError",
     "DesignError",
     "DesignResult",
+    "FitConfig",
     "FlexJointError",
     "FlexibleJointRobot",
     "Friction",
     "Gains",
     "Identification",
+    "Integration",
     "JointGroup",
     "LyapunovFunction",
     "Measurements",
+    "Method",
     "ModelFileError",
     "Motors",
     "NotPositiveDefiniteError",
     "NotSymmetricError",
+    "ProgressEvent",
     "RigidBody",
     "RobustnessResult",
     "Scenario",
