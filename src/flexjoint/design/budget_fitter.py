@@ -219,7 +219,13 @@ class BudgetFit:
         return _worst(self.noise)
 
     def changes(self, robot: FlexibleJointRobot) -> list[str]:
-        """One sentence per mode the fitter changed: what it is now, and why (the starting design's noise)."""
+        """One sentence per mode the fitter changed: what it is now, and why (the starting design's noise).
+
+        Parameters
+        ----------
+        robot
+            The plant the fit was made for (its joints name the modes' motors).
+        """
         if self.gains is None:
             return []
         out = []
@@ -319,7 +325,13 @@ class BudgetFitter:
 
     # ------------------------------------------------------------ evaluate
     def evaluate(self, speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> Setting:
-        """The design at these per-mode settings and its predicted command noise (without its sources)."""
+        """The design at these per-mode settings and its predicted command noise (without its sources).
+
+        Parameters
+        ----------
+        speed_factors, damping_ratios
+            Per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
+        """
         s, z = tuple(speed_factors), tuple(damping_ratios)
         try:
             g = self.design_at(s, z)
@@ -329,39 +341,89 @@ class BudgetFitter:
         return Setting(s, z, g, noise)
 
     def share(self, noise: CommandNoise) -> float:
-        """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply)."""
+        """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply).
+
+        Parameters
+        ----------
+        noise
+            A design's predicted command noise.
+        """
         w = _worst(noise)
         return 0.0 if w is None or not self.limited else w[1]
 
     def group_share(self, noise: CommandNoise, group: int) -> float:
-        """The largest share of its torque limit a motor of ``group`` commands in noise."""
+        """The largest share of its torque limit a motor of ``group`` commands in noise.
+
+        Parameters
+        ----------
+        noise
+            A design's predicted command noise (of a model with torque limits).
+        group
+            The joint group (0-based, the numbering of ``mode_groups``) whose motors count.
+        """
         frac = noise.fraction_of_limit()
         assert frac is not None
         return float(max(frac[k] for k in range(self.robot.n) if self._motor_group[k] == group))
 
     def within(self, setting: Setting) -> bool:
-        """The setting's loop is stable as sampled and every motor within the budget."""
+        """The setting's loop is stable as sampled and every motor within the budget.
+
+        Parameters
+        ----------
+        setting
+            The point of the fit to check.
+        """
         if setting.noise is None or not setting.noise.stable:
             return False
         return self.share(setting.noise) <= (float(self.config.budget) if self.limited else np.inf)  # type: ignore[arg-type]
 
     def modes_of(self, group: int) -> list[int]:
-        """The modes (0-based, design order) of joint group ``group``."""
+        """The modes (0-based, design order) of joint group ``group``.
+
+        Parameters
+        ----------
+        group
+            The joint group (0-based, the numbering of ``mode_groups``).
+        """
         return [i for i in range(len(self.mode_groups)) if self.mode_groups[i] == group]
 
     # ------------------------------------------------------------ single steps
     def soften_steps(self, setting: Setting, modes: Sequence[int]) -> list[Step]:
-        """Each mode's damping ratio times :data:`SOFTEN` (not below the floor; a mode at it is left)."""
+        """Each mode's damping ratio times :data:`SOFTEN` (not below the floor; a mode at it is left).
+
+        Parameters
+        ----------
+        setting
+            The current point of the fit.
+        modes
+            The modes (0-based, design order) to step, one step each.
+        """
         s, z, floor = setting.speed_factors, setting.damping_ratios, self.config.damping_ratio_floor
         return [(s, _set(z, i, max(floor, z[i] * SOFTEN))) for i in modes if z[i] > floor * (1 + 1e-9)]
 
     def slow_steps(self, setting: Setting, modes: Sequence[int]) -> list[Step]:
-        """Each mode's speed factor times :data:`SLOWDOWN` (not below the floor)."""
+        """Each mode's speed factor times :data:`SLOWDOWN` (not below the floor).
+
+        Parameters
+        ----------
+        setting
+            The current point of the fit.
+        modes
+            The modes (0-based, design order) to step, one step each.
+        """
         s, z = setting.speed_factors, setting.damping_ratios
         return [(_set(s, i, s[i] * SLOWDOWN), z) for i in modes if s[i] * SLOWDOWN >= self.config.speed_factor_floor]
 
     def best_step(self, steps: Sequence[Step], share: float) -> Setting | None:
-        """The step whose stable design lowers the largest share of any motor most, below ``share``; else ``None``."""
+        """The step whose stable design lowers the largest share of any motor most, below ``share``; else ``None``.
+
+        Parameters
+        ----------
+        steps
+            The settings to try, each ``(speed_factors, damping_ratios)`` (:meth:`soften_steps`, :meth:`slow_steps`).
+        share
+            The largest share of its torque limit any motor commands in noise now [-]; a step must lower it.
+        """
         best: tuple[float, Setting] | None = None
         for s2, z2 in steps:
             r = self.evaluate(s2, z2)
@@ -374,7 +436,13 @@ class BudgetFitter:
 
     def step(self, setting: Setting) -> Setting | None:
         """The next setting of an over-budget, stable one: a single step (the damping first, as it keeps the
-        specified bandwidth, then the speed), else the grid search; ``None`` when none lowers the noise."""
+        specified bandwidth, then the speed), else the grid search; ``None`` when none lowers the noise.
+
+        Parameters
+        ----------
+        setting
+            The current point of the fit: a stable design whose noisiest motor exceeds the budget.
+        """
         worst = _worst(setting.noise)
         assert worst is not None  # limited and over budget
         group = self._motor_group[worst[0]]
@@ -388,7 +456,15 @@ class BudgetFitter:
     # ------------------------------------------------------------ the grid
     def explore(self, setting: Setting, group: int) -> Setting | None:
         """The grid point of one mode of ``group`` that keeps its motors within the budget with the fastest
-        slowest pole, else the one that lowers their noise most; ``None`` if none lowers it."""
+        slowest pole, else the one that lowers their noise most; ``None`` if none lowers it.
+
+        Parameters
+        ----------
+        setting
+            The current point of the fit (a stable design, its noise predicted).
+        group
+            The joint group of the noisiest motor: its modes are searched, its motors' noise compared.
+        """
         assert setting.noise is not None
         now = self.group_share(setting.noise, group)
         budget = float(self.config.budget)  # type: ignore[arg-type]
@@ -416,7 +492,13 @@ class BudgetFitter:
     # ------------------------------------------------------------ an unstable loop
     def slow_unstable(self, setting: Setting) -> tuple[Setting, int] | None:
         """The fastest mode (by bandwidth) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at
-        the floor."""
+        the floor.
+
+        Parameters
+        ----------
+        setting
+            The current point of the fit, whose loop as sampled is unstable.
+        """
         s = setting.speed_factors
         j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
         if s[j] * SLOWDOWN < self.config.speed_factor_floor:
@@ -425,7 +507,17 @@ class BudgetFitter:
 
     # ------------------------------------------------------------ the fit
     def finish(self, start: Setting, end: Setting, met: bool, rate_limited: set[int]) -> BudgetFit:
-        """The outcome: what changed from ``start`` to ``end``."""
+        """The outcome: what changed from ``start`` to ``end``.
+
+        Parameters
+        ----------
+        start, end
+            The first and the last point of the fit.
+        met
+            The budget holds at ``end`` (and its loop as sampled is stable).
+        rate_limited
+            Modes (1-based) slowed because the loop as sampled was unstable (:meth:`slow_unstable`).
+        """
         s0, z0, s, z = start.speed_factors, start.damping_ratios, end.speed_factors, end.damping_ratios
         slowed = tuple(i + 1 for i, (a, b) in enumerate(zip(s0, s, strict=True)) if b < a * (1 - 1e-12))
         softened = tuple(i + 1 for i, (a, b) in enumerate(zip(z0, z, strict=True)) if abs(b - a) > 1e-12 * a)
@@ -445,7 +537,13 @@ class BudgetFitter:
         )
 
     def fit(self, speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> BudgetFit:
-        """Lower modes' damping, then speed, from these per-mode settings until the budget holds (module doc)."""
+        """Lower modes' damping, then speed, from these per-mode settings until the budget holds (module doc).
+
+        Parameters
+        ----------
+        speed_factors, damping_ratios
+            The starting per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
+        """
         start = self.evaluate([float(v) for v in speed_factors], [float(v) for v in damping_ratios])
         cur = start
         rate_limited: set[int] = set()
@@ -467,7 +565,13 @@ class BudgetFitter:
             cur = nxt
 
     def with_sources(self, fit: BudgetFit) -> BudgetFit:
-        """``fit`` with its (stable) design's noise split into its sources (torque sensors, encoders)."""
+        """``fit`` with its (stable) design's noise split into its sources (torque sensors, encoders).
+
+        Parameters
+        ----------
+        fit
+            An outcome of :meth:`fit` (returned unchanged without a stable design).
+        """
         if fit.gains is None or fit.noise is None or not fit.noise.stable:
             return fit
         noise = command_noise(self.robot, fit.gains, rate_hz=self.config.rate_hz, q_d=self.config.q_d)

@@ -254,13 +254,27 @@ class CertifiedSearch:
 
     # ------------------------------------------------------------ fit a candidate to the command budget
     def design(self, speed_factors: Sequence[float], damping_ratios: Sequence[float], lambda_J: float) -> Gains:
-        """The bandwidth rule's design with these per-mode speed factors and damping ratios."""
+        """The bandwidth rule's design with these per-mode speed factors and damping ratios.
+
+        Parameters
+        ----------
+        speed_factors, damping_ratios
+            Per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
+        lambda_J
+            The shaped inertia [s^2].
+        """
         bw = [v * f for v, f in zip(speed_factors, self.locked_hz, strict=True)]
         return self._design(self.robot, bandwidth_hz=bw, damping_ratio=list(damping_ratios), lambda_J=lambda_J,
                             q=self.qv)  # fmt: skip
 
     def fitter(self, budget: float | None) -> BudgetFitter:
-        """The budget fitter of the candidates' per-mode settings (designed at the default ``lambda_J``)."""
+        """The budget fitter of the candidates' per-mode settings (designed at the default ``lambda_J``).
+
+        Parameters
+        ----------
+        budget
+            Each motor's largest command noise as a share of its torque limit [-]; ``None``: stability only.
+        """
         config = FitConfig(budget, rate_hz=self.rate_hz, q_d=self.q_d,
                            speed_factor_floor=self.SPEED_FACTORS[0] * min(self.base_speed_factors),
                            moves=self.MOVES)  # fmt: skip
@@ -272,7 +286,15 @@ class CertifiedSearch:
 
     def fit(self, speed_factor: float, damping_ratio: float, budget: float | None) -> BudgetFit | None:
         """The per-mode speed factors and damping ratios within ``budget``, starting from the default rule's
-        fit times ``speed_factor`` and ``damping_ratio`` (module doc); ``None``: none (cached)."""
+        fit times ``speed_factor`` and ``damping_ratio`` (module doc); ``None``: none (cached).
+
+        Parameters
+        ----------
+        speed_factor, damping_ratio
+            The common speed factor ``s`` and damping ratio ``zeta`` [-].
+        budget
+            As in :meth:`fitter` (with them, the cache's key).
+        """
         key = (speed_factor, damping_ratio, budget)
         if key not in self._fitted:
             start_z = [
@@ -286,7 +308,13 @@ class CertifiedSearch:
 
     # ------------------------------------------------------------ evaluate a candidate
     def below_floor(self, gains: Gains) -> LeastDamped | None:
-        """The first place where the least-damped mode of ``gains`` is below its floor (module doc), else ``None``."""
+        """The first place where the least-damped mode of ``gains`` is below its floor (module doc), else ``None``.
+
+        Parameters
+        ----------
+        gains
+            A candidate's design.
+        """
         if self.floors is None:
             return None
         for d, floor in zip(least_damped(self.robot, gains, self.q_d), self.floors, strict=True):
@@ -298,7 +326,17 @@ class CertifiedSearch:
         self, speed_factor: float, damping_ratio: float, lambda_J: float, budget: float | None
     ) -> Candidate | None:
         """The candidate at ``(speed_factor, damping_ratio, lambda_J)``: fitted to ``budget``, designed, certified,
-        its sampled decay rate and (when it meets the margin) its damping; ``None``: no fit or no design."""
+        its sampled decay rate and (when it meets the margin) its damping; ``None``: no fit or no design.
+
+        Parameters
+        ----------
+        speed_factor, damping_ratio
+            The common speed factor ``s`` and damping ratio ``zeta`` [-] (:meth:`fit`).
+        lambda_J
+            The shaped inertia [s^2] of the design.
+        budget
+            As in :meth:`fitter`.
+        """
         self.evaluated += 1
         fitted = self.fit(speed_factor, damping_ratio, budget)
         if fitted is None:
@@ -332,7 +370,15 @@ class CertifiedSearch:
         self, lambda_J: float, damping_ratio: float, budget: float | None
     ) -> tuple[list[Candidate], float | None, float | None]:
         """The feasible candidates of one line of the grid, up the speed factors until the first infeasible one
-        after a feasible one; and the last feasible and first infeasible speed factors (``None``: none)."""
+        after a feasible one; and the last feasible and first infeasible speed factors (``None``: none).
+
+        Parameters
+        ----------
+        lambda_J, damping_ratio
+            The line: its shaped inertia [s^2] and common damping ratio ``zeta`` [-].
+        budget
+            As in :meth:`fitter`.
+        """
         feasible: list[Candidate] = []
         last_ok: float | None = None
         for s in self.SPEED_FACTORS:
@@ -347,7 +393,15 @@ class CertifiedSearch:
     def bisect(
         self, feasible_s: float, infeasible_s: float, damping_ratio: float, lambda_J: float, budget: float | None
     ) -> list[Candidate]:
-        """The feasible candidates of a geometric bisection between a feasible and an infeasible speed factor."""
+        """The feasible candidates of a geometric bisection between a feasible and an infeasible speed factor.
+
+        Parameters
+        ----------
+        feasible_s, infeasible_s
+            The last feasible and the first infeasible speed factor [-] of the line (:meth:`scan`).
+        damping_ratio, lambda_J, budget
+            The line's, as in :meth:`scan`.
+        """
         lo, hi = feasible_s, infeasible_s
         out: list[Candidate] = []
         for _ in range(self.BISECTIONS):
@@ -361,7 +415,13 @@ class CertifiedSearch:
         return out
 
     def search(self, budget: float | None) -> list[Candidate]:
-        """Every feasible candidate of the grid and its bisections, in the order found."""
+        """Every feasible candidate of the grid and its bisections, in the order found.
+
+        Parameters
+        ----------
+        budget
+            As in :meth:`fitter`.
+        """
         pool: list[Candidate] = []
         for frac in self.LAMBDA_FRACTIONS:
             lam = frac * self.lambda_J_max
@@ -375,7 +435,15 @@ class CertifiedSearch:
     # ------------------------------------------------------------ climb
     def climb(self, best: Candidate, pool: list[Candidate], budget: float | None) -> Candidate:
         """From ``best`` in 5 % steps of the speed factor while that is feasible and better (feasibility is not
-        monotone in the speed); the feasible steps are added to ``pool``."""
+        monotone in the speed); the feasible steps are added to ``pool``.
+
+        Parameters
+        ----------
+        best, pool
+            The best feasible candidate so far, and every feasible one found (appended to).
+        budget
+            As in :meth:`fitter`.
+        """
         for _ in range(20):
             c = self.evaluate(best.speed_factor * self.STEP, best.damping_ratio, best.lambda_J, budget)
             if c is None or not c.feasible:
@@ -390,7 +458,15 @@ class CertifiedSearch:
     @staticmethod
     def choose(pool: Sequence[Candidate], accept: Accept) -> tuple[Candidate | None, str | None]:
         """The first candidate, in order of the objective, that ``accept`` accepts (after a rejection the next
-        tried is at least 10 % slower), or ``None``; and the first reason of a rejection (``None``: none)."""
+        tried is at least 10 % slower), or ``None``; and the first reason of a rejection (``None``: none).
+
+        Parameters
+        ----------
+        pool
+            The feasible candidates.
+        accept
+            The test of a candidate's gains (:data:`Accept`): ``None`` accepts it, else the reason it rejects it.
+        """
         rejected: str | None = None
         ceiling = np.inf
         for cand in sorted(pool, key=lambda c: c.objective, reverse=True):
@@ -405,7 +481,13 @@ class CertifiedSearch:
 
     # ------------------------------------------------------------ explain what limited it
     def limited_by(self, best: Candidate, budget: float | None) -> str:
-        """What fails or gets worse 5 % beyond ``best`` (or the search bound)."""
+        """What fails or gets worse 5 % beyond ``best`` (or the search bound).
+
+        Parameters
+        ----------
+        best, budget
+            The chosen candidate and the budget of its fit (:meth:`fitter`; ``None`` when none met it).
+        """
         s, zeta = best.speed_factor, best.damping_ratio
         beyond = self.evaluate(s * self.STEP, zeta, best.lambda_J, budget)
         if s >= self.SPEED_FACTORS[-1] * 0.999:
@@ -438,7 +520,17 @@ class CertifiedSearch:
         noise: CommandNoise,
     ) -> str:  # fmt: skip
         """The result's ``limited_by``: :meth:`limited_by` (or the torque limit), and what the budget and
-        ``accept`` changed or could not meet."""
+        ``accept`` changed or could not meet.
+
+        Parameters
+        ----------
+        best, budget
+            As in :meth:`limited_by`.
+        rejected, saturation_free
+            From :meth:`choose`: the first rejection's reason (``None``: none), and whether ``accept`` accepted one.
+        budget_met, noise
+            Whether a candidate met the command budget, and the predicted command noise of ``best``.
+        """
         limited = self.limited_by(best, budget)
         if rejected is not None and saturation_free:
             limited = f"the torque limit: a faster certified design {rejected}"
@@ -461,18 +553,36 @@ class CertifiedSearch:
 
     @staticmethod
     def slowed(c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) the budget slowed below the common speed factor."""
+        """The modes (1-based) the budget slowed below the common speed factor.
+
+        Parameters
+        ----------
+        c
+            A candidate.
+        """
         return tuple(i + 1 for i, v in enumerate(c.speed_factors) if v < c.speed_factor * (1 - 1e-12))
 
     @staticmethod
     def softened(c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) whose damping ratio differs from the common one."""
+        """The modes (1-based) whose damping ratio differs from the common one.
+
+        Parameters
+        ----------
+        c
+            A candidate.
+        """
         z = c.damping_ratio
         return tuple(i + 1 for i, v in enumerate(c.damping_ratios) if abs(v - z) > 1e-12 * z)
 
     # ------------------------------------------------------------ all of it
     def run(self, accept: Accept | None = None) -> CertifiedDesign:
-        """The whole search (module doc); ``accept`` as in :func:`~flexjoint.stability.certified.certified_design`."""
+        """The whole search (module doc); ``accept`` as in :func:`~flexjoint.stability.certified.certified_design`.
+
+        Parameters
+        ----------
+        accept
+            A test of a candidate's gains (:data:`Accept`), or ``None``: the fastest accepted one is chosen.
+        """
         before = self.evaluated
         budget, budget_met = self.budget, True
         pool = self.search(budget)
