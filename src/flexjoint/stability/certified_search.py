@@ -18,9 +18,8 @@ The problem (objective, search space, constraints) is stated in :mod:`flexjoint.
 
 from __future__ import annotations
 
-import warnings
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -40,132 +39,12 @@ from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_configuration,
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
-from .certificate import Certificate, certify
+from .certificate import certify
+from .certified_result import Accept, Candidate, CertifiedDesign, best_candidate
 from .linear import DAMPING_WARNING, LeastDamped, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch"]
-
-#: An acceptance test of a candidate's gains: ``None`` when accepted, else why not.
-Accept = Callable[[Gains], "str | None"]
-
-
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"CertifiedDesign.{old} is deprecated, use CertifiedDesign.{new}", DeprecationWarning, stacklevel=3)
-
-
-@dataclass(frozen=True, eq=False)
-class CertifiedDesign:
-    """The chosen design, its certificate and what limited it (:func:`~flexjoint.stability.certified.certified_design`).
-
-    ``speed_factor`` and ``damping_ratio`` are the common speed factor ``s`` and damping ratio
-    ``zeta`` of the search; ``speed_factors`` and ``damping_ratios`` the per-mode ones (``s``
-    times the default rule's fit, unless the command budget lowered them); ``slowed_modes`` and
-    ``softened_modes`` the modes (1-based, design order) whose speed, respectively damping, the
-    budget lowered; ``command_noise`` the design's predicted command noise; ``budget_met`` is
-    false when no certified design of the search space keeps within the command budget (the
-    fastest certified one is returned then, and ``limited_by`` says so and names the motor);
-    ``saturation_free`` is the verdict of ``accept`` (``None`` without it).
-    """
-
-    gains: Gains
-    certificate: Certificate
-    speed_factor: float
-    damping_ratio: float
-    lambda_J: float
-    limited_by: str
-    evaluated: int
-    speed_factors: tuple[float, ...] = ()
-    slowed_modes: tuple[int, ...] = ()
-    command_noise: CommandNoise | None = None
-    budget_met: bool = True
-    damping_ratios: tuple[float, ...] = ()
-    softened_modes: tuple[int, ...] = ()
-    saturation_free: bool | None = None
-
-    @property
-    def speed(self) -> float:
-        """Deprecated name of :attr:`speed_factor`."""
-        _deprecated("speed", "speed_factor")
-        return self.speed_factor
-
-    @property
-    def damping(self) -> float:
-        """Deprecated name of :attr:`damping_ratio`."""
-        _deprecated("damping", "damping_ratio")
-        return self.damping_ratio
-
-    @property
-    def speeds(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`speed_factors`."""
-        _deprecated("speeds", "speed_factors")
-        return self.speed_factors
-
-    @property
-    def dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`damping_ratios`."""
-        _deprecated("dampings", "damping_ratios")
-        return self.damping_ratios
-
-
-@dataclass(frozen=True, eq=False)
-class Candidate:
-    """One design the search evaluated (:meth:`CertifiedSearch.evaluate`).
-
-    Attributes
-    ----------
-    speed_factor, damping_ratio : float
-        The common speed factor ``s`` and damping ratio ``zeta`` it was made from [-].
-    lambda_J : float
-        Its shaped inertia [s^2].
-    gains : Gains
-        The design.
-    certificate : Certificate
-        Its certificate.
-    sampled_decay_rate : float
-        ``-ln(spectral radius) * rate_hz`` of its loop as sampled [1/s].
-    decay_rate : float
-        The objective: the smaller of ``sampled_decay_rate`` and the continuous loop's
-        ``certificate.decay_rate`` [1/s].
-    smallest_margin : float
-        The smallest margin of the certificate's conditions (the objective's tie-break).
-    speed_factors, damping_ratios : tuple of float
-        The per-mode speed factors and damping ratios, within the command budget.
-    meets_margin : bool
-        Certified, with every margin at least the search's ``margin``.
-    below_floor : LeastDamped or None
-        Where its least-damped mode is less damped than the search's floor there (checked only
-        when it meets the margin), else ``None``.
-    """
-
-    speed_factor: float
-    damping_ratio: float
-    lambda_J: float
-    gains: Gains
-    certificate: Certificate
-    sampled_decay_rate: float
-    decay_rate: float
-    smallest_margin: float
-    speed_factors: tuple[float, ...]
-    damping_ratios: tuple[float, ...]
-    meets_margin: bool
-    below_floor: LeastDamped | None
-
-    @property
-    def feasible(self) -> bool:
-        """It meets the margin and the damping floor."""
-        return self.meets_margin and self.below_floor is None
-
-    @property
-    def objective(self) -> tuple[float, float]:
-        """``(decay_rate, smallest_margin)``, compared as a tuple: larger is better."""
-        return self.decay_rate, self.smallest_margin
-
-
-def _best(pool: Sequence[Candidate]) -> Candidate | None:
-    """The first candidate of the largest objective."""
-    return max(pool, key=lambda c: c.objective) if pool else None
-
 
 class CertifiedSearch:
     """The search for the fastest certified design, stage by stage (module doc); :meth:`run` does it all.
@@ -589,7 +468,7 @@ class CertifiedSearch:
         if not pool and budget is not None:
             budget_met, budget = False, None  # no certified design meets the budget: the fastest certified one, said so
             pool = self.search(budget)
-        best = _best(pool)
+        best = best_candidate(pool)
         if best is None:
             raise DesignError(
                 "certified design",
