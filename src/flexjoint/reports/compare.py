@@ -459,18 +459,7 @@ def compare(
     budget = command_budget if robot.motors.torque_limit is not None else None
     labels = ["SISO", "MIMO", *([CERTIFIED_LABEL] if certified else [])]
     steps = len(labels) + 1
-    gains: dict[str, Gains] = {}
-    certs: dict[str, Certificate] = {}
-    changes: dict[str, list[str]] = {}
-    for i, label in enumerate(labels):
-        report(progress, i, steps, "steps", f"designing and certifying {label}")
-        if label == CERTIFIED_LABEL:
-            gains[label], certs[label] = _fastest_certified(robot, sc, sim)
-        else:
-            method = label.lower()
-            gains[label], changes[label] = _within_budget(robot, method, bw[method], damping_ratio, lam, budget,
-                                                          sim.rate_hz)  # fmt: skip
-            certs[label] = certify(robot, gains[label])
+    gains, certs, changes = _designs(robot, labels, bw, damping_ratio, lam, budget, sc, sim, progress)
     # every run in one batch, side by side on the cores
     runs: list[tuple[str, dict[str, Any]]] = [(label, {"gains": gains[label]}) for label in labels]
     if feedforward:
@@ -490,6 +479,27 @@ def compare(
     cmp.motors = {label: motor_metrics(res) for label, res in results.items()}
     cmp.claims = check_claims(robot, cmp.metrics["SISO"], cmp.metrics["MIMO"])
     return cmp
+
+
+def _designs(
+    robot: FlexibleJointRobot, labels: list[str], bw: dict[str, list[float]], damping_ratio: float, lam: float,
+    budget: float | None, sc: Scenario, sim: SimulationSettings, progress: ProgressCallback | None,
+) -> tuple[dict[str, Gains], dict[str, Certificate], dict[str, list[str]]]:  # fmt: skip
+    """Each labelled design (the specification's SISO and MIMO, fitted to the budget, and the fastest certified
+    one), its certificate and what the budget changed, reporting one step each."""
+    gains: dict[str, Gains] = {}
+    certs: dict[str, Certificate] = {}
+    changes: dict[str, list[str]] = {}
+    for i, label in enumerate(labels):
+        report(progress, i, len(labels) + 1, "steps", f"designing and certifying {label}")
+        if label == CERTIFIED_LABEL:
+            gains[label], certs[label] = _fastest_certified(robot, sc, sim)
+        else:
+            method = label.lower()
+            gains[label], changes[label] = _within_budget(robot, method, bw[method], damping_ratio, lam, budget,
+                                                          sim.rate_hz)  # fmt: skip
+            certs[label] = certify(robot, gains[label])
+    return gains, certs, changes
 
 
 def _record(
