@@ -130,7 +130,7 @@ def test_the_default_rule_on_a_third_party_arm() -> None:
     assert fit.met and fit.gains is not None and fit.noise is not None
     frac = fit.noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= DEFAULT_COMMAND_BUDGET
-    assert fit.dampings[6] > 1.0 and fit.speeds[6] < 1.0  # the light last joint: more damped, slower
+    assert fit.damping_ratios[6] > 1.0 and fit.speed_factors[6] < 1.0  # the light last joint: more damped, slower
     assert any("mode 7 [lbr_iiwa_joint_7]: damping ratio raised to 1.40" in line for line in fit.changes(robot))
     assert fj.certify(robot, fit.gains).certified
     assert command_peaks(robot, fit.gains, duration=2.0).saturated() == []
