@@ -10,7 +10,7 @@ are lowered), saying which modes it changed and why.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -67,6 +67,7 @@ def budget_design(
     q: object | None = None,
     rate_hz: float = 3000.0,
     coupled: bool = False,
+    admit: Callable[[Gains], bool] | None = None,
 ) -> BudgetFit:
     """The default design rule fitted to the robot: the bandwidth rule within a command budget (module doc).
 
@@ -90,8 +91,11 @@ def budget_design(
     rate_hz
         Controller rate [Hz].
     coupled
-        The MIMO design of all joints together at ``q`` (default zeros), see
-        :func:`~flexjoint.design.state_feedback.design_mimo`.
+        The MIMO design of all joints together at ``q`` (default the robot's operating point: ``home``,
+        else zeros), see :func:`~flexjoint.design.state_feedback.design_mimo`.
+    admit
+        A further test every point of the fit must pass (:attr:`FitConfig.admit`), beside the
+        certificate's structural conditions (:func:`~flexjoint.design.budget_fitter.structural`).
 
     Returns
     -------
@@ -121,7 +125,8 @@ def budget_design(
             return design_mimo(robot, q=qv, coupled=True, **kwargs)  # type: ignore[arg-type]
         return (design_mimo if mode is Method.MIMO else design_siso)(robot, q=qv, **kwargs)  # type: ignore[arg-type]
 
-    modes = make().modes
+    base = make()
+    modes = base.modes
     f0 = [m.locked_hz for m in modes]
     mode_group = [0 if coupled else robot.group_of(m.joints[0]) for m in modes]
 
@@ -130,8 +135,9 @@ def budget_design(
         return make(bandwidth_hz=bw, damping_ratio=list(damping_ratios))
 
     budget = command_budget if robot.motors.torque_limit is not None else None
-    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d)
-    fitter = BudgetFitter(robot, design_at, f0, mode_group, config, [0] * robot.n if coupled else None)
+    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d, admit=admit)
+    fitter = BudgetFitter(robot, design_at, f0, mode_group, config, [0] * robot.n if coupled else None,
+                          _motor_modes(base) if coupled else None)  # fmt: skip
     fit = fitter.with_sources(fitter.fit([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0)))
     if fit.gains is None:
         raise DesignError("design", "a design of the bandwidth rule", "none could be made")
@@ -146,3 +152,14 @@ def budget_design(
         }
     )
     return replace(fit, gains=replace(fit.gains, design=design))
+
+
+#: A coupled design's step on a motor's noise changes the modes that move it at least this share of the
+#: mode that moves it most (``|Q|`` of eq. 24, row by row).
+MODE_SHARE = 0.5
+
+
+def _motor_modes(gains: Gains) -> list[list[int]]:
+    """For a coupled design (one group of every joint): the modes (0-based) that move each motor most."""
+    Q = np.abs(gains.groups[0].Q)
+    return [[int(j) for j in np.flatnonzero(row >= MODE_SHARE * row.max())] for row in Q]

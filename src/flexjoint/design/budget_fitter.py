@@ -54,6 +54,7 @@ from .state_feedback import DEFAULT_DAMPING_RATIO
 
 __all__ = [
     "ALL_MOVES",
+    "STRUCTURAL_FLOOR",
     "DAMPING_RATIO_FLOOR",
     "EXPLORE_DAMPING_RATIOS",
     "EXPLORE_SPEED_FACTORS",
@@ -65,6 +66,7 @@ __all__ = [
     "FitConfig",
     "Move",
     "Setting",
+    "structural",
 ]
 
 #: Factor on a mode's speed factor per step of the fitter.
@@ -74,6 +76,13 @@ SOFTEN = 0.85
 #: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
 #: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
 DAMPING_RATIO_FLOOR = 0.5
+
+#: Smallest ``1 + k_T`` of a mode the fitter accepts [-]: in modal coordinates ``K + K_T`` over ``K``, so the
+#: shaped motor inertia ``W B = lambda_J K (K + K_T)^-1 K`` and the controller potential ``W K_P`` stay positive
+#: definite (eq. 42, 43, 48), with 1 % to spare (the paper's rule gives the iiwa's base joints 0.03). A mode slowed well below its locked frequency at a low damping
+#: ratio asks for torque feedback ``k_T < -1`` (measured: a light last joint at 0.33 x and damping 0.5 has
+#: ``K_T = -2.7 K``), a loop that may be stable but that no certificate covers.
+STRUCTURAL_FLOOR = 0.01
 
 #: Speed factors (on a mode's current speed factor) and damping ratios of the fitter's grid search.
 EXPLORE_SPEED_FACTORS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.4, 0.3, 0.2)
@@ -122,6 +131,10 @@ class FitConfig:
         floor is not lowered further).
     moves : tuple of Move
         The moves it may make (module doc).
+    admit : callable or None
+        A further test of a design, ``admit(gains) -> bool``, that a point of the fit must pass beside
+        :func:`structural` (the certified search passes the certificate's gravity-free conditions with its
+        margin, :func:`~flexjoint.stability.certificate.gravity_free_margin`); ``None``: none.
     """
 
     budget: float | None
@@ -130,24 +143,49 @@ class FitConfig:
     speed_factor_floor: float = 0.2
     damping_ratio_floor: float = DAMPING_RATIO_FLOOR
     moves: tuple[Move, ...] = ALL_MOVES
+    admit: Callable[[Gains], bool] | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class Setting:
     """One point of the fit: per-mode speed factors and damping ratios, their design and its noise.
 
-    ``gains`` and ``noise`` are ``None`` when no design could be made there.
+    ``gains`` and ``noise`` are ``None`` when no design could be made there; ``structural`` is false when
+    the design leaves the certificate's structural conditions (:func:`structural`).
     """
 
     speed_factors: tuple[float, ...]
     damping_ratios: tuple[float, ...]
     gains: Gains | None
     noise: CommandNoise | None
+    structural: bool = True
 
     @property
     def stable(self) -> bool:
         """A design was made and its loop as sampled is stable."""
         return self.noise is not None and self.noise.stable
+
+    @property
+    def admissible(self) -> bool:
+        """Stable as sampled and within the certificate's structural conditions: a point the fit may take."""
+        return self.stable and self.structural
+
+
+def structural(gains: Gains, floor: float = STRUCTURAL_FLOOR) -> bool:
+    """Every mode of ``gains`` has ``k_P > 0`` and ``1 + k_T >= floor`` (:data:`STRUCTURAL_FLOOR`).
+
+    With modal gains (eq. 29), ``K + K_T = Q (I + k_T) Q^T``, ``W B = lambda_J Q (I + k_T)^-1 Q^T`` and
+    ``W K_P = Q (I + k_T)^-1 k_P Q^T``: these are the certificate's conditions eq. 42, 43 and 48 that no
+    gravity, damping or margin enters, mode by mode. Gains without modes (a gains file) pass.
+
+    Parameters
+    ----------
+    gains
+        A design of :mod:`.state_feedback`.
+    floor
+        The smallest ``1 + k_T`` accepted [-].
+    """
+    return all(m.k_P > 0.0 and 1.0 + m.k_T >= floor for m in gains.modes or ())
 
 
 def _deprecated(old: str, new: str) -> None:
@@ -291,6 +329,9 @@ class BudgetFitter:
         The budget, the prediction's rate and configuration, the floors and the moves.
     motor_groups
         The group of each motor, in the numbering of ``mode_groups`` (default the robot's groups).
+    motor_modes
+        The modes (0-based) a step on each motor's noise may change (default every mode of its group); a
+        coupled design, whose one group holds every mode, passes the modes that move each motor most.
 
     Examples
     --------
@@ -310,6 +351,7 @@ class BudgetFitter:
     mode_groups: Sequence[int]
     config: FitConfig
     motor_groups: Sequence[int] | None = None
+    motor_modes: Sequence[Sequence[int]] | None = None
     _motor_group: list[int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -338,7 +380,8 @@ class BudgetFitter:
         except FlexJointError:
             return Setting(s, z, None, None)
         noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
-        return Setting(s, z, g, noise)
+        admit = self.config.admit
+        return Setting(s, z, g, noise, structural(g) and (admit is None or admit(g)))
 
     def share(self, noise: CommandNoise) -> float:
         """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply).
@@ -373,7 +416,7 @@ class BudgetFitter:
         setting
             The point of the fit to check.
         """
-        if setting.noise is None or not setting.noise.stable:
+        if setting.noise is None or not setting.admissible:
             return False
         return self.share(setting.noise) <= (float(self.config.budget) if self.limited else np.inf)  # type: ignore[arg-type]
 
@@ -427,7 +470,7 @@ class BudgetFitter:
         best: tuple[float, Setting] | None = None
         for s2, z2 in steps:
             r = self.evaluate(s2, z2)
-            if r.noise is None or not r.noise.stable:
+            if r.noise is None or not r.admissible:
                 continue
             v = self.share(r.noise)
             if v < share * (1 - 1e-9) and (best is None or v < best[0]):
@@ -446,15 +489,15 @@ class BudgetFitter:
         worst = _worst(setting.noise)
         assert worst is not None  # limited and over budget
         group = self._motor_group[worst[0]]
-        modes = self.modes_of(group)
+        modes = self.modes_of(group) if self.motor_modes is None else list(self.motor_modes[worst[0]])
         moves = self.config.moves
         for move, steps in ((Move.SOFTEN, self.soften_steps), (Move.SLOW, self.slow_steps)):
             if move in moves and (best := self.best_step(steps(setting, modes), worst[1])) is not None:
                 return best
-        return self.explore(setting, group) if Move.EXPLORE in moves else None
+        return self.explore(setting, group, modes) if Move.EXPLORE in moves else None
 
     # ------------------------------------------------------------ the grid
-    def explore(self, setting: Setting, group: int) -> Setting | None:
+    def explore(self, setting: Setting, group: int, modes: Sequence[int] | None = None) -> Setting | None:
         """The grid point of one mode of ``group`` that keeps its motors within the budget with the fastest
         slowest pole, else the one that lowers their noise most; ``None`` if none lowers it.
 
@@ -464,6 +507,8 @@ class BudgetFitter:
             The current point of the fit (a stable design, its noise predicted).
         group
             The joint group of the noisiest motor: its modes are searched, its motors' noise compared.
+        modes
+            The modes (0-based) to search (default every mode of ``group``).
         """
         assert setting.noise is not None
         now = self.group_share(setting.noise, group)
@@ -471,14 +516,14 @@ class BudgetFitter:
         sv, zv = setting.speed_factors, setting.damping_ratios
         within: tuple[float, Setting] | None = None
         lowest: tuple[float, Setting] | None = None
-        for i in self.modes_of(group):
+        for i in self.modes_of(group) if modes is None else modes:
             for fs in EXPLORE_SPEED_FACTORS:
                 for zeta in EXPLORE_DAMPING_RATIOS:
                     s2, z2 = _set(sv, i, sv[i] * fs), _set(zv, i, zeta)
                     if s2[i] < self.config.speed_factor_floor or (fs == 1.0 and zeta == zv[i]):
                         continue
                     r = self.evaluate(s2, z2)
-                    if r.noise is None or not r.noise.stable:
+                    if r.noise is None or not r.admissible:
                         continue
                     v = self.group_share(r.noise, group)
                     pole = s2[i] * self.locked_hz[i] * (zeta if zeta < 1.0 else zeta - np.sqrt(zeta**2 - 1.0))
@@ -494,16 +539,28 @@ class BudgetFitter:
         """The fastest mode (by bandwidth) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at
         the floor.
 
+        Where the slower mode at its damping ratio leaves the structural conditions (a light mode slowed at
+        a low damping asks for ``k_T < -1``), the nearest damping ratio of :data:`EXPLORE_DAMPING_RATIOS`
+        that keeps them is taken.
+
         Parameters
         ----------
         setting
             The current point of the fit, whose loop as sampled is unstable.
         """
-        s = setting.speed_factors
+        s, z = setting.speed_factors, setting.damping_ratios
         j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
         if s[j] * SLOWDOWN < self.config.speed_factor_floor:
             return None
-        return self.evaluate(_set(s, j, s[j] * SLOWDOWN), setting.damping_ratios), j
+        s2 = _set(s, j, s[j] * SLOWDOWN)
+        first = self.evaluate(s2, z)
+        if first.structural:
+            return first, j
+        for zeta in sorted(EXPLORE_DAMPING_RATIOS, key=lambda v: abs(v - z[j])):
+            r = self.evaluate(s2, _set(z, j, zeta))
+            if r.structural and r.gains is not None:
+                return r, j
+        return first, j
 
     # ------------------------------------------------------------ the fit
     def finish(self, start: Setting, end: Setting, met: bool, rate_limited: set[int]) -> BudgetFit:
@@ -552,6 +609,8 @@ class BudgetFitter:
                 return self.finish(start, cur, False, rate_limited)
             if self.within(cur):
                 return self.finish(start, cur, True, rate_limited)
+            if cur.stable and not cur.structural:
+                return self.finish(start, cur, False, rate_limited)
             if not cur.noise.stable:
                 slowed = self.slow_unstable(cur) if Move.SLOW_UNSTABLE in self.config.moves else None
                 if slowed is None:

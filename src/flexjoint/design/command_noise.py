@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse.csgraph
 
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
@@ -140,6 +141,51 @@ class CommandNoise:
         return "\n".join(out)
 
 
+#: How many rest configurations and periods of one robot keep their discretised plant (:func:`_plant`).
+_PLANTS_PER_ROBOT = 16
+
+
+def _plant(robot: FlexibleJointRobot, qd: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+    """``(Phi, Gamma)``, shapes ``(4n, 4n)``, ``(4n, n)``: the plant at rest at ``qd`` held over ``dt`` (module doc).
+
+    It does not depend on the gains, so a design search that predicts the noise of many designs discretises
+    the plant once: it is cached on the robot (immutable), per configuration and period, as read-only arrays.
+    """
+    cache = robot.__dict__.setdefault("_sampled_plants", {})
+    key = (np.ascontiguousarray(qd, dtype=float).tobytes(), float(dt))
+    hit = cache.get(key)
+    if hit is not None:
+        return hit
+    n = robot.n
+    T, K, D = robot.T, robot.K, robot.D
+    Jm_inv = np.diag(1.0 / robot.motors.inertia)
+    M_inv = np.linalg.inv(robot.mass_matrix(qd))
+    G_q = robot.rigid_body.gravity_jacobian(qd)
+    Z, I = np.zeros((n, n)), np.eye(n)
+    # continuous plant, motor coordinates: x = [theta_m, dtheta_m, q, dq]
+    KT, DT = K @ T, D @ T
+    A = np.block(
+        [
+            [Z, I, Z, Z],
+            [-Jm_inv @ T.T @ KT, -Jm_inv @ T.T @ DT, Jm_inv @ T.T @ K, Jm_inv @ T.T @ D],
+            [Z, Z, Z, I],
+            [M_inv @ KT, M_inv @ DT, -M_inv @ (K + G_q), -M_inv @ D],
+        ]
+    )
+    B = np.vstack([Z, Jm_inv, Z, Z])
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+        raise ValidationError("robot", "a plant with finite matrices at rest at q_d", "non-finite entries")
+    # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt
+    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt)
+    Phi, Gamma = E[: 4 * n, : 4 * n].copy(), E[: 4 * n, 4 * n :].copy()
+    Phi.flags.writeable = False
+    Gamma.flags.writeable = False
+    if len(cache) >= _PLANTS_PER_ROBOT:
+        cache.pop(next(iter(cache)))
+    cache[key] = (Phi, Gamma)
+    return Phi, Gamma
+
+
 def sampled_loop(
     robot: FlexibleJointRobot,
     gains: Gains,
@@ -158,25 +204,10 @@ def sampled_loop(
         raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     dt = 1.0 / float(rate_hz)
-    T, K, D = robot.T, robot.K, robot.D
-    Jm_inv = np.diag(1.0 / robot.motors.inertia)
-    M_inv = np.linalg.inv(robot.mass_matrix(qd))
-    G_q = robot.rigid_body.gravity_jacobian(qd)
+    T, K = robot.T, robot.K
+    Phi, Gamma = _plant(robot, qd, dt)
     Z, I = np.zeros((n, n)), np.eye(n)
-    # continuous plant, motor coordinates: x = [theta_m, dtheta_m, q, dq]
-    KT, DT = K @ T, D @ T
-    A = np.block(
-        [
-            [Z, I, Z, Z],
-            [-Jm_inv @ T.T @ KT, -Jm_inv @ T.T @ DT, Jm_inv @ T.T @ K, Jm_inv @ T.T @ D],
-            [Z, Z, Z, I],
-            [M_inv @ KT, M_inv @ DT, -M_inv @ (K + G_q), -M_inv @ D],
-        ]
-    )
-    B = np.vstack([Z, Jm_inv, Z, Z])
-    # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt
-    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt)
-    Phi, Gamma = E[: 4 * n, : 4 * n], E[: 4 * n, 4 * n :]
+    KT = K @ T
     C_th = np.hstack([I, Z, Z, Z])
     C_dth = np.hstack([Z, I, Z, Z])
     C_tau = np.hstack([KT, Z, -K, Z])
@@ -199,6 +230,25 @@ def sampled_loop(
     A_s = np.block([[Phi + Gamma @ Gu @ M_x, Gamma @ Gu @ M_z], [M_x, M_z]])
     B_s = np.vstack([Gamma @ Gu @ M_v, M_v])
     return A_s, B_s, Gu @ np.hstack([M_x, M_z]), Gu @ M_v
+
+
+def _components(A_s: FloatArray, B_s: FloatArray, C_u: FloatArray, n: int) -> list[FloatArray]:
+    """The joints, in groups that the sampled loop couples (connected components), each an index array.
+
+    Joint ``j`` owns the states ``j + b n`` of every block ``b`` of ``s = [x; z]`` (module doc), its motor's
+    command and its two noise inputs; two joints are coupled when any entry of ``A_s``, ``B_s`` or ``C_u``
+    links them. A rigid body's dense ``M(q)`` couples every joint (one group, the whole loop as it is).
+    """
+    coupled = np.zeros((n, n), dtype=bool)
+    for a in range(8):
+        rows = slice(a * n, (a + 1) * n)
+        for b in range(8):
+            coupled |= A_s[rows, b * n : (b + 1) * n] != 0.0
+        coupled |= (B_s[rows, :n] != 0.0) | (B_s[rows, n:] != 0.0) | (C_u[:, rows] != 0.0)
+    count, label = scipy.sparse.csgraph.connected_components(coupled | coupled.T, directed=False)
+    if count == 1:
+        return [np.arange(n)]
+    return [np.flatnonzero(label == c) for c in range(count)]
 
 
 def command_noise(
@@ -229,7 +279,9 @@ def command_noise(
     n = robot.n
     sens = (robot.sensors if sensors is None else sensors).check()
     A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d)
-    rho = float(np.max(np.abs(np.linalg.eigvals(A_s))))
+    # joints that neither the plant nor the law couples are independent loops: one small problem each
+    parts = [np.concatenate([idx + b * n for b in range(8)]) for idx in _components(A_s, B_s, C_u, n)]
+    rho = max(float(np.max(np.abs(np.linalg.eigvals(A_s[np.ix_(s, s)])))) for s in parts)
     lim = robot.motors.torque_limit
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     if rho >= 1.0:
@@ -241,9 +293,16 @@ def command_noise(
         """Stationary variances of the commands [N m^2] and of the motor positions [rad^2] for the noise
         variances ``v_e`` (encoders) and ``v_w`` (torque sensors)."""
         V = np.diag(np.concatenate([np.full(n, v_e), np.full(n, v_w)]))
-        P = scipy.linalg.solve_discrete_lyapunov(A_s, B_s @ V @ B_s.T)
-        cov = C_u @ P @ C_u.T + D_u @ V @ D_u.T
-        return np.maximum(np.diag(cov), 0.0), np.maximum(np.diag(P)[:n], 0.0)
+        Q = B_s @ V @ B_s.T
+        cmd, pos = np.zeros(n), np.zeros(n)
+        for st in parts:
+            joints = st[st < n]
+            P = scipy.linalg.solve_discrete_lyapunov(A_s[np.ix_(st, st)], Q[np.ix_(st, st)])
+            Cu = C_u[np.ix_(joints, st)]
+            cmd[joints] = np.diag(Cu @ P @ Cu.T)
+            pos[joints] = np.diag(P)[: len(joints)]
+        cmd += np.diag(D_u @ V @ D_u.T)
+        return np.maximum(cmd, 0.0), np.maximum(pos, 0.0)
 
     def rms(v: FloatArray) -> FloatArray:
         return np.asarray(np.sqrt(v))

@@ -38,7 +38,7 @@ from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["Certificate", "certify", "coupled_blocks"]
+__all__ = ["GRAVITY_FREE", "Certificate", "certify", "coupled_blocks", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
 _MODEL_TOL = 1e-9
@@ -180,6 +180,32 @@ def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple
     for gi, g in enumerate(robot.groups):
         blocks.setdefault(find(gi), []).extend(g.indices)
     return [tuple(sorted(v)) for v in blocks.values()]
+
+
+#: The conditions that neither gravity nor the operating point enters: the shaped motor inertia and the
+#: controller potential positive definite (eq. 42, 43, 48) and the damping of ``-dV/dt`` (eq. 46, 60-64).
+GRAVITY_FREE = (ConditionKind.KINETIC_POSITIVE, ConditionKind.POTENTIAL_POSITIVE, ConditionKind.DAMPING)
+
+
+def gravity_free_margin(robot: FlexibleJointRobot, gains: Gains) -> float:
+    """The smallest margin of the :data:`GRAVITY_FREE` conditions of ``gains`` on ``robot`` [-].
+
+    What a design search can keep by construction, before the Lipschitz constant of gravity and the
+    linearisation are looked at (:func:`certify` evaluates them all): a negative value means no
+    certificate can hold, whatever the gravity. ``-inf`` where the loop's matrices are not finite.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    """
+    loop = effective_loop(robot, gains)
+    worst = np.inf
+    for indices in coupled_blocks(robot, loop):
+        for c in matrix_conditions(loop, 0.0, indices, tuple(robot.joints[i] for i in indices)):
+            if c.kind in GRAVITY_FREE:
+                worst = min(worst, c.margin if np.isfinite(c.margin) else -np.inf)
+    return float(worst)
 
 
 def certify(

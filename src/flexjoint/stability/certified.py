@@ -60,6 +60,7 @@ def certified_design(
     rate_hz: float = 3000.0,
     min_damping: float | None = DAMPING_WARNING,
     accept: Accept | None = None,
+    coupled: bool | None = None,
 ) -> CertifiedDesign:
     """Search the fastest certified design (see module doc and :class:`CertifiedSearch`).
 
@@ -87,6 +88,10 @@ def certified_design(
         ``q_d`` and each group's worst case) must be damped at least this much (a damping ratio
         [-]), or as much as the default rule's design (:func:`~flexjoint.design.budget.budget_design`)
         is there, whichever is less; ``None`` for no damping constraint.
+    coupled
+        ``None``: compare the per-group design with the coupled one (all joints decoupled together with the
+        full ``M`` at the operating point; MIMO designs of several groups); ``True``: only the coupled one;
+        ``False``: only the per-group one.
     accept
         A last test of a candidate (``None``: accepted, else why not), tried on the best
         candidates in order of the objective: :func:`flexjoint.reports.actuators.saturation_check`
@@ -99,6 +104,6 @@ def certified_design(
     """
     search = CertifiedSearch(
         robot, method=method, margin=margin, alpha=alpha, q=q, command_budget=command_budget, rate_hz=rate_hz,
-        min_damping=min_damping,
+        min_damping=min_damping, coupled=coupled,
     )  # fmt: skip
     return search.run(accept)

@@ -26,14 +26,19 @@ def _deprecated(old: str, new: str) -> None:
 class CertifiedDesign:
     """The chosen design, its certificate and what limited it (:func:`~flexjoint.stability.certified.certified_design`).
 
-    ``speed_factor`` and ``damping_ratio`` are the common speed factor ``s`` and damping ratio
-    ``zeta`` of the search; ``speed_factors`` and ``damping_ratios`` the per-mode ones (``s``
-    times the default rule's fit, unless the command budget lowered them); ``slowed_modes`` and
-    ``softened_modes`` the modes (1-based, design order) whose speed, respectively damping, the
-    budget lowered; ``command_noise`` the design's predicted command noise; ``budget_met`` is
-    false when no certified design of the search space keeps within the command budget (the
-    fastest certified one is returned then, and ``limited_by`` says so and names the motor);
-    ``saturation_free`` is the verdict of ``accept`` (``None`` without it).
+    ``structure`` is ``"groups"`` (each joint group decoupled on its own, at its worst case or at ``q``) or
+    ``"coupled"`` (all joints decoupled together with the full ``M`` at the operating point);
+    ``speed_factor`` is how much faster than the default rule's fit the search made its slowest modes
+    (1: the default rule's design), ``damping_ratio`` its common factor on the fit's damping ratios;
+    ``speed_factors`` and ``damping_ratios`` are the per-mode ones; ``slowed_modes`` and
+    ``softened_modes`` the modes (1-based, design order) whose speed, respectively damping, the command
+    budget lowered below the paper's rule; ``command_noise`` the design's predicted command noise;
+    ``budget_met`` is false when no certified design of the search space keeps within the command budget
+    (the fastest certified one is returned then, and ``limited_by`` says so and names the motor);
+    ``saturation_free`` is the verdict of ``accept`` (``None`` without it); ``least_damped`` the
+    least-damped mode at the operating point and at each group's worst case, and ``damping_floor_met``
+    whether every one of them is damped at least the search's floor (``limited_by`` says by how much
+    when not).
     """
 
     gains: Gains
@@ -50,6 +55,9 @@ class CertifiedDesign:
     damping_ratios: tuple[float, ...] = ()
     softened_modes: tuple[int, ...] = ()
     saturation_free: bool | None = None
+    structure: str = "groups"
+    least_damped: tuple[LeastDamped, ...] = ()
+    damping_floor_met: bool = True
 
     @property
     def speed(self) -> float:
@@ -82,8 +90,11 @@ class Candidate:
 
     Attributes
     ----------
+    structure : str
+        ``"groups"`` or ``"coupled"`` (:class:`CertifiedDesign`).
     speed_factor, damping_ratio : float
-        The common speed factor ``s`` and damping ratio ``zeta`` it was made from [-].
+        How much faster than the default rule's fit its slowest modes are, and the common factor on the
+        fit's damping ratios [-].
     lambda_J : float
         Its shaped inertia [s^2].
     gains : Gains
@@ -91,19 +102,28 @@ class Candidate:
     certificate : Certificate
         Its certificate.
     sampled_decay_rate : float
-        ``-ln(spectral radius) * rate_hz`` of its loop as sampled [1/s].
+        ``-ln(spectral radius) * rate_hz`` of its loop as sampled [1/s] (0 when not predicted).
     decay_rate : float
         The objective: the smaller of ``sampled_decay_rate`` and the continuous loop's
         ``certificate.decay_rate`` [1/s].
     smallest_margin : float
         The smallest margin of the certificate's conditions (the objective's tie-break).
     speed_factors, damping_ratios : tuple of float
-        The per-mode speed factors and damping ratios, within the command budget.
+        The per-mode speed factors and damping ratios.
     meets_margin : bool
         Certified, with every margin at least the search's ``margin``.
     below_floor : LeastDamped or None
-        Where its least-damped mode is less damped than the search's floor there (checked only
-        when it meets the margin), else ``None``.
+        The least-damped mode at the operating point when it is less damped than the search's floor
+        (checked only when it meets the margin), else ``None``.
+    within_budget : bool
+        Its loop as sampled is stable and its predicted command noise within the search's budget.
+    least_damped : tuple of LeastDamped
+        The least-damped mode at the operating point and at each group's worst case (when it meets the
+        margin and the floor at the operating point; else empty).
+    floor : float or None
+        The search's damping floor [-].
+    noise : CommandNoise or None
+        The predicted command noise (when it was predicted).
     """
 
     speed_factor: float
@@ -118,16 +138,26 @@ class Candidate:
     damping_ratios: tuple[float, ...]
     meets_margin: bool
     below_floor: LeastDamped | None
+    within_budget: bool = True
+    structure: str = "groups"
+    least_damped: tuple[LeastDamped, ...] = ()
+    floor: float | None = None
+    noise: CommandNoise | None = None
 
     @property
     def feasible(self) -> bool:
-        """It meets the margin and the damping floor."""
-        return self.meets_margin and self.below_floor is None
+        """It meets the margin, the damping floor at the operating point and the command budget."""
+        return self.meets_margin and self.below_floor is None and self.within_budget
 
     @property
-    def objective(self) -> tuple[float, float]:
-        """``(decay_rate, smallest_margin)``, compared as a tuple: larger is better."""
-        return self.decay_rate, self.smallest_margin
+    def floor_met(self) -> bool:
+        """Its least-damped mode at every place :attr:`least_damped` lists is damped at least :attr:`floor`."""
+        return self.floor is None or all(d.damping_ratio >= self.floor for d in self.least_damped)
+
+    @property
+    def objective(self) -> tuple[bool, float, float]:
+        """``(floor_met, decay_rate, smallest_margin)``, compared as a tuple: larger is better."""
+        return self.floor_met, self.decay_rate, self.smallest_margin
 
 
 def best_candidate(pool: Sequence[Candidate]) -> Candidate | None:

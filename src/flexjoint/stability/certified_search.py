@@ -3,75 +3,139 @@
 The problem (objective, search space, constraints) is stated in :mod:`flexjoint.stability.certified`;
 :func:`~flexjoint.stability.certified.certified_design` runs this search. Its stages, each a method:
 
-1. :meth:`CertifiedSearch.fit`: a common speed factor ``s`` and damping ratio ``zeta`` become
-   per-mode ones, the default rule's fit times ``s`` and ``zeta``, fitted to the command budget
-   (:class:`~flexjoint.design.budget_fitter.BudgetFitter`, without its grid exploration);
-2. :meth:`CertifiedSearch.evaluate`: the design at ``lambda_J``, its certificate, the sampled
-   loop's decay rate and the damping floor, as a :class:`Candidate`;
-3. :meth:`CertifiedSearch.scan` and :meth:`CertifiedSearch.bisect`: one ``(lambda_J, zeta)``
-   line of the grid of speed factors, then the bisection of its feasibility boundary;
-   :meth:`CertifiedSearch.search` does every line;
-4. :meth:`CertifiedSearch.climb`: 5 % steps up from the best while that is better;
-5. :meth:`CertifiedSearch.choose`: the best candidate ``accept`` accepts;
-6. :meth:`CertifiedSearch.limited_by` and :meth:`CertifiedSearch.explain`: what limited it.
+1. construction: the structures to compare (:class:`Structure`: each joint group decoupled on its own, and,
+   for a MIMO design of several groups, all joints decoupled together with the full ``M`` at the operating
+   point), and for each the default rule fitted to the command budget inside the certifiable set
+   (:func:`~flexjoint.design.budget.budget_design` with the certificate's gravity-free conditions as a
+   constraint of the fit): where every candidate starts;
+2. :meth:`CertifiedSearch.evaluate`: a candidate at ``(structure, speed factor, damping factor, lambda_J)``:
+   the modes slower than the speed factor times the structure's slowest placed pole are sped up to it
+   (the others keep the fit's setting, so the budget fit still holds for them), designed, checked
+   against the structural conditions, certified, its damping at the operating point and at each group's
+   worst case, its predicted command noise and its sampled decay rate, as a :class:`Candidate`;
+3. :meth:`CertifiedSearch.scan` and :meth:`CertifiedSearch.bisect`: one line of speed factors, then the
+   bisection of its feasibility boundary; :meth:`CertifiedSearch.search` does every line;
+4. :meth:`CertifiedSearch.choose`: the best candidate ``accept`` accepts;
+5. :meth:`CertifiedSearch.limited_by` and :meth:`CertifiedSearch.explain`: what limited it.
+
+:meth:`CertifiedSearch.default` is the default rule: the fits of stage 1 as they are (speed factor 1),
+the best that is feasible and accepted; the whole search only when none is.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .._checks import FloatArray
 from .._modes import Method
 from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design
-from ..design.budget_fitter import (
-    DAMPING_RATIO_FLOOR,
-    EXPLORE_DAMPING_RATIOS,
-    BudgetFit,
-    BudgetFitter,
-    FitConfig,
-    Move,
-)
+from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, BudgetFit, structural
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
-from .certificate import certify
+from .certificate import certify, gravity_free_margin
 from .certified_result import Accept, Candidate, CertifiedDesign, best_candidate
 from .linear import DAMPING_WARNING, LeastDamped, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch"]
+__all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch", "Structure"]
+
+
+def _slowest_pole(zeta: float) -> float:
+    """The slowest pole of the bandwidth rule at damping ratio ``zeta``, over its natural frequency [-]."""
+    return zeta if zeta < 1.0 else zeta - float(np.sqrt(zeta**2 - 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class Structure:
+    """One way of decoupling the joints, and the default rule fitted in it (stage 1 of the module doc).
+
+    Attributes
+    ----------
+    name : str
+        ``"groups"`` or ``"coupled"``.
+    q : numpy.ndarray or None, shape (n,)
+        The design configuration [rad] (``None``: each group at its worst case).
+    locked_hz : tuple of float
+        Each mode's locked natural frequency [Hz], design order.
+    speed_factors, damping_ratios : tuple of float
+        The default rule's fit (per mode) [-].
+    fit : BudgetFit or None
+        The fit (``None`` when no design of the rule could be made).
+    """
+
+    name: str
+    q: FloatArray | None
+    locked_hz: tuple[float, ...]
+    speed_factors: tuple[float, ...]
+    damping_ratios: tuple[float, ...]
+    fit: BudgetFit | None
+
+    @property
+    def coupled(self) -> bool:
+        """All joints decoupled together (the full ``M``)."""
+        return self.name == "coupled"
+
+    def slowest_poles(self, damping_factor: float) -> FloatArray:
+        """Each mode's slowest placed pole per unit speed factor [1/s] at ``damping_factor`` times the fit's
+        damping ratios, shape ``(n_modes,)``.
+
+        Parameters
+        ----------
+        damping_factor
+            The common factor on the fit's damping ratios [-].
+        """
+        z = self.dampings(damping_factor)
+        return np.array([2.0 * np.pi * f * _slowest_pole(v) for f, v in zip(self.locked_hz, z, strict=True)])
+
+    def dampings(self, damping_factor: float) -> tuple[float, ...]:
+        """The fit's damping ratios times ``damping_factor``, within the fitter's range [-].
+
+        Parameters
+        ----------
+        damping_factor
+            The common factor [-].
+        """
+        if damping_factor == 1.0:
+            return self.damping_ratios
+        return tuple(
+            float(np.clip(damping_factor * z, DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS[-1]))
+            for z in self.damping_ratios
+        )
+
 
 class CertifiedSearch:
-    """The search for the fastest certified design, stage by stage (module doc); :meth:`run` does it all.
+    """The search for the fastest certified, well damped design within the budget (module doc); :meth:`run`
+    does it all, :meth:`default` is the default rule.
 
     The parameters are those of :func:`~flexjoint.stability.certified.certified_design` (without
     ``accept``, which :meth:`run` takes). Construction checks them and prepares what every
-    candidate shares: the design configuration, ``alpha``, the range of ``lambda_J``, the default
-    rule's fit (where every candidate starts) and the damping floors.
+    candidate shares: ``alpha``, the range of ``lambda_J``, and the structures with their fits.
 
     Examples
     --------
     >>> import flexjoint as fj
     >>> search = CertifiedSearch(fj.load_model("testbed-45"))
-    >>> c = search.evaluate(1.0, 1.0, search.lambda_J_default, search.budget)
-    >>> c.feasible, round(c.sampled_decay_rate, 1), round(c.certificate.decay_rate, 1), round(c.decay_rate, 1)
-    (True, 39.4, 48.3, 39.4)
+    >>> [s.name for s in search.structures]
+    ['groups']
+    >>> c = search.evaluate(search.structures[0], 1.0, 1.0, search.lambda_J_default)
+    >>> c.feasible, round(c.decay_rate, 1)
+    (True, 39.4)
     """
 
-    #: The grid: ``lambda_J`` as fractions of ``min eig(K^-1 J)``, damping ratios, speed factors.
-    LAMBDA_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
-    DAMPING_RATIOS = (0.8, 1.0, 1.25, 1.6, 2.0)
-    SPEED_FACTORS = tuple(float(v) for v in np.geomspace(0.2, 5.0, 15))
-    #: Bisection steps on a line's boundary, and the factor of a climbing step (and of "5 % faster").
-    BISECTIONS = 6
+    #: ``lambda_J`` as fractions of ``min eig(K^-1 J)``, the damping factors, the speed factors of a line.
+    LAMBDA_FRACTIONS = (0.5, 1.0, 0.25)
+    DAMPING_FACTORS = (1.0,)
+    SPEED_FACTORS = tuple(float(v) for v in np.geomspace(1.0, 8.0, 10))
+    #: Bisection steps on a line's boundary, and the factor of "5 % faster".
+    BISECTIONS = 4
     STEP = 1.05
-    #: The moves of the per-candidate budget fit (no grid exploration: the search is the grid).
-    MOVES = (Move.SOFTEN, Move.SLOW, Move.SLOW_UNSTABLE)
 
     def __init__(
         self,
@@ -84,18 +148,26 @@ class CertifiedSearch:
         command_budget: float | None = DEFAULT_COMMAND_BUDGET,
         rate_hz: float = 3000.0,
         min_damping: float | None = DAMPING_WARNING,
+        coupled: bool | None = None,
     ) -> None:
         self.method = Method.parse(method, "method", DesignError)
         if not (np.isfinite(margin) and 0.0 <= margin < 1.0):
             raise DesignError("margin", "a margin in [0, 1)", repr(margin))
         if command_budget is not None and not (np.isfinite(command_budget) and 0.0 < command_budget < 1.0):
             raise DesignError("command_budget", "a share of the torque limit in (0, 1)", repr(command_budget))
+        if min_damping is not None and not (np.isfinite(min_damping) and 0.0 <= min_damping < 1.0):
+            raise DesignError("min_damping", "a damping ratio in [0, 1)", repr(min_damping))
+        if coupled and self.method is not Method.MIMO:
+            raise DesignError("coupled", "the MIMO design", f"method {self.method.value!r}")
         self.robot, self.margin, self.rate_hz, self.command_budget = robot, margin, rate_hz, command_budget
+        #: The damping floor [-] of the least-damped mode (at the operating point a constraint; at the
+        #: worst cases the first part of the objective), or ``None``.
+        self.floor = min_damping
         #: The budget that applies (``None`` without torque limits).
         self.budget = command_budget if robot.motors.torque_limit is not None else None
-        # the design configuration: q, or each group's worst case (then the analysis is at rest at q = 0)
-        self.qv = None if q is None and not robot.rigid_body.constant_inertia else design_configuration(robot, q)
-        self.q_d = robot.operating_point if self.qv is None else self.qv
+        self.q = q
+        # the analysis configuration: q, or the operating point (where the certificate linearises)
+        self.q_d = robot.operating_point if q is None else design_configuration(robot, q)
         self.alpha = (
             gravity_lipschitz(robot.rigid_body) if alpha is None else LipschitzResult(float(alpha), None, "user")
         )
@@ -106,162 +178,162 @@ class CertifiedSearch:
             blocks = [(robot.J[i : i + 1, i : i + 1], robot.K[i : i + 1, i : i + 1]) for i in range(robot.n)]
         self.lambda_J_max = default_lambda_J(blocks, fraction=1.0)
         self.lambda_J_default = default_lambda_J(blocks)
-        modes = self._design(robot, q=self.qv).modes
-        #: Each mode's locked frequency [Hz], as designed, and its joint group (SISO: its joint's).
-        self.locked_hz = [m.locked_hz for m in modes]
-        self.mode_groups = [robot.group_of(m.joints[0]) for m in modes]
-        if min_damping is not None and not (np.isfinite(min_damping) and 0.0 <= min_damping < 1.0):
-            raise DesignError("min_damping", "a damping ratio in [0, 1)", repr(min_damping))
-        # the default rule fitted to the robot: its per-mode speeds and dampings are where every candidate starts
-        try:
-            ref: BudgetFit | None = budget_design(robot, method=self.method, command_budget=self.budget, q=q,
-                                                  rate_hz=rate_hz)  # fmt: skip
-        except FlexJointError:
-            ref = None
-        n_modes = len(self.locked_hz)
-        self.base_speed_factors = [1.0] * n_modes if ref is None else list(ref.speed_factors)
-        self.base_damping_ratios = (
-            [1.0] * n_modes if ref is None else [z / DEFAULT_DAMPING_RATIO for z in ref.damping_ratios]
-        )
-        #: The least damping ratio a candidate's least-damped mode may have at each place (module doc).
-        self.floors: list[float] | None = None
-        if min_damping is not None and ref is not None and ref.gains is not None:
-            self.floors = [min(float(min_damping), d.damping_ratio) for d in least_damped(robot, ref.gains, self.q_d)]
         #: How many candidates were evaluated (:meth:`evaluate` calls).
         self.evaluated = 0
-        self._fitted: dict[tuple[float, float, float | None], BudgetFit | None] = {}
+        self._noise: dict[tuple[str, tuple[float, ...], tuple[float, ...]], CommandNoise | None] = {}
+        names = ["groups"]
+        if self.method is Method.MIMO and len(robot.groups) > 1 and coupled is not False:
+            names = ["coupled"] if coupled else ["groups", "coupled"]
+        #: The structures compared (stage 1), each with the default rule's fit.
+        self.structures = [s for s in (self._structure(name) for name in names) if s is not None]
+        if not self.structures:
+            raise DesignError("design", "a design of the bandwidth rule", "none could be made")
 
-    # ------------------------------------------------------------ fit a candidate to the command budget
-    def design(self, speed_factors: Sequence[float], damping_ratios: Sequence[float], lambda_J: float) -> Gains:
-        """The bandwidth rule's design with these per-mode speed factors and damping ratios.
-
-        Parameters
-        ----------
-        speed_factors, damping_ratios
-            Per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
-        lambda_J
-            The shaped inertia [s^2].
-        """
-        bw = [v * f for v, f in zip(speed_factors, self.locked_hz, strict=True)]
-        return self._design(self.robot, bandwidth_hz=bw, damping_ratio=list(damping_ratios), lambda_J=lambda_J,
-                            q=self.qv)  # fmt: skip
-
-    def fitter(self, budget: float | None) -> BudgetFitter:
-        """The budget fitter of the candidates' per-mode settings (designed at the default ``lambda_J``).
-
-        Parameters
-        ----------
-        budget
-            Each motor's largest command noise as a share of its torque limit [-]; ``None``: stability only.
-        """
-        config = FitConfig(budget, rate_hz=self.rate_hz, q_d=self.q_d,
-                           speed_factor_floor=self.SPEED_FACTORS[0] * min(self.base_speed_factors),
-                           moves=self.MOVES)  # fmt: skip
-
-        def design_at(speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> Gains:
-            return self.design(speed_factors, damping_ratios, self.lambda_J_default)
-
-        return BudgetFitter(self.robot, design_at, self.locked_hz, self.mode_groups, config)
-
-    def fit(self, speed_factor: float, damping_ratio: float, budget: float | None) -> BudgetFit | None:
-        """The per-mode speed factors and damping ratios within ``budget``, starting from the default rule's
-        fit times ``speed_factor`` and ``damping_ratio`` (module doc); ``None``: none (cached).
-
-        Parameters
-        ----------
-        speed_factor, damping_ratio
-            The common speed factor ``s`` and damping ratio ``zeta`` [-].
-        budget
-            As in :meth:`fitter` (with them, the cache's key).
-        """
-        key = (speed_factor, damping_ratio, budget)
-        if key not in self._fitted:
-            start_z = [
-                float(np.clip(damping_ratio * b, DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS[-1]))
-                for b in self.base_damping_ratios
-            ]
-            start_s = [speed_factor * b for b in self.base_speed_factors]
-            r = self.fitter(budget).fit(start_s, start_z)
-            self._fitted[key] = r if r.met else None
-        return self._fitted[key]
-
-    # ------------------------------------------------------------ evaluate a candidate
-    def below_floor(self, gains: Gains) -> LeastDamped | None:
-        """The first place where the least-damped mode of ``gains`` is below its floor (module doc), else ``None``.
+    # ------------------------------------------------------------ stage 1: the structures and their fits
+    def admit(self, gains: Gains) -> bool:
+        """The design keeps the certificate's structural and gravity-free conditions with the search's margin.
 
         Parameters
         ----------
         gains
-            A candidate's design.
+            A design.
         """
-        if self.floors is None:
-            return None
-        for d, floor in zip(least_damped(self.robot, gains, self.q_d), self.floors, strict=True):
-            if d.damping_ratio < floor:
-                return d
-        return None
+        return structural(gains) and gravity_free_margin(self.robot, gains) >= self.margin
 
-    def evaluate(
-        self, speed_factor: float, damping_ratio: float, lambda_J: float, budget: float | None
-    ) -> Candidate | None:
-        """The candidate at ``(speed_factor, damping_ratio, lambda_J)``: fitted to ``budget``, designed, certified,
-        its sampled decay rate and (when it meets the margin) its damping; ``None``: no fit or no design.
+    def _structure(self, name: str) -> Structure | None:
+        robot, coupled = self.robot, name == "coupled"
+        if coupled:
+            qv: FloatArray | None = self.q_d
+        else:
+            qv = None if self.q is None and not robot.rigid_body.constant_inertia else self.q_d
+        try:
+            fit: BudgetFit | None = budget_design(
+                robot, method=self.method, command_budget=self.budget, q=qv, rate_hz=self.rate_hz, coupled=coupled,
+                admit=self.admit,
+            )  # fmt: skip
+        except FlexJointError:
+            fit = None
+        if fit is None or fit.gains is None:
+            return None
+        locked = tuple(float(f) for f in fit.base_hz)
+        return Structure(name, qv, locked, tuple(fit.speed_factors), tuple(fit.damping_ratios), fit)
+
+    # ------------------------------------------------------------ stage 2: evaluate a candidate
+    def design(self, structure: Structure, speed_factors: Sequence[float], damping_ratios: Sequence[float],
+               lambda_J: float) -> Gains:  # fmt: skip
+        """The bandwidth rule's design in ``structure`` with these per-mode speed factors and damping ratios.
 
         Parameters
         ----------
-        speed_factor, damping_ratio
-            The common speed factor ``s`` and damping ratio ``zeta`` [-] (:meth:`fit`).
+        structure
+            How the joints are decoupled.
+        speed_factors, damping_ratios
+            Per-mode speed factors (on each mode's locked frequency) and damping ratios [-], design order.
+        lambda_J
+            The shaped inertia [s^2].
+        """
+        bw = [v * f for v, f in zip(speed_factors, structure.locked_hz, strict=True)]
+        extra = {"coupled": True} if structure.coupled else {}
+        return self._design(self.robot, bandwidth_hz=bw, damping_ratio=list(damping_ratios), lambda_J=lambda_J,
+                            q=structure.q, **extra)  # fmt: skip
+
+    def settings(self, structure: Structure, speed_factor: float, damping_factor: float
+                 ) -> tuple[tuple[float, ...], tuple[float, ...]]:  # fmt: skip
+        """Per-mode speed factors and damping ratios of a candidate (module doc, stage 2).
+
+        Every mode whose slowest placed pole is below ``speed_factor`` times the structure's slowest is sped
+        up to it; the others keep the fit's speed.
+
+        Parameters
+        ----------
+        structure
+            How the joints are decoupled, with its fit.
+        speed_factor, damping_factor
+            The candidate's speed factor (1: the fit as it is) and damping factor [-].
+        """
+        z = structure.dampings(damping_factor)
+        unit = structure.slowest_poles(damping_factor)
+        base = np.array(structure.speed_factors)
+        target = speed_factor * float(np.min(base * unit))
+        s = np.maximum(base, target / unit)
+        return tuple(float(v) for v in s), z
+
+    def noise(self, structure: Structure, gains: Gains, s: tuple[float, ...], z: tuple[float, ...]
+              ) -> CommandNoise | None:  # fmt: skip
+        """The predicted command noise of a candidate's design (``None``: no torque limits and no rate check).
+
+        The noise does not depend on ``lambda_J`` (four placed poles fix the law in physical units), so it
+        is predicted once per structure and per-mode setting.
+        """
+        key = (structure.name, s, z)
+        if key not in self._noise:
+            self._noise[key] = command_noise(self.robot, gains, rate_hz=self.rate_hz, q_d=self.q_d, sources=False)
+        return self._noise[key]
+
+    def evaluate(self, structure: Structure, speed_factor: float, damping_factor: float, lambda_J: float
+                 ) -> Candidate | None:  # fmt: skip
+        """The candidate at ``(structure, speed_factor, damping_factor, lambda_J)`` (module doc, stage 2);
+        ``None``: no design, or one outside the structural conditions.
+
+        The checks run cheapest first; a candidate that fails one is returned without the later ones
+        (``least_damped`` empty, ``noise`` ``None``).
+
+        Parameters
+        ----------
+        structure
+            How the joints are decoupled, with its fit.
+        speed_factor, damping_factor
+            The candidate's speed factor (1: the fit) and damping factor (1: the fit's) [-].
         lambda_J
             The shaped inertia [s^2] of the design.
-        budget
-            As in :meth:`fitter`.
         """
         self.evaluated += 1
-        fitted = self.fit(speed_factor, damping_ratio, budget)
-        if fitted is None:
-            return None
-        assert fitted.noise is not None  # a fit that meets the budget has a stable design
+        s, z = self.settings(structure, speed_factor, damping_factor)
         try:
-            g = self.design(fitted.speed_factors, fitted.damping_ratios, lambda_J)
+            g = self.design(structure, s, z, lambda_J)
         except FlexJointError:
             return None
+        if not self.admit(g):
+            return None
         cert = certify(self.robot, g, alpha=self.alpha, q_d=self.q_d)
-        sampled = float(-np.log(fitted.noise.spectral_radius) * self.rate_hz)
         smallest = float(min(x.margin for x in cert.conditions))
         meets = cert.certified and smallest >= self.margin
-        return Candidate(
-            speed_factor=speed_factor,
-            damping_ratio=damping_ratio,
-            lambda_J=g.lambda_J,
-            gains=g,
-            certificate=cert,
-            sampled_decay_rate=sampled,
-            decay_rate=float(min(sampled, cert.decay_rate)),
-            smallest_margin=smallest,
-            speed_factors=fitted.speed_factors,
-            damping_ratios=fitted.damping_ratios,
-            meets_margin=meets,
-            below_floor=self.below_floor(g) if meets else None,
-        )
+        base = Candidate(
+            speed_factor=speed_factor, damping_ratio=damping_factor, lambda_J=g.lambda_J, gains=g, certificate=cert,
+            sampled_decay_rate=0.0, decay_rate=cert.decay_rate, smallest_margin=smallest, speed_factors=s,
+            damping_ratios=z, meets_margin=meets, below_floor=None, within_budget=False, structure=structure.name,
+            floor=self.floor,
+        )  # fmt: skip
+        if not meets:
+            return base
+        damped = tuple(least_damped(self.robot, g, self.q_d))
+        if self.floor is not None and damped[0].damping_ratio < self.floor:
+            return replace(base, below_floor=damped[0], least_damped=damped)
+        noise = self.noise(structure, g, s, z)
+        assert noise is not None
+        if not noise.stable:
+            return replace(base, least_damped=damped, noise=noise)
+        sampled = float(-np.log(noise.spectral_radius) * self.rate_hz)
+        frac = noise.fraction_of_limit()
+        within = self.budget is None or frac is None or float(np.max(frac)) <= self.budget
+        return replace(base, sampled_decay_rate=sampled, decay_rate=float(min(sampled, cert.decay_rate)),
+                       least_damped=damped, within_budget=within, noise=noise)  # fmt: skip
 
-    # ------------------------------------------------------------ search the grid and bisect
-    def scan(
-        self, lambda_J: float, damping_ratio: float, budget: float | None
-    ) -> tuple[list[Candidate], float | None, float | None]:
-        """The feasible candidates of one line of the grid, up the speed factors until the first infeasible one
-        after a feasible one; and the last feasible and first infeasible speed factors (``None``: none).
+    # ------------------------------------------------------------ stage 3: the lines and their boundaries
+    def scan(self, structure: Structure, lambda_J: float, damping_factor: float
+             ) -> tuple[list[Candidate], float | None, float | None]:  # fmt: skip
+        """The feasible candidates of one line, up the speed factors until the first infeasible one after a
+        feasible one; and the last feasible and first infeasible speed factors (``None``: none).
 
         Parameters
         ----------
-        lambda_J, damping_ratio
-            The line: its shaped inertia [s^2] and common damping ratio ``zeta`` [-].
-        budget
-            As in :meth:`fitter`.
+        structure, lambda_J, damping_factor
+            The line: its structure, shaped inertia [s^2] and damping factor [-].
         """
         feasible: list[Candidate] = []
         last_ok: float | None = None
         for s in self.SPEED_FACTORS:
-            c = self.evaluate(s, damping_ratio, lambda_J, budget)
+            c = self.evaluate(structure, s, damping_factor, lambda_J)
             if c is not None and c.feasible:
                 last_ok = s
                 feasible.append(c)
@@ -269,23 +341,24 @@ class CertifiedSearch:
                 return feasible, last_ok, s
         return feasible, last_ok, None
 
-    def bisect(
-        self, feasible_s: float, infeasible_s: float, damping_ratio: float, lambda_J: float, budget: float | None
-    ) -> list[Candidate]:
+    def bisect(self, structure: Structure, feasible_s: float, infeasible_s: float, damping_factor: float,
+               lambda_J: float) -> list[Candidate]:  # fmt: skip
         """The feasible candidates of a geometric bisection between a feasible and an infeasible speed factor.
 
         Parameters
         ----------
+        structure
+            The line's structure.
         feasible_s, infeasible_s
             The last feasible and the first infeasible speed factor [-] of the line (:meth:`scan`).
-        damping_ratio, lambda_J, budget
+        damping_factor, lambda_J
             The line's, as in :meth:`scan`.
         """
         lo, hi = feasible_s, infeasible_s
         out: list[Candidate] = []
         for _ in range(self.BISECTIONS):
             mid = float(np.sqrt(lo * hi))
-            c = self.evaluate(mid, damping_ratio, lambda_J, budget)
+            c = self.evaluate(structure, mid, damping_factor, lambda_J)
             if c is not None and c.feasible:
                 lo = mid
                 out.append(c)
@@ -293,47 +366,28 @@ class CertifiedSearch:
                 hi = mid
         return out
 
-    def search(self, budget: float | None) -> list[Candidate]:
-        """Every feasible candidate of the grid and its bisections, in the order found.
-
-        Parameters
-        ----------
-        budget
-            As in :meth:`fitter`.
-        """
-        pool: list[Candidate] = []
+    def lambda_Js(self) -> list[float]:
+        """The shaped inertias [s^2] of the lines: the default first, then :data:`LAMBDA_FRACTIONS`."""
+        out = [self.lambda_J_default]
         for frac in self.LAMBDA_FRACTIONS:
             lam = frac * self.lambda_J_max
-            for zeta in self.DAMPING_RATIOS:
-                found, last_ok, first_bad = self.scan(lam, zeta, budget)
-                pool += found
-                if last_ok is not None and first_bad is not None:
-                    pool += self.bisect(last_ok, first_bad, zeta, lam, budget)
+            if all(abs(lam - v) > 1e-9 * v for v in out):
+                out.append(lam)
+        return out
+
+    def search(self) -> list[Candidate]:
+        """Every feasible candidate of every line and its bisection, in the order found."""
+        pool: list[Candidate] = []
+        for structure in self.structures:
+            for lam in self.lambda_Js():
+                for zeta in self.DAMPING_FACTORS:
+                    found, last_ok, first_bad = self.scan(structure, lam, zeta)
+                    pool += found
+                    if last_ok is not None and first_bad is not None:
+                        pool += self.bisect(structure, last_ok, first_bad, zeta, lam)
         return pool
 
-    # ------------------------------------------------------------ climb
-    def climb(self, best: Candidate, pool: list[Candidate], budget: float | None) -> Candidate:
-        """From ``best`` in 5 % steps of the speed factor while that is feasible and better (feasibility is not
-        monotone in the speed); the feasible steps are added to ``pool``.
-
-        Parameters
-        ----------
-        best, pool
-            The best feasible candidate so far, and every feasible one found (appended to).
-        budget
-            As in :meth:`fitter`.
-        """
-        for _ in range(20):
-            c = self.evaluate(best.speed_factor * self.STEP, best.damping_ratio, best.lambda_J, budget)
-            if c is None or not c.feasible:
-                break
-            pool.append(c)
-            if not c.objective > best.objective:
-                break
-            best = c
-        return best
-
-    # ------------------------------------------------------------ accept
+    # ------------------------------------------------------------ stage 4: accept
     @staticmethod
     def choose(pool: Sequence[Candidate], accept: Accept) -> tuple[Candidate | None, str | None]:
         """The first candidate, in order of the objective, that ``accept`` accepts (after a rejection the next
@@ -358,69 +412,67 @@ class CertifiedSearch:
             ceiling = 0.9 * cand.decay_rate
         return None, rejected
 
-    # ------------------------------------------------------------ explain what limited it
-    def limited_by(self, best: Candidate, budget: float | None) -> str:
+    # ------------------------------------------------------------ stage 5: explain what limited it
+    def limited_by(self, best: Candidate) -> str:
         """What fails or gets worse 5 % beyond ``best`` (or the search bound).
 
         Parameters
         ----------
-        best, budget
-            The chosen candidate and the budget of its fit (:meth:`fitter`; ``None`` when none met it).
+        best
+            The chosen candidate.
         """
-        s, zeta = best.speed_factor, best.damping_ratio
-        beyond = self.evaluate(s * self.STEP, zeta, best.lambda_J, budget)
-        if s >= self.SPEED_FACTORS[-1] * 0.999:
-            return f"the search bound (speed factor {s:.3g})"
-        if beyond is None and self.fit(s * self.STEP, zeta, budget) is None:
-            if budget is not None:
-                return (
-                    f"the command budget ({100 * budget:.0f} % of the torque limit): 5 % faster, no lowering of the "
-                    "modes' damping or speed keeps the predicted command noise within it"
-                )
-            return f"the controller rate: 5 % faster, the loop sampled at {self.rate_hz:.0f} Hz is unstable"
+        structure = next(s for s in self.structures if s.name == best.structure)
+        if best.speed_factor >= self.SPEED_FACTORS[-1] * 0.999:
+            return f"the search bound (speed factor {best.speed_factor:.3g})"
+        beyond = self.evaluate(structure, best.speed_factor * self.STEP, best.damping_ratio, best.lambda_J)
         if beyond is None:
-            return "the design of the next faster candidate failed"
-        if beyond.meets_margin and (poor := beyond.below_floor) is not None:
+            return "the certificate's structure: 5 % faster, the shaped motor inertia, the controller potential or " \
+                   "the damping of -dV/dt is no longer positive definite with the margin"  # fmt: skip
+        if not beyond.meets_margin:
+            worst = min(beyond.certificate.conditions, key=lambda c: c.margin)
+            return f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g} at 5 % faster)"
+        if (poor := beyond.below_floor) is not None:
             return (
                 f"the damping: 5 % faster, the least-damped mode at {poor.where} is damped {poor.damping_ratio:.2f} "
                 f"({poor.frequency_hz:.3g} Hz)"
             )
-        if beyond.meets_margin:
+        if beyond.noise is not None and not beyond.noise.stable:
+            return f"the controller rate: 5 % faster, the loop sampled at {self.rate_hz:.0f} Hz is unstable"
+        if not beyond.within_budget and self.budget is not None:
             return (
-                f"the loop as it runs (sampled at {self.rate_hz:.0f} Hz with the derivative filters): 5 % faster it "
-                f"decays at {beyond.decay_rate:.3g} 1/s instead of {best.decay_rate:.3g}"
+                f"the command budget ({100 * self.budget:.0f} % of the torque limit): 5 % faster, the predicted "
+                "command noise exceeds it"
             )
-        worst = min(beyond.certificate.conditions, key=lambda c: c.margin)
-        where = ", ".join(worst.group)
-        return f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
+        if best.floor_met and not beyond.floor_met:
+            poor = min(beyond.least_damped, key=lambda d: d.damping_ratio)
+            return (
+                f"the damping: 5 % faster, the least-damped mode at {poor.where} is damped {poor.damping_ratio:.2f} "
+                f"({poor.frequency_hz:.3g} Hz)"
+            )
+        return (
+            f"the loop as it runs (sampled at {self.rate_hz:.0f} Hz with the derivative filters): 5 % faster it "
+            f"decays at {beyond.decay_rate:.3g} 1/s instead of {best.decay_rate:.3g}"
+        )
 
-    def explain(
-        self, best: Candidate, budget: float | None, rejected: str | None, saturation_free: bool, budget_met: bool,
-        noise: CommandNoise,
-    ) -> str:  # fmt: skip
-        """The result's ``limited_by``: :meth:`limited_by` (or the torque limit), and what the budget and
-        ``accept`` changed or could not meet.
+    def explain(self, best: Candidate, rejected: str | None, saturation_free: bool, budget_met: bool) -> str:
+        """The result's ``limited_by``: :meth:`limited_by` (or the torque limit), what ``accept`` and the budget
+        could not meet, and where the damping floor is not met.
 
         Parameters
         ----------
-        best, budget
-            As in :meth:`limited_by`.
+        best
+            The chosen candidate.
         rejected, saturation_free
             From :meth:`choose`: the first rejection's reason (``None``: none), and whether ``accept`` accepted one.
-        budget_met, noise
-            Whether a candidate met the command budget, and the predicted command noise of ``best``.
+        budget_met
+            Whether a candidate met the command budget.
         """
-        limited = self.limited_by(best, budget)
+        limited = self.limited_by(best)
         if rejected is not None and saturation_free:
             limited = f"the torque limit: a faster certified design {rejected}"
         if not saturation_free:
             limited = f"NOT free of saturation: every certified design tried {rejected}; fastest certified: {limited}"
-        softened, slowed = self.softened(best), self.slowed(best)
-        if softened:
-            limited += f"; the command budget changed the damping of mode(s) {', '.join(map(str, softened))}"
-        if slowed:
-            limited += f"; the command budget slowed mode(s) {', '.join(map(str, slowed))}"
-        frac = noise.fraction_of_limit()
+        frac = None if best.noise is None else best.noise.fraction_of_limit()
         if not budget_met and frac is not None and self.command_budget is not None:
             k = int(np.argmax(frac))
             limited = (
@@ -428,32 +480,125 @@ class CertifiedSearch:
                 f"noise within {100 * self.command_budget:.0f} % of the torque limits (motor m{k + 1}: "
                 f"{100 * frac[k]:.1f} % here, from its torque sensors and encoders); fastest certified: {limited}"
             )
+        if not best.floor_met and self.floor is not None:
+            poor = [d for d in best.least_damped if d.damping_ratio < self.floor]
+            places = "; ".join(f"{d.where}: {d.damping_ratio:.2f} at {d.frequency_hz:.3g} Hz" for d in poor)
+            limited += (
+                f"; NOT damped {self.floor:g} everywhere: no set of constant gains of the search space damps the "
+                f"least-damped mode that much at every worst case ({places})"
+            )
         return limited
 
-    @staticmethod
-    def slowed(c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) the budget slowed below the common speed factor.
+    def slowed(self, c: Candidate) -> tuple[int, ...]:
+        """The modes (1-based) that run slower than the paper's rule (the budget slowed them).
 
         Parameters
         ----------
         c
             A candidate.
         """
-        return tuple(i + 1 for i, v in enumerate(c.speed_factors) if v < c.speed_factor * (1 - 1e-12))
+        return tuple(i + 1 for i, v in enumerate(c.speed_factors) if v < 1.0 - 1e-12)
 
     @staticmethod
     def softened(c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) whose damping ratio differs from the common one.
+        """The modes (1-based) whose damping ratio differs from the paper's rule's.
 
         Parameters
         ----------
         c
             A candidate.
         """
-        z = c.damping_ratio
+        z = DEFAULT_DAMPING_RATIO
         return tuple(i + 1 for i, v in enumerate(c.damping_ratios) if abs(v - z) > 1e-12 * z)
 
     # ------------------------------------------------------------ all of it
+    def result(self, best: Candidate, limited: str, budget_met: bool, saturation_free: bool | None,
+               evaluated: int) -> CertifiedDesign:  # fmt: skip
+        """The :class:`CertifiedDesign` of ``best``, its record in ``gains.design``.
+
+        Parameters
+        ----------
+        best
+            The chosen candidate.
+        limited
+            What limited it (:meth:`explain`).
+        budget_met, saturation_free
+            Whether it meets the command budget, and ``accept``'s verdict (``None``: no ``accept``).
+        evaluated
+            How many candidates were evaluated for it.
+        """
+        noise = command_noise(self.robot, best.gains, rate_hz=self.rate_hz, q_d=self.q_d)
+        slowed, softened = self.slowed(best), self.softened(best)
+        design = dict(best.gains.design)
+        design.update(
+            {
+                "certified": True,
+                "structure": best.structure,
+                "speed_factor": best.speed_factor,
+                "margin": self.margin,
+                "limited_by": limited,
+                "command_budget": self.budget,
+                "command_budget_met": budget_met,
+                "speed_factors": list(best.speed_factors),
+                "damping_ratios": list(best.damping_ratios),
+                "fitted_modes": sorted(set(slowed) | set(softened)),
+                "saturation_free": saturation_free,
+                "damping_floor": self.floor,
+                "damping_floor_met": best.floor_met,
+            }
+        )
+        gains = replace(best.gains, design=design)
+        return CertifiedDesign(
+            gains=gains, certificate=best.certificate, speed_factor=best.speed_factor,
+            damping_ratio=best.damping_ratio, lambda_J=gains.lambda_J, limited_by=limited, evaluated=evaluated,
+            speed_factors=best.speed_factors, slowed_modes=slowed, command_noise=noise, budget_met=budget_met,
+            damping_ratios=best.damping_ratios, softened_modes=softened, saturation_free=saturation_free,
+            structure=best.structure, least_damped=best.least_damped, damping_floor_met=best.floor_met,
+        )  # fmt: skip
+
+    def _finish(self, pool: list[Candidate], accept: Accept | None, budget_met: bool, before: int
+                ) -> CertifiedDesign:  # fmt: skip
+        best = best_candidate(pool)
+        assert best is not None
+        rejected: str | None = None
+        saturation_free = True
+        if accept is not None:
+            chosen, rejected = self.choose(pool, accept)
+            saturation_free = chosen is not None
+            best = chosen if chosen is not None else best
+        limited = self.explain(best, rejected, saturation_free, budget_met)
+        free = saturation_free if accept is not None else None
+        return self.result(best, limited, budget_met, free, self.evaluated - before)
+
+    def defaults(self) -> list[Candidate]:
+        """The default rule's candidates: each structure's fit as it is, at the default ``lambda_J`` (feasible
+        ones only)."""
+        out = []
+        for structure in self.structures:
+            c = self.evaluate(structure, 1.0, 1.0, self.lambda_J_default)
+            if c is not None and c.feasible:
+                out.append(c)
+        return out
+
+    def default(self, accept: Accept | None = None) -> tuple[CertifiedDesign, bool]:
+        """The default rule (module doc): the best feasible, accepted fit of a structure; else :meth:`run`.
+
+        Returns the design and whether it is a fit as it is (``False``: the whole search was needed).
+
+        Parameters
+        ----------
+        accept
+            As in :meth:`run`.
+        """
+        before = self.evaluated
+        pool = self.defaults()
+        if pool:
+            chosen = best_candidate(pool) if accept is None else self.choose(pool, accept)[0]
+            if chosen is not None:
+                limited = self.explain(chosen, None, True, True)
+                return self.result(chosen, limited, True, None if accept is None else True, self.evaluated - before), True
+        return self.run(accept), False
+
     def run(self, accept: Accept | None = None) -> CertifiedDesign:
         """The whole search (module doc); ``accept`` as in :func:`~flexjoint.stability.certified.certified_design`.
 
@@ -463,58 +608,39 @@ class CertifiedSearch:
             A test of a candidate's gains (:data:`Accept`), or ``None``: the fastest accepted one is chosen.
         """
         before = self.evaluated
-        budget, budget_met = self.budget, True
-        pool = self.search(budget)
-        if not pool and budget is not None:
-            budget_met, budget = False, None  # no certified design meets the budget: the fastest certified one, said so
-            pool = self.search(budget)
-        best = best_candidate(pool)
-        if best is None:
+        pool = self.search()
+        budget_met = True
+        if not pool and self.budget is not None:
+            # no certified design meets the budget: the fastest certified one, said so
+            budget_met, keep = False, self.budget
+            self.budget = None
+            try:
+                pool = self.search()
+            finally:
+                self.budget = keep
+        if not pool:
             raise DesignError(
                 "certified design",
-                f"a {self.method.upper()} design certified with margin >= {self.margin:g} in the search space",
-                "none (try a smaller margin, or check the model: for SISO the proof needs an uncoupled robot)",
+                f"a {self.method.upper()} design certified with margin >= {self.margin:g} and its least-damped mode "
+                f"at the operating point damped >= {self.floor if self.floor is not None else 0:g} in the search space",
+                self.infeasible(),
             )
-        best = self.climb(best, pool, budget)
-        rejected: str | None = None
-        saturation_free = True
-        if accept is not None:
-            chosen, rejected = self.choose(pool, accept)
-            saturation_free = chosen is not None
-            best = chosen if chosen is not None else best
-        noise = command_noise(self.robot, best.gains, rate_hz=self.rate_hz, q_d=self.q_d)
-        limited = self.explain(best, budget, rejected, saturation_free, budget_met, noise)
-        slowed, softened = self.slowed(best), self.softened(best)
-        free = saturation_free if accept is not None else None
-        design = dict(best.gains.design)
-        design.update(
-            {
-                "certified": True,
-                "speed_factor": best.speed_factor,
-                "margin": self.margin,
-                "limited_by": limited,
-                "command_budget": self.budget,
-                "command_budget_met": budget_met,
-                "speed_factors": list(best.speed_factors),
-                "damping_ratios": list(best.damping_ratios),
-                "fitted_modes": sorted(set(slowed) | set(softened)),
-                "saturation_free": free,
-            }
-        )
-        gains = replace(best.gains, design=design)
-        return CertifiedDesign(
-            gains=gains,
-            certificate=best.certificate,
-            speed_factor=best.speed_factor,
-            damping_ratio=best.damping_ratio,
-            lambda_J=gains.lambda_J,
-            limited_by=limited,
-            evaluated=self.evaluated - before,
-            speed_factors=best.speed_factors,
-            slowed_modes=slowed,
-            command_noise=noise,
-            budget_met=budget_met,
-            damping_ratios=best.damping_ratios,
-            softened_modes=softened,
-            saturation_free=free,
-        )
+        return self._finish(pool, accept, budget_met, before)
+
+    def infeasible(self) -> str:
+        """Why no candidate is feasible: the condition, the joints and the motor of the structures' fits."""
+        reasons = []
+        for structure in self.structures:
+            c = self.evaluate(structure, 1.0, 1.0, self.lambda_J_default)
+            if c is None:
+                reasons.append(f"{structure.name}: the default rule's fit leaves the certificate's structure")
+            elif not c.meets_margin:
+                worst = min(c.certificate.conditions, key=lambda x: x.margin)
+                reasons.append(f"{structure.name}: eq. {worst.equation}, {worst.name} [{', '.join(worst.group)}] "
+                               f"(margin {worst.margin:.3g})")  # fmt: skip
+            elif c.below_floor is not None:
+                d = c.below_floor
+                reasons.append(f"{structure.name}: a {d.frequency_hz:.3g} Hz mode damped {d.damping_ratio:.2f} at {d.where}")
+            else:
+                reasons.append(f"{structure.name}: the loop as sampled at {self.rate_hz:.0f} Hz")
+        return "none (" + "; ".join(reasons) + ")"

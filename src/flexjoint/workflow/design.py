@@ -1,20 +1,32 @@
 """One entry point for a design: the rule a user gets, chosen in one place (:func:`design`).
 
-Three rules, in the order :func:`design` tries them:
+Three rules:
 
-* **certified** (``certified=True``): the fastest bandwidth-rule design whose Lyapunov
-  certificate holds with ``margin`` (:func:`~flexjoint.stability.certified.certified_design`),
-  within the command budget, and, unless ``scenario="none"``, free of saturation on the
-  scenario (:func:`~flexjoint.reports.actuators.saturation_check`: a candidate that clips a
-  motor at its torque limit is refused);
-* **explicit** (any per-mode option: ``poles``, ``bandwidth_hz``, ``damping_ratio``, ``lqr``,
-  ``lambda_J``, ``coupled``): :func:`~flexjoint.design.state_feedback.design_mimo` or
-  :func:`~flexjoint.design.state_feedback.design_siso` with those options as given;
 * **budget** (the default): the paper's bandwidth rule (every mode's four poles at its locked
   natural frequency, damping ratio 1, Sec. III of [LeTien2007]) fitted to the command budget
-  (:func:`~flexjoint.design.budget.budget_design`): where a motor would command more sensor
-  noise than ``command_budget`` times its torque limit, the damping ratio, then the speed, of
-  the modes driving it are lowered, and :attr:`DesignResult.notes` says which.
+  (:func:`~flexjoint.design.budget.budget_design`: where a motor would command more sensor noise
+  than ``command_budget`` times its torque limit, the damping ratio, then the speed, of the modes
+  driving it are lowered) *inside the certifiable set*: no point of the fit leaves the
+  certificate's gravity-free conditions (a positive definite shaped motor inertia and controller
+  potential, the damping of ``-dV/dt``, with ``margin``). The fit is made in each structure, each
+  joint group decoupled on its own and, for a MIMO design of several groups, all joints decoupled
+  together with the full ``M`` at the operating point (which sees the inertial coupling between
+  groups), and the design is the fastest fit that is certified with ``margin``, whose
+  least-damped mode at the operating point is damped at least 0.3, within the budget and, unless
+  ``scenario="none"``, free of saturation on the scenario
+  (:func:`~flexjoint.reports.actuators.saturation_check`). Where no fit is, the certified search
+  below chooses (rule ``"certified"``, and :attr:`DesignResult.notes` says so);
+* **certified** (``certified=True``): the whole search
+  (:class:`~flexjoint.stability.certified_search.CertifiedSearch`): the fits sped up, line by line
+  of ``lambda_J``, to the fastest candidate meeting the same constraints; its decay rate is at
+  least the default's, whose fits are its first candidates;
+* **explicit** (any per-mode option: ``poles``, ``bandwidth_hz``, ``damping_ratio``, ``lqr``,
+  ``lambda_J``; or ``coupled`` without ``certified``): :func:`~flexjoint.design.state_feedback.design_mimo`
+  or :func:`~flexjoint.design.state_feedback.design_siso` with those options as given.
+
+Both searching rules state the least-damped mode at the operating point and at each group's worst
+case (:attr:`~flexjoint.stability.certified_result.CertifiedDesign.least_damped`); where constant
+gains cannot damp it 0.3 at every worst case, a note says where and by how much.
 
 ``flexjoint design`` calls this function with its options: the gains it writes are the
 gains :func:`design` returns.
@@ -30,7 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._modes import Method
-from ..design.budget import DAMPING_RATIO_FLOOR, DEFAULT_COMMAND_BUDGET, BudgetFit, budget_design
+from ..design.budget import DAMPING_RATIO_FLOOR, DEFAULT_COMMAND_BUDGET, BudgetFit
 from ..design.gains import Gains
 from ..design.state_feedback import design_mimo, design_siso
 from ..errors import DesignError
@@ -38,7 +50,8 @@ from ..model.robot import FlexibleJointRobot
 from ..reports.actuators import saturation_check
 from ..simulation.scenario import SCENARIOS
 from ..stability.certificate import Certificate, certify
-from ..stability.certified import CertifiedDesign, certified_design
+from ..stability.certified import CertifiedDesign
+from ..stability.certified_search import CertifiedSearch
 
 __all__ = ["DesignResult", "Rule", "design"]
 
@@ -62,15 +75,17 @@ class DesignResult:
     notes : tuple of str
         Sentences about the design: for the budget rule, each mode the fitter changed and why
         (:meth:`~flexjoint.design.budget.BudgetFit.changes`), and a warning when the budget
-        could not be met; empty for the other rules.
+        could not be met; for both searching rules the structure and a warning where the
+        least-damped mode is below 0.3 at a worst case; empty for the explicit rule.
     command_budget : float or None
         The command budget the rule fitted to, as a share of each motor's torque limit
         (``None``: none; the explicit rule fits to none, but the value asked for is kept so that
         a report can compare the design's predicted noise with it).
     fit : BudgetFit or None
-        The budget fitter's outcome (rule ``"budget"``).
+        The budget fitter's outcome of the chosen structure (rule ``"budget"``).
     search : CertifiedDesign or None
-        The certified search's outcome, with what limited it (rule ``"certified"``).
+        The search's outcome: the structure, the least-damped modes, what limited it (rules
+        ``"budget"`` and ``"certified"``).
     """
 
     robot: FlexibleJointRobot = field(repr=False)
@@ -85,7 +100,7 @@ class DesignResult:
     def certificate(self) -> Certificate:
         """The Lyapunov certificate of the design (:func:`~flexjoint.stability.certificate.certify`).
 
-        The certified search's own certificate for rule ``"certified"``; for the other rules
+        The search's own certificate for rules ``"budget"`` and ``"certified"``; for the explicit rule
         ``certify(robot, gains)``, computed on first access (the Lipschitz constant of gravity,
         at the robot's operating point).
         """
@@ -119,7 +134,8 @@ def design(
         :class:`~flexjoint._modes.Method` or its name: ``"mimo"`` (modal decoupling of each joint
         group, [LeTien2007]) or ``"siso"`` (each joint alone, the baseline).
     certified
-        Search the fastest design whose certificate holds (module doc); no per-mode options then.
+        Search the fastest design whose certificate holds (module doc); no per-mode options then
+        (``coupled`` restricts the search to the coupled structure).
     command_budget
         Largest predicted command noise at rest per motor, as a share of its torque limit, in
         ``(0, 1)`` [-], for the budget rule and the certified search; ``None`` for none (the
@@ -130,7 +146,7 @@ def design(
         The certified search's saturation test runs on this scenario (a name of
         :data:`~flexjoint.simulation.scenario.SCENARIOS`; default the robot's reference scenario:
         the trajectory for one joint group, point-to-point otherwise); ``"none"`` for no
-        saturation test. The other rules do not simulate.
+        saturation test of the default and the certified rules. The explicit rule does not simulate.
     poles
         Four closed-loop poles [rad/s] per mode, in mode order.
     bandwidth_hz
@@ -143,8 +159,9 @@ def design(
         Shaped inertia factor lambda_J [s^2] (eq. 22); default half the smallest eigenvalue of
         ``K^-1 J``.
     coupled
-        Decouple all joints together with the full ``M(q)`` at the operating point (MIMO only,
-        not with ``certified``), see :func:`~flexjoint.design.state_feedback.design_mimo`.
+        Decouple all joints together with the full ``M(q)`` at the operating point (``home``, else
+        zeros; MIMO only), see :func:`~flexjoint.design.state_feedback.design_mimo`: the paper's rule
+        as it is, or with ``certified`` the search in that structure only.
 
     Returns
     -------
@@ -169,22 +186,32 @@ def design(
         for k, v in (("poles", poles), ("bandwidth_hz", bandwidth_hz), ("damping_ratio", damping_ratio), ("lqr", lqr))
         if v is not None
     }
-    if coupled and (m != Method.MIMO or certified):
-        raise DesignError("coupled", "the MIMO design without certified=True", f"method {m!r}, certified={certified}")
+    if coupled and m != Method.MIMO:
+        raise DesignError("coupled", "the MIMO design", f"method {m!r}")
+    if certified and (per_mode or lambda_J is not None):
+        given = sorted([*per_mode, *(["lambda_J"] if lambda_J is not None else [])])
+        raise DesignError("certified", "no per-mode options (the search chooses them)", ", ".join(given))
+    if per_mode or lambda_J is not None or (coupled and not certified):
+        return DesignResult(robot, _explicit(robot, m, per_mode, lambda_J, coupled), "explicit",
+                            command_budget=command_budget)  # fmt: skip
+    check = None if scenario == "none" else saturation_check(robot, scenario)
+    search = CertifiedSearch(robot, method=m, margin=margin, command_budget=command_budget,
+                             coupled=True if coupled else None)  # fmt: skip
     if certified:
-        if per_mode or lambda_J is not None:
-            given = sorted([*per_mode, *(["lambda_J"] if lambda_J is not None else [])])
-            raise DesignError("certified", "no per-mode options (the search chooses them)", ", ".join(given))
-        check = None if scenario == "none" else saturation_check(robot, scenario)
-        best = certified_design(robot, method=m, margin=margin, command_budget=command_budget, accept=check)
-        return DesignResult(robot, best.gains, "certified", command_budget=command_budget, search=best)
-    if not per_mode and not coupled and lambda_J is None:
-        fit = budget_design(robot, method=m, command_budget=command_budget)
-        assert fit.gains is not None  # budget_design raises otherwise
-        notes = _budget_notes(robot, fit, command_budget)
-        return DesignResult(robot, fit.gains, "budget", tuple(notes), command_budget, fit=fit)
-    return DesignResult(robot, _explicit(robot, m, per_mode, lambda_J, coupled), "explicit",
-                        command_budget=command_budget)  # fmt: skip
+        best = search.run(check)
+        return DesignResult(robot, best.gains, "certified", _search_notes(best), command_budget, search=best)
+    best, as_fitted = search.default(check)
+    structure = next(st for st in search.structures if st.name == best.structure)
+    fit = structure.fit
+    notes = [] if fit is None or not as_fitted else _budget_notes(robot, fit, command_budget)
+    if not as_fitted:
+        notes.append(
+            "the default rule's fits (per group and coupled) are not certified with the margin, damped at the "
+            "operating point or free of saturation: the certified search chose this design"
+        )
+    notes += _search_notes(best)
+    return DesignResult(robot, best.gains, "budget" if as_fitted else "certified", tuple(notes), command_budget,
+                        fit=fit if as_fitted else None, search=best)  # fmt: skip
 
 
 def _explicit(
@@ -207,5 +234,21 @@ def _budget_notes(robot: FlexibleJointRobot, fit: BudgetFit, budget: float | Non
             f"warning: the bandwidth rule cannot keep the predicted command noise within {100 * budget:.0f} % of "
             f"the torque limits{where}: lowering the damping to {DAMPING_RATIO_FLOOR:g} and the speed no longer "
             "lowers it"
+        )
+    return notes
+
+
+def _search_notes(best: CertifiedDesign) -> list[str]:
+    """Which structure the design is, and where its least-damped mode is below the floor."""
+    what = {"groups": "each joint group decoupled on its own", "coupled": "all joints decoupled together with the "
+            "full M at the operating point"}[best.structure]  # fmt: skip
+    notes = [f"structure: {best.structure} ({what})"]
+    if not best.damping_floor_met:
+        floor = best.gains.design.get("damping_floor")
+        poor = [d for d in best.least_damped if floor is not None and d.damping_ratio < floor]
+        joined = "; ".join(f"{d.where} {d.damping_ratio:.2f} ({d.frequency_hz:.3g} Hz)" for d in poor)
+        notes.append(
+            f"warning: no constant gains of the search damp the least-damped mode {floor:g} at every worst case: "
+            f"{joined}"
         )
     return notes
