@@ -536,8 +536,8 @@ class BudgetFitter:
 
     # ------------------------------------------------------------ an unstable loop
     def slow_unstable(self, setting: Setting) -> tuple[Setting, int] | None:
-        """The fastest mode (by bandwidth) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at
-        the floor.
+        """The fastest mode (by bandwidth; for a stable loop outside the structural conditions, by speed
+        factor) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at the floor.
 
         Where the slower mode at its damping ratio leaves the structural conditions (a light mode slowed at
         a low damping asks for ``k_T < -1``), the nearest damping ratio of :data:`EXPLORE_DAMPING_RATIOS`
@@ -549,7 +549,10 @@ class BudgetFitter:
             The current point of the fit, whose loop as sampled is unstable.
         """
         s, z = setting.speed_factors, setting.damping_ratios
-        j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
+        if setting.stable:  # outside the structural conditions: the mode furthest above its locked frequency
+            j = max(range(len(s)), key=lambda i: (s[i], s[i] * self.locked_hz[i]))
+        else:
+            j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
         if s[j] * SLOWDOWN < self.config.speed_factor_floor:
             return None
         s2 = _set(s, j, s[j] * SLOWDOWN)
@@ -609,14 +612,13 @@ class BudgetFitter:
                 return self.finish(start, cur, False, rate_limited)
             if self.within(cur):
                 return self.finish(start, cur, True, rate_limited)
-            if cur.stable and not cur.structural:
-                return self.finish(start, cur, False, rate_limited)
-            if not cur.noise.stable:
+            if not cur.admissible:  # unstable as sampled, or (too fast a mode) outside the structural conditions
                 slowed = self.slow_unstable(cur) if Move.SLOW_UNSTABLE in self.config.moves else None
                 if slowed is None:
                     return self.finish(start, cur, False, rate_limited)
-                cur, j = slowed
-                rate_limited.add(j + 1)
+                if not cur.stable:
+                    rate_limited.add(slowed[1] + 1)
+                cur = slowed[0]
                 continue
             nxt = self.step(cur)
             if nxt is None:

@@ -93,8 +93,8 @@ class DesignResult:
     rule: Rule
     notes: tuple[str, ...] = ()
     command_budget: float | None = None
-    fit: BudgetFit | None = None
-    search: CertifiedDesign | None = None
+    fit: BudgetFit | None = field(default=None, repr=False)
+    search: CertifiedDesign | None = field(default=None, repr=False)
 
     @cached_property
     def certificate(self) -> Certificate:
@@ -200,7 +200,14 @@ def design(
     if certified:
         best = search.run(check)
         return DesignResult(robot, best.gains, "certified", _search_notes(best), command_budget, search=best)
-    best, as_fitted = search.default(check)
+    try:
+        best, as_fitted = search.default(check)
+    except DesignError:  # nothing is certified (a SISO design of coupled joints): the fit, and why not
+        fit = search.structures[0].fit
+        assert fit is not None and fit.gains is not None
+        notes = _budget_notes(robot, fit, command_budget)
+        notes.append(f"warning: no design of the search is certified with margin {margin:g}: {search.infeasible()}")
+        return DesignResult(robot, fit.gains, "budget", tuple(notes), command_budget, fit=fit)
     structure = next(st for st in search.structures if st.name == best.structure)
     fit = structure.fit
     notes = [] if fit is None or not as_fitted else _budget_notes(robot, fit, command_budget)
