@@ -68,6 +68,7 @@ def budget_design(
     rate_hz: float = 3000.0,
     coupled: bool = False,
     admit: Callable[[Gains], bool] | None = None,
+    start: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> BudgetFit:
     """The default design rule fitted to the robot: the bandwidth rule within a command budget (module doc).
 
@@ -96,6 +97,9 @@ def budget_design(
     admit
         A further test every point of the fit must pass (:attr:`FitConfig.admit`), beside the
         certificate's structural conditions (:func:`~flexjoint.design.budget_fitter.structural`).
+    start
+        Per-mode speed factors and damping ratios [-] (design order) to start from instead of the
+        paper's rule (speed factor 1, damping ratio 1).
 
     Returns
     -------
@@ -138,7 +142,11 @@ def budget_design(
     config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d, admit=admit)
     fitter = BudgetFitter(robot, design_at, f0, mode_group, config, [0] * robot.n if coupled else None,
                           _motor_modes(base) if coupled else None)  # fmt: skip
-    fit = fitter.with_sources(fitter.fit([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0)))
+    s0, z0 = ([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0)) if start is None else start
+    if len(s0) != len(f0) or len(z0) != len(f0):
+        raise DesignError("start", f"one speed factor and one damping ratio per mode ({len(f0)} modes)",
+                          f"{len(s0)} and {len(z0)}")  # fmt: skip
+    fit = fitter.with_sources(fitter.fit(list(s0), list(z0)))
     if fit.gains is None:
         raise DesignError("design", "a design of the bandwidth rule", "none could be made")
     design = dict(fit.gains.design)
@@ -163,3 +171,12 @@ def _motor_modes(gains: Gains) -> list[list[int]]:
     """For a coupled design (one group of every joint): the modes (0-based) that move each motor most."""
     Q = np.abs(gains.groups[0].Q)
     return [[int(j) for j in np.flatnonzero(row >= MODE_SHARE * row.max())] for row in Q]
+
+
+def dominant_joints(gains: Gains) -> list[int]:
+    """The joint (0-based) each mode of ``gains`` moves most (``|Q|`` of eq. 24, column by column), design order."""
+    out = []
+    for g in gains.groups:
+        Q = np.abs(g.Q)
+        out += [int(g.indices[int(np.argmax(Q[:, j]))]) for j in range(Q.shape[1])]
+    return out

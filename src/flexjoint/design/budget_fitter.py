@@ -75,7 +75,7 @@ SLOWDOWN = 0.85
 SOFTEN = 0.85
 #: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
 #: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
-DAMPING_RATIO_FLOOR = 0.5
+DAMPING_RATIO_FLOOR = 0.31
 
 #: Smallest ``1 + k_T`` of a mode the fitter accepts [-]: in modal coordinates ``K + K_T`` over ``K``, so the
 #: shaped motor inertia ``W B = lambda_J K (K + K_T)^-1 K`` and the controller potential ``W K_P`` stay positive
@@ -86,7 +86,7 @@ STRUCTURAL_FLOOR = 0.01
 
 #: Speed factors (on a mode's current speed factor) and damping ratios of the fitter's grid search.
 EXPLORE_SPEED_FACTORS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.4, 0.3, 0.2)
-EXPLORE_DAMPING_RATIOS = (0.5, 0.7, 1.0, 1.4, 2.0)
+EXPLORE_DAMPING_RATIOS = (0.31, 0.5, 0.7, 1.0, 1.4, 2.0)
 
 #: The design for per-mode speed factors and damping ratios.
 DesignAt = Callable[[Sequence[float], Sequence[float]], Gains]

@@ -31,8 +31,8 @@ import numpy as np
 
 from .._checks import FloatArray
 from .._modes import Method
-from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design
-from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, BudgetFit, structural
+from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design, dominant_joints
+from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, structural
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_configuration, design_mimo, design_siso
@@ -185,7 +185,11 @@ class CertifiedSearch:
         if self.method is Method.MIMO and len(robot.groups) > 1 and coupled is not False:
             names = ["coupled"] if coupled else ["groups", "coupled"]
         #: The structures compared (stage 1), each with the default rule's fit.
-        self.structures = [s for s in (self._structure(name) for name in names) if s is not None]
+        self._made: list[Structure] = []
+        for name in names:
+            if (made := self._structure(name)) is not None:
+                self._made.append(made)
+        self.structures = list(self._made)
         if not self.structures:
             raise DesignError("design", "a design of the bandwidth rule", "none could be made")
 
@@ -206,17 +210,36 @@ class CertifiedSearch:
             qv: FloatArray | None = self.q_d
         else:
             qv = None if self.q is None and not robot.rigid_body.constant_inertia else self.q_d
-        try:
-            fit: BudgetFit | None = budget_design(
-                robot, method=self.method, command_budget=self.budget, q=qv, rate_hz=self.rate_hz, coupled=coupled,
-                admit=self.admit,
-            )  # fmt: skip
-        except FlexJointError:
-            fit = None
-        if fit is None or fit.gains is None:
+        fits = []
+        for start in [None] if not coupled else [self._coupled_start(qv), None]:
+            try:
+                fit = budget_design(robot, method=self.method, command_budget=self.budget, q=qv, rate_hz=self.rate_hz,
+                                    coupled=coupled, admit=self.admit, start=start)  # fmt: skip
+            except FlexJointError:
+                continue
+            if fit.gains is not None:
+                fits.append(fit)
+                if fit.met:
+                    break
+        if not fits:
             return None
+        fit = next((f for f in fits if f.met), fits[0])
         locked = tuple(float(f) for f in fit.base_hz)
         return Structure(name, qv, locked, tuple(fit.speed_factors), tuple(fit.damping_ratios), fit)
+
+    def _coupled_start(self, q: FloatArray | None) -> tuple[list[float], list[float]] | None:
+        """Where the coupled fit starts: each coupled mode at the per-group fit's setting of the mode that moves
+        the same joint most (the per-group fit has found what each light joint's noise needs); ``None``
+        without a per-group fit."""
+        groups = next((s for s in getattr(self, "_made", []) if s.name == "groups"), None)
+        if groups is None or groups.fit is None or groups.fit.gains is None:
+            return None
+        by_joint: dict[int, tuple[float, float]] = {}
+        for j, s, z in zip(dominant_joints(groups.fit.gains), groups.speed_factors, groups.damping_ratios, strict=True):
+            by_joint.setdefault(j, (s, z))
+        coupled = design_mimo(self.robot, coupled=True, q=q)
+        pairs = [by_joint.get(j, (1.0, DEFAULT_DAMPING_RATIO)) for j in dominant_joints(coupled)]
+        return [p[0] for p in pairs], [p[1] for p in pairs]
 
     # ------------------------------------------------------------ stage 2: evaluate a candidate
     def design(self, structure: Structure, speed_factors: Sequence[float], damping_ratios: Sequence[float],
@@ -264,6 +287,15 @@ class CertifiedSearch:
 
         The noise does not depend on ``lambda_J`` (four placed poles fix the law in physical units), so it
         is predicted once per structure and per-mode setting.
+
+        Parameters
+        ----------
+        structure
+            The candidate's structure.
+        gains
+            Its design.
+        s, z
+            Its per-mode speed factors and damping ratios [-] (with ``structure``, the cache's key).
         """
         key = (structure.name, s, z)
         if key not in self._noise:
