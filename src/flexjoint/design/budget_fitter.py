@@ -54,12 +54,12 @@ from .state_feedback import DEFAULT_DAMPING_RATIO
 
 __all__ = [
     "ALL_MOVES",
-    "STRUCTURAL_FLOOR",
     "DAMPING_RATIO_FLOOR",
     "EXPLORE_DAMPING_RATIOS",
     "EXPLORE_SPEED_FACTORS",
     "SLOWDOWN",
     "SOFTEN",
+    "STRUCTURAL_FLOOR",
     "BudgetFit",
     "BudgetFitter",
     "DesignAt",
@@ -73,15 +73,17 @@ __all__ = [
 SLOWDOWN = 0.85
 #: Factor on a mode's damping ratio per step of the fitter.
 SOFTEN = 0.85
-#: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
-#: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
+#: Smallest damping ratio the fitter gives a mode's placed poles: the loop's damping floor 0.3
+#: (:data:`flexjoint.stability.linear.DAMPING_WARNING`) with a little to spare for gravity and the coupling
+#: (the Panda's light last joint needs 0.31 to keep its motor within 5 %; its least-damped mode at home is 0.31).
 DAMPING_RATIO_FLOOR = 0.31
 
 #: Smallest ``1 + k_T`` of a mode the fitter accepts [-]: in modal coordinates ``K + K_T`` over ``K``, so the
 #: shaped motor inertia ``W B = lambda_J K (K + K_T)^-1 K`` and the controller potential ``W K_P`` stay positive
-#: definite (eq. 42, 43, 48), with 1 % to spare (the paper's rule gives the iiwa's base joints 0.03). A mode slowed well below its locked frequency at a low damping
-#: ratio asks for torque feedback ``k_T < -1`` (measured: a light last joint at 0.33 x and damping 0.5 has
-#: ``K_T = -2.7 K``), a loop that may be stable but that no certificate covers.
+#: definite (eq. 42, 43, 48), with 1 % to spare (the paper's rule gives the iiwa's base joints 0.03). A mode
+#: slowed below its locked frequency at a low damping ratio asks for torque feedback ``k_T < -1`` (measured:
+#: the Panda's last joint at 0.72 x and damping 0.5 had ``K_T = -2.7 K``), a loop that may be stable but that
+#: no certificate covers.
 STRUCTURAL_FLOOR = 0.01
 
 #: Speed factors (on a mode's current speed factor) and damping ratios of the fitter's grid search.

@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 import scipy.sparse.csgraph
+from numpy.typing import NDArray
 
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
@@ -232,7 +233,7 @@ def sampled_loop(
     return A_s, B_s, Gu @ np.hstack([M_x, M_z]), Gu @ M_v
 
 
-def _components(A_s: FloatArray, B_s: FloatArray, C_u: FloatArray, n: int) -> list[FloatArray]:
+def _components(A_s: FloatArray, B_s: FloatArray, C_u: FloatArray, n: int) -> list[NDArray[np.intp]]:
     """The joints, in groups that the sampled loop couples (connected components), each an index array.
 
     Joint ``j`` owns the states ``j + b n`` of every block ``b`` of ``s = [x; z]`` (module doc), its motor's
@@ -247,8 +248,8 @@ def _components(A_s: FloatArray, B_s: FloatArray, C_u: FloatArray, n: int) -> li
         coupled |= (B_s[rows, :n] != 0.0) | (B_s[rows, n:] != 0.0) | (C_u[:, rows] != 0.0)
     count, label = scipy.sparse.csgraph.connected_components(coupled | coupled.T, directed=False)
     if count == 1:
-        return [np.arange(n)]
-    return [np.flatnonzero(label == c) for c in range(count)]
+        return [np.arange(n, dtype=np.intp)]
+    return [np.flatnonzero(label == c).astype(np.intp) for c in range(count)]
 
 
 def command_noise(
@@ -280,7 +281,9 @@ def command_noise(
     sens = (robot.sensors if sensors is None else sensors).check()
     A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d)
     # joints that neither the plant nor the law couples are independent loops: one small problem each
-    parts = [np.concatenate([idx + b * n for b in range(8)]) for idx in _components(A_s, B_s, C_u, n)]
+    parts: list[NDArray[np.intp]] = [
+        np.concatenate([idx + b * n for b in range(8)]) for idx in _components(A_s, B_s, C_u, n)
+    ]
     rho = max(float(np.max(np.abs(np.linalg.eigvals(A_s[np.ix_(s, s)])))) for s in parts)
     lim = robot.motors.torque_limit
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)

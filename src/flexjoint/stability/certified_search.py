@@ -9,30 +9,27 @@ The problem (objective, search space, constraints) is stated in :mod:`flexjoint.
    (:func:`~flexjoint.design.budget.budget_design` with the certificate's gravity-free conditions as a
    constraint of the fit): where every candidate starts;
 2. :meth:`CertifiedSearch.evaluate`: a candidate at ``(structure, speed factor, damping factor, lambda_J)``:
-   the modes slower than the speed factor times the structure's slowest placed pole are sped up to it
-   (the others keep the fit's setting, so the budget fit still holds for them), designed, checked
-   against the structural conditions, certified, its damping at the operating point and at each group's
-   worst case, its predicted command noise and its sampled decay rate, as a :class:`Candidate`;
+   the modes slower than the speed factor times the fit's slowest pole are sped up to it, the others keep
+   the fit's setting; designed, certified, damped, its noise and sampled decay rate, as a :class:`Candidate`;
 3. :meth:`CertifiedSearch.scan` and :meth:`CertifiedSearch.bisect`: one line of speed factors, then the
    bisection of its feasibility boundary; :meth:`CertifiedSearch.search` does every line;
 4. :meth:`CertifiedSearch.choose`: the best candidate ``accept`` accepts;
 5. :meth:`CertifiedSearch.limited_by` and :meth:`CertifiedSearch.explain`: what limited it.
-
-:meth:`CertifiedSearch.default` is the default rule: the fits of stage 1 as they are (speed factor 1),
-the best that is feasible and accepted; the whole search only when none is.
+:meth:`CertifiedSearch.default` is the default rule: the best feasible, accepted fit of stage 1 as it is.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from .._checks import FloatArray
 from .._modes import Method
 from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design, dominant_joints
-from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, structural
+from ..design.budget_fitter import structural
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_configuration, design_mimo, design_siso
@@ -41,73 +38,11 @@ from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from .certificate import certify, gravity_free_margin
 from .certified_result import Accept, Candidate, CertifiedDesign, best_candidate
-from .linear import DAMPING_WARNING, LeastDamped, least_damped
+from .certified_structure import Structure, slowed_modes, softened_modes, structure_limit
+from .linear import DAMPING_WARNING, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch", "Structure"]
-
-
-def _slowest_pole(zeta: float) -> float:
-    """The slowest pole of the bandwidth rule at damping ratio ``zeta``, over its natural frequency [-]."""
-    return zeta if zeta < 1.0 else zeta - float(np.sqrt(zeta**2 - 1.0))
-
-
-@dataclass(frozen=True, eq=False)
-class Structure:
-    """One way of decoupling the joints, and the default rule fitted in it (stage 1 of the module doc).
-
-    Attributes
-    ----------
-    name : str
-        ``"groups"`` or ``"coupled"``.
-    q : numpy.ndarray or None, shape (n,)
-        The design configuration [rad] (``None``: each group at its worst case).
-    locked_hz : tuple of float
-        Each mode's locked natural frequency [Hz], design order.
-    speed_factors, damping_ratios : tuple of float
-        The default rule's fit (per mode) [-].
-    fit : BudgetFit or None
-        The fit (``None`` when no design of the rule could be made).
-    """
-
-    name: str
-    q: FloatArray | None
-    locked_hz: tuple[float, ...]
-    speed_factors: tuple[float, ...]
-    damping_ratios: tuple[float, ...]
-    fit: BudgetFit | None
-
-    @property
-    def coupled(self) -> bool:
-        """All joints decoupled together (the full ``M``)."""
-        return self.name == "coupled"
-
-    def slowest_poles(self, damping_factor: float) -> FloatArray:
-        """Each mode's slowest placed pole per unit speed factor [1/s] at ``damping_factor`` times the fit's
-        damping ratios, shape ``(n_modes,)``.
-
-        Parameters
-        ----------
-        damping_factor
-            The common factor on the fit's damping ratios [-].
-        """
-        z = self.dampings(damping_factor)
-        return np.array([2.0 * np.pi * f * _slowest_pole(v) for f, v in zip(self.locked_hz, z, strict=True)])
-
-    def dampings(self, damping_factor: float) -> tuple[float, ...]:
-        """The fit's damping ratios times ``damping_factor``, within the fitter's range [-].
-
-        Parameters
-        ----------
-        damping_factor
-            The common factor [-].
-        """
-        if damping_factor == 1.0:
-            return self.damping_ratios
-        return tuple(
-            float(np.clip(damping_factor * z, DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS[-1]))
-            for z in self.damping_ratios
-        )
 
 
 class CertifiedSearch:
@@ -256,7 +191,7 @@ class CertifiedSearch:
             The shaped inertia [s^2].
         """
         bw = [v * f for v, f in zip(speed_factors, structure.locked_hz, strict=True)]
-        extra = {"coupled": True} if structure.coupled else {}
+        extra: dict[str, Any] = {"coupled": True} if structure.coupled else {}
         return self._design(self.robot, bandwidth_hz=bw, damping_ratio=list(damping_ratios), lambda_J=lambda_J,
                             q=structure.q, **extra)  # fmt: skip
 
@@ -400,12 +335,8 @@ class CertifiedSearch:
 
     def lambda_Js(self) -> list[float]:
         """The shaped inertias [s^2] of the lines: the default first, then :data:`LAMBDA_FRACTIONS`."""
-        out = [self.lambda_J_default]
-        for frac in self.LAMBDA_FRACTIONS:
-            lam = frac * self.lambda_J_max
-            if all(abs(lam - v) > 1e-9 * v for v in out):
-                out.append(lam)
-        return out
+        lams = [f * self.lambda_J_max for f in self.LAMBDA_FRACTIONS]
+        return [self.lambda_J_default, *(v for v in lams if abs(v - self.lambda_J_default) > 1e-9 * v)]
 
     def search(self) -> list[Candidate]:
         """Every feasible candidate of every line and its bisection, in the order found."""
@@ -458,11 +389,11 @@ class CertifiedSearch:
             return f"the search bound (speed factor {best.speed_factor:.3g})"
         beyond = self.evaluate(structure, best.speed_factor * self.STEP, best.damping_ratio, best.lambda_J)
         if beyond is None:
-            return "the certificate's structure: 5 % faster, the shaped motor inertia, the controller potential or " \
-                   "the damping of -dV/dt is no longer positive definite with the margin"  # fmt: skip
+            return self._structure_limit(structure, best)
         if not beyond.meets_margin:
             worst = min(beyond.certificate.conditions, key=lambda c: c.margin)
-            return f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g} at 5 % faster)"
+            where = ", ".join(worst.group)
+            return f"eq. {worst.equation}: {worst.name} [{where}] (margin {worst.margin:.3g} at 5 % faster)"
         if (poor := beyond.below_floor) is not None:
             return (
                 f"the damping: 5 % faster, the least-damped mode at {poor.where} is damped {poor.damping_ratio:.2f} "
@@ -485,6 +416,15 @@ class CertifiedSearch:
             f"the loop as it runs (sampled at {self.rate_hz:.0f} Hz with the derivative filters): 5 % faster it "
             f"decays at {beyond.decay_rate:.3g} 1/s instead of {best.decay_rate:.3g}"
         )
+
+    def _structure_limit(self, structure: Structure, best: Candidate) -> str:
+        """What leaves the certifiable set 5 % faster than ``best``: the mode or the gravity-free condition."""
+        sv, z = self.settings(structure, best.speed_factor * self.STEP, best.damping_ratio)
+        try:
+            g = self.design(structure, sv, z, best.lambda_J)
+        except FlexJointError as exc:
+            return f"the design: 5 % faster it fails ({exc})"
+        return structure_limit(self.robot, g) + " at 5 % faster"
 
     def explain(self, best: Candidate, rejected: str | None, saturation_free: bool, budget_met: bool) -> str:
         """The result's ``limited_by``: :meth:`limited_by` (or the torque limit), what ``accept`` and the budget
@@ -521,28 +461,6 @@ class CertifiedSearch:
             )
         return limited
 
-    def slowed(self, c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) that run slower than the paper's rule (the budget slowed them).
-
-        Parameters
-        ----------
-        c
-            A candidate.
-        """
-        return tuple(i + 1 for i, v in enumerate(c.speed_factors) if v < 1.0 - 1e-12)
-
-    @staticmethod
-    def softened(c: Candidate) -> tuple[int, ...]:
-        """The modes (1-based) whose damping ratio differs from the paper's rule's.
-
-        Parameters
-        ----------
-        c
-            A candidate.
-        """
-        z = DEFAULT_DAMPING_RATIO
-        return tuple(i + 1 for i, v in enumerate(c.damping_ratios) if abs(v - z) > 1e-12 * z)
-
     # ------------------------------------------------------------ all of it
     def result(self, best: Candidate, limited: str, budget_met: bool, saturation_free: bool | None,
                evaluated: int) -> CertifiedDesign:  # fmt: skip
@@ -560,7 +478,7 @@ class CertifiedSearch:
             How many candidates were evaluated for it.
         """
         noise = command_noise(self.robot, best.gains, rate_hz=self.rate_hz, q_d=self.q_d)
-        slowed, softened = self.slowed(best), self.softened(best)
+        slowed, softened = slowed_modes(best), softened_modes(best)
         design = dict(best.gains.design)
         design.update(
             {
@@ -628,7 +546,8 @@ class CertifiedSearch:
             chosen = best_candidate(pool) if accept is None else self.choose(pool, accept)[0]
             if chosen is not None:
                 limited = self.explain(chosen, None, True, True)
-                return self.result(chosen, limited, True, None if accept is None else True, self.evaluated - before), True
+                free = None if accept is None else True
+                return self.result(chosen, limited, True, free, self.evaluated - before), True
         return self.run(accept), False
 
     def run(self, accept: Accept | None = None) -> CertifiedDesign:
@@ -672,7 +591,8 @@ class CertifiedSearch:
                                f"(margin {worst.margin:.3g})")  # fmt: skip
             elif c.below_floor is not None:
                 d = c.below_floor
-                reasons.append(f"{structure.name}: a {d.frequency_hz:.3g} Hz mode damped {d.damping_ratio:.2f} at {d.where}")
+                reasons.append(f"{structure.name}: a {d.frequency_hz:.3g} Hz mode damped {d.damping_ratio:.2f} at "
+                               f"{d.where}")  # fmt: skip
             else:
                 reasons.append(f"{structure.name}: the loop as sampled at {self.rate_hz:.0f} Hz")
         return "none (" + "; ".join(reasons) + ")"

@@ -199,7 +199,7 @@ def design(
                              coupled=True if coupled else None)  # fmt: skip
     if certified:
         best = search.run(check)
-        return DesignResult(robot, best.gains, "certified", _search_notes(best), command_budget, search=best)
+        return DesignResult(robot, best.gains, "certified", tuple(_search_notes(best)), command_budget, search=best)
     try:
         best, as_fitted = search.default(check)
     except DesignError:  # nothing is certified (a SISO design of coupled joints): the fit, and why not
