@@ -19,7 +19,8 @@ def test_design_prints_modes_and_gain_matrices(cli: Cli) -> None:
     code, out, err = cli("design", "testbed-45")
     assert code == 0, err
     assert err == ""
-    assert out.startswith("MIMO design for testbed-45 (bandwidth rule)")
+    assert out.startswith("MIMO design for testbed-45 (bandwidth rule fitted to the command budget, certified; "
+                          "structure: groups)")  # fmt: skip
     assert "Modes (by group, then ascending M_Q)" in out
     for name in GAIN_NAMES:
         assert f"\n{name} [" in out

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -104,7 +105,12 @@ def test_q_start_and_q_d_options(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
 
 def test_design_says_where_its_worst_case_is(capsys: pytest.CaptureFixture[str], arm: fj.FlexibleJointRobot) -> None:
+    """The default is the coupled design at home on this arm (it says so); each joint alone is designed at its
+    group's worst case, and says where."""
     assert main(["design", str(ARM), "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "structure: coupled" in out and f"M taken at q = {np.round(arm.operating_point, 4).tolist()} rad" in out
+    assert main(["design", str(ARM), "--scenario", "none", "--method", "siso"]) == 0
     out = capsys.readouterr().out
     for wc in arm.worst_case:
         joint = arm.groups[wc.group].joints[0]
@@ -222,7 +228,7 @@ def test_the_worked_example_of_the_docs(tmp_path: Path, capsys: pytest.CaptureFi
     assert "locked URDF joint finger_joint1 at 0.02" in out and "home (operating point)" in out
     assert main(["design", model, "-o", gains]) == 0
     out = capsys.readouterr().out
-    assert "the command budget changed mode 7 [arm_joint7]: damping ratio lowered to 0.52" in out
+    assert re.search(r"the command budget changed mode \d \[[a-z_0-9, ]*arm_joint7\]: damping ratio lowered to 0\.52", out)
     assert "Peak command on point_to_point" in out and "warning: motor" not in out
     assert main(["certify", model, "--gains", gains, "--scenario", "none"]) == 0
     out = capsys.readouterr().out

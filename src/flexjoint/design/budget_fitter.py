@@ -137,6 +137,9 @@ class FitConfig:
         A further test of a design, ``admit(gains) -> bool``, that a point of the fit must pass beside
         :func:`structural` (the certified search passes the certificate's gravity-free conditions with its
         margin, :func:`~flexjoint.stability.certificate.gravity_free_margin`); ``None``: none.
+    structural : bool
+        Every point of the fit must keep :func:`structural` (the default rule and the search); ``False`` fits
+        a specification as it is asked (a comparison's given bandwidths, which may lie outside).
     """
 
     budget: float | None
@@ -146,6 +149,7 @@ class FitConfig:
     damping_ratio_floor: float = DAMPING_RATIO_FLOOR
     moves: tuple[Move, ...] = ALL_MOVES
     admit: Callable[[Gains], bool] | None = None
+    structural: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -382,8 +386,8 @@ class BudgetFitter:
         except FlexJointError:
             return Setting(s, z, None, None)
         noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
-        admit = self.config.admit
-        return Setting(s, z, g, noise, structural(g) and (admit is None or admit(g)))
+        admit, inside = self.config.admit, not self.config.structural or structural(g)
+        return Setting(s, z, g, noise, inside and (admit is None or admit(g)))
 
     def share(self, noise: CommandNoise) -> float:
         """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply).

@@ -554,7 +554,7 @@ def _within_budget(
         )  # fmt: skip
 
     groups = [robot.group_of(robot.joints.index(m.joints[0])) for m in start.modes]
-    fitter = BudgetFitter(robot, design_at, bws, groups, FitConfig(budget, rate_hz=rate_hz))
+    fitter = BudgetFitter(robot, design_at, bws, groups, FitConfig(budget, rate_hz=rate_hz, structural=False))
     fit = fitter.with_sources(fitter.fit([1.0] * len(bws), [damping_ratio] * len(bws)))
     changes = fit.changes(robot)
     if not fit.met and fit.noise is not None and fit.noise.stable and budget is not None:

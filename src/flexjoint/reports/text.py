@@ -150,12 +150,16 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
 
 def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
     """A readable page about a design: per mode the modal data and poles, then the gains."""
-    rule = f"{gains.design.get('rule', '?')} rule"
-    if gains.design.get("certified"):
-        rule = f"certified search, speed factor {gains.design['speed_factor']:.3g} x each mode's natural frequency"
+    d = gains.design
+    rule = f"{d.get('rule', '?')} rule"
+    if d.get("certified") and d.get("chosen_by") == "default":
+        rule = f"bandwidth rule fitted to the command budget, certified; structure: {d.get('structure', 'groups')}"
+    elif d.get("certified"):
+        rule = (f"certified search, speed factor {d['speed_factor']:.3g} x the fit's slowest mode; structure: "
+                f"{d.get('structure', 'groups')}")  # fmt: skip
     out = [f"{gains.method.upper()} design for {robot.name} ({rule})"]
-    if gains.design.get("certified"):
-        out.append(f"limited by {gains.design['limited_by']}")
+    if d.get("certified") and d.get("chosen_by") != "default":
+        out.append(f"limited by {d['limited_by']}")
     out.append(f"lambda_J = {gains.lambda_J:.6g} s^2 (shaped motor inertia lambda_J K, eq. 22)")
     worst = {} if gains.configuration is not None or robot.rigid_body.constant_inertia else {
         robot.groups[wc.group].joints: wc.q for wc in robot.worst_case

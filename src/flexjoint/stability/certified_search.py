@@ -463,7 +463,7 @@ class CertifiedSearch:
 
     # ------------------------------------------------------------ all of it
     def result(self, best: Candidate, limited: str, budget_met: bool, saturation_free: bool | None,
-               evaluated: int) -> CertifiedDesign:  # fmt: skip
+               evaluated: int, chosen_by: str = "search") -> CertifiedDesign:  # fmt: skip
         """The :class:`CertifiedDesign` of ``best``, its record in ``gains.design``.
 
         Parameters
@@ -476,6 +476,9 @@ class CertifiedSearch:
             Whether it meets the command budget, and ``accept``'s verdict (``None``: no ``accept``).
         evaluated
             How many candidates were evaluated for it.
+        chosen_by
+            ``"search"`` (:meth:`run`) or ``"default"`` (:meth:`default`, a fit as it is), recorded as
+            ``design["chosen_by"]``.
         """
         noise = command_noise(self.robot, best.gains, rate_hz=self.rate_hz, q_d=self.q_d)
         slowed, softened = slowed_modes(best), softened_modes(best)
@@ -483,6 +486,7 @@ class CertifiedSearch:
         design.update(
             {
                 "certified": True,
+                "chosen_by": chosen_by,
                 "structure": best.structure,
                 "speed_factor": best.speed_factor,
                 "margin": self.margin,
@@ -545,9 +549,9 @@ class CertifiedSearch:
         if pool:
             chosen = best_candidate(pool) if accept is None else self.choose(pool, accept)[0]
             if chosen is not None:
-                limited = self.explain(chosen, None, True, True)
+                limited = "the default rule: the paper's rule fitted to the command budget, not sped up"
                 free = None if accept is None else True
-                return self.result(chosen, limited, True, free, self.evaluated - before), True
+                return self.result(chosen, limited, True, free, self.evaluated - before, "default"), True
         return self.run(accept), False
 
     def run(self, accept: Accept | None = None) -> CertifiedDesign:
