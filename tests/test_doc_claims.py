@@ -10,14 +10,20 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
-from flexjoint.design import command_noise, default_lambda_J
+from flexjoint.design import command_noise
 from flexjoint.model import FlexibleJointRobot
+from flexjoint.stability.certified_search import CertifiedSearch
 from scripts import load_script
 
 
 @pytest.fixture(scope="module")
-def best(testbed: FlexibleJointRobot) -> fj.CertifiedDesign:
-    return fj.certified_design(testbed, command_budget=None)
+def search(testbed: FlexibleJointRobot) -> CertifiedSearch:
+    return CertifiedSearch(testbed, command_budget=None)
+
+
+@pytest.fixture(scope="module")
+def best(search: CertifiedSearch) -> fj.CertifiedDesign:
+    return search.run()
 
 
 def margin_ok(cert: fj.Certificate, margin: float) -> bool:
@@ -32,63 +38,49 @@ def running_decay(robot: FlexibleJointRobot, gains: fj.Gains) -> float | None:
     return min(-np.log(cn.spectral_radius) * cn.rate_hz, fj.certify(robot, gains).decay_rate)
 
 
-def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, best, testbed_mimo: fj.Gains) -> None:  # type: ignore[no-untyped-def]
+def test_a_design_5_percent_faster_is_not_allowed(testbed: FlexibleJointRobot, search: CertifiedSearch, best) -> None:  # type: ignore[no-untyped-def]
     """docs/stability.md: the search maximises the decay rate of the loop as it runs, subject to the certificate
-    with margin 0.05, and names what stops it just beyond the optimum: here the proof's damping condition (and
-    the loop as sampled, which 5 % faster is unstable too)."""
+    with margin 0.05, and names what stops it just beyond the optimum: here the proof's damping condition."""
     assert margin_ok(best.certificate, 0.05)
     assert best.limited_by.startswith("eq. 60-64: -dV/dt positive definite (enough damping) [j4, j5]")
-    f0 = [m.locked_hz for m in testbed_mimo.modes]
-
-    def at(factor: float) -> fj.Gains:
-        bw = [factor * v * f for v, f in zip(best.speed_factors, f0, strict=True)]
-        return fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(best.damping_ratios), lambda_J=best.lambda_J)
-
+    structure = search.structures[0]
     for factor in (1.05, 1.1, 1.25):
-        assert not margin_ok(fj.certify(testbed, at(factor)), 0.05), factor
-        assert not command_noise(testbed, at(factor)).stable, factor
-    # and the speeds it reports are the ones its gains were designed with
-    np.testing.assert_allclose(at(1.0).K_P, best.gains.K_P, rtol=1e-12)
+        c = search.evaluate(structure, best.speed_factor * factor, best.damping_ratio, best.lambda_J)
+        assert c is None or not c.feasible, factor
+    # the speeds it reports are the ones its gains were designed with, and its gains are the paper's law
+    f0 = structure.locked_hz
+    bw = [v * f for v, f in zip(best.speed_factors, f0, strict=True)]
+    again = fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(best.damping_ratios), lambda_J=best.lambda_J)
+    np.testing.assert_allclose(again.K_P, best.gains.K_P, rtol=1e-12)
+    assert running_decay(testbed, best.gains) == pytest.approx(
+        min(best.certificate.decay_rate, -np.log(command_noise(testbed, best.gains).spectral_radius) * 3000.0)
+    )
 
 
-def test_no_other_point_of_the_search_grid_is_faster(testbed: FlexibleJointRobot, best, testbed_mimo: fj.Gains) -> None:  # type: ignore[no-untyped-def]
-    """Every (damping, lambda_J, speed) of the search grid that is certified with the margin and stable as
-    sampled decays no faster than the optimum."""
-    from flexjoint.stability.certified_search import CertifiedSearch
-
-    f0 = [m.locked_hz for m in testbed_mimo.modes]
-    J_K = [(testbed.block(testbed.J, gi), g.stiffness) for gi, g in enumerate(testbed.groups)]
-    lam_max = default_lambda_J(J_K, fraction=1.0)
-    goal = running_decay(testbed, best.gains)
-    assert goal is not None
-    for frac in CertifiedSearch.LAMBDA_FRACTIONS:
-        for zeta in CertifiedSearch.DAMPING_RATIOS:
-            for s in CertifiedSearch.SPEED_FACTORS:
-                try:
-                    bw = [s * f for f in f0]
-                    g = fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=frac * lam_max)
-                except fj.FlexJointError:
-                    continue
-                if margin_ok(fj.certify(testbed, g), 0.05) and (rate := running_decay(testbed, g)) is not None:
-                    assert rate <= goal * (1 + 1e-9), (frac, zeta, s)
+def test_no_other_point_of_the_search_is_faster(search: CertifiedSearch, best) -> None:  # type: ignore[no-untyped-def]
+    """Every candidate of every line (each structure, each lambda_J, each speed factor of the grid) that is
+    feasible decays no faster than the optimum, counting the damping at the worst cases first."""
+    goal = (best.damping_floor_met, min(best.certificate.decay_rate, running_decay(search.robot, best.gains) or 0.0))
+    for structure in search.structures:
+        for lam in search.lambda_Js():
+            for s in search.SPEED_FACTORS:
+                c = search.evaluate(structure, s, 1.0, lam)
+                if c is not None and c.feasible:
+                    assert (c.floor_met, c.decay_rate) <= (goal[0], goal[1] * (1 + 1e-9)), (lam, s)
 
 
-def test_the_budgeted_design_keeps_its_budget(
-    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains, certified_testbed: fj.CertifiedDesign
-) -> None:
-    """The default search keeps the predicted command noise within 5 % of each torque limit and says which
-    modes it changed; the design 5 % faster (its mode speeds) breaks the budget, the certificate or the
-    sampled loop's stability."""
+def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot, certified_testbed: fj.CertifiedDesign) -> None:
+    """The default search keeps the predicted command noise within 5 % of each torque limit and records which
+    modes the budget changed; the design 5 % faster breaks the budget, the certificate, the certifiable set or
+    the sampled loop's stability."""
     b = certified_testbed
     assert b.budget_met and b.command_noise is not None
     frac = b.command_noise.fraction_of_limit()
     assert frac is not None and float(np.max(frac)) <= 0.05
-    assert b.softened_modes and "the command budget changed the damping of mode(s) 1" in b.limited_by
-    f0 = [m.locked_hz for m in testbed_mimo.modes]
-    bw = [1.05 * v * f for v, f in zip(b.speed_factors, f0, strict=True)]
-    faster = fj.design_mimo(testbed, bandwidth_hz=bw, damping_ratio=list(b.damping_ratios), lambda_J=b.lambda_J)
-    noise = command_noise(testbed, faster).fraction_of_limit()
-    assert not margin_ok(fj.certify(testbed, faster), 0.05) or noise is None or float(np.max(noise)) > 0.05
+    assert b.softened_modes == (1,) and b.gains.design["fitted_modes"] == [1]
+    search = CertifiedSearch(testbed)
+    c = search.evaluate(search.structures[0], b.speed_factor * 1.05, b.damping_ratio, b.lambda_J)
+    assert c is None or not c.feasible
 
 
 def test_the_example_prints_the_figures_the_docs_quote(

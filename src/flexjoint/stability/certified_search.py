@@ -115,7 +115,7 @@ class CertifiedSearch:
         self.lambda_J_default = default_lambda_J(blocks)
         #: How many candidates were evaluated (:meth:`evaluate` calls).
         self.evaluated = 0
-        self._noise: dict[tuple[str, tuple[float, ...], tuple[float, ...]], CommandNoise | None] = {}
+        self._noise: dict[tuple[str, tuple[float, ...], tuple[float, ...]], CommandNoise] = {}
         names = ["groups"]
         if self.method is Method.MIMO and len(robot.groups) > 1 and coupled is not False:
             names = ["coupled"] if coupled else ["groups", "coupled"]
@@ -216,8 +216,7 @@ class CertifiedSearch:
         s = np.maximum(base, target / unit)
         return tuple(float(v) for v in s), z
 
-    def noise(self, structure: Structure, gains: Gains, s: tuple[float, ...], z: tuple[float, ...]
-              ) -> CommandNoise | None:  # fmt: skip
+    def noise(self, structure: Structure, gains: Gains, s: tuple[float, ...], z: tuple[float, ...]) -> CommandNoise:
         """The predicted command noise of a candidate's design (``None``: no torque limits and no rate check).
 
         The noise does not depend on ``lambda_J`` (four placed poles fix the law in physical units), so it
@@ -277,7 +276,6 @@ class CertifiedSearch:
         if self.floor is not None and damped[0].damping_ratio < self.floor:
             return replace(base, below_floor=damped[0], least_damped=damped)
         noise = self.noise(structure, g, s, z)
-        assert noise is not None
         if not noise.stable:
             return replace(base, least_damped=damped, noise=noise)
         sampled = float(-np.log(noise.spectral_radius) * self.rate_hz)
