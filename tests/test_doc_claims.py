@@ -69,7 +69,9 @@ def test_no_other_point_of_the_search_is_faster(search: CertifiedSearch, best) -
                     assert (c.floor_met, c.decay_rate) <= (goal[0], goal[1] * (1 + 1e-9)), (lam, s)
 
 
-def test_the_budgeted_design_keeps_its_budget(testbed: FlexibleJointRobot, certified_testbed: fj.CertifiedDesign) -> None:
+def test_the_budgeted_design_keeps_its_budget(
+    testbed: FlexibleJointRobot, certified_testbed: fj.CertifiedDesign
+) -> None:
     """The default search keeps the predicted command noise within 5 % of each torque limit and records which
     modes the budget changed; the design 5 % faster breaks the budget, the certificate, the certifiable set or
     the sampled loop's stability."""

@@ -228,7 +228,8 @@ def test_the_worked_example_of_the_docs(tmp_path: Path, capsys: pytest.CaptureFi
     assert "locked URDF joint finger_joint1 at 0.02" in out and "home (operating point)" in out
     assert main(["design", model, "-o", gains]) == 0
     out = capsys.readouterr().out
-    assert re.search(r"the command budget changed mode \d \[[a-z_0-9, ]*arm_joint7\]: damping ratio lowered to 0\.52", out)
+    changed = r"the command budget changed mode \d \[[a-z_0-9, ]*arm_joint7\]: damping ratio lowered to 0\.52"
+    assert re.search(changed, out)
     assert "Peak command on point_to_point" in out and "warning: motor" not in out
     assert main(["certify", model, "--gains", gains, "--scenario", "none"]) == 0
     out = capsys.readouterr().out
