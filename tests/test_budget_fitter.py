@@ -83,7 +83,7 @@ def test_without_a_budget_only_the_sampled_loop_counts(testbed: FlexibleJointRob
 def test_the_soften_and_slow_steps_stop_at_their_floors(fitter: BudgetFitter, rule: Setting) -> None:
     steps = fitter.soften_steps(rule, [0, 1])
     assert steps == [((1.0, 1.0), (SOFTEN, 1.0)), ((1.0, 1.0), (1.0, SOFTEN))]
-    at_floor = dataclasses.replace(rule, damping_ratios=(DAMPING_RATIO_FLOOR, 0.55))
+    at_floor = dataclasses.replace(rule, damping_ratios=(DAMPING_RATIO_FLOOR, DAMPING_RATIO_FLOOR * 1.1))
     assert fitter.soften_steps(at_floor, [0, 1]) == [((1.0, 1.0), (DAMPING_RATIO_FLOOR, DAMPING_RATIO_FLOOR))]
     assert fitter.slow_steps(rule, [1]) == [((1.0, SLOWDOWN), (1.0, 1.0))]
     slow = dataclasses.replace(rule, speed_factors=(0.2, 0.3))  # the floor is 0.2
@@ -120,7 +120,7 @@ def test_the_explored_point_keeps_the_group_within_the_budget_or_lowers_it_most(
     testbed: FlexibleJointRobot, locked: list[float]
 ) -> None:
     """The grid point of the explore stage, against every point of the grid evaluated here."""
-    for budget in (0.05, 0.01):  # one the grid can meet, one it cannot (then: the point that lowers it most)
+    for budget in (0.05, 0.005):  # one the grid can meet, one it cannot (then: the point that lowers it most)
         fitter = fitter_for(testbed, locked, FitConfig(budget))
         start = fitter.evaluate([1.0, 1.0], [1.0, 1.0])
         assert start.noise is not None
@@ -154,7 +154,7 @@ def test_the_explored_point_keeps_the_group_within_the_budget_or_lowers_it_most(
         if budget == 0.05:
             assert within  # the grid meets 5 %
         else:
-            assert not within  # 1 % is below every grid point of one mode (measured: 1.6 % at best)
+            assert not within  # 0.5 % is below every grid point of one mode (measured: 0.83 % at best)
 
 
 def test_an_unstable_loop_slows_its_fastest_mode(testbed: FlexibleJointRobot, locked: list[float]) -> None:

@@ -166,7 +166,7 @@ def test_the_search_is_at_least_as_fast_as_the_default(arm_search: CertifiedSear
 def test_limited_by_names_what_fails_5_percent_faster(search: CertifiedSearch, result: CertifiedDesign) -> None:
     patterns = (
         r"^eq\. [0-9, -]+: .+ \[j4, j5\] \(margin -?[0-9.e-]+ at 5 % faster\)$",
-        r"^the certificate's structure: 5 % faster, ",
+        r"^eq\. 43: K \+ K_T positive definite \[j4, j5\] \(mode \d: 1 \+ k_T = -?[0-9.e-]+ at 5 % faster\)$",
         r"^the damping: 5 % faster, the least-damped mode at .+ is damped 0\.\d\d \([0-9.]+ Hz\)$",
         r"^the loop as it runs \(sampled at 3000 Hz with the derivative filters\): 5 % faster it decays at ",
         r"^the command budget \(5 % of the torque limit\): 5 % faster",

@@ -172,8 +172,9 @@ def budget_design(
 
 
 #: A coupled design's step on a motor's noise changes the modes that move it at least this share of the
-#: mode that moves it most (``|Q|`` of eq. 24, row by row).
-MODE_SHARE = 0.5
+#: mode that moves it most (``|Q|`` of eq. 24, row by row). Measured on the iiwa: at 0.5 its motor 5 stays at
+#: 7.6 % of its limit, at 0.2 the fit meets 5 % (3.6 s), with every mode 18 s.
+MODE_SHARE = 0.2
 
 
 def _motor_modes(gains: Gains) -> list[list[int]]:

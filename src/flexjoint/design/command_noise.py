@@ -43,9 +43,9 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.sparse.csgraph
 from numpy.typing import NDArray
 
+from .._blocks import block_pattern, joint_components, states_of
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
@@ -176,9 +176,12 @@ def _plant(robot: FlexibleJointRobot, qd: FloatArray, dt: float) -> tuple[FloatA
     B = np.vstack([Z, Jm_inv, Z, Z])
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
         raise ValidationError("robot", "a plant with finite matrices at rest at q_d", "non-finite entries")
-    # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt
-    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt)
-    Phi, Gamma = E[: 4 * n, : 4 * n].copy(), E[: 4 * n, 4 * n :].copy()
+    # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt, for each group of joints the plant couples
+    Phi, Gamma = np.zeros((4 * n, 4 * n)), np.zeros((4 * n, n))
+    for joints in joint_components(block_pattern(A, n) | block_pattern(B, n)):
+        st, m = states_of(joints, n, 4), len(joints)
+        E = scipy.linalg.expm(np.block([[A[np.ix_(st, st)], B[np.ix_(st, joints)]], [np.zeros((m, 5 * m))]]) * dt)
+        Phi[np.ix_(st, st)], Gamma[np.ix_(st, joints)] = E[: 4 * m, : 4 * m], E[: 4 * m, 4 * m :]
     Phi.flags.writeable = False
     Gamma.flags.writeable = False
     if len(cache) >= _PLANTS_PER_ROBOT:
@@ -234,22 +237,11 @@ def sampled_loop(
 
 
 def _components(A_s: FloatArray, B_s: FloatArray, C_u: FloatArray, n: int) -> list[NDArray[np.intp]]:
-    """The joints, in groups that the sampled loop couples (connected components), each an index array.
-
-    Joint ``j`` owns the states ``j + b n`` of every block ``b`` of ``s = [x; z]`` (module doc), its motor's
-    command and its two noise inputs; two joints are coupled when any entry of ``A_s``, ``B_s`` or ``C_u``
-    links them. A rigid body's dense ``M(q)`` couples every joint (one group, the whole loop as it is).
-    """
-    coupled = np.zeros((n, n), dtype=bool)
-    for a in range(8):
-        rows = slice(a * n, (a + 1) * n)
-        for b in range(8):
-            coupled |= A_s[rows, b * n : (b + 1) * n] != 0.0
-        coupled |= (B_s[rows, :n] != 0.0) | (B_s[rows, n:] != 0.0) | (C_u[:, rows] != 0.0)
-    count, label = scipy.sparse.csgraph.connected_components(coupled | coupled.T, directed=False)
-    if count == 1:
-        return [np.arange(n, dtype=np.intp)]
-    return [np.flatnonzero(label == c).astype(np.intp) for c in range(count)]
+    """The joints, in groups that the sampled loop couples (:mod:`flexjoint._blocks`): two joints are coupled when
+    any entry of ``A_s``, ``B_s`` (a joint's two noise inputs) or ``C_u`` (its motor's command) links them. A
+    rigid body's dense ``M(q)`` couples every joint (one group, the whole loop as it is)."""
+    coupled = block_pattern(A_s, n) | block_pattern(B_s, n) | block_pattern(C_u, n).T
+    return joint_components(coupled)
 
 
 def command_noise(
@@ -281,9 +273,7 @@ def command_noise(
     sens = (robot.sensors if sensors is None else sensors).check()
     A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d)
     # joints that neither the plant nor the law couples are independent loops: one small problem each
-    parts: list[NDArray[np.intp]] = [
-        np.concatenate([idx + b * n for b in range(8)]) for idx in _components(A_s, B_s, C_u, n)
-    ]
+    parts = [states_of(idx, n, 8) for idx in _components(A_s, B_s, C_u, n)]
     rho = max(float(np.max(np.abs(np.linalg.eigvals(A_s[np.ix_(s, s)])))) for s in parts)
     lim = robot.motors.torque_limit
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)

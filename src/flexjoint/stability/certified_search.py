@@ -28,17 +28,24 @@ import numpy as np
 
 from .._checks import FloatArray
 from .._modes import Method
-from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design, dominant_joints
+from ..design.budget import DEFAULT_COMMAND_BUDGET, budget_design
 from ..design.budget_fitter import structural
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
-from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_configuration, design_mimo, design_siso
+from ..design.state_feedback import design_configuration, design_mimo, design_siso
 from ..design.torque_shaping import default_lambda_J
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from .certificate import certify, gravity_free_margin
 from .certified_result import Accept, Candidate, CertifiedDesign, best_candidate
-from .certified_structure import Structure, slowed_modes, softened_modes, structure_limit
+from .certified_structure import (
+    Structure,
+    coupled_start,
+    inertia_couples,
+    slowed_modes,
+    softened_modes,
+    structure_limit,
+)
 from .linear import DAMPING_WARNING, least_damped
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
@@ -118,7 +125,9 @@ class CertifiedSearch:
         self._noise: dict[tuple[str, tuple[float, ...], tuple[float, ...]], CommandNoise] = {}
         names = ["groups"]
         if self.method is Method.MIMO and len(robot.groups) > 1 and coupled is not False:
-            names = ["coupled"] if coupled else ["groups", "coupled"]
+            # without inertia coupling the groups at q_d the coupled design is the per-group one at q_d
+            both = ["groups", "coupled"] if inertia_couples(robot, self.q_d) else ["groups"]
+            names = ["coupled"] if coupled else both
         #: The structures compared (stage 1), each with the default rule's fit.
         self._made: list[Structure] = []
         for name in names:
@@ -146,7 +155,7 @@ class CertifiedSearch:
         else:
             qv = None if self.q is None and not robot.rigid_body.constant_inertia else self.q_d
         fits = []
-        for start in [None] if not coupled else [self._coupled_start(qv), None]:
+        for start in [None] if not coupled else [coupled_start(robot, self._made, qv), None]:
             try:
                 fit = budget_design(robot, method=self.method, command_budget=self.budget, q=qv, rate_hz=self.rate_hz,
                                     coupled=coupled, admit=self.admit, start=start)  # fmt: skip
@@ -161,20 +170,6 @@ class CertifiedSearch:
         fit = next((f for f in fits if f.met), fits[0])
         locked = tuple(float(f) for f in fit.base_hz)
         return Structure(name, qv, locked, tuple(fit.speed_factors), tuple(fit.damping_ratios), fit)
-
-    def _coupled_start(self, q: FloatArray | None) -> tuple[list[float], list[float]] | None:
-        """Where the coupled fit starts: each coupled mode at the per-group fit's setting of the mode that moves
-        the same joint most (the per-group fit has found what each light joint's noise needs); ``None``
-        without a per-group fit."""
-        groups = next((s for s in getattr(self, "_made", []) if s.name == "groups"), None)
-        if groups is None or groups.fit is None or groups.fit.gains is None:
-            return None
-        by_joint: dict[int, tuple[float, float]] = {}
-        for j, s, z in zip(dominant_joints(groups.fit.gains), groups.speed_factors, groups.damping_ratios, strict=True):
-            by_joint.setdefault(j, (s, z))
-        coupled = design_mimo(self.robot, coupled=True, q=q)
-        pairs = [by_joint.get(j, (1.0, DEFAULT_DAMPING_RATIO)) for j in dominant_joints(coupled)]
-        return [p[0] for p in pairs], [p[1] for p in pairs]
 
     # ------------------------------------------------------------ stage 2: evaluate a candidate
     def design(self, structure: Structure, speed_factors: Sequence[float], damping_ratios: Sequence[float],
@@ -422,7 +417,7 @@ class CertifiedSearch:
             g = self.design(structure, sv, z, best.lambda_J)
         except FlexJointError as exc:
             return f"the design: 5 % faster it fails ({exc})"
-        return structure_limit(self.robot, g) + " at 5 % faster"
+        return structure_limit(self.robot, g, " at 5 % faster")
 
     def explain(self, best: Candidate, rejected: str | None, saturation_free: bool, budget_met: bool) -> str:
         """The result's ``limited_by``: :meth:`limited_by` (or the torque limit), what ``accept`` and the budget

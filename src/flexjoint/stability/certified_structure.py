@@ -9,17 +9,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import FloatArray
-from ..design.budget import BudgetFit
+from ..design.budget import BudgetFit, dominant_joints
 from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, STRUCTURAL_FLOOR
 from ..design.gains import Gains
-from ..design.state_feedback import DEFAULT_DAMPING_RATIO
+from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_mimo
 from ..model.robot import FlexibleJointRobot
 from .certificate import GRAVITY_FREE, coupled_blocks
 from .certified_result import Candidate
 from .conditions import matrix_conditions
 from .effective import effective_loop
 
-__all__ = ["Structure", "slowed_modes", "softened_modes", "structure_limit"]
+__all__ = ["Structure", "coupled_start", "inertia_couples", "slowed_modes", "softened_modes", "structure_limit"]
 
 
 def _slowest_pole(zeta: float) -> float:
@@ -85,7 +85,7 @@ class Structure:
         )
 
 
-def structure_limit(robot: FlexibleJointRobot, gains: Gains) -> str:
+def structure_limit(robot: FlexibleJointRobot, gains: Gains, when: str = "") -> str:
     """The structural condition or the gravity-free certificate condition ``gains`` breaks, or the one with the
     smallest margin: ``"eq. ...: what [joints] (margin ...)"``.
 
@@ -93,11 +93,13 @@ def structure_limit(robot: FlexibleJointRobot, gains: Gains) -> str:
     ----------
     robot, gains
         Plant and design.
+    when
+        Appended inside the parentheses (``" at 5 % faster"``).
     """
     for i, m in enumerate(gains.modes):
         if not (m.k_P > 0.0 and 1.0 + m.k_T >= STRUCTURAL_FLOOR):
             where = ", ".join(m.joints)
-            return f"eq. 43: K + K_T positive definite [{where}] (mode {i + 1}: 1 + k_T = {1.0 + m.k_T:.3g})"
+            return f"eq. 43: K + K_T positive definite [{where}] (mode {i + 1}: 1 + k_T = {1.0 + m.k_T:.3g}{when})"
     loop = effective_loop(robot, gains)
     conditions = [
         c
@@ -106,7 +108,7 @@ def structure_limit(robot: FlexibleJointRobot, gains: Gains) -> str:
         if c.kind in GRAVITY_FREE
     ]
     worst = min(conditions, key=lambda c: c.margin)
-    return f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g})"
+    return f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g}{when})"
 
 
 def slowed_modes(c: Candidate) -> tuple[int, ...]:
@@ -118,3 +120,50 @@ def softened_modes(c: Candidate) -> tuple[int, ...]:
     """The modes (1-based) of ``c`` whose damping ratio differs from the paper's rule's."""
     z = DEFAULT_DAMPING_RATIO
     return tuple(i + 1 for i, v in enumerate(c.damping_ratios) if abs(v - z) > 1e-12 * z)
+
+
+def inertia_couples(robot: FlexibleJointRobot, q: FloatArray) -> bool:
+    """``M(q)`` couples joints of different groups (relative to its diagonal, beyond 1e-9): without it the
+    coupled design is the per-group one at ``q``.
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    q
+        The configuration [rad], shape ``(n,)``.
+    """
+    M = robot.mass_matrix(q)
+    d = np.sqrt(np.abs(np.diag(M)))
+    group = np.empty(robot.n, dtype=int)
+    for gi, g in enumerate(robot.groups):
+        group[list(g.indices)] = gi
+    across = group[:, None] != group[None, :]
+    return bool(np.any(np.abs(M[across]) > 1e-9 * np.outer(d, d)[across]))
+
+
+def coupled_start(
+    robot: FlexibleJointRobot, made: list[Structure], q: FloatArray | None
+) -> tuple[list[float], list[float]] | None:
+    """Where the coupled fit starts: each coupled mode at the per-group fit's setting of the mode that moves the
+    same joint most (the per-group fit has found what each light joint's noise needs); ``None`` without a
+    per-group fit among ``made``.
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    made
+        The structures made so far.
+    q
+        The coupled design's configuration [rad].
+    """
+    groups = next((s for s in made if s.name == "groups"), None)
+    if groups is None or groups.fit is None or groups.fit.gains is None:
+        return None
+    by_joint: dict[int, tuple[float, float]] = {}
+    for j, s, z in zip(dominant_joints(groups.fit.gains), groups.speed_factors, groups.damping_ratios, strict=True):
+        by_joint.setdefault(j, (s, z))
+    coupled = design_mimo(robot, coupled=True, q=q)
+    pairs = [by_joint.get(j, (1.0, DEFAULT_DAMPING_RATIO)) for j in dominant_joints(coupled)]
+    return [p[0] for p in pairs], [p[1] for p in pairs]

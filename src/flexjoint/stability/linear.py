@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blocks import block_pattern, joint_components, states_of
 from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
 from ..model.robot import FlexibleJointRobot
@@ -99,8 +100,13 @@ def closed_loop_eigenvalues(
     >>> sorted({round(float(abs(e)) / (2 * np.pi), 1) for e in ev})  # natural frequencies [Hz]
     [8.1, 12.5, 109.2, 116.2]
     """
-    ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
-    return np.sort_complex(ev)
+    A = closed_loop_matrix(robot, gains, q_d, gravity=gravity)
+    parts = joint_components(block_pattern(A, robot.n))
+    if len(parts) == 1:
+        ev = np.linalg.eigvals(A).astype(complex)
+    else:  # joints the loop does not couple: one small problem each
+        ev = np.concatenate([np.linalg.eigvals(A[np.ix_(s, s)]) for s in (states_of(p, robot.n, 4) for p in parts)])
+    return np.sort_complex(ev.astype(complex))
 
 
 @dataclass(frozen=True)
