@@ -13,7 +13,7 @@ The keys (see ``docs/model.md``)::
     motors:                          # motor coordinates, one entry per motor
       inertia: [...]                 # J_m [kg m^2]
       torque_constant: [...]         # optional [N m/A]
-      torque_limit: [...]            # optional [N m]
+      torque_limit: [...]            # optional [N m]; default a URDF's <limit effort> (docs/model.md)
       friction: {coulomb: [...], viscous: [...], load: [...], stick_velocity: 1.0e-3}  # optional
     rigid_body:                      # either a constant inertia ...
       kind: constant
@@ -54,6 +54,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from .._checks import FloatArray, as_matrix, as_vector
 from ..errors import ModelFileError, ValidationError
 from .friction import Friction
+from .limits import effort_torque_limit
 from .measurement import MeasurementChain
 from .rigid import ConstantInertia, RigidBody
 from .robot import FlexibleJointRobot, Motors, make_group
@@ -205,7 +206,7 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
         except ValidationError as exc:
             raise ValidationError("motors." + exc.name, exc.expected, exc.got) from None
     as_vector(m.inertia, "motors.inertia", n)
-    motors = Motors.create(m.inertia, m.torque_constant, m.torque_limit, friction)
+    Motors.create(m.inertia, m.torque_constant, m.torque_limit, friction)  # checked before the rigid body loads
     rb = spec.rigid_body
     rigid: RigidBody
     if isinstance(rb, _UrdfRigidSpec):
@@ -228,6 +229,9 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
             rigid = ConstantInertia(rb.mass_matrix, rb.gravity_amplitude)
         except ValidationError as exc:
             raise ValidationError("rigid_body." + exc.name, exc.expected, exc.got) from None
+    # no torque limit in the file: the URDF's effort, where it is a motor's torque (flexjoint.model.limits)
+    limit = m.torque_limit if m.torque_limit is not None else effort_torque_limit(joints, groups, rigid)[0]
+    motors = Motors.create(m.inertia, m.torque_constant, limit, friction)
     sensors = Sensors()
     if spec.sensors is not None:
         given = {k: v for k, v in spec.sensors.model_dump().items() if v is not None}

@@ -85,6 +85,12 @@ def _lock_others(
     return pin.buildReducedModel(model, ids, q_ref), used
 
 
+def _positive_or_inf(values: FloatArray) -> FloatArray:
+    """``values`` with every entry that is not a positive finite number made ``inf`` (no limit)."""
+    v = np.array(values, dtype=float)
+    return np.where(np.isfinite(v) & (v > 0.0), v, np.inf)
+
+
 #: The heaviest link accepted [kg] and the largest inertia entry [kg m^2]: far beyond any robot arm
 MAX_LINK_MASS = 1e6
 MAX_LINK_INERTIA = 1e6
@@ -360,6 +366,16 @@ class PinocchioModel(RigidBody):
         lo = np.asarray(self.model.lowerPositionLimit)[self._iq]
         hi = np.asarray(self.model.upperPositionLimit)[self._iq]
         return lo.copy(), hi.copy()
+
+    def effort_limits(self) -> FloatArray:
+        """The URDF's ``<limit effort>`` per joint [N m], shape ``(n,)``; ``inf`` where it is absent (a
+        continuous joint without ``<limit>``), zero or not finite (a URDF's "unknown")."""
+        return _positive_or_inf(np.asarray(self.model.effortLimit)[self._idx])
+
+    def velocity_limits(self) -> FloatArray:
+        """The URDF's ``<limit velocity>`` per joint [rad/s], shape ``(n,)``; ``inf`` where it is absent,
+        zero or not finite."""
+        return _positive_or_inf(np.asarray(self.model.velocityLimit)[self._idx])
 
     def gravity_batch(self, q: FloatArray) -> FloatArray:
         """``g`` row by row [N m], shape ``(N, n)``: from the compiled code once it is built

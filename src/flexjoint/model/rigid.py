@@ -188,6 +188,18 @@ class RigidBody(abc.ABC):
         """Lower and upper position limits [rad], shape ``(n,)`` each; default none (``-inf``, ``inf``)."""
         return np.full(self.n, -np.inf), np.full(self.n, np.inf)
 
+    def effort_limits(self) -> FloatArray:
+        """The largest torque each joint takes [N m] (link side), shape ``(n,)``, ``inf`` where the
+        model gives none; default none (all ``inf``). A URDF's ``<limit effort>``: the default of the
+        motors' torque limit when the model file has none (:mod:`flexjoint.model.limits`)."""
+        return np.full(self.n, np.inf)
+
+    def velocity_limits(self) -> FloatArray:
+        """The largest speed of each joint [rad/s] (link side), shape ``(n,)``, ``inf`` where the model
+        gives none; default none (all ``inf``). A URDF's ``<limit velocity>``: the built-in scenarios'
+        default moves keep within a share of it (:mod:`flexjoint.simulation.moves`)."""
+        return np.full(self.n, np.inf)
+
     def joint_ranges(self) -> tuple[FloatArray, FloatArray]:
         """The box the analyses search [rad], shape ``(n,)`` each: :meth:`joint_limits`, with
         ``[-pi, pi]`` where a joint has no finite limit (the worst case of the design,

@@ -9,6 +9,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from .._json import jsonable
+from ..model.limits import torque_limit_origin
 from ..model.robot import FlexibleJointRobot
 
 if TYPE_CHECKING:
@@ -47,6 +48,8 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
         )
     rb = robot.rigid_body
     held = rb.constant_dynamics()  # (M, a) of g_i = a_i sin(q_i), when the model has that form
+    source, why = torque_limit_origin(robot)
+    speed = np.asarray(rb.velocity_limits(), dtype=float)
     return jsonable(
         {
             "name": robot.name,
@@ -63,6 +66,10 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
                 "M_kgm2": robot.mass_matrix(qv),
                 "gravity_Nm": rb.gravity(qv),
                 "gravity_amplitude_Nm": None if held is None else held[1],
+                # JSON has no infinity: null for a joint without a velocity limit
+                "velocity_limit_rad_per_s": None if np.all(np.isinf(speed)) else [
+                    float(v) if np.isfinite(v) else None for v in speed
+                ],
             },
             "motor": {
                 "T": robot.T,
@@ -71,6 +78,8 @@ def model_summary(robot: FlexibleJointRobot, q: FloatArray | None = None) -> dic
                 "D_m_Nms_per_rad": tr.T.T @ robot.D @ tr.T,
                 "torque_constant_Nm_per_A": mo.torque_constant,
                 "torque_limit_Nm": mo.torque_limit,
+                "torque_limit_source": source,  # "urdf effort", "model" or None (flexjoint.model.limits)
+                "torque_limit_note": why,
                 "friction": None
                 if fr is None
                 else {
@@ -98,6 +107,9 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
         out.append(f"rigid body: URDF {rbd['path']} ({rbd['total_mass_kg']:.4g} kg)")
         for name, v in (rbd.get("locked") or {}).items():
             out.append(f"  locked URDF joint {name} at {v:g} (not a joint of the model; its links ride along)")
+    if L["velocity_limit_rad_per_s"] is not None:
+        speeds = ", ".join("-" if v is None else f"{v:.4g}" for v in L["velocity_limit_rad_per_s"])
+        out.append(f"velocity limits [rad/s]: {speeds}")
     if robot.home is not None:
         out.append(f"home (operating point): {np.round(robot.home, 4).tolist()} rad")
     out.append(f"\nLink coordinates, at q = {np.round(s['configuration_rad'], 4).tolist()} rad")
@@ -125,8 +137,11 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
         out.append("  torque constant [N m/A]")
         out.append(format_matrix(np.array(Mo["torque_constant_Nm_per_A"])))
     if Mo["torque_limit_Nm"] is not None:
-        out.append("  torque limit [N m]")
+        origin = " (the URDF's <limit effort>)" if Mo["torque_limit_source"] == "urdf effort" else ""
+        out.append(f"  torque limit [N m]{origin}")
         out.append(format_matrix(np.array(Mo["torque_limit_Nm"])))
+    elif rbd.get("kind") == "urdf":
+        out.append(f"  no torque limit: the model file gives none and {Mo['torque_limit_note']}")
     fr = Mo["friction"]
     if fr is not None:
         out.append(
