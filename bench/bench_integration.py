@@ -5,7 +5,8 @@ factor with friction, observer and noise at least 3 times ``per-period``'s, its 
 the ``exact`` mode within 1e-6 rad of a converged reference; and the ratio to MuJoCo stepped
 from a Python loop with the same controller, all measured in the same run.
 
-* Speed: ``fj.simulate(robot, gains, point_to_point(robot, duration), integration=mode)`` with
+* Speed: ``fj.simulate(robot, gains, point_to_point(robot, amplitude, duration), integration=mode)`` (moves
+  of 0.3 of each joint's half range, beyond the default's velocity bound, to make the integration work) with
   the default sensors (noise, quantisation, filtered derivatives), friction and the observer,
   best of 5 runs after a warm-up (the modes and MuJoCo interleaved), for ``per-period``
   (Pinocchio from Python each period), ``fast`` and ``exact``; MuJoCo:
@@ -35,6 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_mujoco import RATE_HZ, mujoco_closed_loop
 
 MODES = ("per-period", "fast", "exact")
+#: How far the moves go, per joint, as a share of the joint's upper limit (its half range: the limits are symmetric)
+AMPLITUDE = 0.3
 
 
 def _reference(robot: fj.FlexibleJointRobot, gains: fj.Gains, sc: fj.Scenario, steps: int) -> np.ndarray:
@@ -71,7 +74,9 @@ def main(duration: float = 2.0, repeats: int = 5, quiet: bool = False) -> dict[s
     say = (lambda *a: None) if quiet else print
     robot = fj.load_model("medical-7dof")
     gains = fj.design_mimo(robot)
-    sc = point_to_point(robot, duration=duration)
+    # 0.3 of each joint's half range, faster than the default move (which keeps within half the URDF's velocity
+    # limit): a demanding motion, where the frozen rigid body's error shows
+    sc = point_to_point(robot, amplitude=AMPLITUDE * robot.rigid_body.joint_limits()[1], duration=duration)
     model = mujoco.MjModel.from_xml_string(to_mjcf(robot, timestep=1.0 / RATE_HZ, integrator="RK4"))
     for mode in MODES:
         fj.simulate(robot, gains, point_to_point(robot, duration=0.01), integration=mode)  # compile / load
@@ -92,8 +97,8 @@ def main(duration: float = 2.0, repeats: int = 5, quiet: bool = False) -> dict[s
     out["exact_over_per_period"] = out["exact_rtf"] / out["per-period_rtf"]
     out["fast_over_mujoco"] = out["fast_rtf"] / out["mujoco_rtf"]
     out["exact_over_mujoco"] = out["exact_rtf"] / out["mujoco_rtf"]
-    say(f"medical-7dof, point_to_point {duration:g} s at 3 kHz; RTF with friction, observer, noise "
-        f"(best of {repeats})")
+    say(f"medical-7dof, point_to_point (0.3 x half range) {duration:g} s at 3 kHz; RTF with friction, observer, "
+        f"noise (best of {repeats})")
     say(f"{'mode':<12} {'RTF':>8} {'x per-period':>13} {'x MuJoCo':>9} {'error [rad]':>12}")
     for mode in MODES:
         say(f"{mode:<12} {out[f'{mode}_rtf']:>8.1f} {out[f'{mode}_rtf'] / out['per-period_rtf']:>13.2f} "

@@ -283,11 +283,12 @@ def test_the_exact_integration_converges_to_mujocos_continuous_model(
     arm: FlexibleJointRobot, arm_mimo: fj.Gains
 ) -> None:
     """``integration="exact"``: the compiled rigid body at every integrator stage (no frozen ``M``, ``C``,
-    ``g``). medical-7dof on ``point_to_point`` for 2 s, without friction, ideal sensors: the link
+    ``g``). medical-7dof on ``point_to_point`` for 2 s, moves of 0.3 of each joint's half range (faster than the
+    default, which keeps within half the URDF's velocity limit), without friction, ideal sensors: the link
     trajectories agree with MuJoCo's RK4 at half the control period (converged) to 1e-6 rad, where
     the per-period loop is 1.3e-5 rad off."""
     gains = arm_mimo
-    sc = point_to_point(arm, duration=2.0)
+    sc = point_to_point(arm, amplitude=0.3 * arm.rigid_body.joint_limits()[1], duration=2.0)
     q_mj = run_mujoco_loop(arm, gains, sc, steps_per_period=2)
     kw = {"friction": False, "sensors": fj.Sensors.ideal(), "torque_limits": False}
     exact = fj.simulate(arm, gains, sc, integration="exact", **kw)

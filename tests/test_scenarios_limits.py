@@ -139,7 +139,7 @@ def test_show_says_where_the_torque_limit_comes_from(cli: Cli, tmp_path: Path) -
     code, out, err = cli("show", str(WIDE))
     assert code == 0 and err == ""
     assert "  torque limit [N m] (the URDF's <limit effort>)\n            150         150          28\n" in out
-    assert "velocity limits [rad/s]: 3.15, 3.15, 3.2\n" in out
+    assert "velocity limits [rad/s]: 3.15, 3.15, 3.2 (the scenarios' default moves keep within 50 % of them)\n" in out
     code, out, _ = cli("show", str(WIDE), "--json")
     motor, link = json.loads(out)["motor"], json.loads(out)["link"]
     assert code == 0 and motor["torque_limit_Nm"] == [150.0, 150.0, 28.0]

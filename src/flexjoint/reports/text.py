@@ -11,6 +11,7 @@ from .._checks import FloatArray
 from .._json import jsonable
 from ..model.limits import torque_limit_origin
 from ..model.robot import FlexibleJointRobot
+from ..simulation.moves import VELOCITY_SHARE
 
 if TYPE_CHECKING:
     from .compare import Comparison
@@ -109,7 +110,8 @@ def model_text(robot: FlexibleJointRobot, q: FloatArray | None = None) -> str:
             out.append(f"  locked URDF joint {name} at {v:g} (not a joint of the model; its links ride along)")
     if L["velocity_limit_rad_per_s"] is not None:
         speeds = ", ".join("-" if v is None else f"{v:.4g}" for v in L["velocity_limit_rad_per_s"])
-        out.append(f"velocity limits [rad/s]: {speeds}")
+        share = f"{100 * VELOCITY_SHARE:.0f} %"
+        out.append(f"velocity limits [rad/s]: {speeds} (the scenarios' default moves keep within {share} of them)")
     if robot.home is not None:
         out.append(f"home (operating point): {np.round(robot.home, 4).tolist()} rad")
     out.append(f"\nLink coordinates, at q = {np.round(s['configuration_rad'], 4).tolist()} rad")

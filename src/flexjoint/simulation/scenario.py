@@ -18,6 +18,8 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
+from .moves import SMOOTH_STRETCH as SMOOTH_STRETCH  # its former home: still importable from here
+from .moves import default_trajectory_amplitude, default_waypoints, per_joint, smooth_move_time
 from .reference import Reference, rest_to_rest, through_waypoints
 
 __all__ = [
@@ -190,11 +192,6 @@ class Scenario:
         return cls(name, float(duration), q_d, tau_ext or _zeros(robot.n), start, {})
 
 
-#: Length of a smooth (degree-9) move relative to the quintic one with the same peak acceleration:
-#: ``sqrt(9.372 / 5.774)``, the ratio of the two polynomials' largest second derivatives.
-SMOOTH_STRETCH = float(np.sqrt(9.371976 / 5.773503))
-
-
 #: The shortest scenario made from a reference [s]: a few control periods
 MIN_DURATION = 1e-3
 
@@ -213,11 +210,6 @@ def _q_start(robot: FlexibleJointRobot, q_start: object | None) -> FloatArray:
             np.zeros(robot.n), "q_start (default 0: set home in the model file, or --q-start)"
         )
     return robot.configuration(q_start, "q_start")
-
-
-def _amplitudes(robot: FlexibleJointRobot, amplitude: object, name: str) -> FloatArray:
-    a = np.asarray(amplitude, dtype=float)
-    return np.full(robot.n, float(a)) if a.ndim == 0 else as_vector(a, name, robot.n)
 
 
 def _t_start(function: str, old: str, value: float | None, t_start: float) -> float:
@@ -282,7 +274,7 @@ def step(
     t_start = _t_start("step", "t_step", t_step, t_start)
     _check_duration(duration)
     q0 = _q_start(robot, q_start)
-    amp = _amplitudes(robot, amplitude, "amplitude")
+    amp = per_joint(robot, amplitude, "amplitude")
     robot.check_within_limits(q0 + amp, "q_start + amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
@@ -294,7 +286,7 @@ def step(
 def trajectory(
     robot: FlexibleJointRobot,
     *,
-    amplitude: object = 0.1,
+    amplitude: object | None = None,
     t_start: float = 0.05,
     move_time: float = 0.4,
     duration: float = 1.0,
@@ -311,8 +303,10 @@ def trajectory(
     robot
         The robot (:class:`~flexjoint.model.robot.FlexibleJointRobot`); ``n`` is its number of joints.
     amplitude
-        Length of the move [rad]: one for every joint, or one per joint, shape ``(n,)``; the end position
-        ``q_start + amplitude`` must be within the joint limits.
+        Length of the move [rad]: one for every joint, or one per joint, shape ``(n,)``, taken as given; the
+        end position ``q_start + amplitude`` must be within the joint limits. Default 0.1 rad, less where the
+        move would peak faster than :data:`~.moves.VELOCITY_SHARE` of the joint's velocity limit
+        (:mod:`.moves`: quintic or smooth, the same default).
     t_start
         When the move starts [s] (``events["t_start"]``: the metrics start there).
     move_time
@@ -352,7 +346,8 @@ def trajectory(
     if not move_time > 0.0:
         raise ValidationError("move_time", "a positive time [s]", repr(move_time))
     q0 = _q_start(robot, q_start)
-    amp = _amplitudes(robot, amplitude, "amplitude")
+    amp = default_trajectory_amplitude(robot, move_time) if amplitude is None else None
+    amp = per_joint(robot, amplitude, "amplitude") if amp is None else amp
     robot.check_within_limits(q0 + amp, "q_start + amplitude")
 
     def q_d(t: FloatArray) -> FloatArray:
@@ -413,7 +408,7 @@ def disturbance(
     t_start = _t_start("disturbance", "t_on", t_on, t_start)
     _check_duration(duration)
     q0 = _q_start(robot, q_start)
-    tq = _amplitudes(robot, torque, "torque")
+    tq = per_joint(robot, torque, "torque")
 
     def q_d(t: FloatArray) -> FloatArray:
         return np.repeat(q0[None, :], t.shape[0], axis=0)
@@ -424,26 +419,6 @@ def disturbance(
 
     events = {"t_start": t_start, "t_off": t_off, "torque": tq}
     return Scenario("disturbance", float(duration), q_d, tau_ext, q0, events)
-
-
-def _default_waypoints(robot: FlexibleJointRobot, q0: FloatArray, amplitude: object | None) -> FloatArray:
-    """``[q0, q0 + a s, q0 - a s, q0]`` with alternating signs ``s = (+1, -1, +1, ...)``.
-
-    ``a`` is ``amplitude`` [rad], or by default 0.3 times each joint's half range where
-    the rigid body limits the joint (0.1 rad where it does not), at most 90 % of the way
-    from ``q0`` to its nearer limit.
-    """
-    if amplitude is None:
-        lo, hi = robot.rigid_body.joint_limits()
-        limited = np.isfinite(lo) & np.isfinite(hi)
-        a = np.where(limited, 0.3 * 0.5 * (np.where(limited, hi, 0.0) - np.where(limited, lo, 0.0)), 0.1)
-        # from a start near a limit, no further than 90 % of the way to it (either sign is used)
-        room = np.minimum(np.where(np.isfinite(hi), hi - q0, np.inf), np.where(np.isfinite(lo), q0 - lo, np.inf))
-        a = np.minimum(a, 0.9 * room)
-    else:
-        a = _amplitudes(robot, amplitude, "amplitude")
-    signs = np.where(np.arange(robot.n) % 2 == 0, 1.0, -1.0)
-    return np.array([q0, q0 + a * signs, q0 - a * signs, q0])
 
 
 def point_to_point(
@@ -463,14 +438,16 @@ def point_to_point(
     in ``move_time`` [s] (quintic: zero velocity and acceleration at both ends) and rests
     there for ``dwell``. Default waypoints: from ``q_start`` (default the operating point) out by
     ``amplitude`` with alternating signs per joint, to the mirror pose, and back
-    (see :func:`_default_waypoints`; ``amplitude`` default 0.3 times each joint's half
-    range for a robot with joint limits). Waypoints outside the rigid body's joint
-    limits are refused. ``duration`` default: the motions and their dwells.
+    (:func:`~.moves.default_waypoints`; ``amplitude`` default 0.3 times each joint's half
+    range for a robot with joint limits, less where the moves would pass half the joint's
+    velocity limit). Waypoints outside the rigid body's joint limits are refused; waypoints
+    and an amplitude given are taken as given, however fast (:mod:`.moves`). ``duration``
+    default: the motions and their dwells.
 
     ``events["moves"]`` lists each motion's ``[start, end]`` times [s], for the
     per-move metrics. ``smooth``: degree-9 moves (:mod:`.reference`, continuous up to the
     fourth derivative) with their :class:`~.reference.Reference` attached, for tracking with
-    feed-forward; each is :data:`SMOOTH_STRETCH` times longer (taken from the rests, centred
+    feed-forward; each is :data:`~.moves.SMOOTH_STRETCH` times longer (taken from the rests, centred
     where the quintic move is), so that its peak acceleration is the quintic's.
 
     Parameters
@@ -482,8 +459,10 @@ def point_to_point(
         the robot starts at rest at the first. Default from ``q_start`` and ``amplitude`` (above).
     amplitude
         How far the default waypoints go out from ``q_start`` [rad]: one for every joint, or one per joint,
-        shape ``(n,)``. Default 0.3 times each joint's half range (0.1 rad for a joint without limits), at
-        most 90 % of the way to its nearer limit. Ignored with ``waypoints``.
+        shape ``(n,)``, taken as given. Default 0.3 times each joint's half range (0.1 rad for a joint without
+        limits), at most 90 % of the way to its nearer limit, and small enough that the longest move (``2 a``)
+        in ``move_time``, quintic or smooth, peaks within :data:`~.moves.VELOCITY_SHARE` of the joint's velocity
+        limit (a URDF's ``<limit velocity>``). Ignored with ``waypoints``.
     move_time
         Length of each (quintic) move [s], positive.
     dwell
@@ -516,7 +495,7 @@ def point_to_point(
         raise ValidationError("dwell", "a non-negative time [s]", repr(dwell))
     if waypoints is None:
         q0 = _q_start(robot, q_start)
-        W = _default_waypoints(robot, q0, amplitude)
+        W = default_waypoints(robot, q0, amplitude, move_time, dwell)
     else:
         W = np.asarray(waypoints, dtype=float) if not isinstance(waypoints, str) else np.zeros(0)
         if W.ndim != 2 or W.shape[0] < 2 or W.shape[1] != robot.n or not np.all(np.isfinite(W)):
@@ -538,7 +517,7 @@ def point_to_point(
     if smooth:
         # the degree-9 move peaks at 9.37 A / T^2, the quintic at 5.77 A / T^2: stretched by their square root
         # (into the rests, each move centred where the quintic's is) the smooth moves ask no more acceleration
-        stretched = min(move_time * SMOOTH_STRETCH, move_time + dwell)
+        stretched = smooth_move_time(move_time, dwell)
         rest = dwell - (stretched - move_time)
         ref = through_waypoints(robot, W, move_time=stretched, dwell=rest, t_start=0.5 * (stretched - move_time))
         events = {**events, "smooth": True, "smooth_move_time": stretched}
