@@ -30,7 +30,8 @@ from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..errors import FlexJointError
 from ..model.robot import FlexibleJointRobot
-from ..simulation.scenario import make_scenario, reference_scenario
+from ..simulation.scenario import Scenario
+from ..simulation.scenario_arg import as_scenario
 from ..simulation.settings import SimulationSettings, with_options
 from ..simulation.simulate import simulate
 from ..stability.linear import LeastDamped, least_damped
@@ -102,7 +103,7 @@ class CommandPeaks:
 def command_peaks(
     robot: FlexibleJointRobot,
     gains: Gains,
-    scenario: str | None = None,
+    scenario: str | Scenario | None = None,
     settings: SimulationSettings | None = None,
     *,
     duration: float | None = None,
@@ -116,22 +117,22 @@ def command_peaks(
     robot, gains
         Plant and controller.
     scenario
-        A built-in scenario name (:func:`~flexjoint.simulation.scenario.make_scenario`).
+        A built-in scenario's name (:func:`~flexjoint.simulation.scenario.make_scenario`), or a
+        :class:`~flexjoint.simulation.scenario.Scenario` as it is: a planner's reference
+        (:meth:`~flexjoint.simulation.scenario.Scenario.from_reference`), a move with its own amplitude and
+        move time (``point_to_point(robot, amplitude=..., move_time=...)``), ...
     settings
         How the run is simulated (:class:`~flexjoint.simulation.settings.SimulationSettings`; default
         its defaults: 3 kHz, the robot's sensors, friction with the observer).
     duration
-        [s], default the scenario's.
+        [s], default the scenario's (a built-in one's only: a Scenario has its own).
     q_start
-        Start position [rad] (default the robot's operating point).
+        Start position [rad] (default the robot's operating point; a built-in one's only).
     **options
         Fields of the settings to replace (``friction``, ``compensation``, ``rate_hz``, ``seed``, ...).
     """
     run = with_options(settings, options, "command_peaks")
-    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
-    if q_start is not None:
-        kwargs["q_start"] = q_start
-    sc = make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **kwargs)
+    sc = as_scenario(robot, scenario, duration=duration, q_start=q_start)
     res = simulate(robot, gains, sc, run)
     rows = motor_metrics(res)
     lim = robot.motors.torque_limit
@@ -145,11 +146,23 @@ def command_peaks(
 
 
 def saturation_check(
-    robot: FlexibleJointRobot, scenario: str | None = None, **options: Any
+    robot: FlexibleJointRobot, scenario: str | Scenario | None = None, **options: Any
 ) -> Callable[[Gains], str | None]:
     """An acceptance test for :func:`~flexjoint.stability.certified.certified_design`: ``None`` when no
-    motor is clipped on ``scenario``, else a sentence naming the motor (``options``: the settings and keywords of
-    :func:`command_peaks`)."""
+    motor is clipped on ``scenario``, else a sentence naming the motor and the scenario.
+
+    Parameters
+    ----------
+    robot
+        The plant.
+    scenario
+        A built-in scenario's name or a :class:`~flexjoint.simulation.scenario.Scenario` (as in
+        :func:`command_peaks`); default the robot's reference scenario.
+    **options
+        The settings and keywords of :func:`command_peaks` (``settings=``, ``duration=``, ``rate_hz=``, ...).
+    """
+    if isinstance(scenario, Scenario):  # a Scenario of another robot is refused now, not at the first candidate
+        as_scenario(robot, scenario, duration=options.get("duration"), q_start=options.get("q_start"))
 
     def check(gains: Gains) -> str | None:
         p = command_peaks(robot, gains, scenario, **options)
@@ -251,7 +264,7 @@ class ActuatorFacts:
 
 
 def actuator_facts(
-    robot: FlexibleJointRobot, gains: Gains, q_d: FloatArray | None = None, scenario: str | None = None
+    robot: FlexibleJointRobot, gains: Gains, q_d: FloatArray | None = None, scenario: str | Scenario | None = None
 ) -> ActuatorFacts:
     """The :class:`ActuatorFacts` of ``gains`` on ``robot``.
 
@@ -263,13 +276,14 @@ def actuator_facts(
         Desired position [rad] where the noise is predicted and the loop linearised (default the
         robot's operating point).
     scenario
-        Scenario of the simulated peak command (default the robot's reference scenario, and an error
-        there becomes the note of a peak not simulated); ``"none"``: not simulated.
+        Scenario of the simulated peak command: a built-in one's name or a
+        :class:`~flexjoint.simulation.scenario.Scenario` (a reference's, ...); default the robot's reference
+        scenario, and an error there becomes the note of a peak not simulated; ``"none"``: not simulated.
     """
     noise = command_noise(robot, gains, q_d=q_d)
     damped = least_damped(robot, gains, q_d)
     peaks, note = None, None
-    if scenario == "none":
+    if isinstance(scenario, str) and scenario == "none":
         note = "not simulated (--scenario none)"
     elif not noise.stable:
         note = "not simulated: the loop sampled at 3000 Hz is unstable"

@@ -53,7 +53,8 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
-from ..simulation.scenario import Scenario, make_scenario, reference_scenario, smooth_scenario
+from ..simulation.scenario import Scenario
+from ..simulation.scenario_arg import as_scenario
 from ..simulation.settings import SimulationSettings, with_options
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import certified_design
@@ -366,7 +367,7 @@ def compare(
     robot: FlexibleJointRobot,
     settings: SimulationSettings | None = None,
     *,
-    scenario: str | None = None,
+    scenario: str | Scenario | None = None,
     spec: str | None = None,
     factor: float | None = None,
     bandwidth_hz: float | None = None,
@@ -392,7 +393,9 @@ def compare(
         its defaults); its ``rate_hz`` is also the rate the designs are fitted and certified for.
     scenario
         ``"step"``, ``"trajectory"``, ``"disturbance"`` or ``"point_to_point"``; default
-        ``"trajectory"`` for a one-group robot, ``"point_to_point"`` otherwise.
+        ``"trajectory"`` for a one-group robot, ``"point_to_point"`` otherwise; or a
+        :class:`~flexjoint.simulation.scenario.Scenario` as it is (``point_to_point(robot, amplitude=...,
+        move_time=...)``; smooth with ``feedforward``; no ``duration`` or ``q_start`` then).
     spec
         ``"group"`` or ``"natural"`` (module doc); default :func:`default_spec`.
     factor
@@ -525,17 +528,15 @@ def _shaped_inertia(robot: FlexibleJointRobot, lambda_J: float | None) -> float:
 
 
 def _scenario(
-    robot: FlexibleJointRobot, scenario: str | None, duration: float | None, q_start: object | None,
+    robot: FlexibleJointRobot, scenario: str | Scenario | None, duration: float | None, q_start: object | None,
     feedforward: bool, reference: Any,
 ) -> Scenario:  # fmt: skip
-    """The comparison's scenario: ``reference`` followed, or the built-in one (made smooth with ``feedforward``)."""
-    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
-    if q_start is not None:
-        kwargs["q_start"] = robot.configuration(q_start, "q_start")
+    """The comparison's scenario: ``reference`` followed, or ``scenario`` (a built-in one, made smooth with
+    ``feedforward``, or a Scenario as it is: :func:`~flexjoint.simulation.scenario_arg.as_scenario`)."""
+    start = None if q_start is None else robot.configuration(q_start, "q_start")
     if reference is not None:
         return Scenario.from_reference(robot, reference, duration=duration, q_start=q_start)
-    name = reference_scenario(robot) if scenario is None else scenario
-    return smooth_scenario(name, robot, **kwargs) if feedforward else make_scenario(name, robot, **kwargs)
+    return as_scenario(robot, scenario, smooth=feedforward, duration=duration, q_start=start)
 
 
 def _within_budget(
@@ -565,7 +566,7 @@ def _within_budget(
 def _fastest_certified(robot: FlexibleJointRobot, sc: Scenario, sim: SimulationSettings) -> tuple[Gains, Certificate]:
     """The fastest certified MIMO design whose motors are not clipped on the scenario; its certificate is
     certify's (at rest at q = 0, the default alpha)."""
-    check = saturation_check(robot, sc.name, settings=sim, duration=sc.duration, q_start=sc.q_start)
+    check = saturation_check(robot, sc, settings=sim)  # the comparison's own scenario (a reference's too)
     best = certified_design(robot, rate_hz=sim.rate_hz, accept=check)
     return best.gains, best.certificate
 

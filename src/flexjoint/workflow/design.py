@@ -36,7 +36,7 @@ from ..design.state_feedback import design_mimo, design_siso
 from ..errors import DesignError
 from ..model.robot import FlexibleJointRobot
 from ..reports.actuators import saturation_check
-from ..simulation.scenario import SCENARIOS
+from ..simulation.scenario import SCENARIOS, Scenario
 from ..stability.certificate import Certificate, certify
 from ..stability.certified import CertifiedDesign, certified_design
 
@@ -101,7 +101,7 @@ def design(
     certified: bool = False,
     command_budget: float | None = DEFAULT_COMMAND_BUDGET,
     margin: float = 0.05,
-    scenario: str | None = None,
+    scenario: str | Scenario | None = None,
     poles: Sequence[Sequence[complex]] | None = None,
     bandwidth_hz: float | Sequence[float] | None = None,
     damping_ratio: float | Sequence[float] | None = None,
@@ -128,7 +128,9 @@ def design(
         Smallest margin [-] of every certificate condition, for ``certified=True``, in ``[0, 1)``.
     scenario
         The certified search's saturation test runs on this scenario (a name of
-        :data:`~flexjoint.simulation.scenario.SCENARIOS`; default the robot's reference scenario:
+        :data:`~flexjoint.simulation.scenario.SCENARIOS`, or a
+        :class:`~flexjoint.simulation.scenario.Scenario` as it is: a planner's reference,
+        ``point_to_point(robot, amplitude=..., move_time=...)``; default the robot's reference scenario:
         the trajectory for one joint group, point-to-point otherwise); ``"none"`` for no
         saturation test. The other rules do not simulate.
     poles
@@ -162,8 +164,10 @@ def design(
     m = Method.parse(method, "method", DesignError).value
     if command_budget is not None and not (np.isfinite(command_budget) and 0.0 < command_budget < 1.0):
         raise DesignError("command_budget", "a share of the torque limit in (0, 1)", repr(command_budget))
-    if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
+    if isinstance(scenario, str) and scenario != "none" and scenario not in SCENARIOS:
         raise DesignError("scenario", f"one of {sorted(SCENARIOS)} or 'none'", repr(scenario))
+    if scenario is not None and not isinstance(scenario, (str, Scenario)):
+        raise DesignError("scenario", f"one of {sorted(SCENARIOS)}, 'none' or a Scenario", type(scenario).__name__)
     per_mode = {
         k: v
         for k, v in (("poles", poles), ("bandwidth_hz", bandwidth_hz), ("damping_ratio", damping_ratio), ("lqr", lqr))
