@@ -19,7 +19,7 @@ from .._version import __version__
 from ..design.gains import Gains, load_gains
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
-from ..simulation.scenario import SCENARIOS
+from ..simulation.scenario import SCENARIOS, Scenario, make_scenario, reference_scenario
 
 app = typer.Typer(
     add_completion=False,
@@ -58,6 +58,25 @@ QStartOption = Annotated[
         help="Start position [rad], one value per joint in joint order (','); default the model's home, else 0.",
     ),
 ]
+
+
+#: How far a built-in scenario's moves go, and how long each takes.
+AmplitudeOption = Annotated[
+    str | None,
+    typer.Option(
+        "--amplitude",
+        help="How far the scenario moves [rad] (step, trajectory, point_to_point): one value, or one per joint in "
+        "joint order (','); taken as given (default: within half the joints' velocity limits, docs/simulation.md).",
+    ),
+]
+MoveTimeOption = Annotated[
+    float | None, typer.Option("--move-time", help="Length of each move [s] (trajectory, point_to_point).")
+]
+#: The built-in scenarios that take each of those options.
+_MOVE_OPTIONS = {
+    "--amplitude": ("step", "trajectory", "point_to_point"),
+    "--move-time": ("trajectory", "point_to_point"),
+}
 
 
 def print_json(data: Any) -> None:
@@ -142,6 +161,54 @@ def check_scenario(scenario: str | None) -> None:
     """``--scenario`` of design and certify: a built-in scenario, ``none`` or not given."""
     if scenario is not None and scenario != "none" and scenario not in SCENARIOS:
         raise DesignError("--scenario", f"one of {sorted(SCENARIOS)} or none", repr(scenario))
+
+
+def move_options(
+    robot: FlexibleJointRobot, scenario: str | None, amplitude: str | None, move_time: float | None,
+    reference: str | None = None,
+) -> dict[str, Any]:  # fmt: skip
+    """``--amplitude`` and ``--move-time`` as the keywords of the built-in scenario (``None``: the robot's reference
+    scenario), refused in the options' names for a scenario without moves, with ``--reference``, or out of range."""
+    given = [opt for opt, v in (("--amplitude", amplitude), ("--move-time", move_time)) if v is not None]
+    name = reference_scenario(robot) if scenario is None else scenario
+    for opt in given:
+        if reference is not None:
+            raise DesignError(opt, "a built-in scenario's option (the reference CSV is the motion)", "--reference")
+        if name not in _MOVE_OPTIONS[opt]:
+            raise DesignError(opt, f"a scenario that takes it ({', '.join(_MOVE_OPTIONS[opt])})", f"--scenario {name}")
+    out: dict[str, Any] = {}
+    if amplitude is not None:
+        values = parse_floats(amplitude, "--amplitude")
+        if len(values) not in (1, robot.n) or not all(abs(v) < float("inf") for v in values):
+            expected = f"one finite amplitude [rad], or {robot.n}, one per joint ({', '.join(robot.joints)})"
+            raise DesignError("--amplitude", expected, repr(amplitude))
+        out["amplitude"] = values[0] if len(values) == 1 else values
+    if move_time is not None:
+        if not 0.0 < move_time < float("inf"):
+            raise DesignError("--move-time", "a positive time [s]", repr(move_time))
+        out["move_time"] = move_time
+    return out
+
+
+def checked_scenario(
+    robot: FlexibleJointRobot, scenario: str | None, reference: str | None, amplitude: str | None,
+    move_time: float | None, none_with_reference: bool = False,
+) -> str | Scenario | None:  # fmt: skip
+    """The scenario of ``design``'s and ``certify``'s peak command and saturation test: ``--reference`` followed,
+    the built-in ``--scenario`` with ``--amplitude`` and ``--move-time``, or the name as given (``None``: the
+    robot's reference scenario, ``"none"``: not simulated; with ``--reference`` only if ``none_with_reference``)."""
+    check_scenario(scenario)
+    if reference is not None and scenario is not None and not (scenario == "none" and none_with_reference):
+        expected = "no --scenario with it (the reference is the scenario)"
+        raise DesignError("--reference", expected, f"--scenario {scenario}")
+    options = move_options(robot, scenario, amplitude, move_time, reference)
+    if reference is not None and scenario is None:
+        from ..simulation.reference import load_reference
+
+        return Scenario.from_reference(robot, load_reference(reference, robot))
+    if not options:
+        return scenario
+    return make_scenario(reference_scenario(robot) if scenario is None else scenario, robot, **options)
 
 
 def command_budget(value: float) -> float | None:

@@ -17,10 +17,12 @@ from ..reports.text import certificate_text, design_text
 from ..stability.certificate import certify
 from ..workflow.design import DesignResult, design
 from ._common import (
+    AmplitudeOption,
     GainsOption,
     ModelArg,
+    MoveTimeOption,
     app,
-    check_scenario,
+    checked_scenario,
     command_budget,
     echo_lines,
     gains_for,
@@ -42,18 +44,17 @@ def _one_or_list(values: list[float]) -> float | list[float]:
 
 
 def _design_from_options(
-    model: str, method: Method, poles: str | None, bandwidth_hz: str | None, damping_ratio: str | None,
+    robot: Any, method: Method, poles: str | None, bandwidth_hz: str | None, damping_ratio: str | None,
     lqr_q: str | None, lqr_r: float | None, lambda_j: float | None, certified: bool, margin: float,
-    budget_share: float, coupled: bool, scenario: str | None,
+    budget_share: float, coupled: bool, scenario: Any,
 ) -> DesignResult:  # fmt: skip
-    """Parse the options of ``design`` and call :func:`~flexjoint.workflow.design` with them.
+    """Parse the options of ``design`` and call :func:`~flexjoint.workflow.design` with them (``scenario``: the
+    checked one, :func:`~._common.checked_scenario`).
 
     The combinations the options cannot make are refused here in the options' names (``design``
     refuses them as well, in its arguments' names).
     """
-    robot = load_model(model)
     budget = command_budget(budget_share)
-    check_scenario(scenario)
     per_mode = any(o is not None for o in (poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r))
     if coupled and (method != Method.MIMO or certified):
         raise DesignError("--coupled", "the MIMO design without --certified", "--method siso or --certified")
@@ -118,6 +119,16 @@ def design_cmd(
             help="Scenario of the simulated peak command (and of --certified's no-saturation test): " + _SCENARIO_HELP,
         ),
     ] = None,
+    reference: Annotated[
+        str | None,
+        typer.Option(
+            "--reference",
+            help="A planner's reference CSV (t, q_d_<joint>) as that scenario instead of --scenario: the peak "
+            "command on it, and --certified refuses designs that clip a motor on it.",
+        ),
+    ] = None,
+    amplitude: AmplitudeOption = None,
+    move_time: MoveTimeOption = None,
     coupled: Annotated[
         bool,
         typer.Option(
@@ -135,17 +146,21 @@ def design_cmd(
     the modes driving it are lowered, and the output says which.
 
     Example: flexjoint design testbed-45 --method siso -o siso.json
+    (the peak command on moves of one's own: flexjoint design medical-7dof --amplitude 0.2 --move-time 2;
+    on a planner's reference: flexjoint design testbed-45 --certified --reference plan.csv)
     """
     if output is not None:
         check_output(output, "--output")
+    robot = load_model(model)
+    sc = checked_scenario(robot, scenario, reference, amplitude, move_time)
     result = _design_from_options(
-        model, method, poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r, lambda_j, certified, margin, budget_share,
-        coupled, scenario,
+        robot, method, poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r, lambda_j, certified, margin, budget_share,
+        coupled, sc,
     )  # fmt: skip
-    robot, gains = result.robot, result.gains
+    gains = result.gains
     if output is not None:
         gains.save(output)
-    facts = actuator_facts(robot, gains, None, scenario)
+    facts = actuator_facts(robot, gains, None, sc)
     if as_json:
         print_json({**gains.to_dict(), **facts.to_dict()})
     else:
@@ -169,10 +184,13 @@ def certify_cmd(
         str | None,
         typer.Option(
             "--reference",
-            help="A reference CSV (t, q_d_<joint>): also check the loop linearised along it (tracking is not "
-            "covered by the proof; the output says what the check does and does not show).",
+            help="A reference CSV (t, q_d_<joint>): the scenario of the simulated peak command instead of "
+            "--scenario (--scenario none: not simulated), and also check the loop linearised along it (tracking is "
+            "not covered by the proof; the output says what the check does and does not show).",
         ),
     ] = None,
+    amplitude: AmplitudeOption = None,
+    move_time: MoveTimeOption = None,
     q_d: Annotated[
         str | None,
         typer.Option(
@@ -190,10 +208,11 @@ def certify_cmd(
     """Check the Lyapunov conditions of the paper for a model and gains, with margins.
 
     Example: flexjoint design testbed-45 -o g.json && flexjoint certify testbed-45 --gains g.json
+    (the peak command on a planner's reference: flexjoint certify testbed-45 --gains g.json --reference plan.csv)
     """
     robot = load_model(model)
     gains = gains_for(robot, gains_file, strict)
-    check_scenario(scenario)
+    sc = checked_scenario(robot, scenario, reference, amplitude, move_time, none_with_reference=True)
     along: Any = None
     if reference is not None:
         from ..simulation.reference import load_reference
@@ -202,7 +221,7 @@ def certify_cmd(
         ref = load_reference(reference, robot)
         along = along_reference(robot, gains, ref(np.linspace(ref.t_start, ref.t_end, 200)))
     cert = certify(robot, gains, alpha=alpha, q_d=parse_configuration(robot, q_d, "--q-d"))
-    facts = actuator_facts(robot, gains, cert.q_d, scenario)
+    facts = actuator_facts(robot, gains, cert.q_d, sc)
     if as_json:
         print_json({**cert.to_dict(), **facts.to_dict(), "along_reference": None if along is None else along.to_dict()})
     else:

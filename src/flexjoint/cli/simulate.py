@@ -13,13 +13,16 @@ from ..errors import DesignError
 from ..model.io import load_model
 from ..simulation.simulate import DEFAULT_COMPENSATION
 from ._common import (
+    AmplitudeOption,
     ModelArg,
+    MoveTimeOption,
     QStartOption,
     SimulateStrictOption,
     app,
     command_budget,
     echo_lines,
     gains_for,
+    move_options,
     parse_configuration,
     print_json,
     progress,
@@ -46,12 +49,14 @@ def _metrics_table(rows: list[dict[str, Any]], key: str = "joint") -> str:
 
 
 def _scenario(
-    robot: Any, scenario: str, duration: float | None, q_start: str | None, feedforward: bool, reference: str | None
-) -> Any:
-    """The scenario of ``simulate``: a planner's reference CSV, or a built-in scenario (smooth for tracking)."""
+    robot: Any, scenario: str, duration: float | None, q_start: str | None, feedforward: bool, reference: str | None,
+    moves: dict[str, Any],
+) -> Any:  # fmt: skip
+    """The scenario of ``simulate``: a planner's reference CSV, or a built-in scenario (smooth for tracking) with
+    ``moves`` (:func:`~._common.move_options`)."""
     from ..simulation.scenario import Scenario, make_scenario, smooth_scenario
 
-    kwargs: dict[str, Any] = {} if duration is None else {"duration": duration}
+    kwargs: dict[str, Any] = {**moves} if duration is None else {"duration": duration, **moves}
     start = parse_configuration(robot, q_start, "--q-start")
     if reference is not None:
         from ..simulation.reference import load_reference
@@ -91,6 +96,8 @@ def simulate_cmd(
     scenario: Annotated[
         str, typer.Option("--scenario", help="step, trajectory, disturbance or point_to_point.")
     ] = "step",
+    amplitude: AmplitudeOption = None,
+    move_time: MoveTimeOption = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Simulated time [s].")] = None,
     compensation: CompensationOption = _DEFAULT_COMPENSATION,
     no_friction: Annotated[bool, typer.Option("--no-friction", help="Simulate without motor friction.")] = False,
@@ -145,7 +152,8 @@ def simulate_cmd(
     Example: flexjoint design testbed-45 -o g.json && flexjoint simulate testbed-45 --gains g.json -o run
     (tracking: flexjoint simulate testbed-45 --gains g.json --scenario trajectory --feedforward;
     the exported C code: flexjoint export-c testbed-45 --gains g.json -o rt && flexjoint simulate testbed-45
-    --controller rt)
+    --controller rt; the whole arm through moves of one's own: flexjoint simulate medical-7dof --gains g.json
+    --scenario point_to_point --amplitude 0.2 --move-time 2)
     """
     from ..model.sensors import Sensors
     from ..reports.metrics import metrics, motor_metrics
@@ -156,7 +164,8 @@ def simulate_cmd(
     robot = load_model(model)
     gains, compiled = _controller(robot, gains_file, controller, strict)
     rate_hz = rate_hz if rate_hz is not None else (3000.0 if compiled is None else compiled.rate_hz)
-    sc = _scenario(robot, scenario, duration, q_start, feedforward, reference)
+    moves = move_options(robot, scenario, amplitude, move_time, reference)
+    sc = _scenario(robot, scenario, duration, q_start, feedforward, reference, moves)
     # before any progress line: the options, and the run's size
     check_simulation_options(compensation=compensation.value, rate_hz=rate_hz, seed=seed, duration=sc.duration,
                              n=robot.n)  # fmt: skip
@@ -205,6 +214,8 @@ def compare_cmd(
             "point_to_point through the workspace for a whole robot).",
         ),
     ] = None,
+    amplitude: AmplitudeOption = None,
+    move_time: MoveTimeOption = None,
     spec: Annotated[
         str | None,
         typer.Option(
@@ -251,7 +262,8 @@ def compare_cmd(
 ) -> None:
     """SISO vs MIMO to one specification: design, certify, simulate, report (the paper's Figs. 5-6).
 
-    Example: flexjoint compare testbed-45 -o report   (or: flexjoint compare medical-7dof --spec natural)
+    Example: flexjoint compare testbed-45 -o report   (or: flexjoint compare medical-7dof --spec natural;
+    on slower moves: flexjoint compare medical-7dof --amplitude 0.3 --move-time 2)
     """
     from ..reports.compare import compare
     from ..reports.text import comparison_lines
@@ -260,10 +272,18 @@ def compare_cmd(
     check_output(output, "--output", "folder")
     robot = load_model(model)
     budget = command_budget(budget_share)
+    start = parse_configuration(robot, q_start, "--q-start")
+    moves = move_options(robot, scenario, amplitude, move_time, reference)
+    sc: Any = scenario
+    if moves:  # the built-in scenario with its moves, made here: compare takes it as it is
+        from ..simulation.scenario_arg import as_scenario
+
+        sc = as_scenario(robot, scenario, smooth=feedforward, duration=duration, q_start=start, **moves)
+        duration, start = None, None
     cmp = compare(
-        robot, scenario=scenario, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping_ratio=damping_ratio,
+        robot, scenario=sc, spec=spec, factor=factor, bandwidth_hz=bandwidth_hz, damping_ratio=damping_ratio,
         duration=duration, compensation=compensation.value, seed=seed, certified=not no_certified,
-        command_budget=budget, q_start=parse_configuration(robot, q_start, "--q-start"),
+        command_budget=budget, q_start=start,
         feedforward=feedforward, reference=None if reference is None else load_reference(reference, robot),
         progress=None if as_json else (lambda e: progress(e.stage)),
     )  # fmt: skip
