@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 import flexjoint as fj
@@ -62,6 +62,7 @@ def test_the_default_point_to_point_keeps_within_the_share(
 
 
 @given(move_time=st.floats(0.2, 3.0), dwell=st.floats(0.0, 1.0), smooth=st.booleans())
+@example(move_time=2.0, dwell=0.38247912112455074, smooth=True)  # the smooth move takes the whole rest
 def test_any_move_time_keeps_the_default_within_the_share(move_time: float, dwell: float, smooth: bool) -> None:
     robot = fj.load_model(MODELS["wide-arm"])
     sc = fj.point_to_point(robot, move_time=move_time, dwell=dwell, smooth=smooth)

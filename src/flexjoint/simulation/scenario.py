@@ -518,7 +518,7 @@ def point_to_point(
         # the degree-9 move peaks at 9.37 A / T^2, the quintic at 5.77 A / T^2: stretched by their square root
         # (into the rests, each move centred where the quintic's is) the smooth moves ask no more acceleration
         stretched = smooth_move_time(move_time, dwell)
-        rest = dwell - (stretched - move_time)
+        rest = max(dwell - (stretched - move_time), 0.0)  # 0, not -1e-16, where the move takes the whole rest
         ref = through_waypoints(robot, W, move_time=stretched, dwell=rest, t_start=0.5 * (stretched - move_time))
         events = {**events, "smooth": True, "smooth_move_time": stretched}
         return Scenario("point_to_point", total, ref, _zeros(robot.n), W[0].copy(), events, ref)
