@@ -32,9 +32,8 @@ ROBOTS = {
     "panda": str(DATA / "panda" / "panda.yaml"),
     "ur5": str(DATA / "ur5" / "ur5.yaml"),
 }
-#: What does not hold yet, measured: the iiwa's coupled fit leaves motor 5 at 7.5 % of its 12 N m limit and its
-#: per-group fit, within the budget, leaves a mode damped 0.17 at home.
-NOT_YET = {"iiwa": "no fit of either structure is damped 0.3 at home within the 5 % budget"}
+#: What does not hold yet (none, measured on this version).
+NOT_YET: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
