@@ -139,6 +139,8 @@ class FitConfig:
     structural : bool
         Every point of the fit must keep :func:`structural` (the default rule and the search); ``False`` fits
         a specification as it is asked (a comparison's given bandwidths, which may lie outside).
+    explore_speed_factors : tuple of float
+        The speed factors of the grid search (:meth:`BudgetFitter.explore`), on a mode's current one.
     """
 
     budget: float | None
@@ -149,6 +151,7 @@ class FitConfig:
     moves: tuple[Move, ...] = ALL_MOVES
     admit: Callable[[Gains], bool] | None = None
     structural: bool = True
+    explore_speed_factors: tuple[float, ...] = EXPLORE_SPEED_FACTORS
 
 
 @dataclass(frozen=True, eq=False)
@@ -246,12 +249,14 @@ class BudgetFitter:
     motor_groups: Sequence[int] | None = None
     motor_modes: Sequence[Sequence[int]] | None = None
     _motor_group: list[int] = field(init=False, repr=False)
+    _seen: dict[tuple[tuple[float, ...], tuple[float, ...]], Setting] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         n = self.robot.n
         self._motor_group = (
             [self.robot.group_of(k) for k in range(n)] if self.motor_groups is None else list(self.motor_groups)
         )
+        self._seen = {}
 
     @property
     def limited(self) -> bool:
@@ -267,14 +272,19 @@ class BudgetFitter:
         speed_factors, damping_ratios
             Per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
         """
-        s, z = tuple(speed_factors), tuple(damping_ratios)
+        s, z = tuple(float(v) for v in speed_factors), tuple(float(v) for v in damping_ratios)
+        if (seen := self._seen.get((s, z))) is not None:  # the steps and the grid revisit points
+            return seen
         try:
             g = self.design_at(s, z)
         except FlexJointError:
-            return Setting(s, z, None, None)
-        noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
-        admit, inside = self.config.admit, not self.config.structural or structural(g)
-        return Setting(s, z, g, noise, inside and (admit is None or admit(g)))
+            out = Setting(s, z, None, None)
+        else:
+            admit, inside = self.config.admit, not self.config.structural or structural(g)
+            noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
+            out = Setting(s, z, g, noise, inside and (admit is None or admit(g)))
+        self._seen[(s, z)] = out
+        return out
 
     def share(self, noise: CommandNoise) -> float:
         """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply).
@@ -410,7 +420,7 @@ class BudgetFitter:
         within: tuple[float, Setting] | None = None
         lowest: tuple[float, Setting] | None = None
         for i in self.modes_of(group) if modes is None else modes:
-            for fs in EXPLORE_SPEED_FACTORS:
+            for fs in self.config.explore_speed_factors:
                 for zeta in EXPLORE_DAMPING_RATIOS:
                     s2, z2 = _set(sv, i, sv[i] * fs), _set(zv, i, zeta)
                     if s2[i] < self.config.speed_factor_floor or (fs == 1.0 and zeta == zv[i]):

@@ -155,7 +155,8 @@ class CertifiedSearch:
         else:
             qv = None if self.q is None and not robot.rigid_body.constant_inertia else self.q_d
         fits = []
-        for start in [None] if not coupled else [coupled_start(robot, self._made, qv), None]:
+        # the coupled fit starts where the per-group fit ended, then from the paper's rule
+        for start in [coupled_start(robot, self._made, qv), None] if coupled else [None]:
             try:
                 fit = budget_design(robot, method=self.method, command_budget=self.budget, q=qv, rate_hz=self.rate_hz,
                                     coupled=coupled, admit=self.admit, start=start)  # fmt: skip
