@@ -128,3 +128,13 @@ def test_bad_arguments_are_design_errors(testbed: fj.FlexibleJointRobot, kwargs:
 def test_the_old_spelling_is_not_in_the_new_api(testbed: fj.FlexibleJointRobot) -> None:
     with pytest.raises(TypeError, match="damping"):
         fj.design(testbed, damping=0.7)  # type: ignore[call-arg]
+
+
+def test_the_certified_search_in_the_coupled_structure(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """``--certified --coupled``: the search in the coupled structure only; ``--coupled`` needs MIMO."""
+    result = fj.design(fj.load_model(UR5), certified=True, coupled=True, scenario="none")
+    assert result.search is not None and result.search.structure == "coupled"
+    written, out = _written(capsys, tmp_path, UR5, "--certified", "--coupled", "--scenario", "none")
+    assert _content(result) == written and "structure: coupled" in out
+    assert main(["design", UR5, "--coupled", "--method", "siso"]) == 2
+    assert capsys.readouterr().err.strip() == "flexjoint: error: --coupled: expected the MIMO design, got --method siso"

@@ -56,8 +56,8 @@ def _design_from_options(
     """
     budget = command_budget(budget_share)
     per_mode = any(o is not None for o in (poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r))
-    if coupled and (method != Method.MIMO or certified):
-        raise DesignError("--coupled", "the MIMO design without --certified", "--method siso or --certified")
+    if coupled and method != Method.MIMO:
+        raise DesignError("--coupled", "the MIMO design", "--method siso")
     if certified and (per_mode or lambda_j is not None):
         raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
     lqr = None
