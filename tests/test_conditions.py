@@ -502,3 +502,33 @@ def test_conditions_are_evaluated_per_group() -> None:
     # group of one: eq. 44 margin is 1 - alpha / k_qq
     c44 = next(c for c in single if c.equation == "44")
     assert c44.margin == pytest.approx(1.0 - 5.0 / 2000.0)
+
+
+@pytest.mark.parametrize(
+    "S",
+    [
+        np.array([[np.inf, 0.0], [0.0, 1.0]]),
+        np.array([[1.0, np.nan], [np.nan, 1.0]]),
+        np.array([[1e-320, 1.0], [1.0, 1e-320]]),  # a subnormal diagonal: the scaling overflows
+    ],
+)
+def test_a_matrix_that_is_not_finite_fails_with_margin_minus_one(S: np.ndarray) -> None:
+    """eigvalsh stops on such a matrix ("Eigenvalues did not converge"); the condition fails instead."""
+    from flexjoint.stability.conditions import NOT_FINITE_MARGIN
+
+    assert pd_margin(S) == NOT_FINITE_MARGIN == -1.0
+
+
+def test_gains_without_w_fail_every_condition_that_needs_it(testbed: FlexibleJointRobot, testbed_mimo: Gains) -> None:
+    """K_T = -K makes K + K_T singular, so W = K (K + K_T)^-1 does not exist: those conditions fail with -1,
+    the others are evaluated, and a note says why."""
+    gains = Gains(**{**{f: getattr(testbed_mimo, f) for f in ("joints", "K_P", "K_D", "K_S", "lambda_J")},
+                     "K_T": -testbed.K})  # fmt: skip
+    cert = certify(testbed, gains)
+    by_kind = {c.kind.value: c for c in cert.conditions}
+    for kind in ("kinetic_symmetric", "potential_symmetric", "kinetic_positive", "potential_positive", "v_positive",
+                 "controlled_stiffness", "damping"):  # fmt: skip
+        assert not by_kind[kind].holds and by_kind[kind].margin == -1.0, kind
+    assert by_kind["joint_stiffness"].holds and not cert.certified
+    assert "K + K_T is singular: W = K (K + K_T)^-1 does not exist" in " ".join(cert.notes)
+    cert.to_dict()  # finite margins: JSON holds them

@@ -411,3 +411,49 @@ def test_a_device_is_never_replaced_by_an_output(capsys: Capsys, device: str) ->
     refused(capsys, ["design", "testbed-45", "-o", device],
             rf"--output: expected a file to write, got {device}, an existing special file \(a device or a pipe\)$")
     assert stat.S_ISCHR(os.stat(device).st_mode)
+
+
+# ------------------------------------------------------------------ extreme numbers
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (1e-320, r"lambda_J: expected a shaped inertia factor of at least 1e-24 s\^2 \(smaller shapes no motor's "
+                 r"inertia\), got 1e-320$"),
+        (1e-24, r"lambda_J: expected a shaped inertia within 1e\+06 of the model's motor inertias \(7\.89e-11 to 149 "
+                r"s\^2\), got 1e-24$"),
+    ],
+)
+def test_a_lambda_j_that_shapes_no_motor_is_refused(
+    capsys: Capsys, tmp_path: Path, gains: dict[str, Any], value: float, message: str
+) -> None:
+    """A subnormal lambda_J made (lambda_J K)^-1 infinite and certify stopped in eigvalsh ("Eigenvalues did not
+    converge"); one a million below the model's eig(K^-1 J) certified a loop with a positive eigenvalue."""
+    path = gains_file(tmp_path, gains, lambda d: d.__setitem__("lambda_J", value))
+    refused(capsys, ["certify", "testbed-45", "--gains", str(path)], rf"bad\.json: {message}")
+
+
+def test_a_subnormal_lambda_j_is_refused_by_the_api(testbed_mimo: fj.Gains) -> None:
+    fields = {f: getattr(testbed_mimo, f) for f in ("joints", "K_P", "K_D", "K_T", "K_S")}
+    with pytest.raises(ValidationError, match=r"^lambda_J: expected a shaped inertia factor of at least 1e-24 s\^2 "
+                       r"\(smaller shapes no motor's inertia\), got 1e-320$"):  # fmt: skip
+        fj.Gains(**fields, lambda_J=1e-320)
+
+
+def test_a_closed_loop_that_overflows_is_named(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    from dataclasses import replace
+
+    huge = replace(testbed_mimo, K_P=1e308 * np.eye(2))  # J (lambda_J K)^-1 K_P overflows
+    with pytest.raises(ValidationError, match=r"^gains: expected gains whose linearised closed loop has finite "
+                       r"entries, got entries beyond the float range \(the gains, lambda_J or the model's numbers "
+                       r"overflow it\)$"):  # fmt: skip
+        fj.closed_loop_eigenvalues(testbed, huge)
+
+
+def test_gains_whose_k_t_cancels_k_are_certified_as_failing(capsys: Capsys, tmp_path: Path,
+                                                            gains: dict[str, Any]) -> None:  # fmt: skip
+    """K + K_T singular stopped certify in inv ("Singular matrix"); now the conditions with W fail, named."""
+    path = gains_file(tmp_path, gains, lambda d: d.__setitem__("K_T", [[-2976.0, 884.7], [884.7, -2815.0]]))
+    assert main(["certify", "testbed-45", "--gains", str(path), "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "NOT CERTIFIED" in out and "note: K + K_T is singular" in out
+    assert "  43, 48  NO            -1  W B positive definite (motor kinetic energy) [j4, j5]" in out

@@ -17,6 +17,7 @@ import typer
 
 from .._version import __version__
 from ..design.gains import Gains, load_gains
+from ..design.torque_shaping import group_blocks, lambda_J_range
 from ..errors import DesignError, FlexJointError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import SCENARIOS
@@ -152,8 +153,11 @@ def command_budget(value: float) -> float | None:
 
 
 def gains_for(robot: FlexibleJointRobot, gains_file: str, strict: bool) -> Gains:
-    """The gains file, checked against the model it was designed for: a warning, or refused with --strict."""
-    gains = load_gains(gains_file, robot.n, robot.joints)
+    """The gains file, checked against the model it was designed for: a warning, or refused with --strict.
+    Its size, joint names and ``lambda_J`` must be the model's (``lambda_J`` within the range a design for it
+    has, :func:`~flexjoint.design.torque_shaping.lambda_J_range`)."""
+    span = lambda_J_range(group_blocks(robot))
+    gains = load_gains(gains_file, robot.n, robot.joints, lambda_J_range=span)
     other = gains.designed_for(robot)
     if other is not None:
         if strict:

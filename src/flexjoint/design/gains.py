@@ -20,6 +20,7 @@ from .._checks import FloatArray, as_matrix
 from .._json import jsonable
 from ..errors import ValidationError
 from .gains_file import MAX_GAIN, GroupRecord, ModeRecord, current_design_record, parse_gains
+from .torque_shaping import MIN_LAMBDA_J
 
 __all__ = ["MAX_GAIN", "Gains", "GroupDesign", "ModeDesign", "load_gains"]
 
@@ -115,7 +116,8 @@ class Gains:
         [N m/rad], [N m s/rad], [N m/rad], [N m s/rad]; block diagonal, symmetric for
         a modal design (eq. 29).
     lambda_J : float
-        Shaped motor inertia factor [s^2] (eq. 22).
+        Shaped motor inertia factor [s^2] (eq. 22), at least
+        :data:`~flexjoint.design.torque_shaping.MIN_LAMBDA_J`.
     method : str
         ``"mimo"``, ``"siso"`` or ``"file"`` (loaded without design data).
     design : dict
@@ -164,6 +166,9 @@ class Gains:
         lj = float(self.lambda_J)
         if not (np.isfinite(lj) and lj > 0.0):
             raise ValidationError("lambda_J", "a positive number [s^2]", repr(self.lambda_J))
+        if lj < MIN_LAMBDA_J:
+            raise ValidationError("lambda_J", f"a shaped inertia factor of at least {MIN_LAMBDA_J:g} s^2 (smaller "
+                                  "shapes no motor's inertia)", repr(self.lambda_J))  # fmt: skip
         self.lambda_J = lj
 
     @property
@@ -265,8 +270,9 @@ class Gains:
 
     @classmethod
     def from_dict(
-        cls, data: Any, source: str = "<dict>", n: int | None = None, joints: Sequence[str] | None = None
-    ) -> Gains:
+        cls, data: Any, source: str = "<dict>", n: int | None = None, joints: Sequence[str] | None = None, *,
+        lambda_J_range: tuple[float, float] | None = None,
+    ) -> Gains:  # fmt: skip
         """Read gains from their JSON content; ``n`` checks the matrix size against a model, ``joints`` the
         joint names (a file without names takes these).
 
@@ -283,6 +289,10 @@ class Gains:
             The model's joint names, in link order; a file that names its joints must name these,
             a file without names takes them; default not checked (a file without names gets
             ``j1, j2, ...``).
+        lambda_J_range
+            The model's range of ``lambda_J`` [s^2]
+            (:func:`~flexjoint.design.torque_shaping.lambda_J_range`); default not checked (only against
+            :data:`~flexjoint.design.torque_shaping.MIN_LAMBDA_J` and :data:`MAX_GAIN`).
 
         Returns
         -------
@@ -293,12 +303,12 @@ class Gains:
         ModelFileError
             Naming ``source`` and the key for a missing key, a matrix that is not
             ``n x n``, not finite or too large to be a gain (:data:`MAX_GAIN`), a bad
-            ``lambda_J``, a controller model that is not a robot's (``K``, ``J`` positive
-            definite, ``D`` symmetric positive semidefinite), a configuration that is not
-            ``n`` finite angles, or joint names that are not the model's
+            ``lambda_J`` (or one outside ``lambda_J_range``), a controller model that is not
+            a robot's (``K``, ``J`` positive definite, ``D`` symmetric positive semidefinite), a
+            configuration that is not ``n`` finite angles, or joint names that are not the model's
             (:mod:`~flexjoint.design.gains_file`).
         """
-        spec = parse_gains(data, source, n, joints)
+        spec = parse_gains(data, source, n, joints, lambda_J_range=lambda_J_range)
         cm = spec.controller_model
         return cls(
             joints=tuple(spec.joints or ()),
@@ -363,9 +373,10 @@ def _from_record(cls: type[Any], row: GroupRecord | ModeRecord) -> Any:
     return cls(**{f.name: getattr(row, f.name) for f in fields(cls)})
 
 
-def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | None = None) -> Gains:
+def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | None = None, *,
+               lambda_J_range: tuple[float, float] | None = None) -> Gains:  # fmt: skip
     """Load a gains JSON file; ``n`` is the model's number of joints, to check shapes, ``joints`` its joint
-    names (:meth:`Gains.from_dict`).
+    names, ``lambda_J_range`` its range of ``lambda_J`` (:meth:`Gains.from_dict`).
 
     Parameters
     ----------
@@ -377,6 +388,9 @@ def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | N
     joints
         The model's joint names, in link order, checked against the file's (a file without names
         takes them); default not checked.
+    lambda_J_range
+        The model's range of ``lambda_J`` [s^2] (:func:`~flexjoint.design.torque_shaping.lambda_J_range`);
+        default not checked.
 
     Returns
     -------
@@ -390,4 +404,4 @@ def load_gains(path: str | Path, n: int | None = None, joints: Sequence[str] | N
     """
     from .._input import read_json
 
-    return Gains.from_dict(read_json(path, "gains file"), str(path), n, joints)
+    return Gains.from_dict(read_json(path, "gains file"), str(path), n, joints, lambda_J_range=lambda_J_range)

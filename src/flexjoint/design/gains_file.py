@@ -17,8 +17,10 @@ The keys::
 
 Numbers are numbers (no text, no booleans) and finite. The matrices are checked against the
 model's ``n`` and its joint names when given (pydantic's validation context), as are their sizes
-against each other, the entries against :data:`MAX_GAIN`, and the controller model for being a
-robot's (``K``, ``J`` positive definite, ``D`` positive semidefinite).
+against each other, the entries against :data:`MAX_GAIN`, ``lambda_J`` against the range of the model's
+(within :data:`~flexjoint.design.torque_shaping.LAMBDA_J_SPAN` of its ``eig(K^-1 J)``, as a design's), and the
+controller model for being a robot's (``K``, ``J`` positive definite, ``D`` positive semidefinite).
+``lambda_J`` lies between :data:`~flexjoint.design.torque_shaping.MIN_LAMBDA_J` and :data:`MAX_GAIN`.
 
 Old files still load. Files of flexjoint 0.1 wrote the design record as ``spec`` and each mode's
 locked frequency as ``open_loop_hz``. Design records written before the names were settled
@@ -47,6 +49,7 @@ from pydantic import (
 from .._checks import FloatArray, as_matrix, as_vector, check_symmetric
 from .._input import InputProblem, key_text, parse_input, short
 from ..errors import ValidationError
+from .torque_shaping import LAMBDA_J_SPAN, MIN_LAMBDA_J
 
 __all__ = ["MAX_GAIN", "RENAMED_DESIGN_KEYS", "GainsFile", "current_design_record", "parse_gains"]
 
@@ -172,7 +175,8 @@ def _size(info: ValidationInfo) -> int | None:
 class GainsFile(_Entry):
     """The content of a gains file (module doc); the matrices as ``(n, n)`` float arrays once validated.
 
-    The validation context gives the model: ``{"n": n, "joints": joints}`` (each optional).
+    The validation context gives the model: ``{"n": n, "joints": joints, "lambda_J_range": (lo, hi)}`` (each
+    optional).
     """
 
     K_P: Any
@@ -202,11 +206,18 @@ class GainsFile(_Entry):
 
     @field_validator("lambda_J")
     @classmethod
-    def _shaping_factor(cls, value: float) -> float:
+    def _shaping_factor(cls, value: float, info: ValidationInfo) -> float:
         if value <= 0.0:
             raise ValidationError("lambda_J", "a positive number [s^2]", repr(value))
         if value > MAX_GAIN:
             raise ValidationError("lambda_J", f"a number up to {MAX_GAIN:.0e} [s^2]", repr(value))
+        if value < MIN_LAMBDA_J:
+            raise ValidationError("lambda_J", f"a shaped inertia factor of at least {MIN_LAMBDA_J:g} s^2 (smaller "
+                                  "shapes no motor's inertia)", repr(value))  # fmt: skip
+        span = (info.context or {}).get("lambda_J_range")
+        if span is not None and not span[0] <= value <= span[1]:
+            raise ValidationError("lambda_J", f"a shaped inertia within {LAMBDA_J_SPAN:.0e} of the model's motor "
+                                  f"inertias ({span[0]:.3g} to {span[1]:.3g} s^2)", repr(value))  # fmt: skip
         return value
 
     @field_validator("controller_model")
@@ -289,13 +300,15 @@ def _explain(p: InputProblem, data: Any) -> tuple[str, str] | None:
     return None
 
 
-def parse_gains(data: Any, source: str = "<dict>", n: int | None = None,
-                joints: Sequence[str] | None = None) -> GainsFile:  # fmt: skip
-    """A gains file's content, validated (module doc); ``n`` and ``joints`` are the model's.
+def parse_gains(data: Any, source: str = "<dict>", n: int | None = None, joints: Sequence[str] | None = None, *,
+                lambda_J_range: tuple[float, float] | None = None) -> GainsFile:  # fmt: skip
+    """A gains file's content, validated (module doc); ``n``, ``joints`` and the range of ``lambda_J`` [s^2]
+    are the model's (:func:`~flexjoint.design.torque_shaping.lambda_J_range`; ``None``: not checked).
 
     Raises
     ------
     ModelFileError
         Naming ``source``, the key and what was expected and came.
     """
-    return parse_input(GainsFile, data, source, context={"n": n, "joints": joints}, explain=_explain)
+    context = {"n": n, "joints": joints, "lambda_J_range": lambda_J_range}
+    return parse_input(GainsFile, data, source, context=context, explain=_explain)

@@ -18,17 +18,26 @@ without the large feedback gains that a still smaller value would need.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.linalg
 
 from .._checks import FloatArray
 from ..errors import DesignError
 
+if TYPE_CHECKING:
+    from ..model.robot import FlexibleJointRobot
+
 __all__ = [
     "DEFAULT_LAMBDA_J_FRACTION",
+    "LAMBDA_J_SPAN",
+    "MIN_LAMBDA_J",
     "check_lambda_J",
     "default_lambda_J",
+    "group_blocks",
     "inertia_ratio_bounds",
+    "lambda_J_range",
     "torque_feedback_gain",
 ]
 
@@ -56,6 +65,32 @@ def default_lambda_J(blocks: list[tuple[FloatArray, FloatArray]], fraction: floa
 #: motor inertia (beyond, the torque feedback gains ``J (lambda_J K)^-1`` are not a controller).
 LAMBDA_J_SPAN = 1e6
 
+#: The smallest ``lambda_J`` [s^2] a gains file or :class:`~flexjoint.design.gains.Gains` may hold. The lightest
+#: motor a model file admits (1e-9 kg m^2) on its stiffest joint (1e9 N m/rad) has ``eig(K^-1 J)`` = 1e-18 s^2;
+#: :data:`LAMBDA_J_SPAN` below that is 1e-24 s^2, where every design's ``lambda_J`` lies. Smaller values shape no
+#: motor: a subnormal one (below 2.2e-308) makes ``(lambda_J K)^-1`` infinite.
+MIN_LAMBDA_J = 1e-24
+
+
+def group_blocks(robot: FlexibleJointRobot) -> list[tuple[FloatArray, FloatArray]]:
+    """The ``(J_i, K_i)`` blocks of the robot's joint groups [kg m^2], [N m/rad], link coordinates."""
+    return [(robot.block(robot.J, gi), g.stiffness) for gi, g in enumerate(robot.groups)]
+
+
+def lambda_J_range(blocks: list[tuple[FloatArray, FloatArray]]) -> tuple[float, float]:
+    """The ``lambda_J`` [s^2] a controller of these ``(J_i, K_i)`` blocks may have: from the smallest ratio
+    ``eig(K^-1 J)`` over :data:`LAMBDA_J_SPAN` to the largest times it (see :func:`check_lambda_J`).
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> lo, hi = lambda_J_range(group_blocks(fj.load_model("testbed-45")))
+    >>> f"{lo:.2g} to {hi:.2g} s^2"
+    '7.9e-11 to 1.5e+02 s^2'
+    """
+    bounds = [inertia_ratio_bounds(J_i, K_i) for J_i, K_i in blocks]
+    return min(b[0] for b in bounds) / LAMBDA_J_SPAN, max(b[1] for b in bounds) * LAMBDA_J_SPAN
+
 
 def check_lambda_J(lambda_J: float, blocks: list[tuple[FloatArray, FloatArray]] | None = None) -> float:
     """Validate a user's ``lambda_J`` [s^2]: the shaped inertia ``lambda_J K`` must be positive definite
@@ -70,9 +105,7 @@ def check_lambda_J(lambda_J: float, blocks: list[tuple[FloatArray, FloatArray]] 
             "lambda_J", "a positive value [s^2] (the shaped inertia lambda_J K must be positive definite)", f"{lj!r}"
         )
     if blocks:
-        bounds = [inertia_ratio_bounds(J_i, K_i) for J_i, K_i in blocks]
-        lo = min(b[0] for b in bounds) / LAMBDA_J_SPAN
-        hi = max(b[1] for b in bounds) * LAMBDA_J_SPAN
+        lo, hi = lambda_J_range(blocks)
         if not lo <= lj <= hi:
             raise DesignError(
                 "lambda_J", f"a shaped inertia within {LAMBDA_J_SPAN:.0e} of the motor inertias ({lo:.3g} to "

@@ -167,6 +167,7 @@ def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple
         [
             np.abs(X) / max(float(np.max(np.abs(X))), 1e-300)
             for X in (loop.K_P, loop.K_D, loop.K_T, loop.K_S, loop.B, loop.W)
+            if np.all(np.isfinite(X))  # W is NaN when K + K_T is singular: the other matrices decide
         ],
         axis=0,
     )
@@ -259,6 +260,11 @@ def certify(
             "the controller's model of K, D, J differs from the plant's (as a SISO controller's diagonal "
             "model does): the paper's proof does not apply; 'extended_certified' evaluates the same "
             "Lyapunov function on the effective closed loop"
+        )
+    if not np.all(np.isfinite(loop.W)):
+        notes.append(
+            "K + K_T is singular: W = K (K + K_T)^-1 does not exist, and every condition that needs it fails "
+            "(margin -1)"
         )
     if not symmetric:
         notes.append(

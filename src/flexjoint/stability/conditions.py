@@ -34,6 +34,11 @@ units or on the scale of the gains. The gravity conditions (44, 54) report
 matrix has no positive headroom at all). Symmetry reports
 1 when it holds within its tolerance, else minus the relative asymmetry, so that
 -0.3 reads "30 % asymmetric".
+
+A matrix with a non-finite entry (``K + K_T`` singular, so that ``W`` does not exist, or
+gains that overflow it) fails its condition with margin -1 (:data:`NOT_FINITE_MARGIN`):
+no condition is shown to hold on numbers that are not numbers, and the certificate
+still names every condition.
 """
 
 from __future__ import annotations
@@ -44,9 +49,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import FloatArray
-from .effective import EffectiveLoop
+from .effective import EffectiveLoop, inverse_or_nan
 
 __all__ = [
+    "NOT_FINITE_MARGIN",
     "SYMMETRY_TOL",
     "Condition",
     "ConditionKind",
@@ -58,6 +64,8 @@ __all__ = [
 
 #: Relative asymmetry ``||S - S^T||_F / ||S||_F`` accepted as symmetric.
 SYMMETRY_TOL = 1e-8
+#: The margin of a condition whose matrix has a non-finite entry (module doc): it fails.
+NOT_FINITE_MARGIN = -1.0
 
 
 class ConditionKind(str, enum.Enum):
@@ -124,27 +132,53 @@ def _sym(S: FloatArray) -> FloatArray:
 
 
 def pd_margin(S: FloatArray) -> float:
-    """Smallest eigenvalue of the symmetric part of ``S`` after unit-diagonal scaling (see module doc)."""
-    S = _sym(S)
-    d = np.diag(S)
-    if np.any(d <= 0.0):
-        return float(np.min(d) / max(float(np.max(np.abs(d))), np.finfo(float).tiny))
-    s = 1.0 / np.sqrt(d)
-    return float(np.linalg.eigvalsh(S * s[:, None] * s[None, :])[0])
+    """Smallest eigenvalue of the symmetric part of ``S`` after unit-diagonal scaling (see module doc);
+    :data:`NOT_FINITE_MARGIN` when ``S`` or its scaled form has a non-finite entry.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(pd_margin(np.diag([2.0, 3.0])), 9), pd_margin(np.array([[1.0, np.inf], [np.inf, 1.0]]))
+    (1.0, -1.0)
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        S = _sym(np.asarray(S, dtype=float))
+        if not np.all(np.isfinite(S)):
+            return NOT_FINITE_MARGIN
+        d = np.diag(S)
+        if np.any(d <= 0.0):
+            return float(np.min(d) / max(float(np.max(np.abs(d))), np.finfo(float).tiny))
+        s = 1.0 / np.sqrt(d)
+        scaled = S * s[:, None] * s[None, :]  # a subnormal diagonal overflows the scaling
+    if not np.all(np.isfinite(scaled)):
+        return NOT_FINITE_MARGIN
+    try:
+        return float(np.linalg.eigvalsh(scaled)[0])
+    except np.linalg.LinAlgError:  # LAPACK did not converge: nothing is shown to hold
+        return NOT_FINITE_MARGIN
 
 
 def exactness_margin(deviation: float, tol: float) -> float:
-    """Margin of an equality condition: 1 within ``tol``, else ``-deviation`` (relative)."""
+    """Margin of an equality condition: 1 within ``tol``, else ``-deviation`` (relative);
+    :data:`NOT_FINITE_MARGIN` for a deviation that is not a finite number."""
+    if not np.isfinite(deviation):
+        return NOT_FINITE_MARGIN
     return 1.0 if deviation <= tol else -float(deviation)
 
 
 def _asymmetry(S: FloatArray) -> float:
+    """``||S - S^T||_F / ||S||_F`` (0 for a zero matrix, NaN for a non-finite one)."""
+    if not np.all(np.isfinite(S)):
+        return float("nan")
     nrm = float(np.linalg.norm(S))
     return float(np.linalg.norm(S - S.T)) / nrm if nrm > 0 else 0.0
 
 
 def _headroom(alpha: float, S: FloatArray) -> tuple[float, float]:
-    """``(alpha_max, 1 - alpha/alpha_max)`` with ``alpha_max = lambda_min(sym(S))``."""
+    """``(alpha_max, 1 - alpha/alpha_max)`` with ``alpha_max = lambda_min(sym(S))``; ``(NaN,``
+    :data:`NOT_FINITE_MARGIN` ``)`` for a non-finite ``S``."""
+    if not np.all(np.isfinite(S)):
+        return float("nan"), NOT_FINITE_MARGIN
     amax = float(np.linalg.eigvalsh(_sym(S))[0])
     if amax <= 0.0:
         return amax, -1.0  # no headroom at all: violated for any alpha >= 0
@@ -165,7 +199,7 @@ def matrix_conditions(
     K_P, K_D, K_T, K_S = loop.K_P[ix], loop.K_D[ix], loop.K_T[ix], loop.K_S[ix]
     k = len(indices)
     eye = np.eye(k)
-    W = K @ np.linalg.inv(K + K_T)
+    W = K @ inverse_or_nan(K + K_T)  # NaN where K + K_T is singular: the conditions with W fail
     WB, P = W @ B, W @ K_P
     single = k == 1
     out: list[Condition] = []
@@ -196,7 +230,7 @@ def matrix_conditions(
     Ps = _sym(P)
     H_V = np.block([[K + Ps, -K], [-K, K - alpha * eye]])
     add(Kind.V_POSITIVE, "V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), _PD)
-    S54 = K - K @ np.linalg.solve(K + Ps, K)  # = K (K + K_T + K_P)^-1 K_P for symmetric P
+    S54 = K - K @ inverse_or_nan(K + Ps) @ K  # = K (K + K_T + K_P)^-1 K_P for symmetric P
     _, m54 = _headroom(alpha, S54)
     add(
         Kind.CONTROLLED_STIFFNESS,

@@ -28,7 +28,18 @@ from .._checks import FloatArray
 from ..design.gains import Gains
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["EffectiveLoop", "effective_loop"]
+__all__ = ["EffectiveLoop", "effective_loop", "inverse_or_nan"]
+
+
+def inverse_or_nan(A: FloatArray) -> FloatArray:
+    """``A^-1``, or a matrix of NaN when ``A`` is singular or not finite: a condition that needs it then fails
+    (:func:`~flexjoint.stability.conditions.pd_margin` gives -1) instead of the analysis stopping."""
+    if not np.all(np.isfinite(A)):
+        return np.full(A.shape, np.nan)
+    try:
+        return np.asarray(np.linalg.inv(A))
+    except np.linalg.LinAlgError:  # exactly singular: K + K_T = 0 in some direction
+        return np.full(A.shape, np.nan)
 
 
 @dataclass(frozen=True)
@@ -40,7 +51,7 @@ class EffectiveLoop:
     K, D : plant stiffness [N m/rad] and damping [N m s/rad].
     B : shaped motor inertia [kg m^2] (``lambda_J K`` when the controller model matches).
     K_P, K_D, K_T, K_S : effective gains [N m/rad], [N m s/rad], [N m/rad], [N m s/rad].
-    W : ``K (K + K_T)^-1`` [-].
+    W : ``K (K + K_T)^-1`` [-]; NaN when ``K + K_T`` is singular.
     K_c : the controller's stiffness model, used in ``theta_d`` (eq. 39).
     """
 
@@ -64,5 +75,5 @@ def effective_loop(robot: FlexibleJointRobot, gains: Gains) -> EffectiveLoop:
     B = A_inv @ J
     K_T = gains.K_T @ Kc_inv @ K
     K_S = gains.K_S @ Kc_inv @ K + A_inv @ D - (A_inv - np.eye(robot.n)) @ D_c @ Kc_inv @ K - D
-    W = K @ np.linalg.inv(K + K_T)
+    W = K @ inverse_or_nan(K + K_T)  # NaN where K + K_T is singular (eq. 43 fails there)
     return EffectiveLoop(K, D, B, gains.K_P, gains.K_D, K_T, K_S, W, K_c)

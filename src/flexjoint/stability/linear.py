@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
+from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 
 __all__ = ["DAMPING_WARNING", "LeastDamped", "closed_loop_eigenvalues", "closed_loop_matrix", "least_damped"]
@@ -49,27 +50,29 @@ def closed_loop_matrix(
     Kc_inv = np.linalg.inv(K_c)
     A = J_c @ np.linalg.inv(gains.lambda_J * K_c)
     eye = np.eye(n)
-    # u = U_th theta + U_dth dtheta + U_De Delta + U_dDe dDelta (eq. 22, 33)
-    U_th = -A @ gains.K_P
-    U_dth = -A @ gains.K_D
-    U_De = -(A @ gains.K_T @ Kc_inv @ K) + (eye - A) @ K
-    U_dDe = -(A @ gains.K_S @ Kc_inv @ K) + (eye - A) @ D_c @ Kc_inv @ K
-    Ji, Mi = np.linalg.inv(J), np.linalg.inv(M)
-    # J thdd = u - K Delta - D dDelta;  M qdd = K Delta + D dDelta - G q
-    P_De = U_De - K  # on Delta
-    P_dDe = U_dDe - D
-    Acl = np.zeros((4 * n, 4 * n))
-    th, dth, q, dq = (slice(i * n, (i + 1) * n) for i in range(4))
-    Acl[th, dth] = eye
-    Acl[q, dq] = eye
-    Acl[dth, th] = Ji @ (U_th + P_De)
-    Acl[dth, dth] = Ji @ (U_dth + P_dDe)
-    Acl[dth, q] = -Ji @ P_De
-    Acl[dth, dq] = -Ji @ P_dDe
-    Acl[dq, th] = Mi @ K
-    Acl[dq, dth] = Mi @ D
-    Acl[dq, q] = -Mi @ (K + G)
-    Acl[dq, dq] = -Mi @ D
+    # an overflow leaves infinities in A_cl, which closed_loop_eigenvalues names: no numpy warning on the way
+    with np.errstate(over="ignore", invalid="ignore"):
+        # u = U_th theta + U_dth dtheta + U_De Delta + U_dDe dDelta (eq. 22, 33)
+        U_th = -A @ gains.K_P
+        U_dth = -A @ gains.K_D
+        U_De = -(A @ gains.K_T @ Kc_inv @ K) + (eye - A) @ K
+        U_dDe = -(A @ gains.K_S @ Kc_inv @ K) + (eye - A) @ D_c @ Kc_inv @ K
+        Ji, Mi = np.linalg.inv(J), np.linalg.inv(M)
+        # J thdd = u - K Delta - D dDelta;  M qdd = K Delta + D dDelta - G q
+        P_De = U_De - K  # on Delta
+        P_dDe = U_dDe - D
+        Acl = np.zeros((4 * n, 4 * n))
+        th, dth, q, dq = (slice(i * n, (i + 1) * n) for i in range(4))
+        Acl[th, dth] = eye
+        Acl[q, dq] = eye
+        Acl[dth, th] = Ji @ (U_th + P_De)
+        Acl[dth, dth] = Ji @ (U_dth + P_dDe)
+        Acl[dth, q] = -Ji @ P_De
+        Acl[dth, dq] = -Ji @ P_dDe
+        Acl[dq, th] = Mi @ K
+        Acl[dq, dth] = Mi @ D
+        Acl[dq, q] = -Mi @ (K + G)
+        Acl[dq, dq] = -Mi @ D
     return Acl
 
 
@@ -88,6 +91,11 @@ def closed_loop_eigenvalues(
     gravity
         Include the gravity stiffness ``G = dg/dq(q_d)``; ``False`` gives the design model.
 
+    Raises
+    ------
+    ValidationError
+        When the closed-loop matrix has a non-finite entry (gains or a ``lambda_J`` that overflow it).
+
     Examples
     --------
     >>> import numpy as np
@@ -99,8 +107,21 @@ def closed_loop_eigenvalues(
     >>> sorted({round(float(abs(e)) / (2 * np.pi), 1) for e in ev})  # natural frequencies [Hz]
     [8.1, 12.5, 109.2, 116.2]
     """
-    ev = np.linalg.eigvals(closed_loop_matrix(robot, gains, q_d, gravity=gravity)).astype(complex)
-    return np.sort_complex(ev)
+    return np.sort_complex(_eigenvalues(closed_loop_matrix(robot, gains, q_d, gravity=gravity)))
+
+
+def _eigenvalues(A_cl: FloatArray) -> NDArray[np.complex128]:
+    """``eig(A_cl)``, unsorted; a closed loop with a non-finite entry is refused, naming the gains."""
+    if not np.all(np.isfinite(A_cl)):
+        raise ValidationError(
+            "gains", "gains whose linearised closed loop has finite entries",
+            "entries beyond the float range (the gains, lambda_J or the model's numbers overflow it)",
+        )  # fmt: skip
+    try:
+        return np.asarray(np.linalg.eigvals(A_cl), dtype=complex)
+    except np.linalg.LinAlgError:
+        raise ValidationError("gains", "gains whose linearised closed loop has eigenvalues",
+                              "a matrix on which the eigenvalue solver does not converge") from None  # fmt: skip
 
 
 @dataclass(frozen=True)
