@@ -457,3 +457,56 @@ def test_gains_whose_k_t_cancels_k_are_certified_as_failing(capsys: Capsys, tmp_
     out = capsys.readouterr().out
     assert "NOT CERTIFIED" in out and "note: K + K_T is singular" in out
     assert "  43, 48  NO            -1  W B positive definite (motor kinetic energy) [j4, j5]" in out
+
+
+def urdf_model(tmp_path: Path, gravity: str) -> Path:
+    """medical-7dof with its URDF's absolute path and the given ``gravity`` line."""
+    text = (LIBRARY / "medical-7dof.yaml").read_text()
+    assert "path: medical-7dof.urdf" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("path: medical-7dof.urdf", f"path: {LIBRARY / 'medical-7dof.urdf'}\n  {gravity}"))
+    return path
+
+
+def test_a_gravity_beyond_100_g_is_refused(capsys: Capsys, tmp_path: Path) -> None:
+    """gravity: [0, 0, -1e12] overflowed the sampled loop of the design (LinAlgError from budget_design)."""
+    path = urdf_model(tmp_path, "gravity: [0, 0, -1e12]")
+    for command in (["show", str(path)], ["design", str(path)]):
+        refused(capsys, command, r"m\.yaml: rigid_body\.gravity: expected a gravity vector up to 1000 m/s\^2 long "
+                r"\(100 g\), got \|g\| = 1e\+12 m/s\^2$")  # fmt: skip
+    from flexjoint.model.pinocchio_model import PinocchioModel
+
+    with pytest.raises(ValidationError, match=r"^gravity: expected a gravity vector up to 1000 m/s\^2 long \(100 g\), "
+                       r"got \|g\| = 1\.73e\+03 m/s\^2$"):  # fmt: skip
+        PinocchioModel(LIBRARY / "medical-7dof.urdf", [f"j{i}" for i in range(1, 8)], (1e3, 1e3, 1e3))
+
+
+def test_a_loop_that_overflows_its_sampling_is_a_design_error(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
+    """The exact discretisation of the predicted noise overflows: a DesignError naming the robot or the gains
+    (np.linalg.eigvals stopped on it: "Array must not contain infs or NaNs")."""
+    from dataclasses import replace
+
+    from flexjoint.design.command_noise import command_noise
+    from flexjoint.errors import DesignError
+    from flexjoint.model import ConstantInertia
+
+    upright = replace(testbed, rigid_body=ConstantInertia(1e-6 * np.eye(2), [1e7, 1e7]))  # g' = -1e7 N m/rad at pi
+    with pytest.raises(DesignError, match=r"^robot: expected a plant whose loop sampled at 3000 Hz has finite "
+                       r"entries, got entries beyond the float range \(its stiffness, inertia or gravity numbers "
+                       r"overflow the exact discretisation\)$"):  # fmt: skip
+        command_noise(upright, testbed_mimo, q_d=[np.pi, np.pi])
+    with pytest.raises(DesignError, match=r"^gains: expected gains whose loop sampled at 3000 Hz has finite entries, "
+                       r"got entries beyond the float range \(the gains or lambda_J overflow the motor command\)$"):
+        command_noise(testbed, replace(testbed_mimo, K_P=1e308 * np.eye(2)))
+
+
+def test_a_mode_whose_polynomial_overflows_is_a_design_error() -> None:
+    from flexjoint.design.mode_gains import ModeGains, mode_poles
+    from flexjoint.errors import DesignError
+
+    with pytest.raises(DesignError, match=r"^mode: expected gains and a mode whose characteristic polynomial has "
+                       r"finite coefficients, got \[1\.0, 0\.0, inf, 0\.0, 1e\+307\] \(M_Q = 10 s\^2, lambda_J = 1 "
+                       r"s\^2, lambda_D = 0 s\)$"):  # fmt: skip
+        mode_poles(10.0, 1.0, 0.0, ModeGains(1e308, 0.0, 0.0, 0.0))

@@ -45,7 +45,7 @@ import numpy as np
 import scipy.linalg
 
 from .._checks import FloatArray, as_vector
-from ..errors import ValidationError
+from ..errors import DesignError, ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .control_law import motor_command_matrix
@@ -151,6 +151,12 @@ def sampled_loop(
     """``(A_s, B_s, C_u, D_u)`` of the sampled loop (module doc): ``u = C_u s + D_u v``.
 
     Shapes ``(8n, 8n)``, ``(8n, 2n)``, ``(n, 8n)``, ``(n, 2n)``; ``sensors`` default the robot's.
+
+    Raises
+    ------
+    DesignError
+        When the sampled loop has an entry beyond the float range (a plant or gains whose numbers
+        overflow the discretisation), naming the robot or the gains.
     """
     n = robot.n
     sens = (robot.sensors if sensors is None else sensors).check()
@@ -175,13 +181,21 @@ def sampled_loop(
     )
     B = np.vstack([Z, Jm_inv, Z, Z])
     # zero-order hold, exactly: expm of [[A, B], [0, 0]] dt
-    E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is named below, without numpy's warning
+        E = scipy.linalg.expm(np.block([[A, B], [np.zeros((n, 5 * n))]]) * dt) if np.all(np.isfinite(A)) else A
+    if not np.all(np.isfinite(E)):
+        raise DesignError(
+            "robot", f"a plant whose loop sampled at {float(rate_hz):g} Hz has finite entries",
+            "entries beyond the float range (its stiffness, inertia or gravity numbers overflow the exact "
+            "discretisation)",
+        )  # fmt: skip
     Phi, Gamma = E[: 4 * n, : 4 * n], E[: 4 * n, 4 * n :]
     C_th = np.hstack([I, Z, Z, Z])
     C_dth = np.hstack([Z, I, Z, Z])
     C_tau = np.hstack([KT, Z, -K, Z])
     C_dtau = np.hstack([Z, KT, Z, -K])
-    Gu = motor_command_matrix(robot, gains)
+    with np.errstate(over="ignore", invalid="ignore"):
+        Gu = motor_command_matrix(robot, gains)
     # y = M_x x + M_z z + M_v v, z = [theta_meas, vel, tau_meas, dtau] of the previous sample
     M_x = np.zeros((4 * n, 4 * n))
     M_z = np.zeros((4 * n, 4 * n))
@@ -196,9 +210,16 @@ def sampled_loop(
         M_x[vel], M_z[vel, vel], M_z[vel, th], M_v[vel, :n] = (a / dt) * C_th, (1 - a) * I, -(a / dt) * I, (a / dt) * I
         M_x[dtau], M_z[dtau, dtau], M_z[dtau, tau] = (a / dt) * C_tau, (1 - a) * I, -(a / dt) * I
         M_v[dtau, n:] = (a / dt) * I
-    A_s = np.block([[Phi + Gamma @ Gu @ M_x, Gamma @ Gu @ M_z], [M_x, M_z]])
-    B_s = np.vstack([Gamma @ Gu @ M_v, M_v])
-    return A_s, B_s, Gu @ np.hstack([M_x, M_z]), Gu @ M_v
+    with np.errstate(over="ignore", invalid="ignore"):
+        A_s = np.block([[Phi + Gamma @ Gu @ M_x, Gamma @ Gu @ M_z], [M_x, M_z]])
+        B_s = np.vstack([Gamma @ Gu @ M_v, M_v])
+        C_u, D_u = Gu @ np.hstack([M_x, M_z]), Gu @ M_v
+    if not all(np.all(np.isfinite(X)) for X in (A_s, B_s, C_u, D_u)):
+        raise DesignError(
+            "gains", f"gains whose loop sampled at {float(rate_hz):g} Hz has finite entries",
+            "entries beyond the float range (the gains or lambda_J overflow the motor command)",
+        )  # fmt: skip
+    return A_s, B_s, C_u, D_u
 
 
 def command_noise(
@@ -221,10 +242,15 @@ def command_noise(
     sensors
         The measurement model; default the robot's (``robot.sensors``).
     q_d
-        Rest configuration [rad], default zeros.
+        Rest configuration [rad], default the robot's operating point (``home``, else zeros).
     sources
         Also split the RMS into the torque sensors' and the encoders' shares (two more
         Lyapunov equations; a design search leaves them out).
+
+    Raises
+    ------
+    DesignError
+        When the sampled loop has an entry beyond the float range (:func:`sampled_loop`).
     """
     n = robot.n
     sens = (robot.sensors if sensors is None else sensors).check()

@@ -131,9 +131,22 @@ def mode_characteristic(m: float, lambda_J: float, lambda_D: float, g: ModeGains
 
 
 def mode_poles(m: float, lambda_J: float, lambda_D: float, g: ModeGains) -> ComplexArray:
-    """Closed-loop poles [rad/s] of one mode under its gains, shape ``(4,)``, sorted."""
-    r = np.roots(mode_characteristic(m, lambda_J, lambda_D, g)).astype(complex)
-    return np.sort_complex(r)
+    """Closed-loop poles [rad/s] of one mode under its gains, shape ``(4,)``, sorted.
+
+    Raises
+    ------
+    DesignError
+        When the characteristic polynomial has a coefficient beyond the float range (numbers that
+        overflow it: ``np.roots`` would stop on it).
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        c = mode_characteristic(m, lambda_J, lambda_D, g)
+    if not np.all(np.isfinite(c)):
+        raise DesignError(
+            "mode", "gains and a mode whose characteristic polynomial has finite coefficients",
+            f"{[float(v) for v in c]} (M_Q = {m:.3g} s^2, lambda_J = {lambda_J:.3g} s^2, lambda_D = {lambda_D:.3g} s)",
+        )  # fmt: skip
+    return np.sort_complex(np.roots(c).astype(complex))
 
 
 def check_poles(poles: Sequence[complex] | ComplexArray, where: str = "poles") -> ComplexArray:

@@ -22,7 +22,7 @@ The keys (see ``docs/model.md``)::
     rigid_body:                      # ... or a URDF (Pinocchio)
       kind: urdf
       path: arm.urdf                 # relative to the model file
-      gravity: [0, 0, -9.81]         # optional [m/s^2], base frame
+      gravity: [0, 0, -9.81]         # optional [m/s^2], base frame, at most 1e3 m/s^2 long
       locked: {finger_joint1: 0.02}  # optional: URDF joints not in `joints` are locked, here or at 0
     home: [...]                      # optional operating point [rad], within the joint limits
     sensors:                         # optional, each key too (defaults: flexjoint.model.sensors)
@@ -209,12 +209,12 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
     rb = spec.rigid_body
     rigid: RigidBody
     if isinstance(rb, _UrdfRigidSpec):
-        from .pinocchio_model import PinocchioModel
+        from .pinocchio_model import PinocchioModel, check_gravity
 
         urdf = Path(rb.path)
         if not urdf.is_absolute():
             urdf = (base_dir if base_dir is not None else importlib.resources.files(_LIBRARY)) / urdf  # type: ignore[operator]
-        grav = (0.0, 0.0, -9.81) if rb.gravity is None else tuple(as_vector(rb.gravity, "rigid_body.gravity", 3))
+        grav = (0.0, 0.0, -9.81) if rb.gravity is None else tuple(check_gravity(rb.gravity, "rigid_body.gravity"))
         if not Path(str(urdf)).is_file():
             raise ValidationError("rigid_body.path", "an existing URDF file (relative to the model file)", str(urdf))
         try:

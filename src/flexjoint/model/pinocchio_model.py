@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import FloatArray
+from .._checks import FloatArray, as_vector
 from ..errors import ModelFileError, ValidationError
 from .rigid import GravityCode, RigidBody
 from .symbolic import URDFSpec
@@ -88,6 +88,25 @@ def _lock_others(
 #: The heaviest link accepted [kg] and the largest inertia entry [kg m^2]: far beyond any robot arm
 MAX_LINK_MASS = 1e6
 MAX_LINK_INERTIA = 1e6
+#: The largest gravity accepted [m/s^2]: 100 g, beyond any planet's surface (Jupiter's is 25 m/s^2) and any
+#: centrifuge a robot is tested in; 1e12 overflowed the sampled loop of the design
+MAX_GRAVITY = 1e3
+
+
+def check_gravity(gravity: object, name: str = "gravity") -> FloatArray:
+    """A gravity vector [m/s^2], shape ``(3,)``: three finite numbers of length at most :data:`MAX_GRAVITY`.
+
+    Raises
+    ------
+    ValidationError
+        Naming ``name``, for anything else.
+    """
+    g = as_vector(gravity, name, 3)
+    size = float(np.linalg.norm(g))
+    if size > MAX_GRAVITY:
+        raise ValidationError(name, f"a gravity vector up to {MAX_GRAVITY:g} m/s^2 long (100 g)",
+                              f"|g| = {size:.3g} m/s^2")  # fmt: skip
+    return g
 
 
 def check_urdf(path: Path) -> None:
@@ -172,7 +191,8 @@ class PinocchioModel(RigidBody):
     joints
         The robot's joint names, in link order; each must be a one-DOF joint of the URDF.
     gravity
-        Gravity vector in the URDF's base frame [m/s^2], default ``(0, 0, -9.81)``.
+        Gravity vector in the URDF's base frame [m/s^2], default ``(0, 0, -9.81)``; at most
+        :data:`MAX_GRAVITY` long.
     locked
         Positions [rad or m] of URDF joints that are not the model's (module doc); the others
         are locked at their default.
@@ -185,6 +205,7 @@ class PinocchioModel(RigidBody):
         gravity: Sequence[float] = (0.0, 0.0, -9.81),
         locked: Mapping[str, float] | None = None,
     ) -> None:
+        g = check_gravity(gravity)
         pin = _pin()
         self._pin = pin
         path = Path(urdf)
@@ -209,7 +230,7 @@ class PinocchioModel(RigidBody):
             jid = model.getJointId(j)
             if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
                 raise ModelFileError(str(path), "joints", f"joint {j!r} is not a one-degree-of-freedom joint")
-        model.gravity.linear = np.asarray(gravity, dtype=float)
+        model.gravity.linear = g
         self.model = model
         self.data = model.createData()
         # permutation between the model file's link order and Pinocchio's velocity order
