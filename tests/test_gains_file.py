@@ -115,8 +115,8 @@ def _five_keys() -> dict[str, Any]:
         (lambda d: d.update(controller_model={"K": [[1, 0], [0, 1]], "D": [[1, 0], [0, -1]], "J": [[1, 0], [0, 1]]}),
          r"controller_model\.D: expected a positive semidefinite matrix \(a damping \[N m s/rad\]; the controller "
          r"model is singular otherwise\), got smallest eigenvalue -1$"),
-        (lambda d: d.update(configuration=[0.0, 2e3]),
-         r"configuration: expected joint angles \[rad\] of a configuration, got 2e\+03$"),
+        (lambda d: d.update(configuration=[0.0, 2e4]),  # a home may be 1e4 rad (a joint without limits)
+         r"configuration: expected joint angles \[rad\] of a configuration, up to 10000, got 2e\+04$"),
         (lambda d: d.update(configuration=[0.0, 1.0, 2.0]), r"configuration: expected shape \(2,\), got shape \(3,\)$"),
         (lambda d: d.update(design=3), r"design: expected a mapping \(the design's record\), got int$"),
         (lambda d: d.update(K_S=np.eye(3).tolist()), r"K_S: expected the size of K_P \(2x2\), got 3x3$"),

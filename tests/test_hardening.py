@@ -350,7 +350,27 @@ def test_output_file_permissions_are_kept_plain(tmp_path: Path, testbed_mimo: fj
         ("inertia: [0.1492, 0.1492]", "inertia: [1e-300, 1e-300]",
          r"motors\.inertia: expected a motor inertia from 1e-09 to 10000 kg m\^2, got 1e-300 at index 0$"),
         ("torque_limit: [40.0, 40.0]", "torque_limit: [1e308, 1e308]",
-         r"motors\.torque_limit: expected a torque limit up to 1e\+06 N m in size, got 1e\+308 at index 0$"),
+         r"motors\.torque_limit: expected a torque limit from 1e-06 to 1e\+06 N m, got 1e\+308 at index 0$"),
+        # below the ranges: a stiffness of 1e-300 stopped the design in np.roots (LinAlgError), a torque limit of
+        # 1e-300 printed a command noise of 1e300 % of it, a link inertia of 1e-300 blamed a bandwidth never given
+        ("[[2976.0, -884.7], [-884.7, 2815.0]]", "[[1e-300, 0], [0, 1e-300]]",
+         r"groups\[0\]\.stiffness: expected a joint stiffness of at least 0\.001 N m/rad in every direction, got "
+         r"smallest eigenvalue 1e-300$"),
+        ("torque_limit: [40.0, 40.0]", "torque_limit: [1e-300, 40.0]",
+         r"motors\.torque_limit: expected a torque limit from 1e-06 to 1e\+06 N m, got 1e-300 at index 0$"),
+        ("mass_matrix: [[0.6807, 0.0057], [0.0057, 0.0057]]", "mass_matrix: [[1e-300, 0], [0, 1e-300]]",
+         r"rigid_body\.mass_matrix: expected a link inertia of at least 1e-09 kg m\^2 in every direction, got "
+         r"smallest eigenvalue 1e-300$"),
+        # a coupling diag(1e6, 1e-6) makes J singular: the gains file refused the design's controller model
+        ("coupling: differential", "coupling: [[1e6, 0], [0, 1e-6]]",
+         r"motors\.inertia: expected motor inertias whose J = T\^-T J_m T\^-1 in link coordinates \(with the groups' "
+         r"couplings\) has eigenvalues within 1e\+12 of each other, got eigenvalues from 1\.49e-13 to 1\.49e\+11 "
+         r"kg m\^2$"),
+        # a variance of 1e600 stopped the predicted noise (OverflowError)
+        ("rigid_body:", "sensors: {encoder_resolution: 1e300}\nrigid_body:",
+         r"sensors\.encoder_resolution: expected a value up to 1 rad, got 1e\+300$"),
+        ("rigid_body:", "sensors: {torque_noise: 1e300}\nrigid_body:",
+         r"sensors\.torque_noise: expected a value up to 1e\+07 N m, got 1e\+300$"),
         ("torque_constant: [5.0, 5.0]", "torque_constant: [1e-300, 5]",
          r"motors\.torque_constant: expected a torque constant from 1e-06 to 10000 N m/A, got 1e-300 at index 0$"),
         ("gravity_amplitude: [18.076, 0.0]", "gravity_amplitude: [1e308, 0.0]",
@@ -510,3 +530,34 @@ def test_a_mode_whose_polynomial_overflows_is_a_design_error() -> None:
                        r"finite coefficients, got \[1\.0, 0\.0, inf, 0\.0, 1e\+307\] \(M_Q = 10 s\^2, lambda_J = 1 "
                        r"s\^2, lambda_D = 0 s\)$"):  # fmt: skip
         mode_poles(10.0, 1.0, 0.0, ModeGains(1e308, 0.0, 0.0, 0.0))
+
+
+def test_gains_no_gains_file_holds_are_not_written(capsys: Capsys, tmp_path: Path) -> None:
+    """A damping of 1e6 N m s/rad needs K_T = 1e13: design -o wrote a file that certify then refused."""
+    text = (LIBRARY / "testbed-45.yaml").read_text().replace("[[3.89, -0.3], [-0.3, 1.0]]", "[[1e6, 0], [0, 1e6]]")
+    (tmp_path / "m.yaml").write_text(text)
+    out = tmp_path / "g.json"
+    refused(capsys, ["design", str(tmp_path / "m.yaml"), "--scenario", "none", "-o", str(out)],
+            r"^flexjoint: error: K_T: expected gains up to 1e\+12 in size to save \(larger is no controller, and no "
+            r"gains file holds it\), got 9\.98e\+12$")  # fmt: skip
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("[[3.89, -0.3], [-0.3, 1.0]]", "[[1e-300, 0], [0, 1e-300]]"),  # ZeroDivisionError: the norms underflowed
+        ("name: testbed-45", "name: testbed-45\nhome: [10000.0, -10000.0]"),  # a home the gains file refused
+    ],
+)
+def test_extreme_but_valid_models_are_designed_and_certified(capsys: Capsys, tmp_path: Path, old: str,
+                                                             new: str) -> None:  # fmt: skip
+    text = (LIBRARY / "testbed-45.yaml").read_text()
+    assert old in text
+    (tmp_path / "m.yaml").write_text(text.replace(old, new))
+    model, gains = str(tmp_path / "m.yaml"), str(tmp_path / "g.json")
+    assert main(["design", model, "--scenario", "none", "-o", gains]) == 0
+    assert "least-damped mode at q_d" in capsys.readouterr().out
+    assert main(["certify", model, "--gains", gains, "--scenario", "none", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert not err and json.loads(out)["least_damped"]

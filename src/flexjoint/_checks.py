@@ -241,3 +241,14 @@ def check_range(x: FloatArray, name: str, what: str, unit: str, high: float, low
         span = f"up to {high:g} {unit} in size" if low is None else f"from {low:g} to {high:g} {unit}"
         raise ValidationError(name, f"{what} {span}", f"{a.ravel()[i]:.6g} at index {i}")
     return x
+
+
+def check_smallest_eigenvalue(S: FloatArray, name: str, what: str, unit: str, low: float) -> FloatArray:
+    """Check that the symmetric ``S`` is at least ``low`` in every direction (its smallest eigenvalue): a
+    physical quantity of a robot (``what`` in ``unit``) that :func:`check_range` cannot bound from below entry
+    by entry (a coupled block's off-diagonal entries may be zero or negative)."""
+    ev = float(np.linalg.eigvalsh(S)[0]) if S.size else low
+    if ev < low:
+        raise ValidationError(name, f"{what} of at least {low:g} {unit} in every direction",
+                              f"smallest eigenvalue {ev:.6g}")  # fmt: skip
+    return S

@@ -251,7 +251,8 @@ class Gains:
         return jsonable(out)
 
     def save(self, path: str | Path) -> Path:
-        """Write the gains as JSON, atomically; non-finite gains are refused (:mod:`flexjoint._output`).
+        """Write the gains as JSON, atomically; non-finite gains are refused (:mod:`flexjoint._output`), and so
+        are gains that :func:`load_gains` would refuse (entries or ``lambda_J`` beyond :data:`MAX_GAIN`).
 
         Parameters
         ----------
@@ -263,9 +264,20 @@ class Gains:
         -------
         pathlib.Path
             The file written.
+
+        Raises
+        ------
+        ValidationError
+            Naming the matrix (or ``lambda_J``) beyond :data:`MAX_GAIN`: a design for a model whose numbers need
+            such gains (a damping of 1e6 N m s/rad on a stiffness of 3e3 N m/rad) is no controller.
         """
         from .._output import check_output, json_text, write_text
 
+        for name in ("K_P", "K_D", "K_T", "K_S", "lambda_J"):
+            big = float(np.max(np.abs(getattr(self, name))))
+            if big > MAX_GAIN:
+                raise ValidationError(name, f"gains up to {MAX_GAIN:.0e} in size to save (larger is no controller, and "
+                                      "no gains file holds it)", f"{big:.3g}")  # fmt: skip
         return write_text(check_output(path, "path"), json_text(self.to_dict(), "gains"))
 
     @classmethod

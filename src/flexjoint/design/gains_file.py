@@ -49,6 +49,7 @@ from pydantic import (
 from .._checks import FloatArray, as_matrix, as_vector, check_symmetric
 from .._input import InputProblem, key_text, parse_input, short
 from ..errors import ValidationError
+from ..model.robot import MAX_ANGLE
 from .torque_shaping import LAMBDA_J_SPAN, MIN_LAMBDA_J
 
 __all__ = ["MAX_GAIN", "RENAMED_DESIGN_KEYS", "GainsFile", "current_design_record", "parse_gains"]
@@ -238,8 +239,8 @@ class GainsFile(_Entry):
         if value is None:
             return None
         q = as_vector(value, "configuration", _size(info))
-        if np.max(np.abs(q)) > 1e3:
-            raise ValidationError("configuration", "joint angles [rad] of a configuration",
+        if np.max(np.abs(q)) > MAX_ANGLE:  # a model's home may be as far (a joint without limits)
+            raise ValidationError("configuration", f"joint angles [rad] of a configuration, up to {MAX_ANGLE:g}",
                                   f"{float(np.max(np.abs(q))):.3g}")  # fmt: skip
         return q
 

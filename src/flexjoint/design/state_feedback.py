@@ -210,9 +210,12 @@ def _design(
         Qi = np.linalg.inv(Q)
         D_Q = Qi @ p.D @ Qi.T
         lam_fit = float(np.trace(D_Q)) / len(M_Q)
-        nrm = float(np.linalg.norm(D_Q))
-        dev = float(np.linalg.norm(D_Q - lam_fit * np.eye(len(M_Q)))) / nrm
-        off = float(np.linalg.norm(D_Q - np.diag(np.diag(D_Q)))) / nrm
+        # relative deviations, taken on D_Q scaled to its largest entry: a tiny D underflows the norm's squares
+        scale = float(np.max(np.abs(D_Q)))
+        D_s = D_Q / scale if scale > 0.0 else D_Q
+        nrm = max(float(np.linalg.norm(D_s)), np.finfo(float).tiny)
+        dev = float(np.linalg.norm(D_s - (lam_fit / scale if scale > 0.0 else 0.0) * np.eye(len(M_Q)))) / nrm
+        off = float(np.linalg.norm(D_s - np.diag(np.diag(D_s)))) / nrm
         modal.append((Q, M_Q, np.diag(D_Q).copy()))
         groups.append(
             GroupDesign(

@@ -22,7 +22,14 @@ from typing import Any
 import numpy as np
 
 from .._ccode import c_double
-from .._checks import FloatArray, as_matrix, as_vector, check_positive_definite, check_range
+from .._checks import (
+    FloatArray,
+    as_matrix,
+    as_vector,
+    check_positive_definite,
+    check_range,
+    check_smallest_eigenvalue,
+)
 from ..errors import ValidationError
 
 __all__ = ["ConstantInertia", "GravityCode", "RigidBody", "constant_inertia_gravity_code"]
@@ -308,6 +315,11 @@ class RigidBody(abc.ABC):
             return {"kind": type(self).__name__}
 
 
+#: The smallest link inertia of a constant ``M`` [kg m^2] in any direction: the lightest motor's
+#: (:class:`~flexjoint.model.robot.Motors`); 1e-300 made the locked frequencies 1e150 Hz
+MIN_LINK_INERTIA = 1e-9
+
+
 class ConstantInertia(RigidBody):
     """Constant mass matrix and pendulum-like gravity: the linear test-bed of the paper.
 
@@ -317,7 +329,8 @@ class ConstantInertia(RigidBody):
     Parameters
     ----------
     mass_matrix
-        ``M`` [kg m^2], shape ``(n, n)``, symmetric positive definite.
+        ``M`` [kg m^2], shape ``(n, n)``, symmetric positive definite: entries up to 1e6, at least
+        :data:`MIN_LINK_INERTIA` in every direction.
     gravity_amplitude
         ``a`` [N m], shape ``(n,)``: the largest gravity torque of each joint.
     """
@@ -325,6 +338,7 @@ class ConstantInertia(RigidBody):
     def __init__(self, mass_matrix: object, gravity_amplitude: object | None = None) -> None:
         M = check_range(as_matrix(mass_matrix, "mass_matrix"), "mass_matrix", "a link inertia", "kg m^2", 1e6)
         M = check_positive_definite(M, "mass_matrix")
+        check_smallest_eigenvalue(M, "mass_matrix", "a link inertia", "kg m^2", MIN_LINK_INERTIA)
         n = M.shape[0]
         a = np.zeros(n) if gravity_amplitude is None else as_vector(gravity_amplitude, "gravity_amplitude", n)
         check_range(a, "gravity_amplitude", "a gravity torque", "N m", 1e7)

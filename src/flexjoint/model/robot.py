@@ -33,6 +33,7 @@ from .._checks import (
     check_positive,
     check_positive_definite,
     check_range,
+    check_smallest_eigenvalue,
 )
 from .._json import jsonable
 from ..errors import ValidationError
@@ -49,6 +50,16 @@ __all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
 
 #: The largest joint angle accepted in a configuration or reference [rad], for joints without limits too
 MAX_ANGLE = 1e4
+#: The range of a joint stiffness [N m/rad]: the entries of ``K_i`` up to the largest, its smallest eigenvalue
+#: at least the smallest (a hair spring is 1e-6; the elastic joints of robots are 1e2 to 1e6). A stiffness of
+#: 1e-300 overflowed ``eig(K^-1 J)`` and every design after it.
+MIN_STIFFNESS, MAX_STIFFNESS = 1e-3, 1e9
+#: The largest ratio of the eigenvalues of the motor inertia in link coordinates ``J``: beyond it ``J`` is singular
+#: in floating point (a coupling ``diag(1e6, 1e-6)`` makes it 1e24), and the gains file refuses a design's controller
+#: model with it
+MAX_INERTIA_SPREAD = 1e12
+#: The range of a motor's torque limit [N m] (a limit of 1e-300 made the command budget's shares 1e300 %)
+MIN_TORQUE_LIMIT, MAX_TORQUE_LIMIT = 1e-6, 1e6
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +155,9 @@ class Motors:
         Parameters
         ----------
         inertia, torque_constant, torque_limit, friction
-            The attributes above ([kg m^2], [N m/A], [N m], eq. 14), arrays of shape ``(n,)``, positive;
+            The attributes above ([kg m^2], [N m/A], [N m], eq. 14), arrays of shape ``(n,)``, positive
+            (inertia 1e-9 to 1e4, torque constant 1e-6 to 1e4, limit :data:`MIN_TORQUE_LIMIT` to
+            :data:`MAX_TORQUE_LIMIT`);
             ``None`` for an unknown torque constant, no torque limit, no friction.
         """
         J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
@@ -157,7 +170,7 @@ class Motors:
         lim = None
         if torque_limit is not None:
             lim = check_positive(as_vector(torque_limit, "motors.torque_limit", n), "motors.torque_limit")
-            check_range(lim, "motors.torque_limit", "a torque limit", "N m", 1e6)
+            check_range(lim, "motors.torque_limit", "a torque limit", "N m", MAX_TORQUE_LIMIT, MIN_TORQUE_LIMIT)
         if friction is not None and friction.n != n:
             raise ValidationError("motors.friction", f"{n} motors", f"{friction.n}")
         return cls(J_m, kt, lim, friction)
@@ -291,6 +304,13 @@ class FlexibleJointRobot:
             D[sel] = g.damping
         J_m = np.diag(self.motors.inertia)
         J = transmission.inertia_to_link(J_m)
+        ev = np.linalg.eigvalsh(0.5 * (J + J.T))  # as a gains file's controller model must be (design.gains_file)
+        if ev[0] <= ev[-1] / MAX_INERTIA_SPREAD:
+            raise ValidationError(
+                "motors.inertia", f"motor inertias whose J = T^-T J_m T^-1 in link coordinates (with the groups' "
+                f"couplings) has eigenvalues within {MAX_INERTIA_SPREAD:.0e} of each other",
+                f"eigenvalues from {ev[0]:.3g} to {ev[-1]:.3g} kg m^2",
+            )  # fmt: skip
         setattr_(self, "transmission", transmission)
         setattr_(self, "K", K)
         setattr_(self, "D", D)
@@ -558,7 +578,8 @@ def make_group(
         The robot's joints in link order (the group is re-sorted to that order).
     stiffness, damping
         ``K_i`` [N m/rad] and ``D_i`` [N m s/rad] in the order of ``joints`` as given;
-        a number for a group of one.
+        a number for a group of one. ``K_i`` within :data:`MIN_STIFFNESS` (smallest
+        eigenvalue) and :data:`MAX_STIFFNESS` (entries), ``D_i`` entries up to 1e6.
     coupling
         ``None`` or ``"identity"``, ``"differential"`` (eq. 3, pairs only), or a square matrix.
     where
@@ -569,8 +590,9 @@ def make_group(
     if missing:
         raise ValidationError(f"{where}.joints", f"names among {list(all_joints)}", f"unknown {missing}")
     K = check_range(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness", "a joint stiffness",
-                    "N m/rad", 1e9)  # fmt: skip
+                    "N m/rad", MAX_STIFFNESS)  # fmt: skip
     K = check_positive_definite(K, f"{where}.stiffness")
+    check_smallest_eigenvalue(K, f"{where}.stiffness", "a joint stiffness", "N m/rad", MIN_STIFFNESS)
     D = check_range(as_matrix(damping, f"{where}.damping", k), f"{where}.damping", "a joint damping", "N m s/rad", 1e6)
     D = check_positive_definite(D, f"{where}.damping")
     kind: str

@@ -20,10 +20,13 @@ import numpy as np
 
 from ..errors import ValidationError
 
-__all__ = ["DERIVATIVES", "Sensors"]
+__all__ = ["DERIVATIVES", "MAX_SENSOR", "Sensors"]
 
 #: How the controller gets velocities and torque rates.
 DERIVATIVES = ("filtered", "ideal")
+#: The largest encoder quantum [rad] (six counts a turn) and torque-sensor noise [N m] (the range of any torque
+#: sensor, as :data:`~flexjoint.model.measurement.MAX_OFFSET`) accepted: 1e300 overflowed the noise's variance
+MAX_SENSOR = {"encoder_resolution": (1.0, "rad"), "torque_noise": (1e7, "N m")}
 
 
 @dataclass(frozen=True)
@@ -64,15 +67,18 @@ class Sensors:
         Raises
         ------
         ValidationError
-            For an unknown ``derivative``, a negative or non-finite resolution or noise,
+            For an unknown ``derivative``, a negative or non-finite resolution or noise (or one beyond
+            :data:`MAX_SENSOR`),
             or a cut-off that is not a positive frequency.
         """
         if self.derivative not in DERIVATIVES:
             raise ValidationError(f"{where}.derivative", "'filtered' or 'ideal'", repr(self.derivative))
-        for name in ("encoder_resolution", "torque_noise"):
+        for name, (high, unit) in MAX_SENSOR.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v >= 0.0):
                 raise ValidationError(f"{where}.{name}", "a non-negative value", repr(v))
+            if v > high:
+                raise ValidationError(f"{where}.{name}", f"a value up to {high:g} {unit}", repr(v))
         f = self.derivative_cutoff_hz
         if isinstance(f, bool) or not isinstance(f, (int, float)) or not (np.isfinite(f) and f > 0.0):
             raise ValidationError(f"{where}.derivative_cutoff_hz", "a positive frequency [Hz]", repr(f))

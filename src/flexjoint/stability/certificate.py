@@ -148,6 +148,16 @@ class Certificate:
         )
 
 
+def _relative_difference(C: FloatArray, P: FloatArray) -> float:
+    """``||C - P||_F / ||P||_F``, taken on both scaled to their largest entry (the squares of a damping of 1e-300
+    underflow the norm to 0); ``inf`` when ``P`` is zero and ``C`` is not."""
+    scale = max(float(np.max(np.abs(C))), float(np.max(np.abs(P))))
+    if scale == 0.0:
+        return 0.0
+    diff, ref = float(np.linalg.norm((C - P) / scale)), float(np.linalg.norm(P / scale))
+    return diff / ref if ref > 0.0 else (0.0 if diff == 0.0 else float("inf"))
+
+
 def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple[int, ...]]:
     """The joint blocks on which the conditions are evaluated: the robot's groups, merged where the
     loop couples them (gains that are not block-diagonal by group, e.g. ``design_mimo(coupled=True)``).
@@ -236,10 +246,7 @@ def certify(
         raise ValidationError("alpha", "a non-negative Lipschitz constant [N m/rad]", got)
     loop = effective_loop(robot, gains)
     K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
-    mismatch = max(
-        float(np.linalg.norm(C - P)) / float(np.linalg.norm(P))
-        for C, P in ((K_c, robot.K), (D_c, robot.D), (J_c, robot.J))
-    )
+    mismatch = max(_relative_difference(C, P) for C, P in ((K_c, robot.K), (D_c, robot.D), (J_c, robot.J)))
     conditions: list[Condition] = [
         Condition(
             "the controller uses the plant's K, D, J: torque feedback shapes the motor inertia to lambda_J K",
