@@ -2,12 +2,13 @@
 
 from .coupling import DIFFERENTIAL_GEAR, Transmission, differential_gear
 from .friction import Friction
+from .group import JointGroup, make_group
 from .io import available_models, load_model, model_from_dict, model_to_dict, save_model
 from .measurement import MeasurementChain
 from .mjcf import to_mjcf
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import ConstantInertia, GravityCode, RigidBody
-from .robot import FlexibleJointRobot, JointGroup, Motors, make_group
+from .robot import FlexibleJointRobot, Motors
 from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
 

@@ -54,9 +54,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from .._checks import FloatArray, as_matrix, as_vector
 from ..errors import ModelFileError, ValidationError
 from .friction import Friction
+from .group import make_group
 from .measurement import MeasurementChain
 from .rigid import ConstantInertia, RigidBody
-from .robot import FlexibleJointRobot, Motors, make_group
+from .robot import FlexibleJointRobot, Motors
 from .sensors import Sensors
 
 __all__ = ["available_models", "load_model", "model_from_dict", "model_to_dict", "save_model"]

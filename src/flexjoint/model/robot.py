@@ -19,7 +19,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,92 +26,32 @@ import numpy as np
 
 from .._checks import (
     FloatArray,
-    as_matrix,
     as_vector,
-    check_invertible,
     check_positive,
-    check_positive_definite,
     check_range,
-    check_smallest_eigenvalue,
 )
 from .._json import jsonable
 from ..errors import ValidationError
-from .coupling import DIFFERENTIAL_GEAR, Transmission
+from .coupling import Transmission
 from .friction import Friction
+from .group import JointGroup, make_group
 from .measurement import MeasurementChain
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import RigidBody
 from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
 
-__all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
+__all__ = ["FlexibleJointRobot", "JointGroup", "Motors", "make_group"]  # the group's are re-exported
 
 
 #: The largest joint angle accepted in a configuration or reference [rad], for joints without limits too
 MAX_ANGLE = 1e4
-#: The range of a joint stiffness [N m/rad]: the entries of ``K_i`` up to the largest, its smallest eigenvalue
-#: at least the smallest (a hair spring is 1e-6; the elastic joints of robots are 1e2 to 1e6). A stiffness of
-#: 1e-300 overflowed ``eig(K^-1 J)`` and every design after it.
-MIN_STIFFNESS, MAX_STIFFNESS = 1e-3, 1e9
 #: The largest ratio of the eigenvalues of the motor inertia in link coordinates ``J``: beyond it ``J`` is singular
 #: in floating point (a coupling ``diag(1e6, 1e-6)`` makes it 1e24), and the gains file refuses a design's controller
 #: model with it
 MAX_INERTIA_SPREAD = 1e12
 #: The range of a motor's torque limit [N m] (a limit of 1e-300 made the command budget's shares 1e300 %)
 MIN_TORQUE_LIMIT, MAX_TORQUE_LIMIT = 1e-6, 1e6
-
-
-@dataclass(frozen=True, eq=False)
-class JointGroup:
-    """A single joint or a set of joints coupled by their transmission.
-
-    Attributes
-    ----------
-    joints : tuple of str
-        The group's joint names, in the robot's link order.
-    indices : tuple of int
-        Their positions in the robot's joint list.
-    coupling : numpy.ndarray, shape (k, k)
-        ``T_i`` of eq. 1: ``theta_i = T_i theta_m,i``.
-    stiffness : numpy.ndarray, shape (k, k)
-        ``K_i`` [N m/rad], link coordinates, symmetric positive definite.
-    damping : numpy.ndarray, shape (k, k)
-        ``D_i`` [N m s/rad], link coordinates, symmetric positive definite.
-    coupling_kind : str
-        ``"identity"``, ``"differential"`` (eq. 3) or ``"matrix"``: how the model
-        file wrote the coupling.
-    """
-
-    joints: tuple[str, ...]
-    indices: tuple[int, ...]
-    coupling: FloatArray
-    stiffness: FloatArray
-    damping: FloatArray
-    coupling_kind: str = "matrix"
-
-    @property
-    def size(self) -> int:
-        """Number of joints in the group."""
-        return len(self.joints)
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, JointGroup):
-            return NotImplemented
-        return (
-            self.joints == other.joints
-            and self.indices == other.indices
-            and self.coupling_kind == other.coupling_kind
-            and all(
-                np.array_equal(a, b)
-                for a, b in (
-                    (self.coupling, other.coupling),
-                    (self.stiffness, other.stiffness),
-                    (self.damping, other.damping),
-                )
-            )
-        )
-
-    __hash__ = None  # type: ignore[assignment]
 
 
 def _equal_or_none(a: FloatArray | None, b: FloatArray | None) -> bool:
@@ -558,63 +497,3 @@ class FlexibleJointRobot:
         )
 
     __hash__ = None  # type: ignore[assignment]
-
-
-def make_group(
-    joints: Sequence[str],
-    all_joints: Sequence[str],
-    stiffness: object,
-    damping: object,
-    coupling: object | str | None = None,
-    where: str = "group",
-) -> JointGroup:
-    """Validate one group's data and build its :class:`JointGroup`.
-
-    Parameters
-    ----------
-    joints
-        The group's joint names.
-    all_joints
-        The robot's joints in link order (the group is re-sorted to that order).
-    stiffness, damping
-        ``K_i`` [N m/rad] and ``D_i`` [N m s/rad] in the order of ``joints`` as given;
-        a number for a group of one. ``K_i`` within :data:`MIN_STIFFNESS` (smallest
-        eigenvalue) and :data:`MAX_STIFFNESS` (entries), ``D_i`` entries up to 1e6.
-    coupling
-        ``None`` or ``"identity"``, ``"differential"`` (eq. 3, pairs only), or a square matrix.
-    where
-        Prefix for error messages (``groups[1]``).
-    """
-    k = len(joints)
-    missing = [j for j in joints if j not in all_joints]
-    if missing:
-        raise ValidationError(f"{where}.joints", f"names among {list(all_joints)}", f"unknown {missing}")
-    K = check_range(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness", "a joint stiffness",
-                    "N m/rad", MAX_STIFFNESS)  # fmt: skip
-    K = check_positive_definite(K, f"{where}.stiffness")
-    check_smallest_eigenvalue(K, f"{where}.stiffness", "a joint stiffness", "N m/rad", MIN_STIFFNESS)
-    D = check_range(as_matrix(damping, f"{where}.damping", k), f"{where}.damping", "a joint damping", "N m s/rad", 1e6)
-    D = check_positive_definite(D, f"{where}.damping")
-    kind: str
-    if coupling is None or (isinstance(coupling, str) and coupling == "identity"):
-        T = np.eye(k)
-        kind = "identity"
-    elif isinstance(coupling, str):
-        if coupling != "differential":
-            raise ValidationError(f"{where}.coupling", "'identity', 'differential' or a square matrix", repr(coupling))
-        if k != 2:
-            raise ValidationError(f"{where}.coupling", "a group of 2 joints for 'differential'", f"{k} joints")
-        T = DIFFERENTIAL_GEAR.copy()
-        kind = "differential"
-    else:
-        T = check_invertible(as_matrix(coupling, f"{where}.coupling", k), f"{where}.coupling")
-        kind = "matrix"
-    # re-sort to link order
-    order = sorted(range(k), key=lambda a: list(all_joints).index(joints[a]))
-    idx = tuple(list(all_joints).index(joints[a]) for a in order)
-    P = np.ix_(order, order)
-    # motors follow their joints: rows (joints) and columns (motors) are permuted alike
-    T = T[P]
-    if kind == "differential" and not np.array_equal(T, DIFFERENTIAL_GEAR):
-        kind = "matrix"  # the pair was written against link order: keep the permuted block
-    return JointGroup(tuple(joints[a] for a in order), idx, T, K[P], D[P], kind)
