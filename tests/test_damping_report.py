@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,3 +77,53 @@ def test_the_coupled_design_sees_the_inertia_between_groups(arm: FlexibleJointRo
     assert coupled_blocks(arm, effective_loop(arm, whole)) == [tuple(range(arm.n))]
     cert = fj.certify(arm, whole, q_d=q)
     assert {c.group for c in cert.conditions if c.kind.name == "DAMPING"} == {arm.joints}
+
+
+def _decoupled_robot() -> FlexibleJointRobot:
+    """Three single joints, a diagonal constant M: the closed loop falls apart into one loop per joint."""
+    from flexjoint.model import ConstantInertia, Motors, make_group
+
+    joints = ("a", "b", "c")
+    groups = tuple(make_group([j], joints, k, d) for j, k, d in zip(joints, (3000.0, 1500.0, 800.0), (3.0, 2.0, 1.0),
+                                                                   strict=True))  # fmt: skip
+    rigid = ConstantInertia(np.diag([0.7, 0.3, 0.05]), [10.0, 5.0, 0.0])
+    return FlexibleJointRobot("decoupled", joints, groups, Motors.create([0.2, 0.1, 0.05]), rigid)
+
+
+def test_each_mode_of_a_decoupled_robot_names_its_own_joint() -> None:
+    """The eigenvalues named for a joint are exactly the poles placed for its own mode (gravity left out, as the
+    design sees it), and with gravity each mode still names one joint: the loops do not couple."""
+    from flexjoint.stability import mode_joints
+
+    robot = _decoupled_robot()
+    poles = [[-60.0, -70.0, complex(-50.0, 40.0), complex(-50.0, -40.0)],
+             [-90.0, -100.0, complex(-80.0, 60.0), complex(-80.0, -60.0)],
+             [-130.0, -150.0, complex(-120.0, 90.0), complex(-120.0, -90.0)]]  # fmt: skip
+    gains = fj.design_mimo(robot, poles=poles)
+    ev = fj.closed_loop_eigenvalues(robot, gains, gravity=False)
+    names = mode_joints(robot, gains, gravity=False)
+    assert len(names) == 12 and all(len(j) == 1 for j in names)
+    for joint, mode in zip(robot.joints, gains.modes, strict=True):
+        own = np.array([e for e, named in zip(ev, names, strict=True) if named == (joint,)])
+        np.testing.assert_allclose(np.sort_complex(own), np.sort_complex(mode.poles), rtol=1e-8)
+    with_gravity = mode_joints(robot, gains)
+    assert sorted(with_gravity) == sorted(names)
+    (d,) = least_damped(robot, gains)
+    assert d.joints == ("a",) and d.sentence().endswith(", mostly moves [a]")  # zeta 0.78 of the 40 rad/s pair
+    assert d.to_dict()["joints"] == ["a"]
+
+
+def test_the_certificate_names_the_joints_of_each_mode(capsys: pytest.CaptureFixture[str]) -> None:
+    """The eigenvalue table of certify says which joints each mode mostly moves (JSON: mode_joints)."""
+    robot = _decoupled_robot()
+    cert = fj.certify(robot, fj.design_mimo(robot))
+    assert len(cert.mode_joints) == len(cert.eigenvalues) == 12 and all(len(j) == 1 for j in cert.mode_joints)
+    assert [list(j) for j in cert.mode_joints] == cert.to_dict()["mode_joints"]
+    from flexjoint.reports.text import certificate_text
+
+    rows = certificate_text(robot, cert).split("mostly moves\n")[1].split("\n  decay rate")[0].split("\n")
+    assert [row.rsplit("  ", 1)[1] for row in rows] == [j[0] for j in cert.mode_joints]
+    assert main(["certify", "testbed-45", "--gains", str(Path(__file__).parent / "data" / "gains" /
+                 "testbed-45-certified-0.2.0.json"), "--scenario", "none"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "  zeta  mostly moves\n" in out and "  j5\n" in out and "  j4\n" in out

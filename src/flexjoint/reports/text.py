@@ -214,9 +214,11 @@ def certificate_text(robot: FlexibleJointRobot, cert: Any) -> str:
     lim = cert.limiting()
     out.append(f"smallest margin: eq. {lim.equation}, {lim.name} ({lim.margin:.4g})")
     out.append(f"\nLinearised closed loop at q_d = {np.round(cert.q_d, 4).tolist()} rad (gravity included)")
-    out.append(f"  {'Re [1/s]':>12} {'Im [rad/s]':>12} {'f [Hz]':>9} {'zeta':>6}")
-    for z, f, d in zip(cert.eigenvalues, cert.natural_frequencies_hz(), cert.damping_ratios(), strict=True):
-        out.append(f"  {z.real:>12.5g} {z.imag:>12.5g} {f:>9.4g} {d:>6.3f}")
+    out.append(f"  {'Re [1/s]':>12} {'Im [rad/s]':>12} {'f [Hz]':>9} {'zeta':>6}  mostly moves")
+    moves = cert.mode_joints or [()] * len(cert.eigenvalues)
+    for z, f, d, joints in zip(cert.eigenvalues, cert.natural_frequencies_hz(), cert.damping_ratios(), moves,
+                               strict=True):  # fmt: skip
+        out.append(f"  {z.real:>12.5g} {z.imag:>12.5g} {f:>9.4g} {d:>6.3f}  {', '.join(joints)}".rstrip())
     out.append(f"  decay rate min(-Re) = {cert.decay_rate:.4g} 1/s")
     for note in cert.notes:
         out.append(f"note: {note}")

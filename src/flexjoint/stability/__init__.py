@@ -4,7 +4,14 @@ from .certificate import Certificate, certify
 from .certified import Candidate, CertifiedDesign, CertifiedSearch, certified_design
 from .conditions import Condition, ConditionKind, matrix_conditions, siso_conditions
 from .effective import EffectiveLoop, effective_loop
-from .linear import LeastDamped, closed_loop_eigenvalues, closed_loop_matrix, least_damped
+from .linear import (
+    LeastDamped,
+    closed_loop_eigenvalues,
+    closed_loop_matrix,
+    joints_of_mode,
+    least_damped,
+    mode_joints,
+)
 from .lipschitz import LipschitzResult, gravity_lipschitz
 from .lyapunov import LyapunovFunction
 
@@ -25,7 +32,9 @@ __all__ = [
     "closed_loop_matrix",
     "effective_loop",
     "gravity_lipschitz",
+    "joints_of_mode",
     "least_damped",
     "matrix_conditions",
+    "mode_joints",
     "siso_conditions",
 ]

@@ -35,7 +35,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
 from .effective import EffectiveLoop, effective_loop
-from .linear import closed_loop_eigenvalues
+from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["Certificate", "certify", "coupled_blocks"]
@@ -61,6 +61,11 @@ class Certificate:
     paper_proof_applies : bool
         The controller uses the plant's model (eq. 22, 36) and the symmetry conditions
         (eq. 48) hold in every group.
+    notes : list of str
+        Sentences about what the certificate assumes or why the proof does not apply.
+    mode_joints : list of tuple of str
+        Per eigenvalue, in their order, the joints its mode mostly moves
+        (:func:`~flexjoint.stability.linear.mode_joints`); empty for a certificate built without them.
     """
 
     conditions: list[Condition]
@@ -69,6 +74,7 @@ class Certificate:
     q_d: FloatArray
     paper_proof_applies: bool
     notes: list[str] = field(default_factory=list)
+    mode_joints: list[tuple[str, ...]] = field(default_factory=list)
 
     @property
     def certified(self) -> bool:
@@ -142,6 +148,7 @@ class Certificate:
                 "eigenvalues": [[float(z.real), float(z.imag)] for z in self.eigenvalues],
                 "natural_frequencies_hz": self.natural_frequencies_hz(),
                 "damping_ratios": self.damping_ratios(),
+                "mode_joints": [list(j) for j in self.mode_joints],
                 "decay_rate_per_s": self.decay_rate,
                 "notes": self.notes,
             }
@@ -296,4 +303,5 @@ def certify(
         notes.append("the controller's model of K misplaces theta_d under gravity: the robot rests away from q_d")
     notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
     eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
-    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes)
+    moves = mode_joints(robot, gains, qd, gravity=True)
+    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves)

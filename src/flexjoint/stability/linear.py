@@ -20,10 +20,21 @@ from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["DAMPING_WARNING", "LeastDamped", "closed_loop_eigenvalues", "closed_loop_matrix", "least_damped"]
+__all__ = [
+    "DAMPING_WARNING",
+    "MODE_SHARE",
+    "LeastDamped",
+    "closed_loop_eigenvalues",
+    "closed_loop_matrix",
+    "joints_of_mode",
+    "least_damped",
+    "mode_joints",
+]
 
 #: Damping ratio below which a mode of the linearised loop is reported as poorly damped.
 DAMPING_WARNING = 0.3
+#: The share of a mode's position amplitude (:func:`joints_of_mode`) that the joints named for it hold together.
+MODE_SHARE = 0.8
 
 
 def closed_loop_matrix(
@@ -124,6 +135,68 @@ def _eigenvalues(A_cl: FloatArray) -> NDArray[np.complex128]:
                               "a matrix on which the eigenvalue solver does not converge") from None  # fmt: skip
 
 
+def joints_of_mode(robot: FlexibleJointRobot, v: NDArray[np.complex128], share: float = MODE_SHARE) -> tuple[str, ...]:
+    """The joints a mode of the closed loop mostly moves, from its eigenvector ``v``, shape ``(4n,)``.
+
+    The state is ``[theta, dtheta, q, dq]``; joint ``j`` takes the share
+    ``(|v_theta,j|^2 + |v_q,j|^2) / sum_k (|v_theta,k|^2 + |v_q,k|^2)`` of the mode's position amplitude (motor
+    and link positions, both in link coordinates [rad]). The joints named are the fewest whose shares add up to
+    ``share``, largest first, in link order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> joints_of_mode(robot, np.array([0, 0, 0, 0, 0.1, 1.0, 0, 0], dtype=complex))  # q_j5 alone, q_j4 a little
+    ('j5',)
+    """
+    n = robot.n
+    a = np.asarray(v, dtype=complex).reshape(4, n)
+    weight = np.abs(a[0]) ** 2 + np.abs(a[2]) ** 2
+    total = float(np.sum(weight))
+    if not np.isfinite(total) or total <= 0.0:  # a mode of velocities only: no position to name
+        return ()
+    order = np.argsort(-weight, kind="stable")
+    taken = int(np.searchsorted(np.cumsum(weight[order]) / total, share - 1e-12)) + 1
+    return tuple(robot.joints[i] for i in sorted(order[:taken].tolist()))
+
+
+def mode_joints(
+    robot: FlexibleJointRobot, gains: Gains, q_d: object | None = None, *, gravity: bool = True
+) -> list[tuple[str, ...]]:
+    """The joints each mode of the linearised closed loop mostly moves (:func:`joints_of_mode`), one entry per
+    eigenvalue of :func:`closed_loop_eigenvalues` ``(robot, gains, q_d, gravity=gravity)``, in its order.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    q_d
+        Desired link position [rad] of the linearisation, shape ``(n,)``; default the robot's operating
+        point (``home``, else zeros).
+    gravity
+        Include the gravity stiffness ``G = dg/dq(q_d)``.
+
+    Examples
+    --------
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> mode_joints(robot, fj.design_mimo(robot))[::2]  # one of each pair: the fast modes move light link 5
+    [('j5',), ('j5',), ('j4',), ('j4',)]
+    """
+    A_cl = closed_loop_matrix(robot, gains, q_d, gravity=gravity)
+    ev = np.sort_complex(_eigenvalues(A_cl))
+    w, V = np.linalg.eig(A_cl)
+    free = list(range(w.shape[0]))
+    out = []
+    for e in ev:  # each eigenvalue's own eigenvector (np.linalg.eig orders them differently)
+        k = min(free, key=lambda i: abs(w[i] - e))
+        free.remove(k)
+        out.append(joints_of_mode(robot, V[:, k]))
+    return out
+
+
 @dataclass(frozen=True)
 class LeastDamped:
     """The least-damped mode of the loop linearised at one configuration.
@@ -140,6 +213,8 @@ class LeastDamped:
         ``|eig| / 2 pi`` [Hz].
     damping_ratio : float
         ``-Re(eig) / |eig|`` [-].
+    joints : tuple of str
+        The joints the mode mostly moves (:func:`joints_of_mode`), in link order.
     """
 
     q: FloatArray
@@ -147,6 +222,7 @@ class LeastDamped:
     eigenvalue: complex
     frequency_hz: float
     damping_ratio: float
+    joints: tuple[str, ...] = ()
 
     @property
     def poorly_damped(self) -> bool:
@@ -162,14 +238,16 @@ class LeastDamped:
             "frequency_hz": self.frequency_hz,
             "damping_ratio": self.damping_ratio,
             "poorly_damped": self.poorly_damped,
+            "joints": list(self.joints),
         }
 
     def sentence(self) -> str:
-        """One line: the mode, its damping and where."""
+        """One line: the mode, its damping, where, and the joints it mostly moves."""
         flag = f" (below {DAMPING_WARNING:g})" if self.poorly_damped else ""
+        moves = f", mostly moves [{', '.join(self.joints)}]" if self.joints else ""
         return (
             f"least-damped mode at {self.where}: {self.frequency_hz:.4g} Hz, damping ratio "
-            f"{self.damping_ratio:.3f}{flag}"
+            f"{self.damping_ratio:.3f}{flag}{moves}"
         )
 
 
@@ -179,6 +257,15 @@ def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = N
     At ``q_d`` (default the operating point: where the certificate linearises) and, for a configuration-dependent
     ``M(q)``, at each group's worst case (where the design takes its inertia). The per-group design
     sees one group's block of ``M``; the inertial coupling between groups it ignores shows up here.
+    Each names the joints its mode mostly moves (:func:`joints_of_mode`).
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    q_d
+        Desired link position [rad], shape ``(n,)``; default the robot's operating point (``home``, else
+        zeros).
     """
     n = robot.n
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
@@ -188,10 +275,13 @@ def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = N
             places.append((f"the worst case of group [{', '.join(robot.groups[wc.group].joints)}]", wc.q))
     out = []
     for where, q in places:
-        ev = closed_loop_eigenvalues(robot, gains, q, gravity=True)
+        A_cl = closed_loop_matrix(robot, gains, q, gravity=True)
+        ev = np.sort_complex(_eigenvalues(A_cl))
         mag = np.maximum(np.abs(ev), np.finfo(float).tiny)
         zeta = -ev.real / mag
         i = int(np.argmin(zeta))
         hz = float(mag[i] / (2 * np.pi))
-        out.append(LeastDamped(np.asarray(q, dtype=float), where, complex(ev[i]), hz, float(zeta[i])))
+        w, V = np.linalg.eig(A_cl)
+        joints = joints_of_mode(robot, V[:, int(np.argmin(np.abs(w - ev[i])))])
+        out.append(LeastDamped(np.asarray(q, dtype=float), where, complex(ev[i]), hz, float(zeta[i]), joints))
     return out
