@@ -174,8 +174,34 @@ def test_the_actuator_facts_are_the_lines_design_prints(
     assert lines[0] == "" and result.notes[0] in lines
     assert lines[-1] == "peak command: not simulated (--scenario none)"
     assert facts.to_dict()["command_peaks"] is None and facts.peaks is None
-    # over a budget: one warning per motor, naming it and the share
+    # over a budget: one warning, naming every motor over it and its share
     strict = facts.lines((), 0.001)
-    warned = [ln for ln in strict if ln.startswith("warning: motor m")]
-    assert [ln.split(":")[1] for ln in warned] == [" motor m1", " motor m2"]
-    assert "(budget 0 %)" in warned[0] and not any(ln.startswith("warning: motor") for ln in lines)
+    (warned,) = [ln for ln in strict if ln.startswith("warning: predicted command noise")]
+    assert warned.startswith("warning: predicted command noise above the budget (0.1 % of the torque limit) on motors "
+                             "m1 (3.4 %) and m2 (3.2 %): ")  # fmt: skip
+    assert not any(ln.startswith("warning: predicted command noise") for ln in lines)
+
+
+def test_each_problem_is_one_line_naming_everything_it_affects(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
+    """Poorly damped modes at two places, two clipped motors: one warning each, naming every place and motor (the
+    per-place and per-motor warnings repeated the same sentence)."""
+    from dataclasses import replace
+
+    from flexjoint.reports.actuators import CommandPeaks
+
+    facts = actuator_facts(testbed, testbed_mimo, None, "none")
+    (d,) = facts.damped
+    poor = [replace(d, damping_ratio=0.2), replace(d, where="the worst case of group [j4, j5]", damping_ratio=0.1)]
+    peaks = CommandPeaks("trajectory", 1.0, np.array([5.0, 5.0]), np.array([3.7, 15.73]), np.array([5.0, 5.0]))
+    warnings = [ln for ln in replace(facts, damped=poor, peaks=peaks).lines() if ln.startswith("warning:")]
+    assert len(warnings) == 2
+    assert warnings[0].startswith(f"warning: modes damped below 0.3 at q_d ({d.frequency_hz:.3g} Hz, 0.20) and at the "
+                                  f"worst case of group [j4, j5] ({d.frequency_hz:.3g} Hz, 0.10): gravity, the "
+                                  "non-proportional damping")  # fmt: skip
+    assert warnings[1] == ("warning: motors m1 and m2 are clipped at their torque limits in 3.70 % and 15.73 % of the "
+                           "periods of trajectory: the certificate assumes no saturation")  # fmt: skip
+    one = replace(peaks, saturation_pct=np.array([0.0, 2.5]))
+    assert replace(facts, peaks=one).lines()[-1] == ("warning: motor m2 is clipped at its torque limit in 2.50 % of "
+                                                     "the periods of trajectory: the certificate assumes no saturation")

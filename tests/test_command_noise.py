@@ -150,12 +150,13 @@ def test_design_and_certify_report_it(tmp_path, capsys: pytest.CaptureFixture[st
     assert "Predicted command noise at rest" in out and "the command budget changed" not in out
     assert main(["certify", "testbed-45", "--gains", str(_paper_rule(tmp_path))]) == 0
     assert (
-        "warning: motor m1: predicted command noise 7.9 % of its torque limit (budget 5 %)" in capsys.readouterr().out
+        "warning: predicted command noise above the budget (5 % of the torque limit) on motors m1 (7.9 %) and m2 "
+        "(7.7 %): " in capsys.readouterr().out
     )
     # the default rule fits the budget and says what it changed
     assert main(["design", "testbed-45", "-o", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "Predicted command noise at rest" in out and "warning: motor" not in out
+    assert "Predicted command noise at rest" in out and "warning: predicted command noise" not in out
     assert "the command budget changed mode 1 [j4, j5]: damping ratio lowered to 0.72" in out
     assert "(motor m1 would command 7.9 % of its torque limit in sensor noise)" in out
     assert "command_noise" not in json.loads(path.read_text())  # the gains file holds gains only

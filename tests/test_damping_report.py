@@ -44,11 +44,17 @@ def test_design_prints_and_warns(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["design", "medical-7dof", "--scenario", "none"]) == 0
     out = capsys.readouterr().out
     assert out.count("least-damped mode at ") == 5
-    # the default rule (fitted to the command budget) leaves two worst cases below 0.3, and says which and why
-    assert "warning: a mode at 10.7 Hz is damped only 0.17 at the worst case of group [j6, j7]" in out
-    assert "warning: a mode at 39.4 Hz is damped only 0.23 at the worst case of group [j2, j3]" in out
+    # the default rule (fitted to the command budget) leaves two worst cases below 0.3, and says which and why,
+    # in one warning that names both groups and their modes (each line before it names the joints a mode moves)
+    (warning,) = [ln for ln in out.splitlines() if ln.startswith("warning:")]
+    assert warning.startswith("warning: modes damped below 0.3 at the worst cases of groups [j2, j3] (39.4 Hz, 0.23), "
+                              "[j6, j7] (10.7 Hz, 0.17): ")  # fmt: skip
     assert "does not see the inertial coupling between groups (--coupled" in out
     assert "the command budget lowered the damping or speed of mode(s) 2, 4, 6" in out
+    assert main(["design", "medical-7dof", "--scenario", "none", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["warnings"] == [warning.removeprefix("warning: ")]  # the same sentence, for a program
+    assert [d["joints"] for d in data["least_damped"]][-1] == ["j3", "j4"]
     assert main(["design", "testbed-45", "--json"]) == 0
     (d,) = json.loads(capsys.readouterr().out)["least_damped"]
     assert d["where"] == "q_d" and d["poorly_damped"] is False

@@ -223,7 +223,7 @@ def test_the_worked_example_of_the_docs(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["design", model, "-o", gains]) == 0
     out = capsys.readouterr().out
     assert "the command budget changed mode 7 [arm_joint7]: damping ratio lowered to 0.52" in out
-    assert "Peak command on point_to_point" in out and "warning: motor" not in out
+    assert "Peak command on point_to_point" in out and "clipped at" not in out and "above the budget" not in out
     assert main(["certify", model, "--gains", gains, "--scenario", "none"]) == 0
     out = capsys.readouterr().out
     assert "CERTIFIED" in out and "Linearised closed loop at q_d = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]" in out

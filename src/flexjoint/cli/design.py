@@ -147,7 +147,7 @@ def design_cmd(
         gains.save(output)
     facts = actuator_facts(robot, gains, None, scenario)
     if as_json:
-        print_json({**gains.to_dict(), **facts.to_dict()})
+        print_json({**gains.to_dict(), **facts.to_dict(result.command_budget)})
     else:
         typer.echo(design_text(robot, gains))
         echo_lines(facts.lines(result.notes, result.command_budget))
@@ -204,7 +204,8 @@ def certify_cmd(
     cert = certify(robot, gains, alpha=alpha, q_d=parse_configuration(robot, q_d, "--q-d"))
     facts = actuator_facts(robot, gains, cert.q_d, scenario)
     if as_json:
-        print_json({**cert.to_dict(), **facts.to_dict(), "along_reference": None if along is None else along.to_dict()})
+        along_dict = None if along is None else along.to_dict()
+        print_json({**cert.to_dict(), **facts.to_dict(DEFAULT_COMMAND_BUDGET), "along_reference": along_dict})
     else:
         typer.echo(certificate_text(robot, cert))
         echo_lines(facts.lines((), DEFAULT_COMMAND_BUDGET))

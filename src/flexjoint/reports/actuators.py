@@ -33,7 +33,7 @@ from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import make_scenario, reference_scenario
 from ..simulation.settings import SimulationSettings, with_options
 from ..simulation.simulate import simulate
-from ..stability.linear import LeastDamped, least_damped
+from ..stability.linear import DAMPING_WARNING, WORST_CASE_OF, LeastDamped, least_damped
 from .metrics import motor_metrics
 
 __all__ = ["ActuatorFacts", "CommandPeaks", "actuator_facts", "command_peaks", "saturation_check"]
@@ -190,40 +190,59 @@ class ActuatorFacts:
     peaks: CommandPeaks | None
     peak_note: str | None
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON content: ``command_noise``, ``least_damped`` and ``command_peaks``."""
+    def to_dict(self, budget: float | None = None) -> dict[str, Any]:
+        """JSON content: ``command_noise``, ``least_damped``, ``command_peaks`` and ``warnings`` (:meth:`warnings`
+        with ``budget``, a share of the torque limits; ``None``: no budget check)."""
         return {
             "command_noise": self.noise.to_dict(),
             "least_damped": [d.to_dict() for d in self.damped],
             "command_peaks": None if self.peaks is None else self.peaks.to_dict(),
+            "warnings": self.warnings(budget),
         }
 
+    def warnings(self, budget: float | None = None) -> list[str]:
+        """The warnings of :meth:`lines`, one sentence per problem (without the ``warning:`` of the text):
+        the motors over ``budget``, the places with a poorly damped mode, the clipped motors."""
+        found = [*self._budget_warnings(budget), *self._damping_lines(), *self._clipping_warnings()]
+        return [ln.removeprefix("warning: ") for ln in found if ln.startswith("warning: ")]
+
     def lines(self, notes: Sequence[str] = (), budget: float | None = None) -> list[str]:
-        """The facts as text lines: the noise table, ``notes`` (a design's own sentences), a warning per
-        motor over ``budget`` (a share of its torque limit; ``None``: no check), the least-damped modes
-        with a warning when poorly damped, and the peak-command table with a warning per clipped motor."""
+        """The facts as text lines: the noise table, ``notes`` (a design's own sentences), one warning naming
+        every motor over ``budget`` (a share of its torque limit; ``None``: no check), the least-damped modes
+        with one warning naming every place where one is poorly damped, and the peak-command table with one
+        warning naming every clipped motor. Each problem is one line, however many motors or groups it
+        affects."""
         out = ["", *self.noise.text().split("\n"), *notes, *self._budget_warnings(budget), *self._damping_lines()]
         if self.peaks is not None:
-            out += ["", *self.peaks.text().split("\n")]
-            out += [
-                f"warning: motor m{k + 1} is clipped at its torque limit in {self.peaks.saturation_pct[k]:.2f} % "
-                f"of the periods of {self.peaks.scenario}: the certificate assumes no saturation"
-                for k in self.peaks.saturated()
-            ]
+            out += ["", *self.peaks.text().split("\n"), *self._clipping_warnings()]
         elif self.peak_note:
             out.append(f"peak command: {self.peak_note}")
         return out
+
+    def _clipping_warnings(self) -> list[str]:
+        clipped = [] if self.peaks is None else self.peaks.saturated()
+        if self.peaks is None or not clipped:
+            return []
+        who = _listed([f"m{k + 1}" for k in clipped])
+        shares = _listed([f"{self.peaks.saturation_pct[k]:.2f} %" for k in clipped])
+        verb, limit = ("is", "its torque limit") if len(clipped) == 1 else ("are", "their torque limits")
+        return [
+            f"warning: {_motors(clipped)} {who} {verb} clipped at {limit} in {shares} of the periods of "
+            f"{self.peaks.scenario}: the certificate assumes no saturation"
+        ]
 
     def _budget_warnings(self, budget: float | None) -> list[str]:
         frac = self.noise.fraction_of_limit()
         if frac is None or budget is None:
             return []
+        over = [k for k, f in enumerate(frac) if f > budget]
+        if not over:
+            return []
+        who = _listed([f"m{k + 1} ({100 * frac[k]:.1f} %)" for k in over])
         return [
-            f"warning: motor m{k + 1}: predicted command noise {100 * f:.1f} % of its torque limit "
-            f"(budget {100 * budget:.0f} %): the sensors' noise reaches the motor through the "
-            "position, torque and torque-rate feedback; the default rule and --certified fit the budget"
-            for k, f in enumerate(frac)
-            if f > budget
+            f"warning: predicted command noise above the budget ({100 * budget:g} % of the torque limit) on "
+            f"{_motors(over)} {who}: the sensors' noise reaches the motor through the position, torque and "
+            "torque-rate feedback; the default rule and --certified fit the budget"
         ]
 
     def _damping_lines(self) -> list[str]:
@@ -239,15 +258,35 @@ class ActuatorFacts:
             fitted = []
         if fitted:
             why += f"; the command budget lowered the damping or speed of mode(s) {', '.join(map(str, fitted))}"
-        out = []
-        for d in self.damped:
-            out.append(d.sentence())
-            if d.poorly_damped:
-                out.append(
-                    f"warning: a mode at {d.frequency_hz:.3g} Hz is damped only {d.damping_ratio:.2f} at {d.where}: "
-                    f"{why}"
-                )
+        out = [d.sentence() for d in self.damped]
+        poor = [d for d in self.damped if d.poorly_damped]
+        if poor:
+            out.append(f"warning: modes damped below {DAMPING_WARNING:g} at {_places(poor)}: {why}")
         return out
+
+
+def _listed(items: Sequence[str]) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def _motors(indices: Sequence[int]) -> str:
+    return "motor" if len(indices) == 1 else "motors"
+
+
+def _places(poor: Sequence[LeastDamped]) -> str:
+    """Where the poorly damped modes are, each with its frequency and damping (the lines above it name the joints
+    each moves): ``q_d (36.7 Hz, 0.17) and the worst cases of groups [j1] (60.6 Hz, 0.25), [j2] (...)``."""
+
+    def mode(d: LeastDamped) -> str:
+        return f"{d.frequency_hz:.3g} Hz, {d.damping_ratio:.2f}"
+
+    parts = [f"{d.where} ({mode(d)})" for d in poor if not d.where.startswith(WORST_CASE_OF)]
+    cases = [f"{d.where[len(WORST_CASE_OF) :]} ({mode(d)})" for d in poor if d.where.startswith(WORST_CASE_OF)]
+    if cases:
+        head = WORST_CASE_OF if len(cases) == 1 else "the worst cases of groups "
+        parts.append(head + ", ".join(cases))
+    return " and at ".join(parts)
 
 
 def actuator_facts(

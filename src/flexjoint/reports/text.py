@@ -171,17 +171,19 @@ def design_text(robot: FlexibleJointRobot, gains: Any) -> str:
     if gains.configuration is not None:
         out.append(f"M taken at q = {np.round(gains.configuration, 4).tolist()} rad")
     out.append("\nModes (by group, then ascending M_Q)")
+    labels = ["[" + ",".join(m.joints) + "]" for m in gains.modes]
+    width = max([12, *map(len, labels)])  # long joint names (a URDF's) keep the columns aligned
     out.append(
-        f"  {'mode':>4} {'joints':<12} {'M_Q [s^2]':>10} {'open [Hz]':>9} {'poles [Hz]':>22} {'zeta':>11}"
+        f"  {'mode':>4} {'joints':<{width}} {'M_Q [s^2]':>10} {'open [Hz]':>9} {'poles [Hz]':>22} {'zeta':>11}"
         f" {'k_P':>9} {'k_D [s]':>9} {'k_T':>9} {'k_S [s]':>10}"
     )
-    for i, m in enumerate(gains.modes):
+    for i, (m, label) in enumerate(zip(gains.modes, labels, strict=True)):
         # the requested poles when there are any: np.roots smears an exact fourfold pole by rounding
         p = m.poles if m.requested is None else m.requested
         hz = np.sort(np.abs(p) / (2.0 * np.pi))
         z = np.sort(-p.real / np.abs(p))
         out.append(
-            f"  {i + 1:>4} {'[' + ','.join(m.joints) + ']':<12} {m.M_Q:>10.4g} {m.locked_hz:>9.4g} "
+            f"  {i + 1:>4} {label:<{width}} {m.M_Q:>10.4g} {m.locked_hz:>9.4g} "
             f"{hz[0]:>10.4g}..{hz[-1]:<10.4g} {z[0]:>5.2f}..{z[-1]:<4.2f} "
             f"{m.k_P:>9.4g} {m.k_D:>9.4g} {m.k_T:>9.4g} {m.k_S:>10.4g}"
         )

@@ -23,6 +23,7 @@ from ..model.robot import FlexibleJointRobot
 __all__ = [
     "DAMPING_WARNING",
     "MODE_SHARE",
+    "WORST_CASE_OF",
     "LeastDamped",
     "closed_loop_eigenvalues",
     "closed_loop_matrix",
@@ -35,6 +36,8 @@ __all__ = [
 DAMPING_WARNING = 0.3
 #: The share of a mode's position amplitude (:func:`joints_of_mode`) that the joints named for it hold together.
 MODE_SHARE = 0.8
+#: How :func:`least_damped` names a group's worst case (``LeastDamped.where``), before the group's joints.
+WORST_CASE_OF = "the worst case of group "
 
 
 def closed_loop_matrix(
@@ -272,7 +275,7 @@ def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = N
     places: list[tuple[str, FloatArray]] = [("q_d", qd)]
     if not robot.rigid_body.constant_inertia:
         for wc in robot.worst_case:
-            places.append((f"the worst case of group [{', '.join(robot.groups[wc.group].joints)}]", wc.q))
+            places.append((f"{WORST_CASE_OF}[{', '.join(robot.groups[wc.group].joints)}]", wc.q))
     out = []
     for where, q in places:
         A_cl = closed_loop_matrix(robot, gains, q, gravity=True)
