@@ -137,3 +137,18 @@ def test_design_help_keeps_the_units(cli: Cli) -> None:
     assert "Four poles [rad/s] per mode" in text
     assert "lambda_J [s^2] (eq. 22)" in text
     assert "Bandwidth rule [Hz]" in text
+
+
+def test_coupled_designs_at_the_operating_point_as_its_help_says(cli: Cli) -> None:
+    """The help said "at q = 0"; the design takes the full M(q) at the robot's home (else zeros)."""
+    from pathlib import Path
+
+    code, out, _ = cli("design", "--help")
+    text = " ".join(out.split())
+    assert code == 0 and "--coupled Decouple all joints together with the full M(q) at the robot's operating point " \
+        "(home, else q = 0)" in text and "M(q) at q = 0 (" not in text  # fmt: skip
+    arm = Path(__file__).parent / "data" / "gripper_arm" / "arm.yaml"
+    code, out, _ = cli("design", str(arm), "--coupled", "--scenario", "none", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["design"]["coupled"] is True
+    assert data["configuration"] == [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # the arm's home

@@ -122,7 +122,8 @@ def design_cmd(
         bool,
         typer.Option(
             "--coupled",
-            help="Decouple all joints together with the full M(q) at q = 0 (inertial coupling between groups).",
+            help="Decouple all joints together with the full M(q) at the robot's operating point (home, else "
+            "q = 0): the modes see the inertial coupling between groups there.",
         ),
     ] = False,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,

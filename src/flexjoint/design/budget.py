@@ -86,11 +86,13 @@ def budget_design(
         gives the paper's rule unchanged, provided its loop is stable as sampled.
     q
         Design configuration [rad] (see :func:`~flexjoint.design.state_feedback.design_configuration`);
-        the noise is predicted at rest there (at zeros when each group is designed at its worst case).
+        the noise is predicted at rest there (at the robot's operating point, ``home`` else zeros, when each
+        group is designed at its worst case).
     rate_hz
         Controller rate [Hz].
     coupled
-        The MIMO design of all joints together at ``q`` (default zeros), see
+        The MIMO design of all joints together at ``q`` (default the robot's operating point: ``home``,
+        else zeros), see
         :func:`~flexjoint.design.state_feedback.design_mimo`.
 
     Returns

@@ -319,9 +319,9 @@ def design_mimo(
         Configuration [rad] where ``M`` is taken (see :func:`design_configuration`).
     coupled
         Decouple all joints together (one problem of size ``n``) with the full ``M(q)`` at
-        ``q`` (default zeros): the modes then take the inertial coupling between groups into
-        account at that configuration, which the per-group design (each group's block of
-        ``M``) ignores. The gains are full ``(n, n)`` matrices.
+        ``q`` (default the robot's operating point: ``home``, else zeros): the modes then take the
+        inertial coupling between groups into account at that configuration, which the per-group
+        design (each group's block of ``M``) ignores. The gains are full ``(n, n)`` matrices.
     damping
         Deprecated name of ``damping_ratio`` (a :class:`DeprecationWarning`).
 

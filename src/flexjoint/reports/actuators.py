@@ -249,7 +249,7 @@ class ActuatorFacts:
         if len(self.gains.groups) > 1:
             why = (
                 "the per-group design takes each group's block of M and does not see the inertial coupling between "
-                "groups (--coupled designs with the full M at one configuration)"
+                "groups (--coupled designs with the full M at the operating point)"
             )
         else:
             why = "gravity, the non-proportional damping, the placed poles and M(q) away from the design leave it so"
