@@ -133,3 +133,42 @@ def test_the_certificate_names_the_joints_of_each_mode(capsys: pytest.CaptureFix
                  "testbed-45-certified-0.2.0.json"), "--scenario", "none"]) == 0  # fmt: skip
     out = capsys.readouterr().out
     assert "  zeta  mostly moves\n" in out and "  j5\n" in out and "  j4\n" in out
+
+
+ARM_WITH_HOME = Path(__file__).parent / "data" / "gripper_arm" / "arm.yaml"
+
+
+def _stated(capsys: pytest.CaptureFixture[str], argv: list[str], places: list[str], q_d: list[float]) -> None:
+    """``argv`` states the least-damped mode at q_d and at each worst case, in its text and in its JSON."""
+    assert main(argv) == 0
+    lines = capsys.readouterr().out.splitlines()
+    stated = [ln.split(":")[0].removeprefix("least-damped mode at ") for ln in lines if ln.startswith("least-damped")]
+    assert stated == places, lines
+    assert main([*argv, "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)["least_damped"]
+    assert [d["where"] for d in found] == places and found[0]["q"] == q_d
+    assert all(d["joints"] for d in found)
+
+
+def test_every_output_states_the_least_damped_mode_at_home_and_each_worst_case(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """design and certify, text and JSON, on an arm with a home: at q_d (the home) and at all seven worst cases."""
+    robot = fj.load_model(ARM_WITH_HOME)
+    places = ["q_d"] + [f"the worst case of group [{g.joints[0]}]" for g in robot.groups]
+    home = [float(v) for v in robot.home]
+    gains = str(tmp_path / "g.json")
+    _stated(capsys, ["design", str(ARM_WITH_HOME), "--scenario", "none", "-o", gains], places, home)
+    _stated(capsys, ["certify", str(ARM_WITH_HOME), "--gains", gains, "--scenario", "none"], places, home)
+
+
+def test_the_certified_design_states_it_too(capsys: pytest.CaptureFixture[str]) -> None:
+    _stated(capsys, ["design", "testbed-45", "--certified", "--scenario", "none"], ["q_d"], [0.0, 0.0])
+
+
+@pytest.mark.slow
+def test_the_certified_design_of_the_arm_states_it_at_each_worst_case(capsys: pytest.CaptureFixture[str]) -> None:
+    robot = fj.load_model(ARM_WITH_HOME)
+    places = ["q_d"] + [f"the worst case of group [{g.joints[0]}]" for g in robot.groups]
+    _stated(capsys, ["design", str(ARM_WITH_HOME), "--certified", "--scenario", "none"], places,
+            [float(v) for v in robot.home])  # fmt: skip
