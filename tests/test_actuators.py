@@ -205,3 +205,22 @@ def test_each_problem_is_one_line_naming_everything_it_affects(
     one = replace(peaks, saturation_pct=np.array([0.0, 2.5]))
     assert replace(facts, peaks=one).lines()[-1] == ("warning: motor m2 is clipped at its torque limit in 2.50 % of "
                                                      "the periods of trajectory: the certificate assumes no saturation")
+
+
+def test_a_design_note_on_a_warned_problem_is_folded_into_the_warning(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
+    """The rule's note that it cannot meet the budget and the facts' warning naming the motors over it were two
+    lines on one problem: the warning says both, the note is left out; other notes stay."""
+    gains = dataclasses.replace(testbed_mimo, design={**testbed_mimo.design, "command_budget_met": False})
+    facts = actuator_facts(testbed, gains, None, "none")
+    note = ("warning: the bandwidth rule cannot keep the predicted command noise within 0 % of the torque limits "
+            "(motor m1: 3.4 %): lowering the damping to 0.31 and the speed no longer lowers it")  # fmt: skip
+    lines = facts.lines(("the command budget changed mode 1 [j4, j5]: ...", note), 0.001)
+    warnings = [ln for ln in lines if ln.startswith("warning:")]
+    assert warnings == ["warning: predicted command noise above the budget (0.1 % of the torque limit) on motors m1 "
+                        "(7.9 %) and m2 (7.7 %): the bandwidth rule fitted to it cannot lower it further (the damping "
+                        "to 0.31, then the speed); the sensors' noise reaches the motor through the position, torque "
+                        "and torque-rate feedback"]  # fmt: skip
+    assert "the command budget changed mode 1 [j4, j5]: ..." in lines
+    assert note in facts.lines((note,), None)  # no budget check: the note is the only word on it

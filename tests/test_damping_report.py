@@ -48,7 +48,10 @@ def test_design_prints_and_warns(capsys: pytest.CaptureFixture[str]) -> None:
     # in one warning that names both groups and their modes (each line before it names the joints a mode moves)
     (warning,) = [ln for ln in out.splitlines() if ln.startswith("warning:")]
     assert warning.startswith("warning: modes damped below 0.3 at the worst cases of groups [j2, j3] (39.4 Hz, 0.23), "
-                              "[j6, j7] (10.7 Hz, 0.17): ")  # fmt: skip
+                              "[j6, j7] (10.7 Hz, 0.17): no constant gains of the design search damp it 0.3 "
+                              "everywhere; ")  # fmt: skip
+    # the design's own note on the same problem is not printed beside it (DesignResult.notes keeps it)
+    assert "no constant gains of the search damp" not in out
     assert "does not see the inertial coupling between groups (--coupled" in out
     assert "the command budget lowered the damping or speed of mode(s) 2, 4, 6" in out
     assert main(["design", "medical-7dof", "--scenario", "none", "--json"]) == 0

@@ -10,7 +10,7 @@ are lowered), saying which modes it changed and why.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -67,6 +67,8 @@ def budget_design(
     q: object | None = None,
     rate_hz: float = 3000.0,
     coupled: bool = False,
+    admit: Callable[[Gains], bool] | None = None,
+    start: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> BudgetFit:
     """The default design rule fitted to the robot: the bandwidth rule within a command budget (module doc).
 
@@ -92,8 +94,13 @@ def budget_design(
         Controller rate [Hz].
     coupled
         The MIMO design of all joints together at ``q`` (default the robot's operating point: ``home``,
-        else zeros), see
-        :func:`~flexjoint.design.state_feedback.design_mimo`.
+        else zeros), see :func:`~flexjoint.design.state_feedback.design_mimo`.
+    admit
+        A further test every point of the fit must pass (:attr:`FitConfig.admit`), beside the
+        certificate's structural conditions (:func:`~flexjoint.design.budget_fitter.structural`).
+    start
+        Per-mode speed factors and damping ratios [-] (design order) to start from instead of the
+        paper's rule (speed factor 1, damping ratio 1).
 
     Returns
     -------
@@ -123,7 +130,8 @@ def budget_design(
             return design_mimo(robot, q=qv, coupled=True, **kwargs)  # type: ignore[arg-type]
         return (design_mimo if mode is Method.MIMO else design_siso)(robot, q=qv, **kwargs)  # type: ignore[arg-type]
 
-    modes = make().modes
+    base = make()
+    modes = base.modes
     f0 = [m.locked_hz for m in modes]
     mode_group = [0 if coupled else robot.group_of(m.joints[0]) for m in modes]
 
@@ -132,9 +140,23 @@ def budget_design(
         return make(bandwidth_hz=bw, damping_ratio=list(damping_ratios))
 
     budget = command_budget if robot.motors.torque_limit is not None else None
-    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d)
-    fitter = BudgetFitter(robot, design_at, f0, mode_group, config, [0] * robot.n if coupled else None)
-    fit = fitter.with_sources(fitter.fit([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0)))
+    config = FitConfig(budget, rate_hz=rate_hz, q_d=q_d, admit=admit)
+    fitter = BudgetFitter(robot, design_at, f0, mode_group, config, [0] * robot.n if coupled else None,
+                          _motor_modes(base) if coupled else None)  # fmt: skip
+    s0, z0 = ([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0)) if start is None else start
+    if len(s0) != len(f0) or len(z0) != len(f0):
+        raise DesignError("start", f"one speed factor and one damping ratio per mode ({len(f0)} modes)",
+                          f"{len(s0)} and {len(z0)}")  # fmt: skip
+    fit = fitter.with_sources(fitter.fit(list(s0), list(z0)))
+    if start is not None:  # what changed is said against the paper's rule, not against the start
+        paper = fitter.evaluate([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0))
+        fit = replace(
+            fit,
+            slowed=tuple(i + 1 for i, v in enumerate(fit.speed_factors) if v < 1.0 - 1e-12),
+            softened=tuple(i + 1 for i, v in enumerate(fit.damping_ratios) if abs(v - DEFAULT_DAMPING_RATIO) > 1e-12),
+            start_noise=paper.noise,
+            start_damping_ratios=(DEFAULT_DAMPING_RATIO,) * len(f0),
+        )
     if fit.gains is None:
         raise DesignError("design", "a design of the bandwidth rule", "none could be made")
     design = dict(fit.gains.design)
@@ -148,3 +170,23 @@ def budget_design(
         }
     )
     return replace(fit, gains=replace(fit.gains, design=design))
+
+
+#: A coupled design's step on a motor's noise changes the modes that move it at least this share of the
+#: mode that moves it most (``|Q|`` of eq. 24, row by row).
+MODE_SHARE = 0.5
+
+
+def _motor_modes(gains: Gains) -> list[list[int]]:
+    """For a coupled design (one group of every joint): the modes (0-based) that move each motor most."""
+    Q = np.abs(gains.groups[0].Q)
+    return [[int(j) for j in np.flatnonzero(row >= MODE_SHARE * row.max())] for row in Q]
+
+
+def dominant_joints(gains: Gains) -> list[int]:
+    """The joint (0-based) each mode of ``gains`` moves most (``|Q|`` of eq. 24, column by column), design order."""
+    out = []
+    for g in gains.groups:
+        Q = np.abs(g.Q)
+        out += [int(g.indices[int(np.argmax(Q[:, j]))]) for j in range(Q.shape[1])]
+    return out

@@ -38,7 +38,6 @@ The default design rule fitted this way is :func:`flexjoint.design.budget.budget
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -48,9 +47,9 @@ import numpy as np
 from .._checks import FloatArray
 from ..errors import FlexJointError
 from ..model.robot import FlexibleJointRobot
+from .budget_fit import BudgetFit, worst_motor
 from .command_noise import CommandNoise, command_noise
 from .gains import Gains
-from .state_feedback import DEFAULT_DAMPING_RATIO
 
 __all__ = [
     "ALL_MOVES",
@@ -59,25 +58,36 @@ __all__ = [
     "EXPLORE_SPEED_FACTORS",
     "SLOWDOWN",
     "SOFTEN",
+    "STRUCTURAL_FLOOR",
     "BudgetFit",
     "BudgetFitter",
     "DesignAt",
     "FitConfig",
     "Move",
     "Setting",
+    "structural",
 ]
 
 #: Factor on a mode's speed factor per step of the fitter.
 SLOWDOWN = 0.85
 #: Factor on a mode's damping ratio per step of the fitter.
 SOFTEN = 0.85
-#: Smallest damping ratio the fitter gives a mode's placed poles (the loop's least-damped
-#: mode is reported separately, :func:`flexjoint.stability.linear.least_damped`).
-DAMPING_RATIO_FLOOR = 0.5
+#: Smallest damping ratio the fitter gives a mode's placed poles: the loop's damping floor 0.3
+#: (:data:`flexjoint.stability.linear.DAMPING_WARNING`) with a little to spare for gravity and the coupling
+#: (the Panda's light last joint needs 0.31 to keep its motor within 5 %; its least-damped mode at home is 0.31).
+DAMPING_RATIO_FLOOR = 0.31
+
+#: Smallest ``1 + k_T`` of a mode the fitter accepts [-]: in modal coordinates ``K + K_T`` over ``K``, so the
+#: shaped motor inertia ``W B = lambda_J K (K + K_T)^-1 K`` and the controller potential ``W K_P`` stay positive
+#: definite (eq. 42, 43, 48), with 1 % to spare (the paper's rule gives the iiwa's base joints 0.03). A mode
+#: slowed below its locked frequency at a low damping ratio asks for torque feedback ``k_T < -1`` (measured:
+#: the Panda's last joint at 0.72 x and damping 0.5 had ``K_T = -2.7 K``), a loop that may be stable but that
+#: no certificate covers.
+STRUCTURAL_FLOOR = 0.01
 
 #: Speed factors (on a mode's current speed factor) and damping ratios of the fitter's grid search.
 EXPLORE_SPEED_FACTORS = (1.0, 0.85, 0.72, 0.6, 0.5, 0.4, 0.3, 0.2)
-EXPLORE_DAMPING_RATIOS = (0.5, 0.7, 1.0, 1.4, 2.0)
+EXPLORE_DAMPING_RATIOS = (0.31, 0.5, 0.7, 1.0, 1.4, 2.0)
 
 #: The design for per-mode speed factors and damping ratios.
 DesignAt = Callable[[Sequence[float], Sequence[float]], Gains]
@@ -122,6 +132,13 @@ class FitConfig:
         floor is not lowered further).
     moves : tuple of Move
         The moves it may make (module doc).
+    admit : callable or None
+        A further test of a design, ``admit(gains) -> bool``, that a point of the fit must pass beside
+        :func:`structural` (the certified search passes the certificate's gravity-free conditions with its
+        margin, :func:`~flexjoint.stability.certificate.gravity_free_margin`); ``None``: none.
+    structural : bool
+        Every point of the fit must keep :func:`structural` (the default rule and the search); ``False`` fits
+        a specification as it is asked (a comparison's given bandwidths, which may lie outside).
     """
 
     budget: float | None
@@ -130,142 +147,56 @@ class FitConfig:
     speed_factor_floor: float = 0.2
     damping_ratio_floor: float = DAMPING_RATIO_FLOOR
     moves: tuple[Move, ...] = ALL_MOVES
+    admit: Callable[[Gains], bool] | None = None
+    structural: bool = True
 
 
 @dataclass(frozen=True, eq=False)
 class Setting:
     """One point of the fit: per-mode speed factors and damping ratios, their design and its noise.
 
-    ``gains`` and ``noise`` are ``None`` when no design could be made there.
+    ``gains`` and ``noise`` are ``None`` when no design could be made there; ``structural`` is false when
+    the design leaves the certificate's structural conditions (:func:`structural`).
     """
 
     speed_factors: tuple[float, ...]
     damping_ratios: tuple[float, ...]
     gains: Gains | None
     noise: CommandNoise | None
+    structural: bool = True
 
     @property
     def stable(self) -> bool:
         """A design was made and its loop as sampled is stable."""
         return self.noise is not None and self.noise.stable
 
+    @property
+    def admissible(self) -> bool:
+        """Stable as sampled and within the certificate's structural conditions: a point the fit may take."""
+        return self.stable and self.structural
 
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"BudgetFit.{old} is deprecated, use BudgetFit.{new}", DeprecationWarning, stacklevel=3)
 
+def structural(gains: Gains, floor: float = STRUCTURAL_FLOOR) -> bool:
+    """Every mode of ``gains`` has ``k_P > 0`` and ``1 + k_T >= floor`` (:data:`STRUCTURAL_FLOOR`).
 
-@dataclass(frozen=True, eq=False)
-class BudgetFit:
-    """The outcome of a fit (:meth:`BudgetFitter.fit`).
+    With modal gains (eq. 29), ``K + K_T = Q (I + k_T) Q^T``, ``W B = lambda_J Q (I + k_T)^-1 Q^T`` and
+    ``W K_P = Q (I + k_T)^-1 k_P Q^T``: these are the certificate's conditions eq. 42, 43 and 48 that no
+    gravity, damping or margin enters, mode by mode. Gains without modes (a gains file) pass.
 
-    Attributes
+    Parameters
     ----------
-    gains : Gains or None
-        The last design (``None`` when no design could be made).
-    speed_factors, damping_ratios : tuple of float
-        Per-mode speed factors and damping ratios of that design (design order).
-    slowed, softened : tuple of int
-        Modes (1-based, design order) whose speed, respectively damping, the fitter lowered.
-    noise : CommandNoise or None
-        The design's predicted command noise.
-    met : bool
-        The budget holds (and the sampled loop is stable).
-    start_noise : CommandNoise or None
-        The predicted command noise of the starting design, before any step.
-    base_hz : tuple of float
-        The frequencies the speed factors multiply [Hz] (each mode's locked natural frequency).
-    rate_limited : tuple of int
-        Modes (1-based) slowed because the loop sampled at the controller rate was unstable
-        (not for the budget).
-    rate_hz : float
-        The controller rate [Hz].
-    start_damping_ratios : tuple of float
-        The damping ratios the fitter started from.
+    gains
+        A design of :mod:`.state_feedback`.
+    floor
+        The smallest ``1 + k_T`` accepted [-].
     """
-
-    gains: Gains | None
-    speed_factors: tuple[float, ...]
-    damping_ratios: tuple[float, ...]
-    slowed: tuple[int, ...]
-    softened: tuple[int, ...]
-    noise: CommandNoise | None
-    met: bool
-    start_noise: CommandNoise | None = None
-    base_hz: tuple[float, ...] = ()
-    rate_limited: tuple[int, ...] = ()
-    rate_hz: float = 3000.0
-    start_damping_ratios: tuple[float, ...] = ()
-
-    @property
-    def speeds(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`speed_factors`."""
-        _deprecated("speeds", "speed_factors")
-        return self.speed_factors
-
-    @property
-    def dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`damping_ratios`."""
-        _deprecated("dampings", "damping_ratios")
-        return self.damping_ratios
-
-    @property
-    def start_dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`start_damping_ratios`."""
-        _deprecated("start_dampings", "start_damping_ratios")
-        return self.start_damping_ratios
-
-    def worst_motor(self) -> tuple[int, float] | None:
-        """``(motor index, share of its limit)`` of the noisiest motor, or ``None``."""
-        return _worst(self.noise)
-
-    def changes(self, robot: FlexibleJointRobot) -> list[str]:
-        """One sentence per mode the fitter changed: what it is now, and why (the starting design's noise).
-
-        Parameters
-        ----------
-        robot
-            The plant the fit was made for (its joints name the modes' motors).
-        """
-        if self.gains is None:
-            return []
-        out = []
-        start = None if self.start_noise is None else self.start_noise.fraction_of_limit()
-        for i in sorted(set(self.slowed) | set(self.softened)):
-            m = self.gains.modes[i - 1]
-            what = []
-            if i in self.softened:
-                z_start = self.start_damping_ratios[i - 1] if self.start_damping_ratios else DEFAULT_DAMPING_RATIO
-                verb = "raised" if self.damping_ratios[i - 1] > z_start else "lowered"
-                what.append(f"damping ratio {verb} to {self.damping_ratios[i - 1]:.2f}")
-            if i in self.slowed:
-                base = self.base_hz[i - 1] if self.base_hz else m.locked_hz
-                s = self.speed_factors[i - 1]
-                what.append(f"bandwidth lowered to {s * base:.4g} Hz ({s:.2f} x)")
-            why, who = "", "the command budget"
-            if i in self.rate_limited and i not in self.softened:
-                who = "the controller rate"
-                why = f" (the loop sampled at {self.rate_hz:.0f} Hz would be unstable)"
-            elif start is not None:
-                k = max((robot.joints.index(j) for j in m.joints), key=lambda j: start[j])
-                why = f" (motor m{k + 1} would command {100 * start[k]:.1f} % of its torque limit in sensor noise)"
-            elif self.start_noise is not None and not self.start_noise.stable:
-                why = f" (as specified, the loop sampled at {self.rate_hz:.0f} Hz was unstable)"
-            out.append(f"{who} changed mode {i} [{', '.join(m.joints)}]: {'; '.join(what)}{why}")
-        return out
+    return all(m.k_P > 0.0 and 1.0 + m.k_T >= floor for m in gains.modes or ())
 
 
 def _set(values: tuple[float, ...], i: int, v: float) -> tuple[float, ...]:
     out = list(values)
     out[i] = v
     return tuple(out)
-
-
-def _worst(noise: CommandNoise | None) -> tuple[int, float] | None:
-    frac = None if noise is None else noise.fraction_of_limit()
-    if frac is None:
-        return None
-    k = int(np.argmax(frac))
-    return k, float(frac[k])
 
 
 #: A setting to try: per-mode speed factors and damping ratios.
@@ -291,6 +222,9 @@ class BudgetFitter:
         The budget, the prediction's rate and configuration, the floors and the moves.
     motor_groups
         The group of each motor, in the numbering of ``mode_groups`` (default the robot's groups).
+    motor_modes
+        The modes (0-based) a step on each motor's noise may change (default every mode of its group); a
+        coupled design, whose one group holds every mode, passes the modes that move each motor most.
 
     Examples
     --------
@@ -310,6 +244,7 @@ class BudgetFitter:
     mode_groups: Sequence[int]
     config: FitConfig
     motor_groups: Sequence[int] | None = None
+    motor_modes: Sequence[Sequence[int]] | None = None
     _motor_group: list[int] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -338,7 +273,8 @@ class BudgetFitter:
         except FlexJointError:
             return Setting(s, z, None, None)
         noise = command_noise(self.robot, g, rate_hz=self.config.rate_hz, q_d=self.config.q_d, sources=False)
-        return Setting(s, z, g, noise)
+        admit, inside = self.config.admit, not self.config.structural or structural(g)
+        return Setting(s, z, g, noise, inside and (admit is None or admit(g)))
 
     def share(self, noise: CommandNoise) -> float:
         """The largest share of its torque limit any motor commands in noise (0 where the budget does not apply).
@@ -348,7 +284,7 @@ class BudgetFitter:
         noise
             A design's predicted command noise.
         """
-        w = _worst(noise)
+        w = worst_motor(noise)
         return 0.0 if w is None or not self.limited else w[1]
 
     def group_share(self, noise: CommandNoise, group: int) -> float:
@@ -373,7 +309,7 @@ class BudgetFitter:
         setting
             The point of the fit to check.
         """
-        if setting.noise is None or not setting.noise.stable:
+        if setting.noise is None or not setting.admissible:
             return False
         return self.share(setting.noise) <= (float(self.config.budget) if self.limited else np.inf)  # type: ignore[arg-type]
 
@@ -427,7 +363,7 @@ class BudgetFitter:
         best: tuple[float, Setting] | None = None
         for s2, z2 in steps:
             r = self.evaluate(s2, z2)
-            if r.noise is None or not r.noise.stable:
+            if r.noise is None or not r.admissible:
                 continue
             v = self.share(r.noise)
             if v < share * (1 - 1e-9) and (best is None or v < best[0]):
@@ -443,18 +379,18 @@ class BudgetFitter:
         setting
             The current point of the fit: a stable design whose noisiest motor exceeds the budget.
         """
-        worst = _worst(setting.noise)
+        worst = worst_motor(setting.noise)
         assert worst is not None  # limited and over budget
         group = self._motor_group[worst[0]]
-        modes = self.modes_of(group)
+        modes = self.modes_of(group) if self.motor_modes is None else list(self.motor_modes[worst[0]])
         moves = self.config.moves
         for move, steps in ((Move.SOFTEN, self.soften_steps), (Move.SLOW, self.slow_steps)):
             if move in moves and (best := self.best_step(steps(setting, modes), worst[1])) is not None:
                 return best
-        return self.explore(setting, group) if Move.EXPLORE in moves else None
+        return self.explore(setting, group, modes) if Move.EXPLORE in moves else None
 
     # ------------------------------------------------------------ the grid
-    def explore(self, setting: Setting, group: int) -> Setting | None:
+    def explore(self, setting: Setting, group: int, modes: Sequence[int] | None = None) -> Setting | None:
         """The grid point of one mode of ``group`` that keeps its motors within the budget with the fastest
         slowest pole, else the one that lowers their noise most; ``None`` if none lowers it.
 
@@ -464,6 +400,8 @@ class BudgetFitter:
             The current point of the fit (a stable design, its noise predicted).
         group
             The joint group of the noisiest motor: its modes are searched, its motors' noise compared.
+        modes
+            The modes (0-based) to search (default every mode of ``group``).
         """
         assert setting.noise is not None
         now = self.group_share(setting.noise, group)
@@ -471,14 +409,14 @@ class BudgetFitter:
         sv, zv = setting.speed_factors, setting.damping_ratios
         within: tuple[float, Setting] | None = None
         lowest: tuple[float, Setting] | None = None
-        for i in self.modes_of(group):
+        for i in self.modes_of(group) if modes is None else modes:
             for fs in EXPLORE_SPEED_FACTORS:
                 for zeta in EXPLORE_DAMPING_RATIOS:
                     s2, z2 = _set(sv, i, sv[i] * fs), _set(zv, i, zeta)
                     if s2[i] < self.config.speed_factor_floor or (fs == 1.0 and zeta == zv[i]):
                         continue
                     r = self.evaluate(s2, z2)
-                    if r.noise is None or not r.noise.stable:
+                    if r.noise is None or not r.admissible:
                         continue
                     v = self.group_share(r.noise, group)
                     pole = s2[i] * self.locked_hz[i] * (zeta if zeta < 1.0 else zeta - np.sqrt(zeta**2 - 1.0))
@@ -491,19 +429,34 @@ class BudgetFitter:
 
     # ------------------------------------------------------------ an unstable loop
     def slow_unstable(self, setting: Setting) -> tuple[Setting, int] | None:
-        """The fastest mode (by bandwidth) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at
-        the floor.
+        """The fastest mode (by bandwidth; for a stable loop outside the structural conditions, by speed
+        factor) slowed by :data:`SLOWDOWN`, and its index (0-based); ``None`` at the floor.
+
+        Where the slower mode at its damping ratio leaves the structural conditions (a light mode slowed at
+        a low damping asks for ``k_T < -1``), the nearest damping ratio of :data:`EXPLORE_DAMPING_RATIOS`
+        that keeps them is taken.
 
         Parameters
         ----------
         setting
             The current point of the fit, whose loop as sampled is unstable.
         """
-        s = setting.speed_factors
-        j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
+        s, z = setting.speed_factors, setting.damping_ratios
+        if setting.stable:  # outside the structural conditions: the mode furthest above its locked frequency
+            j = max(range(len(s)), key=lambda i: (s[i], s[i] * self.locked_hz[i]))
+        else:
+            j = max(range(len(s)), key=lambda i: s[i] * self.locked_hz[i])
         if s[j] * SLOWDOWN < self.config.speed_factor_floor:
             return None
-        return self.evaluate(_set(s, j, s[j] * SLOWDOWN), setting.damping_ratios), j
+        s2 = _set(s, j, s[j] * SLOWDOWN)
+        first = self.evaluate(s2, z)
+        if first.structural:
+            return first, j
+        for zeta in sorted(EXPLORE_DAMPING_RATIOS, key=lambda v: abs(v - z[j])):
+            r = self.evaluate(s2, _set(z, j, zeta))
+            if r.structural and r.gains is not None:
+                return r, j
+        return first, j
 
     # ------------------------------------------------------------ the fit
     def finish(self, start: Setting, end: Setting, met: bool, rate_limited: set[int]) -> BudgetFit:
@@ -552,12 +505,13 @@ class BudgetFitter:
                 return self.finish(start, cur, False, rate_limited)
             if self.within(cur):
                 return self.finish(start, cur, True, rate_limited)
-            if not cur.noise.stable:
+            if not cur.admissible:  # unstable as sampled, or (too fast a mode) outside the structural conditions
                 slowed = self.slow_unstable(cur) if Move.SLOW_UNSTABLE in self.config.moves else None
                 if slowed is None:
                     return self.finish(start, cur, False, rate_limited)
-                cur, j = slowed
-                rate_limited.add(j + 1)
+                if not cur.stable:
+                    rate_limited.add(slowed[1] + 1)
+                cur = slowed[0]
                 continue
             nxt = self.step(cur)
             if nxt is None:

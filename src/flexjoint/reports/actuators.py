@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
+from ..design.budget_fitter import DAMPING_RATIO_FLOOR
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
 from ..errors import FlexJointError
@@ -36,7 +37,7 @@ from ..simulation.simulate import simulate
 from ..stability.linear import DAMPING_WARNING, WORST_CASE_OF, LeastDamped, least_damped
 from .metrics import motor_metrics
 
-__all__ = ["ActuatorFacts", "CommandPeaks", "actuator_facts", "command_peaks", "saturation_check"]
+__all__ = ["RESTATED_NOTES", "ActuatorFacts", "CommandPeaks", "actuator_facts", "command_peaks", "saturation_check"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,7 +213,12 @@ class ActuatorFacts:
         with one warning naming every place where one is poorly damped, and the peak-command table with one
         warning naming every clipped motor. Each problem is one line, however many motors or groups it
         affects."""
-        out = ["", *self.noise.text().split("\n"), *notes, *self._budget_warnings(budget), *self._damping_lines()]
+        own = [*self._budget_warnings(budget), *self._damping_lines()]
+        # a design's note that says what one of these warnings says (the rule's own words for the same problem,
+        # flexjoint.workflow.design) is left out: the warning carries it, with every motor or place it affects
+        said = [prefix for prefix, topic in RESTATED_NOTES.items() if any(ln.startswith(topic) for ln in own)]
+        notes = [ln for ln in notes if not any(ln.startswith(prefix) for prefix in said)]
+        out = ["", *self.noise.text().split("\n"), *notes, *own]
         if self.peaks is not None:
             out += ["", *self.peaks.text().split("\n"), *self._clipping_warnings()]
         elif self.peak_note:
@@ -239,11 +245,13 @@ class ActuatorFacts:
         if not over:
             return []
         who = _listed([f"m{k + 1} ({100 * frac[k]:.1f} %)" for k in over])
-        return [
-            f"warning: predicted command noise above the budget ({100 * budget:g} % of the torque limit) on "
-            f"{_motors(over)} {who}: the sensors' noise reaches the motor through the position, torque and "
-            "torque-rate feedback; the default rule and --certified fit the budget"
-        ]
+        why = "the sensors' noise reaches the motor through the position, torque and torque-rate feedback"
+        if self.gains.design.get("command_budget_met") is False:  # the rule fitted to it and could not meet it
+            why = (f"the bandwidth rule fitted to it cannot lower it further (the damping to {DAMPING_RATIO_FLOOR:g}, "
+                   f"then the speed); {why}")  # fmt: skip
+        else:
+            why += "; the default rule and --certified fit the budget"
+        return [f"{_BUDGET_WARNING} ({100 * budget:g} % of the torque limit) on {_motors(over)} {who}: {why}"]
 
     def _damping_lines(self) -> list[str]:
         if len(self.gains.groups) > 1:
@@ -258,11 +266,26 @@ class ActuatorFacts:
             fitted = []
         if fitted:
             why += f"; the command budget lowered the damping or speed of mode(s) {', '.join(map(str, fitted))}"
+        floor = self.gains.design.get("damping_floor")
+        if self.gains.design.get("damping_floor_met") is False and isinstance(floor, (int, float)):
+            why = f"no constant gains of the design search damp it {floor:g} everywhere; {why}"
         out = [d.sentence() for d in self.damped]
         poor = [d for d in self.damped if d.poorly_damped]
         if poor:
-            out.append(f"warning: modes damped below {DAMPING_WARNING:g} at {_places(poor)}: {why}")
+            out.append(f"{_DAMPING_WARNING} {DAMPING_WARNING:g} at {_places(poor)}: {why}")
         return out
+
+
+#: The beginnings of this module's warnings on the command budget and on the damping ...
+_BUDGET_WARNING = "warning: predicted command noise above the budget"
+_DAMPING_WARNING = "warning: modes damped below"
+#: ... and the beginnings of the design's notes that say the same (:attr:`flexjoint.workflow.DesignResult.notes`),
+#: each with the beginning of the warning that carries it: :meth:`ActuatorFacts.lines` leaves such a note out when
+#: that warning is printed
+RESTATED_NOTES = {
+    "warning: the bandwidth rule cannot keep the predicted command noise": _BUDGET_WARNING,
+    "warning: no constant gains of the search damp the least-damped mode": _DAMPING_WARNING,
+}
 
 
 def _listed(items: Sequence[str]) -> str:
