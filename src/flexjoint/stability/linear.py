@@ -11,10 +11,12 @@ the SISO baseline is analysed with the diagonal model it really uses.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._blocks import block_pattern, joint_components, states_of
 from .._checks import FloatArray, as_vector
 from ..design.gains import Gains
 from ..errors import ValidationError
@@ -121,21 +123,59 @@ def closed_loop_eigenvalues(
     >>> sorted({round(float(abs(e)) / (2 * np.pi), 1) for e in ev})  # natural frequencies [Hz]
     [8.1, 12.5, 109.2, 116.2]
     """
-    return np.sort_complex(_eigenvalues(closed_loop_matrix(robot, gains, q_d, gravity=gravity)))
+    A = closed_loop_matrix(robot, gains, q_d, gravity=gravity)
+    return np.sort_complex(_eigenvalues(A, robot.n))
 
 
-def _eigenvalues(A_cl: FloatArray) -> NDArray[np.complex128]:
-    """``eig(A_cl)``, unsorted; a closed loop with a non-finite entry is refused, naming the gains."""
+def _check_finite(A_cl: FloatArray) -> None:
+    """A closed loop with a non-finite entry is refused, naming the gains (eig would stop on it)."""
     if not np.all(np.isfinite(A_cl)):
         raise ValidationError(
             "gains", "gains whose linearised closed loop has finite entries",
             "entries beyond the float range (the gains, lambda_J or the model's numbers overflow it)",
         )  # fmt: skip
+
+
+def _state_blocks(A_cl: FloatArray, n: int) -> list[NDArray[np.intp]]:
+    """The state indices of each block of joints the loop couples (:mod:`flexjoint._blocks`): a robot of many
+    uncoupled joints is solved as many small problems instead of one large one."""
+    _check_finite(A_cl)
+    return [states_of(joints, n, 4) for joints in joint_components(block_pattern(A_cl, n))]
+
+
+def _solve(what: str, solver: Any, A: FloatArray) -> Any:
+    """``solver(A)`` (``np.linalg.eigvals`` or ``eig``), its failure named with the gains."""
     try:
-        return np.asarray(np.linalg.eigvals(A_cl), dtype=complex)
+        return solver(A)
     except np.linalg.LinAlgError:
-        raise ValidationError("gains", "gains whose linearised closed loop has eigenvalues",
+        raise ValidationError("gains", f"gains whose linearised closed loop has {what}",
                               "a matrix on which the eigenvalue solver does not converge") from None  # fmt: skip
+
+
+def _eigenvalues(A_cl: FloatArray, n: int) -> NDArray[np.complex128]:
+    """``eig(A_cl)``, block by block, unsorted."""
+    blocks = _state_blocks(A_cl, n)
+    if len(blocks) == 1:
+        return np.asarray(_solve("eigenvalues", np.linalg.eigvals, A_cl), dtype=complex)
+    return np.concatenate([np.asarray(_solve("eigenvalues", np.linalg.eigvals, A_cl[np.ix_(st, st)]), dtype=complex)
+                           for st in blocks])  # fmt: skip
+
+
+def _modes(robot: FlexibleJointRobot, A_cl: FloatArray) -> tuple[NDArray[np.complex128], list[tuple[str, ...]]]:
+    """The eigenvalues of ``A_cl``, sorted as :func:`closed_loop_eigenvalues` sorts them, and the joints each
+    mode mostly moves (:func:`joints_of_mode` of its eigenvector)."""
+    n = robot.n
+    values, names = [], []
+    for st in _state_blocks(A_cl, n):
+        w, V = _solve("eigenvectors", np.linalg.eig, A_cl[np.ix_(st, st)])
+        for k in range(w.shape[0]):
+            v = np.zeros(4 * n, dtype=complex)
+            v[st] = V[:, k]
+            names.append(joints_of_mode(robot, v))
+        values.append(w)
+    ev = np.concatenate(values)
+    order = np.lexsort((ev.imag, ev.real))  # np.sort_complex's order: real part, then imaginary part
+    return ev[order], [names[i] for i in order]
 
 
 def joints_of_mode(robot: FlexibleJointRobot, v: NDArray[np.complex128], share: float = MODE_SHARE) -> tuple[str, ...]:
@@ -189,14 +229,14 @@ def mode_joints(
     [('j5',), ('j5',), ('j4',), ('j4',)]
     """
     A_cl = closed_loop_matrix(robot, gains, q_d, gravity=gravity)
-    ev = np.sort_complex(_eigenvalues(A_cl))
-    w, V = np.linalg.eig(A_cl)
+    ev = np.sort_complex(_eigenvalues(A_cl, robot.n))
+    w, names = _modes(robot, A_cl)
     free = list(range(w.shape[0]))
     out = []
-    for e in ev:  # each eigenvalue's own eigenvector (np.linalg.eig orders them differently)
+    for e in ev:  # each eigenvalue's own mode (eig and eigvals may differ in the last bits, and order ties apart)
         k = min(free, key=lambda i: abs(w[i] - e))
         free.remove(k)
-        out.append(joints_of_mode(robot, V[:, k]))
+        out.append(names[k])
     return out
 
 
@@ -279,12 +319,12 @@ def least_damped(robot: FlexibleJointRobot, gains: Gains, q_d: object | None = N
     out = []
     for where, q in places:
         A_cl = closed_loop_matrix(robot, gains, q, gravity=True)
-        ev = np.sort_complex(_eigenvalues(A_cl))
+        ev = np.sort_complex(_eigenvalues(A_cl, n))
         mag = np.maximum(np.abs(ev), np.finfo(float).tiny)
         zeta = -ev.real / mag
         i = int(np.argmin(zeta))
         hz = float(mag[i] / (2 * np.pi))
-        w, V = np.linalg.eig(A_cl)
-        joints = joints_of_mode(robot, V[:, int(np.argmin(np.abs(w - ev[i])))])
+        w, names = _modes(robot, A_cl)
+        joints = names[int(np.argmin(np.abs(w - ev[i])))]
         out.append(LeastDamped(np.asarray(q, dtype=float), where, complex(ev[i]), hz, float(zeta[i]), joints))
     return out
