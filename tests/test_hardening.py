@@ -350,7 +350,27 @@ def test_output_file_permissions_are_kept_plain(tmp_path: Path, testbed_mimo: fj
         ("inertia: [0.1492, 0.1492]", "inertia: [1e-300, 1e-300]",
          r"motors\.inertia: expected a motor inertia from 1e-09 to 10000 kg m\^2, got 1e-300 at index 0$"),
         ("torque_limit: [40.0, 40.0]", "torque_limit: [1e308, 1e308]",
-         r"motors\.torque_limit: expected a torque limit up to 1e\+06 N m in size, got 1e\+308 at index 0$"),
+         r"motors\.torque_limit: expected a torque limit from 1e-06 to 1e\+06 N m, got 1e\+308 at index 0$"),
+        # below the ranges: a stiffness of 1e-300 stopped the design in np.roots (LinAlgError), a torque limit of
+        # 1e-300 printed a command noise of 1e300 % of it, a link inertia of 1e-300 blamed a bandwidth never given
+        ("[[2976.0, -884.7], [-884.7, 2815.0]]", "[[1e-300, 0], [0, 1e-300]]",
+         r"groups\[0\]\.stiffness: expected a joint stiffness of at least 0\.001 N m/rad in every direction, got "
+         r"smallest eigenvalue 1e-300$"),
+        ("torque_limit: [40.0, 40.0]", "torque_limit: [1e-300, 40.0]",
+         r"motors\.torque_limit: expected a torque limit from 1e-06 to 1e\+06 N m, got 1e-300 at index 0$"),
+        ("mass_matrix: [[0.6807, 0.0057], [0.0057, 0.0057]]", "mass_matrix: [[1e-300, 0], [0, 1e-300]]",
+         r"rigid_body\.mass_matrix: expected a link inertia of at least 1e-09 kg m\^2 in every direction, got "
+         r"smallest eigenvalue 1e-300$"),
+        # a coupling diag(1e6, 1e-6) makes J singular: the gains file refused the design's controller model
+        ("coupling: differential", "coupling: [[1e6, 0], [0, 1e-6]]",
+         r"motors\.inertia: expected motor inertias whose J = T\^-T J_m T\^-1 in link coordinates \(with the groups' "
+         r"couplings\) has eigenvalues within 1e\+12 of each other, got eigenvalues from 1\.49e-13 to 1\.49e\+11 "
+         r"kg m\^2$"),
+        # a variance of 1e600 stopped the predicted noise (OverflowError)
+        ("rigid_body:", "sensors: {encoder_resolution: 1e300}\nrigid_body:",
+         r"sensors\.encoder_resolution: expected a value up to 1 rad, got 1e\+300$"),
+        ("rigid_body:", "sensors: {torque_noise: 1e300}\nrigid_body:",
+         r"sensors\.torque_noise: expected a value up to 1e\+07 N m, got 1e\+300$"),
         ("torque_constant: [5.0, 5.0]", "torque_constant: [1e-300, 5]",
          r"motors\.torque_constant: expected a torque constant from 1e-06 to 10000 N m/A, got 1e-300 at index 0$"),
         ("gravity_amplitude: [18.076, 0.0]", "gravity_amplitude: [1e308, 0.0]",
@@ -411,3 +431,133 @@ def test_a_device_is_never_replaced_by_an_output(capsys: Capsys, device: str) ->
     refused(capsys, ["design", "testbed-45", "-o", device],
             rf"--output: expected a file to write, got {device}, an existing special file \(a device or a pipe\)$")
     assert stat.S_ISCHR(os.stat(device).st_mode)
+
+
+# ------------------------------------------------------------------ extreme numbers
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [
+        (1e-320, r"lambda_J: expected a shaped inertia factor of at least 1e-24 s\^2 \(smaller shapes no motor's "
+                 r"inertia\), got 1e-320$"),
+        (1e-24, r"lambda_J: expected a shaped inertia within 1e\+06 of the model's motor inertias \(7\.89e-11 to 149 "
+                r"s\^2\), got 1e-24$"),
+    ],
+)
+def test_a_lambda_j_that_shapes_no_motor_is_refused(
+    capsys: Capsys, tmp_path: Path, gains: dict[str, Any], value: float, message: str
+) -> None:
+    """A subnormal lambda_J made (lambda_J K)^-1 infinite and certify stopped in eigvalsh ("Eigenvalues did not
+    converge"); one a million below the model's eig(K^-1 J) certified a loop with a positive eigenvalue."""
+    path = gains_file(tmp_path, gains, lambda d: d.__setitem__("lambda_J", value))
+    refused(capsys, ["certify", "testbed-45", "--gains", str(path)], rf"bad\.json: {message}")
+
+
+def test_a_subnormal_lambda_j_is_refused_by_the_api(testbed_mimo: fj.Gains) -> None:
+    fields = {f: getattr(testbed_mimo, f) for f in ("joints", "K_P", "K_D", "K_T", "K_S")}
+    with pytest.raises(ValidationError, match=r"^lambda_J: expected a shaped inertia factor of at least 1e-24 s\^2 "
+                       r"\(smaller shapes no motor's inertia\), got 1e-320$"):  # fmt: skip
+        fj.Gains(**fields, lambda_J=1e-320)
+
+
+def test_a_closed_loop_that_overflows_is_named(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    from dataclasses import replace
+
+    huge = replace(testbed_mimo, K_P=1e308 * np.eye(2))  # J (lambda_J K)^-1 K_P overflows
+    with pytest.raises(ValidationError, match=r"^gains: expected gains whose linearised closed loop has finite "
+                       r"entries, got entries beyond the float range \(the gains, lambda_J or the model's numbers "
+                       r"overflow it\)$"):  # fmt: skip
+        fj.closed_loop_eigenvalues(testbed, huge)
+
+
+def test_gains_whose_k_t_cancels_k_are_certified_as_failing(capsys: Capsys, tmp_path: Path,
+                                                            gains: dict[str, Any]) -> None:  # fmt: skip
+    """K + K_T singular stopped certify in inv ("Singular matrix"); now the conditions with W fail, named."""
+    path = gains_file(tmp_path, gains, lambda d: d.__setitem__("K_T", [[-2976.0, 884.7], [884.7, -2815.0]]))
+    assert main(["certify", "testbed-45", "--gains", str(path), "--scenario", "none"]) == 0
+    out = capsys.readouterr().out
+    assert "NOT CERTIFIED" in out and "note: K + K_T is singular" in out
+    assert "  43, 48  NO            -1  W B positive definite (motor kinetic energy) [j4, j5]" in out
+
+
+def urdf_model(tmp_path: Path, gravity: str) -> Path:
+    """medical-7dof with its URDF's absolute path and the given ``gravity`` line."""
+    text = (LIBRARY / "medical-7dof.yaml").read_text()
+    assert "path: medical-7dof.urdf" in text
+    path = tmp_path / "m.yaml"
+    path.write_text(text.replace("path: medical-7dof.urdf", f"path: {LIBRARY / 'medical-7dof.urdf'}\n  {gravity}"))
+    return path
+
+
+def test_a_gravity_beyond_100_g_is_refused(capsys: Capsys, tmp_path: Path) -> None:
+    """gravity: [0, 0, -1e12] overflowed the sampled loop of the design (LinAlgError from budget_design)."""
+    path = urdf_model(tmp_path, "gravity: [0, 0, -1e12]")
+    for command in (["show", str(path)], ["design", str(path)]):
+        refused(capsys, command, r"m\.yaml: rigid_body\.gravity: expected a gravity vector up to 1000 m/s\^2 long "
+                r"\(100 g\), got \|g\| = 1e\+12 m/s\^2$")  # fmt: skip
+    from flexjoint.model.pinocchio_model import PinocchioModel
+
+    with pytest.raises(ValidationError, match=r"^gravity: expected a gravity vector up to 1000 m/s\^2 long \(100 g\), "
+                       r"got \|g\| = 1\.73e\+03 m/s\^2$"):  # fmt: skip
+        PinocchioModel(LIBRARY / "medical-7dof.urdf", [f"j{i}" for i in range(1, 8)], (1e3, 1e3, 1e3))
+
+
+def test_a_loop_that_overflows_its_sampling_is_a_design_error(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains
+) -> None:
+    """The exact discretisation of the predicted noise overflows: a DesignError naming the robot or the gains
+    (np.linalg.eigvals stopped on it: "Array must not contain infs or NaNs")."""
+    from dataclasses import replace
+
+    from flexjoint.design.command_noise import command_noise
+    from flexjoint.errors import DesignError
+    from flexjoint.model import ConstantInertia
+
+    upright = replace(testbed, rigid_body=ConstantInertia(1e-6 * np.eye(2), [1e7, 1e7]))  # g' = -1e7 N m/rad at pi
+    with pytest.raises(DesignError, match=r"^robot: expected a plant whose loop sampled at 3000 Hz has finite "
+                       r"entries, got entries beyond the float range \(its stiffness, inertia or gravity numbers "
+                       r"overflow the exact discretisation\)$"):  # fmt: skip
+        command_noise(upright, testbed_mimo, q_d=[np.pi, np.pi])
+    with pytest.raises(DesignError, match=r"^gains: expected gains whose loop sampled at 3000 Hz has finite entries, "
+                       r"got entries beyond the float range \(the gains or lambda_J overflow the motor command\)$"):
+        command_noise(testbed, replace(testbed_mimo, K_P=1e308 * np.eye(2)))
+
+
+def test_a_mode_whose_polynomial_overflows_is_a_design_error() -> None:
+    from flexjoint.design.mode_gains import ModeGains, mode_poles
+    from flexjoint.errors import DesignError
+
+    with pytest.raises(DesignError, match=r"^mode: expected gains and a mode whose characteristic polynomial has "
+                       r"finite coefficients, got \[1\.0, 0\.0, inf, 0\.0, 1e\+307\] \(M_Q = 10 s\^2, lambda_J = 1 "
+                       r"s\^2, lambda_D = 0 s\)$"):  # fmt: skip
+        mode_poles(10.0, 1.0, 0.0, ModeGains(1e308, 0.0, 0.0, 0.0))
+
+
+def test_gains_no_gains_file_holds_are_not_written(capsys: Capsys, tmp_path: Path) -> None:
+    """A damping of 1e6 N m s/rad needs K_T = 1e13: design -o wrote a file that certify then refused."""
+    text = (LIBRARY / "testbed-45.yaml").read_text().replace("[[3.89, -0.3], [-0.3, 1.0]]", "[[1e6, 0], [0, 1e6]]")
+    (tmp_path / "m.yaml").write_text(text)
+    out = tmp_path / "g.json"
+    refused(capsys, ["design", str(tmp_path / "m.yaml"), "--scenario", "none", "-o", str(out)],
+            r"^flexjoint: error: K_T: expected gains up to 1e\+12 in size to save \(larger is no controller, and no "
+            r"gains file holds it\), got 9\.98e\+12$")  # fmt: skip
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("[[3.89, -0.3], [-0.3, 1.0]]", "[[1e-300, 0], [0, 1e-300]]"),  # ZeroDivisionError: the norms underflowed
+        ("name: testbed-45", "name: testbed-45\nhome: [10000.0, -10000.0]"),  # a home the gains file refused
+    ],
+)
+def test_extreme_but_valid_models_are_designed_and_certified(capsys: Capsys, tmp_path: Path, old: str,
+                                                             new: str) -> None:  # fmt: skip
+    text = (LIBRARY / "testbed-45.yaml").read_text()
+    assert old in text
+    (tmp_path / "m.yaml").write_text(text.replace(old, new))
+    model, gains = str(tmp_path / "m.yaml"), str(tmp_path / "g.json")
+    assert main(["design", model, "--scenario", "none", "-o", gains]) == 0
+    assert "least-damped mode at q_d" in capsys.readouterr().out
+    assert main(["certify", model, "--gains", gains, "--scenario", "none", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert not err and json.loads(out)["least_damped"]

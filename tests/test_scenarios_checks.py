@@ -91,7 +91,7 @@ def test_a_reference_that_clips_fails_the_saturation_check(
     assert saturation_check(testbed, slow)(testbed_mimo) is None
     facts = actuator_facts(testbed, testbed_mimo, None, fast)
     assert facts.peaks is not None and facts.peaks.scenario == "reference" and facts.peaks.saturated()
-    assert any(line.startswith("warning: motor m") and "of the periods of reference" in line for line in facts.lines())
+    assert any(line.startswith("warning: motor") and "of the periods of reference" in line for line in facts.lines())
 
 
 def test_the_certified_design_is_checked_on_the_scenario_given(testbed: fj.FlexibleJointRobot, clipping: Path) -> None:

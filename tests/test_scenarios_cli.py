@@ -88,11 +88,12 @@ def test_certify_checks_the_reference_for_saturation(cli: Cli, gains_file: Path,
     code, out, err = cli("certify", "testbed-45", "--gains", str(gains_file), "--reference", str(refs["clip"]))
     assert code == 0, err
     assert "Peak command on reference (1 s, simulated with friction and the observer)" in out
-    clipped = [ln for ln in out.splitlines() if ln.startswith("warning: motor m") and "clipped" in ln]
-    assert clipped and clipped[0].endswith("% of the periods of reference: the certificate assumes no saturation")
+    clipped = [ln for ln in out.splitlines() if ln.startswith("warning: motor") and "clipped" in ln]  # one line
+    assert len(clipped) == 1 and clipped[0].endswith("% of the periods of reference: the certificate assumes no "
+                                                     "saturation")  # fmt: skip
     assert "along the reference (50 configurations)" in out  # and still linearised along it
     code, out, _ = cli("certify", "testbed-45", "--gains", str(gains_file), "--reference", str(refs["calm"]))
-    assert code == 0 and "Peak command on reference" in out and "clipped at its torque limit" not in out
+    assert code == 0 and "Peak command on reference" in out and "clipped at" not in out
     code, out, _ = cli("certify", "testbed-45", "--gains", str(gains_file), "--reference", str(refs["clip"]),
                        "--scenario", "none")  # fmt: skip
     assert code == 0 and "peak command: not simulated (--scenario none)" in out and "along the reference" in out

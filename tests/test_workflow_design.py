@@ -13,6 +13,7 @@ from flexjoint._modes import Method
 from flexjoint._output import json_text
 from flexjoint.cli import main
 from flexjoint.design.budget import budget_design
+from flexjoint.reports.actuators import RESTATED_NOTES
 
 DATA = Path(__file__).parent / "data"
 IIWA = str(DATA / "iiwa" / "iiwa.yaml")
@@ -53,8 +54,9 @@ def test_the_cli_writes_the_gains_design_returns(
     result = fj.design(fj.load_model(model), certified=certified)
     written, out = _written(capsys, tmp_path, model, *(["--certified"] if certified else []))
     assert _content(result) == written
-    for note in result.notes:
-        assert f"\n{note}\n" in out
+    for note in result.notes:  # printed, or folded into the warning on the same problem (reports.actuators)
+        folded = any(note.startswith(head) and f"\n{warning}" in out for head, warning in RESTATED_NOTES.items())
+        assert f"\n{note}\n" in out or folded
     assert result.search is not None and result.certificate is result.search.certificate
     assert result.notes[-1 if result.search.damping_floor_met else -2].startswith("structure: ")
     if certified:

@@ -91,7 +91,8 @@ def budget_design(
         gives the paper's rule unchanged, provided its loop is stable as sampled.
     q
         Design configuration [rad] (see :func:`~flexjoint.design.state_feedback.design_configuration`);
-        the noise is predicted at rest there (at zeros when each group is designed at its worst case).
+        the noise is predicted at rest there (at the robot's operating point, ``home`` else zeros, when each
+        group is designed at its worst case).
     rate_hz
         Controller rate [Hz].
     coupled

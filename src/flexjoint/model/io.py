@@ -22,7 +22,7 @@ The keys (see ``docs/model.md``)::
     rigid_body:                      # ... or a URDF (Pinocchio)
       kind: urdf
       path: arm.urdf                 # relative to the model file
-      gravity: [0, 0, -9.81]         # optional [m/s^2], base frame
+      gravity: [0, 0, -9.81]         # optional [m/s^2], base frame, at most 1e3 m/s^2 long
       locked: {finger_joint1: 0.02}  # optional: URDF joints not in `joints` are locked, here or at 0
     home: [...]                      # optional operating point [rad], within the joint limits
     sensors:                         # optional, each key too (defaults: flexjoint.model.sensors)
@@ -54,10 +54,11 @@ from pydantic import BaseModel, ConfigDict, Field
 from .._checks import FloatArray, as_matrix, as_vector
 from ..errors import ModelFileError, ValidationError
 from .friction import Friction
+from .group import make_group
 from .limits import effort_torque_limit
 from .measurement import MeasurementChain
 from .rigid import ConstantInertia, RigidBody
-from .robot import FlexibleJointRobot, Motors, make_group
+from .robot import FlexibleJointRobot, Motors
 from .sensors import Sensors
 
 __all__ = ["available_models", "load_model", "model_from_dict", "model_to_dict", "save_model"]
@@ -210,12 +211,12 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
     rb = spec.rigid_body
     rigid: RigidBody
     if isinstance(rb, _UrdfRigidSpec):
-        from .pinocchio_model import PinocchioModel
+        from .pinocchio_model import PinocchioModel, check_gravity
 
         urdf = Path(rb.path)
         if not urdf.is_absolute():
             urdf = (base_dir if base_dir is not None else importlib.resources.files(_LIBRARY)) / urdf  # type: ignore[operator]
-        grav = (0.0, 0.0, -9.81) if rb.gravity is None else tuple(as_vector(rb.gravity, "rigid_body.gravity", 3))
+        grav = (0.0, 0.0, -9.81) if rb.gravity is None else tuple(check_gravity(rb.gravity, "rigid_body.gravity"))
         if not Path(str(urdf)).is_file():
             raise ValidationError("rigid_body.path", "an existing URDF file (relative to the model file)", str(urdf))
         try:

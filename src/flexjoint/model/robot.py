@@ -19,7 +19,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,81 +26,32 @@ import numpy as np
 
 from .._checks import (
     FloatArray,
-    as_matrix,
     as_vector,
-    check_invertible,
     check_positive,
-    check_positive_definite,
     check_range,
 )
 from .._json import jsonable
 from ..errors import ValidationError
-from .coupling import DIFFERENTIAL_GEAR, Transmission
+from .coupling import Transmission
 from .friction import Friction
+from .group import JointGroup, make_group
 from .measurement import MeasurementChain
 from .modal import GroupModes, double_diagonalize, free_frequencies_hz, locked_hz
 from .rigid import RigidBody
 from .sensors import Sensors
 from .worst_case import WorstCase, worst_case_configuration
 
-__all__ = ["FlexibleJointRobot", "JointGroup", "Motors"]
+__all__ = ["FlexibleJointRobot", "JointGroup", "Motors", "make_group"]  # the group's are re-exported
 
 
 #: The largest joint angle accepted in a configuration or reference [rad], for joints without limits too
 MAX_ANGLE = 1e4
-
-
-@dataclass(frozen=True, eq=False)
-class JointGroup:
-    """A single joint or a set of joints coupled by their transmission.
-
-    Attributes
-    ----------
-    joints : tuple of str
-        The group's joint names, in the robot's link order.
-    indices : tuple of int
-        Their positions in the robot's joint list.
-    coupling : numpy.ndarray, shape (k, k)
-        ``T_i`` of eq. 1: ``theta_i = T_i theta_m,i``.
-    stiffness : numpy.ndarray, shape (k, k)
-        ``K_i`` [N m/rad], link coordinates, symmetric positive definite.
-    damping : numpy.ndarray, shape (k, k)
-        ``D_i`` [N m s/rad], link coordinates, symmetric positive definite.
-    coupling_kind : str
-        ``"identity"``, ``"differential"`` (eq. 3) or ``"matrix"``: how the model
-        file wrote the coupling.
-    """
-
-    joints: tuple[str, ...]
-    indices: tuple[int, ...]
-    coupling: FloatArray
-    stiffness: FloatArray
-    damping: FloatArray
-    coupling_kind: str = "matrix"
-
-    @property
-    def size(self) -> int:
-        """Number of joints in the group."""
-        return len(self.joints)
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, JointGroup):
-            return NotImplemented
-        return (
-            self.joints == other.joints
-            and self.indices == other.indices
-            and self.coupling_kind == other.coupling_kind
-            and all(
-                np.array_equal(a, b)
-                for a, b in (
-                    (self.coupling, other.coupling),
-                    (self.stiffness, other.stiffness),
-                    (self.damping, other.damping),
-                )
-            )
-        )
-
-    __hash__ = None  # type: ignore[assignment]
+#: The largest ratio of the eigenvalues of the motor inertia in link coordinates ``J``: beyond it ``J`` is singular
+#: in floating point (a coupling ``diag(1e6, 1e-6)`` makes it 1e24), and the gains file refuses a design's controller
+#: model with it
+MAX_INERTIA_SPREAD = 1e12
+#: The range of a motor's torque limit [N m] (a limit of 1e-300 made the command budget's shares 1e300 %)
+MIN_TORQUE_LIMIT, MAX_TORQUE_LIMIT = 1e-6, 1e6
 
 
 def _equal_or_none(a: FloatArray | None, b: FloatArray | None) -> bool:
@@ -144,7 +94,9 @@ class Motors:
         Parameters
         ----------
         inertia, torque_constant, torque_limit, friction
-            The attributes above ([kg m^2], [N m/A], [N m], eq. 14), arrays of shape ``(n,)``, positive;
+            The attributes above ([kg m^2], [N m/A], [N m], eq. 14), arrays of shape ``(n,)``, positive
+            (inertia 1e-9 to 1e4, torque constant 1e-6 to 1e4, limit :data:`MIN_TORQUE_LIMIT` to
+            :data:`MAX_TORQUE_LIMIT`);
             ``None`` for an unknown torque constant, no torque limit, no friction.
         """
         J_m = check_positive(as_vector(inertia, "motors.inertia"), "motors.inertia")
@@ -157,7 +109,7 @@ class Motors:
         lim = None
         if torque_limit is not None:
             lim = check_positive(as_vector(torque_limit, "motors.torque_limit", n), "motors.torque_limit")
-            check_range(lim, "motors.torque_limit", "a torque limit", "N m", 1e6)
+            check_range(lim, "motors.torque_limit", "a torque limit", "N m", MAX_TORQUE_LIMIT, MIN_TORQUE_LIMIT)
         if friction is not None and friction.n != n:
             raise ValidationError("motors.friction", f"{n} motors", f"{friction.n}")
         return cls(J_m, kt, lim, friction)
@@ -291,6 +243,13 @@ class FlexibleJointRobot:
             D[sel] = g.damping
         J_m = np.diag(self.motors.inertia)
         J = transmission.inertia_to_link(J_m)
+        ev = np.linalg.eigvalsh(0.5 * (J + J.T))  # as a gains file's controller model must be (design.gains_file)
+        if ev[0] <= ev[-1] / MAX_INERTIA_SPREAD:
+            raise ValidationError(
+                "motors.inertia", f"motor inertias whose J = T^-T J_m T^-1 in link coordinates (with the groups' "
+                f"couplings) has eigenvalues within {MAX_INERTIA_SPREAD:.0e} of each other",
+                f"eigenvalues from {ev[0]:.3g} to {ev[-1]:.3g} kg m^2",
+            )  # fmt: skip
         setattr_(self, "transmission", transmission)
         setattr_(self, "K", K)
         setattr_(self, "D", D)
@@ -538,61 +497,3 @@ class FlexibleJointRobot:
         )
 
     __hash__ = None  # type: ignore[assignment]
-
-
-def make_group(
-    joints: Sequence[str],
-    all_joints: Sequence[str],
-    stiffness: object,
-    damping: object,
-    coupling: object | str | None = None,
-    where: str = "group",
-) -> JointGroup:
-    """Validate one group's data and build its :class:`JointGroup`.
-
-    Parameters
-    ----------
-    joints
-        The group's joint names.
-    all_joints
-        The robot's joints in link order (the group is re-sorted to that order).
-    stiffness, damping
-        ``K_i`` [N m/rad] and ``D_i`` [N m s/rad] in the order of ``joints`` as given;
-        a number for a group of one.
-    coupling
-        ``None`` or ``"identity"``, ``"differential"`` (eq. 3, pairs only), or a square matrix.
-    where
-        Prefix for error messages (``groups[1]``).
-    """
-    k = len(joints)
-    missing = [j for j in joints if j not in all_joints]
-    if missing:
-        raise ValidationError(f"{where}.joints", f"names among {list(all_joints)}", f"unknown {missing}")
-    K = check_range(as_matrix(stiffness, f"{where}.stiffness", k), f"{where}.stiffness", "a joint stiffness",
-                    "N m/rad", 1e9)  # fmt: skip
-    K = check_positive_definite(K, f"{where}.stiffness")
-    D = check_range(as_matrix(damping, f"{where}.damping", k), f"{where}.damping", "a joint damping", "N m s/rad", 1e6)
-    D = check_positive_definite(D, f"{where}.damping")
-    kind: str
-    if coupling is None or (isinstance(coupling, str) and coupling == "identity"):
-        T = np.eye(k)
-        kind = "identity"
-    elif isinstance(coupling, str):
-        if coupling != "differential":
-            raise ValidationError(f"{where}.coupling", "'identity', 'differential' or a square matrix", repr(coupling))
-        if k != 2:
-            raise ValidationError(f"{where}.coupling", "a group of 2 joints for 'differential'", f"{k} joints")
-        T = DIFFERENTIAL_GEAR.copy()
-        kind = "differential"
-    else:
-        T = check_invertible(as_matrix(coupling, f"{where}.coupling", k), f"{where}.coupling")
-        kind = "matrix"
-    # re-sort to link order
-    order = sorted(range(k), key=lambda a: list(all_joints).index(joints[a]))
-    idx = tuple(list(all_joints).index(joints[a]) for a in order)
-    P = np.ix_(order, order)
-    # motors follow their joints: rows (joints) and columns (motors) are permuted alike
-    T = T[P]
-    if kind == "differential" and not np.array_equal(T, DIFFERENTIAL_GEAR):
-        kind = "matrix"  # the pair was written against link order: keep the permuted block
-    return JointGroup(tuple(joints[a] for a in order), idx, T, K[P], D[P], kind)

@@ -35,7 +35,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
 from .effective import EffectiveLoop, effective_loop
-from .linear import closed_loop_eigenvalues
+from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["GRAVITY_FREE", "Certificate", "certify", "coupled_blocks", "gravity_free_margin"]
@@ -61,6 +61,11 @@ class Certificate:
     paper_proof_applies : bool
         The controller uses the plant's model (eq. 22, 36) and the symmetry conditions
         (eq. 48) hold in every group.
+    notes : list of str
+        Sentences about what the certificate assumes or why the proof does not apply.
+    mode_joints : list of tuple of str
+        Per eigenvalue, in their order, the joints its mode mostly moves
+        (:func:`~flexjoint.stability.linear.mode_joints`); empty for a certificate built without them.
     """
 
     conditions: list[Condition]
@@ -69,6 +74,7 @@ class Certificate:
     q_d: FloatArray
     paper_proof_applies: bool
     notes: list[str] = field(default_factory=list)
+    mode_joints: list[tuple[str, ...]] = field(default_factory=list)
 
     @property
     def certified(self) -> bool:
@@ -142,10 +148,21 @@ class Certificate:
                 "eigenvalues": [[float(z.real), float(z.imag)] for z in self.eigenvalues],
                 "natural_frequencies_hz": self.natural_frequencies_hz(),
                 "damping_ratios": self.damping_ratios(),
+                "mode_joints": [list(j) for j in self.mode_joints],
                 "decay_rate_per_s": self.decay_rate,
                 "notes": self.notes,
             }
         )
+
+
+def _relative_difference(C: FloatArray, P: FloatArray) -> float:
+    """``||C - P||_F / ||P||_F``, taken on both scaled to their largest entry (the squares of a damping of 1e-300
+    underflow the norm to 0); ``inf`` when ``P`` is zero and ``C`` is not."""
+    scale = max(float(np.max(np.abs(C))), float(np.max(np.abs(P))))
+    if scale == 0.0:
+        return 0.0
+    diff, ref = float(np.linalg.norm((C - P) / scale)), float(np.linalg.norm(P / scale))
+    return diff / ref if ref > 0.0 else (0.0 if diff == 0.0 else float("inf"))
 
 
 def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple[int, ...]]:
@@ -167,6 +184,7 @@ def coupled_blocks(robot: FlexibleJointRobot, loop: EffectiveLoop) -> list[tuple
         [
             np.abs(X) / max(float(np.max(np.abs(X))), 1e-300)
             for X in (loop.K_P, loop.K_D, loop.K_T, loop.K_S, loop.B, loop.W)
+            if np.all(np.isfinite(X))  # W is NaN when K + K_T is singular: the other matrices decide
         ],
         axis=0,
     )
@@ -261,10 +279,7 @@ def certify(
         raise ValidationError("alpha", "a non-negative Lipschitz constant [N m/rad]", got)
     loop = effective_loop(robot, gains)
     K_c, D_c, J_c = gains.controller_model(robot.K, robot.D, robot.J)
-    mismatch = max(
-        float(np.linalg.norm(C - P)) / float(np.linalg.norm(P))
-        for C, P in ((K_c, robot.K), (D_c, robot.D), (J_c, robot.J))
-    )
+    mismatch = max(_relative_difference(C, P) for C, P in ((K_c, robot.K), (D_c, robot.D), (J_c, robot.J)))
     conditions: list[Condition] = [
         Condition(
             "the controller uses the plant's K, D, J: torque feedback shapes the motor inertia to lambda_J K",
@@ -285,6 +300,11 @@ def certify(
             "the controller's model of K, D, J differs from the plant's (as a SISO controller's diagonal "
             "model does): the paper's proof does not apply; 'extended_certified' evaluates the same "
             "Lyapunov function on the effective closed loop"
+        )
+    if not np.all(np.isfinite(loop.W)):
+        notes.append(
+            "K + K_T is singular: W = K (K + K_T)^-1 does not exist, and every condition that needs it fails "
+            "(margin -1)"
         )
     if not symmetric:
         notes.append(
@@ -309,4 +329,5 @@ def certify(
         notes.append("the controller's model of K misplaces theta_d under gravity: the robot rests away from q_d")
     notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
     eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
-    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes)
+    moves = mode_joints(robot, gains, qd, gravity=True)
+    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves)
