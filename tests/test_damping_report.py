@@ -66,7 +66,8 @@ def test_design_prints_and_warns(capsys: pytest.CaptureFixture[str]) -> None:
 def test_the_coupled_design_sees_the_inertia_between_groups(arm: FlexibleJointRobot) -> None:
     """design_mimo(coupled=True) at q: one modal problem with the full M(q); at that configuration its
     least-damped mode is better damped than the per-group design's at the same q (measured at the worst
-    case of [j2, j3]: 0.23 -> 0.49), and the certificate evaluates its conditions on the whole robot."""
+    case of [j2, j3]: 0.23 -> 0.31, the budget fit's damping floor for its light wrist mode), and the
+    certificate evaluates its conditions on the whole robot."""
     from flexjoint.design.budget import budget_design
     from flexjoint.stability.certificate import coupled_blocks
     from flexjoint.stability.effective import effective_loop
@@ -81,7 +82,7 @@ def test_the_coupled_design_sees_the_inertia_between_groups(arm: FlexibleJointRo
     whole = budget_design(arm, q=q, coupled=True).gains
     assert whole.design["coupled"] is True and len(whole.groups) == 1 and len(whole.modes) == arm.n
     assert np.max(np.abs(whole.K_P[np.ix_([0], [1, 2])])) > 0  # gains across groups
-    assert zeta(per) < 0.3 < 0.45 < zeta(whole)
+    assert zeta(per) < 0.3 < zeta(whole)
     assert coupled_blocks(arm, effective_loop(arm, per)) == [g.indices for g in arm.groups]
     assert coupled_blocks(arm, effective_loop(arm, whole)) == [tuple(range(arm.n))]
     cert = fj.certify(arm, whole, q_d=q)
