@@ -140,3 +140,17 @@ def test_the_certified_search_in_the_coupled_structure(capsys: pytest.CaptureFix
     assert _content(result) == written and "structure: coupled" in out
     assert main(["design", UR5, "--coupled", "--method", "siso"]) == 2
     assert capsys.readouterr().err.strip() == "flexjoint: error: --coupled: expected the MIMO design, got --method siso"
+
+
+def test_a_design_that_clips_everywhere_says_so(tmp_path: Path) -> None:
+    """Friction of 1e6 N m (within the bounds): every candidate clips on the reference scenario; the design is
+    made, and says it is not free of saturation (the search is not stopped by a run)."""
+    import yaml
+
+    doc = yaml.safe_load((Path(fj.__file__).parent / "model" / "library" / "testbed-45.yaml").read_text())
+    doc["motors"]["friction"]["coulomb"] = [1e6, 1e6]
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(doc), encoding="utf-8")
+    result = fj.design(fj.load_model(tmp_path / "t.yaml"))
+    assert result.search is not None and result.search.saturation_free is False
+    assert result.search.limited_by.startswith("NOT free of saturation: every certified design tried it saturates on "
+                                               "trajectory: motor m")  # fmt: skip

@@ -29,7 +29,7 @@ from .._checks import FloatArray
 from ..design.budget_fitter import DAMPING_RATIO_FLOOR
 from ..design.command_noise import CommandNoise, command_noise
 from ..design.gains import Gains
-from ..errors import FlexJointError
+from ..errors import FlexJointError, SimulationError
 from ..model.robot import FlexibleJointRobot
 from ..simulation.scenario import Scenario
 from ..simulation.scenario_arg import as_scenario
@@ -150,7 +150,8 @@ def saturation_check(
     robot: FlexibleJointRobot, scenario: str | Scenario | None = None, **options: Any
 ) -> Callable[[Gains], str | None]:
     """An acceptance test for :func:`~flexjoint.stability.certified.certified_design`: ``None`` when no
-    motor is clipped on ``scenario``, else a sentence naming the motor and the scenario.
+    motor is clipped on ``scenario``, else a sentence naming the motor and the scenario (or, for a run that
+    diverges, saying so).
 
     Parameters
     ----------
@@ -166,7 +167,10 @@ def saturation_check(
         as_scenario(robot, scenario, duration=options.get("duration"), q_start=options.get("q_start"))
 
     def check(gains: Gains) -> str | None:
-        p = command_peaks(robot, gains, scenario, **options)
+        try:
+            p = command_peaks(robot, gains, scenario, **options)
+        except SimulationError as exc:  # a candidate whose run diverges is refused, not the search
+            return f"its run diverges ({' '.join(str(exc).split())})"
         bad = p.saturated()
         if not bad:
             return None
