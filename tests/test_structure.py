@@ -6,7 +6,7 @@ inside a function counts as much as one at the top; imports under
 
 The layers, bottom to top (``docs/architecture.md``): the leaf modules (``errors``,
 ``_checks``, ``_json``, ``_csv``, ``_input``, ``_output``, ``_version``, ``_modes``, ``_progress``,
-``_ccode``, ``_blocks``), ``model``, ``design``, ``stability``, ``runtime``, ``export``, ``simulation``,
+``_ccode``, ``_blocks``, ``_alias``), ``model``, ``design``, ``stability``, ``runtime``, ``export``, ``simulation``,
 ``identification``, ``reports``, ``robustness``, ``workflow`` (the decisions: which design a user
 gets), ``cli``, and the package's own ``__init__`` that exports the public API.
 """
@@ -34,6 +34,7 @@ LAYERS: dict[str, int] = {
     "_progress": 0,
     "_ccode": 0,
     "_blocks": 0,
+    "_alias": 0,
     "model": 1,
     "design": 2,
     "stability": 3,

@@ -3,11 +3,11 @@ the design, its per-mode settings, what the fitter changed and why."""
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._alias import DeprecatedAlias
 from ..model.robot import FlexibleJointRobot
 from .command_noise import CommandNoise
 from .gains import Gains
@@ -24,10 +24,6 @@ def worst_motor(noise: CommandNoise | None) -> tuple[int, float] | None:
     k = int(np.argmax(frac))
     return k, float(frac[k])
 
-
-
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"BudgetFit.{old} is deprecated, use BudgetFit.{new}", DeprecationWarning, stacklevel=3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,23 +68,11 @@ class BudgetFit:
     rate_hz: float = 3000.0
     start_damping_ratios: tuple[float, ...] = ()
 
-    @property
-    def speeds(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`speed_factors`."""
-        _deprecated("speeds", "speed_factors")
-        return self.speed_factors
+    speeds = DeprecatedAlias("speed_factors")
 
-    @property
-    def dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`damping_ratios`."""
-        _deprecated("dampings", "damping_ratios")
-        return self.damping_ratios
+    dampings = DeprecatedAlias("damping_ratios")
 
-    @property
-    def start_dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`start_damping_ratios`."""
-        _deprecated("start_dampings", "start_damping_ratios")
-        return self.start_damping_ratios
+    start_dampings = DeprecatedAlias("start_damping_ratios")
 
     def worst_motor(self) -> tuple[int, float] | None:
         """``(motor index, share of its limit)`` of the noisiest motor, or ``None``."""

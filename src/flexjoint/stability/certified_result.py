@@ -3,10 +3,10 @@ it compares (:mod:`flexjoint.stability.certified_search`)."""
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .._alias import DeprecatedAlias
 from ..design.command_noise import CommandNoise
 from ..design.gains import Gains
 from .certificate import Certificate
@@ -16,10 +16,6 @@ __all__ = ["Accept", "Candidate", "CertifiedDesign", "best_candidate"]
 
 #: An acceptance test of a candidate's gains: ``None`` when accepted, else why not.
 Accept = Callable[[Gains], "str | None"]
-
-
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"CertifiedDesign.{old} is deprecated, use CertifiedDesign.{new}", DeprecationWarning, stacklevel=3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,29 +55,13 @@ class CertifiedDesign:
     least_damped: tuple[LeastDamped, ...] = ()
     damping_floor_met: bool = True
 
-    @property
-    def speed(self) -> float:
-        """Deprecated name of :attr:`speed_factor`."""
-        _deprecated("speed", "speed_factor")
-        return self.speed_factor
+    speed = DeprecatedAlias("speed_factor")
 
-    @property
-    def damping(self) -> float:
-        """Deprecated name of :attr:`damping_ratio`."""
-        _deprecated("damping", "damping_ratio")
-        return self.damping_ratio
+    damping = DeprecatedAlias("damping_ratio")
 
-    @property
-    def speeds(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`speed_factors`."""
-        _deprecated("speeds", "speed_factors")
-        return self.speed_factors
+    speeds = DeprecatedAlias("speed_factors")
 
-    @property
-    def dampings(self) -> tuple[float, ...]:
-        """Deprecated name of :attr:`damping_ratios`."""
-        _deprecated("dampings", "damping_ratios")
-        return self.damping_ratios
+    dampings = DeprecatedAlias("damping_ratios")
 
 
 @dataclass(frozen=True, eq=False)
