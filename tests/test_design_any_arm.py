@@ -141,8 +141,7 @@ def test_a_200_joint_model_designs_and_certifies(tmp_path: Path) -> None:
     whole = np.sqrt(np.diag(C_u @ P @ C_u.T + D_u @ V @ D_u.T))
     noise = fj.command_noise(r8, g8, sources=False)
     assert noise.rms_Nm is not None
-    # (scipy solves an 8-state block directly and the 64-state loop by the bilinear transform: 5e-7 apart)
-    np.testing.assert_allclose(noise.rms_Nm, whole, rtol=1e-5)
+    np.testing.assert_allclose(noise.rms_Nm, whole, rtol=1e-8)
     assert noise.spectral_radius == pytest.approx(float(np.max(np.abs(np.linalg.eigvals(A_s)))), rel=1e-12)
     np.testing.assert_allclose(fj.closed_loop_eigenvalues(r8, g8),
                                np.sort_complex(np.linalg.eigvals(fj.closed_loop_matrix(r8, g8))), rtol=1e-9)

@@ -18,6 +18,7 @@ from flexjoint.reports.actuators import RESTATED_NOTES
 DATA = Path(__file__).parent / "data"
 IIWA = str(DATA / "iiwa" / "iiwa.yaml")
 UR5 = str(DATA / "ur5" / "ur5.yaml")
+PANDA = str(DATA / "panda" / "panda.yaml")
 
 
 def _written(capsys: pytest.CaptureFixture[str], tmp_path: Path, *argv: str) -> tuple[dict, str]:
@@ -40,11 +41,14 @@ def _content(result: fj.DesignResult) -> dict:
         ("testbed-45", False),
         ("medical-7dof", False),
         (IIWA, False),
+        (UR5, False),
+        (PANDA, False),
         ("testbed-45", True),
         pytest.param("medical-7dof", True, marks=pytest.mark.slow),
         pytest.param(UR5, True, marks=pytest.mark.slow),
     ],
-    ids=["testbed-45", "medical-7dof", "iiwa", "testbed-45-certified", "medical-7dof-certified", "ur5-certified"],
+    ids=["testbed-45", "medical-7dof", "iiwa", "ur5", "panda", "testbed-45-certified", "medical-7dof-certified",
+         "ur5-certified"],
 )
 def test_the_cli_writes_the_gains_design_returns(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, model: str, certified: bool

@@ -316,7 +316,9 @@ def command_noise(
         cmd, pos = np.zeros(n), np.zeros(n)
         for st in parts:
             joints = st[st < n]
-            P = scipy.linalg.solve_discrete_lyapunov(A_s[np.ix_(st, st)], Q[np.ix_(st, st)])
+            # the bilinear transform at every size (scipy solves fewer than 10 states by Kronecker products,
+            # ill-conditioned here: the loop mixes N m and rad; the whole loop of a joint pair is 16 states)
+            P = scipy.linalg.solve_discrete_lyapunov(A_s[np.ix_(st, st)], Q[np.ix_(st, st)], method="bilinear")
             Cu = C_u[np.ix_(joints, st)]
             cmd[joints] = np.diag(Cu @ P @ Cu.T)
             pos[joints] = np.diag(P)[: len(joints)]
