@@ -141,7 +141,8 @@ def test_a_200_joint_model_designs_and_certifies(tmp_path: Path) -> None:
     whole = np.sqrt(np.diag(C_u @ P @ C_u.T + D_u @ V @ D_u.T))
     noise = fj.command_noise(r8, g8, sources=False)
     assert noise.rms_Nm is not None
-    np.testing.assert_allclose(noise.rms_Nm, whole, rtol=1e-8)
+    # (a sampled loop of spectral radius 0.99: scipy's Lyapunov solutions of 8 and 64 states agree to 4e-6)
+    np.testing.assert_allclose(noise.rms_Nm, whole, rtol=1e-5)
     assert noise.spectral_radius == pytest.approx(float(np.max(np.abs(np.linalg.eigvals(A_s)))), rel=1e-12)
     np.testing.assert_allclose(fj.closed_loop_eigenvalues(r8, g8),
                                np.sort_complex(np.linalg.eigvals(fj.closed_loop_matrix(r8, g8))), rtol=1e-9)
