@@ -128,14 +128,26 @@ class CertifiedSearch:
             # without inertia coupling the groups at q_d the coupled design is the per-group one at q_d
             both = ["groups", "coupled"] if inertia_couples(robot, self.q_d) else ["groups"]
             names = ["coupled"] if coupled else both
-        #: The structures compared (stage 1), each with the default rule's fit.
+        # the structures are fitted when first needed (the default rule stops at the first that holds)
         self._made: list[Structure] = []
-        for name in names:
-            if (made := self._structure(name)) is not None:
-                self._made.append(made)
-        self.structures = list(self._made)
-        if not self.structures:
+        self._pending = list(names)
+        if self._next_structure() is None:
             raise DesignError("design", "a design of the bandwidth rule", "none could be made")
+
+    def _next_structure(self) -> Structure | None:
+        """Fit the next pending structure that can be made; ``None`` when none is left."""
+        while self._pending:
+            if (made := self._structure(self._pending.pop(0))) is not None:
+                self._made.append(made)
+                return made
+        return None
+
+    @property
+    def structures(self) -> list[Structure]:
+        """The structures compared (stage 1), each with the default rule's fit (all of them fitted on access)."""
+        while self._next_structure() is not None:
+            pass
+        return list(self._made)
 
     # ------------------------------------------------------------ stage 1: the structures and their fits
     def admit(self, gains: Gains) -> bool:
@@ -518,18 +530,10 @@ class CertifiedSearch:
         free = saturation_free if accept is not None else None
         return self.result(best, limited, budget_met, free, self.evaluated - before)
 
-    def defaults(self) -> list[Candidate]:
-        """The default rule's candidates: each structure's fit as it is, at the default ``lambda_J`` (feasible
-        ones only)."""
-        out = []
-        for structure in self.structures:
-            c = self.evaluate(structure, 1.0, 1.0, self.lambda_J_default)
-            if c is not None and c.feasible:
-                out.append(c)
-        return out
-
     def default(self, accept: Accept | None = None) -> tuple[CertifiedDesign, bool]:
-        """The default rule (module doc): the best feasible, accepted fit of a structure; else :meth:`run`.
+        """The default rule (module doc): the fit of the first structure (per group, then coupled) that is
+        feasible and accepted, as it is; else :meth:`run`. A structure is fitted only when the ones before it
+        do not hold.
 
         Returns the design and whether it is a fit as it is (``False``: the whole search was needed).
 
@@ -538,14 +542,14 @@ class CertifiedSearch:
         accept
             As in :meth:`run`.
         """
-        before = self.evaluated
-        pool = self.defaults()
-        if pool:
-            chosen = best_candidate(pool) if accept is None else self.choose(pool, accept)[0]
-            if chosen is not None:
+        before, i = self.evaluated, 0
+        while i < len(self._made) or self._next_structure() is not None:
+            c = self.evaluate(self._made[i], 1.0, 1.0, self.lambda_J_default)
+            i += 1
+            if c is not None and c.feasible and (accept is None or accept(c.gains) is None):
                 limited = "the default rule: the paper's rule fitted to the command budget, not sped up"
                 free = None if accept is None else True
-                return self.result(chosen, limited, True, free, self.evaluated - before, "default"), True
+                return self.result(c, limited, True, free, self.evaluated - before, "default"), True
         return self.run(accept), False
 
     def run(self, accept: Accept | None = None) -> CertifiedDesign:
