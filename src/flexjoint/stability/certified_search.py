@@ -143,6 +143,11 @@ class CertifiedSearch:
         return None
 
     @property
+    def fitted(self) -> list[Structure]:
+        """The structures fitted so far (:meth:`default` stops at the first that holds)."""
+        return list(self._made)
+
+    @property
     def structures(self) -> list[Structure]:
         """The structures compared (stage 1), each with the default rule's fit (all of them fitted on access)."""
         while self._next_structure() is not None:
@@ -232,10 +237,8 @@ class CertifiedSearch:
 
         Parameters
         ----------
-        structure
-            The candidate's structure.
-        gains
-            Its design.
+        structure, gains
+            The candidate's structure and design.
         s, z
             Its per-mode speed factors and damping ratios [-] (with ``structure``, the cache's key).
         """
@@ -320,12 +323,10 @@ class CertifiedSearch:
 
         Parameters
         ----------
-        structure
-            The line's structure.
+        structure, damping_factor, lambda_J
+            The line's, as in :meth:`scan`.
         feasible_s, infeasible_s
             The last feasible and the first infeasible speed factor [-] of the line (:meth:`scan`).
-        damping_factor, lambda_J
-            The line's, as in :meth:`scan`.
         """
         lo, hi = feasible_s, infeasible_s
         out: list[Candidate] = []
@@ -478,10 +479,9 @@ class CertifiedSearch:
             The chosen candidate.
         limited
             What limited it (:meth:`explain`).
-        budget_met, saturation_free
-            Whether it meets the command budget, and ``accept``'s verdict (``None``: no ``accept``).
-        evaluated
-            How many candidates were evaluated for it.
+        budget_met, saturation_free, evaluated
+            Whether it meets the command budget, ``accept``'s verdict (``None``: no ``accept``), and how many
+            candidates were evaluated for it.
         chosen_by
             ``"search"`` (:meth:`run`) or ``"default"`` (:meth:`default`, a fit as it is), recorded as
             ``design["chosen_by"]``.

@@ -87,8 +87,20 @@ def gravity_lipschitz(
         raise ValidationError("upper", "upper >= lower for every joint", f"{hi.tolist()} < {lo.tolist()}")
     if samples < 1:
         raise ValidationError("samples", "at least 1", str(samples))
+    # the same search on the same rigid body (immutable) gives the same alpha: kept on it, as its worst cases are
+    cache = getattr(rigid_body, "__dict__", {}).setdefault("_gravity_lipschitz", {})
+    key = (lo.tobytes(), hi.tobytes(), int(samples), int(refine), int(seed))
+    if key in cache:
+        return cache[key]
+    cache[key] = result = _sampled(rigid_body, lo, hi, samples, refine, seed)
+    return result
+
+
+def _sampled(rigid_body: RigidBody, lo: FloatArray, hi: FloatArray, samples: int, refine: int, seed: int
+             ) -> LipschitzResult:  # fmt: skip
+    """The sampled and refined search of :func:`gravity_lipschitz` over the box ``[lo, hi]``."""
     rng = np.random.default_rng(seed)
-    Q = lo + (hi - lo) * rng.random((samples, n))
+    Q = lo + (hi - lo) * rng.random((samples, rigid_body.n))
     jac = np.array([rigid_body.gravity_jacobian(q) for q in Q])
     norms = np.linalg.norm(jac, ord=2, axis=(1, 2))  # one batched SVD instead of one call per sample
     order = np.argsort(norms)[::-1][: max(refine, 1)]

@@ -207,12 +207,12 @@ def design(
     try:
         best, as_fitted = search.default(check)
     except DesignError:  # nothing is certified (a SISO design of coupled joints): the fit, and why not
-        fit = search.structures[0].fit
+        fit = search.fitted[0].fit
         assert fit is not None and fit.gains is not None
         notes = _budget_notes(robot, fit, command_budget)
         notes.append(f"warning: no design of the search is certified with margin {margin:g}: {search.infeasible()}")
         return DesignResult(robot, fit.gains, "budget", tuple(notes), command_budget, fit=fit)
-    structure = next(st for st in search.structures if st.name == best.structure)
+    structure = next(st for st in search.fitted if st.name == best.structure)
     fit = structure.fit
     notes = [] if fit is None or not as_fitted else _budget_notes(robot, fit, command_budget)
     if not as_fitted:
