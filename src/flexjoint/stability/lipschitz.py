@@ -11,6 +11,7 @@ uniform) and refining the best samples by a bounded local maximisation
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +48,12 @@ class LipschitzResult:
 
 def _spectral_norm(A: FloatArray) -> float:
     return float(np.linalg.norm(A, 2))
+
+
+#: The sampled searches done, per rigid body (:func:`gravity_lipschitz`).
+_FOUND: weakref.WeakKeyDictionary[RigidBody, dict[tuple[bytes, bytes, int, int, int], LipschitzResult]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
 def gravity_lipschitz(
@@ -87,13 +94,15 @@ def gravity_lipschitz(
         raise ValidationError("upper", "upper >= lower for every joint", f"{hi.tolist()} < {lo.tolist()}")
     if samples < 1:
         raise ValidationError("samples", "at least 1", str(samples))
-    # the same search on the same rigid body (immutable) gives the same alpha: kept on it, as its worst cases are
-    cache = getattr(rigid_body, "__dict__", {}).setdefault("_gravity_lipschitz", {})
+    # the same search on the same rigid body (immutable) gives the same alpha: kept while the body lives
     key = (lo.tobytes(), hi.tobytes(), int(samples), int(refine), int(seed))
-    if key in cache:
-        return cache[key]
-    cache[key] = result = _sampled(rigid_body, lo, hi, samples, refine, seed)
-    return result
+    try:
+        cache = _FOUND.setdefault(rigid_body, {})
+    except TypeError:  # a rigid body that cannot be weakly referenced or hashed: searched every time
+        cache = {}
+    if key not in cache:
+        cache[key] = _sampled(rigid_body, lo, hi, samples, refine, seed)
+    return cache[key]
 
 
 def _sampled(rigid_body: RigidBody, lo: FloatArray, hi: FloatArray, samples: int, refine: int, seed: int
