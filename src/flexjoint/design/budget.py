@@ -179,9 +179,10 @@ def budget_design(
 
 
 #: A coupled design's step on a motor's noise changes the modes that move it at least this share of the
-#: mode that moves it most (``|Q|`` of eq. 24, row by row). Measured on the iiwa: at 0.5 its motor 5 stays at
-#: 7.6 % of its limit, at 0.2 the fit meets 5 % (3.6 s), with every mode 18 s.
-MODE_SHARE = 0.2
+#: mode that moves it most (``|Q|`` of eq. 24, row by row). Measured: at 0.5 the iiwa's motor 5 stays at 7.6 %
+#: of its limit, at 0.4 the fit meets 5 %; medical-7dof's coupled fits (which do not meet it) take 1.4 s at
+#: 0.4, 2.9 s at 0.2.
+MODE_SHARE = 0.4
 
 
 def _motor_modes(gains: Gains) -> list[list[int]]:
