@@ -175,7 +175,7 @@ def design(
     ------
     DesignError
         For an unknown method, a budget outside ``(0, 1)``, an unknown scenario, per-mode options
-        with ``certified``, ``coupled`` with SISO or ``certified``, and every error of the rule
+        with ``certified``, ``coupled`` with SISO, and every error of the rule
         (no certified design in the search space, poles that cannot be placed, ...).
     """
     m = Method.parse(method, "method", DesignError).value
@@ -216,9 +216,10 @@ def design(
     fit = structure.fit
     notes = [] if fit is None or not as_fitted else _budget_notes(robot, fit, command_budget)
     if not as_fitted:
+        tried = " and ".join(st.name for st in search.fitted)
         notes.append(
-            "the default rule's fits (per group and coupled) are not certified with the margin, damped at the "
-            "operating point or free of saturation: the certified search chose this design"
+            f"the default rule's fits ({tried}) are not certified with the margin, damped at the operating point, "
+            "within the budget or free of saturation: the certified search chose this design"
         )
     notes += _search_notes(best)
     return DesignResult(robot, best.gains, "budget" if as_fitted else "certified", tuple(notes), command_budget,
