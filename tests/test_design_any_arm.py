@@ -94,12 +94,11 @@ def test_the_certified_search_is_at_least_as_fast(designed: tuple[str, fj.Flexib
     assert min(best.certificate.decay_rate, 1e9) >= result.certificate.decay_rate * (1 - 1e-9)
 
 
-def test_the_6_joint_arm_is_twice_as_fast_as_the_per_group_rule(designed) -> None:  # type: ignore[no-untyped-def]
+def test_the_6_joint_arm_is_twice_as_fast_as_the_per_group_rule() -> None:
     """The coupled structure on the UR5: its default design decays at least twice as fast as the per-group design
     with the paper's rule (which sees none of the inertial coupling between joints)."""
-    name, robot, result = designed
-    if name != "ur5":
-        pytest.skip("the UR5's claim")
+    robot = fj.load_model(ROBOTS["ur5"])
+    result = fj.design(robot, scenario="none")
     paper = fj.certify(robot, fj.design_mimo(robot)).decay_rate
     assert result.search is not None and result.search.structure == "coupled"
     assert result.certificate.decay_rate >= 2.0 * paper
