@@ -186,7 +186,9 @@ MODE_SHARE = 0.4
 
 
 def _motor_modes(gains: Gains) -> list[list[int]]:
-    """For a coupled design (one group of every joint): the modes (0-based) that move each motor most."""
+    """For a coupled design (one group of every joint): the modes (0-based) that move each motor most, read from
+    the row of its joint in ``Q`` (exact for single-joint groups; in a differential pair a motor drives both
+    joints, and its joint's row stands in for it)."""
     Q = np.abs(gains.groups[0].Q)
     return [[int(j) for j in np.flatnonzero(row >= MODE_SHARE * row.max())] for row in Q]
 
