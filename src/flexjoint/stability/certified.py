@@ -5,23 +5,28 @@ configuration (gravity included) as it runs: the smaller of the continuous loop'
 ``min(-Re(eig))`` and the sampled loop's ``-ln(spectral radius) * rate_hz``, subject to
 ``certify(...).certified`` with every condition's margin at least ``margin``.
 
-Search space: the bandwidth rule of :mod:`flexjoint.design.state_feedback` with a
-common speed factor ``s`` (each mode's poles at ``s`` times its locked natural
-frequency), a common damping ratio ``zeta`` and the torque-shaping factor
-``lambda_J`` as a fraction of ``min eig(K^-1 J)``. For each ``(lambda_J, zeta)`` a
-geometric grid of ``s`` finds the fastest certified value, then bisection refines the
-boundary, and the best is climbed in 5 % steps while that is better (feasibility is
-not monotone in ``s``). The result records what limited it: what fails or gets
-worse 5 % beyond the optimum (or the search bound).
+Search space: the bandwidth rule of :mod:`flexjoint.design.state_feedback` in two structures (each
+joint group decoupled on its own, and, for a MIMO design of several groups whose inertia couples
+them, all joints decoupled together with the full ``M`` at the operating point), starting from the
+default rule's fit to the command budget in each. A candidate has a speed factor ``s``: every mode
+whose slowest placed pole is slower than ``s`` times the fit's slowest is sped up to it, the others
+keep the fit's setting; and ``lambda_J`` as a fraction of ``min eig(K^-1 J)``. Along each line of
+``lambda_J`` a geometric grid of ``s`` finds the fastest feasible value, then bisection refines the
+boundary. The result records what limited it: what fails or gets worse 5 % beyond the optimum (or
+the search bound).
+
+Every candidate stays inside the certifiable set: ``k_P > 0`` and ``1 + k_T >= 0.01`` per mode
+(:func:`~flexjoint.design.budget_fitter.structural`) and the certificate's gravity-free conditions
+with the margin (:func:`~flexjoint.stability.certificate.gravity_free_margin`), or it is no candidate.
 
 The search is :class:`CertifiedSearch`, one method per stage; its candidates are
-:class:`Candidate` records.
+:class:`Candidate` records; :meth:`CertifiedSearch.default` is the default rule.
 
-Damping: every candidate's least-damped mode of the loop linearised at ``q_d`` and at each
-group's worst case must be damped at least ``min_damping`` (default 0.3), or as much as the
-default rule's design is there, whichever is less: a certificate proves convergence, and a
-faster design that leaves a mode barely damped is not a better one (measured: without it the
-arm's certified design has a 23 Hz mode damped 0.10 at the wrist's worst case).
+Damping: every candidate's least-damped mode of the loop linearised at ``q_d`` must be damped at
+least ``min_damping`` (default 0.3); at each group's worst case that floor comes first in the
+objective (a candidate damped that much everywhere beats a faster one that is not), and where none
+is, the result says where and by how much: a certificate proves convergence, and a faster design
+that leaves a mode barely damped is not a better one.
 
 Every candidate's loop as it runs, sampled at ``rate_hz`` with the robot's derivative
 filters (:func:`~flexjoint.design.command_noise.sampled_loop`), must be stable: the
@@ -31,12 +36,12 @@ medical-7dof is unstable at 3 kHz and chatters at its torque limits).
 
 The command budget (default 5 %): the predicted command noise at rest
 (:mod:`flexjoint.design.command_noise`, the robot's sensors, the controller rate) may take at most
-that share of each motor's torque limit. Where a candidate breaks it, the search lowers the
-damping ratio, then the speed, of the modes that drive the worst motor
-(:class:`~flexjoint.design.budget_fitter.BudgetFitter`) until the budget holds; the result lists the
-modes it changed. The noise does not depend on ``lambda_J`` (four placed poles fix the law in
-physical units; ``lambda_J`` only changes how the proof parameterises it), so this
-fitting is done once per ``(s, zeta)``.
+that share of each motor's torque limit. The default rule's fit meets it (the fitter lowers the
+damping, then the speed, of the modes that drive the worst motor,
+:class:`~flexjoint.design.budget_fitter.BudgetFitter`); a faster candidate that breaks it is
+infeasible. The noise does not depend on ``lambda_J`` (four placed poles fix the law in physical
+units; ``lambda_J`` only changes how the proof parameterises it), so it is predicted once per
+per-mode setting.
 """
 
 from __future__ import annotations
@@ -84,10 +89,10 @@ def certified_design(
     rate_hz
         Controller rate [Hz] of the predicted command noise.
     min_damping
-        Each candidate's least-damped mode (:func:`~flexjoint.stability.linear.least_damped`, at
-        ``q_d`` and each group's worst case) must be damped at least this much (a damping ratio
-        [-]), or as much as the default rule's design (:func:`~flexjoint.design.budget.budget_design`)
-        is there, whichever is less; ``None`` for no damping constraint.
+        The damping floor [-]: each candidate's least-damped mode at ``q_d``
+        (:func:`~flexjoint.stability.linear.least_damped`) must be damped at least this much, and at
+        each group's worst case the candidates that are come first (module doc); ``None`` for no
+        damping constraint.
     coupled
         ``None``: compare the per-group design with the coupled one (all joints decoupled together with the
         full ``M`` at the operating point; MIMO designs of several groups); ``True``: only the coupled one;
