@@ -61,8 +61,8 @@ def test_the_default_design_holds(designed: tuple[str, fj.FlexibleJointRobot, fj
     frac = fj.command_noise(robot, result.gains).fraction_of_limit()
     assert frac is not None
     _holds(name, float(np.max(frac)) <= 0.05, f"command noise {100 * float(np.max(frac)):.1f} % of a limit")
-    for k in range(robot.n):  # every mode of the decoupled design is inside the certifiable set
-        assert all(m.k_P > 0 and 1 + m.k_T > 0 for m in result.gains.modes), k
+    # every mode of the decoupled design is inside the certifiable set
+    assert all(m.k_P > 0 and 1 + m.k_T > 0 for m in result.gains.modes)
     clipped = saturation_check(robot, "point_to_point")(result.gains)
     _holds(name, clipped is None, f"point_to_point: {clipped}")
 

@@ -66,6 +66,7 @@ __all__ = [
     "Move",
     "Setting",
     "structural",
+    "structural_violation",
 ]
 
 #: Factor on a mode's speed factor per step of the fitter.
@@ -193,7 +194,20 @@ def structural(gains: Gains, floor: float = STRUCTURAL_FLOOR) -> bool:
     floor
         The smallest ``1 + k_T`` accepted [-].
     """
-    return all(m.k_P > 0.0 and 1.0 + m.k_T >= floor for m in gains.modes or ())
+    return structural_violation(gains, floor) is None
+
+
+def structural_violation(gains: Gains, floor: float = STRUCTURAL_FLOOR) -> int | None:
+    """The first mode (0-based, design order) of ``gains`` that breaks :func:`structural`, or ``None``.
+
+    Parameters
+    ----------
+    gains
+        A design of :mod:`.state_feedback`.
+    floor
+        The smallest ``1 + k_T`` accepted [-].
+    """
+    return next((i for i, m in enumerate(gains.modes or ()) if not (m.k_P > 0.0 and 1.0 + m.k_T >= floor)), None)
 
 
 def _set(values: tuple[float, ...], i: int, v: float) -> tuple[float, ...]:

@@ -38,7 +38,7 @@ from .effective import EffectiveLoop, effective_loop
 from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["GRAVITY_FREE", "Certificate", "certify", "coupled_blocks", "gravity_free_margin"]
+__all__ = ["GRAVITY_FREE", "Certificate", "certify", "coupled_blocks", "gravity_free_conditions", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
 _MODEL_TOL = 1e-9
@@ -217,13 +217,25 @@ def gravity_free_margin(robot: FlexibleJointRobot, gains: Gains) -> float:
     robot, gains
         Plant and controller.
     """
+    return float(min((c.margin if np.isfinite(c.margin) else -np.inf for c in gravity_free_conditions(robot, gains)),
+                     default=np.inf))  # fmt: skip
+
+
+def gravity_free_conditions(robot: FlexibleJointRobot, gains: Gains) -> list[Condition]:
+    """The :data:`GRAVITY_FREE` conditions of ``gains`` on ``robot``, per coupled block (:func:`coupled_blocks`).
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    """
     loop = effective_loop(robot, gains)
-    worst = np.inf
-    for indices in coupled_blocks(robot, loop):
-        for c in matrix_conditions(loop, 0.0, indices, tuple(robot.joints[i] for i in indices)):
-            if c.kind in GRAVITY_FREE:
-                worst = min(worst, c.margin if np.isfinite(c.margin) else -np.inf)
-    return float(worst)
+    return [
+        c
+        for ix in coupled_blocks(robot, loop)
+        for c in matrix_conditions(loop, 0.0, ix, tuple(robot.joints[i] for i in ix))
+        if c.kind in GRAVITY_FREE
+    ]
 
 
 def certify(

@@ -10,14 +10,12 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..design.budget import BudgetFit, dominant_joints
-from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, STRUCTURAL_FLOOR
+from ..design.budget_fitter import DAMPING_RATIO_FLOOR, EXPLORE_DAMPING_RATIOS, structural_violation
 from ..design.gains import Gains
 from ..design.state_feedback import DEFAULT_DAMPING_RATIO, design_mimo
 from ..model.robot import FlexibleJointRobot
-from .certificate import GRAVITY_FREE, coupled_blocks
+from .certificate import gravity_free_conditions
 from .certified_result import Candidate
-from .conditions import matrix_conditions
-from .effective import effective_loop
 
 __all__ = ["Structure", "coupled_start", "inertia_couples", "slowed_modes", "softened_modes", "structure_limit"]
 
@@ -96,18 +94,11 @@ def structure_limit(robot: FlexibleJointRobot, gains: Gains, when: str = "") -> 
     when
         Appended inside the parentheses (``" at 5 % faster"``).
     """
-    for i, m in enumerate(gains.modes):
-        if not (m.k_P > 0.0 and 1.0 + m.k_T >= STRUCTURAL_FLOOR):
-            where = ", ".join(m.joints)
-            return f"eq. 43: K + K_T positive definite [{where}] (mode {i + 1}: 1 + k_T = {1.0 + m.k_T:.3g}{when})"
-    loop = effective_loop(robot, gains)
-    conditions = [
-        c
-        for ix in coupled_blocks(robot, loop)
-        for c in matrix_conditions(loop, 0.0, ix, tuple(robot.joints[i] for i in ix))
-        if c.kind in GRAVITY_FREE
-    ]
-    worst = min(conditions, key=lambda c: c.margin)
+    if (i := structural_violation(gains)) is not None:
+        m = gains.modes[i]
+        where = ", ".join(m.joints)
+        return f"eq. 43: K + K_T positive definite [{where}] (mode {i + 1}: 1 + k_T = {1.0 + m.k_T:.3g}{when})"
+    worst = min(gravity_free_conditions(robot, gains), key=lambda c: c.margin)
     return f"eq. {worst.equation}: {worst.name} [{', '.join(worst.group)}] (margin {worst.margin:.3g}{when})"
 
 
