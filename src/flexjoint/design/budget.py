@@ -153,16 +153,9 @@ def budget_design(
     if len(s0) != len(f0) or len(z0) != len(f0):
         raise DesignError("start", f"one speed factor and one damping ratio per mode ({len(f0)} modes)",
                           f"{len(s0)} and {len(z0)}")  # fmt: skip
-    fit = fitter.with_sources(fitter.fit(list(s0), list(z0)))
-    if start is not None:  # what changed is said against the paper's rule, not against the start
-        paper = fitter.evaluate([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0))
-        fit = replace(
-            fit,
-            slowed=tuple(i + 1 for i, v in enumerate(fit.speed_factors) if v < 1.0 - 1e-12),
-            softened=tuple(i + 1 for i, v in enumerate(fit.damping_ratios) if abs(v - DEFAULT_DAMPING_RATIO) > 1e-12),
-            start_noise=paper.noise,
-            start_damping_ratios=(DEFAULT_DAMPING_RATIO,) * len(f0),
-        )
+    # what changed is said against the paper's rule, also from another start
+    paper = ([1.0] * len(f0), [DEFAULT_DAMPING_RATIO] * len(f0))
+    fit = fitter.with_sources(fitter.fit(list(s0), list(z0), against=None if start is None else paper))
     if fit.gains is None:
         raise DesignError("design", "a design of the bandwidth rule", "none could be made")
     design = dict(fit.gains.design)

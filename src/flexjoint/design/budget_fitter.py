@@ -513,33 +513,41 @@ class BudgetFitter:
             start_damping_ratios=z0,
         )
 
-    def fit(self, speed_factors: Sequence[float], damping_ratios: Sequence[float]) -> BudgetFit:
+    def fit(
+        self,
+        speed_factors: Sequence[float],
+        damping_ratios: Sequence[float],
+        against: tuple[Sequence[float], Sequence[float]] | None = None,
+    ) -> BudgetFit:
         """Lower modes' damping, then speed, from these per-mode settings until the budget holds (module doc).
 
         Parameters
         ----------
         speed_factors, damping_ratios
             The starting per-mode speed factors and damping ratios [-], shape ``(n_modes,)``, design order.
+        against
+            The per-mode settings the outcome's changes are said against (:meth:`finish`); default the start.
         """
         start = self.evaluate([float(v) for v in speed_factors], [float(v) for v in damping_ratios])
+        ref = start if against is None else self.evaluate(*against)
         cur = start
         rate_limited: set[int] = set()
         while True:
             if cur.noise is None:
-                return self.finish(start, cur, False, rate_limited)
+                return self.finish(ref, cur, False, rate_limited)
             if self.within(cur):
-                return self.finish(start, cur, True, rate_limited)
+                return self.finish(ref, cur, True, rate_limited)
             if not cur.admissible:  # unstable as sampled, or (too fast a mode) outside the structural conditions
                 slowed = self.slow_unstable(cur) if Move.SLOW_UNSTABLE in self.config.moves else None
                 if slowed is None:
-                    return self.finish(start, cur, False, rate_limited)
+                    return self.finish(ref, cur, False, rate_limited)
                 if not cur.stable:
                     rate_limited.add(slowed[1] + 1)
                 cur = slowed[0]
                 continue
             nxt = self.step(cur)
             if nxt is None:
-                return self.finish(start, cur, False, rate_limited)
+                return self.finish(ref, cur, False, rate_limited)
             cur = nxt
 
     def with_sources(self, fit: BudgetFit) -> BudgetFit:
