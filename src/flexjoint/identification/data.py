@@ -7,7 +7,10 @@ One row per sample, SI units, header names exactly:
   ``current_k`` [A] (the commanded current) and ``theta_m_k`` [rad] (motor position
   after the gear);
 * per joint ``j`` (link coordinates, from 1): ``tau_j`` [N m] (joint torque sensor) and
-  ``q_j`` [rad] (link-side position).
+  ``q_j`` [rad] (link-side position);
+* optional, for an experiment in closed loop (the excitation riding on a controller's command), per
+  motor ``controller_current_k`` [A]: the controller's share of ``current_k`` (the rest is the
+  excitation). All or none of them.
 
 Read by :func:`load_measurements`, written by :meth:`Measurements.save_csv`. Refused
 with a clear message: missing columns, NaN or infinite values, time that does not
@@ -28,14 +31,20 @@ from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "load_measurements", "read_measurements"]
+__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "controller_columns", "load_measurements",
+           "read_measurements"]
 
 #: Fewest samples per period of the highest free resonance accepted for identification.
 MIN_SAMPLES_PER_PERIOD = 8
 
 
+def controller_columns(n: int) -> list[str]:
+    """The optional columns of a closed-loop record: ``controller_current_1 .. controller_current_n``."""
+    return [f"controller_current_{k}" for k in range(1, n + 1)]
+
+
 def columns_for(n: int) -> list[str]:
-    """The header of a measurement file for ``n`` motors and joints."""
+    """The header of a measurement file for ``n`` motors and joints (the required columns)."""
     cols = ["t"]
     cols += [f"current_{k}" for k in range(1, n + 1)]
     cols += [f"theta_m_{k}" for k in range(1, n + 1)]
@@ -63,6 +72,8 @@ class Measurements:
     tau : [N m], link coordinates; q : [rad], link coordinates.
     source : str
         Where they came from.
+    controller_current : numpy.ndarray or None
+        [A], motor coordinates: the controller's share of ``current`` (closed loop), or ``None``.
     """
 
     t: FloatArray
@@ -71,6 +82,20 @@ class Measurements:
     tau: FloatArray
     q: FloatArray
     source: str = "<arrays>"
+    #: [A], motor coordinates, shape ``(N, n)``: the controller's share of ``current`` in a closed-loop
+    #: experiment (``None``: open loop, the current is all excitation).
+    controller_current: FloatArray | None = None
+
+    @property
+    def excitation(self) -> FloatArray:
+        """The excitation's share of the commanded current [A], shape ``(N, n)``: ``current`` less the
+        controller's share (all of it in an open-loop experiment)."""
+        return self.current if self.controller_current is None else self.current - self.controller_current
+
+    @property
+    def closed_loop(self) -> bool:
+        """The record holds the controller's share of the current (a closed-loop experiment)."""
+        return self.controller_current is not None
 
     @property
     def n(self) -> int:
@@ -99,10 +124,15 @@ class Measurements:
         from .._output import atomic_file, check_finite, check_output
 
         path = check_output(path, "path")
-        table = np.hstack([self.t[:, None], self.current, self.theta_m, self.tau, self.q])
-        check_finite("measurements", dict(zip(columns_for(self.n), table.T, strict=True)))
+        blocks = [self.t[:, None], self.current, self.theta_m, self.tau, self.q]
+        cols = columns_for(self.n)
+        if self.controller_current is not None:
+            blocks.append(self.controller_current)
+            cols += controller_columns(self.n)
+        table = np.hstack(blocks)
+        check_finite("measurements", dict(zip(cols, table.T, strict=True)))
         with atomic_file(path) as tmp:
-            np.savetxt(tmp, table, delimiter=",", header=",".join(columns_for(self.n)), comments="", fmt="%.12g")
+            np.savetxt(tmp, table, delimiter=",", header=",".join(cols), comments="", fmt="%.12g")
         return path
 
     def write_csv(self, path: str | Path) -> Path:
@@ -142,14 +172,18 @@ class Measurements:
         N = self.t.shape[0]
         if N < 10:
             raise DataError(src, "at least 10 samples", f"{N}")
-        for name in ("current", "theta_m", "tau", "q"):
+        for name in ("current", "theta_m", "tau", "q", "controller_current"):
             arr = getattr(self, name)
+            if arr is None:
+                continue
             if arr.shape != (N, robot.n):
                 raise DataError(
                     f"{src}: {name}", f"shape ({N}, {robot.n}) for the model's {robot.n} joints", str(arr.shape)
                 )
-        for name in ("t", "current", "theta_m", "tau", "q"):
+        for name in ("t", "current", "theta_m", "tau", "q", "controller_current"):
             arr = getattr(self, name)
+            if arr is None:
+                continue
             bad = np.argwhere(~np.isfinite(arr))
             if bad.size:
                 row = int(bad[0][0])
@@ -229,7 +263,14 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     def block(prefix: str) -> FloatArray:
         return table[:, [col[f"{prefix}_{k}"] for k in range(1, robot.n + 1)]]
 
-    m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src)
+    share = controller_columns(robot.n)
+    have = [c for c in share if c in col]
+    if have and len(have) < len(share):
+        raise DataError(src, f"all of the columns {', '.join(share)} (a closed-loop record) or none",
+                        f"missing {', '.join(c for c in share if c not in col)}")  # fmt: skip
+    ctrl = block("controller_current") if have else None
+    m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src,
+                     controller_current=ctrl)  # fmt: skip
     return m.check(robot, irregular=irregular)
 
 

@@ -7,36 +7,32 @@ same power, moves both motors of a coupled pair independently (so that every
 entry of ``K_i`` is identifiable), and reverses the motor velocities often (for
 Coulomb friction).
 
-:func:`simulate_experiment` runs the robot open-loop under such a current on the
-simulator and returns what the test-bed's sensors would record.
+:func:`~flexjoint.identification.experiment.simulate_experiment` (also importable from here) runs the
+robot under such a current, open-loop or held by a controller, and returns what its sensors would record.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .._checks import FloatArray
 from ..errors import DataError, ValidationError
-from ..model.measurement import MeasurementChain
 from ..model.robot import FlexibleJointRobot
-from ..model.sensors import Sensors
-from ..simulation.simulate import simulate_open_loop
-from .data import Measurements
+from .experiment import LINK_ENCODER_RESOLUTION as LINK_ENCODER_RESOLUTION
+from .experiment import simulate_experiment
 
 __all__ = [
     "load_excitation",
     "multisine",
+    "peak_currents",
     "read_excitation",
     "save_excitation",
     "simulate_experiment",
     "write_excitation",
 ]
-
-#: Link encoder quantum of the synthetic test-bed [rad].
-LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
-
 
 #: The most sine samples an excitation sums (samples x frequencies x motors): about a minute of work
 MAX_SINE_EVALUATIONS = 2e10
@@ -46,10 +42,11 @@ def multisine(
     robot: FlexibleJointRobot,
     *,
     band_hz: tuple[float, float] = (0.5, 40.0),
-    peak_current: float | None = None,
+    peak_current: float | Sequence[float] | None = None,
     duration: float = 20.0,
     rate_hz: float = 2000.0,
     seed: int = 0,
+    peak_torque: float | Sequence[float] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """A random-phase multisine current per motor.
 
@@ -63,12 +60,17 @@ def multisine(
         the damping shows; a band ending at 20 Hz leaves ``D``'s small entries about 6 %
         uncertain on the test-bed.
     peak_current
-        Peak current [A]; default: the current that gives 40 % of the motor's torque
-        limit (or 10 N m without one) through its torque constant (1 N m/A when unknown).
+        Peak current [A], one for every motor or one per motor, each within its motor's limit
+        (the torque limit through the torque constant); default: the current that gives 40 % of
+        the motor's torque limit (or 10 N m without one) through its torque constant (1 N m/A
+        when unknown).
     duration, rate_hz
         [s], [Hz].
     seed
         Seed of the random phases (a non-negative integer): the same seed gives the same current.
+    peak_torque
+        The peak as motor torque [N m] instead (one or one per motor, within the torque limits);
+        not with ``peak_current``.
 
     Returns
     -------
@@ -95,17 +97,8 @@ def multisine(
         raise ValidationError(
             "band_hz", f"a band holding a multiple of 1 / duration = {1.0 / duration:.3g} Hz", f"({lo:g}, {hi:g})"
         )
-    if peak_current is not None and not (np.isfinite(peak_current) and peak_current > 0.0):
-        raise ValidationError("peak_current", "a positive current [A]", repr(peak_current))
     rng = np.random.default_rng(seed)
-    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
-    lim = robot.motors.torque_limit if robot.motors.torque_limit is not None else np.full(n, 25.0)
-    if peak_current is not None and robot.motors.torque_limit is not None:
-        most = float(np.min(lim / kt))  # the current at the weakest motor's torque limit
-        if peak_current > most:
-            raise ValidationError("peak_current", f"a current the motors can take: at most {most:.3g} A (the "
-                                  "torque limit through the torque constant)", repr(peak_current))  # fmt: skip
-    peak = 0.4 * lim / kt if peak_current is None else np.full(n, float(peak_current))
+    peak = peak_currents(robot, peak_current, peak_torque)
     if float(N) * freqs.size * n > MAX_SINE_EVALUATIONS:
         raise ValidationError(
             "duration", f"an excitation of at most {MAX_SINE_EVALUATIONS:.0e} sine samples (samples x frequencies x "
@@ -119,6 +112,44 @@ def multisine(
             sig += np.sin(2.0 * np.pi * freqs[None, a : a + 64] * t[:, None] + phases[None, a : a + 64]).sum(axis=1)
         current[:, k] = peak[k] * (sig / np.max(np.abs(sig)))
     return t, current
+
+
+def peak_currents(robot: FlexibleJointRobot, peak_current: float | Sequence[float] | None = None,
+                  peak_torque: float | Sequence[float] | None = None) -> FloatArray:  # fmt: skip
+    """The peak current of each motor [A], shape ``(n,)``, from :func:`multisine`'s ``peak_current`` [A] or
+    ``peak_torque`` [N m] (one value or one per motor; default 40 % of each motor's torque limit), each checked
+    against its motor's limit.
+
+    Raises
+    ------
+    ValidationError
+        Naming the argument (and the motor, from 1): not positive and finite, the wrong number of values, beyond
+        the motor's limit, or both arguments given.
+    """
+    n = robot.n
+    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
+    lim = robot.motors.torque_limit if robot.motors.torque_limit is not None else np.full(n, 25.0)
+    if peak_current is not None and peak_torque is not None:
+        raise ValidationError("peak_torque", "either peak_current or peak_torque", "both")
+    if peak_current is None and peak_torque is None:
+        return np.asarray(0.4 * lim / kt, dtype=float)
+    name, unit, value, scale = (("peak_current", "A", peak_current, kt) if peak_current is not None
+                                else ("peak_torque", "N m", peak_torque, np.ones(n)))  # fmt: skip
+    arr = np.atleast_1d(np.asarray(value, dtype=float)) if not isinstance(value, bool) else np.array([np.nan])
+    if arr.ndim != 1 or arr.size not in (1, n):
+        raise ValidationError(name, f"one value or {n}, one per motor [{unit}]", f"{arr.size} values")
+    arr = np.broadcast_to(arr, (n,)).astype(float)
+    most = lim / scale
+    for k in range(n):
+        where = name if isinstance(value, (int, float)) else f"{name}[{k + 1}]"
+        if not (np.isfinite(arr[k]) and arr[k] > 0.0):
+            what = "current" if name == "peak_current" else "motor torque"
+            raise ValidationError(where, f"a positive {what} [{unit}]", repr(float(arr[k])))
+        if robot.motors.torque_limit is not None and arr[k] > most[k] * (1 + 1e-12):
+            through = "" if name == "peak_torque" else " through its torque constant"
+            raise ValidationError(where, f"a peak motor {k + 1} can take: at most {most[k]:.4g} {unit} (its torque "
+                                  f"limit {lim[k]:g} N m{through})", f"{arr[k]:.4g} {unit}")  # fmt: skip
+    return np.asarray(arr * (1.0 if name == "peak_current" else 1.0 / kt), dtype=float)
 
 
 def save_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Path:
@@ -163,102 +194,3 @@ def write_excitation(path: str | Path, t: FloatArray, current: FloatArray) -> Pa
 def read_excitation(path: str | Path, n: int) -> tuple[FloatArray, FloatArray]:
     """The old name of :func:`load_excitation` (kept for existing code)."""
     return load_excitation(path, n)
-
-
-#: Time steps per sample of the simulation behind a recording with delays: a late column is read
-#: between them (linear interpolation: (2 pi f dt / 8)^2 / 8 relative, 3e-5 at 40 Hz and 2 kHz).
-DELAY_FINE_STEPS = 8
-
-
-def simulate_experiment(
-    robot: FlexibleJointRobot,
-    t: FloatArray,
-    current: FloatArray,
-    *,
-    sensors: Sensors | None = None,
-    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
-    substeps: int = 4,
-    seed: int = 0,
-    measurement: MeasurementChain | None = None,
-    fine_steps: int = DELAY_FINE_STEPS,
-) -> Measurements:
-    """What the test-bed records under an open-loop commanded current (synthetic measurements).
-
-    The robot starts at rest in its gravity equilibrium at ``q = 0``; the motor torque
-    is ``torque_constant * current`` (held between samples); the recording has the
-    encoder quantisation and torque-sensor noise of ``sensors`` and a link encoder
-    of ``link_encoder_resolution`` [rad], and the torque-sensor offsets and signal
-    delays of ``measurement`` (default: the robot's own,
-    :attr:`~flexjoint.model.FlexibleJointRobot.measurement`; see
-    :mod:`flexjoint.model.measurement`). A late column reads the state of its delay
-    before the sample (the robot rests before ``t = 0``; an early column holds its last
-    value past the end of the record); with delays the simulation
-    runs ``fine_steps`` times finer (default :data:`DELAY_FINE_STEPS`) and the late
-    columns are interpolated linearly between its steps.
-
-    Parameters
-    ----------
-    robot
-        The plant (the "true" test-bed), with its motors' torque constants [N m/A] (1 when
-        unknown).
-    t
-        Sample times [s], shape ``(N,)``, regularly spaced; the sample rate is their median step's
-        inverse.
-    current
-        Commanded motor currents [A], motor coordinates, shape ``(N, n)`` (from :func:`multisine`).
-    sensors
-        Encoder quantisation and torque-sensor noise of the recording; default the robot's own
-        (``robot.sensors``).
-    link_encoder_resolution
-        Quantum of the link-side encoder [rad]; ``0`` records ``q`` unquantised.
-    substeps
-        Runge-Kutta steps per sample (with delays, shared out over the ``fine_steps`` finer steps).
-    seed
-        Seed of the torque-sensor noise.
-    measurement
-        Torque-sensor offsets [N m] and signal delays [s] of the recording
-        (:class:`~flexjoint.model.measurement.MeasurementChain`); default the robot's own.
-    fine_steps
-        Simulation steps per sample when the recording has delays, a whole number from 1 to 64.
-
-    Returns
-    -------
-    Measurements
-        The recorded ``t``, ``current``, ``theta_m``, ``tau`` and ``q``, with the source
-        ``"<simulated experiment>"``.
-    """
-    n = robot.n
-    if current.shape != (t.shape[0], n):
-        raise ValidationError("current", f"shape ({t.shape[0]}, {n})", str(current.shape))
-    chain = robot.measurement if measurement is None else measurement
-    if not isinstance(chain, MeasurementChain):
-        raise ValidationError("measurement", "a flexjoint.model.MeasurementChain", type(chain).__name__)
-    chain = MeasurementChain.create(n, chain.offsets, chain.delays_s)
-    sens = (robot.sensors if sensors is None else sensors).check()
-    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
-    rate = 1.0 / float(np.median(np.diff(t)))
-    delays = chain.delay_vector(n)
-    if not np.any(delays):
-        res = simulate_open_loop(robot, current * kt[None, :], rate_hz=rate, sensors=sens, substeps=substeps,
-                                 seed=seed)  # fmt: skip
-        theta_m, tau, q = res.theta_m_measured, res.tau_measured, res.q
-    else:
-        if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or not 1 <= fine_steps <= 64:
-            raise ValidationError("fine_steps", "a whole number of steps per sample from 1 to 64", repr(fine_steps))
-        f = fine_steps
-        fine = simulate_open_loop(robot, np.repeat(current * kt[None, :], f, axis=0), rate_hz=f * rate,
-                                  sensors=Sensors.ideal(), substeps=max(1, -(-substeps // f)), seed=seed)  # fmt: skip
-        t_rel = np.arange(t.shape[0]) / rate
-
-        def late(x: FloatArray, d: FloatArray) -> FloatArray:
-            return np.column_stack([np.interp(t_rel - d[k], fine.t, x[:, k]) for k in range(n)])
-
-        theta_m = late(fine.theta_m, delays[:n])
-        tau = late(fine.tau, delays[n : 2 * n])
-        q = late(fine.q, delays[2 * n :])
-        theta_m = sens.quantise(theta_m)  # the sensors of the kernel, on the late signals
-        tau = tau + sens.torque_noise_samples(tau.shape[0], n, seed)
-    tau = tau + chain.offset_vector(n)[None, :]
-    if link_encoder_resolution > 0:
-        q = np.round(q / link_encoder_resolution) * link_encoder_resolution
-    return Measurements(t.copy(), current.copy(), theta_m, tau, q, "<simulated experiment>")

@@ -226,10 +226,13 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages,
             warnings.append(f"the identified D of group {list(g.joints)} is not positive definite: projected")
             Dg = nearest_pd(Dg, 1e-6 * max(float(np.max(np.abs(Dg))), 1e-9))
         groups.append(JointGroup(g.joints, g.indices, g.coupling, Kg, Dg, g.coupling_kind))
-    M = st.M
-    if np.linalg.eigvalsh(M)[0] <= 0:
-        warnings.append("the identified M is not positive definite: projected")
-        M = nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
+    rigid = robot.rigid_body  # an arm keeps its URDF, its locked joints and its home
+    if st.M is not None:  # a constant-inertia test-bed: its M and gravity amplitudes were identified
+        M = st.M
+        if np.linalg.eigvalsh(M)[0] <= 0:
+            warnings.append("the identified M is not positive definite: projected")
+            M = nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
+        rigid = RigidBody.from_constant_dynamics(M, st.a)
     kt, inertia, fc, fv, mu = st.motor.T
     if np.any(inertia <= 0) or np.any(kt <= 0):
         raise ValidationError(
@@ -242,6 +245,6 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages,
     bounded = {k: float(np.clip(v, -MAX_DELAY_S, MAX_DELAY_S)) for k, v in delays.items()}
     chain = MeasurementChain.create(n, offsets, bounded)
     return FlexibleJointRobot(
-        f"{robot.name}-identified", robot.joints, tuple(groups), motors, RigidBody.from_constant_dynamics(M, st.a),
-        f"identified from {data.source}", robot.sensors, measurement=chain,
+        f"{robot.name}-identified", robot.joints, tuple(groups), motors, rigid, f"identified from {data.source}",
+        robot.sensors, robot.home, chain,
     )  # fmt: skip

@@ -8,7 +8,10 @@ trial set of delay-corrected signals is then solved in turn by
 1. the elasticity per group, eq. 6 (:mod:`flexjoint.identification.elasticity`), with the
    torque-sensor offsets;
 2. the link side, eq. 5 (:mod:`flexjoint.identification.link_side`), on the torques less
-   the offsets of problem 1;
+   the offsets of problem 1: ``M``, gravity and ``D`` for a constant-inertia test-bed; ``D`` alone for
+   an arm with its URDF, whose rigid-body torque (:meth:`LinearFit.rigid_body_torque`) is taken out
+   first (computed once on the record as it came for the delay search, and again on the
+   delay-corrected signals for the final fit);
 3. the motor side, eq. 4 with eq. 14 (:mod:`flexjoint.identification.motor_side`), with
    the damping of problem 2.
 
@@ -29,7 +32,7 @@ from ._regression import lstsq, lstsq_only
 from ._signals import derivative_at, edge_samples
 from .data import Measurements
 from .elasticity import elastic_residual, fit_elasticity
-from .link_side import fit_link_side
+from .link_side import fit_link_damping, fit_link_side
 from .motor_side import MotorSide
 
 __all__ = ["LinearFit", "Stages"]
@@ -42,8 +45,8 @@ class Stages:
     K: list[FloatArray]
     D: list[FloatArray]
     offsets: FloatArray  # (n,) [N m]
-    M: FloatArray
-    a: FloatArray
+    M: FloatArray | None  # None: the URDF's rigid body
+    a: FloatArray | None
     motor: FloatArray  # (n, 5): k_t, J_m, f_c, f_v, mu
     residuals: list[FloatArray]  # per group (stage 1), stage 2, per motor (stage 3)
     #: standard errors, when asked for: ``K{g}`` and ``offsets{g}`` per group, ``M``, ``a``, ``D{g}`` per
@@ -84,6 +87,17 @@ class LinearFit:
         self.search_rows = self.rows[:: self.search_step]
         self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
                                     motor_window_s, pad, data.source)  # fmt: skip
+        #: the URDF's rigid-body torque on the search rows, for the delay search (None: a constant-inertia test-bed)
+        self.urdf = robot.rigid_body.constant_dynamics() is None
+        self._rb_search = self.rigid_body_torque(self.lp(data.q), self.search_rows) if self.urdf else None
+
+    def rigid_body_torque(self, q: FloatArray, rows: np.ndarray) -> FloatArray:
+        """``M(q) qdd + C(q, dq) dq + g(q)`` [N m] of the URDF at the sample indices ``rows``, shape
+        ``(rows, n)``, by the recursive Newton-Euler algorithm on the filtered ``q`` [rad] (shape ``(N, n)``)
+        and its fourth-order central-difference derivatives."""
+        dq, ddq = derivative_at(q, self.dt, 1, rows), derivative_at(q, self.dt, 2, rows)
+        rb = self.robot.rigid_body
+        return np.array([rb.inverse_dynamics(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)])
 
     def lp(self, x: FloatArray, key: str = "") -> FloatArray:
         """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
@@ -115,7 +129,11 @@ class LinearFit:
 
         elastic = fit_elasticity(robot.groups, n, Delta, tau, self.fit_offsets, solve)
         tau_rc = tau_r - elastic.offsets  # on every sample: the motor side and the residual checks
-        link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
+        if self.urdf:
+            rb = self.rigid_body_torque(q, rows) if errors or self._rb_search is None else self._rb_search
+            link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve)
+        else:
+            link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
         motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, link.D_full, solve)
 
         residuals = [*elastic.residuals, link.residual, *motor.residuals]
@@ -125,7 +143,8 @@ class LinearFit:
                 st.errors[f"K{gi}"] = elastic.K_errors[gi]
                 st.errors[f"offsets{gi}"] = elastic.offset_errors[gi]
                 st.errors[f"D{gi}"] = link.D_errors[gi]
-            st.errors["M"], st.errors["a"] = link.M_errors, link.a_errors
+            if link.M_errors is not None and link.a_errors is not None:
+                st.errors["M"], st.errors["a"] = link.M_errors, link.a_errors
             for k, se in enumerate(motor.errors):
                 st.errors[f"motor{k}"] = se
             st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)

@@ -1,9 +1,17 @@
-"""Problem 2 of the identification: the link side of a constant-inertia test-bed, eq. 5 of [LeTien2007].
+"""Problem 2 of the identification: the link side, eq. 5 of [LeTien2007].
 
-``tau - o = M qdd + a sin(q) - D dDelta`` on the filtered samples: ``M`` [kg m^2] symmetric,
-``a`` [N m] a gravity amplitude per joint, ``D`` [N m s/rad] symmetric per group. ``D`` shows
-only through ``dDelta``, which is small: it needs excitation near the resonances and long
-records. ``sin(q)`` is filtered as a signal, not computed from the filtered ``q``.
+A constant-inertia test-bed (:func:`fit_link_side`): ``tau - o = M qdd + a sin(q) - D dDelta`` on the
+filtered samples: ``M`` [kg m^2] symmetric, ``a`` [N m] a gravity amplitude per joint, ``D``
+[N m s/rad] symmetric per group. ``sin(q)`` is filtered as a signal, not computed from the
+filtered ``q``.
+
+An arm with its URDF (:func:`fit_link_damping`): the rigid body is known, so
+``tau - o - (M(q) qdd + C(q, dq) dq + g(q)) = -D dDelta`` leaves ``D`` alone to fit (the
+rigid-body torque computed by the recursive Newton-Euler algorithm on the filtered ``q`` and
+its derivatives).
+
+``D`` shows only through ``dDelta``, which is small: it needs excitation near the resonances and
+long records.
 """
 
 from __future__ import annotations
@@ -17,20 +25,20 @@ from .._checks import FloatArray
 from ..model.robot import JointGroup
 from ._regression import Solver, sym_pairs, sym_regressor, unpack
 
-__all__ = ["LinkSideFit", "fit_link_side"]
+__all__ = ["LinkSideFit", "fit_link_damping", "fit_link_side"]
 
 
 @dataclass
 class LinkSideFit:
     """``M``, ``a``, ``D`` (per group and as the whole matrix), the residual and the standard errors."""
 
-    M: FloatArray  # (n, n) [kg m^2]
-    a: FloatArray  # (n,) [N m]
+    M: FloatArray | None  # (n, n) [kg m^2]; None: the URDF's
+    a: FloatArray | None  # (n,) [N m]; None: the URDF's
     D: list[FloatArray]  # per group, (k, k) [N m s/rad]
     D_full: FloatArray  # (n, n) [N m s/rad], block diagonal
     residual: FloatArray  # rows (sample, joint) [N m]
-    M_errors: FloatArray  # per entry of sym_pairs(n) [kg m^2]
-    a_errors: FloatArray  # (n,) [N m]
+    M_errors: FloatArray | None  # per entry of sym_pairs(n) [kg m^2]
+    a_errors: FloatArray | None  # (n,) [N m]
     D_errors: list[FloatArray]  # per group, per entry of sym_pairs(k) [N m s/rad]
 
 
@@ -44,21 +52,47 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
     for j in range(n):
         Xa[j::n, j] = sin_q[:, j]
     cols.append(Xa)
-    for g in groups:
-        ix = list(g.indices)
-        pairs = sym_pairs(len(ix))
-        Xg = np.zeros((ddq.shape[0] * n, len(pairs)))
-        sub = sym_regressor(-dDelta[:, ix], pairs)  # rows (sample, i in group)
-        for r, i in enumerate(ix):
-            Xg[i::n, :] = sub[r :: len(ix), :]
-        cols.append(Xg)
+    cols += _damping_columns(groups, n, dDelta)
     X = np.hstack(cols)
     beta, se = solve(X, tau.ravel(), n)
     residual = tau.ravel() - X @ beta
     nm = len(mpairs)
     M = unpack(beta[:nm], mpairs, n)
     a_grav = beta[nm : nm + n]
-    D_blocks, D_errors, off = [], [], nm + n
+    D_blocks, D_errors, D_full = _damping(groups, n, beta, se, nm + n)
+    return LinkSideFit(M, a_grav, D_blocks, D_full, residual, se[:nm], se[nm : nm + n], D_errors)
+
+
+def fit_link_damping(groups: Sequence[JointGroup], n: int, dDelta: FloatArray, tau_rest: FloatArray,
+                     solve: Solver) -> LinkSideFit:  # fmt: skip
+    """``tau_rest = -D dDelta`` on the filtered samples, shape ``(N, n)`` each: ``dDelta`` [rad/s] and
+    ``tau_rest`` [N m], the torques less the offsets and the URDF's rigid-body torque (module doc)."""
+    X = np.hstack(_damping_columns(groups, n, dDelta))
+    beta, se = solve(X, tau_rest.ravel(), n)
+    residual = tau_rest.ravel() - X @ beta
+    D_blocks, D_errors, D_full = _damping(groups, n, beta, se, 0)
+    return LinkSideFit(None, None, D_blocks, D_full, residual, None, None, D_errors)
+
+
+def _damping_columns(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> list[FloatArray]:
+    """The regressor columns of ``-D dDelta``, per group its upper triangle; rows (sample, joint)."""
+    cols = []
+    for g in groups:
+        ix = list(g.indices)
+        pairs = sym_pairs(len(ix))
+        Xg = np.zeros((dDelta.shape[0] * n, len(pairs)))
+        sub = sym_regressor(-dDelta[:, ix], pairs)  # rows (sample, i in group)
+        for r, i in enumerate(ix):
+            Xg[i::n, :] = sub[r :: len(ix), :]
+        cols.append(Xg)
+    return cols
+
+
+def _damping(groups: Sequence[JointGroup], n: int, beta: FloatArray, se: FloatArray,
+             off: int) -> tuple[list[FloatArray], list[FloatArray], FloatArray]:  # fmt: skip
+    """``D`` per group, its standard errors per group and the whole block-diagonal ``D`` from the estimates
+    ``beta`` and errors ``se`` from column ``off`` on."""
+    D_blocks, D_errors = [], []
     D_full = np.zeros((n, n))
     for g in groups:
         pairs = sym_pairs(g.size)
@@ -67,4 +101,4 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
         D_errors.append(se[off : off + len(pairs)])
         D_full[np.ix_(g.indices, g.indices)] = Dg
         off += len(pairs)
-    return LinkSideFit(M, a_grav, D_blocks, D_full, residual, se[:nm], se[nm : nm + n], D_errors)
+    return D_blocks, D_errors, D_full

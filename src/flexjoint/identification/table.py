@@ -52,17 +52,19 @@ class ParameterTable:
         self.parameters.append(Parameter(name, float(v), float(se), unit, excited, tol))
 
     def add_joint_parameters(self, st: Stages, robot: FlexibleJointRobot) -> None:
-        """``K``, ``M``, ``a``, ``D`` and the motor side's parameters, in that order."""
+        """``K``, ``M``, ``a`` (a constant-inertia test-bed only), ``D`` and the motor side's parameters, in that
+        order."""
         for gi, g in enumerate(robot.groups):
             se = st.errors[f"K{gi}"]
             for c, (a, b) in enumerate(sym_pairs(g.size)):
                 self.add(f"K[{g.joints[a]},{g.joints[b]}]", st.K[gi][a, b], se[c], "N m/rad", zero_ok=a != b)
-        se = st.errors["M"]
-        for c, (a, b) in enumerate(sym_pairs(robot.n)):
-            self.add(f"M[{robot.joints[a]},{robot.joints[b]}]", st.M[a, b], se[c], "kg m^2", zero_ok=a != b)
-        se = st.errors["a"]
-        for j in range(robot.n):
-            self.add(f"a[{robot.joints[j]}]", st.a[j], se[j], "N m", zero_ok=True)
+        if st.M is not None and st.a is not None:  # a constant-inertia test-bed (an arm keeps its URDF's)
+            se = st.errors["M"]
+            for c, (a, b) in enumerate(sym_pairs(robot.n)):
+                self.add(f"M[{robot.joints[a]},{robot.joints[b]}]", st.M[a, b], se[c], "kg m^2", zero_ok=a != b)
+            se = st.errors["a"]
+            for j in range(robot.n):
+                self.add(f"a[{robot.joints[j]}]", st.a[j], se[j], "N m", zero_ok=True)
         for gi, g in enumerate(robot.groups):
             se = st.errors[f"D{gi}"]
             for c, (a, b) in enumerate(sym_pairs(g.size)):

@@ -29,7 +29,7 @@ from ..errors import SimulationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
-from .excitation import simulate_experiment
+from .experiment import simulate_experiment
 from .residuals import excitation_band, noise_corrected_fit
 
 __all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]

@@ -66,8 +66,13 @@ def prepare(
     *,
     feedforward: bool = False,
     controller: Any = None,
+    motor_torque: FloatArray | None = None,
 ) -> PreparedSimulation:
-    """Everything :func:`~flexjoint.simulation.simulate` does before and after its loop; the loop packed, not run."""
+    """Everything :func:`~flexjoint.simulation.simulate` does before and after its loop; the loop packed, not run.
+
+    ``motor_torque`` [N m], shape ``(N, n)`` (one row per control period), is added to the controller's
+    command every period before the saturation: the excitation of an identification experiment riding on the
+    controller that holds the robot (:func:`~flexjoint.identification.simulate_experiment`)."""
     s = settings
     n = robot.n
     # the integration mode first: building the compiled rigid body also gives the offsets' g(q_d) (one call),
@@ -98,6 +103,14 @@ def prepare(
     else:
         u0, theta_d = ctrl.offsets(q_d)
         loop_reference = {"q_d": q_d}
+    if motor_torque is not None:
+        if controller is not None:
+            raise ValidationError("motor_torque", "no added motor torque with exported C code", "an excitation")
+        extra = np.asarray(motor_torque, dtype=np.float64)
+        if extra.shape != (N, n) or not np.all(np.isfinite(extra)):
+            raise ValidationError("motor_torque", f"finite motor torques of shape ({N}, {n}) [N m]",
+                                  f"shape {extra.shape}")  # fmt: skip
+        u0 = u0 + extra
     external = None
     if compiled is not None:
         from .kernel import controller_function

@@ -1,0 +1,264 @@
+"""Synthetic experiments: what a robot's sensors record under an excitation current, open-loop or held.
+
+:func:`simulate_experiment` runs the robot under a commanded current (from
+:func:`~flexjoint.identification.excitation.multisine`) and returns what the test-bed or the
+arm would log:
+
+* **open loop** (no ``gains``): the current alone drives the motors, from rest in the gravity
+  equilibrium at ``q = 0``. That is a test-bed experiment: a whole arm would fall under gravity.
+* **closed loop** (``gains``): a state-feedback controller holds the robot at ``q_start``
+  (default the model's ``home``) and the excitation rides on its command, ``u_m = u_ctrl +
+  k_t i_exc``, saturated at the motors' limits, as a real arm is excited. The log holds the
+  whole commanded current ``i = u_m / k_t`` and the controller's share ``i - i_exc``
+  (:attr:`~flexjoint.identification.data.Measurements.controller_current`), so that the fit
+  tells the excitation from the feedback. The controller sees the sensors of the model
+  (quantised encoders, noisy torque sensors), and the log records what it saw.
+
+Either way the recording has the torque-sensor offsets and signal delays of the measurement
+chain (:mod:`flexjoint.model.measurement`: they describe the recording, the controller reads
+the true sensors) and a link encoder of its own quantum. An experiment that drives a joint out
+of its limits is refused (:class:`~flexjoint.errors.SimulationError`, naming the joint and the
+time): a real arm would stop there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import FloatArray, as_vector
+from ..errors import SimulationError, ValidationError
+from ..model.measurement import MeasurementChain
+from ..model.robot import FlexibleJointRobot
+from ..model.sensors import Sensors
+from .data import Measurements
+
+__all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "simulate_experiment"]
+
+#: Link encoder quantum of the synthetic test-bed [rad].
+LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
+
+#: Time steps per sample of the open-loop simulation behind a recording with delays: a late column is read
+#: between them (linear interpolation: (2 pi f dt / 8)^2 / 8 relative, 3e-5 at 40 Hz and 2 kHz).
+DELAY_FINE_STEPS = 8
+
+#: Share of the periods at a torque limit above which a closed-loop experiment warns.
+SATURATION_SHARE = 0.001
+
+
+@dataclass(frozen=True)
+class ExperimentRun:
+    """What a simulated experiment recorded, with what the experimenter should know.
+
+    Attributes
+    ----------
+    measurements : Measurements
+        The log (``controller_current`` set for a closed-loop experiment).
+    warnings : tuple of str
+        The motors whose command reached its torque limit (the record is then what the
+        drive did, still fit for identification, but the excitation was clipped).
+    """
+
+    measurements: Measurements
+    warnings: tuple[str, ...] = ()
+
+
+def simulate_experiment(
+    robot: FlexibleJointRobot,
+    t: FloatArray,
+    current: FloatArray,
+    *,
+    gains: object | None = None,
+    q_start: object | None = None,
+    sensors: Sensors | None = None,
+    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
+    substeps: int = 4,
+    seed: int = 0,
+    measurement: MeasurementChain | None = None,
+    fine_steps: int = DELAY_FINE_STEPS,
+) -> Measurements:
+    """What the robot's sensors record under a commanded excitation current (module doc).
+
+    Parameters
+    ----------
+    robot
+        The plant (the "true" robot), with its motors' torque constants [N m/A] (1 when unknown).
+    t
+        Sample times [s], shape ``(N,)``, regularly spaced; the sample rate (their median step's
+        inverse) is the controller's rate in a closed-loop experiment.
+    current
+        Commanded excitation currents [A], motor coordinates, shape ``(N, n)``.
+    gains
+        State-feedback gains (:class:`~flexjoint.design.gains.Gains`) of the controller that holds the
+        robot while it is excited; ``None`` for an open-loop experiment.
+    q_start
+        Where the controller holds the robot [rad], shape ``(n,)``; default the model's operating point
+        (``home``, else zeros). Only with ``gains``.
+    sensors
+        Encoder quantisation and torque-sensor noise of the recording; default the robot's own
+        (``robot.sensors``).
+    link_encoder_resolution
+        Quantum of the link-side encoder [rad]; ``0`` records ``q`` unquantised.
+    substeps
+        Runge-Kutta steps per sample (open loop with delays: shared out over the ``fine_steps`` finer steps).
+    seed
+        Seed of the torque-sensor noise.
+    measurement
+        Torque-sensor offsets [N m] and signal delays [s] of the recording
+        (:class:`~flexjoint.model.measurement.MeasurementChain`); default the robot's own.
+    fine_steps
+        Simulation steps per sample of an open-loop recording with delays, a whole number from 1 to 64.
+
+    Returns
+    -------
+    Measurements
+        The recorded ``t``, ``current`` (the whole commanded current), ``theta_m``, ``tau`` and ``q``, and
+        for a closed-loop experiment the controller's share of the current; source ``"<simulated experiment>"``.
+
+    Raises
+    ------
+    ValidationError
+        For a current of another shape, a ``q_start`` without ``gains``, or a bad setting (named).
+    SimulationError
+        When the run diverges, or drives a joint out of its limits (naming it and the time).
+    """
+    return run_experiment(robot, t, current, gains=gains, q_start=q_start, sensors=sensors,
+                          link_encoder_resolution=link_encoder_resolution, substeps=substeps, seed=seed,
+                          measurement=measurement, fine_steps=fine_steps).measurements  # fmt: skip
+
+
+def run_experiment(
+    robot: FlexibleJointRobot,
+    t: FloatArray,
+    current: FloatArray,
+    *,
+    gains: object | None = None,
+    q_start: object | None = None,
+    sensors: Sensors | None = None,
+    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
+    substeps: int = 4,
+    seed: int = 0,
+    measurement: MeasurementChain | None = None,
+    fine_steps: int = DELAY_FINE_STEPS,
+) -> ExperimentRun:
+    """:func:`simulate_experiment` with the experiment's warnings (:class:`ExperimentRun`).
+
+    Parameters
+    ----------
+    robot, t, current, gains, q_start, sensors, link_encoder_resolution, substeps, seed, measurement, fine_steps
+        As for :func:`simulate_experiment`.
+    """
+    n = robot.n
+    t = np.asarray(t, dtype=float)
+    current = np.asarray(current, dtype=float)
+    if t.ndim != 1 or current.shape != (t.shape[0], n):
+        raise ValidationError("current", f"shape ({t.shape[0]}, {n})", str(current.shape))
+    chain = robot.measurement if measurement is None else measurement
+    if not isinstance(chain, MeasurementChain):
+        raise ValidationError("measurement", "a flexjoint.model.MeasurementChain", type(chain).__name__)
+    chain = MeasurementChain.create(n, chain.offsets, chain.delays_s)
+    sens = (robot.sensors if sensors is None else sensors).check()
+    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
+    rate = 1.0 / float(np.median(np.diff(t)))
+    warnings: list[str] = []
+    if gains is None:
+        if q_start is not None:
+            raise ValidationError("q_start", "no start position without gains (an open-loop experiment starts at "
+                                  "q = 0)", repr(q_start))  # fmt: skip
+        theta_m, tau, q, controller = _open_loop(robot, current * kt[None, :], rate, sens, substeps, seed, chain,
+                                                 fine_steps)  # fmt: skip
+        total = current.copy()
+    else:
+        theta_m, tau, q, u_m = _closed_loop(robot, gains, current * kt[None, :], rate, q_start, sens, substeps,
+                                            seed, chain, warnings)  # fmt: skip
+        total = u_m / kt[None, :]
+        controller = total - current
+    _check_limits(robot, t, q)
+    tau = tau + chain.offset_vector(n)[None, :]
+    if link_encoder_resolution > 0:
+        q = np.round(q / link_encoder_resolution) * link_encoder_resolution
+    m = Measurements(t.copy(), total, theta_m, tau, q, "<simulated experiment>", controller_current=controller)
+    return ExperimentRun(m, tuple(warnings))
+
+
+def _open_loop(robot: FlexibleJointRobot, u_m: FloatArray, rate: float, sens: Sensors, substeps: int,
+               seed: int, chain: MeasurementChain, fine_steps: int) -> tuple[FloatArray, FloatArray, FloatArray, None]:
+    """The open-loop recording: ``theta_m``, ``tau`` (no offsets yet), ``q`` (unquantised), no controller."""
+    from ..simulation.simulate import simulate_open_loop
+
+    n = robot.n
+    delays = chain.delay_vector(n)
+    if not np.any(delays):
+        res = simulate_open_loop(robot, u_m, rate_hz=rate, sensors=sens, substeps=substeps, seed=seed)
+        return res.theta_m_measured, res.tau_measured, res.q, None
+    if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or not 1 <= fine_steps <= 64:
+        raise ValidationError("fine_steps", "a whole number of steps per sample from 1 to 64", repr(fine_steps))
+    f = fine_steps
+    fine = simulate_open_loop(robot, np.repeat(u_m, f, axis=0), rate_hz=f * rate, sensors=Sensors.ideal(),
+                              substeps=max(1, -(-substeps // f)), seed=seed)  # fmt: skip
+    t_rel = np.arange(u_m.shape[0]) / rate
+
+    def late(x: FloatArray, d: FloatArray) -> FloatArray:
+        return np.column_stack([np.interp(t_rel - d[k], fine.t, x[:, k]) for k in range(n)])
+
+    theta_m = sens.quantise(late(fine.theta_m, delays[:n]))  # the sensors of the kernel, on the late signals
+    tau = late(fine.tau, delays[n : 2 * n]) + sens.torque_noise_samples(u_m.shape[0], n, seed)
+    return theta_m, tau, late(fine.q, delays[2 * n :]), None
+
+
+def _closed_loop(robot: FlexibleJointRobot, gains: object, u_exc: FloatArray, rate: float, q_start: object | None,
+                 sens: Sensors, substeps: int, seed: int, chain: MeasurementChain,
+                 warnings: list[str]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """The closed-loop recording: ``theta_m``, ``tau`` (no offsets yet), ``q`` (unquantised) and the command
+    ``u_m`` [N m] after saturation; a warning appended per motor that reached its torque limit."""
+    from ..design.gains import Gains
+    from ..simulation.prepare import prepare
+    from ..simulation.scenario import hold
+    from ..simulation.settings import SimulationSettings
+
+    if not isinstance(gains, Gains):
+        raise ValidationError("gains", "state-feedback gains (flexjoint.design.Gains)", type(gains).__name__)
+    n = robot.n
+    N = u_exc.shape[0]
+    start = robot.operating_point if q_start is None else as_vector(q_start, "q_start", n)
+    settings = SimulationSettings(rate_hz=rate, substeps=substeps, sensors=sens, seed=seed)
+    scenario = hold(robot, t_start=0.0, duration=(N - 1) / rate, q_start=start)
+    res = prepare(robot, gains, scenario, settings, motor_torque=u_exc).run()
+    u_m = res.u_m
+    lim = robot.motors.torque_limit
+    if lim is not None:
+        at = np.abs(u_m) >= lim[None, :] * (1.0 - 1e-12)
+        for k in np.flatnonzero(at.mean(axis=0) > SATURATION_SHARE):
+            first = float(res.t[np.flatnonzero(at[:, k])[0]])
+            warnings.append(f"motor {k + 1}: the command reached its torque limit of {lim[k]:g} N m in "
+                            f"{100 * at[:, k].mean():.2g} % of the periods (first at t = {first:.4g} s): the "
+                            "excitation was clipped there; lower its amplitude on this motor")  # fmt: skip
+    delays = chain.delay_vector(n)
+    if not np.any(delays):
+        return res.theta_m_measured, res.tau_measured, res.q, u_m
+    from .delays import Advance
+
+    pad = int(np.ceil(float(np.max(np.abs(delays))) * rate)) + 8
+
+    def late(x: FloatArray, d: FloatArray) -> FloatArray:  # band-limited: x(t - d), the rest before t = 0
+        return Advance(x, pad)(-d * rate)
+
+    noise = res.tau_measured - res.tau  # what the controller's torque sensors read besides the torque
+    theta_m = sens.quantise(late(res.theta_m, delays[:n]))
+    return theta_m, late(res.tau, delays[n : 2 * n]) + noise, late(res.q, delays[2 * n :]), u_m
+
+
+def _check_limits(robot: FlexibleJointRobot, t: FloatArray, q: FloatArray) -> None:
+    """Refuse a record in which a joint left its position limits (naming the first, with the time)."""
+    lo, hi = robot.rigid_body.joint_limits()
+    out = (q < lo[None, :]) | (q > hi[None, :])
+    if not out.any():
+        return
+    k, j = (int(v) for v in np.argwhere(out)[0])
+    raise SimulationError(
+        f"the experiment drove joint {robot.joints[j]} out of its limits [{lo[j]:.4g}, {hi[j]:.4g}] rad "
+        f"(q = {q[k, j]:.4g} rad at t = {t[k]:.4g} s): lower the excitation, or hold the robot with a controller "
+        "(gains) away from its limits",
+        time=float(t[k]), state=f"q[{robot.joints[j]}]",
+    )  # fmt: skip
