@@ -77,7 +77,7 @@ def test_the_three_commands_succeed(pipeline: Pipeline) -> None:
     for cmd, (code, _, err) in pipeline.results.items():
         assert code == 0, f"{cmd}: {err}"
         assert err == "", f"{cmd}: {err}"
-    assert pipeline.results["excite"][1] == f"40000 samples at 2000 Hz, 0.5-40 Hz, peak 3.2 A: {pipeline.excitation}\n"
+    assert pipeline.results["excite"][1] == f"40000 samples at 2000 Hz, 0.5-40 Hz, peaks 3.2,3.2 A: {pipeline.excitation}\n"
     assert pipeline.results["simulate-experiment"][1] == (
         f"40000 samples of t, current, theta_m, tau, q written to {pipeline.measurements}\n"
     )
@@ -91,7 +91,7 @@ def test_excite_writes_the_multisine_of_its_options(pipeline: Pipeline, cli: Cli
     argv = ("--band-hz", "1,20", "--duration", "4", "--rate-hz", "1000", "--peak-current", "2", "--seed", "3")
     code, out, err = cli("excite", "testbed-45", "-o", str(path), *argv)
     assert code == 0 and err == "", err
-    assert out == f"4000 samples at 1000 Hz, 1-20 Hz, peak 2 A: {path}\n"
+    assert out == f"4000 samples at 1000 Hz, 1-20 Hz, peaks 2,2 A: {path}\n"
     t, current = load_excitation(path, 2)
     t_ref, c_ref = multisine(
         load_model("testbed-45"), band_hz=(1, 20), duration=4, rate_hz=1000, peak_current=2, seed=3

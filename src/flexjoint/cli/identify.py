@@ -6,13 +6,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 from .._json import jsonable
 from .._output import check_output, output_folder
 from ..errors import DesignError, ValidationError
 from ..model.io import load_model
-from ._common import ModelArg, app, echo_lines, parse_floats, print_json
+from ._common import ModelArg, app, echo_lines, gains_for, parse_floats, print_json
 
 
 @app.command("excite")
@@ -21,7 +22,17 @@ def excite_cmd(
     output: Annotated[str, typer.Option("-o", "--output", help="Excitation CSV to write.")] = "excitation.csv",
     band_hz: Annotated[str | None, typer.Option("--band-hz", help="Band f_low,f_high [Hz] (default 0.5,40).")] = None,
     peak_current: Annotated[
-        float | None, typer.Option("--peak-current", help="Peak current [A] (default: 40 % of the torque limit).")
+        str | None,
+        typer.Option("--peak-current", help="Peak current [A]: one for every motor or I1,...,In per motor "
+                     "(default: 40 % of each torque limit; with --gains, what the loop allows)."),
+    ] = None,
+    peak_torque: Annotated[
+        str | None, typer.Option("--peak-torque", help="The peak as motor torque [N m] instead: one or per motor.")
+    ] = None,
+    gains: Annotated[
+        str | None,
+        typer.Option("--gains", help="Gains JSON of the controller that holds the robot in a closed-loop "
+                     "experiment: the peaks are scaled so that each motor's whole command peaks at half its limit."),
     ] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Length [s] (default 20).")] = None,
     rate_hz: Annotated[float | None, typer.Option("--rate-hz", help="Sample rate [Hz] (default 2000).")] = None,
@@ -35,9 +46,11 @@ def excite_cmd(
         ),
     ] = None,
 ) -> None:
-    """Write a random-phase multisine current per motor for a test-bed experiment.
+    """Write a random-phase multisine current per motor for a test-bed experiment, or for an arm held by a
+    controller (--gains).
 
     Example: flexjoint excite testbed-45 -o excitation.csv --band-hz 0.5,40
+    (an arm: flexjoint design arm.yaml --bandwidth-hz 10 -o hold.json && flexjoint excite arm.yaml --gains hold.json)
     """
     from ..identification.advice import load_advice_settings
     from ..identification.excitation import multisine, save_excitation
@@ -52,12 +65,24 @@ def excite_cmd(
         if len(band) != 2:
             raise DesignError("--band-hz", "two frequencies f_low,f_high", repr(band_hz))
         settings["band_hz"] = (band[0], band[1])
-    for key, value in (("peak_current", peak_current), ("duration", duration), ("rate_hz", rate_hz)):
+    for key, value in (("duration", duration), ("rate_hz", rate_hz)):
         if value is not None:
             settings[key] = value
+    for key, text, option in (("peak_current", peak_current, "--peak-current"),
+                              ("peak_torque", peak_torque, "--peak-torque")):  # fmt: skip
+        if text is not None:
+            values = parse_floats(text, option)
+            settings.pop("peak_current", None)
+            settings[key] = values[0] if len(values) == 1 else values
     t, cur = multisine(robot, seed=seed, **settings)
+    if gains is not None and peak_current is None and peak_torque is None:
+        from ..identification.experiment import closed_loop_peaks
+
+        peaks = closed_loop_peaks(robot, gains_for(robot, gains, False), t, cur, seed=seed)
+        cur = cur / np.max(np.abs(cur), axis=0) * peaks
     lo, hi = settings["band_hz"]
-    typer.echo(f"{t.size} samples at {settings['rate_hz']:g} Hz, {lo:g}-{hi:g} Hz, peak {abs(cur).max():.3g} A: "
+    shown = ",".join(f"{v:.3g}" for v in np.max(np.abs(cur), axis=0))
+    typer.echo(f"{t.size} samples at {settings['rate_hz']:g} Hz, {lo:g}-{hi:g} Hz, peaks {shown} A: "
                f"{save_excitation(output, t, cur)}")  # fmt: skip
 
 
@@ -77,13 +102,24 @@ def simulate_experiment_cmd(
         typer.Option("--delay", help="A signal delay COLUMN=SECONDS against the current, such as tau_2=0.001 "
                      "(columns theta_m_k, tau_j, q_j); repeat for more."),
     ] = None,
+    gains: Annotated[
+        str | None,
+        typer.Option("--gains", help="Gains JSON of a controller that holds the robot while the excitation rides on "
+                     "its command (closed loop; the log gets controller_current_k)."),
+    ] = None,
+    q_start: Annotated[
+        str | None, typer.Option("--q-start", help="Where the controller holds the robot [rad] (default home).")
+    ] = None,
 ) -> None:  # fmt: skip
-    """Synthetic test-bed measurements: the model under the excitation, with sensor noise and quantisation,
-    and the torque-sensor offsets and signal delays of its measurement chain.
+    """Synthetic measurements: the model under the excitation, open-loop (a test-bed) or held by a controller
+    (--gains: an arm), with sensor noise and quantisation, and the torque-sensor offsets and signal delays of
+    its measurement chain.
 
     Example: flexjoint simulate-experiment testbed-45 --excitation excitation.csv --offset tau_1=0.3 --delay tau_2=0.001
+    (an arm: flexjoint simulate-experiment arm.yaml --gains hold.json --excitation excitation.csv)
     """
-    from ..identification.excitation import load_excitation, simulate_experiment
+    from ..identification.excitation import load_excitation
+    from ..identification.experiment import run_experiment
     from ..model.measurement import MeasurementChain
 
     check_output(output, "--output")
@@ -98,11 +134,19 @@ def simulate_experiment_cmd(
         option, _, column = exc.name.lstrip(".").partition(".")
         raise DesignError(f"--{'offset' if option == 'offsets' else 'delay'} {column}".rstrip(), exc.expected,
                           exc.got) from None  # fmt: skip
-    m = simulate_experiment(robot, t, cur, seed=seed, measurement=chain)
+    if q_start is not None and gains is None:
+        raise DesignError("--q-start", "--gains with it (the controller holds the robot there)", "no --gains")
+    start = None if q_start is None else parse_floats(q_start, "--q-start")
+    held = None if gains is None else gains_for(robot, gains, False)
+    run = run_experiment(robot, t, cur, seed=seed, measurement=chain, gains=held, q_start=start)
+    for w in run.warnings:
+        typer.echo(f"flexjoint: warning: {w}", err=True)
+    m = run.measurements
     m.save_csv(output)
     extra = "".join(f", {k} {v:+g} N m" for k, v in chain.offsets.items())
     extra += "".join(f", {k} {1e3 * abs(v):g} ms {'late' if v > 0 else 'early'}" for k, v in chain.delays_s.items())
-    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q written to {output}{extra}")
+    held_at = "" if gains is None else ", controller_current (closed loop)"
+    typer.echo(f"{t.size} samples of t, current, theta_m, tau, q{held_at} written to {output}{extra}")
 
 
 def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]:

@@ -15,7 +15,8 @@ import numpy as np
 
 from .._checks import FloatArray
 
-__all__ = ["Solver", "correlation_time", "lstsq", "lstsq_only", "nearest_pd", "sym_pairs", "sym_regressor", "unpack"]
+__all__ = ["Solver", "correlation_time", "iv_lstsq", "lstsq", "lstsq_only", "nearest_pd", "sym_pairs", "sym_regressor",
+           "unpack"]
 
 #: A least-squares solver ``(X, y, rows_per_sample) -> (beta, standard errors)``: :func:`lstsq` or :func:`lstsq_only`.
 Solver = Callable[[FloatArray, FloatArray, int], tuple[FloatArray, FloatArray]]
@@ -67,6 +68,27 @@ def lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[
     Gs = G / np.outer(scale, scale)
     beta_s = np.linalg.lstsq(Gs, (X.T @ y) / scale, rcond=None)[0]
     return beta_s / scale, np.zeros(X.shape[1])
+
+
+def iv_lstsq(X: FloatArray, Z: FloatArray, y: FloatArray, errors: bool = True) -> tuple[FloatArray, FloatArray]:
+    """Instrumental variables: ``beta = (Z^T X)^-1 Z^T y`` for regressors ``X`` and instruments ``Z`` (both
+    ``(rows, p)``), columns scaled for conditioning; with ``errors``, the standard errors of
+    ``sigma^2 (Z^T X)^-1 Z^T Z (X^T Z)^-1`` (``sigma^2`` the residual variance, scaled as in :func:`lstsq`),
+    else zeros. Consistent where ``X`` is correlated with the noise of ``y`` and ``Z`` is not."""
+    scale = np.sqrt(np.sum(X**2, axis=0))
+    scale[scale == 0.0] = 1.0
+    zs = np.sqrt(np.sum(Z**2, axis=0))
+    zs[zs == 0.0] = 1.0
+    Xs, Zs = X / scale, Z / zs
+    A = Zs.T @ Xs
+    beta_s = np.linalg.lstsq(A, Zs.T @ y, rcond=None)[0]
+    if not errors:
+        return beta_s / scale, np.zeros(X.shape[1])
+    resid = y - Xs @ beta_s
+    sigma2 = float(resid @ resid) / max(X.shape[0] - X.shape[1], 1)
+    Ainv = np.linalg.pinv(A)
+    cov_s = correlation_time(resid) * sigma2 * Ainv @ (Zs.T @ Zs) @ Ainv.T
+    return beta_s / scale, np.sqrt(np.clip(np.diag(cov_s), 0.0, None)) / scale
 
 
 def sym_pairs(k: int) -> list[tuple[int, int]]:

@@ -53,27 +53,30 @@ class ExperimentAdvice:
         One line per poorly excited parameter: what it needs.
     band_hz : tuple[float, float]
         ``(f_low, f_high)`` [Hz].
-    peak_current : float
-        [A].
+    peak_current : tuple of float
+        Per motor [A], each within its motor's limit (:data:`LIMIT_SHARE` of it).
     duration_s, rate_hz : float
         [s], [Hz] (the rate of the data, which is enough for the model's resonances).
     """
 
     reasons: list[str] = field(default_factory=list)
     band_hz: tuple[float, float] = (0.5, 40.0)
-    peak_current: float = 1.0
+    peak_current: tuple[float, ...] = (1.0,)
     duration_s: float = 20.0
     rate_hz: float = 2000.0
 
     def command(self, model: str) -> str:
-        """The ``flexjoint excite`` command line for ``model``."""
+        """The ``flexjoint excite`` command line for ``model`` (the model file as given to ``identify``)."""
+        import shlex
+
         lo, hi = self.band_hz
-        return (f"flexjoint excite {model} --band-hz {lo:.3g},{hi:.4g} --peak-current {self.peak_current:.3g} "
+        peaks = ",".join(f"{v:.3g}" for v in self.peak_current)
+        return (f"flexjoint excite {shlex.quote(model)} --band-hz {lo:.3g},{hi:.4g} --peak-current {peaks} "
                 f"--duration {self.duration_s:.4g} --rate-hz {self.rate_hz:.6g}")  # fmt: skip
 
     def to_dict(self, model: str) -> dict[str, Any]:
-        """JSON content, with the command line."""
-        return {"reasons": list(self.reasons), "band_hz": list(self.band_hz), "peak_current": self.peak_current,
+        """JSON content, with the command line for ``model`` (the model file as given to ``identify``)."""
+        return {"reasons": list(self.reasons), "band_hz": list(self.band_hz), "peak_current": list(self.peak_current),
                 "duration_s": self.duration_s, "rate_hz": self.rate_hz, "command": self.command(model)}  # fmt: skip
 
 
@@ -113,13 +116,15 @@ def advise(parameters: Sequence[_Estimate], band_hz: tuple[float, float], identi
     rate = data.rate_hz
     lo, hi = band_hz
     duration = float(data.t[-1] - data.t[0]) + 1.0 / rate
-    peak = float(np.max(np.abs(data.current)))
+    peaks = np.max(np.abs(data.excitation), axis=0)  # per motor [A]: the excitation's, not the controller's share
     ident = identified
     kt = ident.motors.torque_constant
     limit = robot.motors.torque_limit
-    most = float(np.min(limit / kt)) * LIMIT_SHARE if limit is not None and kt is not None else 2.0 * peak
+    most = limit / kt * LIMIT_SHARE if limit is not None and kt is not None else 2.0 * peaks
+    most = np.maximum(most, peaks)  # never advise less than the record had
     modes = ident.modal_analysis()
-    new_lo, new_hi, new_peak, new_duration = lo, hi, peak, duration
+    new_lo, new_hi, new_duration = lo, hi, duration
+    new_peaks = peaks.copy()
     reasons = []
     for p in poor:
         prefix = p.name.partition("[")[0]
@@ -140,17 +145,35 @@ def advise(parameters: Sequence[_Estimate], band_hz: tuple[float, float], identi
             new_lo = 0.2
             reasons.append(f"{p.name}: gravity needs large, slow link motion: start the band at 0.2 Hz "
                            "(and raise the amplitude)")  # fmt: skip
-        amp = min(peak * gain, most)
-        rest = gain / max(amp / peak, 1.0)
+        motors = _motors_of(ident, p.name)
+        amp = np.minimum(peaks[motors] * gain, most[motors])
+        rest = gain / max(float(np.min(amp / np.maximum(peaks[motors], 1e-300))), 1.0)
         need = min(duration * rest**2, MAX_ADVISED_DURATION_S)
-        new_peak, new_duration = max(new_peak, amp), max(new_duration, need)
-        what = f"{amp:.3g} A peak" + (f" for {need:.4g} s" if need > duration else "")
+        new_peaks[motors] = np.maximum(new_peaks[motors], amp)
+        new_duration = max(new_duration, need)
+        on = f" on motor{'s' if len(motors) > 1 else ''} {', '.join(str(k + 1) for k in motors)}"
+        what = f"{', '.join(f'{a:.3g}' for a in amp)} A peak{on}" + (f" for {need:.4g} s" if need > duration else "")
         short = " (even so it may stay short of 10 %: the record is at its longest advised)" if (
             duration * rest**2 > MAX_ADVISED_DURATION_S) else ""  # fmt: skip
         share = f"{100 * min(rel, 9.99):.0f} % of the value" if p.resolution is None else f"{p.std_error:.3g}"
         reasons.append(f"{p.name}: standard error {share} needs about {gain:.2g} times the excitation: "
                        f"{what}{short}")  # fmt: skip
-    return ExperimentAdvice(reasons, (new_lo, new_hi), new_peak, float(np.ceil(new_duration)), rate)
+    return ExperimentAdvice(reasons, (new_lo, new_hi), tuple(float(v) for v in new_peaks), float(np.ceil(new_duration)),
+                            rate)  # fmt: skip
+
+
+def _motors_of(robot: FlexibleJointRobot, name: str) -> list[int]:
+    """The motors (indices from 0) whose excitation determines the parameter ``name``: its motor (``J_m[3]``),
+    the motors of its joints' group (``K[j2,j3]``), else every motor."""
+    inside = name[name.index("[") + 1 :].rstrip("]") if "[" in name else ""
+    if inside.isdigit():
+        return [int(inside) - 1]
+    if inside.startswith(("tau_", "theta_m_", "q_")) and inside.rsplit("_", 1)[1].isdigit():
+        k = int(inside.rsplit("_", 1)[1]) - 1
+        gi = next(i for i, g in enumerate(robot.groups) if k in g.indices)
+        return list(robot.groups[gi].indices)
+    gi_ = _group_of(robot, name)
+    return list(robot.groups[gi_].indices) if gi_ is not None else list(range(robot.n))
 
 
 # ------------------------------------------------------------------ identify's JSON, read back
@@ -161,7 +184,7 @@ class _AdviceEntry(BaseModel):
     model_config = ConfigDict(strict=True, allow_inf_nan=False, extra="ignore")
 
     band_hz: Annotated[list[float], Field(min_length=2, max_length=2)]  # [f_low, f_high] [Hz]
-    peak_current: float  # [A]
+    peak_current: float | list[float]  # [A], one or per motor
     duration_s: float  # [s]
     rate_hz: float  # [Hz]
 
@@ -188,7 +211,8 @@ def load_advice_settings(path: str | Path, option: str = "--advice") -> dict[str
     Returns
     -------
     dict
-        ``band_hz`` ``(f_low, f_high)`` [Hz], ``peak_current`` [A], ``duration`` [s] and ``rate_hz`` [Hz]:
+        ``band_hz`` ``(f_low, f_high)`` [Hz], ``peak_current`` [A] (one or per motor), ``duration`` [s] and
+        ``rate_hz`` [Hz]:
         keyword arguments of ``multisine``.
 
     Raises

@@ -262,3 +262,58 @@ def _check_limits(robot: FlexibleJointRobot, t: FloatArray, q: FloatArray) -> No
         "(gains) away from its limits",
         time=float(t[k]), state=f"q[{robot.joints[j]}]",
     )  # fmt: skip
+
+
+#: Share of each motor's torque limit the whole command of a closed-loop experiment is designed to peak at.
+COMMAND_SHARE = 0.5
+
+
+def closed_loop_peaks(robot: FlexibleJointRobot, gains: object, t: FloatArray, shape: FloatArray, *,
+                      q_start: object | None = None, share: float = COMMAND_SHARE, rounds: int = 3,
+                      seed: int = 0) -> FloatArray:  # fmt: skip
+    """Per-motor peak currents [A], shape ``(n,)``, for an excitation of the given ``shape`` (shape ``(N, n)``, any
+    scale per motor) riding on the controller of ``gains``: scaled so that each motor's whole command (the
+    controller's share with the excitation) peaks at ``share`` of its torque limit in a closed-loop experiment on
+    ``robot`` (the nominal model), each peak at most the motor's limit.
+
+    The controller cancels the excitation within its bandwidth, so the peak a motor can be given depends on the
+    loop: it is found by ``rounds`` simulated experiments (:func:`run_experiment`), each scaling every motor by
+    the ratio of its target to its simulated peak (the loop is nearly linear: two rounds settle it to a few %).
+
+    Parameters
+    ----------
+    robot, gains
+        The nominal model and the controller that holds it.
+    t, shape
+        Sample times [s], shape ``(N,)``, and the excitation's waveform per motor (e.g. :func:`~.excitation.multisine`).
+    q_start
+        Where the controller holds the robot [rad]; default its ``home``.
+    share
+        The whole command's target peak as a share of each motor's torque limit, in ``(0, 1)`` [-].
+    rounds
+        Simulated experiments, at least 1.
+    seed
+        Seed of the sensor noise of the simulated experiments.
+
+    Raises
+    ------
+    ValidationError
+        For a ``share`` outside ``(0, 1)``, a model without torque limits, or a bad shape.
+    SimulationError
+        When a simulated experiment diverges or leaves the joint limits.
+    """
+    n = robot.n
+    lim = robot.motors.torque_limit
+    if lim is None:
+        raise ValidationError("robot", "a model with motor torque limits (the excitation is scaled to them)", "none")
+    if not (isinstance(share, (int, float)) and 0.0 < share < 1.0):
+        raise ValidationError("share", "a share of the torque limits in (0, 1)", repr(share))
+    kt = robot.motors.torque_constant if robot.motors.torque_constant is not None else np.ones(n)
+    top = lim / kt  # [A] at the torque limit
+    unit = np.asarray(shape, dtype=float) / np.maximum(np.max(np.abs(shape), axis=0), 1e-300)[None, :]
+    peak = 0.4 * share * top  # a first guess well inside the limits
+    for _ in range(max(1, int(rounds))):
+        run = run_experiment(robot, t, unit * peak[None, :], gains=gains, q_start=q_start, seed=seed)
+        got = np.max(np.abs(run.measurements.current), axis=0)  # the whole command [A]
+        peak = np.minimum(peak * share * top / np.maximum(got, 1e-12 * top), top)
+    return np.asarray(peak, dtype=float)

@@ -85,8 +85,10 @@ class LinearFit:
         N = data.t.shape[0]
         self.rows = np.arange(self.edge, N - self.edge)
         self.search_rows = self.rows[:: self.search_step]
+        closed = data.controller_current is not None  # the instruments of a closed-loop record
         self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
-                                    motor_window_s, pad, data.source)  # fmt: skip
+                                    motor_window_s, pad, data.source, data.excitation if closed else None,
+                                    data.tau if closed else None)  # fmt: skip
         #: the URDF's rigid-body torque on the search rows, for the delay search (None: a constant-inertia test-bed)
         self.urdf = robot.rigid_body.constant_dynamics() is None
         self._rb_search = self.rigid_body_torque(self.lp(data.q), self.search_rows) if self.urdf else None

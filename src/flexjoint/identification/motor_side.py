@@ -13,6 +13,20 @@ stuck motor breaks any pointwise model of friction), and windows touching the st
 are left out. The torque sensor gives the scale, so the torque constant ``k_t`` is
 identifiable; the commanded current ``i`` [A] is the time reference, so this problem
 fixes the delays against it.
+
+**Closed loop** (a record with the controller's share of the current): the controller computes
+its share from the sensors, so the current holds the torque sensors' noise fed back in the same
+period (``-K_T e / k_t`` and more), and the motion it causes follows the other regressors. Where the
+excitation is small against the feedback, ordinary least squares then takes the noise's path for
+the motor's and biases ``k_t``, ``J_m`` and friction (on a UR5's wrist: 45 % low). So the fit is an
+instrumental-variable one (:func:`~flexjoint.identification._regression.iv_lstsq`): the
+instruments are the regressors with the current, the motor velocity and position replaced by
+their projections on the excitation (:func:`excited_part`: their content at the frequency lines
+the excitation holds). The excitation is independent of the sensor noise, so the projections are
+too (but for the noise's small share at those lines); the sign and load columns are kept as
+they are (they follow the large motion, not the noise). The estimate is consistent whatever the
+feedback, provided the excitation is periodic over the record (a multisine on the grid
+``k / duration``, as :func:`~flexjoint.identification.excitation.multisine` makes).
 """
 
 from __future__ import annotations
@@ -23,10 +37,28 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..errors import ValidationError
-from ._regression import Solver
+from ._regression import Solver, iv_lstsq
 from ._signals import cumtrapz, derivative, derivative_at
 
-__all__ = ["MOTOR_PARAMETERS", "MotorSide", "MotorSideFit", "SlipWindows", "slip_windows"]
+__all__ = ["MOTOR_PARAMETERS", "MotorSide", "MotorSideFit", "SlipWindows", "excited_part", "slip_windows"]
+
+#: Share of the excitation's largest line power above which a frequency line counts as excited.
+LINE_LEVEL = 1e-6
+
+
+def excited_part(x: FloatArray, excitation: FloatArray) -> FloatArray:
+    """The part of the columns of ``x`` (shape ``(N, c)``) at the frequency lines where ``excitation`` (shape
+    ``(N, m)``, any unit) has power: the straight line through the ends taken out, the DFT kept at the lines
+    above :data:`LINE_LEVEL` of the largest, transformed back (the projection on a periodic excitation)."""
+    N = x.shape[0]
+    i = np.arange(N, dtype=float)[:, None]
+    R = np.fft.rfft(excitation - excitation.mean(axis=0), axis=0)
+    power = np.sum(np.abs(R) ** 2, axis=1)
+    keep = power > LINE_LEVEL * float(np.max(power))
+    line = x[:1] + (x[-1:] - x[:1]) * i / max(N - 1, 1)
+    X = np.fft.rfft(x - line, axis=0)
+    X[~keep] = 0.0
+    return np.asarray(np.fft.irfft(X, n=N, axis=0))
 
 #: The unknowns of each motor, in the order of :attr:`MotorSideFit.motor`: name, unit, may be zero.
 MOTOR_PARAMETERS: tuple[tuple[str, str, bool], ...] = (
@@ -99,7 +131,8 @@ class MotorSide:
     """What stays fixed while the delays are searched: each motor's windows and the integral of its current."""
 
     def __init__(self, current: FloatArray, theta_m: FloatArray, T: FloatArray, rate_hz: float, edge: int,
-                 min_speed: float, window_s: float, pad: int, source: str) -> None:  # fmt: skip
+                 min_speed: float, window_s: float, pad: int, source: str, excitation: FloatArray | None = None,
+                 tau: FloatArray | None = None) -> None:  # fmt: skip
         n = current.shape[1]
         self.T, self.dt, self.edge = T, 1.0 / rate_hz, edge
         self.trim = slice(edge, -edge)
@@ -107,6 +140,31 @@ class MotorSide:
         #: per motor: the windows of slip
         self.windows = [slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, pad, source) for k in range(n)]
         self.c_cur = np.concatenate([np.zeros((1, n)), np.cumsum(cur, axis=0)]) * self.dt  # held per sample
+        #: per motor: the instruments of a closed-loop record (module doc), or None (open loop: least squares)
+        self.instruments: list[FloatArray] | None = None
+        if excitation is not None and tau is not None:
+            self.instruments = self._instruments(current, theta_m, tau, excitation)
+
+    def _instruments(self, current: FloatArray, theta_m: FloatArray, tau: FloatArray,
+                     excitation: FloatArray) -> list[FloatArray]:  # fmt: skip
+        """Per motor, the instrument of each regressor column (module doc), shape ``(windows, 5)``."""
+        dt, n = self.dt, current.shape[1]
+        cur_x = excited_part(current, excitation)[self.trim]
+        c_cur = np.concatenate([np.zeros((1, n)), np.cumsum(cur_x, axis=0)]) * dt
+        th_x = excited_part(theta_m, excitation)
+        tau_m = tau[self.trim] @ self.T
+        c_abs = cumtrapz(np.abs(tau_m), dt)
+        out = []
+        for k in range(n):
+            w = self.windows[k]
+            a0, b0, sgn = w.starts, w.ends, w.sign
+            v = derivative_at(th_x[:, k], dt, 1, np.concatenate([a0, b0]) + self.edge)
+            th = th_x[self.trim]
+            out.append(np.column_stack([
+                c_cur[b0, k] - c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
+                -(th[b0, k] - th[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
+            ]))  # fmt: skip
+        return out
 
     def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, D: FloatArray,
             solve: Solver) -> MotorSideFit:  # fmt: skip
@@ -131,7 +189,10 @@ class MotorSide:
                 y_int, self.c_cur[b0, k] - self.c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
                 -(th_t[b0, k] - th_t[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
             ])  # fmt: skip
-            beta, se = solve(R[:, 1:], R[:, 0], 1)
+            if self.instruments is None:
+                beta, se = solve(R[:, 1:], R[:, 0], 1)
+            else:
+                beta, se = iv_lstsq(R[:, 1:], self.instruments[k], R[:, 0], errors=solve.__name__ == "lstsq")
             residuals.append(R[:, 0] - R[:, 1:] @ beta)
             motor[k] = beta
             errors.append(se)
