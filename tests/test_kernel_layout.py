@@ -35,7 +35,7 @@ def random_inputs(n: int, N: int, seed: int) -> dict[str, Any]:
         "coulomb": vec(), "viscous": vec(), "load": vec(), "torque_limit": vec(), "gain": mat(4),
         "joint_torque_model": mat(2), "u0": rng.normal(size=(N, n)), "tau_ext": rng.normal(size=(N, n)),
         "torque_noise": rng.normal(size=(N, n)), "dt": 1.0 / 3000.0, "substeps": 3, "stick_velocity": 1e-3,
-        "friction": True, "encoder_resolution": 3e-6, "derivative_filter_coefficient": 0.87,
+        "friction": True, "encoder_resolution": 3e-6 * vec(), "derivative_filter_coefficient": 0.87,
         "ideal_derivatives": False, "observer_bandwidth": 125.0, "rigid_body_per_period": True,
     }  # fmt: skip
 

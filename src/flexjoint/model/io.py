@@ -26,10 +26,11 @@ The keys (see ``docs/model.md``)::
       locked: {finger_joint1: 0.02}  # optional: URDF joints not in `joints` are locked, here or at 0
     home: [...]                      # optional operating point [rad], within the joint limits
     sensors:                         # optional, each key too (defaults: flexjoint.model.sensors)
-      encoder_resolution: 2.996e-06  # [rad], motor side after the gear
-      torque_noise: 0.02             # [N m]
+      encoder_resolution: 2.996e-06  # [rad], motor side after the gear; or a list, one per motor
+      torque_noise: [0.02, 0.05]     # [N m]; one value for all joints, or a list, one per joint
       derivative: filtered           # or ideal
       derivative_cutoff_hz: 1000.0   # [Hz]
+      link_encoder_resolution: 5.992e-06  # [rad], link side (recordings); or a list, one per joint
     measurement:                     # optional: how a test-bed records (flexjoint.model.measurement)
       offsets: {tau_1: 0.3}          # torque-sensor offsets [N m]
       delays_s: {tau_1: 0.001}       # delays against the commanded current [s]
@@ -109,6 +110,7 @@ class _SensorsSpec(_Spec):
     torque_noise: Any = None
     derivative: str | None = None
     derivative_cutoff_hz: Any = None
+    link_encoder_resolution: Any = None
 
 
 class _MeasurementSpec(_Spec):
@@ -236,7 +238,7 @@ def _build(spec: _ModelSpec, base_dir: Path | None = None) -> FlexibleJointRobot
     sensors = Sensors()
     if spec.sensors is not None:
         given = {k: v for k, v in spec.sensors.model_dump().items() if v is not None}
-        sensors = replace(sensors, **given).check("sensors")
+        sensors = replace(sensors, **given).check("sensors", len(joints), joints)
     home = None if spec.home is None else as_vector(spec.home, "home", n)
     chain = MeasurementChain()
     if spec.measurement is not None:

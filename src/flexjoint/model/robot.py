@@ -216,7 +216,7 @@ class FlexibleJointRobot:
             raise ValidationError("motors", f"{n} motors (one per joint)", f"{self.motors.n}")
         if not isinstance(self.sensors, Sensors):
             raise ValidationError("sensors", "a flexjoint.model.Sensors", type(self.sensors).__name__)
-        self.sensors.check()
+        self.sensors.check(n=n, joints=self.joints)
         if not isinstance(self.measurement, MeasurementChain):
             raise ValidationError("measurement", "a flexjoint.model.MeasurementChain", type(self.measurement).__name__)
         MeasurementChain.create(n, self.measurement.offsets, self.measurement.delays_s)  # the columns exist
@@ -343,7 +343,9 @@ class FlexibleJointRobot:
         for v in (mo.torque_limit, None if mo.friction is None else mo.friction.coulomb,
                   None if mo.friction is None else mo.friction.viscous):  # fmt: skip
             h.update(b"-" if v is None else np.ascontiguousarray(v, dtype=float).tobytes())
-        h.update(json.dumps(self.sensors.to_dict(), sort_keys=True, default=str).encode())
+        read = self.sensors.to_dict()
+        del read["link_encoder_resolution"]  # the controller reads no link encoder (and older gains keep their model)
+        h.update(json.dumps(read, sort_keys=True, default=str).encode())
         try:
             entry = dict(self.rigid_body.model_file_entry(None))
         except ValidationError:  # a user's rigid body: its class and its dynamics at the operating point

@@ -73,7 +73,6 @@ from .layout import (
     BLOCKS,
     CF_DERIVATIVE_FILTER_COEFFICIENT,
     CF_DT,
-    CF_ENCODER_RESOLUTION,
     CF_END,
     CF_EXTERNAL_CONTROLLER,
     CF_FRICTION,
@@ -106,6 +105,7 @@ from .layout import (
     SETTINGS,
     VEC_BIAS,
     VEC_COULOMB,
+    VEC_ENCODER_RESOLUTION,
     VEC_GRAVITY_AMPLITUDE,
     VEC_LOAD,
     VEC_MOTOR_INERTIA,
@@ -134,7 +134,7 @@ __all__ = ["BLOCKS", "BLOCK_END", "CF_END", "CONTROLLER_SIGNATURE", "IN_END", "L
 #: The :func:`~.layout.fingerprint` of the layout the compiled code below reads. numba freezes the slot
 #: numbers into the machine code and keys its cache to this file alone: a change of the layout must
 #: change this line too (then the cache of this file is rebuilt); the import refuses a mismatch.
-LAYOUT_FINGERPRINT = "5e3fd450bbee80fc"
+LAYOUT_FINGERPRINT = "3d42f556c58cc676"
 if layout.fingerprint() != LAYOUT_FINGERPRINT:  # pragma: no cover - a layout changed without the kernel
     raise ImportError(
         f"flexjoint.simulation.kernel reads the layout {LAYOUT_FINGERPRINT}, flexjoint.simulation.layout is "
@@ -350,7 +350,6 @@ def run_loop(
     substeps = int(CF[CF_SUBSTEPS])
     eps = CF[CF_STICK_VELOCITY]
     friction = CF[CF_FRICTION] > 0.0
-    enc_res = CF[CF_ENCODER_RESOLUTION]
     filt = CF[CF_DERIVATIVE_FILTER_COEFFICIENT]
     ideal_derivatives = CF[CF_IDEAL_DERIVATIVES] > 0.0
     observer_bandwidth = CF[CF_OBSERVER_BANDWIDTH]
@@ -415,6 +414,7 @@ def run_loop(
         # ---- sensors
         for i in range(n):
             th = x[i]
+            enc_res = P[i, v0 + VEC_ENCODER_RESOLUTION]  # per motor
             if enc_res > 0.0:
                 th = np.round(th / enc_res) * enc_res
             y[i] = th

@@ -11,7 +11,7 @@ block ``BLK_X`` in columns ``n * BLK_X`` onwards (``T`` the coupling, ``K``, ``D
 torque ``T^T (tau + D K^-1 dtau)``), then one column per motor or joint vector
 ``VEC_X`` at column ``n * BLOCK_END + VEC_X`` (``gravity_amplitude`` ``a``,
 ``motor_inertia`` ``J_m`` and its inverse, ``coulomb``, ``viscous``, ``load`` of eq. 14,
-``torque_limit``, ``bias`` = ``C dq + g`` and ``q_ref``), then the column span of each row of each
+``torque_limit``, ``bias`` = ``C dq + g``, ``q_ref`` and the motor encoders' ``encoder_resolution``), then the column span of each row of each
 block (``VEC_SPAN_LO``, ``VEC_SPAN_HI``: the loop sums a row over its nonzeros only). One array on purpose: numba
 reference-counts every array passed to a function, even an inlined one, and for a
 2-joint robot those atomic operations cost several times the arithmetic; packing
@@ -79,11 +79,12 @@ BLOCKS: dict[str, tuple[int, int]] = {
     VEC_TORQUE_LIMIT,
     VEC_BIAS,
     VEC_Q_REF,
-) = range(9)
+    VEC_ENCODER_RESOLUTION,
+) = range(10)
 #: the spans of the matrix blocks: for row ``i`` and each ``n``-wide column block ``b`` (``0 .. BLOCK_END - 1``;
 #: ``gain`` is four of them, ``joint_torque_model`` two), the columns ``[lo, hi)`` of the block that hold the
 #: row's nonzeros, at vector columns ``VEC_SPAN_LO + b`` and ``VEC_SPAN_HI + b`` (``lo = hi = 0`` for none)
-VEC_SPAN_LO = 9
+VEC_SPAN_LO = 10
 VEC_SPAN_HI = VEC_SPAN_LO + BLOCK_END
 VECTOR_END = VEC_SPAN_HI + BLOCK_END
 VECTORS: dict[str, int] = {
@@ -96,6 +97,7 @@ VECTORS: dict[str, int] = {
     "torque_limit": VEC_TORQUE_LIMIT,
     "bias": VEC_BIAS,
     "q_ref": VEC_Q_REF,
+    "encoder_resolution": VEC_ENCODER_RESOLUTION,
 }
 # ---------------------------------------------------------------- the scalar settings CF
 (
@@ -103,7 +105,6 @@ VECTORS: dict[str, int] = {
     CF_SUBSTEPS,
     CF_STICK_VELOCITY,
     CF_FRICTION,
-    CF_ENCODER_RESOLUTION,
     CF_DERIVATIVE_FILTER_COEFFICIENT,
     CF_IDEAL_DERIVATIVES,
     CF_OBSERVER_BANDWIDTH,
@@ -112,8 +113,8 @@ VECTORS: dict[str, int] = {
     CF_RIGID_BODY_MODE,
     CF_INERTIA_SCALE,
     CF_GRAVITY_SCALE,
-) = range(13)
-CF_END = 13
+) = range(12)
+CF_END = 12
 #: ``CF_RIGID_BODY_MODE``: the rigid body held in ``P`` (constant, or handed in per period); compiled
 #: code evaluated in the loop at each period's start and held (``fast``); at every integrator stage (``exact``)
 RB_HELD, RB_COMPILED_PERIOD, RB_COMPILED_EXACT = 0, 1, 2
@@ -122,7 +123,6 @@ SETTINGS: dict[str, int] = {
     "substeps": CF_SUBSTEPS,
     "stick_velocity": CF_STICK_VELOCITY,
     "friction": CF_FRICTION,
-    "encoder_resolution": CF_ENCODER_RESOLUTION,
     "derivative_filter_coefficient": CF_DERIVATIVE_FILTER_COEFFICIENT,
     "ideal_derivatives": CF_IDEAL_DERIVATIVES,
     "observer_bandwidth": CF_OBSERVER_BANDWIDTH,
@@ -264,7 +264,7 @@ def pack(
     substeps: int,
     stick_velocity: float,
     friction: bool,
-    encoder_resolution: float,
+    encoder_resolution: float | np.ndarray,
     derivative_filter_coefficient: float,
     ideal_derivatives: bool,
     observer_bandwidth: float,
@@ -298,7 +298,7 @@ def pack(
     stick_velocity, friction
         The stick band [rad/s]; whether the plant has friction.
     encoder_resolution, derivative_filter_coefficient, ideal_derivatives
-        Encoder quantum [rad] (0 for none); ``1 - exp(-2 pi f_c dt)`` of the derivative
+        Encoder quantum [rad] of every motor or per motor (0 for none); ``1 - exp(-2 pi f_c dt)`` of the derivative
         filters; exact derivatives instead.
     observer_bandwidth
         ``2 pi observer_bandwidth_hz`` [rad/s] of the friction observer; 0 for none.
@@ -330,13 +330,13 @@ def pack(
     for name, vec in (
         ("gravity_amplitude", gravity_amplitude), ("motor_inertia", Jm), ("motor_inertia_inv", 1.0 / Jm),
         ("coulomb", coulomb), ("viscous", viscous), ("load", load), ("torque_limit", torque_limit),
+        ("encoder_resolution", encoder_resolution),
     ):  # fmt: skip
         P[:, v0 + VECTORS[name]] = vec
     CF = np.zeros(CF_END)
     for name, value in (
         ("dt", dt), ("substeps", substeps), ("stick_velocity", stick_velocity), ("friction", friction),
-        ("encoder_resolution", encoder_resolution), ("derivative_filter_coefficient", derivative_filter_coefficient),
-        ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
+        ("derivative_filter_coefficient", derivative_filter_coefficient), ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
         ("rigid_body_per_period", rigid_body_per_period), ("external_controller", controller is not None),
         ("inertia_scale", inertia_scale), ("gravity_scale", gravity_scale),
     ):  # fmt: skip

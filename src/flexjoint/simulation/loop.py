@@ -84,7 +84,7 @@ def pack(
         joint_torque_model=np.hstack([robot.T.T, robot.T.T @ robot.D @ np.linalg.inv(robot.K)]),
         u0=u0, tau_ext=tau_ext, torque_noise=noise, dt=dt, substeps=int(substeps),
         stick_velocity=float(fr.stick_velocity), friction=plant_friction,
-        encoder_resolution=float(sensors.encoder_resolution),
+        encoder_resolution=sensors.encoder_resolutions(n),
         derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
         rigid_body_per_period=mode == "per-period", controller=controller,
