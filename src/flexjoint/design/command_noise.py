@@ -8,8 +8,9 @@ zero-order hold over the control period ``dt`` and discretised exactly::
 
 and the controller as it runs (:mod:`flexjoint.simulation.kernel`): at sample ``k`` it
 reads ``theta_m + e`` (encoder quantisation ``e``, modelled as white and uniform,
-variance ``Delta^2 / 12``) and ``tau + w`` (torque-sensor noise ``w``, variance
-``sigma^2``), differentiates both with the first-order filtered differences
+variance ``Delta_k^2 / 12`` for motor ``k``) and ``tau + w`` (torque-sensor noise ``w``,
+variance ``sigma_j^2`` for joint ``j``; :class:`~flexjoint.model.sensors.Sensors`, one value
+for every joint or one per joint), differentiates both with the first-order filtered differences
 ``v[k] = (1 - a) v[k-1] + (a / dt) (y[k] - y[k-1])`` (or takes the true derivatives,
 ``derivative="ideal"``), and commands ``u = G y`` (:mod:`flexjoint.design.control_law`).
 With the controller's memory ``z[k] = y[k-1]`` (the previous readings and filter
@@ -20,9 +21,9 @@ the augmented state ``s = [x; z]`` obeys::
                                     B_s = [[Gamma G M_v], [M_v]]
 
 Its stationary covariance solves the discrete Lyapunov equation
-``P = A_s P A_s^T + B_s V B_s^T`` (``V = diag(Delta^2/12, sigma^2)``), and the command's
-covariance is ``G (M P M^T + M_v V M_v^T) G^T`` with ``M = [M_x, M_z]``: its diagonal is
-the RMS of each motor's command at rest caused by the sensors alone. No simulation.
+``P = A_s P A_s^T + B_s V B_s^T`` (``V = diag(Delta_1^2/12, ..., Delta_n^2/12, sigma_1^2, ...,
+sigma_n^2)``), and the command's covariance is ``G (M P M^T + M_v V M_v^T) G^T`` with
+``M = [M_x, M_z]``: its diagonal is the RMS of each motor's command at rest caused by the sensors alone. No simulation.
 
 The sampled loop must be stable for a stationary covariance to exist (all
 eigenvalues of ``A_s`` inside the unit circle); otherwise the result says so and
@@ -236,7 +237,7 @@ def sampled_loop(
         overflow the discretisation), naming the robot or the gains.
     """
     n = robot.n
-    sens = (robot.sensors if sensors is None else sensors).check()
+    sens = (robot.sensors if sensors is None else sensors).check(n=robot.n, joints=robot.joints)
     if not (np.isfinite(rate_hz) and rate_hz > 0.0):
         raise ValidationError("rate_hz", "a positive controller rate [Hz]", repr(rate_hz))
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
@@ -324,7 +325,7 @@ def command_noise(
         When the sampled loop has an entry beyond the float range (:func:`sampled_loop`).
     """
     n = robot.n
-    sens = (robot.sensors if sensors is None else sensors).check()
+    sens = (robot.sensors if sensors is None else sensors).check(n=robot.n, joints=robot.joints)
     A_s, B_s, C_u, D_u = sampled_loop(robot, gains, rate_hz=rate_hz, sensors=sens, q_d=q_d,
                                       command_matrix=command_matrix)  # fmt: skip
     # joints that neither the plant nor the law couples are independent loops: one small problem each
@@ -334,13 +335,14 @@ def command_noise(
     qd = robot.operating_point if q_d is None else as_vector(q_d, "q_d", n)
     if rho >= 1.0:
         return CommandNoise(None, None, None, lim, None, rho, float(rate_hz), qd)
-    var_e = sens.encoder_resolution**2 / 12.0
-    var_w = sens.torque_noise**2
+    var_e = sens.encoder_resolutions(n) ** 2 / 12.0  # per motor
+    var_w = sens.torque_noises(n) ** 2  # per joint
+    none = np.zeros(n)
 
-    def variances(v_e: float, v_w: float) -> tuple[FloatArray, FloatArray]:
+    def variances(v_e: FloatArray, v_w: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Stationary variances of the commands [N m^2] and of the motor positions [rad^2] for the noise
-        variances ``v_e`` (encoders) and ``v_w`` (torque sensors)."""
-        V = np.diag(np.concatenate([np.full(n, v_e), np.full(n, v_w)]))
+        variances ``v_e`` (each motor's encoder) and ``v_w`` (each joint's torque sensor)."""
+        V = np.diag(np.concatenate([v_e, v_w]))
         Q = B_s @ V @ B_s.T
         cmd, pos = np.zeros(n), np.zeros(n)
         for st in parts:
@@ -358,7 +360,7 @@ def command_noise(
         return np.asarray(np.sqrt(v))
 
     if sources:  # the loop is linear in the noise: the two sources' variances add
-        (enc, enc_pos), (tor, tor_pos) = variances(var_e, 0.0), variances(0.0, var_w)
+        (enc, enc_pos), (tor, tor_pos) = variances(var_e, none), variances(none, var_w)
         total, position = enc + tor, enc_pos + tor_pos
     else:
         total, position = variances(var_e, var_w)

@@ -11,7 +11,8 @@ block ``BLK_X`` in columns ``n * BLK_X`` onwards (``T`` the coupling, ``K``, ``D
 torque ``T^T (tau + D K^-1 dtau)``), then one column per motor or joint vector
 ``VEC_X`` at column ``n * BLOCK_END + VEC_X`` (``gravity_amplitude`` ``a``,
 ``motor_inertia`` ``J_m`` and its inverse, ``coulomb``, ``viscous``, ``load`` of eq. 14,
-``torque_limit``, ``bias`` = ``C dq + g``, ``q_ref`` and the motor encoders' ``encoder_resolution``), then the column span of each row of each
+``torque_limit``, ``bias`` = ``C dq + g``, ``q_ref`` and each motor encoder's quantum
+``encoder_resolution``, 0 for none), then the column span of each row of each
 block (``VEC_SPAN_LO``, ``VEC_SPAN_HI``: the loop sums a row over its nonzeros only). One array on purpose: numba
 reference-counts every array passed to a function, even an inlined one, and for a
 2-joint robot those atomic operations cost several times the arithmetic; packing
@@ -336,7 +337,8 @@ def pack(
     CF = np.zeros(CF_END)
     for name, value in (
         ("dt", dt), ("substeps", substeps), ("stick_velocity", stick_velocity), ("friction", friction),
-        ("derivative_filter_coefficient", derivative_filter_coefficient), ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
+        ("derivative_filter_coefficient", derivative_filter_coefficient),
+        ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
         ("rigid_body_per_period", rigid_body_per_period), ("external_controller", controller is not None),
         ("inertia_scale", inertia_scale), ("gravity_scale", gravity_scale),
     ):  # fmt: skip
