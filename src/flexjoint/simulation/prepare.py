@@ -9,7 +9,6 @@ or another (:func:`~flexjoint.simulation.simulate_batch`), and turns its signals
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -146,7 +145,7 @@ def run_frame(robot: FlexibleJointRobot, scenario: Scenario, s: SimulationSettin
     """``(sensors, dt, t, integration)`` of a closed-loop run: the settings' sensors checked, the run's size
     checked, the control period [s], the periods' times [s] of shape ``(N,)`` and the integration mode with its
     compiled rigid body (:func:`~.loop.integration_mode`)."""
-    sens = (robot.sensors if s.sensors is None else s.sensors).check()
+    sens = (robot.sensors if s.sensors is None else s.sensors).check(n=robot.n, joints=robot.joints)
     s.check_run(scenario.duration, robot.n)
     dt = 1.0 / float(s.rate_hz)
     N = int(np.floor(scenario.duration / dt + 1e-9)) + 1
@@ -197,7 +196,7 @@ def _metadata(
         "friction": bool(s.friction),
         "compensation": str(s.compensation),
         "observer_bandwidth_hz": float(s.observer_bandwidth_hz),
-        "sensors": asdict(sensors),
+        "sensors": sensors.to_dict(),
         "torque_limits": bool(s.torque_limits),
         "torque_limit_Nm": limits_Nm(robot, s.torque_limits),
         "gravity_compensation": bool(s.gravity_compensation),

@@ -186,7 +186,7 @@ class SimulationSettings:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["compensation"] = str(self.compensation)
         out["integration"] = None if self.integration is None else str(self.integration)
-        out["sensors"] = None if self.sensors is None else asdict(self.sensors)
+        out["sensors"] = None if self.sensors is None else self.sensors.to_dict()
         out["collision"] = None if self.collision is None else asdict(self.collision)
         return out
 

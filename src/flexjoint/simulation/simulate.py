@@ -35,7 +35,6 @@ compiled with numba. Everything random is drawn from one seeded generator.
 
 from __future__ import annotations
 
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -175,7 +174,7 @@ def simulate_open_loop(
     Starts at rest in the gravity equilibrium at ``q = 0``. Used for test-bed
     experiments (identification) and checks of the plant alone.
     """
-    sens = (robot.sensors if sensors is None else sensors).check()
+    sens = (robot.sensors if sensors is None else sensors).check(n=robot.n, joints=robot.joints)
     check_simulation_options(rate_hz=rate_hz, substeps=substeps, seed=seed)
     n = robot.n
     u = np.ascontiguousarray(u_m, dtype=np.float64)
@@ -195,7 +194,7 @@ def simulate_open_loop(
     metadata = {
         "flexjoint_version": __version__, "model": robot.name, "controller": "open loop",
         "rate_hz": float(rate_hz), "substeps": int(substeps), "friction": bool(friction),
-        "sensors": asdict(sens), "torque_limits": bool(torque_limits),
+        "sensors": sens.to_dict(), "torque_limits": bool(torque_limits),
         "torque_limit_Nm": limits_Nm(robot, torque_limits), "seed": int(seed),
     }  # fmt: skip
     t: FloatArray = np.arange(N, dtype=np.float64) * dt
