@@ -332,8 +332,9 @@ class FlexibleJointRobot:
     @functools.cached_property
     def fingerprint(self) -> str:
         """A short hash [hex] of everything that shapes the dynamics and the design: the joints,
-        ``K``, ``D``, ``J_m``, ``T``, the motors' limits and friction, the sensors, the rigid body
-        (for a URDF: its file's bytes and the locked joints) and ``home``. Gains record it
+        ``K``, ``D``, ``J_m``, ``T``, the motors' limits and friction, the sensors (not the link encoder, which
+        the controller does not read), the rigid body (for a URDF: its file's bytes and the locked joints) and
+        ``home``. Gains record it
         (:attr:`~flexjoint.design.gains.Gains.model`) so that they can tell the model they were made for."""
         h = hashlib.sha256()
         h.update(json.dumps(list(self.joints)).encode())

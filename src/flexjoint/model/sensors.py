@@ -88,7 +88,7 @@ class Sensors:
             if isinstance(v, np.ndarray):
                 v = v.tolist()
             if isinstance(v, (list, tuple)):  # a list of numbers: a tuple of floats (check() refuses others)
-                object.__setattr__(self, name, tuple(float(x) if _is_number(x) else x for x in v))
+                object.__setattr__(self, name, tuple(_as_float(x) for x in v))
 
     @classmethod
     def ideal(cls) -> Sensors:
@@ -254,9 +254,25 @@ def _plain(v: Any) -> Any:
     return list(v) if isinstance(v, tuple) else v
 
 
+def _as_float(x: Any) -> Any:
+    """A number as a float (an integer beyond the float range, and anything else, as it is: check() refuses it)."""
+    if not _is_number(x):
+        return x
+    try:
+        return float(x)
+    except OverflowError:
+        return x
+
+
 def _check_value(key: str, v: object, high: float, unit: str) -> None:
     """Refuse anything but a finite number from 0 to ``high`` [``unit``], naming ``key``."""
-    if not _is_number(v) or not (np.isfinite(float(v)) and float(v) >= 0.0):  # type: ignore[arg-type]
+    if not _is_number(v):
         raise ValidationError(key, "a non-negative value", repr(v))
-    if float(v) > high:  # type: ignore[arg-type]
+    try:
+        x = float(v)  # type: ignore[arg-type]
+    except OverflowError:  # an integer beyond the float range
+        x = np.inf
+    if not (np.isfinite(x) and x >= 0.0):
+        raise ValidationError(key, "a non-negative value", repr(v))
+    if x > high:
         raise ValidationError(key, f"a value up to {high:g} {unit}", repr(v))
