@@ -13,7 +13,13 @@ Read by :func:`load_measurements`, written by :meth:`Measurements.save_csv`. Ref
 with a clear message: missing columns, NaN or infinite values, time that does not
 increase, gaps (a step more than 1.5 times the median) and irregular sampling (unless
 ``irregular=True``), and a sample rate below :data:`MIN_SAMPLES_PER_PERIOD` samples per
-period of the fastest joint resonance.
+period of the fastest joint resonance. Refused too, as data that cannot define a fit: a
+column that does not vary by more than its sensor resolves (:data:`SENSOR_FLOORS`, and the
+model's ``sensors``: two motor-encoder counts, the torque sensor's noise), so nothing but
+quantisation or noise (a column scaled or in the wrong unit); a link position ``q_j`` that
+is a copy of a motor position ``theta_m_k`` (two sensors never agree on every sample); and
+a deflection ``T theta_m - q`` of a joint that spans no more than the position sensors
+resolve (the stiffness cannot be identified).
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["MIN_SAMPLES_PER_PERIOD", "Measurements", "columns_for", "load_measurements", "read_measurements"]
+__all__ = ["MIN_SAMPLES_PER_PERIOD", "SENSOR_FLOORS", "SENSOR_RANGES", "Measurements", "columns_for", "load_measurements", "read_measurements"]
 
 #: Fewest samples per period of the highest free resonance accepted for identification.
 MIN_SAMPLES_PER_PERIOD = 8
@@ -51,6 +57,29 @@ SENSOR_RANGES: dict[str, tuple[float, str, str]] = {
     "tau": (1e7, "N m", "a joint torque"),
     "q": (1e6, "rad", "a link position"),
 }
+
+#: column prefix -> (least range accepted, unit): finer than any test-bed's sensor resolves (a column that spans
+#: less is nothing but quantisation, or is scaled); the model's sensors can ask for more (:meth:`Measurements.check`)
+SENSOR_FLOORS: dict[str, tuple[float, str]] = {
+    "current": (1e-9, "A"),
+    "theta_m": (1e-12, "rad"),
+    "tau": (1e-12, "N m"),
+    "q": (1e-12, "rad"),
+}
+
+
+def _floor(name: str, robot: FlexibleJointRobot) -> tuple[float, str]:
+    """The least range [unit] a ``name`` column must span, and why, for ``robot``'s sensors."""
+    floor, unit = SENSOR_FLOORS[name]
+    why = f"{floor:g} {unit}, finer than any sensor resolves"
+    sens = robot.sensors
+    if name == "theta_m" and 2.0 * sens.encoder_resolution > floor:
+        floor = 2.0 * sens.encoder_resolution
+        why = f"two counts of the model's motor encoder, 2 x {sens.encoder_resolution:.4g} rad"
+    elif name == "tau" and sens.torque_noise > floor:
+        floor = sens.torque_noise
+        why = f"the model's torque-sensor noise, {sens.torque_noise:.4g} N m"
+    return floor, why
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +196,12 @@ class Measurements:
                     expected = (f"{what} that varies (a constant column cannot be fitted: the sensor is stuck, not "
                                 "connected, or the axis was not excited)")  # fmt: skip
                     raise DataError(f"{src}: {col}", expected, f"{v[0]:.6g} {unit} in every row")
+                floor, why = _floor(name, robot)
+                if np.ptp(v) < floor:
+                    expected = (f"{what} that varies by more than its sensor resolves ({why}): a column that spans "
+                                "less is nothing but quantisation or noise (scaled, or in the wrong unit?)")  # fmt: skip
+                    raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}")
+        self._check_deflection(robot)
         dt = np.diff(self.t)
         if np.any(dt <= 0.0):
             i = int(np.flatnonzero(dt <= 0.0)[0])
@@ -200,6 +235,32 @@ class Measurements:
                 f"{1.0 / med:.1f} Hz",
             )
         return self
+
+    def _check_deflection(self, robot: FlexibleJointRobot) -> None:
+        """Refuse a link position that copies a motor position, and a joint whose deflection ``T theta_m - q``
+        spans no more than the position sensors resolve: the stiffness cannot be identified."""
+        src = self.source
+        for j in range(robot.n):
+            for k in range(robot.n):
+                if np.array_equal(self.q[:, j], self.theta_m[:, k]):
+                    raise DataError(f"{src}: q_{j + 1}",
+                                    f"a link position measured by its own sensor (two sensors never agree on every "
+                                    f"sample: a column written twice?); with q_{j + 1} = theta_m_{k + 1} the "
+                                    "deflection T theta_m - q is not measured and the stiffness cannot be identified",
+                                    f"q_{j + 1} equal to theta_m_{k + 1} in every row")  # fmt: skip
+        T = np.asarray(robot.T)
+        Delta = self.theta_m @ T.T - self.q
+        res_m, _ = _floor("theta_m", robot)
+        res_q, _ = _floor("q", robot)
+        for j in range(robot.n):
+            floor = 0.5 * res_m * float(np.sum(np.abs(T[j]))) + res_q
+            span = float(np.ptp(Delta[:, j]))
+            if span <= floor:
+                raise DataError(f"{src}: q_{j + 1}",
+                                f"a deflection T theta_m - q of joint {j + 1} that the position sensors resolve "
+                                f"(a range above {floor:.3g} rad): without it the stiffness cannot be identified "
+                                "(q copies the motor position, or the joint is rigid)",
+                                f"a range of {span:.3g} rad")  # fmt: skip
 
 
 def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
