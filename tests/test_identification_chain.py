@@ -400,4 +400,7 @@ def test_an_identified_model_that_diverges_is_a_warning(testbed: FlexibleJointRo
     assert "when simulated on the measured current: it does not describe this test-bed" in v.warnings[0]
     assert all(np.isnan(f) for fits in (*v.fits.values(), *v.model_fits.values()) for f in fits)
     assert [p.name for p in plot_validation(v, tmp_path)] == ["current_torque.png", "position_velocity.png"]
-    assert "nan%" in v.table()
+    assert v.undefined is not None and v.undefined.startswith("the identified model diverged at t = "), v.undefined
+    table = v.table()
+    assert "nan" not in table.lower() and "undefined" in table.splitlines()[1], table
+    assert table.splitlines()[-1] == f"undefined: {v.undefined}", table

@@ -34,7 +34,15 @@ from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["MIN_SAMPLES_PER_PERIOD", "SENSOR_FLOORS", "SENSOR_RANGES", "Measurements", "columns_for", "load_measurements", "read_measurements"]
+__all__ = [
+    "MIN_SAMPLES_PER_PERIOD",
+    "SENSOR_FLOORS",
+    "SENSOR_RANGES",
+    "Measurements",
+    "columns_for",
+    "load_measurements",
+    "read_measurements",
+]
 
 #: Fewest samples per period of the highest free resonance accepted for identification.
 MIN_SAMPLES_PER_PERIOD = 8
@@ -198,8 +206,9 @@ class Measurements:
                     raise DataError(f"{src}: {col}", expected, f"{v[0]:.6g} {unit} in every row")
                 floor, why = _floor(name, robot)
                 if np.ptp(v) < floor:
-                    expected = (f"{what} that varies by more than its sensor resolves ({why}): a column that spans "
-                                "less is nothing but quantisation or noise (scaled, or in the wrong unit?)")  # fmt: skip
+                    expected = (f"{what} that varies by more than its sensor resolves ({why}): a column "
+                                "that spans less is nothing but quantisation or noise (scaled, or in the wrong "
+                                "unit?)")  # fmt: skip
                     raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}")
         self._check_deflection(robot)
         dt = np.diff(self.t)

@@ -7,10 +7,16 @@ validation fit, the experiment advice and the warnings), ``identification.json``
 ``uncertainty.yaml`` (the standard errors as an uncertainty for a robustness study,
 :func:`~flexjoint.identification.fit.uncertainty_from_identification`).
 :func:`summary_lines` and :func:`warning_lines` are what ``flexjoint identify`` prints.
+
+No file and no line holds NaN or infinity: a standard error the data do not determine and a
+validation fit of a model that diverged read ``undefined`` (the JSON: ``null``, with the reason in
+``fit_undefined``); a parameter, offset, delay or model entry that is not finite is refused, naming it
+(:meth:`~flexjoint.identification.result.Identification.check_finite`), before any file is written.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,12 +25,30 @@ import numpy as np
 
 from .._json import jsonable
 from .._output import json_text, safe_name
+from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .data import Measurements
 from .fit import Identification
 from .validate import Validation
 
-__all__ = ["report_markdown", "save_identification", "summary_lines", "warning_lines"]
+__all__ = ["check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
+
+#: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON)
+_NONFINITE = re.compile(r"(?<![A-Za-z])[+-]?(nan|inf|infinity)(?![A-Za-z])", re.IGNORECASE)
+
+
+def _num(value: float, spec: str) -> str:
+    """``value`` in the format ``spec``, or ``undefined`` when it is not a finite number."""
+    return format(value, spec) if np.isfinite(value) else "undefined"
+
+
+def check_text(what: str, text: str) -> str:
+    """Refuse ``text`` (``what``: a file or the printed summary) that prints a NaN or an infinity, naming the
+    line; return ``text``."""
+    for i, line in enumerate(text.splitlines()):
+        if _NONFINITE.search(line):
+            raise ValidationError(what, "finite numbers to write", f"line {i + 1}: {line.strip()!r}")
+    return text
 
 
 def report_markdown(
@@ -36,14 +60,16 @@ def report_markdown(
     ``model_file`` is the identified model's file name, ``figures`` the figures beside the report.
     """
     rows = [
-        f"| {p.name} | {p.value:.6g} | {p.std_error:.3g} | {p.unit} | {'yes' if p.excited else 'NO'} |"
+        f"| {p.name} | {_num(p.value, '.6g')} | {_num(p.std_error, '.3g')} | {p.unit} "
+        f"| {'yes' if p.excited else 'NO'} |"
         for p in idn.parameters
     ]
     warnings = [*idn.warnings, *val.warnings]
     trustworthy = idn.trustworthy and not val.warnings
     se = {p.name: p.std_error for p in idn.parameters}
-    measured = [f"| {k} | offset | {v:+.4g} | {se[f'offset[{k}]']:.2g} | N m |" for k, v in idn.offsets.items()]
-    measured += [f"| {k} | delay | {1e3 * v:+.4g} | {1e3 * se[f'delay[{k}]']:.2g} | ms |"
+    measured = [f"| {k} | offset | {_num(v, '+.4g')} | {_num(se[f'offset[{k}]'], '.2g')} | N m |"
+                for k, v in idn.offsets.items()]  # fmt: skip
+    measured += [f"| {k} | delay | {_num(1e3 * v, '+.4g')} | {_num(1e3 * se[f'delay[{k}]'], '.2g')} | ms |"
                  for k, v in idn.delays_s.items()]  # fmt: skip
     advice = [] if idn.advice is None else [
         "## Experiment advice", "", *(f"- {r}" for r in idn.advice.reasons), "",
@@ -110,24 +136,30 @@ def save_identification(
 
     out = Path(folder)
     there = out if final is None else Path(final)
-    model_path = save_model(idn.robot, out / f"{safe_name(robot.name)}-identified.yaml")
-    figs = plot_validation(val, out)
-    if idn.elastic_residual is not None:
-        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
-    report = report_markdown(robot, data, meas, idn, val, model_path.name, figs)
-    (out / "report.md").write_text(report, encoding="utf-8")
+    idn.check_finite()  # a parameter or model entry that is not finite: refused, named, before any file
+    model_name = f"{safe_name(robot.name)}-identified.yaml"
 
     def finite(fits: dict[str, list[float]]) -> dict[str, list[float | None]]:  # NaN: the model diverged
         return {k: [v if np.isfinite(v) else None for v in vals] for k, vals in fits.items()}
 
     warnings = [*idn.warnings, *val.warnings]
-    result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits), "warnings": warnings,
-              "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_path.name),
+    result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits),
+              "fit_undefined": val.undefined, "warnings": warnings,
+              "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_name),
               "report": str(there / "report.md")}  # fmt: skip
     if idn.advice is not None:
         result["advice"] = idn.advice.to_dict(robot.name)
-    (out / "identification.json").write_text(json_text(result, "identification"), encoding="utf-8")
-    uncertainty_from_identification(idn).save(out / "uncertainty.yaml")  # feeds flexjoint robustness
+    text = json_text(result, "identification.json")  # refuses NaN and infinity, naming the entry
+    uncertainty = uncertainty_from_identification(idn)
+    json_text(uncertainty.to_dict(), "uncertainty.yaml")
+    model_path = save_model(idn.robot, out / model_name)  # refuses NaN and infinity too
+    figs = plot_validation(val, out)
+    if idn.elastic_residual is not None:
+        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
+    report = check_text("report.md", report_markdown(robot, data, meas, idn, val, model_path.name, figs))
+    (out / "report.md").write_text(report, encoding="utf-8")
+    (out / "identification.json").write_text(text, encoding="utf-8")
+    uncertainty.save(out / "uncertainty.yaml")  # feeds flexjoint robustness
     return dict(jsonable(result))
 
 
@@ -150,7 +182,7 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
     out = [f"{'parameter':<22} {'value':>12} {'std. error':>11}  unit"]
     for p in idn.parameters:
         flag = "" if p.excited else "  (poorly excited)"
-        out.append(f"{p.name:<22} {p.value:>12.6g} {p.std_error:>11.3g}  {p.unit}{flag}")
+        out.append(f"{p.name:<22} {_num(p.value, '>12.6g'):>12} {_num(p.std_error, '>11.3g'):>11}  {p.unit}{flag}")
     out += ["", "validation fit (1 - ||y - y_sim|| / ||y - mean y||):", *val.table().split("\n")]
     if idn.advice is not None:
         out += ["", "experiment advice:", *(f"  {r}" for r in idn.advice.reasons)]
@@ -158,4 +190,5 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
                    f"{folder / 'identification.json'})")  # fmt: skip
     out += ["", f"identified model: {model_path}", f"report: {report}"]
     out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
+    check_text("the summary", "\n".join(out))
     return out

@@ -94,6 +94,40 @@ class Identification:
                 return p
         raise ValidationError("name", f"one of {[p.name for p in self.parameters]}", repr(name))
 
+    def check_finite(self) -> Identification:
+        """Refuse an identification whose parameters, offsets, delays or identified model hold NaN or
+        infinity, naming the first such entry; return ``self``.
+
+        A standard error that is not finite is allowed: the data do not determine that parameter,
+        and the report says ``undefined`` for it (:attr:`Parameter.excited` is then False).
+
+        Returns
+        -------
+        Identification
+            ``self``.
+
+        Raises
+        ------
+        ValidationError
+            Naming the parameter (``K[j4,j4]``, ``offset[tau_1]``, ...) or the model entry.
+        """
+        from .._output import _first_nonfinite
+        from ..model.io import model_to_dict
+
+        for p in self.parameters:
+            if not np.isfinite(p.value):
+                raise ValidationError(f"identified parameter {p.name}",
+                                      "a finite value (the fit is undefined: the data cannot determine it)",
+                                      f"{p.value}")  # fmt: skip
+        for what, values in (("offset", self.offsets), ("delay", self.delays_s)):
+            for k, v in values.items():
+                if not np.isfinite(v):
+                    raise ValidationError(f"identified {what}[{k}]", "a finite value", f"{v}")
+        where = _first_nonfinite(model_to_dict(self.robot), "")
+        if where is not None:
+            raise ValidationError(f"identified model {self.robot.name!r}", "finite numbers", where)
+        return self
+
     def to_dict(self) -> dict[str, Any]:
         """JSON content: ``stiffness``, ``damping`` (group blocks) and per motor ``inertia``,
         ``torque_constant``, ``coulomb``, ``viscous``, ``load`` at the top level, ``offsets``
@@ -115,7 +149,13 @@ class Identification:
             "offsets": dict(self.offsets),
             "delays_s": dict(self.delays_s),
             "parameters": [
-                {"name": p.name, "value": p.value, "std_error": p.std_error, "unit": p.unit, "excited": p.excited}
+                {
+                    "name": p.name,
+                    "value": p.value,
+                    "std_error": p.std_error if np.isfinite(p.std_error) else None,
+                    "unit": p.unit,
+                    "excited": p.excited,
+                }
                 for p in self.parameters
             ],
             "trustworthy": self.trustworthy,

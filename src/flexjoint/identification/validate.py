@@ -49,7 +49,9 @@ _COLUMN = {"tau": ("tau_{k}", "the torque"), "theta_m": ("theta_m_{k}", "the mot
 class Validation:
     """Measured and simulated signals, the fit of each and the noise-corrected fit, with warnings.
 
-    ``simulated`` is None (and every fit NaN) when the identified model diverged on the record.
+    ``simulated`` is None, every fit NaN and :attr:`undefined` the reason when the identified
+    model diverged on the record; a channel whose fit is not a number (a measured signal that
+    does not vary) is printed as ``undefined`` too (:meth:`table`), never as ``nan``.
     """
 
     measured: Measurements
@@ -59,19 +61,31 @@ class Validation:
     model_fits: dict[str, list[float]] = field(default_factory=dict)
     #: one per channel whose model fit is below :data:`FIT_LIMITS`, naming its column
     warnings: list[str] = field(default_factory=list)
+    #: why the fits are undefined (the identified model diverged when simulated on the record); None when defined
+    undefined: str | None = None
 
     def table(self) -> str:
-        """``signal channel fit`` rows, then the noise-corrected fits with their limits."""
-        head = f"{'signal':<10} " + " ".join(f"{f'ch {k + 1}':>8}" for k in range(self.measured.n))
+        """``signal channel fit`` rows, then the noise-corrected fits with their limits; a fit that is
+        not a number reads ``undefined``, with the reason below the table."""
+        head = f"{'signal':<10} " + " ".join(f"{f'ch {k + 1}':>9}" for k in range(self.measured.n))
         lines = [head]
         for name, vals in self.fits.items():
-            lines.append(f"{name:<10} " + " ".join(f"{100 * v:>7.1f}%" for v in vals))
+            lines.append(f"{name:<10} " + " ".join(_percent(v) for v in vals))
         if self.model_fits:
             lines += ["without the noise (limit):"]
             for name, vals in self.model_fits.items():
-                lines.append(f"{name:<10} " + " ".join(f"{100 * v:>7.1f}%" for v in vals)
+                lines.append(f"{name:<10} " + " ".join(_percent(v) for v in vals)
                              + f"  ({100 * FIT_LIMITS[name]:.0f} %)")  # fmt: skip
+        if self.undefined is not None:
+            lines.append(f"undefined: {self.undefined}")
+        elif not all(np.isfinite(v) for vals in (*self.fits.values(), *self.model_fits.values()) for v in vals):
+            lines.append("undefined: the measured signal does not vary on that channel (no fit relative to its mean)")
         return "\n".join(lines)
+
+
+def _percent(v: float) -> str:
+    """A fit as ``  99.5%``, or ``undefined`` when it is not a finite number (9 characters either way)."""
+    return f"{100 * v:>8.1f}%" if np.isfinite(v) else f"{'undefined':>9}"
 
 
 def _fit(y: FloatArray, y_sim: FloatArray) -> list[float]:
@@ -113,11 +127,11 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
                                   substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
     except SimulationError as exc:
-        nan = {name: [float("nan")] * data.n for name in _COLUMN}
-        when = "" if exc.time is None else f" at t = {exc.time:.4g} s"
-        return Validation(data, None, nan, dict(nan), [
-            f"the identified model diverges{when} when simulated on the measured current: it does not describe this "
-            "test-bed (a fault the measurement model does not cover; see the other warnings)"])  # fmt: skip
+        return _undefined(data, exc.time)
+    for name in ("theta_m", "tau", "q"):  # a run that ends in NaN without raising is a divergence too
+        bad = ~np.all(np.isfinite(getattr(sim, name)), axis=1)
+        if bad.any():
+            return _undefined(data, float(sim.t[int(np.argmax(bad))]))
     pairs = {
         "tau": (data.tau, sim.tau),
         "theta_m": (data.theta_m, sim.theta_m),
@@ -140,6 +154,16 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
                     "unmodelled dynamics such as backlash or a varying inertia, a drifting sensor)"
                 )
     return Validation(data, sim, fits, model_fits, warnings)
+
+
+def _undefined(data: Measurements, time: float | None) -> Validation:
+    """The validation of a model that diverged at ``time`` [s] (None: unknown): NaN fits, the reason, a warning."""
+    nan = {name: [float("nan")] * data.n for name in _COLUMN}
+    when = "" if time is None else f" at t = {1e3 * time:.4g} ms"
+    reason = f"the identified model diverged{when} when simulated on the measured current"
+    warning = (f"the identified model diverges{when} when simulated on the measured current: it does not describe "
+               "this test-bed (a fault the measurement model does not cover; see the other warnings)")  # fmt: skip
+    return Validation(data, None, nan, dict(nan), [warning], undefined=reason)
 
 
 def plot_validation(v: Validation, out_dir: str | Path, span_s: float = 2.0) -> list[Path]:
