@@ -77,7 +77,9 @@ def test_the_three_commands_succeed(pipeline: Pipeline) -> None:
     for cmd, (code, _, err) in pipeline.results.items():
         assert code == 0, f"{cmd}: {err}"
         assert err == "", f"{cmd}: {err}"
-    assert pipeline.results["excite"][1] == f"40000 samples at 2000 Hz, 0.5-40 Hz, peaks 3.2,3.2 A: {pipeline.excitation}\n"
+    assert pipeline.results["excite"][1] == (
+        f"40000 samples at 2000 Hz, 0.5-40 Hz, peaks 3.2,3.2 A: {pipeline.excitation}\n"
+    )
     assert pipeline.results["simulate-experiment"][1] == (
         f"40000 samples of t, current, theta_m, tau, q written to {pipeline.measurements}\n"
     )
