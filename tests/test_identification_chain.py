@@ -17,9 +17,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import flexjoint as fj
 from flexjoint.cli import main
 from flexjoint.errors import ModelFileError, ValidationError
-from flexjoint.identification import Measurements, identify, multisine, simulate_experiment, validate
+from flexjoint.identification import (
+    Measurements,
+    identify,
+    load_measurements,
+    multisine,
+    simulate_experiment,
+    validate,
+)
 from flexjoint.identification.advice import ExperimentAdvice
 from flexjoint.identification.fit import COLOUR_LIMIT, Identification
 from flexjoint.identification.residuals import colour_ratio, excitation_band, noise_corrected_fit
@@ -263,8 +271,9 @@ def test_poor_excitation_comes_with_advice_that_excite_produces(testbed: Flexibl
     assert len(advice.reasons) == len(poor)
     d_reason = next(r for r in advice.reasons if r.startswith("D["))
     assert f"below the group's resonance at {f_res:.3g} Hz" in d_reason
-    limit = float(np.min(testbed.motors.torque_limit / testbed.motors.torque_constant))  # type: ignore[operator]
-    assert 0 < advice.peak_current <= limit
+    limit = testbed.motors.torque_limit / testbed.motors.torque_constant  # type: ignore[operator]
+    assert len(advice.peak_current) == 2
+    assert all(0 < p <= lim for p, lim in zip(advice.peak_current, limit, strict=True))
     assert idn.to_dict()["advice"]["command"] == advice.command("testbed-45")
     assert advice.command("testbed-45").startswith("flexjoint excite testbed-45 --band-hz 0.5,")
     # flexjoint excite --advice makes exactly that excitation
@@ -282,6 +291,38 @@ def test_poor_excitation_comes_with_advice_that_excite_produces(testbed: Flexibl
     # and the advised experiment does excite the damping
     better = identify(simulate_experiment(testbed, t_ref, c_ref), testbed, delays=False)
     assert all(better.get(name).excited for name in poor if name.startswith("D[")), better.warnings
+
+
+def test_the_advised_command_runs_as_printed_and_lowers_the_standard_error(
+    testbed: FlexibleJointRobot, tmp_path: Path, capsys: Capsys
+) -> None:
+    import shlex
+
+    model = tmp_path / "bed model.yaml"  # a file, with a space: the command names it, quoted
+    fj.save_model(testbed, model)
+    t, current = multisine(testbed, band_hz=(0.5, 2.0), duration=10.0)
+    data = tmp_path / "m.csv"
+    simulate_experiment(testbed, t, current).save_csv(data)
+    assert main(["identify", str(data), "--model", str(model), "-o", str(tmp_path / "id1"), "--no-delays"]) == 0
+    out = capsys.readouterr().out
+    printed = next(line.strip() for line in out.splitlines() if line.strip().startswith("flexjoint excite"))
+    command = printed.split("  (or:")[0]
+    argv = shlex.split(command)
+    assert argv[:3] == ["flexjoint", "excite", str(model)], argv
+    advised = json.loads((tmp_path / "id1" / "identification.json").read_text())["advice"]
+    assert advised["command"] == command
+    excitation = tmp_path / "advised.csv"
+    assert main([*argv[1:], "-o", str(excitation)]) == 0, capsys.readouterr().err  # as printed
+    capsys.readouterr()
+    from flexjoint.identification import load_excitation
+
+    t2, c2 = load_excitation(excitation, 2)
+    first = identify(load_measurements(data, testbed), testbed, delays=False)
+    again = identify(simulate_experiment(testbed, t2, c2), testbed, delays=False)
+    poor = [p for p in first.parameters if not p.excited]
+    assert poor
+    for p in poor:  # each parameter the first record left poorly excited is better determined now
+        assert again.get(p.name).std_error < p.std_error, (p.name, again.get(p.name), p)
 
 
 def test_no_advice_when_everything_is_excited(testbed: FlexibleJointRobot, tmp_path: Path, capsys: Capsys) -> None:

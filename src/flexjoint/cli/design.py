@@ -13,6 +13,7 @@ from ..design.budget import DEFAULT_COMMAND_BUDGET
 from ..design.gains import Gains
 from ..errors import DesignError
 from ..model.io import load_model
+from ..model.robot import FlexibleJointRobot
 from ..reports.actuators import actuator_facts
 from ..reports.text import certificate_text, design_text
 from ..stability.certificate import certify
@@ -49,6 +50,11 @@ _SCENARIO_HELP = (
 )
 
 
+def _bandwidths(robot: FlexibleJointRobot, text: str | None) -> float | list[float] | None:
+    """``--bandwidth-hz``: numbers (``hold`` is read by the caller)."""
+    return None if text is None else _one_or_list(parse_floats(text, "--bandwidth-hz"))
+
+
 def _one_or_list(values: list[float]) -> float | list[float]:
     return values[0] if len(values) == 1 else values
 
@@ -70,6 +76,13 @@ def _design_from_options(
         raise DesignError("--coupled", "the MIMO design", "--method siso")
     if certified and (per_mode or lambda_j is not None):
         raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
+    if bandwidth_hz is not None and bandwidth_hz.strip() == "hold":  # the soft controller of an experiment
+        from ..identification.experiment import hold_settings
+
+        if certified or any(o is not None for o in (poles, damping_ratio, lqr_q, lqr_r, lambda_j)):
+            raise DesignError("--bandwidth-hz hold", "no other per-mode option or --certified", "options given")
+        hold = hold_settings(robot, design(robot, method=method, command_budget=budget, scenario="none").gains)
+        return design(robot, method=method, command_budget=budget, scenario=scenario, **hold)
     lqr = None
     if lqr_q is not None or lqr_r is not None:
         if lqr_q is None or lqr_r is None:
@@ -78,7 +91,7 @@ def _design_from_options(
     return design(
         robot, method=method, certified=certified, command_budget=budget, margin=margin, scenario=scenario,
         poles=None if poles is None else parse_poles(poles),
-        bandwidth_hz=None if bandwidth_hz is None else _one_or_list(parse_floats(bandwidth_hz, "--bandwidth-hz")),
+        bandwidth_hz=_bandwidths(robot, bandwidth_hz),
         damping_ratio=None if damping_ratio is None else _one_or_list(parse_floats(damping_ratio, "--damping-ratio")),
         lqr=lqr, lambda_J=lambda_j, coupled=coupled,
     )  # fmt: skip
@@ -95,7 +108,10 @@ def design_cmd(
         typer.Option("--poles", help="Four poles [rad/s] per mode: ',' between poles, ';' between modes."),
     ] = None,
     bandwidth_hz: Annotated[
-        str | None, typer.Option("--bandwidth-hz", help="Bandwidth rule [Hz]: one value, or one per mode (',').")
+        str | None,
+        typer.Option("--bandwidth-hz", help="Bandwidth rule [Hz]: one value, or one per mode (','); 'hold': a third "
+                     "of each mode's free resonance at most, the soft controller that holds an arm in an "
+                     "identification experiment (identification.experiment.hold_settings)."),
     ] = None,
     damping_ratio: Annotated[
         str | None,

@@ -178,11 +178,17 @@ def identify_cmd(
         bool, typer.Option("--strict", help="Exit with code 3 when a residual check fails (after writing).")
     ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
+    gains: Annotated[
+        str | None,
+        typer.Option("--gains", help="Gains JSON of the controller that held the robot (a closed-loop record): the "
+                     "identified model is validated in that loop."),
+    ] = None,
 ) -> None:
     """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements,
     with the torque-sensor offsets and signal delays.
 
     Example: flexjoint identify measurements.csv --model testbed-45 -o identified
+    (a closed-loop record of an arm: flexjoint identify meas.csv --model arm.yaml --gains hold.json)
     """
     from ..identification.data import load_measurements
     from ..identification.fit import check_max_delay, identify
@@ -194,9 +200,10 @@ def identify_cmd(
     robot = load_model(model)
     meas = load_measurements(data, robot, irregular=irregular)
     idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
-    val = validate(idn.robot, meas)
+    held = None if gains is None else gains_for(robot, gains, False)
+    val = validate(idn.robot, meas, gains=held)
     with output_folder(output, "--output") as out:  # every file, or none
-        result = save_identification(out, robot, data, meas, idn, val, final=Path(output))
+        result = save_identification(out, robot, data, meas, idn, val, final=Path(output), model=model)
     for w in warning_lines(result):
         typer.echo(f"flexjoint: warning: {w}", err=True)
     if as_json:

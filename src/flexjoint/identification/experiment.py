@@ -24,6 +24,7 @@ time): a real arm would stop there.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,8 @@ from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
 
-__all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "simulate_experiment"]
+__all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "closed_loop_peaks", "hold_settings",
+           "run_experiment", "simulate_experiment"]
 
 #: Link encoder quantum of the synthetic test-bed [rad].
 LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
@@ -72,7 +74,7 @@ def simulate_experiment(
     gains: object | None = None,
     q_start: object | None = None,
     sensors: Sensors | None = None,
-    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
+    link_encoder_resolution: float | None = None,
     substeps: int = 4,
     seed: int = 0,
     measurement: MeasurementChain | None = None,
@@ -99,7 +101,8 @@ def simulate_experiment(
         Encoder quantisation and torque-sensor noise of the recording; default the robot's own
         (``robot.sensors``).
     link_encoder_resolution
-        Quantum of the link-side encoder [rad]; ``0`` records ``q`` unquantised.
+        Quantum of the link-side encoders [rad], one for all; ``0`` records ``q`` unquantised; default the
+        sensors' (``sensors.link_encoder_resolution``, one per joint).
     substeps
         Runge-Kutta steps per sample (open loop with delays: shared out over the ``fine_steps`` finer steps).
     seed
@@ -136,7 +139,7 @@ def run_experiment(
     gains: object | None = None,
     q_start: object | None = None,
     sensors: Sensors | None = None,
-    link_encoder_resolution: float = LINK_ENCODER_RESOLUTION,
+    link_encoder_resolution: float | None = None,
     substeps: int = 4,
     seed: int = 0,
     measurement: MeasurementChain | None = None,
@@ -176,8 +179,8 @@ def run_experiment(
         controller = total - current
     _check_limits(robot, t, q)
     tau = tau + chain.offset_vector(n)[None, :]
-    if link_encoder_resolution > 0:
-        q = np.round(q / link_encoder_resolution) * link_encoder_resolution
+    res = sens.link_encoder_resolutions(n) if link_encoder_resolution is None else np.full(n, link_encoder_resolution)
+    q = np.where(res > 0, np.round(q / np.where(res > 0, res, 1.0)) * res, q)
     m = Measurements(t.copy(), total, theta_m, tau, q, "<simulated experiment>", controller_current=controller)
     return ExperimentRun(m, tuple(warnings))
 
@@ -262,6 +265,51 @@ def _check_limits(robot: FlexibleJointRobot, t: FloatArray, q: FloatArray) -> No
         "(gains) away from its limits",
         time=float(t[k]), state=f"q[{robot.joints[j]}]",
     )  # fmt: skip
+
+
+#: Share of each joint group's free resonances the holding controller's bandwidth is at most (:func:`hold_settings`).
+HOLD_SHARE = 1.0 / 3.0
+
+
+def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000.0) -> dict[str, Any]:
+    """The bandwidth rule of a soft controller that holds an arm in a closed-loop experiment: the options
+    ``bandwidth_hz``, ``damping_ratio`` and ``lambda_J`` of :func:`~flexjoint.workflow.design` (one per mode).
+
+    Why: within its bandwidth a controller cancels the excitation that rides on its command, so a stiff design
+    leaves the motors too still to slip (no friction to fit); a soft one lets them move, but one well below a
+    light link's resonance amplifies its excitation into the command (on a UR5's wrist, 10 times at 10 Hz),
+    which then caps the excitation. So each mode of ``default`` (a bandwidth design, as the default rule's) is
+    softened to at most :data:`HOLD_SHARE` of its group's free resonance (never stiffened), along the geometric
+    path from its own bandwidth, as far as the loop sampled at ``rate_hz`` stays stable (spectral radius below
+    0.999, :func:`~flexjoint.design.command_noise.command_noise`); ``default``'s own settings where it was made
+    otherwise or no step is stable.
+
+    Parameters
+    ----------
+    robot
+        The nominal model.
+    default
+        The gains of its default design (:class:`~flexjoint.design.gains.Gains`, ``fj.design(robot).gains``).
+    rate_hz
+        The controller's rate [Hz].
+    """
+    from ..design.command_noise import command_noise
+    from ..design.state_feedback import design_mimo
+
+    record = getattr(default, "design", {}) or {}
+    own, zeta = record.get("bandwidth_hz"), record.get("damping_ratio")
+    if not isinstance(own, list) or any(not isinstance(v, (int, float)) for v in own):
+        return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+    # the design's modes run as its modal inertias M_Q, ascending: from the group's fastest mode to its slowest
+    free = np.array([f for gm in robot.modal_analysis() for f in np.sort(gm.free_hz)[::-1]])
+    start = np.asarray(own, dtype=float)
+    target = np.minimum(start, HOLD_SHARE * free)
+    for share in (1.0, 0.75, 0.5, 0.25):
+        bw = [float(v) for v in start ** (1.0 - share) * target**share]
+        gains = design_mimo(robot, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=default.lambda_J)
+        if command_noise(robot, gains, rate_hz=rate_hz, sources=False).spectral_radius < 0.999:
+            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+    return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
 
 
 #: Share of each motor's torque limit the whole command of a closed-loop experiment is designed to peak at.

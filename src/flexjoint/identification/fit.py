@@ -160,7 +160,7 @@ def identify(
     warnings = table.warnings
     warnings += [bound_warning(col, max_delay_samples, rate) for col in at_bound]
 
-    band = excitation_band(data.current, rate)
+    band = excitation_band(data.excitation, rate)  # the excitation's band, not the feedback's
     assert st.raw_elastic is not None
     colour = _residual_colour(st.raw_elastic, rate, band, at_bound, warnings)
     trustworthy = not at_bound and all(r is None or r <= COLOUR_LIMIT for r in colour.values())

@@ -17,6 +17,7 @@ validation fit of a model that diverged read ``undefined`` (the JSON: ``null``, 
 from __future__ import annotations
 
 import re
+import shlex
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -27,11 +28,12 @@ from .._json import jsonable
 from .._output import json_text, safe_name
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
+from .advice import ExperimentAdvice
 from .data import Measurements
 from .fit import Identification
 from .validate import Validation
 
-__all__ = ["check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
+__all__ = ["advice_of", "check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
 
 #: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON)
 _NONFINITE = re.compile(r"(?<![A-Za-z])[+-]?(nan|inf|infinity)(?![A-Za-z])", re.IGNORECASE)
@@ -53,11 +55,12 @@ def check_text(what: str, text: str) -> str:
 
 def report_markdown(
     robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification, val: Validation,
-    model_file: str, figures: Sequence[Path],
+    model_file: str, figures: Sequence[Path], model: str | None = None,
 ) -> str:  # fmt: skip
     """``report.md``: the identification of ``robot`` from the measurement file ``data`` (module doc).
 
-    ``model_file`` is the identified model's file name, ``figures`` the figures beside the report.
+    ``model_file`` is the identified model's file name, ``figures`` the figures beside the report, ``model`` the
+    model as the user named it (the advised command names it; default the model's name).
     """
     rows = [
         f"| {p.name} | {_num(p.value, '.6g')} | {_num(p.std_error, '.3g')} | {p.unit} "
@@ -71,9 +74,10 @@ def report_markdown(
                 for k, v in idn.offsets.items()]  # fmt: skip
     measured += [f"| {k} | delay | {_num(1e3 * v, '+.4g')} | {_num(1e3 * se[f'delay[{k}]'], '.2g')} | ms |"
                  for k, v in idn.delays_s.items()]  # fmt: skip
-    advice = [] if idn.advice is None else [
-        "## Experiment advice", "", *(f"- {r}" for r in idn.advice.reasons), "",
-        f"`{idn.advice.command(robot.name)}`", "",
+    given = advice_of(idn, val)
+    advice = [] if given is None else [
+        "## Experiment advice", "", *(f"- {r}" for r in given.reasons), "",
+        f"`{given.command(model or robot.name)}`", "",
     ]  # fmt: skip
     return "\n".join(
         [
@@ -109,9 +113,21 @@ def report_markdown(
     )  # fmt: skip
 
 
+def advice_of(idn: Identification, val: Validation) -> ExperimentAdvice | None:
+    """The experiment advice to give: the identification's, but none when the validation warned (a model that
+    does not fit its record needs another model, not another excitation) or the residual checks failed.
+
+    Parameters
+    ----------
+    idn, val
+        The identification and its validation.
+    """
+    return idn.advice if idn.trustworthy and not val.warnings else None
+
+
 def save_identification(
     folder: str | Path, robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification,
-    val: Validation, *, final: str | Path | None = None,
+    val: Validation, *, final: str | Path | None = None, model: str | None = None,
 ) -> dict[str, Any]:  # fmt: skip
     """Write the identification's files into ``folder`` (module doc); return ``identification.json``'s content.
 
@@ -128,6 +144,9 @@ def save_identification(
     final
         Where the folder will be when the caller is done (a temporary folder that is then moved):
         the paths recorded in the JSON are there (default ``folder``).
+    model
+        The model as the user named it (a file or a built-in name): the advised ``flexjoint excite`` command
+        names it (default the model's name).
     """
     from ..model.io import save_model
     from .fit import COLOUR_LIMIT, uncertainty_from_identification
@@ -147,8 +166,8 @@ def save_identification(
               "fit_undefined": val.undefined, "warnings": warnings,
               "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_name),
               "report": str(there / "report.md")}  # fmt: skip
-    if idn.advice is not None:
-        result["advice"] = idn.advice.to_dict(robot.name)
+    given = advice_of(idn, val)
+    result["advice"] = None if given is None else given.to_dict(model or robot.name)
     text = json_text(result, "identification.json")  # refuses NaN and infinity, naming the entry
     uncertainty = uncertainty_from_identification(idn)
     json_text(uncertainty.to_dict(), "uncertainty.yaml")
@@ -156,7 +175,7 @@ def save_identification(
     figs = plot_validation(val, out)
     if idn.elastic_residual is not None:
         figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
-    report = check_text("report.md", report_markdown(robot, data, meas, idn, val, model_path.name, figs))
+    report = check_text("report.md", report_markdown(robot, data, meas, idn, val, model_path.name, figs, model))
     (out / "report.md").write_text(report, encoding="utf-8")
     (out / "identification.json").write_text(text, encoding="utf-8")
     uncertainty.save(out / "uncertainty.yaml")  # feeds flexjoint robustness
@@ -184,10 +203,11 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
         flag = "" if p.excited else "  (poorly excited)"
         out.append(f"{p.name:<22} {_num(p.value, '>12.6g'):>12} {_num(p.std_error, '>11.3g'):>11}  {p.unit}{flag}")
     out += ["", "validation fit (1 - ||y - y_sim|| / ||y - mean y||):", *val.table().split("\n")]
-    if idn.advice is not None:
-        out += ["", "experiment advice:", *(f"  {r}" for r in idn.advice.reasons)]
-        out.append(f"  {idn.advice.command(model)}  (or: flexjoint excite {model} --advice "
-                   f"{folder / 'identification.json'})")  # fmt: skip
+    given = advice_of(idn, val)
+    if given is not None:
+        out += ["", "experiment advice:", *(f"  {r}" for r in given.reasons)]
+        out.append(f"  {given.command(model)}  (or: flexjoint excite {shlex.quote(model)} --advice "
+                   f"{shlex.quote(str(folder / 'identification.json'))})")  # fmt: skip
     out += ["", f"identified model: {model_path}", f"report: {report}"]
     out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
     check_text("the summary", "\n".join(out))

@@ -162,6 +162,7 @@ class Identification:
             "residual_colour": dict(self.residual_colour),
             "excitation_band_hz": list(self.band_hz),
             "advice": None if self.advice is None else self.advice.to_dict(self.robot.name.removesuffix("-identified")),
+            # (identify's JSON replaces it by the advice given, naming the model file: report.save_identification)
             "warnings": self.warnings,
         }
 

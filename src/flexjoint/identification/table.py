@@ -38,10 +38,16 @@ class ParameterTable:
         self.parameters: list[Parameter] = []
         self.warnings: list[str] = []
 
-    def add(self, name: str, v: float, se: float, unit: str, zero_ok: bool = False, tol: float | None = None) -> None:
+    def add(self, name: str, v: float, se: float, unit: str, zero_ok: bool = False, tol: float | None = None,
+            nominal: float = 0.0) -> None:  # fmt: skip
         """One parameter: estimate ``v`` and standard error ``se`` [``unit``]; ``zero_ok``: an estimate
-        within 3 ``se`` of zero counts as excited; ``tol``: an absolute resolution instead of a relative one."""
-        rel = se / abs(v) if v != 0 else np.inf
+        within 3 ``se`` of zero counts as excited, unless the model given (``nominal``, its value there) says the
+        parameter is not zero; ``tol``: an absolute resolution instead of a relative one. The relative error is
+        taken against the larger of the estimate and the nominal value: a friction estimate at a fraction of the
+        model's is no better determined for being small."""
+        scale = max(abs(v), abs(nominal))
+        rel = se / scale if scale != 0 else np.inf
+        zero_ok = zero_ok and nominal == 0.0
         if tol is not None:  # an absolute resolution: a delay or an offset may well be zero
             excited = bool(se <= tol)
         else:
@@ -69,9 +75,14 @@ class ParameterTable:
             se = st.errors[f"D{gi}"]
             for c, (a, b) in enumerate(sym_pairs(g.size)):
                 self.add(f"D[{g.joints[a]},{g.joints[b]}]", st.D[gi][a, b], se[c], "N m s/rad", zero_ok=a != b)
+        mo = robot.motors
+        fr = robot.friction
+        kt = mo.torque_constant if mo.torque_constant is not None else np.zeros(robot.n)
+        nominal = np.column_stack([kt, mo.inertia, fr.coulomb, fr.viscous, fr.load])  # the order of MOTOR_PARAMETERS
         for k in range(robot.n):
             for c, (name, unit, z) in enumerate(MOTOR_PARAMETERS):
-                self.add(f"{name}[{k + 1}]", st.motor[k, c], st.errors[f"motor{k}"][c], unit, zero_ok=z)
+                self.add(f"{name}[{k + 1}]", st.motor[k, c], st.errors[f"motor{k}"][c], unit, zero_ok=z,
+                         nominal=float(nominal[k, c]))  # fmt: skip
 
     def add_offsets(self, st: Stages, robot: FlexibleJointRobot, tau: FloatArray) -> dict[str, float]:
         """The torque-sensor offsets, judged against :data:`OFFSET_RESOLUTION` of the measured torques

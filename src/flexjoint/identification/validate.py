@@ -19,7 +19,7 @@ drifts); a channel below it gets a warning naming it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,10 @@ from .experiment import simulate_experiment
 from .residuals import excitation_band, noise_corrected_fit
 
 __all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
+
+#: Why a closed-loop record without the controller's gains is not validated.
+NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of the controller that held the robot "
+               "(identify --gains)")  # fmt: skip
 
 #: Steps per sample of the validation run when the identified model has delays.
 VALIDATION_FINE_STEPS = 4
@@ -100,9 +104,16 @@ def _velocity(theta: FloatArray, t: FloatArray) -> FloatArray:
     return np.asarray(np.gradient(theta, t, axis=0))
 
 
-def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4) -> Validation:
-    """Simulate ``robot`` (identified, with its measurement chain) under the measured current; compare
-    with ``data``; warn per channel below :data:`FIT_LIMITS`.
+def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4, gains: object | None = None
+             ) -> Validation:  # fmt: skip
+    """Simulate ``robot`` (identified, with its measurement chain) under the measured current, or in the loop of a
+    closed-loop record; compare with ``data``; warn per channel below :data:`FIT_LIMITS`.
+
+    A closed-loop record (:attr:`~flexjoint.identification.data.Measurements.closed_loop`) is validated in its
+    loop: the identified model held by the controller of ``gains`` at the record's first link position, under
+    the record's excitation (its current less the controller's share), with the model's sensors free of noise;
+    an open-loop replay of its current would let the arm drift under gravity. Without ``gains`` its fits are
+    undefined (said so, with no warning).
 
     Parameters
     ----------
@@ -114,6 +125,9 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         ``theta_m`` and ``q`` the signals fitted.
     substeps
         Runge-Kutta steps per sample of the simulation.
+    gains
+        For a closed-loop record: the gains (:class:`~flexjoint.design.gains.Gains`) of the controller that held
+        the robot.
 
     Returns
     -------
@@ -121,11 +135,19 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         The fits per signal and channel, the noise-corrected fits and the warnings; when the
         model diverges on the record, no simulated signals, NaN fits and one warning saying so.
     """
+    if data.closed_loop and gains is None:
+        nan = {name: [float("nan")] * data.n for name in _COLUMN}
+        return Validation(data, None, nan, dict(nan), [], undefined=NEEDS_GAINS)
     # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
     # band, far below the fit limits, at a quarter of the default cost
     try:
-        sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
-                                  substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
+        if data.closed_loop:
+            quiet = replace(robot.sensors, encoder_resolution=0.0, torque_noise=0.0)
+            sim = simulate_experiment(robot, data.t, data.excitation, gains=gains, q_start=data.q[0], sensors=quiet,
+                                      link_encoder_resolution=0.0, substeps=substeps)  # fmt: skip
+        else:
+            sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
+                                      substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
     except SimulationError as exc:
         return _undefined(data, exc.time)
     for name in ("theta_m", "tau", "q"):  # a run that ends in NaN without raising is a divergence too
@@ -139,7 +161,7 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         "q": (data.q, sim.q),
     }
     rate = data.rate_hz
-    band = excitation_band(data.current, rate)
+    band = excitation_band(data.excitation, rate)
     fits, model_fits, warnings = {}, {}, []
     for name, (y, y_sim) in pairs.items():
         fits[name] = _fit(y, y_sim)
