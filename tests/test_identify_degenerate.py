@@ -90,6 +90,14 @@ REFUSED = {
                         r"deflection T theta_m - q is not measured and the stiffness cannot be identified, got q_1 "
                         r"equal to theta_m_1 in every row$"),
     "q_2 = theta_m_2": (copy("theta_m_2", "q_2"), r"q_2: expected .* got q_2 equal to theta_m_2 in every row$"),
+    "tau_1 x -1": (scale("tau_1", -1.0), r"tau_1: expected a joint torque that grows with the deflection T theta_m - q "
+                   r"of its joint j4 \(a spring; a static fit tau = o \+ K \(T theta_m - q\) gives its K\[j4,j4\]\), "
+                   r"got -[0-9.e+]+ N m/rad: a sign reversed \(tau_1, or a theta_m or q column\) or two columns "
+                   r"swapped\?$"),
+    "tau_2 x -1": (scale("tau_2", -1.0), r"tau_2: expected a joint torque that grows with the deflection .* "
+                   r"K\[j5,j5\]"),
+    "tau_1 <-> tau_2": (swap("tau_1", "tau_2"), r"tau_1: expected a joint torque that grows with the deflection .* "
+                        r"K\[j4,j4\]\), got -[0-9.e+]+ N m/rad: a sign reversed"),
 }  # fmt: skip
 
 
@@ -106,15 +114,13 @@ def test_a_record_that_cannot_define_the_fit_is_refused(cli: Cli, good: np.ndarr
 
 #: the fit decides: refused (exit 2, one line) or written with finite numbers (exit 0)
 FITTED = {
-    "tau_1 x -1": scale("tau_1", -1.0),
-    "tau_2 x -1": scale("tau_2", -1.0),
     "theta_m_1 x -1": scale("theta_m_1", -1.0),
     "q_1 x -1": scale("q_1", -1.0),
     "q_2 x -1": scale("q_2", -1.0),
-    "tau_1 <-> tau_2": swap("tau_1", "tau_2"),
     "theta_m_1 <-> q_1": swap("theta_m_1", "q_1"),
     "current_1 <-> current_2": swap("current_1", "current_2"),
     "q_1 <-> q_2": swap("q_1", "q_2"),
+    "theta_m_1 <-> theta_m_2": swap("theta_m_1", "theta_m_2"),
 }
 
 
@@ -125,9 +131,13 @@ def test_a_degenerate_record_gives_a_refusal_or_finite_files(cli: Cli, good: np.
     code, out, err, folder = run(cli, good, tmp_path, FITTED[case])
     assert code in (0, 2), err
     if code == 2:
-        # the motor fit refuses a motor that slows with its current (fit.py names no column yet)
+        # the record's checks name the column; the motor fit refuses a motor that slows with its current (it names
+        # no column yet)
         line = error_line(err)
-        assert "expected" in line and "got" in line and "Traceback" not in out + err, line
+        named = re.search(r"record\.csv: (current|theta_m|tau|q)_[12]: expected .*, got ", line)
+        motor = line.startswith("flexjoint: error: data: expected motor data that give positive inertia and torque "
+                                "constant, got J_m = ")  # fmt: skip
+        assert named or motor, line
         assert not folder.exists()
         return
     assert not NONFINITE.search(out + err), out + err

@@ -19,7 +19,9 @@ model's ``sensors``: two motor-encoder counts, the torque sensor's noise), so no
 quantisation or noise (a column scaled or in the wrong unit); a link position ``q_j`` that
 is a copy of a motor position ``theta_m_k`` (two sensors never agree on every sample); and
 a deflection ``T theta_m - q`` of a joint that spans no more than the position sensors
-resolve (the stiffness cannot be identified).
+resolve (the stiffness cannot be identified); and a torque that falls as its joint deflects
+(a static fit ``tau = o + K (T theta_m - q)`` per group of coupled joints with a diagonal
+``K[j,j] <= 0``: a spring pushes back, so a sign is reversed or two columns are swapped).
 """
 
 from __future__ import annotations
@@ -210,7 +212,6 @@ class Measurements:
                                 "that spans less is nothing but quantisation or noise (scaled, or in the wrong "
                                 "unit?)")  # fmt: skip
                     raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}")
-        self._check_deflection(robot)
         dt = np.diff(self.t)
         if np.any(dt <= 0.0):
             i = int(np.flatnonzero(dt <= 0.0)[0])
@@ -243,6 +244,7 @@ class Measurements:
                 f"fastest joint resonance, {f_max:.1f} Hz)",
                 f"{1.0 / med:.1f} Hz",
             )
+        self._check_deflection(robot)  # what the data mean, after what they are
         return self
 
     def _check_deflection(self, robot: FlexibleJointRobot) -> None:
@@ -270,6 +272,19 @@ class Measurements:
                                 f"(a range above {floor:.3g} rad): without it the stiffness cannot be identified "
                                 "(q copies the motor position, or the joint is rigid)",
                                 f"a range of {span:.3g} rad")  # fmt: skip
+        for g in robot.groups:  # a spring: the torque grows with the deflection, whatever the damping and delays
+            ix = list(g.indices)
+            X = np.hstack([np.ones((Delta.shape[0], 1)), Delta[:, ix]])
+            coef = np.linalg.lstsq(X, self.tau[:, ix], rcond=None)[0]
+            for a, j in enumerate(ix):
+                k_jj = float(coef[1 + a, a])
+                if not k_jj > 0.0:
+                    raise DataError(f"{src}: tau_{j + 1}",
+                                    f"a joint torque that grows with the deflection T theta_m - q of its joint "
+                                    f"{robot.joints[j]} (a spring; a static fit tau = o + K (T theta_m - q) gives its "
+                                    f"K[{robot.joints[j]},{robot.joints[j]}])",
+                                    f"{k_jj:.3g} N m/rad: a sign reversed (tau_{j + 1}, or a theta_m or q column) or "
+                                    "two columns swapped?")  # fmt: skip
 
 
 def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
