@@ -168,9 +168,11 @@ def test_nothing_non_finite_is_written(testbed: FlexibleJointRobot) -> None:
     with pytest.raises(ValidationError, match=r"^report\.md: expected finite numbers to write, got line 2: "
                        r"'\| K\[j4,j4\] \| nan \|'$"):  # fmt: skip
         check_text("report.md", "# title\n| K[j4,j4] | nan |\n")
-    assert check_text("the summary", "information: infinitely many, finite\n") == (
-        "information: infinitely many, finite\n"
-    )
+    for bad in ("-inf", "(nan %)", "K = inf,", "nan%", "Infinity", ".nan"):
+        with pytest.raises(ValidationError, match=r"^the summary: expected finite numbers to write, got line 1: "):
+            check_text("the summary", f"value {bad} here")
+    fine = "information: infinitely many, finite; report: runs/inf-2/report.md, nan_out/x.yaml, my-inf\n"
+    assert check_text("the summary", fine) == fine
     idn = Identification([Parameter("K[j4,j4]", 3e3, float("inf"), "N m/rad", False)], testbed)
     assert idn.check_finite() is idn  # a standard error the data do not determine is allowed ...
     assert idn.to_dict()["parameters"][0]["std_error"] is None  # ... and written as null

@@ -33,8 +33,9 @@ from .validate import Validation
 
 __all__ = ["check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
 
-#: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON)
-_NONFINITE = re.compile(r"(?<![A-Za-z])[+-]?(nan|inf|infinity)(?![A-Za-z])", re.IGNORECASE)
+#: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON, YAML), standing alone:
+#: not a part of a word or a path (``info``, ``runs/inf-2/``)
+_NONFINITE = re.compile(r"(?<![\w./\\-])[+-]?\.?(nan|inf|infinity)(?![\w/\\-])", re.IGNORECASE)
 
 
 def _num(value: float, spec: str) -> str:
