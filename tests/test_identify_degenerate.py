@@ -131,12 +131,11 @@ def test_a_degenerate_record_gives_a_refusal_or_finite_files(cli: Cli, good: np.
     code, out, err, folder = run(cli, good, tmp_path, FITTED[case])
     assert code in (0, 2), err
     if code == 2:
-        # the record's checks name the column; the motor fit refuses a motor that slows with its current (it names
-        # no column yet)
+        # the record's checks name the column; the motor fit names the motor that slows with its current
         line = error_line(err)
         named = re.search(r"record\.csv: (current|theta_m|tau|q)_[12]: expected .*, got ", line)
-        motor = line.startswith("flexjoint: error: data: expected motor data that give positive inertia and torque "
-                                "constant, got J_m = ")  # fmt: skip
+        motor = re.search(r"record\.csv: current_[12] / theta_m_[12]: expected a motor that accelerates with its "
+                          r"current \(positive J_m and torque constant\), got J_m\[[12]\] = ", line)  # fmt: skip
         assert named or motor, line
         assert not folder.exists()
         return

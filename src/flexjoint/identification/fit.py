@@ -51,7 +51,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import FloatArray
-from ..errors import ValidationError
+from ..errors import DataError, ValidationError
 from ..model.friction import Friction
 from ..model.measurement import MAX_DELAY_S, MeasurementChain, delay_columns
 from ..model.rigid import RigidBody
@@ -234,10 +234,13 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages,
             M = nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
         rigid = RigidBody.from_constant_dynamics(M, st.a)
     kt, inertia, fc, fv, mu = st.motor.T
-    if np.any(inertia <= 0) or np.any(kt <= 0):
-        raise ValidationError(
-            "data", "motor data that give positive inertia and torque constant", f"J_m = {inertia}, k_t = {kt}"
-        )
+    bad = np.flatnonzero((inertia <= 0) | (kt <= 0))
+    if bad.size:
+        k = int(bad[0])
+        raise DataError(f"{data.source}: current_{k + 1} / theta_m_{k + 1}",
+                        "a motor that accelerates with its current (positive J_m and torque constant)",
+                        f"J_m[{k + 1}] = {inertia[k]:.3g} kg m^2, k_t[{k + 1}] = {kt[k]:.3g} N m/A: a sign reversed "
+                        "(current, theta_m or tau) or two columns swapped?")  # fmt: skip
     friction = Friction.create(
         np.clip(fc, 0, None), np.clip(fv, 0, None), np.clip(mu, 0, None), robot.friction.stick_velocity, n=n
     )
