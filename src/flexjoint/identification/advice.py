@@ -65,6 +65,11 @@ class ExperimentAdvice:
     duration_s: float = 20.0
     rate_hz: float = 2000.0
 
+    def __post_init__(self) -> None:
+        if isinstance(self.peak_current, (int, float)):  # one peak for every motor
+            self.peak_current = (float(self.peak_current),)
+        self.peak_current = tuple(float(v) for v in self.peak_current)
+
     def command(self, model: str) -> str:
         """The ``flexjoint excite`` command line for ``model`` (the model file as given to ``identify``)."""
         import shlex

@@ -72,6 +72,7 @@ from .delays import (
     search_delays,
 )
 from .linear import LinearFit, Stages
+from .motor_side import SHIFT_MARGIN
 from .residuals import colour_ratio, excitation_band
 from .result import Identification, Parameter, uncertainty_from_identification
 from .table import MORE_EXCITATION, OFFSET_RESOLUTION, ParameterTable
@@ -183,7 +184,7 @@ def _check_record(data: Measurements, cutoff_hz: float, delays: bool, max_delay_
             "cutoff_hz", f"a cut-off between 0 and {0.45 * rate:.0f} Hz (0.45 x the sample rate)", repr(cutoff_hz)
         )
     check_max_delay(max_delay_samples)
-    pad = int(np.ceil(max_delay_samples)) + 8 if delays else 0
+    pad = int(np.ceil(max_delay_samples)) + SHIFT_MARGIN if delays else 0
     edge = edge_samples(rate, cutoff_hz, pad)
     if data.t.shape[0] <= 4 * edge:
         raise ValidationError(

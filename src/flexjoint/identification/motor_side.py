@@ -10,7 +10,14 @@ with ``y = (T^T (tau - o + D dDelta))_k`` (its damping part integrates exactly t
 [N m/A], ``f_c`` [N m], ``f_v`` [N m s/rad], ``mu`` [-]. It needs no acceleration and no
 filter (friction switches with the velocity's sign, which no filter commutes with, and a
 stuck motor breaks any pointwise model of friction), and windows touching the stick band
-are left out. The torque sensor gives the scale, so the torque constant ``k_t`` is
+are left out. Each window's equation is averaged over shifts of the window by up to a third of
+its length either way (:func:`averaged`; a sixth, or none, where the motors slip too briefly for it):
+exact, since the equation is linear, and its velocity
+term becomes a difference of positions over that span. A point derivative of a quantised encoder
+carries noise ``q / dt`` (0.009 rad/s for a 21-bit encoder at 3 kHz), which, in a regressor,
+biases every motor parameter towards zero by the same factor (errors in variables: 28 % on a
+light link, whose torque sensor reads little); averaged over 20 samples it is 70 times smaller.
+The torque sensor gives the scale, so the torque constant ``k_t`` is
 identifiable; the commanded current ``i`` [A] is the time reference, so this problem
 fixes the delays against it.
 
@@ -66,6 +73,10 @@ MOTOR_PARAMETERS: tuple[tuple[str, str, bool], ...] = (
     ("f_v", "N m s/rad", True), ("mu", "-", True),
 )  # fmt: skip
 
+#: Samples the delay search's shifts are padded by beyond the delays' bound (``fit._check_record``): the windows
+#: need to slip only as far as the bound itself.
+SHIFT_MARGIN = 8
+
 #: Fewest windows of slip a motor's record must hold.
 MIN_WINDOWS = 20
 
@@ -89,10 +100,11 @@ class MotorSideFit:
 
 
 def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_speed: float, window_s: float,
-                 pad: int, source: str) -> SlipWindows:  # fmt: skip
+                 pad: int, source: str, spread: int = 0) -> SlipWindows:  # fmt: skip
     """The windows of one-directional slip of motor ``k`` (``theta_m`` [rad], shape ``(N, n)``), faster than
     ``min_speed`` [rad/s], ``window_s`` [s] long, kept where the motor slips ``pad`` samples before and after
-    too, so that they hold for every delay, and ``edge`` samples from either end.
+    too, so that they hold for every delay, and ``edge`` samples from either end; with ``spread``, each window
+    may move by up to that many samples either way (:func:`averaged`) and still slip and stay inside the edges.
 
     Raises
     ------
@@ -102,14 +114,15 @@ def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_spe
     v = derivative(theta_m[:, k], 1.0 / rate_hz, 1)
     width = max(4, round(window_s * rate_hz))
     N = v.shape[0]
+    pad = pad + spread
     span = width + 2 * pad + 1
     ok = np.zeros(N, dtype=bool)
     for mask in ((v > min_speed), (v < -min_speed)):  # the same sign over [a - pad, a + width + pad]
         cs = np.concatenate([[0], np.cumsum(mask)])
         a = np.arange(pad, N - width - pad)
         ok[a] |= (cs[a + width + pad + 1] - cs[a - pad]) == span
-    ok[:edge] = False
-    ok[max(N - edge - width, 0) :] = False
+    ok[: edge + spread] = False
+    ok[max(N - edge - width - spread, 0) :] = False
     starts = np.flatnonzero(ok)
     chosen = []
     i = 0
@@ -127,6 +140,27 @@ def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_spe
     return SlipWindows(a0 - edge, a0 + width - edge, np.where(v[a0] > 0, 1.0, -1.0))
 
 
+def averaged(C: FloatArray, index: np.ndarray, spread: int) -> FloatArray:
+    """The mean of ``C`` (a running integral, shape ``(M, ...)``) over the instants ``index +- spread`` samples, by
+    the trapezoidal rule: the equation of a window averaged over shifts of the window by up to ``spread`` samples
+    either way (exact for a linear equation, and its velocity term becomes a difference of positions over
+    ``2 spread`` samples, whose quantisation noise is ``spread`` times smaller than a point derivative's)."""
+    if spread == 0:
+        return np.asarray(C[index])
+    out = 0.5 * (C[index - spread] + C[index + spread])
+    for s in range(1 - spread, spread):
+        out = out + C[index + s]
+    return np.asarray(out / (2 * spread))
+
+
+def mean_velocity(theta: FloatArray, index: np.ndarray, spread: int, dt: float) -> FloatArray:
+    """The mean velocity [rad/s] over ``index +- spread`` samples of the positions ``theta`` [rad] (a 1-D column),
+    ``(theta[i + spread] - theta[i - spread]) / (2 spread dt)``; the point derivative for ``spread`` 0."""
+    if spread == 0:
+        return derivative_at(theta, dt, 1, index)
+    return np.asarray((theta[index + spread] - theta[index - spread]) / (2 * spread * dt))
+
+
 class MotorSide:
     """What stays fixed while the delays are searched: each motor's windows and the integral of its current."""
 
@@ -137,8 +171,20 @@ class MotorSide:
         self.T, self.dt, self.edge = T, 1.0 / rate_hz, edge
         self.trim = slice(edge, -edge)
         cur = current[self.trim]
-        #: per motor: the windows of slip
-        self.windows = [slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, pad, source) for k in range(n)]
+        width = max(4, round(window_s * rate_hz))
+        slip_pad = max(pad - SHIFT_MARGIN, 0)  # the delays' bound, without the shifter's margin
+        for spread in dict.fromkeys((width // 3, width // 6, 0)):  # the widest averaging every motor's slip allows
+            try:
+                #: per motor: the windows of slip
+                self.windows = [slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, slip_pad, source,
+                                             spread) for k in range(n)]  # fmt: skip
+            except ValidationError:
+                if spread == 0:
+                    raise
+                continue
+            #: samples each window's equation is averaged over either way (:func:`averaged`)
+            self.spread = spread
+            break
         self.c_cur = np.concatenate([np.zeros((1, n)), np.cumsum(cur, axis=0)]) * self.dt  # held per sample
         #: per motor: the instruments of a closed-loop record (module doc), or None (open loop: least squares)
         self.instruments: list[FloatArray] | None = None
@@ -154,17 +200,27 @@ class MotorSide:
         th_x = excited_part(theta_m, excitation)
         tau_m = tau[self.trim] @ self.T
         c_abs = cumtrapz(np.abs(tau_m), dt)
-        out = []
-        for k in range(n):
-            w = self.windows[k]
-            a0, b0, sgn = w.starts, w.ends, w.sign
-            v = derivative_at(th_x[:, k], dt, 1, np.concatenate([a0, b0]) + self.edge)
-            th = th_x[self.trim]
-            out.append(np.column_stack([
-                c_cur[b0, k] - c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
-                -(th[b0, k] - th[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
-            ]))  # fmt: skip
-        return out
+        th = th_x[self.trim]
+        return [self._columns(k, c_cur, th_x, th, c_abs)[1] for k in range(n)]
+
+    def _columns(self, k: int, c_cur: FloatArray, theta_m: FloatArray, th_t: FloatArray, c_abs: FloatArray,
+                 c_tau: FloatArray | None = None,
+                 Delta_D: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+        """Motor ``k``'s windows averaged over their shifts: the left side ``y`` (zeros without ``c_tau``) and the
+        regressor columns of the module doc's equation, shape ``(windows,)`` and ``(windows, 5)``."""
+        w, h, dt = self.windows[k], self.spread, self.dt
+        a0, b0, sgn = w.starts, w.ends, w.sign
+
+        def span(C: FloatArray) -> FloatArray:
+            return averaged(C, b0, h) - averaged(C, a0, h)
+
+        v = mean_velocity(theta_m[:, k], np.concatenate([a0, b0]) + self.edge, h, dt)
+        X = np.column_stack([
+            span(c_cur[:, k]), -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt, -span(th_t[:, k]),
+            -sgn * span(c_abs[:, k]),
+        ])  # fmt: skip
+        y = np.zeros(a0.size) if c_tau is None or Delta_D is None else span(c_tau[:, k]) + span(Delta_D)
+        return y, X
 
     def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, D: FloatArray,
             solve: Solver) -> MotorSideFit:  # fmt: skip
@@ -181,14 +237,8 @@ class MotorSide:
         residuals: list[FloatArray] = []
         errors: list[FloatArray] = []
         for k in range(n):
-            w = self.windows[k]
-            a0, b0, sgn = w.starts, w.ends, w.sign
-            v = derivative_at(theta_m[:, k], dt, 1, np.concatenate([a0, b0]) + self.edge)
-            y_int = c_tau[b0, k] - c_tau[a0, k] + (Delta[b0] - Delta[a0]) @ DT[:, k]
-            R = np.column_stack([
-                y_int, self.c_cur[b0, k] - self.c_cur[a0, k], -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt,
-                -(th_t[b0, k] - th_t[a0, k]), -sgn * (c_abs[b0, k] - c_abs[a0, k]),
-            ])  # fmt: skip
+            y_int, X = self._columns(k, self.c_cur, theta_m, th_t, c_abs, c_tau, Delta @ DT[:, k])
+            R = np.column_stack([y_int, X])
             if self.instruments is None:
                 beta, se = solve(R[:, 1:], R[:, 0], 1)
             else:
