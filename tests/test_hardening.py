@@ -228,8 +228,8 @@ def test_a_huge_excitation_is_refused(capsys: Capsys, tmp_path: Path) -> None:
     refused(capsys, ["excite", "testbed-45", "--duration", "1e9", "-o", str(tmp_path / "x.csv")],
             r"duration: expected a run of at most .* samples at 2000 Hz .*, got 1e\+09 s \(2e\+12 samples\)$")
     refused(capsys, ["excite", "testbed-45", "--peak-current", "1e308", "-o", str(tmp_path / "x.csv")],
-            r"peak_current: expected a current the motors can take: at most 8 A \(the torque limit through the "
-            r"torque constant\), got 1e\+308$")  # fmt: skip
+            r"peak_current: expected a peak motor 1 can take: at most 8 A \(its torque limit 40 N m through its "
+            r"torque constant\), got 1e\+308 A$")  # fmt: skip
     assert not list(tmp_path.iterdir())
 
 

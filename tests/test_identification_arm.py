@@ -104,10 +104,7 @@ def test_a_closed_loop_record_identifies_the_arm_with_its_urdf_kept(arm: tuple[A
             tol = 0.02 if name == "torque_constant" else 0.05
             if p.std_error < tol / 3 * truth_v[k]:  # a motor the record determines well: within the tolerance
                 assert abs(err[k]) < tol, (name, k, err[k])
-    well = [k for k in range(6) if se[f"J_m[{k + 1}]"].excited]
-    for col, d in idn.delays_s.items():  # no spurious delay on the motors the record excites
-        if int(col.rsplit("_", 1)[1]) - 1 in well:
-            assert abs(d) < 5e-5, (col, d)
+    assert all(abs(d) < 5e-5 for d in idn.delays_s.values()), idn.delays_s  # no spurious delay [s]
     saved = fj.load_model(fj.save_model(r, tmp_path / "identified.yaml"))
     assert saved.rigid_body.constant_dynamics() is None and saved.home is not None
 
@@ -154,13 +151,3 @@ def test_per_motor_peaks_scale_each_motor(arm: tuple[Any, ...]) -> None:
     _, cur = multisine(nominal, duration=2.0, rate_hz=1000.0, peak_current=[1.0, 2, 3, 1, 2, 3])
     np.testing.assert_allclose(np.max(np.abs(cur), axis=0), [1.0, 2, 3, 1, 2, 3], rtol=1e-12)
 
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="open (issue 29): on a motor the loop leaves poorly excited (the UR5's wrist 3, "
-                   "driven by the arm's motion), the delay search finds a common delay of -0.2 ms with a standard "
-                   "error of 0.04 ms")  # fmt: skip
-def test_no_spurious_delay_on_a_poorly_excited_motor(arm: tuple[Any, ...], tmp_path: Path) -> None:
-    nominal, truth, gains, t, current = arm
-    data = run_experiment(truth, t, current, gains=gains, seed=3).measurements
-    idn = identify(data, nominal)
-    assert all(abs(d) < 5e-5 for d in idn.delays_s.values()), idn.delays_s

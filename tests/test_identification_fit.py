@@ -223,7 +223,7 @@ def test_motors_that_do_not_slip_are_refused(truth: FlexibleJointRobot) -> None:
     m = simulate_experiment(truth, t, current)
     with pytest.raises(
         ValidationError,
-        match=r"^<simulated experiment>: theta_m_1: expected motor 1 slipping faster than 0\.05 rad/s for at least "
+        match=r"^<simulated experiment>: theta_m_1: expected motor 1 slipping faster than 0\.01 rad/s for at least "
         r"20 windows of 20 samples, got \d windows$",
     ):
         identify(m, truth)

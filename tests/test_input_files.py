@@ -99,7 +99,7 @@ def _identification(tmp_path: Path, advice: Any, name: str = "identification.jso
 
 def test_the_advised_settings_are_multisines_arguments(tmp_path: Path) -> None:
     settings = load_advice_settings(_identification(tmp_path, GOOD))
-    assert settings == {"band_hz": (0.5, 4.0), "peak_current": 2.5, "duration": 2.0, "rate_hz": 1000.0}
+    assert settings == {"band_hz": (0.5, 4.0), "peak_current": [2.5], "duration": 2.0, "rate_hz": 1000.0}
     assert isinstance(settings["band_hz"], tuple)
 
 

@@ -34,6 +34,10 @@ def excite_cmd(
         typer.Option("--gains", help="Gains JSON of the controller that holds the robot in a closed-loop "
                      "experiment: the peaks are scaled so that each motor's whole command peaks at half its limit."),
     ] = None,
+    q_start: Annotated[
+        str | None, typer.Option("--q-start", help="With --gains: where the controller holds the robot [rad] "
+                                 "(default home).")
+    ] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="Length [s] (default 20).")] = None,
     rate_hz: Annotated[float | None, typer.Option("--rate-hz", help="Sample rate [Hz] (default 2000).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the phases.")] = 0,
@@ -74,11 +78,14 @@ def excite_cmd(
             values = parse_floats(text, option)
             settings.pop("peak_current", None)
             settings[key] = values[0] if len(values) == 1 else values
+    if q_start is not None and gains is None:
+        raise DesignError("--q-start", "--gains with it (the controller holds the robot there)", "no --gains")
     t, cur = multisine(robot, seed=seed, **settings)
     if gains is not None and peak_current is None and peak_torque is None:
         from ..identification.experiment import closed_loop_peaks
 
-        peaks = closed_loop_peaks(robot, gains_for(robot, gains, False), t, cur, seed=seed)
+        start = None if q_start is None else parse_floats(q_start, "--q-start")
+        peaks = closed_loop_peaks(robot, gains_for(robot, gains, False), t, cur, seed=seed, q_start=start)
         cur = cur / np.max(np.abs(cur), axis=0) * peaks
     lo, hi = settings["band_hz"]
     shown = ",".join(f"{v:.3g}" for v in np.max(np.abs(cur), axis=0))

@@ -26,7 +26,7 @@ from typing import Annotated, Any, Protocol
 
 import numpy as np
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from ..errors import DesignError
 from ..model.robot import FlexibleJointRobot
@@ -182,6 +182,11 @@ def _motors_of(robot: FlexibleJointRobot, name: str) -> list[int]:
 
 
 # ------------------------------------------------------------------ identify's JSON, read back
+def _as_list(value: Any) -> Any:
+    """One peak for every motor, as the list of one (an older file's); anything else as it is, for the checks."""
+    return [value] if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+
+
 class _AdviceEntry(BaseModel):
     """The ``advice`` entry of identify's JSON (:meth:`ExperimentAdvice.to_dict`): finite numbers; its reasons
     and command line are not read."""
@@ -189,7 +194,7 @@ class _AdviceEntry(BaseModel):
     model_config = ConfigDict(strict=True, allow_inf_nan=False, extra="ignore")
 
     band_hz: Annotated[list[float], Field(min_length=2, max_length=2)]  # [f_low, f_high] [Hz]
-    peak_current: float | list[float]  # [A], one or per motor
+    peak_current: Annotated[list[float], BeforeValidator(_as_list)]  # [A], one or per motor
     duration_s: float  # [s]
     rate_hz: float  # [Hz]
 

@@ -1,0 +1,101 @@
+"""A whole arm identified as a new user would, through the command line: a hidden truth (joint and motor
+parameters up to 30 % off the nominal model) held by a soft controller and excited around its holding pose,
+identified with the nominal model file; the identified file keeps the URDF and home and designs certified."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import flexjoint as fj
+from flexjoint.cli import main
+from flexjoint.model.friction import Friction
+from flexjoint.model.robot import FlexibleJointRobot, JointGroup, Motors
+
+DATA = Path(__file__).parent / "data"
+
+
+def _truth(robot: FlexibleJointRobot, seed: int = 1, share: float = 0.3) -> FlexibleJointRobot:
+    """Joint and motor parameters differing from ``robot``'s by up to ``share`` (seeded)."""
+    rng = np.random.default_rng(seed)
+    n = robot.n
+
+    def f(size: int | None = None) -> Any:
+        return 1.0 + rng.uniform(-share, share, size)
+
+    groups = tuple(JointGroup(g.joints, g.indices, g.coupling, g.stiffness * f(), g.damping * f(), g.coupling_kind)
+                   for g in robot.groups)  # fmt: skip
+    m = robot.motors
+    assert m.friction is not None and m.torque_constant is not None
+    fr = Friction.create(m.friction.coulomb * f(n), m.friction.viscous * f(n), m.friction.load,
+                         m.friction.stick_velocity, n=n)  # fmt: skip
+    motors = Motors.create(m.inertia * f(n), m.torque_constant * f(n), m.torque_limit, fr)
+    return dataclasses.replace(robot, groups=groups, motors=motors, name=f"{robot.name}-truth")
+
+
+def _ur5() -> FlexibleJointRobot:
+    """The UR5 of tests/data with torque constants and friction (its file has neither)."""
+    r = fj.load_model(DATA / "ur5" / "ur5.yaml")
+    fr = Friction.create([4.0, 4, 3, 0.8, 0.8, 0.8], [3.0, 3, 2, 0.5, 0.5, 0.5], np.zeros(6), r.friction.stick_velocity,
+                         n=6)  # fmt: skip
+    return dataclasses.replace(r, motors=Motors.create(r.motors.inertia, [10.0, 10, 10, 2.5, 2.5, 2.5],
+                                                       r.motors.torque_limit, fr))  # fmt: skip
+
+
+#: arm -> (nominal model, the experiment's options): medical-7dof held bent (upright, its joint 1 link is too
+#: light for the torque sensor to scale the motor), the UR5 at home for 40 s (its wrist's link is light anywhere)
+ARMS = {
+    "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"]),
+    "ur5": (_ur5, ["--duration", "40"]),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("arm", list(ARMS))
+def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    make, options = ARMS[arm]
+    nominal = make()
+    nominal_file = fj.save_model(nominal, tmp_path / "nominal.yaml")
+    truth = _truth(nominal)
+    truth_file = fj.save_model(truth, tmp_path / "truth.yaml")
+    start = options[options.index("--q-start") :][:2] if "--q-start" in options else []
+    hold, exc, meas = tmp_path / "hold.json", tmp_path / "exc.csv", tmp_path / "meas.csv"
+
+    def run(*argv: str) -> str:
+        code = main([str(a) for a in argv])
+        out, err = capsys.readouterr()
+        assert code == 0, err
+        return out
+
+    run("design", nominal_file, "--bandwidth-hz", "hold", "-o", hold)
+    run("excite", nominal_file, "--gains", hold, "--rate-hz", "3000", "-o", exc, *options)
+    run("simulate-experiment", truth_file, "--gains", hold, "--excitation", exc, "-o", meas, *start)
+    result = json.loads(run("identify", meas, "--model", nominal_file, "--gains", hold, "-o", tmp_path / "id",
+                            "--json"))  # fmt: skip
+    identified = fj.load_model(result["model_file"])
+    # the URDF, its home and the sensors kept
+    assert identified.rigid_body.constant_dynamics() is None
+    assert identified.joints == nominal.joints and identified.sensors == nominal.sensors
+    if nominal.home is not None:
+        np.testing.assert_array_equal(identified.home, nominal.home)
+    # the joint and motor parameters, against the hidden truth
+    for g, gt in zip(identified.groups, truth.groups, strict=True):
+        np.testing.assert_allclose(np.diag(g.stiffness), np.diag(gt.stiffness), rtol=0.02)
+    m, mt = identified.motors, truth.motors
+    assert m.torque_constant is not None and mt.torque_constant is not None
+    np.testing.assert_allclose(m.torque_constant, mt.torque_constant, rtol=0.02)
+    np.testing.assert_allclose(m.inertia, mt.inertia, rtol=0.05)
+    np.testing.assert_allclose(identified.friction.coulomb, truth.friction.coulomb, rtol=0.10)
+    np.testing.assert_allclose(identified.friction.viscous, truth.friction.viscous, rtol=0.10)
+    assert all(abs(d) < 5e-5 for d in result["delays_s"].values()), result["delays_s"]  # none simulated [s]
+    # and the identified file designs certified
+    gains = tmp_path / "gains.json"
+    assert json.loads(run("design", result["model_file"], "-o", gains, "--json"))["design"]["certified"] is True
+    certificate = json.loads(run("certify", result["model_file"], "--gains", gains, "--json"))
+    assert certificate["verdict"] == "certified" and certificate["certified"] is True, certificate["notes"]
