@@ -11,10 +11,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+import yaml
 
 import flexjoint as fj
 from flexjoint.cli import main
 from flexjoint.model.friction import Friction
+from flexjoint.model.io import model_to_dict
 from flexjoint.model.robot import FlexibleJointRobot, JointGroup, Motors
 
 DATA = Path(__file__).parent / "data"
@@ -47,11 +49,29 @@ def _ur5() -> FlexibleJointRobot:
                                                        r.motors.torque_limit, fr))  # fmt: skip
 
 
-#: arm -> (nominal model, the experiment's options): medical-7dof held bent (upright, its joint 1 link is too
-#: light for the torque sensor to scale the motor), the UR5 at home for 40 s (its wrist's link is light anywhere)
+def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> FlexibleJointRobot:
+    """``robot`` (a built-in URDF model) with ``mass`` [kg] more on its last link, at that link's centre of mass."""
+    import importlib.resources
+    import re
+
+    text = importlib.resources.files("flexjoint.model.library").joinpath("medical-7dof.urdf").read_text()
+    last = text.rindex("<mass value=")
+    value = float(re.match(r'<mass value="([0-9.eE+-]+)"', text[last:]).group(1))  # type: ignore[union-attr]
+    text = text[:last] + re.sub(r'value="[0-9.eE+-]+"', f'value="{value + mass}"', text[last:], count=1)
+    (folder / "heavier.urdf").write_text(text, encoding="utf-8")
+    spec = model_to_dict(robot, folder)
+    spec["rigid_body"]["path"] = "heavier.urdf"
+    (folder / "heavier.yaml").write_text(yaml.safe_dump(spec), encoding="utf-8")
+    return fj.load_model(folder / "heavier.yaml")
+
+
+#: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
+#: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
+#: URDF says, the UR5 at home for 40 s (its wrist's link is light anywhere)
 ARMS = {
-    "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"]),
-    "ur5": (_ur5, ["--duration", "40"]),
+    "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
+                     0.5),
+    "ur5": (_ur5, ["--duration", "40"], 0.0),
 }
 
 
@@ -59,10 +79,10 @@ ARMS = {
 @pytest.mark.parametrize("arm", list(ARMS))
 def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_path: Path,
                                                                capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
-    make, options = ARMS[arm]
+    make, options, payload = ARMS[arm]
     nominal = make()
     nominal_file = fj.save_model(nominal, tmp_path / "nominal.yaml")
-    truth = _truth(nominal)
+    truth = _truth(_with_payload(nominal, tmp_path, payload) if payload else nominal)
     truth_file = fj.save_model(truth, tmp_path / "truth.yaml")
     start = options[options.index("--q-start") :][:2] if "--q-start" in options else []
     hold, exc, meas = tmp_path / "hold.json", tmp_path / "exc.csv", tmp_path / "meas.csv"
@@ -76,8 +96,9 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
     run("design", nominal_file, "--bandwidth-hz", "hold", "-o", hold)
     run("excite", nominal_file, "--gains", hold, "--rate-hz", "3000", "-o", exc, *options)
     run("simulate-experiment", truth_file, "--gains", hold, "--excitation", exc, "-o", meas, *start)
+    rigid = ["--rigid-body"] if payload else []
     result = json.loads(run("identify", meas, "--model", nominal_file, "--gains", hold, "-o", tmp_path / "id",
-                            "--json"))  # fmt: skip
+                            "--json", *rigid))  # fmt: skip
     identified = fj.load_model(result["model_file"])
     # the URDF, its home and the sensors kept
     assert identified.rigid_body.constant_dynamics() is None
@@ -94,6 +115,10 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
     np.testing.assert_allclose(identified.friction.coulomb, truth.friction.coulomb, rtol=0.10)
     np.testing.assert_allclose(identified.friction.viscous, truth.friction.viscous, rtol=0.10)
     assert all(abs(d) < 5e-5 for d in result["delays_s"].values()), result["delays_s"]  # none simulated [s]
+    if payload:  # the payload the URDF does not have, at the last link's centre of mass (0.16 m along its z)
+        found = {p["name"]: p for p in result["parameters"] if p["name"].startswith("payload.")}
+        assert found["payload.mass"]["value"] == pytest.approx(payload, rel=0.05) and found["payload.mass"]["excited"]
+        assert found["payload.m*c_z"]["value"] == pytest.approx(payload * 0.16, rel=0.05)
     # and the identified file designs certified
     gains = tmp_path / "gains.json"
     assert json.loads(run("design", result["model_file"], "-o", gains, "--json"))["design"]["certified"] is True

@@ -190,6 +190,10 @@ def identify_cmd(
         typer.Option("--gains", help="Gains JSON of the controller that held the robot (a closed-loop record): the "
                      "identified model is validated in that loop."),
     ] = None,
+    rigid_body: Annotated[
+        bool, typer.Option("--rigid-body", help="A URDF model: also estimate a payload's mass and first moments "
+                           "on the last link (reported with its standard errors, not written into the URDF).")
+    ] = False,
 ) -> None:
     """Identify stiffness, damping, motor inertia, torque constant, friction, M and gravity from measurements,
     with the torque-sensor offsets and signal delays.
@@ -206,7 +210,8 @@ def identify_cmd(
     check_max_delay(max_delay, "--max-delay-samples")
     robot = load_model(model)
     meas = load_measurements(data, robot, irregular=irregular)
-    idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay)
+    idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay,
+                   rigid_body=rigid_body)
     held = None if gains is None else gains_for(robot, gains, False)
     val = validate(idn.robot, meas, gains=held)
     with output_folder(output, "--output") as out:  # every file, or none

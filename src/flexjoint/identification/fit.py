@@ -105,6 +105,7 @@ def identify(
     offsets: bool = True,
     delays: bool = True,
     max_delay_samples: float = MAX_DELAY_SAMPLES,
+    rigid_body: bool = False,
 ) -> Identification:
     """Identify ``K``, ``D``, motor inertia, torque constant, friction, ``M`` and gravity, with the
     torque-sensor offsets and the signal delays of the measurement model.
@@ -133,6 +134,10 @@ def identify(
     max_delay_samples
         Bound of the delays [samples], either sign; a delay found at the bound is
         reported as a fault the measurement model does not cover.
+    rigid_body
+        For a model with its URDF: also estimate the rigid-body correction the data can see, a payload's mass
+        [kg] and first moments [kg m] on the last link (``payload.*`` parameters, with their standard errors and
+        a warning for each the data do not determine). It is reported, not written into the URDF.
 
     Raises
     ------
@@ -144,7 +149,10 @@ def identify(
     n = robot.n
     rate = data.rate_hz
     pad = _check_record(data, cutoff_hz, delays, max_delay_samples)
-    problem = LinearFit(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets)
+    if rigid_body and robot.rigid_body.constant_dynamics() is not None:
+        raise ValidationError("rigid_body", "a model with its URDF (a constant-inertia test-bed fits its M and "
+                              "gravity anyway)", "a constant-inertia model")  # fmt: skip
+    problem = LinearFit(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
     columns = delay_columns(n)
     if delays:
         shifters = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]

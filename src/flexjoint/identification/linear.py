@@ -53,6 +53,8 @@ class Stages:
     #: group, ``motor{k}`` per motor (the order of the entries as in the estimates)
     errors: dict[str, FloatArray] = field(default_factory=dict)
     raw_elastic: FloatArray | None = None  # (N, n) tau - o - K Delta on the samples, unfiltered
+    payload: FloatArray | None = None  # (4,) a payload's mass [kg] and first moments [kg m] (--rigid-body)
+    payload_scale: FloatArray | None = None  # (4,) the largest joint torque per unit of each [N m/kg, N m/(kg m)]
 
 
 class LinearFit:
@@ -70,16 +72,19 @@ class LinearFit:
         Samples the delay search may shift a column by at most (rounded up), with a margin.
     offsets
         Fit a constant offset per torque sensor.
+    payload
+        With a URDF, fit a payload's mass and first moments on the last link too (in the final fit).
     """
 
     def __init__(self, data: Measurements, robot: FlexibleJointRobot, cutoff_hz: float, min_speed: float,
-                 motor_window_s: float, pad: int, offsets: bool) -> None:  # fmt: skip
+                 motor_window_s: float, pad: int, offsets: bool, payload: bool = False) -> None:  # fmt: skip
         self.robot, self.n, self.rate = robot, robot.n, data.rate_hz
         self.dt = 1.0 / self.rate
         self.b, self.a = butter(4, cutoff_hz / (0.5 * self.rate))
         self.edge = edge_samples(self.rate, cutoff_hz, pad)  # filter start-up, and the shifted ends
         self.trim = slice(self.edge, -self.edge)
         self.fit_offsets = offsets
+        self.payload = payload and robot.rigid_body.constant_dynamics() is None
         self._cache: dict[str, tuple[FloatArray, FloatArray]] = {}
         self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
         N = data.t.shape[0]
@@ -100,6 +105,15 @@ class LinearFit:
         dq, ddq = derivative_at(q, self.dt, 1, rows), derivative_at(q, self.dt, 2, rows)
         rb = self.robot.rigid_body
         return np.array([rb.inverse_dynamics(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)])
+
+    def payload_columns(self, q: FloatArray, rows: np.ndarray) -> FloatArray:
+        """The regressor of a payload's mass [kg] and first moments [kg m] on the last link
+        (:meth:`~flexjoint.model.RigidBody.payload_regressor`) at ``rows``, on the filtered ``q`` [rad] and its
+        derivatives: rows ``(sample, joint)``, shape ``(rows n, 4)``."""
+        dq, ddq = derivative_at(q, self.dt, 1, rows), derivative_at(q, self.dt, 2, rows)
+        rb = self.robot.rigid_body
+        Y = [rb.payload_regressor(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)]
+        return np.concatenate([np.asarray(y, dtype=float) for y in Y if y is not None], axis=0)
 
     def lp(self, x: FloatArray, key: str = "") -> FloatArray:
         """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
@@ -133,7 +147,8 @@ class LinearFit:
         tau_rc = tau_r - elastic.offsets  # on every sample: the motor side and the residual checks
         if self.urdf:
             rb = self.rigid_body_torque(q, rows) if errors or self._rb_search is None else self._rb_search
-            link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve)
+            extra = self.payload_columns(q, rows) if errors and self.payload else None
+            link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve, extra)
         else:
             link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
         motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, link.D_full, solve)
@@ -147,6 +162,9 @@ class LinearFit:
                 st.errors[f"D{gi}"] = link.D_errors[gi]
             if link.M_errors is not None and link.a_errors is not None:
                 st.errors["M"], st.errors["a"] = link.M_errors, link.a_errors
+            if link.payload is not None and link.payload_errors is not None and extra is not None:
+                st.payload, st.errors["payload"] = link.payload, link.payload_errors
+                st.payload_scale = np.max(np.abs(extra), axis=0)
             for k, se in enumerate(motor.errors):
                 st.errors[f"motor{k}"] = se
             st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)

@@ -40,6 +40,8 @@ class LinkSideFit:
     M_errors: FloatArray | None  # per entry of sym_pairs(n) [kg m^2]
     a_errors: FloatArray | None  # (n,) [N m]
     D_errors: list[FloatArray]  # per group, per entry of sym_pairs(k) [N m s/rad]
+    payload: FloatArray | None = None  # (4,): a payload's mass [kg] and first moments [kg m] on the last link
+    payload_errors: FloatArray | None = None  # (4,)
 
 
 def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: FloatArray, dDelta: FloatArray,
@@ -64,14 +66,19 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
 
 
 def fit_link_damping(groups: Sequence[JointGroup], n: int, dDelta: FloatArray, tau_rest: FloatArray,
-                     solve: Solver) -> LinkSideFit:  # fmt: skip
-    """``tau_rest = -D dDelta`` on the filtered samples, shape ``(N, n)`` each: ``dDelta`` [rad/s] and
-    ``tau_rest`` [N m], the torques less the offsets and the URDF's rigid-body torque (module doc)."""
-    X = np.hstack(_damping_columns(groups, n, dDelta))
+                     solve: Solver, payload: FloatArray | None = None) -> LinkSideFit:  # fmt: skip
+    """``tau_rest = -D dDelta (+ Y phi)`` on the filtered samples, shape ``(N, n)`` each: ``dDelta`` [rad/s] and
+    ``tau_rest`` [N m], the torques less the offsets and the URDF's rigid-body torque (module doc); with
+    ``payload`` (its regressor ``Y``, rows ``(sample, joint)``, shape ``(N n, 4)``), a payload's mass and first
+    moments ``phi`` on the last link too."""
+    cols = _damping_columns(groups, n, dDelta)
+    X = np.hstack(cols if payload is None else [*cols, payload])
     beta, se = solve(X, tau_rest.ravel(), n)
     residual = tau_rest.ravel() - X @ beta
     D_blocks, D_errors, D_full = _damping(groups, n, beta, se, 0)
-    return LinkSideFit(None, None, D_blocks, D_full, residual, None, None, D_errors)
+    extra = None if payload is None else (beta[-4:], se[-4:])
+    return LinkSideFit(None, None, D_blocks, D_full, residual, None, None, D_errors,
+                       *(extra if extra is not None else (None, None)))  # fmt: skip
 
 
 def _damping_columns(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> list[FloatArray]:

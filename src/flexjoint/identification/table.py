@@ -23,10 +23,12 @@ from .linear import Stages
 from .motor_side import MOTOR_PARAMETERS
 from .result import Parameter
 
-__all__ = ["MORE_EXCITATION", "OFFSET_RESOLUTION", "ParameterTable"]
+__all__ = ["MORE_EXCITATION", "OFFSET_RESOLUTION", "PAYLOAD_RESOLUTION", "ParameterTable"]
 
 #: What a poorly excited parameter's warning advises (replaced when a residual check failed).
 MORE_EXCITATION = "widen the excitation band or raise its amplitude"
+#: Share of the weakest motor's torque limit a payload parameter's standard error may move the joint torques by.
+PAYLOAD_RESOLUTION = 0.01
 #: Standard error above which an offset is poorly determined, as a share of its torque signal's standard deviation.
 OFFSET_RESOLUTION = 0.01
 
@@ -75,6 +77,8 @@ class ParameterTable:
             se = st.errors[f"D{gi}"]
             for c, (a, b) in enumerate(sym_pairs(g.size)):
                 self.add(f"D[{g.joints[a]},{g.joints[b]}]", st.D[gi][a, b], se[c], "N m s/rad", zero_ok=a != b)
+        if st.payload is not None and st.payload_scale is not None:  # --rigid-body: a payload the data may see
+            self.add_payload(st.payload, st.errors["payload"], st.payload_scale, robot)
         mo = robot.motors
         fr = robot.friction
         kt = mo.torque_constant if mo.torque_constant is not None else np.zeros(robot.n)
@@ -83,6 +87,24 @@ class ParameterTable:
             for c, (name, unit, z) in enumerate(MOTOR_PARAMETERS):
                 self.add(f"{name}[{k + 1}]", st.motor[k, c], st.errors[f"motor{k}"][c], unit, zero_ok=z,
                          nominal=float(nominal[k, c]))  # fmt: skip
+
+    def add_payload(self, phi: FloatArray, se: FloatArray, scale: FloatArray, robot: FlexibleJointRobot) -> None:
+        """A payload on the last link: ``payload.mass`` [kg] and ``payload.m*c_x`` .. ``m*c_z`` [kg m] (its first
+        moments in the last joint's frame), each determined when its standard error moves the joint torques by
+        less than :data:`PAYLOAD_RESOLUTION` of the weakest motor's torque limit (``scale``: the largest torque per
+        unit of each on the record); a warning names those the data do not determine."""
+        lim = robot.motors.torque_limit
+        least = float(np.min(lim)) if lim is not None else float(np.max(scale))
+        for c, (name, unit) in enumerate((("payload.mass", "kg"), ("payload.m*c_x", "kg m"), ("payload.m*c_y", "kg m"),
+                                          ("payload.m*c_z", "kg m"))):  # fmt: skip
+            before = len(self.warnings)
+            tol = PAYLOAD_RESOLUTION * least / max(float(scale[c]), 1e-300)
+            self.add(name, phi[c], se[c], unit, tol=tol)
+            if len(self.warnings) > before:  # say why: a payload shows only as the arm moves through poses
+                self.warnings[-1] = (f"{name} is not determined by the data (standard error {se[c]:.3g} {unit}): a "
+                                     "payload shows in the gravity and inertia of the last link as the arm moves "
+                                     "through different poses; excited around one pose, it is confused with the "
+                                     "torque sensors' offsets")  # fmt: skip
 
     def add_offsets(self, st: Stages, robot: FlexibleJointRobot, tau: FloatArray) -> dict[str, float]:
         """The torque-sensor offsets, judged against :data:`OFFSET_RESOLUTION` of the measured torques

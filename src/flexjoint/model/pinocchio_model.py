@@ -403,6 +403,23 @@ class PinocchioModel(RigidBody):
         a[self._idx] = ddq
         return np.asarray(self._pin.rnea(self.model, self.data, qq, vv, a)[self._idx])
 
+    def payload_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
+        """The joint torques [N m] per unit of a payload's mass [kg] and first moments ``m c`` [kg m] on the last
+        joint's body (in that joint's frame), shape ``(n, 4)``: the first four columns of that body's block of
+        Pinocchio's joint-torque regressor (``M ddq + C dq + g`` is linear in each body's inertial parameters).
+
+        Parameters
+        ----------
+        q, dq, ddq
+            Joint positions [rad], velocities [rad/s] and accelerations [rad/s^2], shape ``(n,)`` each.
+        """
+        qq, vv = self._set(q, dq)
+        a = np.zeros(self.model.nv)
+        a[self._idx] = ddq
+        Y = self._pin.computeJointTorqueRegressor(self.model, self.data, qq, vv, a)
+        last = max(self.model.getJointId(j) for j in self.joints)
+        return np.asarray(Y[np.ix_(self._idx, np.arange(10 * (last - 1), 10 * (last - 1) + 4))])
+
     def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
         """``d/dt (M ddq + C dq + g) = dtau/dq dq + dtau/ddq ddq + M dddq`` [N m/s] from Pinocchio's
         analytic RNEA derivatives, shape ``(n,)``."""

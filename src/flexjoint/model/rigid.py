@@ -79,10 +79,8 @@ class RigidBody(abc.ABC):
 
         Parameters
         ----------
-        q
-            Link positions [rad], shape ``(n,)``.
-        dq
-            Link velocities [rad/s], shape ``(n,)``.
+        q, dq
+            Link positions [rad] and velocities [rad/s], shape ``(n,)`` each.
         """
 
     @abc.abstractmethod
@@ -152,10 +150,8 @@ class RigidBody(abc.ABC):
 
         Parameters
         ----------
-        q
-            Link positions [rad], shape ``(n,)``.
-        dq
-            Link velocities [rad/s], shape ``(n,)``.
+        q, dq
+            Link positions [rad] and velocities [rad/s], shape ``(n,)`` each.
         """
         qv, v = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
         h = 1e-6 / max(1.0, float(np.linalg.norm(v)))
@@ -167,15 +163,22 @@ class RigidBody(abc.ABC):
 
         Parameters
         ----------
-        q
-            Link positions [rad], shape ``(n,)``.
-        dq
-            Link velocities [rad/s], shape ``(n,)``.
-        ddq
-            Link accelerations [rad/s^2], shape ``(n,)``.
+        q, dq, ddq
+            Link positions [rad], velocities [rad/s] and accelerations [rad/s^2], shape ``(n,)`` each.
         """
         return np.asarray(self.mass_matrix(q) @ np.asarray(ddq, dtype=float) + self.nonlinear_effects(q, dq)
                           + self.gravity(q))  # fmt: skip
+
+    def payload_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray | None:
+        """Joint torques [N m] per unit payload mass [kg] and first moments ``m c`` [kg m] on the last link (its
+        joint's frame), shape ``(n, 4)``; ``None`` without bodies (a constant inertia).
+
+        Parameters
+        ----------
+        q, dq, ddq
+            Link positions [rad], velocities [rad/s] and accelerations [rad/s^2], shape ``(n,)`` each.
+        """
+        return None
 
     def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
         """The time derivative of :meth:`inverse_dynamics` along the motion [N m/s], shape ``(n,)``.
@@ -251,10 +254,8 @@ class RigidBody(abc.ABC):
 
         Parameters
         ----------
-        q
-            Link positions [rad], shape ``(n,)``.
-        dq
-            Link velocities [rad/s], shape ``(n,)``.
+        q, dq
+            Link positions [rad] and velocities [rad/s], shape ``(n,)`` each.
         """
         return (
             np.asarray(np.linalg.inv(self.mass_matrix(q)), dtype=float),
@@ -271,10 +272,8 @@ class RigidBody(abc.ABC):
 
         Parameters
         ----------
-        q
-            Link positions [rad], shape ``(n,)``.
-        dq
-            Link velocities [rad/s], shape ``(n,)``.
+        q, dq
+            Link positions [rad] and velocities [rad/s], shape ``(n,)`` each.
         """
         return self.link_terms(q, dq)
 
