@@ -67,11 +67,11 @@ def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> Flexi
 
 #: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
 #: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
-#: URDF says, the UR5 at home for 40 s (its wrist's link is light anywhere)
+#: URDF says, the UR5 at home for 60 s (its wrist's link is light anywhere: 40 s leave its k_t 1.8 % uncertain)
 ARMS = {
     "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
                      0.5),
-    "ur5": (_ur5, ["--duration", "40"], 0.0),
+    "ur5": (_ur5, ["--duration", "60"], 0.0),
 }
 
 
@@ -110,7 +110,9 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
         np.testing.assert_allclose(np.diag(g.stiffness), np.diag(gt.stiffness), rtol=0.02)
     m, mt = identified.motors, truth.motors
     assert m.torque_constant is not None and mt.torque_constant is not None
-    np.testing.assert_allclose(m.torque_constant, mt.torque_constant, rtol=0.02)
+    se = {p["name"]: p for p in result["parameters"]}
+    np.testing.assert_allclose(m.torque_constant, mt.torque_constant, rtol=0.02,
+                               err_msg=str([se[f"torque_constant[{k + 1}]"] for k in range(nominal.n)]))
     np.testing.assert_allclose(m.inertia, mt.inertia, rtol=0.05)
     np.testing.assert_allclose(identified.friction.coulomb, truth.friction.coulomb, rtol=0.10)
     np.testing.assert_allclose(identified.friction.viscous, truth.friction.viscous, rtol=0.10)

@@ -19,10 +19,11 @@ every linear relation of the model survives the filtering):
    motor slips in one direction (momentum form):
    ``J_m (v_b - v_a) = k_t int i - int y - (f_c s + mu s |tau_m|) (t_b - t_a) - f_v (theta_b - theta_a)``
    with ``y = (T^T (tau - o + D dDelta))_k`` (its damping part integrates exactly to
-   ``T^T D (Delta_b - Delta_a)``) and ``s`` the sign of the velocity. It needs no
-   acceleration and no filter (friction switches with the velocity's sign, which no
-   filter commutes with), and windows touching the stick band are left out. The
-   torque sensor gives the scale, so the torque constant ``k_t`` is identifiable.
+   ``T^T D (Delta_b - Delta_a)``, whose entries are fitted alongside) and ``s`` the sign of the
+   velocity. It needs no acceleration and no filter (friction switches with the velocity's sign,
+   which no filter commutes with), and windows touching the stick band are left out. The
+   torque sensor gives the scale, so the torque constant ``k_t`` is identifiable. In a
+   closed-loop record it is fitted by instrumental variables (the feedback carries the noise).
 
 The measurement model (:mod:`flexjoint.model.measurement`): each torque sensor has
 a constant offset ``o_j``, a regressor of problem 1 (it then holds ``K`` times any

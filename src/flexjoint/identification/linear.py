@@ -12,8 +12,8 @@ trial set of delay-corrected signals is then solved in turn by
    an arm with its URDF, whose rigid-body torque (:meth:`LinearFit.rigid_body_torque`) is taken out
    first (computed once on the record as it came for the delay search, and again on the
    delay-corrected signals for the final fit);
-3. the motor side, eq. 4 with eq. 14 (:mod:`flexjoint.identification.motor_side`), with
-   the damping of problem 2.
+3. the motor side, eq. 4 with eq. 14 (:mod:`flexjoint.identification.motor_side`), with the
+   damping's share of its torque fitted alongside.
 
 Problems 1 and 2 see only the delays of the columns against each other; problem 3, which
 holds the current, fixes them against the current.
@@ -151,7 +151,7 @@ class LinearFit:
             link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve, extra)
         else:
             link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
-        motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, link.D_full, solve)
+        motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, solve)
 
         residuals = [*elastic.residuals, link.residual, *motor.residuals]
         st = Stages(elastic.K, link.D, elastic.offsets, link.M, link.a, motor.motor, residuals)

@@ -5,8 +5,7 @@ Integrated over short windows ``[t_a, t_b]`` in which motor ``k`` slips in one d
 
     J_m (v_b - v_a) = k_t int i - int y - (f_c s + mu s |tau_m|) (t_b - t_a) - f_v (theta_b - theta_a)
 
-with ``y = (T^T (tau - o + D dDelta))_k`` (its damping part integrates exactly to
-``T^T D (Delta_b - Delta_a)``), ``s`` the sign of the velocity, ``J_m`` [kg m^2], ``k_t``
+with ``y = (T^T (tau - o + D dDelta))_k``, ``s`` the sign of the velocity, ``J_m`` [kg m^2], ``k_t``
 [N m/A], ``f_c`` [N m], ``f_v`` [N m s/rad], ``mu`` [-]. It needs no acceleration and no
 filter (friction switches with the velocity's sign, which no filter commutes with, and a
 stuck motor breaks any pointwise model of friction), and windows touching the stick band
@@ -17,6 +16,11 @@ term becomes a difference of positions over that span. A point derivative of a q
 carries noise ``q / dt`` (0.009 rad/s for a 21-bit encoder at 3 kHz), which, in a regressor,
 biases every motor parameter towards zero by the same factor (errors in variables: 28 % on a
 light link, whose torque sensor reads little); averaged over 20 samples it is 70 times smaller.
+The damping part of ``y`` integrates exactly to ``(T^T D)_k (Delta_b - Delta_a)``, and its entries (one
+per joint the motor drives) are fitted here too, beside the motor's parameters, rather than taken
+from the link side's ``D``: ``D`` shows weakly there (a closed-loop record left it 20-300 % off on
+``medical-7dof``), and through ``Delta_b - Delta_a``, which follows ``theta_b - theta_a``, its error
+went into the viscous friction (25 % off); fitted here, 1.4 % at most.
 The torque sensor gives the scale, so the torque constant ``k_t`` is
 identifiable; the commanded current ``i`` [A] is the time reference, so this problem
 fixes the delays against it.
@@ -201,13 +205,14 @@ class MotorSide:
         tau_m = tau[self.trim] @ self.T
         c_abs = cumtrapz(np.abs(tau_m), dt)
         th = th_x[self.trim]
-        return [self._columns(k, c_cur, th_x, th, c_abs)[1] for k in range(n)]
+        none = np.zeros((th.shape[0], n))  # the damping's columns are not taken from here (see fit)
+        return [self._columns(k, c_cur, th_x, th, c_abs, none)[1][:, :5] for k in range(n)]
 
     def _columns(self, k: int, c_cur: FloatArray, theta_m: FloatArray, th_t: FloatArray, c_abs: FloatArray,
-                 c_tau: FloatArray | None = None,
-                 Delta_D: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+                 Delta: FloatArray, c_tau: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:  # fmt: skip
         """Motor ``k``'s windows averaged over their shifts: the left side ``y`` (zeros without ``c_tau``) and the
-        regressor columns of the module doc's equation, shape ``(windows,)`` and ``(windows, 5)``."""
+        regressor columns of the module doc's equation, shape ``(windows,)`` and ``(windows, 5 + m)``: the five
+        motor parameters', then the damping's, one per joint the motor drives (``Delta`` [rad], trimmed)."""
         w, h, dt = self.windows[k], self.spread, self.dt
         a0, b0, sgn = w.starts, w.ends, w.sign
 
@@ -217,16 +222,14 @@ class MotorSide:
         v = mean_velocity(theta_m[:, k], np.concatenate([a0, b0]) + self.edge, h, dt)
         X = np.column_stack([
             span(c_cur[:, k]), -(v[a0.size :] - v[: a0.size]), -sgn * (b0 - a0) * dt, -span(th_t[:, k]),
-            -sgn * span(c_abs[:, k]),
+            -sgn * span(c_abs[:, k]), *(-span(Delta[:, j]) for j in np.flatnonzero(self.T[:, k])),
         ])  # fmt: skip
-        y = np.zeros(a0.size) if c_tau is None or Delta_D is None else span(c_tau[:, k]) + span(Delta_D)
+        y = np.zeros(a0.size) if c_tau is None else span(c_tau[:, k])
         return y, X
 
-    def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, D: FloatArray,
-            solve: Solver) -> MotorSideFit:  # fmt: skip
+    def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, solve: Solver) -> MotorSideFit:
         """The module doc's equation per motor: ``theta_m`` [rad] on every sample (delay-corrected), ``tau``
-        [N m] (offsets taken out) and ``Delta`` [rad] on the trimmed samples, ``D`` [N m s/rad] the whole
-        damping matrix of the link-side fit; each ``(N, n)`` or ``(n, n)``."""
+        [N m] (offsets taken out) and ``Delta`` [rad] on the trimmed samples, each ``(N, n)``."""
         T, dt = self.T, self.dt
         th_t = theta_m[self.trim]
         tau_m = tau @ T
@@ -235,19 +238,18 @@ class MotorSide:
         # (1 % at the test-bed's 114 Hz and 2 kHz), which biased k_t and J_m by 0.05 %, four standard errors
         c_tau = cumtrapz(tau_m, dt) - dt**2 / 12.0 * np.gradient(tau_m, dt, axis=0)
         c_abs = cumtrapz(np.abs(tau_m), dt)
-        DT = D.T @ T
         n = T.shape[0]
         motor = np.zeros((n, 5))
         residuals: list[FloatArray] = []
         errors: list[FloatArray] = []
         for k in range(n):
-            y_int, X = self._columns(k, self.c_cur, theta_m, th_t, c_abs, c_tau, Delta @ DT[:, k])
-            R = np.column_stack([y_int, X])
+            y_int, X = self._columns(k, self.c_cur, theta_m, th_t, c_abs, Delta, c_tau)
             if self.instruments is None:
-                beta, se = solve(R[:, 1:], R[:, 0], 1)
-            else:
-                beta, se = iv_lstsq(R[:, 1:], self.instruments[k], R[:, 0], errors=solve.__name__ == "lstsq")
-            residuals.append(R[:, 0] - R[:, 1:] @ beta)
-            motor[k] = beta
-            errors.append(se)
+                beta, se = solve(X, y_int, 1)
+            else:  # the damping's columns are their own instruments: the deflection follows the large motion
+                Z = np.column_stack([self.instruments[k], X[:, 5:]])
+                beta, se = iv_lstsq(X, Z, y_int, errors=solve.__name__ == "lstsq")
+            residuals.append(y_int - X @ beta)
+            motor[k] = beta[:5]
+            errors.append(se[:5])
         return MotorSideFit(motor, residuals, errors)
