@@ -156,6 +156,14 @@ def simulate_experiment_cmd(
     typer.echo(f"{t.size} samples of t, current, theta_m, tau, q{held_at} written to {output}{extra}")
 
 
+def held_at(robot: Any, meas: Any) -> list[float] | None:
+    """Where a closed-loop record held the robot: its first link position, or ``None`` where that is home (within
+    a milliradian)."""
+    q0 = np.asarray(meas.q[0], dtype=float)
+    home = robot.operating_point
+    return None if np.max(np.abs(q0 - home)) < 1e-3 else [float(v) for v in np.round(q0, 4)]
+
+
 def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]:
     """``["tau_1=0.3", ...]`` -> ``{"tau_1": 0.3}``; the column names are checked by the caller."""
     out: dict[str, float] = {}
@@ -214,6 +222,8 @@ def identify_cmd(
                    rigid_body=rigid_body)
     held = None if gains is None else gains_for(robot, gains, False)
     val = validate(idn.robot, meas, gains=held)
+    if idn.advice is not None and meas.closed_loop and gains is not None:  # advise an experiment in the same loop
+        idn.advice = idn.advice.in_loop(gains, held_at(robot, meas))
     with output_folder(output, "--output") as out:  # every file, or none
         result = save_identification(out, robot, data, meas, idn, val, final=Path(output), model=model)
     for w in warning_lines(result):

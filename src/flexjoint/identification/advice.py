@@ -64,6 +64,9 @@ class ExperimentAdvice:
     peak_current: tuple[float, ...] = (1.0,)
     duration_s: float = 20.0
     rate_hz: float = 2000.0
+    #: for a closed-loop experiment, the options of ``excite`` that hold the robot (``--gains FILE``, ``--q-start``):
+    #: the command then leaves the peaks to ``excite``, which scales them to the loop (:meth:`in_loop`)
+    held: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if isinstance(self.peak_current, (int, float)):  # one peak for every motor
@@ -76,8 +79,28 @@ class ExperimentAdvice:
 
         lo, hi = self.band_hz
         peaks = ",".join(f"{v:.3g}" for v in self.peak_current)
-        return (f"flexjoint excite {shlex.quote(model)} --band-hz {lo:.3g},{hi:.4g} --peak-current {peaks} "
+        amplitude = f"--peak-current {peaks}" if not self.held else " ".join(shlex.quote(a) for a in self.held)
+        return (f"flexjoint excite {shlex.quote(model)} --band-hz {lo:.3g},{hi:.4g} {amplitude} "
                 f"--duration {self.duration_s:.4g} --rate-hz {self.rate_hz:.6g}")  # fmt: skip
+
+    def in_loop(self, gains_file: str, q_start: Sequence[float] | None = None) -> ExperimentAdvice:
+        """The same advice for a closed-loop experiment: held by the controller of ``gains_file`` (at ``q_start``
+        [rad], default home), the peaks left to ``flexjoint excite --gains``, which scales them to the loop (a
+        wider band spreads the same peak over more lines: fixed peaks would leave the motors too still).
+
+        Parameters
+        ----------
+        gains_file
+            The gains JSON of the controller that held the robot, as the user named it.
+        q_start
+            Where it held the robot [rad], or ``None`` for home.
+        """
+        from dataclasses import replace
+
+        held: tuple[str, ...] = ("--gains", gains_file)
+        if q_start is not None:
+            held += ("--q-start", ",".join(f"{v:.6g}" for v in q_start))
+        return replace(self, held=held)
 
     def to_dict(self, model: str) -> dict[str, Any]:
         """JSON content, with the command line for ``model`` (the model file as given to ``identify``)."""

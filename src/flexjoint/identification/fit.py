@@ -166,6 +166,10 @@ def identify(
 
     table = ParameterTable()
     table.add_joint_parameters(st, robot)
+    for k, why in enumerate(problem.motor_side.missing):
+        if why is not None:  # a motor that did not slip keeps the model's values: say so, with the reason
+            table.warnings.append(f"motor {k + 1}: its torque constant, inertia and friction are the model's, not "
+                                  f"identified ({why}): excite it more")  # fmt: skip
     offset_map = table.add_offsets(st, robot, data.tau) if offsets else {}
     delay_map = table.add_delays(s, s_se, columns, rate) if delays else {}
     at_bound = columns_at_bound(s, columns, max_delay_samples) if delays else []

@@ -94,6 +94,10 @@ class LinearFit:
         self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
                                     motor_window_s, pad, data.source, data.excitation if closed else None,
                                     data.tau if closed else None)  # fmt: skip
+        mo, fr = robot.motors, robot.friction
+        kt = mo.torque_constant if mo.torque_constant is not None else np.ones(self.n)
+        #: the model's motor parameters (the order of MOTOR_PARAMETERS), kept for a motor that did not slip
+        self.nominal_motors = np.column_stack([kt, mo.inertia, fr.coulomb, fr.viscous, fr.load])
         #: the URDF's rigid-body torque on the search rows, for the delay search (None: a constant-inertia test-bed)
         self.urdf = robot.rigid_body.constant_dynamics() is None
         self._rb_search = self.rigid_body_torque(self.lp(data.q), self.search_rows) if self.urdf else None
@@ -151,7 +155,7 @@ class LinearFit:
             link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve, extra)
         else:
             link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
-        motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, solve)
+        motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, solve, self.nominal_motors)
 
         residuals = [*elastic.residuals, link.residual, *motor.residuals]
         st = Stages(elastic.K, link.D, elastic.offsets, link.M, link.a, motor.motor, residuals)

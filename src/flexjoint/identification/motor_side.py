@@ -177,18 +177,26 @@ class MotorSide:
         cur = current[self.trim]
         width = max(4, round(window_s * rate_hz))
         slip_pad = max(pad - SHIFT_MARGIN, 0)  # the delays' bound, without the shifter's margin
-        for spread in dict.fromkeys((width // 3, width // 6, 0)):  # the widest averaging every motor's slip allows
-            try:
-                #: per motor: the windows of slip
-                self.windows = [slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, slip_pad, source,
-                                             spread) for k in range(n)]  # fmt: skip
-            except ValidationError:
-                if spread == 0:
-                    raise
-                continue
-            #: samples each window's equation is averaged over either way (:func:`averaged`)
-            self.spread = spread
-            break
+        #: per motor: the windows of slip (None: too few, :attr:`missing` says why) and the samples its windows'
+        #: equation is averaged over either way (:func:`averaged`: the widest its slip allows)
+        self.windows: list[SlipWindows | None] = []
+        self.spreads: list[int] = []
+        #: per motor: why it has no windows (it did not slip enough), or None
+        self.missing: list[str | None] = []
+        first: ValidationError | None = None
+        for k in range(n):
+            found, spread, why = None, 0, None
+            for spread in dict.fromkeys((width // 3, width // 6, 0)):
+                try:
+                    found = slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, slip_pad, source, spread)
+                    break
+                except ValidationError as exc:
+                    why, first = str(exc), first or exc
+            self.windows.append(found)
+            self.spreads.append(spread)
+            self.missing.append(None if found is not None else why)
+        if first is not None and all(w is None for w in self.windows):
+            raise first  # no motor slipped: nothing to fit
         self.c_cur = np.concatenate([np.zeros((1, n)), np.cumsum(cur, axis=0)]) * self.dt  # held per sample
         #: per motor: the instruments of a closed-loop record (module doc), or None (open loop: least squares)
         self.instruments: list[FloatArray] | None = None
@@ -206,14 +214,16 @@ class MotorSide:
         c_abs = cumtrapz(np.abs(tau_m), dt)
         th = th_x[self.trim]
         none = np.zeros((th.shape[0], n))  # the damping's columns are not taken from here (see fit)
-        return [self._columns(k, c_cur, th_x, th, c_abs, none)[1][:, :5] for k in range(n)]
+        return [self._columns(k, c_cur, th_x, th, c_abs, none)[1][:, :5] if self.windows[k] is not None
+                else np.zeros((0, 5)) for k in range(n)]  # fmt: skip
 
     def _columns(self, k: int, c_cur: FloatArray, theta_m: FloatArray, th_t: FloatArray, c_abs: FloatArray,
                  Delta: FloatArray, c_tau: FloatArray | None = None) -> tuple[FloatArray, FloatArray]:  # fmt: skip
         """Motor ``k``'s windows averaged over their shifts: the left side ``y`` (zeros without ``c_tau``) and the
         regressor columns of the module doc's equation, shape ``(windows,)`` and ``(windows, 5 + m)``: the five
         motor parameters', then the damping's, one per joint the motor drives (``Delta`` [rad], trimmed)."""
-        w, h, dt = self.windows[k], self.spread, self.dt
+        w, h, dt = self.windows[k], self.spreads[k], self.dt
+        assert w is not None
         a0, b0, sgn = w.starts, w.ends, w.sign
 
         def span(C: FloatArray) -> FloatArray:
@@ -227,9 +237,12 @@ class MotorSide:
         y = np.zeros(a0.size) if c_tau is None else span(c_tau[:, k])
         return y, X
 
-    def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, solve: Solver) -> MotorSideFit:
+    def fit(self, theta_m: FloatArray, tau: FloatArray, Delta: FloatArray, solve: Solver,
+            nominal: FloatArray) -> MotorSideFit:  # fmt: skip
         """The module doc's equation per motor: ``theta_m`` [rad] on every sample (delay-corrected), ``tau``
-        [N m] (offsets taken out) and ``Delta`` [rad] on the trimmed samples, each ``(N, n)``."""
+        [N m] (offsets taken out) and ``Delta`` [rad] on the trimmed samples, each ``(N, n)``; a motor without
+        windows keeps its ``nominal`` parameters (shape ``(n, 5)``, the order of :data:`MOTOR_PARAMETERS`), with
+        standard errors of their size (not determined)."""
         T, dt = self.T, self.dt
         th_t = theta_m[self.trim]
         tau_m = tau @ T
@@ -243,6 +256,11 @@ class MotorSide:
         residuals: list[FloatArray] = []
         errors: list[FloatArray] = []
         for k in range(n):
+            if self.windows[k] is None:  # it did not slip: nothing to fit, the model's values kept
+                motor[k] = nominal[k]
+                residuals.append(np.zeros(1))
+                errors.append(np.maximum(np.abs(nominal[k]), 1.0))
+                continue
             y_int, X = self._columns(k, self.c_cur, theta_m, th_t, c_abs, Delta, c_tau)
             if self.instruments is None:
                 beta, se = solve(X, y_int, 1)

@@ -207,8 +207,9 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
     given = advice_of(idn, val)
     if given is not None:
         out += ["", "experiment advice:", *(f"  {r}" for r in given.reasons)]
+        held = "".join(f" {shlex.quote(a)}" for a in given.held)
         out.append(f"  {given.command(model)}  (or: flexjoint excite {shlex.quote(model)} --advice "
-                   f"{shlex.quote(str(folder / 'identification.json'))})")  # fmt: skip
+                   f"{shlex.quote(str(folder / 'identification.json'))}{held})")  # fmt: skip
     out += ["", f"identified model: {model_path}", f"report: {report}"]
     out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
     check_text("the summary", "\n".join(out))
