@@ -126,12 +126,26 @@ def simulate_experiment(
     SimulationError
         When the run diverges, or drives a joint out of its limits (naming it and the time).
     """
-    return run_experiment(robot, t, current, gains=gains, q_start=q_start, sensors=sensors,
-                          link_encoder_resolution=link_encoder_resolution, substeps=substeps, seed=seed,
-                          measurement=measurement, fine_steps=fine_steps).measurements  # fmt: skip
+    return _run(robot, t, current, gains=gains, q_start=q_start, sensors=sensors,
+                link_encoder_resolution=link_encoder_resolution, substeps=substeps, seed=seed, measurement=measurement,
+                fine_steps=fine_steps).measurements  # fmt: skip
 
 
-def run_experiment(
+def run_experiment(robot: FlexibleJointRobot, t: FloatArray, current: FloatArray, **options: Any) -> ExperimentRun:
+    """:func:`simulate_experiment` with the experiment's warnings (:class:`ExperimentRun`).
+
+    Parameters
+    ----------
+    robot, t, current
+        As for :func:`simulate_experiment`.
+    **options
+        Its keyword options (``gains``, ``q_start``, ``sensors``, ``link_encoder_resolution``, ``substeps``,
+        ``seed``, ``measurement``, ``fine_steps``).
+    """
+    return _run(robot, t, current, **options)
+
+
+def _run(
     robot: FlexibleJointRobot,
     t: FloatArray,
     current: FloatArray,
@@ -145,13 +159,7 @@ def run_experiment(
     measurement: MeasurementChain | None = None,
     fine_steps: int = DELAY_FINE_STEPS,
 ) -> ExperimentRun:
-    """:func:`simulate_experiment` with the experiment's warnings (:class:`ExperimentRun`).
-
-    Parameters
-    ----------
-    robot, t, current, gains, q_start, sensors, link_encoder_resolution, substeps, seed, measurement, fine_steps
-        As for :func:`simulate_experiment`.
-    """
+    """The experiment of :func:`simulate_experiment`, with its warnings."""
     n = robot.n
     t = np.asarray(t, dtype=float)
     current = np.asarray(current, dtype=float)
