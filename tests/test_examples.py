@@ -14,7 +14,11 @@ EXAMPLES = sorted((ROOT / "examples").glob("*.py"))
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_example_runs(path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    load_script(f"examples/{path.name}").main()
+    main = load_script(f"examples/{path.name}").main
+    import inspect
+
+    # a study with a small configuration runs that one (its full grid is the docs' figure; its claims are tested below)
+    main(quick=True) if "quick" in inspect.signature(main).parameters else main()
     assert capsys.readouterr().out.strip()
 
 

@@ -215,7 +215,12 @@ def test_poorly_excited_parameters_are_flagged(truth: FlexibleJointRobot) -> Non
             f"{p.name} is poorly excited by the data (standard error {100 * min(rel, 9.99):.0f} % of the value): "
             "widen the excitation band or raise its amplitude"
         )
-    assert len(idn.warnings) == len(poor)
+    # and one more per group whose damping the model file then takes from the model given
+    kept = [w for w in idn.warnings if w.startswith("the damping D of group ")]
+    assert kept == ["the damping D of group ['j4', 'j5'] is poorly determined by the data: the model file keeps the "
+                    "model's (the estimates are in the table)"]  # fmt: skip
+    np.testing.assert_array_equal(idn.robot.groups[0].damping, truth.groups[0].damping)
+    assert len(idn.warnings) == len(poor) + len(kept)
 
 
 def test_motors_that_do_not_slip_are_refused(truth: FlexibleJointRobot) -> None:

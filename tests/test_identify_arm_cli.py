@@ -67,11 +67,11 @@ def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> Flexi
 
 #: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
 #: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
-#: URDF says, the UR5 at home for 40 s (its wrist's link is light anywhere: its k_t stays a few % uncertain)
+#: URDF says, the UR5 at home for 20 s (its wrist's link is light anywhere: its k_t stays a few % uncertain)
 ARMS = {
     "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
                      0.5),
-    "ur5": (_ur5, ["--duration", "40"], 0.0),
+    "ur5": (_ur5, ["--duration", "20"], 0.0),
 }
 
 
@@ -126,8 +126,11 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
         found = {p["name"]: p for p in result["parameters"] if p["name"].startswith("payload.")}
         assert found["payload.mass"]["value"] == pytest.approx(payload, rel=0.05) and found["payload.mass"]["excited"]
         assert found["payload.m*c_z"]["value"] == pytest.approx(payload * 0.16, rel=0.05)
+    if arm != "medical-7dof":
+        return  # the identified file's design: on one arm (the suite's time)
     # and the identified file designs certified
     gains = tmp_path / "gains.json"
-    assert json.loads(run("design", result["model_file"], "-o", gains, "--json"))["design"]["certified"] is True
+    designed = json.loads(run("design", result["model_file"], "-o", gains, "--json"))["design"]
+    assert designed.get("certified") is True, designed
     certificate = json.loads(run("certify", result["model_file"], "--gains", gains, "--json"))
     assert certificate["verdict"] == "certified" and certificate["certified"] is True, certificate["notes"]

@@ -325,7 +325,7 @@ COMMAND_SHARE = 0.5
 
 
 def closed_loop_peaks(robot: FlexibleJointRobot, gains: object, t: FloatArray, shape: FloatArray, *,
-                      q_start: object | None = None, share: float = COMMAND_SHARE, rounds: int = 3,
+                      q_start: object | None = None, share: float = COMMAND_SHARE, rounds: int = 2,
                       seed: int = 0) -> FloatArray:  # fmt: skip
     """Per-motor peak currents [A], shape ``(n,)``, for an excitation of the given ``shape`` (shape ``(N, n)``, any
     scale per motor) riding on the controller of ``gains``: scaled so that each motor's whole command (the

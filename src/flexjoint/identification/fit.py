@@ -183,7 +183,8 @@ def identify(
     if not trustworthy:  # a model that does not fit inflates the errors too: more excitation would not help
         warnings[:] = [w.replace(MORE_EXCITATION, "the residual checks failed: the model's mismatch, not the "
                                  "excitation, is the likely cause") for w in warnings]  # fmt: skip
-    identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings)
+    poor = {p.name for p in table.parameters if not p.excited}
+    identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings, poor)
     params = table.parameters
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
                          band, elastic_residual=st.raw_elastic, rate_hz=rate)  # fmt: skip
@@ -230,11 +231,19 @@ def _residual_colour(residual: FloatArray, rate_hz: float, band: tuple[float, fl
 
 
 def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages, offsets: dict[str, float],
-                      delays: dict[str, float], warnings: list[str]) -> FlexibleJointRobot:  # fmt: skip
-    """The identified robot: physically admissible values (projected, with a warning, where not)."""
+                      delays: dict[str, float], warnings: list[str],
+                      poor: frozenset[str] | set[str] = frozenset()) -> FlexibleJointRobot:  # fmt: skip
+    """The identified robot: physically admissible values (projected, with a warning, where not); a group whose
+    damping the data leave poorly determined (an entry in ``poor``) keeps the model's ``D``, with a warning: a
+    damping several times off (a closed-loop record left a wrist's 7 times the truth) would mislead the design."""
     n = robot.n
     groups = []
     for g, Kg, Dg in zip(robot.groups, st.K, st.D, strict=True):
+        names = [f"D[{g.joints[a]},{g.joints[b]}]" for a in range(g.size) for b in range(a, g.size)]
+        if any(name in poor for name in names):
+            warnings.append(f"the damping D of group {list(g.joints)} is poorly determined by the data: the model file "
+                            "keeps the model's (the estimates are in the table)")  # fmt: skip
+            Dg = g.damping
         if np.linalg.eigvalsh(Kg)[0] <= 0:
             warnings.append(f"the identified K of group {list(g.joints)} is not positive definite: projected")
             Kg = nearest_pd(Kg, 1e-6 * float(np.max(np.abs(Kg))))
