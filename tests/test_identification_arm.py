@@ -151,3 +151,15 @@ def test_per_motor_peaks_scale_each_motor(arm: tuple[Any, ...]) -> None:
     _, cur = multisine(nominal, duration=2.0, rate_hz=1000.0, peak_current=[1.0, 2, 3, 1, 2, 3])
     np.testing.assert_allclose(np.max(np.abs(cur), axis=0), [1.0, 2, 3, 1, 2, 3], rtol=1e-12)
 
+
+
+def test_a_late_torque_sensor_in_a_closed_loop_record_is_found(arm: tuple[Any, ...]) -> None:
+    from flexjoint.model import MeasurementChain
+
+    nominal, truth, gains, t, current = arm
+    chain = MeasurementChain.create(6, {"tau_2": 0.4}, {"tau_2": 0.001})  # 0.4 N m, 1 ms late
+    data = run_experiment(truth, t, current, gains=gains, seed=3, measurement=chain).measurements
+    idn = identify(data, nominal)
+    assert idn.delays_s["tau_2"] == pytest.approx(0.001, abs=5e-5)
+    assert idn.offsets["tau_2"] == pytest.approx(0.4, abs=0.01)
+    assert all(abs(d) < 5e-5 for col, d in idn.delays_s.items() if col != "tau_2"), idn.delays_s
