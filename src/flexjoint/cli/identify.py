@@ -82,11 +82,10 @@ def excite_cmd(
         raise DesignError("--q-start", "--gains with it (the controller holds the robot there)", "no --gains")
     t, cur = multisine(robot, seed=seed, **settings)
     if gains is not None and peak_current is None and peak_torque is None:
-        from ..identification.experiment import closed_loop_peaks
+        from ..identification.experiment import loop_excitation
 
         start = None if q_start is None else parse_floats(q_start, "--q-start")
-        peaks = closed_loop_peaks(robot, gains_for(robot, gains, False), t, cur, seed=seed, q_start=start)
-        cur = cur / np.max(np.abs(cur), axis=0) * peaks
+        cur = loop_excitation(robot, gains_for(robot, gains, False), t, cur, seed=seed, q_start=start)
     lo, hi = settings["band_hz"]
     shown = ",".join(f"{v:.3g}" for v in np.max(np.abs(cur), axis=0))
     typer.echo(f"{t.size} samples at {settings['rate_hz']:g} Hz, {lo:g}-{hi:g} Hz, peaks {shown} A: "
@@ -156,14 +155,6 @@ def simulate_experiment_cmd(
     typer.echo(f"{t.size} samples of t, current, theta_m, tau, q{held_at} written to {output}{extra}")
 
 
-def held_at(robot: Any, meas: Any) -> list[float] | None:
-    """Where a closed-loop record held the robot: its first link position, or ``None`` where that is home (within
-    a milliradian)."""
-    q0 = np.asarray(meas.q[0], dtype=float)
-    home = robot.operating_point
-    return None if np.max(np.abs(q0 - home)) < 1e-3 else [float(v) for v in np.round(q0, 4)]
-
-
 def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]:
     """``["tau_1=0.3", ...]`` -> ``{"tau_1": 0.3}``; the column names are checked by the caller."""
     out: dict[str, float] = {}
@@ -223,7 +214,9 @@ def identify_cmd(
     held = None if gains is None else gains_for(robot, gains, False)
     val = validate(idn.robot, meas, gains=held)
     if idn.advice is not None and meas.closed_loop and gains is not None:  # advise an experiment in the same loop
-        idn.advice = idn.advice.in_loop(gains, held_at(robot, meas))
+        from ..identification.experiment import held_position
+
+        idn.advice = idn.advice.in_loop(gains, held_position(robot, meas))
     with output_folder(output, "--output") as out:  # every file, or none
         result = save_identification(out, robot, data, meas, idn, val, final=Path(output), model=model)
     for w in warning_lines(result):

@@ -35,8 +35,8 @@ from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
 
-__all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "closed_loop_peaks", "hold_settings",
-           "run_experiment", "simulate_experiment"]
+__all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "closed_loop_peaks", "held_position",
+           "hold_settings", "loop_excitation", "run_experiment", "simulate_experiment"]
 
 #: Link encoder quantum of the synthetic test-bed [rad].
 LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
@@ -373,3 +373,32 @@ def closed_loop_peaks(robot: FlexibleJointRobot, gains: object, t: FloatArray, s
         got = np.max(np.abs(run.measurements.current), axis=0)  # the whole command [A]
         peak = np.minimum(peak * share * top / np.maximum(got, 1e-12 * top), top)
     return np.asarray(peak, dtype=float)
+
+
+def loop_excitation(robot: FlexibleJointRobot, gains: object, t: FloatArray, shape: FloatArray, *,
+                    q_start: object | None = None, seed: int = 0) -> FloatArray:  # fmt: skip
+    """The excitation current [A], shape ``(N, n)``: ``shape`` with each motor's column scaled to the peak
+    :func:`closed_loop_peaks` gives it in the loop of ``gains`` (what ``flexjoint excite --gains`` writes).
+
+    Parameters
+    ----------
+    robot, gains, t, shape, q_start, seed
+        As for :func:`closed_loop_peaks`.
+    """
+    peaks = closed_loop_peaks(robot, gains, t, shape, q_start=q_start, seed=seed)
+    return np.asarray(shape / np.max(np.abs(shape), axis=0)[None, :] * peaks[None, :], dtype=float)
+
+
+def held_position(robot: FlexibleJointRobot, data: Measurements) -> list[float] | None:
+    """Where a closed-loop record held the robot [rad]: its first link position (rounded to 0.1 mrad), or ``None``
+    where that is the model's operating point within a milliradian (an experiment at ``home``).
+
+    Parameters
+    ----------
+    robot
+        The model of the record.
+    data
+        The record.
+    """
+    q0 = np.asarray(data.q[0], dtype=float)
+    return None if np.max(np.abs(q0 - robot.operating_point)) < 1e-3 else [float(v) for v in np.round(q0, 4)]
