@@ -67,7 +67,8 @@ def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> Flexi
 
 #: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
 #: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
-#: URDF says, the UR5 at home for 20 s (its wrist's link is light anywhere: its k_t stays a few % uncertain)
+#: URDF says, the UR5 at home for 20 s (its wrist's link is light: held at a third of its free resonance, its k_t
+#: is 0.4 % uncertain; held at the default 16 Hz it was 2-30 %)
 ARMS = {
     "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
                      0.5),
@@ -93,7 +94,7 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
         assert code == 0, err
         return out
 
-    run("design", nominal_file, "--bandwidth-hz", "hold", "-o", hold)
+    run("design", nominal_file, "--bandwidth-hz", "hold", "-o", hold, *start)
     run("excite", nominal_file, "--gains", hold, "--rate-hz", "3000", "-o", exc, *options)
     run("simulate-experiment", truth_file, "--gains", hold, "--excitation", exc, "-o", meas, *start)
     rigid = ["--rigid-body"] if payload else []
@@ -110,15 +111,8 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
         np.testing.assert_allclose(np.diag(g.stiffness), np.diag(gt.stiffness), rtol=0.02)
     m, mt = identified.motors, truth.motors
     assert m.torque_constant is not None and mt.torque_constant is not None
-    se = {p["name"]: p for p in result["parameters"]}
-    for name, got, want, tol in (("torque_constant", m.torque_constant, mt.torque_constant, 0.02),
-                                 ("J_m", m.inertia, mt.inertia, 0.05)):  # fmt: skip
-        for k in range(nominal.n):
-            err, p = abs(got[k] / want[k] - 1), se[f"{name}[{k + 1}]"]
-            # within the tolerance; where the record cannot determine it so well (its standard error above a third
-            # of the tolerance: the UR5's wrist, whose light link the torque sensor hardly sees), within 3 of them
-            sure = p["std_error"] < tol / 3 * abs(want[k])
-            assert err < tol if sure else err * abs(want[k]) < 3 * p["std_error"], (name, k, err, p)
+    np.testing.assert_allclose(m.torque_constant, mt.torque_constant, rtol=0.02)
+    np.testing.assert_allclose(m.inertia, mt.inertia, rtol=0.05)
     np.testing.assert_allclose(identified.friction.coulomb, truth.friction.coulomb, rtol=0.10)
     np.testing.assert_allclose(identified.friction.viscous, truth.friction.viscous, rtol=0.10)
     assert all(abs(d) < 5e-5 for d in result["delays_s"].values()), result["delays_s"]  # none simulated [s]

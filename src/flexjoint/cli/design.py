@@ -62,7 +62,7 @@ def _one_or_list(values: list[float]) -> float | list[float]:
 def _design_from_options(
     robot: Any, method: Method, poles: str | None, bandwidth_hz: str | None, damping_ratio: str | None,
     lqr_q: str | None, lqr_r: float | None, lambda_j: float | None, certified: bool, margin: float,
-    budget_share: float, coupled: bool, scenario: Any,
+    budget_share: float, coupled: bool, scenario: Any, q_start: str | None = None,
 ) -> DesignResult:  # fmt: skip
     """Parse the options of ``design`` and call :func:`~flexjoint.workflow.design` with them (``scenario``: the
     checked one, :func:`~._common.checked_scenario`).
@@ -76,12 +76,19 @@ def _design_from_options(
         raise DesignError("--coupled", "the MIMO design", "--method siso")
     if certified and (per_mode or lambda_j is not None):
         raise DesignError("--certified", "no per-mode options (the search chooses them)", "options given")
-    if bandwidth_hz is not None and bandwidth_hz.strip() == "hold":  # the soft controller of an experiment
+    hold_rule = bandwidth_hz is not None and bandwidth_hz.strip() == "hold"
+    if q_start is not None and not hold_rule:
+        got = f"--bandwidth-hz {bandwidth_hz}" if bandwidth_hz is not None else "no --bandwidth-hz"
+        raise DesignError("--q-start", "--bandwidth-hz hold with it (where the experiment holds the robot)", got)
+    if hold_rule:  # the soft controller of an experiment
+        from .._checks import as_vector
         from ..identification.experiment import hold_settings
 
         if certified or any(o is not None for o in (poles, damping_ratio, lqr_q, lqr_r, lambda_j)):
             raise DesignError("--bandwidth-hz hold", "no other per-mode option or --certified", "options given")
-        hold = hold_settings(robot, design(robot, method=method, command_budget=budget, scenario="none").gains)
+        start = None if q_start is None else as_vector(parse_floats(q_start, "--q-start"), "--q-start", robot.n)
+        hold = hold_settings(robot, design(robot, method=method, command_budget=budget, scenario="none").gains,
+                             q_start=start)  # fmt: skip
         return design(robot, method=method, command_budget=budget, scenario=scenario, **hold)
     lqr = None
     if lqr_q is not None or lqr_r is not None:
@@ -169,6 +176,10 @@ def design_cmd(
     axes: AxesOption = "world",
     nullspace_stiffness: NullspaceOption = None,
     q_d: SetPointOption = None,
+    q_start: Annotated[
+        str | None, typer.Option("--q-start", help="With --bandwidth-hz hold: where the experiment holds the robot "
+                                 "[rad], one value per joint (','); default its operating point.")
+    ] = None,
     output: Annotated[str | None, typer.Option("-o", "--output", help="Write the gains to this JSON file.")] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the gains as JSON.")] = False,
 ) -> None:
@@ -182,7 +193,8 @@ def design_cmd(
     (the peak command on moves of one's own: flexjoint design medical-7dof --amplitude 0.2 --move-time 2;
     on a planner's reference: flexjoint design testbed-45 --certified --reference plan.csv;
     impedance: flexjoint design medical-7dof --impedance joint --stiffness 500 -o imp.json, or
-    --impedance cartesian --frame link7 --stiffness 2000,2000,2000,100,100,100 --q-d 0,0.6,0,-1.2,0,0.8,0)
+    --impedance cartesian --frame link7 --stiffness 2000,2000,2000,100,100,100 --q-d 0,0.6,0,-1.2,0,0.8,0;
+    the soft controller of an identification experiment: --bandwidth-hz hold --q-start 0,1.2,0,1.2,0,1,0)
     """
     if impedance is not None:
         from .impedance import impedance_design
@@ -198,7 +210,7 @@ def design_cmd(
     sc = checked_scenario(robot, scenario, reference, amplitude, move_time)
     result = _design_from_options(
         robot, method, poles, bandwidth_hz, damping_ratio, lqr_q, lqr_r, lambda_j, certified, margin, budget_share,
-        coupled, sc,
+        coupled, sc, q_start,
     )  # fmt: skip
     gains = result.gains
     if output is not None:

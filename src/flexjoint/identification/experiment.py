@@ -279,17 +279,22 @@ def _check_limits(robot: FlexibleJointRobot, t: FloatArray, q: FloatArray) -> No
 HOLD_SHARE = 1.0 / 3.0
 
 
-def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000.0) -> dict[str, Any]:
-    """The bandwidth rule of a soft controller that holds an arm in a closed-loop experiment: the options
-    ``bandwidth_hz``, ``damping_ratio`` and ``lambda_J`` of :func:`~flexjoint.workflow.design` (one per mode).
+def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000.0,
+                  q_start: object | None = None) -> dict[str, Any]:
+    """The bandwidth rule of the controller that holds an arm in a closed-loop experiment: the options
+    ``bandwidth_hz``, ``damping_ratio``, ``lambda_J`` and ``q`` of :func:`~flexjoint.workflow.design`.
 
     Why: within its bandwidth a controller cancels the excitation that rides on its command, so a stiff design
-    leaves the motors too still to slip (no friction to fit); a soft one lets them move, but one well below a
-    light link's resonance amplifies its excitation into the command (on a UR5's wrist, 10 times at 10 Hz),
-    which then caps the excitation. So each mode of ``default`` (a bandwidth design, as the default rule's) is
-    softened to at most :data:`HOLD_SHARE` of its group's free resonance (never stiffened), along the geometric
-    path from its own bandwidth, as far as the loop sampled at ``rate_hz`` stays stable (spectral radius below
-    0.999, :func:`~flexjoint.design.command_noise.command_noise`); ``default``'s own settings where it was made
+    leaves the motors too still to slip (no friction to fit). A soft one lets them move, but one well below a
+    mode's free resonance amplifies the excitation into the command near its own bandwidth: that peak caps the
+    excitation the motor can be given, and the model's error moves it. On a UR5's wrist (free resonance 80 Hz)
+    held at the default 16 Hz, a hidden truth 30 % off the nominal model drove the command to the torque limit
+    with the excitation scaled on the nominal one, and left ``k_t`` 30 % uncertain; held at 27 Hz, 0.5 %. So
+    the modes are those of the pose the experiment holds (``q_start``: a link's inertia moves with the pose),
+    and each mode of ``default`` (a bandwidth design, as the default rule's) is moved to :data:`HOLD_SHARE` of
+    its group's free resonance there (softened or stiffened), along the geometric path from its own bandwidth,
+    as far as the loop sampled at ``rate_hz`` at that pose stays stable (spectral radius below 0.999,
+    :func:`~flexjoint.design.command_noise.command_noise`); ``default``'s own settings where it was made
     otherwise or no step is stable.
 
     Parameters
@@ -300,7 +305,17 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         The gains of its default design (:class:`~flexjoint.design.gains.Gains`, ``fj.design(robot).gains``).
     rate_hz
         The controller's rate [Hz].
+    q_start
+        Where the experiment holds the robot [rad], shape ``(n,)``; default its operating point (``home``, else
+        zeros). Medical-7dof's base link is 0.012 kg m^2 upright (free resonance 115 Hz), far heavier bent
+        (18 Hz).
+
+    Raises
+    ------
+    ValidationError
+        For a ``q_start`` of the wrong shape or with non-finite entries.
     """
+    from .._checks import as_vector
     from ..design.command_noise import command_noise
     from ..design.state_feedback import design_mimo
 
@@ -308,15 +323,17 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
     own, zeta = record.get("bandwidth_hz"), record.get("damping_ratio")
     if not isinstance(own, list) or any(not isinstance(v, (int, float)) for v in own):
         return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+    q = robot.operating_point if q_start is None else as_vector(q_start, "q_start", robot.n)
     # the design's modes run as its modal inertias M_Q, ascending: from the group's fastest mode to its slowest
-    free = np.array([f for gm in robot.modal_analysis() for f in np.sort(gm.free_hz)[::-1]])
+    free = np.array([f for gm in robot.modal_analysis(q) for f in np.sort(gm.free_hz)[::-1]])
     start = np.asarray(own, dtype=float)
-    target = np.minimum(start, HOLD_SHARE * free)
+    target = HOLD_SHARE * free
     for share in (1.0, 0.75, 0.5, 0.25):
         bw = [float(v) for v in start ** (1.0 - share) * target**share]
-        gains = design_mimo(robot, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=default.lambda_J)
-        if command_noise(robot, gains, rate_hz=rate_hz, sources=False).spectral_radius < 0.999:
-            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+        gains = design_mimo(robot, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=default.lambda_J, q=q)
+        if command_noise(robot, gains, rate_hz=rate_hz, sources=False, q_d=q).spectral_radius < 0.999:
+            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J,
+                    "q": [float(v) for v in q]}  # fmt: skip
     return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
 
 

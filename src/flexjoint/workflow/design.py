@@ -127,6 +127,7 @@ def design(
     lqr: Mapping[str, Any] | Sequence[Mapping[str, Any]] | None = None,
     lambda_J: float | None = None,
     coupled: bool = False,
+    q: object | None = None,
 ) -> DesignResult:
     """Design a controller for ``robot``: the default rule, the certified search or the options as given.
 
@@ -168,6 +169,9 @@ def design(
         Decouple all joints together with the full ``M(q)`` at the operating point (``home``, else
         zeros; MIMO only), see :func:`~flexjoint.design.state_feedback.design_mimo`: the paper's rule
         as it is, or with ``certified`` the search in that structure only.
+    q
+        Pose [rad], shape ``(n,)``, whose ``M`` a MIMO design with per-mode options decouples (default each
+        group's worst case): a controller that holds the robot there (``experiment.hold_settings``).
 
     Returns
     -------
@@ -179,7 +183,7 @@ def design(
     ------
     DesignError
         For an unknown method, a budget outside ``(0, 1)``, an unknown scenario, per-mode options
-        with ``certified``, ``coupled`` with SISO, and every error of the rule
+        with ``certified``, ``coupled`` with SISO, a ``q`` without per-mode options, and every error of the rule
         (no certified design in the search space, poles that cannot be placed, ...).
     """
     m = Method.parse(method, "method", DesignError).value
@@ -189,18 +193,15 @@ def design(
         raise DesignError("scenario", f"one of {sorted(SCENARIOS)} or 'none'", repr(scenario))
     if scenario is not None and not isinstance(scenario, (str, Scenario)):
         raise DesignError("scenario", f"one of {sorted(SCENARIOS)}, 'none' or a Scenario", type(scenario).__name__)
-    per_mode = {
-        k: v
-        for k, v in (("poles", poles), ("bandwidth_hz", bandwidth_hz), ("damping_ratio", damping_ratio), ("lqr", lqr))
-        if v is not None
-    }
+    options = (("poles", poles), ("bandwidth_hz", bandwidth_hz), ("damping_ratio", damping_ratio), ("lqr", lqr))
+    per_mode = {k: v for k, v in options if v is not None}
     if coupled and m != Method.MIMO:
         raise DesignError("coupled", "the MIMO design", f"method {m!r}")
     if certified and (per_mode or lambda_J is not None):
         given = sorted([*per_mode, *(["lambda_J"] if lambda_J is not None else [])])
         raise DesignError("certified", "no per-mode options (the search chooses them)", ", ".join(given))
-    if per_mode or lambda_J is not None or (coupled and not certified):
-        return DesignResult(robot, _explicit(robot, m, per_mode, lambda_J, coupled), "explicit",
+    if per_mode or lambda_J is not None or (coupled and not certified) or q is not None:
+        return DesignResult(robot, _explicit(robot, m, per_mode, lambda_J, coupled, q), "explicit",
                             command_budget=command_budget)  # fmt: skip
     check = None if scenario == "none" else saturation_check(robot, scenario)
     search = CertifiedSearch(robot, method=m, margin=margin, command_budget=command_budget,
@@ -233,10 +234,14 @@ def design(
 
 
 def _explicit(
-    robot: FlexibleJointRobot, method: str, per_mode: dict[str, Any], lambda_J: float | None, coupled: bool
+    robot: FlexibleJointRobot, method: str, per_mode: dict[str, Any], lambda_J: float | None, coupled: bool,
+    q: object | None = None,
 ) -> Gains:
     """design_mimo or design_siso with the options given (and only those)."""
-    kwargs: dict[str, Any] = {"lambda_J": lambda_J, **per_mode}
+    if q is not None and not (per_mode and method == Method.MIMO and not coupled):
+        raise DesignError("q", "a MIMO design per group with per-mode options (the pose its modes are taken at)",
+                          "certified, coupled, SISO or no per-mode option")  # fmt: skip
+    kwargs: dict[str, Any] = {"lambda_J": lambda_J, **per_mode, **({} if q is None else {"q": q})}
     if coupled:
         kwargs["coupled"] = True
     return (design_mimo if method == Method.MIMO else design_siso)(robot, **kwargs)
