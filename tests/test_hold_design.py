@@ -1,8 +1,11 @@
 """The controller that holds an arm in an identification experiment (``experiment.hold_settings``): its modes are
-those of the pose it holds, each moved along its path to a third of that pose's free resonance, its sampled loop
-stable there; and the ``design`` options that make it."""
+those of the pose it holds, each group moved along its path to a third of that pose's free resonance as far as
+the loop sampled there stays stable and every motor within its command noise; and the ``design`` options that
+make it."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +14,7 @@ import flexjoint as fj
 from flexjoint.cli import main
 from flexjoint.design.command_noise import command_noise
 from flexjoint.design.state_feedback import design_mimo
+from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET
 from flexjoint.identification.experiment import HOLD_SHARE, hold_settings
 
 BENT = [0.0, 1.2, 0.0, 1.2, 0.0, 1.0, 0.0]  # medical-7dof held bent [rad]
@@ -23,34 +27,44 @@ def medical() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
 
 
 @pytest.mark.parametrize("pose", [None, BENT])
-def test_each_mode_lies_on_its_path_to_a_third_of_the_free_resonance_at_the_pose(
+def test_each_group_lies_on_its_path_to_a_third_of_the_free_resonance_at_the_pose_within_the_noise(
     medical: tuple[fj.FlexibleJointRobot, fj.Gains], pose: list[float] | None
 ) -> None:
     robot, default = medical
     hold = hold_settings(robot, default, q_start=pose)
     q = robot.operating_point if pose is None else np.asarray(pose)
-    np.testing.assert_array_equal(hold["q"], q)
-    free = np.array([f for gm in robot.modal_analysis(q) for f in np.sort(gm.free_hz)[::-1]])
+    modes = robot.modal_analysis(q)
+    free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
+    group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
     start, got = np.log(default.design["bandwidth_hz"]), np.log(hold["bandwidth_hz"])
-    share = (got - start) / (np.log(HOLD_SHARE * free) - start)  # one share of the path for every mode
-    np.testing.assert_allclose(share, share[0], atol=1e-9)
-    assert share[0] in (1.0, 0.75, 0.5, 0.25)
+    if "q" not in hold:  # no step along the paths was stable and within the noise: the default as it is
+        np.testing.assert_allclose(got, start)
+        return
+    np.testing.assert_array_equal(hold["q"], q)
+    share = (got - start) / (np.log(HOLD_SHARE * free) - start)
+    for g in range(len(modes)):  # one share of the path per group, a step of 1/8
+        assert np.ptp(share[group == g]) < 1e-9 and abs(8 * share[group == g][0] - round(8 * share[group == g][0])) < 1e-9
     gains = fj.design(robot, **hold).gains  # the modes of M at the pose, the loop sampled there stable
     reference = design_mimo(robot, bandwidth_hz=hold["bandwidth_hz"], damping_ratio=hold["damping_ratio"],
                             lambda_J=hold["lambda_J"], q=q)  # fmt: skip
     np.testing.assert_allclose(gains.K_P, reference.K_P)
-    assert command_noise(robot, gains, rate_hz=3000.0, sources=False, q_d=q).spectral_radius < 0.999
+    noise = command_noise(robot, gains, rate_hz=3000.0, q_d=q)
+    assert noise.spectral_radius < 0.999
+    allowed = np.maximum(command_noise(robot, default, rate_hz=3000.0, q_d=q).fraction_of_limit(),
+                         DEFAULT_COMMAND_BUDGET)  # fmt: skip
+    assert np.all(noise.fraction_of_limit() <= allowed)
 
 
 def test_a_light_link_is_held_stiffer_than_the_default_and_a_heavy_one_softer(
     medical: tuple[fj.FlexibleJointRobot, fj.Gains],
 ) -> None:
-    """The base link of medical-7dof is light upright (free resonance ~115 Hz: held stiffer than the default's
-    7 Hz) and heavy bent (~18 Hz: held softer)."""
+    """The UR5's wrist link is light (free resonance 80 Hz: held stiffer than the default's 16 Hz); medical-7dof's
+    base link held bent is heavy (free resonance 18 Hz: held softer than the default's 7 Hz)."""
     robot, default = medical
-    upright, bent = (hold_settings(robot, default, q_start=p)["bandwidth_hz"][0] for p in (None, BENT))
-    own = default.design["bandwidth_hz"][0]
-    assert upright > own > bent
+    assert hold_settings(robot, default, q_start=BENT)["bandwidth_hz"][0] < default.design["bandwidth_hz"][0]
+    ur5 = fj.load_model(Path(__file__).parent / "data" / "ur5" / "ur5.yaml")
+    own = fj.design(ur5).gains
+    assert hold_settings(ur5, own)["bandwidth_hz"][-1] > 1.2 * own.design["bandwidth_hz"][-1]
 
 
 def test_the_pose_of_a_hold_design_needs_the_hold_rule(capsys: pytest.CaptureFixture[str]) -> None:

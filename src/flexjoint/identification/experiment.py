@@ -289,13 +289,16 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
     mode's free resonance amplifies the excitation into the command near its own bandwidth: that peak caps the
     excitation the motor can be given, and the model's error moves it. On a UR5's wrist (free resonance 80 Hz)
     held at the default 16 Hz, a hidden truth 30 % off the nominal model drove the command to the torque limit
-    with the excitation scaled on the nominal one, and left ``k_t`` 30 % uncertain; held at 27 Hz, 0.5 %. So
+    with the excitation scaled on the nominal one, and left ``k_t`` 30 % uncertain; held at 22-27 Hz, 0.5 %. So
     the modes are those of the pose the experiment holds (``q_start``: a link's inertia moves with the pose),
-    and each mode of ``default`` (a bandwidth design, as the default rule's) is moved to :data:`HOLD_SHARE` of
-    its group's free resonance there (softened or stiffened), along the geometric path from its own bandwidth,
-    as far as the loop sampled at ``rate_hz`` at that pose stays stable (spectral radius below 0.999,
-    :func:`~flexjoint.design.command_noise.command_noise`); ``default``'s own settings where it was made
-    otherwise or no step is stable.
+    and each group's modes of ``default`` (a bandwidth design, as the default rule's) are moved towards
+    :data:`HOLD_SHARE` of their free resonances there (softened or stiffened), along the geometric path from
+    their own bandwidths, in steps of an eighth, as far as the loop sampled at ``rate_hz`` at that pose stays
+    stable (spectral radius below 0.999) and the group's motors' predicted command noise at rest within the
+    budget, or the default's own where more (:func:`~flexjoint.design.command_noise.command_noise`):
+    medical-7dof's wrist pair at a third of its resonances commanded 7 % of its limit as noise, clipped the
+    excitation, and its validation failed. Then all groups together, scaled back until the whole loop passes;
+    ``default``'s own settings where it was made otherwise or nothing passes.
 
     Parameters
     ----------
@@ -316,25 +319,50 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         For a ``q_start`` of the wrong shape or with non-finite entries.
     """
     from .._checks import as_vector
+    from ..design.budget import DEFAULT_COMMAND_BUDGET
     from ..design.command_noise import command_noise
     from ..design.state_feedback import design_mimo
 
     record = getattr(default, "design", {}) or {}
     own, zeta = record.get("bandwidth_hz"), record.get("damping_ratio")
+    keep = {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
     if not isinstance(own, list) or any(not isinstance(v, (int, float)) for v in own):
-        return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+        return keep
     q = robot.operating_point if q_start is None else as_vector(q_start, "q_start", robot.n)
     # the design's modes run as its modal inertias M_Q, ascending: from the group's fastest mode to its slowest
-    free = np.array([f for gm in robot.modal_analysis(q) for f in np.sort(gm.free_hz)[::-1]])
-    start = np.asarray(own, dtype=float)
-    target = HOLD_SHARE * free
-    for share in (1.0, 0.75, 0.5, 0.25):
-        bw = [float(v) for v in start ** (1.0 - share) * target**share]
-        gains = design_mimo(robot, bandwidth_hz=bw, damping_ratio=zeta, lambda_J=default.lambda_J, q=q)
-        if command_noise(robot, gains, rate_hz=rate_hz, sources=False, q_d=q).spectral_radius < 0.999:
-            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J,
-                    "q": [float(v) for v in q]}  # fmt: skip
-    return {"bandwidth_hz": own, "damping_ratio": zeta, "lambda_J": default.lambda_J}
+    modes = robot.modal_analysis(q)
+    free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
+    group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
+    start, target = np.asarray(own, dtype=float), HOLD_SHARE * free
+    # the command noise each motor may have: the budget, or the default design's own at the pose where more
+    allowed = command_noise(robot, default, rate_hz=rate_hz, q_d=q).fraction_of_limit()
+    if allowed is not None:
+        allowed = np.maximum(allowed, DEFAULT_COMMAND_BUDGET)
+
+    def fits(share: FloatArray, motors: FloatArray) -> bool:
+        bw = start ** (1.0 - share) * target**share
+        gains = design_mimo(robot, bandwidth_hz=list(bw), damping_ratio=zeta, lambda_J=default.lambda_J, q=q)
+        noise = command_noise(robot, gains, rate_hz=rate_hz, q_d=q)
+        if not noise.spectral_radius < 0.999:
+            return False
+        got = noise.fraction_of_limit()
+        return allowed is None or got is None or bool(np.all(got[motors] <= allowed[motors]))
+
+    steps = (1.0, 0.875, 0.75, 0.625, 0.5, 0.375, 0.25, 0.125, 0.0)
+    # group by group, as far along its path as the loop and its motors' noise allow with the others at their
+    # targets (the default's bandwidths at the pose can be unstable there), then all of them scaled back until
+    # the whole loop is stable and every motor within its noise
+    reach = np.ones(start.size)
+    for g, gm in enumerate(modes):
+        motors = np.zeros(robot.n, dtype=bool)
+        motors[list(robot.groups[gm.group].indices)] = True  # a group's motors drive its joints alone
+        reach[group == g] = next((a for a in steps if fits(np.where(group == g, a, reach), motors)), 0.0)
+    everyone = np.ones(robot.n, dtype=bool)
+    for scale in steps[:-1]:
+        if fits(scale * reach, everyone):
+            bw = [float(v) for v in start ** (1.0 - scale * reach) * target ** (scale * reach)]
+            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J, "q": [float(v) for v in q]}
+    return keep
 
 
 #: Share of each motor's torque limit the whole command of a closed-loop experiment is designed to peak at.

@@ -32,7 +32,7 @@ from ._regression import lstsq, lstsq_only
 from ._signals import derivative_at, edge_samples
 from .data import Measurements
 from .elasticity import elastic_residual, fit_elasticity
-from .link_side import fit_link_damping, fit_link_side
+from .link_side import PAYLOAD_ROUNDS, fit_link_damping, fit_link_side, point_mass_moments
 from .motor_side import MotorSide
 
 __all__ = ["LinearFit", "Stages"]
@@ -111,9 +111,9 @@ class LinearFit:
         return np.array([rb.inverse_dynamics(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)])
 
     def payload_columns(self, q: FloatArray, rows: np.ndarray) -> FloatArray:
-        """The regressor of a payload's mass [kg] and first moments [kg m] on the last link
+        """The regressor of a payload's mass [kg], first [kg m] and second moments [kg m^2] on the last link
         (:meth:`~flexjoint.model.RigidBody.payload_regressor`) at ``rows``, on the filtered ``q`` [rad] and its
-        derivatives: rows ``(sample, joint)``, shape ``(rows n, 4)``."""
+        derivatives: rows ``(sample, joint)``, shape ``(rows n, 10)``."""
         dq, ddq = derivative_at(q, self.dt, 1, rows), derivative_at(q, self.dt, 2, rows)
         rb = self.robot.rigid_body
         Y = [rb.payload_regressor(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)]
@@ -152,7 +152,13 @@ class LinearFit:
         if self.urdf:
             rb = self.rigid_body_torque(q, rows) if errors or self._rb_search is None else self._rb_search
             extra = self.payload_columns(q, rows) if errors and self.payload else None
-            link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve, extra)
+            link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve,
+                                    None if extra is None else extra[:, :4])  # fmt: skip
+            for _ in range(PAYLOAD_ROUNDS if extra is not None else 0):  # a point mass: its moments follow m, m c
+                assert link.payload is not None
+                second = (extra[:, 4:] @ point_mass_moments(link.payload)).reshape(-1, n)
+                link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb - second, solve,
+                                        extra[:, :4])  # fmt: skip
         else:
             link = fit_link_side(robot.groups, n, ddq, sin_q, dDelta, tau - elastic.offsets, solve)
         motor = self.motor_side.fit(theta_m, tau_rc, Delta_r, solve, self.nominal_motors)
@@ -168,7 +174,7 @@ class LinearFit:
                 st.errors["M"], st.errors["a"] = link.M_errors, link.a_errors
             if link.payload is not None and link.payload_errors is not None and extra is not None:
                 st.payload, st.errors["payload"] = link.payload, link.payload_errors
-                st.payload_scale = np.max(np.abs(extra), axis=0)
+                st.payload_scale = np.max(np.abs(extra[:, :4]), axis=0)
             for k, se in enumerate(motor.errors):
                 st.errors[f"motor{k}"] = se
             st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)

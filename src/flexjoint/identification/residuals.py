@@ -77,12 +77,15 @@ def colour_ratio(residual: FloatArray, rate_hz: float, band: tuple[float, float]
     return float(np.mean(P[inside]) / floor)
 
 
-def noise_corrected_fit(y: FloatArray, y_sim: FloatArray, rate_hz: float, band: tuple[float, float]) -> float:
+def noise_corrected_fit(y: FloatArray, y_sim: FloatArray, rate_hz: float, band: tuple[float, float],
+                        noise: FloatArray | None = None) -> float:  # fmt: skip
     """``1 - sqrt(max(E - E_noise, 0)) / ||y - mean y||`` for one channel, shape ``(N,)``.
 
     ``E`` is the misfit's energy up to ``1.5 f_high``, where the model acts, and
-    ``E_noise`` the noise floor's share of it (the floor measured above, as in
-    :func:`colour_ratio`); without frequencies above the band, the plain fit.
+    ``E_noise`` the noise's share of it: with ``noise`` (shape ``(N,)``, what the sensors' noise alone makes of
+    the channel, e.g. a closed loop's response to it, simulated), that signal's energy there; otherwise the
+    floor measured above the band (white noise, as in :func:`colour_ratio`); without frequencies above the
+    band, the plain fit.
     """
     e = y - y_sim
     f, P = _periodogram(e, rate_hz)
@@ -93,9 +96,12 @@ def noise_corrected_fit(y: FloatArray, y_sim: FloatArray, rate_hz: float, band: 
     weight = np.full(f.shape, 2.0)
     weight[0] = 1.0
     N = e.shape[0]
-    floor = _floor(f, P, band, rate_hz)
     low = f <= 1.5 * band[1]
     E = float(np.sum(weight[low] * P[low])) / N
+    if noise is not None:
+        E_noise = float(np.sum(weight[low] * _periodogram(np.asarray(noise, dtype=float), rate_hz)[1][low])) / N
+        return 1.0 - float(np.sqrt(max(E - E_noise, 0.0) / den))
+    floor = _floor(f, P, band, rate_hz)
     E_high = float(np.sum(weight[~low] * P[~low])) / N
     if floor is None:
         return 1.0 - float(np.sqrt(E + E_high) / np.sqrt(den))

@@ -41,6 +41,9 @@ NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of
 #: Steps per sample of the validation run when the identified model has delays.
 VALIDATION_FINE_STEPS = 4
 
+#: Seed of the sensor noise of a closed-loop validation's run with the model's sensors (its noise's share).
+NOISE_SEED = 7
+
 #: Least noise-corrected fit per signal before a warning.
 FIT_LIMITS: dict[str, float] = {"tau": 0.9, "theta_m": 0.8, "dtheta_m": 0.9, "q": 0.8}
 
@@ -112,8 +115,10 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
     A closed-loop record (:attr:`~flexjoint.identification.data.Measurements.closed_loop`) is validated in its
     loop: the identified model held by the controller of ``gains`` at the record's first link position, under
     the record's excitation (its current less the controller's share), with the model's sensors free of noise;
-    an open-loop replay of its current would let the arm drift under gravity. Without ``gains`` its fits are
-    undefined (said so, with no warning).
+    an open-loop replay of its current would let the arm drift under gravity. The loop feeds the sensors'
+    noise back into the motion, in the band, so the noise's share of each channel is that of a second run with
+    the model's own sensors (its difference from the quiet run), not the floor above the band. Without
+    ``gains`` its fits are undefined (said so, with no warning).
 
     Parameters
     ----------
@@ -140,11 +145,17 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         return Validation(data, None, nan, dict(nan), [], undefined=NEEDS_GAINS)
     # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
     # band, far below the fit limits, at a quarter of the default cost
+    noisy = None
     try:
         if data.closed_loop:
             quiet = replace(robot.sensors, encoder_resolution=0.0, torque_noise=0.0)
             sim = simulate_experiment(robot, data.t, data.excitation, gains=gains, q_start=data.q[0], sensors=quiet,
                                       link_encoder_resolution=0.0, substeps=substeps)  # fmt: skip
+            # the loop feeds the sensors' noise back: the motion it drives lies in the band, coloured by the
+            # loop, where the floor above the band does not see it; the same run with the model's sensors
+            # says how much of each channel it is
+            noisy = simulate_experiment(robot, data.t, data.excitation, gains=gains, q_start=data.q[0],
+                                        substeps=substeps, seed=NOISE_SEED)  # fmt: skip
         else:
             sim = simulate_experiment(robot, data.t, data.current, sensors=Sensors.ideal(), link_encoder_resolution=0.0,
                                       substeps=substeps, fine_steps=VALIDATION_FINE_STEPS)  # fmt: skip
@@ -160,12 +171,18 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         "dtheta_m": (_velocity(data.theta_m, data.t), _velocity(sim.theta_m, sim.t)),
         "q": (data.q, sim.q),
     }
+    noise = None if noisy is None else {
+        "tau": noisy.tau - sim.tau, "theta_m": noisy.theta_m - sim.theta_m, "q": noisy.q - sim.q,
+        "dtheta_m": _velocity(noisy.theta_m, noisy.t) - _velocity(sim.theta_m, sim.t),
+    }  # fmt: skip
     rate = data.rate_hz
     band = excitation_band(data.excitation, rate)
     fits, model_fits, warnings = {}, {}, []
     for name, (y, y_sim) in pairs.items():
         fits[name] = _fit(y, y_sim)
-        model_fits[name] = [noise_corrected_fit(y[:, k], y_sim[:, k], rate, band) for k in range(y.shape[1])]
+        model_fits[name] = [noise_corrected_fit(y[:, k], y_sim[:, k], rate, band,
+                                                None if noise is None else noise[name][:, k])
+                            for k in range(y.shape[1])]  # fmt: skip
         col, what = _COLUMN[name]
         for k, f in enumerate(model_fits[name]):
             if np.isfinite(f) and f < FIT_LIMITS[name]:

@@ -404,9 +404,10 @@ class PinocchioModel(RigidBody):
         return np.asarray(self._pin.rnea(self.model, self.data, qq, vv, a)[self._idx])
 
     def payload_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray:
-        """The joint torques [N m] per unit of a payload's mass [kg] and first moments ``m c`` [kg m] on the last
-        joint's body (in that joint's frame), shape ``(n, 4)``: the first four columns of that body's block of
-        Pinocchio's joint-torque regressor (``M ddq + C dq + g`` is linear in each body's inertial parameters).
+        """The joint torques [N m] per unit of a payload's mass [kg], first moments ``m c`` [kg m] and second
+        moments about the joint's origin [kg m^2] (``xx, xy, yy, xz, yz, zz``) on the last joint's body (in that
+        joint's frame), shape ``(n, 10)``: that body's block of Pinocchio's joint-torque regressor
+        (``M ddq + C dq + g`` is linear in each body's inertial parameters).
 
         Parameters
         ----------
@@ -418,7 +419,7 @@ class PinocchioModel(RigidBody):
         a[self._idx] = ddq
         Y = self._pin.computeJointTorqueRegressor(self.model, self.data, qq, vv, a)
         last = max(self.model.getJointId(j) for j in self.joints)
-        return np.asarray(Y[np.ix_(self._idx, np.arange(10 * (last - 1), 10 * (last - 1) + 4))])
+        return np.asarray(Y[np.ix_(self._idx, np.arange(10 * (last - 1), 10 * last))])
 
     def inverse_dynamics_rate(self, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray) -> FloatArray:
         """``d/dt (M ddq + C dq + g) = dtau/dq dq + dtau/ddq ddq + M dddq`` [N m/s] from Pinocchio's

@@ -170,8 +170,8 @@ class RigidBody(abc.ABC):
                           + self.gravity(q))  # fmt: skip
 
     def payload_regressor(self, q: FloatArray, dq: FloatArray, ddq: FloatArray) -> FloatArray | None:
-        """Joint torques [N m] per unit payload mass [kg] and first moments ``m c`` [kg m] on the last link (its
-        joint's frame), shape ``(n, 4)``; ``None`` without bodies (a constant inertia).
+        """Joint torques [N m] per unit payload mass [kg], first moments ``m c`` [kg m] and second moments about
+        the last link's joint frame [kg m^2] (``xx, xy, yy, xz, yz, zz``), shape ``(n, 10)``; ``None`` without bodies.
 
         Parameters
         ----------
