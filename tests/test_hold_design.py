@@ -12,9 +12,9 @@ import pytest
 
 import flexjoint as fj
 from flexjoint.cli import main
+from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET
 from flexjoint.design.command_noise import command_noise
 from flexjoint.design.state_feedback import design_mimo
-from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET
 from flexjoint.identification.experiment import HOLD_SHARE, hold_settings
 
 BENT = [0.0, 1.2, 0.0, 1.2, 0.0, 1.0, 0.0]  # medical-7dof held bent [rad]
@@ -43,7 +43,8 @@ def test_each_group_lies_on_its_path_to_a_third_of_the_free_resonance_at_the_pos
     np.testing.assert_array_equal(hold["q"], q)
     share = (got - start) / (np.log(HOLD_SHARE * free) - start)
     for g in range(len(modes)):  # one share of the path per group, a step of 1/8
-        assert np.ptp(share[group == g]) < 1e-9 and abs(8 * share[group == g][0] - round(8 * share[group == g][0])) < 1e-9
+        a = share[group == g]
+        assert np.ptp(a) < 1e-9 and abs(8 * a[0] - round(8 * a[0])) < 1e-9
     gains = fj.design(robot, **hold).gains  # the modes of M at the pose, the loop sampled there stable
     reference = design_mimo(robot, bandwidth_hz=hold["bandwidth_hz"], damping_ratio=hold["damping_ratio"],
                             lambda_J=hold["lambda_J"], q=q)  # fmt: skip
