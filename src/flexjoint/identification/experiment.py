@@ -339,7 +339,7 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
     if allowed is not None:
         allowed = np.maximum(allowed, DEFAULT_COMMAND_BUDGET)
 
-    def fits(share: FloatArray, motors: FloatArray) -> bool:
+    def fits(share: FloatArray, motors: np.ndarray) -> bool:
         bw = start ** (1.0 - share) * target**share
         gains = design_mimo(robot, bandwidth_hz=list(bw), damping_ratio=zeta, lambda_J=default.lambda_J, q=q)
         noise = command_noise(robot, gains, rate_hz=rate_hz, q_d=q)

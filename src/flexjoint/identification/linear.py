@@ -155,7 +155,7 @@ class LinearFit:
             link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb, solve,
                                     None if extra is None else extra[:, :4])  # fmt: skip
             for _ in range(PAYLOAD_ROUNDS if extra is not None else 0):  # a point mass: its moments follow m, m c
-                assert link.payload is not None
+                assert link.payload is not None and extra is not None
                 second = (extra[:, 4:] @ point_mass_moments(link.payload)).reshape(-1, n)
                 link = fit_link_damping(robot.groups, n, dDelta, tau - elastic.offsets - rb - second, solve,
                                         extra[:, :4])  # fmt: skip
