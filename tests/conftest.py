@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -19,10 +20,12 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from cli_runner import Cli, CliResult
+from design_helpers import DesignOf
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.model import FlexibleJointRobot, load_model
 from flexjoint.stability import CertifiedDesign, certified_design
+from flexjoint.workflow.design import DesignResult, design
 
 settings.register_profile(
     "flexjoint",
@@ -112,6 +115,29 @@ def certified_testbed(testbed: FlexibleJointRobot) -> Iterator[CertifiedDesign]:
     """``certified_design(testbed)`` with its default arguments (margin 0.05, the default command budget):
     the fastest certified MIMO design, its certificate and what limited it (seconds to search, so searched once)."""
     yield from _shared("certified_testbed", certified_design(testbed))
+
+
+# ------------------------------------------------------------------ fj.design of a model, made once
+@pytest.fixture(scope="session")
+def design_of() -> Iterator[DesignOf]:
+    """``design_of(model, certified=False)``: a model loaded from its name or file and ``fj.design`` of it with
+    its default arguments (or ``certified=True``), each searched once per session (seconds on an arm) and
+    shared by the tests that ask for the same one. At the end of the session each is compared with what it
+    held when it was made, so a test that changed one fails there."""
+    made: dict[tuple[str, bool], tuple[FlexibleJointRobot, DesignResult]] = {}
+    before: dict[tuple[str, bool], Any] = {}
+
+    def get(model: str | Path, certified: bool = False) -> tuple[FlexibleJointRobot, DesignResult]:
+        key = (str(model), bool(certified))
+        if key not in made:
+            robot = load_model(model)
+            made[key] = (robot, design(robot, certified=certified))
+            before[key] = _snapshot(made[key])
+        return made[key]
+
+    yield get
+    changed = [key for key, value in made.items() if _snapshot(value) != before[key]]
+    assert not changed, f"a test changed the session designs {changed}: change a copy instead"
 
 
 # ------------------------------------------------------------------ the command line

@@ -2,10 +2,21 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Protocol
+
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from flexjoint.model import FlexibleJointRobot, make_group
+from flexjoint.workflow.design import DesignResult
+
+
+class DesignOf(Protocol):
+    """The type of conftest.py's session fixture ``design_of``: ``design_of(model, certified=False)`` is
+    ``(robot, fj.design(robot, certified=certified))`` with ``robot = load_model(model)``, made once per session."""
+
+    def __call__(self, model: str | Path, certified: bool = False) -> tuple[FlexibleJointRobot, DesignResult]: ...
 
 
 def matched_error(actual: np.ndarray, requested: np.ndarray) -> float:

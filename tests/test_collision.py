@@ -13,6 +13,7 @@ import pytest
 
 import flexjoint as fj
 from cli_runner import Cli
+from design_helpers import DesignOf
 from flexjoint.errors import ValidationError
 from flexjoint.model.rigid import RigidBody
 from flexjoint.model.sensors import Sensors
@@ -24,9 +25,9 @@ RATE = 3000.0
 
 
 @pytest.fixture(scope="module")
-def medical() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
-    robot = fj.load_model("medical-7dof")
-    return robot, fj.design(robot).gains
+def medical(design_of: DesignOf) -> tuple[fj.FlexibleJointRobot, fj.Gains]:
+    robot, result = design_of("medical-7dof")  # fj.design(fj.load_model("medical-7dof"))
+    return robot, result.gains
 
 
 @pytest.mark.parametrize("model", ["medical-7dof", str(DATA / "panda" / "panda.yaml")])
@@ -77,15 +78,15 @@ def _push_at(robot: fj.FlexibleJointRobot, t: float, force: list[float], tail: f
 
 
 @pytest.mark.parametrize("model", ["medical-7dof", str(DATA / "panda" / "panda.yaml")])
-def test_a_20_N_push_during_point_to_point_is_detected_within_10_ms(model: str) -> None:
+def test_a_20_N_push_during_point_to_point_is_detected_within_10_ms(model: str, design_of: DesignOf) -> None:
     """Thresholds calibrated on one collision-free run (seed 11, twice its largest estimate, at least 0.3 N m):
     the whole point_to_point run with another noise seed detects nothing (its largest estimate below 0.8 of the
     thresholds; measured at most 0.63 with three seeds); a 20 N push at the last link along each base axis (both
     ways measured), while the arm moves, is detected within 10 ms (measured: 2.7 to 8.7 ms). On
     medical-7dof the push comes at 2.3 s, with the arm bent: at 0.9 s it is near stretched out, where a push along
     the arm (or across it at the wrist) makes less than 1.5 N m at every joint and takes 11 to 86 ms."""
-    robot = fj.load_model(model)
-    gains = fj.design(robot).gains
+    robot, result = design_of(model)  # fj.design(fj.load_model(model))
+    gains = result.gains
     sc = fj.point_to_point(robot)
     cal = fj.simulate(robot, gains, sc, collision=CollisionDetection(), seed=11)
     det = CollisionDetection(threshold=calibrated_thresholds([cal.tau_ext_estimate]))

@@ -19,6 +19,7 @@ import scipy.linalg
 import yaml
 
 import flexjoint as fj
+from design_helpers import DesignOf
 from flexjoint.design.command_noise import sampled_loop
 from flexjoint.reports.actuators import saturation_check
 from flexjoint.stability.certified_search import CertifiedSearch
@@ -37,10 +38,10 @@ NOT_YET: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
-def designed(request: pytest.FixtureRequest) -> tuple[str, fj.FlexibleJointRobot, fj.DesignResult]:
+def designed(request: pytest.FixtureRequest, design_of: DesignOf) -> tuple[str, fj.FlexibleJointRobot, fj.DesignResult]:
     name = request.param
-    robot = fj.load_model(ROBOTS[name])
-    return name, robot, fj.design(robot)
+    robot, result = design_of(ROBOTS[name])  # fj.design(fj.load_model(ROBOTS[name]))
+    return name, robot, result
 
 
 def _holds(name: str, ok: bool, what: str) -> None:
@@ -84,11 +85,12 @@ def test_every_design_states_its_least_damped_modes(
 
 
 @pytest.mark.slow
-def test_the_certified_search_is_at_least_as_fast(designed: tuple[str, fj.FlexibleJointRobot, fj.DesignResult]) -> None:
-    name, robot, result = designed
+def test_the_certified_search_is_at_least_as_fast(designed: tuple[str, fj.FlexibleJointRobot, fj.DesignResult],
+                                                  design_of: DesignOf) -> None:  # fmt: skip
+    name, _, result = designed
     if name in NOT_YET:
         pytest.xfail(NOT_YET[name])
-    best = fj.design(robot, certified=True)
+    _, best = design_of(ROBOTS[name], certified=True)  # fj.design(fj.load_model(...), certified=True)
     assert best.certificate.certified and best.search is not None and best.search.saturation_free
     assert best.search.budget_met and best.search.least_damped[0].damping_ratio >= 0.3
     assert min(best.certificate.decay_rate, 1e9) >= result.certificate.decay_rate * (1 - 1e-9)
