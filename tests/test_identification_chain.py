@@ -44,9 +44,23 @@ def bench3() -> FlexibleJointRobot:
     return load_model(DATA / "bench-3.yaml")
 
 
+#: The multisines of ``excitation``, by the robot's fingerprint, the rate and the duration.
+_EXCITATIONS: dict[tuple[str, float, float], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def excitation(robot: FlexibleJointRobot, rate_hz: float, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """``multisine(robot, rate_hz=rate_hz, duration=duration)``, made once per robot, rate and duration (a second
+    or two each: the records of this file share a few) and handed out as copies."""
+    key = (robot.fingerprint, float(rate_hz), float(duration))
+    if key not in _EXCITATIONS:
+        _EXCITATIONS[key] = multisine(robot, rate_hz=rate_hz, duration=duration)
+    t, current = _EXCITATIONS[key]
+    return t.copy(), current.copy()
+
+
 def record(robot: FlexibleJointRobot, offsets: dict[str, float], delays: dict[str, float], *, rate_hz: float = 2000.0,
            seed: int = 0, duration: float = 20.0) -> Measurements:  # fmt: skip
-    t, current = multisine(robot, rate_hz=rate_hz, duration=duration)
+    t, current = excitation(robot, rate_hz, duration)
     chain = MeasurementChain.create(robot.n, offsets, delays)
     return simulate_experiment(robot, t, current, measurement=chain, seed=seed)
 
