@@ -294,8 +294,14 @@ def test_a_row_with_the_wrong_number_of_values(
 # ------------------------------------------------------------------ excitation
 
 
-def test_multisine_shape_and_peak(robot: FlexibleJointRobot) -> None:
-    t, current = multisine(robot)
+@pytest.fixture(scope="module")
+def default_multisine(robot: FlexibleJointRobot) -> tuple[np.ndarray, np.ndarray]:
+    """``multisine(robot)`` with its defaults (20 s at 2 kHz: a second to make), for the tests that read it."""
+    return multisine(robot)
+
+
+def test_multisine_shape_and_peak(robot: FlexibleJointRobot, default_multisine: tuple[np.ndarray, np.ndarray]) -> None:
+    t, current = default_multisine
     assert t.shape == (40000,) and current.shape == (40000, 2)
     np.testing.assert_allclose(np.diff(t), 1 / 2000.0, rtol=1e-9)
     assert t[0] == 0.0
@@ -320,8 +326,8 @@ def test_multisine_excites_the_band_only_and_evenly(robot: FlexibleJointRobot) -
     assert np.all(amp.std(axis=0) / amp.mean(axis=0) < 1e-6)
 
 
-def test_multisine_moves_the_motors_independently(robot: FlexibleJointRobot) -> None:
-    _, current = multisine(robot)
+def test_multisine_moves_the_motors_independently(default_multisine: tuple[np.ndarray, np.ndarray]) -> None:
+    _, current = default_multisine
     rho = np.corrcoef(current.T)[0, 1]
     assert abs(rho) < 0.1, rho
     # and often reverses them (for Coulomb friction): many sign changes per second
