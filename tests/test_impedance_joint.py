@@ -66,14 +66,15 @@ def test_the_damping_gives_the_slow_modes_their_ratio(arm: fj.FlexibleJointRobot
 
 
 def test_a_push_moves_the_joint_by_the_commanded_compliance(arm: fj.FlexibleJointRobot) -> None:
-    """500 N m/rad; 5 N m on each joint in turn, under gravity with friction, sensor noise and the observer:
-    that joint moves tau / K within 2 %, every other by less than 2 % of it (measured: within 0.4 % and 0.4 %)."""
+    """500 N m/rad; 5 N m on each joint in turn from 0.2 s to 1.2 s, under gravity with friction, sensor noise and the
+    observer: that joint moves tau / K within 2 %, every other by less than 2 % of it (measured: within 0.4 % and
+    0.7 %; pushed to 2 s, 0.4 % and 0.4 %)."""
     imp = fj.design_joint_impedance(arm, 500.0)
     n = arm.n
     for j in range(n):
         torque = np.zeros(n)
         torque[j] = 5.0
-        run = fj.simulate(arm, imp, _push(arm, imp.q_d, torque, 0.2, 2.0))
+        run = fj.simulate(arm, imp, _push(arm, imp.q_d, torque, 0.2, 1.2))
         before = run.q[int(0.19 * 3000)]
         moved = run.q[-1] - before
         assert abs(moved[j] / (5.0 / 500.0) - 1.0) < 0.02, (j, moved)
@@ -84,13 +85,13 @@ def test_a_push_moves_the_joint_by_the_commanded_compliance(arm: fj.FlexibleJoin
 
 def test_a_public_arm_yields_by_the_commanded_compliance() -> None:
     """The Panda of the tests (its own URDF, gravity, its wrist joints light): 400 N m/rad on every joint, 4 N m on
-    the shoulder, the elbow and the wrist."""
+    the shoulder, the elbow and the wrist, from 0.2 s to 1.2 s (measured: within 0.1 % and 0.2 %)."""
     robot = fj.load_model(DATA / "panda" / "panda.yaml")
     imp = fj.design_joint_impedance(robot, 400.0)
     for j in (1, 3, 5):
         torque = np.zeros(robot.n)
         torque[j] = 4.0
-        run = fj.simulate(robot, imp, _push(robot, imp.q_d, torque, 0.2, 2.0))
+        run = fj.simulate(robot, imp, _push(robot, imp.q_d, torque, 0.2, 1.2))
         moved = run.q[-1] - run.q[int(0.19 * 3000)]
         assert abs(moved[j] / 0.01 - 1.0) < 0.02 and np.max(np.abs(np.delete(moved, j))) < 0.02 * abs(moved[j])
 
