@@ -6,6 +6,7 @@ back the exit code and what the command printed, read through pytest's ``capsys`
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import NamedTuple, Protocol
 
 
@@ -21,3 +22,10 @@ class Cli(Protocol):
     """``cli(*argv)``: run ``flexjoint argv...`` in this process."""
 
     def __call__(self, *argv: str) -> CliResult: ...
+
+
+class CliDesign(Protocol):
+    """``cli_design(*argv)``: ``flexjoint design argv... -o FILE`` run once per session for each ``argv``; the run and
+    the gains file it wrote (conftest.py's ``cli_design``: read the file, do not change it)."""
+
+    def __call__(self, *argv: str) -> tuple[CliResult, Path]: ...

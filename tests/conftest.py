@@ -10,7 +10,9 @@ this file is not meant to be imported).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TypeVar
@@ -19,7 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-from cli_runner import Cli, CliResult
+from cli_runner import Cli, CliDesign, CliResult
 from design_helpers import DesignOf
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo, design_siso
@@ -153,3 +155,31 @@ def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
         return CliResult(code, out, err)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def cli_design(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CliDesign]:
+    """``cli_design(*argv)``: ``flexjoint design argv... -o FILE`` run in this process once per session for each
+    ``argv`` (a certified search on an arm takes seconds), its exit code, what it printed and the file it wrote,
+    shared by the tests that run the same command. At the end of the session each file is compared with what
+    it held when it was written, so a test that changed one fails there."""
+    from flexjoint.cli import main
+
+    root = tmp_path_factory.mktemp("cli-design")
+    made: dict[tuple[str, ...], tuple[CliResult, Path, bytes]] = {}
+
+    def run(*argv: str) -> tuple[CliResult, Path]:
+        if argv not in made:
+            path = root / f"{len(made)}" / "g.json"
+            path.parent.mkdir()
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = main(["design", *argv, "-o", str(path)])
+            made[argv] = (CliResult(code, out.getvalue(), err.getvalue()), path,
+                          path.read_bytes() if path.exists() else b"")  # fmt: skip
+        result, path, _ = made[argv]
+        return result, path
+
+    yield run
+    changed = [argv for argv, (_, path, data) in made.items() if (path.read_bytes() if path.exists() else b"") != data]
+    assert not changed, f"a test changed the gains files of cli_design {changed}: change a copy instead"

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from cli_runner import CliDesign
 from flexjoint.cli import main
 from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET, budget_design
 from flexjoint.model import FlexibleJointRobot
@@ -120,11 +121,11 @@ def test_certified_design_keeps_off_the_torque_limit(
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "scenario"), [("testbed-45", "trajectory"), ("medical-7dof", "point_to_point")])
-def test_certified_designs_run_on_the_robot(name: str, scenario: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_certified_designs_run_on_the_robot(name: str, scenario: str, cli_design: CliDesign) -> None:
     """Issue 12, done when #1: `design --certified` then `simulate` (default sensors, friction with observer):
     no motor clipped, command noise at most 10 % of each limit."""
-    path = tmp_path / "g.json"
-    assert main(["design", name, "--certified", "-o", str(path)]) == 0
+    run, path = cli_design(name, "--certified")  # flexjoint design NAME --certified -o g.json
+    assert run.code == 0, run.err
     robot = fj.load_model(name)
     res = fj.simulate(
         robot, fj.load_gains(path, robot.n), make_scenario(scenario, robot), compensation="observer", seed=0

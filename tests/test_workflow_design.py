@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import flexjoint as fj
+from cli_runner import CliDesign
 from design_helpers import DesignOf
 from flexjoint._modes import Method
 from flexjoint._output import json_text
@@ -52,12 +53,14 @@ def _content(result: fj.DesignResult) -> dict:
          "ur5-certified"],
 )
 def test_the_cli_writes_the_gains_design_returns(
-    capsys: pytest.CaptureFixture[str], tmp_path: Path, design_of: DesignOf, model: str, certified: bool
+    cli_design: CliDesign, design_of: DesignOf, model: str, certified: bool
 ) -> None:
     """Issue 26, done when: ``fj.design(robot)`` equals ``flexjoint design MODEL -o g.json``, default and
     ``--certified``; the notes the design makes are the lines the command prints."""
     _, result = design_of(model, certified=certified)  # fj.design(fj.load_model(model), certified=certified)
-    written, out = _written(capsys, tmp_path, model, *(["--certified"] if certified else []))
+    run, path = cli_design(model, *(["--certified"] if certified else []))  # flexjoint design MODEL ... -o g.json
+    assert run.code == 0, run.err
+    written, out = json.loads(path.read_text(encoding="utf-8")), run.out
     assert _content(result) == written
     for note in result.notes:  # printed, or folded into the warning on the same problem (reports.actuators)
         folded = any(note.startswith(head) and f"\n{warning}" in out for head, warning in RESTATED_NOTES.items())
