@@ -1659,7 +1659,13 @@ def _start(argv: Sequence[str], workdir: Path, timeout_s: float, output: str | N
         daemon=False,
     )
     now = time.monotonic()
-    proc.start()
+    # the child inherits this process's objects frozen: its gc.collect() (before it lists what it left in its
+    # temporary folder) scans only what the case made, not the whole heap of a long test session, page by page
+    gc.freeze()
+    try:
+        proc.start()
+    finally:
+        gc.unfreeze()
     return _Handle(list(argv), workdir, timeout_s, output, before, proc, scratch, now, now + timeout_s + grace_s)
 
 
