@@ -10,19 +10,24 @@ this file is not meant to be imported).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-from cli_runner import Cli, CliResult
+from cli_runner import Cli, CliDesign, CliResult
+from design_helpers import DesignOf
 from flexjoint.design.gains import Gains
 from flexjoint.design.state_feedback import design_mimo, design_siso
 from flexjoint.model import FlexibleJointRobot, load_model
 from flexjoint.stability import CertifiedDesign, certified_design
+from flexjoint.workflow.design import DesignResult, design
 
 settings.register_profile(
     "flexjoint",
@@ -114,6 +119,29 @@ def certified_testbed(testbed: FlexibleJointRobot) -> Iterator[CertifiedDesign]:
     yield from _shared("certified_testbed", certified_design(testbed))
 
 
+# ------------------------------------------------------------------ fj.design of a model, made once
+@pytest.fixture(scope="session")
+def design_of() -> Iterator[DesignOf]:
+    """``design_of(model, certified=False)``: a model loaded from its name or file and ``fj.design`` of it with
+    its default arguments (or ``certified=True``), each searched once per session (seconds on an arm) and
+    shared by the tests that ask for the same one. At the end of the session each is compared with what it
+    held when it was made, so a test that changed one fails there."""
+    made: dict[tuple[str, bool], tuple[FlexibleJointRobot, DesignResult]] = {}
+    before: dict[tuple[str, bool], Any] = {}
+
+    def get(model: str | Path, certified: bool = False) -> tuple[FlexibleJointRobot, DesignResult]:
+        key = (str(model), bool(certified))
+        if key not in made:
+            robot = load_model(model)
+            made[key] = (robot, design(robot, certified=certified))
+            before[key] = _snapshot(made[key])
+        return made[key]
+
+    yield get
+    changed = [key for key, value in made.items() if _snapshot(value) != before[key]]
+    assert not changed, f"a test changed the session designs {changed}: change a copy instead"
+
+
 # ------------------------------------------------------------------ the command line
 @pytest.fixture
 def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
@@ -127,3 +155,31 @@ def cli(capsys: pytest.CaptureFixture[str]) -> Cli:
         return CliResult(code, out, err)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def cli_design(tmp_path_factory: pytest.TempPathFactory) -> Iterator[CliDesign]:
+    """``cli_design(*argv)``: ``flexjoint design argv... -o FILE`` run in this process once per session for each
+    ``argv`` (a certified search on an arm takes seconds), its exit code, what it printed and the file it wrote,
+    shared by the tests that run the same command. At the end of the session each file is compared with what
+    it held when it was written, so a test that changed one fails there."""
+    from flexjoint.cli import main
+
+    root = tmp_path_factory.mktemp("cli-design")
+    made: dict[tuple[str, ...], tuple[CliResult, Path, bytes]] = {}
+
+    def run(*argv: str) -> tuple[CliResult, Path]:
+        if argv not in made:
+            path = root / f"{len(made)}" / "g.json"
+            path.parent.mkdir()
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = main(["design", *argv, "-o", str(path)])
+            made[argv] = (CliResult(code, out.getvalue(), err.getvalue()), path,
+                          path.read_bytes() if path.exists() else b"")  # fmt: skip
+        result, path, _ = made[argv]
+        return result, path
+
+    yield run
+    changed = [argv for argv, (_, path, data) in made.items() if (path.read_bytes() if path.exists() else b"") != data]
+    assert not changed, f"a test changed the gains files of cli_design {changed}: change a copy instead"
