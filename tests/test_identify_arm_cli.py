@@ -116,12 +116,12 @@ def test_a_hidden_truth_is_identified_through_the_command_line(arm: str, tmp_pat
     np.testing.assert_allclose(identified.friction.coulomb, truth.friction.coulomb, rtol=0.10)
     np.testing.assert_allclose(identified.friction.viscous, truth.friction.viscous, rtol=0.10)
     assert all(abs(d) < 5e-5 for d in result["delays_s"].values()), result["delays_s"]  # none simulated [s]
+    # the model validates in its loop; a payload the identified file does not carry (it is reported) shows there
+    assert result["trustworthy"] or payload, result["warnings"]
     if payload:  # the payload the URDF does not have, at the last link's centre of mass (0.16 m along its z)
         found = {p["name"]: p for p in result["parameters"] if p["name"].startswith("payload.")}
-        assert found["payload.mass"]["value"] == pytest.approx(payload, rel=0.05) and found["payload.mass"]["excited"]
-        assert found["payload.m*c_z"]["value"] == pytest.approx(payload * 0.16, rel=0.05)
-    if arm != "medical-7dof":
-        return  # the identified file's design: on one arm (the suite's time)
+        assert found["payload.mass"]["value"] == pytest.approx(payload, rel=0.02) and found["payload.mass"]["excited"]
+        assert found["payload.m*c_z"]["value"] == pytest.approx(payload * 0.16, rel=0.02)
     # and the identified file designs certified
     gains = tmp_path / "gains.json"
     designed = json.loads(run("design", result["model_file"], "-o", gains, "--json"))["design"]
