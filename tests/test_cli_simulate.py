@@ -101,6 +101,7 @@ def test_simulate_same_seed_same_result(cli: Cli, gains_file: Path, tmp_path: Pa
         (["--duration", "-1"], "duration: expected a positive duration [s], got -1.0"),
         (["--duration", "abc"], "Invalid value for '--duration'"),
         (["--rate-hz", "-5"], "rate_hz: expected a positive controller rate [Hz], got -5.0"),
+        (["--observer-bandwidth-hz", "0"], "observer_bandwidth_hz: expected a positive bandwidth [Hz], got 0.0"),
         (["--compensation", "magic"], "Invalid value for '--compensation': 'magic' is not one of 'none', 'exact', "
          "'observer'."),
         (["--integration", "rk4"], "Invalid value for '--integration': 'rk4' is not one of 'fast', 'exact', "
@@ -246,3 +247,17 @@ def test_help_lists_the_choices_of_the_modes(cli: Cli, command: str, choices: li
     assert code == 0
     for text in choices:
         assert text in out
+
+
+def test_the_observer_bandwidth_is_the_runs(cli: Cli, gains_file: Path) -> None:
+    """``--observer-bandwidth-hz`` sets the friction observer the run uses (the default is 20 Hz): a slower one
+    leaves more of the stiction in the tracking error, and the default is the same run as 20 Hz given."""
+    def run(*extra: str) -> dict:
+        code, out, err = cli("simulate", "testbed-45", "--gains", str(gains_file), "--scenario", "trajectory",
+                             "--duration", "1", "--json", *extra)  # fmt: skip
+        assert code == 0, err
+        return {(r["joint"]): r for r in json.loads(out)["metrics"]}
+
+    default, same, slow = run(), run("--observer-bandwidth-hz", "20"), run("--observer-bandwidth-hz", "2")
+    assert default == same
+    assert all(slow[j]["rms_error_rad"] > default[j]["rms_error_rad"] for j in default)

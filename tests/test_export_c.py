@@ -311,6 +311,12 @@ def test_cli_export_c_writes_compiles_and_checks(tmp_path: Path, capsys: pytest.
     assert info["check"]["flags"] == list(CFLAGS) and info["check"]["samples"] == 2000
     assert main(["simulate", "testbed-45", "--controller", str(tmp_path / "rt"), "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)["motors"]) == 2
+    # its observer is compiled in: another bandwidth for the run is refused, its own is accepted
+    assert main(["simulate", "testbed-45", "--controller", str(tmp_path / "rt"), "--observer-bandwidth-hz", "5"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        "flexjoint: error: --observer-bandwidth-hz: expected the 20 Hz the --controller was exported with (its "
+        "observer is compiled in: export-c --observer-bandwidth-hz), got 5"
+    )
     assert main(["export-c", "testbed-45", "--gains", str(g), "--rate-hz", "-1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["flexjoint: error: rate_hz: expected a positive frequency [Hz], got -1.0"]

@@ -177,6 +177,11 @@ def simulate_cmd(
         typer.Option("--rate-hz", help="Controller rate [Hz] (default 3000, or the rate --controller was made for)."),
     ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
+    observer_bandwidth_hz: Annotated[
+        float | None,
+        typer.Option("--observer-bandwidth-hz", help="Bandwidth of the friction observer [Hz] (default 20, or the "
+                     "one --controller was exported with: its observer is compiled in)."),
+    ] = None,
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
@@ -234,12 +239,17 @@ def simulate_cmd(
     robot = load_model(model)
     gains, compiled = _controller(robot, gains_file, controller, strict)
     rate_hz = rate_hz if rate_hz is not None else (3000.0 if compiled is None else compiled.rate_hz)
+    own_bw = 20.0 if compiled is None else float(compiled.observer_bandwidth_hz)
+    if compiled is not None and observer_bandwidth_hz is not None and observer_bandwidth_hz != own_bw:
+        raise DesignError("--observer-bandwidth-hz", f"the {own_bw:g} Hz the --controller was exported with (its "
+                          "observer is compiled in: export-c --observer-bandwidth-hz)", f"{observer_bandwidth_hz:g}")
+    observer_bw = own_bw if observer_bandwidth_hz is None else observer_bandwidth_hz
     detection = collision_detection(collision_threshold, collision_gain, collision_reaction, collision_cutoff_hz)
     push = (wall, wrench, wrench_frame, joint_torque, wrench_start, wrench_end, wrench_file)
     sc = _simulated(robot, gains, scenario, push, duration, q_start, feedforward, reference, amplitude, move_time)
     # before any progress line: the options, and the run's size
     check_simulation_options(compensation=compensation.value, rate_hz=rate_hz, seed=seed, duration=sc.duration,
-                             n=robot.n)  # fmt: skip
+                             n=robot.n, observer_bandwidth_hz=observer_bw)  # fmt: skip
     if not as_json:
         progress(f"simulating {sc.name} for {sc.duration:.3g} s at {rate_hz:.0f} Hz")
     res = simulate(
@@ -247,7 +257,7 @@ def simulate_cmd(
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
         progress=None if as_json else (lambda e: progress(f"{e.done:.0f} of {e.total:.0f} s simulated")),
         controller=compiled, integration=None if integration is None else integration.value,
-        observer_bandwidth_hz=20.0 if compiled is None else compiled.observer_bandwidth_hz, collision=detection,
+        observer_bandwidth_hz=observer_bw, collision=detection,
     )  # fmt: skip
     rows, motors = metrics(res), motor_metrics(res)
     if output is not None:
