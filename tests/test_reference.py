@@ -3,6 +3,7 @@ checks of a sampled reference, each with its message."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -118,9 +119,15 @@ def test_the_reference_csv_and_its_refusals(testbed: FlexibleJointRobot, tmp_pat
     refused("dup.csv", dup, r"dup\.csv: row 22: expected strictly increasing times t \[s\], got a duplicate time")
     gap = np.delete(rows, slice(100, 110), axis=0)
     refused("gap.csv", gap, r"gap\.csv: row 101: expected evenly spaced samples \(median step 0.002 s\), got a gap")
-    coarse = np.column_stack([np.arange(0.0, 3.0, 0.1), 0.1 * np.sin(np.pi * np.arange(0.0, 3.0, 0.1)),
-                              np.zeros(30), np.zeros(30)])  # fmt: skip
-    refused("coarse.csv", coarse, r"coarse\.csv: expected a sample rate that resolves the fourth derivative")
+    coarse = np.column_stack([np.arange(0.0, 3.0, 0.1), 0.1 * np.sin(3 * np.pi * np.arange(0.0, 3.0, 0.1)),
+                              np.zeros(30), np.zeros(30)])  # fmt: skip  (1.5 Hz at 10 Hz)
+    refused("coarse.csv", coarse, r"coarse\.csv: expected a sample rate and digits that resolve the third derivative "
+            r"the feed-forward needs .*got 10 Hz, which changes it by \d+ % at best \(write the samples at a higher "
+            r"rate or with more digits")  # fmt: skip
+    rounded = rows.copy()
+    rounded[:, 1:3] = np.round(rounded[:, 1:3], 4)
+    refused("rounded.csv", rounded, r"rounded\.csv: expected samples a spline follows within 1e-05 rad RMS \(written "
+            r"with at least 6 decimals, a motion slower than the knots\), got [0-9.e-]+ rad RMS with knots every")
     with pytest.raises(fj.DataError, match=r"nope\.csv: expected a reference CSV file, got no such file"):
         load_reference(tmp_path / "nope.csv", testbed)
 
@@ -135,3 +142,34 @@ def test_a_sampled_reference_within_the_joint_limits(tmp_path: Path) -> None:
         from_samples(arm, t, Q, source="planner")
     with pytest.raises(fj.DataError, match=r"planner: expected at least 12 samples"):
         from_samples(arm, t[:5], Q[:5], source="planner")
+
+
+def planned(robot: FlexibleJointRobot, kind: str, rate: float = 1000.0, move: float = 1.0) -> tuple[np.ndarray, ...]:
+    """A planner's rest-to-rest move of every joint by 0.1 rad (alternating signs) and back, sampled at ``rate``
+    [Hz] and written with 6 decimals: a minimum-jerk profile (the 7th-order polynomial, continuous to the third
+    derivative) or a jerk-limited one (an S-curve of seven constant-jerk phases, continuous in acceleration)."""
+    t = np.arange(0.0, 2 * move + 1.0 + 1e-12, 1.0 / rate)
+
+    def profile(x: np.ndarray) -> np.ndarray:
+        x = np.clip(x, 0.0, 1.0)
+        if kind == "minimum-jerk":
+            return 35 * x**4 - 84 * x**5 + 70 * x**6 - 20 * x**7
+        u = np.linspace(0.0, 1.0, 7001)  # jerk +1, 0, -1, 0, -1, 0, +1 in sevenths, integrated three times
+        jerk = np.array([1, 0, -1, 0, -1, 0, 1], dtype=float)[np.minimum((u * 7).astype(int), 6)]
+        s = np.cumsum(np.cumsum(np.cumsum(jerk)))
+        return np.interp(x, u, s / s[-1])
+
+    sign = np.where(np.arange(robot.n) % 2 == 0, 1.0, -1.0)
+    s = profile((t - 0.5) / move) - profile((t - 0.5 - move) / move)
+    return t, np.round(robot.operating_point + 0.1 * sign * s[:, None], 6)
+
+
+@pytest.mark.parametrize("kind", ["minimum-jerk", "jerk-limited"])
+@pytest.mark.parametrize("rate", [100.0, 1000.0])
+def test_a_planners_move_written_with_six_decimals_is_accepted(testbed: FlexibleJointRobot, kind: str,
+                                                                rate: float) -> None:  # fmt: skip
+    t, Q = planned(testbed, kind, rate)
+    ref = from_samples(testbed, t, Q, source="plan.csv")
+    assert re.fullmatch(r"samples of plan\.csv \(degree-5 spline, knots every (20|40|80) ms: within [0-9.e-]+ rad RMS "
+                        r"of the samples, the jerk to [0-9.]+ % \(every other sample dropped\)\)", ref.kind), ref.kind
+    np.testing.assert_allclose(ref(t), Q, atol=2e-5)  # within the rounding and the fit [rad]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from flexjoint.model import FlexibleJointRobot, Sensors
 from flexjoint.reports.metrics import motor_metrics
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.runtime.feedforward import reference_states
-from flexjoint.simulation.reference import through_waypoints
+from flexjoint.simulation.reference import load_reference, through_waypoints
 
 
 def constant(robot: FlexibleJointRobot, q0: np.ndarray, duration: float = 0.3) -> fj.Scenario:
@@ -225,3 +226,26 @@ def test_the_tracking_mode_step_by_step(testbed: FlexibleJointRobot, testbed_mim
         ctrl.set_reference_state(S.q_d[k], S.theta_d[k], S.dtheta_d[k], S.ddtheta_d[k], S.tau_d[k], S.dtau_d[k])
         np.testing.assert_allclose(ctrl.u0, u0[k], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(ctrl.theta_d, theta[k], rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("kind", ["minimum-jerk", "jerk-limited"])
+@pytest.mark.parametrize("name", ["testbed-45", "medical-7dof"])
+def test_a_planners_csv_with_six_decimals_is_tracked_twenty_times_better(name: str, kind: str,
+                                                                          tmp_path: Path) -> None:  # fmt: skip
+    """A planner's move written as it comes (1 kHz, 6 decimals) is accepted, and the feed-forward on its fitted
+    derivatives lowers the largest per-joint RMS error at least 20 times against the regulator (same gains,
+    friction with the observer, the same noise)."""
+    from test_reference import planned
+
+    robot = fj.load_model(name)
+    gains = budget_design(robot).gains
+    assert gains is not None
+    t, Q = planned(robot, kind, 1000.0)
+    path = tmp_path / "plan.csv"
+    header = ",".join(["t", *(f"q_d_{j}" for j in robot.joints)])
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:.6f}" for v in row) for row in np.column_stack([t, Q])))
+    sc = fj.Scenario.from_reference(robot, load_reference(path, robot))
+    regulator = fj.simulate(robot, gains, sc, seed=0)
+    tracking = fj.simulate(robot, gains, sc, seed=0, feedforward=True)
+    ratio = largest_rms(regulator) / largest_rms(tracking)
+    assert ratio >= 20.0, ratio

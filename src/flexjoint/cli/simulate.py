@@ -108,6 +108,28 @@ def _simulated(
     return sc
 
 
+_GainsOption = Annotated[
+    str | None,
+    typer.Option("--gains", help="Gains JSON file (from flexjoint design -o); not needed with --controller."),
+]
+
+_ObserverOption = Annotated[
+    float | None,
+    typer.Option("--observer-bandwidth-hz", help="Bandwidth of the friction observer [Hz] (default 20, or the one "
+                 "--controller was exported with: its observer is compiled in)."),
+]
+
+
+def _observer_bandwidth(compiled: Any, given: float | None) -> float:
+    """The run's friction-observer bandwidth [Hz]: ``given``, else 20 Hz; with ``--controller`` the one compiled
+    in, and another given is refused."""
+    own = 20.0 if compiled is None else float(compiled.observer_bandwidth_hz)
+    if compiled is not None and given is not None and given != own:
+        raise DesignError("--observer-bandwidth-hz", f"the {own:g} Hz the --controller was exported with (its "
+                          "observer is compiled in: export-c --observer-bandwidth-hz)", f"{given:g}")
+    return own if given is None else float(given)
+
+
 def _controller(robot: Any, gains_file: str | None, controller: str | None, strict: bool) -> tuple[Any, Any]:
     """The gains (or impedance controller) and the compiled controller (``None`` without ``--controller``) of
     ``simulate``."""
@@ -146,10 +168,7 @@ def _write(output: str, res: Any, rows: list[dict[str, Any]], motors: list[dict[
 @app.command("simulate")
 def simulate_cmd(
     model: ModelArg,
-    gains_file: Annotated[
-        str | None,
-        typer.Option("--gains", help="Gains JSON file (from flexjoint design -o); not needed with --controller."),
-    ] = None,
+    gains_file: _GainsOption = None,
     scenario: Annotated[
         str,
         typer.Option("--scenario", help="step, trajectory, disturbance, point_to_point, or hold (hold the set point "
@@ -177,11 +196,7 @@ def simulate_cmd(
         typer.Option("--rate-hz", help="Controller rate [Hz] (default 3000, or the rate --controller was made for)."),
     ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sensor noise.")] = 0,
-    observer_bandwidth_hz: Annotated[
-        float | None,
-        typer.Option("--observer-bandwidth-hz", help="Bandwidth of the friction observer [Hz] (default 20, or the "
-                     "one --controller was exported with: its observer is compiled in)."),
-    ] = None,
+    observer_bandwidth_hz: _ObserverOption = None,
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for result.npz, result.csv, metrics.json, plots.")
     ] = None,
@@ -239,11 +254,7 @@ def simulate_cmd(
     robot = load_model(model)
     gains, compiled = _controller(robot, gains_file, controller, strict)
     rate_hz = rate_hz if rate_hz is not None else (3000.0 if compiled is None else compiled.rate_hz)
-    own_bw = 20.0 if compiled is None else float(compiled.observer_bandwidth_hz)
-    if compiled is not None and observer_bandwidth_hz is not None and observer_bandwidth_hz != own_bw:
-        raise DesignError("--observer-bandwidth-hz", f"the {own_bw:g} Hz the --controller was exported with (its "
-                          "observer is compiled in: export-c --observer-bandwidth-hz)", f"{observer_bandwidth_hz:g}")
-    observer_bw = own_bw if observer_bandwidth_hz is None else observer_bandwidth_hz
+    observer_bw = _observer_bandwidth(compiled, observer_bandwidth_hz)
     detection = collision_detection(collision_threshold, collision_gain, collision_reaction, collision_cutoff_hz)
     push = (wall, wrench, wrench_frame, joint_torque, wrench_start, wrench_end, wrench_file)
     sc = _simulated(robot, gains, scenario, push, duration, q_start, feedforward, reference, amplitude, move_time)

@@ -1,9 +1,10 @@
 """Smooth references for trajectory tracking: ``q_d(t)`` with analytic derivatives up to the fourth.
 
 For an elastic-joint robot the link position is a flat output: ``q_d`` and its first
-four derivatives fix the motor position, the joint torque and the motor torque that
-follow it exactly (the feed-forward). A tracking reference must therefore be
-continuous up to its fourth derivative. Two kinds:
+three derivatives (with the joint damping; four without it) fix the motor position, the
+joint torque and the motor torque that follow it exactly (the feed-forward,
+:mod:`flexjoint.runtime.feedforward`). A tracking reference must therefore be continuous
+up to its third derivative; the moves here are so up to the fourth. Two kinds:
 
 * **Moves** (:func:`rest_to_rest`, :func:`through_waypoints`): rest-to-rest motions,
   each the degree-9 polynomial ``s(x) = 126 x^5 - 420 x^6 + 540 x^7 - 315 x^8 + 70 x^9``
@@ -12,8 +13,10 @@ continuous up to its fourth derivative. Two kinds:
   the fourth (the quintic of the built-in scenarios is only continuous up to the second).
 * **Samples** (:func:`from_samples`, :func:`load_reference`): a reference sampled by
   a user's planner, fitted by a spline of degree 5 (continuous up to the fourth
-  derivative) with knots every 20 ms (through every sample when they are sparser), with
-  its derivatives from the spline.
+  derivative) with knots every 20, 40 or 80 ms, the finest that resolves the third
+  derivative the feed-forward needs (through every sample when they are sparser), with
+  its derivatives from the spline. A planner's output at 100 Hz to 1 kHz written with 6
+  decimals passes; the fit says how well it follows the samples and their jerk.
 
 Every reference is checked against the joint limits at its samples (moves: at their
 waypoints; a move of this polynomial is monotone between them).
@@ -34,7 +37,10 @@ from ..errors import DataError, ValidationError
 from ..model.robot import FlexibleJointRobot
 
 __all__ = [
+    "FEEDFORWARD_ORDER",
     "KNOT_SPACING",
+    "KNOT_SPACINGS",
+    "MAX_FIT_RMS",
     "MAX_ORDER",
     "Reference",
     "from_samples",
@@ -158,8 +164,18 @@ def through_waypoints(
     return Reference(robot.joints, float(t_start), t_end, "moves", evaluate)
 
 
-#: Knot spacing [s] of the least-squares spline through a sampled reference (:func:`from_samples`).
-KNOT_SPACING = 0.02
+#: Knot spacings [s] the least-squares spline through a sampled reference tries, finest first (:func:`from_samples`).
+KNOT_SPACINGS = (0.02, 0.04, 0.08)
+
+#: The finest of them (the former single spacing).
+KNOT_SPACING = KNOT_SPACINGS[0]
+
+#: The derivative the feed-forward needs (:mod:`flexjoint.runtime.feedforward`: with the joint damping, the third).
+FEEDFORWARD_ORDER = 3
+
+#: Largest RMS distance [rad] of the spline from the samples: a coarser knot spacing may smooth the planner's
+#: rounding, not its motion.
+MAX_FIT_RMS = 1e-5
 
 
 def from_samples(
@@ -169,24 +185,29 @@ def from_samples(
     *,
     source: str = "reference",
     resolve_tol: float = 0.1,
-    knot_spacing: float = KNOT_SPACING,
+    knot_spacing: float | None = None,
 ) -> Reference:
     """A reference through samples ``q`` [rad], shape ``(N, n)``, at times ``t`` [s], shape ``(N,)``.
 
     A spline of degree 5 (continuous up to the fourth derivative): through every sample when they are
-    at least ``knot_spacing`` [s] apart, else fitted by least squares with knots every ``knot_spacing``
-    (default 20 ms). The fourth derivative multiplies a sample's error by ``1/h^4`` (a planner's
-    rounding to 1e-9 rad at 500 Hz gives about 60 rad/s^4): the knots keep the motion, up to about
-    ``1 / (2 knot_spacing)`` Hz, and drop that noise.
+    at least the knot spacing apart, else fitted by least squares with knots every ``knot_spacing`` [s]. The
+    third derivative (what the feed-forward needs) multiplies a sample's error by about ``1/h^3``: a planner
+    writing 6 decimals (1 urad) at 1 kHz gives a jerk noise of the size of a move's own. The knots keep the
+    motion, up to about ``1 / (2 spacing)`` Hz, and drop that noise; by default the finest of
+    :data:`KNOT_SPACINGS` that resolves the third derivative and stays within :data:`MAX_FIT_RMS` of the
+    samples. What was chosen, and how well, is in :attr:`Reference.kind`. A jerk-limited profile (piecewise
+    constant jerk, continuous acceleration) is smoothed over a knot spacing at each jerk step: its third
+    derivative is then followed only as closely as the stated change says.
 
     Raises
     ------
     DataError
         Naming ``source`` and the row or column: non-finite values, times not strictly increasing,
         a gap (a step more than twice the median step), fewer than 12 samples, samples outside the joint
-        limits, or a sample rate too coarse to resolve the fourth derivative: in the middle 80 % of the
-        run, the fourth derivative of the spline through every other sample differs from the full one by
-        more than ``resolve_tol`` of its largest value.
+        limits, or samples too coarse or written with too few digits to resolve the third derivative at any
+        knot spacing within :data:`MAX_FIT_RMS`: in the middle 80 % of the run, the third derivative of the
+        spline through every other sample differs from the full one by more than ``resolve_tol`` of its
+        largest value.
     """
     tt = np.asarray(t, dtype=float).ravel()
     Q = np.asarray(q, dtype=float)
@@ -219,24 +240,11 @@ def from_samples(
     except ValidationError as exc:
         row = exc.name.removeprefix("row[").removesuffix("]")
         raise DataError(f"{source}: row {int(row) + 1}", exc.expected, exc.got) from None
-    try:
-        spline, half = _fit(tt, Q, knot_spacing)
-    except (ValueError, np.linalg.LinAlgError) as exc:  # too few samples between the knots
-        raise DataError(source, "samples dense enough for the spline (a few per knot)",
-                        f"{tt.size} samples over {tt[-1] - tt[0]:.3g} s ({' '.join(str(exc).split())[:60]})") from None
-    lo_t, hi_t = tt[0] + 0.1 * (tt[-1] - tt[0]), tt[-1] - 0.1 * (tt[-1] - tt[0])
-    probe = tt[(tt >= lo_t) & (tt <= hi_t)]
-    d4, d4_half = spline(probe, 4), half(probe, 4)
-    scale = float(np.max(np.abs(d4))) if probe.size else 0.0
-    if scale > 0.0:
-        change = float(np.max(np.abs(d4 - d4_half))) / scale
-        if change > resolve_tol:
-            raise DataError(
-                source, f"a sample rate that resolves the fourth derivative (it changes by at most "
-                f"{100 * resolve_tol:.0f} % when every other sample is dropped)",
-                f"{1.0 / step:.4g} Hz, which changes it by {100 * change:.0f} % (too coarse a rate, or samples "
-                "written with too few digits)",
-            )  # fmt: skip
+    spline, spacing, change, rms = _resolved(tt, Q, source, resolve_tol,
+                                             KNOT_SPACINGS if knot_spacing is None else (knot_spacing,))  # fmt: skip
+    knots = "through every sample" if spacing <= step else f"knots every {1e3 * spacing:.3g} ms"
+    how = (f"degree-5 spline, {knots}: within {rms:.2g} rad RMS of the samples, the jerk to {100 * change:.2g} % "
+           "(every other sample dropped)")  # fmt: skip
     t0, t1 = float(tt[0]), float(tt[-1])
     first, last = Q[0].copy(), Q[-1].copy()
 
@@ -250,7 +258,48 @@ def from_samples(
             out[t > t1] = last
         return out
 
-    return Reference(robot.joints, t0, t1, f"samples of {source}", evaluate)
+    return Reference(robot.joints, t0, t1, f"samples of {source} ({how})", evaluate)
+
+
+def _resolved(t: FloatArray, Q: FloatArray, source: str, tol: float,
+              spacings: Sequence[float]) -> tuple[BSpline, float, float, float]:  # fmt: skip
+    """The spline of the finest ``spacings`` [s] that resolves the third derivative (module doc) within
+    :data:`MAX_FIT_RMS` of the samples: ``(spline, spacing, change, rms)``; else the refusal, with the best
+    change found."""
+    lo_t, hi_t = t[0] + 0.1 * (t[-1] - t[0]), t[-1] - 0.1 * (t[-1] - t[0])
+    probe = t[(t >= lo_t) & (t <= hi_t)]
+    best, failed, far = np.inf, None, None
+    for spacing in spacings:
+        try:
+            spline, half = _fit(t, Q, spacing)
+        except (ValueError, np.linalg.LinAlgError) as exc:  # too few samples between the knots: coarser ones
+            failed = failed or " ".join(str(exc).split())[:60]
+            continue
+        rms = float(np.sqrt(np.mean((spline(t) - Q) ** 2)))
+        d3, d3_half = spline(probe, FEEDFORWARD_ORDER), half(probe, FEEDFORWARD_ORDER)
+        scale = float(np.max(np.abs(d3))) if probe.size else 0.0
+        change = float(np.max(np.abs(d3 - d3_half))) / scale if scale > 0.0 else 0.0
+        if rms > MAX_FIT_RMS:  # samples rounded coarser than that, or coarser knots smoothing the motion itself
+            far = far or (rms, spacing)
+            break
+        best = min(best, change)
+        if change <= tol:
+            return spline, spacing, change, rms
+    step = float(np.median(np.diff(t)))
+    if not np.isfinite(best) and far is not None:
+        raise DataError(source, f"samples a spline follows within {MAX_FIT_RMS:g} rad RMS (written with at least 6 "
+                        "decimals, a motion slower than the knots)",
+                        f"{far[0]:.2g} rad RMS with knots every {1e3 * far[1]:.3g} ms")  # fmt: skip
+    if not np.isfinite(best):
+        raise DataError(source, "samples dense enough for the spline (a few per knot)",
+                        f"{t.size} samples over {t[-1] - t[0]:.3g} s ({failed})")  # fmt: skip
+    raise DataError(
+        source, f"a sample rate and digits that resolve the third derivative the feed-forward needs (it changes "
+        f"by at most {100 * tol:.0f} % when every other sample is dropped, with knots up to "
+        f"{1e3 * spacings[-1]:.3g} ms apart and the spline within {MAX_FIT_RMS:g} rad of the samples)",
+        f"{1.0 / step:.4g} Hz, which changes it by {100 * best:.0f} % at best (write the samples at a higher rate "
+        "or with more digits, at least 6 decimals, or smooth the planner's output)",
+    )  # fmt: skip
 
 
 def _fit(t: FloatArray, Q: FloatArray, spacing: float) -> tuple[BSpline, BSpline]:
