@@ -14,6 +14,7 @@ import flexjoint as fj
 from flexjoint.cli import main
 from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET
 from flexjoint.design.command_noise import command_noise
+from flexjoint.design.gains import load_gains
 from flexjoint.design.state_feedback import design_mimo
 from flexjoint.identification.experiment import HOLD_SHARE, hold_settings
 
@@ -83,3 +84,18 @@ def test_a_pose_is_only_for_a_design_with_per_mode_options() -> None:
                                              r"pose its modes are taken at\), got certified, coupled, SISO or no "
                                              r"per-mode option$"):  # fmt: skip
         fj.design(robot, q=BENT)
+
+
+def test_the_command_line_writes_the_librarys_hold_design(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``flexjoint design --bandwidth-hz hold --q-start`` only calls ``workflow.hold_design``: the same gains."""
+    from flexjoint.workflow import hold_design
+
+    path = tmp_path / "hold.json"
+    assert main(["design", "medical-7dof", "--bandwidth-hz", "hold", "--q-start", ",".join(map(str, BENT)),
+                 "-o", str(path)]) == 0  # fmt: skip
+    capsys.readouterr()
+    written = load_gains(path)
+    made = hold_design(fj.load_model("medical-7dof"), q_start=BENT).gains
+    for name in ("K_P", "K_D", "K_T", "K_S"):
+        np.testing.assert_allclose(getattr(written, name), getattr(made, name), rtol=1e-12)
+    assert written.design["bandwidth_hz"] == pytest.approx(made.design["bandwidth_hz"], rel=1e-12)

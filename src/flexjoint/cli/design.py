@@ -80,16 +80,14 @@ def _design_from_options(
     if q_start is not None and not hold_rule:
         got = f"--bandwidth-hz {bandwidth_hz}" if bandwidth_hz is not None else "no --bandwidth-hz"
         raise DesignError("--q-start", "--bandwidth-hz hold with it (where the experiment holds the robot)", got)
-    if hold_rule:  # the soft controller of an experiment
+    if hold_rule:  # the controller that holds an arm in an identification experiment
         from .._checks import as_vector
-        from ..identification.experiment import hold_settings
+        from ..workflow import hold_design
 
         if certified or any(o is not None for o in (poles, damping_ratio, lqr_q, lqr_r, lambda_j)):
             raise DesignError("--bandwidth-hz hold", "no other per-mode option or --certified", "options given")
         start = None if q_start is None else as_vector(parse_floats(q_start, "--q-start"), "--q-start", robot.n)
-        hold = hold_settings(robot, design(robot, method=method, command_budget=budget, scenario="none").gains,
-                             q_start=start)  # fmt: skip
-        return design(robot, method=method, command_budget=budget, scenario=scenario, **hold)
+        return hold_design(robot, q_start=start, method=method, command_budget=budget, scenario=scenario)
     lqr = None
     if lqr_q is not None or lqr_r is not None:
         if lqr_q is None or lqr_r is None:

@@ -213,10 +213,9 @@ def identify_cmd(
                    rigid_body=rigid_body)
     held = None if gains is None else gains_for(robot, gains, False)
     val = validate(idn.robot, meas, gains=held)
-    if idn.advice is not None and meas.closed_loop and gains is not None:  # advise an experiment in the same loop
-        from ..identification.experiment import held_position
+    from ..identification.experiment import loop_advice
 
-        idn.advice = idn.advice.in_loop(gains, held_position(robot, meas))
+    idn.advice = loop_advice(idn.advice, robot, meas, gains)  # for a closed-loop record: in the same loop
     with output_folder(output, "--output") as out:  # every file, or none
         result = save_identification(out, robot, data, meas, idn, val, final=Path(output), model=model)
     for w in warning_lines(result):

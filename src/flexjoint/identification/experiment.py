@@ -36,7 +36,7 @@ from ..model.sensors import Sensors
 from .data import Measurements
 
 __all__ = ["DELAY_FINE_STEPS", "LINK_ENCODER_RESOLUTION", "ExperimentRun", "closed_loop_peaks", "held_position",
-           "hold_settings", "loop_excitation", "run_experiment", "simulate_experiment"]
+           "hold_settings", "loop_advice", "loop_excitation", "run_experiment", "simulate_experiment"]
 
 #: Link encoder quantum of the synthetic test-bed [rad].
 LINK_ENCODER_RESOLUTION = 2.0 * np.pi / 2**20
@@ -432,6 +432,26 @@ def loop_excitation(robot: FlexibleJointRobot, gains: object, t: FloatArray, sha
     """
     peaks = closed_loop_peaks(robot, gains, t, shape, q_start=q_start, seed=seed)
     return np.asarray(shape / np.max(np.abs(shape), axis=0)[None, :] * peaks[None, :], dtype=float)
+
+
+def loop_advice(advice: Any, robot: FlexibleJointRobot, data: Measurements, gains_file: str | None) -> Any:
+    """The next experiment's advice (:class:`~flexjoint.identification.advice.ExperimentAdvice` or ``None``) for
+    ``data``: for a closed-loop record held by the controller of ``gains_file`` (the gains JSON as the user named
+    it), the same advice in that loop, where the record held the robot (:func:`held_position`,
+    :meth:`~flexjoint.identification.advice.ExperimentAdvice.in_loop`); otherwise ``advice`` as it is.
+
+    Parameters
+    ----------
+    advice
+        ``Identification.advice``.
+    robot, data
+        The model and the record identified.
+    gains_file
+        The gains JSON of the controller that held the robot, or ``None``.
+    """
+    if advice is None or not data.closed_loop or gains_file is None:
+        return advice
+    return advice.in_loop(gains_file, held_position(robot, data))
 
 
 def held_position(robot: FlexibleJointRobot, data: Measurements) -> list[float] | None:

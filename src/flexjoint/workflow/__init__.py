@@ -6,6 +6,6 @@ saturation test, :mod:`flexjoint.reports.actuators`); this part chooses between 
 place, for the API and the command line alike.
 """
 
-from .design import DesignResult, design
+from .design import DesignResult, design, hold_design
 
-__all__ = ["DesignResult", "design"]
+__all__ = ["DesignResult", "design", "hold_design"]

@@ -233,6 +233,46 @@ def design(
                         peaks=None if check is None else check.peaks_of(best.gains))  # fmt: skip
 
 
+def hold_design(
+    robot: FlexibleJointRobot,
+    *,
+    q_start: object | None = None,
+    method: Method | str = Method.MIMO,
+    command_budget: float | None = DEFAULT_COMMAND_BUDGET,
+    scenario: str | Scenario | None = None,
+    rate_hz: float = 3000.0,
+) -> DesignResult:
+    """The controller that holds an arm in a closed-loop identification experiment (what
+    ``flexjoint design --bandwidth-hz hold`` writes): the default rule's design without a saturation test, its
+    bandwidths moved by :func:`~flexjoint.identification.experiment.hold_settings` for the pose it holds; the
+    default rule's design itself where no step of that rule passes.
+
+    Parameters
+    ----------
+    robot
+        The nominal model.
+    q_start
+        Where the experiment holds the robot [rad], shape ``(n,)``; default its operating point.
+    method, command_budget, scenario
+        As for :func:`design` (``scenario``: where the result's peak command is simulated).
+    rate_hz
+        The controller's rate [Hz].
+
+    Raises
+    ------
+    DesignError, ValidationError
+        As :func:`design` and :func:`~flexjoint.identification.experiment.hold_settings` do.
+    """
+    from ..identification.experiment import hold_settings
+
+    default = design(robot, method=method, command_budget=command_budget, scenario="none").gains
+    hold = hold_settings(robot, default, rate_hz=rate_hz, q_start=q_start)
+    if "q" not in hold:  # no step passed (or not a bandwidth design): the default rule's own design, as it was
+        # made (a coupled or searched design is not remade by its bandwidths: on the Panda that loop was unstable)
+        return design(robot, method=method, command_budget=command_budget, scenario=scenario)
+    return design(robot, method=method, command_budget=command_budget, scenario=scenario, **hold)
+
+
 def _explicit(
     robot: FlexibleJointRobot, method: str, per_mode: dict[str, Any], lambda_J: float | None, coupled: bool,
     q: object | None = None,
