@@ -16,9 +16,12 @@ from flexjoint.design.budget import DEFAULT_COMMAND_BUDGET
 from flexjoint.design.command_noise import command_noise
 from flexjoint.design.gains import load_gains
 from flexjoint.design.state_feedback import design_mimo
-from flexjoint.identification.experiment import HOLD_SHARE, hold_settings
+from flexjoint.identification.experiment import HOLD_DAMPING_RATIOS, HOLD_SHARE, hold_settings
 
 BENT = [0.0, 1.2, 0.0, 1.2, 0.0, 1.0, 0.0]  # medical-7dof held bent [rad]
+
+
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module")
@@ -27,28 +30,44 @@ def medical() -> tuple[fj.FlexibleJointRobot, fj.Gains]:
     return robot, fj.design(robot).gains
 
 
-@pytest.mark.parametrize("pose", [None, BENT])
+#: (model, pose): medical-7dof's default is per group, the Panda's and the UR5's are coupled
+CASES = {"medical-home": ("medical-7dof", None), "medical-bent": ("medical-7dof", BENT),
+         "panda": (str(DATA / "panda" / "panda.yaml"), None), "ur5": (str(DATA / "ur5" / "ur5.yaml"), None)}
+
+
+@pytest.mark.parametrize("case", list(CASES))
 def test_each_group_lies_on_its_path_to_a_third_of_the_free_resonance_at_the_pose_within_the_noise(
-    medical: tuple[fj.FlexibleJointRobot, fj.Gains], pose: list[float] | None
+    case: str,
 ) -> None:
-    robot, default = medical
+    name, pose = CASES[case]
+    robot = fj.load_model(name)
+    default = fj.design(robot, scenario="none").gains
     hold = hold_settings(robot, default, q_start=pose)
     q = robot.operating_point if pose is None else np.asarray(pose)
-    modes = robot.modal_analysis(q)
-    free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
-    group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
+    coupled = bool(default.design.get("coupled"))
+    assert hold.get("coupled", False) is coupled
+    if coupled:  # all modes together, from the full M(q) and all motor inertias: each mode a group of its own
+        free = np.sort(np.linalg.eigvals(np.linalg.solve(robot.J, robot.K) + np.linalg.solve(
+            robot.mass_matrix(q), robot.K)).real)[::-1] ** 0.5 / (2 * np.pi)  # fmt: skip
+        group = np.arange(robot.n)
+    else:
+        modes = robot.modal_analysis(q)
+        free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
+        group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
     start, got = np.log(default.design["bandwidth_hz"]), np.log(hold["bandwidth_hz"])
     if "q" not in hold:  # no step along the paths was stable and within the noise: the default as it is
         np.testing.assert_allclose(got, start)
         return
     np.testing.assert_array_equal(hold["q"], q)
     share = (got - start) / (np.log(HOLD_SHARE * free) - start)
-    for g in range(len(modes)):  # one share of the path per group, a step of 1/8
-        a = share[group == g]
+    own = np.broadcast_to(default.design["damping_ratio"], share.shape)
+    for g in range(group.max() + 1):  # one share of the path per group, a step of 1/8; its damping its own or
+        a, z = share[group == g], np.asarray(hold["damping_ratio"])[group == g]  # one of the hold's
         assert np.ptp(a) < 1e-9 and abs(8 * a[0] - round(8 * a[0])) < 1e-9
+        assert np.all(z == own[group == g]) or (np.ptp(z) == 0 and z[0] in HOLD_DAMPING_RATIOS)
     gains = fj.design(robot, **hold).gains  # the modes of M at the pose, the loop sampled there stable
     reference = design_mimo(robot, bandwidth_hz=hold["bandwidth_hz"], damping_ratio=hold["damping_ratio"],
-                            lambda_J=hold["lambda_J"], q=q)  # fmt: skip
+                            lambda_J=hold["lambda_J"], q=q, coupled=coupled)  # fmt: skip
     np.testing.assert_allclose(gains.K_P, reference.K_P)
     noise = command_noise(robot, gains, rate_hz=3000.0, q_d=q)
     assert noise.spectral_radius < 0.999
@@ -57,16 +76,24 @@ def test_each_group_lies_on_its_path_to_a_third_of_the_free_resonance_at_the_pos
     assert np.all(noise.fraction_of_limit() <= allowed)
 
 
-def test_a_light_link_is_held_stiffer_than_the_default_and_a_heavy_one_softer(
+def test_a_heavy_link_is_held_softer_than_the_default_and_a_light_one_at_a_damping_of_less_noise(
     medical: tuple[fj.FlexibleJointRobot, fj.Gains],
 ) -> None:
-    """The UR5's wrist link is light (free resonance 80 Hz: held stiffer than the default's 16 Hz); medical-7dof's
-    base link held bent is heavy (free resonance 18 Hz: held softer than the default's 7 Hz)."""
+    """Medical-7dof's base link held bent is heavy (free resonance 18 Hz: held softer than the default's 7 Hz).
+    The Panda's wrist link is light: its default holds its fastest mode at 165 Hz with the damping 0.31 the budget
+    fitter chose there; softened to a third of its free resonance (56 Hz) at 0.31, its command noise would be a
+    third of motor 7's limit, so the hold takes the damping of least noise there."""
     robot, default = medical
     assert hold_settings(robot, default, q_start=BENT)["bandwidth_hz"][0] < default.design["bandwidth_hz"][0]
-    ur5 = fj.load_model(Path(__file__).parent / "data" / "ur5" / "ur5.yaml")
-    own = fj.design(ur5).gains
-    assert hold_settings(ur5, own)["bandwidth_hz"][-1] > 1.2 * own.design["bandwidth_hz"][-1]
+    panda = fj.load_model(DATA / "panda" / "panda.yaml")
+    own = fj.design(panda, scenario="none").gains
+    hold = hold_settings(panda, own)
+    assert hold["bandwidth_hz"][0] < 0.5 * own.design["bandwidth_hz"][0]
+    assert own.design["damping_ratio"][0] < 0.5 and hold["damping_ratio"][0] in HOLD_DAMPING_RATIOS
+    raw = design_mimo(panda, bandwidth_hz=hold["bandwidth_hz"], damping_ratio=own.design["damping_ratio"],
+                      lambda_J=hold["lambda_J"], q=hold["q"], coupled=True)  # fmt: skip
+    fraction = command_noise(panda, raw, rate_hz=3000.0, q_d=hold["q"]).fraction_of_limit()
+    assert fraction is not None and fraction[6] > 0.2
 
 
 def test_the_pose_of_a_hold_design_needs_the_hold_rule(capsys: pytest.CaptureFixture[str]) -> None:
@@ -80,9 +107,9 @@ def test_the_pose_of_a_hold_design_needs_the_hold_rule(capsys: pytest.CaptureFix
 
 def test_a_pose_is_only_for_a_design_with_per_mode_options() -> None:
     robot = fj.load_model("medical-7dof")
-    with pytest.raises(fj.DesignError, match=r"^q: expected a MIMO design per group with per-mode options \(the "
-                                             r"pose its modes are taken at\), got certified, coupled, SISO or no "
-                                             r"per-mode option$"):  # fmt: skip
+    with pytest.raises(fj.DesignError, match=r"^q: expected a MIMO design with per-mode options \(the pose its "
+                                             r"modes are taken at\), got certified, SISO or no per-mode "
+                                             r"option$"):  # fmt: skip
         fj.design(robot, q=BENT)
 
 

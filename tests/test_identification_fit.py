@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from flexjoint.design.state_feedback import design_mimo
-from flexjoint.errors import ValidationError
+from flexjoint.errors import DataError, ValidationError
 from flexjoint.identification import (
     Identification,
     Measurements,
@@ -26,7 +26,8 @@ from flexjoint.identification import (
     simulate_experiment,
     validate,
 )
-from flexjoint.identification.fit import POOR_EXCITATION
+from flexjoint.identification.fit import POOR_EXCITATION, _identified_robot
+from flexjoint.identification.linear import Stages
 from flexjoint.model import FlexibleJointRobot, Friction, Motors, load_model
 from flexjoint.model.io import model_from_dict, model_to_dict, save_model
 from flexjoint.model.measurement import delay_columns, offset_columns
@@ -342,3 +343,38 @@ def test_plot_validation_writes_two_figures(run: Run, tmp_path: Path) -> None:
         assert p.parent == tmp_path
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert p.stat().st_size > 10_000
+
+
+def _stages_with_motor(robot: FlexibleJointRobot, k: int, kt: float, inertia: float) -> Stages:
+    """The stages of a fit that found ``robot``'s parameters but ``k_t`` and ``J_m`` of motor ``k`` as given."""
+    m = robot.motors
+    assert m.torque_constant is not None
+    motor = np.column_stack([m.torque_constant, m.inertia, m.friction.coulomb, 1.1 * m.friction.viscous,
+                             m.friction.load])  # fmt: skip
+    motor[k, :2] = kt, inertia
+    return Stages([g.stiffness for g in robot.groups], [g.damping for g in robot.groups], np.zeros(robot.n), None,
+                  None, motor, [])  # fmt: skip
+
+
+def test_a_motor_the_data_leave_undetermined_keeps_the_models_values_and_a_determined_sign_error_is_refused(
+    run: Run,
+) -> None:
+    """A motor a stiff loop held too still gives noise for ``k_t`` and ``J_m`` (the iiwa's wrist: both negative,
+    standard errors of 100 % and more): the model file keeps the model's motor, with a warning; the same negative
+    values well determined are a reversed sign or swapped columns, refused."""
+    robot = run.truth
+    st = _stages_with_motor(robot, 1, -5.45, -0.0862)
+    warnings: list[str] = []
+    kept = _identified_robot(robot, run.data, st, {}, {}, warnings, poor={"torque_constant[2]", "J_m[2]"})
+    assert warnings == ["motor 2: the data leave its torque constant and inertia undetermined (k_t = -5.45 N m/A, "
+                        "J_m = -0.0862 kg m^2): the model file keeps the model's motor, its friction too: excite it "
+                        "more, or hold it more softly"]  # fmt: skip
+    assert kept.motors.torque_constant is not None and robot.motors.torque_constant is not None
+    assert kept.motors.torque_constant[1] == robot.motors.torque_constant[1]
+    assert kept.motors.inertia[1] == robot.motors.inertia[1]
+    assert kept.friction.viscous[1] == robot.friction.viscous[1]  # the model's, not the fit's 1.1 x
+    assert kept.friction.viscous[0] == pytest.approx(1.1 * robot.friction.viscous[0])
+    with pytest.raises(DataError, match=r"current_2 / theta_m_2: expected a motor that accelerates with its current "
+                                        r"\(positive J_m and torque constant\), got J_m\[2\] = -0.0862 kg m\^2, "
+                                        r"k_t\[2\] = -5.45 N m/A: a sign reversed"):  # fmt: skip
+        _identified_robot(robot, run.data, st, {}, {}, [], poor={"J_m[2]"})

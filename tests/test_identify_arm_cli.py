@@ -49,6 +49,16 @@ def _ur5() -> FlexibleJointRobot:
                                                        r.motors.torque_limit, fr))  # fmt: skip
 
 
+def _panda() -> FlexibleJointRobot:
+    """The Panda of tests/data (another maker's 7 joints, coupled by its default design) with torque constants and
+    friction (its file has neither): 10 N m/A on the 87 N m joints, 2.5 on the 12 N m wrist; Coulomb friction 4 %
+    and viscous 3 % of each limit."""
+    r = fj.load_model(DATA / "panda" / "panda.yaml")
+    lim = r.motors.torque_limit
+    fr = Friction.create(0.04 * lim, 0.03 * lim, np.zeros(r.n), r.friction.stick_velocity, n=r.n)
+    return dataclasses.replace(r, motors=Motors.create(r.motors.inertia, np.where(lim > 50, 10.0, 2.5), lim, fr))
+
+
 def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> FlexibleJointRobot:
     """``robot`` (a built-in URDF model) with ``mass`` [kg] more on its last link, at that link's centre of mass."""
     import importlib.resources
@@ -68,11 +78,13 @@ def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> Flexi
 #: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
 #: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
 #: URDF says, the UR5 at home for 20 s (its wrist's link is light: held at a third of its free resonance, its k_t
-#: is 0.4 % uncertain; held at the default 16 Hz it was 2-30 %)
+#: is 0.4 % uncertain; held at the default 16 Hz it was 2-30 %), the Panda at home for 20 s (its default design
+#: is coupled: held by the default, its wrist's k_t was 17 % off)
 ARMS = {
     "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
                      0.5),
     "ur5": (_ur5, ["--duration", "20"], 0.0),
+    "panda": (_panda, ["--duration", "20"], 0.0),
 }
 
 

@@ -31,6 +31,7 @@ import numpy as np
 from .._checks import FloatArray, as_vector
 from ..errors import SimulationError, ValidationError
 from ..model.measurement import MeasurementChain
+from ..model.modal import free_frequencies_hz
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 from .data import Measurements
@@ -278,6 +279,11 @@ def _check_limits(robot: FlexibleJointRobot, t: FloatArray, q: FloatArray) -> No
 #: Share of each joint group's free resonances the holding controller's bandwidth is at most (:func:`hold_settings`).
 HOLD_SHARE = 1.0 / 3.0
 
+#: Damping ratios [-] a held mode may take where its own fails (:func:`hold_settings`): a damping the budget
+#: fitter lowered to quieten a fast mode amplifies the torque sensors' noise once the mode is softened (the
+#: Panda's wrist at 56 Hz: 33 % of its limit at 0.31, 4 % at 0.7).
+HOLD_DAMPING_RATIOS = (0.5, 0.7, 0.85, 1.0)
+
 
 def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000.0,
                   q_start: object | None = None) -> dict[str, Any]:
@@ -330,38 +336,58 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         return keep
     q = robot.operating_point if q_start is None else as_vector(q_start, "q_start", robot.n)
     # the design's modes run as its modal inertias M_Q, ascending: from the group's fastest mode to its slowest
-    modes = robot.modal_analysis(q)
-    free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
-    group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
+    everyone = np.ones(robot.n, dtype=bool)
+    if record.get("coupled"):  # one problem of all joints with the full M(q): every mode drives every motor
+        free = np.sort(free_frequencies_hz(robot.K, robot.J, robot.mass_matrix(q)))[::-1]
+        group, motor_sets = np.arange(robot.n), [everyone] * robot.n
+    else:
+        modes = robot.modal_analysis(q)
+        free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
+        group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
+        motor_sets = [np.isin(np.arange(robot.n), robot.groups[gm.group].indices) for gm in modes]
+    coupled = {"coupled": True} if record.get("coupled") else {}
     start, target = np.asarray(own, dtype=float), HOLD_SHARE * free
     # the command noise each motor may have: the budget, or the default design's own at the pose where more
     allowed = command_noise(robot, default, rate_hz=rate_hz, q_d=q).fraction_of_limit()
     if allowed is not None:
         allowed = np.maximum(allowed, DEFAULT_COMMAND_BUDGET)
 
-    def fits(share: FloatArray, motors: np.ndarray) -> bool:
+    def excess(share: FloatArray, z: FloatArray, motors: np.ndarray) -> float:
+        """The largest ratio of a motor's command noise to what it may have (inf where the loop is unstable)."""
         bw = start ** (1.0 - share) * target**share
-        gains = design_mimo(robot, bandwidth_hz=list(bw), damping_ratio=zeta, lambda_J=default.lambda_J, q=q)
+        gains = design_mimo(robot, bandwidth_hz=list(bw), damping_ratio=list(z), lambda_J=default.lambda_J, q=q,
+                            **coupled)  # fmt: skip
         noise = command_noise(robot, gains, rate_hz=rate_hz, q_d=q)
-        if not noise.spectral_radius < 0.999:
-            return False
         got = noise.fraction_of_limit()
-        return allowed is None or got is None or bool(np.all(got[motors] <= allowed[motors]))
+        if not noise.spectral_radius < 0.999:
+            return np.inf
+        return 0.0 if allowed is None or got is None else float(np.max(got[motors] / allowed[motors]))
 
     steps = (1.0, 0.875, 0.75, 0.625, 0.5, 0.375, 0.25, 0.125, 0.0)
     # group by group, as far along its path as the loop and its motors' noise allow with the others at their
-    # targets (the default's bandwidths at the pose can be unstable there), then all of them scaled back until
-    # the whole loop is stable and every motor within its noise
-    reach = np.ones(start.size)
-    for g, gm in enumerate(modes):
-        motors = np.zeros(robot.n, dtype=bool)
-        motors[list(robot.groups[gm.group].indices)] = True  # a group's motors drive its joints alone
-        reach[group == g] = next((a for a in steps if fits(np.where(group == g, a, reach), motors)), 0.0)
-    everyone = np.ones(robot.n, dtype=bool)
+    # targets (the default's bandwidths at the pose can be unstable there), at its own damping or, where that
+    # fails, the one of HOLD_DAMPING_RATIOS of least noise; then all of them scaled back until the whole loop is
+    # stable and every motor within its noise
+    reach, z = np.ones(start.size), np.broadcast_to(np.asarray(zeta, dtype=float), start.shape).copy()
+    for g, motors in enumerate(motor_sets):  # a group's motors drive its joints alone
+        mine = group == g
+        for a in steps:
+            share = np.where(mine, a, reach)
+            if excess(share, z, motors) <= 1.0:
+                reach[mine] = a
+                break
+            tried = [(excess(share, np.where(mine, c, z), motors), c) for c in HOLD_DAMPING_RATIOS]
+            least, best = min(tried)
+            if least <= 1.0:
+                reach[mine], z[mine] = a, best
+                break
+        else:
+            reach[mine] = 0.0
     for scale in steps[:-1]:
-        if fits(scale * reach, everyone):
+        if excess(scale * reach, z, everyone) <= 1.0:
             bw = [float(v) for v in start ** (1.0 - scale * reach) * target ** (scale * reach)]
-            return {"bandwidth_hz": bw, "damping_ratio": zeta, "lambda_J": default.lambda_J, "q": [float(v) for v in q]}
+            return {"bandwidth_hz": bw, "damping_ratio": [float(v) for v in z], "lambda_J": default.lambda_J,
+                    "q": [float(v) for v in q], **coupled}  # fmt: skip
     return keep
 
 

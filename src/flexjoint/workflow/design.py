@@ -171,7 +171,8 @@ def design(
         as it is, or with ``certified`` the search in that structure only.
     q
         Pose [rad], shape ``(n,)``, whose ``M`` a MIMO design with per-mode options decouples (default each
-        group's worst case): a controller that holds the robot there (``experiment.hold_settings``).
+        group's worst case; with ``coupled``, the operating point): a controller that holds the robot there
+        (``experiment.hold_settings``).
 
     Returns
     -------
@@ -278,9 +279,9 @@ def _explicit(
     q: object | None = None,
 ) -> Gains:
     """design_mimo or design_siso with the options given (and only those)."""
-    if q is not None and not (per_mode and method == Method.MIMO and not coupled):
-        raise DesignError("q", "a MIMO design per group with per-mode options (the pose its modes are taken at)",
-                          "certified, coupled, SISO or no per-mode option")  # fmt: skip
+    if q is not None and not (per_mode and method == Method.MIMO):
+        raise DesignError("q", "a MIMO design with per-mode options (the pose its modes are taken at)",
+                          "certified, SISO or no per-mode option")  # fmt: skip
     kwargs: dict[str, Any] = {"lambda_J": lambda_J, **per_mode, **({} if q is None else {"q": q})}
     if coupled:
         kwargs["coupled"] = True
