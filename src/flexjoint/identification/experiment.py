@@ -345,7 +345,7 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
         group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
         motor_sets = [np.isin(np.arange(robot.n), robot.groups[gm.group].indices) for gm in modes]
-    coupled = {"coupled": True} if record.get("coupled") else {}
+    coupled = bool(record.get("coupled"))
     start, target = np.asarray(own, dtype=float), HOLD_SHARE * free
     # the command noise each motor may have: the budget, or the default design's own at the pose where more
     allowed = command_noise(robot, default, rate_hz=rate_hz, q_d=q).fraction_of_limit()
@@ -356,7 +356,7 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         """The largest ratio of a motor's command noise to what it may have (inf where the loop is unstable)."""
         bw = start ** (1.0 - share) * target**share
         gains = design_mimo(robot, bandwidth_hz=list(bw), damping_ratio=list(z), lambda_J=default.lambda_J, q=q,
-                            **coupled)  # fmt: skip
+                            coupled=coupled)  # fmt: skip
         noise = command_noise(robot, gains, rate_hz=rate_hz, q_d=q)
         got = noise.fraction_of_limit()
         if not noise.spectral_radius < 0.999:
@@ -387,7 +387,7 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         if excess(scale * reach, z, everyone) <= 1.0:
             bw = [float(v) for v in start ** (1.0 - scale * reach) * target ** (scale * reach)]
             return {"bandwidth_hz": bw, "damping_ratio": [float(v) for v in z], "lambda_J": default.lambda_J,
-                    "q": [float(v) for v in q], **coupled}  # fmt: skip
+                    "q": [float(v) for v in q], **({"coupled": True} if coupled else {})}  # fmt: skip
     return keep
 
 

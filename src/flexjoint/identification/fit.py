@@ -259,16 +259,16 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages,
             M = nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
         rigid = RigidBody.from_constant_dynamics(M, st.a)
     kt, inertia, fc, fv, mu = np.array(st.motor.T, dtype=float)
-    for k in np.flatnonzero((inertia <= 0) | (kt <= 0)):
+    for i in np.flatnonzero((inertia <= 0) | (kt <= 0)):
         nominal_kt = robot.motors.torque_constant
-        if nominal_kt is None or not {f"torque_constant[{k + 1}]", f"J_m[{k + 1}]"} <= set(poor):
+        if nominal_kt is None or not {f"torque_constant[{i + 1}]", f"J_m[{i + 1}]"} <= set(poor):
             break  # well determined (or nothing to keep): a sign is wrong
         # a motor the loop held too still: the estimates are noise (the iiwa's wrist held at 196 Hz: J_m < 0)
-        warnings.append(f"motor {k + 1}: the data leave its torque constant and inertia undetermined (k_t = "
-                        f"{kt[k]:.3g} N m/A, J_m = {inertia[k]:.3g} kg m^2): the model file keeps the model's motor, "
+        warnings.append(f"motor {i + 1}: the data leave its torque constant and inertia undetermined (k_t = "
+                        f"{kt[i]:.3g} N m/A, J_m = {inertia[i]:.3g} kg m^2): the model file keeps the model's motor, "
                         "its friction too: excite it more, or hold it more softly")  # fmt: skip
-        kt[k], inertia[k] = nominal_kt[k], robot.motors.inertia[k]
-        fc[k], fv[k], mu[k] = robot.friction.coulomb[k], robot.friction.viscous[k], robot.friction.load[k]
+        kt[i], inertia[i] = nominal_kt[i], robot.motors.inertia[i]
+        fc[i], fv[i], mu[i] = robot.friction.coulomb[i], robot.friction.viscous[i], robot.friction.load[i]
     bad = np.flatnonzero((inertia <= 0) | (kt <= 0))
     if bad.size:
         k = int(bad[0])
