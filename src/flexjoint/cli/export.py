@@ -54,6 +54,10 @@ def export_c_cmd(
     ] = None,
     collision_gain: CollisionGainOption = 100.0,
     collision_cutoff_hz: CollisionCutoffOption = 50.0,
+    feedforward: Annotated[
+        bool, typer.Option("--feedforward", help="Add the feed-forward of the elastic joints (fj_feedforward_start, "
+                           "fj_feedforward_step): the reference state from q_d and three derivatives, per sample.")
+    ] = False,
     strict: StrictOption = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print what was written and checked as JSON.")] = False,
 ) -> None:
@@ -63,7 +67,8 @@ def export_c_cmd(
     controller on random inputs (when a C compiler is on the path).
 
     Example: flexjoint design medical-7dof -o g.json && flexjoint export-c medical-7dof --gains g.json -o rt
-    (with the collision observer: ... -o rt --collision-threshold 3)
+    (with the collision observer: ... -o rt --collision-threshold 3; for tracking on the robot: ... -o rt
+    --feedforward)
     """
     from ..export import CompiledController, CompilerError, export_c
     from ..export.check import check_export
@@ -77,13 +82,16 @@ def export_c_cmd(
     detection = _detection(robot, collision_threshold, collision_gain, collision_cutoff_hz, rate_hz)
     cc = compiler()
     if not isinstance(gains, Gains):
+        if feedforward:
+            raise ValidationError("--feedforward", "state-feedback gains (an impedance law has no feed-forward)",
+                                  f"{gains_file}, impedance gains")  # fmt: skip
         _impedance(robot, gains, gains_file, output, rate_hz, observer_bandwidth_hz, samples, cc, as_json, detection)
         return
     check = None
     # written, compiled and checked in a temporary folder: the folder appears only when all of it passed
     with output_folder(output, "--output") as tmp:
         export_c(robot, gains, tmp, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
-                 gains_name=Path(gains_file).name, collision=detection)  # fmt: skip
+                 gains_name=Path(gains_file).name, collision=detection, feedforward=feedforward)  # fmt: skip
         if samples and cc is not None:
             try:
                 check = check_export(robot, CompiledController(tmp), samples=samples)
@@ -118,9 +126,21 @@ def export_c_cmd(
                 + ("rejected as documented" if c["nonfinite"] else "NOT rejected as documented")
             )
             _collision_line(check.collision if check is not None else None)
+            _feedforward_line(check.feedforward if check is not None else None)
     c = info["check"]
     if c is not None and not (c["nonfinite"] and max(c[k] for k in _ENTRIES) <= AGREEMENT and _agrees(check)):
         raise typer.Exit(fail("the compiled C code does not agree with the Python controller to 1e-12"))
+    if check is not None and check.feedforward is not None and not check.feedforward.passed():
+        raise typer.Exit(fail("the compiled feed-forward does not agree with the Python one to 1e-10"))
+
+
+def _feedforward_line(f: Any) -> None:
+    """What the feed-forward's check found (nothing without it)."""
+    if f is not None:
+        typer.echo(f"feed-forward: fj_feedforward_step and fj_motor_command against reference_states and the Python "
+                   f"controller over {f.periods} periods of a smooth reference, largest relative difference "
+                   f"{f.motor_command:.2g}; non-finite inputs "
+                   + ("rejected as documented" if f.nonfinite else "NOT rejected as documented"))
 
 
 def _detection(robot: FlexibleJointRobot, threshold: str | None, gain: float, cutoff_hz: float, rate_hz: float) -> Any:

@@ -55,6 +55,7 @@ from ..model.robot import FlexibleJointRobot
 from ..runtime.collision import CollisionDetection
 from ..runtime.controller import StateFeedbackController
 from .collision import collision_code
+from .feedforward import feedforward_code
 from .impedance import ExportedImpedance, export_impedance_c
 from .tables import c_number, c_table, check_rates, comment_safe, template
 
@@ -107,6 +108,7 @@ def export_c(
     observer_bandwidth_hz: float = 20.0,
     gains_name: str = "gains",
     collision: CollisionDetection | None = None,
+    feedforward: bool = False,
 ) -> ExportedController | ExportedImpedance:
     """Write the controller for ``robot`` with ``gains`` as C99 into ``directory`` (module doc); an impedance
     controller is written by :func:`~flexjoint.export.impedance.export_impedance_c` (``fj_impedance.h``,
@@ -129,6 +131,9 @@ def export_c(
     collision
         Add the link-side collision observer with this gain, cutoff and thresholds (``fj_collision_update``,
         :mod:`.collision`, docs/export-c.md); ``None`` (the default) for none: then nothing of it is written.
+    feedforward
+        Add the feed-forward of the elastic joints from the reference and its derivatives, sample by sample
+        (``fj_feedforward_start``, ``fj_feedforward_step``, :mod:`.feedforward`); state-feedback gains only.
 
     Raises
     ------
@@ -137,6 +142,9 @@ def export_c(
         without a C generator.
     """
     if not isinstance(gains, Gains):
+        if feedforward:
+            raise ValidationError("feedforward", "state-feedback gains (an impedance law has no feed-forward)",
+                                  type(gains).__name__)  # fmt: skip
         return export_impedance_c(robot, gains, directory, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
                                   name=gains_name, collision=collision)  # fmt: skip
     n = robot.n
@@ -177,12 +185,14 @@ def export_c(
     motors = ", ".join(f"{i}: m{i + 1}" for i in range(n))
     out = check_output(directory, "directory", "folder")
     observer = None if collision is None else collision_code(robot, collision, rate_hz, made)
+    ff = feedforward_code(robot, gains, rate_hz, made) if feedforward else None
+    extra_header = ("" if ff is None else ff.header) + ("" if observer is None else observer.header)
     header = _header(n, _comment_safe(made), _comment_safe(joints), _comment_safe(motors), fp, gh, rate_hz,
-                     observer_bandwidth_hz, limit is not None, "" if observer is None else observer.header)  # fmt: skip
+                     observer_bandwidth_hz, limit is not None, extra_header)  # fmt: skip
     tables = _tables(ctrl.G, ctrl._R[n:], S, reference, limit, np.asarray(robot.motors.inertia, dtype=float),
                      joint_torque_model, L, dt)  # fmt: skip
     source = _source(_comment_safe(made), _comment_safe(grav.origin), grav.source, tables, limit is not None,
-                     "" if observer is None else observer.source)  # fmt: skip
+                     ("" if ff is None else ff.source) + ("" if observer is None else observer.source))  # fmt: skip
     manifest: dict[str, Any] = {
         "flexjoint_version": __version__,
         "model": {"name": robot.name, "fingerprint": fp},
@@ -198,6 +208,8 @@ def export_c(
     }
     if observer is not None:
         manifest["collision"] = observer.manifest
+    if ff is not None:
+        manifest["feedforward"] = ff.manifest
     with output_folder(out, "directory") as tmp:  # the three files appear together, or none
         (tmp / HEADER).write_text(header, encoding="utf-8")
         (tmp / SOURCE).write_text(source, encoding="utf-8")

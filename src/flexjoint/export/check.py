@@ -15,7 +15,10 @@ limits:
 * the non-finite contract: a NaN or infinity in any input gives a non-zero code, zeros from
   the command functions and an unchanged controller from the reference functions;
 * for a folder exported with the collision observer, ``fj_collision_update`` against the Python observer
-  (:func:`~.check_collision.check_collision_export`, as many calls).
+  (:func:`~.check_collision.check_collision_export`, as many calls);
+* for a folder exported with the feed-forward, ``fj_feedforward_step`` and ``fj_motor_command`` along a smooth
+  reference against ``reference_states`` and the Python controller
+  (:func:`~.check_feedforward.check_feedforward_export`, as many periods).
 
 The difference of a vector is ``max_i |c_i - p_i| / max_i |p_i|`` (relative to the largest
 entry of the Python result).
@@ -33,6 +36,7 @@ from ..design.gains import Gains
 from ..model.robot import FlexibleJointRobot
 from ..runtime.controller import StateFeedbackController
 from .check_collision import CollisionExportCheck, check_collision_export
+from .check_feedforward import FeedforwardExportCheck, check_feedforward_export
 from .compiled import CompiledController
 
 __all__ = ["ExportCheck", "check_export"]
@@ -54,6 +58,8 @@ class ExportCheck:
         The non-finite contract held for every input of every function.
     collision : CollisionExportCheck or None
         The collision observer's check, ``None`` for a folder without it.
+    feedforward : FeedforwardExportCheck or None
+        The feed-forward's check, ``None`` for a folder without it.
     """
 
     samples: int
@@ -63,6 +69,7 @@ class ExportCheck:
     clipped: float
     nonfinite: bool
     collision: CollisionExportCheck | None = None
+    feedforward: FeedforwardExportCheck | None = None
 
     def largest(self) -> float:
         """The largest of the three differences (and of the collision observer's estimate)."""
@@ -127,8 +134,10 @@ def check_export(
         worst_state = max(worst_state, _rel(compiled.u0, py.u0))
     collision = None if compiled.collision is None else check_collision_export(robot, compiled.collision,
                                                                                samples=samples, seed=seed)  # fmt: skip
+    feedforward = (check_feedforward_export(robot, compiled, g, periods=samples, seed=seed)
+                   if compiled.has_feedforward else None)  # fmt: skip
     return ExportCheck(samples, worst_ref, worst_cmd, worst_state, clipped / max(samples, 1), _nonfinite(compiled),
-                       collision)  # fmt: skip
+                       collision, feedforward)  # fmt: skip
 
 
 def _nonfinite(c: CompiledController) -> bool:

@@ -33,6 +33,8 @@ from .compiled_collision import CollisionEstimate, CompiledCollision, adapter, e
 
 __all__ = ["CFLAGS", "SIL_SOURCE", "CompiledController", "CompilerError", "compiler"]
 
+_DERIVATIVES = ("q_d", "dq_d", "ddq_d", "dddq_d")
+
 #: The flags of the real-time build: the exported code compiles cleanly with all of them.
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
@@ -47,8 +49,12 @@ SIL_SOURCE = r"""
 typedef struct {
     fj_controller c;
     fj_observer o;
+#ifdef FJ_FEEDFORWARD
+    fj_feedforward f;
+#endif
     const double *q_d;     /* (N, FJ_N) reference positions, or NULL */
     const double *states;  /* (N, 6 FJ_N): q_d, theta_d, dtheta_d, ddtheta_d, tau_d, dtau_d; or NULL */
+    const double *derivatives;  /* (N, 4 FJ_N): q_d and its first three derivatives (the C feed-forward) */
     int observer;
     int status;            /* the first non-zero return code, 0 while none */
 } fj_sil;
@@ -56,16 +62,22 @@ typedef struct {
 size_t fj_sil_size(void) { return sizeof(fj_sil); }
 size_t fj_sil_controller_size(void) { return sizeof(fj_controller); }
 size_t fj_sil_observer_size(void) { return sizeof(fj_observer); }
+#ifdef FJ_FEEDFORWARD
+size_t fj_sil_feedforward_size(void) { return sizeof(fj_feedforward); }
+#else
+size_t fj_sil_feedforward_size(void) { return 0; }
+#endif
 int fj_sil_n(void) { return FJ_N; }
 const char *fj_sil_fingerprint(void) { return FJ_MODEL_FINGERPRINT; }
 const char *fj_sil_gains(void) { return FJ_GAINS_SHA256; }
 
-void fj_sil_start(fj_sil *s, const double *q_d, const double *states, int observer)
+void fj_sil_start(fj_sil *s, const double *q_d, const double *states, const double *derivatives, int observer)
 {
     fj_init(&s->c);
     fj_observer_init(&s->o);
     s->q_d = q_d;
     s->states = states;
+    s->derivatives = derivatives;
     s->observer = observer;
     s->status = 0;
 }
@@ -74,6 +86,17 @@ int fj_sil_period(fj_sil *s, int64_t k, const double *y, double *out)
 {
     int rc = FJ_OK;
     int i;
+#ifdef FJ_FEEDFORWARD
+    if (s->derivatives != NULL) {
+        const double *row = s->derivatives + (ptrdiff_t)k * 4 * FJ_N;
+        if (k == 0) {
+            rc = fj_feedforward_start(&s->f, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
+        }
+        if (rc == FJ_OK) {
+            rc = fj_feedforward_step(&s->f, &s->c, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
+        }
+    } else
+#endif
     if (s->states != NULL) {
         const double *row = s->states + (ptrdiff_t)k * 6 * FJ_N;
         rc = fj_set_reference_state(&s->c, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N, row + 4 * FJ_N,
@@ -168,7 +191,8 @@ class CompiledController:
             ("fj_gravity_torque", [p, p], None), ("fj_sil_size", [], ctypes.c_size_t),
             ("fj_sil_controller_size", [], ctypes.c_size_t), ("fj_sil_observer_size", [], ctypes.c_size_t),
             ("fj_sil_n", [], ctypes.c_int), ("fj_sil_fingerprint", [], ctypes.c_char_p),
-            ("fj_sil_gains", [], ctypes.c_char_p), ("fj_sil_start", [p, p, p, ctypes.c_int], None),
+            ("fj_sil_gains", [], ctypes.c_char_p), ("fj_sil_start", [p, p, p, p, ctypes.c_int], None),
+            ("fj_sil_feedforward_size", [], ctypes.c_size_t),
             ("fj_sil_period", [p, ctypes.c_int64, p, p], ctypes.c_int),
         ):  # fmt: skip
             f = getattr(lib, fname)
@@ -180,6 +204,13 @@ class CompiledController:
                 str(d / MANIFEST), "gains", f"gains for {self.gains.n} joints, the C code has {self.n}"
             )
         self.fingerprint = lib.fj_sil_fingerprint().decode()
+        #: The folder holds the feed-forward (``export_c(..., feedforward=True)``, ``export-c --feedforward``)
+        self.has_feedforward = manifest.get("feedforward") is not None
+        if self.has_feedforward:
+            for fname in ("fj_feedforward_start", "fj_feedforward_step"):
+                f = getattr(lib, fname)
+                f.argtypes, f.restype = [p] * (5 if fname.endswith("start") else 6), ctypes.c_int
+        self._f = np.zeros(max(1, -(-int(lib.fj_sil_feedforward_size()) // 8)))
         n = self.n
         # the C structs live in numpy buffers (8-byte aligned doubles), sized by the compiled code
         self._c = np.zeros(-(-int(lib.fj_sil_controller_size()) // 8))
@@ -270,6 +301,57 @@ class CompiledController:
         rows = [_vec(v, nm, self.n) for v, nm in zip(values, names, strict=True)]
         return int(self._lib.fj_set_reference_state(self._c.ctypes.data, *(r.ctypes.data for r in rows)))
 
+    def _feedforward(self, name: str) -> Any:
+        if not self.has_feedforward:
+            raise ValidationError("controller", "a folder exported with the feed-forward (export-c --feedforward)",
+                                  f"{self.directory} without it")  # fmt: skip
+        return getattr(self._lib, name)
+
+    def feedforward_start(self, q_d: object, dq_d: object, ddq_d: object, dddq_d: object) -> int:
+        """``fj_feedforward_start`` with the reference's first sample (link coordinates [rad], [rad/s], [rad/s^2],
+        [rad/s^3]); the return code.
+
+        Parameters
+        ----------
+        q_d, dq_d, ddq_d, dddq_d
+            The reference and its first three derivatives at the first sample, shape ``(n,)`` each.
+
+        Raises
+        ------
+        ValidationError
+            Naming ``controller`` for a folder exported without the feed-forward.
+        """
+        rows = [_vec(v, nm, self.n) for v, nm in zip((q_d, dq_d, ddq_d, dddq_d), _DERIVATIVES, strict=True)]
+        return int(self._feedforward("fj_feedforward_start")(self._f.ctypes.data, *(r.ctypes.data for r in rows)))
+
+    def feedforward_step(self, q_d: object, dq_d: object, ddq_d: object, dddq_d: object) -> int:
+        """``fj_feedforward_step``: one control period's sample; sets the reference state of the controller held
+        here (as :meth:`set_reference_state` would); the return code.
+
+        Parameters
+        ----------
+        q_d, dq_d, ddq_d, dddq_d
+            The reference and its first three derivatives at this period's sample, shape ``(n,)`` each.
+
+        Raises
+        ------
+        ValidationError
+            Naming ``controller`` for a folder exported without the feed-forward.
+        """
+        rows = [_vec(v, nm, self.n) for v, nm in zip((q_d, dq_d, ddq_d, dddq_d), _DERIVATIVES, strict=True)]
+        step = self._feedforward("fj_feedforward_step")
+        return int(step(self._f.ctypes.data, self._c.ctypes.data, *(r.ctypes.data for r in rows)))
+
+    @property
+    def feedforward_state(self) -> FloatArray:
+        """A copy of the ``fj_feedforward`` struct's memory (``tau``, ``F``, the flags)."""
+        return self._f.copy()
+
+    @property
+    def controller_state(self) -> FloatArray:
+        """A copy of the ``fj_controller`` struct's memory."""
+        return self._c.copy()
+
     def _measurements(self, theta_m: object, dtheta_m: object, tau: object, dtau: object) -> list[FloatArray]:
         names = ("theta_m", "dtheta_m", "tau", "dtau")
         return [_vec(v, nm, self.n) for v, nm in zip((theta_m, dtheta_m, tau, dtau), names, strict=True)]
@@ -330,7 +412,8 @@ class CompiledController:
 
     # ------------------------------------------------------------------ the simulation loop's view
     def loop_controller(
-        self, q_d: FloatArray | None = None, states: FloatArray | None = None, *, observer: bool
+        self, q_d: FloatArray | None = None, states: FloatArray | None = None, *, observer: bool,
+        derivatives: FloatArray | None = None,
     ) -> tuple[int, int, Any]:
         """``(address, memory, keep)`` for the simulation loop (:func:`flexjoint.simulation.kernel.pack`
         with ``controller_function(address)``): a fresh C
@@ -350,18 +433,26 @@ class CompiledController:
             used instead of ``q_d``.
         observer
             Run the friction observer (``fj_observer_command``) instead of ``fj_motor_command``.
+        derivatives
+            The reference and its first three derivatives per control period, shape ``(N, 4n)`` (link
+            coordinates [rad], [rad/s], [rad/s^2], [rad/s^3]): the C feed-forward computes the reference state
+            (``fj_feedforward_start`` in period 0, then ``fj_feedforward_step`` every period); used instead of
+            ``states`` and ``q_d``. Only for a folder exported with the feed-forward.
         """
         n = self.n
+        if derivatives is not None:
+            self._feedforward("fj_feedforward_step")
         refs: list[FloatArray] = []
-        ptrs: list[int | None] = [None, None]
-        for slot, (arr, width) in enumerate(((q_d, n), (states, 6 * n))):
+        ptrs: list[int | None] = [None, None, None]
+        for slot, (arr, width) in enumerate(((q_d, n), (states, 6 * n), (derivatives, 4 * n))):
             if arr is not None:
                 a = np.ascontiguousarray(arr, dtype=np.float64)
                 if a.ndim != 2 or a.shape[1] != width:
-                    raise ValidationError(("q_d", "states")[slot], f"shape (N, {width})", f"shape {a.shape}")
+                    raise ValidationError(("q_d", "states", "derivatives")[slot], f"shape (N, {width})",
+                                          f"shape {a.shape}")  # fmt: skip
                 refs.append(a)
                 ptrs[slot] = a.ctypes.data
         mem = np.zeros(-(-int(self._lib.fj_sil_size()) // 8))
-        self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], int(bool(observer)))
+        self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], ptrs[2], int(bool(observer)))
         address = ctypes.cast(self._lib.fj_sil_period, ctypes.c_void_p).value
         return int(address or 0), int(mem.ctypes.data), (mem, refs, self)

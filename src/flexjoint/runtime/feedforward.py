@@ -36,7 +36,7 @@ from .._checks import FloatArray
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["ReferenceStates", "reference_states"]
+__all__ = ["ReferenceStates", "damping_filter", "reference_states"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,6 +84,27 @@ def _along(robot: FlexibleJointRobot, q: FloatArray, dq: FloatArray, ddq: FloatA
     return F, dF
 
 
+def damping_filter(K: FloatArray, D: FloatArray, h: float) -> tuple[FloatArray, ...]:
+    """``(Phi, G0, G1, L, L^-1)`` of ``tau + L dtau = F`` (``L = D K^-1`` [s]) over a sample of ``h`` [s] with
+    ``F`` linear over it: ``tau(h) = Phi tau(0) + G0 F(0) + G1 dF``, the blocks of one matrix exponential (the
+    exported C's tables are these, :mod:`flexjoint.export.feedforward`).
+
+    Parameters
+    ----------
+    K, D
+        Joint stiffness [N m/rad] and damping [N m s/rad], shape ``(n, n)``.
+    h
+        The sample period [s].
+    """
+    n = K.shape[0]
+    L = D @ np.linalg.inv(K)  # D K^-1 [s]
+    Li = np.linalg.inv(L)
+    # z = [tau, F, dF/dt] with F linear over a sample: z' = [[-Li, Li, 0], [0, 0, I], [0, 0, 0]] z
+    Z, eye = np.zeros((n, n)), np.eye(n)
+    E = scipy.linalg.expm(np.block([[-Li, Li, Z], [Z, Z, eye], [Z, Z, Z]]) * h)
+    return E[:n, :n], E[:n, n : 2 * n], E[:n, 2 * n :], L, Li
+
+
 def reference_states(
     robot: FlexibleJointRobot,
     t: object,
@@ -124,12 +145,7 @@ def reference_states(
     q, dq, ddq, dddq = (np.ascontiguousarray(Dq[k]) for k in range(4))
     F, dF = _along(robot, q, dq, ddq, dddq)
     K, D, J = (robot.K, robot.D, robot.J) if model is None else (np.asarray(m, dtype=float) for m in model)
-    L = D @ np.linalg.inv(K)  # D K^-1 [s]
-    Li = np.linalg.inv(L)
-    # z = [tau, F, dF/dt] with F linear over a sample: z' = [[-Li, Li, 0], [0, 0, I], [0, 0, 0]] z
-    Z, eye = np.zeros((n, n)), np.eye(n)
-    E = scipy.linalg.expm(np.block([[-Li, Li, Z], [Z, Z, eye], [Z, Z, Z]]) * h)
-    Phi, G0, G1 = E[:n, :n], E[:n, n : 2 * n], E[:n, 2 * n :]
+    Phi, G0, G1, L, Li = damping_filter(K, D, h)
     tau = np.empty_like(F)
     tau[0] = F[0] - L @ dF[0]
     slope = np.diff(F, axis=0) / h

@@ -93,12 +93,16 @@ def prepare(
             )  # fmt: skip
         from ..runtime.feedforward import reference_states
 
-        states = reference_states(
-            robot, t, scenario.reference.derivatives(t), model=gains.controller_model(robot.K, robot.D, robot.J)
-        )
+        derivatives = scenario.reference.derivatives(t)
+        states = reference_states(robot, t, derivatives, model=gains.controller_model(robot.K, robot.D, robot.J))
         u0, theta_d = ctrl.tracking_offsets(states)
-        loop_reference = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d, states.ddtheta_d,
-                                               states.tau_d, states.dtau_d])}  # fmt: skip
+        loop_reference: dict[str, Any] = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d,
+                                                               states.ddtheta_d, states.tau_d, states.dtau_d])}
+        if compiled is not None and compiled.has_feedforward:  # the C computes them from the reference itself
+            if float(s.rate_hz) != compiled.rate_hz:
+                raise ValidationError("rate_hz", f"{compiled.rate_hz:g} Hz, what the C code's feed-forward was "
+                                      f"exported for ({compiled.directory})", f"{float(s.rate_hz):g}")  # fmt: skip
+            loop_reference = {"derivatives": np.hstack([derivatives[k] for k in range(4)])}
     else:
         u0, theta_d = ctrl.offsets(q_d)
         loop_reference = {"q_d": q_d}
@@ -214,6 +218,9 @@ def _metadata(
         "torque_limit_Nm": limits_Nm(robot, s.torque_limits),
         "gravity_compensation": bool(s.gravity_compensation),
         "feedforward": bool(feedforward),
+        # where the reference states came from: the exported C's fj_feedforward_step, or flexjoint's
+        "feedforward_by": None if not feedforward else ("C" if getattr(compiled, "has_feedforward", False)
+                                                        else "flexjoint"),
         "seed": int(s.seed),
         "controller_code": None if compiled is None else str(compiled.directory),
     }
