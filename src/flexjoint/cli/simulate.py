@@ -275,7 +275,8 @@ def simulate_cmd(
         _write(output, res, rows, motors, gains.method.upper())
     if as_json:
         print_json({"metrics": rows, "motors": motors, "health": res.metadata["health"],
-                    "collision": res.metadata.get("collision"), "output": output})  # fmt: skip
+                    "collision": res.metadata.get("collision"), "feedforward_by": res.metadata.get("feedforward_by"),
+                    "output": output})  # fmt: skip
     else:
         typer.echo(_metrics_table(rows))
         typer.echo("")
