@@ -58,6 +58,10 @@ def export_c_cmd(
         bool, typer.Option("--feedforward", help="Add the feed-forward of the elastic joints (fj_feedforward_start, "
                            "fj_feedforward_step): the reference state from q_d and three derivatives, per sample.")
     ] = False,
+    mujoco: Annotated[
+        bool, typer.Option("--mujoco", help="Also write fj_mujoco_loop.c and fj_mujoco.xml: the controller against "
+                           "MuJoCo's plant in one C program (a URDF robot).")
+    ] = False,
     strict: StrictOption = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print what was written and checked as JSON.")] = False,
 ) -> None:
@@ -68,7 +72,7 @@ def export_c_cmd(
 
     Example: flexjoint design medical-7dof -o g.json && flexjoint export-c medical-7dof --gains g.json -o rt
     (with the collision observer: ... -o rt --collision-threshold 3; for tracking on the robot: ... -o rt
-    --feedforward)
+    --feedforward; against MuJoCo in C: ... -o rt --feedforward --mujoco)
     """
     from ..export import CompiledController, CompilerError, export_c
     from ..export.check import check_export
@@ -92,6 +96,10 @@ def export_c_cmd(
     with output_folder(output, "--output") as tmp:
         export_c(robot, gains, tmp, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
                  gains_name=Path(gains_file).name, collision=detection, feedforward=feedforward)  # fmt: skip
+        if mujoco:
+            from ..export.mujoco_loop import write_mujoco_loop
+
+            write_mujoco_loop(robot, tmp, rate_hz, name="--mujoco")
         if samples and cc is not None:
             try:
                 check = check_export(robot, CompiledController(tmp), samples=samples)
@@ -100,7 +108,8 @@ def export_c_cmd(
     written = _exported(Path(output), robot, gains)
     info: dict[str, Any] = {
         "directory": str(written.directory), "files": [str(written.header), str(written.source),
-        str(written.manifest)], "FJ_N": written.n, "model": robot.name,
+        str(written.manifest)] + ([str(written.directory / n) for n in ("fj_mujoco_loop.c", "fj_mujoco.xml")]
+        if mujoco else []), "FJ_N": written.n, "model": robot.name,
         "model_fingerprint": written.model_fingerprint, "gains_sha256": written.gains_sha256, "check": None,
     }  # fmt: skip
     if check is not None:
