@@ -62,8 +62,8 @@ def main(duration: float = 2.0, quiet: bool = False) -> dict[str, float]:
         runs = {}
         for key, table, sc, ff in (("regulator", regulator.q_d(t), regulator, False),
                                    ("tracking", np.hstack([D[k] for k in range(4)]), smooth, True)):  # fmt: skip
-            best = min((run_mujoco_loop(exe, robot, table, model=model, observer=False) for _ in range(3)),
-                       key=lambda r: r.controller_us + r.mujoco_us)  # fmt: skip
+            best = min((run_mujoco_loop(exe, robot, table, model=model, observer=False, friction_feedforward=False)
+                        for _ in range(3)), key=lambda r: r.controller_us + r.mujoco_us)  # fmt: skip
             runs[key] = best
             exact = fj.simulate(robot, gains, sc, friction=False, sensors=Sensors.ideal(), integration="exact",
                                 feedforward=ff)  # fmt: skip

@@ -260,12 +260,15 @@ def test_software_in_the_loop_reproduces_the_python_controller(exported, name: s
 
 @needs_cc
 def test_software_in_the_loop_tracks_with_the_feedforward(exported) -> None:
+    """Code exported without the feed-forward is given the reference states flexjoint computes (no friction
+    term: it has none), and runs as the Python controller given the same."""
     robot, d = exported[("testbed-45", "siso")]
     c = CompiledController(d)
     scenario = sc.trajectory(robot, smooth=True)
     kw = {"sensors": _ideal_encoder(robot), "feedforward": True}
-    a = fj.simulate(robot, c.gains, scenario, **kw)
+    a = fj.simulate(robot, c.gains, scenario, friction_feedforward=False, **kw)
     b = fj.simulate(robot, c.gains, scenario, controller=d, **kw)
+    assert not b.metadata["friction_feedforward"] and b.metadata["feedforward_by"] == "flexjoint"
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
 
 

@@ -52,12 +52,14 @@ def test_the_c_feedforward_and_command_agree_with_reference_states_and_the_pytho
     robot, c = exported[key]
     check = check_feedforward_export(robot, c, periods=2000)
     assert check.motor_command <= FEEDFORWARD_AGREEMENT and check.nonfinite, check
-    # and the reference state itself, on a second reference: the struct holds theta_d [rad] and u0 [N m]
+    # and the reference state itself, on a second reference with the friction switched off: the struct holds
+    # theta_d [rad] and u0 [N m]
     t = np.arange(500) / c.rate_hz
     D = smooth_reference(robot, t, seed=3)
     states = reference_states(robot, t, D, model=c.gains.controller_model(robot.K, robot.D, robot.J))
     py = StateFeedbackController(robot, c.gains)
     assert c.feedforward_start(*D[:, 0]) == 0
+    c.set_feedforward_friction(False)
     for k in range(t.size):
         assert c.feedforward_step(*D[:, k]) == 0
         py.set_reference_state(states.q_d[k], states.theta_d[k], states.dtheta_d[k], states.ddtheta_d[k],
@@ -90,8 +92,9 @@ def test_non_finite_input_or_a_step_before_the_start_leaves_both_structs_unchang
 def test_software_in_the_loop_with_the_c_feedforward_reproduces_the_python_run(
     exported: dict[str, tuple[fj.FlexibleJointRobot, CompiledController]], key: str
 ) -> None:
-    """Ideal sensors: the compiled loop calling the C feed-forward and controller every period gives the Python
-    controller's run on reference states computed in Python to 1e-9 rad."""
+    """Ideal sensors, friction, the observer, the friction feed-forward: the compiled loop calling the C
+    feed-forward and controller every period gives the Python controller's run on reference states computed in
+    Python to 1e-9 rad."""
     robot, c = exported[key]
     scenario = (sc.trajectory(robot, smooth=True) if key == "testbed-45"
                 else sc.point_to_point(robot, smooth=True, duration=1.5))  # fmt: skip
@@ -100,7 +103,7 @@ def test_software_in_the_loop_with_the_c_feedforward_reproduces_the_python_run(
     b = fj.simulate(robot, c.gains, scenario, controller=c, **kw)
     assert a.metadata["feedforward_by"] == "flexjoint" and b.metadata["feedforward_by"] == "C"
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-9)
-    assert np.abs(a.q - a.q[0]).max() > 0.1  # it moved
+    assert np.abs(a.q - a.q[0]).max() > 0.05 and a.metadata["friction_feedforward"]  # it moved, friction fed
     with pytest.raises(ValidationError, match=r"^rate_hz: expected 3000 Hz, what the C code's feed-forward was "
                                               r"exported for \("):  # fmt: skip
         fj.simulate(robot, c.gains, scenario, controller=c, feedforward=True, sensors=Sensors.ideal(),
@@ -125,15 +128,18 @@ def test_the_command_line_runs_the_c_feedforward_in_the_loop(tmp_path: Path,
     ref = tmp_path / "ref.csv"
     np.savetxt(ref, np.column_stack([t, q]), delimiter=",", header="t,q_d_j4,q_d_j5", comments="", fmt="%.9f")
     runs = {}
-    for folder in ("rt", "python"):
-        if folder == "python":
-            assert main(["export-c", "testbed-45", "--gains", str(gains), "-o", str(tmp_path / folder),
-                         "--samples", "0"]) == 0  # fmt: skip
+    assert main(["export-c", "testbed-45", "--gains", str(gains), "-o", str(tmp_path / "states"),
+                 "--samples", "0"]) == 0  # fmt: skip
+    for name, source in (("rt", ["--controller", str(tmp_path / "rt")]), ("python", ["--gains", str(gains)]),
+                         ("states", ["--controller", str(tmp_path / "states")])):  # fmt: skip
         capsys.readouterr()
-        assert main(["simulate", "testbed-45", "--controller", str(tmp_path / folder), "--reference", str(ref),
-                     "--feedforward", "--ideal-sensors", "--json"]) == 0  # fmt: skip
-        runs[folder] = json.loads(capsys.readouterr().out)
-    assert runs["rt"]["feedforward_by"] == "C" and runs["python"]["feedforward_by"] == "flexjoint"
+        assert main(["simulate", "testbed-45", *source, "--reference", str(ref), "--feedforward", "--ideal-sensors",
+                     "--json"]) == 0  # fmt: skip
+        runs[name] = json.loads(capsys.readouterr().out)
+    assert [runs[k]["feedforward_by"] for k in runs] == ["C", "flexjoint", "flexjoint"]
+    # the C feed-forward has the friction term, as the Python run; code exported without it is given the reference
+    # states and has none
+    assert [runs[k]["friction_feedforward"] for k in runs] == [True, True, False]
     for a, b in zip(runs["rt"]["metrics"], runs["python"]["metrics"], strict=True):  # the same run
         for key, value in a.items():
             assert value == (pytest.approx(b[key], rel=1e-6, abs=1e-12) if isinstance(value, float) else b[key])

@@ -19,6 +19,8 @@ from flexjoint.model.sensors import Sensors
 
 pytestmark = pytest.mark.skipif(compiler() is None, reason="no C compiler: 'cc' (or $CC) is not on the path")
 RATE_HZ = 3000.0
+#: the plant has no friction: no observer, no friction feed-forward (as simulate(friction=False) runs)
+FRICTIONLESS = {"observer": False, "friction_feedforward": False}
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +49,7 @@ def test_the_regulator_in_c_on_mujoco_follows_flexjoints_exact_integration(loop)
     robot, gains, exe, model = loop
     scenario = fj.make_scenario("point_to_point", robot, duration=2.0)
     t = np.arange(round(2.0 * RATE_HZ) + 1) / RATE_HZ
-    run = run_mujoco_loop(exe, robot, scenario.q_d(t), model=model, observer=False)
+    run = run_mujoco_loop(exe, robot, scenario.q_d(t), model=model, **FRICTIONLESS)
     assert _against_flexjoint(robot, gains, run, scenario, False) <= 1e-6
     assert run.controller_us > 0.0 and run.mujoco_us > 0.0 and run.mujoco_version
 
@@ -58,9 +60,9 @@ def test_the_feedforward_in_c_on_mujoco_follows_flexjoints_exact_integration(loo
     scenario = fj.make_scenario("point_to_point", robot, duration=2.0, smooth=True)
     t = np.arange(round(2.0 * RATE_HZ) + 1) / RATE_HZ
     D = scenario.reference.derivatives(t)
-    run = run_mujoco_loop(exe, robot, np.hstack([D[k] for k in range(4)]), model=model, observer=False)
+    run = run_mujoco_loop(exe, robot, np.hstack([D[k] for k in range(4)]), model=model, **FRICTIONLESS)
     assert _against_flexjoint(robot, gains, run, scenario, True) <= 1e-6
-    regulated = run_mujoco_loop(exe, robot, D[0], model=model, observer=False)  # the same move, no feed-forward
+    regulated = run_mujoco_loop(exe, robot, D[0], model=model, **FRICTIONLESS)  # the same move, no feed-forward
     assert np.abs(run.q - D[0]).max() < 0.05 * np.abs(regulated.q - D[0]).max()
 
 
@@ -68,7 +70,7 @@ def test_bad_references_are_refused(loop) -> None:
     robot, _, exe, model = loop
     with pytest.raises(fj.ValidationError, match=r"^reference: expected finite rows of q_d \(7 columns\) or q_d and "
                                                  r"three derivatives \(28\), got shape \(10, 5\)$"):  # fmt: skip
-        run_mujoco_loop(exe, robot, np.zeros((10, 5)), model=model, observer=False)
+        run_mujoco_loop(exe, robot, np.zeros((10, 5)), model=model, **FRICTIONLESS)
 
 
 def test_export_c_mujoco_writes_the_program_and_the_plant(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -165,6 +165,20 @@ def _write(output: str, res: Any, rows: list[dict[str, Any]], motors: list[dict[
             plot_interaction(res, out / "interaction.png")
 
 
+_FeedforwardOption = Annotated[
+    bool,
+    typer.Option(
+        "--feedforward",
+        help="Track with the feed-forward of the elastic joints (a smooth reference: trajectory, "
+        "point_to_point or --reference); without it, the regulator on the same reference.",
+    ),
+]
+_NoFrictionFeedforwardOption = Annotated[
+    bool, typer.Option("--no-friction-feedforward", help="With --feedforward: leave out the model's friction along "
+                       "the reference velocity (fed forward by default; the observer takes the rest).")
+]
+
+
 @app.command("simulate")
 def simulate_cmd(
     model: ModelArg,
@@ -202,14 +216,8 @@ def simulate_cmd(
     ] = None,
     q_start: QStartOption = None,
     strict: SimulateStrictOption = False,
-    feedforward: Annotated[
-        bool,
-        typer.Option(
-            "--feedforward",
-            help="Track with the feed-forward of the elastic joints (a smooth reference: trajectory, "
-            "point_to_point or --reference); without it, the regulator on the same reference.",
-        ),
-    ] = False,
+    feedforward: _FeedforwardOption = False,
+    no_friction_feedforward: _NoFrictionFeedforwardOption = False,
     reference: Annotated[
         str | None,
         typer.Option(
@@ -268,7 +276,7 @@ def simulate_cmd(
         sensors=Sensors.ideal() if ideal_sensors else None, seed=seed, feedforward=feedforward,
         progress=None if as_json else (lambda e: progress(f"{e.done:.0f} of {e.total:.0f} s simulated")),
         controller=compiled, integration=None if integration is None else integration.value,
-        observer_bandwidth_hz=observer_bw, collision=detection,
+        observer_bandwidth_hz=observer_bw, collision=detection, friction_feedforward=not no_friction_feedforward,
     )  # fmt: skip
     rows, motors = metrics(res), motor_metrics(res)
     if output is not None:
@@ -276,7 +284,7 @@ def simulate_cmd(
     if as_json:
         print_json({"metrics": rows, "motors": motors, "health": res.metadata["health"],
                     "collision": res.metadata.get("collision"), "feedforward_by": res.metadata.get("feedforward_by"),
-                    "output": output})  # fmt: skip
+                    "friction_feedforward": res.metadata.get("friction_feedforward"), "output": output})  # fmt: skip
     else:
         typer.echo(_metrics_table(rows))
         typer.echo("")

@@ -100,16 +100,19 @@ def check_feedforward_export(
     n = robot.n
     t = np.arange(max(int(periods), 2)) / compiled.rate_hz
     D = smooth_reference(robot, t, seed)
-    states = reference_states(robot, t, D, model=g.controller_model(robot.K, robot.D, robot.J))
+    states = reference_states(robot, t, D, model=g.controller_model(robot.K, robot.D, robot.J),
+                              friction=robot.friction)  # the C's default: the friction feed-forward on
     py = StateFeedbackController(robot, g, q_d=np.zeros(n))
     rng = np.random.default_rng(seed + 1)
     tau_scale = np.maximum(np.abs(states.tau_d).max(axis=0), 1.0)
     worst = 0.0
+    assert states.u_friction_m is not None
+    friction = states.u_friction_m
     compiled.feedforward_start(*(D[i][0] for i in range(4)))
     for k in range(t.size):
         compiled.feedforward_step(*(D[i][k] for i in range(4)))
         py.set_reference_state(states.q_d[k], states.theta_d[k], states.dtheta_d[k], states.ddtheta_d[k],
-                               states.tau_d[k], states.dtau_d[k])  # fmt: skip
+                               states.tau_d[k], states.dtau_d[k], friction_m=friction[k])  # fmt: skip
         y = (states.theta_m_d[k] + rng.uniform(-2e-5, 2e-5, n), states.dtheta_m_d[k] + rng.uniform(-1e-3, 1e-3, n),
              states.tau_d[k] + 1e-3 * tau_scale * rng.uniform(-1, 1, n),
              states.dtau_d[k] + 1e-2 * tau_scale * rng.uniform(-1, 1, n))  # fmt: skip

@@ -55,6 +55,7 @@ typedef struct {
     const double *q_d;     /* (N, FJ_N) reference positions, or NULL */
     const double *states;  /* (N, 6 FJ_N): q_d, theta_d, dtheta_d, ddtheta_d, tau_d, dtau_d; or NULL */
     const double *derivatives;  /* (N, 4 FJ_N): q_d and its first three derivatives (the C feed-forward) */
+    int friction_feedforward;   /* the feed-forward's friction flag */
     int observer;
     int status;            /* the first non-zero return code, 0 while none */
 } fj_sil;
@@ -71,13 +72,15 @@ int fj_sil_n(void) { return FJ_N; }
 const char *fj_sil_fingerprint(void) { return FJ_MODEL_FINGERPRINT; }
 const char *fj_sil_gains(void) { return FJ_GAINS_SHA256; }
 
-void fj_sil_start(fj_sil *s, const double *q_d, const double *states, const double *derivatives, int observer)
+void fj_sil_start(fj_sil *s, const double *q_d, const double *states, const double *derivatives, int observer,
+                  int friction_feedforward)
 {
     fj_init(&s->c);
     fj_observer_init(&s->o);
     s->q_d = q_d;
     s->states = states;
     s->derivatives = derivatives;
+    s->friction_feedforward = friction_feedforward;
     s->observer = observer;
     s->status = 0;
 }
@@ -91,6 +94,7 @@ int fj_sil_period(fj_sil *s, int64_t k, const double *y, double *out)
         const double *row = s->derivatives + (ptrdiff_t)k * 4 * FJ_N;
         if (k == 0) {
             rc = fj_feedforward_start(&s->f, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
+            s->f.friction = s->friction_feedforward;
         }
         if (rc == FJ_OK) {
             rc = fj_feedforward_step(&s->f, &s->c, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
@@ -191,7 +195,7 @@ class CompiledController:
             ("fj_gravity_torque", [p, p], None), ("fj_sil_size", [], ctypes.c_size_t),
             ("fj_sil_controller_size", [], ctypes.c_size_t), ("fj_sil_observer_size", [], ctypes.c_size_t),
             ("fj_sil_n", [], ctypes.c_int), ("fj_sil_fingerprint", [], ctypes.c_char_p),
-            ("fj_sil_gains", [], ctypes.c_char_p), ("fj_sil_start", [p, p, p, p, ctypes.c_int], None),
+            ("fj_sil_gains", [], ctypes.c_char_p), ("fj_sil_start", [p, p, p, p, ctypes.c_int, ctypes.c_int], None),
             ("fj_sil_feedforward_size", [], ctypes.c_size_t),
             ("fj_sil_period", [p, ctypes.c_int64, p, p], ctypes.c_int),
         ):  # fmt: skip
@@ -342,6 +346,18 @@ class CompiledController:
         step = self._feedforward("fj_feedforward_step")
         return int(step(self._f.ctypes.data, self._c.ctypes.data, *(r.ctypes.data for r in rows)))
 
+    def set_feedforward_friction(self, on: bool) -> None:
+        """The ``friction`` flag of the ``fj_feedforward`` struct held here (after :meth:`feedforward_start`).
+
+        Parameters
+        ----------
+        on
+            Add the friction feed-forward in the steps.
+        """
+        self._feedforward("fj_feedforward_step")
+        flags = self._f[2 * self.n :].view(np.int32)  # started, fresh, friction after tau[n] and F[n]
+        flags[2] = int(bool(on))
+
     @property
     def feedforward_state(self) -> FloatArray:
         """A copy of the ``fj_feedforward`` struct's memory (``tau``, ``F``, the flags)."""
@@ -413,7 +429,7 @@ class CompiledController:
     # ------------------------------------------------------------------ the simulation loop's view
     def loop_controller(
         self, q_d: FloatArray | None = None, states: FloatArray | None = None, *, observer: bool,
-        derivatives: FloatArray | None = None,
+        derivatives: FloatArray | None = None, friction_feedforward: bool = True,
     ) -> tuple[int, int, Any]:
         """``(address, memory, keep)`` for the simulation loop (:func:`flexjoint.simulation.kernel.pack`
         with ``controller_function(address)``): a fresh C
@@ -438,6 +454,8 @@ class CompiledController:
             coordinates [rad], [rad/s], [rad/s^2], [rad/s^3]): the C feed-forward computes the reference state
             (``fj_feedforward_start`` in period 0, then ``fj_feedforward_step`` every period); used instead of
             ``states`` and ``q_d``. Only for a folder exported with the feed-forward.
+        friction_feedforward
+            With ``derivatives``: add the friction feed-forward (the struct's ``friction``).
         """
         n = self.n
         if derivatives is not None:
@@ -453,6 +471,7 @@ class CompiledController:
                 refs.append(a)
                 ptrs[slot] = a.ctypes.data
         mem = np.zeros(-(-int(self._lib.fj_sil_size()) // 8))
-        self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], ptrs[2], int(bool(observer)))
+        self._lib.fj_sil_start(mem.ctypes.data, ptrs[0], ptrs[1], ptrs[2], int(bool(observer)),
+                               int(bool(friction_feedforward)))
         address = ctypes.cast(self._lib.fj_sil_period, ctypes.c_void_p).value
         return int(address or 0), int(mem.ctypes.data), (mem, refs, self)

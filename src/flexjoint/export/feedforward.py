@@ -12,7 +12,10 @@ data), ``fj_feedforward_start`` and ``fj_feedforward_step`` (templates ``templat
    ``tau[0] = F[0] - D K^-1 dF[0]`` (the filter is a state in C: ``Phi``, ``G0`` and ``G1`` are the blocks of the
    matrix exponential the Python side computes, for the export's period);
 3. ``dtau = (D K^-1)^-1 (F - tau)``, ``ddtau = (D K^-1)^-1 (dF - dtau)``, ``theta_d = q_d + K^-1 tau`` and its
-   two derivatives, handed to ``fj_set_reference_state``.
+   two derivatives, handed to ``fj_set_reference_state``;
+4. unless the struct's ``friction`` is 0, the friction feed-forward
+   (:func:`~flexjoint.runtime.feedforward.friction_feedforward`, the robot's friction) added to ``u_ref`` and kept
+   in ``u_friction``, which ``fj_observer_command`` leaves out of the command it integrates.
 
 ``K``, ``D`` are the gains' controller model, as ``Gains.controller_model`` gives them to the Python side; the
 rigid body is the robot's. Without ``feedforward`` nothing of it is written (the files are those of before).
@@ -30,8 +33,8 @@ from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.feedforward_code import feedforward_c_code
 from ..model.robot import FlexibleJointRobot
-from ..runtime.feedforward import damping_filter
-from .tables import c_table, comment_safe, template
+from ..runtime.feedforward import FRICTION_SMOOTHING_SHARE, damping_filter
+from .tables import c_number, c_table, comment_safe, template
 
 __all__ = ["FeedforwardCode", "feedforward_code"]
 
@@ -84,6 +87,8 @@ def feedforward_code(robot: FlexibleJointRobot, gains: Gains, rate_hz: float, ma
         )  # fmt: skip
     K_c, D_c, _ = gains.controller_model(robot.K, robot.D, robot.J)
     dt = 1.0 / float(rate_hz)
+    fr = robot.friction
+    v_s = FRICTION_SMOOTHING_SHARE * fr.stick_velocity
     Phi, G0, G1, _, Li = damping_filter(np.asarray(K_c, dtype=float), np.asarray(D_c, dtype=float), dt)
     what = "feedforward"
     tables = "".join([
@@ -92,6 +97,11 @@ def feedforward_code(robot: FlexibleJointRobot, gains: Gains, rate_hz: float, ma
         c_table("fj_ff_G0", G0, "-", what),
         c_table("fj_ff_G1", G1, "s", what),
         c_table("fj_ff_L_inv", Li, "1/s: (D K^-1)^-1", what),
+        "/* the friction feed-forward (runtime.feedforward.friction_feedforward): the model's eq. 14 slip branch */\n",
+        c_table("fj_ff_coulomb", fr.coulomb, "N m: f_c", what),
+        c_table("fj_ff_viscous", fr.viscous, "N m s/rad: f_v", what),
+        c_table("fj_ff_load", fr.load, "-: mu", what),
+        f"static const double fj_ff_smoothing = {c_number(v_s, what)};  /* v_s [rad/s]: tanh(dtheta_m / v_s) */\n",
     ])  # fmt: skip
     made_here = comment_safe(f"The joint-damping filter over {dt:g} s ({rate_hz:g} Hz); {code.origin}.")
     header = Template(template("fj_feedforward.h")).substitute(feedforward_made=made_here)

@@ -149,7 +149,7 @@ class MujocoLoopRun:
 
 
 def run_mujoco_loop(executable: str | Path, robot: FlexibleJointRobot, reference: FloatArray, *,
-                    model: str | Path, observer: bool) -> MujocoLoopRun:  # fmt: skip
+                    model: str | Path, observer: bool, friction_feedforward: bool = True) -> MujocoLoopRun:  # fmt: skip
     """Run the built program on a reference table.
 
     Parameters
@@ -165,6 +165,9 @@ def run_mujoco_loop(executable: str | Path, robot: FlexibleJointRobot, reference
         The MJCF file (``fj_mujoco.xml`` of the folder, or another plant).
     observer
         Run ``fj_observer_command`` (the friction observer) instead of ``fj_motor_command``.
+    friction_feedforward
+        With the feed-forward: add its friction term (leave it out for a frictionless plant, as ``simulate``
+        does).
 
     Raises
     ------
@@ -181,8 +184,8 @@ def run_mujoco_loop(executable: str | Path, robot: FlexibleJointRobot, reference
     with tempfile.TemporaryDirectory() as tmp:
         table, out = Path(tmp) / "reference.csv", Path(tmp) / "trajectory.csv"
         np.savetxt(table, ref, delimiter=",", header=header, comments="", fmt="%.17g")
-        done = subprocess.run([str(executable), str(model), str(table), str(out), "1" if observer else "0"],
-                              capture_output=True, text=True)  # fmt: skip
+        done = subprocess.run([str(executable), str(model), str(table), str(out), "1" if observer else "0",
+                               "1" if friction_feedforward else "0"], capture_output=True, text=True)  # fmt: skip
         if done.returncode != 0:
             raise ValidationError("reference", "a run of fj_mujoco_loop", (done.stderr or done.stdout).strip())
         data = np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2)

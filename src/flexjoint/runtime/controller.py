@@ -185,10 +185,12 @@ class StateFeedbackController:
         ddtheta_d: object,
         tau_d: object,
         dtau_d: object,
+        friction_m: object | None = None,
     ) -> None:
         """Tracking mode, one control period: set ``u0`` (and ``theta_d``) for the reference state of this
         period (link coordinates [rad], [rad/s], [rad/s^2], [N m], [N m/s]); row ``k`` of
-        :meth:`tracking_offsets` is what this computes for row ``k`` of its states.
+        :meth:`tracking_offsets` is what this computes for row ``k`` of its states (``friction_m`` its row
+        of ``u_friction_m``).
 
         Parameters
         ----------
@@ -199,6 +201,9 @@ class StateFeedbackController:
             coordinates, shape ``(n,)`` each.
         tau_d, dtau_d
             Joint torque [N m] and its rate [N m/s] along the reference, shape ``(n,)`` each.
+        friction_m
+            The friction feed-forward of this period [N m], motor coordinates, shape ``(n,)``
+            (:func:`~flexjoint.runtime.feedforward.friction_feedforward`); default none.
         """
         n = self.n
         rows = [as_vector(v, name, n) for v, name in ((q_d, "q_d"), (theta_d, "theta_d"), (dtheta_d, "dtheta_d"),
@@ -209,7 +214,8 @@ class StateFeedbackController:
             u_d=np.zeros((1, n)), theta_m_d=np.zeros((1, n)), dtheta_m_d=np.zeros((1, n)), u_m_d=np.zeros((1, n)),
         )  # fmt: skip
         u0, theta = self.tracking_offsets(one)
-        self.q_d, self.theta_d, self.u0 = rows[0].copy(), theta[0], u0[0]
+        friction = np.zeros(n) if friction_m is None else as_vector(friction_m, "friction_m", n)
+        self.q_d, self.theta_d, self.u0 = rows[0].copy(), theta[0], u0[0] + friction
         _, D_c, J_c = self.gains.controller_model(self.robot.K, self.robot.D, self.robot.J)
         self._ref_q[:n] = ordered_product(self._T_inv, rows[1])
         self._ref_q[n : 2 * n] = ordered_product(self._T_inv, rows[2])
@@ -218,7 +224,7 @@ class StateFeedbackController:
         self._ref_g[:] = 0.0
         # on the reference state, eq. 22 and 23: u = J theta_d'' + tau_d + D K^-1 dtau_d, u_m = T^T u
         w = ordered_product(J_c, rows[3]) + rows[4] + ordered_product(D_c @ self._Kc_inv, rows[5])
-        self.u_ref = ordered_product(self._Tt, w)
+        self.u_ref = ordered_product(self._Tt, w) + friction
 
     def tracking_offsets(self, states: ReferenceStates) -> tuple[FloatArray, FloatArray]:
         """``u0`` [N m] and ``theta_d`` [rad], shape ``(N, n)`` each, of the tracking law for reference states.
@@ -233,7 +239,8 @@ class StateFeedbackController:
         The measured parts are the regulator's ``G``; the rest is ``u0[k] = T^T A (...)``. With a
         constant reference (``tau_d = g(q_d)``, no velocities) this is :meth:`offsets` exactly.
         ``states`` should be computed with the gains' controller model
-        (``reference_states(robot, t, D, model=gains.controller_model(robot.K, robot.D, robot.J))``).
+        (``reference_states(robot, t, D, model=gains.controller_model(robot.K, robot.D, robot.J))``); their
+        friction feed-forward ``u_friction_m``, when computed, is added to ``u0``.
 
         Parameters
         ----------
@@ -248,7 +255,8 @@ class StateFeedbackController:
             states.theta_d @ g.K_P.T + states.dtheta_d @ g.K_D.T + states.tau_d @ (g.K_T @ Ki).T
             + states.dtau_d @ (g.K_S @ Ki).T + w_d
         )  # fmt: skip
-        return w @ self._TtA.T, states.theta_d.copy()
+        u0 = w @ self._TtA.T
+        return (u0 if states.u_friction_m is None else u0 + states.u_friction_m), states.theta_d.copy()
 
     def motor_command(self, theta_m: FloatArray, dtheta_m: FloatArray, tau: FloatArray, dtau: FloatArray) -> FloatArray:
         """The motor torques ``u_m`` [N m], motor coordinates, shape ``(n,)``.

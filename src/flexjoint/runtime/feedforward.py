@@ -34,9 +34,12 @@ import scipy.linalg
 
 from .._checks import FloatArray
 from ..errors import ValidationError
+from ..model.coupling import Transmission
+from ..model.friction import Friction
 from ..model.robot import FlexibleJointRobot
 
-__all__ = ["ReferenceStates", "damping_filter", "reference_states"]
+__all__ = ["FRICTION_SMOOTHING_SHARE", "ReferenceStates", "damping_filter", "friction_feedforward",
+           "reference_states"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +49,8 @@ class ReferenceStates:
     Link coordinates: ``q_d`` [rad], ``dq_d`` [rad/s], ``theta_d`` [rad], ``dtheta_d`` [rad/s],
     ``tau_d`` [N m], ``dtau_d`` [N m/s], ``ddtheta_d`` [rad/s^2], ``F`` (``M q'' + C q' + g``) [N m],
     ``u_d`` [N m].
-    Motor coordinates: ``theta_m_d`` [rad], ``dtheta_m_d`` [rad/s], ``u_m_d`` [N m].
+    Motor coordinates: ``theta_m_d`` [rad], ``dtheta_m_d`` [rad/s], ``u_m_d`` [N m]; ``u_friction_m`` [N m] the
+    friction feed-forward along the reference (:func:`friction_feedforward`), ``None`` without it.
     """
 
     t: FloatArray
@@ -62,6 +66,7 @@ class ReferenceStates:
     theta_m_d: FloatArray
     dtheta_m_d: FloatArray
     u_m_d: FloatArray
+    u_friction_m: FloatArray | None = None
 
 
 def _along(robot: FlexibleJointRobot, q: FloatArray, dq: FloatArray, ddq: FloatArray, dddq: FloatArray):  # type: ignore[no-untyped-def]
@@ -82,6 +87,39 @@ def _along(robot: FlexibleJointRobot, q: FloatArray, dq: FloatArray, ddq: FloatA
         else:
             last = (q[k].copy(), F[k].copy())
     return F, dF
+
+
+#: The share of the friction model's stick band ``epsilon`` over which the friction feed-forward's Coulomb term
+#: turns through zero (``tanh(dtheta_m / v_s)``, ``v_s = share * epsilon``): inside the band the plant sticks and
+#: its friction is not the slip law, outside it is. On medical-7dof's tracking example 0.3 (0.3 mrad/s) left the
+#: worst joint 0.042 mrad RMS, 10 mrad/s 0.11 mrad (the feed-forward still fading while the motor slipped).
+FRICTION_SMOOTHING_SHARE = 0.3
+
+
+def friction_feedforward(friction: Friction, transmission: Transmission, dtheta_d: FloatArray,
+                         tau_d: FloatArray) -> FloatArray:  # fmt: skip
+    """The model's motor friction along the reference [N m], motor coordinates, shape ``(N, n)``: eq. 14's slip
+    branch at the reference's motor velocity, its sign smoothed through zero::
+
+        u_f = (f_c + mu |tau_m,d|) tanh(dtheta_m,d / v_s) + f_v dtheta_m,d
+
+    with ``dtheta_m,d = T^-1 dtheta_d``, ``tau_m,d = T^T tau_d`` and ``v_s`` :data:`FRICTION_SMOOTHING_SHARE` of
+    the stick band. The stick branch is not fed forward: at rest the friction balances what drives the rotor.
+
+    Parameters
+    ----------
+    friction
+        The model's motor friction.
+    transmission
+        ``theta = T theta_m`` (its ``T`` and ``T^-1``).
+    dtheta_d, tau_d
+        The reference's motor velocity in link coordinates [rad/s] and joint torque [N m], shape ``(N, n)``.
+    """
+    v = np.asarray(dtheta_d, dtype=float) @ transmission.T_inv.T
+    tau_m = np.asarray(tau_d, dtype=float) @ transmission.T
+    breakaway = friction.coulomb + friction.load * np.abs(tau_m)
+    v_s = FRICTION_SMOOTHING_SHARE * friction.stick_velocity
+    return np.asarray(breakaway * np.tanh(v / v_s) + friction.viscous * v)
 
 
 def damping_filter(K: FloatArray, D: FloatArray, h: float) -> tuple[FloatArray, ...]:
@@ -110,6 +148,7 @@ def reference_states(
     t: object,
     derivatives: object,
     model: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+    friction: Friction | None = None,
 ) -> ReferenceStates:
     """The feed-forward of a reference (module doc).
 
@@ -125,6 +164,9 @@ def reference_states(
     model
         ``(K, D, J)`` the feed-forward assumes (a controller's model, ``Gains.controller_model``);
         default the robot's. The rigid body is always the robot's.
+    friction
+        Add the friction feed-forward of this friction model (``u_friction_m``, :func:`friction_feedforward`);
+        default none.
 
     Raises
     ------
@@ -173,4 +215,5 @@ def reference_states(
         theta_m_d=theta @ tr.T_inv.T,
         dtheta_m_d=dtheta @ tr.T_inv.T,
         u_m_d=u @ tr.T,
+        u_friction_m=None if friction is None else friction_feedforward(friction, tr, dtheta, tau),
     )

@@ -86,6 +86,7 @@ from .layout import (
     CF_SUBSTEPS,
     CONTROLLER_SIGNATURE,
     IN_END,
+    IN_FRICTION_FEEDFORWARD,
     IN_TAU_EXT,
     IN_TORQUE_NOISE,
     IN_U0,
@@ -134,7 +135,7 @@ __all__ = ["BLOCKS", "BLOCK_END", "CF_END", "CONTROLLER_SIGNATURE", "IN_END", "L
 #: The :func:`~.layout.fingerprint` of the layout the compiled code below reads. numba freezes the slot
 #: numbers into the machine code and keys its cache to this file alone: a change of the layout must
 #: change this line too (then the cache of this file is rebuilt); the import refuses a mismatch.
-LAYOUT_FINGERPRINT = "3d42f556c58cc676"
+LAYOUT_FINGERPRINT = "eefb3bd119657f81"
 if layout.fingerprint() != LAYOUT_FINGERPRINT:  # pragma: no cover - a layout changed without the kernel
     raise ImportError(
         f"flexjoint.simulation.kernel reads the layout {LAYOUT_FINGERPRINT}, flexjoint.simulation.layout is "
@@ -472,9 +473,9 @@ def run_loop(
                 u[i] = limit
             elif u[i] < -limit:
                 u[i] = -limit
-        if observer_bandwidth > 0.0 and not external:
+        if observer_bandwidth > 0.0 and not external:  # the friction feed-forward is not the observer's input
             for i in range(n):
-                integ[i] += (u[i] - tjm[i] + r[i]) * dt
+                integ[i] += (u[i] - tjm[i] + r[i] - IN[IN_FRICTION_FEEDFORWARD, k, i]) * dt
         # ---- record
         for b in range(4):
             for i in range(n):

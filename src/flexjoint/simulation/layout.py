@@ -134,9 +134,10 @@ SETTINGS: dict[str, int] = {
     "gravity_scale": CF_GRAVITY_SCALE,
 }
 # ---------------------------------------------------------------- the series IN, the records REC
-IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE = range(3)
-IN_END = 3
-SERIES: dict[str, int] = {"u0": IN_U0, "tau_ext": IN_TAU_EXT, "torque_noise": IN_TORQUE_NOISE}
+IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE, IN_FRICTION_FEEDFORWARD = range(4)
+IN_END = 4
+SERIES: dict[str, int] = {"u0": IN_U0, "tau_ext": IN_TAU_EXT, "torque_noise": IN_TORQUE_NOISE,
+                          "friction_feedforward": IN_FRICTION_FEEDFORWARD}
 (
     REC_THETA_M,
     REC_DTHETA_M,
@@ -274,6 +275,7 @@ def pack(
     rigid_body: tuple[Any, int] | None = None,
     inertia_scale: float = 1.0,
     gravity_scale: float = 1.0,
+    friction_feedforward: np.ndarray | None = None,
 ) -> KernelData:
     """Pack the loop's inputs into the named layout (module doc); the one place that does.
 
@@ -317,6 +319,10 @@ def pack(
     inertia_scale, gravity_scale
         ``f_M``, ``f_g`` [-]: the compiled rigid body as ``f_M M``, ``f_M C dq + f_g g``, ``f_g dg/dq`` (a
         perturbed plant, :class:`~flexjoint.model.uncertainty.ScaledRigidBody`).
+    friction_feedforward
+        Per control period, shape ``(N, n)``: the friction feed-forward inside ``u0`` [N m], motor coordinates;
+        the friction observer leaves it out of the command it integrates, so that it estimates the friction
+        the feed-forward leaves (default zeros).
     """
     n = int(np.shape(T)[0])
     N = int(np.shape(u0)[0])
@@ -349,6 +355,7 @@ def pack(
     _set_spans(P, held=rigid_body is None and not rigid_body_per_period)
     IN = np.empty((IN_END, N, n))
     IN[IN_U0], IN[IN_TAU_EXT], IN[IN_TORQUE_NOISE] = u0, tau_ext, torque_noise
+    IN[IN_FRICTION_FEEDFORWARD] = 0.0 if friction_feedforward is None else friction_feedforward
     return KernelData(
         P, CF, IN, np.zeros((_W_ROWS, n)), np.zeros((_S_ROWS, n)), np.zeros((_B_ROWS, 4 * n)),
         np.zeros((REC_END, N, n)), function, np.uint64(memory), rigid_fn, np.zeros((5, n, n)),

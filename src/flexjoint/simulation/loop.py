@@ -49,12 +49,14 @@ def pack(
     seed: int,
     controller: tuple[Any, int] | None = None,
     integration: tuple[str, Any] | None = None,
+    friction_feedforward: FloatArray | None = None,
 ) -> Loop:
     """The compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``, packed (:class:`Loop`).
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
     controller for the loop (:func:`~flexjoint.simulation.kernel.pack`); ``integration`` the mode and
-    compiled rigid body of :func:`integration_mode` (default: the robot's default mode).
+    compiled rigid body of :func:`integration_mode` (default: the robot's default mode);
+    ``friction_feedforward`` [N m], shape ``(N, n)``, the share of ``u0`` the observer leaves out.
     """
     rb = robot.rigid_body
     n = robot.n
@@ -90,7 +92,7 @@ def pack(
         rigid_body_per_period=mode == "per-period", controller=controller,
         rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.address), kernel_mode(mode)),
         inertia_scale=1.0 if rigid is None else rigid.inertia_scale,
-        gravity_scale=1.0 if rigid is None else rigid.gravity_scale,
+        gravity_scale=1.0 if rigid is None else rigid.gravity_scale, friction_feedforward=friction_feedforward,
     )  # fmt: skip
     return Loop(robot, x, data, dt, mode, plant_friction)
 

@@ -94,18 +94,26 @@ def prepare(
         from ..runtime.feedforward import reference_states
 
         derivatives = scenario.reference.derivatives(t)
-        states = reference_states(robot, t, derivatives, model=gains.controller_model(robot.K, robot.D, robot.J))
+        # the friction feed-forward; C code exported without the feed-forward sets the reference states it is
+        # given (fj_set_reference_state) and has none
+        with_friction = s.feeds_friction_forward(True) and (compiled is None or compiled.has_feedforward)
+        friction = robot.friction if with_friction else None
+        states = reference_states(robot, t, derivatives, model=gains.controller_model(robot.K, robot.D, robot.J),
+                                  friction=friction)  # fmt: skip
         u0, theta_d = ctrl.tracking_offsets(states)
+        friction_ff = states.u_friction_m
         loop_reference: dict[str, Any] = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d,
                                                                states.ddtheta_d, states.tau_d, states.dtau_d])}
         if compiled is not None and compiled.has_feedforward:  # the C computes them from the reference itself
             if float(s.rate_hz) != compiled.rate_hz:
                 raise ValidationError("rate_hz", f"{compiled.rate_hz:g} Hz, what the C code's feed-forward was "
                                       f"exported for ({compiled.directory})", f"{float(s.rate_hz):g}")  # fmt: skip
-            loop_reference = {"derivatives": np.hstack([derivatives[k] for k in range(4)])}
+            loop_reference = {"derivatives": np.hstack([derivatives[k] for k in range(4)]),
+                              "friction_feedforward": friction is not None}
     else:
         u0, theta_d = ctrl.offsets(q_d)
         loop_reference = {"q_d": q_d}
+        friction_ff = None
     if motor_torque is not None:
         if controller is not None:
             raise ValidationError("motor_torque", "no added motor torque with exported C code", "an excitation")
@@ -126,17 +134,20 @@ def prepare(
         observer_bandwidth_hz=s.observer_bandwidth_hz if s.observer and external is None else 0.0,
         torque_limits=s.torque_limits, seed=s.seed,
         controller=None if external is None else external[:2], integration=integration,
+        friction_feedforward=friction_ff,
     )  # fmt: skip
     metadata = _metadata(robot, gains, scenario, s, sens, feedforward, compiled)
+    metadata["friction_feedforward"] = friction_ff is not None
     limit = metadata["torque_limit_Nm"]
     q_d, theta_d = q_d.copy(), np.array(theta_d, dtype=float)  # a stop after a collision rewrites their tails
 
     def stop(k: int, q: FloatArray) -> None:
         """Regulate at ``q`` from period ``k`` on (a collision's stop): the regulator's offsets there."""
-        from .kernel import IN_U0
+        from .kernel import IN_FRICTION_FEEDFORWARD, IN_U0
 
         u0_stop, theta_stop = ctrl.offsets(q[None, :])
         loop.data.IN[IN_U0, k:] = u0_stop[0]
+        loop.data.IN[IN_FRICTION_FEEDFORWARD, k:] = 0.0
         q_d[k:], theta_d[k:] = q, theta_stop[0]
 
     monitor = collision_run(robot, s, dt, N, loop.data, stop, compiled is not None)

@@ -88,6 +88,10 @@ class SimulationSettings:
     collision : CollisionDetection or None
         Estimate the external torque and detect collisions (:mod:`flexjoint.simulation.collision`): the result's
         ``tau_ext_estimate`` and ``metadata["collision"]``; ``None`` for none.
+    friction_feedforward : bool
+        With the feed-forward (``simulate(..., feedforward=True)``), add the model's friction along the reference
+        velocity (:func:`~flexjoint.runtime.feedforward.friction_feedforward`; default on) where the plant has
+        friction and it is not cancelled exactly: the observer then estimates what the feed-forward leaves.
 
     Examples
     --------
@@ -109,6 +113,7 @@ class SimulationSettings:
     integration: Integration | None = None
     max_run_bytes: float = MAX_RUN_BYTES
     collision: CollisionDetection | None = None
+    friction_feedforward: bool = True
 
     def __post_init__(self) -> None:
         if self.sensors is not None:
@@ -143,13 +148,25 @@ class SimulationSettings:
         for name, kind in (("rate_hz", float), ("substeps", int), ("observer_bandwidth_hz", float), ("seed", int),
                            ("max_run_bytes", float)):  # fmt: skip
             set_(self, name, kind(getattr(self, name)))
-        for name in ("friction", "torque_limits", "gravity_compensation"):
+        for name in ("friction", "torque_limits", "gravity_compensation", "friction_feedforward"):
             set_(self, name, bool(getattr(self, name)))
 
     @property
     def dt(self) -> float:
         """The control period ``1 / rate_hz`` [s]."""
         return 1.0 / self.rate_hz
+
+    def feeds_friction_forward(self, feedforward: bool) -> bool:
+        """Whether a run with ``feedforward`` adds the friction feed-forward: asked for, and a plant with friction
+        not cancelled exactly (``compensation`` ``"observer"`` or ``"none"``).
+
+        Parameters
+        ----------
+        feedforward
+            The run tracks a reference with the feed-forward.
+        """
+        return bool(feedforward and self.friction_feedforward and self.friction
+                    and self.compensation is not Compensation.EXACT)  # fmt: skip
 
     @property
     def observer(self) -> bool:

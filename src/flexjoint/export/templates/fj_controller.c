@@ -119,6 +119,7 @@ int fj_set_reference(fj_controller *c, const double q_d[FJ_N])
         c->tau_ref[i] = x[FJ_N + i];
         c->dtau_ref[i] = 0.0;
         c->u_ref[i] = u_ref[i];
+        c->u_friction[i] = 0.0;
     }
     return FJ_OK;
 }
@@ -177,6 +178,7 @@ int fj_set_reference_state(fj_controller *c, const double q_d[FJ_N], const doubl
         c->tau_ref[i] = tau_d[i];
         c->dtau_ref[i] = dtau_d[i];
         c->u_ref[i] = u_ref[i];
+        c->u_friction[i] = 0.0;
     }
     return FJ_OK;
 }
@@ -233,7 +235,7 @@ int fj_observer_command(fj_observer *o, const fj_controller *c, const double the
         for (j = 0; j < FJ_N; ++j) {
             s += fj_joint_torque_model[i][FJ_N + j] * dtau[j];
         }
-        o->integral[i] += (u_m[i] - s + o->r[i]) * fj_period;
+        o->integral[i] += (u_m[i] - s + o->r[i] - c->u_friction[i]) * fj_period;
     }
     return FJ_OK;
 }

@@ -36,6 +36,9 @@ typedef struct {
     double tau_ref[FJ_N];
     double dtau_ref[FJ_N];
     double u_ref[FJ_N];
+    /* the friction feed-forward inside u_ref [N m] (fj_feedforward_step; zeros otherwise): the friction observer
+     * leaves it out of the command it integrates, so that it estimates the friction the feed-forward leaves */
+    double u_friction[FJ_N];
 } fj_controller;
 
 /* The friction observer's memory: r follows minus the motor friction [N m], motor coordinates. */

@@ -31,6 +31,7 @@ int fj_feedforward_start(fj_feedforward *f, const double q_d[FJ_N], const double
     }
     f->started = 1;
     f->fresh = 1;
+    f->friction = 1;
     return FJ_OK;
 }
 
@@ -83,6 +84,27 @@ int fj_feedforward_step(fj_feedforward *f, fj_controller *c, const double q_d[FJ
     rc = fj_set_reference_state(&next, q_d, theta, dtheta, ddtheta, tau, dtau);
     if (rc != FJ_OK || !fj_finite(F, FJ_N)) {
         return rc != FJ_OK ? rc : FJ_ERROR_NONFINITE;
+    }
+    if (f->friction) {  /* eq. 14's slip branch at the reference's motor velocity, smoothed through zero */
+        fj_product(FJ_N, FJ_N, &fj_T_inv[0][0], dtheta, a);
+        for (i = 0; i < FJ_N; ++i) {  /* b = T^T tau_d */
+            int j;
+            double s = 0.0;
+            for (j = 0; j < FJ_N; ++j) {
+                s += tau[j] * fj_T[j][i];
+            }
+            b[i] = s;
+        }
+        for (i = 0; i < FJ_N; ++i) {
+            const double u_f = (fj_ff_coulomb[i] + fj_ff_load[i] * fabs(b[i])) * tanh(a[i] / fj_ff_smoothing)
+                               + fj_ff_viscous[i] * a[i];
+            next.u0[i] += u_f;
+            next.u_ref[i] += u_f;
+            next.u_friction[i] = u_f;
+        }
+        if (!fj_finite(next.u_ref, FJ_N)) {
+            return FJ_ERROR_NONFINITE;
+        }
     }
     *c = next;
     for (i = 0; i < FJ_N; ++i) {

@@ -15,10 +15,11 @@
  *
  * The robot starts at rest in the gravity equilibrium of the first q_d (theta_m from fj_set_reference: eq. 39).
  *
- * Usage: fj_mujoco_loop MODEL.xml REFERENCE.csv OUTPUT.csv OBSERVER
+ * Usage: fj_mujoco_loop MODEL.xml REFERENCE.csv OUTPUT.csv OBSERVER [FRICTION_FEEDFORWARD]
  *   REFERENCE.csv: a header, then one row per control period: q_d_<joint> for every joint (the MJCF's link
  *   joint names), optionally followed by dq_d_<joint>, ddq_d_<joint> and dddq_d_<joint> (then the feed-forward
  *   runs; the export must have it). OBSERVER: 1 for fj_observer_command, 0 for fj_motor_command.
+ *   FRICTION_FEEDFORWARD: 0 leaves the feed-forward's friction out (default 1).
  *   OUTPUT.csv: t and the link positions q_<joint> [rad] at the start of every period.
  * Prints the mean time per period of the controller (sensors, reference, command) and of mj_step [us].
  *
@@ -74,7 +75,7 @@ int main(int argc, char **argv)
     char err[1000], line[MAX_LINE], names[FJ_N][128], motor[160];
     int link_q[FJ_N], motor_q[FJ_N], motor_v[FJ_N], link_joint[FJ_N];
     double *table = NULL, kv[64][FJ_N];  /* per stiffness tendon: k_i v_i on the links */
-    int stiff[64], nstiff = 0, columns, rows = 0, capacity = 0, observer, i, j, k, rc = 0;
+    int stiff[64], nstiff = 0, columns, rows = 0, capacity = 0, observer, friction_ff, i, j, k, rc = 0;
     double t_ctrl = 0.0, t_step = 0.0;
     FILE *ref, *out;
     mjModel *m;
@@ -85,10 +86,11 @@ int main(int argc, char **argv)
     fj_feedforward f;
 #endif
 
-    if (argc != 5) {
-        return fail("usage: fj_mujoco_loop MODEL.xml REFERENCE.csv OUTPUT.csv OBSERVER", NULL);
+    if (argc != 5 && argc != 6) {
+        return fail("usage: fj_mujoco_loop MODEL.xml REFERENCE.csv OUTPUT.csv OBSERVER [FRICTION_FEEDFORWARD]", NULL);
     }
     observer = atoi(argv[4]);
+    friction_ff = argc == 6 ? atoi(argv[5]) : 1;
     m = mj_loadXML(argv[1], NULL, err, sizeof(err));
     if (m == NULL) {
         return fail("cannot load the model", err);
@@ -102,6 +104,7 @@ int main(int argc, char **argv)
         return fail("the reference needs q_d_<joint> for every joint, optionally with three derivatives", argv[2]);
     }
 #ifndef FJ_FEEDFORWARD
+    (void)friction_ff;
     if (columns == 4 * FJ_N) {
         return fail("a reference with derivatives needs an export with --feedforward", argv[2]);
     }
@@ -212,6 +215,7 @@ int main(int argc, char **argv)
         if (columns == 4 * FJ_N) {
             if (k == 0) {
                 rc = fj_feedforward_start(&f, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
+                f.friction = friction_ff;
             }
             if (rc == FJ_OK) {
                 rc = fj_feedforward_step(&f, &c, row, row + FJ_N, row + 2 * FJ_N, row + 3 * FJ_N);
