@@ -2,8 +2,9 @@
 
 The default design of each robot, the same noise seed, friction with the observer: the
 regulator on the built-in motion (quintic moves) against tracking with the feed-forward on
-the same motion made smooth (degree-9 moves, ``smooth=True``). Prints the largest per-joint
-RMS error of each and their ratio, and draws the position error of the worst joint.
+the same motion made smooth (degree-9 moves, ``smooth=True``), the model's friction fed forward
+along it. Prints the largest per-joint RMS error of each and their ratio, the worst joint's peak
+error against its RMS, and draws the position error of the worst joint.
 
 Run: python examples/tracking.py [output.png]
 """
@@ -39,25 +40,33 @@ def plot(results: dict[str, dict[str, Any]], path: str | Path) -> Path:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(6.0 * len(results), 3.8), squeeze=False)
-    for ax, (name, r) in zip(axes[0], results.items(), strict=True):
+    fig, axes = plt.subplots(2, len(results), figsize=(6.0 * len(results), 6.6), squeeze=False)
+    for col, (name, r) in enumerate(results.items()):
+        ax = axes[0][col]
         j = int(np.argmax(r["rms"]["regulator"]))
-        joint = r["robot"].joints[j]
-        for label, style in (("regulator", "-"), ("tracking", "-")):
+        for label in ("regulator", "tracking"):
             res = r[label]
             text = "regulator (quintic moves)" if label == "regulator" else "feed-forward (smooth moves)"
-            ax.plot(
-                res.t,
-                1e3 * (res.q_d[:, j] - res.q[:, j]),
-                style,
-                lw=1.0,
-                label=f"{text}: {1e3 * r['rms'][label][j]:.3g} mrad RMS",
-            )
-        ax.set_title(f"{name}: position error of {joint}")
-        ax.set_xlabel("t [s]")
+            ax.plot(res.t, 1e3 * (res.q_d[:, j] - res.q[:, j]), lw=1.0,
+                    label=f"{text}: {1e3 * r['rms'][label][j]:.3g} mrad RMS")  # fmt: skip
+        ax.set_title(f"{name}: position error of {r['robot'].joints[j]}")
         ax.set_ylabel("q_d - q [mrad]")
-        ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
+        # the feed-forward's own error, on its scale: the joint it leaves worst
+        ax = axes[1][col]
+        res = r["tracking"]
+        k = int(np.argmax(r["rms"]["tracking"]))
+        e = 1e6 * (res.q_d[:, k] - res.q[:, k])
+        rms = 1e6 * r["rms"]["tracking"][k]
+        ax.plot(res.t, e, lw=0.8, color="tab:orange")
+        for sign in (-1.0, 1.0):
+            ax.axhline(sign * 3.0 * rms, color="0.5", lw=0.8, ls="--")
+        ax.set_title(f"feed-forward with friction: {r['robot'].joints[k]}, {rms:.3g} urad RMS, peak "
+                     f"{np.max(np.abs(e)) / rms:.2g} x RMS (dashed: 3 x RMS)", fontsize=9)  # fmt: skip
+        ax.set_ylabel("q_d - q [urad]")
+        for a in axes[:, col]:
+            a.set_xlabel("t [s]")
+            a.grid(True, alpha=0.3)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
@@ -72,8 +81,12 @@ def main(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
         peak = max(
             float(np.max(np.abs(r["tracking"].u_m[:, k]) / lim)) for k, lim in enumerate(r["robot"].motors.torque_limit)
         )
+        e = r["tracking"].q_d - r["tracking"].q
+        worst = int(np.argmax(r["rms"]["tracking"]))
+        spike = float(np.max(np.abs(e[:, worst]))) / b
         print(f"{name}: largest RMS error {1e3 * a:.3g} mrad (regulator) -> {1e3 * b:.3g} mrad (feed-forward), "
-              f"{a / b:.0f} times lower; peak command {100 * peak:.0f} % of a limit")  # fmt: skip
+              f"{a / b:.0f} times lower, its peak {spike:.2g} times its RMS; peak command {100 * peak:.0f} % of a "
+              "limit")  # fmt: skip
     if path is not None:
         print(f"figure written to {plot(results, path)}")
     return results
