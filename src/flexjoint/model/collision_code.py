@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ValidationError
-from .gravity_code import _function_body
+from .gravity_code import _function_body, check_terms
 from .rigid import GravityCode, RigidBody
 from .symbolic import URDFSpec, adam_model, casadi_c
 
@@ -105,13 +105,6 @@ def check_momentum_terms(terms: Any, reference: RigidBody, samples: int = 8) -> 
     for _ in range(samples):
         q, dq = rng.uniform(lo, hi), rng.uniform(-2.0, 2.0, reference.n)
         M_t, c = terms(q, dq)
-        for name, got, want in (("M(q)", np.asarray(M_t).T, reference.mass_matrix(q)),
-                                ("C(q, dq)^T dq", np.asarray(c).ravel(), reference.coriolis_transpose(q, dq))):
-            want = np.asarray(want, dtype=float)
-            err = float(np.max(np.abs(got - want)))
-            if not err <= 1e-9 * max(float(np.max(np.abs(want))), 1e-9):
-                raise ValidationError(
-                    "robot.rigid_body", f"CasADi's {name} equal to Pinocchio's",
-                    f"a difference of {err:.3g} at q = {np.round(q, 4).tolist()} rad, "
-                    f"dq = {np.round(dq, 4).tolist()} rad/s",
-                )  # fmt: skip
+        check_terms((("M(q)", np.asarray(M_t).T, reference.mass_matrix(q)),
+                     ("C(q, dq)^T dq", np.asarray(c).ravel(), reference.coriolis_transpose(q, dq))),
+                    f"q = {np.round(q, 4).tolist()} rad, dq = {np.round(dq, 4).tolist()} rad/s")  # fmt: skip

@@ -26,7 +26,7 @@ import numpy as np
 
 from .._ccode import c_double
 from ..errors import ValidationError
-from .gravity_code import _function_body
+from .gravity_code import _function_body, check_terms
 from .rigid import GravityCode, RigidBody
 
 __all__ = ["INVERSE_DYNAMICS_FUNCTION", "check_inverse_dynamics", "feedforward_c_code"]
@@ -133,12 +133,6 @@ def check_inverse_dynamics(terms: Any, reference: RigidBody, samples: int = 8) -
         q = rng.uniform(lo, hi)
         dq, ddq, dddq = (rng.uniform(-2.0, 2.0, reference.n) for _ in range(3))
         F, dF = terms(q, dq, ddq, dddq)
-        for name, got, want in (("F = M ddq + C dq + g", F, reference.inverse_dynamics(q, dq, ddq)),
-                                ("dF/dt", dF, reference.inverse_dynamics_rate(q, dq, ddq, dddq))):  # fmt: skip
-            want = np.asarray(want, dtype=float)
-            err = float(np.max(np.abs(np.asarray(got) - want)))
-            if not err <= 1e-9 * max(float(np.max(np.abs(want))), 1e-9):
-                raise ValidationError(
-                    "robot.rigid_body", f"CasADi's {name} equal to Pinocchio's",
-                    f"a difference of {err:.3g} at q = {np.round(q, 4).tolist()} rad",
-                )  # fmt: skip
+        check_terms((("F = M ddq + C dq + g", F, reference.inverse_dynamics(q, dq, ddq)),
+                     ("dF/dt", dF, reference.inverse_dynamics_rate(q, dq, ddq, dddq))),
+                    f"q = {np.round(q, 4).tolist()} rad")  # fmt: skip

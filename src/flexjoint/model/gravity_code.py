@@ -88,6 +88,18 @@ def _check_against(f: Any, spec: URDFSpec, reference: RigidBody) -> None:
             )  # fmt: skip
 
 
+def check_terms(terms: Any, state: str) -> None:
+    """Each ``(name, got, want)`` of ``terms`` (what generated code computed at one state, and the reference
+    rigid body's) within 1e-9 of the largest entry of ``want``, or an error naming ``robot.rigid_body`` with the
+    term, the difference and ``state`` (``"q = [...] rad"``): the C code must compute what flexjoint used."""
+    for name, got, want in terms:
+        want = np.asarray(want, dtype=float)
+        err = float(np.max(np.abs(np.asarray(got, dtype=float) - want)))
+        if not err <= 1e-9 * max(float(np.max(np.abs(want))), 1e-9):
+            raise ValidationError("robot.rigid_body", f"CasADi's {name} equal to Pinocchio's",
+                                  f"a difference of {err:.3g} at {state}")  # fmt: skip
+
+
 def _identifiers(text: str) -> set[str]:
     return set("".join(ch if ch.isalnum() or ch == "_" else " " for ch in text).split())
 
