@@ -134,15 +134,15 @@ def test_the_command_line_runs_the_c_feedforward_in_the_loop(tmp_path: Path,
                          ("states", ["--controller", str(tmp_path / "states")])):  # fmt: skip
         capsys.readouterr()
         assert main(["simulate", "testbed-45", *source, "--reference", str(ref), "--feedforward", "--ideal-sensors",
-                     "--json"]) == 0  # fmt: skip
+                     "--json", "-o", str(tmp_path / f"run-{name}")]) == 0  # fmt: skip
         runs[name] = json.loads(capsys.readouterr().out)
     assert [runs[k]["feedforward_by"] for k in runs] == ["C", "flexjoint", "flexjoint"]
     # the C feed-forward has the friction term, as the Python run; code exported without it is given the reference
     # states and has none
     assert [runs[k]["friction_feedforward"] for k in runs] == [True, True, False]
-    for a, b in zip(runs["rt"]["metrics"], runs["python"]["metrics"], strict=True):  # the same run
-        for key, value in a.items():
-            assert value == (pytest.approx(b[key], rel=1e-6, abs=1e-12) if isinstance(value, float) else b[key])
+    q = {name: np.load(tmp_path / f"run-{name}" / "result.npz")["q"] for name in ("rt", "python")}
+    assert np.abs(q["rt"] - q["rt"][0]).max() > 0.1  # it moved [rad]
+    np.testing.assert_allclose(q["rt"], q["python"], rtol=0, atol=1e-9)  # the same run
 
 
 def test_the_generated_inverse_dynamics_is_checked_against_the_reference() -> None:
