@@ -190,8 +190,13 @@ def test_the_fraction_locally_stable_agrees_with_an_independent_computation(
 
 
 @pytest.mark.slow
-def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
-    """Two worker processes, another batch size, the serial path: identical summaries (the --json output)."""
+def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains,
+                                                        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two worker processes, another batch size, the serial path: identical summaries (the --json output); the
+    workers' scratch space (``dask-scratch-space``) is not left in the temporary folder."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
     serial = robustness(robot, gains, u, 300, seed=3, workers=1)
@@ -203,6 +208,7 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJoint
     assert a == b == c
     assert (seen[-1].done, seen[-1].total, seen[-1].unit) == (300, 300, "samples") and len(seen) == 14  # one per task
     assert [r["sample"] for r in cluster.rows] == list(range(300))
+    assert list(tmp_path.iterdir()) == []  # no dask-scratch-space left behind
 
 
 def test_a_scenario_adds_the_simulated_metrics(

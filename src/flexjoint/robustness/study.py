@@ -317,6 +317,20 @@ def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
     progress: ProgressCallback | None, total: int,
 ) -> list[dict[str, Any]]:  # fmt: skip
+    import tempfile
+
+    import dask
+
+    # the local cluster's scratch space (dask-scratch-space) in a folder of its own, removed with the cluster
+    with tempfile.TemporaryDirectory(prefix="flexjoint-dask-") as scratch, \
+            dask.config.set({"temporary-directory": scratch}):  # fmt: skip
+        return _on_cluster(study, batches, workers, scheduler, progress, total)
+
+
+def _on_cluster(
+    study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
+    progress: ProgressCallback | None, total: int,
+) -> list[dict[str, Any]]:  # fmt: skip
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
