@@ -300,7 +300,8 @@ def test_cli_robustness(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert (tmp_path / "rob" / "decay_rate.png").is_file()
     assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "locally stable:" in out and "sensitivity (Spearman rank correlation with the decay rate):" in out
+    assert "locally stable:" in out
+    assert "sensitivity (Spearman rank correlation with the decay rate, bootstrap 95 % interval):" in out
     (tmp_path / "bad.yaml").write_text("stiffness: {distribution: uniform, low: -1, high: 2}\n")
     assert main([*argv[:4], "--uncertainty", str(tmp_path / "bad.yaml"), "--workers", "1"]) == 2
     assert capsys.readouterr().err.strip() == (
@@ -322,3 +323,30 @@ def test_the_arm_with_a_scenario_on_dask_equals_the_threads_in_process(
     assert there.run["engine"] == "dask" and there.run["threads"] == 1
     assert json.dumps(here.rows) == json.dumps(there.rows)
     assert not any(r["diverged"] for r in here.rows) and min(r["rms_error_rad"] for r in here.rows) > 0.0
+
+
+def test_the_ranking_leaves_out_what_cannot_move_a_metric_and_states_its_confidence(
+    testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains, tmp_path: Path
+) -> None:
+    """Friction is no part of the linearised loop: left out of the decay rate's ranking, with why, and ranked
+    against the scenario's RMS error; a factor that does not vary is left out of both; every rank correlation
+    lies in its bootstrap interval; the metric quantiles say how many samples they cover; ``factors.png`` is
+    drawn when every sample is stable."""
+    u = Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
+                               "coulomb": {"distribution": "uniform", "low": 0.5, "high": 1.5},
+                               "gravity": {"distribution": "uniform", "low": 1.0, "high": 1.0}})  # fmt: skip
+    res = robustness(testbed, testbed_mimo, u, 16, seed=2, workers=1, scenario="step", duration=0.3)
+    s = res.to_dict()
+    assert s["fraction_locally_stable"] == 1.0
+    assert [r["factor"] for r in s["sensitivity"]] == ["stiffness_j4-j5"]
+    assert s["sensitivity_left_out"] == {"gravity": "does not vary", "coulomb_m1": "friction: not in the linearised "
+                                         "loop", "coulomb_m2": "friction: not in the linearised loop"}  # fmt: skip
+    assert {r["factor"] for r in s["sensitivity_rms_error_rad"]} == {"stiffness_j4-j5", "coulomb_m1", "coulomb_m2"}
+    for r in s["sensitivity"] + s["sensitivity_rms_error_rad"]:
+        rho = r.get("spearman_decay_rate", r.get("spearman_rms_error_rad"))
+        lo, hi = r["interval_95"]
+        assert -1.0 <= lo <= rho <= hi <= 1.0, r
+    assert s["metrics"]["rms_error_rad"]["samples"] == 16
+    paths = res.save(tmp_path / "out")
+    assert (tmp_path / "out" / "factors.png").is_file(), paths
+

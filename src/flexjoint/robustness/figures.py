@@ -1,4 +1,4 @@
-"""The figures of a robustness study: the decay-rate histogram, and the two most influential factors."""
+"""The figures of a robustness study: the decay-rate histogram; the decay rate against the most influential factor."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ __all__ = ["plot_robustness"]
 
 
 def plot_robustness(result: RobustnessResult, directory: str | Path) -> list[Path]:
-    """``decay_rate.png`` (histogram, unstable samples left of 0) and ``factors.png`` (the two factors
-    with the largest rank correlation with the decay rate, coloured by the verdict); the paths."""
+    """``decay_rate.png`` (histogram, unstable samples left of 0) and ``factors.png`` (the factor with the
+    largest rank correlation with the decay rate against it, coloured by the second, or by the certificate's
+    margin when there is one factor; unstable and uncertified samples ringed); the paths."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -40,19 +41,28 @@ def plot_robustness(result: RobustnessResult, directory: str | Path) -> list[Pat
     plt.close(fig)
     ranked = [s["factor"] for s in result.sensitivity()]
     paths = [p1]
-    if ranked:
+    if ranked:  # the most influential factor against the decay rate, coloured by the second (or the margin)
         fx = ranked[0]
-        fy = ranked[1] if len(ranked) > 1 else ranked[0]
-        fig, ax = plt.subplots(figsize=(5.6, 4.4), constrained_layout=True)
-        x, y = result.column(fx), result.column(fy)
-        for mask, color, label in ((certified, "tab:green", "extended certified"),
-                                   (stable & ~certified, "tab:orange", "locally stable only"),
-                                   (~stable, "tab:red", "unstable")):  # fmt: skip
-            ax.scatter(x[mask], y[mask], s=10, c=color, label=label)
+        fig, ax = plt.subplots(figsize=(6.0, 4.4), constrained_layout=True)
+        x = result.column(fx)
+        if len(ranked) > 1:
+            colour, what = result.column(ranked[1]).astype(float), f"{ranked[1]} [factor]"
+        else:
+            colour, what = result.column("smallest_margin").astype(float), "smallest certificate margin [-]"
+        shown = ax.scatter(x, decay, s=12, c=colour, cmap="viridis")
+        fig.colorbar(shown, ax=ax, label=what)
+        if (~stable).any():
+            ax.scatter(x[~stable], decay[~stable], s=30, facecolors="none", edgecolors="tab:red", label="unstable")
+        if (stable & ~certified).any():
+            ax.scatter(x[stable & ~certified], decay[stable & ~certified], s=30, marker="s", facecolors="none",
+                       edgecolors="tab:orange", label="locally stable, not extended certified")  # fmt: skip
+        if (~stable).any():  # the stability boundary, where a sample crosses it
+            ax.axhline(0.0, color="k", lw=0.8)
         ax.set_xlabel(f"{fx} [factor]")
-        ax.set_ylabel(f"{fy} [factor]")
-        ax.set_title("the two factors that move the decay rate most")
-        ax.legend(fontsize=8)
+        ax.set_ylabel("decay rate  min(-Re λ)  [1/s]")
+        ax.set_title("the factor that moves the decay rate most", fontsize=10)
+        if (~stable).any() or (stable & ~certified).any():
+            ax.legend(fontsize=8)
         p2 = d / "factors.png"
         fig.savefig(p2, dpi=120)
         plt.close(fig)

@@ -14,11 +14,14 @@ task whose worker dies is resubmitted by Dask (``retries``), so the run complete
 
 The summary (:meth:`RobustnessResult.to_dict`) gives the fractions locally stable and
 extended certified, quantiles of the decay rate, the worst sample and a sensitivity
-ranking. The ranking method: for every factor, Spearman's rank correlation with the decay
-rate over the samples (a monotone effect of any shape counts; the sign says whether a
-larger factor helps); the factors ranked by its absolute value. With a scenario the
-quantiles of its metrics over the locally stable samples come too (an unstable plant under
-the torque limits may oscillate at the limits without diverging; it would dominate them).
+ranking. The ranking method: for every factor that varies and can move the decay rate (friction is
+no part of the linearised loop), Spearman's rank correlation with the decay rate over the samples
+(a monotone effect of any shape counts; the sign says whether a larger factor helps), with its 95 %
+interval from :data:`BOOTSTRAP_RESAMPLES` bootstrap resamples; the factors ranked by its absolute
+value, the ones left out named with why. With a scenario the quantiles of its metrics over the
+locally stable samples whose run stayed finite come too, with the number of samples they cover (an
+unstable plant under the torque limits may oscillate at the limits without diverging; it would
+dominate them), and a ranking of every varying factor (friction too) against the RMS error.
 """
 
 from __future__ import annotations
@@ -44,6 +47,27 @@ from .sampling import SCENARIO_METRICS, Study, evaluate_batch
 __all__ = ["RobustnessResult", "robustness"]
 
 QUANTILES = {"p01": 0.01, "p05": 0.05, "p50": 0.5}
+#: the parameters the linearised loop does not hold (its decay rate cannot depend on them)
+NONLINEAR_PARAMETERS = ("coulomb", "viscous")
+#: bootstrap resamples of a rank correlation's interval
+BOOTSTRAP_RESAMPLES = 200
+
+
+def _spearman(x: np.ndarray, y: np.ndarray) -> tuple[float, list[float]]:
+    """Spearman's rank correlation of ``x`` and ``y`` and its bootstrap 95 % interval (seeded; 0 where either is
+    constant)."""
+    from scipy.stats import rankdata
+
+    def rho(a: np.ndarray, b: np.ndarray) -> float:
+        if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
+            return 0.0
+        value = float(np.corrcoef(rankdata(a), rankdata(b))[0, 1])
+        return value if np.isfinite(value) else 0.0
+
+    rng = np.random.default_rng(0)
+    picks = rng.integers(0, max(x.size, 1), (BOOTSTRAP_RESAMPLES, x.size))
+    boot = np.array([rho(x[i], y[i]) for i in picks]) if x.size else np.zeros(1)
+    return rho(x, y), [float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975))]
 #: the upper tail of the scenario metrics (larger is worse)
 METRIC_QUANTILES = {"p50": 0.5, "p95": 0.95, "p99": 0.99}
 
@@ -80,17 +104,44 @@ class RobustnessResult:
         """
         return np.array([r[name] for r in self.rows])
 
-    def sensitivity(self) -> list[dict[str, Any]]:
-        """Per factor: Spearman's rank correlation with the decay rate, ranked by its size (module doc)."""
-        from scipy.stats import spearmanr
+    def sensitivity(self, metric: str = "decay_rate") -> list[dict[str, Any]]:
+        """Per factor that can move ``metric``: Spearman's rank correlation with it and its bootstrap 95 %
+        interval, ranked by its size (module doc). A factor that does not vary is left out, and so is friction
+        for the decay rate (the linearised loop has none: :meth:`left_out`).
 
-        decay = self.column("decay_rate")
+        Parameters
+        ----------
+        metric
+            ``"decay_rate"`` or, with a scenario, one of its metrics (over the samples that define it).
+        """
+        y = self.column(metric).astype(float)
+        keep = np.isfinite(y)
+        if metric != "decay_rate":  # a scenario's metric: the samples its quantiles cover
+            keep &= ~self.column("diverged").astype(bool) & self.column("locally_stable").astype(bool)
         out = []
         for name in self.factor_names:
-            x = self.column(name)
-            rho = float(spearmanr(x, decay).statistic) if np.ptp(x) > 0 and np.ptp(decay) > 0 else 0.0
-            out.append({"factor": name, "spearman_decay_rate": 0.0 if not np.isfinite(rho) else rho})
-        return sorted(out, key=lambda d: -abs(d["spearman_decay_rate"]))
+            if name in self.left_out(metric):
+                continue
+            x = self.column(name)[keep]
+            rho, interval = _spearman(x, y[keep])
+            out.append({"factor": name, f"spearman_{metric}": rho, "interval_95": interval})
+        return sorted(out, key=lambda d: -abs(d[f"spearman_{metric}"]))
+
+    def left_out(self, metric: str = "decay_rate") -> dict[str, str]:
+        """The factors :meth:`sensitivity` leaves out for ``metric``, with why.
+
+        Parameters
+        ----------
+        metric
+            As for :meth:`sensitivity`.
+        """
+        out = {}
+        for name in self.factor_names:
+            if np.ptp(self.column(name)) == 0:
+                out[name] = "does not vary"
+            elif metric == "decay_rate" and name.startswith(NONLINEAR_PARAMETERS):
+                out[name] = "friction: not in the linearised loop"
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The summary (module doc), for ``--json``."""
@@ -111,7 +162,9 @@ class RobustnessResult:
                 "factors": {k: worst[k] for k in self.factor_names},
             },
             "sensitivity": self.sensitivity(),
-            "sensitivity_method": "Spearman rank correlation of each factor with the decay rate",
+            "sensitivity_method": (f"Spearman rank correlation of each factor with the decay rate, its 95 % interval "
+                                   f"from {BOOTSTRAP_RESAMPLES} bootstrap resamples (seeded)"),
+            "sensitivity_left_out": self.left_out(),
         }
         if self.settings.get("scenario") is not None:
             diverged = self.column("diverged").astype(bool)
@@ -123,9 +176,10 @@ class RobustnessResult:
                 v = self.column(name)[keep].astype(float)
                 v = v[np.isfinite(v)]  # a metric a run does not define (no move within it, no torque limit)
                 out["metrics"][name] = {
-                    "unit": unit,
+                    "unit": unit, "samples": int(v.size),
                     **{k: float(np.quantile(v, q)) if v.size else None for k, q in METRIC_QUANTILES.items()},
                 }
+            out["sensitivity_rms_error_rad"] = self.sensitivity("rms_error_rad")
         out["settings"] = self.settings
         return jsonable(out)
 

@@ -43,13 +43,25 @@ def summary_lines(result: RobustnessResult, *, model: str | None = None, control
     w = summary["worst"]
     out.append(f"  worst: sample {w['sample']}, decay rate {w['decay_rate']:.3g} 1/s, factors "
                + ", ".join(f"{k} {v:.3g}" for k, v in w["factors"].items()))  # fmt: skip
-    out.append("  sensitivity (Spearman rank correlation with the decay rate):")
-    out += [f"    {s['factor']:<28} {s['spearman_decay_rate']:+.2f}" for s in summary["sensitivity"]]
+    out.append("  sensitivity (Spearman rank correlation with the decay rate, bootstrap 95 % interval):")
+    out += _ranking(summary["sensitivity"], "spearman_decay_rate")
+    if summary["sensitivity_left_out"]:
+        out.append("    left out: " + "; ".join(f"{k} ({why})" for k, why in summary["sensitivity_left_out"].items()))
     for metric, q in summary.get("metrics", {}).items():
         if q["p50"] is None:
             out.append(f"  {metric} [{q['unit']}]: not defined by any sample's run")
             continue
-        out.append(f"  {metric} [{q['unit']}]: p50 {q['p50']:.3g}, p95 {q['p95']:.3g}, p99 {q['p99']:.3g}")
+        out.append(f"  {metric} [{q['unit']}]: p50 {q['p50']:.3g}, p95 {q['p95']:.3g}, p99 {q['p99']:.3g} (over "
+                   f"{q['samples']} of {summary['samples']} samples: locally stable, the run finite)")  # fmt: skip
+    if summary.get("sensitivity_rms_error_rad"):
+        out.append("  sensitivity of the RMS error (Spearman, bootstrap 95 % interval):")
+        out += _ranking(summary["sensitivity_rms_error_rad"], "spearman_rms_error_rad")
     if summary["redrawn"]:
         out.append(f"  {summary['redrawn']} normal draws were non-positive and redrawn")
     return out
+
+
+def _ranking(rows: list[dict[str, Any]], key: str) -> list[str]:
+    """A ranking's lines: factor, rank correlation, its interval."""
+    return [f"    {r['factor']:<28} {r[key]:+.2f}  [{r['interval_95'][0]:+.2f}, {r['interval_95'][1]:+.2f}]"
+            for r in rows]  # fmt: skip
