@@ -252,6 +252,14 @@ def certify_cmd(
             "joint in joint order (','); default the model's home, else 0.",
         ),
     ] = None,
+    plant: Annotated[
+        str | None, typer.Option("--plant", help="A model file of the plant as it is, where it differs from MODEL "
+                                 "(the controller's): certified on it, with the rest position it reaches.")
+    ] = None,
+    offset_tolerance: Annotated[
+        float, typer.Option("--offset-tolerance", help="The largest distance of the plant's rest position from q_d "
+                            "[rad], per joint, for the extended certificate.")
+    ] = 1e-3,
     strict: Annotated[
         bool,
         typer.Option("--strict", help="Exit with code 3 when not certified; refuse gains designed for another model."),
@@ -262,6 +270,7 @@ def certify_cmd(
 
     Example: flexjoint design testbed-45 -o g.json && flexjoint certify testbed-45 --gains g.json
     (the peak command on a planner's reference: flexjoint certify testbed-45 --gains g.json --reference plan.csv;
+    on the plant as it is: flexjoint certify testbed-45 --gains g.json --plant identified.yaml --q-d 0.4,-0.3;
     an impedance controller: flexjoint design testbed-45 --impedance joint --stiffness 500 -o imp.json &&
     flexjoint certify testbed-45 --gains imp.json, its passivity conditions and the stiffness it can certify)
     """
@@ -282,7 +291,13 @@ def certify_cmd(
 
         ref = load_reference(reference, robot)
         along = along_reference(robot, gains, ref(np.linspace(ref.t_start, ref.t_end, 200)))
-    cert = certify(robot, gains, alpha=alpha, q_d=parse_configuration(robot, q_d, "--q-d"))
+    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
+        raise DesignError("--offset-tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    actual = robot if plant is None else load_model(plant)
+    if actual.n != robot.n:
+        raise DesignError("--plant", f"a plant of the model's {robot.n} joints", f"{actual.n} joints")
+    cert = certify(actual, gains, alpha=alpha, q_d=parse_configuration(robot, q_d, "--q-d"),
+                   offset_tolerance=offset_tolerance, controller=None if plant is None else robot)  # fmt: skip
     facts = actuator_facts(robot, gains, cert.q_d, sc)
     if as_json:
         along_dict = None if along is None else along.to_dict()

@@ -9,6 +9,7 @@ import typer
 
 from .._output import check_output
 from .._progress import ProgressEvent
+from ..errors import ValidationError
 from ..model.io import load_model
 from ._common import GainsOption, ModelArg, StrictOption, app, echo_lines, gains_for, print_json, progress
 
@@ -40,6 +41,10 @@ def robustness_cmd(
         typer.Option("--scenario", help="Also simulate this scenario on every plant (step, trajectory, ...)."),
     ] = None,
     duration: Annotated[float | None, typer.Option("--duration", help="The scenario's duration [s].")] = None,
+    offset_tolerance: Annotated[
+        float, typer.Option("--offset-tolerance", help="The largest distance [rad] of a plant's rest position from "
+                            "q_d, per joint, for the extended certificate (default 1 mrad).")
+    ] = 1e-3,
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
     ] = None,
@@ -56,6 +61,8 @@ def robustness_cmd(
 
     if output is not None:
         check_output(output, "--output", "folder")
+    if not offset_tolerance >= 0.0:  # named as the option (the library names its argument)
+        raise ValidationError("--offset-tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
     robot = load_model(model)
     gains = gains_for(robot, gains_file, strict)
     unc = load_uncertainty(uncertainty_file)
@@ -70,6 +77,7 @@ def robustness_cmd(
     res = robustness(
         robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
         scheduler=scheduler, batch_size=batch_size, threads=threads, progress=report,
+        offset_tolerance=offset_tolerance,
     )  # fmt: skip
     summary = res.to_dict() if as_json else None
     if output is not None:

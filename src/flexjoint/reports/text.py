@@ -227,6 +227,13 @@ def certificate_text(robot: FlexibleJointRobot, cert: Any) -> str:
     out.append(f"alpha = {lip.alpha:.6g} N m/rad ({lip.method}{where})")
     if not cert.certified and cert.extended_certified:
         out.append("extended analysis (effective gains): the Lyapunov conditions hold on the effective loop")
+    if cert.equilibrium is not None and np.any(cert.offset):
+        off = ", ".join(f"{j} {1e3 * v:+.3g}" for j, v in zip(robot.joints, cert.offset, strict=True))
+        state = "converges there" if cert.converges else "does not converge there provably"
+        out.append(f"rest position: the plant {state}, q - q_d [mrad] {off} (tolerance "
+                   f"{1e3 * cert.offset_tolerance:g} mrad)")  # fmt: skip
+        if cert.extended_failure is not None:
+            out.append(f"extended certificate: NO, {cert.extended_failure}")
     out.append(f"\n  {'eq.':<7} {'holds':<6} {'margin':>9}  condition [group]")
     for c in cert.conditions:
         out.append(

@@ -2,15 +2,18 @@
 
 Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``(seed, i)``):
 
-* **locally stable**: the continuous-time linearisation of the closed loop at ``q_d``
+* **locally stable**: the continuous-time linearisation of the closed loop at the plant's own rest
+  position (``q_d`` when its model is the controller's; see *extended certified*)
   (:func:`~flexjoint.stability.linear.closed_loop_matrix`: the plant with the perturbed
   ``K, D, J_m, M(q_d)`` and gravity stiffness; the controller of eq. 33, 22, 19 with the
   gains' own nominal model) has every eigenvalue in the open left half-plane;
 * **decay rate** ``min_k -Re(lambda_k)`` [1/s] of that matrix (negative when unstable);
 * **extended certified**: the Lyapunov conditions on the effective loop of the perturbed
-  plant with the nominal controller (:func:`~flexjoint.stability.certificate.certify`,
-  ``extended_certified``), and their smallest margin. ``alpha`` is the nominal one times
-  the gravity factor (gravity scales linearly, so that is exact);
+  plant with the nominal controller (:func:`~flexjoint.stability.certificate.certify`) hold, so the
+  plant converges to its own equilibrium (``converges``), and that lies within the study's offset
+  tolerance of ``q_d`` (``offset_rad``, the largest ``|q - q_d|`` at rest over the joints:
+  :func:`~flexjoint.stability.equilibrium.plant_equilibrium`); the conditions' smallest margin.
+  ``alpha`` is the nominal one times the gravity factor (gravity scales linearly, so that is exact);
 * with a scenario, the simulation of it on the perturbed plant (the study's
   :class:`~flexjoint.simulation.settings.SimulationSettings`, default: the robot's sensors,
   friction and observer), summarised as the worst joint's RMS and peak error [rad], the
@@ -36,7 +39,7 @@ from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
 from ..simulation.settings import SimulationSettings
-from ..stability.certificate import certify
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify
 from ..stability.conditions import ConditionKind
 from ..stability.linear import closed_loop_matrix
 
@@ -73,6 +76,8 @@ class Study:
         Threads for a batch's simulations (:func:`~flexjoint.simulation.simulate_batch`).
     settings : SimulationSettings or None
         How the scenario is simulated (``None``: the defaults).
+    offset_tolerance : float
+        The largest ``|q - q_d|`` at rest [rad] an extended certified sample may have.
     """
 
     robot: FlexibleJointRobot
@@ -85,6 +90,7 @@ class Study:
     duration: float | None = None
     threads: int = 1
     settings: SimulationSettings | None = None
+    offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE
 
 
 def evaluate(study: Study, index: int, scenario: Any = None) -> dict[str, Any]:
@@ -101,10 +107,12 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
     robot = study.robot
     factors = draw(study.uncertainty, robot, study.seed, index)
     plant = perturbed_robot(robot, factors)
-    eig = np.linalg.eigvals(closed_loop_matrix(plant, study.gains, study.q_d))
-    decay = float(np.min(-eig.real))
     f_g = float(factors.values["gravity"][0]) if "gravity" in factors.values else 1.0
-    cert = certify(plant, study.gains, alpha=f_g * study.alpha, q_d=study.q_d)
+    cert = certify(plant, study.gains, alpha=f_g * study.alpha, q_d=study.q_d, offset_tolerance=study.offset_tolerance)
+    rest = cert.equilibrium  # linearised where the plant comes to rest (q_d when the model is the plant's)
+    q_rest = rest.q if rest is not None and rest.found else study.q_d
+    eig = np.linalg.eigvals(closed_loop_matrix(plant, study.gains, q_rest))
+    decay = float(np.min(-eig.real))
     row: dict[str, Any] = {
         "sample": int(index),
         **factors.columns(robot),
@@ -112,7 +120,10 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
         "locally_stable": bool(decay > 0.0),
         "decay_rate": decay,
         "extended_certified": bool(cert.extended_certified),
-        "smallest_margin": min(float(c.margin) for c in cert.conditions if c.kind is not ConditionKind.MODEL_MATCH),
+        "converges": bool(cert.converges),
+        "offset_rad": float(np.max(np.abs(cert.offset), initial=0.0)),
+        "smallest_margin": min(float(c.margin) for c in cert.conditions
+                               if c.kind not in (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)),
     }
     return row, plant
 

@@ -41,6 +41,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty
 from ..simulation.settings import SimulationSettings
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE
 from ..stability.lipschitz import gravity_lipschitz
 from .sampling import SCENARIO_METRICS, Study, evaluate_batch
 
@@ -148,11 +149,21 @@ class RobustnessResult:
         n = len(self.rows)
         decay = self.column("decay_rate")
         stable = self.column("locally_stable").astype(bool)
+        offsets = self.column("offset_rad").astype(float)
         worst = self.rows[int(np.argmin(decay))]
         out: dict[str, Any] = {
             "samples": n,
             "fraction_locally_stable": float(stable.mean()),
             "fraction_extended_certified": float(self.column("extended_certified").astype(bool).mean()),
+            "fraction_converging": float(self.column("converges").astype(bool).mean()),
+            "offset_rad": {"max": float(offsets.max()),
+                           **{k: float(np.quantile(offsets, q)) for k, q in METRIC_QUANTILES.items()}},
+            "offset_tolerance_rad": float(self.settings.get("offset_tolerance", DEFAULT_OFFSET_TOLERANCE)),
+            "extended_failed_by": {
+                "conditions": int((~self.column("converges").astype(bool)).sum()),
+                "offset": int((self.column("converges").astype(bool)
+                               & ~self.column("extended_certified").astype(bool)).sum()),
+            },
             "standard_error_locally_stable": float(np.sqrt(stable.mean() * (1 - stable.mean()) / n)),
             "decay_rate": {k: float(np.quantile(decay, q)) for k, q in QUANTILES.items()},
             "decay_rate_unit": "1/s",
@@ -245,6 +256,7 @@ def robustness(
     batch_size: int | None = None,
     threads: int | None = None,
     settings: SimulationSettings | None = None,
+    offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE,
     progress: ProgressCallback | None = None,
 ) -> RobustnessResult:
     """Evaluate ``samples`` perturbed plants under ``gains`` (module doc).
@@ -274,10 +286,65 @@ def robustness(
     settings
         How the scenario is simulated on every plant (:class:`~flexjoint.simulation.settings.SimulationSettings`;
         default its defaults). Its ``seed`` is the simulations' (sensor noise), ``seed`` above the draws'.
+    offset_tolerance
+        The largest distance [rad] of a plant's rest position from ``q_d`` (per joint) for the sample to count as
+        extended certified (default 1 mrad): a plant whose stiffness or gravity differs from the controller's
+        model converges to an equilibrium of its own (:func:`~flexjoint.stability.equilibrium.plant_equilibrium`).
     progress
         Called with a :class:`~flexjoint._progress.ProgressEvent` after every finished batch (the samples
         done and in all, unit ``"samples"``).
     """
+    _check_arguments(samples, workers, scheduler, duration, seed, batch_size, threads, settings, offset_tolerance)
+    from ..simulation.scenario import make_scenario
+
+    n = robot.n
+    if q_d is None:
+        if scenario is not None:
+            sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
+            q_lin = np.asarray(sc.q_d(np.array([sc.duration])), dtype=float)[0]
+        else:
+            q_lin = robot.operating_point.copy()
+    else:
+        from .._checks import as_vector
+
+        q_lin = as_vector(q_d, "q_d", n)
+    alpha = float(gravity_lipschitz(robot.rigid_body).alpha)
+    cores = os.cpu_count() or 1
+    n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
+    in_process = scheduler is None and n_workers == 1
+    n_threads = threads if threads is not None else (cores if in_process else 1)
+    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings,
+                  float(offset_tolerance))
+    size = batch_size or max(1, -(-samples // (8 * n_workers)))
+    batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
+    t0 = time.perf_counter()
+    if in_process:
+        rows: list[dict[str, Any]] = []
+        for b in batches:
+            rows.extend(evaluate_batch(study, b))
+            report(progress, len(rows), samples, "samples")
+        engine = "serial"
+    else:
+        rows = _on_dask(study, batches, n_workers, scheduler, progress, samples)
+        engine = "dask" if scheduler is None else f"dask {scheduler}"
+    rows.sort(key=lambda r: r["sample"])
+    wall = time.perf_counter() - t0
+    factor_names = [k for k in rows[0] if k not in _RESULT_KEYS]
+    record = {
+        "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
+        "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
+        "alpha_nominal": alpha, "offset_tolerance": float(offset_tolerance),
+    }  # fmt: skip
+    if settings is not None:
+        record["simulation"] = settings.to_dict()
+    run = {"engine": engine, "workers": n_workers, "threads": n_threads, "batch_size": size, "wall_time_s": wall,
+           "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
+    return RobustnessResult(rows, factor_names, record, run)
+
+
+def _check_arguments(samples: Any, workers: int | None, scheduler: str | None, duration: float | None, seed: int,
+                     batch_size: int | None, threads: int | None, settings: Any, offset_tolerance: float) -> None:
+    """The checks of :func:`robustness`'s arguments, each error naming its argument."""
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValidationError("samples", "a positive number of samples", repr(samples))
     if samples > MAX_SAMPLES:
@@ -301,54 +368,12 @@ def robustness(
         raise ValidationError("threads", "a positive number of threads per worker", repr(threads))
     if settings is not None and not isinstance(settings, SimulationSettings):
         raise ValidationError("settings", "a SimulationSettings", type(settings).__name__)
-    from ..simulation.scenario import make_scenario
-
-    n = robot.n
-    if q_d is None:
-        if scenario is not None:
-            sc = make_scenario(scenario, robot, **({} if duration is None else {"duration": duration}))
-            q_lin = np.asarray(sc.q_d(np.array([sc.duration])), dtype=float)[0]
-        else:
-            q_lin = robot.operating_point.copy()
-    else:
-        from .._checks import as_vector
-
-        q_lin = as_vector(q_d, "q_d", n)
-    alpha = float(gravity_lipschitz(robot.rigid_body).alpha)
-    cores = os.cpu_count() or 1
-    n_workers = workers if workers is not None else (1 if scheduler is None and cores == 1 else cores)
-    in_process = scheduler is None and n_workers == 1
-    n_threads = threads if threads is not None else (cores if in_process else 1)
-    study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings)
-    size = batch_size or max(1, -(-samples // (8 * n_workers)))
-    batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
-    t0 = time.perf_counter()
-    if in_process:
-        rows: list[dict[str, Any]] = []
-        for b in batches:
-            rows.extend(evaluate_batch(study, b))
-            report(progress, len(rows), samples, "samples")
-        engine = "serial"
-    else:
-        rows = _on_dask(study, batches, n_workers, scheduler, progress, samples)
-        engine = "dask" if scheduler is None else f"dask {scheduler}"
-    rows.sort(key=lambda r: r["sample"])
-    wall = time.perf_counter() - t0
-    factor_names = [k for k in rows[0] if k not in _RESULT_KEYS]
-    record = {
-        "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
-        "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
-        "alpha_nominal": alpha,
-    }  # fmt: skip
-    if settings is not None:
-        record["simulation"] = settings.to_dict()
-    run = {"engine": engine, "workers": n_workers, "threads": n_threads, "batch_size": size, "wall_time_s": wall,
-           "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
-    return RobustnessResult(rows, factor_names, record, run)
+    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
+        raise ValidationError("offset_tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
 
 
 _RESULT_KEYS = {"sample", "redrawn", "locally_stable", "decay_rate", "extended_certified", "smallest_margin",
-                "diverged", *SCENARIO_METRICS}  # fmt: skip
+                "converges", "offset_rad", "diverged", *SCENARIO_METRICS}  # fmt: skip
 
 
 #: The most samples of one study (every row is kept, with its factors)

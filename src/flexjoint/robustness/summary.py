@@ -37,6 +37,10 @@ def summary_lines(result: RobustnessResult, *, model: str | None = None, control
         f"  locally stable: {summary['fraction_locally_stable']:.1%} "
         f"(+- {summary['standard_error_locally_stable']:.1%});"
         f" extended certified: {summary['fraction_extended_certified']:.1%}",
+        f"  converging to their own equilibrium: {summary['fraction_converging']:.1%}; its offset from q_d [mrad]: "
+        f"max {1e3 * summary['offset_rad']['max']:.3g}, p95 {1e3 * summary['offset_rad']['p95']:.3g} (tolerance "
+        f"{1e3 * summary['offset_tolerance_rad']:g}); not extended certified by the conditions: "
+        f"{summary['extended_failed_by']['conditions']}, by the offset: {summary['extended_failed_by']['offset']}",
     ]
     dr = summary["decay_rate"]
     out.append(f"  decay rate [1/s]: p01 {dr['p01']:.3g}, p05 {dr['p05']:.3g}, p50 {dr['p50']:.3g}")

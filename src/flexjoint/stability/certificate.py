@@ -35,13 +35,17 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
 from .effective import EffectiveLoop, effective_loop
+from .equilibrium import Equilibrium, plant_equilibrium
 from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["GRAVITY_FREE", "Certificate", "certify", "coupled_blocks", "gravity_free_conditions", "gravity_free_margin"]
+__all__ = ["DEFAULT_OFFSET_TOLERANCE", "GRAVITY_FREE", "Certificate", "certify", "coupled_blocks",
+           "gravity_free_conditions", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
 _MODEL_TOL = 1e-9
+#: The default largest distance of the plant's rest position from ``q_d`` [rad] for ``extended_certified``
+DEFAULT_OFFSET_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +70,11 @@ class Certificate:
     mode_joints : list of tuple of str
         Per eigenvalue, in their order, the joints its mode mostly moves
         (:func:`~flexjoint.stability.linear.mode_joints`); empty for a certificate built without them.
+    equilibrium : Equilibrium or None
+        Where the plant comes to rest under the controller (:func:`~.equilibrium.plant_equilibrium`); ``None``
+        for a certificate built without it.
+    offset_tolerance : float
+        The largest ``|q - q_d|`` at rest [rad] that :attr:`extended_certified` accepts.
     """
 
     conditions: list[Condition]
@@ -75,6 +84,8 @@ class Certificate:
     paper_proof_applies: bool
     notes: list[str] = field(default_factory=list)
     mode_joints: list[tuple[str, ...]] = field(default_factory=list)
+    equilibrium: Equilibrium | None = None
+    offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE
 
     @property
     def certified(self) -> bool:
@@ -82,9 +93,35 @@ class Certificate:
         return self.paper_proof_applies and all(c.holds for c in self.conditions)
 
     @property
+    def converges(self) -> bool:
+        """The Lyapunov conditions hold on the effective loop, whatever the controller's model: the plant converges
+        globally to its own equilibrium (:attr:`equilibrium`), wherever the controller's model puts it."""
+        skip = (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)
+        found = self.equilibrium is None or self.equilibrium.found
+        return found and all(c.holds for c in self.conditions if c.kind not in skip)
+
+    @property
+    def offset(self) -> FloatArray:
+        """``q - q_d`` at the plant's equilibrium [rad], shape ``(n,)``; zeros without one."""
+        return np.zeros(self.q_d.shape) if self.equilibrium is None else self.equilibrium.offset
+
+    @property
     def extended_certified(self) -> bool:
-        """The Lyapunov conditions hold on the effective loop, whatever the controller's model."""
-        return all(c.holds for c in self.conditions if c.kind is not ConditionKind.MODEL_MATCH)
+        """The plant converges to its equilibrium (:attr:`converges`) and that lies within
+        :attr:`offset_tolerance` of ``q_d`` on every joint."""
+        return self.converges and float(np.max(np.abs(self.offset), initial=0.0)) <= self.offset_tolerance
+
+    @property
+    def extended_failure(self) -> str | None:
+        """Why :attr:`extended_certified` is false (``None`` when it holds): the conditions, or the offset."""
+        if not self.converges:
+            if self.equilibrium is not None and not self.equilibrium.found:
+                return "no equilibrium found: the static equations have no solution near q_d"
+            return "a Lyapunov condition of the effective loop fails"
+        worst = float(np.max(np.abs(self.offset), initial=0.0))
+        if worst > self.offset_tolerance:
+            return f"the rest position is {1e3 * worst:.3g} mrad from q_d, above {1e3 * self.offset_tolerance:g} mrad"
+        return None
 
     @property
     def locally_stable(self) -> bool:
@@ -128,6 +165,11 @@ class Certificate:
                 "verdict": self.verdict,
                 "paper_proof_applies": self.paper_proof_applies,
                 "extended_certified": self.extended_certified,
+                "converges": self.converges,
+                "extended_failure": self.extended_failure,
+                "equilibrium_q": None if self.equilibrium is None else self.equilibrium.q,
+                "offset_rad": self.offset,
+                "offset_tolerance_rad": self.offset_tolerance,
                 "alpha": self.alpha.alpha,
                 "alpha_method": self.alpha.method,
                 "alpha_configuration": self.alpha.q,
@@ -244,6 +286,8 @@ def certify(
     *,
     alpha: float | LipschitzResult | None = None,
     q_d: object | None = None,
+    offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE,
+    controller: FlexibleJointRobot | None = None,
 ) -> Certificate:
     """Check the Lyapunov conditions of [LeTien2007] for a robot under given gains.
 
@@ -257,6 +301,12 @@ def certify(
     q_d
         Desired link position [rad] for ``theta_d`` (eq. 39) and the linearisation, shape ``(n,)``;
         default the robot's operating point (``home``, else zeros).
+    offset_tolerance
+        The largest distance of the plant's rest position from ``q_d`` [rad], per joint, that
+        ``extended_certified`` accepts (default 1 mrad).
+    controller
+        The model the controller was made for, where it differs from ``robot`` (the plant): its gravity in the
+        controller's set point (:func:`~.equilibrium.plant_equilibrium`); default the plant's.
 
     Returns
     -------
@@ -342,4 +392,8 @@ def certify(
     notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
     eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
     moves = mode_joints(robot, gains, qd, gravity=True)
-    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves)
+    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
+        raise ValidationError("offset_tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    rest = plant_equilibrium(robot, gains, qd, controller)
+    return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves, rest,
+                       float(offset_tolerance))  # fmt: skip
