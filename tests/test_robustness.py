@@ -350,3 +350,35 @@ def test_the_ranking_leaves_out_what_cannot_move_a_metric_and_states_its_confide
     paths = res.save(tmp_path / "out")
     assert (tmp_path / "out" / "factors.png").is_file(), paths
 
+
+@pytest.mark.slow
+def test_a_study_survives_a_lost_worker(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+    """A worker of a 2-worker local cluster killed (SIGKILL) during a 2000-sample study: its tasks run again, the
+    progress says so, and the JSON summary equals an undisturbed serial run byte for byte."""
+    import os
+    import signal
+
+    from distributed import Client, LocalCluster
+
+    robot, gains = testbed, testbed_mimo
+    u = Uncertainty.from_dict(WIDE)
+    undisturbed = json.dumps(robustness(robot, gains, u, 2000, seed=5, workers=1).to_dict())
+    seen: list[ProgressEvent] = []
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=50) as cluster, Client(cluster) as client:  # fmt: skip
+        killed: list[int] = []
+
+        def kill_one(event: ProgressEvent) -> None:
+            seen.append(event)
+            if not killed and event.done >= 300:
+                pid = next(iter(client.run(os.getpid).values()))
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+
+        res = robustness(robot, gains, u, 2000, seed=5, scheduler=cluster.scheduler_address, batch_size=25,
+                         progress=kill_one)  # fmt: skip
+    assert killed, "no worker was killed"
+    assert json.dumps(res.to_dict()) == undisturbed
+    assert [r["sample"] for r in res.rows] == list(range(2000))
+    assert seen[-1].done == 2000 and seen[-1].stage == "1 worker(s) lost, their tasks run again"
+

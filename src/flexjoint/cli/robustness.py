@@ -72,7 +72,7 @@ def robustness_cmd(
         done, total, now = int(event.done), int(event.total), time.monotonic()
         if not as_json and (now - last[0] >= 1.0 or done == total):
             last[0] = now
-            progress(f"{done} of {total} samples")
+            progress(f"{done} of {total} samples" + (f" ({event.stage})" if event.stage else ""))
 
     res = robustness(
         robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,

@@ -427,9 +427,15 @@ def _on_cluster(
         shipped = client.scatter(study, broadcast=True)
         futures = [client.submit(evaluate_batch, shipped, b, retries=3, pure=False) for b in batches]
         rows: list[dict[str, Any]] = []
+        seen = set(client.scheduler_info()["workers"])
+        lost: set[str] = set()
         for fut in as_completed(futures):
             rows.extend(fut.result())
-            report(progress, len(rows), total, "samples")
+            now = set(client.scheduler_info()["workers"])
+            lost |= seen - now  # a worker that died: the scheduler runs its tasks again elsewhere
+            seen |= now
+            stage = f"{len(lost)} worker(s) lost, their tasks run again" if lost else ""
+            report(progress, len(rows), total, "samples", stage)
         return rows
     finally:
         client.close()
