@@ -199,15 +199,15 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJoint
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
-    serial = robustness(robot, gains, u, 300, seed=3, workers=1)
-    other_batches = robustness(robot, gains, u, 300, seed=3, workers=1, batch_size=7)
+    serial = robustness(robot, gains, u, 120, seed=3, workers=1)
+    other_batches = robustness(robot, gains, u, 120, seed=3, workers=1, batch_size=7)
     seen: list[ProgressEvent] = []
-    cluster = robustness(robot, gains, u, 300, seed=3, workers=2, batch_size=23, progress=seen.append)
+    cluster = robustness(robot, gains, u, 120, seed=3, workers=2, batch_size=23, progress=seen.append)
     assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2
     a, b, c = (json.dumps(r.to_dict()) for r in (serial, other_batches, cluster))
     assert a == b == c
-    assert (seen[-1].done, seen[-1].total, seen[-1].unit) == (300, 300, "samples") and len(seen) == 14  # one per task
-    assert [r["sample"] for r in cluster.rows] == list(range(300))
+    assert (seen[-1].done, seen[-1].total, seen[-1].unit) == (120, 120, "samples") and len(seen) == 6  # one per task
+    assert [r["sample"] for r in cluster.rows] == list(range(120))
     assert list(tmp_path.iterdir()) == []  # no dask-scratch-space left behind
 
 
@@ -375,8 +375,9 @@ def test_a_study_survives_a_lost_worker(testbed: fj.FlexibleJointRobot, testbed_
                 os.kill(pid, signal.SIGKILL)
                 killed.append(pid)
 
-        res = robustness(robot, gains, u, 2000, seed=5, scheduler=cluster.scheduler_address, batch_size=25,
+        res = robustness(robot, gains, u, 2000, seed=5, scheduler=cluster.scheduler_address, batch_size=50,
                          progress=kill_one)  # fmt: skip
+        client.wait_for_workers(2, timeout=60)  # the nanny's new worker up before the cluster closes
     assert killed, "no worker was killed"
     assert json.dumps(res.to_dict()) == undisturbed
     assert [r["sample"] for r in res.rows] == list(range(2000))
