@@ -77,13 +77,13 @@ def _with_payload(robot: FlexibleJointRobot, folder: Path, mass: float) -> Flexi
 
 #: arm -> (nominal model, the experiment's options, a payload on the last link [kg]): medical-7dof held bent
 #: (upright, its joint 1 link is too light for the torque sensor to scale the motor) carrying 0.5 kg more than its
-#: URDF says, the UR5 at home for 20 s (its wrist's link is light: held at a third of its free resonance, its k_t
+#: URDF says, the UR5 at home for 15 s (its wrist's link is light: held at a third of its free resonance, its k_t
 #: is 0.4 % uncertain; held at the default 16 Hz it was 2-30 %), the Panda at home for 20 s (its default design
 #: is coupled: held by the default, its wrist's k_t was 17 % off)
 ARMS = {
     "medical-7dof": (lambda: fj.load_model("medical-7dof"), ["--duration", "10", "--q-start", "0,1.2,0,1.2,0,1,0"],
                      0.5),
-    "ur5": (_ur5, ["--duration", "20"], 0.0),
+    "ur5": (_ur5, ["--duration", "15"], 0.0),
     "panda": (_panda, ["--duration", "20"], 0.0),
 }
 
