@@ -16,7 +16,7 @@ from ..model.io import load_model
 from ..model.robot import FlexibleJointRobot
 from ..reports.actuators import actuator_facts
 from ..reports.text import certificate_text, design_text
-from ..stability.certificate import certify
+from ..stability.certificate import certify, check_offset_tolerance
 from ..workflow.design import DesignResult, design
 from ._common import (
     AmplitudeOption,
@@ -291,8 +291,7 @@ def certify_cmd(
 
         ref = load_reference(reference, robot)
         along = along_reference(robot, gains, ref(np.linspace(ref.t_start, ref.t_end, 200)))
-    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
-        raise DesignError("--offset-tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    check_offset_tolerance(offset_tolerance, "--offset-tolerance")
     actual = robot if plant is None else load_model(plant)
     if actual.n != robot.n:
         raise DesignError("--plant", f"a plant of the model's {robot.n} joints", f"{actual.n} joints")

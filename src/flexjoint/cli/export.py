@@ -77,6 +77,7 @@ def export_c_cmd(
     from ..export import CompiledController, CompilerError, export_c
     from ..export.check import check_export
     from ..export.compiled import CFLAGS, compiler
+    from ..export.mujoco_loop import MUJOCO_MODEL, MUJOCO_PROGRAM, write_mujoco_loop
 
     check_output(output, "--output", "folder")
     robot = load_model(model)
@@ -97,8 +98,6 @@ def export_c_cmd(
         export_c(robot, gains, tmp, rate_hz=rate_hz, observer_bandwidth_hz=observer_bandwidth_hz,
                  gains_name=Path(gains_file).name, collision=detection, feedforward=feedforward)  # fmt: skip
         if mujoco:
-            from ..export.mujoco_loop import write_mujoco_loop
-
             write_mujoco_loop(robot, tmp, rate_hz, name="--mujoco")
         if samples and cc is not None:
             try:
@@ -108,7 +107,7 @@ def export_c_cmd(
     written = _exported(Path(output), robot, gains)
     info: dict[str, Any] = {
         "directory": str(written.directory), "files": [str(written.header), str(written.source),
-        str(written.manifest)] + ([str(written.directory / n) for n in ("fj_mujoco_loop.c", "fj_mujoco.xml")]
+        str(written.manifest)] + ([str(written.directory / n) for n in (MUJOCO_PROGRAM, MUJOCO_MODEL)]
         if mujoco else []), "FJ_N": written.n, "model": robot.name,
         "model_fingerprint": written.model_fingerprint, "gains_sha256": written.gains_sha256, "check": None,
     }  # fmt: skip

@@ -9,8 +9,8 @@ import typer
 
 from .._output import check_output
 from .._progress import ProgressEvent
-from ..errors import ValidationError
 from ..model.io import load_model
+from ..stability.certificate import check_offset_tolerance
 from ._common import GainsOption, ModelArg, StrictOption, app, echo_lines, gains_for, print_json, progress
 
 
@@ -61,8 +61,7 @@ def robustness_cmd(
 
     if output is not None:
         check_output(output, "--output", "folder")
-    if not offset_tolerance >= 0.0:  # named as the option (the library names its argument)
-        raise ValidationError("--offset-tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    check_offset_tolerance(offset_tolerance, "--offset-tolerance")  # named as the option, not the argument
     robot = load_model(model)
     gains = gains_for(robot, gains_file, strict)
     unc = load_uncertainty(uncertainty_file)

@@ -65,6 +65,7 @@ size_t fj_sil_controller_size(void) { return sizeof(fj_controller); }
 size_t fj_sil_observer_size(void) { return sizeof(fj_observer); }
 #ifdef FJ_FEEDFORWARD
 size_t fj_sil_feedforward_size(void) { return sizeof(fj_feedforward); }
+void fj_sil_feedforward_friction(fj_feedforward *f, int on) { f->friction = on; }
 #else
 size_t fj_sil_feedforward_size(void) { return 0; }
 #endif
@@ -211,9 +212,11 @@ class CompiledController:
         #: The folder holds the feed-forward (``export_c(..., feedforward=True)``, ``export-c --feedforward``)
         self.has_feedforward = manifest.get("feedforward") is not None
         if self.has_feedforward:
-            for fname in ("fj_feedforward_start", "fj_feedforward_step"):
+            for fname, args, res in (("fj_feedforward_start", [p] * 5, ctypes.c_int),
+                                     ("fj_feedforward_step", [p] * 6, ctypes.c_int),
+                                     ("fj_sil_feedforward_friction", [p, ctypes.c_int], None)):  # fmt: skip
                 f = getattr(lib, fname)
-                f.argtypes, f.restype = [p] * (5 if fname.endswith("start") else 6), ctypes.c_int
+                f.argtypes, f.restype = args, res
         self._f = np.zeros(max(1, -(-int(lib.fj_sil_feedforward_size()) // 8)))
         n = self.n
         # the C structs live in numpy buffers (8-byte aligned doubles), sized by the compiled code
@@ -354,9 +357,7 @@ class CompiledController:
         on
             Add the friction feed-forward in the steps.
         """
-        self._feedforward("fj_feedforward_step")
-        flags = self._f[2 * self.n :].view(np.int32)  # started, fresh, friction after tau[n] and F[n]
-        flags[2] = int(bool(on))
+        self._feedforward("fj_sil_feedforward_friction")(self._f.ctypes.data, int(bool(on)))
 
     @property
     def feedforward_state(self) -> FloatArray:

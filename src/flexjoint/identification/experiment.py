@@ -337,7 +337,8 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
     q = robot.operating_point if q_start is None else as_vector(q_start, "q_start", robot.n)
     # the design's modes run as its modal inertias M_Q, ascending: from the group's fastest mode to its slowest
     everyone = np.ones(robot.n, dtype=bool)
-    if record.get("coupled"):  # one problem of all joints with the full M(q): every mode drives every motor
+    coupled = bool(record.get("coupled"))
+    if coupled:  # one problem of all joints with the full M(q): every mode drives every motor
         free = np.sort(free_frequencies_hz(robot.K, robot.J, robot.mass_matrix(q)))[::-1]
         group, motor_sets = np.arange(robot.n), [everyone] * robot.n
     else:
@@ -345,7 +346,6 @@ def hold_settings(robot: FlexibleJointRobot, default: Any, rate_hz: float = 3000
         free = np.array([f for gm in modes for f in np.sort(gm.free_hz)[::-1]])
         group = np.repeat(np.arange(len(modes)), [len(gm.free_hz) for gm in modes])
         motor_sets = [np.isin(np.arange(robot.n), robot.groups[gm.group].indices) for gm in modes]
-    coupled = bool(record.get("coupled"))
     start, target = np.asarray(own, dtype=float), HOLD_SHARE * free
     # the command noise each motor may have: the budget, or the default design's own at the pose where more
     allowed = command_noise(robot, default, rate_hz=rate_hz, q_d=q).fraction_of_limit()

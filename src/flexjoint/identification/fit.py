@@ -259,8 +259,8 @@ def _identified_robot(robot: FlexibleJointRobot, data: Measurements, st: Stages,
             M = nearest_pd(M, 1e-6 * float(np.max(np.abs(M))))
         rigid = RigidBody.from_constant_dynamics(M, st.a)
     kt, inertia, fc, fv, mu = np.array(st.motor.T, dtype=float)
+    nominal_kt = robot.motors.torque_constant
     for i in np.flatnonzero((inertia <= 0) | (kt <= 0)):
-        nominal_kt = robot.motors.torque_constant
         if nominal_kt is None or not {f"torque_constant[{i + 1}]", f"J_m[{i + 1}]"} <= set(poor):
             break  # well determined (or nothing to keep): a sign is wrong
         # a motor the loop held too still: the estimates are noise (the iiwa's wrist held at 196 Hz: J_m < 0)

@@ -41,7 +41,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty
 from ..simulation.settings import SimulationSettings
-from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, check_offset_tolerance
 from ..stability.lipschitz import gravity_lipschitz
 from .sampling import SCENARIO_METRICS, Study, evaluate_batch
 
@@ -120,8 +120,9 @@ class RobustnessResult:
         if metric != "decay_rate":  # a scenario's metric: the samples its quantiles cover
             keep &= ~self.column("diverged").astype(bool) & self.column("locally_stable").astype(bool)
         out = []
+        skip = self.left_out(metric)
         for name in self.factor_names:
-            if name in self.left_out(metric):
+            if name in skip:
                 continue
             x = self.column(name)[keep]
             rho, interval = _spearman(x, y[keep])
@@ -368,8 +369,7 @@ def _check_arguments(samples: Any, workers: int | None, scheduler: str | None, d
         raise ValidationError("threads", "a positive number of threads per worker", repr(threads))
     if settings is not None and not isinstance(settings, SimulationSettings):
         raise ValidationError("settings", "a SimulationSettings", type(settings).__name__)
-    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
-        raise ValidationError("offset_tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    check_offset_tolerance(offset_tolerance)
 
 
 _RESULT_KEYS = {"sample", "redrawn", "locally_stable", "decay_rate", "extended_certified", "smallest_margin",

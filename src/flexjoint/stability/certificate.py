@@ -39,7 +39,8 @@ from .equilibrium import Equilibrium, plant_equilibrium
 from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
-__all__ = ["DEFAULT_OFFSET_TOLERANCE", "GRAVITY_FREE", "Certificate", "certify", "coupled_blocks",
+__all__ = ["DEFAULT_OFFSET_TOLERANCE", "GRAVITY_FREE", "Certificate", "certify", "check_offset_tolerance",
+           "coupled_blocks",
            "gravity_free_conditions", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
@@ -195,6 +196,13 @@ class Certificate:
                 "notes": self.notes,
             }
         )
+
+
+def check_offset_tolerance(value: float, name: str = "offset_tolerance") -> None:
+    """A finite non-negative rest-position tolerance [rad], or an error naming ``name`` (an argument, or the
+    command line's option)."""
+    if not (np.isfinite(value) and value >= 0.0):
+        raise ValidationError(name, "a non-negative distance [rad]", repr(value))
 
 
 def _relative_difference(C: FloatArray, P: FloatArray) -> float:
@@ -392,8 +400,7 @@ def certify(
     notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
     eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
     moves = mode_joints(robot, gains, qd, gravity=True)
-    if not (np.isfinite(offset_tolerance) and offset_tolerance >= 0.0):
-        raise ValidationError("offset_tolerance", "a non-negative distance [rad]", repr(offset_tolerance))
+    check_offset_tolerance(offset_tolerance)
     rest = plant_equilibrium(robot, gains, qd, controller)
     return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves, rest,
                        float(offset_tolerance))  # fmt: skip
