@@ -16,7 +16,7 @@ from ..model.io import load_model
 from ..model.robot import FlexibleJointRobot
 from ..reports.actuators import actuator_facts
 from ..reports.text import certificate_text, design_text
-from ..stability.certificate import certify, check_offset_tolerance
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify, check_offset_tolerance
 from ..workflow.design import DesignResult, design
 from ._common import (
     AmplitudeOption,
@@ -259,7 +259,7 @@ def certify_cmd(
     offset_tolerance: Annotated[
         float, typer.Option("--offset-tolerance", help="The largest distance of the plant's rest position from q_d "
                             "[rad], per joint, for the extended certificate.")
-    ] = 1e-3,
+    ] = DEFAULT_OFFSET_TOLERANCE,
     strict: Annotated[
         bool,
         typer.Option("--strict", help="Exit with code 3 when not certified; refuse gains designed for another model."),

@@ -10,7 +10,7 @@ import typer
 from .._output import check_output
 from .._progress import ProgressEvent
 from ..model.io import load_model
-from ..stability.certificate import check_offset_tolerance
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, check_offset_tolerance
 from ._common import GainsOption, ModelArg, StrictOption, app, echo_lines, gains_for, print_json, progress
 
 
@@ -44,7 +44,7 @@ def robustness_cmd(
     offset_tolerance: Annotated[
         float, typer.Option("--offset-tolerance", help="The largest distance [rad] of a plant's rest position from "
                             "q_d, per joint, for the extended certificate (default 1 mrad).")
-    ] = 1e-3,
+    ] = DEFAULT_OFFSET_TOLERANCE,
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
     ] = None,

@@ -11,7 +11,7 @@ from .._output import check_output, json_text, output_folder
 from ..design.budget import DEFAULT_COMMAND_BUDGET
 from ..errors import DesignError
 from ..model.io import load_model
-from ..simulation.simulate import DEFAULT_COMPENSATION
+from ..simulation.simulate import DEFAULT_COMPENSATION, SimulationSettings
 from ._common import (
     AmplitudeOption,
     ModelArg,
@@ -123,7 +123,7 @@ _ObserverOption = Annotated[
 def _observer_bandwidth(compiled: Any, given: float | None) -> float:
     """The run's friction-observer bandwidth [Hz]: ``given``, else 20 Hz; with ``--controller`` the one compiled
     in, and another given is refused."""
-    own = 20.0 if compiled is None else float(compiled.observer_bandwidth_hz)
+    own = SimulationSettings().observer_bandwidth_hz if compiled is None else float(compiled.observer_bandwidth_hz)
     if compiled is not None and given is not None and given != own:
         raise DesignError("--observer-bandwidth-hz", f"the {own:g} Hz the --controller was exported with (its "
                           "observer is compiled in: export-c --observer-bandwidth-hz)", f"{given:g}")
