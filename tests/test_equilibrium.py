@@ -19,6 +19,7 @@ from flexjoint.robustness import robustness
 from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.stability.equilibrium import plant_equilibrium
 
+DATA = Path(__file__).parent / "data"
 WIDER = {"stiffness": {"distribution": "uniform", "low": 0.7, "high": 1.3},
          "gravity": {"distribution": "uniform", "low": 0.8, "high": 1.2},
          "motor_inertia": {"distribution": "uniform", "low": 0.9, "high": 1.1}}  # fmt: skip
@@ -141,3 +142,35 @@ def test_robustness_on_the_command_line_names_the_tolerance(tmp_path: Path, caps
     assert capsys.readouterr().err.strip() == ("flexjoint: error: --offset-tolerance: expected a non-negative "
                                                "distance [rad], got -2.0")  # fmt: skip
 
+
+
+@pytest.mark.parametrize("name", ["testbed-45", "ur5"])
+def test_each_failed_proof_names_the_parameter_that_alone_rules_it_out(name: str) -> None:
+    """Per sample whose conditions fail: a parameter is named exactly when the certificate of the plant with that
+    parameter back at its nominal value (built here through the factors) converges. A motor-inertia mismatch
+    between coupled joints rules out every sample; a stiffness far off (the test-bed's joints 40 times stiffer)
+    and the motor inertia rule out most together."""
+    robot = fj.load_model(str(DATA / "ur5" / "ur5.yaml")) if name == "ur5" else fj.load_model(name)
+    gains = fj.design(robot).gains
+    spec = {**WIDER, "damping": {"distribution": "uniform", "low": 0.8, "high": 1.2}}
+    if name == "testbed-45":
+        spec["stiffness"] = {"distribution": "uniform", "low": 0.5, "high": 40.0}
+    u = Uncertainty.from_dict(spec)
+    res = robustness(robot, gains, u, 10, seed=2, workers=1)
+    keys = ["stiffness", "damping", "motor_inertia", "gravity"]  # link inertia and friction: in no condition
+    assert [k for k in res.rows[0] if k.startswith("ruled_out_by_")] == [f"ruled_out_by_{k}" for k in keys]
+    alpha = fj.stability.gravity_lipschitz(robot.rigid_body).alpha
+    for i, row in enumerate(res.rows):
+        factors = draw(u, robot, 2, i)
+        for k in keys:
+            rest = Factors({p: v for p, v in factors.values.items() if p != k})
+            f_g = float(rest.values["gravity"][0]) if "gravity" in rest.values else 1.0
+            cert = fj.certify(perturbed_robot(robot, rest), gains, alpha=f_g * alpha, modes=False)
+            assert row[f"ruled_out_by_{k}"] == (not row["converges"] and cert.converges), (i, k)
+    s = res.to_dict()
+    assert s["fraction_converging"] == 0.0
+    if name == "ur5":  # motor inertia alone, on every sample
+        assert s["conditions_ruled_out_by"] == {"stiffness": 0, "damping": 0, "motor_inertia": 10, "gravity": 0}
+    else:  # the far stiffness and the motor inertia together on most
+        assert s["conditions_ruled_out_by"]["motor_inertia"] > 0 and s["conditions_ruled_out_jointly"] > 0
+    assert sum(s["conditions_ruled_out_by"].values()) + s["conditions_ruled_out_jointly"] >= 10

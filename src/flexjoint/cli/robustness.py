@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from .._output import check_output
 from .._progress import ProgressEvent
+from ..errors import ValidationError
 from ..model.io import load_model
+from ..robustness.checkpoint import CHECKPOINT_FOLDER
 from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, check_offset_tolerance
 from ._common import GainsOption, ModelArg, StrictOption, app, echo_lines, gains_for, print_json, progress
 
@@ -48,12 +51,18 @@ def robustness_cmd(
     output: Annotated[
         str | None, typer.Option("-o", "--output", help="Folder for samples.csv/.npz, summary.json, figures.")
     ] = None,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue the study stopped in the --output folder: the samples it "
+                           "finished are kept (in OUTPUT/unfinished while it runs), only the others computed.")
+    ] = False,
     strict: StrictOption = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
 ) -> None:  # fmt: skip
     """Monte Carlo robustness: which share of plausible robots the controller keeps stable, and how well.
 
     Example: flexjoint robustness testbed-45 --gains g.json --uncertainty u.yaml --samples 2000 -o rob
+
+    Stopped (Ctrl-C, a lost machine), the same command with --resume continues it.
     """
     from ..model.uncertainty import load_uncertainty
     from ..robustness import robustness
@@ -61,6 +70,8 @@ def robustness_cmd(
 
     if output is not None:
         check_output(output, "--output", "folder")
+    elif resume:
+        raise ValidationError("--resume", "--output FOLDER: the folder of the study to continue", "no --output")
     check_offset_tolerance(offset_tolerance, "--offset-tolerance")  # named as the option, not the argument
     robot = load_model(model)
     gains = gains_for(robot, gains_file, strict)
@@ -73,11 +84,18 @@ def robustness_cmd(
             last[0] = now
             progress(f"{done} of {total} samples" + (f" ({event.stage})" if event.stage else ""))
 
-    res = robustness(
-        robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
-        scheduler=scheduler, batch_size=batch_size, threads=threads, progress=report,
-        offset_tolerance=offset_tolerance,
-    )  # fmt: skip
+    kept = None if output is None else Path(output) / CHECKPOINT_FOLDER
+    try:
+        res = robustness(
+            robot, gains, unc, samples, seed=seed, scenario=scenario, duration=duration, workers=workers,
+            scheduler=scheduler, batch_size=batch_size, threads=threads, progress=report,
+            offset_tolerance=offset_tolerance, checkpoint=kept, resume=resume,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        where = "" if kept is None else f"; the finished samples are kept in {kept}/: the same command with --resume " \
+            "continues it"  # fmt: skip
+        typer.echo(f"flexjoint: interrupted{where}", err=True)
+        raise typer.Exit(130) from None
     summary = res.to_dict() if as_json else None
     if output is not None:
         res.save(output)

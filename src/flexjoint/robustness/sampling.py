@@ -14,6 +14,13 @@ Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``
   tolerance of ``q_d`` (``offset_rad``, the largest ``|q - q_d|`` at rest over the joints:
   :func:`~flexjoint.stability.equilibrium.plant_equilibrium`); the conditions' smallest margin.
   ``alpha`` is the nominal one times the gravity factor (gravity scales linearly, so that is exact);
+* **ruled out by** (``ruled_out_by_<parameter>``, one column per uncertain parameter the conditions hold:
+  :data:`PROOF_PARAMETERS`): for a sample
+  whose conditions fail, whether they hold with that parameter alone back at its nominal value. A motor-inertia
+  mismatch between joints a transmission couples makes ``W B`` asymmetric (eq. 48) whatever its size: the
+  Lyapunov function of eq. 41 is then no energy function, and the cross terms of an asymmetric part with the
+  position errors in ``dV/dt`` are bounded by no velocity damping, so no tolerance of the conditions covers it
+  (docs/robustness.md). A sample no single parameter explains has every column false;
 * with a scenario, the simulation of it on the perturbed plant (the study's
   :class:`~flexjoint.simulation.settings.SimulationSettings`, default: the robot's sensors,
   friction and observer), summarised as the worst joint's RMS and peak error [rad], the
@@ -33,17 +40,21 @@ from .._checks import FloatArray
 from ..design.gains import Gains
 from ..errors import SimulationError
 from ..model.robot import FlexibleJointRobot
-from ..model.uncertainty import Uncertainty, draw, perturbed_robot
+from ..model.uncertainty import Factors, Uncertainty, draw, perturbed_robot
 from ..reports.metrics import metrics, motor_metrics
 from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
 from ..simulation.settings import SimulationSettings
-from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify, effective_conditions
 from ..stability.conditions import ConditionKind
-from ..stability.linear import closed_loop_matrix
+from ..stability.effective import effective_loop
 
-__all__ = ["SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch"]
+__all__ = ["NONLINEAR_PARAMETERS", "PROOF_PARAMETERS", "SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch",
+           "proof_parameters"]
+
+#: the parameters the linearised loop and the Lyapunov conditions do not hold (friction: compensated)
+NONLINEAR_PARAMETERS = ("coulomb", "viscous")
 
 #: the per-sample summary of a scenario's simulation -> unit
 SCENARIO_METRICS: dict[str, str] = {
@@ -108,11 +119,9 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
     factors = draw(study.uncertainty, robot, study.seed, index)
     plant = perturbed_robot(robot, factors)
     f_g = float(factors.values["gravity"][0]) if "gravity" in factors.values else 1.0
-    cert = certify(plant, study.gains, alpha=f_g * study.alpha, q_d=study.q_d, offset_tolerance=study.offset_tolerance)
-    rest = cert.equilibrium  # linearised where the plant comes to rest (q_d when the model is the plant's)
-    q_rest = rest.q if rest is not None and rest.found else study.q_d
-    eig = np.linalg.eigvals(closed_loop_matrix(plant, study.gains, q_rest))
-    decay = float(np.min(-eig.real))
+    cert = certify(plant, study.gains, alpha=f_g * study.alpha, q_d=study.q_d, offset_tolerance=study.offset_tolerance,
+                   modes=False)  # linearised where the plant comes to rest (q_d when the model is the plant's)
+    decay = cert.decay_rate
     row: dict[str, Any] = {
         "sample": int(index),
         **factors.columns(robot),
@@ -124,8 +133,40 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
         "offset_rad": float(np.max(np.abs(cert.offset), initial=0.0)),
         "smallest_margin": min(float(c.margin) for c in cert.conditions
                                if c.kind not in (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)),
+        **_ruled_out_by(study, plant, factors, cert.converges),
     }
     return row, plant
+
+
+#: the uncertain parameters the Lyapunov conditions hold -> the plant's matrix each scales (gravity: ``alpha``)
+PROOF_PARAMETERS = {"stiffness": "K", "damping": "D", "motor_inertia": "J", "gravity": "alpha"}
+
+
+def proof_parameters(uncertainty: Uncertainty) -> list[str]:
+    """The uncertain parameters the Lyapunov conditions depend on (:data:`PROOF_PARAMETERS`: not friction, which
+    the proof compensates, nor the link inertia, which no condition holds), in
+    :data:`~flexjoint.model.uncertainty.PARAMETERS` order: a ``ruled_out_by_<parameter>`` column each."""
+    return [k for k in uncertainty.parameters if k in PROOF_PARAMETERS]
+
+
+def _ruled_out_by(study: Study, plant: FlexibleJointRobot, factors: Factors, converges: bool) -> dict[str, bool]:
+    """Per parameter of :func:`proof_parameters`: whether it alone rules the sample's proof out, i.e. the
+    conditions hold with that parameter at its nominal value (its matrix the nominal robot's) and every other
+    factor as drawn (module doc)."""
+    keys = proof_parameters(study.uncertainty)
+    out = dict.fromkeys((f"ruled_out_by_{k}" for k in keys), False)
+    if converges:
+        return out
+    f_g = float(factors.values["gravity"][0]) if "gravity" in factors.values else 1.0
+    for k in keys:
+        if np.all(factors.values[k] == 1.0):
+            continue
+        matrix = PROOF_PARAMETERS[k]
+        nominal = {} if matrix == "alpha" else {matrix: getattr(study.robot, matrix)}
+        loop = effective_loop(plant, study.gains, **nominal)
+        alpha = study.alpha * (1.0 if matrix == "alpha" else f_g)
+        out[f"ruled_out_by_{k}"] = all(c.holds for c in effective_conditions(plant, study.gains, alpha, loop))
+    return out
 
 
 def _summary(plant: FlexibleJointRobot, res: SimulationResult | SimulationError) -> dict[str, Any]:

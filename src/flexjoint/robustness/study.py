@@ -43,13 +43,12 @@ from ..model.uncertainty import Uncertainty
 from ..simulation.settings import SimulationSettings
 from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, check_offset_tolerance
 from ..stability.lipschitz import gravity_lipschitz
-from .sampling import SCENARIO_METRICS, Study, evaluate_batch
+from .checkpoint import Checkpoint
+from .sampling import NONLINEAR_PARAMETERS, SCENARIO_METRICS, Study, evaluate_batch
 
 __all__ = ["RobustnessResult", "robustness"]
 
 QUANTILES = {"p01": 0.01, "p05": 0.05, "p50": 0.5}
-#: the parameters the linearised loop does not hold (its decay rate cannot depend on them)
-NONLINEAR_PARAMETERS = ("coulomb", "viscous")
 #: bootstrap resamples of a rank correlation's interval
 BOOTSTRAP_RESAMPLES = 200
 
@@ -83,6 +82,8 @@ class RobustnessResult:
     #: how it ran (engine, workers, batch size, wall time [s], samples per second); not in :meth:`to_dict`,
     #: which is the same for any engine
     run: dict[str, Any] = field(default_factory=dict)
+    #: where the finished batches were kept while it ran (removed by :meth:`save`), if anywhere
+    checkpoint: Checkpoint | None = field(default=None, repr=False)
 
     def column(self, name: str) -> np.ndarray:
         """One column over the samples.
@@ -145,6 +146,16 @@ class RobustnessResult:
                 out[name] = "friction: not in the linearised loop"
         return out
 
+    def _ruled_out(self) -> dict[str, Any]:
+        """Of the samples whose conditions fail: how many each parameter alone rules out, and how many none does."""
+        failing = ~self.column("converges").astype(bool)
+        keys = [k for k in self.rows[0] if k.startswith("ruled_out_by_")]
+        alone = {k.removeprefix("ruled_out_by_"): int((self.column(k).astype(bool) & failing).sum()) for k in keys}
+        single = np.zeros(len(self.rows), dtype=bool)
+        for k in keys:
+            single |= self.column(k).astype(bool)
+        return {"conditions_ruled_out_by": alone, "conditions_ruled_out_jointly": int((failing & ~single).sum())}
+
     def to_dict(self) -> dict[str, Any]:
         """The summary (module doc), for ``--json``."""
         n = len(self.rows)
@@ -165,6 +176,7 @@ class RobustnessResult:
                 "offset": int((self.column("converges").astype(bool)
                                & ~self.column("extended_certified").astype(bool)).sum()),
             },
+            **self._ruled_out(),
             "standard_error_locally_stable": float(np.sqrt(stable.mean() * (1 - stable.mean()) / n)),
             "decay_rate": {k: float(np.quantile(decay, q)) for k, q in QUANTILES.items()},
             "decay_rate_unit": "1/s",
@@ -239,6 +251,8 @@ class RobustnessResult:
             np.savez(d / "samples.npz", **columns)
             (d / "summary.json").write_text(summary, encoding="utf-8")
             plot_robustness(self, d)
+        if self.checkpoint is not None:
+            self.checkpoint.remove()
         return Path(directory)
 
 
@@ -258,6 +272,8 @@ def robustness(
     threads: int | None = None,
     settings: SimulationSettings | None = None,
     offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
     progress: ProgressCallback | None = None,
 ) -> RobustnessResult:
     """Evaluate ``samples`` perturbed plants under ``gains`` (module doc).
@@ -317,20 +333,6 @@ def robustness(
     study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings,
                   float(offset_tolerance))
     size = batch_size or max(1, -(-samples // (8 * n_workers)))
-    batches = [list(range(i, min(samples, i + size))) for i in range(0, samples, size)]
-    t0 = time.perf_counter()
-    if in_process:
-        rows: list[dict[str, Any]] = []
-        for b in batches:
-            rows.extend(evaluate_batch(study, b))
-            report(progress, len(rows), samples, "samples")
-        engine = "serial"
-    else:
-        rows = _on_dask(study, batches, n_workers, scheduler, progress, samples)
-        engine = "dask" if scheduler is None else f"dask {scheduler}"
-    rows.sort(key=lambda r: r["sample"])
-    wall = time.perf_counter() - t0
-    factor_names = [k for k in rows[0] if k not in _RESULT_KEYS]
     record = {
         "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
         "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
@@ -338,9 +340,35 @@ def robustness(
     }  # fmt: skip
     if settings is not None:
         record["simulation"] = settings.to_dict()
+    if resume and checkpoint is None:
+        raise ValidationError("resume", "a checkpoint folder to resume from", "none")
+    store = None
+    if checkpoint is not None:
+        store = Checkpoint(checkpoint, {**record, "gains": gains.to_dict()}, resume=resume)
+    kept = [] if store is None else [r for i, r in sorted(store.rows.items()) if i < samples]
+    todo = sorted(set(range(samples)) - {int(r["sample"]) for r in kept})
+    batches = [todo[i:i + size] for i in range(0, len(todo), size)]
+    t0 = time.perf_counter()
+    if kept:
+        report(progress, len(kept), samples, "samples", f"resumed: {len(kept)} samples kept")
+    if in_process or not batches:
+        rows: list[dict[str, Any]] = list(kept)
+        for b in batches:
+            done = evaluate_batch(study, b)
+            if store is not None:
+                store.add(done)
+            rows.extend(done)
+            report(progress, len(rows), samples, "samples")
+        engine = "serial"
+    else:
+        rows = kept + _on_dask(study, batches, n_workers, scheduler, progress, samples, store, len(kept))
+        engine = "dask" if scheduler is None else f"dask {scheduler}"
+    rows.sort(key=lambda r: r["sample"])
+    wall = time.perf_counter() - t0
+    factor_names = [k for k in rows[0] if k not in _RESULT_KEYS and not k.startswith("ruled_out_by_")]
     run = {"engine": engine, "workers": n_workers, "threads": n_threads, "batch_size": size, "wall_time_s": wall,
-           "samples_per_s": samples / wall if wall > 0 else float("inf")}  # fmt: skip
-    return RobustnessResult(rows, factor_names, record, run)
+           "samples_per_s": len(todo) / wall if wall > 0 else float("inf"), "resumed_samples": len(kept)}  # fmt: skip
+    return RobustnessResult(rows, factor_names, record, run, store)
 
 
 def _check_arguments(samples: Any, workers: int | None, scheduler: str | None, duration: float | None, seed: int,
@@ -394,7 +422,7 @@ def check_scheduler_address(address: str) -> str:
 
 def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
-    progress: ProgressCallback | None, total: int,
+    progress: ProgressCallback | None, total: int, store: Checkpoint | None = None, kept: int = 0,
 ) -> list[dict[str, Any]]:  # fmt: skip
     import tempfile
 
@@ -403,12 +431,12 @@ def _on_dask(
     # the local cluster's scratch space (dask-scratch-space) in a folder of its own, removed with the cluster
     with tempfile.TemporaryDirectory(prefix="flexjoint-dask-") as scratch, \
             dask.config.set({"temporary-directory": scratch}):  # fmt: skip
-        return _on_cluster(study, batches, workers, scheduler, progress, total)
+        return _on_cluster(study, batches, workers, scheduler, progress, total, store, kept)
 
 
 def _on_cluster(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
-    progress: ProgressCallback | None, total: int,
+    progress: ProgressCallback | None, total: int, store: Checkpoint | None, kept: int,
 ) -> list[dict[str, Any]]:  # fmt: skip
     from distributed import Client, LocalCluster, as_completed
 
@@ -430,12 +458,15 @@ def _on_cluster(
         seen = set(client.scheduler_info()["workers"])
         lost: set[str] = set()
         for fut in as_completed(futures):
-            rows.extend(fut.result())
+            done = fut.result()
+            if store is not None:
+                store.add(done)
+            rows.extend(done)
             now = set(client.scheduler_info()["workers"])
             lost |= seen - now  # a worker that died: the scheduler runs its tasks again elsewhere
             seen |= now
             stage = f"{len(lost)} worker(s) lost, their tasks run again" if lost else ""
-            report(progress, len(rows), total, "samples", stage)
+            report(progress, kept + len(rows), total, "samples", stage)
         return rows
     finally:
         client.close()

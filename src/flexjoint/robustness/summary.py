@@ -42,6 +42,11 @@ def summary_lines(result: RobustnessResult, *, model: str | None = None, control
         f"{1e3 * summary['offset_tolerance_rad']:g}); not extended certified by the conditions: "
         f"{summary['extended_failed_by']['conditions']}, by the offset: {summary['extended_failed_by']['offset']}",
     ]
+    if summary["extended_failed_by"]["conditions"]:
+        alone = [f"{k.replace('_', ' ')} {v}" for k, v in summary["conditions_ruled_out_by"].items() if v]
+        out.append("  the conditions ruled out, by one parameter alone (holding with it nominal): "
+                   + (", ".join(alone) if alone else "none")
+                   + f"; by several together: {summary['conditions_ruled_out_jointly']}")
     dr = summary["decay_rate"]
     out.append(f"  decay rate [1/s]: p01 {dr['p01']:.3g}, p05 {dr['p05']:.3g}, p50 {dr['p50']:.3g}")
     w = summary["worst"]

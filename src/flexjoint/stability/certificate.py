@@ -2,14 +2,15 @@
 
 :func:`certify` evaluates every condition of :mod:`.conditions` per joint group, the
 Lipschitz constant ``alpha`` of gravity (:mod:`.lipschitz`), and the linearised
-closed loop at ``q_d`` (:mod:`.linear`). The verdict:
+closed loop where the plant comes to rest (:mod:`.linear`; ``q_d`` when the controller runs with the plant's
+model, else its own equilibrium, :mod:`.equilibrium`). The verdict:
 
 * ``certified``: the paper's proof applies and every condition holds, so
   ``[theta_d, 0, q_d, 0]`` is globally asymptotically stable for the nonlinear robot
   (with exact friction compensation, as the paper assumes). The proof applies when the
   controller runs with the plant's own model, so that torque feedback shapes the motor
   inertia to exactly ``lambda_J K`` (eq. 22, 36), and ``W B``, ``W K_P`` are symmetric (eq. 48);
-* ``locally stable only``: some condition fails, but the linearisation at ``q_d`` is
+* ``locally stable only``: some condition fails, but the linearisation at the rest position is
   stable (the conditions are sufficient, not necessary);
 * ``unstable``: the linearisation has an eigenvalue with non-negative real part.
 
@@ -40,7 +41,7 @@ from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["DEFAULT_OFFSET_TOLERANCE", "GRAVITY_FREE", "Certificate", "certify", "check_offset_tolerance",
-           "coupled_blocks",
+           "coupled_blocks", "effective_conditions",
            "gravity_free_conditions", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
@@ -60,7 +61,8 @@ class Certificate:
     alpha : LipschitzResult
         ``alpha`` [N m/rad] and how it was found.
     eigenvalues : numpy.ndarray of complex, shape (4n,)
-        Of the closed loop linearised at ``q_d`` with gravity [rad/s].
+        Of the closed loop with gravity [rad/s], linearised where the plant comes to rest (:attr:`equilibrium`:
+        ``q_d`` when the controller's model is the plant's, else near it).
     q_d : numpy.ndarray, shape (n,)
         The desired position analysed [rad].
     paper_proof_applies : bool
@@ -126,7 +128,7 @@ class Certificate:
 
     @property
     def locally_stable(self) -> bool:
-        """Every eigenvalue of the linearisation at ``q_d`` has a negative real part."""
+        """Every eigenvalue of the linearisation at the rest position has a negative real part."""
         return bool(np.all(self.eigenvalues.real < 0.0))
 
     @property
@@ -279,13 +281,26 @@ def gravity_free_conditions(robot: FlexibleJointRobot, gains: Gains) -> list[Con
     robot, gains
         Plant and controller.
     """
-    loop = effective_loop(robot, gains)
-    return [
-        c
-        for ix in coupled_blocks(robot, loop)
-        for c in matrix_conditions(loop, 0.0, ix, tuple(robot.joints[i] for i in ix))
-        if c.kind in GRAVITY_FREE
-    ]
+    return [c for c in effective_conditions(robot, gains, 0.0) if c.kind in GRAVITY_FREE]
+
+
+def effective_conditions(robot: FlexibleJointRobot, gains: Gains, alpha: float,
+                         loop: EffectiveLoop | None = None) -> list[Condition]:  # fmt: skip
+    """The Lyapunov conditions of eq. 42-48 and 52-64 on the effective loop, per coupled block
+    (:func:`coupled_blocks`): those :attr:`Certificate.converges` asks of any controller model.
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    alpha
+        Lipschitz constant of gravity [N m/rad].
+    loop
+        The effective loop, where it is at hand (default: :func:`~.effective.effective_loop` of both).
+    """
+    loop = effective_loop(robot, gains) if loop is None else loop
+    return [c for ix in coupled_blocks(robot, loop)
+            for c in matrix_conditions(loop, alpha, ix, tuple(robot.joints[i] for i in ix))]  # fmt: skip
 
 
 def certify(
@@ -296,6 +311,7 @@ def certify(
     q_d: object | None = None,
     offset_tolerance: float = DEFAULT_OFFSET_TOLERANCE,
     controller: FlexibleJointRobot | None = None,
+    modes: bool = True,
 ) -> Certificate:
     """Check the Lyapunov conditions of [LeTien2007] for a robot under given gains.
 
@@ -315,6 +331,9 @@ def certify(
     controller
         The model the controller was made for, where it differs from ``robot`` (the plant): its gravity in the
         controller's set point (:func:`~.equilibrium.plant_equilibrium`); default the plant's.
+    modes
+        Name the joints each mode moves (:attr:`Certificate.mode_joints`); ``False`` leaves them out (a study of
+        many plants that needs only the verdicts).
 
     Returns
     -------
@@ -361,8 +380,7 @@ def certify(
             ConditionKind.MODEL_MATCH,
         )
     ]
-    for indices in coupled_blocks(robot, loop):
-        conditions.extend(matrix_conditions(loop, lip.alpha, indices, tuple(robot.joints[i] for i in indices)))
+    conditions.extend(effective_conditions(robot, gains, lip.alpha, loop))
     symmetric = all(c.holds for c in conditions if c.kind.is_symmetry)
     notes: list[str] = []
     if not conditions[0].holds:
@@ -398,9 +416,10 @@ def certify(
     if not conditions[-1].holds:
         notes.append("the controller's model of K misplaces theta_d under gravity: the robot rests away from q_d")
     notes.append("the proof assumes exact friction compensation (Sec. II E.4)")
-    eig = closed_loop_eigenvalues(robot, gains, qd, gravity=True)
-    moves = mode_joints(robot, gains, qd, gravity=True)
     check_offset_tolerance(offset_tolerance)
     rest = plant_equilibrium(robot, gains, qd, controller)
+    q_rest = rest.q if rest.found else qd  # linearised where the plant comes to rest (q_d with its own model)
+    eig = closed_loop_eigenvalues(robot, gains, q_rest, gravity=True)
+    moves = mode_joints(robot, gains, q_rest, gravity=True) if modes else []
     return Certificate(conditions, lip, eig, qd, symmetric and conditions[0].holds, notes, moves, rest,
                        float(offset_tolerance))  # fmt: skip

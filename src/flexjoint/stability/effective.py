@@ -66,9 +66,22 @@ class EffectiveLoop:
     K_c: FloatArray
 
 
-def effective_loop(robot: FlexibleJointRobot, gains: Gains) -> EffectiveLoop:
-    """Rewrite plant plus controller in the paper's form (see module doc)."""
-    K, D, J = robot.K, robot.D, robot.J
+def effective_loop(robot: FlexibleJointRobot, gains: Gains, *, K: FloatArray | None = None,
+                   D: FloatArray | None = None, J: FloatArray | None = None) -> EffectiveLoop:  # fmt: skip
+    """Rewrite plant plus controller in the paper's form (see module doc).
+
+    Parameters
+    ----------
+    robot, gains
+        Plant and controller.
+    K, D, J
+        The plant's stiffness [N m/rad], damping [N m s/rad] and motor inertia [kg m^2] (link coordinates,
+        ``(n, n)``) where they differ from ``robot``'s (which of a perturbed plant's errors matters: a robustness
+        study puts one back at a time); default ``robot``'s.
+    """
+    K = robot.K if K is None else K
+    D = robot.D if D is None else D
+    J = robot.J if J is None else J
     K_c, D_c, J_c = gains.controller_model(K, D, J)
     Kc_inv = np.linalg.inv(K_c)
     A_inv = np.linalg.inv(J_c @ np.linalg.inv(gains.lambda_J * K_c))  # = lambda_J K_c J_c^-1
