@@ -307,6 +307,13 @@ def robustness(
         The largest distance [rad] of a plant's rest position from ``q_d`` (per joint) for the sample to count as
         extended certified (default 1 mrad): a plant whose stiffness or gravity differs from the controller's
         model converges to an equilibrium of its own (:func:`~flexjoint.stability.equilibrium.plant_equilibrium`).
+    checkpoint
+        A folder to keep every finished batch in as it comes (:class:`~.checkpoint.Checkpoint`), so that a stopped
+        study can resume; :meth:`RobustnessResult.save` removes it (``flexjoint robustness -o DIR`` keeps it in
+        ``DIR/unfinished``). Default: none.
+    resume
+        Continue the study the ``checkpoint`` folder holds: its samples are kept and only the missing ones
+        computed; the result is that of an uninterrupted run.
     progress
         Called with a :class:`~flexjoint._progress.ProgressEvent` after every finished batch (the samples
         done and in all, unit ``"samples"``).
