@@ -192,22 +192,27 @@ def test_the_fraction_locally_stable_agrees_with_an_independent_computation(
 @pytest.mark.slow
 def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains,
                                                         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Two worker processes, another batch size, the serial path: identical summaries (the --json output); the
-    workers' scratch space (``dask-scratch-space``) is not left in the temporary folder."""
+    """Two worker processes, another batch size, the serial path: identical rows and summaries (the --json
+    output), also when the cluster resumes a study the serial path began; the workers' scratch space
+    (``dask-scratch-space``) is not left in the temporary folder."""
     import tempfile
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     robot, gains = testbed, testbed_mimo
     u = Uncertainty.from_dict({**WIDE, "motor_inertia": {"distribution": "normal", "sigma": 0.1}})
     serial = robustness(robot, gains, u, 120, seed=3, workers=1)
-    other_batches = robustness(robot, gains, u, 120, seed=3, workers=1, batch_size=7)
+    begun = robustness(robot, gains, u, 60, seed=3, workers=1, batch_size=7, checkpoint=tmp_path / "ck")
+    assert json.dumps(begun.rows) == json.dumps(serial.rows[:60])
     seen: list[ProgressEvent] = []
-    cluster = robustness(robot, gains, u, 120, seed=3, workers=2, batch_size=23, progress=seen.append)
-    assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2
-    a, b, c = (json.dumps(r.to_dict()) for r in (serial, other_batches, cluster))
-    assert a == b == c
-    assert (seen[-1].done, seen[-1].total, seen[-1].unit) == (120, 120, "samples") and len(seen) == 6  # one per task
+    cluster = robustness(robot, gains, u, 120, seed=3, workers=2, batch_size=23, progress=seen.append,
+                         checkpoint=tmp_path / "ck", resume=True)  # fmt: skip
+    assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2 and cluster.run["resumed_samples"] == 60
+    assert json.dumps(serial.to_dict()) == json.dumps(cluster.to_dict())
+    assert [(e.done, e.stage) for e in seen] == [(60, "resumed: 60 samples kept"), *[(d, "") for d in (83, 106, 120)]]
     assert [r["sample"] for r in cluster.rows] == list(range(120))
+    assert len(list((tmp_path / "ck").glob("batch-*.npz"))) == 9 + 3  # the serial batches, then the cluster's
+    assert cluster.checkpoint is not None
+    cluster.checkpoint.remove()
     assert list(tmp_path.iterdir()) == []  # no dask-scratch-space left behind
 
 
