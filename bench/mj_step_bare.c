@@ -6,6 +6,7 @@
  * prints: "<integrator> <best> <median> us per step (MuJoCo <version>)", best and median over the repeats of
  *         each repeat's mean, every repeat from the same initial state.
  */
+#define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c11 */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
