@@ -208,7 +208,8 @@ def test_a_local_dask_cluster_gives_the_serial_numbers(testbed: fj.FlexibleJoint
                          checkpoint=tmp_path / "ck", resume=True)  # fmt: skip
     assert cluster.run["engine"] == "dask" and cluster.run["workers"] == 2 and cluster.run["resumed_samples"] == 60
     assert json.dumps(serial.to_dict()) == json.dumps(cluster.to_dict())
-    assert [(e.done, e.stage) for e in seen] == [(60, "resumed: 60 samples kept"), *[(d, "") for d in (83, 106, 120)]]
+    assert (seen[0].done, seen[0].stage) == (60, "resumed: 60 samples kept")  # then one per task, in any order
+    assert len(seen) == 4 and seen[-1].done == 120 and all(e.stage == "" for e in seen[1:])
     assert [r["sample"] for r in cluster.rows] == list(range(120))
     assert len(list((tmp_path / "ck").glob("batch-*.npz"))) == 9 + 3  # the serial batches, then the cluster's
     assert cluster.checkpoint is not None

@@ -55,19 +55,29 @@ BOOTSTRAP_RESAMPLES = 200
 
 def _spearman(x: np.ndarray, y: np.ndarray) -> tuple[float, list[float]]:
     """Spearman's rank correlation of ``x`` and ``y`` and its bootstrap 95 % interval (seeded; 0 where either is
-    constant)."""
+    constant). The resampled pairs keep the whole sample's ranks (Pearson's correlation of the ranks over the
+    resampled pairs): no re-ranking per resample, so the interval costs two passes over the samples per resample
+    (a 20,000-sample study's ranking in well under a second), and it differs from re-ranked resamples by
+    ``O(1/samples)``."""
     from scipy.stats import rankdata
 
+    if x.size < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return 0.0, [0.0, 0.0]
+    rx, ry = rankdata(x), rankdata(y)
+
     def rho(a: np.ndarray, b: np.ndarray) -> float:
-        if a.size < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
-            return 0.0
-        value = float(np.corrcoef(rankdata(a), rankdata(b))[0, 1])
-        return value if np.isfinite(value) else 0.0
+        a, b = a - a.mean(), b - b.mean()
+        den = float(np.sqrt(np.dot(a, a) * np.dot(b, b)))
+        return float(np.dot(a, b)) / den if den > 0.0 else 0.0
 
     rng = np.random.default_rng(0)
-    picks = rng.integers(0, max(x.size, 1), (BOOTSTRAP_RESAMPLES, x.size))
-    boot = np.array([rho(x[i], y[i]) for i in picks]) if x.size else np.zeros(1)
-    return rho(x, y), [float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975))]
+    boot = np.empty(BOOTSTRAP_RESAMPLES)
+    for k in range(BOOTSTRAP_RESAMPLES):
+        i = rng.integers(0, x.size, x.size)
+        boot[k] = rho(rx[i], ry[i])
+    return rho(rx, ry), [float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975))]
+
+
 #: the upper tail of the scenario metrics (larger is worse)
 METRIC_QUANTILES = {"p50": 0.5, "p95": 0.95, "p99": 0.99}
 
