@@ -46,7 +46,7 @@ from ..simulation.batch import simulate_batch
 from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
 from ..simulation.settings import SimulationSettings
-from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify, effective_conditions
+from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify, conditions_hold
 from ..stability.conditions import ConditionKind
 from ..stability.effective import effective_loop
 
@@ -165,7 +165,7 @@ def _ruled_out_by(study: Study, plant: FlexibleJointRobot, factors: Factors, con
         nominal = {} if matrix == "alpha" else {matrix: getattr(study.robot, matrix)}
         loop = effective_loop(plant, study.gains, **nominal)
         alpha = study.alpha * (1.0 if matrix == "alpha" else f_g)
-        out[f"ruled_out_by_{k}"] = all(c.holds for c in effective_conditions(plant, study.gains, alpha, loop))
+        out[f"ruled_out_by_{k}"] = conditions_hold(plant, study.gains, alpha, loop)
     return out
 
 

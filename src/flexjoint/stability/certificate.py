@@ -34,14 +34,14 @@ from .._json import jsonable
 from ..design.gains import Gains
 from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
-from .conditions import Condition, ConditionKind, exactness_margin, matrix_conditions
+from .conditions import Condition, ConditionKind, exactness_margin, iter_conditions, matrix_conditions
 from .effective import EffectiveLoop, effective_loop
 from .equilibrium import Equilibrium, plant_equilibrium
 from .linear import closed_loop_eigenvalues, mode_joints
 from .lipschitz import LipschitzResult, gravity_lipschitz
 
 __all__ = ["DEFAULT_OFFSET_TOLERANCE", "GRAVITY_FREE", "Certificate", "certify", "check_offset_tolerance",
-           "coupled_blocks", "effective_conditions",
+           "conditions_hold", "coupled_blocks", "effective_conditions",
            "gravity_free_conditions", "gravity_free_margin"]
 
 _MODEL_EQ = "22, 36"
@@ -282,6 +282,23 @@ def gravity_free_conditions(robot: FlexibleJointRobot, gains: Gains) -> list[Con
         Plant and controller.
     """
     return [c for c in effective_conditions(robot, gains, 0.0) if c.kind in GRAVITY_FREE]
+
+
+def conditions_hold(robot: FlexibleJointRobot, gains: Gains, alpha: float, loop: EffectiveLoop) -> bool:
+    """Every condition of :func:`effective_conditions` holds: evaluated in their order, stopping at the first
+    that fails (a robustness study asks this of several variants of each failed sample).
+
+    Parameters
+    ----------
+    robot, gains
+        Plant (its joint groups) and controller.
+    alpha
+        Lipschitz constant of gravity [N m/rad].
+    loop
+        The effective loop to check.
+    """
+    return all(c.holds for ix in coupled_blocks(robot, loop)
+               for c in iter_conditions(loop, alpha, ix, tuple(robot.joints[i] for i in ix)))  # fmt: skip
 
 
 def effective_conditions(robot: FlexibleJointRobot, gains: Gains, alpha: float,

@@ -44,6 +44,7 @@ still names every condition.
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +62,7 @@ __all__ = [
     "ConditionKind",
     "exactness_margin",
     "headroom",
+    "iter_conditions",
     "matrix_conditions",
     "pd_margin",
     "siso_conditions",
@@ -223,6 +225,14 @@ def matrix_conditions(
     loop: EffectiveLoop, alpha: float, indices: tuple[int, ...], joints: tuple[str, ...]
 ) -> list[Condition]:
     """Every condition for one group (the block ``indices`` of the effective loop)."""
+    return list(iter_conditions(loop, alpha, indices, joints))
+
+
+def iter_conditions(
+    loop: EffectiveLoop, alpha: float, indices: tuple[int, ...], joints: tuple[str, ...]
+) -> Iterator[Condition]:
+    """The conditions of :func:`matrix_conditions`, one at a time in its order (the symmetry conditions, the
+    cheapest, first): ``all(c.holds for c in ...)`` stops at the first that fails."""
     ix = np.ix_(indices, indices)
     K, D, B = loop.K[ix], loop.D[ix], loop.B[ix]
     K_P, K_D, K_T, K_S = loop.K_P[ix], loop.K_D[ix], loop.K_T[ix], loop.K_S[ix]
@@ -231,9 +241,8 @@ def matrix_conditions(
     W = K @ inverse_or_nan(K + K_T)  # NaN where K + K_T is singular: the conditions with W fail
     WB, P = W @ B, W @ K_P
     single = k == 1
-    out: list[Condition] = []
 
-    def add(
+    def made(
         kind: ConditionKind,
         name: str,
         eq_single: str,
@@ -241,9 +250,9 @@ def matrix_conditions(
         margin: float,
         meaning: str,
         holds: bool | None = None,
-    ) -> None:
+    ) -> Condition:
         ok = margin > 0.0 if holds is None else holds
-        out.append(Condition(name, eq_single if single else eq_group, bool(ok), float(margin), meaning, joints, kind))
+        return Condition(name, eq_single if single else eq_group, bool(ok), float(margin), meaning, joints, kind)
 
     Kind = ConditionKind
     for kind, name, S in (
@@ -251,18 +260,21 @@ def matrix_conditions(
         (Kind.POTENTIAL_SYMMETRIC, "W K_P symmetric (controller potential)", P),
     ):
         asym = _asymmetry(S)
-        add(kind, name, "48", "48", exactness_margin(asym, SYMMETRY_TOL), _SYM, asym <= SYMMETRY_TOL)
+        yield made(kind, name, "48", "48", exactness_margin(asym, SYMMETRY_TOL), _SYM, asym <= SYMMETRY_TOL)
     pd, head = PD_MEANING, HEADROOM_MEANING
-    add(Kind.KINETIC_POSITIVE, "W B positive definite (motor kinetic energy)", "43", "43, 48", pd_margin(WB), pd)
-    add(Kind.POTENTIAL_POSITIVE, "W K_P positive definite (controller potential)", "42", "48", pd_margin(P), pd)
+    yield made(Kind.KINETIC_POSITIVE, "W B positive definite (motor kinetic energy)", "43", "43, 48", pd_margin(WB),
+               pd)  # fmt: skip
+    yield made(Kind.POTENTIAL_POSITIVE, "W K_P positive definite (controller potential)", "42", "48", pd_margin(P),
+               pd)  # fmt: skip
     _, m44 = headroom(alpha, K)
-    add(Kind.JOINT_STIFFNESS, "joint stiffness holds the robot against gravity, K > alpha I", "44", "44", m44, head)
+    yield made(Kind.JOINT_STIFFNESS, "joint stiffness holds the robot against gravity, K > alpha I", "44", "44", m44,
+               head)  # fmt: skip
     Ps = _sym(P)
     H_V = np.block([[K + Ps, -K], [-K, K - alpha * eye]])
-    add(Kind.V_POSITIVE, "V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), PD_MEANING)
+    yield made(Kind.V_POSITIVE, "V positive definite (Hessian of V_1)", "45", "52", pd_margin(H_V), PD_MEANING)
     S54 = K - K @ inverse_or_nan(K + Ps) @ K  # = K (K + K_T + K_P)^-1 K_P for symmetric P
     _, m54 = headroom(alpha, S54)
-    add(
+    yield made(
         Kind.CONTROLLED_STIFFNESS,
         "controlled stiffness holds the robot, alpha I < K (K + K_T + K_P)^-1 K_P",
         "45",
@@ -273,8 +285,7 @@ def matrix_conditions(
     X = W @ (K_D + K_S + D)
     Y = W @ (K_S + D) + D
     H_dV = np.block([[_sym(X), -0.5 * Y], [-0.5 * Y.T, _sym(D)]])
-    add(Kind.DAMPING, "-dV/dt positive definite (enough damping)", "46", "60-64", pd_margin(H_dV), PD_MEANING)
-    return out
+    yield made(Kind.DAMPING, "-dV/dt positive definite (enough damping)", "46", "60-64", pd_margin(H_dV), PD_MEANING)
 
 
 def siso_conditions(
