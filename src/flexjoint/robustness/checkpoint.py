@@ -6,7 +6,8 @@ seed, uncertainty, scenario, settings and the flexjoint version) in a folder, by
 study's output folder. Resuming reads the rows of every batch file whose study is the same, and the study
 computes only the samples that are missing. Every sample depends only on ``(seed, index)``
 (:func:`~flexjoint.model.uncertainty.draw`), so a resumed study has the rows, and the summary, of an uninterrupted
-one; resuming with more samples extends it. The folder is removed when the study's results are saved.
+one; resuming with more samples grows it to that size. The folder is removed when the study's results are saved
+(a finished study has none left to resume).
 """
 
 from __future__ import annotations
