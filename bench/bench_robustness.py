@@ -63,9 +63,16 @@ def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
         samples = max(2 * cores, int(n * scale))
         robustness(robot, gains, u, min(samples, 4), workers=1)  # warm: imports, caches
         studies[name] = (robot, gains, samples, robustness(robot, gains, u, samples, workers=1))
+    import tempfile
+
+    import dask as dask_config
+
+    # the cluster's scratch space (dask-scratch-space) in a folder of its own, removed with it
+    scratch = tempfile.TemporaryDirectory(prefix="bench-robustness-")
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=40)  # fmt: skip
+    with dask_config.config.set({"temporary-directory": scratch.name}):
+        cluster = LocalCluster(n_workers=cores, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)  # fmt: skip
     startup = time.perf_counter() - t0
     out["cluster_startup_s"] = startup
     try:
@@ -80,6 +87,7 @@ def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
                         f"{name}_dask_samples_per_s": d, f"{name}_speedup": d / s})  # fmt: skip
     finally:
         cluster.close()
+        scratch.cleanup()
     if not quiet:
         print(f"robustness samples per second: serial vs a local Dask cluster of {cores} single-threaded workers")
         print(f"(cluster start-up {startup:.2f} s, not in the figures; identical summaries checked)")

@@ -358,7 +358,8 @@ def test_the_ranking_leaves_out_what_cannot_move_a_metric_and_states_its_confide
 
 
 @pytest.mark.slow
-def test_a_study_survives_a_lost_worker(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains) -> None:
+def test_a_study_survives_a_lost_worker(testbed: fj.FlexibleJointRobot, testbed_mimo: fj.Gains,
+                                        tmp_path: Path) -> None:  # fmt: skip
     """A worker of a 2-worker local cluster killed (SIGKILL) during a 2000-sample study: its tasks run again, the
     progress says so, and the JSON summary equals an undisturbed serial run byte for byte."""
     import os
@@ -370,8 +371,12 @@ def test_a_study_survives_a_lost_worker(testbed: fj.FlexibleJointRobot, testbed_
     u = Uncertainty.from_dict(WIDE)
     undisturbed = json.dumps(robustness(robot, gains, u, 2000, seed=5, workers=1).to_dict())
     seen: list[ProgressEvent] = []
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                      silence_logs=50) as cluster, Client(cluster) as client:  # fmt: skip
+    import dask
+
+    # the test's own cluster: its scratch space in the test's folder, not left in TMPDIR
+    with dask.config.set({"temporary-directory": str(tmp_path)}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                         silence_logs=50) as cluster, Client(cluster) as client:  # fmt: skip
         killed: list[int] = []
 
         def kill_one(event: ProgressEvent) -> None:
