@@ -14,7 +14,7 @@ Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``
   tolerance of ``q_d`` (``offset_rad``, the largest ``|q - q_d|`` at rest over the joints:
   :func:`~flexjoint.stability.equilibrium.plant_equilibrium`); the conditions' smallest margin.
   ``alpha`` is the nominal one times the gravity factor (gravity scales linearly, so that is exact);
-* **ruled out by** (``ruled_out_by_<parameter>``, one column per uncertain parameter the conditions hold:
+* **ruled out by** (``ruled_out_by_<parameter>``, one column per uncertain parameter the conditions depend on:
   :data:`PROOF_PARAMETERS`): for a sample
   whose conditions fail, whether they hold with that parameter alone back at its nominal value. A motor-inertia
   mismatch between joints a transmission couples makes ``W B`` asymmetric (eq. 48) whatever its size: the
@@ -53,7 +53,7 @@ from ..stability.effective import effective_loop
 __all__ = ["NONLINEAR_PARAMETERS", "PROOF_PARAMETERS", "SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch",
            "proof_parameters"]
 
-#: the parameters the linearised loop and the Lyapunov conditions do not hold (friction: compensated)
+#: the parameters neither the linearised loop nor the Lyapunov conditions contain (friction: compensated)
 NONLINEAR_PARAMETERS = ("coulomb", "viscous")
 
 #: the per-sample summary of a scenario's simulation -> unit
@@ -133,12 +133,13 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
         "offset_rad": float(np.max(np.abs(cert.offset), initial=0.0)),
         "smallest_margin": min(float(c.margin) for c in cert.conditions
                                if c.kind not in (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)),
-        **_ruled_out_by(study, plant, factors, cert.converges),
+        **_ruled_out_by(study, plant, factors, all(c.holds for c in cert.conditions if c.kind not in (
+            ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION))),
     }
     return row, plant
 
 
-#: the uncertain parameters the Lyapunov conditions hold -> the plant's matrix each scales (gravity: ``alpha``)
+#: the uncertain parameters the Lyapunov conditions depend on -> the plant's matrix each scales (gravity: ``alpha``)
 PROOF_PARAMETERS = {"stiffness": "K", "damping": "D", "motor_inertia": "J", "gravity": "alpha"}
 
 
@@ -149,13 +150,13 @@ def proof_parameters(uncertainty: Uncertainty) -> list[str]:
     return [k for k in uncertainty.parameters if k in PROOF_PARAMETERS]
 
 
-def _ruled_out_by(study: Study, plant: FlexibleJointRobot, factors: Factors, converges: bool) -> dict[str, bool]:
+def _ruled_out_by(study: Study, plant: FlexibleJointRobot, factors: Factors, hold: bool) -> dict[str, bool]:
     """Per parameter of :func:`proof_parameters`: whether it alone rules the sample's proof out, i.e. the
-    conditions hold with that parameter at its nominal value (its matrix the nominal robot's) and every other
-    factor as drawn (module doc)."""
+    conditions (which do not ``hold`` as drawn) hold with that parameter at its nominal value (its matrix the
+    nominal robot's) and every other factor as drawn (module doc)."""
     keys = proof_parameters(study.uncertainty)
     out = dict.fromkeys((f"ruled_out_by_{k}" for k in keys), False)
-    if converges:
+    if hold:
         return out
     f_g = float(factors.values["gravity"][0]) if "gravity" in factors.values else 1.0
     for k in keys:
