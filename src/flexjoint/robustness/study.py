@@ -441,13 +441,20 @@ def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
     progress: ProgressCallback | None, total: int, store: Checkpoint | None = None, kept: int = 0,
 ) -> list[dict[str, Any]]:  # fmt: skip
+    import sys
     import tempfile
 
     import dask
+    import distributed  # noqa: F401 - its defaults in dask's configuration before the block below sets a key of it
 
+    config: dict[str, Any] = {}
+    if scheduler is None and sys.platform.startswith("linux"):
+        # local workers forked from this process, which has flexjoint imported: measured on the test-bed, the
+        # cluster is ready in 0.2 s instead of 0.9 s and then 4.7 to 5.7 s of both spawned workers importing it
+        config["distributed.worker.multiprocessing-method"] = "fork"
     # the local cluster's scratch space (dask-scratch-space) in a folder of its own, removed with the cluster
     with tempfile.TemporaryDirectory(prefix="flexjoint-dask-") as scratch, \
-            dask.config.set({"temporary-directory": scratch}):  # fmt: skip
+            dask.config.set({"temporary-directory": scratch, **config}):  # fmt: skip
         return _on_cluster(study, batches, workers, scheduler, progress, total, store, kept)
 
 
