@@ -47,7 +47,6 @@ from ..simulation.result import SimulationResult
 from ..simulation.scenario import make_scenario
 from ..simulation.settings import SimulationSettings
 from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, certify, conditions_hold
-from ..stability.conditions import ConditionKind
 from ..stability.effective import effective_loop
 
 __all__ = ["NONLINEAR_PARAMETERS", "PROOF_PARAMETERS", "SCENARIO_METRICS", "Study", "evaluate", "evaluate_batch",
@@ -131,10 +130,8 @@ def _analysed(study: Study, index: int) -> tuple[dict[str, Any], FlexibleJointRo
         "extended_certified": bool(cert.extended_certified),
         "converges": bool(cert.converges),
         "offset_rad": float(np.max(np.abs(cert.offset), initial=0.0)),
-        "smallest_margin": min(float(c.margin) for c in cert.conditions
-                               if c.kind not in (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)),
-        **_ruled_out_by(study, plant, factors, all(c.holds for c in cert.conditions if c.kind not in (
-            ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION))),
+        "smallest_margin": min(float(c.margin) for c in cert.lyapunov_conditions),
+        **_ruled_out_by(study, plant, factors, all(c.holds for c in cert.lyapunov_conditions)),
     }
     return row, plant
 
@@ -166,7 +163,7 @@ def _ruled_out_by(study: Study, plant: FlexibleJointRobot, factors: Factors, hol
         nominal = {} if matrix == "alpha" else {matrix: getattr(study.robot, matrix)}
         loop = effective_loop(plant, study.gains, **nominal)
         alpha = study.alpha * (1.0 if matrix == "alpha" else f_g)
-        out[f"ruled_out_by_{k}"] = conditions_hold(plant, study.gains, alpha, loop)
+        out[f"ruled_out_by_{k}"] = conditions_hold(plant, alpha, loop)
     return out
 
 

@@ -156,9 +156,9 @@ class RobustnessResult:
                 out[name] = "friction: not in the linearised loop"
         return out
 
-    def _ruled_out(self) -> dict[str, Any]:
-        """Of the samples whose conditions fail: how many each parameter alone rules out, and how many none does."""
-        failing = ~self.column("converges").astype(bool)
+    def _ruled_out(self, failing: np.ndarray) -> dict[str, Any]:
+        """Of the ``failing`` samples (their conditions fail): how many each parameter alone rules out, and how many
+        none does."""
         keys = [k for k in self.rows[0] if k.startswith("ruled_out_by_")]
         alone = {k.removeprefix("ruled_out_by_"): int((self.column(k).astype(bool) & failing).sum()) for k in keys}
         single = np.zeros(len(self.rows), dtype=bool)
@@ -172,21 +172,21 @@ class RobustnessResult:
         decay = self.column("decay_rate")
         stable = self.column("locally_stable").astype(bool)
         offsets = self.column("offset_rad").astype(float)
+        converges = self.column("converges").astype(bool)
         worst = self.rows[int(np.argmin(decay))]
         out: dict[str, Any] = {
             "samples": n,
             "fraction_locally_stable": float(stable.mean()),
             "fraction_extended_certified": float(self.column("extended_certified").astype(bool).mean()),
-            "fraction_converging": float(self.column("converges").astype(bool).mean()),
+            "fraction_converging": float(converges.mean()),
             "offset_rad": {"max": float(offsets.max()),
                            **{k: float(np.quantile(offsets, q)) for k, q in METRIC_QUANTILES.items()}},
             "offset_tolerance_rad": float(self.settings.get("offset_tolerance", DEFAULT_OFFSET_TOLERANCE)),
             "extended_failed_by": {
-                "conditions": int((~self.column("converges").astype(bool)).sum()),
-                "offset": int((self.column("converges").astype(bool)
-                               & ~self.column("extended_certified").astype(bool)).sum()),
+                "conditions": int((~converges).sum()),
+                "offset": int((converges & ~self.column("extended_certified").astype(bool)).sum()),
             },
-            **self._ruled_out(),
+            **self._ruled_out(~converges),
             "standard_error_locally_stable": float(np.sqrt(stable.mean() * (1 - stable.mean()) / n)),
             "decay_rate": {k: float(np.quantile(decay, q)) for k, q in QUANTILES.items()},
             "decay_rate_unit": "1/s",
@@ -329,6 +329,8 @@ def robustness(
         done and in all, unit ``"samples"``).
     """
     _check_arguments(samples, workers, scheduler, duration, seed, batch_size, threads, settings, offset_tolerance)
+    if resume and checkpoint is None:
+        raise ValidationError("resume", "a checkpoint folder to resume from", "none")
     from ..simulation.scenario import make_scenario
 
     n = robot.n
@@ -357,8 +359,6 @@ def robustness(
     }  # fmt: skip
     if settings is not None:
         record["simulation"] = settings.to_dict()
-    if resume and checkpoint is None:
-        raise ValidationError("resume", "a checkpoint folder to resume from", "none")
     store = None
     if checkpoint is not None:
         store = Checkpoint(checkpoint, {**record, "gains": gains.to_dict()}, resume=resume)

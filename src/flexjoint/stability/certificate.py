@@ -96,12 +96,19 @@ class Certificate:
         return self.paper_proof_applies and all(c.holds for c in self.conditions)
 
     @property
-    def converges(self) -> bool:
-        """The Lyapunov conditions hold on the effective loop, whatever the controller's model: the plant converges
-        globally to its own equilibrium (:attr:`equilibrium`), wherever the controller's model puts it."""
+    def lyapunov_conditions(self) -> list[Condition]:
+        """The conditions of the Lyapunov function on the effective loop (all but the model match, eq. 22, 36, and
+        the rest position, eq. 39): those any controller model must meet."""
         skip = (ConditionKind.MODEL_MATCH, ConditionKind.REST_POSITION)
+        return [c for c in self.conditions if c.kind not in skip]
+
+    @property
+    def converges(self) -> bool:
+        """The Lyapunov conditions hold on the effective loop (:attr:`lyapunov_conditions`), whatever the
+        controller's model: the plant converges globally to its own equilibrium (:attr:`equilibrium`), wherever the
+        controller's model puts it."""
         found = self.equilibrium is None or self.equilibrium.found
-        return found and all(c.holds for c in self.conditions if c.kind not in skip)
+        return found and all(c.holds for c in self.lyapunov_conditions)
 
     @property
     def offset(self) -> FloatArray:
@@ -284,14 +291,14 @@ def gravity_free_conditions(robot: FlexibleJointRobot, gains: Gains) -> list[Con
     return [c for c in effective_conditions(robot, gains, 0.0) if c.kind in GRAVITY_FREE]
 
 
-def conditions_hold(robot: FlexibleJointRobot, gains: Gains, alpha: float, loop: EffectiveLoop) -> bool:
+def conditions_hold(robot: FlexibleJointRobot, alpha: float, loop: EffectiveLoop) -> bool:
     """Every condition of :func:`effective_conditions` holds: evaluated in their order, stopping at the first
     that fails (a robustness study asks this of several variants of each failed sample).
 
     Parameters
     ----------
-    robot, gains
-        Plant (its joint groups) and controller.
+    robot
+        The plant (its joint groups and names).
     alpha
         Lipschitz constant of gravity [N m/rad].
     loop
