@@ -13,6 +13,10 @@ The function ``int fj_rb_terms(const double *q, const double *dq, double *M, dou
 double *G, double *g)`` writes ``M`` and ``G`` row-major ``(n, n)``, ``h`` and ``g`` ``(n,)``; the
 simulation loop calls it through its address (``g`` apart lets it scale inertia and gravity
 separately: :meth:`CompiledRigidBody.scaled`, the perturbed plants of a robustness study).
+``fj_rb_stage``, of the same signature, writes ``M``, ``h`` and ``g`` only and leaves ``G`` as it
+is: the terms an integrator stage needs (the ``exact`` mode calls it at every Runge-Kutta stage,
+where ``dg/dq`` would be 40 % of the work for nothing: about 1500 of 2500 operations on
+``medical-7dof``).
 ``fj_rb_gravity_batch`` gives ``g`` for many configurations in one call (the controller's
 offsets along a reference). Both call CasADi's functions by their names; they are the library's
 only visible symbols. Libraries are cached in ``$FLEXJOINT_CACHE`` (default
@@ -37,11 +41,13 @@ from .symbolic import URDFSpec, adam_model, casadi_c, generator_versions
 
 __all__ = ["GRAVITY_FUNCTION", "TERMS_FUNCTION", "CompiledRigidBody", "cache_directory", "compiler"]
 
-_GENERATOR_VERSION = "4"
+_GENERATOR_VERSION = "5"
 #: The flags of the build: C99, optimised, CasADi's functions hidden (only the two entry points visible).
 CFLAGS = ("-std=c99", "-O2", "-fvisibility=hidden")
 #: The names of CasADi's functions: ``(q, dq) -> (M, h, dg/dq, g)`` and ``q -> g``.
 TERMS_FUNCTION, GRAVITY_FUNCTION = "fj_rb_terms_casadi", "fj_rb_gravity_casadi"
+#: CasADi's ``(q, dq) -> (M, h, g)``: an integrator stage's terms (no ``dg/dq``).
+STAGE_FUNCTION = "fj_rb_stage_casadi"
 
 
 def _call(fun: Any, name: str, inputs: list[str], outputs: list[str]) -> str:
@@ -77,13 +83,18 @@ def _source(spec: URDFSpec) -> str:
     # CasADi writes dense matrices column-major: M and G are symmetric, so row-major is the same
     f = cs.Function(TERMS_FUNCTION, [q, dq], [cs.densify(M), cs.densify(h), cs.densify(cs.jacobian(g, q)),
                                               cs.densify(g)], {"cse": True})  # fmt: skip
+    fs = cs.Function(STAGE_FUNCTION, [q, dq], [cs.densify(M), cs.densify(h), cs.densify(g)], {"cse": True})
     fg = cs.Function(GRAVITY_FUNCTION, [q], [cs.densify(g)], {"cse": True})
     visible = '__attribute__((visibility("default")))'
+    signature = "(const double *q, const double *dq, double *M, double *h, double *G, double *g)"
     return (
-        f"{casadi_c('fj_rb', [f, fg])}\n"
+        f"{casadi_c('fj_rb', [f, fs, fg])}\n"
         f"/* the library's entry points: CasADi's functions called by their names */\n"
-        f"{visible} int fj_rb_terms(const double *q, const double *dq, double *M, double *h, double *G, double *g)\n"
+        f"{visible} int fj_rb_terms{signature}\n"
         f"{{\n{_call(f, TERMS_FUNCTION, ['q', 'dq'], ['M', 'h', 'G', 'g'])}}}\n\n"
+        "/* M, h and g of an integrator stage; G is left as it is */\n"
+        f"{visible} int fj_rb_stage{signature}\n"
+        f"{{\n    (void)G;\n{_call(fs, STAGE_FUNCTION, ['q', 'dq'], ['M', 'h', 'g'])}}}\n\n"
         "static int fj_rb_gravity(const double *q, double *g)\n"
         f"{{\n{_call(fg, GRAVITY_FUNCTION, ['q'], ['g'])}}}\n\n"
         "/* g(q) for rows of q, (rows, n) row-major each */\n"
@@ -125,14 +136,17 @@ class CompiledRigidBody:
             "rigid-body", lambda: {"fj_rb.c": _source(spec)}, flags=CFLAGS, key=_key(spec),
             failure=f"the rigid body of {spec.urdf.name} does not compile",
         )  # fmt: skip
-        self._fn = lib.fj_rb_terms
-        self._fn.argtypes = [ctypes.c_void_p] * 6
-        self._fn.restype = ctypes.c_int
+        self._fn, self._stage = lib.fj_rb_terms, lib.fj_rb_stage
+        for fn in (self._fn, self._stage):
+            fn.argtypes = [ctypes.c_void_p] * 6
+            fn.restype = ctypes.c_int
         self._batch = lib.fj_rb_gravity_batch
         self._batch.argtypes = [ctypes.c_void_p, ctypes.c_longlong, ctypes.c_void_p]
         self._batch.restype = ctypes.c_int
         self._lib = lib
         self.address = int(ctypes.cast(self._fn, ctypes.c_void_p).value or 0)
+        #: the address of ``fj_rb_stage`` (``M``, ``h``, ``g`` only), for the loop's integrator stages
+        self.stage_address = int(ctypes.cast(self._stage, ctypes.c_void_p).value or 0)
         #: ``f_M``, ``f_g``: the loop uses ``f_M M``, ``f_M C dq + f_g g`` and ``f_g dg/dq`` (:meth:`scaled`)
         self.inertia_scale, self.gravity_scale = 1.0, 1.0
         self._check()
@@ -144,12 +158,14 @@ class CompiledRigidBody:
         out.inertia_scale, out.gravity_scale = self.inertia_scale * float(inertia), self.gravity_scale * float(gravity)
         return out
 
-    def terms(self, q: object, dq: object) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``(M, h, G)`` at ``(q, dq)`` from the compiled code, with this object's factors (for checks)."""
+    def terms(self, q: object, dq: object, stage: bool = False) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(M, h, G)`` at ``(q, dq)`` from the compiled code, with this object's factors (for checks); with
+        ``stage``, from ``fj_rb_stage`` (``G`` then zero: the function does not write it)."""
         n = self.n
         qa, va = (np.ascontiguousarray(v, dtype=np.float64) for v in (q, dq))
-        M, h, G, g = np.empty((n, n)), np.empty(n), np.empty((n, n)), np.empty(n)
-        self._fn(qa.ctypes.data, va.ctypes.data, M.ctypes.data, h.ctypes.data, G.ctypes.data, g.ctypes.data)
+        M, h, G, g = np.empty((n, n)), np.empty(n), np.zeros((n, n)), np.empty(n)
+        fn = self._stage if stage else self._fn
+        fn(qa.ctypes.data, va.ctypes.data, M.ctypes.data, h.ctypes.data, G.ctypes.data, g.ctypes.data)
         f_M, f_g = self.inertia_scale, self.gravity_scale
         return f_M * M, f_M * h + (f_g - f_M) * g, f_g * G
 
@@ -171,8 +187,9 @@ class CompiledRigidBody:
         for _ in range(4):
             q, dq = rng.uniform(lo, hi), rng.uniform(-1.0, 1.0, self.n)
             M, h, G = self.terms(q, dq)
+            M_s, h_s, _ = self.terms(q, dq, stage=True)
             for name, got, want in (("M", M, rb.mass_matrix(q)), ("h", h, rb.nonlinear_effects(q, dq) + rb.gravity(q)),
-                                    ("dg/dq", G, rb.gravity_jacobian(q)),
+                                    ("dg/dq", G, rb.gravity_jacobian(q)), ("stage M", M_s, M), ("stage h", h_s, h),
                                     ("g", self.gravity_batch(q[None])[0], rb.gravity(q))):  # fmt: skip
                 scale = max(float(np.max(np.abs(want))), 1e-9)
                 if not float(np.max(np.abs(got - want))) <= 1e-9 * scale:

@@ -144,31 +144,62 @@ if layout.fingerprint() != LAYOUT_FINGERPRINT:  # pragma: no cover - a layout ch
 
 
 @njit(cache=True, inline="always")
-def _cholesky_solve(A: np.ndarray, L: np.ndarray, b: np.ndarray, factor: bool) -> None:  # pragma: no cover
-    """``b <- A^-1 b`` for a symmetric positive definite ``A`` (the mass matrix), with its Cholesky
-    factor ``L`` (computed into ``L`` when ``factor``, else reused)."""
+def _cholesky(A: np.ndarray, L: np.ndarray, r: np.ndarray) -> None:  # pragma: no cover - compiled
+    """The Cholesky factor ``L`` (lower) of a symmetric positive definite ``A`` (the mass matrix), and the
+    reciprocals of its diagonal into ``r`` (so that the solves multiply instead of divide)."""
     n = A.shape[0]
-    if factor:
-        for j in range(n):
-            d = A[j, j]
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        L[j, j] = np.sqrt(d)
+        r[j] = 1.0 / L[j, j]
+        for i in range(j + 1, n):
+            v = A[i, j]
             for k in range(j):
-                d -= L[j, k] * L[j, k]
-            L[j, j] = np.sqrt(d)
-            for i in range(j + 1, n):
-                v = A[i, j]
-                for k in range(j):
-                    v -= L[i, k] * L[j, k]
-                L[i, j] = v / L[j, j]
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v * r[j]
+
+
+@njit(cache=True, inline="always")
+def _cholesky_solve(A: np.ndarray, L: np.ndarray, r: np.ndarray, b: np.ndarray) -> None:  # pragma: no cover
+    """``b <- A^-1 b`` for a symmetric positive definite ``A``: factored into ``L``, ``r`` (:func:`_cholesky`),
+    then the two triangular solves."""
+    n = A.shape[0]
+    _cholesky(A, L, r)
     for i in range(n):
         v = b[i]
         for k in range(i):
             v -= L[i, k] * b[k]
-        b[i] = v / L[i, i]
+        b[i] = v * r[i]
     for i in range(n - 1, -1, -1):
         v = b[i]
         for k in range(i + 1, n):
             v -= L[k, i] * b[k]
-        b[i] = v / L[i, i]
+        b[i] = v * r[i]
+
+
+@njit(cache=True, inline="always")
+def _inverse_into(A: np.ndarray, L: np.ndarray, r: np.ndarray, P: np.ndarray, col: int) -> None:  # pragma: no cover
+    """``P[:, col:col + n] = A^-1`` for a symmetric positive definite ``A``: ``A = L L^T``, ``L`` inverted in
+    place (column by column: the columns to the right still hold ``L``), then ``A^-1 = L^-T L^-1``. About
+    ``n^3 / 2`` multiplications and ``n`` divisions, against ``n`` solves of :func:`_cholesky_solve`."""
+    n = A.shape[0]
+    _cholesky(A, L, r)
+    for j in range(n):
+        L[j, j] = r[j]
+        for i in range(j + 1, n):
+            v = L[i, j] * L[j, j]
+            for k in range(j + 1, i):
+                v += L[i, k] * L[k, j]
+            L[i, j] = -v * r[i]
+    for i in range(n):
+        for j in range(i, n):
+            v = 0.0
+            for k in range(j, n):
+                v += L[k, i] * L[k, j]
+            P[i, col + j] = v
+            P[j, col + i] = v
 
 
 @njit(cache=True, inline="always")
@@ -254,14 +285,17 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  
 @njit(cache=True, inline="always")
 def _derivative(
     x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool, rigid_fn: Any,
-    RB: np.ndarray, f_M: float, f_g: float,
+    RB: np.ndarray, f_M: float, f_g: float, sine: bool, torques_ready: bool,
 ) -> None:  # pragma: no cover - compiled
     """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``; with ``exact``
     the link side from the compiled rigid body at ``x`` itself (factors ``f_M``, ``f_g``:
-    :func:`_rigid_body_at`): ``M(q) qdd = K Delta + D dDelta + tau_ext - h``."""
+    :func:`_rigid_body_at`): ``M(q) qdd = K Delta + D dDelta + tau_ext - h``. ``sine``: some joint has a
+    ``sin(q)`` gravity (a constant-inertia model; the others' amplitudes are zero, and the sines are skipped).
+    ``torques_ready``: ``W`` holds the joint torques at ``x`` already (:func:`_joint_torque`)."""
     n = P.shape[0]
     v0 = n * BLOCK_END
-    _joint_torque(x, P, W)
+    if not torques_ready:
+        _joint_torque(x, P, W)
     for k in range(n):
         dx[k] = x[n + k]
         if W[_W_STUCK, k] > 0.0:
@@ -286,7 +320,7 @@ def _derivative(
         for i in range(n):
             RB[3, 1, i] = W[_W_TAU_E, i] + W[_W_EXT, i] - RB[3, 0, i]
             dx[2 * n + i] = x[3 * n + i]
-        _cholesky_solve(RB[0], RB[2], RB[3, 1], True)
+        _cholesky_solve(RB[0], RB[2], RB[4, 1], RB[3, 1])
         for i in range(n):
             dx[3 * n + i] = RB[3, 1, i]
         return
@@ -295,10 +329,10 @@ def _derivative(
         lo, hi = _span(P, i, BLK_G_Q)
         for j in range(lo, hi):
             s_g += P[i, n * BLK_G_Q + j] * (x[2 * n + j] - P[j, v0 + VEC_Q_REF])
-        W[_W_TMP, i] = (
-            W[_W_TAU_E, i] - P[i, v0 + VEC_GRAVITY_AMPLITUDE] * np.sin(x[2 * n + i]) + W[_W_EXT, i]
-            - P[i, v0 + VEC_BIAS] - s_g
-        )  # fmt: skip
+        tau_link = W[_W_TAU_E, i]
+        if sine:  # in the order of the equation: the sum is the same to the last bit either way
+            tau_link -= P[i, v0 + VEC_GRAVITY_AMPLITUDE] * np.sin(x[2 * n + i])
+        W[_W_TMP, i] = tau_link + W[_W_EXT, i] - P[i, v0 + VEC_BIAS] - s_g
     for i in range(n):
         s = 0.0
         lo, hi = _span(P, i, BLK_M_INV)
@@ -361,6 +395,10 @@ def run_loop(
     f_M = CF[CF_INERTIA_SCALE]
     f_g = CF[CF_GRAVITY_SCALE]
     h = dt / substeps
+    sine = False
+    for i in range(n):
+        if P[i, v0 + VEC_GRAVITY_AMPLITUDE] != 0.0:
+            sine = True
     # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
     k1 = B[0]
     k2 = B[1]
@@ -390,12 +428,7 @@ def run_loop(
         elif rb_mode == RB_COMPILED_PERIOD:
             # the compiled rigid body at the period's start, held over it as the per-period path does
             _rigid_body_at(x, rigid_fn, RB, f_M, f_g)
-            for j in range(n):
-                for i in range(n):
-                    RB[3, 1, i] = 1.0 if i == j else 0.0
-                _cholesky_solve(RB[0], RB[2], RB[3, 1], j == 0)
-                for i in range(n):
-                    P[i, n * BLK_M_INV + j] = RB[3, 1, i]
+            _inverse_into(RB[0], RB[2], RB[4, 1], P, n * BLK_M_INV)
             for i in range(n):
                 for j in range(n):
                     P[i, n * BLK_G_Q + j] = RB[1, i, j]
@@ -499,22 +532,23 @@ def run_loop(
                 sg = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
                 REC[REC_TAU_FRIC_M, k, i] = c * sg + P[i, v0 + VEC_VISCOUS] * v
         # ---- plant over one period, zero-order hold
-        for _ in range(substeps):
-            if friction:
+        for step in range(substeps):
+            if step > 0:  # the first step's torques at x are the record's
                 _drive_and_breakaway(x, P, W)
+            if friction:
                 for i in range(n):
                     if W[_W_STUCK, i] > 0.0 and abs(W[_W_DRIVE, i]) > W[_W_C, i]:
                         W[_W_STUCK, i] = 0.0
-            _derivative(x, P, W, friction, k1, exact, rigid_fn, RB, f_M, f_g)
+            _derivative(x, P, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine, True)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k1[i]
-            _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB, f_M, f_g)
+            _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB, f_M, f_g, sine, False)
             for i in range(4 * n):
                 xs[i] = x[i] + 0.5 * h * k2[i]
-            _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB, f_M, f_g)
+            _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB, f_M, f_g, sine, False)
             for i in range(4 * n):
                 xs[i] = x[i] + h * k3[i]
-            _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB, f_M, f_g)
+            _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB, f_M, f_g, sine, False)
             for i in range(n):
                 xs[i] = x[n + i]  # velocities before the step
             for j in range(4 * n):

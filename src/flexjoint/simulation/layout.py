@@ -230,7 +230,7 @@ class KernelData(NamedTuple):
     """Everything :func:`run_loop` reads and writes besides the state (module doc), from :func:`pack`;
     then the external controller (:func:`controller_function`) and its memory address, and the compiled
     rigid body (:func:`rigid_body_function`) with its scratch ``RB`` (``M``, ``dg/dq``, a Cholesky factor,
-    ``h`` and a right-hand side, ``g``)."""
+    ``h`` and a right-hand side, ``g`` and the factor's reciprocal diagonal)."""
 
     P: np.ndarray
     CF: np.ndarray

@@ -90,7 +90,8 @@ def pack(
         derivative_filter_coefficient=sensors.filter_coefficient(dt),
         ideal_derivatives=sensors.derivative == "ideal", observer_bandwidth=2.0 * np.pi * observer_bandwidth_hz,
         rigid_body_per_period=mode == "per-period", controller=controller,
-        rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.address), kernel_mode(mode)),
+        rigid_body=None if rigid is None else (kernel.rigid_body_function(rigid.stage_address if mode == "exact"
+                                                                          else rigid.address), kernel_mode(mode)),
         inertia_scale=1.0 if rigid is None else rigid.inertia_scale,
         gravity_scale=1.0 if rigid is None else rigid.gravity_scale, friction_feedforward=friction_feedforward,
     )  # fmt: skip
