@@ -86,7 +86,8 @@ def test_the_sampled_loop_is_the_compiled_loop(testbed: FlexibleJointRobot, test
     gains = testbed_mimo
     amp = 1e-4  # gravity a sin(q) is linear to 1e-12 here
     sc = fj.step(testbed, amplitude=amp, t_start=0.0, duration=0.05)
-    res = fj.simulate(testbed, gains, sc, sensors=Sensors.ideal(), friction=False, torque_limits=False, substeps=8)
+    res = fj.simulate(testbed, gains, sc, sensors=Sensors.ideal(), friction=False, torque_limits=False, substeps=8,
+                      smooth_substeps=None)  # fmt: skip
     A_s, *_ = sampled_loop(testbed, gains, sensors=Sensors.ideal())
     n = testbed.n
     A = A_s[: 4 * n, : 4 * n]  # ideal derivatives: no controller memory
@@ -111,7 +112,8 @@ def test_the_sampled_loop_with_filtered_derivatives_is_the_compiled_loop(
     amp = 1e-4
     sensors = Sensors(encoder_resolution=0.0, torque_noise=0.0)
     sc = fj.step(testbed, amplitude=amp, t_start=0.0, duration=0.05)
-    res = fj.simulate(testbed, gains, sc, sensors=sensors, friction=False, torque_limits=False, substeps=8)
+    res = fj.simulate(testbed, gains, sc, sensors=sensors, friction=False, torque_limits=False, substeps=8,
+                      smooth_substeps=None)  # fmt: skip
     A_s, *_ = sampled_loop(testbed, gains, sensors=sensors)
     n = testbed.n
     x = np.hstack([res.theta_m, res.dtheta_m, res.q, res.dq])

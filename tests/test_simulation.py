@@ -110,15 +110,18 @@ def test_agrees_with_solve_ivp_reference(testbed: FlexibleJointRobot, testbed_mi
     res = simulate(testbed, testbed_mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal())
     np.testing.assert_array_equal(res.t, t)
     pos, vel = split_errors(res, X)
-    print(f"\n{kind}: position error {pos:.3g} rad, velocity error {vel:.3g} rad/s (substeps 2)")
+    print(f"\n{kind}: position error {pos:.3g} rad, velocity error {vel:.3g} rad/s (one step per smooth period)")
     assert pos < 1e-6, f"{kind}: position error {pos:.3g} rad, velocity error {vel:.3g} rad/s"
     assert vel < 1e-4, f"{kind}: velocity error {vel:.3g} rad/s"
     # the command follows the state: same law, same saturation (the step saturates at 40 N m)
     assert np.max(np.abs(res.u_m - U)) < 1e-2
     if kind == "step":
         assert np.max(np.abs(res.u_m)) == pytest.approx(40.0)
-        # fourth-order Runge-Kutta: halving the step divides the error by about 16
-        res4 = simulate(testbed, testbed_mimo, sc, rate_hz=RATE, friction=False, sensors=Sensors.ideal(), substeps=4)
+        # fourth-order Runge-Kutta: halving the step divides the error by about 16 (fixed steps: without friction
+        # every period is smooth, and the default takes it in one step)
+        fixed = {"rate_hz": RATE, "friction": False, "sensors": Sensors.ideal(), "smooth_substeps": None}
+        pos, _ = split_errors(simulate(testbed, testbed_mimo, sc, substeps=2, **fixed), X)
+        res4 = simulate(testbed, testbed_mimo, sc, substeps=4, **fixed)
         pos4, vel4 = split_errors(res4, X)
         print(f"{kind}: position error {pos4:.3g} rad, velocity error {vel4:.3g} rad/s (substeps 4)")
         assert pos / pos4 > 8.0, f"error ratio substeps 2 -> 4: {pos / pos4:.3g} (RK4 expects ~16)"

@@ -176,7 +176,7 @@ def metrics(result: SimulationResult) -> list[dict[str, Any]]:
     >>> [round(row["rise_time_s"] * 1e3) for row in rows]  # 10 % to 90 % of the 0.02 rad step [ms]
     [77, 75]
     >>> [round(row["overshoot_pct"], 1) for row in rows]  # [%]
-    [0.8, 0.3]
+    [0.7, 0.3]
     >>> [round(row["settling_time_s"] * 1e3) for row in rows]  # until within 2 % of the step [ms]
     [145, 121]
     """

@@ -9,7 +9,6 @@ from typing import Any, Literal, overload
 
 import numpy as np
 
-from .._checks import FloatArray
 from .._progress import ProgressCallback, report
 from ..design.gains import Gains
 from ..errors import SimulationError, ValidationError
@@ -157,11 +156,11 @@ def _prepared(i: int, run: Any, common: dict[str, Any], base: SimulationSettings
 
 
 class _Batch:
-    """The prepared runs of a batch, what their loops gave (signals or a divergence) and how many finished."""
+    """The prepared runs of a batch, what they gave (a result or a divergence) and how many finished."""
 
     def __init__(self) -> None:
         self.sims: list[PreparedSimulation] = []
-        self.out: list[dict[str, FloatArray] | SimulationError | None] = []
+        self.out: list[SimulationResult | SimulationError | None] = []
         self.finished = 0
 
     def add(self, sim: PreparedSimulation) -> None:
@@ -169,9 +168,10 @@ class _Batch:
         self.out.append(None)
 
     def run(self, i: int) -> None:
-        """Run loop ``i`` (in any thread); keep its signals or its divergence."""
+        """Run simulation ``i`` (in any thread) and make its result there, beside the other threads' loops (not
+        after them all in the calling thread); keep the result or the divergence."""
         try:
-            self.out[i] = self.sims[i].loop.run()
+            self.out[i] = self.sims[i].run()
         except SimulationError as exc:
             self.out[i] = exc
 
@@ -183,12 +183,9 @@ class _Batch:
     def results(self, errors: str) -> list[SimulationResult | SimulationError]:
         """The results in run order; the first divergence raised with ``errors="raise"``."""
         results: list[SimulationResult | SimulationError] = []
-        for i, (sim, got) in enumerate(zip(self.sims, self.out, strict=True)):
-            if isinstance(got, SimulationError):
-                if errors == "raise":
-                    raise SimulationError(f"run {i} of the batch: {got}", time=got.time, state=got.state)
-                results.append(got)
-            else:
-                assert got is not None
-                results.append(sim.result(got))
+        for i, got in enumerate(self.out):
+            if isinstance(got, SimulationError) and errors == "raise":
+                raise SimulationError(f"run {i} of the batch: {got}", time=got.time, state=got.state)
+            assert got is not None
+            results.append(got)
         return results

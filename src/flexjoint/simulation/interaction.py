@@ -74,7 +74,7 @@ def prepare_impedance(robot: FlexibleJointRobot, imp: Any, scenario: Scenario, s
         robot, np.zeros((n, 4 * n)), np.zeros((N, n)), tau_ext, np.asarray(scenario.q_start, dtype=float), dt,
         substeps=s.substeps, sensors=sens, friction=s.friction, observer_bandwidth_hz=0.0,
         torque_limits=s.torque_limits, seed=s.seed, controller=(controller_function(address), memory),
-        integration=integration,
+        integration=integration, smooth_substeps=s.smooth_substeps,
     )  # fmt: skip
     q_d = np.tile(imp.q_d, (N, 1))
     theta_d = np.tile(imp.q_d + np.linalg.solve(robot.K, rb.gravity(imp.q_d)), (N, 1))
@@ -82,10 +82,10 @@ def prepare_impedance(robot: FlexibleJointRobot, imp: Any, scenario: Scenario, s
         "flexjoint_version": __version__, "model": robot.name, "controller": imp.method, "design": imp.design,
         "lambda_J": imp.lambda_J, "scenario": {"name": scenario.name, "duration": scenario.duration,
                                                **scenario.events},
-        "rate_hz": float(s.rate_hz), "substeps": int(s.substeps), "friction": bool(s.friction),
-        "compensation": str(s.compensation), "observer_bandwidth_hz": float(s.observer_bandwidth_hz),
-        "torque_limits": bool(s.torque_limits), "torque_limit_Nm": limits_Nm(robot, s.torque_limits),
-        "seed": int(s.seed), "impedance": imp.to_dict(),
+        "rate_hz": float(s.rate_hz), "substeps": int(s.substeps), "smooth_substeps": loop.smooth_steps,
+        "friction": bool(s.friction), "compensation": str(s.compensation),
+        "observer_bandwidth_hz": float(s.observer_bandwidth_hz), "torque_limits": bool(s.torque_limits),
+        "torque_limit_Nm": limits_Nm(robot, s.torque_limits), "seed": int(s.seed), "impedance": imp.to_dict(),
         "controller_code": None if compiled is None else str(compiled.directory),
     }  # fmt: skip
 

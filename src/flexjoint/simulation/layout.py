@@ -114,8 +114,9 @@ VECTORS: dict[str, int] = {
     CF_RIGID_BODY_MODE,
     CF_INERTIA_SCALE,
     CF_GRAVITY_SCALE,
-) = range(12)
-CF_END = 12
+    CF_SMOOTH_STEPS,
+) = range(13)
+CF_END = 13
 #: ``CF_RIGID_BODY_MODE``: the rigid body held in ``P`` (constant, or handed in per period); compiled
 #: code evaluated in the loop at each period's start and held (``fast``); at every integrator stage (``exact``)
 RB_HELD, RB_COMPILED_PERIOD, RB_COMPILED_EXACT = 0, 1, 2
@@ -132,6 +133,7 @@ SETTINGS: dict[str, int] = {
     "rigid_body_mode": CF_RIGID_BODY_MODE,
     "inertia_scale": CF_INERTIA_SCALE,
     "gravity_scale": CF_GRAVITY_SCALE,
+    "smooth_steps": CF_SMOOTH_STEPS,
 }
 # ---------------------------------------------------------------- the series IN, the records REC
 IN_U0, IN_TAU_EXT, IN_TORQUE_NOISE, IN_FRICTION_FEEDFORWARD = range(4)
@@ -174,7 +176,7 @@ _W_ROWS = 12
 # rows of the controller memory S
 _S_PREV_TH, _S_PREV_TAU, _S_VEL, _S_DTAU, _S_R, _S_INTEG, _S_P0 = range(7)
 _S_ROWS = 7
-_B_ROWS = 10
+_B_ROWS = 12
 
 
 # ---------------------------------------------------------------- an external (compiled C) controller
@@ -276,6 +278,7 @@ def pack(
     inertia_scale: float = 1.0,
     gravity_scale: float = 1.0,
     friction_feedforward: np.ndarray | None = None,
+    smooth_steps: int | None = None,
 ) -> KernelData:
     """Pack the loop's inputs into the named layout (module doc); the one place that does.
 
@@ -298,6 +301,10 @@ def pack(
         torque [N m], torque-sensor noise [N m].
     dt, substeps
         Control period [s] and RK4 steps per period.
+    smooth_steps
+        RK4 steps of a smooth period, one in which no motor's friction switches (at most ``substeps``; default
+        ``substeps``): the loop tries the period in these, and takes it again in ``substeps`` where a motor
+        sticks, reverses or breaks away.
     stick_velocity, friction
         The stick band [rad/s]; whether the plant has friction.
     encoder_resolution, derivative_filter_coefficient, ideal_derivatives
@@ -327,9 +334,8 @@ def pack(
     n = int(np.shape(T)[0])
     N = int(np.shape(u0)[0])
     P = np.zeros((n, n * BLOCK_END + VECTOR_END))
-    for name, block in (
-        ("T", T), ("K", K), ("D", D), ("M_inv", M_inv), ("gain", gain), ("joint_torque_model", joint_torque_model),
-    ):  # fmt: skip
+    blocks = {"T": T, "K": K, "D": D, "M_inv": M_inv, "gain": gain, "joint_torque_model": joint_torque_model}
+    for name, block in blocks.items():
         first, width = BLOCKS[name]
         P[:, n * first : n * (first + width)] = block
     v0 = n * BLOCK_END
@@ -347,6 +353,7 @@ def pack(
         ("ideal_derivatives", ideal_derivatives), ("observer_bandwidth", observer_bandwidth),
         ("rigid_body_per_period", rigid_body_per_period), ("external_controller", controller is not None),
         ("inertia_scale", inertia_scale), ("gravity_scale", gravity_scale),
+        ("smooth_steps", substeps if smooth_steps is None else min(int(smooth_steps), int(substeps))),
     ):  # fmt: skip
         CF[SETTINGS[name]] = float(value)
     function, memory = (controller_function(), 0) if controller is None else controller
@@ -384,7 +391,7 @@ def unpack(data: KernelData) -> dict[str, Any]:
     """Every named input of :func:`pack` read back from the layout (for tests and inspection).
 
     Matrix blocks and vectors by their names (plus ``G_q``, ``bias``, ``q_ref`` and the
-    derived ``motor_inertia_inv``), settings as floats (``substeps`` an int, flags bools),
+    derived ``motor_inertia_inv``), settings as floats (``substeps``, ``smooth_steps`` ints, flags bools),
     series as ``(N, n)`` views.
     """
     P = data.P
@@ -393,7 +400,7 @@ def unpack(data: KernelData) -> dict[str, Any]:
     out.update({name: P[:, n * BLOCK_END + v] for name, v in VECTORS.items()})
     for name, i in SETTINGS.items():
         value = float(data.CF[i])
-        if name in ("substeps", "rigid_body_mode"):
+        if name in ("substeps", "smooth_steps", "rigid_body_mode"):
             out[name] = int(value)
         else:
             out[name] = value > 0.0 if name in _FLAGS else value

@@ -20,9 +20,40 @@ from ..errors import SimulationError, ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.sensors import Sensors
 
-__all__ = ["INTEGRATIONS", "Loop", "integration_mode", "kernel_mode", "pack", "state_name"]
+__all__ = ["INTEGRATIONS", "SMOOTH_STEP", "Loop", "fastest_mode", "integration_mode", "kernel_mode", "pack",
+           "smooth_steps", "state_name"]  # fmt: skip
 
 INTEGRATIONS = tuple(Integration.names())
+#: The largest ``|lambda| h`` of the plant's fastest mode in a smooth period's step [-]: a third of RK4's
+#: stability bound on the imaginary axis (2.83), where a step's relative error on that mode is below 1 %
+SMOOTH_STEP = 0.9
+
+
+def fastest_mode(robot: FlexibleJointRobot, q: FloatArray) -> float:
+    """The largest ``|lambda|`` [rad/s] of the plant linearised at rest at ``q`` [rad], shape ``(n,)``, with
+    its command held (no controller, no friction, no gravity stiffness): eq. 4-6 with ``M(q)``, link
+    coordinates."""
+    n = robot.n
+    Ji, Mi = np.linalg.inv(robot.J), np.linalg.inv(robot.mass_matrix(q))
+    K, D = robot.K, robot.D
+    A = np.zeros((4 * n, 4 * n))
+    th, dth, ql, dq = (slice(i * n, (i + 1) * n) for i in range(4))
+    A[th, dth] = A[ql, dq] = np.eye(n)
+    A[dth, th], A[dth, dth], A[dth, ql], A[dth, dq] = -Ji @ K, -Ji @ D, Ji @ K, Ji @ D
+    A[dq, th], A[dq, dth], A[dq, ql], A[dq, dq] = Mi @ K, Mi @ D, -Mi @ K, -Mi @ D
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+def smooth_steps(robot: FlexibleJointRobot, q: FloatArray, dt: float, substeps: int,
+                 smooth_substeps: int | None) -> int:  # fmt: skip
+    """The RK4 steps of a smooth control period (no motor's friction switching: :func:`~flexjoint.simulation.
+    kernel.run_loop`): ``smooth_substeps``, raised to what keeps ``|lambda| h`` of the plant's fastest mode at
+    ``q`` [rad] within :data:`SMOOTH_STEP` (:func:`fastest_mode`), at most ``substeps``; ``substeps`` for
+    ``smooth_substeps`` ``None``. ``dt`` [s] is the control period."""
+    if smooth_substeps is None or smooth_substeps >= substeps:
+        return int(substeps)
+    need = int(np.ceil(fastest_mode(robot, q) * dt / SMOOTH_STEP))
+    return int(min(substeps, max(smooth_substeps, need)))
 
 
 def state_name(robot: FlexibleJointRobot, index: int) -> str:
@@ -50,13 +81,16 @@ def pack(
     controller: tuple[Any, int] | None = None,
     integration: tuple[str, Any] | None = None,
     friction_feedforward: FloatArray | None = None,
+    smooth_substeps: int | None = None,
 ) -> Loop:
     """The compiled loop ``u_m = gain y + u0[k]`` from rest at ``q_start``, packed (:class:`Loop`).
 
     ``observer_bandwidth_hz`` 0 runs without the friction observer; ``controller`` is an external
     controller for the loop (:func:`~flexjoint.simulation.kernel.pack`); ``integration`` the mode and
     compiled rigid body of :func:`integration_mode` (default: the robot's default mode);
-    ``friction_feedforward`` [N m], shape ``(N, n)``, the share of ``u0`` the observer leaves out.
+    ``friction_feedforward`` [N m], shape ``(N, n)``, the share of ``u0`` the observer leaves out;
+    ``smooth_substeps`` the RK4 steps of a period in which no motor's friction switches (:func:`smooth_steps`;
+    default ``None``: ``substeps`` in every period).
     """
     rb = robot.rigid_body
     n = robot.n
@@ -94,6 +128,7 @@ def pack(
                                                                           else rigid.address), kernel_mode(mode)),
         inertia_scale=1.0 if rigid is None else rigid.inertia_scale,
         gravity_scale=1.0 if rigid is None else rigid.gravity_scale, friction_feedforward=friction_feedforward,
+        smooth_steps=smooth_steps(robot, q_start, dt, substeps, smooth_substeps),
     )  # fmt: skip
     return Loop(robot, x, data, dt, mode, plant_friction)
 
@@ -110,6 +145,13 @@ class Loop:
                  plant_friction: bool) -> None:  # fmt: skip
         self.robot, self.x, self.data, self.dt, self.mode = robot, x, data, dt, mode
         self._plant_friction = plant_friction
+
+    @property
+    def smooth_steps(self) -> int:
+        """RK4 steps of a control period in which no motor's friction switches (:func:`smooth_steps`)."""
+        from .layout import CF_SMOOTH_STEPS
+
+        return int(self.data.CF[CF_SMOOTH_STEPS])
 
     @property
     def periods(self) -> int:

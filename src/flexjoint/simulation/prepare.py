@@ -134,9 +134,10 @@ def prepare(
         observer_bandwidth_hz=s.observer_bandwidth_hz if s.observer and external is None else 0.0,
         torque_limits=s.torque_limits, seed=s.seed,
         controller=None if external is None else external[:2], integration=integration,
-        friction_feedforward=friction_ff,
+        friction_feedforward=friction_ff, smooth_substeps=s.smooth_substeps,
     )  # fmt: skip
     metadata = _metadata(robot, gains, scenario, s, sens, feedforward, compiled)
+    metadata["smooth_substeps"] = loop.smooth_steps
     metadata["friction_feedforward"] = friction_ff is not None
     limit = metadata["torque_limit_Nm"]
     q_d, theta_d = q_d.copy(), np.array(theta_d, dtype=float)  # a stop after a collision rewrites their tails

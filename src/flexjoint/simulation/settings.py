@@ -62,7 +62,9 @@ class SimulationSettings:
     rate_hz : float
         Controller rate [Hz] (at most :data:`MAX_RATE_HZ`); the command is held between samples.
     substeps : int
-        Runge-Kutta steps per control period (1 to :data:`MAX_SUBSTEPS`).
+        Runge-Kutta steps per control period (1 to :data:`MAX_SUBSTEPS`) where a motor's friction switches
+        (it sticks, reverses or breaks away: the resolution of stiction), and in every period with
+        ``smooth_substeps=None``.
     friction : bool
         Include the model's motor friction (eq. 14) in the plant.
     compensation : Compensation
@@ -114,6 +116,7 @@ class SimulationSettings:
     max_run_bytes: float = MAX_RUN_BYTES
     collision: CollisionDetection | None = None
     friction_feedforward: bool = True
+    smooth_substeps: int | None = 1
 
     def __post_init__(self) -> None:
         if self.sensors is not None:
@@ -130,6 +133,12 @@ class SimulationSettings:
             raise ValidationError("substeps", "at least 1", repr(substeps))
         if substeps > MAX_SUBSTEPS:
             raise ValidationError("substeps", f"at most {MAX_SUBSTEPS}", repr(substeps))
+        smooth = self.smooth_substeps
+        if smooth is not None and (isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer))
+                                   or not 1 <= smooth <= MAX_SUBSTEPS):  # fmt: skip
+            raise ValidationError("smooth_substeps", f"None or an integer from 1 to {MAX_SUBSTEPS}", repr(smooth))
+        if smooth is not None:
+            set_(self, "smooth_substeps", int(smooth))
         check_seed(self.seed)
         bw = self.observer_bandwidth_hz
         if not (np.isfinite(bw) and bw > 0.0):
