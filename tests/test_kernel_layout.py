@@ -181,8 +181,15 @@ def test_the_kernel_exports_the_layout_it_was_written_for(monkeypatch: pytest.Mo
     cache is keyed to kernel.py alone, so a changed slot must come with a change of kernel.py)."""
     for name in layout.__all__:
         assert getattr(kernel, name) is getattr(layout, name), name
-    assert set(layout.__all__) | {"LAYOUT_FINGERPRINT", "fast_entry", "run", "run_loop"} == set(kernel.__all__)
+    assert set(layout.__all__) | {"LAYOUT_FINGERPRINT", "PLANT_FINGERPRINT", "fast_entry", "run", "run_loop"} == set(
+        kernel.__all__
+    )
     assert kernel.LAYOUT_FINGERPRINT == layout.fingerprint()
+    # the plant's compiled helpers are inlined into run_loop, whose cache is keyed to kernel.py: the kernel names
+    # the plant's source it was compiled with
+    from flexjoint.simulation import plant
+
+    assert kernel.PLANT_FINGERPRINT == plant.fingerprint()
     for slot in ("BLK_GAIN", "CF_DT", "REC_Q", "_W_STUCK", "_S_R"):
         with monkeypatch.context() as m:
             m.setattr(layout, slot, getattr(layout, slot) + 1)
