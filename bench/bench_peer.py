@@ -6,10 +6,11 @@ Issue "Speed against the engine users would pick instead". Per arm (``medical-7d
 * **MuJoCo, bare**: ``bench/mj_step_bare.c``, compiled against the ``mujoco`` wheel's header and library, steps
   the arm's exported MJCF (``to_mjcf``, what ``export-mjcf`` writes: links, motors, elastic tendons, the motors'
   friction) from its rest pose under gravity, ``mj_step`` only (no controller, no sensors, nothing recorded), with
-  RK4 and with implicitfast: the best of the repeats' mean time per step [us];
+  RK4 and with implicitfast: the best of the repeats' mean time per step [us] (3 runs of ``duration`` per turn);
 * **flexjoint**: ``fj.simulate`` of the arm's default design on ``point_to_point`` with everything a run has by
   default (friction with the observer, noisy quantised sensors, torque limits, recording), ``fast`` and ``exact``
-  integration: the best run's wall time over its control periods [us per period].
+  integration: the best run's wall time over its control periods [us per period] (3 runs per turn), preparing
+  the run (reference, offsets, noise, packing) and making its result included.
 
 Measured in turns (MuJoCo's programs and flexjoint's runs alternate, so a slow spell of the machine hits both);
 printed with the ratios the issue asks about: fast over implicitfast (target at most 1) and exact over RK4 (target
@@ -98,9 +99,10 @@ def main(duration: float = 1.0, repeats: int = 5, quiet: bool = False,
                 for integ in INTEGRATORS:
                     best[integ] = min(best[integ], mujoco_step_us(exe, model, integ, qpos, steps, 3))
                 for mode in MODES:
-                    t0 = time.perf_counter()
-                    fj.simulate(robot, gains, sc, integration=mode)
-                    best[mode] = min(best[mode], (time.perf_counter() - t0) / periods * 1e6)
+                    for _ in range(3):  # as MuJoCo's program: the best of 3 runs per turn
+                        t0 = time.perf_counter()
+                        fj.simulate(robot, gains, sc, integration=mode)
+                        best[mode] = min(best[mode], (time.perf_counter() - t0) / periods * 1e6)
             for k, v in best.items():
                 out[f"{arm}_{k}_us"] = v
             out[f"{arm}_fast_over_implicitfast"] = best["fast"] / best["implicitfast"]

@@ -208,3 +208,33 @@ def test_the_code_generators_read_plain_data_and_check_against_the_model(
         assert pickle.loads(pickle.dumps(compiled)).library == compiled.library
         with pytest.raises(fj.ValidationError, match=r"^robot.rigid_body: expected compiled h equal to Pinocchio's"):
             CompiledRigidBody(weightless, arm)
+
+
+def test_the_rigid_body_built_with_the_hosts_vector_instructions_computes_the_same_numbers(
+    arm: PinocchioModel, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """:func:`~flexjoint.model.rigid_body_code.isa_flags` only speed the code up: built with them and without, the
+    terms of 200 seeded configurations and velocities agree to the last bit (ISO C contracts no multiply-add), and
+    the stage function's ``M``, ``h`` are the full function's."""
+    from flexjoint._ccode import compiler
+    from flexjoint.model import rigid_body_code as rbc
+
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("FLEXJOINT_CACHE", str(tmp_path))
+    isa = rbc.isa_flags()
+    fast = rbc.CompiledRigidBody(arm.urdf_spec(), arm)
+    monkeypatch.setattr(rbc, "isa_flags", lambda: ())
+    plain = rbc.CompiledRigidBody(arm.urdf_spec(), arm)
+    assert (fast.library != plain.library) == bool(isa)  # the flags are in the cache key
+    rng = np.random.default_rng(5)
+    lo, hi = arm.joint_ranges()
+    for _ in range(200):
+        q, dq = rng.uniform(lo, hi), rng.uniform(-2.0, 2.0, arm.n)
+        for a, b in zip(fast.terms(q, dq), plain.terms(q, dq), strict=True):
+            np.testing.assert_array_equal(a, b)
+        M, h, _ = fast.terms(q, dq)
+        M_s, h_s, G_s = fast.terms(q, dq, stage=True)
+        np.testing.assert_array_equal(M_s, M)
+        np.testing.assert_array_equal(h_s, h)
+        assert not G_s.any()  # the stage function leaves dg/dq alone

@@ -115,7 +115,16 @@ from .layout import (
     rigid_body_function,
     unpack,
 )
-from .plant import _advance, _deflection, _drive_and_breakaway, _inverse_into, _rigid_body_at, _span, _start_step
+from .plant import (
+    _advance,
+    _deflection,
+    _drive_and_breakaway,
+    _inverse_into,
+    _rigid_body_at,
+    _span,
+    _spans,
+    _start_step,
+)
 
 __all__ = ["BLOCKS", "BLOCK_END", "CF_END", "CONTROLLER_SIGNATURE", "IN_END", "LAYOUT_FINGERPRINT", "PLANT_FINGERPRINT",
            "RB_COMPILED_EXACT", "RB_COMPILED_PERIOD", "RB_HELD", "RECORDS", "REC_END", "RIGID_BODY_SIGNATURE",
@@ -133,7 +142,7 @@ if layout.fingerprint() != LAYOUT_FINGERPRINT:  # pragma: no cover - a layout ch
     )
 #: :func:`~.plant.fingerprint` of the plant the loop inlines: numba's cache of :func:`run_loop` is keyed to this
 #: file only, so a change of :mod:`.plant` must change this line too (which rebuilds the cache).
-PLANT_FINGERPRINT = "839e03f8b113d9ca"
+PLANT_FINGERPRINT = "efc6bcdfa7793763"
 if plant.fingerprint() != PLANT_FINGERPRINT:  # pragma: no cover - the plant changed without the kernel
     raise ImportError(
         f"flexjoint.simulation.kernel was compiled with the plant {PLANT_FINGERPRINT}, flexjoint.simulation.plant "
@@ -198,6 +207,7 @@ def run_loop(
     f_M = CF[CF_INERTIA_SCALE]
     f_g = CF[CF_GRAVITY_SCALE]
     smooth_steps = min(substeps, int(CF[CF_SMOOTH_STEPS]))
+    SP = _spans(P)  # the blocks' column spans, as integers
     sine = False
     for i in range(n):
         if P[i, v0 + VEC_GRAVITY_AMPLITUDE] != 0.0:
@@ -235,11 +245,11 @@ def run_loop(
                 P[i, v0 + VEC_BIAS] = RB[3, 0, i]
                 P[i, v0 + VEC_Q_REF] = x[2 * n + i]
         # ---- true joint torque and rate at the sample
-        _deflection(x, P, W)
+        _deflection(x, P, SP, W)
         for i in range(n):
             s_t = 0.0
             s_d = 0.0
-            lo, hi = _span(P, i, BLK_K)
+            lo, hi = _span(SP, i, BLK_K)
             for j in range(lo, hi):
                 s_t += P[i, n * BLK_K + j] * W[_W_DE, j]
                 s_d += P[i, n * BLK_K + j] * W[_W_DDE, j]
@@ -281,7 +291,7 @@ def run_loop(
             for i in range(n):
                 s_u = IN[IN_U0, k, i]
                 for c in range(4):
-                    lo, hi = _span(P, i, BLK_GAIN + c)
+                    lo, hi = _span(SP, i, BLK_GAIN + c)
                     for j in range(c * n + lo, c * n + hi):
                         s_u += P[i, n * BLK_GAIN + j] * y[j]
                 u[i] = s_u
@@ -290,7 +300,7 @@ def run_loop(
             for i in range(n):
                 s_ = 0.0
                 for c in range(2):
-                    lo, hi = _span(P, i, BLK_JOINT_TORQUE_MODEL + c)
+                    lo, hi = _span(SP, i, BLK_JOINT_TORQUE_MODEL + c)
                     for j in range(c * n + lo, c * n + hi):
                         s_ += P[i, n * BLK_JOINT_TORQUE_MODEL + j] * y[2 * n + j]
                 tjm[i] = s_
@@ -317,7 +327,7 @@ def run_loop(
         for i in range(n):
             W[_W_U, i] = u[i]
             W[_W_EXT, i] = IN[IN_TAU_EXT, k, i]
-        _drive_and_breakaway(x, P, W)
+        _drive_and_breakaway(x, P, SP, W)
         for i in range(n):
             REC[REC_U_M, k, i] = u[i]
             REC[REC_FRICTION_ESTIMATE_M, k, i] = -r[i]
@@ -332,7 +342,7 @@ def run_loop(
                 sg = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
                 REC[REC_TAU_FRIC_M, k, i] = c * sg + P[i, v0 + VEC_VISCOUS] * v
         # ---- plant over one period, zero-order hold: a smooth period in fewer steps (``smooth_steps``)
-        _start_step(x, P, W, friction, B[0], exact, rigid_fn, RB, f_M, f_g, sine)
+        _start_step(x, P, SP, W, friction, B[0], exact, rigid_fn, RB, f_M, f_g, sine)
         steps = smooth_steps
         if friction:
             for i in range(n):  # a slipping motor slow enough to stop or reverse within the period
@@ -343,14 +353,14 @@ def run_loop(
                 x0[i] = x[i]
             for i in range(n):
                 stuck0[i] = W[_W_STUCK, i]
-            if _advance(x, P, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, steps, eps, True, True):
+            if _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, steps, eps, True, True):
                 for i in range(4 * n):  # a motor's friction switched after all: the period again, fully resolved
                     x[i] = x0[i]
                 for i in range(n):
                     W[_W_STUCK, i] = stuck0[i]
-                _advance(x, P, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, False, False)
+                _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, False, False)
         else:
-            _advance(x, P, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, True, False)
+            _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, True, False)
         for i in range(4 * n):
             if not np.isfinite(x[i]) or abs(x[i]) > 1e8:
                 return k  # the period whose integration left the finite range

@@ -185,7 +185,9 @@ class Loop:
         period_terms = self.robot.rigid_body.period_terms
         # per period: the compiled entry point called directly (no dispatch, no wrapper: microseconds count here)
         loop = kernel.fast_entry(x, period_terms(q, dq), data) if per_period else kernel.run_loop
-        chunk = max(1, round(1.0 / dt))  # one simulated second per progress report
+        # one simulated second per progress report; without a report, one call for the whole run (each call of the
+        # compiled loop through numba's dispatcher types its arguments first: about 0.1 ms)
+        chunk = max(1, round(1.0 / dt)) if progress is not None else N
         done = 0
         while done < N:
             stop = min(N, done + chunk)

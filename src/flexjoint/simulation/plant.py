@@ -118,11 +118,24 @@ def _inverse_into(A: np.ndarray, L: np.ndarray, r: np.ndarray, P: np.ndarray, co
 
 
 @njit(cache=True, inline="always")
-def _span(P: np.ndarray, i: int, b: int) -> tuple[int, int]:  # pragma: no cover - compiled
-    """The columns ``[lo, hi)`` of block ``b`` that hold row ``i``'s nonzeros (``VEC_SPAN_LO``, ``VEC_SPAN_HI``):
-    a row's sum over them only is the sum over the whole row, term for term in the same order."""
-    v0 = P.shape[0] * BLOCK_END
-    return int(P[i, v0 + VEC_SPAN_LO + b]), int(P[i, v0 + VEC_SPAN_HI + b])
+def _span(SP: np.ndarray, i: int, b: int) -> tuple[int, int]:  # pragma: no cover - compiled
+    """The columns ``[lo, hi)`` of block ``b`` that hold row ``i``'s nonzeros, from :func:`_spans`: a row's sum
+    over them only is the sum over the whole row, term for term in the same order."""
+    return SP[i, 2 * b], SP[i, 2 * b + 1]
+
+
+@njit(cache=True, inline="always")
+def _spans(P: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """The blocks' column spans of ``P`` (``VEC_SPAN_LO``, ``VEC_SPAN_HI``) as integers, shape ``(n, 2 BLOCK_END)``,
+    ``[lo, hi]`` of block ``b`` at ``2 b``: read once per call of the loop instead of converted at every sum."""
+    n = P.shape[0]
+    v0 = n * BLOCK_END
+    SP = np.empty((n, 2 * BLOCK_END), dtype=np.int64)
+    for i in range(n):
+        for b in range(BLOCK_END):
+            SP[i, 2 * b] = int(P[i, v0 + VEC_SPAN_LO + b])
+            SP[i, 2 * b + 1] = int(P[i, v0 + VEC_SPAN_HI + b])
+    return SP
 
 
 @njit(cache=True, inline="always")
@@ -142,13 +155,13 @@ def _rigid_body_at(x: np.ndarray, rigid_fn: Any, RB: np.ndarray, f_M: float, f_g
 
 
 @njit(cache=True, inline="always")
-def _deflection(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
+def _deflection(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
     """``W[DE] = T theta_m - q``, ``W[DDE] = T dtheta_m - dq`` (eq. 6)."""
     n = P.shape[0]
     for i in range(n):
         th = 0.0
         dth = 0.0
-        lo, hi = _span(P, i, BLK_T)
+        lo, hi = _span(SP, i, BLK_T)
         for j in range(lo, hi):
             th += P[i, n * BLK_T + j] * x[j]
             dth += P[i, n * BLK_T + j] * x[n + j]
@@ -157,19 +170,19 @@ def _deflection(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma:
 
 
 @njit(cache=True, inline="always")
-def _joint_torque(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
+def _joint_torque(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
     """``W[TAU_E] = K Delta + D dDelta`` (link), ``W[TAU_JM] = T^T W[TAU_E]`` (motor), and the
     elastic joint torque in motor coordinates ``W[TAU_MK] = T^T K Delta``: the ``tau_m`` of the
     load-dependent friction (eq. 14)."""
     n = P.shape[0]
-    _deflection(x, P, W)
+    _deflection(x, P, SP, W)
     for i in range(n):
         s_k = 0.0
         s_d = 0.0
-        lo, hi = _span(P, i, BLK_K)
+        lo, hi = _span(SP, i, BLK_K)
         for j in range(lo, hi):
             s_k += P[i, n * BLK_K + j] * W[_W_DE, j]
-        lo, hi = _span(P, i, BLK_D)
+        lo, hi = _span(SP, i, BLK_D)
         for j in range(lo, hi):
             s_d += P[i, n * BLK_D + j] * W[_W_DDE, j]
         W[_W_TAU_K, i] = s_k
@@ -179,18 +192,18 @@ def _joint_torque(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragm
         W[_W_TAU_JM, k] = 0.0
         W[_W_TAU_MK, k] = 0.0
     for i in range(n):
-        lo, hi = _span(P, i, BLK_T)
+        lo, hi = _span(SP, i, BLK_T)
         for k in range(lo, hi):
             W[_W_TAU_JM, k] += P[i, n * BLK_T + k] * W[_W_TAU_E, i]
             W[_W_TAU_MK, k] += P[i, n * BLK_T + k] * W[_W_TAU_K, i]
 
 
 @njit(cache=True, inline="always")
-def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
+def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover
     """Per motor: ``W[DRIVE]``, the net torque apart from friction, and the breakaway level
     ``W[C] = coulomb + load |tau_m|``, ``tau_m = T^T K Delta``."""
     n = P.shape[0]
-    _joint_torque(x, P, W)
+    _joint_torque(x, P, SP, W)
     v0 = n * BLOCK_END
     for k in range(n):
         W[_W_DRIVE, k] = W[_W_U, k] - W[_W_TAU_JM, k]
@@ -199,8 +212,8 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, W: np.ndarray) -> None:  
 
 @njit(cache=True, inline="always")
 def _derivative(
-    x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool, rigid_fn: Any,
-    RB: np.ndarray, f_M: float, f_g: float, sine: bool, torques_ready: bool,
+    x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool,
+    rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool, torques_ready: bool,
 ) -> None:  # pragma: no cover - compiled
     """``dx = f(x)`` of the plant (module doc) for the command ``W[U]`` and torque ``W[EXT]``; with ``exact``
     the link side from the compiled rigid body at ``x`` itself (factors ``f_M``, ``f_g``:
@@ -210,7 +223,7 @@ def _derivative(
     n = P.shape[0]
     v0 = n * BLOCK_END
     if not torques_ready:
-        _joint_torque(x, P, W)
+        _joint_torque(x, P, SP, W)
     for k in range(n):
         dx[k] = x[n + k]
         if W[_W_STUCK, k] > 0.0:
@@ -241,7 +254,7 @@ def _derivative(
         return
     for i in range(n):
         s_g = 0.0
-        lo, hi = _span(P, i, BLK_G_Q)
+        lo, hi = _span(SP, i, BLK_G_Q)
         for j in range(lo, hi):
             s_g += P[i, n * BLK_G_Q + j] * (x[2 * n + j] - P[j, v0 + VEC_Q_REF])
         tau_link = W[_W_TAU_E, i]
@@ -250,7 +263,7 @@ def _derivative(
         W[_W_TMP, i] = tau_link + W[_W_EXT, i] - P[i, v0 + VEC_BIAS] - s_g
     for i in range(n):
         s = 0.0
-        lo, hi = _span(P, i, BLK_M_INV)
+        lo, hi = _span(SP, i, BLK_M_INV)
         for j in range(lo, hi):
             s += P[i, n * BLK_M_INV + j] * W[_W_TMP, j]
         dx[2 * n + i] = x[3 * n + i]
@@ -259,8 +272,8 @@ def _derivative(
 
 @njit(cache=True, inline="always")
 def _start_step(
-    x: np.ndarray, P: np.ndarray, W: np.ndarray, friction: bool, k1: np.ndarray, exact: bool, rigid_fn: Any,
-    RB: np.ndarray, f_M: float, f_g: float, sine: bool,
+    x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, friction: bool, k1: np.ndarray, exact: bool,
+    rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool,
 ) -> None:  # pragma: no cover - compiled
     """An RK4 step's start at ``x``, the torques and breakaway levels in ``W`` (:func:`_drive_and_breakaway`):
     the stuck motors whose drive exceeds their breakaway level break away, and ``k1 = f(x)``."""
@@ -269,17 +282,18 @@ def _start_step(
         for i in range(n):
             if W[_W_STUCK, i] > 0.0 and abs(W[_W_DRIVE, i]) > W[_W_C, i]:
                 W[_W_STUCK, i] = 0.0
-    _derivative(x, P, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine, True)
+    _derivative(x, P, SP, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine, True)
 
 
 @njit(cache=True, inline="always")
 def _advance(
-    x: np.ndarray, P: np.ndarray, W: np.ndarray, B: np.ndarray, friction: bool, exact: bool, rigid_fn: Any,
-    RB: np.ndarray, f_M: float, f_g: float, sine: bool, dt: float, steps: int, eps: float, started: bool,
-    detect: bool,
+    x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, B: np.ndarray, friction: bool, exact: bool,
+    rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool, dt: float, steps: int, eps: float,
+    started: bool, detect: bool,
 ) -> bool:  # pragma: no cover - compiled
     """Integrate the plant over one control period ``dt`` [s] in ``steps`` RK4 steps with the stiction logic
-    (module doc), the command ``W[U]`` held; the rows ``B[0:5]`` are the stages' scratch. ``started``: the
+    (module doc), the command ``W[U]`` held; the rows ``B[0:5]`` are the stages' scratch, ``SP`` the blocks'
+    spans (:func:`_spans`). ``started``: the
     first step's breakaway check is made and its first stage is in ``B[0]`` (:func:`_start_step`).
 
     With ``detect``, stop at the first friction switch instead of taking it (a slipping motor whose velocity
@@ -290,17 +304,17 @@ def _advance(
     k1, k2, k3, k4, xs = B[0], B[1], B[2], B[3], B[4]
     for step in range(steps):
         if step > 0 or not started:
-            _drive_and_breakaway(x, P, W)
-            _start_step(x, P, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine)
+            _drive_and_breakaway(x, P, SP, W)
+            _start_step(x, P, SP, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine)
         for i in range(4 * n):
             xs[i] = x[i] + 0.5 * h * k1[i]
-        _derivative(xs, P, W, friction, k2, exact, rigid_fn, RB, f_M, f_g, sine, False)
+        _derivative(xs, P, SP, W, friction, k2, exact, rigid_fn, RB, f_M, f_g, sine, False)
         for i in range(4 * n):
             xs[i] = x[i] + 0.5 * h * k2[i]
-        _derivative(xs, P, W, friction, k3, exact, rigid_fn, RB, f_M, f_g, sine, False)
+        _derivative(xs, P, SP, W, friction, k3, exact, rigid_fn, RB, f_M, f_g, sine, False)
         for i in range(4 * n):
             xs[i] = x[i] + h * k3[i]
-        _derivative(xs, P, W, friction, k4, exact, rigid_fn, RB, f_M, f_g, sine, False)
+        _derivative(xs, P, SP, W, friction, k4, exact, rigid_fn, RB, f_M, f_g, sine, False)
         for i in range(n):
             xs[i] = x[n + i]  # velocities before the step
         for j in range(4 * n):
@@ -315,7 +329,7 @@ def _advance(
                 if detect:
                     return True
                 x[n + i] = 0.0
-                _drive_and_breakaway(x, P, W)
+                _drive_and_breakaway(x, P, SP, W)
                 if abs(W[_W_DRIVE, i]) <= W[_W_C, i]:
                     W[_W_STUCK, i] = 1.0
                 else:
@@ -323,7 +337,7 @@ def _advance(
     if detect and friction:
         for i in range(n):
             if W[_W_STUCK, i] > 0.0:
-                _drive_and_breakaway(x, P, W)
+                _drive_and_breakaway(x, P, SP, W)
                 for j in range(n):
                     if W[_W_STUCK, j] > 0.0 and abs(W[_W_DRIVE, j]) > W[_W_C, j]:
                         return True
