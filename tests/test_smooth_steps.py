@@ -102,7 +102,7 @@ def test_with_friction_the_stiction_keeps_the_resolution_of_the_substeps(name: s
 
 def test_the_setting_is_checked() -> None:
     for bad in (0, -1, 1.5, True, "1", 10**6):
-        with pytest.raises(ValidationError, match=r"^smooth_substeps: expected None or an integer from 1 to 1000, got "):
+        with pytest.raises(ValidationError, match=r"^smooth_substeps: expected None or an integer from 1 to 1000, got"):
             SimulationSettings(smooth_substeps=bad)  # type: ignore[arg-type]
     assert SimulationSettings().smooth_substeps == 1
     assert SimulationSettings(smooth_substeps=None).smooth_substeps is None
