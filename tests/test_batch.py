@@ -18,6 +18,7 @@ from flexjoint.design import design_mimo
 from flexjoint.errors import SimulationError, ValidationError
 from flexjoint.model import FlexibleJointRobot
 from flexjoint.model.uncertainty import ScaledRigidBody, draw, perturbed_robot
+from flexjoint.runtime.controller import StateFeedbackController
 from flexjoint.simulation import point_to_point, step
 from flexjoint.simulation.kernel import run_loop
 
@@ -62,6 +63,7 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
         {"integration": "per-period", "seed": 2},
         {"integration": "exact", "friction": False, "sensors": fj.Sensors.ideal()},
         {"compensation": "none", "rate_hz": 2000.0},
+        {"gravity_compensation": False, "seed": 5},
     ]
     batch = fj.simulate_batch(arm, arm_mimo, sc, runs, workers=2)
     assert len(batch) == len(runs)
@@ -70,7 +72,29 @@ def test_runs_override_gains_plant_scenario_and_options(arm: FlexibleJointRobot,
         single = fj.simulate(run.get("robot", arm), run.get("gains", arm_mimo), run.get("scenario", sc), **kw)
         _same(res, single)
         assert np.ptp(res.q) > 1e-3  # the arm moved
-    assert [r.metadata["integration"] for r in batch] == ["fast"] * 4 + ["per-period", "exact", "fast"]
+    assert [r.metadata["integration"] for r in batch] == ["fast"] * 4 + ["per-period", "exact", "fast", "fast"]
+
+
+def test_runs_of_other_seeds_share_the_offsets(
+    testbed: FlexibleJointRobot, testbed_mimo: fj.Gains, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The controller's offsets along the scenario are computed once for the runs that differ only in what
+    they do not depend on (the seed, the noise, the friction), again for a run that changes them."""
+    calls: list[int] = []
+    offsets = StateFeedbackController.offsets
+
+    def counted(self: StateFeedbackController, q_d: Any) -> Any:
+        calls.append(len(q_d))
+        return offsets(self, q_d)
+
+    monkeypatch.setattr(StateFeedbackController, "offsets", counted)
+    sc = step(testbed, duration=0.1)
+    runs = [{}, {"seed": 3}, {"friction": False}, {"gravity_compensation": False}, {"rate_hz": 2000.0}, {}]
+    batch = fj.simulate_batch(testbed, testbed_mimo, sc, runs, workers=2)
+    assert calls == [301, 301, 201]
+    monkeypatch.setattr(StateFeedbackController, "offsets", offsets)
+    for run, res in zip(runs, batch, strict=True):
+        _same(res, fj.simulate(testbed, testbed_mimo, sc, **run))
 
 
 def test_a_batch_takes_the_settings_and_its_runs_override_their_fields(testbed: FlexibleJointRobot) -> None:

@@ -120,13 +120,14 @@ def simulate_batch(
     if total:
         n_threads = min(total, n_threads)
     prepared = _Batch()
+    shared: dict[Any, Any] = {}  # what runs of other seeds share (prepare's ``shared``)
     # each run goes to the threads as soon as it is prepared: preparing the next (and whatever makes the
     # overrides of a lazy ``runs``) overlaps the loops already running
     with ThreadPoolExecutor(max_workers=max(1, n_threads), thread_name_prefix="flexjoint-batch") as pool:
         futures: list[Future[None]] = []
         serial: list[int] = []
         for i, run in enumerate(runs):
-            prepared.add(_prepared(i, run, common, base))
+            prepared.add(_prepared(i, run, common, base, shared))
             if n_threads > 1 and prepared.sims[i].loop.mode != "per-period":
                 futures.append(pool.submit(prepared.run, i))
             else:
@@ -142,8 +143,10 @@ def simulate_batch(
     return prepared.results(errors)
 
 
-def _prepared(i: int, run: Any, common: dict[str, Any], base: SimulationSettings) -> PreparedSimulation:
-    """Run ``i`` of a batch, prepared: ``common`` and ``base`` overridden by the mapping ``run``."""
+def _prepared(i: int, run: Any, common: dict[str, Any], base: SimulationSettings,
+              shared: dict[Any, Any]) -> PreparedSimulation:  # fmt: skip
+    """Run ``i`` of a batch, prepared: ``common`` and ``base`` overridden by the mapping ``run``; ``shared``:
+    what it shares with the batch's other runs (:func:`~.prepare.prepare`)."""
     if not isinstance(run, Mapping):
         raise ValidationError(f"runs[{i}]", "a mapping of simulate's arguments", type(run).__name__)
     unknown = [k for k in run if k not in RUN_KEYS]
@@ -152,7 +155,7 @@ def _prepared(i: int, run: Any, common: dict[str, Any], base: SimulationSettings
     args = {**common, **{k: v for k, v in run.items() if k in _NOT_SETTINGS}}
     settings = with_options(base, {k: v for k, v in run.items() if k in SETTINGS_FIELDS}, "simulate_batch")
     return prepare(args["robot"], args["gains"], args["scenario"], settings, feedforward=args["feedforward"],
-                   controller=args["controller"])  # fmt: skip
+                   controller=args["controller"], shared=shared)  # fmt: skip
 
 
 class _Batch:

@@ -66,54 +66,26 @@ def prepare(
     feedforward: bool = False,
     controller: Any = None,
     motor_torque: FloatArray | None = None,
+    shared: dict[Any, Any] | None = None,
 ) -> PreparedSimulation:
     """Everything :func:`~flexjoint.simulation.simulate` does before and after its loop; the loop packed, not run.
 
     ``motor_torque`` [N m], shape ``(N, n)`` (one row per control period), is added to the controller's
     command every period before the saturation: the excitation of an identification experiment riding on the
-    controller that holds the robot (:func:`~flexjoint.identification.simulate_experiment`)."""
+    controller that holds the robot (:func:`~flexjoint.identification.simulate_experiment`).
+
+    ``shared``, a dictionary a batch passes to each of its runs, keeps what does not depend on the run's seed
+    (the sampled scenario and the controller's offsets along it) for the runs after it that share the robot,
+    the gains and the scenario (the same objects)."""
     s = settings
     n = robot.n
     # the integration mode first: building the compiled rigid body also gives the offsets' g(q_d) (one call),
     # so that a run's offsets do not depend on whether an earlier run built it
     sens, dt, t, integration = run_frame(robot, scenario, s)
     N = t.size
-    ctrl = StateFeedbackController(robot, gains, gravity_compensation=s.gravity_compensation)
     compiled = None if controller is None else _compiled(controller, robot, gains, s)
-    q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
-    tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
-    for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
-        if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
-            raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
-    if feedforward:
-        if scenario.reference is None:
-            raise ValidationError(
-                "feedforward", "a scenario with a smooth reference (Scenario.from_reference, or --reference)",
-                f"the scenario {scenario.name!r} without one",
-            )  # fmt: skip
-        from ..runtime.feedforward import reference_states
-
-        derivatives = scenario.reference.derivatives(t)
-        # the friction feed-forward; C code exported without the feed-forward sets the reference states it is
-        # given (fj_set_reference_state) and has none
-        with_friction = s.feeds_friction_forward(True) and (compiled is None or compiled.has_feedforward)
-        friction = robot.friction if with_friction else None
-        states = reference_states(robot, t, derivatives, model=gains.controller_model(robot.K, robot.D, robot.J),
-                                  friction=friction)  # fmt: skip
-        u0, theta_d = ctrl.tracking_offsets(states)
-        friction_ff = states.u_friction_m
-        loop_reference: dict[str, Any] = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d,
-                                                               states.ddtheta_d, states.tau_d, states.dtau_d])}
-        if compiled is not None and compiled.has_feedforward:  # the C computes them from the reference itself
-            if float(s.rate_hz) != compiled.rate_hz:
-                raise ValidationError("rate_hz", f"{compiled.rate_hz:g} Hz, what the C code's feed-forward was "
-                                      f"exported for ({compiled.directory})", f"{float(s.rate_hz):g}")  # fmt: skip
-            loop_reference = {"derivatives": np.hstack([derivatives[k] for k in range(4)]),
-                              "friction_feedforward": friction is not None}
-    else:
-        u0, theta_d = ctrl.offsets(q_d)
-        loop_reference = {"q_d": q_d}
-        friction_ff = None
+    ctrl, q_d, tau_ext, u0, theta_d, friction_ff, loop_reference = _reference(
+        robot, gains, scenario, s, t, feedforward, compiled, shared)
     if motor_torque is not None:
         if controller is not None:
             raise ValidationError("motor_torque", "no added motor torque with exported C code", "an excitation")
@@ -167,6 +139,63 @@ def prepare(
                  None if monitor is None or s.collision is None or s.collision.reaction == "none"
                  else monitor.before_period)  # fmt: skip
     return PreparedSimulation(loop, finish, external, f"simulating {scenario.name}", hook)
+
+
+
+def _reference(robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, s: SimulationSettings, t: FloatArray,
+               feedforward: bool, compiled: Any, shared: dict[Any, Any] | None) -> tuple[Any, ...]:  # fmt: skip
+    """``(controller, q_d, tau_ext, u0, theta_d, friction_ff, loop_reference)`` of a run: the scenario sampled at
+    ``t`` and the controller's offsets along it (module doc); none of them depends on the run's seed.
+
+    ``shared`` (a batch's, :func:`~flexjoint.simulation.simulate_batch`) keeps them for the next run of the same
+    robot, gains, scenario and the settings they depend on: its runs of other seeds share them, read only."""
+    key = None
+    if shared is not None and compiled is None:
+        key = (id(robot), id(gains), id(scenario), float(s.rate_hz), t.size, bool(s.gravity_compensation),
+               bool(feedforward), feedforward and bool(s.feeds_friction_forward(True)))  # fmt: skip
+        hit = shared.get(key)
+        if hit is not None and hit[0][0] is robot and hit[0][1] is gains and hit[0][2] is scenario:
+            return hit[1]
+    n, N = robot.n, t.size
+    ctrl = StateFeedbackController(robot, gains, gravity_compensation=s.gravity_compensation)
+    q_d: FloatArray = np.asarray(scenario.q_d(t), dtype=np.float64)
+    tau_ext: FloatArray = np.asarray(scenario.tau_ext(t), dtype=np.float64)
+    for name, arr in (("scenario.q_d", q_d), ("scenario.tau_ext", tau_ext)):
+        if arr.shape != (N, n) or not np.all(np.isfinite(arr)):
+            raise ValidationError(name, f"finite values of shape ({N}, {n})", f"shape {arr.shape}")
+    if feedforward:
+        if scenario.reference is None:
+            raise ValidationError(
+                "feedforward", "a scenario with a smooth reference (Scenario.from_reference, or --reference)",
+                f"the scenario {scenario.name!r} without one",
+            )  # fmt: skip
+        from ..runtime.feedforward import reference_states
+
+        derivatives = scenario.reference.derivatives(t)
+        # the friction feed-forward; C code exported without the feed-forward sets the reference states it is
+        # given (fj_set_reference_state) and has none
+        with_friction = s.feeds_friction_forward(True) and (compiled is None or compiled.has_feedforward)
+        friction = robot.friction if with_friction else None
+        states = reference_states(robot, t, derivatives, model=gains.controller_model(robot.K, robot.D, robot.J),
+                                  friction=friction)  # fmt: skip
+        u0, theta_d = ctrl.tracking_offsets(states)
+        friction_ff = states.u_friction_m
+        loop_reference: dict[str, Any] = {"states": np.hstack([states.q_d, states.theta_d, states.dtheta_d,
+                                                               states.ddtheta_d, states.tau_d, states.dtau_d])}
+        if compiled is not None and compiled.has_feedforward:  # the C computes them from the reference itself
+            if float(s.rate_hz) != compiled.rate_hz:
+                raise ValidationError("rate_hz", f"{compiled.rate_hz:g} Hz, what the C code's feed-forward was "
+                                      f"exported for ({compiled.directory})", f"{float(s.rate_hz):g}")  # fmt: skip
+            loop_reference = {"derivatives": np.hstack([derivatives[k] for k in range(4)]),
+                              "friction_feedforward": friction is not None}
+    else:
+        u0, theta_d = ctrl.offsets(q_d)
+        loop_reference = {"q_d": q_d}
+        friction_ff = None
+    out = (ctrl, q_d, tau_ext, u0, theta_d, friction_ff, loop_reference)
+    if key is not None and shared is not None:
+        shared[key] = ((robot, gains, scenario), out)  # the objects kept: their ids stay theirs
+    return out
 
 
 def run_frame(robot: FlexibleJointRobot, scenario: Scenario, s: SimulationSettings
