@@ -15,7 +15,11 @@ Records of the built-in test-bed (``simulate_experiment``, the default multisine
 Each is identified twice: without the measurement model (``offsets=False, delays=False``:
 the fit before it, the baseline) and with it (the default). Printed: the largest
 stiffness error, the largest offset and delay errors, whether the result calls itself
-trustworthy, and the time (best of ``repeats``, the two interleaved) with the ratio.
+trustworthy, and the times (best of ``repeats``, the two interleaved, wall clock) with the
+ratio full / plain per case, then the largest ratio against the issue's goal: the fit with
+offsets and delays at most twice the plain fit's time on every case, in the same run
+(``docs/identification.md``, "Delays": where the time goes). The times are the machine's:
+another process on its cores lengthens both fits, a ratio less.
 Run: python bench/bench_identify.py
 """
 
@@ -39,6 +43,10 @@ CASES: dict[str, tuple[float, dict[str, float], dict[str, float]]] = {
 }
 
 
+#: The issue's goal: the fit with offsets and delays at most this many times the plain fit's time, per case.
+GOAL = 2.0
+
+
 def main(duration: float = 20.0, repeats: int = 3, quiet: bool = False, cases: list[str] | None = None) -> dict:
     """Measure and print; return per case the errors and the best times of both fits."""
     say = (lambda *a: None) if quiet else print
@@ -47,7 +55,7 @@ def main(duration: float = 20.0, repeats: int = 3, quiet: bool = False, cases: l
     out: dict[str, dict[str, float]] = {}
     say(f"testbed-45, multisine 0.5-40 Hz, {duration:g} s; best of {repeats}")
     head = (f"{'case':<20} {'K err, plain':>13} {'K err':>7} {'offset err':>11} {'delay err':>10} "
-            f"{'trusted':>8} {'t plain':>8} {'t':>7} {'ratio':>6}")  # fmt: skip
+            f"{'trusted':>8} {'t plain':>8} {'t':>7} {'ratio':>7}")  # fmt: skip
     say(head)
     for name in cases or list(CASES):
         rate, offsets, delays = CASES[name]
@@ -75,10 +83,12 @@ def main(duration: float = 20.0, repeats: int = 3, quiet: bool = False, cases: l
         say(f"{name:<20} {100 * row['K_error_plain']:>12.2f}% {100 * row['K_error']:>6.2f}% "
             f"{row['offset_error_Nm']:>8.4f} Nm {1e3 * row['delay_error_s']:>7.4f}ms "
             f"{'yes' if full.trustworthy else 'NO':>8} {row['time_plain_s']:>7.2f}s {row['time_s']:>6.2f}s "
-            f"{row['ratio']:>5.1f}x")  # fmt: skip
+            f"{row['ratio']:>5.2f}x")  # fmt: skip
     say("'plain': offsets=False, delays=False (the fit without the measurement model, which also judges itself "
         "with the residual checks: trusted " + ", ".join(
             f"{k}: {'yes' if v['trustworthy_plain'] else 'NO'}" for k, v in out.items()) + ")")  # fmt: skip
+    worst = max(out, key=lambda k: out[k]["ratio"])
+    say(f"largest ratio full / plain: {out[worst]['ratio']:.2f} ({worst}); the goal: at most {GOAL:g}")
     return out
 
 

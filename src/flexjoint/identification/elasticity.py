@@ -18,7 +18,7 @@ from .._checks import FloatArray
 from ..model.robot import JointGroup
 from ._regression import Solver, sym_pairs, sym_regressor, unpack
 
-__all__ = ["ElasticityFit", "elastic_residual", "fit_elasticity"]
+__all__ = ["ElasticityFit", "elastic_residual", "elasticity_regressor", "fit_elasticity"]
 
 
 @dataclass
@@ -43,12 +43,7 @@ def fit_elasticity(groups: Sequence[JointGroup], n: int, Delta: FloatArray, tau:
         ix = list(g.indices)
         k = len(ix)
         pairs = sym_pairs(k)
-        X = sym_regressor(Delta[:, ix], pairs)
-        if fit_offsets:
-            Xo = np.zeros((X.shape[0], k))
-            for i in range(k):
-                Xo[i::k, i] = 1.0
-            X = np.hstack([X, Xo])
+        X = elasticity_regressor(Delta[:, ix], fit_offsets)
         y = tau[:, ix].ravel()
         beta, se = solve(X, y, k)
         residuals.append(y - X @ beta)
@@ -58,6 +53,21 @@ def fit_elasticity(groups: Sequence[JointGroup], n: int, Delta: FloatArray, tau:
         K_errors.append(se[: len(pairs)])
         offset_errors.append(se[len(pairs) :])
     return ElasticityFit(K_blocks, offsets, residuals, K_errors, offset_errors)
+
+
+def elasticity_regressor(Delta: FloatArray, offsets: bool, constant: FloatArray | float = 1.0) -> FloatArray:
+    """The regressor of eq. 6 for one group: rows ``(sample, joint of the group)``, the columns of ``K``'s upper
+    triangle (:func:`~flexjoint.identification._regression.sym_regressor` of ``Delta`` [rad], shape ``(N, k)``),
+    then with ``offsets`` one per joint holding ``constant`` (1, or one value per sample: linear in ``Delta`` and
+    ``constant`` together)."""
+    N, k = Delta.shape
+    X = sym_regressor(Delta, sym_pairs(k))
+    if not offsets:
+        return X
+    Xo = np.zeros((N * k, k))
+    for i in range(k):
+        Xo[i::k, i] = constant
+    return np.hstack([X, Xo])
 
 
 def elastic_residual(groups: Sequence[JointGroup], K: list[FloatArray], tau: FloatArray,

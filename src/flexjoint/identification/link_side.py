@@ -25,7 +25,8 @@ from .._checks import FloatArray
 from ..model.robot import JointGroup
 from ._regression import Solver, sym_pairs, sym_regressor, unpack
 
-__all__ = ["PAYLOAD_ROUNDS", "LinkSideFit", "fit_link_damping", "fit_link_side", "point_mass_moments"]
+__all__ = ["PAYLOAD_ROUNDS", "LinkSideFit", "damping_regressor", "fit_link_damping", "fit_link_side", "link_regressor",
+           "point_mass_moments"]
 
 
 @dataclass
@@ -49,13 +50,7 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
     """Eq. 5 on the filtered samples, shape ``(N, n)`` each: ``ddq`` [rad/s^2], ``sin_q``, ``dDelta``
     [rad/s] and ``tau`` [N m] with the offsets taken out."""
     mpairs = sym_pairs(n)
-    cols = [sym_regressor(ddq, mpairs)]
-    Xa = np.zeros((ddq.shape[0] * n, n))
-    for j in range(n):
-        Xa[j::n, j] = sin_q[:, j]
-    cols.append(Xa)
-    cols += _damping_columns(groups, n, dDelta)
-    X = np.hstack(cols)
+    X = link_regressor(groups, n, ddq, sin_q, dDelta)
     beta, se = solve(X, tau.ravel(), n)
     residual = tau.ravel() - X @ beta
     nm = len(mpairs)
@@ -88,14 +83,31 @@ def fit_link_damping(groups: Sequence[JointGroup], n: int, dDelta: FloatArray, t
     ``tau_rest`` [N m], the torques less the offsets and the URDF's rigid-body torque (module doc); with
     ``payload`` (its regressor ``Y``, rows ``(sample, joint)``, shape ``(N n, 4)``), a payload's mass and first
     moments ``phi`` on the last link too."""
-    cols = _damping_columns(groups, n, dDelta)
-    X = np.hstack(cols if payload is None else [*cols, payload])
+    X = damping_regressor(groups, n, dDelta)
+    X = X if payload is None else np.hstack([X, payload])
     beta, se = solve(X, tau_rest.ravel(), n)
     residual = tau_rest.ravel() - X @ beta
     D_blocks, D_errors, D_full = _damping(groups, n, beta, se, 0)
     extra = None if payload is None else (beta[-4:], se[-4:])
     return LinkSideFit(None, None, D_blocks, D_full, residual, None, None, D_errors,
                        *(extra if extra is not None else (None, None)))  # fmt: skip
+
+
+def link_regressor(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: FloatArray,
+                   dDelta: FloatArray) -> FloatArray:  # fmt: skip
+    """The regressor of eq. 5 for a constant-inertia test-bed, rows ``(sample, joint)``: the columns of ``M``'s
+    upper triangle, a gravity amplitude per joint, then ``D``'s (:func:`damping_regressor`); ``ddq`` [rad/s^2],
+    ``sin_q`` and ``dDelta`` [rad/s] shape ``(N, n)`` each. Linear in the three together."""
+    Xa = np.zeros((ddq.shape[0] * n, n))
+    for j in range(n):
+        Xa[j::n, j] = sin_q[:, j]
+    return np.hstack([sym_regressor(ddq, sym_pairs(n)), Xa, damping_regressor(groups, n, dDelta)])
+
+
+def damping_regressor(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> FloatArray:
+    """The columns of ``-D dDelta`` (``dDelta`` [rad/s], shape ``(N, n)``), per group its upper triangle; rows
+    ``(sample, joint)``, shape ``(N n, sum of k (k + 1) / 2)``."""
+    return np.hstack(_damping_columns(groups, n, dDelta))
 
 
 def _damping_columns(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> list[FloatArray]:

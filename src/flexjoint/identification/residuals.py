@@ -32,8 +32,12 @@ BAND_LEVEL = 0.01
 
 
 def _periodogram(x: FloatArray, rate_hz: float) -> tuple[FloatArray, FloatArray]:
-    """One-sided periodogram of the columns of ``x``, shape ``(N,)`` or ``(N, c)``: frequencies [Hz], power."""
-    X = np.fft.rfft(x - x.mean(axis=0), axis=0)
+    """One-sided periodogram of the columns of ``x``, shape ``(N,)`` or ``(N, c)``: frequencies [Hz], power.
+    (:mod:`scipy.fft`: the same transform, a third faster than :mod:`numpy.fft` on a record whose length has a
+    large prime factor, as the samples a delay search leaves often do: 39 724 = 4 x 9931.)"""
+    from scipy.fft import rfft
+
+    X = rfft(x - x.mean(axis=0), axis=0)
     return np.asarray(np.fft.rfftfreq(x.shape[0], 1.0 / rate_hz), dtype=float), np.asarray(np.abs(X) ** 2, dtype=float)
 
 
