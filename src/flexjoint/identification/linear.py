@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import butter, filtfilt
 
 from .._checks import FloatArray
 from ..model.robot import FlexibleJointRobot
@@ -80,6 +79,8 @@ class LinearFit:
                  motor_window_s: float, pad: int, offsets: bool, payload: bool = False) -> None:  # fmt: skip
         self.robot, self.n, self.rate = robot, robot.n, data.rate_hz
         self.dt = 1.0 / self.rate
+        from scipy.signal import butter  # here: scipy.signal costs 0.5 s to import, most commands never filter
+
         self.b, self.a = butter(4, cutoff_hz / (0.5 * self.rate))
         self.edge = edge_samples(self.rate, cutoff_hz, pad)  # filter start-up, and the shifted ends
         self.trim = slice(self.edge, -self.edge)
@@ -126,6 +127,8 @@ class LinearFit:
             hit = self._cache.get(key)
             if hit is not None and np.array_equal(hit[0], x):
                 return hit[1]
+        from scipy.signal import filtfilt
+
         y = np.asarray(filtfilt(self.b, self.a, x, axis=0))
         if key:
             self._cache[key] = (x.copy(), y)

@@ -26,6 +26,8 @@ dominate them), and a ranking of every varying factor (friction too) against the
 
 from __future__ import annotations
 
+import copy
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -94,6 +96,9 @@ class RobustnessResult:
     run: dict[str, Any] = field(default_factory=dict)
     #: where the finished batches were kept while it ran (removed by :meth:`save`), if anywhere
     checkpoint: Checkpoint | None = field(default=None, repr=False)
+    #: the summaries already made (:meth:`to_dict`, :meth:`sensitivity` per metric): the rows are the study's and
+    #: do not change, and the printed lines, the saved summary and the figures read the same one
+    _made: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def column(self, name: str) -> np.ndarray:
         """One column over the samples.
@@ -126,6 +131,13 @@ class RobustnessResult:
         metric
             ``"decay_rate"`` or, with a scenario, one of its metrics (over the samples that define it).
         """
+        key = f"sensitivity {metric}"
+        if key not in self._made:
+            self._made[key] = self._sensitivity(metric)
+        return copy.deepcopy(self._made[key])
+
+    def _sensitivity(self, metric: str) -> list[dict[str, Any]]:
+        """:meth:`sensitivity`, computed."""
         y = self.column(metric).astype(float)
         keep = np.isfinite(y)
         if metric != "decay_rate":  # a scenario's metric: the samples its quantiles cover
@@ -168,6 +180,12 @@ class RobustnessResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The summary (module doc), for ``--json``."""
+        if "summary" not in self._made:
+            self._made["summary"] = self._summary()
+        return copy.deepcopy(self._made["summary"])
+
+    def _summary(self) -> dict[str, Any]:
+        """:meth:`to_dict`, computed."""
         n = len(self.rows)
         decay = self.column("decay_rate")
         stable = self.column("locally_stable").astype(bool)
@@ -242,13 +260,12 @@ class RobustnessResult:
         names = list(self.rows[0])
         summary = json_text(self.to_dict(), "summary")
 
-        def cell(v: Any) -> str:  # an empty cell for what a sample does not define (a diverged run's metrics)
-            if isinstance(v, (bool, np.bool_)):
-                return str(int(v))
-            return repr(float(v)) if np.isfinite(v) else ""
+        def cells(k: str) -> list[str]:  # a column's cells; empty for what a sample does not define (a diverged run)
+            return [("1" if v else "0") if isinstance(v, (bool, np.bool_)) else repr(float(v)) if math.isfinite(v)
+                    else "" for v in (r[k] for r in self.rows)]  # fmt: skip
 
         with output_folder(directory, "directory") as d:
-            lines = [",".join(names)] + [",".join(cell(r[k]) for k in names) for r in self.rows]
+            lines = [",".join(names)] + [",".join(row) for row in zip(*(cells(k) for k in names), strict=True)]
             (d / "samples.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
             # nothing non-finite in the .npz either: an undefined entry is 0 there, with a mask <name>_defined
             columns: dict[str, Any] = {}
