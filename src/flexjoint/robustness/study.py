@@ -55,6 +55,11 @@ QUANTILES = {"p01": 0.01, "p05": 0.05, "p50": 0.5}
 BOOTSTRAP_RESAMPLES = 200
 
 
+#: the default tasks per worker: small enough that the workers finish together (the last task of a 20,000-sample
+#: study on two workers takes about 1 s), large enough that Dask's share of a task stays a few milliseconds
+TASKS_PER_WORKER = 16
+
+
 def _spearman(x: np.ndarray, y: np.ndarray) -> tuple[float, list[float]]:
     """Spearman's rank correlation of ``x`` and ``y`` and its bootstrap 95 % interval (seeded; 0 where either is
     constant). The resampled pairs keep the whole sample's ranks (Pearson's correlation of the ranks over the
@@ -322,7 +327,7 @@ def robustness(
     scheduler
         The address of an existing Dask scheduler (``tcp://host:port``) instead of a local cluster.
     batch_size
-        Samples per task; default such that every worker gets about 8 tasks.
+        Samples per task; default such that every worker gets about :data:`TASKS_PER_WORKER` tasks.
     threads
         Threads per worker for a task's simulations, side by side
         (:func:`~flexjoint.simulation.simulate_batch`); default one per core in this process, 1 on a
@@ -368,7 +373,7 @@ def robustness(
     n_threads = threads if threads is not None else (cores if in_process else 1)
     study = Study(robot, gains, uncertainty, int(seed), q_lin, alpha, scenario, duration, int(n_threads), settings,
                   float(offset_tolerance))
-    size = batch_size or max(1, -(-samples // (8 * n_workers)))
+    size = batch_size or max(1, -(-samples // (TASKS_PER_WORKER * n_workers)))
     record = {
         "model": robot.name, "controller": gains.method, "seed": int(seed), "q_d": q_lin,
         "uncertainty": uncertainty.to_dict(), "scenario": scenario, "duration": duration,
