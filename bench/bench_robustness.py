@@ -19,6 +19,12 @@ Lyapunov certificate of the effective loop (no simulation). The summaries of the
 runs must be equal (they are compared).
 
 Run: python bench/bench_robustness.py
+
+``python bench/bench_robustness.py --command`` times the whole command instead, as a user runs it
+(start-up, the cluster, the summary and the figures included): ``flexjoint robustness testbed-45``
+with 20,000 samples of the stiffness, damping and gravity factors (:data:`COMMAND_UNCERTAINTY`), ``--workers 1``
+and ``--workers 2`` in turns, each its own process; the medians, each turn's ratio and whether the two
+``summary.json`` are the same.
 """
 
 from __future__ import annotations
@@ -31,7 +37,12 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import json  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import flexjoint as fj  # noqa: E402
 from flexjoint.model.uncertainty import Uncertainty  # noqa: E402
@@ -47,6 +58,12 @@ UNCERTAINTY = {
     "viscous": {"distribution": "uniform", "low": 0.5, "high": 2.0},
 }
 SAMPLES = {"testbed-45": 8000, "medical-7dof": 1600}
+#: the whole command's study: the factors the linearised loop and the proof depend on
+COMMAND_UNCERTAINTY = {
+    "stiffness": {"distribution": "uniform", "low": 0.8, "high": 1.2},
+    "damping": {"distribution": "uniform", "low": 0.5, "high": 1.5},
+    "gravity": {"distribution": "uniform", "low": 0.9, "high": 1.1},
+}
 
 
 def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
@@ -63,8 +80,6 @@ def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
         samples = max(2 * cores, int(n * scale))
         robustness(robot, gains, u, min(samples, 4), workers=1)  # warm: imports, caches
         studies[name] = (robot, gains, samples, robustness(robot, gains, u, samples, workers=1))
-    import tempfile
-
     import dask as dask_config
 
     # the cluster's scratch space (dask-scratch-space) in a folder of its own, removed with it
@@ -98,5 +113,46 @@ def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
     return out
 
 
+def command(samples: int = 20000, turns: int = 3, workers: int = 2, quiet: bool = False) -> dict[str, float]:
+    """The whole ``flexjoint robustness`` command with ``--workers 1`` and ``--workers {workers}``, in turns
+    (module doc); wall times [s] and the speed-up (median of the turns' ratios)."""
+    say = (lambda *a: None) if quiet else print
+    with tempfile.TemporaryDirectory(prefix="bench-robustness-command-") as tmp:
+        d = Path(tmp)
+        robot = fj.load_model("testbed-45")
+        (d / "g.json").write_text(json.dumps(fj.design_mimo(robot).to_dict()), encoding="utf-8")
+        (d / "u.json").write_text(json.dumps(COMMAND_UNCERTAINTY), encoding="utf-8")  # JSON is YAML
+        env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                                                 "MKL_NUM_THREADS")}  # as a user's shell has it
+
+        def run(w: int) -> float:
+            out = d / f"w{w}"
+            argv = [sys.executable, "-m", "flexjoint.cli", "robustness", "testbed-45", "--gains", str(d / "g.json"),
+                    "--uncertainty", str(d / "u.json"), "--samples", str(samples), "--workers", str(w), "-o",
+                    str(out)]  # fmt: skip
+            t0 = time.perf_counter()
+            subprocess.run(argv, check=True, capture_output=True, env=env, cwd=tmp)
+            return time.perf_counter() - t0
+
+        walls: dict[int, list[float]] = {1: [], workers: []}
+        for _ in range(turns):
+            for w in walls:
+                walls[w].append(run(w))
+        same = (d / "w1" / "summary.json").read_bytes() == (d / f"w{workers}" / "summary.json").read_bytes()
+    ratios = [a / b for a, b in zip(walls[1], walls[workers], strict=True)]
+    out = {"samples": float(samples), "serial_s": statistics.median(walls[1]),
+           "workers_s": statistics.median(walls[workers]), "speedup": statistics.median(ratios),
+           "same_summary": float(same)}  # fmt: skip
+    say(f"flexjoint robustness testbed-45, {samples} samples, whole command, {turns} turns")
+    say("  --workers 1: " + ", ".join(f"{t:.2f}" for t in walls[1]) + " s")
+    say(f"  --workers {workers}: " + ", ".join(f"{t:.2f}" for t in walls[workers]) + " s")
+    say("  ratio per turn: " + ", ".join(f"{r:.2f}" for r in ratios) + f"; median {out['speedup']:.2f}; "
+        f"summary.json {'identical' if same else 'DIFFERENT'}")
+    return out
+
+
 if __name__ == "__main__":
-    main()
+    if "--command" in sys.argv[1:]:
+        command()
+    else:
+        main()

@@ -15,3 +15,9 @@ def test_bench_robustness_runs() -> None:
         s, d = out[f"{name}_serial_samples_per_s"], out[f"{name}_dask_samples_per_s"]
         assert np.isfinite(s) and np.isfinite(d) and s > 0 and d > 0
         assert out[f"{name}_speedup"] == pytest.approx(d / s)
+
+
+def test_bench_robustness_command_runs() -> None:
+    out = load_script("bench/bench_robustness.py").command(samples=40, turns=1, quiet=True)
+    assert out["serial_s"] > 0 and out["workers_s"] > 0 and out["same_summary"] == 1.0
+    assert out["speedup"] == pytest.approx(out["serial_s"] / out["workers_s"])
