@@ -67,8 +67,12 @@ COMMAND_UNCERTAINTY = {
 
 
 def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
-    """Time both engines per model; ``scale`` multiplies the sample counts. Returns the figures."""
-    from distributed import LocalCluster
+    """Time both engines per model; ``scale`` multiplies the sample counts. Returns the figures.
+
+    The workers' share: the time their tasks computed (Dask's task stream), over workers x the study's wall
+    time; the rest is the scheduler's and the transfers' (submitting, shipping the rows back) and the
+    workers' idle ends."""
+    from distributed import Client, LocalCluster, get_task_stream
 
     cores = os.cpu_count() or 1
     u = Uncertainty.from_dict(UNCERTAINTY)
@@ -90,26 +94,34 @@ def main(scale: float = 1.0, quiet: bool = False) -> dict[str, float]:
                                silence_logs=40)  # fmt: skip
     startup = time.perf_counter() - t0
     out["cluster_startup_s"] = startup
+    watch = Client(cluster)  # reads the scheduler's task stream
     try:
         for name, (robot, gains, samples, serial) in studies.items():
             # warm the workers: their first task imports flexjoint and rebuilds the robot
             robustness(robot, gains, u, 4 * cores, scheduler=cluster.scheduler_address, batch_size=1)
-            dask = robustness(robot, gains, u, samples, scheduler=cluster.scheduler_address)
+            with get_task_stream(client=watch) as stream:
+                dask = robustness(robot, gains, u, samples, scheduler=cluster.scheduler_address)
+            computed = sum(float(ss["stop"]) - float(ss["start"]) for task in stream.data
+                           for ss in task.get("startstops", ()) if ss.get("action") == "compute")  # fmt: skip
+            out[f"{name}_workers_share"] = computed / (cores * float(dask.run["wall_time_s"]))
             if json.dumps(serial.to_dict()) != json.dumps(dask.to_dict()):
                 raise RuntimeError(f"{name}: the cluster's summary differs from the serial one")
             s, d = serial.run["samples_per_s"], dask.run["samples_per_s"]
             out.update({f"{name}_samples": float(samples), f"{name}_serial_samples_per_s": s,
                         f"{name}_dask_samples_per_s": d, f"{name}_speedup": d / s})  # fmt: skip
     finally:
+        watch.close()
         cluster.close()
         scratch.cleanup()
     if not quiet:
         print(f"robustness samples per second: serial vs a local Dask cluster of {cores} single-threaded workers")
         print(f"(cluster start-up {startup:.2f} s, not in the figures; identical summaries checked)")
-        print(f"{'model':<14} {'samples':>8} {'serial [1/s]':>13} {'dask [1/s]':>11} {'speed-up':>9}")
+        print(f"{'model':<14} {'samples':>8} {'serial [1/s]':>13} {'dask [1/s]':>11} {'speed-up':>9} "
+              f"{'workers computing':>18}")  # fmt: skip
         for name in SAMPLES:
             print(f"{name:<14} {out[f'{name}_samples']:>8.0f} {out[f'{name}_serial_samples_per_s']:>13.1f} "
-                  f"{out[f'{name}_dask_samples_per_s']:>11.1f} {out[f'{name}_speedup']:>9.2f}")  # fmt: skip
+                  f"{out[f'{name}_dask_samples_per_s']:>11.1f} {out[f'{name}_speedup']:>9.2f} "
+                  f"{out[f'{name}_workers_share']:>17.1%}")  # fmt: skip
     return out
 
 

@@ -15,6 +15,7 @@ def test_bench_robustness_runs() -> None:
         s, d = out[f"{name}_serial_samples_per_s"], out[f"{name}_dask_samples_per_s"]
         assert np.isfinite(s) and np.isfinite(d) and s > 0 and d > 0
         assert out[f"{name}_speedup"] == pytest.approx(d / s)
+        assert 0.0 < out[f"{name}_workers_share"] <= 1.0
 
 
 def test_bench_robustness_command_runs() -> None:
