@@ -10,7 +10,10 @@ loop reads the slots the packer wrote (one period against the model equations).
 from __future__ import annotations
 
 import inspect
+import os
 import re
+import subprocess
+import sys
 from typing import Any
 
 import numpy as np
@@ -185,8 +188,8 @@ def test_the_kernel_exports_the_layout_it_was_written_for(monkeypatch: pytest.Mo
         kernel.__all__
     )
     assert kernel.LAYOUT_FINGERPRINT == layout.fingerprint()
-    # the plant's compiled helpers are inlined into run_loop, whose cache is keyed to kernel.py: the kernel names
-    # the plant's source it was compiled with
+    # the plant's compiled helpers are linked into run_loop's cached code, whose cache is keyed to kernel.py: the
+    # kernel names the plant's source it was compiled with
     from flexjoint.simulation import plant
 
     assert kernel.PLANT_FINGERPRINT == plant.fingerprint()
@@ -194,6 +197,28 @@ def test_the_kernel_exports_the_layout_it_was_written_for(monkeypatch: pytest.Mo
         with monkeypatch.context() as m:
             m.setattr(layout, slot, getattr(layout, slot) + 1)
             assert layout.fingerprint() != kernel.LAYOUT_FINGERPRINT, slot
+
+
+@pytest.mark.slow
+def test_each_compiled_helper_of_the_period_is_compiled_once(tmp_path: Any) -> None:
+    """The flags of a period reach the plant's helpers as runtime values: numba compiles each helper once, not
+    once per literal argument (six versions of the period's integration took minutes to compile). In a fresh
+    process with an empty cache, where numba compiles rather than loads."""
+    code = (
+        "import flexjoint as fj\n"
+        "from flexjoint.simulation import plant, step\n"
+        "r = fj.load_model('testbed-45')\n"
+        "fj.simulate(r, fj.design_mimo(r), step(r, duration=0.01))\n"
+        "names = ('_advance', '_start_step', '_derivative', '_drive_and_breakaway', '_deflection', '_any_sine')\n"
+        "print(' '.join(f'{k}={len(getattr(plant, k).signatures)}' for k in names))\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    counts = dict(item.split("=") for item in done.stdout.split())
+    # _derivative: once with the joint torques given (a step's first stage), once computing them
+    assert counts == {"_advance": "1", "_start_step": "1", "_derivative": "2", "_drive_and_breakaway": "1",
+                      "_deflection": "1", "_any_sine": "1"}, counts  # fmt: skip
 
 
 def test_the_architecture_doc_counts_run_loops_arguments() -> None:

@@ -100,7 +100,6 @@ from .layout import (
     SETTINGS,
     VEC_BIAS,
     VEC_ENCODER_RESOLUTION,
-    VEC_GRAVITY_AMPLITUDE,
     VEC_MOTOR_INERTIA,
     VEC_Q_REF,
     VEC_TORQUE_LIMIT,
@@ -117,6 +116,7 @@ from .layout import (
 )
 from .plant import (
     _advance,
+    _any_sine,
     _deflection,
     _drive_and_breakaway,
     _inverse_into,
@@ -140,9 +140,9 @@ if layout.fingerprint() != LAYOUT_FINGERPRINT:  # pragma: no cover - a layout ch
         f"flexjoint.simulation.kernel reads the layout {LAYOUT_FINGERPRINT}, flexjoint.simulation.layout is "
         f"{layout.fingerprint()}: set LAYOUT_FINGERPRINT to it once the compiled code reads the new slots"
     )
-#: :func:`~.plant.fingerprint` of the plant the loop inlines: numba's cache of :func:`run_loop` is keyed to this
+#: :func:`~.plant.fingerprint` of the plant the loop links: numba's cache of :func:`run_loop` is keyed to this
 #: file only, so a change of :mod:`.plant` must change this line too (which rebuilds the cache).
-PLANT_FINGERPRINT = "efc6bcdfa7793763"
+PLANT_FINGERPRINT = "e6eaf67f7e59cc4a"
 if plant.fingerprint() != PLANT_FINGERPRINT:  # pragma: no cover - the plant changed without the kernel
     raise ImportError(
         f"flexjoint.simulation.kernel was compiled with the plant {PLANT_FINGERPRINT}, flexjoint.simulation.plant "
@@ -208,10 +208,7 @@ def run_loop(
     f_g = CF[CF_GRAVITY_SCALE]
     smooth_steps = min(substeps, int(CF[CF_SMOOTH_STEPS]))
     SP = _spans(P)  # the blocks' column spans, as integers
-    sine = False
-    for i in range(n):
-        if P[i, v0 + VEC_GRAVITY_AMPLITUDE] != 0.0:
-            sine = True
+    sine = _any_sine(P)
     # scratch rows (no allocation per call: the 7-DOF loop calls this once per period)
     y = B[5]
     u = B[6, :n]
@@ -348,19 +345,22 @@ def run_loop(
             for i in range(n):  # a slipping motor slow enough to stop or reverse within the period
                 if W[_W_STUCK, i] == 0.0 and abs(x[n + i]) <= eps + abs(B[0, n + i]) * dt:
                     steps = substeps
-        if steps < substeps:
+        detect = steps < substeps  # a smooth period is tried: a friction switch in it stops it
+        if detect:
             for i in range(4 * n):
                 x0[i] = x[i]
             for i in range(n):
                 stuck0[i] = W[_W_STUCK, i]
-            if _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, steps, eps, True, True):
-                for i in range(4 * n):  # a motor's friction switched after all: the period again, fully resolved
-                    x[i] = x0[i]
-                for i in range(n):
-                    W[_W_STUCK, i] = stuck0[i]
-                _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, False, False)
-        else:
-            _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, substeps, eps, True, False)
+        # one call site with runtime flags: numba compiles _advance once, not once per literal argument
+        while _advance(x, P, SP, W, B, friction, exact, rigid_fn, RB, f_M, f_g, sine, dt, steps, eps, detect):
+            for i in range(4 * n):  # a motor's friction switched after all: the period again, fully resolved
+                x[i] = x0[i]
+            for i in range(n):
+                W[_W_STUCK, i] = stuck0[i]
+            steps = substeps
+            detect = steps < substeps  # False, as the period's start computes it: one type, one compilation
+            _drive_and_breakaway(x, P, SP, W)
+            _start_step(x, P, SP, W, friction, B[0], exact, rigid_fn, RB, f_M, f_g, sine)
         for i in range(4 * n):
             if not np.isfinite(x[i]) or abs(x[i]) > 1e8:
                 return k  # the period whose integration left the finite range

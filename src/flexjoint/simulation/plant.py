@@ -1,6 +1,9 @@
 """The plant of the compiled loop: eq. 4-6 and 14 with stiction, evaluated and integrated over one period.
 
-The numba-compiled helpers of :func:`~flexjoint.simulation.kernel.run_loop` (all inlined into it): the
+The numba-compiled helpers of :func:`~flexjoint.simulation.kernel.run_loop` (called from it, each compiled
+once: the flags a period passes are runtime values, never literals, and only the tiny :func:`_span` is inlined;
+inlining them all into the loop, with a version per literal flag, took 3 to 4 minutes to compile against 12 s,
+for 4 to 7 % of a period): the
 plant's derivative (:func:`_derivative`; the module doc of :mod:`.kernel` states the equations), the
 compiled rigid body and the mass matrix's factor and inverse, and the integration of a control period
 in RK4 steps with the stiction logic (:func:`_advance`). They read the packed parameters ``P`` and the
@@ -58,7 +61,7 @@ def fingerprint() -> str:
     return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _cholesky(A: np.ndarray, L: np.ndarray, r: np.ndarray) -> None:  # pragma: no cover - compiled
     """The Cholesky factor ``L`` (lower) of a symmetric positive definite ``A`` (the mass matrix), and the
     reciprocals of its diagonal into ``r`` (so that the solves multiply instead of divide)."""
@@ -76,7 +79,7 @@ def _cholesky(A: np.ndarray, L: np.ndarray, r: np.ndarray) -> None:  # pragma: n
             L[i, j] = v * r[j]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _cholesky_solve(A: np.ndarray, L: np.ndarray, r: np.ndarray, b: np.ndarray) -> None:  # pragma: no cover
     """``b <- A^-1 b`` for a symmetric positive definite ``A``: factored into ``L``, ``r`` (:func:`_cholesky`),
     then the two triangular solves."""
@@ -94,7 +97,7 @@ def _cholesky_solve(A: np.ndarray, L: np.ndarray, r: np.ndarray, b: np.ndarray) 
         b[i] = v * r[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _inverse_into(A: np.ndarray, L: np.ndarray, r: np.ndarray, P: np.ndarray, col: int) -> None:  # pragma: no cover
     """``P[:, col:col + n] = A^-1`` for a symmetric positive definite ``A``: ``A = L L^T``, ``L`` inverted in
     place (column by column: the columns to the right still hold ``L``), then ``A^-1 = L^-T L^-1``. About
@@ -124,7 +127,7 @@ def _span(SP: np.ndarray, i: int, b: int) -> tuple[int, int]:  # pragma: no cove
     return SP[i, 2 * b], SP[i, 2 * b + 1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _spans(P: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """The blocks' column spans of ``P`` (``VEC_SPAN_LO``, ``VEC_SPAN_HI``) as integers, shape ``(n, 2 BLOCK_END)``,
     ``[lo, hi]`` of block ``b`` at ``2 b``: read once per call of the loop instead of converted at every sum."""
@@ -138,7 +141,7 @@ def _spans(P: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     return SP
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _rigid_body_at(x: np.ndarray, rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float) -> None:  # pragma: no cover
     """The compiled rigid body at the state ``x`` into ``RB``: ``M`` (``RB[0]``), ``dg/dq`` (``RB[1]``),
     ``h = C dq + g`` (``RB[3, 0]``) and ``g`` (``RB[4, 0]``), scaled to ``f_M M``, ``f_M C dq + f_g g`` and
@@ -154,7 +157,18 @@ def _rigid_body_at(x: np.ndarray, rigid_fn: Any, RB: np.ndarray, f_M: float, f_g
                 RB[1, i, j] *= f_g
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
+def _any_sine(P: np.ndarray) -> bool:  # pragma: no cover - compiled
+    """Whether some joint has a ``sin(q)`` gravity (its amplitude in ``P`` is not zero): a value numba cannot
+    know at compile time, so the functions taking it are compiled once."""
+    v0 = P.shape[0] * BLOCK_END
+    for i in range(P.shape[0]):
+        if P[i, v0 + VEC_GRAVITY_AMPLITUDE] != 0.0:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
 def _deflection(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
     """``W[DE] = T theta_m - q``, ``W[DDE] = T dtheta_m - dq`` (eq. 6)."""
     n = P.shape[0]
@@ -169,7 +183,7 @@ def _deflection(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> 
         W[_W_DDE, i] = dth - x[3 * n + i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _joint_torque(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover - compiled
     """``W[TAU_E] = K Delta + D dDelta`` (link), ``W[TAU_JM] = T^T W[TAU_E]`` (motor), and the
     elastic joint torque in motor coordinates ``W[TAU_MK] = T^T K Delta``: the ``tau_m`` of the
@@ -198,7 +212,7 @@ def _joint_torque(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -
             W[_W_TAU_MK, k] += P[i, n * BLK_T + k] * W[_W_TAU_K, i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray) -> None:  # pragma: no cover
     """Per motor: ``W[DRIVE]``, the net torque apart from friction, and the breakaway level
     ``W[C] = coulomb + load |tau_m|``, ``tau_m = T^T K Delta``."""
@@ -210,7 +224,7 @@ def _drive_and_breakaway(x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.nda
         W[_W_C, k] = P[k, v0 + VEC_COULOMB] + P[k, v0 + VEC_LOAD] * abs(W[_W_TAU_MK, k])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _derivative(
     x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, friction: bool, dx: np.ndarray, exact: bool,
     rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool, torques_ready: bool,
@@ -270,7 +284,7 @@ def _derivative(
         dx[3 * n + i] = s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _start_step(
     x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, friction: bool, k1: np.ndarray, exact: bool,
     rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool,
@@ -285,16 +299,16 @@ def _start_step(
     _derivative(x, P, SP, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine, True)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True)
 def _advance(
     x: np.ndarray, P: np.ndarray, SP: np.ndarray, W: np.ndarray, B: np.ndarray, friction: bool, exact: bool,
     rigid_fn: Any, RB: np.ndarray, f_M: float, f_g: float, sine: bool, dt: float, steps: int, eps: float,
-    started: bool, detect: bool,
+    detect: bool,
 ) -> bool:  # pragma: no cover - compiled
     """Integrate the plant over one control period ``dt`` [s] in ``steps`` RK4 steps with the stiction logic
     (module doc), the command ``W[U]`` held; the rows ``B[0:5]`` are the stages' scratch, ``SP`` the blocks'
-    spans (:func:`_spans`). ``started``: the
-    first step's breakaway check is made and its first stage is in ``B[0]`` (:func:`_start_step`).
+    spans (:func:`_spans`). The first step's breakaway check is made and its first stage is in ``B[0]``
+    (:func:`_start_step`).
 
     With ``detect``, stop at the first friction switch instead of taking it (a slipping motor whose velocity
     crosses zero or enters the stick band, or a stuck motor whose drive ends above its breakaway level) and
@@ -303,7 +317,7 @@ def _advance(
     h = dt / steps
     k1, k2, k3, k4, xs = B[0], B[1], B[2], B[3], B[4]
     for step in range(steps):
-        if step > 0 or not started:
+        if step > 0:
             _drive_and_breakaway(x, P, SP, W)
             _start_step(x, P, SP, W, friction, k1, exact, rigid_fn, RB, f_M, f_g, sine)
         for i in range(4 * n):
