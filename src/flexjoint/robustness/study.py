@@ -459,6 +459,13 @@ def check_scheduler_address(address: str) -> str:
     return address
 
 
+def _load_reporting() -> None:
+    """Import what the summary and the figures need (scipy's ranks, matplotlib's figures; no backend chosen
+    here): about 0.6 s that a cluster's caller spends while its workers compute, instead of after them."""
+    import matplotlib.figure  # noqa: F401
+    import scipy.stats  # noqa: F401
+
+
 def _on_dask(
     study: Study, batches: list[list[int]], workers: int, scheduler: str | None,
     progress: ProgressCallback | None, total: int, store: Checkpoint | None = None, kept: int = 0,
@@ -500,6 +507,7 @@ def _on_cluster(
     try:
         shipped = client.scatter(study, broadcast=True)
         futures = [client.submit(evaluate_batch, shipped, b, retries=3, pure=False) for b in batches]
+        _load_reporting()  # while the workers compute, this process would only wait
         rows: list[dict[str, Any]] = []
         seen = set(client.scheduler_info()["workers"])
         lost: set[str] = set()
