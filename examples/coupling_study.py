@@ -1,5 +1,8 @@
-"""For which robots does the MIMO controller pay off? SISO against MIMO over coupling strength and bandwidth.
+"""
+Where MIMO pays off: coupling strength against bandwidth
+========================================================
 
+For which robots does the MIMO controller pay off? SISO against MIMO over coupling strength and bandwidth.
 The test-bed's coupling (the off-diagonal terms of ``K`` and ``M``, link coordinates)
 is scaled by ``c`` from 0 (two independent joints behind the differential gear) through
 the nominal (``c = 1``) to twice it, and the common specification's factor ``f`` on
@@ -10,15 +13,21 @@ fitted to the same command budget (5 % of the torque limit in predicted sensor n
 motor: where a design breaks it, the damping, then the bandwidth, of the modes driving
 the noisy motor are lowered), simulated on the paper's trajectory with friction,
 observer and sensor noise, and the paper's three claims are checked on the metrics
-(:mod:`flexjoint.reports.claims`). The map shows, per claim, how much lower MIMO's
+(``flexjoint.reports.claims``). The map shows, per claim, how much lower MIMO's
 metric is than SISO's, in percent (positive: MIMO better); a cell's letters say which
 controller the budget changed there (S: SISO, M: MIMO).
 
-Run: python examples/coupling_study.py [output.png]
+The full study (5 x 5 points, three noise seeds each) takes several minutes; with the environment
+variable ``FLEXJOINT_EXAMPLE_QUICK=1`` it runs its small configuration, a 2 x 2 grid (coupling 0 and 1,
+factor 1 and 1.5) with one seed, in well under a minute. The documentation site runs the small
+configuration; the full map is the figure of the simulation guide (docs/simulation.md).
+
+Run: ``python examples/coupling_study.py [output.png]``
 """
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -133,4 +142,5 @@ def main(path: str | Path | None = None, quick: bool = False) -> dict[str, Any]:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else "coupling_study.png")
+    quick = os.environ.get("FLEXJOINT_EXAMPLE_QUICK") == "1"  # the small configuration (the documentation site's)
+    main(sys.argv[1] if len(sys.argv) > 1 else "coupling_study.png", quick=quick)

@@ -1,6 +1,12 @@
-"""Design the MIMO controller and the SISO baseline for the coupled test-bed, certify both.
+"""
+Design and certify the MIMO controller and the SISO baseline
+============================================================
 
-Run: python examples/design_and_certify.py
+Design the MIMO controller and the SISO baseline for the coupled test-bed (``testbed-45``) with the
+paper's rule, certify both, and compare the poles they place on the coupled plant with the ones each
+design asked for; then the fastest certified design (``fj.certified_design``).
+
+Run: ``python examples/design_and_certify.py``
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
-"""Cartesian impedance on medical-7dof: designed, certified, pushed, pressed into a wall, and a collision detected.
+"""
+Impedance: a push, a wall and a collision
+=========================================
 
-The arm holds its tool frame at a bent pose with 2000 N/m and 100 N m/rad (damping ratio 0.7), the joints'
+Cartesian impedance on ``medical-7dof``: designed, certified, pushed, pressed into a wall, and a collision
+detected. The arm holds its tool frame at a bent pose with 2000 N/m and 100 N m/rad (damping ratio 0.7), the joints'
 elasticity compensated, under gravity with friction, the friction observer and noisy sensors:
 
 1. the certificate and the stiffness it can certify at 3 kHz;
@@ -9,9 +12,9 @@ elasticity compensated, under gravity with friction, the friction observer and n
 3. the set point moved 1 cm into a 1e5 N/m wall at 0.1 m/s: the contact force settles to ``k`` times that;
 4. the joint-impedance arm pushed at every joint: the collision observer's estimate and its detection.
 
-Prints the numbers; with a path, draws docs/figures/impedance.png (four panels).
+Prints the numbers; with a path, draws the four panels (docs/figures/impedance.png).
 
-Run: python examples/impedance.py [output.png]
+Run: ``python examples/impedance.py [output.png]``
 """
 
 from __future__ import annotations

@@ -1,12 +1,17 @@
-/* realtime_loop.c: the exported controller in a real-time loop, one call sequence per period.
+/* The exported controller in a real-time loop (C)
+ * ================================================
  *
- * Build it with the exported files (docs/export-c.md):
+ * realtime_loop.c: the exported controller in a real-time loop, one call sequence per period.
+ * Build it with the exported files (docs/export-c.md)::
+ *
  *     flexjoint export-c testbed-45 --gains g.json -o rt
  *     cc -std=c99 -O2 -Wall -Wextra -Werror -pedantic -Irt examples/realtime_loop.c rt/fj_controller.c -lm
  *
  * read_sensors and write_torques stand for the robot's I/O; here the robot rests on its
  * reference, so the command is the motors' share of gravity, T^T g(q_d), and one period
  * brings a non-finite torque reading to show what the return codes are for.
+ * The documentation site shows this file without running it; the test suite exports the
+ * test-bed, compiles it with these flags and runs it (tests/test_export_c.py).
  */
 #include <math.h>
 #include <stdio.h>

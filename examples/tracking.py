@@ -1,12 +1,15 @@
-"""Tracking with and without the feed-forward of the elastic joints, on both built-in robots.
+"""
+Tracking with the feed-forward of the elastic joints
+====================================================
 
-The default design of each robot, the same noise seed, friction with the observer: the
-regulator on the built-in motion (quintic moves) against tracking with the feed-forward on
-the same motion made smooth (degree-9 moves, ``smooth=True``), the model's friction fed forward
-along it. Prints the largest per-joint RMS error of each and their ratio, the worst joint's peak
-error against its RMS, and draws the position error of the worst joint.
+Tracking with and without the feed-forward of the elastic joints, on both built-in robots. The default
+design of each robot, the same noise seed, friction with the observer: the regulator on the built-in
+motion (quintic moves) against tracking with the feed-forward on the same motion made smooth (degree-9
+moves, ``smooth=True``), the model's friction fed forward along it. Prints the largest per-joint RMS
+error of each and their ratio, the worst joint's peak error against its RMS, and draws the position
+error of the worst joint.
 
-Run: python examples/tracking.py [output.png]
+Run: ``python examples/tracking.py [output.png]``
 """
 
 from __future__ import annotations

@@ -102,6 +102,15 @@ class DataError(ValidationError):
 class SimulationError(FlexJointError, RuntimeError):
     """A simulation diverged or cannot be run.
 
+    Parameters
+    ----------
+    message : str
+        What happened, in words.
+    time : float or None
+        When it diverged [s].
+    state : str or None
+        Which state variable left the finite range first.
+
     Attributes
     ----------
     time : float or None

@@ -84,6 +84,10 @@ class CartesianImpedanceGains:
         Rotation matrix.
     lambda_J : float
         [s^2]: the shaped motor inertia ``lambda_J K`` (eq. 22).
+    model : dict or None
+        ``{"name": ..., "fingerprint": ...}`` of the model it was designed for.
+    design : dict
+        How it was designed (the rule in words and what the design found).
     """
 
     joints: tuple[str, ...]

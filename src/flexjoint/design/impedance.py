@@ -79,6 +79,8 @@ class ImpedanceGains:
         [s^2]: the shaped motor inertia ``J_theta = lambda_J K`` of the torque feedback (eq. 22).
     model : dict or None
         ``{"name": ..., "fingerprint": ...}`` of the model it was designed for.
+    design : dict
+        How it was designed: the rule in words and the slow modes' frequencies [Hz] at ``q_d``.
     """
 
     joints: tuple[str, ...]

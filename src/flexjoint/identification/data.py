@@ -111,8 +111,16 @@ class Measurements:
 
     Attributes
     ----------
-    t : [s]; current : [A], motor coordinates; theta_m : [rad], motor coordinates;
-    tau : [N m], link coordinates; q : [rad], link coordinates.
+    t : numpy.ndarray
+        [s]; shape ``(N,)``.
+    current : numpy.ndarray
+        [A], motor coordinates.
+    theta_m : numpy.ndarray
+        [rad], motor coordinates.
+    tau : numpy.ndarray
+        [N m], link coordinates.
+    q : numpy.ndarray
+        [rad], link coordinates.
     source : str
         Where they came from.
     controller_current : numpy.ndarray or None

@@ -49,8 +49,11 @@ class Parameter:
 class Identification:
     """Identified parameters, the identified robot (with its measurement chain) and what to watch out for."""
 
+    #: Every identified parameter with its estimate, standard error and unit.
     parameters: list[Parameter]
+    #: The model with the identified values (and its measurement chain: offsets, delays).
     robot: FlexibleJointRobot
+    #: What to watch out for, one sentence each (a failed residual check, a poorly excited parameter).
     warnings: list[str] = field(default_factory=list)
     #: Samples left out at each end, where the zero-phase filter starts up (and the delays shift).
     edge_samples: int = 0

@@ -25,7 +25,7 @@ __all__ = ["GroupModes", "double_diagonalize", "free_frequencies_hz", "locked_hz
 
 
 def double_diagonalize(K: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Return ``Q`` and the diagonal of ``M_Q`` with ``K = Q Q^T``, ``M = Q diag(M_Q) Q^T`` (eq. 24).
+    r"""Return ``Q`` and the diagonal of ``M_Q`` with ``K = Q Q^T``, ``M = Q diag(M_Q) Q^T`` (eq. 24).
 
     Parameters
     ----------
@@ -47,6 +47,33 @@ def double_diagonalize(K: FloatArray, M: FloatArray) -> tuple[FloatArray, FloatA
     ------
     NotPositiveDefiniteError
         If ``K`` or ``M`` is not symmetric positive definite.
+
+    Notes
+    -----
+    With the Cholesky factor :math:`K = L L^{\mathsf T}` and the symmetric eigenproblem
+    :math:`L^{-1} M L^{-\mathsf T} = V \operatorname{diag}(M_Q)\, V^{\mathsf T}` (orthonormal :math:`V`),
+
+    .. math::
+
+        Q = L V, \qquad K = Q Q^{\mathsf T}, \qquad M = Q \operatorname{diag}(M_Q)\, Q^{\mathsf T},
+
+    so that in modal coordinates each mode is a single joint of unit stiffness and inertia
+    :math:`M_{Q,j}`, with the natural frequency :math:`1 / (2 \pi \sqrt{M_{Q,j}})` when the motor
+    is held.
+
+    Examples
+    --------
+    The test-bed's coupled pair at ``q = 0``:
+
+    >>> import numpy as np
+    >>> import flexjoint as fj
+    >>> robot = fj.load_model("testbed-45")
+    >>> M = robot.mass_matrix(np.zeros(2))  # [kg m^2]
+    >>> Q, M_Q = fj.double_diagonalize(robot.K, M)
+    >>> bool(np.allclose(Q @ Q.T, robot.K) and np.allclose(Q @ np.diag(M_Q) @ Q.T, M))
+    True
+    >>> print(np.round(1 / (2 * np.pi * np.sqrt(M_Q)), 1))  # locked natural frequencies [Hz]
+    [112.7  10. ]
     """
     K = check_positive_definite(as_matrix(K, "K"), "K")
     M = check_positive_definite(as_matrix(M, "M", K.shape[0]), "M")

@@ -96,7 +96,15 @@ class Distribution:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """The parameters' distributions, in :data:`PARAMETERS` order; a missing key is not perturbed."""
+    """The parameters' distributions, in :data:`PARAMETERS` order; a missing key is not perturbed.
+
+    Attributes
+    ----------
+    parameters : dict of str to Distribution
+        The distribution of each perturbed parameter's factor [-], by the uncertainty file's key.
+    source : str
+        What it was read from (a file name), for the messages.
+    """
 
     parameters: dict[str, Distribution] = field(default_factory=dict)
     source: str = "<dict>"

@@ -84,6 +84,20 @@ class Comparison:
     bandwidths [Hz] per group, mode and joint, ``damping_ratio`` (``damping`` in a record of
     flexjoint 0.1: :attr:`damping_ratio` reads either), ``lambda_J`` [s^2], the simulation options and the
     scenario.
+
+    Attributes
+    ----------
+    robot : FlexibleJointRobot
+        The plant both controllers ran on.
+    settings : dict
+        How the comparison was made (above).
+    gains, certificates, results : dict
+        By label (``"SISO"``, ``"MIMO"``): each design's :class:`Gains`, :class:`Certificate` and run.
+    metrics, motors : dict of str to list of dict
+        By label: per joint the run's metrics (errors [rad], torques [N m], times [s]; :func:`metrics`), per
+        motor the command's [N m] (:func:`motor_metrics`).
+    claims : list of Claim
+        The paper's claims checked on the metrics (:mod:`flexjoint.reports.claims`).
     """
 
     robot: FlexibleJointRobot

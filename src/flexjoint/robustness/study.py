@@ -84,7 +84,20 @@ METRIC_QUANTILES = {"p50": 0.5, "p95": 0.95, "p99": 0.99}
 
 @dataclass
 class RobustnessResult:
-    """Every sample's factors and results (``rows``, in sample order), and how the run was made."""
+    """Every sample's factors and results (``rows``, in sample order), and how the run was made.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One row per sample, in sample order: ``"sample"``, each factor drawn [-] and the results
+        (``"decay_rate"`` [1/s], ``"locally_stable"``, ``"extended_certified"``, ...; :meth:`column`).
+    factor_names : list of str
+        The factors' keys in ``rows``.
+    settings : dict
+        How the study was made: the model, the controller, the seed, ``q_d`` [rad], the uncertainty file's
+        content, the scenario and its duration [s], the nominal ``alpha`` [N m/rad], the offset tolerance
+        [rad] and the simulation settings.
+    """
 
     rows: list[dict[str, Any]]
     factor_names: list[str]

@@ -94,6 +94,9 @@ class SimulationSettings:
         With the feed-forward (``simulate(..., feedforward=True)``), add the model's friction along the reference
         velocity (:func:`~flexjoint.runtime.feedforward.friction_feedforward`; default on) where the plant has
         friction and it is not cancelled exactly: the observer then estimates what the feed-forward leaves.
+    smooth_substeps : int or None
+        Runge-Kutta steps of a period in which no motor's friction switches (default 1), raised where the
+        plant's fastest mode needs more, at most ``substeps``; ``None`` for ``substeps`` in every period.
 
     Examples
     --------

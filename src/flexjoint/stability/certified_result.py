@@ -35,6 +35,43 @@ class CertifiedDesign:
     least-damped mode at the operating point and at each group's worst case, and ``damping_floor_met``
     whether every one of them is damped at least the search's floor (``limited_by`` says by how much
     when not).
+
+    Attributes
+    ----------
+    gains : Gains
+        The chosen design.
+    certificate : Certificate
+        Its certificate.
+    speed_factor : float
+        The common speed factor [-] on the default rule's fit (above).
+    damping_ratio : float
+        The common factor [-] on the fit's damping ratios.
+    lambda_J : float
+        The design's ``lambda_J`` [s^2].
+    limited_by : str
+        What stopped the search just beyond this design, in words.
+    evaluated : int
+        How many candidates the search evaluated.
+    speed_factors : tuple of float
+        Per mode, in design order [-].
+    slowed_modes : tuple of int
+        The modes (1-based) whose speed the command budget lowered.
+    command_noise : CommandNoise or None
+        The predicted command noise of the design.
+    budget_met : bool
+        Whether the design keeps within the command budget.
+    damping_ratios : tuple of float
+        Per mode, in design order [-].
+    softened_modes : tuple of int
+        The modes (1-based) whose damping the command budget lowered.
+    saturation_free : bool or None
+        The verdict of ``accept``; ``None`` without it.
+    structure : str
+        ``"groups"`` or ``"coupled"``.
+    least_damped : tuple of LeastDamped
+        The least-damped mode at the operating point and at each group's worst case.
+    damping_floor_met : bool
+        Whether every one of them is damped at least the search's floor.
     """
 
     gains: Gains

@@ -54,11 +54,13 @@ __all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch", "Structu
 
 class CertifiedSearch:
     """The search for the fastest certified, well damped design within the budget (module doc); :meth:`run`
-    does it all, :meth:`default` is the default rule.
+    does it all, :meth:`default` is the default rule. Construction checks the parameters and prepares what
+    every candidate shares: ``alpha``, the range of ``lambda_J``, and the structures with their fits.
 
-    The parameters are those of :func:`~flexjoint.stability.certified.certified_design` (without
-    ``accept``, which :meth:`run` takes). Construction checks them and prepares what every
-    candidate shares: ``alpha``, the range of ``lambda_J``, and the structures with their fits.
+    Parameters
+    ----------
+    robot, method, margin, alpha, q, command_budget, rate_hz, min_damping, coupled
+        As for :func:`~flexjoint.stability.certified.certified_design` (its ``accept`` is :meth:`run`'s).
 
     Examples
     --------
@@ -102,14 +104,12 @@ class CertifiedSearch:
         if coupled and self.method is not Method.MIMO:
             raise DesignError("coupled", "the MIMO design", f"method {self.method.value!r}")
         self.robot, self.margin, self.rate_hz, self.command_budget = robot, margin, rate_hz, command_budget
-        #: The damping floor [-] of the least-damped mode (at the operating point a constraint; at the
-        #: worst cases the first part of the objective), or ``None``.
+        #: The damping floor [-] of the least-damped mode (a constraint at q_d, at the worst cases the objective's).
         self.floor = min_damping
         #: The budget that applies (``None`` without torque limits).
         self.budget = command_budget if robot.motors.torque_limit is not None else None
         self.q = q
-        # the analysis configuration: q, or the operating point (where the certificate linearises)
-        self.q_d = robot.operating_point if q is None else design_configuration(robot, q)
+        self.q_d = robot.operating_point if q is None else design_configuration(robot, q)  # where it linearises
         self.alpha = (
             gravity_lipschitz(robot.rigid_body) if alpha is None else LipschitzResult(float(alpha), None, "user")
         )
