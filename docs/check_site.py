@@ -6,8 +6,10 @@ Run after the build (README)::
     python docs/check_site.py docs/_build/html
 
 * the API reference: a page for every name of ``flexjoint.__all__`` (``api/flexjoint.<name>.html``) that
-  documents the object, and for every function, class and public method on it, each parameter of its
-  signature in the rendered ``Parameters`` list with a description;
+  documents the object, and for every function and public method on it, each parameter of its
+  signature in the rendered ``Parameters`` list with a description; for a class, each parameter of its
+  constructor (a dataclass's fields) in its ``Parameters`` or ``Attributes`` list or described as an
+  attribute of its own;
 * the command line: every command of ``flexjoint --help`` (and its sub-commands) on ``cli.html``, with
   every option and argument it takes.
 
@@ -17,6 +19,7 @@ checks under pytest).
 
 from __future__ import annotations
 
+import enum
 import html
 import inspect
 import re
@@ -25,7 +28,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import click
 import typer
 
 import flexjoint
@@ -57,19 +59,31 @@ def sections(page: str) -> dict[str, str]:
     return {m.group(1): page[m.start() : end] for m, end in zip(marks, ends, strict=True)}
 
 
-def documented_parameters(section: str) -> dict[str, str]:
-    """``name -> description text`` of the rendered Parameters field of one object's section."""
-    fields = list(_FIELD.finditer(section))
-    for i, field in enumerate(fields):
-        if _TAG.sub("", field.group(1)).strip() == "Parameters":
-            end = fields[i + 1].start() if i + 1 < len(fields) else len(section)
-            out: dict[str, str] = {}
-            for entry in _ENTRY.finditer(section[field.end() : end]):
-                text = html.unescape(_TAG.sub("", entry.group(2))).strip()
-                for name in html.unescape(_TAG.sub("", entry.group(1))).split(","):
-                    out[name.strip().lstrip("*")] = text
-            return out
-    return {}
+def documented_parameters(section: str, fields: tuple[str, ...] = ("Parameters",)) -> dict[str, str]:
+    """``name -> description text`` of the rendered ``fields`` (numpydoc's Parameters, Attributes) of one
+    object's section."""
+    found = list(_FIELD.finditer(section))
+    out: dict[str, str] = {}
+    for i, field in enumerate(found):
+        if _TAG.sub("", field.group(1)).strip() not in fields:
+            continue
+        end = found[i + 1].start() if i + 1 < len(found) else len(section)
+        for entry in _ENTRY.finditer(section[field.end() : end]):
+            text = html.unescape(_TAG.sub("", entry.group(2))).strip()
+            for name in html.unescape(_TAG.sub("", entry.group(1))).split(","):
+                out[name.strip().lstrip("*")] = text
+    return out
+
+
+def described_attributes(page: dict[str, str], owner: str) -> dict[str, str]:
+    """``name -> description text`` of the attributes described as objects of their own on a class's page
+    (a field documented by a ``#:`` comment)."""
+    out: dict[str, str] = {}
+    for ident, section in page.items():
+        if ident.startswith(owner + ".") and ident.count(".") == owner.count(".") + 1:
+            body = section.split("</dt>", 1)[-1]
+            out[ident.rsplit(".", 1)[1]] = html.unescape(_TAG.sub("", body)).strip()
+    return out
 
 
 def public_objects() -> Iterator[tuple[str, Any]]:
@@ -106,11 +120,16 @@ def api_problems(site: Path) -> list[str]:
         if section is None:
             problems.append(f"flexjoint.{name}: not described on api/flexjoint.{top}.html")
             continue
-        if inspect.isclass(obj) and issubclass(obj, BaseException):
-            continue
+        if inspect.isclass(obj) and issubclass(obj, (BaseException, enum.Enum)):
+            continue  # an exception's constructor is its base's (on that page), an enumeration has values
         if not (inspect.isfunction(obj) or inspect.isclass(obj)):
             continue
-        listed = documented_parameters(section)
+        if inspect.isclass(obj):  # a dataclass's fields: Parameters, Attributes or an attribute of its own
+            listed = documented_parameters(section, ("Parameters", "Attributes"))
+            for field, text in described_attributes(pages[top], f"flexjoint.{name}").items():
+                listed[field] = listed.get(field) or text
+        else:
+            listed = documented_parameters(section)
         for param in signature_parameters(obj):
             if param not in listed:
                 problems.append(f"flexjoint.{name}: parameter {param!r} is not in its page's Parameters list")
@@ -119,19 +138,16 @@ def api_problems(site: Path) -> list[str]:
     return problems
 
 
-def commands(
-    group: click.Command, path: tuple[str, ...] = ("flexjoint",)
-) -> Iterator[tuple[tuple[str, ...], click.Command]]:
+def commands(group: Any, path: tuple[str, ...] = ("flexjoint",)) -> Iterator[tuple[tuple[str, ...], Any]]:
     """Every command of the command line with its path (``("flexjoint", "design")``), the root first."""
     yield path, group
-    if isinstance(group, click.Group):
-        for name, sub in group.commands.items():
-            if not sub.hidden:
-                yield from commands(sub, (*path, name))
+    for name, sub in getattr(group, "commands", {}).items():
+        if not getattr(sub, "hidden", False):
+            yield from commands(sub, (*path, name))
 
 
 def option_anchor(path: tuple[str, ...], opt: str) -> str:
-    """The id Sphinx gives ``.. option:: opt`` of ``.. program:: <path>`` (sphinx-click writes those)."""
+    """The id Sphinx gives ``.. option:: opt`` of ``.. program:: <path>`` (docs/_ext writes those)."""
     return "cmdoption-" + re.sub(r"[^a-z0-9]+", "-", " ".join(path).lower() + "-" + opt.lower()).strip("-")
 
 
@@ -151,8 +167,8 @@ def cli_problems(site: Path) -> list[str]:
         for param in cmd.params:
             if getattr(param, "hidden", False):
                 continue
-            if isinstance(param, click.Argument):
-                opts = [f"arg-{param.human_readable_name}"]
+            if param.param_type_name == "argument":
+                opts = [f"arg-{param.name}"]
             else:
                 opts = [*param.opts, *param.secondary_opts]
             for opt in opts:

@@ -7,9 +7,9 @@ Build it from the repository's root (README.md)::
 ``-W`` makes every warning an error: a broken cross-reference, a docstring numpydoc cannot
 parse, a parameter missing from a docstring's ``Parameters`` section or an example that fails
 stops the build. The pages: the guides (``docs/*.md``, MyST markdown, so that they read the
-same on a repository browser), the command line (generated from the click command behind
-``flexjoint``), the API reference (one page per name of ``flexjoint.__all__``, from the
-docstrings) and the examples gallery (``examples/``, run while the site is built).
+same on a repository browser), the command line (generated from the command line itself), the
+API reference (one page per name of ``flexjoint.__all__``, from the docstrings) and the examples
+gallery (``examples/``, run while the site is built).
 """
 
 from __future__ import annotations
@@ -40,9 +40,8 @@ extensions = [
     "sphinx.ext.mathjax",
     "numpydoc",
     "myst_parser",
-    "sphinx_click",
     "sphinx_gallery.gen_gallery",
-    "flexjoint_docs",  # _ext/: MathJax served from the site itself, references to a public name's home
+    "flexjoint_docs",  # _ext/: MathJax from the site itself, references to public pages, the CLI page
 ]
 
 root_doc = "index"

@@ -17,10 +17,10 @@ observer and sensor noise, and the paper's three claims are checked on the metri
 metric is than SISO's, in percent (positive: MIMO better); a cell's letters say which
 controller the budget changed there (S: SISO, M: MIMO).
 
-The full study (5 x 5 points, three noise seeds each) takes several minutes; with the environment
-variable ``FLEXJOINT_EXAMPLE_QUICK=1`` it runs its small configuration, a 2 x 2 grid (coupling 0 and 1,
-factor 1 and 1.5) with one seed, in well under a minute. The documentation site runs the small
-configuration; the full map is the figure of the simulation guide (docs/simulation.md).
+The full study (5 x 5 points, three noise seeds each) takes about a minute and a half on two cores;
+with the environment variable ``FLEXJOINT_EXAMPLE_QUICK=1`` it runs its small configuration, a 2 x 2
+grid (coupling 0 and 1, factor 1 and 1.5) with one seed, in about 8 s. The documentation site runs the
+small configuration (below); the full map is the figure of the simulation guide (docs/simulation.md).
 
 Run: ``python examples/coupling_study.py [output.png]``
 """

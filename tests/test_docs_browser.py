@@ -77,7 +77,7 @@ def typeset(dom: str) -> int:
 
 def navigation(dom: str) -> list[str]:
     """The link texts of the site's top navigation bar."""
-    m = re.search(r'<nav class="navbar-nav">(.*?)</nav>', dom, re.S)
+    m = re.search(r'<ul class="[^"]*\bnavbar-nav\b[^"]*">(.*?)</ul>', dom, re.S)
     assert m is not None, "the page has no navigation bar"
     return [
         re.sub(r"<[^>]+>", "", t).strip()
@@ -105,9 +105,7 @@ def test_the_checks_catch_what_they_look_for() -> None:
     """The helpers above on a DOM without navigation, with an untypeset or failed equation."""
     with pytest.raises(AssertionError, match="no navigation bar"):
         navigation("<html><body><p>no nav</p></body></html>")
-    nav = (
-        '<nav class="navbar-nav"><ul><li><a class="nav-link nav-internal" href="g.html">\n Guides\n</a></li></ul></nav>'
-    )
+    nav = '<ul class="bd-navbar-elements navbar-nav"><li><a class="nav-link" href="g.html">\n Guides\n</a></li></ul>'
     assert navigation(nav) == ["Guides"]
     assert typeset("<p>$$x$$</p>") == 0
     assert typeset("<mjx-container class='MathJax'></mjx-container><mjx-container>") == 2

@@ -72,5 +72,6 @@ def test_references_by_another_path_reach_the_public_page() -> None:
     assert ext.exists("flexjoint.stability.linear.least_damped") and ext.exists("numpy.fft")
     assert ext.exists("ValueError")  # a builtin
     assert ext.exists("damping_ratio", "flexjoint", "Comparison")
+    assert ext.exists("speed_factor", "flexjoint", "CertifiedDesign")  # a dataclass field without a default
     assert not ext.exists("flexjoint.stability.no_such_function")
     assert not ext.exists("no_such_name_anywhere")

@@ -52,7 +52,7 @@ def test_the_gallery_shows_every_example_with_its_output_and_figure(path: Path) 
     assert path.stem in text
     if path.suffix != ".py":
         return
-    assert 'class="sphx-glr-script-out"' in text, f"{path.name}: no printed output on its page"
+    assert re.search(r'class="[^"]*\bsphx-glr-script-out\b', text), f"{path.name}: no printed output on its page"
     main = load_script(f"examples/{path.name}").main
     if "path" in inspect.signature(main).parameters:
         assert re.search(rf'<img[^>]+src="[^"]*sphx_glr_{path.stem}_001\.png"', text), f"{path.name}: no figure"
@@ -114,12 +114,12 @@ def test_the_api_check_names_what_is_missing(tmp_path: Path) -> None:
     shutil.copytree(built_site() / "api", site / "api")
     page = site / "api" / "flexjoint.certify.html"
     text = page.read_text(encoding="utf-8")
-    cut, n = re.subn(r"<dt><strong>gains</strong>.*?</dd>", "", text, count=1, flags=re.S)
+    cut, n = re.subn(r"<dt><strong>q_d</strong>.*?</dd>", "", text, count=1, flags=re.S)
     assert n == 1
     page.write_text(cut, encoding="utf-8")
     (site / "api" / "flexjoint.simulate.html").unlink()
     problems = check.api_problems(site)
-    assert "flexjoint.certify: parameter 'gains' is not in its page's Parameters list" in problems
+    assert "flexjoint.certify: parameter 'q_d' is not in its page's Parameters list" in problems
     assert "flexjoint.simulate: no API page (api/flexjoint.simulate.html)" in problems
     assert len(problems) == 2, problems
 

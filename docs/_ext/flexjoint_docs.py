@@ -16,7 +16,11 @@
   field. A parameter missing there is a warning, so an error under ``-W``. (numpydoc's own check, PR01,
   knows only ``Parameters``, so it would ask a dataclass documented by its ``Attributes`` to list every
   field twice.)
-* ``command``: the click command behind ``flexjoint``, for ``sphinx-click`` (docs/cli.md).
+* An enumeration's members are listed on its page (its values), documented or not.
+* ``.. flexjoint-cli::`` (docs/cli.md): every command of ``flexjoint`` with its usage, its help and each
+  argument and option with its help, as ``--help`` prints them, read from the command line itself.
+  (The typer version the package runs on carries its own click, so sphinx-click, which wants a
+  click command, cannot read it; this directive writes the same ``program`` and ``option`` entries.)
 """
 
 from __future__ import annotations
@@ -38,11 +42,13 @@ from sphinx.application import Sphinx
 from sphinx.errors import ExtensionError
 from sphinx.pycode import ModuleAnalyzer
 from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+from sphinx.util.nodes import nested_parse_with_titles
 
 import flexjoint
 from flexjoint.cli import app
 
-#: The command line as click sees it (typer builds it from the application).
+#: The command line as typer builds it from the application (a group of commands).
 command = typer.main.get_command(app)
 
 logger = logging.getLogger(__name__)
@@ -100,11 +106,24 @@ def _lookup(path: str) -> list[Any] | None:
                 continue
         chain: list[Any] = [module]
         for attr in parts[i:]:
-            if not hasattr(chain[-1], attr):
+            if hasattr(chain[-1], attr):
+                chain.append(getattr(chain[-1], attr))
+            elif _is_field(chain[-1], attr):
+                chain.append(_FIELD)
+            else:
                 return None
-            chain.append(getattr(chain[-1], attr))
         return chain
     return None
+
+
+#: What :func:`_lookup` puts in its chain for a field that exists only as an annotation.
+_FIELD = object()
+
+
+def _is_field(owner: Any, name: str) -> bool:
+    """Whether ``name`` is a field of the class ``owner`` that has no class attribute (a dataclass field
+    without a default): it exists on every instance."""
+    return isinstance(owner, type) and any(name in getattr(c, "__annotations__", {}) for c in owner.__mro__)
 
 
 def candidates(target: str, module: str | None = None, cls: str | None = None) -> list[str]:
@@ -270,7 +289,72 @@ def check_parameters(app: Sphinx, what: str, name: str, obj: Any, options: Any, 
         )
 
 
+def subcommands(cmd: Any) -> list[tuple[str, Any]]:
+    """A group's visible commands in the order ``--help`` lists them (none for a plain command)."""
+    return [(name, sub) for name, sub in getattr(cmd, "commands", {}).items() if not getattr(sub, "hidden", False)]
+
+
+def help_records(cmd: Any, ctx: Any) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+    """``(arguments, options)`` of a command: ``(signature, help)`` each, as ``--help`` prints them."""
+    arguments, options = [], []
+    for param in cmd.params:
+        record = param.get_help_record(ctx)
+        if record is None:  # hidden
+            continue
+        (arguments if param.param_type_name == "argument" else options).append((record[0], record[1] or ""))
+    return arguments, options
+
+
+class CommandLine(SphinxDirective):
+    """``.. flexjoint-cli::``: the command line, one section per command (see the module doc)."""
+
+    has_content = False
+
+    def run(self) -> list[nodes.Node]:
+        return [self.section(command, ("flexjoint",), None)]
+
+    def section(self, cmd: Any, path: tuple[str, ...], parent: Any) -> nodes.section:
+        """The section of one command, its sub-commands' sections inside."""
+        ctx = cmd.context_class(cmd, info_name=path[-1], parent=parent)
+        prog = " ".join(path)
+        section = nodes.section(
+            "", nodes.title(text=prog), ids=[nodes.make_id(prog)], names=[nodes.fully_normalize_name(prog)]
+        )
+        arguments, options = help_records(cmd, ctx)
+        lines = [*(cmd.help or "").splitlines(), "", ".. code-block:: shell", "", "   " + cmd.get_usage(ctx), ""]
+        lines += [f".. program:: {prog}", ""]
+        for title, records in (("Arguments", arguments), ("Options", options)):
+            if records:
+                lines += [f".. rubric:: {title}", ""]
+                for signature, text in records:
+                    lines += [f".. option:: {signature}", "", *("   " + t for t in text.splitlines()), ""]
+        subs = subcommands(cmd)
+        if subs:
+            lines += [".. rubric:: Commands", ""]
+            lines += [f"- `{prog} {name} <#{nodes.make_id(prog + ' ' + name)}>`__" for name, _ in subs]
+            lines += [""]
+        content = nodes.Element()
+        nested_parse_with_titles(self.state, self.parse_lines(lines), content)
+        section.extend(content.children)
+        for name, sub in subs:
+            section.append(self.section(sub, (*path, name), ctx))
+        return section
+
+    def parse_lines(self, lines: list[str]) -> Any:
+        from docutils.statemachine import StringList
+
+        return StringList(lines, source="flexjoint --help")
+
+
+def keep_enum_members(app: Sphinx, what: str, name: str, obj: Any, skip: bool, options: Any) -> bool | None:
+    """``autodoc-skip-member``: an enumeration's members are shown, documented or not (they are its values)."""
+    member = what == "class" and isinstance(obj, enum.Enum) and type(obj).__members__.get(name) is obj
+    return False if member else None  # (an enumeration's default value of another class's field is not)
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
+    app.add_directive("flexjoint-cli", CommandLine)
+    app.connect("autodoc-skip-member", keep_enum_members)
     app.connect("autodoc-process-docstring", check_parameters, priority=100)  # numpydoc rewrites at 500
     app.connect("missing-reference", resolve_public)
     app.connect("build-finished", copy_mathjax)

@@ -39,6 +39,15 @@ class Choice(str, Enum):
     def parse(cls: type[C], value: object, name: str, error: type[ValidationError] = ValidationError) -> C:
         """The member named ``value`` (a member or its string).
 
+        Parameters
+        ----------
+        value
+            A member, or the string of one (``"mimo"``).
+        name
+            The argument's name, for the error message.
+        error
+            The error to raise for anything else: :class:`~flexjoint.errors.ValidationError` or a subclass.
+
         Raises
         ------
         ValidationError

@@ -130,6 +130,7 @@ class Gains:
         torque feedback (eq. 22): the robot's ``K, D, J`` for MIMO, their diagonals for
         SISO; ``None`` means "the robot's".
     groups : list of GroupDesign
+        Per joint group: its double diagonalisation (eq. 24) and damping fit.
     modes : list of ModeDesign
         In design order: by group, then ascending ``M_Q``.
     configuration : numpy.ndarray or None, shape (n,)

@@ -48,6 +48,7 @@ class Scenario:
     Attributes
     ----------
     name : str
+        Its name (``"step"``, ``"trajectory"``, ...), in the result's metadata.
     duration : float
         [s].
     q_d : callable

@@ -53,8 +53,8 @@ __all__ = ["Accept", "Candidate", "CertifiedDesign", "CertifiedSearch", "Structu
 
 
 class CertifiedSearch:
-    """The search for the fastest certified, well damped design within the budget (module doc); :meth:`run`
-    does it all, :meth:`default` is the default rule. Construction checks the parameters and prepares what
+    """The search for the fastest certified, well damped design within the budget (module doc); ``run``
+    does it all, ``default`` is the default rule. Construction checks the parameters and prepares what
     every candidate shares: ``alpha``, the range of ``lambda_J``, and the structures with their fits.
 
     Parameters
