@@ -275,8 +275,19 @@ def undocumented(what: str, obj: Any, lines: list[str]) -> list[str]:
     return [name for name in wanted if name not in documented]
 
 
+#: The text of a public name that is plain data, which has no docstring of its own (autodoc would show its
+#: type's: ``str``'s for ``__version__``).
+DATA_DOCS = {
+    "flexjoint.__version__": "The version of the installed package (PEP 440), as ``flexjoint --version`` prints it.",
+}
+
+
 def check_parameters(app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]) -> None:
-    """``autodoc-process-docstring``, before numpydoc: warn about every parameter the docstring misses."""
+    """``autodoc-process-docstring``, before numpydoc: warn about every parameter the docstring misses; a
+    public data name gets its own text, not its type's docstring."""
+    if what == "data" and name in DATA_DOCS:
+        lines[:] = [DATA_DOCS[name]]
+        return
     missing = undocumented(what, obj, lines)
     if missing:
         logger.warning(
