@@ -363,7 +363,16 @@ def keep_enum_members(app: Sphinx, what: str, name: str, obj: Any, skip: bool, o
     return False if member else None  # (an enumeration's default value of another class's field is not)
 
 
+#: Abbreviations a summary line of the docstrings has before a number ("Friction of eq. 14, corrected"): the
+#: API reference's tables take a docstring's first sentence, which must not end there.
+ABBREVIATIONS = ("eq.", "eqs.", "Sec.", "Fig.", "Figs.", "cf.")
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
+    from sphinx.ext import autosummary
+
+    known = tuple(getattr(autosummary, "WELL_KNOWN_ABBREVIATIONS", ()))
+    autosummary.WELL_KNOWN_ABBREVIATIONS = known + tuple(a for a in ABBREVIATIONS if a not in known)
     app.add_directive("flexjoint-cli", CommandLine)
     app.connect("autodoc-skip-member", keep_enum_members)
     app.connect("autodoc-process-docstring", check_parameters, priority=100)  # numpydoc rewrites at 500
