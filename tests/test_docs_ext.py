@@ -75,3 +75,33 @@ def test_references_by_another_path_reach_the_public_page() -> None:
     assert ext.exists("speed_factor", "flexjoint", "CertifiedDesign")  # a dataclass field without a default
     assert not ext.exists("flexjoint.stability.no_such_function")
     assert not ext.exists("no_such_name_anywhere")
+
+
+def test_plain_data_gets_its_own_text() -> None:
+    lines = ["str(object='') -> str", "Create a new string object from the given object."]
+    ext.check_parameters(None, "data", "flexjoint.__version__", "0.2.0", None, lines)  # type: ignore[arg-type]
+    assert lines == [ext.DATA_DOCS["flexjoint.__version__"]] and "version" in lines[0]
+
+
+class _App:
+    """What the extension's setup calls on Sphinx's application, recorded."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, str]] = []
+
+    def connect(self, event: str, handler: object, priority: int = 500) -> None:
+        self.calls.append(("connect", event))
+
+    def add_directive(self, name: str, cls: object) -> None:
+        self.calls.append(("directive", name))
+
+
+def test_setup_connects_its_handlers_and_keeps_summaries_whole_at_eq() -> None:
+    from sphinx.ext import autosummary
+
+    app = _App()
+    assert ext.setup(app)["parallel_read_safe"]  # type: ignore[arg-type]
+    assert ("directive", "flexjoint-cli") in app.calls
+    for event in ("autodoc-process-docstring", "missing-reference", "build-finished", "autodoc-skip-member"):
+        assert ("connect", event) in app.calls, event
+    assert {"eq.", "Sec.", "Fig.", "e.g."} <= set(autosummary.WELL_KNOWN_ABBREVIATIONS)
