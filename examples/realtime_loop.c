@@ -10,8 +10,8 @@
  * read_sensors and write_torques stand for the robot's I/O; here the robot rests on its
  * reference, so the command is the motors' share of gravity, T^T g(q_d), and one period
  * brings a non-finite torque reading to show what the return codes are for.
- * The documentation site shows this file without running it; the test suite exports the
- * test-bed, compiles it with these flags and runs it (tests/test_export_c.py).
+ * The documentation site builds and runs it so, with the test-bed's default design (its output
+ * below); the test suite checks that output (tests/test_export_c.py).
  */
 #include <math.h>
 #include <stdio.h>

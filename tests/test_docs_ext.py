@@ -105,3 +105,11 @@ def test_setup_connects_its_handlers_and_keeps_summaries_whole_at_eq() -> None:
     for event in ("autodoc-process-docstring", "missing-reference", "build-finished", "autodoc-skip-member"):
         assert ("connect", event) in app.calls, event
     assert {"eq.", "Sec.", "Fig.", "e.g."} <= set(autosummary.WELL_KNOWN_ABBREVIATIONS)
+
+
+def test_the_c_example_says_why_it_did_not_run_without_a_compiler(monkeypatch: pytest.MonkeyPatch) -> None:
+    import flexjoint_gallery
+
+    monkeypatch.setenv("CC", "no-such-compiler-here")
+    out = flexjoint_gallery.c_example_output(ROOT / "examples" / "realtime_loop.c")
+    assert out == "(not run: no C compiler on this machine when the site was built)"

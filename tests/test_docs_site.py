@@ -44,15 +44,18 @@ def test_every_command_and_option_is_on_the_command_line_page() -> None:
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_the_gallery_shows_every_example_with_its_output_and_figure(path: Path) -> None:
-    """Each example has its page; a Python one shows what it printed, and one that draws (its ``main``
-    takes a figure path) the figure it drew."""
+    """Each example has its page with what it printed (the C one compiled and run with the exported test-bed,
+    where the machine that built the site has a compiler), and one that draws (its ``main`` takes a figure
+    path) the figure it drew."""
     page = built_site() / "auto_examples" / f"{path.stem}.html"
     assert page.is_file(), f"{path.name} has no gallery page"
     text = page.read_text(encoding="utf-8")
     assert path.stem in text
-    if path.suffix != ".py":
-        return
     assert re.search(r'class="[^"]*\bsphx-glr-script-out\b', text), f"{path.name}: no printed output on its page"
+    if path.suffix != ".py":
+        ran = "period 1500: non-finite measurement, zero command" in text
+        assert ran or "not run: no C compiler" in text, f"{path.name}: neither its output nor why it did not run"
+        return
     main = load_script(f"examples/{path.name}").main
     if "path" in inspect.signature(main).parameters:
         assert re.search(rf'<img[^>]+src="[^"]*sphx_glr_{path.stem}_001\.png"', text), f"{path.name}: no figure"

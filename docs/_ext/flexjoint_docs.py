@@ -374,6 +374,9 @@ def setup(app: Sphinx) -> dict[str, Any]:
     known = tuple(getattr(autosummary, "WELL_KNOWN_ABBREVIATIONS", ()))
     autosummary.WELL_KNOWN_ABBREVIATIONS = known + tuple(a for a in ABBREVIATIONS if a not in known)
     app.add_directive("flexjoint-cli", CommandLine)
+    from flexjoint_gallery import add_c_output
+
+    app.connect("builder-inited", add_c_output, priority=600)  # after sphinx-gallery has written the pages
     app.connect("autodoc-skip-member", keep_enum_members)
     app.connect("autodoc-process-docstring", check_parameters, priority=100)  # numpydoc rewrites at 500
     app.connect("missing-reference", resolve_public)
