@@ -237,8 +237,8 @@ def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, cli: Cli,
     lines = pipeline.measurements.read_text(encoding="utf-8").splitlines()
     col = lines[0].split(",").index("tau_2")
     cells = lines[101].split(",")
-    cells[col] = "nan"
-    nan_file = tmp_path / "nan.csv"
+    cells[col] = "inf"
+    nan_file = tmp_path / "inf.csv"
     nan_file.write_text("\n".join([*lines[:101], ",".join(cells), *lines[102:]]) + "\n", encoding="utf-8")
     extra = tmp_path / "extra.csv"
     extra.write_text("\n".join([*lines[:7], lines[7] + ",1", *lines[8:]]) + "\n", encoding="utf-8")
@@ -246,9 +246,11 @@ def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, cli: Cli,
     missing.write_text("\n".join(",".join(ln.split(",")[:-1]) for ln in lines[:200]) + "\n", encoding="utf-8")
     none = tmp_path / "none.csv"
     cases = [
-        (nan_file, rf"{re.escape(str(nan_file))}: tau_2: expected finite values, got nan in data row 101$"),
-        (extra, rf"{re.escape(str(extra))}: expected rows of numbers, .*Line #8 \(got 10 columns instead of 9\)$"),
-        (missing, rf"{re.escape(str(missing))}: expected the columns .*, got missing q_2$"),
+        (nan_file, rf"{re.escape(str(nan_file))}: tau_2: expected finite values, got inf in data row 101$"),
+        (extra, rf"{re.escape(str(extra))}: expected rows of numbers, .*got 10 values in line 8 of the file \(data "
+         r"row 7\)$"),
+        (missing, rf"{re.escape(str(missing))}: expected the columns .*, got missing q_2 in the header read \(text, "
+         r"',' separated, decimal '\.'\): t, current_1, current_2, theta_m_1, theta_m_2, tau_1, tau_2, q_1$"),
         (none, rf"{re.escape(str(none))}: expected a measurement CSV file, got no such file$"),
     ]
     for path, message in cases:
@@ -260,20 +262,20 @@ def test_bad_data_files_exit_2_with_one_error_line(pipeline: Pipeline, cli: Cli,
     assert not (tmp_path / "out").exists()
 
 
-def test_irregular_data_need_the_flag(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
+def test_jittered_data_are_resampled_without_a_flag(pipeline: Pipeline, cli: Cli, tmp_path: Path) -> None:
     lines = pipeline.measurements.read_text(encoding="utf-8").splitlines()
     N = len(lines) - 1
     t = np.arange(N) / 2000.0 + np.random.default_rng(3).uniform(-0.02, 0.02, N) / 2000.0
     jittered = tmp_path / "jittered.csv"
     rows = [",".join([f"{ti:.12g}", *ln.split(",")[1:]]) for ln, ti in zip(lines[1:], t, strict=True)]
     jittered.write_text("\n".join([lines[0], *rows]) + "\n", encoding="utf-8")
-    code, out, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "a"))
-    assert code == 2
-    line = only_error_line(out, err)
-    assert "jittered.csv: t: expected regular sampling (pass irregular=True / --irregular" in line
-    code, out, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "b"), "--irregular")
+    code, _, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "a"))
     assert code == 0, err
-    assert (tmp_path / "b" / "testbed-45-identified.yaml").is_file()
+    assert (tmp_path / "a" / "testbed-45-identified.yaml").is_file()
+    assert "resampled onto a regular grid" in (tmp_path / "a" / "report.md").read_text()
+    # --irregular is still accepted, and changes nothing
+    code, _, err = cli("identify", str(jittered), "--model", "testbed-45", "-o", str(tmp_path / "b"), "--irregular")
+    assert code == 0, err
 
 
 def test_bad_excitation_input_exits_2(cli: Cli, tmp_path: Path) -> None:

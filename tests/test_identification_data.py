@@ -144,22 +144,44 @@ def test_missing_column_is_named(csv_lines: list[str], robot: FlexibleJointRobot
     lines = [",".join(c for i, c in enumerate(line.split(",")) if i != drop) for line in csv_lines]
     path = write(tmp_path, lines)
     with pytest.raises(
-        DataError, match=rf"^{re.escape(str(path))}: expected the columns t, current_1, .*, got missing tau_2$"
+        DataError, match=rf"^{re.escape(str(path))}: expected the columns t, current_1, .*, got missing tau_2 in the "
+        r"header read \(text, ',' separated, decimal '\.'\): t, current_1, current_2, theta_m_1, theta_m_2, tau_1, "
+        r"q_1, q_2$",
     ):
         load_measurements(path, robot)
 
 
-@pytest.mark.parametrize(
-    ("column", "value"), [("tau_2", "nan"), ("q_1", "inf"), ("theta_m_2", ""), ("current_1", "abc")]
-)
+@pytest.mark.parametrize(("column", "value"), [("q_1", "inf"), ("tau_2", "-inf")])
 def test_a_value_that_is_not_finite_is_named_by_column_and_row(
     csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path, column: str, value: str
 ) -> None:
     path = write(tmp_path, edit_cell(csv_lines, 101, column, value))
     with pytest.raises(
-        DataError, match=rf"^{re.escape(str(path))}: {column}: expected finite values, got [-a-z]+ in data row 101$"
+        DataError, match=rf"^{re.escape(str(path))}: {column}: expected finite values, got {value} in data row 101$"
     ):
         load_measurements(path, robot)
+
+
+def test_a_cell_that_is_not_a_number_is_named_with_the_dialect_read(
+    csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path
+) -> None:
+    path = write(tmp_path, edit_cell(csv_lines, 101, "current_1", "abc"))
+    with pytest.raises(
+        DataError, match=rf"^{re.escape(str(path))}: current_1: expected numbers, got 'abc' in data row 101 \(read as "
+        r"text, ',' separated, decimal '\.'\)$",
+    ):
+        load_measurements(path, robot)
+
+
+@pytest.mark.parametrize(("column", "value"), [("tau_2", "nan"), ("theta_m_2", "")])
+def test_a_lost_value_splits_the_record(
+    csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path, column: str, value: str
+) -> None:
+    m = load_measurements(write(tmp_path, edit_cell(csv_lines, 101, column, value)), robot)
+    assert m.filled is not None and np.flatnonzero(m.filled).tolist() == [100]
+    assert m.segments() == [(0, 100), (101, len(csv_lines) - 1)]
+    assert np.all(np.isfinite(m.tau)) and np.all(np.isfinite(m.theta_m))
+    assert m.notes[0].startswith("lost samples from t = 0.0495 s to 0.0505 s (1 samples on the 0.5 ms grid)")
 
 
 def test_nan_in_arrays_is_named_by_column_and_row(experiment: Measurements, robot: FlexibleJointRobot) -> None:
@@ -193,33 +215,38 @@ def test_time_that_does_not_increase(csv_lines: list[str], robot: FlexibleJointR
         load_measurements(write(tmp_path, with_time(csv_lines, t)), robot)
 
 
-def test_a_gap_in_time(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path) -> None:
+def test_a_gap_in_time_splits_the_record(csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path) -> None:
     lines = csv_lines[:1001] + csv_lines[1011:]  # data rows 1001-1010 lost: t jumps from 0.4995 s to 0.505 s
-    path = write(tmp_path, lines)
-    with pytest.raises(
-        DataError,
-        match=rf"^{re.escape(str(path))}: t: expected regular sampling \(step 0\.0005 s; pass irregular=True / "
-        r"--irregular for irregular data\), got a gap of 0\.0055 s after t = 0\.4995 s$",
-    ):
-        load_measurements(path, robot)
-    assert load_measurements(path, robot, irregular=True).t.size == len(lines) - 1
+    m = load_measurements(write(tmp_path, lines), robot)
+    assert m.t.size == len(csv_lines) - 1  # back on the whole grid, the lost samples marked
+    assert m.segments() == [(0, 1000), (1010, len(csv_lines) - 1)]
+    np.testing.assert_allclose(np.diff(m.t), 0.0005, rtol=1e-9)
+    assert m.notes == ("lost samples from t = 0.4995 s to 0.505 s (10 samples on the 0.5 ms grid): the record is "
+                       "fitted as segments, the gap and the filter's start-up around it left out",)  # fmt: skip
+    # the measured samples are the file's
+    ref = load_measurements(write(tmp_path, csv_lines, "ref.csv"), robot)
+    np.testing.assert_array_equal(m.tau[:1000], ref.tau[:1000])
+    np.testing.assert_array_equal(m.tau[1010:], ref.tau[1010:])
 
 
-def test_irregular_sampling_is_refused_unless_allowed(
+def test_jittered_sampling_is_resampled_onto_a_regular_grid(
     csv_lines: list[str], robot: FlexibleJointRobot, tmp_path: Path
 ) -> None:
     N = len(csv_lines) - 1
     jitter = np.random.default_rng(7).uniform(-0.05, 0.05, N) / 2000.0  # +-5 % of a step
     t = np.arange(N) / 2000.0 + jitter
     path = write(tmp_path, with_time(csv_lines, t))
-    with pytest.raises(
-        DataError,
-        match=rf"^{re.escape(str(path))}: t: expected regular sampling \(pass irregular=True / --irregular for "
-        r"irregular data\), got a step of [0-9.e-]+ s against the median 0\.0005[0-9]* s at t = [0-9.]+ s$",
-    ):
-        load_measurements(path, robot)
-    m = load_measurements(path, robot, irregular=True)
-    np.testing.assert_array_equal(m.t, printed(t))
+    m = load_measurements(path, robot)
+    np.testing.assert_allclose(np.diff(m.t), 0.0005, rtol=1e-3)  # the mean step
+    np.testing.assert_allclose(np.diff(m.t), np.diff(m.t)[0], rtol=1e-9)
+    assert m.t[0] == printed(t)[0] and m.filled is None
+    assert len(m.notes) == 1
+    assert re.match(r"the sample times deviate from the mean step 0\.5[0-9]* ms by up to [0-9.]+ % of it: the record "
+                    r"was resampled onto a regular grid", m.notes[0])
+    # the arrays route still refuses it: nothing resamples arrays given as they are
+    raw = Measurements(printed(t), m.current, m.theta_m, m.tau, m.q, "raw")
+    with pytest.raises(DataError, match=r"^raw: t: expected regular sampling \(read the record with "):
+        raw.check(robot)
 
 
 def test_a_sample_rate_too_low_for_the_joint_resonance(
@@ -268,7 +295,8 @@ def test_data_for_another_number_of_joints(experiment: Measurements, robot: Flex
     # a file written for one joint: the second joint's columns are missing
     path = m.save_csv(tmp_path / "one-joint.csv")
     assert path.read_text(encoding="utf-8").splitlines()[0] == ",".join(columns_for(1))
-    with pytest.raises(DataError, match=r"got missing current_2, theta_m_2, tau_2, q_2$"):
+    with pytest.raises(DataError, match=r"got missing current_2, theta_m_2, tau_2, q_2 in the header read \(text, "
+                       r"',' separated, decimal '\.'\): t, current_1, theta_m_1, tau_1, q_1$"):
         load_measurements(path, robot)
 
 
@@ -285,8 +313,8 @@ def test_a_row_with_the_wrong_number_of_values(
     # one line (the CLI prints it as one), naming the file and its line
     assert "\n" not in msg
     assert re.fullmatch(
-        rf"{re.escape(str(path))}: expected rows of numbers, one per sample, got .*Line #7 \(got {got} columns "
-        r"instead of 9\)",
+        rf"{re.escape(str(path))}: expected rows of numbers, one per sample, each of 9 values as the header names, "
+        rf"got {got} values in line 7 of the file \(data row 6\)",
         msg,
     ), msg
 

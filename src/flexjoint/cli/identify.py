@@ -171,17 +171,32 @@ def _parse_assignments(items: list[str] | None, option: str) -> dict[str, float]
 
 @app.command("identify")
 def identify_cmd(
-    data: Annotated[str, typer.Argument(help="Measurement CSV (t, current_k, theta_m_k, tau_j, q_j).")],
+    data: Annotated[str, typer.Argument(help="Measurement file: CSV (any common dialect), Parquet or HDF5, with the "
+                                        "columns t, current_k, theta_m_k, tau_j, q_j in SI units, or any with "
+                                        "--columns.")],
     model: Annotated[str, typer.Option("--model", help="Model file or built-in giving joints, groups, coupling.")],
     output: Annotated[str, typer.Option("-o", "--output", help="Folder for the model file and report.")] = "identified",
-    irregular: Annotated[bool, typer.Option("--irregular", help="Accept irregular sampling.")] = False,
+    columns: Annotated[
+        str | None, typer.Option("--columns", help="Column and unit map (YAML): which column holds each signal, in "
+                                 "which unit (docs/identification.md).")
+    ] = None,
+    sep: Annotated[
+        str | None, typer.Option("--sep", help="CSV separator (one character, or tab, space); default detected.")
+    ] = None,
+    decimal: Annotated[
+        str | None, typer.Option("--decimal", help="CSV decimal mark, . or ,; default detected.")
+    ] = None,
+    irregular: Annotated[
+        bool, typer.Option("--irregular", help="No longer needed (real timestamps are resampled); accepted.")
+    ] = False,
     max_delay: Annotated[
         float, typer.Option("--max-delay-samples", help="Bound of the signal delays [samples], either sign.")
     ] = 10.0,
     no_delays: Annotated[bool, typer.Option("--no-delays", help="Take every signal as on time.")] = False,
     no_offsets: Annotated[bool, typer.Option("--no-offsets", help="Take the torque sensors as unbiased.")] = False,
     strict: Annotated[
-        bool, typer.Option("--strict", help="Exit with code 3 when a residual check fails (after writing).")
+        bool, typer.Option("--strict", help="Exit with code 3 when a check fails (residuals, validation, a likely "
+                           "unit mistake against the model's values), after writing.")
     ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the parameters as JSON.")] = False,
     gains: Annotated[
@@ -198,7 +213,8 @@ def identify_cmd(
     with the torque-sensor offsets and signal delays.
 
     Example: flexjoint identify measurements.csv --model testbed-45 -o identified
-    (a closed-loop record of an arm: flexjoint identify meas.csv --model arm.yaml --gains hold.json)
+    (a DAQ file: flexjoint identify run.csv --model testbed-45 --columns daq.yaml; a closed-loop record of an
+    arm: flexjoint identify meas.csv --model arm.yaml --gains hold.json)
     """
     from ..identification.data import load_measurements
     from ..identification.fit import check_max_delay, identify
@@ -208,7 +224,7 @@ def identify_cmd(
     check_output(output, "--output", "folder")
     check_max_delay(max_delay, "--max-delay-samples")
     robot = load_model(model)
-    meas = load_measurements(data, robot, irregular=irregular)
+    meas = load_measurements(data, robot, irregular=irregular, columns=columns, separator=sep, decimal=decimal)
     idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay,
                    rigid_body=rigid_body)
     held = None if gains is None else gains_for(robot, gains, False)

@@ -14,9 +14,11 @@ One row per sample, SI units, header names exactly:
 
 Read by :func:`load_measurements`, written by :meth:`Measurements.save_csv`. Refused
 with a clear message: missing columns, NaN or infinite values, time that does not
-increase, gaps (a step more than 1.5 times the median) and irregular sampling (unless
-``irregular=True``), and a sample rate below :data:`MIN_SAMPLES_PER_PERIOD` samples per
-period of the fastest joint resonance. Refused too, as data that cannot define a fit: a
+increase, gaps (a step more than 1.5 times the median) and irregular sampling in arrays given as
+they are (a file, or a DataFrame through :meth:`Measurements.from_frame`, is resampled onto a regular grid
+and split at its gaps first: :mod:`flexjoint.identification.timebase`), and a sample rate below
+:data:`MIN_SAMPLES_PER_PERIOD` samples per period of the fastest joint resonance.
+Refused too, as data that cannot define a fit: a
 column that does not vary by more than its sensor resolves (:data:`SENSOR_FLOORS`, and the
 model's ``sensors``: two motor-encoder counts, the torque sensor's noise), so nothing but
 quantisation or noise (a column scaled or in the wrong unit); a link position ``q_j`` that
@@ -31,13 +33,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._checks import FloatArray
-from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
+from .columns import ColumnMap, default_map, load_column_map, parse_column_map
+from .reader import Table, missing_columns, read_table
+from .timebase import regularise, segments_of
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "MIN_SAMPLES_PER_PERIOD",
@@ -128,6 +137,114 @@ class Measurements:
     #: [A], motor coordinates, shape ``(N, n)``: the controller's share of ``current`` in a closed-loop
     #: experiment (``None``: open loop, the current is all excitation).
     controller_current: FloatArray | None = None
+    #: Per sample, shape ``(N,)``: True where nothing was measured (a gap between segments, filled to keep one
+    #: grid, :mod:`flexjoint.identification.timebase`); None: every sample measured.
+    filled: NDArray[np.bool_] | None = None
+    #: What reading did to the record (gaps, resampling), for the report.
+    notes: tuple[str, ...] = ()
+    #: Where each signal came from (the column map, default or given), None for arrays.
+    column_map: ColumnMap | None = None
+    #: Signal -> the unit the file states for its column (a unit row, ``name [unit]``), where it does.
+    file_units: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def read(cls, path: str | Path, robot: FlexibleJointRobot, *, columns: str | Path | ColumnMap | dict[str, Any] |
+             None = None, separator: str | None = None, decimal: str | None = None,
+             irregular: bool = False) -> Measurements:  # fmt: skip
+        """Read and check a measurement file: CSV of any common dialect, Parquet or HDF5
+        (:mod:`flexjoint.identification.reader`), through a column and unit map
+        (:mod:`flexjoint.identification.columns`), put on a regular grid (:mod:`flexjoint.identification.timebase`).
+
+        Parameters
+        ----------
+        path
+            The file.
+        robot
+            The model the data are for (:meth:`check`).
+        columns
+            The column and unit map: a YAML file, its content as a dict, or a :class:`ColumnMap`; default the
+            format's names in SI units (or the model's joint names).
+        separator, decimal
+            For text: the separator and the decimal mark; default detected.
+        irregular
+            Passed to :meth:`check` (no longer needed: real timestamps are resampled).
+
+        Returns
+        -------
+        Measurements
+            Checked, with the file as ``source``.
+
+        Raises
+        ------
+        DataError
+            Naming the file and the column or row at fault (a missing column with the header read).
+        ModelFileError
+            For a column map that cannot be read, naming its key.
+        """
+        from .reader import _check_file, _kind, sniff
+
+        p = _check_file(path, "a measurement CSV file")
+        if _kind(p) == "text":
+            dialect, names = sniff(p, separator=separator, decimal=decimal)
+            cmap, form = _map_for(columns, names, robot), dialect.describe()
+        else:
+            table = read_table(p, None)
+            names, cmap, form = table.names, _map_for(columns, table.names, robot), table.form
+        need = cmap.columns
+        absent = [c for c in need if c not in names]
+        if absent:
+            raise missing_columns(str(p), need, absent, names, form)
+        table = read_table(p, need, separator=separator, decimal=decimal)
+        return _from_table(table, cmap, robot, irregular)
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame, robot: FlexibleJointRobot, *, columns: str | Path | ColumnMap |
+                   dict[str, Any] | None = None, source: str = "<DataFrame>",
+                   irregular: bool = False) -> Measurements:  # fmt: skip
+        """Checked measurements from a :class:`pandas.DataFrame` of a record, as :meth:`read` does for a file.
+
+        Parameters
+        ----------
+        frame
+            One row per sample, a column per signal (the format's names, or any with ``columns``).
+        robot
+            The model the data are for.
+        columns
+            The column and unit map (:meth:`read`).
+        source
+            What to call the record in messages.
+        irregular
+            Passed to :meth:`check`.
+
+        Returns
+        -------
+        Measurements
+        """
+        names = [str(c) for c in frame.columns]
+        cmap = _map_for(columns, names, robot)
+        absent = [c for c in cmap.columns if c not in names]
+        if absent:
+            raise missing_columns(source, cmap.columns, absent, names, "a DataFrame")
+        cols = {c: np.asarray(frame[c].to_numpy(dtype=np.float64)) for c in cmap.columns}
+        return _from_table(Table(source, names, cols, {}, "a DataFrame"), cmap, robot, irregular)
+
+    def segments(self) -> list[tuple[int, int]]:
+        """The runs ``[start, stop)`` of measured samples (one, the whole record, without gaps)."""
+        return segments_of(self.filled, self.t.shape[0])
+
+    def part(self, start: int, stop: int) -> Measurements:
+        """The samples ``[start, stop)`` as measurements of their own.
+
+        Parameters
+        ----------
+        start, stop
+            Sample indices.
+        """
+        sl = slice(start, stop)
+        cc = None if self.controller_current is None else self.controller_current[sl]
+        filled = None if self.filled is None or not self.filled[sl].any() else self.filled[sl]
+        return Measurements(self.t[sl], self.current[sl], self.theta_m[sl], self.tau[sl], self.q[sl], self.source,
+                            cc, filled, self.notes, self.column_map, self.file_units)  # fmt: skip
 
     @property
     def excitation(self) -> FloatArray:
@@ -263,14 +380,16 @@ class Measurements:
                 i = int(gap[0])
                 raise DataError(
                     f"{src}: t",
-                    f"regular sampling (step {med:.4g} s; pass irregular=True / --irregular for irregular data)",
+                    f"regular sampling (step {med:.4g} s; read the record with Measurements.read or from_frame, "
+                    "which split it at its gaps into segments fitted together)",
                     f"a gap of {dt[i]:.4g} s after t = {self.t[i]:.6g} s",
                 )
             if np.max(np.abs(dt - med)) > 0.01 * med:
                 i = int(np.argmax(np.abs(dt - med)))
                 raise DataError(
                     f"{src}: t",
-                    "regular sampling (pass irregular=True / --irregular for irregular data)",
+                    "regular sampling (read the record with Measurements.read or from_frame, which resample real "
+                    "timestamps onto a regular grid)",
                     f"a step of {dt[i]:.4g} s against the median {med:.4g} s at t = {self.t[i]:.6g} s",
                 )
         f_max = max(float(np.max(gm.free_hz)) for gm in robot.modal_analysis())
@@ -325,7 +444,9 @@ class Measurements:
                                     "two columns swapped?")  # fmt: skip
 
 
-def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False,
+                      columns: str | Path | ColumnMap | dict[str, Any] | None = None, separator: str | None = None,
+                      decimal: str | None = None) -> Measurements:  # fmt: skip
     """Read and check a measurement CSV (module doc) for a model.
 
     Parameters
@@ -335,7 +456,12 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     robot
         The model the data are for (:meth:`Measurements.check`).
     irregular
-        Accept gaps and irregular sampling (:meth:`Measurements.check`).
+        Accept gaps and irregular sampling (:meth:`Measurements.check`; no longer needed: a file's real
+        timestamps are resampled and its gaps split it into segments).
+    columns
+        A column and unit map (:mod:`flexjoint.identification.columns`): a YAML file or its content.
+    separator, decimal
+        For text: the separator and the decimal mark; default detected.
 
     Returns
     -------
@@ -347,19 +473,50 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     DataError
         Naming the file and the column or row at fault.
     """
-    src, table, col = read_columns(path, columns_for(robot.n), "a measurement CSV file")
+    return Measurements.read(path, robot, irregular=irregular, columns=columns, separator=separator, decimal=decimal)
 
-    def block(prefix: str) -> FloatArray:
-        return table[:, [col[f"{prefix}_{k}"] for k in range(1, robot.n + 1)]]
 
-    share = controller_columns(robot.n)
-    have = [c for c in share if c in col]
-    if have and len(have) < len(share):
-        raise DataError(src, f"all of the columns {', '.join(share)} (a closed-loop record) or none",
-                        f"missing {', '.join(c for c in share if c not in col)}")  # fmt: skip
-    ctrl = block("controller_current") if have else None
-    m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src,
-                     controller_current=ctrl)  # fmt: skip
+def _map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str],
+             robot: FlexibleJointRobot) -> ColumnMap:  # fmt: skip
+    """The column map to read ``names`` with: the one given (a file, its content, a map) or the default."""
+    if columns is None:
+        cmap = default_map(names, robot.n, robot.joints)
+        share = controller_columns(robot.n)
+        have = [c for c in share if c in names]
+        if have and len(have) < len(share):
+            raise DataError("controller_current", f"all of the columns {', '.join(share)} (a closed-loop record) or "
+                            "none", f"missing {', '.join(c for c in share if c not in names)}")  # fmt: skip
+        return cmap
+    if isinstance(columns, ColumnMap):
+        return columns
+    if isinstance(columns, dict):
+        return parse_column_map(columns, robot.n, robot.joints, "<column map>")
+    return load_column_map(columns, robot.n, robot.joints)
+
+
+def _from_table(table: Table, cmap: ColumnMap, robot: FlexibleJointRobot, irregular: bool) -> Measurements:
+    """Measurements from a table read through a map: converted to SI, on a regular grid, checked."""
+    src, n = table.source, robot.n
+    t = cmap.time.convert(table.columns[cmap.time.column])
+    if cmap.epoch and np.isfinite(t).any():  # absolute time: the record starts at its first sample
+        t = t - t[np.flatnonzero(np.isfinite(t))[0]]
+    blocks: dict[str, FloatArray] = {}
+    for prefix in ("current", "theta_m", "tau", "q", "controller_current"):
+        specs = [cmap.signals.get(f"{prefix}_{k}") for k in range(1, n + 1)]
+        if all(s is not None for s in specs):
+            blocks[prefix] = np.column_stack([s.convert(table.columns[s.column]) for s in specs if s is not None])
+    for name, arr in (("t", t), *blocks.items()):  # infinity is a fault, not a lost sample
+        bad = np.argwhere(np.isinf(arr))
+        if bad.size:
+            row = int(bad[0][0])
+            col = name if arr.ndim == 1 else f"{name}_{int(bad[0][1]) + 1}"
+            raise DataError(f"{src}: {col}", "finite values", f"{arr[tuple(bad[0])]} in data row {row + 1}")
+    held = {"current", "controller_current"}
+    grid, values, base = regularise(t, blocks, held, src)
+    file_units = tuple((sig, table.units[s.column]) for sig, s in [("t", cmap.time), *cmap.signals.items()]
+                       if s.column in table.units)  # fmt: skip
+    m = Measurements(grid, values["current"], values["theta_m"], values["tau"], values["q"], src,
+                     values.get("controller_current"), base.filled, tuple(base.notes), cmap, file_units)  # fmt: skip
     return m.check(robot, irregular=irregular)
 
 

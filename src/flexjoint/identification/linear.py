@@ -35,7 +35,7 @@ from .elasticity import elastic_residual, fit_elasticity
 from .link_side import PAYLOAD_ROUNDS, fit_link_damping, fit_link_side, point_mass_moments
 from .motor_side import MotorSide
 
-__all__ = ["LinearFit", "Stages"]
+__all__ = ["LinearFit", "Stages", "excluded_samples"]
 
 
 @dataclass
@@ -55,6 +55,18 @@ class Stages:
     raw_elastic: FloatArray | None = None  # (N, n) tau - o - K Delta on the samples, unfiltered
     payload: FloatArray | None = None  # (4,) a payload's mass [kg] and first moments [kg m] (--rigid-body)
     payload_scale: FloatArray | None = None  # (4,) the largest joint torque per unit of each [N m/kg, N m/(kg m)]
+
+
+def excluded_samples(filled: np.ndarray | None, edge: int) -> np.ndarray | None:
+    """Per sample, True within ``edge`` samples of a filled one (``filled``: per sample, True in a gap; None: no
+    gap): what the fits leave out around a gap, as they leave out ``edge`` samples at the record's ends."""
+    if filled is None or not filled.any():
+        return None
+    c = np.concatenate([[0], np.cumsum(filled.astype(np.int64))])
+    N = filled.shape[0]
+    i = np.arange(N)
+    lo, hi = np.clip(i - edge, 0, N), np.clip(i + edge + 1, 0, N)
+    return np.asarray((c[hi] - c[lo]) > 0)
 
 
 class LinearFit:
@@ -88,12 +100,17 @@ class LinearFit:
         self._cache: dict[str, tuple[FloatArray, FloatArray]] = {}
         self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
         N = data.t.shape[0]
+        #: per sample: left out of every regression, as the record's ends are (a gap between segments and the
+        #: filter's start-up around it, :mod:`flexjoint.identification.timebase`)
+        self.excluded = excluded_samples(data.filled, self.edge)
         self.rows = np.arange(self.edge, N - self.edge)
+        if self.excluded is not None:
+            self.rows = self.rows[~self.excluded[self.rows]]
         self.search_rows = self.rows[:: self.search_step]
         closed = data.controller_current is not None  # the instruments of a closed-loop record
         self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
                                     motor_window_s, pad, data.source, data.excitation if closed else None,
-                                    data.tau if closed else None)  # fmt: skip
+                                    data.tau if closed else None, self.excluded)  # fmt: skip
         mo, fr = robot.motors, robot.friction
         kt = mo.torque_constant if mo.torque_constant is not None else np.ones(self.n)
         #: the model's motor parameters (the order of MOTOR_PARAMETERS), kept for a motor that did not slip
@@ -177,5 +194,6 @@ class LinearFit:
                 st.payload_scale = np.max(np.abs(extra[:, :4]), axis=0)
             for k, se in enumerate(motor.errors):
                 st.errors[f"motor{k}"] = se
-            st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)
+            raw = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)
+            st.raw_elastic = raw if self.excluded is None else raw[~self.excluded[trim]]  # the segments' samples
         return st

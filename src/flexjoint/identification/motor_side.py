@@ -104,11 +104,13 @@ class MotorSideFit:
 
 
 def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_speed: float, window_s: float,
-                 pad: int, source: str, spread: int = 0) -> SlipWindows:  # fmt: skip
+                 pad: int, source: str, spread: int = 0,
+                 excluded: np.ndarray | None = None) -> SlipWindows:  # fmt: skip
     """The windows of one-directional slip of motor ``k`` (``theta_m`` [rad], shape ``(N, n)``), faster than
     ``min_speed`` [rad/s], ``window_s`` [s] long, kept where the motor slips ``pad`` samples before and after
     too, so that they hold for every delay, and ``edge`` samples from either end; with ``spread``, each window
     may move by up to that many samples either way (:func:`averaged`) and still slip and stay inside the edges.
+    With ``excluded`` (per sample, True: left out, around a gap), no window reaches an excluded sample.
 
     Raises
     ------
@@ -121,7 +123,8 @@ def slip_windows(theta_m: FloatArray, k: int, rate_hz: float, edge: int, min_spe
     pad = pad + spread
     span = width + 2 * pad + 1
     ok = np.zeros(N, dtype=bool)
-    for mask in ((v > min_speed), (v < -min_speed)):  # the same sign over [a - pad, a + width + pad]
+    allowed = np.ones(N, dtype=bool) if excluded is None else ~excluded
+    for mask in ((v > min_speed) & allowed, (v < -min_speed) & allowed):  # one sign over [a - pad, a + width + pad]
         cs = np.concatenate([[0], np.cumsum(mask)])
         a = np.arange(pad, N - width - pad)
         ok[a] |= (cs[a + width + pad + 1] - cs[a - pad]) == span
@@ -170,7 +173,7 @@ class MotorSide:
 
     def __init__(self, current: FloatArray, theta_m: FloatArray, T: FloatArray, rate_hz: float, edge: int,
                  min_speed: float, window_s: float, pad: int, source: str, excitation: FloatArray | None = None,
-                 tau: FloatArray | None = None) -> None:  # fmt: skip
+                 tau: FloatArray | None = None, excluded: np.ndarray | None = None) -> None:  # fmt: skip
         n = current.shape[1]
         self.T, self.dt, self.edge = T, 1.0 / rate_hz, edge
         self.trim = slice(edge, -edge)
@@ -188,7 +191,8 @@ class MotorSide:
             found, spread, why = None, 0, None
             for spread in dict.fromkeys((width // 3, width // 6, 0)):
                 try:
-                    found = slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, slip_pad, source, spread)
+                    found = slip_windows(theta_m, k, rate_hz, edge, min_speed, window_s, slip_pad, source, spread,
+                                         excluded)  # fmt: skip
                     break
                 except ValidationError as exc:
                     why, first = str(exc), first or exc

@@ -87,6 +87,8 @@ def report_markdown(
             f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz, excited {idn.band_hz[0]:.3g}-{idn.band_hz[1]:.3g} Hz. "
             f"Model file: `{model_file}`.",
             "",
+            *(f"- record: {note}" for note in meas.notes),
+            *([""] if meas.notes else []),
             "**The standard errors count sensor noise only and are not trustworthy: see the warnings.**"
             if not trustworthy else "Residual checks passed: the standard errors are the noise's.",
             "",
@@ -166,7 +168,7 @@ def save_identification(
     result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits),
               "fit_undefined": val.undefined, "warnings": warnings,
               "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_name),
-              "report": str(there / "report.md")}  # fmt: skip
+              "report": str(there / "report.md"), "record_notes": list(meas.notes)}  # fmt: skip
     given = advice_of(idn, val)
     result["advice"] = None if given is None else given.to_dict(model or robot.name)
     text = json_text(result, "identification.json")  # refuses NaN and infinity, naming the entry
@@ -210,6 +212,7 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
         held = "".join(f" {shlex.quote(a)}" for a in given.held)
         out.append(f"  {given.command(model)}  (or: flexjoint excite {shlex.quote(model)} --advice "
                    f"{shlex.quote(str(folder / 'identification.json'))}{held})")  # fmt: skip
+    out += [f"record: {note}" for note in result.get("record_notes", [])]
     out += ["", f"identified model: {model_path}", f"report: {report}"]
     out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
     check_text("the summary", "\n".join(out))

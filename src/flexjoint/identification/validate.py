@@ -70,6 +70,8 @@ class Validation:
     warnings: list[str] = field(default_factory=list)
     #: why the fits are undefined (the identified model diverged when simulated on the record); None when defined
     undefined: str | None = None
+    #: what part of the record was simulated, when not all of it (a record of segments: the first)
+    note: str | None = None
 
     def table(self) -> str:
         """``signal channel fit`` rows, then the noise-corrected fits with their limits; a fit that is
@@ -83,6 +85,8 @@ class Validation:
             for name, vals in self.model_fits.items():
                 lines.append(f"{name:<10} " + " ".join(_percent(v) for v in vals)
                              + f"  ({100 * FIT_LIMITS[name]:.0f} %)")  # fmt: skip
+        if self.note is not None:
+            lines.append(f"note: {self.note}")
         if self.undefined is not None:
             lines.append(f"undefined: {self.undefined}")
         elif not all(np.isfinite(v) for vals in (*self.fits.values(), *self.model_fits.values()) for v in vals):
@@ -143,6 +147,20 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
     if data.closed_loop and gains is None:
         nan = {name: [float("nan")] * data.n for name in _COLUMN}
         return Validation(data, None, nan, dict(nan), [], undefined=NEEDS_GAINS)
+    segments = data.segments()
+    note = None
+    if len(segments) > 1:  # the state after a gap is not known: the first segment, from the record's start
+        a, b = segments[0]
+        note = (f"validated on the first of the record's {len(segments)} segments, t = {data.t[a] - data.t[0]:.4g}"
+                f"-{data.t[b - 1] - data.t[0]:.4g} s (the state after a gap is not known)")  # fmt: skip
+        data = data.part(a, b)
+    out = _validate(robot, data, substeps, gains)
+    out.note = note
+    return out
+
+
+def _validate(robot: FlexibleJointRobot, data: Measurements, substeps: int, gains: object | None) -> Validation:
+    """:func:`validate` on one segment."""
     # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
     # band, far below the fit limits, at a quarter of the default cost
     noisy = None

@@ -180,7 +180,7 @@ class SimulationResult:
 
     def to_dataframe(self) -> Any:
         """A pandas DataFrame with one column per signal and joint (see :meth:`column_names`)."""
-        import pandas as pd  # type: ignore[import-untyped]
+        import pandas as pd
 
         return pd.DataFrame(self.as_table(), columns=self.column_names())
 
