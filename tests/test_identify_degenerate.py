@@ -129,7 +129,7 @@ FITTED = {
 def test_a_degenerate_record_gives_a_refusal_or_finite_files(cli: Cli, good: np.ndarray, tmp_path: Path,
                                                              case: str) -> None:  # fmt: skip
     code, out, err, folder = run(cli, good, tmp_path, FITTED[case])
-    assert code in (0, 2), err
+    assert code in (0, 2, 3), err
     if code == 2:
         # the record's checks name the column; the motor fit names the motor that slows with its current
         line = error_line(err)
@@ -141,12 +141,15 @@ def test_a_degenerate_record_gives_a_refusal_or_finite_files(cli: Cli, good: np.
         return
     assert not NONFINITE.search(out + err), out + err
     written = sorted(p for p in folder.iterdir() if p.suffix in (".md", ".json", ".yaml"))
-    assert [p.name for p in written] == ["identification.json", "report.md", "testbed-45-identified.yaml",
-                                         "uncertainty.yaml"]  # fmt: skip
+    result = json.loads((folder / "identification.json").read_text(), parse_constant=lambda c: pytest.fail(c))
+    # a model that diverges on its own record: exit 3, and its file's name says it is not a model to use
+    diverges = result["model_diverges"]
+    model = f"testbed-45-identified{'-DIVERGES-not-a-model' if diverges else ''}.yaml"
+    assert code == (3 if diverges else 0), err
+    assert [p.name for p in written] == sorted(["identification.json", "report.md", model, "uncertainty.yaml"])
     for p in written:
         text = p.read_text(encoding="utf-8")
         assert not NONFINITE.search(text), f"{p.name}: {NONFINITE.search(text)}"
-    result = json.loads((folder / "identification.json").read_text(), parse_constant=lambda c: pytest.fail(c))
     if result["fit_undefined"] is not None:  # the model diverged: said so, in words, in the report and the table
         assert result["fit_undefined"].startswith("the identified model diverged at t = ")
         assert f"undefined: {result['fit_undefined']}" in (folder / "report.md").read_text()

@@ -228,6 +228,7 @@ def identify_cmd(
     idn = identify(meas, robot, offsets=not no_offsets, delays=not no_delays, max_delay_samples=max_delay,
                    rigid_body=rigid_body)
     held = None if gains is None else gains_for(robot, gains, False)
+    meas = idn.record if idn.record is not None else meas  # a faulty span left out, as the fit left it
     val = validate(idn.robot, meas, gains=held)
     from ..identification.experiment import loop_advice
 
@@ -240,5 +241,5 @@ def identify_cmd(
         print_json(jsonable(result))
     else:
         echo_lines(summary_lines(idn, val, model, result))
-    if strict and not result["trustworthy"]:
-        raise typer.Exit(3)
+    if result["model_diverges"] or (strict and not result["trustworthy"]):
+        raise typer.Exit(3)  # a model that diverges on its own record: always; any other failed check: --strict

@@ -32,7 +32,8 @@ from ..errors import DesignError
 from ..model.robot import FlexibleJointRobot
 from .data import Measurements
 
-__all__ = ["MAX_ADVISED_DURATION_S", "POOR_EXCITATION", "ExperimentAdvice", "advise", "load_advice_settings"]
+__all__ = ["MAX_ADVISED_DURATION_S", "POOR_EXCITATION", "ExperimentAdvice", "advise", "load_advice_settings",
+           "longest_excitation"]
 
 #: Relative standard error above which a parameter is reported as poorly excited.
 POOR_EXCITATION = 0.1
@@ -186,8 +187,43 @@ def advise(parameters: Sequence[_Estimate], band_hz: tuple[float, float], identi
         share = f"{100 * min(rel, 9.99):.0f} % of the value" if p.resolution is None else f"{p.std_error:.3g}"
         reasons.append(f"{p.name}: standard error {share} needs about {gain:.2g} times the excitation: "
                        f"{what}{short}")  # fmt: skip
-    return ExperimentAdvice(reasons, (new_lo, new_hi), tuple(float(v) for v in new_peaks), float(np.ceil(new_duration)),
+    duration_s = float(np.ceil(new_duration))
+    longest = longest_excitation(robot.n, (new_lo, new_hi), rate)
+    if duration_s > longest:  # what excite makes: the advice must run as printed
+        reasons.append(f"the record is advised at {longest:g} s, not {duration_s:g} s: flexjoint excite sums at most "
+                       f"its limit of sine samples at {rate:g} Hz over {new_lo:.3g}-{new_hi:.3g} Hz")  # fmt: skip
+        duration_s = longest
+    return ExperimentAdvice(reasons, (new_lo, new_hi), tuple(float(v) for v in new_peaks), duration_s,
                             rate)  # fmt: skip
+
+
+def longest_excitation(n: int, band_hz: tuple[float, float], rate_hz: float) -> float:
+    """The longest whole number of seconds [s] :func:`~flexjoint.identification.excitation.multisine` accepts for
+    ``n`` motors, ``band_hz`` [Hz] and ``rate_hz`` [Hz]: its sine samples (samples x frequencies x motors) within
+    :data:`~flexjoint.identification.excitation.MAX_SINE_EVALUATIONS` and its arrays within the run's memory.
+
+    Parameters
+    ----------
+    n
+        Motors.
+    band_hz
+        ``(f_low, f_high)`` [Hz].
+    rate_hz
+        Sample rate [Hz].
+    """
+    from .._checks import MAX_RUN_BYTES
+    from .excitation import MAX_SINE_EVALUATIONS
+
+    lo, hi = band_hz
+    d = float(np.floor(min(MAX_ADVISED_DURATION_S,
+                           np.sqrt(MAX_SINE_EVALUATIONS / max(rate_hz * max(hi - lo, 1e-9) * n, 1e-300)) + 1.0,
+                           MAX_RUN_BYTES / (8 * (3 * n + 2) + 8 * 64) / rate_hz)))  # fmt: skip
+    while d > 1.0:
+        freqs = int(np.floor(hi * d)) - int(np.ceil(lo * d)) + 1
+        if float(round(d * rate_hz)) * max(freqs, 0) * n <= MAX_SINE_EVALUATIONS:
+            break
+        d -= 1.0
+    return max(d, 1.0)
 
 
 def _motors_of(robot: FlexibleJointRobot, name: str) -> list[int]:

@@ -404,6 +404,46 @@ class Measurements:
         self._check_deflection(robot)  # what the data mean, after what they are
         return self
 
+    def stated(self, signal: str) -> str:
+        """A signal with the column and unit it was read from (``theta_m_1 (column Enc_M1, deg)``), or its name.
+
+        Parameters
+        ----------
+        signal
+            ``t``, ``current_1``, ...
+        """
+        cmap = self.column_map
+        if cmap is None or (signal != "t" and signal not in cmap.signals):
+            return signal
+        told = dict(self.file_units).get(signal)
+        said = cmap.stated(signal)
+        spec = cmap.time if signal == "t" else cmap.signals[signal]
+        return said if told is None or told == spec.unit else f"{said[:-1]}; the file says {told})"
+
+    def _check_units(self, robot: FlexibleJointRobot, T: FloatArray) -> None:
+        """Refuse motor and link positions of one joint whose spans differ by a unit factor: the deflection is
+        small, so ``T theta_m`` and ``q`` span alike unless one of them is in another unit."""
+        from .plausibility import span_factor
+
+        res = float(np.max(robot.sensors.encoder_resolutions(robot.n)))
+        extra = {1.0 / res: f"{1.0 / res:.4g}, the model's motor encoder's counts per radian (counts read as "
+                 "radians)"} if res > 0 else {}  # fmt: skip
+        through = self.theta_m @ T.T
+        for j in range(robot.n):
+            hit = span_factor(float(np.ptp(through[:, j])), float(np.ptp(self.q[:, j])), extra)
+            if hit is None:
+                continue
+            _, what, sign = hit
+            motors = [f"theta_m_{k + 1}" for k in np.flatnonzero(T[j])]
+            named = motors if sign > 0 else [f"q_{j + 1}"]
+            bigger = ", ".join(self.stated(m) for m in named)
+            raise DataError(f"{self.source}: {', '.join(motors)} / q_{j + 1}",
+                            f"motor positions that follow the link position q_{j + 1} through T, in one unit (the "
+                            "deflection is small: T theta_m and q span alike)",
+                            f"T theta_m spanning {np.ptp(through[:, j]) / np.ptp(self.q[:, j]):.4g} times q_{j + 1}: "
+                            f"a factor of {what}; {bigger} look{'s' if len(named) == 1 else ''} read in the wrong "
+                            "unit")  # fmt: skip
+
     def _check_deflection(self, robot: FlexibleJointRobot) -> None:
         """Refuse a link position that copies a motor position, and a joint whose deflection ``T theta_m - q``
         spans no more than the position sensors resolve: the stiffness cannot be identified."""
@@ -417,6 +457,7 @@ class Measurements:
                                     "deflection T theta_m - q is not measured and the stiffness cannot be identified",
                                     f"q_{j + 1} equal to theta_m_{k + 1} in every row")  # fmt: skip
         T = np.asarray(robot.T)
+        self._check_units(robot, T)
         Delta = self.theta_m @ T.T - self.q
         res_m, _ = _floor("theta_m", robot)
         res_q, _ = _floor("q", robot)

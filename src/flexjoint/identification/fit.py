@@ -147,9 +147,12 @@ def identify(
         (0, 1000], too few samples for the filter, a motor with too few windows of slip, or
         motor data that give a non-positive inertia or torque constant.
     """
+    from .faults import leave_out
+
     n = robot.n
     rate = data.rate_hz
     pad = _check_record(data, cutoff_hz, delays, max_delay_samples)
+    data, faults = leave_out(data)  # a stuck or clipped torque sensor: its span left out, as a gap
     if rigid_body and robot.rigid_body.constant_dynamics() is not None:
         raise ValidationError("rigid_body", "a model with its URDF (a constant-inertia test-bed fits its M and "
                               "gravity anyway)", "a constant-inertia model")  # fmt: skip
@@ -165,6 +168,7 @@ def identify(
     st = problem.solve(*signals, errors=True)
 
     table = ParameterTable()
+    table.warnings += faults
     table.add_joint_parameters(st, robot)
     for k, why in enumerate(problem.motor_side.missing):
         if why is not None:  # a motor that did not slip keeps the model's values: say so, with the reason
@@ -180,16 +184,31 @@ def identify(
     assert st.raw_elastic is not None
     colour = _residual_colour(st.raw_elastic, rate, band, at_bound, warnings)
     trustworthy = not at_bound and all(r is None or r <= COLOUR_LIMIT for r in colour.values())
-    if not trustworthy:  # a model that does not fit inflates the errors too: more excitation would not help
-        warnings[:] = [w.replace(MORE_EXCITATION, "the residual checks failed: the model's mismatch, not the "
-                                 "excitation, is the likely cause") for w in warnings]  # fmt: skip
+    units = _unit_warnings(table.parameters, robot, data)
+    warnings += units
+    if not trustworthy or units:  # a model that does not fit inflates the errors too: more excitation would not help
+        cause = "a unit mistake" if units else "the model's mismatch"
+        warnings[:] = [w.replace(MORE_EXCITATION, f"a check failed: {cause}, not the excitation, is the likely "
+                                 "cause") for w in warnings]  # fmt: skip
+    trustworthy = trustworthy and not units
     poor = {p.name for p in table.parameters if not p.excited}
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings, poor)
     params = table.parameters
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
-                         band, elastic_residual=st.raw_elastic, rate_hz=rate)  # fmt: skip
+                         band, elastic_residual=st.raw_elastic, rate_hz=rate, record=data)  # fmt: skip
     out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
+
+
+def _unit_warnings(params: list[Parameter], robot: FlexibleJointRobot, data: Measurements) -> list[str]:
+    """The likely unit mistakes: each parameter against the model's value (:mod:`.plausibility`), the signals
+    named with the column and unit they were read from."""
+    from .plausibility import nominal_parameters, signals_of, unit_warnings
+
+    nominal = nominal_parameters(robot)
+    values = [(p.name, p.value, nominal[p.name]) for p in params if p.name in nominal]
+
+    return unit_warnings(values, lambda kind, name: signals_of(robot, kind, name), data.stated)
 
 
 def _check_record(data: Measurements, cutoff_hz: float, delays: bool, max_delay_samples: float) -> int:

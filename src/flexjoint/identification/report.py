@@ -33,7 +33,8 @@ from .data import Measurements
 from .fit import Identification
 from .validate import Validation
 
-__all__ = ["advice_of", "check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
+__all__ = ["advice_of", "check_text", "checked_warnings", "diverges", "report_markdown", "save_identification",
+           "summary_lines", "warning_lines"]
 
 #: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON, YAML), standing alone:
 #: not a part of a word or a path (``info``, ``runs/inf-2/``)
@@ -68,7 +69,7 @@ def report_markdown(
         f"| {'yes' if p.excited else 'NO'} |"
         for p in idn.parameters
     ]
-    warnings = [*idn.warnings, *val.warnings]
+    warnings = checked_warnings(idn, val)
     trustworthy = idn.trustworthy and not val.warnings
     se = {p.name: p.std_error for p in idn.parameters}
     measured = [f"| {k} | offset | {_num(v, '+.4g')} | {_num(se[f'offset[{k}]'], '.2g')} | N m |"
@@ -128,6 +129,35 @@ def advice_of(idn: Identification, val: Validation) -> ExperimentAdvice | None:
     return idn.advice if idn.trustworthy and not val.warnings else None
 
 
+def diverges(val: Validation) -> bool:
+    """The identified model diverged when simulated on its own record (:func:`~.validate.validate`).
+
+    Parameters
+    ----------
+    val
+        The validation.
+    """
+    return val.undefined is not None and val.undefined.startswith("the identified model diverged")
+
+
+def checked_warnings(idn: Identification, val: Validation) -> list[str]:
+    """The identification's and the validation's warnings; when the validation failed, the poorly excited
+    parameters' advice to excite more is replaced by the cause (a model that does not fit its record needs
+    another model, not another excitation).
+
+    Parameters
+    ----------
+    idn, val
+        The identification and its validation.
+    """
+    from .table import MORE_EXCITATION
+
+    if not val.warnings:
+        return [*idn.warnings]
+    cause = "a check failed: the validation's, not the excitation, is the likely cause"
+    return [w.replace(MORE_EXCITATION, cause) for w in idn.warnings] + list(val.warnings)
+
+
 def save_identification(
     folder: str | Path, robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification,
     val: Validation, *, final: str | Path | None = None, model: str | None = None,
@@ -159,14 +189,18 @@ def save_identification(
     out = Path(folder)
     there = out if final is None else Path(final)
     idn.check_finite()  # a parameter or model entry that is not finite: refused, named, before any file
-    model_name = f"{safe_name(robot.name)}-identified.yaml"
+    bad = diverges(val)  # not a model to design on: its name says so
+    model_name = f"{safe_name(robot.name)}-identified{'-DIVERGES-not-a-model' if bad else ''}.yaml"
 
     def finite(fits: dict[str, list[float]]) -> dict[str, list[float | None]]:  # NaN: the model diverged
         return {k: [v if np.isfinite(v) else None for v in vals] for k, vals in fits.items()}
 
-    warnings = [*idn.warnings, *val.warnings]
+    warnings = checked_warnings(idn, val)
+    if bad:
+        warnings.append(f"the identified model diverges on its own record: written as {model_name}, not as a model "
+                        "file to design with")  # fmt: skip
     result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits),
-              "fit_undefined": val.undefined, "warnings": warnings,
+              "fit_undefined": val.undefined, "warnings": warnings, "model_diverges": bad,
               "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_name),
               "report": str(there / "report.md"), "record_notes": list(meas.notes)}  # fmt: skip
     given = advice_of(idn, val)

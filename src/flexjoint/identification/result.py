@@ -13,6 +13,7 @@ from ..errors import ValidationError
 from ..model.robot import FlexibleJointRobot
 from ..model.uncertainty import Uncertainty
 from .advice import ExperimentAdvice
+from .data import Measurements
 
 __all__ = ["Identification", "Parameter", "uncertainty_from_identification"]
 
@@ -71,6 +72,9 @@ class Identification:
     elastic_residual: FloatArray | None = None
     #: The sample rate of the data [Hz].
     rate_hz: float = 0.0
+    #: The record as fitted: the measurements given, with any faulty span left out as a gap
+    #: (:mod:`flexjoint.identification.faults`); what to validate the identified model on.
+    record: Measurements | None = None
 
     def get(self, name: str) -> Parameter:
         """A parameter by name.
