@@ -355,3 +355,22 @@ def test_resampling_errors_are_the_documented_ones() -> None:
     g, v, _ = regularise(t, {"i": i}, {"i"}, "s")
     exact = np.interp(g, t, np.concatenate([[0.0], np.cumsum(i[:-1] * np.diff(t))]))
     assert np.max(np.abs(np.concatenate([[0.0], np.cumsum(v["i"][:-1]) * h]) - exact)) < 1e-7
+
+
+def test_time_in_ms_read_as_seconds_says_so_and_epoch_time_starts_at_zero(
+    clean: dict[str, np.ndarray], robot: FlexibleJointRobot
+) -> None:
+    import pandas as pd
+
+    cols = {"t": clean["t"] * 1e3, **{f"{p}_{k}": clean[p][:, k - 1] for p in ("current", "theta_m", "tau", "q")
+                                      for k in (1, 2)}}  # fmt: skip
+    with pytest.raises(DataError, match=r"^<DataFrame>: t: expected a sample rate of at least 911 Hz \(8 samples per "
+                       r"period of the fastest joint resonance, 113\.8 Hz\), got 2\.0 Hz \(time in ms\? declare it in "
+                       r"the column map: time: \{column: \.\.\., unit: ms\}\)$"):  # fmt: skip
+        Measurements.from_frame(pd.DataFrame(cols), robot)
+    cmap = {"time": {"column": "t", "unit": "epoch ms"}, "signals": {
+        f"{p}_{k}": {"column": f"{p}_{k}", "unit": {"current": "A", "tau": "N m"}.get(p, "rad")}
+        for p in ("current", "theta_m", "tau", "q") for k in (1, 2)}}  # fmt: skip
+    cols["t"] = cols["t"] + 1.7e12  # ms since 1970
+    m = Measurements.from_frame(pd.DataFrame(cols), robot, columns=cmap)
+    assert m.t[0] == 0.0 and m.rate_hz == pytest.approx(2000.0, rel=1e-6)

@@ -395,11 +395,15 @@ class Measurements:
         f_max = max(float(np.max(gm.free_hz)) for gm in robot.modal_analysis())
         need = MIN_SAMPLES_PER_PERIOD * f_max
         if 1.0 / med < need:
+            # below 20 Hz no acquisition records a joint: seconds that are ms or us, read as s
+            guess = next((u for u, f in (("ms", 1e3), ("us", 1e6)) if f / med >= need), None) if med > 0.05 else None
+            hint = "" if guess is None else (f" (time in {guess}? declare it in the column map: time: {{column: ..., "
+                                             f"unit: {guess}}})")  # fmt: skip
             raise DataError(
                 f"{src}: t",
                 f"a sample rate of at least {need:.0f} Hz ({MIN_SAMPLES_PER_PERIOD} samples per period of the "
                 f"fastest joint resonance, {f_max:.1f} Hz)",
-                f"{1.0 / med:.1f} Hz",
+                f"{1.0 / med:.1f} Hz{hint}",
             )
         self._check_deflection(robot)  # what the data mean, after what they are
         return self
