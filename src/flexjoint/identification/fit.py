@@ -187,9 +187,9 @@ def identify(
     units = _unit_warnings(table.parameters, robot, data)
     warnings += units
     if not trustworthy or units:  # a model that does not fit inflates the errors too: more excitation would not help
-        cause = "a unit mistake" if units else "the model's mismatch"
-        warnings[:] = [w.replace(MORE_EXCITATION, f"a check failed: {cause}, not the excitation, is the likely "
-                                 "cause") for w in warnings]  # fmt: skip
+        cause = ("a check failed: a unit mistake" if units else "the residual checks failed: the model's mismatch")
+        warnings[:] = [w.replace(MORE_EXCITATION, f"{cause}, not the excitation, is the likely cause")
+                       for w in warnings]  # fmt: skip
     trustworthy = trustworthy and not units
     poor = {p.name for p in table.parameters if not p.excited}
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings, poor)

@@ -276,7 +276,7 @@ def _count_fields(path: Path, dialect: Dialect, width: int, src: str) -> None:
             ends = np.flatnonzero(a == nl)
             if ends.size == 0:
                 continue
-            seps = np.concatenate([[0], np.cumsum(a == sb)])[ends + 1]
+            seps = np.searchsorted(np.flatnonzero(a == sb), ends)  # separators before each line's end
             counts = np.diff(np.concatenate([[0], seps])) + 1
             starts = np.concatenate([[0], ends[:-1] + 1])
             cr = (a[np.maximum(ends - 1, 0)] == ord("\r")) & (ends > starts)
