@@ -374,3 +374,39 @@ def test_time_in_ms_read_as_seconds_says_so_and_epoch_time_starts_at_zero(
     cols["t"] = cols["t"] + 1.7e12  # ms since 1970
     m = Measurements.from_frame(pd.DataFrame(cols), robot, columns=cmap)
     assert m.t[0] == 0.0 and m.rate_hz == pytest.approx(2000.0, rel=1e-6)
+
+
+def test_hdf5_layouts_are_read_by_their_content(tmp_path: Path) -> None:
+    import h5py
+
+    a, b = np.arange(5.0), np.arange(5.0) ** 2
+    with h5py.File(tmp_path / "compound.bin", "w") as f:
+        rec = np.zeros(5, dtype=[("t", "f8"), ("I_1", "f4")])
+        rec["t"], rec["I_1"] = a, b
+        f.create_dataset("log", data=rec)
+    with h5py.File(tmp_path / "matrix.h5", "w") as f:
+        d = f.create_dataset("data", data=np.column_stack([a, b]))
+        d.attrs["columns"] = ["t", "I_1"]
+    with h5py.File(tmp_path / "other.h5", "w") as f:
+        f.create_dataset("image", data=np.zeros((3, 3)))
+    for name in ("compound.bin", "matrix.h5"):
+        table = read_table(tmp_path / name)
+        assert table.names == ["t", "I_1"] and table.form == "HDF5", name
+        np.testing.assert_array_equal(table.columns["I_1"], b)
+    with pytest.raises(DataError, match=r"other\.h5: expected an HDF5 file of columns: equal-length 1-D datasets, a "
+                       r"compound dataset, or a 2-D dataset with a 'columns' attribute, got the datasets image "
+                       r"\(3, 3\)$"):  # fmt: skip
+        read_table(tmp_path / "other.h5")
+
+
+def test_the_separator_and_decimal_mark_may_be_set(tmp_path: Path, cli: Cli) -> None:
+    path = write(tmp_path, "f.txt", "t:I_1\n0:1,5\n1:2,5\n")
+    table = read_table(path, separator=":", decimal=",")
+    assert table.columns["I_1"].tolist() == [1.5, 2.5]
+    with pytest.raises(DataError, match=r"expected a separator of one character \(or tab, space\), got '::'$"):
+        read_table(path, separator="::")
+    code, out, err = cli("identify", str(path), "--model", "testbed-45", "--sep", ":", "--decimal", ",", "-o",
+                         str(tmp_path / "o"))  # fmt: skip
+    assert code == 2 and out == "", err
+    assert re.search(r"got missing current_1, .* in the header read \(text, ':' separated, decimal ','\): t, I_1$",
+                     err.strip()), err  # fmt: skip
