@@ -201,12 +201,14 @@ def identify(
 
 
 def _unit_warnings(params: list[Parameter], robot: FlexibleJointRobot, data: Measurements) -> list[str]:
-    """The likely unit mistakes: each parameter against the model's value (:mod:`.plausibility`), the signals
-    named with the column and unit they were read from."""
+    """The likely unit mistakes: each parameter the data determine (excited, and not consistent with zero: a
+    small off-diagonal entry may be any fraction of the model's) against the model's value (:mod:`.plausibility`),
+    the signals named with the column and unit they were read from."""
     from .plausibility import nominal_parameters, signals_of, unit_warnings
 
     nominal = nominal_parameters(robot)
-    values = [(p.name, p.value, nominal[p.name]) for p in params if p.name in nominal]
+    values = [(p.name, p.value, nominal[p.name]) for p in params
+              if p.name in nominal and p.excited and abs(p.value) > 3.0 * p.std_error]  # fmt: skip
 
     return unit_warnings(values, lambda kind, name: signals_of(robot, kind, name), data.stated)
 
