@@ -8,8 +8,9 @@ finds them and leaves each span out of the fit as a gap between segments
 filter and the delays' interpolation do not ring from it, and the samples are marked as not measured.
 Each is reported with its signal, value and time span.
 
-Positions are not judged this way (an encoder at rest repeats its count), nor is the commanded current
-(a command may hold).
+A run is judged only while its joint moves (its motor position through ``T`` spans more than a few
+encoder counts): at rest a quantised sensor may read one value. Positions are not judged this way (an
+encoder at rest repeats its count), nor is the commanded current (a command may hold).
 """
 
 from __future__ import annotations
@@ -45,13 +46,18 @@ def stuck_runs(x: np.ndarray, least: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(starts[keep], stops[keep], strict=True)]
 
 
-def leave_out(data: Measurements) -> tuple[Measurements, list[str]]:
+def leave_out(data: Measurements, T: np.ndarray, moving: float) -> tuple[Measurements, list[str]]:
     """The record with its torque sensors' stuck or clipped spans left out (module doc), and a warning per span.
 
     Parameters
     ----------
     data
         The measurements.
+    T
+        The coupling, shape ``(n, n)``: a joint's motor position is ``(T theta_m)_j``.
+    moving
+        The span of ``(T theta_m)_j`` [rad] above which the joint moves during a run (a joint at rest may read
+        one value: such a run is no fault).
 
     Returns
     -------
@@ -63,12 +69,13 @@ def leave_out(data: Measurements) -> tuple[Measurements, list[str]]:
     least = max(STUCK_SAMPLES, int(np.ceil(STUCK_S * rate)))
     filled = np.zeros(N, dtype=bool) if data.filled is None else data.filled.copy()
     tau = data.tau
+    through = data.theta_m @ np.asarray(T).T  # a joint at rest may read one value: judged only while it moves
     warnings: list[str] = []
     for j in range(data.n):
         col = tau[:, j]
         hi, lo = float(np.max(col)), float(np.min(col))
         for a, b in stuck_runs(col, least):
-            if filled[a:b].all():
+            if filled[a:b].all() or np.ptp(through[a:b, j]) <= moving:
                 continue
             v = float(col[a])
             kind = "clipped at the column's largest value" if v == hi else (

@@ -152,7 +152,8 @@ def identify(
     n = robot.n
     rate = data.rate_hz
     pad = _check_record(data, cutoff_hz, delays, max_delay_samples)
-    data, faults = leave_out(data)  # a stuck or clipped torque sensor: its span left out, as a gap
+    moving = 4.0 * float(np.max(robot.sensors.encoder_resolutions(n)))  # a few motor-encoder counts [rad]
+    data, faults = leave_out(data, robot.T, moving)  # a stuck or clipped torque sensor: its span left out, as a gap
     if rigid_body and robot.rigid_body.constant_dynamics() is not None:
         raise ValidationError("rigid_body", "a model with its URDF (a constant-inertia test-bed fits its M and "
                               "gravity anyway)", "a constant-inertia model")  # fmt: skip
