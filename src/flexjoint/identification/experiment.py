@@ -112,7 +112,9 @@ def simulate_experiment(
         Torque-sensor offsets [N m] and signal delays [s] of the recording
         (:class:`~flexjoint.model.measurement.MeasurementChain`); default the robot's own.
     fine_steps
-        Simulation steps per sample of an open-loop recording with delays, a whole number from 1 to 64.
+        Simulation steps per sample of an open-loop recording with delays, a whole number from 1 to 64 (a
+        late column read between them, linearly); 0: at the sample rate, each late column read band-limited
+        (:class:`~flexjoint.identification.delays.Advance`), with a fourth of the memory of 4.
 
     Returns
     -------
@@ -204,8 +206,20 @@ def _open_loop(robot: FlexibleJointRobot, u_m: FloatArray, rate: float, sens: Se
     if not np.any(delays):
         res = simulate_open_loop(robot, u_m, rate_hz=rate, sensors=sens, substeps=substeps, seed=seed)
         return res.theta_m_measured, res.tau_measured, res.q, None
-    if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or not 1 <= fine_steps <= 64:
-        raise ValidationError("fine_steps", "a whole number of steps per sample from 1 to 64", repr(fine_steps))
+    if isinstance(fine_steps, bool) or not isinstance(fine_steps, int) or not 0 <= fine_steps <= 64:
+        raise ValidationError("fine_steps", "a whole number of steps per sample from 0 to 64", repr(fine_steps))
+    if fine_steps == 0:  # at the sample rate, each late column read band-limited (as the closed loop's are)
+        from .delays import Advance
+
+        res = simulate_open_loop(robot, u_m, rate_hz=rate, sensors=Sensors.ideal(), substeps=substeps, seed=seed)
+        pad = int(np.ceil(float(np.max(np.abs(delays))) * rate)) + 8
+
+        def read(x: FloatArray, d: FloatArray) -> FloatArray:  # x(t - d), the rest before t = 0
+            return Advance(x, pad)(-d * rate) if np.any(d) else x
+
+        theta_m = sens.quantise(read(res.theta_m, delays[:n]))
+        tau = read(res.tau, delays[n : 2 * n]) + sens.torque_noise_samples(u_m.shape[0], n, seed)
+        return theta_m, tau, read(res.q, delays[2 * n :]), None
     f = fine_steps
     fine = simulate_open_loop(robot, np.repeat(u_m, f, axis=0), rate_hz=f * rate, sensors=Sensors.ideal(),
                               substeps=max(1, -(-substeps // f)), seed=seed)  # fmt: skip

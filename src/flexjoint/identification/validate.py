@@ -38,8 +38,10 @@ __all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
 NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of the controller that held the robot "
                "(identify --gains)")  # fmt: skip
 
-#: Steps per sample of the validation run when the identified model has delays.
-VALIDATION_FINE_STEPS = 4
+#: Steps per sample of the validation run when the identified model has delays: 0, the record's own rate with
+#: each late column read band-limited (the simulation at four steps per sample, its columns read linearly
+#: between them, held every signal of the run four times over: 2.6 GB of a 600 s record at 3 kHz).
+VALIDATION_FINE_STEPS = 0
 
 #: Seed of the sensor noise of a closed-loop validation's run with the model's sensors (its noise's share).
 NOISE_SEED = 7
@@ -161,8 +163,7 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
 
 def _validate(robot: FlexibleJointRobot, data: Measurements, substeps: int, gains: object | None) -> Validation:
     """:func:`validate` on one segment."""
-    # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
-    # band, far below the fit limits, at a quarter of the default cost
+    # late columns read band-limited at the record's rate (VALIDATION_FINE_STEPS)
     noisy = None
     try:
         if data.closed_loop:
