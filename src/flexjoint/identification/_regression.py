@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .._checks import FloatArray
+from ._projection import gram
 
 __all__ = ["Solver", "correlation_time", "iv_lstsq", "lstsq", "lstsq_only", "nearest_pd", "sym_pairs", "sym_regressor",
            "unpack"]
@@ -41,21 +42,37 @@ def correlation_time(r: FloatArray, max_lag: int = 400) -> float:
     return tau
 
 
+#: Rows above which :func:`lstsq` solves the normal equations of the scaled columns instead of factorising the
+#: regressor: LAPACK's least squares copies it twice more (2.6 GB for the link side of a 600 s record at 3 kHz),
+#: and with unit-scaled columns their condition squared stays far from the precision (the estimates agree to
+#: 2e-9 of themselves on a 60 s record of the test-bed at 3 kHz, the factorisation's and these).
+LARGE_ROWS = 1_000_000
+
+
 def lstsq(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:
     """Least squares with standard errors; columns scaled for conditioning.
 
     The errors allow for correlated residuals (:func:`correlation_time`, per equation
-    when several rows belong to one sample).
+    when several rows belong to one sample). Above :data:`LARGE_ROWS` rows, by the normal equations.
     """
-    scale = np.sqrt(np.sum(X**2, axis=0))
-    scale[scale == 0.0] = 1.0
-    Xs = X / scale
-    beta_s, *_ = np.linalg.lstsq(Xs, y, rcond=None)
-    resid = y - Xs @ beta_s
+    if X.shape[0] > LARGE_ROWS:  # a long record: the normal equations of the scaled columns, no copy of X
+        G = gram(X.T)
+        scale = np.sqrt(np.diag(G)).copy()
+        scale[scale == 0.0] = 1.0
+        Gs = G / np.outer(scale, scale)
+        beta_s = np.linalg.lstsq(Gs, (X.T @ y) / scale, rcond=None)[0]
+        resid = y - X @ (beta_s / scale)
+    else:
+        scale = np.sqrt(np.sum(X**2, axis=0))
+        scale[scale == 0.0] = 1.0
+        Xs = X / scale
+        beta_s, *_ = np.linalg.lstsq(Xs, y, rcond=None)
+        resid = y - Xs @ beta_s
+        Gs = Xs.T @ Xs
     dof = max(X.shape[0] - X.shape[1], 1)
     sigma2 = float(resid @ resid) / dof
     tau = max(correlation_time(resid[j::rows_per_sample]) for j in range(rows_per_sample))
-    cov_s = tau * sigma2 * np.linalg.pinv(Xs.T @ Xs)
+    cov_s = tau * sigma2 * np.linalg.pinv(Gs)
     return beta_s / scale, np.sqrt(np.clip(np.diag(cov_s), 0.0, None)) / scale
 
 

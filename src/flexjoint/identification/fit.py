@@ -163,6 +163,8 @@ def identify(
         shifters = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
         s, s_se = search_delays(problem, shifters, float(max_delay_samples))
         signals = corrected(shifters, s)
+        del shifters  # their spectra: a tenth of a GB per minute of record at 3 kHz
+        problem.forget()
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)

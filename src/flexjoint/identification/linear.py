@@ -136,6 +136,10 @@ class LinearFit:
         Y = [rb.payload_regressor(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)]
         return np.concatenate([np.asarray(y, dtype=float) for y in Y if y is not None], axis=0)
 
+    def forget(self) -> None:
+        """Drop the filtered signals kept for the delay search (:meth:`lp`'s keys): the final fit needs none."""
+        self._cache.clear()
+
     def lp(self, x: FloatArray, key: str = "") -> FloatArray:
         """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
         while the input is the same (a finite-difference Jacobian moves one column at a time)."""
@@ -156,9 +160,11 @@ class LinearFit:
         """
         robot, n, dt, T, trim = self.robot, self.n, self.dt, self.robot.T, self.trim
         solve = lstsq if errors else lstsq_only
-        q, tau, sin_q = self.lp(q_raw, "q"), self.lp(tau_raw, "tau"), self.lp(np.sin(q_raw), "sin q")
+        cache = not errors  # the final fit's signals are filtered once: no copies kept for another call
+        q = self.lp(q_raw, "q" if cache else "")
+        tau, sin_q = self.lp(tau_raw, "tau" if cache else ""), self.lp(np.sin(q_raw), "sin q" if cache else "")
         Delta_raw = theta_m @ T.T - q_raw
-        Delta = self.lp(Delta_raw, "Delta")
+        Delta = self.lp(Delta_raw, "Delta" if cache else "")
         rows = self.rows if errors else self.search_rows
         ddq, dDelta = derivative_at(q, dt, 2, rows), derivative_at(Delta, dt, 1, rows)
         tau, sin_q, Delta = (x[rows] for x in (tau, sin_q, Delta))
