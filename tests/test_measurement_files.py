@@ -410,3 +410,18 @@ def test_the_separator_and_decimal_mark_may_be_set(tmp_path: Path, cli: Cli) -> 
     assert code == 2 and out == "", err
     assert re.search(r"got missing current_1, .* in the header read \(text, ':' separated, decimal ','\): t, I_1$",
                      err.strip()), err  # fmt: skip
+
+
+def test_a_long_records_delays_are_searched_on_its_middle(
+    clean: dict[str, np.ndarray], clean_fit: Identification, robot: FlexibleJointRobot,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    import flexjoint.identification.fit as fit
+
+    m = Measurements(clean["t"], clean["current"], clean["theta_m"], clean["tau"], clean["q"], "clean").check(robot)
+    monkeypatch.setattr(fit, "MAX_SEARCH_SAMPLES", 6000)
+    assert fit.search_part(m) == (3000, 9000)
+    part = fit.identify(m, robot)
+    for col, d in clean_fit.delays_s.items():  # the same delays, to a fraction of their resolution (0.1 sample)
+        assert abs(part.delays_s[col] - d) < 0.02 / 2000.0, col
+    np.testing.assert_allclose(part.robot.K, clean_fit.robot.K, rtol=1e-3)

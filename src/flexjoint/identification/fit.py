@@ -160,11 +160,18 @@ def identify(
     problem = LinearFit(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
     columns = delay_columns(n)
     if delays:
-        shifters = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
-        s, s_se = search_delays(problem, shifters, float(max_delay_samples))
-        signals = corrected(shifters, s)
-        del shifters  # their spectra: a tenth of a GB per minute of record at 3 kHz
+        part = search_part(data)
+        if part is None:
+            search_problem = problem
+            found = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
+        else:  # a long record: the delays from its middle, the rest of the fit from all of it
+            seg = data.part(*part)
+            search_problem = LinearFit(seg, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
+            found = [Advance(x, pad) for x in (seg.theta_m, seg.tau, seg.q)]
+        s, s_se = search_delays(search_problem, found, float(max_delay_samples))
+        del found, search_problem  # their spectra and filtered signals: a tenth of a GB per minute at 3 kHz
         problem.forget()
+        signals = corrected([Advance(x, pad) for x in (data.theta_m, data.tau, data.q)], s)
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)
@@ -201,6 +208,28 @@ def identify(
                          band, elastic_residual=st.raw_elastic, rate_hz=rate, record=data)  # fmt: skip
     out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
+
+
+#: Most samples the delay search reads (:func:`search_part`): some 130 s at 3 kHz, whose delays' standard errors
+#: from the noise are already below :data:`DELAY_FLOOR`, the search's own resolution.
+MAX_SEARCH_SAMPLES = 400_000
+
+
+def search_part(data: Measurements) -> tuple[int, int] | None:
+    """The samples ``[start, stop)`` the delays are searched on: None for the whole record, the middle
+    :data:`MAX_SEARCH_SAMPLES` of a longer one (the search's signals take some 600 bytes a sample: 1.1 GB for a
+    600 s record at 3 kHz; the final fit reads every sample with the delays found).
+
+    Parameters
+    ----------
+    data
+        The measurements.
+    """
+    N = data.t.shape[0]
+    if N <= MAX_SEARCH_SAMPLES:
+        return None
+    a = (N - MAX_SEARCH_SAMPLES) // 2
+    return a, a + MAX_SEARCH_SAMPLES
 
 
 def _unit_warnings(params: list[Parameter], robot: FlexibleJointRobot, data: Measurements) -> list[str]:
