@@ -61,13 +61,14 @@ def elasticity_regressor(Delta: FloatArray, offsets: bool, constant: FloatArray 
     then with ``offsets`` one per joint holding ``constant`` (1, or one value per sample: linear in ``Delta`` and
     ``constant`` together)."""
     N, k = Delta.shape
-    X = sym_regressor(Delta, sym_pairs(k))
     if not offsets:
-        return X
-    Xo = np.zeros((N * k, k))
+        return sym_regressor(Delta, sym_pairs(k))
+    pairs = sym_pairs(k)
+    X = np.zeros((N * k, len(pairs) + k))  # filled in place: a long record's regressor is held once
+    X[:, : len(pairs)] = sym_regressor(Delta, pairs)
     for i in range(k):
-        Xo[i::k, i] = constant
-    return np.hstack([X, Xo])
+        X[i::k, len(pairs) + i] = constant
+    return X
 
 
 def elastic_residual(groups: Sequence[JointGroup], K: list[FloatArray], tau: FloatArray,

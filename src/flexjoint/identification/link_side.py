@@ -98,10 +98,17 @@ def link_regressor(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q:
     """The regressor of eq. 5 for a constant-inertia test-bed, rows ``(sample, joint)``: the columns of ``M``'s
     upper triangle, a gravity amplitude per joint, then ``D``'s (:func:`damping_regressor`); ``ddq`` [rad/s^2],
     ``sin_q`` and ``dDelta`` [rad/s] shape ``(N, n)`` each. Linear in the three together."""
-    Xa = np.zeros((ddq.shape[0] * n, n))
+    nm = len(sym_pairs(n))
+    nd = sum(len(sym_pairs(g.size)) for g in groups)
+    X = np.zeros((ddq.shape[0] * n, nm + n + nd))  # filled in place: a long record's regressor is held once
+    X[:, :nm] = sym_regressor(ddq, sym_pairs(n))
     for j in range(n):
-        Xa[j::n, j] = sin_q[:, j]
-    return np.hstack([sym_regressor(ddq, sym_pairs(n)), Xa, damping_regressor(groups, n, dDelta)])
+        X[j::n, nm + j] = sin_q[:, j]
+    col = nm + n
+    for part in _damping_columns(groups, n, dDelta):
+        X[:, col : col + part.shape[1]] = part
+        col += part.shape[1]
+    return X
 
 
 def damping_regressor(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> FloatArray:
