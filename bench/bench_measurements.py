@@ -8,11 +8,13 @@ The record: the test-bed under the default multisine for ``--duration`` s at ``-
 flexjoint and written as the format's CSV (once, into a temporary folder). Each turn runs the whole
 command ``flexjoint identify FILE --model testbed-45 -o DIR`` (reading, checks, fit, validation, report and
 figures) in a process of its own, first with ``--old``'s source tree on ``PYTHONPATH``, then with this one's,
-BLAS on one thread; each process reports its wall time and its peak resident memory
+BLAS on one thread, after a run of each on a 2 s record (numba compiles a tree's kernels into its cache on
+first use: minutes, and gigabytes of compiler); each process reports its wall time and its peak resident memory
 (``resource.getrusage``). Printed: per turn both, and the ratios new / old; then the best of the turns and
 the largest identified stiffness difference between the two (the same estimates, read two ways).
 
 Run: python bench/bench_measurements.py --old /path/to/previous/checkout [--duration 600 --rate-hz 3000]
+[--record /tmp/record.csv] (kept there for the next run)
 (``git worktree add --detach /tmp/old <commit>`` makes such a checkout).
 """
 
@@ -42,14 +44,14 @@ print("BENCH " + json.dumps({"code": code, "wall_s": wall, "rss_bytes": rss}))
 """
 
 
-def make_record(folder: Path, duration: float, rate_hz: float) -> Path:
-    """The test-bed's record as the format's CSV."""
+def make_record(path: Path, duration: float, rate_hz: float) -> Path:
+    """The test-bed's record as the format's CSV, written to ``path``."""
     from flexjoint.identification import multisine, simulate_experiment
     from flexjoint.model import load_model
 
     robot = load_model("testbed-45")
     t, current = multisine(robot, duration=duration, rate_hz=rate_hz)
-    return simulate_experiment(robot, t, current).save_csv(folder / "record.csv")
+    return simulate_experiment(robot, t, current).save_csv(path)
 
 
 def run(tree: Path, record: Path, out: Path) -> dict[str, float]:
@@ -76,12 +78,18 @@ def main(argv: list[str] | None = None) -> dict[str, list[dict[str, float]]]:
     ap.add_argument("--duration", type=float, default=600.0, help="record length [s]")
     ap.add_argument("--rate-hz", type=float, default=3000.0, help="sample rate [Hz]")
     ap.add_argument("--turns", type=int, default=2, help="runs of each tree, in turns")
+    ap.add_argument("--record", type=Path, help="a record to use (made there first when missing)")
     args = ap.parse_args(argv)
     runs: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        record = make_record(folder, args.duration, args.rate_hz)
+        record = args.record if args.record is not None else folder / "record.csv"
+        if not record.is_file():
+            make_record(record, args.duration, args.rate_hz)
         print(f"record: {args.duration:g} s at {args.rate_hz:g} Hz, {record.stat().st_size / 1e6:.0f} MB of CSV")
+        warm = make_record(folder / "warm.csv", 2.0, args.rate_hz)
+        for label, tree in (("old", args.old), ("new", HERE)):  # numba compiles a tree's kernels on first use
+            run(tree.resolve(), warm, folder / f"warm-{label}")
         print(f"{'turn':>4} {'old [s]':>8} {'old [GB]':>9} {'new [s]':>8} {'new [GB]':>9} {'time':>6} {'memory':>7}")
         for turn in range(args.turns):
             for label, tree in (("old", args.old), ("new", HERE)):
