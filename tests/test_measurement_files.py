@@ -425,3 +425,24 @@ def test_a_long_records_delays_are_searched_on_its_middle(
     for col, d in clean_fit.delays_s.items():  # the same delays, to a fraction of their resolution (0.1 sample)
         assert abs(part.delays_s[col] - d) < 0.02 / 2000.0, col
     np.testing.assert_allclose(part.robot.K, clean_fit.robot.K, rtol=1e-3)
+
+
+def test_the_documented_python_route_from_a_dataframe(daq: tuple[Path, Path], jittered: dict[str, np.ndarray],
+                                                      robot: FlexibleJointRobot, tmp_path: Path) -> None:  # fmt: skip
+    """docs/identification.md, "From a pandas DataFrame, in Python", as written there."""
+    import pandas as pd
+
+    from flexjoint.identification import validate
+    from flexjoint.identification.report import save_identification
+
+    pd.DataFrame(daq_table(jittered, GAP)).to_parquet(tmp_path / "run.parquet")
+    frame = pd.read_parquet(tmp_path / "run.parquet")
+    meas = Measurements.from_frame(frame, robot, columns=str(daq[1]))
+    idn = identify(meas, robot)
+    assert idn.record is not None
+    val = validate(idn.robot, idn.record)
+    (tmp_path / "identified").mkdir()
+    result = save_identification(tmp_path / "identified", robot, "run.parquet", idn.record, idn, val)
+    assert result["trustworthy"], result["warnings"]
+    assert val.note is not None and val.note.startswith("validated on the first of the record's 2 segments, t = 0-")
+    assert (tmp_path / "identified" / "testbed-45-identified.yaml").is_file()
