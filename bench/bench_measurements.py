@@ -4,8 +4,8 @@ Issue "Measurements as labs record them": a 600 s record at 3 kHz (247 MB of CSV
 most of it in ``numpy.genfromtxt``; the goal is at most a third of both, against the previous commit, in
 the same run.
 
-The record: the test-bed under the default multisine for ``--duration`` s at ``--rate-hz``, simulated by
-flexjoint and written as the format's CSV (once, into a temporary folder). Each turn runs the whole
+The record: the test-bed under the default multisine (of 60 s, repeated) for ``--duration`` s at ``--rate-hz``,
+simulated by flexjoint and written as the format's CSV (once, into a temporary folder). Each turn runs the whole
 command ``flexjoint identify FILE --model testbed-45 -o DIR`` (reading, checks, fit, validation, report and
 figures) in a process of its own, first with ``--old``'s source tree on ``PYTHONPATH``, then with this one's,
 BLAS on one thread, after a run of each on a 2 s record (numba compiles a tree's kernels into its cache on
@@ -50,8 +50,11 @@ def make_record(path: Path, duration: float, rate_hz: float) -> Path:
     from flexjoint.model import load_model
 
     robot = load_model("testbed-45")
-    t, current = multisine(robot, duration=duration, rate_hz=rate_hz)
-    return simulate_experiment(robot, t, current).save_csv(path)
+    period = min(duration, 60.0)  # multisine sums at most 2e10 sine samples: a 60 s one, repeated (it is periodic)
+    _, one = multisine(robot, duration=period, rate_hz=rate_hz)
+    N = round(duration * rate_hz)
+    current = np.tile(one, (-(-N // one.shape[0]), 1))[:N]
+    return simulate_experiment(robot, np.arange(N) / rate_hz, current).save_csv(path)
 
 
 def run(tree: Path, record: Path, out: Path) -> dict[str, float]:

@@ -210,8 +210,9 @@ def save_identification(
     json_text(uncertainty.to_dict(), "uncertainty.yaml")
     model_path = save_model(idn.robot, out / model_name)  # refuses NaN and infinity too
     figs = plot_validation(val, out)
-    if idn.elastic_residual is not None:
-        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
+    if idn.elastic_residual is not None:  # a long record's figure from its first 200 s: the spectrum is the same
+        shown = idn.elastic_residual[: int(200.0 * idn.rate_hz)]
+        figs.append(plot_residuals(shown, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
     report = check_text("report.md", report_markdown(robot, data, meas, idn, val, model_path.name, figs, model))
     (out / "report.md").write_text(report, encoding="utf-8")
     (out / "identification.json").write_text(text, encoding="utf-8")

@@ -19,7 +19,7 @@ never recorded. Either splits the record into **segments**: the grid instants be
 filled (linearly, to keep one grid) and marked (:attr:`TimeBase.filled`); the fit leaves them, and the
 samples its filter's start-up reaches from them, out of every regression, as it does at the record's
 ends, so the segments are fitted together in one least-squares problem each. A record on a regular grid
-(steps within 1e-6 of their median) without lost samples is returned as it came.
+(steps within :data:`REGULAR` of their mean) without lost samples is returned as it came.
 """
 
 from __future__ import annotations
@@ -37,8 +37,10 @@ __all__ = ["GAP_FACTOR", "REGULAR", "TimeBase", "regularise", "segments_of"]
 
 #: A step longer than this many median steps is lost samples (a gap).
 GAP_FACTOR = 1.5
-#: Steps within this share of the median count as regular (the printed precision of a time column).
-REGULAR = 1e-6
+#: Steps within this share of the mean step count as regular: the printed precision of a time column (twelve
+#: digits of 600 s are 1e-9 s, 3e-6 of a 3 kHz step); taking such a sample as on the grid moves a 114 Hz signal by
+#: 2e-5 of its amplitude at 3 kHz, below the cubic interpolation's own error.
+REGULAR = 1e-4
 
 
 @dataclass(frozen=True)

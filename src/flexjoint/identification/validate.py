@@ -32,7 +32,7 @@ from .data import Measurements
 from .experiment import simulate_experiment
 from .residuals import excitation_band, noise_corrected_fit
 
-__all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
+__all__ = ["FIT_LIMITS", "MAX_VALIDATION_SAMPLES", "Validation", "plot_validation", "validate"]
 
 #: Why a closed-loop record without the controller's gains is not validated.
 NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of the controller that held the robot "
@@ -42,6 +42,10 @@ NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of
 #: each late column read band-limited (the simulation at four steps per sample, its columns read linearly
 #: between them, held every signal of the run four times over: 2.6 GB of a 600 s record at 3 kHz).
 VALIDATION_FINE_STEPS = 0
+
+#: Most samples simulated: a longer record is validated on its first ones (some 130 s at 3 kHz; the simulation of
+#: a 600 s record took 5 s, the fit 6 s).
+MAX_VALIDATION_SAMPLES = 400_000
 
 #: Seed of the sensor noise of a closed-loop validation's run with the model's sensors (its noise's share).
 NOISE_SEED = 7
@@ -156,6 +160,11 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
         note = (f"validated on the first of the record's {len(segments)} segments, t = {data.t[a] - data.t[0]:.4g}"
                 f"-{data.t[b - 1] - data.t[0]:.4g} s (the state after a gap is not known)")  # fmt: skip
         data = data.part(a, b)
+    if data.t.shape[0] > MAX_VALIDATION_SAMPLES:  # a long record: its first minutes say as much
+        whole = data.t[-1] - data.t[0]
+        data = data.part(0, MAX_VALIDATION_SAMPLES)
+        note = ((note + "; of it, ") if note else "validated on ") + (
+            f"the first {data.t[-1] - data.t[0]:.4g} s of {whole:.4g} s (MAX_VALIDATION_SAMPLES)")  # fmt: skip
     out = _validate(robot, data, substeps, gains)
     out.note = note
     return out
