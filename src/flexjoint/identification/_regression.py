@@ -16,8 +16,8 @@ import numpy as np
 from .._checks import FloatArray
 from ._projection import gram
 
-__all__ = ["Solver", "correlation_time", "iv_lstsq", "lstsq", "lstsq_only", "nearest_pd", "sym_pairs", "sym_regressor",
-           "unpack"]
+__all__ = ["Solver", "correlation_time", "iv_lstsq", "lstsq", "lstsq_only", "nearest_pd", "solve_rows", "sym_pairs",
+           "sym_regressor", "unpack"]
 
 #: A least-squares solver ``(X, y, rows_per_sample) -> (beta, standard errors)``: :func:`lstsq` or :func:`lstsq_only`.
 Solver = Callable[[FloatArray, FloatArray, int], tuple[FloatArray, FloatArray]]
@@ -69,11 +69,64 @@ def lstsq(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[Float
         beta_s, *_ = np.linalg.lstsq(Xs, y, rcond=None)
         resid = y - Xs @ beta_s
         Gs = Xs.T @ Xs
-    dof = max(X.shape[0] - X.shape[1], 1)
+    return beta_s / scale, _errors(resid, Gs, scale, X.shape[1], rows_per_sample)
+
+
+def _errors(resid: FloatArray, Gs: FloatArray, scale: FloatArray, p: int, rows_per_sample: int) -> FloatArray:
+    """The standard errors of :func:`lstsq` from its residual, the scaled columns' Gram matrix and their scales."""
+    dof = max(resid.shape[0] - p, 1)
     sigma2 = float(resid @ resid) / dof
     tau = max(correlation_time(resid[j::rows_per_sample]) for j in range(rows_per_sample))
     cov_s = tau * sigma2 * np.linalg.pinv(Gs)
-    return beta_s / scale, np.sqrt(np.clip(np.diag(cov_s), 0.0, None)) / scale
+    return np.asarray(np.sqrt(np.clip(np.diag(cov_s), 0.0, None)) / scale)
+
+
+#: Samples per piece of a regressor built piecewise (:func:`solve_rows`).
+PIECE_SAMPLES = 1 << 16
+
+
+def solve_rows(build: Callable[[slice], FloatArray], y: FloatArray, samples: int, rows_per_sample: int,
+               solve: Solver) -> tuple[FloatArray, FloatArray, FloatArray]:  # fmt: skip
+    """``solve`` on the regressor ``build(slice(None))`` (rows ``(sample, row)``), and its residual; for :func:`lstsq`
+    above :data:`LARGE_ROWS` rows, by the normal equations summed over pieces of :data:`PIECE_SAMPLES` samples,
+    the regressor never held whole (a 600 s record's link side at 3 kHz: 0.4 GB less), the same estimates and
+    standard errors as :func:`lstsq`'s normal equations.
+
+    Parameters
+    ----------
+    build
+        The regressor's rows of the samples of a slice.
+    y
+        The target, rows ``(sample, row)``, shape ``(samples rows_per_sample,)``.
+    samples, rows_per_sample
+        Samples, and rows per sample.
+    solve
+        :func:`lstsq` or :func:`lstsq_only`.
+
+    Returns
+    -------
+    tuple
+        The estimates, their standard errors and the residual ``y - X beta``.
+    """
+    r = rows_per_sample
+    if solve is not lstsq or samples * r <= LARGE_ROWS:
+        X = build(slice(None))
+        beta, se = solve(X, y, r)
+        return beta, se, y - X @ beta
+    pieces = [slice(a, min(a + PIECE_SAMPLES, samples)) for a in range(0, samples, PIECE_SAMPLES)]
+    G: FloatArray | None = None
+    b: FloatArray | None = None
+    for sl in pieces:
+        Xc, yc = build(sl), y[sl.start * r : sl.stop * r]
+        G = Xc.T @ Xc if G is None else G + Xc.T @ Xc
+        b = Xc.T @ yc if b is None else b + Xc.T @ yc
+    assert G is not None and b is not None
+    scale = np.sqrt(np.diag(G)).copy()
+    scale[scale == 0.0] = 1.0
+    Gs = G / np.outer(scale, scale)
+    beta = np.linalg.lstsq(Gs, b / scale, rcond=None)[0] / scale
+    resid = np.concatenate([y[sl.start * r : sl.stop * r] - build(sl) @ beta for sl in pieces])
+    return beta, _errors(resid, Gs, scale, G.shape[0], r), resid
 
 
 def lstsq_only(X: FloatArray, y: FloatArray, rows_per_sample: int = 1) -> tuple[FloatArray, FloatArray]:

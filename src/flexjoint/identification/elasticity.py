@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from .._checks import FloatArray
 from ..model.robot import JointGroup
-from ._regression import Solver, sym_pairs, sym_regressor, unpack
+from ._regression import Solver, solve_rows, sym_pairs, sym_regressor, unpack
 
 __all__ = ["ElasticityFit", "elastic_residual", "elasticity_regressor", "fit_elasticity"]
 
@@ -43,16 +44,20 @@ def fit_elasticity(groups: Sequence[JointGroup], n: int, Delta: FloatArray, tau:
         ix = list(g.indices)
         k = len(ix)
         pairs = sym_pairs(k)
-        X = elasticity_regressor(Delta[:, ix], fit_offsets)
         y = tau[:, ix].ravel()
-        beta, se = solve(X, y, k)
-        residuals.append(y - X @ beta)
+        beta, se, res = solve_rows(partial(_group_rows, Delta, ix, fit_offsets), y, Delta.shape[0], k, solve)
+        residuals.append(res)
         K_blocks.append(unpack(beta[: len(pairs)], pairs, k))
         if fit_offsets:
             offsets[ix] = beta[len(pairs) :]
         K_errors.append(se[: len(pairs)])
         offset_errors.append(se[len(pairs) :])
     return ElasticityFit(K_blocks, offsets, residuals, K_errors, offset_errors)
+
+
+def _group_rows(Delta: FloatArray, ix: list[int], offsets: bool, sl: slice) -> FloatArray:
+    """The regressor of one group (indices ``ix``) on the samples ``sl`` of ``Delta`` [rad]."""
+    return elasticity_regressor(Delta[sl][:, ix], offsets)
 
 
 def elasticity_regressor(Delta: FloatArray, offsets: bool, constant: FloatArray | float = 1.0) -> FloatArray:

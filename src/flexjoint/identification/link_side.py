@@ -23,7 +23,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..model.robot import JointGroup
-from ._regression import Solver, sym_pairs, sym_regressor, unpack
+from ._regression import Solver, solve_rows, sym_pairs, sym_regressor, unpack
 
 __all__ = ["PAYLOAD_ROUNDS", "LinkSideFit", "damping_regressor", "fit_link_damping", "fit_link_side", "link_regressor",
            "point_mass_moments"]
@@ -50,9 +50,8 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
     """Eq. 5 on the filtered samples, shape ``(N, n)`` each: ``ddq`` [rad/s^2], ``sin_q``, ``dDelta``
     [rad/s] and ``tau`` [N m] with the offsets taken out."""
     mpairs = sym_pairs(n)
-    X = link_regressor(groups, n, ddq, sin_q, dDelta)
-    beta, se = solve(X, tau.ravel(), n)
-    residual = tau.ravel() - X @ beta
+    beta, se, residual = solve_rows(lambda sl: link_regressor(groups, n, ddq[sl], sin_q[sl], dDelta[sl]),
+                                    tau.ravel(), ddq.shape[0], n, solve)  # fmt: skip
     nm = len(mpairs)
     M = unpack(beta[:nm], mpairs, n)
     a_grav = beta[nm : nm + n]
