@@ -36,6 +36,13 @@ def derivative(x: FloatArray, dt: float, order: int) -> FloatArray:
 
 def derivative_at(x: FloatArray, dt: float, order: int, rows: NDArray[np.intp]) -> FloatArray:
     """:func:`derivative` at the interior ``rows`` (sample indices, at least 2 from either end) only."""
+    if rows.size > 4 and int(rows[-1]) - int(rows[0]) + 1 == rows.size:  # consecutive: slices, no gathered copies
+        a, b = int(rows[0]), int(rows[-1]) + 1
+        if order == 1:
+            return np.asarray((-x[a + 2 : b + 2] + 8.0 * x[a + 1 : b + 1] - 8.0 * x[a - 1 : b - 1] + x[a - 2 : b - 2])
+                              / (12.0 * dt))  # fmt: skip
+        return np.asarray((-x[a + 2 : b + 2] + 16.0 * x[a + 1 : b + 1] - 30.0 * x[a:b] + 16.0 * x[a - 1 : b - 1]
+                           - x[a - 2 : b - 2]) / (12.0 * dt**2))  # fmt: skip
     if order == 1:
         return np.asarray((-x[rows + 2] + 8.0 * x[rows + 1] - 8.0 * x[rows - 1] + x[rows - 2]) / (12.0 * dt))
     return np.asarray(
@@ -45,7 +52,12 @@ def derivative_at(x: FloatArray, dt: float, order: int, rows: NDArray[np.intp]) 
 
 def cumtrapz(x: FloatArray, dt: float) -> FloatArray:
     """``c[i] = int_0^{t_i} x`` by the trapezoidal rule, along the first axis of ``x``; ``dt`` [s]."""
-    return np.concatenate([np.zeros((1, *x.shape[1:])), np.cumsum(0.5 * (x[1:] + x[:-1]), axis=0)]) * dt
+    out = np.empty(x.shape)
+    out[0] = 0.0
+    step = np.add(x[1:], x[:-1])
+    step *= 0.5 * dt
+    np.cumsum(step, axis=0, out=out[1:])  # in place: a long record's signals held once more, not three times
+    return out
 
 
 def edge_samples(rate_hz: float, cutoff_hz: float, pad: int) -> int:

@@ -546,10 +546,16 @@ def _from_table(table: Table, cmap: ColumnMap, robot: FlexibleJointRobot, irregu
     if cmap.epoch and np.isfinite(t).any():  # absolute time: the record starts at its first sample
         t = t - t[np.flatnonzero(np.isfinite(t))[0]]
     blocks: dict[str, FloatArray] = {}
+    uses = [s.column for s in cmap.signals.values()]
     for prefix in ("current", "theta_m", "tau", "q", "controller_current"):
         specs = [cmap.signals.get(f"{prefix}_{k}") for k in range(1, n + 1)]
         if all(s is not None for s in specs):
             blocks[prefix] = np.column_stack([s.convert(table.columns[s.column]) for s in specs if s is not None])
+            for s in specs:  # a column read once is dropped once used: a long record held once, not twice
+                assert s is not None
+                uses.remove(s.column)
+                if s.column not in uses and s.column != cmap.time.column:
+                    table.columns.pop(s.column, None)
     for name, arr in (("t", t), *blocks.items()):  # infinity is a fault, not a lost sample
         bad = np.argwhere(np.isinf(arr))
         if bad.size:

@@ -69,7 +69,6 @@ from .delays import (
     bound_warning,
     check_max_delay,
     columns_at_bound,
-    corrected,
     search_delays,
 )
 from .linear import LinearFit, Stages
@@ -171,7 +170,10 @@ def identify(
         s, s_se = search_delays(search_problem, found, float(max_delay_samples))
         del found, search_problem  # their spectra and filtered signals: a tenth of a GB per minute at 3 kHz
         problem.forget()
-        signals = corrected([Advance(x, pad) for x in (data.theta_m, data.tau, data.q)], s)
+        # one column block at a time: one FFT's memory (corrected() holds the three)
+        th_c, tau_c, q_c = (Advance(x, pad)(s[i * n : (i + 1) * n]) for i, x in
+                            enumerate((data.theta_m, data.tau, data.q)))  # fmt: skip
+        signals = (th_c, tau_c, q_c)
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)

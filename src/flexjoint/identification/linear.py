@@ -57,6 +57,13 @@ class Stages:
     payload_scale: FloatArray | None = None  # (4,) the largest joint torque per unit of each [N m/kg, N m/(kg m)]
 
 
+def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
+    """``rows`` (increasing sample indices) as a slice when they are consecutive, else as they are."""
+    if rows.size and int(rows[-1]) - int(rows[0]) + 1 == rows.size:
+        return slice(int(rows[0]), int(rows[-1]) + 1)
+    return rows
+
+
 def excluded_samples(filled: np.ndarray | None, edge: int) -> np.ndarray | None:
     """Per sample, True within ``edge`` samples of a filled one (``filled``: per sample, True in a gap; None: no
     gap): what the fits leave out around a gap, as they leave out ``edge`` samples at the record's ends."""
@@ -167,7 +174,8 @@ class LinearFit:
         Delta = self.lp(Delta_raw, "Delta" if cache else "")
         rows = self.rows if errors else self.search_rows
         ddq, dDelta = derivative_at(q, dt, 2, rows), derivative_at(Delta, dt, 1, rows)
-        tau, sin_q, Delta = (x[rows] for x in (tau, sin_q, Delta))
+        take = _as_slice(rows)  # consecutive rows (no gap): views, not copies of a long record's signals
+        tau, sin_q, Delta = (x[take] for x in (tau, sin_q, Delta))
         tau_r, Delta_r = tau_raw[trim], Delta_raw[trim]
 
         elastic = fit_elasticity(robot.groups, n, Delta, tau, self.fit_offsets, solve)

@@ -253,7 +253,8 @@ class MotorSide:
         # the trapezoidal rule with its end correction (Euler-Maclaurin), int_a^b x = T - dt^2/12 (x'(b) - x'(a)):
         # fourth order, as the velocity term is exact; the plain rule misses (omega dt)^2 / 12 of the elastic ring
         # (1 % at the test-bed's 114 Hz and 2 kHz), which biased k_t and J_m by 0.05 %, four standard errors
-        c_tau = cumtrapz(tau_m, dt) - dt**2 / 12.0 * np.gradient(tau_m, dt, axis=0)
+        c_tau = cumtrapz(tau_m, dt)
+        c_tau -= dt**2 / 12.0 * np.gradient(tau_m, dt, axis=0)
         c_abs = cumtrapz(np.abs(tau_m), dt)
         n = T.shape[0]
         motor = np.zeros((n, 5))

@@ -380,7 +380,10 @@ def _read_text(p: Path, src: str, need: list[str] | None, separator: str | None,
     if dialect.separator == " ":
         kw["sep"] = r"\s+"
     try:
-        frame = pd.read_csv(p, **kw)
+        try:  # numbers straight to float64: no column of objects to convert, a third less memory
+            frame = pd.read_csv(p, dtype=np.float64, **kw)
+        except ValueError:  # a cell that is not a number: read as text, to name it below
+            frame = pd.read_csv(p, **kw)
     except (ValueError, UnicodeDecodeError, pd.errors.ParserError) as exc:
         raise DataError(src, "rows of numbers, one per sample", " ".join(str(exc).split())[:200]) from None
     if frame.shape[0] == 0:
@@ -397,6 +400,7 @@ def _read_text(p: Path, src: str, need: list[str] | None, separator: str | None,
                                 f"{int(bad[0]) + 1} (read as {form})")  # fmt: skip
             col = values
         cols[name] = np.ascontiguousarray(col.to_numpy(dtype=np.float64))
+        del frame[name]  # the frame's copy goes as the column's is taken
     return Table(src, names, cols, units, form)
 
 
