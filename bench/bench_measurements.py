@@ -13,6 +13,9 @@ first use: minutes, and gigabytes of compiler); each process reports its wall ti
 (``resource.getrusage``). Printed: per turn both, and the ratios new / old; then the best of the turns and
 the largest identified stiffness difference between the two (the same estimates, read two ways).
 
+Measured (docs/identification.md, "Long records"): against the commit before the issue's work, three turns, the
+code before 34.5-37.9 s at 3.52 GB, this code 11.0-11.8 s at 1.10 GB: 0.31-0.33 of the time, 0.31 of the memory.
+
 Run: python bench/bench_measurements.py --old /path/to/previous/checkout [--duration 600 --rate-hz 3000]
 [--record /tmp/record.csv] (kept there for the next run)
 (``git worktree add --detach /tmp/old <commit>`` makes such a checkout).
