@@ -175,6 +175,8 @@ def test_strict_exits_3_on_a_unit_mistake(daq: tuple[Path, Path], cli: Cli, tmp_
     argv = ("identify", str(daq[0]), "--model", "testbed-45", "--columns", str(wrong))
     code, _, err = cli(*argv, "-o", str(tmp_path / "a"))
     assert code == 0 and "the currents look 1000 times too large" in err, err
+    assert err.splitlines()[-1] == ("flexjoint: warning: a check against the model's values failed (a unit mistake, "
+                                    "above): the identified model is not trustworthy")  # fmt: skip
     code, _, err = cli(*argv, "-o", str(tmp_path / "b"), "--strict")
     assert code == 3, err
 
@@ -446,3 +448,12 @@ def test_the_documented_python_route_from_a_dataframe(daq: tuple[Path, Path], ji
     assert result["trustworthy"], result["warnings"]
     assert val.note is not None and val.note.startswith("validated on the first of the record's 2 segments, t = 0-")
     assert (tmp_path / "identified" / "testbed-45-identified.yaml").is_file()
+
+
+def test_a_torque_declared_in_n_mm_that_is_in_n_m_is_refused_naming_the_map(
+    daq: tuple[Path, Path], robot: FlexibleJointRobot
+) -> None:
+    with pytest.raises(DataError, match=r"run\.csv: tau_2: expected a joint torque that varies by more than its sensor "
+                       r"resolves .*, got a range of 0\.00[0-9]+ N m \(read as tau_2 \(column JointTorque_2, N mm; the "
+                       r"file says N m\)\)$"):  # fmt: skip
+        Measurements.read(daq[0], robot, columns=daq_map({"tau": "N mm"}))

@@ -356,7 +356,7 @@ class Measurements:
                 big = float(np.max(np.abs(v)))
                 if big > limit:
                     raise DataError(f"{src}: {col}", f"{what} within {limit:g} {unit} (a sensor's range)",
-                                    f"{big:.3g} {unit}")  # fmt: skip
+                                    f"{big:.3g} {unit}{self._read_as(col)}")  # fmt: skip
                 if np.ptp(v) == 0.0:
                     expected = (f"{what} that varies (a constant column cannot be fitted: the sensor is stuck, not "
                                 "connected, or the axis was not excited)")  # fmt: skip
@@ -366,7 +366,8 @@ class Measurements:
                     expected = (f"{what} that varies by more than its sensor resolves ({why}): a column "
                                 "that spans less is nothing but quantisation or noise (scaled, or in the wrong "
                                 "unit?)")  # fmt: skip
-                    raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}")
+                    raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}"
+                                    f"{self._read_as(col)}")  # fmt: skip
         dt = np.diff(self.t)
         if np.any(dt <= 0.0):
             i = int(np.flatnonzero(dt <= 0.0)[0])
@@ -423,6 +424,12 @@ class Measurements:
         said = cmap.stated(signal)
         spec = cmap.time if signal == "t" else cmap.signals[signal]
         return said if told is None or told == spec.unit else f"{said[:-1]}; the file says {told})"
+
+    def _read_as(self, signal: str) -> str:
+        """`` (read as theta_m_1 (column Enc_M1, deg))`` for a signal read through a map of one's own, else ``""``."""
+        if self.column_map is None or self.column_map.source == "<default>":
+            return ""
+        return f" (read as {self.stated(signal)})"
 
     def _check_units(self, robot: FlexibleJointRobot, T: FloatArray) -> None:
         """Refuse motor and link positions of one joint whose spans differ by a unit factor: the deflection is

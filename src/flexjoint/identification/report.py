@@ -224,7 +224,12 @@ def warning_lines(result: dict[str, Any]) -> list[str]:
     """The warnings of :func:`save_identification`'s ``result``, and one more when it is not trustworthy."""
     out = [str(w) for w in result["warnings"]]
     if not result["trustworthy"]:
-        out.append("a residual check failed: the standard errors count sensor noise only and are not trustworthy")
+        if any("a unit mistake, not a test-bed" in w for w in out):
+            out.append("a check against the model's values failed (a unit mistake, above): the identified model is "
+                       "not trustworthy")  # fmt: skip
+        else:
+            out.append("a residual check failed: the standard errors count sensor noise only and are not "
+                       "trustworthy")  # fmt: skip
     return out
 
 
