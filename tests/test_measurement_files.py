@@ -457,3 +457,15 @@ def test_a_torque_declared_in_n_mm_that_is_in_n_m_is_refused_naming_the_map(
                        r"resolves .*, got a range of 0\.00[0-9]+ N m \(read as tau_2 \(column JointTorque_2, N mm; the "
                        r"file says N m\)\)$"):  # fmt: skip
         Measurements.read(daq[0], robot, columns=daq_map({"tau": "N mm"}))
+
+
+def test_some_of_the_controllers_columns_are_refused_naming_the_record(
+    clean: dict[str, np.ndarray], robot: FlexibleJointRobot
+) -> None:
+    import pandas as pd
+
+    cols = {"t": clean["t"], **{f"{p}_{k}": clean[p][:, k - 1] for p in ("current", "theta_m", "tau", "q")
+                                for k in (1, 2)}, "controller_current_1": clean["current"][:, 0]}  # fmt: skip
+    with pytest.raises(DataError, match=r"^run-7: expected all of the columns controller_current_1, "
+                       r"controller_current_2 \(a closed-loop record\) or none, got missing controller_current_2$"):
+        Measurements.from_frame(pd.DataFrame(cols), robot, source="run-7")

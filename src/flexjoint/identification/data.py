@@ -181,15 +181,15 @@ class Measurements:
         ModelFileError
             For a column map that cannot be read, naming its key.
         """
-        from .reader import _check_file, _kind, sniff
+        from .reader import check_file, file_kind, sniff
 
-        p = _check_file(path, "a measurement CSV file")
-        if _kind(p) == "text":
+        p = check_file(path, "a measurement CSV file")
+        if file_kind(p) == "text":
             dialect, names = sniff(p, separator=separator, decimal=decimal)
-            cmap, form = _map_for(columns, names, robot), dialect.describe()
+            cmap, form = _map_for(columns, names, robot, str(p)), dialect.describe()
         else:
             table = read_table(p, None)
-            names, cmap, form = table.names, _map_for(columns, table.names, robot), table.form
+            names, cmap, form = table.names, _map_for(columns, table.names, robot, str(p)), table.form
         need = cmap.columns
         absent = [c for c in need if c not in names]
         if absent:
@@ -221,7 +221,7 @@ class Measurements:
         Measurements
         """
         names = [str(c) for c in frame.columns]
-        cmap = _map_for(columns, names, robot)
+        cmap = _map_for(columns, names, robot, source)
         absent = [c for c in cmap.columns if c not in names]
         if absent:
             raise missing_columns(source, cmap.columns, absent, names, "a DataFrame")
@@ -528,15 +528,16 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     return Measurements.read(path, robot, irregular=irregular, columns=columns, separator=separator, decimal=decimal)
 
 
-def _map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str],
-             robot: FlexibleJointRobot) -> ColumnMap:  # fmt: skip
-    """The column map to read ``names`` with: the one given (a file, its content, a map) or the default."""
+def _map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str], robot: FlexibleJointRobot,
+             source: str) -> ColumnMap:  # fmt: skip
+    """The column map to read ``names`` (of the record ``source``) with: the one given (a file, its content, a map)
+    or the default."""
     if columns is None:
         cmap = default_map(names, robot.n, robot.joints)
         share = controller_columns(robot.n)
         have = [c for c in share if c in names]
         if have and len(have) < len(share):
-            raise DataError("controller_current", f"all of the columns {', '.join(share)} (a closed-loop record) or "
+            raise DataError(source, f"all of the columns {', '.join(share)} (a closed-loop record) or "
                             "none", f"missing {', '.join(c for c in share if c not in names)}")  # fmt: skip
         return cmap
     if isinstance(columns, ColumnMap):

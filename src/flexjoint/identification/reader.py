@@ -37,7 +37,8 @@ import numpy as np
 from .._checks import FloatArray
 from ..errors import DataError
 
-__all__ = ["COMMENT_PREFIXES", "SEPARATORS", "Dialect", "Table", "read_table", "sniff"]
+__all__ = ["COMMENT_PREFIXES", "SEPARATORS", "Dialect", "Table", "check_file", "file_kind", "missing_columns",
+           "read_table", "sniff"]
 
 #: Line starts that mark a comment line before the header.
 COMMENT_PREFIXES = ("#", "%", "//")
@@ -122,8 +123,14 @@ class Table:
         return next(iter(self.columns.values())).shape[0] if self.columns else 0
 
 
-def _kind(path: Path) -> str:
-    """``parquet``, ``hdf5`` or ``text``, from the first bytes."""
+def file_kind(path: Path) -> str:
+    """``parquet``, ``hdf5`` or ``text``, from the first bytes.
+
+    Parameters
+    ----------
+    path
+        An existing file.
+    """
     with path.open("rb") as f:
         head = f.read(1024)
     if head[:4] == b"PAR1":
@@ -134,7 +141,16 @@ def _kind(path: Path) -> str:
     return "text"
 
 
-def _check_file(path: str | Path, what: str) -> Path:
+def check_file(path: str | Path, what: str) -> Path:
+    """``path`` as a :class:`~pathlib.Path`, refused naming it when it is no regular file.
+
+    Parameters
+    ----------
+    path
+        The file.
+    what
+        What it should be, for the message.
+    """
     p = Path(path)
     if not p.exists():
         raise DataError(str(p), what, "no such file")
@@ -327,13 +343,13 @@ def read_table(
         Naming the file: missing, not readable in any of the formats, a column missing (with the header
         read), a cell that is not a number (its column and data row), a line of the wrong length.
     """
-    p = _check_file(path, what)
+    p = check_file(path, what)
     src = str(p)
     from .._input import MAX_INPUT_BYTES
 
     if p.stat().st_size > MAX_INPUT_BYTES:
         raise DataError(src, f"{what} of at most {MAX_INPUT_BYTES // 2**20} MiB", f"{p.stat().st_size // 2**20} MiB")
-    kind = _kind(p)
+    kind = file_kind(p)
     if kind == "parquet":
         names, read = _parquet(p, src)
         form, units = "Parquet", _units(names, [])
