@@ -469,3 +469,34 @@ def test_some_of_the_controllers_columns_are_refused_naming_the_record(
     with pytest.raises(DataError, match=r"^run-7: expected all of the columns controller_current_1, "
                        r"controller_current_2 \(a closed-loop record\) or none, got missing controller_current_2$"):
         Measurements.from_frame(pd.DataFrame(cols), robot, source="run-7")
+
+
+def _dialect(table: dict[str, np.ndarray], sep: str, decimal: str, header: str, encoding: str) -> bytes:
+    """The DAQ table in another dialect: separator, decimal mark, header style ("quoted", "comments", "plain")."""
+    names = list(table)
+    head = sep.join(f'"{c}"' if header == "quoted" else c for c in names)
+    cols = [np.char.mod("%.10g", table[c]) for c in names]
+    if decimal == ",":
+        cols = [np.char.replace(c, ".", ",") for c in cols]
+    for c, name in zip(cols, names, strict=True):
+        c[np.isnan(table[name])] = ""
+    lines = (["% logged by the DAQ", "// channel list below", ""] if header == "comments" else []) + [head]
+    lines += [sep.join(row) for row in zip(*cols, strict=True)]
+    return ("\n".join(lines) + "\n").encode(encoding)  # utf-16 and utf-8-sig write their byte-order marks
+
+
+@pytest.mark.parametrize(("sep", "decimal", "header", "encoding"), [
+    ("\t", ".", "quoted", "utf-8"), (",", ".", "comments", "utf-8"), (" ", ".", "plain", "utf-8"),
+    ("|", ",", "plain", "utf-8"), ("\t", ",", "plain", "utf-16"), (";", ".", "quoted", "utf-8-sig"),
+])  # fmt: skip
+def test_the_daq_record_in_any_dialect_reads_the_same(
+    daq: tuple[Path, Path], jittered: dict[str, np.ndarray], robot: FlexibleJointRobot, tmp_path: Path,
+    sep: str, decimal: str, header: str, encoding: str,
+) -> None:  # fmt: skip
+    ref = Measurements.read(daq[0], robot, columns=daq[1])
+    path = tmp_path / "variant.txt"
+    path.write_bytes(_dialect(daq_table(jittered, GAP), sep, decimal, header, encoding))
+    m = Measurements.read(path, robot, columns=daq[1])
+    for name in ("t", "current", "theta_m", "tau", "q"):
+        np.testing.assert_array_equal(getattr(m, name), getattr(ref, name), err_msg=name)
+    assert m.filled is not None and np.array_equal(m.filled, ref.filled)
