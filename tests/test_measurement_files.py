@@ -500,3 +500,21 @@ def test_the_daq_record_in_any_dialect_reads_the_same(
     for name in ("t", "current", "theta_m", "tau", "q"):
         np.testing.assert_array_equal(getattr(m, name), getattr(ref, name), err_msg=name)
     assert m.filled is not None and np.array_equal(m.filled, ref.filled)
+
+
+def test_date_times_read_as_seconds_from_the_first(clean: dict[str, np.ndarray], robot: FlexibleJointRobot,
+                                          tmp_path: Path) -> None:  # fmt: skip
+    import pandas as pd
+
+    stamps = pd.Timestamp("2026-12-24 10:00:00") + pd.to_timedelta(clean["t"], unit="s")
+    cols = {"Time": stamps, **{f"{p}_{k}": clean[p][:, k - 1] for p in ("current", "theta_m", "tau", "q")
+                               for k in (1, 2)}}  # fmt: skip
+    cmap = {"time": {"column": "Time", "unit": "epoch s"}, "signals": {
+        f"{p}_{k}": {"column": f"{p}_{k}", "unit": {"current": "A", "tau": "N m"}.get(p, "rad")}
+        for p in ("current", "theta_m", "tau", "q") for k in (1, 2)}}  # fmt: skip
+    frame = pd.DataFrame(cols)
+    frame.to_parquet(tmp_path / "stamped.parquet")
+    for m in (Measurements.from_frame(frame, robot, columns=cmap),
+              Measurements.read(tmp_path / "stamped.parquet", robot, columns=cmap)):
+        assert m.t[0] == 0.0 and not m.notes  # exact: no resampling of a regular clock
+        np.testing.assert_allclose(m.t, clean["t"], atol=1e-9)

@@ -225,7 +225,9 @@ class Measurements:
         absent = [c for c in cmap.columns if c not in names]
         if absent:
             raise missing_columns(source, cmap.columns, absent, names, "a DataFrame")
-        cols = {c: np.asarray(frame[c].to_numpy(dtype=np.float64)) for c in cmap.columns}
+        from .reader import as_seconds
+
+        cols = {c: as_seconds(frame[c].to_numpy()) for c in cmap.columns}  # date-times as epoch seconds
         return _from_table(Table(source, names, cols, {}, "a DataFrame"), cmap, robot, irregular)
 
     def segments(self) -> list[tuple[int, int]]:

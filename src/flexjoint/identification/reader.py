@@ -37,8 +37,8 @@ import numpy as np
 from .._checks import FloatArray
 from ..errors import DataError
 
-__all__ = ["COMMENT_PREFIXES", "SEPARATORS", "Dialect", "Table", "check_file", "file_kind", "missing_columns",
-           "read_table", "sniff"]
+__all__ = ["COMMENT_PREFIXES", "SEPARATORS", "Dialect", "Table", "as_seconds", "check_file", "file_kind",
+           "missing_columns", "read_table", "sniff"]
 
 #: Line starts that mark a comment line before the header.
 COMMENT_PREFIXES = ("#", "%", "//")
@@ -444,11 +444,31 @@ def _parquet(p: Path, src: str) -> tuple[list[str], Any]:
     def read(name: str) -> FloatArray:
         col = pf.read(columns=[name]).column(0)
         try:
-            return np.ascontiguousarray(col.to_numpy().astype(np.float64))
+            return as_seconds(col.to_numpy())
         except (TypeError, ValueError) as exc:
             raise DataError(f"{src}: {name}", "a column of numbers", f"{col.type} ({exc})") from None
 
     return names, read
+
+
+def as_seconds(values: Any) -> FloatArray:
+    """A column as float64; date-times (``datetime64``) as seconds from the column's first (exact to the
+    nanosecond: seconds since 1970 as float64 would keep only some 0.2 us, a jitter of 5e-4 of a 2 kHz step).
+
+    Parameters
+    ----------
+    values
+        A column's values (an array, or what converts to one).
+    """
+    a = np.asarray(values)
+    if a.dtype.kind == "M":
+        lost = np.isnat(a)  # a missing stamp: a lost sample
+        ns = a.astype("datetime64[ns]").astype(np.int64)
+        first = ns[~lost][0] if (~lost).any() else 0
+        out = (ns - first) * 1e-9
+        out[lost] = np.nan
+        return np.ascontiguousarray(out)
+    return np.ascontiguousarray(a.astype(np.float64))
 
 
 def _hdf5(p: Path, src: str) -> tuple[list[str], Any]:
