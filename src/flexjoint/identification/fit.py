@@ -49,6 +49,8 @@ excitation; the current is the commanded one, and the time reference.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .._checks import FloatArray
@@ -110,6 +112,13 @@ def identify(
     """Identify ``K``, ``D``, motor inertia, torque constant, friction, ``M`` and gravity, with the
     torque-sensor offsets and the signal delays of the measurement model.
 
+    A record of segments (:attr:`~flexjoint.identification.data.Measurements.filled`) is fitted with its gaps
+    left out; a stuck or clipped torque sensor's span is reported and left out the same way
+    (:mod:`flexjoint.identification.faults`); each parameter the data determine is compared with the model's
+    value, and one a unit factor off makes the result untrustworthy with a warning naming the likely unit and
+    signals (:mod:`flexjoint.identification.plausibility`). A record longer than :data:`MAX_SEARCH_SAMPLES`
+    has its delays searched on its middle.
+
     Parameters
     ----------
     data
@@ -159,21 +168,10 @@ def identify(
     problem = LinearFit(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
     columns = delay_columns(n)
     if delays:
-        part = search_part(data)
-        if part is None:
-            search_problem = problem
-            found = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
-        else:  # a long record: the delays from its middle, the rest of the fit from all of it
-            seg = data.part(*part)
-            search_problem = LinearFit(seg, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
-            found = [Advance(x, pad) for x in (seg.theta_m, seg.tau, seg.q)]
-        s, s_se = search_delays(search_problem, found, float(max_delay_samples))
-        del found, search_problem  # their spectra and filtered signals: a tenth of a GB per minute at 3 kHz
-        problem.forget()
-        # one column block at a time: one FFT's memory (corrected() holds the three)
-        th_c, tau_c, q_c = (Advance(x, pad)(s[i * n : (i + 1) * n]) for i, x in
-                            enumerate((data.theta_m, data.tau, data.q)))  # fmt: skip
-        signals = (th_c, tau_c, q_c)
+        def on_part(seg: Measurements) -> LinearFit:
+            return LinearFit(seg, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
+
+        s, s_se, signals = _searched(data, problem, on_part, pad, float(max_delay_samples))
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)
@@ -210,6 +208,27 @@ def identify(
                          band, elastic_residual=st.raw_elastic, rate_hz=rate, record=data)  # fmt: skip
     out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
+
+
+def _searched(data: Measurements, problem: LinearFit, on_part: Callable[[Measurements], LinearFit], pad: int,
+              bound: float) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray]]:  # fmt: skip
+    """The delays [samples], their standard errors and the columns with the delays taken out: searched on the
+    record (``problem``'s), or on the middle of a long one (:func:`search_part`, a fit of its own by ``on_part``)."""
+    part = search_part(data)
+    if part is None:
+        search_problem = problem
+        found = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
+    else:  # a long record: the delays from its middle, the rest of the fit from all of it
+        seg = data.part(*part)
+        search_problem = on_part(seg)
+        found = [Advance(x, pad) for x in (seg.theta_m, seg.tau, seg.q)]
+    s, s_se = search_delays(search_problem, found, bound)
+    del found, search_problem  # their spectra and filtered signals: a tenth of a GB per minute at 3 kHz
+    problem.forget()
+    n = data.n  # one column block at a time: one FFT's memory (corrected() holds the three)
+    th_c, tau_c, q_c = (Advance(x, pad)(s[i * n : (i + 1) * n]) for i, x in
+                        enumerate((data.theta_m, data.tau, data.q)))  # fmt: skip
+    return s, s_se, (th_c, tau_c, q_c)
 
 
 #: Most samples the delay search reads (:func:`search_part`): some 130 s at 3 kHz, whose delays' standard errors
