@@ -518,3 +518,14 @@ def test_date_times_read_as_seconds_from_the_first(clean: dict[str, np.ndarray],
               Measurements.read(tmp_path / "stamped.parquet", robot, columns=cmap)):
         assert m.t[0] == 0.0 and not m.notes  # exact: no resampling of a regular clock
         np.testing.assert_allclose(m.t, clean["t"], atol=1e-9)
+
+
+def test_simulate_experiment_names_the_joint_columns_by_the_models_joints(cli: Cli, tmp_path: Path) -> None:
+    x, m = tmp_path / "x.csv", tmp_path / "m.csv"
+    assert cli("excite", "testbed-45", "-o", str(x), "--duration", "2")[0] == 0
+    code, _, err = cli("simulate-experiment", "testbed-45", "--excitation", str(x), "-o", str(m), "--joint-names")
+    assert code == 0, err
+    assert m.read_text(encoding="utf-8").splitlines()[0] == ("t,current_1,current_2,theta_m_1,theta_m_2,tau_j4,"
+                                                             "tau_j5,q_j4,q_j5")  # fmt: skip
+    robot = load_model("testbed-45")
+    assert Measurements.read(m, robot).tau.shape == (4000, 2)  # read by the joint names as by the numbers

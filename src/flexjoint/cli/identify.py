@@ -116,6 +116,10 @@ def simulate_experiment_cmd(
     q_start: Annotated[
         str | None, typer.Option("--q-start", help="Where the controller holds the robot [rad] (default home).")
     ] = None,
+    joint_names: Annotated[
+        bool, typer.Option("--joint-names", help="Name the joint columns by the model's joints (tau_j4, q_j4) "
+                           "instead of their numbers (tau_1); identify reads either.")
+    ] = False,
 ) -> None:  # fmt: skip
     """Synthetic measurements: the model under the excitation, open-loop (a test-bed) or held by a controller
     (--gains: an arm), with sensor noise and quantisation, and the torque-sensor offsets and signal delays of
@@ -148,7 +152,7 @@ def simulate_experiment_cmd(
     for w in run.warnings:
         typer.echo(f"flexjoint: warning: {w}", err=True)
     m = run.measurements
-    m.save_csv(output)
+    m.save_csv(output, robot.joints if joint_names else None)
     extra = "".join(f", {k} {v:+g} N m" for k, v in chain.offsets.items())
     extra += "".join(f", {k} {1e3 * abs(v):g} ms {'late' if v > 0 else 'early'}" for k, v in chain.delays_s.items())
     held_at = "" if gains is None else ", controller_current (closed loop)"

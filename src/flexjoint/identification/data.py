@@ -269,7 +269,7 @@ class Measurements:
         """Median sample rate [Hz]."""
         return float(1.0 / np.median(np.diff(self.t)))
 
-    def save_csv(self, path: str | Path) -> Path:
+    def save_csv(self, path: str | Path, joints: tuple[str, ...] | None = None) -> Path:
         """Write in the CSV format of the module doc (atomically); the path written.
 
         Parameters
@@ -277,6 +277,9 @@ class Measurements:
         path
             The CSV file to write; checked before any work, and a NaN or infinite value is
             refused, naming its column.
+        joints
+            The model's joint names: the joint columns named by them (``tau_j4``, ``q_j4``), as the
+            reader also takes them; default by their numbers (``tau_1``).
 
         Returns
         -------
@@ -287,7 +290,8 @@ class Measurements:
 
         path = check_output(path, "path")
         blocks = [self.t[:, None], self.current, self.theta_m, self.tau, self.q]
-        cols = columns_for(self.n)
+        cols = [c if joints is None or not c.startswith(("tau_", "q_")) else
+                f"{c.rsplit('_', 1)[0]}_{joints[int(c.rsplit('_', 1)[1]) - 1]}" for c in columns_for(self.n)]
         if self.controller_current is not None:
             blocks.append(self.controller_current)
             cols += controller_columns(self.n)
