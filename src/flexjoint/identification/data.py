@@ -14,9 +14,11 @@ One row per sample, SI units, header names exactly:
 
 Read by :func:`load_measurements`, written by :meth:`Measurements.save_csv`. Refused
 with a clear message: missing columns, NaN or infinite values, time that does not
-increase, gaps (a step more than 1.5 times the median) and irregular sampling (unless
-``irregular=True``), and a sample rate below :data:`MIN_SAMPLES_PER_PERIOD` samples per
-period of the fastest joint resonance. Refused too, as data that cannot define a fit: a
+increase, gaps (a step more than 1.5 times the median) and irregular sampling in arrays given as
+they are (a file, or a DataFrame through :meth:`Measurements.from_frame`, is resampled onto a regular grid
+and split at its gaps first: :mod:`flexjoint.identification.timebase`), and a sample rate below
+:data:`MIN_SAMPLES_PER_PERIOD` samples per period of the fastest joint resonance.
+Refused too, as data that cannot define a fit: a
 column that does not vary by more than its sensor resolves (:data:`SENSOR_FLOORS`, and the
 model's ``sensors``: two motor-encoder counts, the torque sensor's noise), so nothing but
 quantisation or noise (a column scaled or in the wrong unit); a link position ``q_j`` that
@@ -31,13 +33,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._checks import FloatArray
-from .._csv import read_columns
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
+from .columns import ColumnMap, default_map, load_column_map, parse_column_map
+from .reader import Table, missing_columns, read_table
+from .timebase import regularise, segments_of
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = [
     "MIN_SAMPLES_PER_PERIOD",
@@ -136,6 +145,116 @@ class Measurements:
     #: [A], motor coordinates, shape ``(N, n)``: the controller's share of ``current`` in a closed-loop
     #: experiment (``None``: open loop, the current is all excitation).
     controller_current: FloatArray | None = None
+    #: Per sample, shape ``(N,)``: True where nothing was measured (a gap between segments, filled to keep one
+    #: grid, :mod:`flexjoint.identification.timebase`); None: every sample measured.
+    filled: NDArray[np.bool_] | None = None
+    #: What reading did to the record (gaps, resampling), for the report.
+    notes: tuple[str, ...] = ()
+    #: Where each signal came from (the column map, default or given), None for arrays.
+    column_map: ColumnMap | None = None
+    #: Signal -> the unit the file states for its column (a unit row, ``name [unit]``), where it does.
+    file_units: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def read(cls, path: str | Path, robot: FlexibleJointRobot, *, columns: str | Path | ColumnMap | dict[str, Any] |
+             None = None, separator: str | None = None, decimal: str | None = None,
+             irregular: bool = False) -> Measurements:  # fmt: skip
+        """Read and check a measurement file: CSV of any common dialect, Parquet or HDF5
+        (:mod:`flexjoint.identification.reader`), through a column and unit map
+        (:mod:`flexjoint.identification.columns`), put on a regular grid (:mod:`flexjoint.identification.timebase`).
+
+        Parameters
+        ----------
+        path
+            The file.
+        robot
+            The model the data are for (:meth:`check`).
+        columns
+            The column and unit map: a YAML file, its content as a dict, or a :class:`ColumnMap`; default the
+            format's names in SI units (or the model's joint names).
+        separator, decimal
+            For text: the separator and the decimal mark; default detected.
+        irregular
+            Passed to :meth:`check` (no longer needed: real timestamps are resampled).
+
+        Returns
+        -------
+        Measurements
+            Checked, with the file as ``source``.
+
+        Raises
+        ------
+        DataError
+            Naming the file and the column or row at fault (a missing column with the header read).
+        ModelFileError
+            For a column map that cannot be read, naming its key.
+        """
+        from .reader import check_file, file_kind, sniff
+
+        p = check_file(path, "a measurement CSV file")
+        if file_kind(p) == "text":
+            dialect, names = sniff(p, separator=separator, decimal=decimal)
+            cmap, form = _map_for(columns, names, robot, str(p)), dialect.describe()
+        else:
+            table = read_table(p, None)
+            names, cmap, form = table.names, _map_for(columns, table.names, robot, str(p)), table.form
+        need = cmap.columns
+        absent = [c for c in need if c not in names]
+        if absent:
+            raise missing_columns(str(p), need, absent, names, form)
+        table = read_table(p, need, separator=separator, decimal=decimal)
+        return _from_table(table, cmap, robot, irregular)
+
+    @classmethod
+    def from_frame(cls, frame: pd.DataFrame, robot: FlexibleJointRobot, *, columns: str | Path | ColumnMap |
+                   dict[str, Any] | None = None, source: str = "<DataFrame>",
+                   irregular: bool = False) -> Measurements:  # fmt: skip
+        """Checked measurements from a :class:`pandas.DataFrame` of a record, as :meth:`read` does for a file.
+
+        Parameters
+        ----------
+        frame
+            One row per sample, a column per signal (the format's names, or any with ``columns``).
+        robot
+            The model the data are for.
+        columns
+            The column and unit map (:meth:`read`).
+        source
+            What to call the record in messages.
+        irregular
+            Passed to :meth:`check`.
+
+        Returns
+        -------
+        Measurements
+        """
+        names = [str(c) for c in frame.columns]
+        cmap = _map_for(columns, names, robot, source)
+        absent = [c for c in cmap.columns if c not in names]
+        if absent:
+            raise missing_columns(source, cmap.columns, absent, names, "a DataFrame")
+        from .reader import as_seconds
+
+        cols = {c: as_seconds(frame[c].to_numpy()) for c in cmap.columns}  # date-times as epoch seconds
+        return _from_table(Table(source, names, cols, {}, "a DataFrame"), cmap, robot, irregular)
+
+    def segments(self) -> list[tuple[int, int]]:
+        """The runs ``[start, stop)`` of measured samples (one, the whole record, without gaps)."""
+        return segments_of(self.filled, self.t.shape[0])
+
+    def part(self, start: int, stop: int) -> Measurements:
+        """The samples ``[start, stop)`` as measurements of their own.
+
+        Parameters
+        ----------
+        start, stop
+            Sample indices.
+        """
+        sl = slice(start, stop)
+        cc = None if self.controller_current is None else self.controller_current[sl]
+        filled = None if self.filled is None or not self.filled[sl].any() else self.filled[sl]
+        return Measurements(self.t[sl], self.current[sl], self.theta_m[sl], self.tau[sl], self.q[sl], self.source,
+                            cc, filled, self.notes, self.column_map, self.file_units)  # fmt: skip
 
     @property
     def excitation(self) -> FloatArray:
@@ -158,7 +277,7 @@ class Measurements:
         """Median sample rate [Hz]."""
         return float(1.0 / np.median(np.diff(self.t)))
 
-    def save_csv(self, path: str | Path) -> Path:
+    def save_csv(self, path: str | Path, joints: tuple[str, ...] | None = None) -> Path:
         """Write in the CSV format of the module doc (atomically); the path written.
 
         Parameters
@@ -166,6 +285,9 @@ class Measurements:
         path
             The CSV file to write; checked before any work, and a NaN or infinite value is
             refused, naming its column.
+        joints
+            The model's joint names: the joint columns named by them (``tau_j4``, ``q_j4``), as the
+            reader also takes them; default by their numbers (``tau_1``).
 
         Returns
         -------
@@ -176,7 +298,8 @@ class Measurements:
 
         path = check_output(path, "path")
         blocks = [self.t[:, None], self.current, self.theta_m, self.tau, self.q]
-        cols = columns_for(self.n)
+        cols = [c if joints is None or not c.startswith(("tau_", "q_")) else
+                f"{c.rsplit('_', 1)[0]}_{joints[int(c.rsplit('_', 1)[1]) - 1]}" for c in columns_for(self.n)]
         if self.controller_current is not None:
             blocks.append(self.controller_current)
             cols += controller_columns(self.n)
@@ -247,7 +370,7 @@ class Measurements:
                 big = float(np.max(np.abs(v)))
                 if big > limit:
                     raise DataError(f"{src}: {col}", f"{what} within {limit:g} {unit} (a sensor's range)",
-                                    f"{big:.3g} {unit}")  # fmt: skip
+                                    f"{big:.3g} {unit}{self._read_as(col)}")  # fmt: skip
                 if np.ptp(v) == 0.0:
                     expected = (f"{what} that varies (a constant column cannot be fitted: the sensor is stuck, not "
                                 "connected, or the axis was not excited)")  # fmt: skip
@@ -257,7 +380,8 @@ class Measurements:
                     expected = (f"{what} that varies by more than its sensor resolves ({why}): a column "
                                 "that spans less is nothing but quantisation or noise (scaled, or in the wrong "
                                 "unit?)")  # fmt: skip
-                    raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}")
+                    raise DataError(f"{src}: {col}", expected, f"a range of {np.ptp(v):.3g} {unit}"
+                                    f"{self._read_as(col)}")  # fmt: skip
         dt = np.diff(self.t)
         if np.any(dt <= 0.0):
             i = int(np.flatnonzero(dt <= 0.0)[0])
@@ -271,27 +395,79 @@ class Measurements:
                 i = int(gap[0])
                 raise DataError(
                     f"{src}: t",
-                    f"regular sampling (step {med:.4g} s; pass irregular=True / --irregular for irregular data)",
+                    f"regular sampling (step {med:.4g} s; read the record with Measurements.read or from_frame, "
+                    "which split it at its gaps into segments fitted together)",
                     f"a gap of {dt[i]:.4g} s after t = {self.t[i]:.6g} s",
                 )
             if np.max(np.abs(dt - med)) > 0.01 * med:
                 i = int(np.argmax(np.abs(dt - med)))
                 raise DataError(
                     f"{src}: t",
-                    "regular sampling (pass irregular=True / --irregular for irregular data)",
+                    "regular sampling (read the record with Measurements.read or from_frame, which resample real "
+                    "timestamps onto a regular grid)",
                     f"a step of {dt[i]:.4g} s against the median {med:.4g} s at t = {self.t[i]:.6g} s",
                 )
         f_max = max(float(np.max(gm.free_hz)) for gm in robot.modal_analysis())
         need = MIN_SAMPLES_PER_PERIOD * f_max
         if 1.0 / med < need:
+            # below 20 Hz no acquisition records a joint: seconds that are ms or us, read as s
+            guess = next((u for u, f in (("ms", 1e3), ("us", 1e6)) if f / med >= need), None) if med > 0.05 else None
+            hint = "" if guess is None else (f" (time in {guess}? declare it in the column map: time: {{column: ..., "
+                                             f"unit: {guess}}})")  # fmt: skip
             raise DataError(
                 f"{src}: t",
                 f"a sample rate of at least {need:.0f} Hz ({MIN_SAMPLES_PER_PERIOD} samples per period of the "
                 f"fastest joint resonance, {f_max:.1f} Hz)",
-                f"{1.0 / med:.1f} Hz",
+                f"{1.0 / med:.1f} Hz{hint}",
             )
         self._check_deflection(robot)  # what the data mean, after what they are
         return self
+
+    def stated(self, signal: str) -> str:
+        """A signal with the column and unit it was read from (``theta_m_1 (column Enc_M1, deg)``), or its name.
+
+        Parameters
+        ----------
+        signal
+            ``t``, ``current_1``, ...
+        """
+        cmap = self.column_map
+        if cmap is None or (signal != "t" and signal not in cmap.signals):
+            return signal
+        told = dict(self.file_units).get(signal)
+        said = cmap.stated(signal)
+        spec = cmap.time if signal == "t" else cmap.signals[signal]
+        return said if told is None or told == spec.unit else f"{said[:-1]}; the file says {told})"
+
+    def _read_as(self, signal: str) -> str:
+        """`` (read as theta_m_1 (column Enc_M1, deg))`` for a signal read through a map of one's own, else ``""``."""
+        if self.column_map is None or self.column_map.source == "<default>":
+            return ""
+        return f" (read as {self.stated(signal)})"
+
+    def _check_units(self, robot: FlexibleJointRobot, T: FloatArray) -> None:
+        """Refuse motor and link positions of one joint whose spans differ by a unit factor: the deflection is
+        small, so ``T theta_m`` and ``q`` span alike unless one of them is in another unit."""
+        from .plausibility import span_factor
+
+        res = float(np.max(robot.sensors.encoder_resolutions(robot.n)))
+        extra = {1.0 / res: f"{1.0 / res:.4g}, the model's motor encoder's counts per radian (counts read as "
+                 "radians)"} if res > 0 else {}  # fmt: skip
+        through = self.theta_m @ T.T
+        for j in range(robot.n):
+            hit = span_factor(float(np.ptp(through[:, j])), float(np.ptp(self.q[:, j])), extra)
+            if hit is None:
+                continue
+            _, what, sign = hit
+            motors = [f"theta_m_{k + 1}" for k in np.flatnonzero(T[j])]
+            named = motors if sign > 0 else [f"q_{j + 1}"]
+            bigger = ", ".join(self.stated(m) for m in named)
+            raise DataError(f"{self.source}: {', '.join(motors)} / q_{j + 1}",
+                            f"motor positions that follow the link position q_{j + 1} through T, in one unit (the "
+                            "deflection is small: T theta_m and q span alike)",
+                            f"T theta_m spanning {np.ptp(through[:, j]) / np.ptp(self.q[:, j]):.4g} times q_{j + 1}: "
+                            f"a factor of {what}; {bigger} look{'s' if len(named) == 1 else ''} read in the wrong "
+                            "unit")  # fmt: skip
 
     def _check_deflection(self, robot: FlexibleJointRobot) -> None:
         """Refuse a link position that copies a motor position, and a joint whose deflection ``T theta_m - q``
@@ -306,6 +482,7 @@ class Measurements:
                                     "deflection T theta_m - q is not measured and the stiffness cannot be identified",
                                     f"q_{j + 1} equal to theta_m_{k + 1} in every row")  # fmt: skip
         T = np.asarray(robot.T)
+        self._check_units(robot, T)
         Delta = self.theta_m @ T.T - self.q
         res_m, _ = _floor("theta_m", robot)
         res_q, _ = _floor("q", robot)
@@ -333,7 +510,9 @@ class Measurements:
                                     "two columns swapped?")  # fmt: skip
 
 
-def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False) -> Measurements:
+def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular: bool = False,
+                      columns: str | Path | ColumnMap | dict[str, Any] | None = None, separator: str | None = None,
+                      decimal: str | None = None) -> Measurements:  # fmt: skip
     """Read and check a measurement CSV (module doc) for a model.
 
     Parameters
@@ -343,7 +522,12 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     robot
         The model the data are for (:meth:`Measurements.check`).
     irregular
-        Accept gaps and irregular sampling (:meth:`Measurements.check`).
+        Accept gaps and irregular sampling (:meth:`Measurements.check`; no longer needed: a file's real
+        timestamps are resampled and its gaps split it into segments).
+    columns
+        A column and unit map (:mod:`flexjoint.identification.columns`): a YAML file or its content.
+    separator, decimal
+        For text: the separator and the decimal mark; default detected.
 
     Returns
     -------
@@ -355,19 +539,57 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
     DataError
         Naming the file and the column or row at fault.
     """
-    src, table, col = read_columns(path, columns_for(robot.n), "a measurement CSV file")
+    return Measurements.read(path, robot, irregular=irregular, columns=columns, separator=separator, decimal=decimal)
 
-    def block(prefix: str) -> FloatArray:
-        return table[:, [col[f"{prefix}_{k}"] for k in range(1, robot.n + 1)]]
 
-    share = controller_columns(robot.n)
-    have = [c for c in share if c in col]
-    if have and len(have) < len(share):
-        raise DataError(src, f"all of the columns {', '.join(share)} (a closed-loop record) or none",
-                        f"missing {', '.join(c for c in share if c not in col)}")  # fmt: skip
-    ctrl = block("controller_current") if have else None
-    m = Measurements(table[:, col["t"]], block("current"), block("theta_m"), block("tau"), block("q"), src,
-                     controller_current=ctrl)  # fmt: skip
+def _map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str], robot: FlexibleJointRobot,
+             source: str) -> ColumnMap:  # fmt: skip
+    """The column map to read ``names`` (of the record ``source``) with: the one given (a file, its content, a map)
+    or the default."""
+    if columns is None:
+        cmap = default_map(names, robot.n, robot.joints)
+        share = controller_columns(robot.n)
+        have = [c for c in share if c in names]
+        if have and len(have) < len(share):
+            raise DataError(source, f"all of the columns {', '.join(share)} (a closed-loop record) or "
+                            "none", f"missing {', '.join(c for c in share if c not in names)}")  # fmt: skip
+        return cmap
+    if isinstance(columns, ColumnMap):
+        return columns
+    if isinstance(columns, dict):
+        return parse_column_map(columns, robot.n, robot.joints, "<column map>")
+    return load_column_map(columns, robot.n, robot.joints)
+
+
+def _from_table(table: Table, cmap: ColumnMap, robot: FlexibleJointRobot, irregular: bool) -> Measurements:
+    """Measurements from a table read through a map: converted to SI, on a regular grid, checked."""
+    src, n = table.source, robot.n
+    t = cmap.time.convert(table.columns[cmap.time.column])
+    if cmap.epoch and np.isfinite(t).any():  # absolute time: the record starts at its first sample
+        t = t - t[np.flatnonzero(np.isfinite(t))[0]]
+    blocks: dict[str, FloatArray] = {}
+    uses = [s.column for s in cmap.signals.values()]
+    for prefix in ("current", "theta_m", "tau", "q", "controller_current"):
+        specs = [cmap.signals.get(f"{prefix}_{k}") for k in range(1, n + 1)]
+        if all(s is not None for s in specs):
+            blocks[prefix] = np.column_stack([s.convert(table.columns[s.column]) for s in specs if s is not None])
+            for s in specs:  # a column read once is dropped once used: a long record held once, not twice
+                assert s is not None
+                uses.remove(s.column)
+                if s.column not in uses and s.column != cmap.time.column:
+                    table.columns.pop(s.column, None)
+    for name, arr in (("t", t), *blocks.items()):  # infinity is a fault, not a lost sample
+        bad = np.argwhere(np.isinf(arr))
+        if bad.size:
+            row = int(bad[0][0])
+            col = name if arr.ndim == 1 else f"{name}_{int(bad[0][1]) + 1}"
+            raise DataError(f"{src}: {col}", "finite values", f"{arr[tuple(bad[0])]} in data row {row + 1}")
+    held = {"current", "controller_current"}
+    grid, values, base = regularise(t, blocks, held, src)
+    file_units = tuple((sig, table.units[s.column]) for sig, s in [("t", cmap.time), *cmap.signals.items()]
+                       if s.column in table.units)  # fmt: skip
+    m = Measurements(grid, values["current"], values["theta_m"], values["tau"], values["q"], src,
+                     values.get("controller_current"), base.filled, tuple(base.notes), cmap, file_units)  # fmt: skip
     return m.check(robot, irregular=irregular)
 
 

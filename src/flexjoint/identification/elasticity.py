@@ -11,12 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
 from .._checks import FloatArray
 from ..model.robot import JointGroup
-from ._regression import Solver, sym_pairs, sym_regressor, unpack
+from ._regression import Solver, solve_rows, sym_pairs, sym_regressor, unpack
 
 __all__ = ["ElasticityFit", "elastic_residual", "elasticity_regressor", "fit_elasticity"]
 
@@ -43,10 +44,9 @@ def fit_elasticity(groups: Sequence[JointGroup], n: int, Delta: FloatArray, tau:
         ix = list(g.indices)
         k = len(ix)
         pairs = sym_pairs(k)
-        X = elasticity_regressor(Delta[:, ix], fit_offsets)
         y = tau[:, ix].ravel()
-        beta, se = solve(X, y, k)
-        residuals.append(y - X @ beta)
+        beta, se, res = solve_rows(partial(_group_rows, Delta, ix, fit_offsets), y, Delta.shape[0], k, solve)
+        residuals.append(res)
         K_blocks.append(unpack(beta[: len(pairs)], pairs, k))
         if fit_offsets:
             offsets[ix] = beta[len(pairs) :]
@@ -55,19 +55,25 @@ def fit_elasticity(groups: Sequence[JointGroup], n: int, Delta: FloatArray, tau:
     return ElasticityFit(K_blocks, offsets, residuals, K_errors, offset_errors)
 
 
+def _group_rows(Delta: FloatArray, ix: list[int], offsets: bool, sl: slice) -> FloatArray:
+    """The regressor of one group (indices ``ix``) on the samples ``sl`` of ``Delta`` [rad]."""
+    return elasticity_regressor(Delta[sl][:, ix], offsets)
+
+
 def elasticity_regressor(Delta: FloatArray, offsets: bool, constant: FloatArray | float = 1.0) -> FloatArray:
     """The regressor of eq. 6 for one group: rows ``(sample, joint of the group)``, the columns of ``K``'s upper
     triangle (:func:`~flexjoint.identification._regression.sym_regressor` of ``Delta`` [rad], shape ``(N, k)``),
     then with ``offsets`` one per joint holding ``constant`` (1, or one value per sample: linear in ``Delta`` and
     ``constant`` together)."""
     N, k = Delta.shape
-    X = sym_regressor(Delta, sym_pairs(k))
     if not offsets:
-        return X
-    Xo = np.zeros((N * k, k))
+        return sym_regressor(Delta, sym_pairs(k))
+    pairs = sym_pairs(k)
+    X = np.zeros((N * k, len(pairs) + k))  # filled in place: a long record's regressor is held once
+    X[:, : len(pairs)] = sym_regressor(Delta, pairs)
     for i in range(k):
-        Xo[i::k, i] = constant
-    return np.hstack([X, Xo])
+        X[i::k, len(pairs) + i] = constant
+    return X
 
 
 def elastic_residual(groups: Sequence[JointGroup], K: list[FloatArray], tau: FloatArray,

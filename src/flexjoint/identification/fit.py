@@ -49,6 +49,8 @@ excitation; the current is the commanded one, and the time reference.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .._checks import FloatArray
@@ -69,7 +71,6 @@ from .delays import (
     bound_warning,
     check_max_delay,
     columns_at_bound,
-    corrected,
     search_delays,
 )
 from .linear import LinearFit, Stages
@@ -111,6 +112,13 @@ def identify(
     """Identify ``K``, ``D``, motor inertia, torque constant, friction, ``M`` and gravity, with the
     torque-sensor offsets and the signal delays of the measurement model.
 
+    A record of segments (:attr:`~flexjoint.identification.data.Measurements.filled`) is fitted with its gaps
+    left out; a stuck or clipped torque sensor's span is reported and left out the same way
+    (:mod:`flexjoint.identification.faults`); each parameter the data determine is compared with the model's
+    value, and one a unit factor off makes the result untrustworthy with a warning naming the likely unit and
+    signals (:mod:`flexjoint.identification.plausibility`). A record longer than :data:`MAX_SEARCH_SAMPLES`
+    has its delays searched on its middle.
+
     Parameters
     ----------
     data
@@ -147,24 +155,30 @@ def identify(
         (0, 1000], too few samples for the filter, a motor with too few windows of slip, or
         motor data that give a non-positive inertia or torque constant.
     """
+    from .faults import leave_out
+
     n = robot.n
     rate = data.rate_hz
     pad = _check_record(data, cutoff_hz, delays, max_delay_samples)
+    moving = 4.0 * float(np.max(robot.sensors.encoder_resolutions(n)))  # a few motor-encoder counts [rad]
+    data, faults = leave_out(data, robot.T, moving)  # a stuck or clipped torque sensor: its span left out, as a gap
     if rigid_body and robot.rigid_body.constant_dynamics() is not None:
         raise ValidationError("rigid_body", "a model with its URDF (a constant-inertia test-bed fits its M and "
                               "gravity anyway)", "a constant-inertia model")  # fmt: skip
     problem = LinearFit(data, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
     columns = delay_columns(n)
     if delays:
-        shifters = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
-        s, s_se = search_delays(problem, shifters, float(max_delay_samples))
-        signals = corrected(shifters, s)
+        def on_part(seg: Measurements) -> LinearFit:
+            return LinearFit(seg, robot, cutoff_hz, min_speed, motor_window_s, pad, offsets, rigid_body)
+
+        s, s_se, signals = _searched(data, problem, on_part, pad, float(max_delay_samples))
     else:
         s, s_se = np.zeros(3 * n), np.zeros(3 * n)
         signals = (data.theta_m, data.tau, data.q)
     st = problem.solve(*signals, errors=True)
 
     table = ParameterTable()
+    table.warnings += faults
     table.add_joint_parameters(st, robot)
     for k, why in enumerate(problem.motor_side.missing):
         if why is not None:  # a motor that did not slip keeps the model's values: say so, with the reason
@@ -180,16 +194,76 @@ def identify(
     assert st.raw_elastic is not None
     colour = _residual_colour(st.raw_elastic, rate, band, at_bound, warnings)
     trustworthy = not at_bound and all(r is None or r <= COLOUR_LIMIT for r in colour.values())
-    if not trustworthy:  # a model that does not fit inflates the errors too: more excitation would not help
-        warnings[:] = [w.replace(MORE_EXCITATION, "the residual checks failed: the model's mismatch, not the "
-                                 "excitation, is the likely cause") for w in warnings]  # fmt: skip
+    units = _unit_warnings(table.parameters, robot, data)
+    warnings += units
+    if not trustworthy or units:  # a model that does not fit inflates the errors too: more excitation would not help
+        cause = ("a check failed: a unit mistake" if units else "the residual checks failed: the model's mismatch")
+        warnings[:] = [w.replace(MORE_EXCITATION, f"{cause}, not the excitation, is the likely cause")
+                       for w in warnings]  # fmt: skip
+    trustworthy = trustworthy and not units
     poor = {p.name for p in table.parameters if not p.excited}
     identified = _identified_robot(robot, data, st, offset_map, delay_map, warnings, poor)
     params = table.parameters
     out = Identification(params, identified, warnings, problem.edge, offset_map, delay_map, trustworthy, colour,
-                         band, elastic_residual=st.raw_elastic, rate_hz=rate)  # fmt: skip
+                         band, elastic_residual=st.raw_elastic, rate_hz=rate, record=data)  # fmt: skip
     out.advice = advise(params, band, identified, data, robot) if trustworthy else None
     return out
+
+
+def _searched(data: Measurements, problem: LinearFit, on_part: Callable[[Measurements], LinearFit], pad: int,
+              bound: float) -> tuple[FloatArray, FloatArray, tuple[FloatArray, FloatArray, FloatArray]]:  # fmt: skip
+    """The delays [samples], their standard errors and the columns with the delays taken out: searched on the
+    record (``problem``'s), or on the middle of a long one (:func:`search_part`, a fit of its own by ``on_part``)."""
+    part = search_part(data)
+    if part is None:
+        search_problem = problem
+        found = [Advance(x, pad) for x in (data.theta_m, data.tau, data.q)]
+    else:  # a long record: the delays from its middle, the rest of the fit from all of it
+        seg = data.part(*part)
+        search_problem = on_part(seg)
+        found = [Advance(x, pad) for x in (seg.theta_m, seg.tau, seg.q)]
+    s, s_se = search_delays(search_problem, found, bound)
+    del found, search_problem  # their spectra and filtered signals: a tenth of a GB per minute at 3 kHz
+    problem.forget()
+    n = data.n  # one column block at a time: one FFT's memory (corrected() holds the three)
+    th_c, tau_c, q_c = (Advance(x, pad)(s[i * n : (i + 1) * n]) for i, x in
+                        enumerate((data.theta_m, data.tau, data.q)))  # fmt: skip
+    return s, s_se, (th_c, tau_c, q_c)
+
+
+#: Most samples the delay search reads (:func:`search_part`): some 130 s at 3 kHz, whose delays' standard errors
+#: from the noise are already below :data:`DELAY_FLOOR`, the search's own resolution.
+MAX_SEARCH_SAMPLES = 400_000
+
+
+def search_part(data: Measurements) -> tuple[int, int] | None:
+    """The samples ``[start, stop)`` the delays are searched on: None for the whole record, the middle
+    :data:`MAX_SEARCH_SAMPLES` of a longer one (the search's signals take some 600 bytes a sample: 1.1 GB for a
+    600 s record at 3 kHz; the final fit reads every sample with the delays found).
+
+    Parameters
+    ----------
+    data
+        The measurements.
+    """
+    N = data.t.shape[0]
+    if N <= MAX_SEARCH_SAMPLES:
+        return None
+    a = (N - MAX_SEARCH_SAMPLES) // 2
+    return a, a + MAX_SEARCH_SAMPLES
+
+
+def _unit_warnings(params: list[Parameter], robot: FlexibleJointRobot, data: Measurements) -> list[str]:
+    """The likely unit mistakes: each parameter the data determine (excited, and not consistent with zero: a
+    small off-diagonal entry may be any fraction of the model's) against the model's value (:mod:`.plausibility`),
+    the signals named with the column and unit they were read from."""
+    from .plausibility import nominal_parameters, signals_of, unit_warnings
+
+    nominal = nominal_parameters(robot)
+    values = [(p.name, p.value, nominal[p.name]) for p in params
+              if p.name in nominal and p.excited and abs(p.value) > 3.0 * p.std_error]  # fmt: skip
+
+    return unit_warnings(values, lambda kind, name: signals_of(robot, kind, name), data.stated)
 
 
 def _check_record(data: Measurements, cutoff_hz: float, delays: bool, max_delay_samples: float) -> int:

@@ -34,7 +34,7 @@ from .elasticity import elastic_residual, fit_elasticity
 from .link_side import PAYLOAD_ROUNDS, fit_link_damping, fit_link_side, point_mass_moments
 from .motor_side import MotorSide
 
-__all__ = ["LinearFit", "Stages"]
+__all__ = ["LinearFit", "Stages", "excluded_samples"]
 
 
 @dataclass
@@ -54,6 +54,25 @@ class Stages:
     raw_elastic: FloatArray | None = None  # (N, n) tau - o - K Delta on the samples, unfiltered
     payload: FloatArray | None = None  # (4,) a payload's mass [kg] and first moments [kg m] (--rigid-body)
     payload_scale: FloatArray | None = None  # (4,) the largest joint torque per unit of each [N m/kg, N m/(kg m)]
+
+
+def _as_slice(rows: np.ndarray) -> slice | np.ndarray:
+    """``rows`` (increasing sample indices) as a slice when they are consecutive, else as they are."""
+    if rows.size and int(rows[-1]) - int(rows[0]) + 1 == rows.size:
+        return slice(int(rows[0]), int(rows[-1]) + 1)
+    return rows
+
+
+def excluded_samples(filled: np.ndarray | None, edge: int) -> np.ndarray | None:
+    """Per sample, True within ``edge`` samples of a filled one (``filled``: per sample, True in a gap; None: no
+    gap): what the fits leave out around a gap, as they leave out ``edge`` samples at the record's ends."""
+    if filled is None or not filled.any():
+        return None
+    c = np.concatenate([[0], np.cumsum(filled.astype(np.int64))])
+    N = filled.shape[0]
+    i = np.arange(N)
+    lo, hi = np.clip(i - edge, 0, N), np.clip(i + edge + 1, 0, N)
+    return np.asarray((c[hi] - c[lo]) > 0)
 
 
 class LinearFit:
@@ -89,12 +108,17 @@ class LinearFit:
         self._cache: dict[str, tuple[FloatArray, FloatArray]] = {}
         self.search_step = max(1, int(self.rate / (4.0 * cutoff_hz)))
         N = data.t.shape[0]
+        #: per sample: left out of every regression, as the record's ends are (a gap between segments and the
+        #: filter's start-up around it, :mod:`flexjoint.identification.timebase`)
+        self.excluded = excluded_samples(data.filled, self.edge)
         self.rows = np.arange(self.edge, N - self.edge)
+        if self.excluded is not None:
+            self.rows = self.rows[~self.excluded[self.rows]]
         self.search_rows = self.rows[:: self.search_step]
         closed = data.controller_current is not None  # the instruments of a closed-loop record
         self.motor_side = MotorSide(data.current, data.theta_m, robot.T, self.rate, self.edge, min_speed,
                                     motor_window_s, pad, data.source, data.excitation if closed else None,
-                                    data.tau if closed else None)  # fmt: skip
+                                    data.tau if closed else None, self.excluded)  # fmt: skip
         mo, fr = robot.motors, robot.friction
         kt = mo.torque_constant if mo.torque_constant is not None else np.ones(self.n)
         #: the model's motor parameters (the order of MOTOR_PARAMETERS), kept for a motor that did not slip
@@ -120,6 +144,10 @@ class LinearFit:
         Y = [rb.payload_regressor(q[r], dq[i], ddq[i]) for i, r in enumerate(rows)]
         return np.concatenate([np.asarray(y, dtype=float) for y in Y if y is not None], axis=0)
 
+    def forget(self) -> None:
+        """Drop the filtered signals kept for the delay search (:meth:`lp`'s keys): the final fit needs none."""
+        self._cache.clear()
+
     def lp(self, x: FloatArray, key: str = "") -> FloatArray:
         """The zero-phase low-pass along time; with a ``key``, the last result is kept and returned again
         while the input is the same (a finite-difference Jacobian moves one column at a time)."""
@@ -142,12 +170,15 @@ class LinearFit:
         """
         robot, n, dt, T, trim = self.robot, self.n, self.dt, self.robot.T, self.trim
         solve = lstsq if errors else lstsq_only
-        q, tau, sin_q = self.lp(q_raw, "q"), self.lp(tau_raw, "tau"), self.lp(np.sin(q_raw), "sin q")
+        cache = not errors  # the final fit's signals are filtered once: no copies kept for another call
+        q = self.lp(q_raw, "q" if cache else "")
+        tau, sin_q = self.lp(tau_raw, "tau" if cache else ""), self.lp(np.sin(q_raw), "sin q" if cache else "")
         Delta_raw = theta_m @ T.T - q_raw
-        Delta = self.lp(Delta_raw, "Delta")
+        Delta = self.lp(Delta_raw, "Delta" if cache else "")
         rows = self.rows if errors else self.search_rows
         ddq, dDelta = derivative_at(q, dt, 2, rows), derivative_at(Delta, dt, 1, rows)
-        tau, sin_q, Delta = (x[rows] for x in (tau, sin_q, Delta))
+        take = _as_slice(rows)  # consecutive rows (no gap): views, not copies of a long record's signals
+        tau, sin_q, Delta = (x[take] for x in (tau, sin_q, Delta))
         tau_r, Delta_r = tau_raw[trim], Delta_raw[trim]
 
         elastic = fit_elasticity(robot.groups, n, Delta, tau, self.fit_offsets, solve)
@@ -180,5 +211,6 @@ class LinearFit:
                 st.payload_scale = np.max(np.abs(extra[:, :4]), axis=0)
             for k, se in enumerate(motor.errors):
                 st.errors[f"motor{k}"] = se
-            st.raw_elastic = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)
+            raw = elastic_residual(robot.groups, elastic.K, tau_rc, Delta_r)
+            st.raw_elastic = raw if self.excluded is None else raw[~self.excluded[trim]]  # the segments' samples
         return st

@@ -23,7 +23,7 @@ import numpy as np
 
 from .._checks import FloatArray
 from ..model.robot import JointGroup
-from ._regression import Solver, sym_pairs, sym_regressor, unpack
+from ._regression import Solver, solve_rows, sym_pairs, sym_regressor, unpack
 
 __all__ = ["PAYLOAD_ROUNDS", "LinkSideFit", "damping_regressor", "fit_link_damping", "fit_link_side", "link_regressor",
            "point_mass_moments"]
@@ -50,9 +50,8 @@ def fit_link_side(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q: 
     """Eq. 5 on the filtered samples, shape ``(N, n)`` each: ``ddq`` [rad/s^2], ``sin_q``, ``dDelta``
     [rad/s] and ``tau`` [N m] with the offsets taken out."""
     mpairs = sym_pairs(n)
-    X = link_regressor(groups, n, ddq, sin_q, dDelta)
-    beta, se = solve(X, tau.ravel(), n)
-    residual = tau.ravel() - X @ beta
+    beta, se, residual = solve_rows(lambda sl: link_regressor(groups, n, ddq[sl], sin_q[sl], dDelta[sl]),
+                                    tau.ravel(), ddq.shape[0], n, solve)  # fmt: skip
     nm = len(mpairs)
     M = unpack(beta[:nm], mpairs, n)
     a_grav = beta[nm : nm + n]
@@ -98,10 +97,17 @@ def link_regressor(groups: Sequence[JointGroup], n: int, ddq: FloatArray, sin_q:
     """The regressor of eq. 5 for a constant-inertia test-bed, rows ``(sample, joint)``: the columns of ``M``'s
     upper triangle, a gravity amplitude per joint, then ``D``'s (:func:`damping_regressor`); ``ddq`` [rad/s^2],
     ``sin_q`` and ``dDelta`` [rad/s] shape ``(N, n)`` each. Linear in the three together."""
-    Xa = np.zeros((ddq.shape[0] * n, n))
+    nm = len(sym_pairs(n))
+    nd = sum(len(sym_pairs(g.size)) for g in groups)
+    X = np.zeros((ddq.shape[0] * n, nm + n + nd))  # filled in place: a long record's regressor is held once
+    X[:, :nm] = sym_regressor(ddq, sym_pairs(n))
     for j in range(n):
-        Xa[j::n, j] = sin_q[:, j]
-    return np.hstack([sym_regressor(ddq, sym_pairs(n)), Xa, damping_regressor(groups, n, dDelta)])
+        X[j::n, nm + j] = sin_q[:, j]
+    col = nm + n
+    for part in _damping_columns(groups, n, dDelta):
+        X[:, col : col + part.shape[1]] = part
+        col += part.shape[1]
+    return X
 
 
 def damping_regressor(groups: Sequence[JointGroup], n: int, dDelta: FloatArray) -> FloatArray:

@@ -33,7 +33,8 @@ from .data import Measurements
 from .fit import Identification
 from .validate import Validation
 
-__all__ = ["advice_of", "check_text", "report_markdown", "save_identification", "summary_lines", "warning_lines"]
+__all__ = ["advice_of", "check_text", "checked_warnings", "diverges", "report_markdown", "save_identification",
+           "summary_lines", "warning_lines"]
 
 #: A number printed from NaN or infinity, in any of its spellings (Python, numpy, JSON, YAML), standing alone:
 #: not a part of a word or a path (``info``, ``runs/inf-2/``)
@@ -68,7 +69,7 @@ def report_markdown(
         f"| {'yes' if p.excited else 'NO'} |"
         for p in idn.parameters
     ]
-    warnings = [*idn.warnings, *val.warnings]
+    warnings = checked_warnings(idn, val)
     trustworthy = idn.trustworthy and not val.warnings
     se = {p.name: p.std_error for p in idn.parameters}
     measured = [f"| {k} | offset | {_num(v, '+.4g')} | {_num(se[f'offset[{k}]'], '.2g')} | N m |"
@@ -87,6 +88,8 @@ def report_markdown(
             f"{meas.t.size} samples at {meas.rate_hz:.0f} Hz, excited {idn.band_hz[0]:.3g}-{idn.band_hz[1]:.3g} Hz. "
             f"Model file: `{model_file}`.",
             "",
+            *(f"- record: {note}" for note in meas.notes),
+            *([""] if meas.notes else []),
             "**The standard errors count sensor noise only and are not trustworthy: see the warnings.**"
             if not trustworthy else "Residual checks passed: the standard errors are the noise's.",
             "",
@@ -126,6 +129,35 @@ def advice_of(idn: Identification, val: Validation) -> ExperimentAdvice | None:
     return idn.advice if idn.trustworthy and not val.warnings else None
 
 
+def diverges(val: Validation) -> bool:
+    """The identified model diverged when simulated on its own record (:func:`~.validate.validate`).
+
+    Parameters
+    ----------
+    val
+        The validation.
+    """
+    return val.undefined is not None and val.undefined.startswith("the identified model diverged")
+
+
+def checked_warnings(idn: Identification, val: Validation) -> list[str]:
+    """The identification's and the validation's warnings; when the validation failed, the poorly excited
+    parameters' advice to excite more is replaced by the cause (a model that does not fit its record needs
+    another model, not another excitation).
+
+    Parameters
+    ----------
+    idn, val
+        The identification and its validation.
+    """
+    from .table import MORE_EXCITATION
+
+    if not val.warnings:
+        return [*idn.warnings]
+    cause = "a check failed: the validation's, not the excitation, is the likely cause"
+    return [w.replace(MORE_EXCITATION, cause) for w in idn.warnings] + list(val.warnings)
+
+
 def save_identification(
     folder: str | Path, robot: FlexibleJointRobot, data: str, meas: Measurements, idn: Identification,
     val: Validation, *, final: str | Path | None = None, model: str | None = None,
@@ -157,16 +189,20 @@ def save_identification(
     out = Path(folder)
     there = out if final is None else Path(final)
     idn.check_finite()  # a parameter or model entry that is not finite: refused, named, before any file
-    model_name = f"{safe_name(robot.name)}-identified.yaml"
+    bad = diverges(val)  # not a model to design on: its name says so
+    model_name = f"{safe_name(robot.name)}-identified{'-DIVERGES-not-a-model' if bad else ''}.yaml"
 
     def finite(fits: dict[str, list[float]]) -> dict[str, list[float | None]]:  # NaN: the model diverged
         return {k: [v if np.isfinite(v) else None for v in vals] for k, vals in fits.items()}
 
-    warnings = [*idn.warnings, *val.warnings]
+    warnings = checked_warnings(idn, val)
+    if bad:
+        warnings.append(f"the identified model diverges on its own record: written as {model_name}, not as a model "
+                        "file to design with")  # fmt: skip
     result = {**idn.to_dict(), "fit": finite(val.fits), "model_fit": finite(val.model_fits),
-              "fit_undefined": val.undefined, "warnings": warnings,
+              "fit_undefined": val.undefined, "warnings": warnings, "model_diverges": bad,
               "trustworthy": idn.trustworthy and not val.warnings, "model_file": str(there / model_name),
-              "report": str(there / "report.md")}  # fmt: skip
+              "report": str(there / "report.md"), "record_notes": list(meas.notes)}  # fmt: skip
     given = advice_of(idn, val)
     result["advice"] = None if given is None else given.to_dict(model or robot.name)
     text = json_text(result, "identification.json")  # refuses NaN and infinity, naming the entry
@@ -174,8 +210,9 @@ def save_identification(
     json_text(uncertainty.to_dict(), "uncertainty.yaml")
     model_path = save_model(idn.robot, out / model_name)  # refuses NaN and infinity too
     figs = plot_validation(val, out)
-    if idn.elastic_residual is not None:
-        figs.append(plot_residuals(idn.elastic_residual, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
+    if idn.elastic_residual is not None:  # a long record's figure from its first 200 s: the spectrum is the same
+        shown = idn.elastic_residual[: int(200.0 * idn.rate_hz)]
+        figs.append(plot_residuals(shown, idn.rate_hz, idn.band_hz, out, COLOUR_LIMIT))
     report = check_text("report.md", report_markdown(robot, data, meas, idn, val, model_path.name, figs, model))
     (out / "report.md").write_text(report, encoding="utf-8")
     (out / "identification.json").write_text(text, encoding="utf-8")
@@ -187,7 +224,12 @@ def warning_lines(result: dict[str, Any]) -> list[str]:
     """The warnings of :func:`save_identification`'s ``result``, and one more when it is not trustworthy."""
     out = [str(w) for w in result["warnings"]]
     if not result["trustworthy"]:
-        out.append("a residual check failed: the standard errors count sensor noise only and are not trustworthy")
+        if any("a unit mistake, not a test-bed" in w for w in out):
+            out.append("a check against the model's values failed (a unit mistake, above): the identified model is "
+                       "not trustworthy")  # fmt: skip
+        else:
+            out.append("a residual check failed: the standard errors count sensor noise only and are not "
+                       "trustworthy")  # fmt: skip
     return out
 
 
@@ -210,6 +252,7 @@ def summary_lines(idn: Identification, val: Validation, model: str, result: dict
         held = "".join(f" {shlex.quote(a)}" for a in given.held)
         out.append(f"  {given.command(model)}  (or: flexjoint excite {shlex.quote(model)} --advice "
                    f"{shlex.quote(str(folder / 'identification.json'))}{held})")  # fmt: skip
+    out += [f"record: {note}" for note in result.get("record_notes", [])]
     out += ["", f"identified model: {model_path}", f"report: {report}"]
     out.append(f"uncertainty from the standard errors (for flexjoint robustness): {folder / 'uncertainty.yaml'}")
     check_text("the summary", "\n".join(out))

@@ -32,14 +32,20 @@ from .data import Measurements
 from .experiment import simulate_experiment
 from .residuals import excitation_band, noise_corrected_fit
 
-__all__ = ["FIT_LIMITS", "Validation", "plot_validation", "validate"]
+__all__ = ["FIT_LIMITS", "MAX_VALIDATION_SAMPLES", "Validation", "plot_validation", "validate"]
 
 #: Why a closed-loop record without the controller's gains is not validated.
 NEEDS_GAINS = ("a closed-loop record is validated in its loop: give the gains of the controller that held the robot "
                "(identify --gains)")  # fmt: skip
 
-#: Steps per sample of the validation run when the identified model has delays.
-VALIDATION_FINE_STEPS = 4
+#: Steps per sample of the validation run when the identified model has delays: 0, the record's own rate with
+#: each late column read band-limited (the simulation at four steps per sample, its columns read linearly
+#: between them, held every signal of the run four times over: 2.6 GB of a 600 s record at 3 kHz).
+VALIDATION_FINE_STEPS = 0
+
+#: Most samples simulated: a longer record is validated on its first ones (some 130 s at 3 kHz; the simulation of
+#: a 600 s record took 5 s, the fit 6 s).
+MAX_VALIDATION_SAMPLES = 400_000
 
 #: Seed of the sensor noise of a closed-loop validation's run with the model's sensors (its noise's share).
 NOISE_SEED = 7
@@ -70,6 +76,8 @@ class Validation:
     warnings: list[str] = field(default_factory=list)
     #: why the fits are undefined (the identified model diverged when simulated on the record); None when defined
     undefined: str | None = None
+    #: what part of the record was simulated, when not all of it (a record of segments: the first)
+    note: str | None = None
 
     def table(self) -> str:
         """``signal channel fit`` rows, then the noise-corrected fits with their limits; a fit that is
@@ -83,6 +91,8 @@ class Validation:
             for name, vals in self.model_fits.items():
                 lines.append(f"{name:<10} " + " ".join(_percent(v) for v in vals)
                              + f"  ({100 * FIT_LIMITS[name]:.0f} %)")  # fmt: skip
+        if self.note is not None:
+            lines.append(f"note: {self.note}")
         if self.undefined is not None:
             lines.append(f"undefined: {self.undefined}")
         elif not all(np.isfinite(v) for vals in (*self.fits.values(), *self.model_fits.values()) for v in vals):
@@ -143,8 +153,26 @@ def validate(robot: FlexibleJointRobot, data: Measurements, *, substeps: int = 4
     if data.closed_loop and gains is None:
         nan = {name: [float("nan")] * data.n for name in _COLUMN}
         return Validation(data, None, nan, dict(nan), [], undefined=NEEDS_GAINS)
-    # late columns between steps of a quarter sample: an interpolation error below 1e-3 of the signal in the
-    # band, far below the fit limits, at a quarter of the default cost
+    segments = data.segments()
+    note = None
+    if len(segments) > 1:  # the state after a gap is not known: the first segment, from the record's start
+        a, b = segments[0]
+        note = (f"validated on the first of the record's {len(segments)} segments, t = {data.t[a] - data.t[0]:.4g}"
+                f"-{data.t[b - 1] - data.t[0]:.4g} s (the state after a gap is not known)")  # fmt: skip
+        data = data.part(a, b)
+    if data.t.shape[0] > MAX_VALIDATION_SAMPLES:  # a long record: its first minutes say as much
+        whole = data.t[-1] - data.t[0]
+        data = data.part(0, MAX_VALIDATION_SAMPLES)
+        note = ((note + "; of it, ") if note else "validated on ") + (
+            f"the first {data.t[-1] - data.t[0]:.4g} s of {whole:.4g} s (MAX_VALIDATION_SAMPLES)")  # fmt: skip
+    out = _validate(robot, data, substeps, gains)
+    out.note = note
+    return out
+
+
+def _validate(robot: FlexibleJointRobot, data: Measurements, substeps: int, gains: object | None) -> Validation:
+    """:func:`validate` on one segment."""
+    # late columns read band-limited at the record's rate (VALIDATION_FINE_STEPS)
     noisy = None
     try:
         if data.closed_loop:
