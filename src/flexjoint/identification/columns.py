@@ -34,10 +34,11 @@ from typing import Any
 import numpy as np
 
 from .._checks import FloatArray
-from ..errors import ModelFileError
+from ..errors import DataError, ModelFileError
+from ..model.robot import FlexibleJointRobot
 
 __all__ = ["ANGLE_UNITS", "CURRENT_UNITS", "TIME_UNITS", "TORQUE_UNITS", "ColumnMap", "ColumnSpec", "default_map",
-           "load_column_map", "parse_column_map", "signal_names"]
+           "load_column_map", "map_for", "parse_column_map", "signal_names"]
 
 #: unit -> SI factor [s per unit]
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "epoch s": 1.0, "epoch ms": 1e-3}
@@ -317,3 +318,22 @@ def load_column_map(path: str | Path, n: int, joints: Sequence[str]) -> ColumnMa
 
     src = str(path)
     return parse_column_map(yaml_load(read_text(path, "column map (YAML)"), src), n, joints, src)
+
+
+def map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str], robot: FlexibleJointRobot,
+             source: str) -> ColumnMap:  # fmt: skip
+    """The column map to read ``names`` (of the record ``source``) with: the one given (a file, its content, a map)
+    or the default (a closed-loop record's ``controller_current_1 .. controller_current_n`` all or none)."""
+    if columns is None:
+        cmap = default_map(names, robot.n, robot.joints)
+        share = [f"controller_current_{k}" for k in range(1, robot.n + 1)]
+        have = [c for c in share if c in names]
+        if have and len(have) < len(share):
+            raise DataError(source, f"all of the columns {', '.join(share)} (a closed-loop record) or "
+                            "none", f"missing {', '.join(c for c in share if c not in names)}")  # fmt: skip
+        return cmap
+    if isinstance(columns, ColumnMap):
+        return columns
+    if isinstance(columns, dict):
+        return parse_column_map(columns, robot.n, robot.joints, "<column map>")
+    return load_column_map(columns, robot.n, robot.joints)

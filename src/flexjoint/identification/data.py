@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from .._checks import FloatArray
 from ..errors import DataError
 from ..model.robot import FlexibleJointRobot
-from .columns import ColumnMap, default_map, load_column_map, parse_column_map
+from .columns import ColumnMap, map_for
 from .reader import Table, missing_columns, read_table
 from .timebase import regularise, segments_of
 
@@ -194,10 +194,10 @@ class Measurements:
         p = check_file(path, "a measurement CSV file")
         if file_kind(p) == "text":
             dialect, names = sniff(p, separator=separator, decimal=decimal)
-            cmap, form = _map_for(columns, names, robot, str(p)), dialect.describe()
+            cmap, form = map_for(columns, names, robot, str(p)), dialect.describe()
         else:
             table = read_table(p, None)
-            names, cmap, form = table.names, _map_for(columns, table.names, robot, str(p)), table.form
+            names, cmap, form = table.names, map_for(columns, table.names, robot, str(p)), table.form
         need = cmap.columns
         absent = [c for c in need if c not in names]
         if absent:
@@ -229,7 +229,7 @@ class Measurements:
         Measurements
         """
         names = [str(c) for c in frame.columns]
-        cmap = _map_for(columns, names, robot, source)
+        cmap = map_for(columns, names, robot, source)
         absent = [c for c in cmap.columns if c not in names]
         if absent:
             raise missing_columns(source, cmap.columns, absent, names, "a DataFrame")
@@ -540,25 +540,6 @@ def load_measurements(path: str | Path, robot: FlexibleJointRobot, *, irregular:
         Naming the file and the column or row at fault.
     """
     return Measurements.read(path, robot, irregular=irregular, columns=columns, separator=separator, decimal=decimal)
-
-
-def _map_for(columns: str | Path | ColumnMap | dict[str, Any] | None, names: list[str], robot: FlexibleJointRobot,
-             source: str) -> ColumnMap:  # fmt: skip
-    """The column map to read ``names`` (of the record ``source``) with: the one given (a file, its content, a map)
-    or the default."""
-    if columns is None:
-        cmap = default_map(names, robot.n, robot.joints)
-        share = controller_columns(robot.n)
-        have = [c for c in share if c in names]
-        if have and len(have) < len(share):
-            raise DataError(source, f"all of the columns {', '.join(share)} (a closed-loop record) or "
-                            "none", f"missing {', '.join(c for c in share if c not in names)}")  # fmt: skip
-        return cmap
-    if isinstance(columns, ColumnMap):
-        return columns
-    if isinstance(columns, dict):
-        return parse_column_map(columns, robot.n, robot.joints, "<column map>")
-    return load_column_map(columns, robot.n, robot.joints)
 
 
 def _from_table(table: Table, cmap: ColumnMap, robot: FlexibleJointRobot, irregular: bool) -> Measurements:
