@@ -24,7 +24,8 @@ Run: python bench/bench_robustness.py
 (start-up, the cluster, the summary and the figures included): ``flexjoint robustness testbed-45``
 with 20,000 samples of the stiffness, damping and gravity factors (:data:`COMMAND_UNCERTAINTY`), ``--workers 1``
 and ``--workers 2`` in turns, each its own process; the medians, each turn's ratio and whether the two
-``summary.json`` are the same.
+``summary.json`` are the same. Each turn also runs two serial commands of half the samples side by side
+(other seeds): what the machine's cores give to independent processes, the ceiling of the cluster's ratio.
 """
 
 from __future__ import annotations
@@ -137,29 +138,48 @@ def command(samples: int = 20000, turns: int = 3, workers: int = 2, quiet: bool 
         env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
                                                                  "MKL_NUM_THREADS")}  # as a user's shell has it
 
+        def argv(w: int, n: int, seed: int = 0) -> list[str]:
+            return [sys.executable, "-m", "flexjoint.cli", "robustness", "testbed-45", "--gains", str(d / "g.json"),
+                    "--uncertainty", str(d / "u.json"), "--samples", str(n), "--workers", str(w), "--seed",
+                    str(seed), "-o", str(d / f"w{w}-{n}-{seed}")]  # fmt: skip
+
         def run(w: int) -> float:
-            out = d / f"w{w}"
-            argv = [sys.executable, "-m", "flexjoint.cli", "robustness", "testbed-45", "--gains", str(d / "g.json"),
-                    "--uncertainty", str(d / "u.json"), "--samples", str(samples), "--workers", str(w), "-o",
-                    str(out)]  # fmt: skip
             t0 = time.perf_counter()
-            subprocess.run(argv, check=True, capture_output=True, env=env, cwd=tmp)
+            subprocess.run(argv(w, samples), check=True, capture_output=True, env=env, cwd=tmp)
+            return time.perf_counter() - t0
+
+        def side_by_side() -> float:
+            t0 = time.perf_counter()
+            jobs = [subprocess.Popen(argv(1, samples // workers, 1 + i), stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL, env=env, cwd=tmp) for i in range(workers)]  # fmt: skip
+            if any(job.wait() != 0 for job in jobs):
+                raise RuntimeError("a serial robustness command failed")
             return time.perf_counter() - t0
 
         walls: dict[int, list[float]] = {1: [], workers: []}
+        apart: list[float] = []
         for _ in range(turns):
             for w in walls:
                 walls[w].append(run(w))
-        same = (d / "w1" / "summary.json").read_bytes() == (d / f"w{workers}" / "summary.json").read_bytes()
+            apart.append(side_by_side())
+        same = (d / f"w1-{samples}-0" / "summary.json").read_bytes() == (
+            d / f"w{workers}-{samples}-0" / "summary.json"
+        ).read_bytes()
     ratios = [a / b for a, b in zip(walls[1], walls[workers], strict=True)]
+    ceiling = [a / b for a, b in zip(walls[1], apart, strict=True)]
     out = {"samples": float(samples), "serial_s": statistics.median(walls[1]),
            "workers_s": statistics.median(walls[workers]), "speedup": statistics.median(ratios),
+           "side_by_side_s": statistics.median(apart), "ceiling": statistics.median(ceiling),
            "same_summary": float(same)}  # fmt: skip
     say(f"flexjoint robustness testbed-45, {samples} samples, whole command, {turns} turns")
     say("  --workers 1: " + ", ".join(f"{t:.2f}" for t in walls[1]) + " s")
     say(f"  --workers {workers}: " + ", ".join(f"{t:.2f}" for t in walls[workers]) + " s")
+    say(f"  {workers} serial commands of {samples // workers} samples side by side: "
+        + ", ".join(f"{t:.2f}" for t in apart) + " s")
     say("  ratio per turn: " + ", ".join(f"{r:.2f}" for r in ratios) + f"; median {out['speedup']:.2f}; "
         f"summary.json {'identical' if same else 'DIFFERENT'}")
+    say("  the machine's ceiling per turn (serial over side by side): " + ", ".join(f"{r:.2f}" for r in ceiling)
+        + f"; median {out['ceiling']:.2f}")
     return out
 
 

@@ -20,5 +20,5 @@ def test_bench_robustness_runs() -> None:
 
 def test_bench_robustness_command_runs() -> None:
     out = load_script("bench/bench_robustness.py").command(samples=40, turns=1, quiet=True)
-    assert out["serial_s"] > 0 and out["workers_s"] > 0 and out["same_summary"] == 1.0
+    assert out["serial_s"] > 0 and out["workers_s"] > 0 and out["same_summary"] == 1.0 and out["ceiling"] > 0
     assert out["speedup"] == pytest.approx(out["serial_s"] / out["workers_s"])
