@@ -154,7 +154,7 @@ def _reference(robot: FlexibleJointRobot, gains: Gains, scenario: Scenario, s: S
         key = (id(robot), id(gains), id(scenario), float(s.rate_hz), t.size, bool(s.gravity_compensation),
                bool(feedforward), feedforward and bool(s.feeds_friction_forward(True)))  # fmt: skip
         hit = shared.get(key)
-        if hit is not None and hit[0][0] is robot and hit[0][1] is gains and hit[0][2] is scenario:
+        if hit is not None:  # the entry keeps its robot, gains and scenario alive: no other object has their ids
             return hit[1]
     n, N = robot.n, t.size
     ctrl = StateFeedbackController(robot, gains, gravity_compensation=s.gravity_compensation)
