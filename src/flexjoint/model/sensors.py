@@ -212,7 +212,10 @@ class Sensors:
         if not np.any(sigma > 0):
             return np.zeros((N, n))
         scale = sigma if isinstance(self.torque_noise, tuple) else self.torque_noise
-        return np.random.default_rng(seed).normal(0.0, scale, (N, n))
+        # ``normal(0, scale)`` draws ``0 + scale z``: the same numbers, scaled in place (one array, not two)
+        z = np.random.default_rng(seed).standard_normal((N, n))
+        z *= scale
+        return z
 
     def quantise(self, theta_m: np.ndarray) -> np.ndarray:
         """Motor positions [rad] as the encoders read them (the simulation kernel does the same per sample).

@@ -52,8 +52,9 @@ def loop_health(
         return flags
     if torque_limit is not None:
         at_limit = np.abs(u_m) >= np.asarray(torque_limit, dtype=float)[None, :] * (1.0 - 1e-12)
+        shares = np.count_nonzero(at_limit, axis=0) / N
         for k in range(u_m.shape[1]):
-            share = float(np.mean(at_limit[:, k]))
+            share = float(shares[k])
             if share > SATURATION_SHARE:
                 flags.append({
                     "kind": "saturation", "motor": k + 1, "time_s": float(t[int(np.argmax(at_limit[:, k]))]),
@@ -63,7 +64,8 @@ def loop_health(
     w = max(1, round(max(WINDOW_S, 0.1 * float(t[-1] - t[0])) / dt))
     if N >= 2 * w:
         err = np.abs(q_d - q)
-        span = np.ptp(q_d, axis=0)
+        by_joint = np.ascontiguousarray(q_d.T)  # a row per joint: numpy reduces rows several times faster than columns
+        span = by_joint.max(axis=1) - by_joint.min(axis=1)
         last = err[-w:].max(axis=0)
         before = err[-2 * w : -w].max(axis=0)
         for j, name in enumerate(joints):

@@ -376,15 +376,14 @@ def _set_spans(P: np.ndarray, held: bool) -> None:
     the whole row. ``M_inv`` and ``G_q`` span whole rows unless ``held`` (the loop writes them per period)."""
     n = P.shape[0]
     v0 = n * BLOCK_END
-    for b in range(BLOCK_END):
-        nonzero = P[:, n * b : n * (b + 1)] != 0.0  # NaN counts as nonzero
-        has = nonzero.any(axis=1)
-        lo = np.where(has, nonzero.argmax(axis=1), 0)
-        hi = np.where(has, n - nonzero[:, ::-1].argmax(axis=1), 0)
-        if not held and b in (BLK_M_INV, BLK_G_Q):
-            lo, hi = np.zeros(n), np.full(n, n)
-        P[:, v0 + VEC_SPAN_LO + b] = lo
-        P[:, v0 + VEC_SPAN_HI + b] = hi
+    nonzero = P[:, :v0].reshape(n, BLOCK_END, n) != 0.0  # [row, block, column]; NaN counts as nonzero
+    has = nonzero.any(axis=2)
+    lo = np.where(has, nonzero.argmax(axis=2), 0)
+    hi = np.where(has, n - nonzero[:, :, ::-1].argmax(axis=2), 0)
+    if not held:
+        lo[:, [BLK_M_INV, BLK_G_Q]], hi[:, [BLK_M_INV, BLK_G_Q]] = 0, n
+    P[:, v0 + VEC_SPAN_LO : v0 + VEC_SPAN_LO + BLOCK_END] = lo
+    P[:, v0 + VEC_SPAN_HI : v0 + VEC_SPAN_HI + BLOCK_END] = hi
 
 
 def unpack(data: KernelData) -> dict[str, Any]:

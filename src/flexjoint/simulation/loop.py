@@ -8,6 +8,7 @@ the modes of :func:`integration_mode` (docs/simulation.md).
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -44,6 +45,23 @@ def fastest_mode(robot: FlexibleJointRobot, q: FloatArray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
+#: the last :func:`fastest_mode` values :func:`smooth_steps` computed: (the robot, weakly; the pose's bytes; the value)
+_FASTEST: list[tuple[weakref.ref[FlexibleJointRobot], bytes, float]] = []
+
+
+def _fastest_mode_kept(robot: FlexibleJointRobot, q: FloatArray) -> float:
+    """:func:`fastest_mode`, computed once per robot and pose (a ``4n x 4n`` eigenvalue problem, a tenth of a
+    millisecond: a run's preparation repeats it for each run of the same robot). The robot is immutable, and
+    held weakly: the last 8 are kept while they live."""
+    key = np.asarray(q, dtype=np.float64).tobytes()
+    for ref, pose, value in _FASTEST:
+        if ref() is robot and pose == key:
+            return value
+    value = fastest_mode(robot, q)
+    _FASTEST[:] = [(weakref.ref(robot), key, value), *(e for e in _FASTEST[:7] if e[0]() is not None)]
+    return value
+
+
 def smooth_steps(robot: FlexibleJointRobot, q: FloatArray, dt: float, substeps: int,
                  smooth_substeps: int | None) -> int:  # fmt: skip
     """The RK4 steps of a smooth control period (no motor's friction switching: :func:`~flexjoint.simulation.
@@ -52,7 +70,7 @@ def smooth_steps(robot: FlexibleJointRobot, q: FloatArray, dt: float, substeps: 
     ``smooth_substeps`` ``None``. ``dt`` [s] is the control period."""
     if smooth_substeps is None or smooth_substeps >= substeps:
         return int(substeps)
-    need = int(np.ceil(fastest_mode(robot, q) * dt / SMOOTH_STEP))
+    need = int(np.ceil(_fastest_mode_kept(robot, q) * dt / SMOOTH_STEP))
     return int(min(substeps, max(smooth_substeps, need)))
 
 
@@ -231,14 +249,14 @@ class Loop:
 
         robot = self.robot
         rec = kernel.records(self.data)
-        T = robot.T
-        theta, dtheta = rec["theta_m"] @ T.T, rec["dtheta_m"] @ T.T
+        Tt = np.ascontiguousarray(robot.T.T)  # numpy's product is faster with a contiguous right factor
+        theta, dtheta = rec["theta_m"] @ Tt, rec["dtheta_m"] @ Tt
         signals = dict(rec)
         signals.update(
             {
                 "theta": theta,
                 "dtheta": dtheta,
-                "tau": (theta - rec["q"]) @ robot.K.T,
+                "tau": (theta - rec["q"]) @ np.ascontiguousarray(robot.K.T),
                 "tau_ext": self.data.IN[kernel.IN_TAU_EXT].copy(),  # as the plant had it (an environment's too)
             }
         )
