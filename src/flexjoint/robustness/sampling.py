@@ -30,6 +30,7 @@ Per sample ``i`` (factors from :func:`~flexjoint.model.uncertainty.draw` with ``
 
 from __future__ import annotations
 
+import pickle
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -211,3 +212,10 @@ def evaluate_batch(study: Study, indices: list[int]) -> list[dict[str, Any]]:
     for (row, plant), res in zip(analysed, sims, strict=True):
         row.update(_summary(plant, res))
     return [row for row, _ in analysed]
+
+
+def evaluate_packed(study: Study, indices: list[int]) -> bytes:
+    """:func:`evaluate_batch`'s rows pickled into one object (a task of a cluster): Dask ships a list's items
+    one by one, a pickle for each sample's row, and the caller's process unpickled 20,000 of them
+    beside its scheduler; one object per task instead (``pickle.loads`` gives the rows)."""
+    return pickle.dumps(evaluate_batch(study, indices), protocol=pickle.HIGHEST_PROTOCOL)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +47,7 @@ from ..simulation.settings import SimulationSettings
 from ..stability.certificate import DEFAULT_OFFSET_TOLERANCE, check_offset_tolerance
 from ..stability.lipschitz import gravity_lipschitz
 from .checkpoint import Checkpoint
-from .sampling import NONLINEAR_PARAMETERS, SCENARIO_METRICS, Study, evaluate_batch
+from .sampling import NONLINEAR_PARAMETERS, SCENARIO_METRICS, Study, evaluate_batch, evaluate_packed
 
 __all__ = ["RobustnessResult", "robustness"]
 
@@ -472,6 +473,18 @@ def check_scheduler_address(address: str) -> str:
     return address
 
 
+#: Dask's settings for the local cluster of a study: no dashboard reads what these measure, which an idle
+#: cluster of two workers spent about 11 % of a core on (this process 4.7 %, each worker 3.3 %, measured on a
+#: 2-core machine; 1.3 % with these): the workers' profiles of their own stacks every 10 ms, the event loop's
+#: tick every 20 ms, the system monitor every 0.5 s and the nannies' memory checks every 0.1 s.
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
 def _load_reporting() -> None:
     """Import what the summary and the figures need (scipy's ranks, matplotlib's figures; no backend chosen
     here): about 0.6 s that a cluster's caller spends while its workers compute, instead of after them."""
@@ -490,6 +503,8 @@ def _on_dask(
     import distributed  # noqa: F401 - its defaults in dask's configuration before the block below sets a key of it
 
     config: dict[str, Any] = {}
+    if scheduler is None:
+        config.update(LOCAL_CLUSTER_CONFIG)
     if scheduler is None and sys.platform.startswith("linux"):
         # local workers forked from this process, which has flexjoint imported: measured on the test-bed, the
         # cluster is ready in 0.2 s instead of 0.9 s and then 4.7 to 5.7 s of both spawned workers importing it
@@ -519,13 +534,13 @@ def _on_cluster(
                                   f"({' '.join(str(exc).split())[:120]})") from None  # fmt: skip
     try:
         shipped = client.scatter(study, broadcast=True)
-        futures = [client.submit(evaluate_batch, shipped, b, retries=3, pure=False) for b in batches]
+        futures = [client.submit(evaluate_packed, shipped, b, retries=3, pure=False) for b in batches]
         _load_reporting()  # while the workers compute, this process would only wait
         rows: list[dict[str, Any]] = []
         seen = set(client.scheduler_info()["workers"])
         lost: set[str] = set()
         for fut in as_completed(futures):
-            done = fut.result()
+            done = pickle.loads(fut.result())  # what evaluate_packed pickled, in this process
             if store is not None:
                 store.add(done)
             rows.extend(done)

@@ -52,7 +52,7 @@ def loop_health(
         return flags
     if torque_limit is not None:
         at_limit = np.abs(u_m) >= np.asarray(torque_limit, dtype=float)[None, :] * (1.0 - 1e-12)
-        shares = np.count_nonzero(at_limit, axis=0) / N
+        shares = np.count_nonzero(at_limit, axis=0) / N if at_limit.any() else np.zeros(u_m.shape[1])
         for k in range(u_m.shape[1]):
             share = float(shares[k])
             if share > SATURATION_SHARE:
