@@ -517,11 +517,16 @@ def point_to_point(
     total = moves[-1][1] + dwell if duration is None else float(duration)
     _check_duration(total)
 
+    steps = np.diff(W, axis=0)  # each move's W[i + 1] - W[i]
+
     def q_d(t: FloatArray) -> FloatArray:
         seg = np.clip(np.floor((t - dwell) / (move_time + dwell)).astype(int), 0, len(W) - 2)
         s = np.clip((t - dwell - seg * (move_time + dwell)) / move_time, 0.0, 1.0)
         blend = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
-        return W[seg] + blend[:, None] * (W[seg + 1] - W[seg])
+        out = steps[seg]  # W[seg] + blend (W[seg + 1] - W[seg]), in place: the same numbers, two arrays fewer
+        out *= blend[:, None]
+        out += W[seg]
+        return out
 
     events = {"t_start": dwell, "moves": moves, "waypoints": W, "move_time": move_time, "dwell": dwell}
     if smooth:
