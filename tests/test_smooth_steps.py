@@ -107,3 +107,25 @@ def test_the_setting_is_checked() -> None:
     assert SimulationSettings().smooth_substeps == 1
     assert SimulationSettings(smooth_substeps=None).smooth_substeps is None
     assert SimulationSettings(smooth_substeps=np.int64(3)).smooth_substeps == 3
+
+
+def test_the_fastest_mode_kept_is_each_robots_and_poses_own_and_keeps_no_robot_alive() -> None:
+    import gc
+    import weakref
+
+    from flexjoint.model.uncertainty import draw, perturbed_robot
+    from flexjoint.simulation.loop import _fastest_mode_kept
+
+    robot = fj.load_model("medical-7dof")
+    stiffer = fj.Uncertainty.from_dict({"stiffness": {"distribution": "uniform", "low": 2.0, "high": 3.0}})
+    other = perturbed_robot(robot, draw(stiffer, robot, 0, 0))
+    q0, q1 = np.zeros(robot.n), np.full(robot.n, 0.3)
+    for which, q in [(robot, q0), (other, q0), (robot, q1), (other, q1), (robot, q0), (other, q0)]:
+        assert _fastest_mode_kept(which, q) == fastest_mode(which, q)
+    del which
+    assert _fastest_mode_kept(other, q0) > _fastest_mode_kept(robot, q0)  # stiffer joints, a faster mode
+    assert _fastest_mode_kept(robot, q1) != _fastest_mode_kept(robot, q0)  # M(q) moves it
+    gone = weakref.ref(other)
+    del other
+    gc.collect()
+    assert gone() is None
